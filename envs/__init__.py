@@ -1,0 +1,1 @@
+"""probe-testbed gymnasium environments for sensor-placement agents."""

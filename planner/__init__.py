@@ -1,0 +1,31 @@
+"""probe-testbed planner: near-optimal break-beam probing strategies for polygonal parts.
+
+Pure numpy / scipy / shapely math, after E. Paulos, *Fast Construction of Near Optimal
+Probing Strategies* (Berkeley, 1999): parts, candidate probes, the displacement
+polytope S and its quality Gamma(S), covers that select near-minimal probe sets, pose
+estimation and the ``probe`` command line. Never imports pybullet or gymnasium.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> strategy = plan(Part.builtin("triangle"), sigma=0.5, eps=0.025)
+>>> strategy.count <= len(strategy.candidates)
+True
+"""
+
+from planner.errors import PartError, PlanError
+from planner.part import Part, builtin_names
+from planner.probes import Candidates, Probe, candidates
+from planner.strategy import Strategy, plan
+
+__all__ = [
+    "Part",
+    "PartError",
+    "PlanError",
+    "Probe",
+    "Candidates",
+    "Strategy",
+    "builtin_names",
+    "candidates",
+    "plan",
+]

@@ -1,0 +1,222 @@
+"""Displacement space: the polytope S of poses a strategy cannot tell apart, and Gamma(S).
+
+Coordinates are weighted displacements w = (x, y, R theta), so every quantity here is
+a length in the part's units. A probe with weighted reading gradient g bounds
+``|g . w| <= 2 eps`` (thesis eq. 4); the probes' halfspaces form
+
+    S = {w : |G w| <= 2 eps},
+
+and ``Gamma(S) = max_{w in S} ||w||_m`` is the worst-case pose error the strategy
+allows (thesis section 5). For m = 2 it is also ``2 eps / r`` with r the inradius of
+conv(+-g) (thesis section 6): the push-pull grasp quality of the same points.
+
+Vertices come from a qhull halfspace intersection computed in whitened coordinates
+(``G = U Sigma V^T``; qhull sees the well-conditioned ``U``), which keeps thin
+polytopes (nearly circular parts, nearly coplanar dual points) away from qhull's
+precision failures; any remaining QhullError falls back to a joggled hull, never
+escaping to the caller.
+
+Examples
+--------
+>>> import numpy as np
+>>> G = np.eye(3)                       # three orthogonal unit gradients
+>>> float(gamma(G, eps=0.5, norm="inf"))  # S is the cube |w_i| <= 1
+1.0
+>>> round(float(gamma(G, eps=0.5, norm="2")), 12)
+1.732050807569
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+
+__all__ = [
+    "NORMS",
+    "parse_norm",
+    "norm_values",
+    "motion_bound",
+    "rank",
+    "vertices",
+    "gamma",
+    "gamma_dual",
+    "Witness",
+    "witness",
+]
+
+NORMS = ("1", "2", "inf")
+
+# Singular values below this fraction of the largest count as zero: S is then unbounded.
+_RANK_RTOL = 1e-10
+
+
+def parse_norm(norm: object) -> str:
+    """Normalize a norm name: 1, 2, inf (as numbers or strings) to "1", "2" or "inf".
+
+    Raises
+    ------
+    ValueError
+        Any other value.
+    """
+    text = str(norm).strip().lower()
+    aliases = {"1": "1", "1.0": "1", "2": "2", "2.0": "2", "inf": "inf", "infinity": "inf"}
+    if text not in aliases:
+        raise ValueError(f"norm must be 1, 2 or inf, got {norm!r}")
+    return aliases[text]
+
+
+def norm_values(w: np.ndarray, norm: str) -> np.ndarray:
+    """Row-wise m-norm of an (..., 3) array of weighted displacements."""
+    ord_ = {"1": 1, "2": 2, "inf": np.inf}[parse_norm(norm)]
+    return np.linalg.norm(np.asarray(w, float), ord=ord_, axis=-1)
+
+
+def motion_bound(sigma: float, norm: str) -> float:
+    """Largest motion of any part point over the sigma-ball of the weighted m-norm.
+
+    A point at distance rho <= R from the centroid moves by at most
+    ``|t| + rho |theta| <= |t| + R |theta|`` (exactly, since the chord
+    ``2 rho sin(|theta|/2) <= rho |theta|``). Maximizing ``|t| + R |theta|`` over
+    ``||(t_x, t_y, R theta)||_m <= sigma``:
+
+    - m = 1: ``|t| <= |t_x| + |t_y|``, so the bound is ``sigma``;
+    - m = 2: Cauchy-Schwarz on ``(|t|, R|theta|)`` gives ``sqrt(2) sigma``;
+    - m = inf: ``|t| <= sqrt(2) sigma`` and ``R |theta| <= sigma``: ``(1 + sqrt(2)) sigma``.
+
+    Each bound is attained, so it is the exact strip half-width for probe validity.
+    """
+    factor = {"1": 1.0, "2": math.sqrt(2.0), "inf": 1.0 + math.sqrt(2.0)}[parse_norm(norm)]
+    return factor * float(sigma)
+
+
+def rank(G: np.ndarray) -> int:
+    """Numerical rank of the gradient matrix (3 is needed for a bounded S)."""
+    G = np.asarray(G, float).reshape(-1, 3)
+    if len(G) == 0:
+        return 0
+    s = np.linalg.svd(G, compute_uv=False)
+    return int((s > _RANK_RTOL * s[0]).sum()) if s[0] > 0 else 0
+
+
+def _whiten(G: np.ndarray):
+    """Return (U, A) with G A = U orthonormal, or None when G is rank deficient."""
+    U, s, Vt = np.linalg.svd(G, full_matrices=False)
+    if len(s) < 3 or s[-1] <= _RANK_RTOL * s[0]:
+        return None
+    return U, Vt.T / s
+
+
+def _unit_vertices(U: np.ndarray) -> np.ndarray:
+    """Vertices of {z : |U z| <= 1} for U with orthonormal columns."""
+    halfspaces = np.vstack(
+        [np.hstack([U, -np.ones((len(U), 1))]), np.hstack([-U, -np.ones((len(U), 1))])]
+    )
+    try:
+        return HalfspaceIntersection(halfspaces, np.zeros(3)).intersections
+    except (QhullError, ValueError):
+        # Polar duality: a facet {a.x = b} of conv(+-u) is the vertex a / b of the set.
+        hull = ConvexHull(np.vstack([U, -U]), qhull_options="QJ")
+        eq = hull.equations
+        return eq[:, :3] / (-eq[:, 3:4])
+
+
+def vertices(G: np.ndarray, eps: float) -> np.ndarray | None:
+    """Vertices of S = {w : |G w| <= 2 eps} in weighted coordinates.
+
+    Returns
+    -------
+    numpy.ndarray of shape (V, 3), or None when S is unbounded (rank(G) < 3).
+    """
+    G = np.asarray(G, float).reshape(-1, 3)
+    if len(G) < 3:
+        return None
+    white = _whiten(G)
+    if white is None:
+        return None
+    U, A = white
+    return 2.0 * float(eps) * (_unit_vertices(U) @ A.T)
+
+
+def gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
+    """Gamma(S): the largest m-norm of a displacement consistent with all readings.
+
+    Parameters
+    ----------
+    G : array_like, shape (k, 3)
+        Weighted reading gradients of the probes.
+    eps : float
+        Reading error bound.
+    norm : {"1", "2", "inf"}
+        Norm of the weighted pose metric.
+
+    Returns
+    -------
+    float
+        ``inf`` when the probes leave a direction unconstrained (rank < 3).
+    """
+    v = vertices(G, eps)
+    if v is None:
+        return math.inf
+    return float(norm_values(v, norm).max())
+
+
+def gamma_dual(G: np.ndarray, eps: float) -> float:
+    """Gamma for the 2-norm from the dual: ``2 eps / r``, r the inradius of conv(+-g).
+
+    This is the push-pull grasp quality of the probes' wrenches (thesis section 6);
+    it must agree with :func:`gamma` for ``norm="2"``.
+    """
+    G = np.asarray(G, float).reshape(-1, 3)
+    if rank(G) < 3:
+        return math.inf
+    pts = np.vstack([G, -G])
+    try:
+        eq = ConvexHull(pts).equations
+    except QhullError:
+        eq = ConvexHull(pts, qhull_options="QJ").equations
+    r = float((-eq[:, 3]).min())
+    return 2.0 * float(eps) / r if r > 0 else math.inf
+
+
+@dataclass(frozen=True)
+class Witness:
+    """An adversarial pose that the strategy cannot tell from the nominal one.
+
+    Attributes
+    ----------
+    weighted : numpy.ndarray, shape (3,)
+        The vertex of S attaining Gamma, as (x, y, R theta).
+    displacement : numpy.ndarray, shape (3,)
+        The same as a pose displacement (x, y, theta) in radians.
+    gamma : float
+        Its m-norm, equal to Gamma(S).
+    reading_offsets : numpy.ndarray, shape (k,)
+        Readings minus the nominal readings that both the nominal pose and the
+        witness pose explain within eps (in the linear model): ``G w / 2``.
+    """
+
+    weighted: np.ndarray
+    displacement: np.ndarray
+    gamma: float
+    reading_offsets: np.ndarray
+
+
+def witness(G: np.ndarray, eps: float, radius: float, norm: str = "2") -> Witness:
+    """The vertex of S that attains Gamma, and readings consistent with it and nominal.
+
+    Raises
+    ------
+    ValueError
+        When S is unbounded (no finite witness exists).
+    """
+    G = np.asarray(G, float).reshape(-1, 3)
+    v = vertices(G, eps)
+    if v is None:
+        raise ValueError("the probes leave a direction unconstrained: Gamma is infinite")
+    norms = norm_values(v, norm)
+    w = v[int(np.argmax(norms))]
+    disp = np.array([w[0], w[1], w[2] / radius])
+    return Witness(w, disp, float(norms.max()), G @ w / 2.0)

@@ -1,0 +1,396 @@
+"""Candidate line probes and their reading gradients (thesis sections 4.2 and 4.3).
+
+A probe starts at a point and travels along a unit direction l; its reading is the
+distance travelled until the beam first breaks on the part. Near the nominal pose the
+reading changes by ``g . w`` for a weighted displacement ``w = (x, y, R theta)``, with
+
+    g = (n_x, n_y, (p_perp . n) / R) / (n . l),
+
+n the target edge's outward normal, p the nominal contact point relative to the
+centroid and ``p_perp = (-p_y, p_x)``.
+
+Validity
+--------
+A probe is valid only if, for every pose in the sigma-ball, its first break lies on
+its target edge. Every part point moves by at most ``h = motion_bound(sigma, norm)``
+and every edge turns by at most ``theta_max = sigma / R``. The test below is exact and
+conservative (a probe that passes is valid for every pose):
+
+1. the target edge faces the beam in every pose: ``n . l < -sin(theta_max)``;
+2. the edge crosses the beam's strip of half-width h: the contact lies at least
+   ``h / |n . l|`` from both endpoints along the edge, so the displaced endpoints stay
+   on opposite sides of the beam line;
+3. the start lies outside the part, farther than h from every edge, in every pose;
+4. no other edge that could face the beam (``n_j . l < sin(theta_max)``) comes within
+   h of the approach corridor, the beam segment from the start to the farthest point
+   where the displaced target edge can cross it. A first break is an entry into the
+   part, and an entry happens only through an edge facing the beam.
+
+Candidates are placed as near as possible to each end of each edge (thesis 4.2); on
+non-convex parts a contact blocked by another edge steps inward along its edge.
+
+Examples
+--------
+>>> from planner.part import Part
+>>> from planner.probes import candidates
+>>> cands = candidates(Part.builtin("rectangle"), sigma=0.5)
+>>> len(cands), cands[0].edge
+(8, 0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from planner.displacement import motion_bound, parse_norm, rank
+from planner.errors import PlanError
+from planner.part import Part
+
+__all__ = ["Probe", "Candidates", "candidates", "gradients", "parse_directions", "AXIS_DIRECTIONS"]
+
+AXIS_DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+@dataclass(frozen=True, eq=False)
+class Probe:
+    """One line probe.
+
+    Attributes
+    ----------
+    start : numpy.ndarray, shape (2,)
+        Where the beam starts, in the part file's frame.
+    direction : numpy.ndarray, shape (2,)
+        Unit travel direction.
+    edge : int
+        Index of the target edge (from vertex ``edge`` to ``edge + 1``).
+    contact : numpy.ndarray, shape (2,)
+        Nominal point where the beam breaks.
+    normal : numpy.ndarray, shape (2,)
+        Outward unit normal of the target edge.
+    gradient : numpy.ndarray, shape (3,)
+        Weighted reading gradient g (reading change per (x, y, R theta)).
+    """
+
+    start: np.ndarray
+    direction: np.ndarray
+    edge: int
+    contact: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray
+
+    @property
+    def nominal_reading(self) -> float:
+        """The reading at the nominal pose: distance from start to contact."""
+        return float(np.linalg.norm(self.contact - self.start))
+
+    def to_dict(self) -> dict:
+        """The probe as a ``probe-plan/1`` JSON object."""
+        return {
+            "start": self.start.tolist(),
+            "direction": self.direction.tolist(),
+            "edge": int(self.edge),
+            "contact": self.contact.tolist(),
+            "normal": self.normal.tolist(),
+            "gradient": self.gradient.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Probe:
+        """Inverse of :meth:`to_dict`."""
+        return cls(
+            np.asarray(data["start"], float),
+            np.asarray(data["direction"], float),
+            int(data["edge"]),
+            np.asarray(data["contact"], float),
+            np.asarray(data["normal"], float),
+            np.asarray(data["gradient"], float),
+        )
+
+
+def gradients(
+    part: Part, contacts: np.ndarray, directions: np.ndarray, normals: np.ndarray
+) -> np.ndarray:
+    """Weighted reading gradients ``(n_x, n_y, (p_perp . n)/R) / (n . l)``, shape (k, 3)."""
+    rel = np.asarray(contacts, float) - part.centroid
+    n = np.asarray(normals, float)
+    perp_dot_n = -rel[:, 1] * n[:, 0] + rel[:, 0] * n[:, 1]
+    n_dot_l = np.einsum("ij,ij->i", n, np.asarray(directions, float))
+    return np.column_stack([n[:, 0], n[:, 1], perp_dot_n / part.radius]) / n_dot_l[:, None]
+
+
+def parse_directions(spec: str | Sequence[float] | np.ndarray | None) -> np.ndarray | None:
+    """Allowed travel directions: None (each edge's inward normal) or a (d, 2) array.
+
+    Parameters
+    ----------
+    spec : "normal", "axis", "DEG,DEG,...", a sequence of angles in degrees, or an
+        array of direction vectors.
+
+    Raises
+    ------
+    ValueError
+        An unparseable spec.
+    """
+    if spec is None:
+        return None
+    if isinstance(spec, str):
+        text = spec.strip().lower()
+        if text in ("normal", "normals", ""):
+            return None
+        if text == "axis":
+            return AXIS_DIRECTIONS.copy()
+        try:
+            spec = [float(t) for t in text.split(",") if t.strip()]
+        except ValueError:
+            raise ValueError(
+                "directions must be 'normal', 'axis' or angles in degrees "
+                f"like '0,90,180', got {spec!r}"
+            ) from None
+    arr = np.asarray(spec, float)
+    if arr.ndim == 1:
+        if not arr.size or not np.isfinite(arr).all():
+            raise ValueError(f"directions: need finite angles, got {spec!r}")
+        rad = np.radians(arr)
+        return np.column_stack([np.cos(rad), np.sin(rad)])
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.isfinite(arr).all():
+        raise ValueError("directions: expected angles or an (d, 2) array of vectors")
+    lengths = np.linalg.norm(arr, axis=1)
+    if (lengths == 0).any():
+        raise ValueError("directions: a zero direction vector")
+    return arr / lengths[:, None]
+
+
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """The valid candidate probes of a part, as parallel arrays.
+
+    Attributes
+    ----------
+    part : Part
+    sigma : float
+    norm : str
+    starts, directions, contacts, normals : numpy.ndarray, shape (k, 2)
+    edges : numpy.ndarray of int, shape (k,)
+    gradients : numpy.ndarray, shape (k, 3)
+    interior : numpy.ndarray of bool, shape (k,)
+        True for the optional edge-interior candidates.
+    edges_long_enough : int
+        Edges whose length admits the strip constraint for some allowed direction.
+    """
+
+    part: Part
+    sigma: float
+    norm: str
+    starts: np.ndarray
+    directions: np.ndarray
+    edges: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    gradients: np.ndarray
+    interior: np.ndarray
+    edges_long_enough: int
+
+    def __len__(self) -> int:
+        return len(self.edges)
+
+    def __getitem__(self, i: int) -> Probe:
+        return Probe(
+            self.starts[i].copy(),
+            self.directions[i].copy(),
+            int(self.edges[i]),
+            self.contacts[i].copy(),
+            self.normals[i].copy(),
+            self.gradients[i].copy(),
+        )
+
+    def probes(self, indices: Sequence[int] | np.ndarray | None = None) -> list[Probe]:
+        """Probe objects for the given indices (all when None)."""
+        idx = range(len(self)) if indices is None else indices
+        return [self[int(i)] for i in idx]
+
+    @property
+    def nominal_readings(self) -> np.ndarray:
+        """Distance from each start to its contact."""
+        return np.linalg.norm(self.contacts - self.starts, axis=1)
+
+
+def _approach(part: Part, contacts: np.ndarray, dirs: np.ndarray, edges: np.ndarray, h: float):
+    """Start points and corridor ends of probes (rule 4's farthest crossing point)."""
+    c = -np.einsum("ij,ij->i", part.normals[edges], dirs)  # |n . l|, positive by rule 1
+    slant = np.sqrt(np.clip(1.0 - c * c, 0.0, None)) / c
+    # The displaced edge crosses the beam within h (1 + slant) of the nominal contact,
+    # and the start must clear the part by more than h: twice that is a safe standoff.
+    reach = h * (1.0 + slant)
+    t0 = 2.0 * np.maximum(reach, h / c)
+    starts = contacts - t0[:, None] * dirs
+    ends = contacts + reach[:, None] * dirs * (1.0 + 1e-6)
+    return starts, ends
+
+
+def _validity(
+    part: Part,
+    contacts: np.ndarray,
+    dirs: np.ndarray,
+    edges: np.ndarray,
+    h: float,
+    sin_th: float,
+):
+    """Exact conservative validity test (module docstring, rules 3 and 4).
+
+    Returns (valid mask, starts).
+    """
+    normals = part.normals
+    starts, ends = _approach(part, contacts, dirs, edges, h)
+    ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
+    tree = part.edge_tree
+    pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=h)
+    ok[pi] = False
+    corridors = shapely.linestrings(np.stack([starts, ends], axis=1))
+    ci, cj = tree.query(corridors, predicate="dwithin", distance=h)
+    other = cj != edges[ci]
+    facing = np.einsum("ij,ij->i", normals[cj], dirs[ci]) < sin_th + 1e-12
+    ok[ci[other & facing]] = False
+    return ok, starts
+
+
+def candidates(
+    part: Part,
+    sigma: float,
+    norm: str = "2",
+    directions: str | Sequence[float] | np.ndarray | None = None,
+    interior: int = 0,
+    steps: int = 8,
+) -> Candidates:
+    """Valid candidate probes near both ends of every edge (thesis section 4.2).
+
+    Parameters
+    ----------
+    part : Part
+    sigma : float
+        Pose uncertainty: radius of the ball of the weighted m-norm, in part units.
+    norm : {"1", "2", "inf"}
+    directions : optional
+        Allowed travel directions (see :func:`parse_directions`); default: each
+        edge's inward normal. With a set, every edge gets a probe pair per allowed
+        direction that faces it robustly.
+    interior : int
+        Extra evenly spaced candidates per edge and direction between the two end ones.
+    steps : int
+        On non-convex parts, how many inward positions to try for a blocked end probe.
+
+    Raises
+    ------
+    PlanError
+        When the valid candidates cannot constrain (x, y, theta).
+    """
+    sigma = float(sigma)
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise PlanError(f"sigma must be a positive number, got {sigma}")
+    norm = parse_norm(norm)
+    if interior < 0 or steps < 1:
+        raise PlanError("interior must be >= 0 and steps >= 1")
+    R = part.radius
+    h = motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R
+    theta_max = sigma / R
+    if theta_max >= math.pi / 2:
+        raise PlanError(
+            f"sigma={sigma:g} allows rotations of {math.degrees(theta_max):.0f} degrees: "
+            "far too large for pose refinement"
+        )
+    sin_th = math.sin(theta_max)
+    allowed = parse_directions(directions)
+    n_edges = part.n_edges
+    normals, tangents, lengths = part.normals, part.tangents, part.edge_lengths
+    if allowed is None:
+        pair_edge = np.arange(n_edges)
+        pair_dir = -normals
+    else:
+        dots = normals @ allowed.T
+        pe, pd = np.nonzero(dots < -sin_th - 1e-12)
+        pair_edge, pair_dir = pe, allowed[pd]
+    c = -np.einsum("ij,ij->i", normals[pair_edge], pair_dir)
+    keep = c > sin_th + 1e-12
+    pair_edge, pair_dir, c = pair_edge[keep], pair_dir[keep], c[keep]
+    # Place strictly outside the tested strip, so rounding cannot put a contact on its edge.
+    u_min = h * (1.0 + 1e-6) / c
+    L = lengths[pair_edge]
+    long_enough = L > 2.0 * u_min
+    pair_edge, pair_dir, u_min, L = (
+        pair_edge[long_enough],
+        pair_dir[long_enough],
+        u_min[long_enough],
+        L[long_enough],
+    )
+    edges_long_enough = int(np.unique(pair_edge).size)
+
+    def contact_at(pairs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        e = pair_edge[pairs]
+        return part.vertices[e] + u[:, None] * tangents[e]
+
+    found_idx, found_u, found_interior = [], [], []
+    # End candidates: from each end, step inward until the approach is clear.
+    for end in (0, 1):
+        pending = np.arange(len(pair_edge))
+        for k in range(steps):
+            if not pending.size:
+                break
+            frac = k / steps
+            u_end = u_min[pending] + frac * (L[pending] / 2.0 - u_min[pending])
+            u = u_end if end == 0 else L[pending] - u_end
+            ok, _ = _validity(
+                part, contact_at(pending, u), pair_dir[pending], pair_edge[pending], h, sin_th
+            )
+            found_idx.append(pending[ok])
+            found_u.append(u[ok])
+            found_interior.append(np.zeros(int(ok.sum()), bool))
+            pending = pending[~ok]
+            if part.is_convex:
+                break  # rules 3 and 4 cannot fail on a convex part: no need to step
+    if interior:
+        j = np.arange(1, interior + 1) / (interior + 1)
+        pidx = np.repeat(np.arange(len(pair_edge)), interior)
+        u = np.repeat(u_min, interior) + np.tile(j, len(pair_edge)) * np.repeat(
+            L - 2 * u_min, interior
+        )
+        ok, _ = _validity(part, contact_at(pidx, u), pair_dir[pidx], pair_edge[pidx], h, sin_th)
+        found_idx.append(pidx[ok])
+        found_u.append(u[ok])
+        found_interior.append(np.ones(int(ok.sum()), bool))
+
+    idx = np.concatenate(found_idx) if found_idx else np.zeros(0, int)
+    u = np.concatenate(found_u) if found_u else np.zeros(0)
+    interior_mask = np.concatenate(found_interior) if found_interior else np.zeros(0, bool)
+    # Order by edge, then position along it, so plans read naturally and are stable.
+    order = np.lexsort((u, pair_edge[idx]))
+    idx, u, interior_mask = idx[order], u[order], interior_mask[order]
+    edges = pair_edge[idx]
+    dirs = pair_dir[idx]
+    contacts = contact_at(idx, u)
+    starts = _approach(part, contacts, dirs, edges, h)[0]
+    cand_normals = normals[edges]
+    grads = gradients(part, contacts, dirs, cand_normals) if len(idx) else np.zeros((0, 3))
+    if rank(grads) < 3:
+        with_probe = int(np.unique(edges).size)
+        detail = "" if with_probe == edges_long_enough else f" ({with_probe} with a clear approach)"
+        raise PlanError(
+            f"sigma={sigma:g} leaves {edges_long_enough} of {n_edges} edges long enough for a "
+            f"probe{detail}: the pose cannot be constrained"
+        )
+    return Candidates(
+        part,
+        sigma,
+        norm,
+        starts,
+        dirs,
+        edges,
+        contacts,
+        cand_normals,
+        grads,
+        interior_mask,
+        edges_long_enough,
+    )

@@ -1,0 +1,348 @@
+"""Plan a probing strategy end to end, and the ``probe-plan/1`` JSON contract.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
+>>> s.count, s.lower_bound
+(4, 4)
+>>> s2 = Strategy.from_json(s.to_json())
+>>> s2.count == s.count and abs(s2.gamma - s.gamma) < 1e-12
+True
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planner.cover import CoverProblem, best_with_k, solve
+from planner.displacement import Witness, gamma, motion_bound, parse_norm, witness
+from planner.errors import PlanError
+from planner.part import Part, PartError
+from planner.probes import Candidates, Probe, candidates
+
+__all__ = ["Strategy", "plan", "SCHEMA", "DEFAULT_SIGMA", "DEFAULT_EPS", "DEFAULT_TOLERANCE"]
+
+SCHEMA = "probe-plan/1"
+DEFAULT_SIGMA = 0.5
+DEFAULT_EPS = 0.025
+DEFAULT_TOLERANCE = 0.1
+
+
+@dataclass
+class Strategy:
+    """A chosen set of probes and how good it is.
+
+    Attributes
+    ----------
+    part : Part
+    sigma, eps : float
+        Pose uncertainty and reading error, in the part's units.
+    norm : str
+        "1", "2" or "inf": the weighted pose metric.
+    target : dict
+        ``{"tolerance", "target_gamma", "max_probes"}``, unused ones None.
+    method : str
+        Which algorithm produced the probes.
+    seed : int or None
+    n_candidates : int
+    probes : list of Probe
+    gamma : float
+        Gamma(S) of the chosen probes: the worst-case pose error they allow.
+    gamma_all : float
+        Gamma with every candidate: the best any subset can do.
+    lower_bound : int or None
+        Proven lower bound on the optimal count, where known.
+    elapsed_s : float
+        Planning time (candidates included).
+    candidates : Candidates or None
+        All candidates (not serialized; None after ``from_json``).
+    notes : list of str
+    """
+
+    part: Part
+    sigma: float
+    eps: float
+    norm: str
+    target: dict
+    method: str
+    seed: int | None
+    n_candidates: int
+    probes: list[Probe]
+    gamma: float
+    gamma_all: float
+    lower_bound: int | None
+    elapsed_s: float
+    candidates: Candidates | None = field(default=None, repr=False)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        """Number of probes."""
+        return len(self.probes)
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """The chosen probes' weighted gradients, shape (count, 3)."""
+        return np.array([p.gradient for p in self.probes]).reshape(-1, 3)
+
+    @property
+    def strip_half_width(self) -> float:
+        """Largest motion of any part point over the sigma-ball (probe validity)."""
+        return motion_bound(self.sigma, self.norm)
+
+    def witness(self) -> Witness:
+        """The adversarial vertex of S and readings explained by it and by nominal."""
+        return witness(self.gradients, self.eps, self.part.radius, self.norm)
+
+    def nominal_readings(self) -> np.ndarray:
+        """Each probe's reading at the nominal pose."""
+        return np.array([p.nominal_reading for p in self.probes])
+
+    # -- JSON ------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The ``probe-plan/1`` object."""
+        return {
+            "schema": SCHEMA,
+            "part": self.part.to_dict(),
+            "sigma": self.sigma,
+            "eps": self.eps,
+            "norm": self.norm,
+            "target": dict(self.target),
+            "method": self.method,
+            "seed": self.seed,
+            "candidates": self.n_candidates,
+            "probes": [p.to_dict() for p in self.probes],
+            "gamma": _json_float(self.gamma),
+            "gamma_all": _json_float(self.gamma_all),
+            "lower_bound": self.lower_bound,
+            "elapsed_s": self.elapsed_s,
+            "notes": list(self.notes),
+        }
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """Serialize as ``probe-plan/1`` JSON text."""
+        return json.dumps(self.to_dict(), indent=indent)
+
+    def save(self, path: str | Path) -> None:
+        """Write ``to_json()`` to a file."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def from_json(cls, data: str | dict) -> Strategy:
+        """Rebuild a strategy from ``probe-plan/1`` JSON text or its parsed object.
+
+        Raises
+        ------
+        PlanError
+            Not a ``probe-plan/1`` document, or fields missing or inconsistent.
+        """
+        if isinstance(data, str):
+            try:
+                data = json.loads(data)
+            except json.JSONDecodeError as exc:
+                raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+            raise PlanError(f"plan: expected schema {SCHEMA!r}")
+        try:
+            pd = data["part"]
+            part = Part(pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"))
+            probes = [Probe.from_dict(p) for p in data["probes"]]
+            out = cls(
+                part=part,
+                sigma=float(data["sigma"]),
+                eps=float(data["eps"]),
+                norm=parse_norm(data["norm"]),
+                target=dict(data["target"]),
+                method=str(data["method"]),
+                seed=data.get("seed"),
+                n_candidates=int(data["candidates"]),
+                probes=probes,
+                gamma=float(data["gamma"]),
+                gamma_all=float(data["gamma_all"]),
+                lower_bound=data.get("lower_bound"),
+                elapsed_s=float(data["elapsed_s"]),
+                notes=list(data.get("notes", [])),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, PartError | PlanError):
+                raise PlanError(f"plan: {exc}") from None
+            raise PlanError(f"plan: missing or malformed field ({exc})") from None
+        if len(part.vertices) != len(pd["vertices"]):
+            raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
+        for i, p in enumerate(probes):
+            if not 0 <= p.edge < part.n_edges:
+                raise PlanError(
+                    f"plan: probe {i} targets edge {p.edge}, the part has {part.n_edges}"
+                )
+        return out
+
+    @classmethod
+    def load(cls, path: str | Path) -> Strategy:
+        """Read a ``probe-plan/1`` file."""
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise PlanError(f"{path}: cannot read plan ({exc.strerror})") from None
+        try:
+            return cls.from_json(text)
+        except PlanError as exc:
+            raise PlanError(f"{path}: {exc}") from None
+
+    def check_matches(self, part: Part, rtol: float = 1e-9) -> None:
+        """Raise PlanError unless ``part`` is the outline this plan was made for."""
+        a, b = self.part.vertices, part.vertices
+        scale = self.part.radius
+        if a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=rtol * scale):
+            raise PlanError(
+                f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges), "
+                f"not for {part.name!r} ({part.n_edges} edges)"
+            )
+
+    # -- plot ------------------------------------------------------------------------
+    def plot(self, path: str | Path | None = None, ax=None):
+        """Draw the part, all candidates, and the chosen probes with their strips.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Write a PNG there.
+        ax : matplotlib Axes, optional
+            Draw into it instead of a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from planner.plotting import plot_strategy
+
+        return plot_strategy(self, path, ax)
+
+
+def _json_float(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)
+
+
+def _positive(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise PlanError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise PlanError(f"{name} must be positive, got {value:g}")
+    return value
+
+
+def plan(
+    part: Part,
+    sigma: float = DEFAULT_SIGMA,
+    eps: float = DEFAULT_EPS,
+    norm: str = "2",
+    tolerance: float | None = None,
+    target_gamma: float | None = None,
+    max_probes: int | None = None,
+    method: str = "auto",
+    directions: str | Sequence[float] | np.ndarray | None = None,
+    interior: int = 0,
+    groups: Sequence[Sequence[int]] | None = None,
+    costs: Sequence[float] | None = None,
+    seed: int | None = 0,
+    time_limit: float = 30.0,
+) -> Strategy:
+    """Compute a near-minimal probing strategy for ``part``.
+
+    Parameters
+    ----------
+    part : Part
+    sigma : float
+        Pose uncertainty (radius of the weighted-norm ball), part units.
+    eps : float
+        Reading error bound, part units.
+    norm : {"1", "2", "inf"}
+    tolerance : float, optional
+        Target ``Gamma <= (1 + tolerance) Gamma_all``; the default target (0.1) when
+        neither of the other two is given.
+    target_gamma : float, optional
+        Absolute target on Gamma.
+    max_probes : int, optional
+        Best Gamma with at most this many probes.
+    method : {"auto", "bg", "greedy", "exact"}
+    directions : optional
+        Allowed travel directions: "normal" (default), "axis" or angles in degrees.
+    interior : int
+        Extra interior candidates per edge.
+    groups : sequence of index sequences, optional
+        Candidate indices chosen all or none (scanning arrays).
+    costs : sequence of float, optional
+        Cost per candidate (or per group).
+    seed : int, optional
+        Seed for bg; same inputs and seed, same strategy.
+    time_limit : float
+        Seconds for exact (and the auto default's exact run).
+
+    Returns
+    -------
+    Strategy
+
+    Raises
+    ------
+    PlanError
+        Bad parameters, no constraining candidates, or an unreachable target.
+    """
+    t0 = time.perf_counter()
+    sigma = _positive("sigma", sigma)
+    eps = _positive("eps", eps)
+    norm = parse_norm(norm)
+    chosen_targets = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
+    if len(chosen_targets) > 1:
+        raise PlanError("give at most one of tolerance, target_gamma and max_probes")
+    if not chosen_targets:
+        tolerance = DEFAULT_TOLERANCE
+    if tolerance is not None:
+        tolerance = float(tolerance)
+        if not (math.isfinite(tolerance) and tolerance >= 0):
+            raise PlanError(f"tolerance must be >= 0, got {tolerance:g}")
+    if target_gamma is not None:
+        target_gamma = _positive("target_gamma", target_gamma)
+    if max_probes is not None:
+        if int(max_probes) != max_probes or max_probes < 1:
+            raise PlanError(f"max_probes must be a positive integer, got {max_probes}")
+        max_probes = int(max_probes)
+        if costs is not None:
+            raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
+    cands = candidates(part, sigma, norm, directions=directions, interior=interior)
+    problem = CoverProblem(cands.gradients, eps, norm, groups=groups, costs=costs)
+    g_all = problem.gamma_all
+    if max_probes is not None:
+        result = best_with_k(problem, max_probes, method, seed, time_limit)
+    else:
+        target = target_gamma if target_gamma is not None else (1.0 + tolerance) * g_all
+        result = solve(problem, target, method, seed, time_limit)
+    lower = result.lower_bound
+    lower_count = None
+    if lower is not None and problem.unit_costs and problem._order is None and max_probes is None:
+        lower_count = int(lower)
+    return Strategy(
+        part=part,
+        sigma=sigma,
+        eps=eps,
+        norm=norm,
+        target={"tolerance": tolerance, "target_gamma": target_gamma, "max_probes": max_probes},
+        method=result.method,
+        seed=seed,
+        n_candidates=len(cands),
+        probes=cands.probes(result.probes),
+        gamma=gamma(cands.gradients[result.probes], eps, norm),
+        gamma_all=g_all,
+        lower_bound=lower_count,
+        elapsed_s=time.perf_counter() - t0,
+        candidates=cands,
+        notes=[*part.notes, *result.notes],
+    )

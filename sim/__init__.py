@@ -1,0 +1,1 @@
+"""probe-testbed simulation: pybullet scenes, break-beam sensors, trials and campaigns."""

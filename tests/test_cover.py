@@ -1,0 +1,117 @@
+"""Covers: every method meets its target (certified by hull) and never beats exact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.cover import CoverProblem, best_with_k, bronnimann_goodrich, exact, greedy, solve
+from planner.displacement import gamma
+from planner.errors import PlanError
+from planner.part import Part
+from planner.probes import candidates
+
+PARTS = [
+    "triangle",
+    "rectangle",
+    "l-bracket",
+    "star",
+    "gear:12",
+    "random:40:1",
+    "random:60:2:twist",
+]
+
+
+def _problem(name, norm="2", sigma=0.5):
+    c = candidates(Part.builtin(name), sigma, norm)
+    return CoverProblem(c.gradients, 0.025, norm)
+
+
+@pytest.mark.parametrize("name", PARTS)
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_every_method_meets_its_target_and_exact_is_never_beaten(name, norm):
+    pr = _problem(name, norm)
+    target = pr.gamma_all * 1.1
+    results = {
+        "bg": bronnimann_goodrich(pr, target, seed=1),
+        "greedy": greedy(pr, target),
+        "exact": exact(pr, target, time_limit=60),
+    }
+    for method, r in results.items():
+        # Independent check: Gamma recomputed from the chosen gradients.
+        assert gamma(pr.G[r.probes], pr.eps, norm) <= target * (1 + 1e-9), method
+        assert r.count == len(set(r.probes.tolist()))
+    assert results["exact"].optimal
+    assert results["exact"].lower_bound == results["exact"].count
+    for method in ("bg", "greedy"):
+        assert results[method].count >= results["exact"].count, method
+
+
+def test_same_seed_same_cover():
+    pr = _problem("gear:12")
+    t = pr.gamma_all * 1.1
+    a = bronnimann_goodrich(pr, t, seed=7)
+    b = bronnimann_goodrich(pr, t, seed=7)
+    assert a.elements.tolist() == b.elements.tolist()
+
+
+def test_unreachable_target_says_best_reachable():
+    pr = _problem("triangle")
+    with pytest.raises(PlanError, match="unreachable.*best reachable Gamma"):
+        solve(pr, pr.gamma_all * 0.5, "bg")
+
+
+def test_zero_tolerance_is_reachable():
+    pr = _problem("rectangle")
+    r = solve(pr, pr.gamma_all, "exact")
+    assert r.gamma <= pr.gamma_all * (1 + 1e-9)
+
+
+def test_groups_are_all_or_none():
+    c = candidates(Part.builtin("rectangle"), 0.5)
+    # Group the two probes of each edge (a two-beam array per edge).
+    groups = [np.flatnonzero(c.edges == e) for e in range(4)]
+    pr = CoverProblem(c.gradients, 0.025, groups=groups)
+    for method in ("bg", "greedy", "exact"):
+        r = solve(pr, pr.gamma_all * 1.5, method)
+        chosen = set(r.probes.tolist())
+        for g in groups:
+            assert set(g.tolist()) <= chosen or not (set(g.tolist()) & chosen)
+
+
+def test_costs_steer_exact_and_greedy_to_cheap_probes():
+    c = candidates(Part.builtin("l-bracket"), 0.5)
+    unit = CoverProblem(c.gradients, 0.025)
+    target = unit.gamma_all * 1.3
+    base = exact(unit, target)
+    costs = np.ones(len(c))
+    costs[base.elements] = 10.0  # make the unit-cost optimum expensive
+    pr = CoverProblem(c.gradients, 0.025, costs=costs)
+    for method in ("exact", "greedy"):
+        r = solve(pr, target, method)
+        assert r.cost <= costs[base.elements].sum()
+    r = exact(pr, target)
+    assert r.optimal and r.cost < costs[base.elements].sum()
+
+
+def test_fixed_k_exact_is_never_beaten():
+    pr = _problem("star")
+    ex = best_with_k(pr, 4, "exact", time_limit=120)
+    for method in ("bg", "greedy"):
+        r = best_with_k(pr, 4, method)
+        assert r.count <= 4
+        assert r.gamma >= ex.gamma * (1 - 2e-4)
+    assert ex.count <= 4 and ex.bracket[0] <= ex.gamma
+
+
+def test_too_few_probes_for_fixed_k():
+    with pytest.raises(PlanError, match="at least 3"):
+        best_with_k(_problem("triangle"), 2)
+
+
+def test_bad_groups_and_costs():
+    G = np.eye(3)
+    with pytest.raises(PlanError, match="partition"):
+        CoverProblem(G, 0.1, groups=[[0, 1]])
+    with pytest.raises(PlanError, match="positive"):
+        CoverProblem(G, 0.1, costs=[1, 0, 1])

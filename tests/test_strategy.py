@@ -1,0 +1,129 @@
+"""plan(): invariances, targets, JSON contract, plots, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from planner import Part, PlanError, Strategy, plan
+from planner.displacement import gamma
+
+
+def _moved(part: Part, angle: float, shift, scale: float = 1.0) -> Part:
+    c, s = np.cos(angle), np.sin(angle)
+    v = part.vertices @ np.array([[c, s], [-s, c]]) * scale + np.asarray(shift)
+    return Part(v, name=part.name)
+
+
+@pytest.mark.parametrize("name", ["triangle", "l-bracket", "star", "random:40:3"])
+def test_rigid_motion_and_scale_invariance(name):
+    part = Part.builtin(name)
+    base = plan(part, 0.5, 0.025, method="exact")
+    moved = plan(_moved(part, 0.7, [100.0, -40.0]), 0.5, 0.025, method="exact")
+    assert moved.count == base.count
+    assert_allclose(moved.gamma_all, base.gamma_all, rtol=1e-9)
+    assert_allclose(moved.gamma, base.gamma, rtol=1e-6)
+    # Scaling lengths, sigma and eps by k scales Gamma by k and keeps the count.
+    k = 3.0
+    scaled = plan(_moved(part, 0.0, [0, 0], k), 0.5 * k, 0.025 * k, method="exact")
+    assert scaled.count == base.count
+    assert_allclose(scaled.gamma_all, k * base.gamma_all, rtol=1e-9)
+
+
+def test_every_target_kind_is_met():
+    part = Part.builtin("gear:10")
+    s = plan(part, tolerance=0.2)
+    assert s.gamma <= 1.2 * s.gamma_all * (1 + 1e-9)
+    s = plan(part, target_gamma=s.gamma_all * 1.5)
+    assert s.gamma <= s.gamma_all * 1.5 * (1 + 1e-9)
+    s = plan(part, max_probes=4, method="bg")
+    assert s.count <= 4
+
+
+def test_gamma_is_recomputable_from_the_json():
+    s = plan(Part.builtin("star"))
+    data = json.loads(s.to_json())
+    G = np.array([p["gradient"] for p in data["probes"]])
+    assert_allclose(gamma(G, data["eps"], data["norm"]), data["gamma"], rtol=1e-12)
+
+
+def test_json_contract_and_round_trip(tmp_path):
+    s = plan(Part.builtin("l-bracket"), seed=3)
+    data = s.to_dict()
+    for key in [
+        "schema",
+        "part",
+        "sigma",
+        "eps",
+        "norm",
+        "target",
+        "method",
+        "seed",
+        "candidates",
+        "probes",
+        "gamma",
+        "gamma_all",
+        "lower_bound",
+        "elapsed_s",
+    ]:
+        assert key in data
+    assert data["schema"] == "probe-plan/1"
+    assert set(data["part"]) >= {"name", "units", "vertices", "centroid", "radius"}
+    assert set(data["probes"][0]) == {"start", "direction", "edge", "contact", "normal", "gradient"}
+    path = tmp_path / "plan.json"
+    s.save(path)
+    back = Strategy.load(path)
+    assert back.to_dict() == {**data}
+    assert back.count == s.count
+
+
+def test_from_json_rejects_garbage():
+    with pytest.raises(PlanError, match="not valid JSON"):
+        Strategy.from_json("{")
+    with pytest.raises(PlanError, match="schema"):
+        Strategy.from_json({"schema": "other"})
+    s = plan(Part.builtin("triangle")).to_dict()
+    s["probes"][0]["edge"] = 99
+    with pytest.raises(PlanError, match="edge 99"):
+        Strategy.from_json(s)
+
+
+def test_same_inputs_and_seed_same_strategy():
+    part = Part.builtin("random:120:9")
+    a = plan(part, method="bg", seed=5).to_dict()
+    b = plan(part, method="bg", seed=5).to_dict()
+    a.pop("elapsed_s"), b.pop("elapsed_s")
+    assert a == b
+
+
+def test_plot_writes_a_png(tmp_path):
+    path = tmp_path / "s.png"
+    plan(Part.builtin("t-slot"), 0.3).plot(path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"sigma": 0}, "sigma must be positive"),
+        ({"eps": -1}, "eps must be positive"),
+        ({"tolerance": -0.1}, "tolerance must be >= 0"),
+        ({"target_gamma": 1e-9}, "unreachable"),
+        ({"max_probes": 2}, "at least 3"),
+        ({"tolerance": 0.1, "max_probes": 4}, "at most one"),
+        ({"method": "magic"}, "method must be"),
+        ({"norm": "3"}, "norm must be"),
+    ],
+)
+def test_bad_plan_inputs(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        plan(Part.builtin("triangle"), **kwargs)
+
+
+def test_witness_of_a_strategy():
+    s = plan(Part.builtin("triangle"))
+    w = s.witness()
+    assert_allclose(w.gamma, s.gamma, rtol=1e-9)
