@@ -19,8 +19,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	mkdir -p runs/demo
-	$(BIN)/probe plan l-bracket --json runs/demo/plan.json --plot runs/demo/plan.png
+	$(BIN)/probe demo --out runs/demo
 
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check .

@@ -119,7 +119,8 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
         h[0] * np.cos((k + 2) * angles) + h[1] * np.sin((k + 2) * angles)
         for k, h in enumerate(harmonics)
     )
-    radii = radius * (1.0 + 0.25 * low + 0.35 * rng.uniform(-1.0, 1.0, n) * min(1.0, 12.0 / n**0.5))
+    # Jitter shrinks like 1/n so that large polygons stay outlines, not radial zigzags.
+    radii = radius * (1.0 + 0.25 * low + 0.35 * rng.uniform(-1.0, 1.0, n) * min(1.0, 20.0 / n))
     radii = np.clip(radii, 0.3 * radius, None)
     name = f"random:{n}:{seed}:{kind}"
     if kind == "star":

@@ -1,0 +1,222 @@
+"""Monte Carlo campaigns: many trials, resumable, seeded per trial, summarized and plotted.
+
+Trial i draws from ``np.random.SeedSequence(seed).spawn(trials)[i]``, so results do not
+depend on the number of workers or the order trials finish in. Rows are appended to
+``trials.csv`` as they are produced; a campaign interrupted and started again with the
+same arguments skips the trials already on disk and ends with the same results as an
+uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from planner.strategy import Strategy
+from sim.beams import NoiseModel
+from sim.trial import CSV_FIELDS, TrialRunner
+
+__all__ = ["run_campaign", "summarize", "read_trials", "plot_campaign", "SUMMARY_SCHEMA"]
+
+SUMMARY_SCHEMA = "probe-validate/1"
+
+_worker: TrialRunner | None = None
+
+
+def _init_worker(plan_json: str, noise: dict, mode: str, estimator: str) -> None:
+    global _worker
+    _worker = TrialRunner(Strategy.from_json(plan_json), NoiseModel(**noise), mode, estimator)
+
+
+def _run_chunk(args) -> list[dict]:
+    seed, total, indices = args
+    seqs = np.random.SeedSequence(seed).spawn(total)
+    return [_worker.run(i, np.random.default_rng(seqs[i])).row() for i in indices]
+
+
+def read_trials(path: Path) -> list[dict]:
+    """Rows of a ``trials.csv`` with numeric fields parsed; a torn last line is dropped."""
+    if not path.exists():
+        return []
+    rows = []
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            try:
+                parsed = {k: _parse(k, v) for k, v in row.items()}
+            except (TypeError, ValueError):
+                continue  # a line cut by an interruption
+            if None in row.values():
+                continue
+            rows.append(parsed)
+    return rows
+
+
+def _parse(key: str, value: str):
+    if key in ("trial", "missing"):
+        return int(value)
+    if key in ("consistent", "violation"):
+        if value not in ("True", "False"):
+            raise ValueError(value)
+        return value == "True"
+    return float(value)
+
+
+def run_campaign(
+    strategy: Strategy,
+    trials: int,
+    out_dir: str | Path,
+    seed: int = 0,
+    noise: NoiseModel | None = None,
+    mode: str = "swept",
+    estimator: str = "minimax",
+    workers: int = 1,
+    progress: bool = True,
+    chunk: int = 50,
+) -> dict:
+    """Run (or resume) a campaign and write ``plan.json``, ``trials.csv``, ``summary.json``.
+
+    Returns
+    -------
+    dict
+        The ``probe-validate/1`` summary.
+    """
+    if trials < 1:
+        raise ValueError(f"trials must be at least 1, got {trials}")
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    noise = noise or NoiseModel(strategy.eps)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan_json = strategy.to_json()
+    plan_path = out / "plan.json"
+    csv_path = out / "trials.csv"
+    if plan_path.exists() and csv_path.exists():
+        old = json.loads(plan_path.read_text())
+        if old.get("probes") != json.loads(plan_json)["probes"]:
+            raise ValueError(f"{out} holds trials of a different plan: use another --out")
+    plan_path.write_text(plan_json + "\n")
+    done = {r["trial"] for r in read_trials(csv_path)}
+    todo = [i for i in range(trials) if i not in done]
+    _rewrite_clean(csv_path)
+    t0 = time.perf_counter()
+    new = 0
+    chunks = [(seed, trials, todo[i : i + chunk]) for i in range(0, len(todo), chunk)]
+    bar = _progress(len(todo), progress)
+    with csv_path.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        if f.tell() == 0:
+            writer.writeheader()
+        init = (plan_json, noise.__dict__, mode, estimator)
+        if workers == 1:
+            _init_worker(*init)
+            results = map(_run_chunk, chunks)
+            pool = None
+        else:
+            pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=init)
+            results = pool.map(_run_chunk, chunks)
+        try:
+            for rows in results:
+                writer.writerows(rows)
+                f.flush()
+                os.fsync(f.fileno())
+                new += len(rows)
+                bar.update(len(rows))
+        finally:
+            bar.close()
+            if pool is not None:
+                pool.shutdown(cancel_futures=True)
+    elapsed = time.perf_counter() - t0
+    rows = sorted(read_trials(csv_path), key=lambda r: r["trial"])
+    summary = summarize(strategy, rows, seed, noise, mode, new / elapsed if new and elapsed > 0 else None)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def _rewrite_clean(path: Path) -> None:
+    """Drop a torn last line left by an interruption, so appends stay parseable."""
+    if not path.exists():
+        return
+    text = path.read_text()
+    if text and not text.endswith("\n"):
+        path.write_text(text[: text.rfind("\n") + 1])
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled or total == 0:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="trial", desc="trials", leave=False)
+
+
+def summarize(strategy: Strategy, rows: list[dict], seed, noise: NoiseModel, mode: str, rate) -> dict:
+    """The ``probe-validate/1`` summary of trial rows."""
+    ratio = np.array([r["ratio"] for r in rows], float)
+    finite = ratio[np.isfinite(ratio)]
+    return {
+        "schema": SUMMARY_SCHEMA,
+        "engine": "pybullet",
+        "part": strategy.part.name,
+        "trials": len(rows),
+        "violations": int(sum(r["violation"] for r in rows)),
+        "violations_raw": int(sum(r["error"] > r["gamma"] for r in rows)),
+        "inconsistent": int(sum(not r["consistent"] for r in rows)),
+        "max_ratio": float(finite.max()) if finite.size else None,
+        "median_ratio": float(np.median(finite)) if finite.size else None,
+        "p99_ratio": float(np.percentile(finite, 99)) if finite.size else None,
+        "max_bound_factor": float(max(r["bound_factor"] for r in rows)) if rows else None,
+        "gamma": strategy.gamma,
+        "probes": strategy.count,
+        "trials_per_s": rate,
+        "seed": seed,
+        "noise": noise.kind,
+        "mode": mode,
+        "max_model_gap": float(np.nanmax([r["model_gap"] for r in rows])) if rows else None,
+    }
+
+
+def plot_campaign(rows: list[dict], summary: dict, out_dir: str | Path) -> list[Path]:
+    """Histogram of error / Gamma with the bound, and error against Gamma."""
+    from planner.plotting import new_axes
+
+    out = Path(out_dir)
+    ratio = np.array([r["ratio"] for r in rows], float)
+    err = np.array([r["error"] for r in rows], float)
+    gam = np.array([r["gamma"] for r in rows], float)
+    paths = []
+    fig, ax = new_axes((6.5, 4.0))
+    ax.hist(ratio[np.isfinite(ratio)], bins=60, color="#30638e")
+    ax.axvline(1.0, color="#d1495b", lw=2, label="bound: error = Gamma")
+    ax.set_xlabel("error / Gamma")
+    ax.set_ylabel("trials")
+    ax.set_title(f"{summary['part']}: {summary['trials']} trials, {summary['violations']} violations", fontsize=9)
+    ax.legend(fontsize=8)
+    paths.append(out / "ratio_hist.png")
+    fig.savefig(paths[-1], bbox_inches="tight")
+    fig, ax = new_axes((5.0, 4.5))
+    ax.scatter(gam, err, s=4, alpha=0.4, color="#00798c")
+    lim = float(np.nanmax(gam)) * 1.05 if len(gam) else 1.0
+    ax.plot([0, lim], [0, lim], color="#d1495b", lw=1.5, label="error = Gamma")
+    ax.set_xlabel("Gamma at the estimate")
+    ax.set_ylabel("pose error (weighted)")
+    ax.legend(fontsize=8)
+    paths.append(out / "error_vs_gamma.png")
+    fig.savefig(paths[-1], bbox_inches="tight")
+    return paths
+
+

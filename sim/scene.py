@@ -1,0 +1,184 @@
+"""The pybullet scene: a table and the part extruded to a prism at a chosen pose.
+
+:class:`Scene` wraps one ``BulletClient`` (DIRECT mode: headless) the way panda-gym's
+``PyBullet`` class does: everything that touches pybullet goes through it. The part is
+a static concave triangle mesh built from a constrained Delaunay triangulation of the
+outline *with indices*: a mesh given without indices silently becomes its convex hull,
+and convex compounds carry collision margins that break beams millimetres early.
+
+Poses are displacements (x, y, theta) from nominal with the planner's conventions:
+the body's origin is the part's centroid, so rotation is about the centroid, then
+translation.
+
+Examples
+--------
+>>> from planner import Part
+>>> with Scene(Part.builtin("rectangle")) as scene:
+...     scene.set_pose([0.1, 0.0, 0.0])
+...     [round(v, 12) for v in scene.pose()]
+[0.1, 0.0, 0.0]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+
+import numpy as np
+import shapely
+
+from planner.part import Part
+
+__all__ = ["Scene", "prism_mesh", "MAX_RAYS_PER_BATCH"]
+
+# pybullet's MAX_RAY_INTERSECTION_BATCH_SIZE is 16384, and a batch of exactly that
+# many rays silently returns an empty list: stay one below.
+MAX_RAYS_PER_BATCH = 16383
+
+
+def prism_mesh(part: Part, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (centroid frame, z from 0 to thickness) and triangle indices of the prism."""
+    v2 = part.vertices - part.centroid
+    n = len(v2)
+    tris = shapely.constrained_delaunay_triangles(shapely.Polygon(v2))
+    index = {tuple(p): i for i, p in enumerate(v2.tolist())}
+    top = []
+    for tri in tris.geoms:
+        coords = np.asarray(tri.exterior.coords)[:3]
+        ids = [index.get(tuple(c)) for c in coords.tolist()]
+        if None in ids:  # pragma: no cover - CDT uses the input vertices only
+            raise RuntimeError("triangulation introduced a vertex")
+        a, b, c = coords
+        if (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) < 0:
+            ids = [ids[0], ids[2], ids[1]]
+        top.append(ids)
+    top = np.array(top, int)
+    verts = np.vstack([np.column_stack([v2, np.zeros(n)]), np.column_stack([v2, np.full(n, thickness)])])
+    bottom = top[:, ::-1]
+    i = np.arange(n)
+    j = (i + 1) % n
+    sides = np.vstack([np.column_stack([i, j, j + n]), np.column_stack([i, j + n, i + n])])
+    faces = np.vstack([top + n, bottom, sides])
+    return verts, faces
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level stdout (file descriptor 1) for the duration."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no real descriptor (captured stdout): nothing to hide
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+class Scene:
+    """A headless pybullet world holding one part.
+
+    Parameters
+    ----------
+    part : Part
+    thickness : float, optional
+        Prism height (part units); default a fifth of the part radius.
+    gui : bool
+        Open a window (needs a display); DIRECT mode otherwise.
+    table : bool
+        Add a table plane at z = 0 under the part.
+    """
+
+    def __init__(self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True):
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        self.part = part
+        self.thickness = float(thickness) if thickness else 0.2 * part.radius
+        self._pb = pybullet
+        with _quiet_stdout():  # pybullet prints its build banner from C on every connect
+            self.client = bullet_client.BulletClient(
+                connection_mode=pybullet.GUI if gui else pybullet.DIRECT
+            )
+        self._closed = False
+        self.table_id = -1
+        if table:
+            plane = self.client.createCollisionShape(pybullet.GEOM_PLANE)
+            self.table_id = self.client.createMultiBody(0, plane, basePosition=[0, 0, -1e-3 * part.radius])
+        verts, faces = prism_mesh(part, self.thickness)
+        shape = self.client.createCollisionShape(
+            pybullet.GEOM_MESH,
+            vertices=verts.tolist(),
+            indices=faces.ravel().tolist(),
+            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
+        )
+        self.part_id = self.client.createMultiBody(0, shape, basePosition=[*part.centroid, 0.0])
+        self._pose = np.zeros(3)
+
+    # -- pose ------------------------------------------------------------------------
+    def set_pose(self, displacement) -> None:
+        """Place the part at displacement (x, y, theta) from its nominal pose."""
+        x, y, th = (float(v) for v in displacement)
+        c = self.part.centroid
+        quat = [0.0, 0.0, math.sin(th / 2), math.cos(th / 2)]
+        self.client.resetBasePositionAndOrientation(self.part_id, [c[0] + x, c[1] + y, 0.0], quat)
+        self._pose = np.array([x, y, th])
+
+    def pose(self) -> np.ndarray:
+        """The part's displacement from nominal, read back from pybullet."""
+        pos, quat = self.client.getBasePositionAndOrientation(self.part_id)
+        th = 2.0 * math.atan2(quat[2], quat[3])
+        th = (th + math.pi) % (2 * math.pi) - math.pi
+        return np.array([pos[0] - self.part.centroid[0], pos[1] - self.part.centroid[1], th])
+
+    # -- rays ------------------------------------------------------------------------
+    def ray_test(self, froms: np.ndarray, tos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cast rays; return (hit fraction, hit body id) per ray, fraction NaN on a miss.
+
+        Rays go to pybullet as numpy arrays (lists cost about 4x per ray) in batches
+        below the size at which pybullet silently returns nothing.
+        """
+        froms = np.ascontiguousarray(froms, float).reshape(-1, 3)
+        tos = np.ascontiguousarray(tos, float).reshape(-1, 3)
+        frac = np.full(len(froms), np.nan)
+        ids = np.full(len(froms), -1, int)
+        for lo in range(0, len(froms), MAX_RAYS_PER_BATCH):
+            hi = min(lo + MAX_RAYS_PER_BATCH, len(froms))
+            out = self.client.rayTestBatch(froms[lo:hi], tos[lo:hi])
+            if len(out) != hi - lo:  # pragma: no cover - guards the silent-empty trap
+                raise RuntimeError(f"pybullet returned {len(out)} results for {hi - lo} rays")
+            for k, hit in enumerate(out):
+                if hit[0] >= 0:
+                    ids[lo + k] = hit[0]
+                    frac[lo + k] = hit[2]
+        return frac, ids
+
+    # -- lifetime --------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect; calling it again is harmless."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self.client.disconnect()
+            except Exception:  # pragma: no cover - already gone with the server
+                pass
+
+    def __enter__(self) -> Scene:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass
