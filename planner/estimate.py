@@ -154,7 +154,9 @@ def linearization_factor(
     D_min = n_dot_l - math.sin(min(th_range, math.pi / 2))
     if (D_min <= 0).any():
         return math.inf
-    u_max = np.linalg.norm(model.part.centroid - model.starts, axis=1) + np.hypot(o[0], o[1]) + region
+    u_max = (
+        np.linalg.norm(model.part.centroid - model.starts, axis=1) + np.hypot(o[0], o[1]) + region
+    )
     N_max = np.abs(np.einsum("ij,ij->i", model.normals, model.rel)) + u_max
     # Hessian of h_k in weighted coordinates (derivation in the module docstring):
     # d2/dT2 = 0; |d2/dT d(R theta)| <= (1/D + 1/D^2)/R; |d2/d(R theta)2| below.

@@ -35,7 +35,10 @@ def write_json(path: str | Path, payload: dict) -> None:
     """Write results with the machine they were measured on."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"machine": {"python": platform.python_version(), "cpu": platform.processor()}, **payload}
+    payload = {
+        "machine": {"python": platform.python_version(), "cpu": platform.processor()},
+        **payload,
+    }
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(payload, indent=1) + "\n")
     tmp.replace(path)  # atomic: an interrupted run leaves the last complete file

@@ -11,7 +11,6 @@ Usage: python scripts/bench_planner.py [--max-edges 100000] [--exact-limit 60] [
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -44,19 +43,32 @@ def bench_one(kind: str, n: int, exact_limit: float, exact_max: int) -> dict:
     bg, t_bg = timed(bronnimann_goodrich, problem, target, 0)
     gr, t_gr = timed(greedy, problem, target)
     row = {
-        "part": part.name, "edges": part.n_edges, "candidates": len(cands),
-        "t_candidates": t_cand, "t_hull": t_hull,
-        "t_bg": t_bg, "bg": bg.count, "bg_rounds": bg.rounds,
-        "t_greedy": t_gr, "greedy": gr.count,
-        "t_exact": None, "exact": None, "exact_optimal": None, "lower_bound": None,
+        "part": part.name,
+        "edges": part.n_edges,
+        "candidates": len(cands),
+        "t_candidates": t_cand,
+        "t_hull": t_hull,
+        "t_bg": t_bg,
+        "bg": bg.count,
+        "bg_rounds": bg.rounds,
+        "t_greedy": t_gr,
+        "greedy": gr.count,
+        "t_exact": None,
+        "exact": None,
+        "exact_optimal": None,
+        "lower_bound": None,
     }
     if len(cands) <= exact_max:
         inc = min((bg, gr), key=lambda r: r.count)
         inc.directions = gr.directions
         ex, t_ex = timed(exact, problem, target, exact_limit, inc)
-        row.update(t_exact=t_ex, exact=ex.count, exact_optimal=ex.optimal, lower_bound=ex.lower_bound)
+        row.update(
+            t_exact=t_ex, exact=ex.count, exact_optimal=ex.optimal, lower_bound=ex.lower_bound
+        )
     row["bg_over_hull"] = t_bg / t_hull
-    print(f"  {part.name}: {len(cands)} candidates, bg {t_bg:.3g} s, hull {t_hull:.3g} s", flush=True)
+    print(
+        f"  {part.name}: {len(cands)} candidates, bg {t_bg:.3g} s, hull {t_hull:.3g} s", flush=True
+    )
     return row
 
 
@@ -68,19 +80,41 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="bench-results/bench_planner.json")
     args = ap.parse_args(argv)
     sizes = [n for n in (100, 1000, 10_000, 100_000) if n <= args.max_edges]
-    rows = [bench_one(kind, n, args.exact_limit, args.exact_max) for kind in ("random", "gear") for n in sizes]
-    cols = ["part", "edges", "candidates", "t_candidates", "t_hull", "t_bg", "bg", "t_greedy", "greedy",
-            "t_exact", "exact", "exact_optimal", "bg_over_hull"]
+    rows = [
+        bench_one(kind, n, args.exact_limit, args.exact_max)
+        for kind in ("random", "gear")
+        for n in sizes
+    ]
+    cols = [
+        "part",
+        "edges",
+        "candidates",
+        "t_candidates",
+        "t_hull",
+        "t_bg",
+        "bg",
+        "t_greedy",
+        "greedy",
+        "t_exact",
+        "exact",
+        "exact_optimal",
+        "bg_over_hull",
+    ]
     print_table(rows, cols)
     fits = {}
     for kind in ("random", "gear"):
         rs = [r for r in rows if r["part"].startswith(kind)]
         if len(rs) >= 2:
             x = np.log([r["candidates"] for r in rs])
-            fits[kind] = {m: float(np.polyfit(x, np.log([r[f"t_{m}"] for r in rs]), 1)[0])
-                          for m in ("bg", "greedy", "hull")}
+            fits[kind] = {
+                m: float(np.polyfit(x, np.log([r[f"t_{m}"] for r in rs]), 1)[0])
+                for m in ("bg", "greedy", "hull")
+            }
     for kind, f in fits.items():
-        print(f"fitted exponent of time vs candidates ({kind}): " + ", ".join(f"{m} {k:.2f}" for m, k in f.items()))
+        print(
+            f"fitted exponent of time vs candidates ({kind}): "
+            + ", ".join(f"{m} {k:.2f}" for m, k in f.items())
+        )
     ratios = [r["bg"] / r["exact"] for r in rows if r["exact"] and r["exact_optimal"]]
     largest = [r for r in rows if r["edges"] == max(sizes)]
     summary = {
@@ -89,7 +123,10 @@ def main(argv=None) -> int:
         "bg_over_exact_max": float(max(ratios)) if ratios else None,
     }
     print(f"bg / hull at {max(sizes)} edges: {summary['bg_over_hull_at_largest']} (target <= 3)")
-    print(f"bg count / exact count: median {summary['bg_over_exact_median']}, max {summary['bg_over_exact_max']}")
+    print(
+        f"bg count / exact count: median {summary['bg_over_exact_median']}, "
+        f"max {summary['bg_over_exact_max']}"
+    )
     write_json(args.out, {"rows": rows, "fits": fits, "summary": summary})
     return 0
 

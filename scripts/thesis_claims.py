@@ -36,11 +36,19 @@ def run_part(n: int, seed: int, time_limit: float) -> dict:
     ex = exact(pe, target, time_limit, incumbent=min((bg, gr), key=lambda r: r.count))
     ex_both = exact(pb, target, time_limit / 4)
     return {
-        "part": part.name, "edges": n, "candidates": len(ends),
-        "bg": bg.count, "greedy": gr.count, "exact": ex.count, "optimal": ex.optimal,
-        "lower_bound": ex.lower_bound, "bg_over_exact": bg.count / ex.count,
-        "gamma_all_ends": pe.gamma_all, "gamma_all_with_interior": pb.gamma_all,
-        "exact_with_interior": ex_both.count, "interior_optimal": ex_both.optimal,
+        "part": part.name,
+        "edges": n,
+        "candidates": len(ends),
+        "bg": bg.count,
+        "greedy": gr.count,
+        "exact": ex.count,
+        "optimal": ex.optimal,
+        "lower_bound": ex.lower_bound,
+        "bg_over_exact": bg.count / ex.count,
+        "gamma_all_ends": pe.gamma_all,
+        "gamma_all_with_interior": pb.gamma_all,
+        "exact_with_interior": ex_both.count,
+        "interior_optimal": ex_both.optimal,
     }
 
 
@@ -58,16 +66,32 @@ def main(argv=None) -> int:
         r = rows[-1]
         print(f"  {r['part']}: bg {r['bg']} greedy {r['greedy']} exact {r['exact']}", flush=True)
         write_json(args.out, {"rows": rows, "summary": None, "complete": False})
-    print_table(rows, ["part", "candidates", "bg", "greedy", "exact", "optimal", "bg_over_exact",
-                       "gamma_all_ends", "gamma_all_with_interior", "exact_with_interior"])
+    print_table(
+        rows,
+        [
+            "part",
+            "candidates",
+            "bg",
+            "greedy",
+            "exact",
+            "optimal",
+            "bg_over_exact",
+            "gamma_all_ends",
+            "gamma_all_with_interior",
+            "exact_with_interior",
+        ],
+    )
     ratio = np.array([r["bg_over_exact"] for r in rows if r["optimal"]])
     gr_ratio = np.array([r["greedy"] / r["exact"] for r in rows if r["optimal"]])
     gain = np.array([1 - r["gamma_all_with_interior"] / r["gamma_all_ends"] for r in rows])
     fewer = sum(r["exact_with_interior"] < r["exact"] for r in rows if r["interior_optimal"])
     summary = {
-        "parts": len(rows), "exact_optimal": int(sum(r["optimal"] for r in rows)),
-        "bg_over_exact_median": float(np.median(ratio)), "bg_over_exact_max": float(ratio.max()),
-        "greedy_over_exact_median": float(np.median(gr_ratio)), "greedy_over_exact_max": float(gr_ratio.max()),
+        "parts": len(rows),
+        "exact_optimal": int(sum(r["optimal"] for r in rows)),
+        "bg_over_exact_median": float(np.median(ratio)),
+        "bg_over_exact_max": float(ratio.max()),
+        "greedy_over_exact_median": float(np.median(gr_ratio)),
+        "greedy_over_exact_max": float(gr_ratio.max()),
         "interior_gamma_all_gain_max": float(gain.max()),
         "parts_where_interior_lowers_exact_count": int(fewer),
     }

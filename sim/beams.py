@@ -96,12 +96,20 @@ class Beams:
         """Beams for a strategy's probes, each sweeping its standoff plus the part's width."""
         P = strategy.probes
         nominal = np.array([p.nominal_reading for p in P])
-        return cls([p.start for p in P], [p.direction for p in P], nominal + 2.0 * strategy.part.radius)
+        return cls(
+            [p.start for p in P], [p.direction for p in P], nominal + 2.0 * strategy.part.radius
+        )
 
     def __len__(self) -> int:
         return len(self.starts)
 
-    def read(self, scene: Scene, mode: str = "swept", step: float | None = None, resolution: float | None = None):
+    def read(
+        self,
+        scene: Scene,
+        mode: str = "swept",
+        step: float | None = None,
+        resolution: float | None = None,
+    ):
         """Noise-free readings in ``scene``: distance to the first break, NaN on a miss."""
         if mode == "swept":
             return self.read_swept(scene)

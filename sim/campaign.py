@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -134,7 +133,9 @@ def run_campaign(
                 pool.shutdown(cancel_futures=True)
     elapsed = time.perf_counter() - t0
     rows = sorted(read_trials(csv_path), key=lambda r: r["trial"])
-    summary = summarize(strategy, rows, seed, noise, mode, new / elapsed if new and elapsed > 0 else None)
+    summary = summarize(
+        strategy, rows, seed, noise, mode, new / elapsed if new and elapsed > 0 else None
+    )
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 
@@ -164,7 +165,9 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="trial", desc="trials", leave=False)
 
 
-def summarize(strategy: Strategy, rows: list[dict], seed, noise: NoiseModel, mode: str, rate) -> dict:
+def summarize(
+    strategy: Strategy, rows: list[dict], seed, noise: NoiseModel, mode: str, rate
+) -> dict:
     """The ``probe-validate/1`` summary of trial rows."""
     ratio = np.array([r["ratio"] for r in rows], float)
     finite = ratio[np.isfinite(ratio)]
@@ -204,7 +207,10 @@ def plot_campaign(rows: list[dict], summary: dict, out_dir: str | Path) -> list[
     ax.axvline(1.0, color="#d1495b", lw=2, label="bound: error = Gamma")
     ax.set_xlabel("error / Gamma")
     ax.set_ylabel("trials")
-    ax.set_title(f"{summary['part']}: {summary['trials']} trials, {summary['violations']} violations", fontsize=9)
+    ax.set_title(
+        f"{summary['part']}: {summary['trials']} trials, {summary['violations']} violations",
+        fontsize=9,
+    )
     ax.legend(fontsize=8)
     paths.append(out / "ratio_hist.png")
     fig.savefig(paths[-1], bbox_inches="tight")
@@ -218,5 +224,3 @@ def plot_campaign(rows: list[dict], summary: dict, out_dir: str | Path) -> list[
     paths.append(out / "error_vs_gamma.png")
     fig.savefig(paths[-1], bbox_inches="tight")
     return paths
-
-

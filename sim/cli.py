@@ -52,16 +52,35 @@ def _run(s: Strategy, args, out: Path) -> dict:
     if args.trials < 1:
         raise CliError(f"--trials must be at least 1, got {args.trials}")
     noise = NoiseModel(s.eps, args.noise, args.bias, args.dropout)
-    summary = run_campaign(s, args.trials, out, args.seed, noise, args.mode, workers=args.workers,
-                           progress=sys.stderr.isatty())
+    summary = run_campaign(
+        s,
+        args.trials,
+        out,
+        args.seed,
+        noise,
+        args.mode,
+        workers=args.workers,
+        progress=sys.stderr.isatty(),
+    )
     s.plot(out / "plan.png")
     plot_campaign(read_trials(out / "trials.csv"), summary, out)
     return summary
 
 
 def _table(summary: dict) -> str:
-    keys = ["part", "probes", "gamma", "trials", "violations", "inconsistent", "max_ratio",
-            "median_ratio", "p99_ratio", "max_bound_factor", "trials_per_s"]
+    keys = [
+        "part",
+        "probes",
+        "gamma",
+        "trials",
+        "violations",
+        "inconsistent",
+        "max_ratio",
+        "median_ratio",
+        "p99_ratio",
+        "max_bound_factor",
+        "trials_per_s",
+    ]
     lines = []
     for k in keys:
         v = summary.get(k)
@@ -89,11 +108,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     part = Part.resolve(args.part)
     s = plan(part)
     out = Path(args.out)
-    ns = argparse.Namespace(trials=args.trials, noise="uniform", bias=0.0, dropout=0.0,
-                            seed=0, mode="swept", workers=1)
+    ns = argparse.Namespace(
+        trials=args.trials, noise="uniform", bias=0.0, dropout=0.0, seed=0, mode="swept", workers=1
+    )
     summary = _run(s, ns, out)
-    print(f"{part.name}: {s.count} of {s.n_candidates} probes, Gamma = {s.gamma:.4g} {part.units} "
-          f"(all candidates {s.gamma_all:.4g}), method {s.method}")
+    print(
+        f"{part.name}: {s.count} of {s.n_candidates} probes, Gamma = {s.gamma:.4g} {part.units} "
+        f"(all candidates {s.gamma_all:.4g}), method {s.method}"
+    )
     print(_table(summary))
     print(f"plots: {out}/plan.png, {out}/ratio_hist.png, {out}/error_vs_gamma.png")
     return 0 if summary["violations"] == 0 else 1

@@ -55,7 +55,9 @@ def prism_mesh(part: Part, thickness: float) -> tuple[np.ndarray, np.ndarray]:
             ids = [ids[0], ids[2], ids[1]]
         top.append(ids)
     top = np.array(top, int)
-    verts = np.vstack([np.column_stack([v2, np.zeros(n)]), np.column_stack([v2, np.full(n, thickness)])])
+    verts = np.vstack(
+        [np.column_stack([v2, np.zeros(n)]), np.column_stack([v2, np.full(n, thickness)])]
+    )
     bottom = top[:, ::-1]
     i = np.arange(n)
     j = (i + 1) % n
@@ -97,7 +99,9 @@ class Scene:
         Add a table plane at z = 0 under the part.
     """
 
-    def __init__(self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True):
+    def __init__(
+        self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True
+    ):
         import pybullet
         from pybullet_utils import bullet_client
 
@@ -112,7 +116,9 @@ class Scene:
         self.table_id = -1
         if table:
             plane = self.client.createCollisionShape(pybullet.GEOM_PLANE)
-            self.table_id = self.client.createMultiBody(0, plane, basePosition=[0, 0, -1e-3 * part.radius])
+            self.table_id = self.client.createMultiBody(
+                0, plane, basePosition=[0, 0, -1e-3 * part.radius]
+            )
         verts, faces = prism_mesh(part, self.thickness)
         shape = self.client.createCollisionShape(
             pybullet.GEOM_MESH,

@@ -20,8 +20,20 @@ from sim.scene import Scene
 __all__ = ["TrialRecord", "TrialRunner", "CSV_FIELDS"]
 
 CSV_FIELDS = [
-    "trial", "x_true", "y_true", "theta_true", "x_est", "y_est", "theta_est",
-    "error", "gamma", "ratio", "consistent", "bound_factor", "violation", "missing",
+    "trial",
+    "x_true",
+    "y_true",
+    "theta_true",
+    "x_est",
+    "y_est",
+    "theta_est",
+    "error",
+    "gamma",
+    "ratio",
+    "consistent",
+    "bound_factor",
+    "violation",
+    "missing",
     "model_gap",
 ]
 
@@ -61,7 +73,9 @@ class TrialRunner:
     estimator : str
     """
 
-    def __init__(self, strategy, noise: NoiseModel, mode: str = "swept", estimator: str = "minimax"):
+    def __init__(
+        self, strategy, noise: NoiseModel, mode: str = "swept", estimator: str = "minimax"
+    ):
         self.strategy = strategy
         self.noise = noise
         self.mode = mode
@@ -81,7 +95,11 @@ class TrialRunner:
         o_true = self.draw_pose(rng) if pose is None else np.asarray(pose, float)
         self.scene.set_pose(o_true)
         clean = self.beams.read(self.scene, self.mode)
-        gap = float(np.nanmax(np.abs(clean - self.model.readings(o_true)))) if np.isfinite(clean).any() else np.nan
+        gap = (
+            float(np.nanmax(np.abs(clean - self.model.readings(o_true))))
+            if np.isfinite(clean).any()
+            else np.nan
+        )
         readings = self.noise.apply(clean, rng)
         est = estimate(self.model, readings, s.eps, s.norm, self.estimator)
         err = pose_error(est.pose, o_true, s.part.radius, s.norm)
@@ -89,8 +107,17 @@ class TrialRunner:
         factor = linearization_factor(used, est.pose, est.gamma, s.eps, s.norm, s.sigma + est.gamma)
         ratio = err / est.gamma if np.isfinite(est.gamma) and est.gamma > 0 else np.nan
         return TrialRecord(
-            index, *map(float, o_true), *map(float, est.pose), err, est.gamma, ratio,
-            est.consistent, factor, bool(err > factor * est.gamma), int((~est.used).sum()), gap,
+            index,
+            *map(float, o_true),
+            *map(float, est.pose),
+            err,
+            est.gamma,
+            ratio,
+            est.consistent,
+            factor,
+            bool(err > factor * est.gamma),
+            int((~est.used).sum()),
+            gap,
         )
 
     def close(self) -> None:

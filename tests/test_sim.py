@@ -19,7 +19,9 @@ from sim.trial import TrialRunner
 
 @pytest.fixture(scope="module")
 def strategies():
-    return {n: plan(Part.builtin(n), 0.3, 0.025) for n in ("rectangle", "l-bracket", "t-slot", "star")}
+    return {
+        n: plan(Part.builtin(n), 0.3, 0.025) for n in ("rectangle", "l-bracket", "t-slot", "star")
+    }
 
 
 @pytest.mark.parametrize("name", ["rectangle", "l-bracket", "t-slot", "star"])
@@ -45,7 +47,9 @@ def test_binary_beams_agree_within_bullet_edge_tolerance(strategies, rng):
         for o in sample_ball(rng, 10, s.sigma, s.part.radius):
             scene.set_pose(o)
             # Bullet accepts triangle hits up to ~1e-4 of the triangle size past its edges.
-            assert_allclose(beams.read(scene, "binary"), model.readings(o), atol=1e-4 * s.part.radius)
+            assert_allclose(
+                beams.read(scene, "binary"), model.readings(o), atol=1e-4 * s.part.radius
+            )
 
 
 def test_pose_round_trip_and_close_twice():
@@ -96,7 +100,9 @@ def test_estimators_recover_noise_free_poses(strategies, method, rng):
 def test_zero_violations_over_2000_trials_on_several_parts(strategies, tmp_path):
     total = 0
     for name in ("l-bracket", "t-slot", "star"):
-        summary = run_campaign(strategies[name], 700, tmp_path / name, seed=1, workers=2, progress=False)
+        summary = run_campaign(
+            strategies[name], 700, tmp_path / name, seed=1, workers=2, progress=False
+        )
         assert summary["violations"] == 0, summary
         assert summary["inconsistent"] == 0
         assert summary["max_bound_factor"] < 1.2  # the derived slack is a few percent
@@ -118,7 +124,9 @@ def test_the_bound_is_tight_at_the_witness(strategies):
     assert second_order < 0.05 * s.eps
     assert np.abs(model.readings(w.displacement) - readings).max() <= s.eps + second_order
     # So an estimator reporting the witness pose is consistent, and it is Gamma from the truth.
-    assert pose_error(w.displacement, np.zeros(3), s.part.radius) == pytest.approx(s.gamma, rel=1e-9)
+    assert pose_error(w.displacement, np.zeros(3), s.part.radius) == pytest.approx(
+        s.gamma, rel=1e-9
+    )
     # Driven from either side, the minimax estimate stays consistent and within the bound.
     for truth in (np.zeros(3), w.displacement):
         est = estimate(model, readings, s.eps * (1 + second_order / s.eps))
@@ -157,8 +165,19 @@ def test_trials_csv_columns(strategies, tmp_path):
     run_campaign(strategies["rectangle"], 5, tmp_path, progress=False)
     with (tmp_path / "trials.csv").open() as f:
         header = next(csv.reader(f))
-    for col in ["trial", "x_true", "y_true", "theta_true", "x_est", "y_est", "theta_est",
-                "error", "gamma", "ratio", "consistent"]:
+    for col in [
+        "trial",
+        "x_true",
+        "y_true",
+        "theta_true",
+        "x_est",
+        "y_est",
+        "theta_est",
+        "error",
+        "gamma",
+        "ratio",
+        "consistent",
+    ]:
         assert col in header
 
 
@@ -171,6 +190,9 @@ def test_validate_cli_writes_outputs_and_rejects_bad_input(tmp_path, capsys):
         assert (out / f).exists()
     capsys.readouterr()
     assert main(["validate", "rectangle", "--trials", "0", "--out", str(tmp_path / "z")]) == 2
-    assert main(["validate", "star", "--plan", str(out / "plan.json"), "--out", str(tmp_path / "y")]) == 2
+    assert (
+        main(["validate", "star", "--plan", str(out / "plan.json"), "--out", str(tmp_path / "y")])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "trials" in err and "made for part" in err

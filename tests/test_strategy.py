@@ -25,7 +25,10 @@ def test_rigid_motion_and_scale_invariance(name):
     moved = plan(_moved(part, 0.7, [100.0, -40.0]), 0.5, 0.025, method="exact")
     assert moved.count == base.count
     assert_allclose(moved.gamma_all, base.gamma_all, rtol=1e-9)
-    assert_allclose(moved.gamma, base.gamma, rtol=1e-6)
+    # Several covers can be optimal; which one HiGHS returns may differ, so Gamma is only
+    # invariant through the target both must meet.
+    assert moved.gamma <= 1.1 * moved.gamma_all * (1 + 1e-9)
+    assert_allclose(gamma(moved.gradients, 0.025), moved.gamma, rtol=1e-12)
     # Scaling lengths, sigma and eps by k scales Gamma by k and keeps the count.
     k = 3.0
     scaled = plan(_moved(part, 0.0, [0, 0], k), 0.5 * k, 0.025 * k, method="exact")
