@@ -366,13 +366,13 @@ def _weighted_sample(rng: np.random.Generator, weights: np.ndarray, size: int) -
 
 def _seed_directions(problem: CoverProblem, limit: int = 256) -> np.ndarray:
     """Hard directions to start from: the vertices of S for all candidates, plus axes."""
+    axes = np.eye(3) / norm_values(np.eye(3), problem.norm)[:, None]
     v = vertices(problem.G, problem.eps)
-    base = np.vstack([np.eye(3)])
     if v is None:
-        return base / norm_values(base, problem.norm)[:, None]
+        return axes
     norms = norm_values(v, problem.norm)
     top = np.argsort(-norms, kind="stable")[: 2 * limit]
-    dirs = np.vstack([v[top] / norms[top, None], base / norm_values(base, problem.norm)[:, None]])
+    dirs = np.vstack([v[top] / norms[top, None], axes])
     return _drop_antipodes(dirs)[:limit]
 
 

@@ -46,6 +46,7 @@ __all__ = [
     "estimate",
     "ESTIMATORS",
     "linearization_factor",
+    "pose_error",
 ]
 
 ESTIMATORS = ("minimax", "lsq", "nonlinear")

@@ -242,7 +242,7 @@ def _validity(
 ):
     """Exact conservative validity test (module docstring, rules 3 and 4).
 
-    Returns (valid mask, starts).
+    Returns the valid mask.
     """
     normals = part.normals
     starts, ends = _approach(part, contacts, dirs, edges, h)
@@ -255,7 +255,7 @@ def _validity(
     other = cj != edges[ci]
     facing = np.einsum("ij,ij->i", normals[cj], dirs[ci]) < sin_th + 1e-12
     ok[ci[other & facing]] = False
-    return ok, starts
+    return ok
 
 
 def candidates(
@@ -342,7 +342,7 @@ def candidates(
             frac = k / steps
             u_end = u_min[pending] + frac * (L[pending] / 2.0 - u_min[pending])
             u = u_end if end == 0 else L[pending] - u_end
-            ok, _ = _validity(
+            ok = _validity(
                 part, contact_at(pending, u), pair_dir[pending], pair_edge[pending], h, sin_th
             )
             found_idx.append(pending[ok])
@@ -357,7 +357,7 @@ def candidates(
         u = np.repeat(u_min, interior) + np.tile(j, len(pair_edge)) * np.repeat(
             L - 2 * u_min, interior
         )
-        ok, _ = _validity(part, contact_at(pidx, u), pair_dir[pidx], pair_edge[pidx], h, sin_th)
+        ok = _validity(part, contact_at(pidx, u), pair_dir[pidx], pair_edge[pidx], h, sin_th)
         found_idx.append(pidx[ok])
         found_u.append(u[ok])
         found_interior.append(np.ones(int(ok.sum()), bool))

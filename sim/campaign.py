@@ -92,7 +92,10 @@ def run_campaign(
         raise ValueError(f"workers must be at least 1, got {workers}")
     noise = noise or NoiseModel(strategy.eps)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot create output directory {out}: {exc.strerror}") from None
     plan_json = strategy.to_json()
     plan_path = out / "plan.json"
     csv_path = out / "trials.csv"

@@ -8,7 +8,7 @@ ratio to Gamma at the estimate. A trial violates the bound when the error exceed
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -18,24 +18,6 @@ from sim.beams import Beams, NoiseModel
 from sim.scene import Scene
 
 __all__ = ["TrialRecord", "TrialRunner", "CSV_FIELDS"]
-
-CSV_FIELDS = [
-    "trial",
-    "x_true",
-    "y_true",
-    "theta_true",
-    "x_est",
-    "y_est",
-    "theta_est",
-    "error",
-    "gamma",
-    "ratio",
-    "consistent",
-    "bound_factor",
-    "violation",
-    "missing",
-    "model_gap",
-]
 
 
 @dataclass
@@ -60,6 +42,10 @@ class TrialRecord:
 
     def row(self) -> dict:
         return asdict(self)
+
+
+#: Columns of ``trials.csv``: the record's fields, in order.
+CSV_FIELDS = [f.name for f in fields(TrialRecord)]
 
 
 class TrialRunner:
