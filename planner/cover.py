@@ -14,9 +14,12 @@ certified that way, by a hull of its own gradients, never by a direction grid.
 Methods
 -------
 ``bg``
-    Bronnimann-Goodrich iterative reweighting: draw a weighted net; while some range
-    misses it, double the weights of that range's elements; grow the size guess c when
-    the rounds allowed for it run out. Each round is linear in n (vectorized).
+    Bronnimann-Goodrich iterative reweighting: draw a weighted net of the guessed size
+    c; while some range misses it, double the weights of that range's elements; grow c
+    when the rounds allowed for it run out. After a success, search downward (nets one
+    smaller, from the concentrated weights), then take the smallest certified subset
+    of the final net. Each round is linear in n (vectorized); the net-local steps do not
+    depend on n.
 ``greedy``
     Classic greedy set cover over the ranges discovered so far, refined lazily.
 ``exact``
@@ -63,6 +66,7 @@ __all__ = [
     "greedy",
     "exact",
     "best_with_k",
+    "smallest_subcover",
 ]
 
 METHODS = ("bg", "greedy", "exact", "auto")
@@ -143,6 +147,13 @@ class CoverProblem:
     def gamma(self, elements: np.ndarray) -> float:
         """Gamma of the probes in ``elements``."""
         return _gamma(self.G[self.probes_of(elements)], self.eps, self.norm)
+
+    def hits(self, w: np.ndarray, rho: float) -> np.ndarray:
+        """Elements hitting direction ``w``: ``max_k |g_k . w| >= rho``, as a mask."""
+        if self._order is not None:
+            return self.strength(w)[:, 0] >= rho
+        p = self.G @ np.asarray(w, float)
+        return (p >= rho) | (p <= -rho)
 
     def strength(self, W: np.ndarray) -> np.ndarray:
         """``max_{k in element} |g_k . w|`` for each element and direction, shape (n_el, m)."""
@@ -317,7 +328,7 @@ def bronnimann_goodrich(
     while True:
         weights = 1.0 / problem.costs
         size = min(n, int(math.ceil(c)))
-        allowed = int(4 * c * math.log2(max(2.0, n / c))) + 10
+        allowed = int(8 * c * math.log2(max(2.0, n / c))) + 10
         for _ in range(allowed):
             rounds += 1
             if time_limit is not None and time.perf_counter() - t0 > time_limit:
@@ -336,30 +347,105 @@ def bronnimann_goodrich(
             if not len(dirs):
                 order = sorted(net, key=lambda e: (weights[e] / problem.costs[e], -e))
                 cover = prune(problem, net, target, order=order)
-                return _result(problem, cover, "bg", t0, target, rounds=rounds)
-            hit = problem.strength(dirs[0])[:, 0] >= rho
+                cover, extra = _shrink(problem, cover, target, weights, rng, rho, allowed, min_size)
+                cover = smallest_subcover(problem, cover, target)
+                return _result(problem, cover, "bg", t0, target, rounds=rounds + extra)
+            hit = problem.hits(dirs[0], rho)
             if not hit.any():
                 raise _unreachable(problem, target)
-            # Light ranges double; a heavy range missed means the sample was not a net
-            # (it happens with random nets): resample without reweighting.
-            if weights[hit].sum() <= weights.sum() / (2.0 * c):
-                weights[hit] *= 2.0
-                if weights.max() > 1e200:
-                    weights /= weights.max()
+            # Double every missed range (the multiplicative-weights form). The original
+            # doubles only light ranges, which protects its analysis with true eps-nets;
+            # our nets have the guessed size c, far below eps-net size, and waiting for
+            # a light miss wastes most rounds (measured: worst count ratio 1.67 vs 1.25).
+            weights[hit] *= 2.0
+            _rescale(weights, rounds)
         if size >= n:
             # Every element in the net and still a range unhit: impossible (checked above).
             raise _unreachable(problem, target)  # pragma: no cover
         c *= 1.25
 
 
+def _rescale(weights: np.ndarray, rounds: int) -> None:
+    """Keep doubled weights finite: they at most double per round, so look every 256."""
+    if rounds % 256 == 0:
+        weights /= weights.max()
+
+
+def _shrink(problem, cover, target, weights, rng, rho, allowed, min_size):
+    """Search downward: with the weights concentrated, look for nets one smaller.
+
+    Bronnimann-Goodrich find the size guess by doubling; this is the other half of
+    that search, started from the weights that produced ``cover``. Each attempt runs
+    the same reweighting rounds (linear in n each) and stops at the first failure.
+    """
+    best = np.asarray(cover)
+    rounds = 0
+    while len(best) > min_size:
+        size = len(best) - 1
+        w = weights.copy()
+        for _ in range(allowed):
+            rounds += 1
+            net = _weighted_sample(rng, w, size)
+            dirs, _ = problem.violations(net, target, most=1)
+            if not len(dirs):
+                best = prune(problem, net, target)
+                break
+            w[problem.hits(dirs[0], rho)] *= 2.0
+            _rescale(w, rounds)
+        else:
+            return best, rounds
+        weights = w
+    return best, rounds
+
+
+def smallest_subcover(
+    problem: CoverProblem, elements: np.ndarray, target: float, budget: int = 4000
+) -> np.ndarray:
+    """The smallest (then cheapest) certified sub-cover of a small cover, by enumeration.
+
+    Tries subsets in order of size, each certified by hull, within ``budget`` hull
+    checks; returns ``elements`` unchanged when none smaller is found in budget. Used on
+    bg's net, whose size does not depend on n, so the work stays constant per call.
+    """
+    from itertools import combinations
+
+    elements = np.unique(np.asarray(elements, int))
+    m = len(elements)
+    low = 1 if problem._order is not None else 3
+    checks = 0
+    for k in range(low, m):
+        combos = math.comb(m, k)
+        if checks + combos > budget:
+            break
+        found = [
+            np.array(sub)
+            for sub in combinations(elements.tolist(), k)
+            if not len(problem.violations(np.array(sub), target, most=1)[0])
+        ]
+        checks += combos
+        if found:
+            return min(found, key=lambda e: (problem.costs[e].sum(), problem.gamma(e)))
+    return elements
+
+
 def _weighted_sample(rng: np.random.Generator, weights: np.ndarray, size: int) -> np.ndarray:
     """``size`` distinct elements drawn with probability proportional to weight.
 
-    Efraimidis-Spirakis keys ``log(u) / w``: the ``size`` largest, in O(n).
+    I.i.d. inverse-CDF draws with repeats rejected: exactly successive sampling without
+    replacement, at one cumulative sum (O(n)) plus O(size log n) per net.
     """
     n = len(weights)
     if size >= n:
         return np.arange(n)
+    cdf = np.cumsum(weights)
+    chosen: dict[int, None] = {}
+    for _ in range(64):
+        draws = np.searchsorted(cdf, rng.random(2 * size) * cdf[-1], side="right")
+        for i in np.minimum(draws, n - 1).tolist():
+            chosen.setdefault(i)
+            if len(chosen) == size:
+                return np.sort(np.fromiter(chosen, int, size))
+    # Weight concentrated on fewer than `size` elements: fill by Efraimidis-Spirakis keys.
     keys = np.log(rng.random(n)) / weights
     return np.sort(np.argpartition(-keys, size - 1)[:size])
 

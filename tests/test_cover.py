@@ -115,3 +115,31 @@ def test_bad_groups_and_costs():
         CoverProblem(G, 0.1, groups=[[0, 1]])
     with pytest.raises(PlanError, match="positive"):
         CoverProblem(G, 0.1, costs=[1, 0, 1])
+
+
+def test_weighted_sample_is_distinct_and_proportional():
+    from planner.cover import _weighted_sample
+
+    rng = np.random.default_rng(0)
+    w = np.array([8.0, 4.0, 2.0, 1.0, 1.0])
+    counts = np.zeros(5)
+    for _ in range(4000):
+        s = _weighted_sample(rng, w, 1)
+        counts[s] += 1
+    np.testing.assert_allclose(counts / 4000, w / w.sum(), atol=0.03)
+    for _ in range(200):
+        s = _weighted_sample(rng, w, 3)
+        assert len(set(s.tolist())) == 3
+    # Weight concentrated on fewer elements than asked for still gives distinct ones.
+    spiky = np.array([1e300, 1e-300, 1e-300, 1e-300])
+    assert len(set(_weighted_sample(rng, spiky, 3).tolist())) == 3
+
+
+def test_smallest_subcover_finds_the_minimum_inside_a_cover():
+    from planner.cover import smallest_subcover
+
+    pr = _problem("rectangle")
+    target = pr.gamma_all * 1.3
+    sub = smallest_subcover(pr, np.arange(pr.n_elements), target)
+    assert len(sub) == exact(pr, target).count
+    assert not len(pr.violations(sub, target, most=1)[0])
