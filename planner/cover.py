@@ -127,6 +127,7 @@ class CoverProblem:
                 )
         self.unit_costs = bool((self.costs == 1).all())
         self._gamma_all: float | None = None
+        self._G32: np.ndarray | None = None
 
     @property
     def gamma_all(self) -> float:
@@ -149,11 +150,16 @@ class CoverProblem:
         return _gamma(self.G[self.probes_of(elements)], self.eps, self.norm)
 
     def hits(self, w: np.ndarray, rho: float) -> np.ndarray:
-        """Elements hitting direction ``w``: ``max_k |g_k . w| >= rho``, as a mask."""
+        """Elements hitting direction ``w``: ``max_k |g_k . w| >= rho``, as a mask.
+
+        In float32: bg uses these ranges only to steer its weights (every cover is
+        certified in float64 by hull), and half the memory traffic is most of its cost.
+        """
         if self._order is not None:
             return self.strength(w)[:, 0] >= rho
-        p = self.G @ np.asarray(w, float)
-        return (p >= rho) | (p <= -rho)
+        if self._G32 is None:
+            self._G32 = self.G.astype(np.float32)
+        return np.abs(self._G32 @ np.asarray(w, np.float32)) >= np.float32(rho)
 
     def strength(self, W: np.ndarray) -> np.ndarray:
         """``max_{k in element} |g_k . w|`` for each element and direction, shape (n_el, m)."""
@@ -357,7 +363,7 @@ def bronnimann_goodrich(
             # doubles only light ranges, which protects its analysis with true eps-nets;
             # our nets have the guessed size c, far below eps-net size, and waiting for
             # a light miss wastes most rounds (measured: worst count ratio 1.67 vs 1.25).
-            weights[hit] *= 2.0
+            np.multiply(weights, 2.0, out=weights, where=hit)
             _rescale(weights, rounds)
         if size >= n:
             # Every element in the net and still a range unhit: impossible (checked above).
@@ -390,7 +396,7 @@ def _shrink(problem, cover, target, weights, rng, rho, allowed, min_size):
             if not len(dirs):
                 best = prune(problem, net, target)
                 break
-            w[problem.hits(dirs[0], rho)] *= 2.0
+            np.multiply(w, 2.0, out=w, where=problem.hits(dirs[0], rho))
             _rescale(w, rounds)
         else:
             return best, rounds

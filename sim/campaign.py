@@ -37,7 +37,8 @@ def _init_worker(plan_json: str, noise: dict, mode: str, estimator: str) -> None
 def _run_chunk(args) -> list[dict]:
     seed, total, indices = args
     seqs = np.random.SeedSequence(seed).spawn(total)
-    return [_worker.run(i, np.random.default_rng(seqs[i])).row() for i in indices]
+    records = _worker.run_many(indices, [np.random.default_rng(seqs[i]) for i in indices])
+    return [r.row() for r in records]
 
 
 def read_trials(path: Path) -> list[dict]:
@@ -74,7 +75,7 @@ def run_campaign(
     seed: int = 0,
     noise: NoiseModel | None = None,
     mode: str = "swept",
-    estimator: str = "minimax",
+    estimator: str = "consistent",
     workers: int = 1,
     progress: bool = True,
     chunk: int = 50,

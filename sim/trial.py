@@ -12,7 +12,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from planner.estimate import ReadingModel, estimate, linearization_factor, pose_error
+from planner.displacement import norm_values
+from planner.estimate import ReadingModel, estimate_many, linearization_factors
 from planner.raycast import sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.scene import Scene
@@ -57,16 +58,27 @@ class TrialRunner:
     noise : NoiseModel
     mode : {"swept", "binary"}
     estimator : str
+    engine : {"pybullet", "model"}
+        Where readings come from: ray tests in the pybullet scene, or the exact numpy
+        reading model (no scene; the baseline the simulation is checked against).
     """
 
     def __init__(
-        self, strategy, noise: NoiseModel, mode: str = "swept", estimator: str = "minimax"
+        self,
+        strategy,
+        noise: NoiseModel,
+        mode: str = "swept",
+        estimator: str = "consistent",
+        engine: str = "pybullet",
     ):
+        if engine not in ("pybullet", "model"):
+            raise ValueError(f"engine must be 'pybullet' or 'model', got {engine!r}")
         self.strategy = strategy
         self.noise = noise
         self.mode = mode
         self.estimator = estimator
-        self.scene = Scene(strategy.part)
+        self.engine = engine
+        self.scene = Scene(strategy.part) if engine == "pybullet" else None
         self.beams = Beams.of(strategy)
         self.model = ReadingModel.of(strategy)
 
@@ -76,35 +88,64 @@ class TrialRunner:
         return sample_ball(rng, 1, s.sigma, s.part.radius, s.norm)[0]
 
     def run(self, index: int, rng: np.random.Generator, pose=None) -> TrialRecord:
-        """Run trial ``index`` with its own random stream."""
+        """Run trial ``index`` with its own random stream (``pose``: force the true pose)."""
+        return self.run_many([index], [rng], None if pose is None else [pose])[0]
+
+    def run_many(self, indices, rngs, poses=None) -> list[TrialRecord]:
+        """Run several trials, each on its own stream; estimation is batched across them.
+
+        Each trial draws its true pose and then its noise from its own generator, in that
+        order, so a trial's result does not depend on which others share its batch.
+        """
         s = self.strategy
-        o_true = self.draw_pose(rng) if pose is None else np.asarray(pose, float)
-        self.scene.set_pose(o_true)
-        clean = self.beams.read(self.scene, self.mode)
-        gap = (
-            float(np.nanmax(np.abs(clean - self.model.readings(o_true))))
-            if np.isfinite(clean).any()
-            else np.nan
+        truths, clean, noisy = [], [], []
+        for j, rng in enumerate(rngs):
+            o_true = self.draw_pose(rng) if poses is None else np.asarray(poses[j], float)
+            if self.scene is None:
+                r = self.model.readings(o_true)
+            else:
+                self.scene.set_pose(o_true)
+                r = self.beams.read(self.scene, self.mode)
+            truths.append(o_true)
+            clean.append(r)
+            noisy.append(self.noise.apply(r, rng))
+        truths, clean = np.array(truths), np.array(clean)
+        gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
+        estimates = estimate_many(self.model, np.array(noisy), s.eps, s.norm, self.estimator)
+        est_poses = np.array([e.pose for e in estimates])
+        gammas = np.array([e.gamma for e in estimates])
+        factors = linearization_factors(
+            self.model,
+            est_poses,
+            gammas,
+            np.array([e.used for e in estimates]),
+            s.eps,
+            s.norm,
+            s.sigma + gammas,
         )
-        readings = self.noise.apply(clean, rng)
-        est = estimate(self.model, readings, s.eps, s.norm, self.estimator)
-        err = pose_error(est.pose, o_true, s.part.radius, s.norm)
-        used = self.model.subset(est.used)
-        factor = linearization_factor(used, est.pose, est.gamma, s.eps, s.norm, s.sigma + est.gamma)
-        ratio = err / est.gamma if np.isfinite(est.gamma) and est.gamma > 0 else np.nan
-        return TrialRecord(
-            index,
-            *map(float, o_true),
-            *map(float, est.pose),
-            err,
-            est.gamma,
-            ratio,
-            est.consistent,
-            factor,
-            bool(err > factor * est.gamma),
-            int((~est.used).sum()),
-            gap,
-        )
+        w = np.array([1.0, 1.0, s.part.radius])
+        errors = norm_values((est_poses - truths) * w, s.norm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
+        out = []
+        for j, (index, est) in enumerate(zip(indices, estimates, strict=True)):
+            out.append(
+                TrialRecord(
+                    int(index),
+                    *map(float, truths[j]),
+                    *map(float, est.pose),
+                    float(errors[j]),
+                    est.gamma,
+                    float(ratios[j]),
+                    est.consistent,
+                    float(factors[j]),
+                    bool(errors[j] > factors[j] * est.gamma),
+                    int((~est.used).sum()),
+                    float(gaps[j]),
+                )
+            )
+        return out
 
     def close(self) -> None:
-        self.scene.close()
+        if self.scene is not None:
+            self.scene.close()
