@@ -127,6 +127,45 @@ class Beams:
         frac[ids != scene.part_id] = np.nan
         return frac * self.travel
 
+    def read_crossings(self, scene: Scene, max_changes: int = 256) -> list[np.ndarray]:
+        """Every state change along each beam's whole travel: a scanning array's readings.
+
+        Entries and exits alternate, starting with an entry. pybullet reports only a
+        ray's first hit, and a ray that starts inside the part reports the wall it
+        leaves through; so each beam is cast again from just past its last change
+        until it runs out of travel (all beams of a round in one batch).
+
+        Returns
+        -------
+        list of numpy.ndarray
+            Per beam, the distances of its state changes from the start, ascending.
+        """
+        z = scene.thickness / 2.0
+        step = 1e-7 * scene.part.radius  # past the wall just hit, far below any eps
+        out: list[list[float]] = [[] for _ in range(len(self))]
+        offset = np.zeros(len(self))
+        live = np.arange(len(self))
+        for _ in range(max_changes):
+            if not live.size:
+                break
+            left = self.travel[live] - offset[live]
+            froms = np.column_stack(
+                [self.starts[live] + self.dirs[live] * offset[live, None], np.full(live.size, z)]
+            )
+            tos = np.column_stack(
+                [
+                    self.starts[live] + self.dirs[live] * self.travel[live, None],
+                    np.full(live.size, z),
+                ]
+            )
+            frac, ids = scene.ray_test(froms, tos)
+            hit = (ids == scene.part_id) & (left > 0)
+            for j in np.flatnonzero(hit):
+                out[live[j]].append(offset[live[j]] + frac[j] * left[j])
+            offset[live[hit]] += frac[hit] * left[hit] + step
+            live = live[hit]
+        return [np.array(v) for v in out]
+
     def _broken(self, scene: Scene, pts: np.ndarray) -> np.ndarray:
         """Whether vertical beams at 2-D points ``pts`` are broken by the part."""
         top = scene.thickness * 1.5

@@ -9,6 +9,7 @@ uninterrupted one.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -22,23 +23,100 @@ from planner.strategy import Strategy
 from sim.beams import NoiseModel
 from sim.trial import CSV_FIELDS, TrialRunner
 
-__all__ = ["run_campaign", "summarize", "read_trials", "plot_campaign", "SUMMARY_SCHEMA"]
+__all__ = [
+    "run_campaign",
+    "summarize",
+    "read_trials",
+    "plot_campaign",
+    "SUMMARY_SCHEMA",
+    "EXECUTORS",
+]
 
 SUMMARY_SCHEMA = "probe-validate/1"
 
 _worker: TrialRunner | None = None
 
 
-def _init_worker(plan_json: str, noise: dict, mode: str, estimator: str) -> None:
+def _init_worker(plan_json: str, noise, mode: str, estimator: str) -> None:
     global _worker
-    _worker = TrialRunner(Strategy.from_json(plan_json), NoiseModel(**noise), mode, estimator)
+    _worker = TrialRunner(Strategy.from_json(plan_json), NoiseModel(**dict(noise)), mode, estimator)
 
 
 def _run_chunk(args) -> list[dict]:
     seed, total, indices = args
+    return _rows(_worker, seed, total, indices)
+
+
+def _rows(runner: TrialRunner, seed: int, total: int, indices) -> list[dict]:
     seqs = np.random.SeedSequence(seed).spawn(total)
-    records = _worker.run_many(indices, [np.random.default_rng(seqs[i]) for i in indices])
+    records = runner.run_many(indices, [np.random.default_rng(seqs[i]) for i in indices])
     return [r.row() for r in records]
+
+
+# One runner per plan in each Dask worker process, built on first use.
+_dask_runners: dict[int, TrialRunner] = {}
+
+
+def _dask_chunk(init: tuple, args) -> list[dict]:
+    key = hash(init)
+    if key not in _dask_runners:
+        plan_json, noise, mode, estimator = init
+        _dask_runners[key] = TrialRunner(
+            Strategy.from_json(plan_json), NoiseModel(**dict(noise)), mode, estimator
+        )
+    return _rows(_dask_runners[key], *args)
+
+
+EXECUTORS = ("local", "dask")
+
+
+@contextlib.contextmanager
+def _executor(kind: str, workers: int, address: str | None, init: tuple):
+    """Yield ``run(chunks) -> iterator of row lists`` for the chosen executor."""
+    if kind == "local":
+        if workers == 1:
+            _init_worker(*init)
+            yield lambda chunks: map(_run_chunk, chunks)
+            return
+        pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=init)
+        try:
+            yield lambda chunks: pool.map(_run_chunk, chunks)
+        finally:
+            pool.shutdown(cancel_futures=True)
+        return
+    if kind != "dask":
+        raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ValueError(
+            "the dask executor needs dask.distributed: pip install 'probe-testbed[dask]'"
+        ) from None
+    cluster = None
+    try:
+        if address:
+            client = Client(address, timeout="5s")
+        else:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            client = Client(cluster)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+
+        def run(chunks):
+            futures = client.map(_dask_chunk, [init] * len(chunks), chunks, pure=False)
+            for fut in as_completed(futures):
+                yield fut.result()
+
+        yield run
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def read_trials(path: Path) -> list[dict]:
@@ -79,8 +157,31 @@ def run_campaign(
     workers: int = 1,
     progress: bool = True,
     chunk: int = 50,
+    executor: str = "local",
+    address: str | None = None,
 ) -> dict:
     """Run (or resume) a campaign and write ``plan.json``, ``trials.csv``, ``summary.json``.
+
+    Parameters
+    ----------
+    strategy : Strategy
+    trials : int
+    out_dir : str or Path
+    seed : int
+        Trial i uses ``SeedSequence(seed).spawn(trials)[i]``.
+    noise : NoiseModel, optional
+        Default: uniform in [-eps, eps].
+    mode : {"swept", "binary"}
+    estimator : str
+    workers : int
+        Processes (local pool, or the Dask LocalCluster's workers).
+    progress : bool
+        Show a tqdm bar.
+    chunk : int
+        Trials per task.
+    executor : {"local", "dask"}
+    address : str, optional
+        A Dask scheduler address; without it the Dask executor starts a LocalCluster.
 
     Returns
     -------
@@ -116,25 +217,17 @@ def run_campaign(
         writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
         if f.tell() == 0:
             writer.writeheader()
-        init = (plan_json, noise.__dict__, mode, estimator)
-        if workers == 1:
-            _init_worker(*init)
-            results = map(_run_chunk, chunks)
-            pool = None
-        else:
-            pool = ProcessPoolExecutor(workers, initializer=_init_worker, initargs=init)
-            results = pool.map(_run_chunk, chunks)
+        init = (plan_json, tuple(sorted(noise.__dict__.items())), mode, estimator)
         try:
-            for rows in results:
-                writer.writerows(rows)
-                f.flush()
-                os.fsync(f.fileno())
-                new += len(rows)
-                bar.update(len(rows))
+            with _executor(executor, workers, address, init) as run:
+                for rows in run(chunks):
+                    writer.writerows(rows)
+                    f.flush()
+                    os.fsync(f.fileno())
+                    new += len(rows)
+                    bar.update(len(rows))
         finally:
             bar.close()
-            if pool is not None:
-                pool.shutdown(cancel_futures=True)
     elapsed = time.perf_counter() - t0
     rows = sorted(read_trials(csv_path), key=lambda r: r["trial"])
     summary = summarize(

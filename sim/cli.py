@@ -27,7 +27,8 @@ def register(sub) -> None:
     p.add_argument("--pose", default="uniform", choices=["uniform"], help="true-pose sampling")
     p.add_argument("--mode", default="swept", choices=list(MODES))
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--executor", default="local", choices=["local"])
+    p.add_argument("--executor", default="local", choices=["local", "dask"])
+    p.add_argument("--dask-address", help="Dask scheduler address (default: a LocalCluster)")
     p.add_argument("--out", default="runs/validate", help="output directory")
     p.add_argument("--json", metavar="PATH|-", help="also write summary.json here")
     p.set_defaults(func=cmd_validate)
@@ -61,6 +62,8 @@ def _run(s: Strategy, args, out: Path) -> dict:
         args.mode,
         workers=args.workers,
         progress=sys.stderr.isatty(),
+        executor=getattr(args, "executor", "local"),
+        address=getattr(args, "dask_address", None),
     )
     s.plot(out / "plan.png")
     plot_campaign(read_trials(out / "trials.csv"), summary, out)

@@ -196,3 +196,65 @@ def test_validate_cli_writes_outputs_and_rejects_bad_input(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert "trials" in err and "made for part" in err
+
+
+def test_dask_executor_gives_the_same_results_as_local(strategies, tmp_path):
+    pytest.importorskip("distributed")
+    s = strategies["star"]
+    run_campaign(s, 60, tmp_path / "local", seed=3, workers=2, progress=False, chunk=7)
+    run_campaign(
+        s, 60, tmp_path / "dask", seed=3, workers=2, progress=False, chunk=11, executor="dask"
+    )
+    a = sorted(read_trials(tmp_path / "local" / "trials.csv"), key=lambda r: r["trial"])
+    b = sorted(read_trials(tmp_path / "dask" / "trials.csv"), key=lambda r: r["trial"])
+    assert a == b and len(a) == 60
+
+
+def test_unreachable_dask_address_is_one_line_exit_2(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    from planner.cli import main
+
+    argv = [
+        "validate",
+        "rectangle",
+        "--trials",
+        "5",
+        "--executor",
+        "dask",
+        "--dask-address",
+        "tcp://127.0.0.1:9",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler" in err and err.count("\n") == 1
+
+
+SCAN_LINES = {
+    # part: (start, direction, crossings of the nominal outline)
+    "rectangle": ((-30.0, 12.0), (1.0, 0.0), 2),
+    "l-bracket": ((-19.0, 38.0), (0.8, -0.6), 4),  # through both arms
+    "star": ((-60.0, -15.0), (1.0, 0.0), 4),  # through both lower arms, not the body
+}
+
+
+@pytest.mark.parametrize("name", sorted(SCAN_LINES))
+def test_scanning_beams_report_every_entry_and_exit(name, rng):
+    import shapely
+
+    part = Part.builtin(name)
+    start, direction, count = SCAN_LINES[name]
+    s0, d = np.array(start), np.array(direction)
+    travel = 8 * part.radius
+    o = sample_ball(rng, 1, 0.2, part.radius)[0]
+    with Scene(part) as scene:
+        scene.set_pose(o)
+        (changes,) = Beams(s0[None], d[None], travel).read_crossings(scene)
+    line = shapely.LineString([s0, s0 + d * travel])
+    pts = shapely.get_coordinates(
+        shapely.intersection(shapely.Polygon(part.transformed(o)).boundary, line)
+    )
+    want = np.sort(np.linalg.norm(pts - s0, axis=1))
+    assert len(changes) == len(want) == count
+    assert_allclose(changes, want, atol=1e-6 * part.radius)
