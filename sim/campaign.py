@@ -37,9 +37,16 @@ SUMMARY_SCHEMA = "probe-validate/1"
 _worker: TrialRunner | None = None
 
 
-def _init_worker(plan_json: str, noise, mode: str, estimator: str) -> None:
+def _runner(init: tuple) -> TrialRunner:
+    plan_json, noise, mode, estimator, pose = init
+    return TrialRunner(
+        Strategy.from_json(plan_json), NoiseModel(**dict(noise)), mode, estimator, pose=pose
+    )
+
+
+def _init_worker(*init) -> None:
     global _worker
-    _worker = TrialRunner(Strategy.from_json(plan_json), NoiseModel(**dict(noise)), mode, estimator)
+    _worker = _runner(init)
 
 
 def _run_chunk(args) -> list[dict]:
@@ -60,10 +67,7 @@ _dask_runners: dict[int, TrialRunner] = {}
 def _dask_chunk(init: tuple, args) -> list[dict]:
     key = hash(init)
     if key not in _dask_runners:
-        plan_json, noise, mode, estimator = init
-        _dask_runners[key] = TrialRunner(
-            Strategy.from_json(plan_json), NoiseModel(**dict(noise)), mode, estimator
-        )
+        _dask_runners[key] = _runner(init)
     return _rows(_dask_runners[key], *args)
 
 
@@ -159,6 +163,7 @@ def run_campaign(
     chunk: int = 50,
     executor: str = "local",
     address: str | None = None,
+    pose: str = "uniform",
 ) -> dict:
     """Run (or resume) a campaign and write ``plan.json``, ``trials.csv``, ``summary.json``.
 
@@ -182,6 +187,8 @@ def run_campaign(
     executor : {"local", "dask"}
     address : str, optional
         A Dask scheduler address; without it the Dask executor starts a LocalCluster.
+    pose : {"uniform", "settle"}
+        How true poses are drawn (see :class:`sim.trial.TrialRunner`).
 
     Returns
     -------
@@ -201,11 +208,30 @@ def run_campaign(
     plan_json = strategy.to_json()
     plan_path = out / "plan.json"
     csv_path = out / "trials.csv"
-    if plan_path.exists() and csv_path.exists():
-        old = json.loads(plan_path.read_text())
-        if old.get("probes") != json.loads(plan_json)["probes"]:
-            raise ValueError(f"{out} holds trials of a different plan: use another --out")
+    settings = {
+        "seed": seed,
+        "noise": noise.__dict__,
+        "mode": mode,
+        "estimator": estimator,
+        "pose": pose,
+    }
+    settings_path = out / "campaign.json"
+    if csv_path.exists():
+        # Resuming: the trials on disk must come from the same plan and settings, or the
+        # CSV would silently mix two campaigns.
+        if plan_path.exists():
+            old = json.loads(plan_path.read_text())
+            if old.get("probes") != json.loads(plan_json)["probes"]:
+                raise ValueError(f"{out} holds trials of a different plan: use another --out")
+        if settings_path.exists():
+            old = json.loads(settings_path.read_text())
+            changed = sorted(k for k in settings if old.get(k) != settings[k])
+            if changed:
+                raise ValueError(
+                    f"{out} holds trials with other {', '.join(changed)}: use another --out"
+                )
     plan_path.write_text(plan_json + "\n")
+    settings_path.write_text(json.dumps(settings, indent=1) + "\n")
     done = {r["trial"] for r in read_trials(csv_path)}
     todo = [i for i in range(trials) if i not in done]
     _rewrite_clean(csv_path)
@@ -217,7 +243,7 @@ def run_campaign(
         writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
         if f.tell() == 0:
             writer.writeheader()
-        init = (plan_json, tuple(sorted(noise.__dict__.items())), mode, estimator)
+        init = (plan_json, tuple(sorted(noise.__dict__.items())), mode, estimator, pose)
         try:
             with _executor(executor, workers, address, init) as run:
                 for rows in run(chunks):
@@ -233,6 +259,7 @@ def run_campaign(
     summary = summarize(
         strategy, rows, seed, noise, mode, new / elapsed if new and elapsed > 0 else None
     )
+    summary["pose"] = pose
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 

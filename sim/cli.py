@@ -24,7 +24,12 @@ def register(sub) -> None:
     p.add_argument("--noise", default="uniform", choices=list(NOISE_KINDS))
     p.add_argument("--bias", type=float, default=0.0, help="constant reading offset")
     p.add_argument("--dropout", type=float, default=0.0, help="probability of a lost reading")
-    p.add_argument("--pose", default="uniform", choices=["uniform"], help="true-pose sampling")
+    p.add_argument(
+        "--pose",
+        default="uniform",
+        choices=["uniform", "settle"],
+        help="true poses uniform in the sigma-ball, or dropped by a feeder and settled",
+    )
     p.add_argument("--mode", default="swept", choices=list(MODES))
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--executor", default="local", choices=["local", "dask"])
@@ -64,6 +69,7 @@ def _run(s: Strategy, args, out: Path) -> dict:
         progress=sys.stderr.isatty(),
         executor=getattr(args, "executor", "local"),
         address=getattr(args, "dask_address", None),
+        pose=getattr(args, "pose", "uniform"),
     )
     s.plot(out / "plan.png")
     plot_campaign(read_trials(out / "trials.csv"), summary, out)

@@ -18,7 +18,9 @@ from planner.raycast import sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.scene import Scene
 
-__all__ = ["TrialRecord", "TrialRunner", "CSV_FIELDS"]
+__all__ = ["TrialRecord", "TrialRunner", "CSV_FIELDS", "POSE_MODES"]
+
+POSE_MODES = ("uniform", "settle")
 
 
 @dataclass
@@ -61,6 +63,9 @@ class TrialRunner:
     engine : {"pybullet", "model"}
         Where readings come from: ray tests in the pybullet scene, or the exact numpy
         reading model (no scene; the baseline the simulation is checked against).
+    pose : {"uniform", "settle"}
+        True poses uniform in the sigma-ball, or dropped by a feeder and settled by
+        pybullet (:mod:`sim.settle`), redrawn until inside the ball.
     """
 
     def __init__(
@@ -70,9 +75,13 @@ class TrialRunner:
         mode: str = "swept",
         estimator: str = "consistent",
         engine: str = "pybullet",
+        pose: str = "uniform",
     ):
         if engine not in ("pybullet", "model"):
             raise ValueError(f"engine must be 'pybullet' or 'model', got {engine!r}")
+        if pose not in POSE_MODES:
+            raise ValueError(f"pose must be one of {', '.join(POSE_MODES)}, got {pose!r}")
+        self.pose_mode = pose
         self.strategy = strategy
         self.noise = noise
         self.mode = mode
@@ -81,11 +90,19 @@ class TrialRunner:
         self.scene = Scene(strategy.part) if engine == "pybullet" else None
         self.beams = Beams.of(strategy)
         self.model = ReadingModel.of(strategy)
+        self._settler = None
 
     def draw_pose(self, rng: np.random.Generator) -> np.ndarray:
-        """A true pose uniform in the sigma-ball of the strategy's norm."""
+        """A true pose: uniform in the sigma-ball, or settled by physics inside it."""
         s = self.strategy
-        return sample_ball(rng, 1, s.sigma, s.part.radius, s.norm)[0]
+        if self.pose_mode == "uniform":
+            return sample_ball(rng, 1, s.sigma, s.part.radius, s.norm)[0]
+        if self._settler is None:
+            from sim.settle import Settler
+
+            thickness = self.scene.thickness if self.scene is not None else 0.2 * s.part.radius
+            self._settler = Settler(s.part, thickness)
+        return self._settler.settled_pose(rng, s.sigma, s.norm)
 
     def run(self, index: int, rng: np.random.Generator, pose=None) -> TrialRecord:
         """Run trial ``index`` with its own random stream (``pose``: force the true pose)."""
@@ -149,3 +166,5 @@ class TrialRunner:
     def close(self) -> None:
         if self.scene is not None:
             self.scene.close()
+        if self._settler is not None:
+            self._settler.close()

@@ -258,3 +258,36 @@ def test_scanning_beams_report_every_entry_and_exit(name, rng):
     want = np.sort(np.linalg.norm(pts - s0, axis=1))
     assert len(changes) == len(want) == count
     assert_allclose(changes, want, atol=1e-6 * part.radius)
+
+
+def test_settled_poses_from_a_feeder_drop_keep_the_bound(strategies, tmp_path):
+    from sim.settle import convex_pieces
+
+    s = strategies["l-bracket"]
+    pieces = convex_pieces(s.part)
+    import shapely
+
+    assert sum(shapely.Polygon(p).area for p in pieces) == pytest.approx(s.part.area, rel=1e-9)
+    assert all(
+        shapely.Polygon(p).convex_hull.area <= shapely.Polygon(p).area * (1 + 1e-9) for p in pieces
+    )
+    summary = run_campaign(s, 24, tmp_path, seed=2, progress=False, chunk=8, pose="settle")
+    rows = read_trials(tmp_path / "trials.csv")
+    radius = s.part.radius
+    for r in rows:
+        w = np.array([r["x_true"], r["y_true"], radius * r["theta_true"]])
+        assert np.linalg.norm(w) <= s.sigma * (1 + 1e-12)
+    assert summary["violations"] == 0 and summary["inconsistent"] == 0
+    assert summary["pose"] == "settle"
+    # Settling is not uniform: the drop leaves some poses away from the nominal.
+    assert max(abs(r["x_true"]) + abs(r["y_true"]) for r in rows) > 0.05 * s.sigma
+
+
+def test_resuming_with_other_settings_is_refused(strategies, tmp_path):
+    s = strategies["rectangle"]
+    run_campaign(s, 5, tmp_path, seed=1, progress=False)
+    with pytest.raises(ValueError, match="other seed"):
+        run_campaign(s, 10, tmp_path, seed=2, progress=False)
+    with pytest.raises(ValueError, match="other noise"):
+        run_campaign(s, 10, tmp_path, seed=1, progress=False, noise=NoiseModel(s.eps, "gaussian"))
+    assert run_campaign(s, 10, tmp_path, seed=1, progress=False)["trials"] == 10
