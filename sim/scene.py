@@ -22,6 +22,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import sys
@@ -31,7 +32,7 @@ import shapely
 
 from planner.part import Part
 
-__all__ = ["Scene", "prism_mesh", "MAX_RAYS_PER_BATCH"]
+__all__ = ["Scene", "prism_mesh", "import_pybullet", "MAX_RAYS_PER_BATCH"]
 
 # pybullet's MAX_RAY_INTERSECTION_BATCH_SIZE is 16384, and a batch of exactly that
 # many rays silently returns an empty list: stay one below.
@@ -68,21 +69,41 @@ def prism_mesh(part: Part, thickness: float) -> tuple[np.ndarray, np.ndarray]:
 
 @contextlib.contextmanager
 def _quiet_stdout():
-    """Silence C-level stdout (file descriptor 1) for the duration."""
+    """Silence C-level output on descriptors 1 and 2 (pybullet's build banner).
+
+    Python exceptions raised inside still propagate; only text written by C goes.
+    """
     try:
         sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):  # no real descriptor (captured stdout): nothing to hide
+        sys.stderr.flush()
+        saved = [os.dup(1), os.dup(2)]
+    except (OSError, ValueError):  # no real descriptors (captured output): nothing to hide
         yield
         return
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
         yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+        # C printf output waits in libc's buffer (full buffering into pipes): flush it
+        # into /dev/null before the real descriptors come back.
+        try:
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):  # pragma: no cover - no libc symbol table
+            pass
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+def import_pybullet():
+    """pybullet and its BulletClient, imported without the banner it prints from C."""
+    with _quiet_stdout():
+        import pybullet
+        from pybullet_utils import bullet_client
+    return pybullet, bullet_client
 
 
 class Scene:
@@ -102,8 +123,7 @@ class Scene:
     def __init__(
         self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True
     ):
-        import pybullet
-        from pybullet_utils import bullet_client
+        pybullet, bullet_client = import_pybullet()
 
         self.part = part
         self.thickness = float(thickness) if thickness else 0.2 * part.radius

@@ -76,10 +76,9 @@ class Settler:
     def __init__(
         self, part: Part, thickness: float, height: float | None = None, friction: float = 0.5
     ):
-        import pybullet
-        from pybullet_utils import bullet_client
+        from sim.scene import _quiet_stdout, import_pybullet
 
-        from sim.scene import _quiet_stdout
+        pybullet, bullet_client = import_pybullet()
 
         self.part = part
         self.thickness = float(thickness)

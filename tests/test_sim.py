@@ -291,3 +291,28 @@ def test_resuming_with_other_settings_is_refused(strategies, tmp_path):
     with pytest.raises(ValueError, match="other noise"):
         run_campaign(s, 10, tmp_path, seed=1, progress=False, noise=NoiseModel(s.eps, "gaussian"))
     assert run_campaign(s, 10, tmp_path, seed=1, progress=False)["trials"] == 10
+
+
+def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
+    from sim.grid import load_config, run_grid
+
+    cfg = {
+        "out": str(tmp_path),
+        "trials": 12,
+        "parts": ["rectangle", "star"],
+        "sigma": 0.3,
+        "noise": ["uniform", "gaussian"],
+    }
+    rows = run_grid(cfg, progress=False)
+    assert len(rows) == 4 and all(r["violations"] == 0 and r["trials"] == 12 for r in rows)
+    assert (tmp_path / "campaigns.csv").exists() and (tmp_path / "error_vs_gamma_all.png").exists()
+    # Resuming the grid re-reads the finished cells instead of redoing them.
+    assert [r["trials"] for r in run_grid(cfg, progress=False)] == [12] * 4
+    for bad, message in [
+        ({"bogus": 1}, "unknown setting"),
+        ({"trials": 0}, "trials"),
+        ({"noise": ["loud"]}, "noise"),
+        ({"parts": []}, "empty"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            load_config(bad)

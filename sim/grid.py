@@ -1,0 +1,200 @@
+"""Multi-part Monte Carlo: a grid of parts x (sigma, eps, noise, method), one campaign each.
+
+A YAML (or dict) configuration names the grid; every cell runs as its own resumable
+campaign in ``OUT/<cell>/``, so an interrupted grid picks up where it stopped. The
+grid writes ``campaigns.csv`` (one summary row per cell), ``grid.json`` and a plot of
+error against Gamma across parts.
+
+Example configuration::
+
+    out: runs/mc
+    seed: 0
+    trials: 500
+    workers: 2
+    parts: [l-bracket, t-slot, star, "random:60:3"]
+    sigma: [0.3, 0.5]
+    eps: [0.025]
+    noise: [uniform, gaussian]
+    method: [auto]
+    mode: swept
+    pose: uniform
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from planner.part import Part
+from planner.strategy import plan
+from sim.beams import MODES, NOISE_KINDS, NoiseModel
+from sim.campaign import read_trials, run_campaign
+from sim.trial import POSE_MODES
+
+__all__ = ["load_config", "run_grid", "plot_grid", "DEFAULTS"]
+
+DEFAULTS = {
+    "out": "runs/mc",
+    "seed": 0,
+    "trials": 500,
+    "workers": 1,
+    "parts": ["l-bracket"],
+    "sigma": [0.5],
+    "eps": [0.025],
+    "noise": ["uniform"],
+    "method": ["auto"],
+    "mode": "swept",
+    "pose": "uniform",
+    "executor": "local",
+    "address": None,
+}
+_LISTS = ("parts", "sigma", "eps", "noise", "method")
+
+
+def load_config(source: str | Path | dict) -> dict:
+    """Read and check a grid configuration (YAML file or dict), filling defaults.
+
+    Raises
+    ------
+    ValueError
+        Unknown keys, or values of the wrong kind, named in one line.
+    """
+    if isinstance(source, dict):
+        data = dict(source)
+    else:
+        import yaml
+
+        path = Path(source)
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected a mapping of settings")
+    unknown = sorted(set(data) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown setting(s) {', '.join(unknown)}; known: {', '.join(DEFAULTS)}")
+    cfg = {**DEFAULTS, **data}
+    for key in _LISTS:
+        if not isinstance(cfg[key], list):
+            cfg[key] = [cfg[key]]
+        if not cfg[key]:
+            raise ValueError(f"{key} must not be empty")
+    for key in ("trials", "workers", "seed"):
+        if not isinstance(cfg[key], int) or cfg[key] < (0 if key == "seed" else 1):
+            raise ValueError(
+                f"{key} must be a {'non-negative' if key == 'seed' else 'positive'} integer"
+            )
+    for n in cfg["noise"]:
+        if n not in NOISE_KINDS:
+            raise ValueError(f"noise must be among {', '.join(NOISE_KINDS)}, got {n!r}")
+    if cfg["mode"] not in MODES or cfg["pose"] not in POSE_MODES:
+        raise ValueError(f"mode must be one of {MODES} and pose one of {POSE_MODES}")
+    return cfg
+
+
+def _cell_name(part: str, sigma, eps, noise, method) -> str:
+    safe = part.replace(":", "-").replace("/", "_")
+    return f"{safe}_s{sigma:g}_e{eps:g}_{noise}_{method}"
+
+
+def run_grid(config: dict, progress: bool = True) -> list[dict]:
+    """Run (or resume) every cell; return one summary row per cell."""
+    cfg = load_config(config)
+    out = Path(cfg["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    cells = list(
+        itertools.product(cfg["parts"], cfg["sigma"], cfg["eps"], cfg["noise"], cfg["method"])
+    )
+    for k, (part_spec, sigma, eps, noise, method) in enumerate(cells):
+        part = Part.resolve(part_spec)
+        cell = _cell_name(part_spec, sigma, eps, noise, method)
+        if progress:
+            print(f"[{k + 1}/{len(cells)}] {cell}", flush=True)
+        strategy = plan(part, sigma=sigma, eps=eps, method=method, seed=cfg["seed"])
+        summary = run_campaign(
+            strategy,
+            cfg["trials"],
+            out / cell,
+            seed=cfg["seed"],
+            noise=NoiseModel(eps, noise),
+            mode=cfg["mode"],
+            workers=cfg["workers"],
+            progress=progress,
+            executor=cfg["executor"],
+            address=cfg["address"],
+            pose=cfg["pose"],
+        )
+        rows.append(
+            {
+                "cell": cell,
+                "part": part.name,
+                "edges": part.n_edges,
+                "sigma": sigma,
+                "eps": eps,
+                "noise": noise,
+                "method": strategy.method,
+                "probes": strategy.count,
+                "gamma": strategy.gamma,
+                **{
+                    k: summary[k]
+                    for k in (
+                        "trials",
+                        "violations",
+                        "inconsistent",
+                        "max_ratio",
+                        "median_ratio",
+                        "p99_ratio",
+                        "trials_per_s",
+                    )
+                },
+            }
+        )
+    with (out / "campaigns.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "grid.json").write_text(json.dumps({"config": cfg, "cells": rows}, indent=1) + "\n")
+    plot_grid(out, rows)
+    return rows
+
+
+def plot_grid(out: Path, rows: list[dict]) -> Path:
+    """Error against Gamma for every trial of every cell, coloured by part."""
+    from planner.plotting import new_axes
+
+    fig, ax = new_axes((6.5, 5.0))
+    parts = sorted({r["part"] for r in rows})
+    colors = dict(
+        zip(
+            parts,
+            ["#d1495b", "#00798c", "#edae49", "#30638e", "#66a182", "#8d5a97"] * 10,
+            strict=False,
+        )
+    )
+    top = 0.0
+    for r in rows:
+        trials = read_trials(out / r["cell"] / "trials.csv")
+        g = np.array([t["gamma"] for t in trials])
+        e = np.array([t["error"] for t in trials])
+        ax.scatter(g, e, s=3, alpha=0.35, color=colors[r["part"]])
+        top = max(top, float(np.nanmax(g)))
+    for p in parts:
+        ax.scatter([], [], s=12, color=colors[p], label=p)
+    ax.plot([0, top * 1.05], [0, top * 1.05], color="#33404f", lw=1.5, label="error = Gamma")
+    ax.set_xlabel("Gamma at the estimate")
+    ax.set_ylabel("pose error (weighted metric)")
+    total = sum(r["trials"] for r in rows)
+    bad = sum(r["violations"] for r in rows)
+    ax.set_title(f"{len(rows)} campaigns, {total} trials, {bad} violations", fontsize=9)
+    ax.legend(fontsize=7, markerscale=1.5)
+    path = out / "error_vs_gamma_all.png"
+    fig.savefig(path, bbox_inches="tight")
+    return path
