@@ -9,7 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_strategy", "new_axes", "draw_part"]
+__all__ = [
+    "plot_strategy",
+    "plot_candidates",
+    "plot_edge_regions",
+    "plot_translation_regions",
+    "plot_polytope",
+    "new_axes",
+    "draw_part",
+]
 
 
 def new_axes(figsize=(7.0, 6.0)):
@@ -81,6 +89,209 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
         f"sigma = {strategy.sigma:g}, eps = {strategy.eps:g}",
         fontsize=9,
     )
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    return fig
+
+
+def plot_candidates(candidates, path: str | Path | None = None, ax=None):
+    """All candidate probes as arrows on the part (thesis figure 2)."""
+    if ax is None:
+        fig, ax = new_axes()
+    else:
+        fig = ax.figure
+    part = candidates.part
+    draw_part(ax, part.vertices)
+    for s, c in zip(candidates.starts, candidates.contacts, strict=True):
+        ax.annotate(
+            "", xy=c, xytext=s, arrowprops={"arrowstyle": "-|>", "color": "#30638e", "lw": 1}
+        )
+    ax.set_aspect("equal")
+    lo = np.minimum(part.vertices.min(0), candidates.starts.min(0))
+    hi = np.maximum(part.vertices.max(0), candidates.starts.max(0))
+    pad = 0.05 * float((hi - lo).max())
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_title(
+        f"{part.name}: {len(candidates)} candidate probes near the edge ends "
+        f"(sigma = {candidates.sigma:g})",
+        fontsize=9,
+    )
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    return fig
+
+
+def _slab_region(coeffs: np.ndarray, bound: float, box: float) -> np.ndarray:
+    """Polygon {z in R^2 : |c_k . z| <= bound for all k}, clipped to a square of side 2 box."""
+    import shapely
+
+    region = shapely.box(-box, -box, box, box)
+    for c in coeffs:
+        n = float(np.hypot(*c))
+        if n == 0:
+            continue
+        u = c / n
+        far = 4 * box
+        t = np.array([-u[1], u[0]]) * far
+        slab = shapely.Polygon(
+            [u * bound / n + t, u * bound / n - t, -u * bound / n - t, -u * bound / n + t]
+        )
+        region = region.intersection(slab)
+    return np.asarray(region.exterior.coords)
+
+
+def plot_edge_regions(part, edge: int, sigma: float, eps: float, path=None, norm: str = "2"):
+    """Thesis figure 4: two probes on one edge, moved from its ends to its centre.
+
+    For probes on the same edge only the translation along its normal, ``a``, and the
+    weighted rotation ``b = R theta`` are seen: each probe bounds ``|a + c_k b| <= 2 eps``
+    with ``c_k = (p_k_perp . n) / R``. Probes at the ends give the smallest region;
+    moved inward it grows, and coincident at the centre it is an unbounded strip.
+    """
+    from planner.displacement import motion_bound
+
+    a, b = part.edges[edge]
+    t = part.tangents[edge]
+    n = part.normals[edge]
+    L = part.edge_lengths[edge]
+    u_end = motion_bound(sigma, norm) * (1 + 1e-6)
+    fig, axes = new_axes((11.0, 3.8))
+    fig.clf()
+    axes = fig.subplots(1, 3)
+    titles = ["(a) probes at the ends", "(b) probes moved inward", "(c) probes at the centre"]
+    fractions = [0.0, 0.6, 1.0]
+    box = 4 * eps * part.radius / max(L / 2 - u_end, 1e-9) + 4 * eps
+    for ax, title, f in zip(axes, titles, fractions, strict=True):
+        u1 = u_end + f * (L / 2 - u_end)
+        points = [a + u1 * t, b - u1 * t]
+        coeffs = []
+        for p in points:
+            rel = p - part.centroid
+            coeffs.append([1.0, (-rel[1] * n[0] + rel[0] * n[1]) / part.radius])
+        poly = _slab_region(np.array(coeffs), 2 * eps, box)
+        from matplotlib.patches import Polygon
+
+        ax.add_patch(Polygon(poly, closed=True, facecolor="#9fc5e8", edgecolor="#30638e"))
+        ax.set_xlim(-box, box)
+        ax.set_ylim(-box, box)
+        ax.set_aspect("equal")
+        ax.axhline(0, color="#999", lw=0.5)
+        ax.axvline(0, color="#999", lw=0.5)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("translation along the normal")
+    axes[0].set_ylabel("R theta")
+    fig.suptitle(f"{part.name}, edge {edge}: displacements the two probes cannot see", fontsize=10)
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    return fig
+
+
+def plot_translation_regions(part, probes, drop: int, eps: float, path=None):
+    """Thesis figure 6: S without rotation, with all probes and with one removed.
+
+    With theta = 0 each probe bounds ``|n_k . t| / |n_k . l_k| <= 2 eps``: a slab in the
+    (x, y) plane; S is their intersection. Removing a probe removes a slab.
+    """
+    from matplotlib.patches import Polygon
+
+    coeffs = np.array([p.normal / abs(float(p.normal @ p.direction)) for p in probes])
+    box = 6 * eps
+    fig, axes = new_axes((10.0, 4.2))
+    fig.clf()
+    ax_part, ax_s = fig.subplots(1, 2)
+    draw_part(ax_part, part.vertices)
+    for i, p in enumerate(probes):
+        color = "#d1495b" if i == drop else "#30638e"
+        ax_part.annotate(
+            "",
+            xy=p.contact,
+            xytext=p.start,
+            arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.6},
+        )
+        ax_part.text(*p.start, f"p{i + 1}", color=color, fontsize=9)
+    ax_part.set_aspect("equal")
+    ax_part.autoscale_view()
+    ax_part.set_title("probes (red: removed)", fontsize=9)
+    full = _slab_region(coeffs, 2 * eps, box)
+    fewer = _slab_region(np.delete(coeffs, drop, axis=0), 2 * eps, box)
+    ax_s.add_patch(
+        Polygon(
+            fewer,
+            closed=True,
+            facecolor="#f4cccc",
+            edgecolor="#d1495b",
+            label=f"without p{drop + 1}",
+        )
+    )
+    ax_s.add_patch(
+        Polygon(full, closed=True, facecolor="#9fc5e8", edgecolor="#30638e", label="all probes")
+    )
+    ax_s.set_xlim(-box, box)
+    ax_s.set_ylim(-box, box)
+    ax_s.set_aspect("equal")
+    ax_s.set_xlabel("x")
+    ax_s.set_ylabel("y")
+    ax_s.legend(fontsize=8)
+    ax_s.set_title("S in displacement space, theta = 0", fontsize=9)
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    return fig
+
+
+def plot_polytope(strategy, path=None):
+    """S in weighted displacement space and its dual conv(+-g) with the inscribed sphere."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from scipy.spatial import ConvexHull
+
+    from planner.displacement import vertices
+
+    G = strategy.gradients
+    V = vertices(G, strategy.eps)
+    fig = plt.figure(figsize=(11, 5), dpi=110)
+    ax1 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+    if V is not None:
+        hull = ConvexHull(V)
+        ax1.add_collection3d(
+            Poly3DCollection(
+                V[hull.simplices], alpha=0.35, facecolor="#9fc5e8", edgecolor="#30638e", lw=0.3
+            )
+        )
+        w = strategy.witness().weighted
+        ax1.scatter(*w, color="#d1495b", s=30, label=f"Gamma = {strategy.gamma:.4g}")
+        lim = float(np.abs(V).max()) * 1.1
+        for setter in (ax1.set_xlim, ax1.set_ylim, ax1.set_zlim):
+            setter(-lim, lim)
+        ax1.legend(fontsize=8)
+    ax1.set_title("S = {w : |G w| <= 2 eps}", fontsize=9)
+    ax1.set_xlabel("x")
+    ax1.set_ylabel("y")
+    ax1.set_zlabel("R theta")
+    P = np.vstack([G, -G])
+    hull = ConvexHull(P)
+    ax2.add_collection3d(
+        Poly3DCollection(
+            P[hull.simplices], alpha=0.25, facecolor="#f4cccc", edgecolor="#d1495b", lw=0.3
+        )
+    )
+    r = 2 * strategy.eps / strategy.gamma if np.isfinite(strategy.gamma) else 0.0
+    uu, vv = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
+    ax2.plot_wireframe(
+        r * np.cos(uu) * np.sin(vv),
+        r * np.sin(uu) * np.sin(vv),
+        r * np.cos(vv),
+        color="#30638e",
+        lw=0.4,
+    )
+    lim = float(np.abs(P).max()) * 1.1
+    for setter in (ax2.set_xlim, ax2.set_ylim, ax2.set_zlim):
+        setter(-lim, lim)
+    ax2.set_title(f"dual: conv(+-g), inradius r = 2 eps / Gamma = {r:.4g}", fontsize=9)
     if path is not None:
         fig.savefig(path, bbox_inches="tight")
     return fig
