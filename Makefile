@@ -28,6 +28,7 @@ test: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_planner.py
+	$(BIN)/python scripts/bench_sim.py
 	$(BIN)/python scripts/thesis_claims.py
 
 clean:

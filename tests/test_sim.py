@@ -316,3 +316,42 @@ def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
     ]:
         with pytest.raises(ValueError, match=message):
             load_config(bad)
+
+
+def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    argv = [
+        sys.executable,
+        "-m",
+        "planner.cli",
+        "validate",
+        "star",
+        "--trials",
+        "3000",
+        "--seed",
+        "4",
+    ]
+    full = tmp_path / "full"
+    subprocess.run([*argv, "--out", str(full)], check=True, capture_output=True)
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen(
+        [*argv, "--out", str(cut)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    csv_path = cut / "trials.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if csv_path.exists() and csv_path.read_text().count("\n") > 200:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(read_trials(csv_path))
+    assert 0 < done_before < 3000, "the run was not interrupted mid-way"
+    subprocess.run([*argv, "--out", str(cut)], check=True, capture_output=True)
+    a = sorted(read_trials(full / "trials.csv"), key=lambda r: r["trial"])
+    b = sorted(read_trials(csv_path), key=lambda r: r["trial"])
+    assert a == b and len(b) == 3000
