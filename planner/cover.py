@@ -709,11 +709,14 @@ def best_with_k(
     time_limit: float = 30.0,
     rtol: float = 1e-4,
 ) -> CoverResult:
-    """The lowest Gamma reachable with at most ``k`` probes: bisection on the target.
+    """The lowest Gamma reachable with at most ``k`` probes.
 
-    For ``exact`` the result is optimal to ``rtol`` (when every MILP finished); the
-    lower end of the final bracket is then a proven lower bound on the optimum Gamma,
-    kept in ``notes``.
+    ``bg`` and ``greedy`` bisect on the target with their covers. ``exact`` bisects with
+    the MILP, keeping the lazily found directions from step to step; it is optimal to
+    ``rtol`` when it finishes, and the lower end of its bracket is a proven lower bound
+    on the optimal Gamma (``bracket``). ``auto`` runs bg and greedy, then exact seeded
+    with their best when there are at most :data:`EXACT_LIMIT` elements, and returns
+    the lowest Gamma.
     """
     if method not in METHODS:
         raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -721,10 +724,31 @@ def best_with_k(
         raise PlanError(
             f"max_probes={k} cannot constrain (x, y, theta): at least 3 probes are needed"
         )
+    if not math.isfinite(problem.gamma_all):
+        raise PlanError("the candidates leave a direction unconstrained: Gamma is infinite")
+    t0 = time.perf_counter()
+    # The direct exact search counts elements with unit costs; otherwise bisect covers.
+    direct = problem._order is None and problem.unit_costs
+    if method in ("bg", "greedy") or (method == "exact" and not direct):
+        return _bisect_k(problem, k, method, seed, time_limit, rtol)
+    if method == "exact":
+        start = _bisect_k(problem, k, "greedy", seed, time_limit, rtol)
+        return _exact_k(problem, k, time_limit - (time.perf_counter() - t0), rtol, start)
+    results = [_bisect_k(problem, k, m, seed, time_limit, rtol) for m in ("bg", "greedy")]
+    if direct and problem.n_elements <= EXACT_LIMIT:
+        start = min(results, key=lambda r: r.gamma)
+        left = max(1.0, time_limit - (time.perf_counter() - t0))
+        results.append(_exact_k(problem, k, left, rtol, start))
+    best = min(results, key=lambda r: (r.gamma, METHODS.index(r.method)))
+    best.elapsed_s = time.perf_counter() - t0
+    best.notes = [*best.notes, *(f"auto: {r.method} reached {r.gamma:.6g}" for r in results)]
+    return best
+
+
+def _bisect_k(problem, k, method, seed, time_limit, rtol) -> CoverResult:
+    """Bisection on the target, with ``method``'s covers, for at most k probes."""
     t0 = time.perf_counter()
     g_all = problem.gamma_all
-    if not math.isfinite(g_all):
-        raise PlanError("the candidates leave a direction unconstrained: Gamma is infinite")
 
     def run(target: float) -> CoverResult:
         left = max(1.0, time_limit - (time.perf_counter() - t0))
@@ -762,3 +786,43 @@ def best_with_k(
     best.notes = [*best.notes, f"fixed k={k}: Gamma bracket [{lo:.6g}, {best.gamma:.6g}]"]
     best.bracket = (lo, best.gamma)
     return best
+
+
+def _exact_k(problem, k, time_limit, rtol, start: CoverResult) -> CoverResult:
+    """Exact fixed-k search: bisection on the target with the MILP, rows kept between steps.
+
+    Only a direction's hit set changes with the target, so directions found at one step
+    seed the next, which then needs few rounds. A step whose MILP is infeasible proves
+    that no k probes reach that target: the bracket's lower end is a proven bound.
+    """
+    t0 = time.perf_counter()
+    best = np.asarray(start.elements, int)
+    hi = problem.gamma(best)
+    lo = problem.gamma_all
+    W = _seed_directions(problem) if start.directions is None else start.directions
+    finished = True
+    while hi > lo * (1 + rtol) and finished:
+        mid = math.sqrt(lo * hi)
+        rho = 2 * problem.eps / mid
+        while True:
+            left = time_limit - (time.perf_counter() - t0)
+            if left <= 0:
+                finished = False
+                break
+            status, _, chosen = _solve_rows(problem, problem.strength(W) >= rho, k + 1, left)
+            if status == "infeasible":
+                lo = mid
+                break
+            if status != "optimal":
+                finished = False
+                break
+            dirs, g = problem.violations(chosen, mid, most=16)
+            if not len(dirs):
+                best, hi = chosen, min(mid, g)
+                break
+            W = np.vstack([W, dirs])
+    out = _result(problem, best, "exact", t0, hi * (1 + _SLACK), optimal=finished, directions=W)
+    out.bracket = (lo, out.gamma)
+    note = "optimal to the bisection tolerance" if finished else "stopped at the time limit"
+    out.notes = [f"exact fixed k={k}: Gamma bracket [{lo:.6g}, {out.gamma:.6g}], {note}"]
+    return out

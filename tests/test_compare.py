@@ -1,0 +1,99 @@
+"""Peers return k distinct valid candidates; the exact fixed-k optimum is never beaten."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.compare import (
+    PEERS,
+    a_optimal,
+    compare,
+    d_optimal,
+    e_optimal,
+    joshi_boyd,
+    max_min,
+    random_subsets,
+    three_two_one,
+)
+from planner.cover import CoverProblem, best_with_k
+from planner.displacement import gamma
+from planner.part import Part
+from planner.probes import candidates
+
+
+@pytest.fixture(scope="module", params=["l-bracket", "star", "random:60:4"])
+def cands(request):
+    return candidates(Part.builtin(request.param), 0.3)
+
+
+@pytest.mark.parametrize("k", [3, 4, 6])
+def test_every_peer_returns_k_distinct_candidates(cands, k):
+    G = cands.gradients
+    picks = {
+        "3-2-1": three_two_one(cands, k),
+        "d-optimal": d_optimal(G, k),
+        "e-optimal": e_optimal(G, k),
+        "a-optimal": a_optimal(G, k),
+        "joshi-boyd": joshi_boyd(G, k),
+        "max-min": max_min(G, k, 0.025),
+        "random": random_subsets(len(G), k, 3)[0],
+    }
+    assert set(picks) == set(PEERS)
+    for name, idx in picks.items():
+        assert len(idx) == k and len(set(idx.tolist())) == k, name
+        assert ((0 <= idx) & (idx < len(G))).all(), name
+
+
+def test_d_optimal_swaps_reach_a_local_optimum(cands):
+    G = cands.gradients
+    idx = d_optimal(G, 4)
+
+    def logdet(s):
+        return np.linalg.slogdet(G[s].T @ G[s] + 1e-9 * np.eye(3))[1]
+
+    base = logdet(idx)
+    for pos in range(4):
+        for j in range(len(G)):
+            if j not in idx:
+                trial = idx.copy()
+                trial[pos] = j
+                assert logdet(trial) <= base + 1e-9
+
+
+def test_exact_fixed_k_is_never_beaten(cands):
+    c = compare(cands, 0.025, ks=(3, 4), exact_limit=60)
+    for k in c.ks:
+        assert c.exact_finished[k]
+        for m, values in c.gamma.items():
+            assert values[k] >= c.gamma["exact"][k] * (1 - 1e-4), (m, k)
+        # The bracket's lower end is a proven bound below the optimum.
+        assert c.exact_lower[k] <= c.gamma["exact"][k]
+    assert c.counts["exact"] <= min(v for v in c.counts.values() if v is not None)
+
+
+def test_exact_fixed_k_matches_brute_force_on_a_small_part():
+    from itertools import combinations
+
+    c = candidates(Part.builtin("l-bracket"), 0.5)
+    pr = CoverProblem(c.gradients, 0.025)
+    brute = min(gamma(c.gradients[list(s)], 0.025) for s in combinations(range(len(c)), 3))
+    r = best_with_k(pr, 3, "exact")
+    assert r.optimal
+    np.testing.assert_allclose(r.gamma, brute, rtol=1e-4)
+
+
+def test_compare_cli(tmp_path, capsys):
+    import json
+
+    from planner.cli import main
+
+    out = tmp_path / "c.json"
+    assert main(["compare", "rectangle", "--k", "3,4", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["schema"] == "probe-compare/1" and set(data["gamma"]) >= set(PEERS)
+    capsys.readouterr()
+    for argv in (["compare", "rectangle", "--k", "2"], ["compare", "rectangle", "--k", "x"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("probe: error:") and err.count("\n") == 1
