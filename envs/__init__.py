@@ -1,1 +1,30 @@
-"""probe-testbed gymnasium environments for sensor-placement agents."""
+"""probe-testbed gymnasium environments for sensor-placement agents.
+
+Importing this package registers the environments (Gymnasium 1.x loads no plugin entry
+points), so ``gymnasium.make("envs:ProbeTestbed/ProbePlacement-v0")`` works without a
+prior import.
+
+Examples
+--------
+>>> import gymnasium as gym
+>>> import envs
+>>> env = gym.make("ProbeTestbed/ProbePlacement-v0")
+>>> obs, info = env.reset(seed=0)
+>>> sorted(obs), info["action_mask"].dtype.name
+(['candidates', 'global'], 'int8')
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from envs.active import ActiveProbingEnv
+from envs.placement import ProbePlacementEnv
+
+__all__ = ["ENV_IDS", "ProbePlacementEnv", "ActiveProbingEnv"]
+
+ENV_IDS = ("ProbeTestbed/ProbePlacement-v0", "ProbeTestbed/ActiveProbing-v0")
+
+for _id, _entry in zip(
+    ENV_IDS, ("envs.placement:ProbePlacementEnv", "envs.active:ActiveProbingEnv"), strict=True
+):
+    if _id not in registry:
+        register(id=_id, entry_point=_entry, max_episode_steps=None)

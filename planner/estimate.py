@@ -239,7 +239,9 @@ def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:
     from itertools import combinations, product
 
     k = len(b)
-    subsets = np.array(list(combinations(range(k), 4)))
+    if k <= 3:  # as many readings as unknowns: the fit is exact (tau = 0)
+        return np.linalg.lstsq(J, b, rcond=None)[0]
+    subsets = np.array(list(combinations(range(k), 4)), dtype=int)
     signs = np.array([(1, *rest) for rest in product((1, -1), repeat=3)], float)
     S = np.repeat(subsets, len(signs), axis=0)
     sg = np.tile(signs, (len(subsets), 1))

@@ -355,3 +355,11 @@ def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
     a = sorted(read_trials(full / "trials.csv"), key=lambda r: r["trial"])
     b = sorted(read_trials(csv_path), key=lambda r: r["trial"])
     assert a == b and len(b) == 3000
+
+
+def test_chebyshev_fit_with_three_readings_is_exact():
+    from planner.estimate import _chebyshev_vertices
+
+    J = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0.2, 1]])
+    b = np.array([0.1, -0.2, 0.05])
+    assert_allclose(J @ _chebyshev_vertices(J, b), b, atol=1e-15)
