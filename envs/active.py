@@ -35,7 +35,7 @@ class ActiveProbingEnv(gym.Env):
     ## Observation Space
     A non-nested ``Dict``:
 
-    - ``"candidates"``: ``Box(max_candidates, 10)`` float32: the 9 ProbePlacement
+    - ``"candidates"``: ``Box(max_candidates * 10,)`` float32, row-major: the 9 ProbePlacement
       features (the selected flag marks read probes) and the reading's offset from
       its nominal value in units of sigma (0 where unread).
     - ``"global"``: ``Box(5)`` float32: ``log(Gamma / Gamma_all)`` of the probes read
@@ -88,7 +88,10 @@ class ActiveProbingEnv(gym.Env):
         self.observation_space = spaces.Dict(
             {
                 "candidates": spaces.Box(
-                    -FEATURE_BOUND, FEATURE_BOUND, (self.max_candidates, FEATURES + 1), np.float32
+                    -FEATURE_BOUND,
+                    FEATURE_BOUND,
+                    (self.max_candidates * (FEATURES + 1),),
+                    np.float32,
                 ),
                 "global": spaces.Box(-FEATURE_BOUND, FEATURE_BOUND, (5,), np.float32),
             }
@@ -110,11 +113,13 @@ class ActiveProbingEnv(gym.Env):
     def _scene_for(self, part):
         from sim.scene import Scene
 
-        if self._scene is None or self._scene_part is not part:
+        # Episodes redraw Part objects; the same outline keeps its scene.
+        key = (part.name, part.vertices.tobytes())
+        if self._scene is None or self._scene_part != key:
             if self._scene is not None:
                 self._scene.close()
             self._scene = Scene(part)
-            self._scene_part = part
+            self._scene_part = key
         return self._scene
 
     def _estimate(self):
@@ -139,7 +144,7 @@ class ActiveProbingEnv(gym.Env):
         glob = np.array(
             [log_gamma(g, ep.problem.gamma_all), len(self.read) / self.budget, *w], np.float32
         )
-        return {"candidates": cand, "global": glob}
+        return {"candidates": cand.ravel(), "global": glob}
 
     def _info(self) -> dict:
         return {

@@ -41,7 +41,8 @@ class ProbePlacementEnv(gym.Env):
     ## Observation Space
     A non-nested ``Dict`` (SB3's ``MultiInputPolicy`` accepts it):
 
-    - ``"candidates"``: ``Box(max_candidates, 9)`` float32, per candidate: weighted
+    - ``"candidates"``: ``Box(max_candidates * 9,)`` float32, row-major (reshape to
+      ``(max_candidates, 9)``; flat, as SB3's policies expect), per candidate: weighted
       gradient g (3), contact point and outward normal in the centroid frame scaled by
       the part radius (2 + 2), selected flag, valid flag (0 for padding).
     - ``"global"``: ``Box(3)`` float32: ``log(Gamma / Gamma_all)`` now (clipped to
@@ -95,7 +96,7 @@ class ProbePlacementEnv(gym.Env):
         self.observation_space = spaces.Dict(
             {
                 "candidates": spaces.Box(
-                    -FEATURE_BOUND, FEATURE_BOUND, (self.max_candidates, FEATURES), np.float32
+                    -FEATURE_BOUND, FEATURE_BOUND, (self.max_candidates * FEATURES,), np.float32
                 ),
                 "global": spaces.Box(
                     np.array([0.0, 0.0, 0.0], np.float32),
@@ -131,7 +132,7 @@ class ProbePlacementEnv(gym.Env):
             ],
             np.float32,
         )
-        return {"candidates": cand, "global": glob}
+        return {"candidates": cand.ravel(), "global": glob}
 
     def _info(self) -> dict:
         ep = self.episode

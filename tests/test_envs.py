@@ -65,7 +65,7 @@ def test_async_vector_env_steps(env_id):
     vec = gym.make_vec(env_id, 4, vectorization_mode="async", **SMALL)
     try:
         obs, info = vec.reset(seed=0)
-        assert obs["candidates"].shape[0] == 4
+        assert obs["candidates"].shape[0] == 4 and obs["candidates"].ndim == 2
         for _ in range(3):
             masks = info["action_mask"]
             actions = [int(np.flatnonzero(m[:-1] if len(m) > 64 else m)[0]) for m in masks]
@@ -79,7 +79,9 @@ def test_async_vector_env_steps(env_id):
 def test_sb3_check_env(env_id):
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
     env = gym.make(env_id, **SMALL)
-    sb3.check_env(env.unwrapped, warn=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3.check_env(env.unwrapped, warn=True)
     env.close()
 
 
