@@ -8,7 +8,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs.episode import DEFAULT_PARTS, FEATURE_BOUND, FEATURES, Episode, draw_episode, log_gamma
+from envs.episode import (
+    DEFAULT_PARTS,
+    FEATURE_BOUND,
+    FEATURES,
+    Episode,
+    check_arguments,
+    draw_episode,
+    log_gamma,
+)
 from envs.rendering import render_frame
 from planner.displacement import gamma
 from planner.estimate import ReadingModel, estimate, pose_error
@@ -72,10 +80,7 @@ class ActiveProbingEnv(gym.Env):
         invalid_penalty: float = -1.0,
         render_mode: str | None = None,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if max_candidates < 3 or budget < 3:
-            raise ValueError("max_candidates and budget must be at least 3")
+        check_arguments(render_mode, self.metadata, max_candidates, budget, sigma, eps)
         self.parts = list(parts) if parts else list(DEFAULT_PARTS)
         self.max_candidates = int(max_candidates)
         self.sigma, self.eps = float(sigma), float(eps)

@@ -26,6 +26,9 @@ __all__ = ["MaskedRandomPolicy", "PlannerGreedyPolicy", "evaluate"]
 class MaskedRandomPolicy:
     """A uniformly random valid action (never an invalid or repeated one).
 
+    In ActiveProbing it reads random probes and, once three are read, stops with
+    probability 0.15 per step (so episodes vary in length, as a naive user's would).
+
     Parameters
     ----------
     seed : int

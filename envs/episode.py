@@ -23,6 +23,7 @@ __all__ = [
     "DEFAULT_PARTS",
     "FEATURES",
     "FEATURE_BOUND",
+    "check_arguments",
     "log_gamma",
 ]
 
@@ -37,6 +38,17 @@ LOG_GAMMA_CAP = 10.0
 #: and centroid-frame coordinates lie in [-1, 1]; oblique probes can exceed that, so
 #: features are clipped here.
 FEATURE_BOUND = 10.0
+
+
+def check_arguments(render_mode, metadata, max_candidates, budget, sigma, eps) -> None:
+    """The constructor checks both environments share; ValueError naming the argument."""
+    if render_mode is not None and render_mode not in metadata["render_modes"]:
+        modes = ", ".join(metadata["render_modes"])
+        raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+    if max_candidates < 3 or budget < 3:
+        raise ValueError("max_candidates and budget must be at least 3")
+    if not (sigma > 0 and eps > 0):
+        raise ValueError(f"sigma and eps must be positive, got {sigma} and {eps}")
 
 
 def log_gamma(g: float, g_all: float) -> float:

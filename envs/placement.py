@@ -14,6 +14,7 @@ from envs.episode import (
     FEATURES,
     LOG_GAMMA_CAP,
     Episode,
+    check_arguments,
     draw_episode,
     log_gamma,
 )
@@ -81,10 +82,7 @@ class ProbePlacementEnv(gym.Env):
         invalid_penalty: float = -1.0,
         render_mode: str | None = None,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if max_candidates < 3 or budget < 3:
-            raise ValueError("max_candidates and budget must be at least 3")
+        check_arguments(render_mode, self.metadata, max_candidates, budget, sigma, eps)
         self.parts = list(parts) if parts else list(DEFAULT_PARTS)
         self.max_candidates = int(max_candidates)
         self.sigma, self.eps, self.tolerance = float(sigma), float(eps), float(tolerance)

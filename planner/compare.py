@@ -89,17 +89,23 @@ def _greedy_then_swaps(G: np.ndarray, k: int, score: Callable, swaps: int = 50) 
     for _ in range(k):
         rest = [j for j in range(n) if j not in chosen]
         chosen.append(max(rest, key=lambda j: (score(G, [*chosen, j]), -j)))
+    return _swap_refine(G, chosen, score, swaps)
+
+
+def _swap_refine(G: np.ndarray, chosen: list[int], score: Callable, swaps: int) -> np.ndarray:
+    """Best-improvement single swaps (one chosen index for one other) until none helps."""
+    chosen = list(chosen)
     best = score(G, chosen)
     for _ in range(swaps):
         improved = False
-        for pos in range(k):
-            for j in range(n):
+        for pos in range(len(chosen)):
+            for j in range(len(G)):
                 if j in chosen:
                     continue
                 trial = chosen.copy()
                 trial[pos] = j
                 value = score(G, trial)
-                if value > best * (1 + 1e-12) + 1e-15:
+                if value > best + 1e-12 * max(1.0, abs(best)):
                     chosen, best, improved = trial, value, True
         if not improved:
             break
@@ -153,22 +159,7 @@ def joshi_boyd(G: np.ndarray, k: int, swaps: int = 50) -> np.ndarray:
             z = z + step * dz
             if float(-grad @ dz) < 1e-10:
                 break
-    chosen = list(np.argsort(-z, kind="stable")[:k])
-    best = _logdet(G, chosen)
-    for _ in range(swaps):
-        improved = False
-        for pos in range(k):
-            for j in range(n):
-                if j in chosen:
-                    continue
-                trial = chosen.copy()
-                trial[pos] = j
-                value = _logdet(G, trial)
-                if value > best + 1e-12:
-                    chosen, best, improved = trial, value, True
-        if not improved:
-            break
-    return np.sort(np.array(chosen, int))
+    return _swap_refine(G, list(np.argsort(-z, kind="stable")[:k]), _logdet, swaps)
 
 
 def max_min(G: np.ndarray, k: int, eps: float = 1.0, norm: str = "2") -> np.ndarray:
@@ -288,7 +279,7 @@ class Comparison:
         }
 
 
-def _peer_select(name: str, cands: Candidates, k: int, eps: float, norm: str, seed: int):
+def _peer_select(name: str, cands: Candidates, k: int, eps: float, norm: str):
     G = cands.gradients
     if name == "3-2-1":
         return three_two_one(cands, k)
@@ -348,7 +339,7 @@ def compare(
                 med = int(np.argsort(values)[len(values) // 2])
                 record(m, k, subsets[med], time.perf_counter() - t0)
                 continue
-            record(m, k, _peer_select(m, cands, k, eps, norm, seed), time.perf_counter() - t0)
+            record(m, k, _peer_select(m, cands, k, eps, norm), time.perf_counter() - t0)
         for m, method in (("planner-bg", "bg"), ("planner", "auto")):
             t0 = time.perf_counter()
             r = best_with_k(problem, k, method, seed, time_limit=exact_limit)
@@ -366,7 +357,7 @@ def compare(
                 subsets = random_subsets(n, k, random_draws, seed)
                 value = float(np.median([gamma(G[s], eps, norm) for s in subsets]))
             else:
-                value = gamma(G[_peer_select(m, cands, k, eps, norm, seed)], eps, norm)
+                value = gamma(G[_peer_select(m, cands, k, eps, norm)], eps, norm)
             if value <= out.target * (1 + 1e-9):
                 out.counts[m] = k
                 break
