@@ -75,7 +75,8 @@ class PlannerGreedyPolicy:
         ep = u.episode
         if not self.todo:
             return getattr(u, "stop_action", 0)
-        taken = list(getattr(u, "selected", None) or getattr(u, "read", []))
+        # ProbePlacement keeps its choices in `selected`, ActiveProbing its in `read`.
+        taken = list(u.selected if hasattr(u, "selected") else u.read)
 
         def after(j):
             g = gamma(ep.gradients[[*taken, j]], ep.problem.eps)
