@@ -4,16 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.base import ProbeEnvBase
 from envs.episode import (
-    DEFAULT_PARTS,
     FEATURE_BOUND,
     FEATURES,
-    Episode,
-    check_arguments,
     draw_episode,
     log_gamma,
 )
@@ -25,7 +22,7 @@ from planner.raycast import sample_ball
 __all__ = ["ActiveProbingEnv"]
 
 
-class ActiveProbingEnv(gym.Env):
+class ActiveProbingEnv(ProbeEnvBase):
     """Localize a part by choosing which break-beam to read next, then stopping.
 
     ## Description
@@ -67,8 +64,6 @@ class ActiveProbingEnv(gym.Env):
     ``budget=12``, ``invalid_penalty=-1.0``, ``render_mode`` (None or "rgb_array").
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
-
     def __init__(
         self,
         parts: Sequence | None = None,
@@ -80,14 +75,9 @@ class ActiveProbingEnv(gym.Env):
         invalid_penalty: float = -1.0,
         render_mode: str | None = None,
     ):
-        check_arguments(render_mode, self.metadata, max_candidates, budget, sigma, eps)
-        self.parts = list(parts) if parts else list(DEFAULT_PARTS)
-        self.max_candidates = int(max_candidates)
-        self.sigma, self.eps = float(sigma), float(eps)
-        self.probe_cost = float(probe_cost)
-        self.budget = int(budget)
-        self.invalid_penalty = float(invalid_penalty)
-        self.render_mode = render_mode
+        super().__init__(
+            parts, max_candidates, sigma, eps, probe_cost, budget, invalid_penalty, render_mode
+        )
         self.stop_action = self.max_candidates
         self.action_space = spaces.Discrete(self.max_candidates + 1)
         self.observation_space = spaces.Dict(
@@ -101,7 +91,6 @@ class ActiveProbingEnv(gym.Env):
                 "global": spaces.Box(-FEATURE_BOUND, FEATURE_BOUND, (5,), np.float32),
             }
         )
-        self.episode: Episode | None = None
         self._scene = None
         self._scene_part = None
 

@@ -4,17 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from envs.base import ProbeEnvBase
 from envs.episode import (
-    DEFAULT_PARTS,
     FEATURE_BOUND,
     FEATURES,
     LOG_GAMMA_CAP,
-    Episode,
-    check_arguments,
     draw_episode,
     log_gamma,
 )
@@ -24,7 +21,7 @@ from planner.displacement import gamma
 __all__ = ["ProbePlacementEnv"]
 
 
-class ProbePlacementEnv(gym.Env):
+class ProbePlacementEnv(ProbeEnvBase):
     """Place probes on a part until the worst-case pose error Gamma meets a target.
 
     ## Description
@@ -68,8 +65,6 @@ class ProbePlacementEnv(gym.Env):
     (None or "rgb_array"). ``reset(options={"part": ...})`` fixes the next part.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
-
     def __init__(
         self,
         parts: Sequence | None = None,
@@ -82,14 +77,10 @@ class ProbePlacementEnv(gym.Env):
         invalid_penalty: float = -1.0,
         render_mode: str | None = None,
     ):
-        check_arguments(render_mode, self.metadata, max_candidates, budget, sigma, eps)
-        self.parts = list(parts) if parts else list(DEFAULT_PARTS)
-        self.max_candidates = int(max_candidates)
-        self.sigma, self.eps, self.tolerance = float(sigma), float(eps), float(tolerance)
-        self.probe_cost = float(probe_cost)
-        self.budget = int(budget)
-        self.invalid_penalty = float(invalid_penalty)
-        self.render_mode = render_mode
+        super().__init__(
+            parts, max_candidates, sigma, eps, probe_cost, budget, invalid_penalty, render_mode
+        )
+        self.tolerance = float(tolerance)
         self.action_space = spaces.Discrete(self.max_candidates)
         self.observation_space = spaces.Dict(
             {
@@ -103,7 +94,6 @@ class ProbePlacementEnv(gym.Env):
                 ),
             }
         )
-        self.episode: Episode | None = None
         self.selected: list[int] = []
         self._steps = 0
         self._log_gamma = LOG_GAMMA_CAP
