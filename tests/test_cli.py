@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from planner.cli import main
+from probe_cli import main
 
 
 def test_plan_prints_table_and_writes_json(tmp_path, capsys):
@@ -47,7 +47,25 @@ def test_parts_lists_builtins(capsys):
         ["plan", "triangle", "--directions", "sideways"],
         ["plan", "triangle", "--tolerance", "0.1", "--max-probes", "3"],
         ["plan", "triangle", "--sigma", "abc"],
+        ["plan", "triangle", "--sigma", "nan"],
+        ["plan", "triangle", "--eps", "inf"],
+        ["plan", "triangle", "--time-limit", "-1"],
+        ["plan", "triangle", "--time-limit", "nan"],
+        ["plan", "triangle", "--interior", "-2"],
+        ["plan", "triangle", "--max-probes", "0"],
+        ["compare", "triangle", "--k", "x"],
+        ["compare", "triangle", "--k", "0,3"],
+        ["compare", "triangle", "--method", "bg"],
+        ["compare", "triangle", "--max-probes", "3"],
+        ["compare", "triangle", "--target-gamma", "1"],
+        ["validate", "rectangle", "--trials", "0"],
+        ["validate", "rectangle", "--bias", "nan"],
+        ["validate", "rectangle", "--bias", "inf"],
+        ["validate", "rectangle", "--dropout", "1.5"],
+        ["validate", "rectangle", "--workers", "0"],
+        ["demo", "--trials", "-5"],
         ["frobnicate"],
+        [],
     ],
 )
 def test_bad_input_one_line_exit_2(argv, capsys):
@@ -68,6 +86,50 @@ def test_unreadable_and_corrupt_files(tmp_path, capsys):
 
 def test_console_script_runs_as_module():
     r = subprocess.run(
-        [sys.executable, "-m", "planner.cli", "plan", "nosuch"], capture_output=True, text=True
+        [sys.executable, "-m", "probe_cli", "plan", "nosuch"], capture_output=True, text=True
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["compare", "triangle", "--k", "x"],
+        ["validate", "rectangle", "--trials", "0"],
+        ["plan", "nosuch"],
+    ],
+)
+def test_python_m_probe_cli_gives_one_line_and_exit_2(argv):
+    r = subprocess.run(
+        [sys.executable, "-m", "probe_cli", *argv], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.startswith("probe: error: ") and r.stderr.count("\n") == 1, r.stderr
+    assert r.stdout == ""
+
+
+def test_validate_refuses_plan_options_beside_a_plan_file(tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    assert main(["plan", "rectangle", "--json", str(plan)]) == 0
+    capsys.readouterr()
+    argv = ["validate", "rectangle", "--plan", str(plan), "--sigma", "0.3", "--trials", "5"]
+    assert main([*argv, "--out", str(tmp_path / "v")]) == 2
+    err = capsys.readouterr().err
+    assert "--sigma cannot be combined with --plan" in err and err.count("\n") == 1
+
+
+def test_compare_table_states_the_tolerance_it_used(capsys):
+    assert main(["compare", "rectangle", "--k", "4", "--tolerance", "0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "tolerance 0.3" in out and "tolerance 0.1" not in out
+
+
+def test_broken_pipe_is_quiet():
+    r = subprocess.run(
+        f"{sys.executable} -m probe_cli parts | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.stdout.count("\n") == 1 and r.stderr == ""

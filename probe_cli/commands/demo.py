@@ -1,0 +1,38 @@
+"""``probe demo``: plan a built-in part and validate it (what ``make demo`` runs)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from planner.part import Part
+from planner.strategy import plan
+from probe_cli import options
+from probe_cli.commands.validate import exit_code, summary_table, validate
+
+__all__ = ["register", "run"]
+
+
+def register(sub) -> None:
+    """Add ``demo`` to the subcommands."""
+    p = sub.add_parser("demo", help="plan and validate a built-in part (what make demo runs)")
+    p.add_argument("--part", default="l-bracket")
+    p.add_argument("--trials", type=options.positive_int, default=1000)
+    p.add_argument("--out", default="runs/demo")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan at the defaults, run the trials, print the plan and the summary."""
+    part = Part.resolve(args.part)
+    s = plan(part)
+    out = Path(args.out)
+    summary = validate(s, out, args.trials)
+    units = part.units
+    print(
+        f"{part.name}: {s.count} of {s.n_candidates} probes, Gamma = {s.gamma:.4g} {units} "
+        f"(all candidates {s.gamma_all:.4g}), method {s.method}"
+    )
+    print(summary_table(summary))
+    print(f"plots: {out}/plan.png, {out}/ratio_hist.png, {out}/error_in_s.png")
+    return exit_code(summary)

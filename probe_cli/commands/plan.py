@@ -1,0 +1,61 @@
+"""``probe plan``: compute a probing strategy, print it, write JSON and a plot."""
+
+from __future__ import annotations
+
+import argparse
+
+from planner.part import Part
+from planner.strategy import Strategy
+from planner.strategy import plan as plan_strategy
+from probe_cli import options
+from probe_cli.output import plan_table, report_stream, write_text
+
+__all__ = ["register", "add_plan_options", "plan_from_args", "run"]
+
+
+def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+    """Every option that shapes a plan (shared with ``validate``)."""
+    options.add_part(p)
+    options.add_uncertainty(p, defaults)
+    options.add_target(p)
+    options.add_candidates(p, defaults)
+    options.add_solver(p, method=True, defaults=defaults)
+
+
+def register(sub) -> None:
+    """Add ``plan`` to the subcommands."""
+    p = sub.add_parser("plan", help="compute a probing strategy")
+    add_plan_options(p)
+    p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
+    p.add_argument("--plot", metavar="PNG", help="draw the strategy")
+    p.set_defaults(func=run)
+
+
+def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strategy:
+    """Resolve the part (unless given) and plan with the parsed options."""
+    return plan_strategy(
+        Part.resolve(args.part) if part is None else part,
+        sigma=args.sigma,
+        eps=args.eps,
+        norm=args.norm,
+        tolerance=args.tolerance,
+        target_gamma=args.target_gamma,
+        max_probes=args.max_probes,
+        method=args.method,
+        directions=args.directions,
+        interior=args.interior,
+        seed=args.seed,
+        time_limit=args.time_limit,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, print the table, write what was asked for."""
+    s = plan_from_args(args)
+    out = report_stream(args.json)
+    print(plan_table(s), file=out)
+    write_text(s.to_json(), args.json)
+    if args.plot:
+        s.plot(args.plot)
+        print(f"plot written to {args.plot}", file=out)
+    return 0

@@ -1,0 +1,175 @@
+"""``probe validate``: plan (or load a plan), then prove it in pybullet Monte Carlo trials.
+
+Exit codes: 0 every trial within the certified bound; 1 a trial broke it; 2 bad input;
+3 the plan has no finite certificate (the run still happens and reports errors
+against Gamma).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from planner.part import Part
+from planner.strategy import Strategy
+from probe_cli import options
+from probe_cli.commands.plan import add_plan_options, plan_from_args
+from probe_cli.errors import CliError
+from probe_cli.output import report_stream, write_text
+from sim.beams import MODES, NOISE_KINDS, NoiseModel
+from sim.defaults import EXECUTORS, POSE_MODES
+
+__all__ = ["register", "run", "validate", "summary_table", "exit_code"]
+
+
+def register(sub) -> None:
+    """Add ``validate`` to the subcommands."""
+    p = sub.add_parser("validate", help="plan, then run Monte Carlo trials in pybullet")
+    # Without --plan these plan the part; with it they must not be given (the plan has them).
+    add_plan_options(p, defaults=False)
+    p.add_argument("--plan", help="validate this plan file instead of planning")
+    add_trial_options(p)
+    p.add_argument("--workers", type=options.positive_int, default=1)
+    p.add_argument("--executor", default="local", choices=list(EXECUTORS))
+    p.add_argument("--dask-address", help="Dask scheduler address (default: a LocalCluster)")
+    p.add_argument("--out", default="runs/validate", help="output directory")
+    p.add_argument("--json", metavar="PATH|-", help="also write summary.json here (- for stdout)")
+    p.set_defaults(func=run)
+
+
+def add_trial_options(p: argparse.ArgumentParser) -> None:
+    """Trials, noise, pose and beam mode: how the simulation reads the plan."""
+    p.add_argument("--trials", type=options.positive_int, default=2000)
+    p.add_argument("--noise", default="uniform", choices=list(NOISE_KINDS))
+    p.add_argument("--bias", type=options.finite_float, default=0.0, help="constant reading offset")
+    p.add_argument(
+        "--dropout", type=options.probability, default=0.0, help="probability of a lost reading"
+    )
+    p.add_argument(
+        "--pose",
+        default=POSE_MODES[0],
+        choices=list(POSE_MODES),
+        help="true poses uniform in the sigma-ball, or dropped by a feeder and settled",
+    )
+    p.add_argument("--mode", default=MODES[0], choices=list(MODES))
+
+
+def _strategy(args: argparse.Namespace) -> Strategy:
+    given = [d for d in options.PLAN_DESTS if getattr(args, d) is not None]
+    if args.plan:
+        if given:
+            flag = "--" + given[0].replace("_", "-")
+            raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
+        s = Strategy.load(args.plan)
+        s.check_matches(Part.resolve(args.part))
+        return s
+    _fill_plan_defaults(args)
+    return plan_from_args(args)
+
+
+def _fill_plan_defaults(args: argparse.Namespace) -> None:
+    probe = argparse.ArgumentParser()
+    add_plan_options(probe)
+    for dest in options.PLAN_DESTS:
+        if getattr(args, dest) is None:
+            setattr(args, dest, probe.get_default(dest))
+
+
+def validate(
+    s: Strategy,
+    out: Path,
+    trials: int,
+    seed: int = 0,
+    noise: str = "uniform",
+    bias: float = 0.0,
+    dropout: float = 0.0,
+    pose: str = "uniform",
+    mode: str = "swept",
+    workers: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+) -> dict:
+    """Run the campaign for ``s`` into ``out`` and draw its plots; returns the summary."""
+    from sim.campaign import plot_campaign, read_trials, run_campaign
+
+    summary = run_campaign(
+        s,
+        trials,
+        out,
+        seed,
+        NoiseModel(s.eps, noise, bias, dropout),
+        mode,
+        workers=workers,
+        progress=sys.stderr.isatty(),
+        executor=executor,
+        address=address,
+        pose=pose,
+    )
+    s.plot(out / "plan.png")
+    plot_campaign(read_trials(out / "trials.csv"), summary, out)
+    return summary
+
+
+_TABLE_KEYS = (
+    "part",
+    "probes",
+    "gamma",
+    "gamma_certified",
+    "trials",
+    "violations",
+    "outside_noise_model",
+    "inconsistent",
+    "max_ratio",
+    "max_certified_ratio",
+    "median_ratio",
+    "p99_ratio",
+    "trials_per_s",
+)
+
+
+def summary_table(summary: dict) -> str:
+    """The validation summary as aligned ``key  value`` lines (keys it has)."""
+    lines = []
+    for k in _TABLE_KEYS:
+        if k not in summary:
+            continue
+        v = summary[k]
+        text = "none" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+        lines.append(f"{k:>20}  {text}")
+    return "\n".join(lines)
+
+
+def exit_code(summary: dict) -> int:
+    """0 all within the certified bound, 1 a violation, 3 no finite certificate."""
+    if summary["violations"]:
+        return 1
+    if summary.get("certified") is False:
+        return 3
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """``probe validate``: plan or load, run, print the summary, write JSON."""
+    s = _strategy(args)
+    out = Path(args.out)
+    summary = validate(
+        s,
+        out,
+        args.trials,
+        args.seed,
+        args.noise,
+        args.bias,
+        args.dropout,
+        args.pose,
+        args.mode,
+        args.workers,
+        args.executor,
+        args.dask_address,
+    )
+    dest = report_stream(args.json)
+    print(summary_table(summary), file=dest)
+    print(f"wrote {out}/plan.json, trials.csv, summary.json and plots", file=dest)
+    write_text(json.dumps(summary, indent=1, allow_nan=False), args.json)
+    return exit_code(summary)

@@ -1,0 +1,190 @@
+"""Argument types and the option groups several subcommands share.
+
+Every number is checked for finiteness and range while parsing, so no NaN, inf or
+negative value reaches the arithmetic (and no numpy warning reaches the user).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+from planner.cover import METHODS
+from planner.defaults import (
+    DEFAULT_EPS,
+    DEFAULT_METHOD,
+    DEFAULT_NORM,
+    DEFAULT_SIGMA,
+    DEFAULT_TIME_LIMIT,
+    DEFAULT_TOLERANCE,
+    PART_SUFFIXES,
+)
+from planner.displacement import NORMS
+
+__all__ = [
+    "positive_float",
+    "nonnegative_float",
+    "finite_float",
+    "probability",
+    "positive_int",
+    "nonnegative_int",
+    "int_list",
+    "add_part",
+    "add_uncertainty",
+    "add_candidates",
+    "add_target",
+    "add_solver",
+    "PLAN_DESTS",
+]
+
+
+def _number(kind: str, ok: Callable[[float], bool]) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value) or not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+        return value
+
+    parse.__name__ = kind  # argparse names the type in its messages
+    return parse
+
+
+#: A finite number > 0.
+positive_float = _number("a positive number", lambda v: v > 0)
+#: A finite number >= 0.
+nonnegative_float = _number("a number >= 0", lambda v: v >= 0)
+#: Any finite number.
+finite_float = _number("a finite number", lambda v: True)
+#: A number in [0, 1).
+probability = _number("a probability in [0, 1)", lambda v: 0 <= v < 1)
+
+
+def _integer(kind: str, lowest: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < lowest:
+            raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+        return value
+
+    parse.__name__ = kind
+    return parse
+
+
+#: An integer >= 1.
+positive_int = _integer("an integer >= 1", 1)
+#: An integer >= 0.
+nonnegative_int = _integer("an integer >= 0", 0)
+
+
+def int_list(text: str) -> list[int]:
+    """Comma-separated positive integers, e.g. ``3,4,6,8``.
+
+    Examples
+    --------
+    >>> int_list("3, 4,6")
+    [3, 4, 6]
+    """
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    try:
+        values = [int(t) for t in items]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers like 3,4,6,8, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive integers like 3,4,6,8, got {text!r}")
+    return values
+
+
+def add_part(p: argparse.ArgumentParser) -> None:
+    """The positional PART: a file or a built-in name."""
+    p.add_argument(
+        "part", help=f"a part file ({' '.join(PART_SUFFIXES)}) or a built-in name (probe parts)"
+    )
+
+
+def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+    """``--sigma``, ``--eps`` and ``--norm`` (defaults None when ``defaults`` is False)."""
+    p.add_argument(
+        "--sigma",
+        type=positive_float,
+        default=DEFAULT_SIGMA if defaults else None,
+        help=f"pose uncertainty, part units (default {DEFAULT_SIGMA})",
+    )
+    p.add_argument(
+        "--eps",
+        type=positive_float,
+        default=DEFAULT_EPS if defaults else None,
+        help=f"reading error bound, part units (default {DEFAULT_EPS})",
+    )
+    p.add_argument(
+        "--norm",
+        default=DEFAULT_NORM if defaults else None,
+        choices=list(NORMS),
+        help=f"weighted pose metric (default {DEFAULT_NORM})",
+    )
+
+
+def add_candidates(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+    """``--directions`` and ``--interior``: which candidate probes exist."""
+    p.add_argument(
+        "--directions",
+        default="normal" if defaults else None,
+        help="travel directions: normal, axis, or DEG,DEG,... (default normal)",
+    )
+    p.add_argument(
+        "--interior",
+        type=nonnegative_int,
+        default=0 if defaults else None,
+        help="extra interior candidates per edge (default 0)",
+    )
+
+
+def add_target(p: argparse.ArgumentParser) -> None:
+    """The three mutually exclusive targets of a plan."""
+    target = p.add_mutually_exclusive_group()
+    target.add_argument(
+        "--tolerance",
+        type=nonnegative_float,
+        help=f"Gamma <= (1+T) Gamma_all (default {DEFAULT_TOLERANCE})",
+    )
+    target.add_argument("--target-gamma", type=positive_float, help="absolute target on Gamma")
+    target.add_argument("--max-probes", type=positive_int, help="best Gamma with at most K probes")
+
+
+def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool = True) -> None:
+    """``--method`` (optional), ``--seed`` and ``--time-limit``."""
+    if method:
+        p.add_argument(
+            "--method",
+            default=DEFAULT_METHOD if defaults else None,
+            choices=list(METHODS),
+            help=f"cover method (default {DEFAULT_METHOD})",
+        )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=DEFAULT_TIME_LIMIT if defaults else None,
+        help=f"seconds for the exact MILP (default {DEFAULT_TIME_LIMIT:g})",
+    )
+
+
+#: The options that change a plan (validate refuses them beside ``--plan``).
+PLAN_DESTS = (
+    "sigma",
+    "eps",
+    "norm",
+    "directions",
+    "interior",
+    "tolerance",
+    "target_gamma",
+    "max_probes",
+    "method",
+    "time_limit",
+)

@@ -1,0 +1,73 @@
+"""Writing results: JSON to a file or stdout, and the plan table."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import TextIO
+
+from planner.strategy import Strategy
+from probe_cli.errors import CliError
+
+__all__ = ["write_text", "report_stream", "plan_table"]
+
+
+def report_stream(json_dest: str | None) -> TextIO:
+    """Where human-readable output goes: stderr when the JSON goes to stdout."""
+    return sys.stderr if json_dest == "-" else sys.stdout
+
+
+def write_text(text: str, dest: str | None) -> None:
+    """Write ``text`` (plus a newline) to ``dest``: a path, ``-`` for stdout, or None."""
+    if dest is None:
+        return
+    if dest == "-":
+        sys.stdout.write(text + "\n")
+        return
+    path = Path(dest)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise CliError(f"cannot write {dest}: {exc.strerror}") from None
+
+
+def _pt(v) -> str:
+    return "(" + ", ".join(f"{float(c):.4f}" for c in v) + ")"
+
+
+def plan_table(s: Strategy) -> str:
+    """The summary table ``probe plan`` prints.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> print(plan_table(plan(Part.builtin("rectangle"))).splitlines()[0])
+            part  rectangle (4 edges, R = 23.58 mm)
+    """
+    units = s.part.units
+    lb = "-" if s.lower_bound is None else str(s.lower_bound)
+    rows = [
+        ("part", f"{s.part.name} ({s.part.n_edges} edges, R = {s.part.radius:.4g} {units})"),
+        ("probes", f"{s.count} of {s.n_candidates} candidates"),
+        ("Gamma", f"{s.gamma:.6g} {units}"),
+        ("Gamma_all", f"{s.gamma_all:.6g} {units}"),
+    ]
+    certified = getattr(s, "gamma_certified", None)
+    if certified is not None:
+        value = f"{certified:.6g} {units}" if certified != float("inf") else "none (see notes)"
+        rows.append(("certified", value))
+    rows += [
+        ("count", str(s.count)),
+        ("lower bound", lb),
+        ("method", s.method),
+        ("time", f"{s.elapsed_s:.3f} s"),
+    ]
+    lines = [f"{k:>12}  {v}" for k, v in rows]
+    lines.append("")
+    lines.append(f"{'#':>3} {'edge':>5} {'start':>22} {'direction':>18} {'contact':>22}")
+    for i, p in enumerate(s.probes):
+        lines.append(
+            f"{i:>3} {p.edge:>5} {_pt(p.start):>22} {_pt(p.direction):>18} {_pt(p.contact):>22}"
+        )
+    return "\n".join(lines)

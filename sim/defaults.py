@@ -1,0 +1,68 @@
+"""The simulation's shared constants, defined once, in the part's units.
+
+Examples
+--------
+>>> from sim.defaults import gravity, thickness
+>>> gravity("mm"), gravity("m")
+(9806.65, 9.80665)
+>>> thickness(10.0)
+2.0
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "THICKNESS_FACTOR",
+    "TRAVEL_MARGIN_FACTOR",
+    "STANDARD_GRAVITY",
+    "UNIT_METRES",
+    "POSE_MODES",
+    "EXECUTORS",
+    "gravity",
+    "thickness",
+    "beam_travel",
+]
+
+#: A planar part is extruded to this fraction of its radius R (the beams cross mid-height).
+THICKNESS_FACTOR = 0.2
+#: Beams travel this many part radii past the nominal reading before reporting a miss.
+TRAVEL_MARGIN_FACTOR = 2.0
+#: Standard gravity, m/s^2.
+STANDARD_GRAVITY = 9.80665
+#: Metres per unit, for the units parts are drawn in.
+UNIT_METRES = {
+    "m": 1.0,
+    "dm": 0.1,
+    "cm": 0.01,
+    "mm": 0.001,
+    "um": 1e-6,
+    "in": 0.0254,
+    "ft": 0.3048,
+    "mil": 2.54e-5,
+    "yd": 0.9144,
+}
+#: How true poses are drawn: uniform in the sigma-ball, or settled by a feeder drop.
+POSE_MODES = ("uniform", "settle")
+#: Where campaign trials run.
+EXECUTORS = ("local", "dask")
+
+
+def gravity(units: str) -> float:
+    """Standard gravity in ``units`` per second squared (millimetres if unknown).
+
+    Parameters
+    ----------
+    units : str
+        The part's length unit, a key of :data:`UNIT_METRES`.
+    """
+    return STANDARD_GRAVITY / UNIT_METRES.get(units, UNIT_METRES["mm"])
+
+
+def thickness(radius: float) -> float:
+    """Extrusion thickness of a planar part of radius ``radius``."""
+    return THICKNESS_FACTOR * float(radius)
+
+
+def beam_travel(nominal: float, radius: float) -> float:
+    """How far a beam travels before it reports a miss."""
+    return float(nominal) + TRAVEL_MARGIN_FACTOR * float(radius)
