@@ -16,94 +16,232 @@ Examples
 
 from __future__ import annotations
 
+import json
 import math
+import numbers
 from pathlib import Path
 
 import numpy as np
 import shapely
-import shapely.geometry
 
-from planner.part import DXF_CHORD_TOLERANCE, Part, PartError, load_json_text
+from planner.defaults import PART_SUFFIXES
+from planner.errors import PartError
+from planner.outline import MAX_COORDINATE, as_vertex_array, signed_area
+from planner.part import DXF_CHORD_TOLERANCE, Part
 
 __all__ = ["load", "load_dxf", "chain_loops"]
 
+#: GeoJSON geometry types that are valid but have no outline to probe.
+_NOT_POLYGONS = ("Point", "MultiPoint", "LineString", "MultiLineString", "GeometryCollection")
+#: Largest extent / chord tolerance of one DXF entity: a full circle then flattens to
+#: about pi sqrt(1e10 / 2) ~ 2e5 chords, not to a hang.
+_MAX_DXF_SPAN = 1e10
 
-def load(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
-    """Load a part from ``path``, choosing the reader by suffix."""
+
+def load(path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
+    """Load a part from ``path``, choosing the reader by suffix.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.json`` part (``{"name", "units", "vertices"}``) or GeoJSON, ``.geojson``,
+        ``.wkt`` or ``.dxf`` file.
+    chord_tolerance : float
+        For DXF: the largest distance between an arc and its polygonization.
+
+    Raises
+    ------
+    PartError
+        One line naming the file and the problem: missing or unreadable file, unknown
+        suffix, malformed content, or no usable outline in it.
+    """
+    path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in (".json", ".geojson", ".wkt", ".dxf"):
+    if suffix not in PART_SUFFIXES:
         raise PartError(
-            f"{path}: unknown part file type {suffix!r} (use .json, .geojson, .wkt, .dxf)"
+            f"{path}: unknown part file type {suffix!r} (use {', '.join(PART_SUFFIXES)})"
         )
-    if not path.exists():
+    try:
+        exists, regular = path.exists(), path.is_file()
+    except (OSError, ValueError) as exc:  # NUL bytes, names too long for the OS
+        raise PartError(f"{path}: not a usable path ({_one_line(exc)})") from None
+    if not exists:
         raise PartError(f"{path}: no such file")
-    if not path.is_file():
+    if not regular:
         raise PartError(f"{path}: not a regular file")
     if suffix == ".dxf":
         return load_dxf(path, chord_tolerance)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
-        raise PartError(f"{path}: cannot read ({exc})") from None
-    name = path.stem
-    if suffix == ".wkt":
-        try:
-            geom = shapely.from_wkt(text.strip())
-        except shapely.errors.GEOSException as exc:
-            raise PartError(f"{path}: not valid WKT ({exc})") from None
-        return _from_geometry(geom, name, "mm", str(path))
-    data = load_json_text(text, str(path))
-    if isinstance(data, dict) and "type" in data and "vertices" not in data:
-        return _from_geojson(data, name, str(path))
-    if not isinstance(data, dict) or "vertices" not in data:
-        raise PartError(f'{path}: expected {{"name", "units", "vertices"}} or GeoJSON')
+        raise PartError(f"{path}: cannot read ({_one_line(exc)})") from None
     try:
-        return Part(
-            data["vertices"],
-            name=data.get("name", name),
-            units=data.get("units", "mm"),
-        )
+        return _from_text(text, suffix, path.stem)
     except PartError as exc:
         raise PartError(f"{path}: {exc}") from None
 
 
-def _from_geojson(data: dict, name: str, source: str) -> Part:
-    kind = data.get("type")
-    props = {}
-    if kind == "FeatureCollection":
-        feats = data.get("features") or []
-        if not feats:
-            raise PartError(f"{source}: the GeoJSON FeatureCollection has no features")
-        geoms = [shapely.geometry.shape(f["geometry"]) for f in feats if f.get("geometry")]
-        geom = max(geoms, key=lambda g: g.area)
-        props = next((f.get("properties") or {} for f in feats), {})
-    elif kind == "Feature":
-        geom = shapely.geometry.shape(data["geometry"])
-        props = data.get("properties") or {}
-    else:
-        try:
-            geom = shapely.geometry.shape(data)
-        except (KeyError, ValueError, TypeError, shapely.errors.GEOSException) as exc:
-            raise PartError(f"{source}: not a GeoJSON geometry ({exc})") from None
-    return _from_geometry(geom, props.get("name", name), props.get("units", "mm"), source)
+def _one_line(exc: object) -> str:
+    return " ".join(str(exc).split())
 
 
-def _from_geometry(geom, name: str, units: str, source: str) -> Part:
-    notes = []
-    if isinstance(geom, shapely.MultiPolygon):
-        parts = sorted(geom.geoms, key=lambda g: g.area, reverse=True)
-        notes.append(f"{len(parts)} polygons in the file; the largest is the part")
-        geom = parts[0]
-    if not isinstance(geom, shapely.Polygon) or geom.is_empty:
-        raise PartError(f"{source}: expected a polygon, got {geom.geom_type}")
-    if len(geom.interiors):
-        notes.append(
-            f"{len(geom.interiors)} hole(s) ignored: a probe from outside never meets a hole"
-        )
+def _from_text(text: str, suffix: str, name: str) -> Part:
+    if suffix == ".wkt":
+        return _from_wkt(text, name)
     try:
-        return Part(np.asarray(geom.exterior.coords), name=name, units=units, notes=notes)
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise PartError(f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise PartError("not valid JSON (nested too deeply)") from None
+    except ValueError as exc:  # integers past Python's 4300-digit conversion limit
+        raise PartError(f"not valid JSON ({_one_line(exc)[:80]})") from None
+    if isinstance(data, dict) and "type" in data and "vertices" not in data:
+        return _from_geojson(data, name)
+    if not isinstance(data, dict) or "vertices" not in data:
+        got = type(data).__name__ if not isinstance(data, dict) else "an object without them"
+        raise PartError(f'expected {{"name", "units", "vertices"}} or GeoJSON, got {got}')
+    return Part(
+        data["vertices"],
+        name=_label(data, "name", name),
+        units=_label(data, "units", "mm"),
+    )
+
+
+def _label(props: dict, key: str, default: str) -> str:
+    """A name or unit: a non-empty one-line string (a number here is a mistake)."""
+    value = props.get(key)
+    if value is None:
+        return default
+    if not isinstance(value, str):
+        raise PartError(f"{key!r} must be a string, got {type(value).__name__} {value!r:.40}")
+    if not value.strip() or len(value.splitlines()) > 1:
+        raise PartError(f"{key!r} must be a non-empty single line, got {value!r:.40}")
+    return value
+
+
+def _ring(coords: object, where: str) -> np.ndarray:
+    """One ring of positions, checked for type, finiteness and range before any arithmetic."""
+    if not isinstance(coords, (list, np.ndarray)):
+        raise PartError(f"{where} must be a list of positions, got {type(coords).__name__}")
+    # GeoJSON and WKT positions may carry a third (height) coordinate: drop it.
+    pts = [p[:2] if isinstance(p, (list, np.ndarray)) and len(p) == 3 else p for p in coords]
+    try:
+        return as_vertex_array(pts)
     except PartError as exc:
-        raise PartError(f"{source}: {exc}") from None
+        raise PartError(f"{where}: {exc}") from None
+
+
+def _rings(coords: object, where: str) -> list[np.ndarray]:
+    if not isinstance(coords, list):
+        raise PartError(
+            f"{where}: coordinates must be a list of rings, got {type(coords).__name__}"
+        )
+    return [_ring(r, f"{where} ring {k}") for k, r in enumerate(coords)]
+
+
+def _geojson_polygons(geom: object, where: str) -> list[list[np.ndarray]]:
+    """A Polygon or MultiPolygon geometry as lists of rings (exterior first)."""
+    if geom is None:
+        raise PartError(f"{where} has a null geometry")
+    if not isinstance(geom, dict):
+        raise PartError(f"{where}: a geometry must be an object, got {type(geom).__name__}")
+    kind, coords = geom.get("type"), geom.get("coordinates")
+    if kind == "Polygon":
+        return [_rings(coords, where)]
+    if kind == "MultiPolygon":
+        if not isinstance(coords, list):
+            raise PartError(f"{where}: MultiPolygon coordinates must be a list of polygons")
+        return [_rings(c, f"{where} polygon {k}") for k, c in enumerate(coords)]
+    if kind in _NOT_POLYGONS:
+        raise PartError(f"{where} is a {kind}, not a Polygon or MultiPolygon")
+    raise PartError(f"{where}: unknown GeoJSON geometry type {kind!r:.40}")
+
+
+def _feature(feature: object, where: str) -> tuple[object, dict]:
+    """A Feature's geometry (possibly None) and properties, checked for shape."""
+    if not isinstance(feature, dict) or feature.get("type") != "Feature":
+        raise PartError(f"{where} is not a GeoJSON Feature")
+    if "geometry" not in feature:
+        raise PartError(f"{where} has no 'geometry' member")
+    props = feature.get("properties")
+    if props is None:
+        props = {}
+    if not isinstance(props, dict):
+        raise PartError(
+            f"{where}: properties must be an object or null, got {type(props).__name__}"
+        )
+    return feature["geometry"], props
+
+
+def _from_geojson(data: dict, name: str) -> Part:
+    kind = data.get("type")
+    if kind == "FeatureCollection":
+        feats = data.get("features")
+        if not isinstance(feats, list):
+            raise PartError(f"'features' must be a list, got {type(feats).__name__}")
+        if not feats:
+            raise PartError("the GeoJSON FeatureCollection has no features")
+        found, skipped = [], 0
+        for k, f in enumerate(feats):
+            geom, props = _feature(f, f"feature {k}")
+            if geom is None or (isinstance(geom, dict) and geom.get("type") in _NOT_POLYGONS):
+                skipped += 1  # labels, points and unlocated features carry no outline
+                continue
+            found += [(poly, props) for poly in _geojson_polygons(geom, f"feature {k}")]
+        if not found:
+            raise PartError("no feature of the FeatureCollection has a Polygon geometry")
+        notes = [f"{skipped} feature(s) without a polygon skipped"] if skipped else []
+        return _from_polygons(found, name, notes)
+    if kind == "Feature":
+        geom, props = _feature(data, "the Feature")
+        return _from_polygons([(p, props) for p in _geojson_polygons(geom, "the Feature")], name)
+    return _from_polygons([(p, {}) for p in _geojson_polygons(data, "the geometry")], name)
+
+
+def _from_wkt(text: str, name: str) -> Part:
+    try:
+        # NaN coordinates make shapely warn; they are reported below, as one line.
+        with np.errstate(all="ignore"):
+            geom = shapely.from_wkt(text.strip())
+    except (shapely.errors.GEOSException, ValueError, TypeError) as exc:
+        raise PartError(f"not valid WKT ({_one_line(exc)[:120]})") from None
+    if isinstance(geom, shapely.Polygon):
+        geoms = [geom]
+    elif isinstance(geom, shapely.MultiPolygon):
+        geoms = list(geom.geoms)
+    else:
+        got = "nothing" if geom is None else geom.geom_type
+        raise PartError(f"expected a POLYGON or MULTIPOLYGON, got {got}")
+    polys = []
+    for k, g in enumerate(geoms):
+        where = f"polygon {k}" if len(geoms) > 1 else "the polygon"
+        rings = [g.exterior, *g.interiors] if not g.is_empty else []
+        polys.append(
+            ([_ring(np.asarray(r.coords), f"{where} ring {j}") for j, r in enumerate(rings)], {})
+        )
+    return _from_polygons(polys, name)
+
+
+def _from_polygons(
+    polys: list[tuple[list[np.ndarray], dict]], name: str, notes: list[str] | None = None
+) -> Part:
+    """The part from the largest non-empty polygon; coordinates are already checked."""
+    notes = list(notes or [])
+    polys = [(rings, props) for rings, props in polys if rings]
+    if not polys:
+        raise PartError("the polygon is empty")
+    if len(polys) > 1:
+        notes.append(f"{len(polys)} polygons in the file; the largest is the part")
+    rings, props = max(polys, key=lambda rp: abs(signed_area(rp[0][0])))
+    if len(rings) > 1:
+        notes.append(f"{len(rings) - 1} hole(s) ignored: a probe from outside never meets a hole")
+    return Part(
+        rings[0],
+        name=_label(props, "name", name),
+        units=_label(props, "units", "mm"),
+        notes=notes,
+    )
 
 
 def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
@@ -115,16 +253,21 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
         The drawing.
     chord_tolerance : float
         Largest distance between an arc (or bulge, circle) and its chords.
+
+    Raises
+    ------
+    PartError
+        An unreadable drawing, a bad chord tolerance, non-finite or out-of-range
+        coordinates, an entity too large to flatten at this tolerance, or no closed loop.
     """
     import ezdxf
     from ezdxf import path as dxfpath
 
-    if not chord_tolerance > 0:
-        raise PartError(f"chord tolerance must be positive, got {chord_tolerance}")
+    tol = _chord_tolerance(chord_tolerance)
     try:
         doc = ezdxf.readfile(str(path))
-    except (OSError, ezdxf.DXFStructureError, UnicodeDecodeError) as exc:
-        raise PartError(f"{path}: not a readable DXF file ({exc})") from None
+    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError) as exc:
+        raise PartError(f"{path}: not a readable DXF file ({_one_line(exc)[:120]})") from None
     pieces: list[np.ndarray] = []
     kinds = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLINE")
     for entity in doc.modelspace():
@@ -132,9 +275,22 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
             continue
         try:
             p = dxfpath.make_path(entity)
-        except (TypeError, ValueError):
+            control = np.array([(v.x, v.y) for v in p.control_vertices()], dtype=float)
+        except (TypeError, ValueError, ArithmeticError, ezdxf.DXFError):
+            continue  # a degenerate entity (zero radius, bad spline) draws nothing
+        if not len(control):
             continue
-        pts = np.array([(v.x, v.y) for v in p.flattening(chord_tolerance)], dtype=float)
+        where = f"{path}: {entity.dxftype()} {entity.dxf.handle}"
+        try:
+            as_vertex_array(control)  # finite and in range before flattening does arithmetic
+        except PartError as exc:
+            raise PartError(f"{where}: {exc}") from None
+        if float(np.ptp(control, axis=0).max()) > _MAX_DXF_SPAN * tol:
+            raise PartError(
+                f"{where} spans more than {_MAX_DXF_SPAN:g} chord tolerances ({tol:g}): "
+                "raise the tolerance"
+            )
+        pts = np.array([(v.x, v.y) for v in p.flattening(tol)], dtype=float)
         if len(pts) >= 2:
             pieces.append(pts)
     if not pieces:
@@ -144,15 +300,23 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
         raise PartError(
             f"{path}: no closed loop: {len(pieces)} segments do not join end to end into an outline"
         )
-    areas = [abs(shapely.Polygon(lp).area) for lp in loops]
-    best = int(np.argmax(areas))
-    notes = [f"arcs polygonized to a chord tolerance of {chord_tolerance:g}"]
+    best = int(np.argmax([abs(signed_area(lp)) for lp in loops]))
+    notes = [f"arcs polygonized to a chord tolerance of {tol:g}"]
     if len(loops) > 1:
         notes.append(f"{len(loops)} closed loops in the drawing; the largest is the outline")
     try:
         return Part(loops[best], name=path.stem, units=_dxf_units(doc), notes=notes)
     except PartError as exc:
         raise PartError(f"{path}: {exc}") from None
+
+
+def _chord_tolerance(value: object) -> float:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        raise PartError(f"chord tolerance must be a number, got {type(value).__name__}")
+    tol = float(value)
+    if not (math.isfinite(tol) and 0 < tol <= MAX_COORDINATE):
+        raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
+    return tol
 
 
 def _dxf_units(doc) -> str:

@@ -1,24 +1,24 @@
-"""Polygonal parts: validation, geometry, file loaders and built-in shapes.
+"""Polygonal parts: geometry, and the entry points to loaders and built-in shapes.
 
 A :class:`Part` is a simple polygon given in the user's frame at the nominal pose.
 Everything downstream (probes, displacement space, simulation) uses the conventions
 fixed here: vertices are stored counter-clockwise, the frame's origin for rotations
 is the area centroid, and the radius R (largest vertex distance from the centroid)
-weights rotations in the pose metric.
+weights rotations in the pose metric. Input checks live in :mod:`planner.outline`;
+every bad input ends as a one-line :class:`~planner.errors.PartError`.
 
 Examples
 --------
 >>> from planner.part import Part
 >>> part = Part([[0, 0], [40, 0], [40, 25], [0, 25]], name="plate")
->>> part.area, tuple(part.centroid)
-(1000.0, (20.0, 12.5))
+>>> part.area, part.centroid.tolist()
+(1000.0, [20.0, 12.5])
 >>> round(part.radius, 3)
 23.585
 """
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -27,111 +27,15 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-__all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE"]
+from planner.defaults import PART_SUFFIXES
+from planner.errors import PartError
+from planner.outline import MAX_COORDINATE, clean_outline, signed_area
+
+# PartError is defined in planner.errors; it stays importable from here.
+__all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
 
 #: Largest sagitta (mm, or drawing units) allowed when arcs and circles are polygonized.
 DXF_CHORD_TOLERANCE = 0.01
-
-
-class PartError(ValueError):
-    """A part outline that cannot be used, with a message naming the problem and where."""
-
-
-def _format_point(p: np.ndarray) -> str:
-    return f"({p[0]:.6g}, {p[1]:.6g})"
-
-
-def _signed_area(v: np.ndarray) -> float:
-    x, y = v[:, 0], v[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def _as_vertex_array(vertices: object) -> np.ndarray:
-    try:
-        v = np.asarray(vertices, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise PartError(f"vertices must be numbers in an N x 2 array: {exc}") from None
-    if v.ndim != 2 or v.shape[1] != 2:
-        raise PartError(f"vertices must be an N x 2 array, got shape {v.shape}")
-    bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
-    if bad.size:
-        raise PartError(f"vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
-    return v
-
-
-def _clean_outline(v: np.ndarray, notes: list[str]) -> np.ndarray:
-    """Drop the closing repeat, merge duplicate and collinear vertices, orient CCW."""
-    if len(v) < 3:
-        raise PartError(f"a part needs at least 3 vertices, got {len(v)}")
-    scale = float(np.ptp(v, axis=0).max()) or 1.0
-    if len(v) > 3 and np.allclose(v[0], v[-1], rtol=0, atol=1e-12 * scale):
-        v = v[:-1]
-    if abs(_signed_area(v)) <= 1e-12 * scale * scale:
-        raise PartError("zero area: the outline encloses no area")
-    # Consecutive duplicates (cyclically).
-    step = np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1)
-    dup = step <= 1e-12 * scale
-    if dup.any():
-        notes.append(f"merged {int(dup.sum())} duplicate consecutive vertices")
-        v = v[~dup]
-    if len(v) < 3:
-        raise PartError(f"a part needs at least 3 distinct vertices, got {len(v)}")
-    # Collinear vertices: repeat until stable, since merging can expose new ones.
-    merged = 0
-    while len(v) >= 3:
-        prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
-        a, b = v - prev, nxt - v
-        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        norms = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-        collinear = np.abs(cross) <= 1e-12 * norms
-        if not collinear.any():
-            break
-        reverse = collinear & (np.einsum("ij,ij->i", a, b) < 0)
-        if reverse.any():
-            i = int(np.flatnonzero(reverse)[0])
-            raise PartError(
-                f"self-intersection: the outline doubles back on itself at vertex {i} "
-                f"{_format_point(v[i])}"
-            )
-        # Drop every other collinear vertex per pass so neighbours are judged afresh.
-        idx = np.flatnonzero(collinear)
-        keep = np.ones(len(v), bool)
-        keep[idx[::2]] = False
-        merged += int((~keep).sum())
-        v = v[keep]
-    if merged:
-        notes.append(f"merged {merged} collinear vertices")
-    if len(v) < 3:
-        raise PartError("zero area: all vertices are collinear")
-    area = _signed_area(v)
-    if abs(area) <= 1e-12 * scale * scale:
-        raise PartError("zero area: the outline encloses no area")
-    if area < 0:
-        notes.append("vertices were clockwise; reoriented to counter-clockwise")
-        v = v[::-1].copy()
-    return v
-
-
-def _check_simple(v: np.ndarray) -> None:
-    """Raise PartError naming two crossing edges, using an STR-tree (O(n log n))."""
-    n = len(v)
-    if n == 3:
-        return
-    segs = shapely.linestrings(np.stack([v, np.roll(v, -1, axis=0)], axis=1))
-    tree = shapely.STRtree(segs)
-    i, j = tree.query(segs, predicate="intersects")
-    keep = i < j
-    i, j = i[keep], j[keep]
-    adjacent = (j - i == 1) | ((i == 0) & (j == n - 1))
-    i, j = i[~adjacent], j[~adjacent]
-    if i.size:
-        a, b = int(i[0]), int(j[0])
-        hit = shapely.intersection(segs[a], segs[b])
-        p = np.asarray(shapely.get_coordinates(hit))[0]
-        raise PartError(
-            f"self-intersection: edge {a} (vertex {a} to {(a + 1) % n}) crosses edge {b} "
-            f"(vertex {b} to {(b + 1) % n}) at {_format_point(p)}"
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,8 +66,8 @@ class Part:
     >>> p = Part([[0, 0], [0, 10], [10, 10], [10, 0]])
     >>> p.notes
     ['vertices were clockwise; reoriented to counter-clockwise']
-    >>> p.normals[0].tolist()
-    [0.0, -1.0]
+    >>> p.vertices[0].tolist(), p.normals[0].tolist()
+    ([10.0, 0.0], [1.0, 0.0])
     """
 
     vertices: np.ndarray
@@ -178,9 +82,8 @@ class Part:
         units: str = "mm",
         notes: Sequence[str] = (),
     ) -> None:
-        all_notes = list(notes)
-        v = _clean_outline(_as_vertex_array(vertices), all_notes)
-        _check_simple(v)
+        v, cleaning = clean_outline(vertices)
+        all_notes = [*notes, *cleaning]
         v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "name", str(name))
@@ -206,7 +109,7 @@ class Part:
     @property
     def area(self) -> float:
         """Enclosed area (positive)."""
-        return self._cached("area", lambda: _signed_area(self.vertices))
+        return self._cached("area", lambda: signed_area(self.vertices))
 
     @property
     def centroid(self) -> np.ndarray:
@@ -257,9 +160,16 @@ class Part:
 
     @property
     def normals(self) -> np.ndarray:
-        """Outward unit normal of each edge (the tangent turned clockwise, as CCW)."""
+        """Outward unit normal of each edge (the tangent turned clockwise, as CCW).
+
+        Examples
+        --------
+        >>> Part([[0, 0], [2, 0], [0, 2]]).normals.round(6).tolist()
+        [[0.0, -1.0], [0.707107, 0.707107], [-1.0, 0.0]]
+        """
+        # Adding 0.0 turns the -0.0 of an axis-aligned edge into 0.0 (prints the same).
         return self._cached(
-            "normals", lambda: np.stack([self.tangents[:, 1], -self.tangents[:, 0]], 1)
+            "normals", lambda: np.stack([self.tangents[:, 1], -self.tangents[:, 0]], 1) + 0.0
         )
 
     @property
@@ -360,26 +270,46 @@ class Part:
 
     @classmethod
     def resolve(cls, spec: str) -> Part:
-        """A part from a command-line spec: an existing file path, else a built-in name."""
+        """A part from a command-line spec: an existing file path, else a built-in name.
+
+        Parameters
+        ----------
+        spec : str
+            A path (anything with a part-file suffix, a ``/``, or that exists), or a
+            built-in name such as ``triangle``, ``gear:N`` or ``random:N:SEED``.
+
+        Raises
+        ------
+        PartError
+            An unreadable or invalid file, or a malformed or unknown built-in name.
+
+        Examples
+        --------
+        >>> Part.resolve("gear:x")
+        Traceback (most recent call last):
+        ...
+        planner.errors.PartError: built-in 'gear:x': N must be a decimal integer, got 'x'
+        """
+        if not isinstance(spec, str):
+            raise PartError(f"a part spec must be a string, got {type(spec).__name__}")
         path = Path(spec)
-        if path.suffix and (path.exists() or "/" in spec or path.suffix.lower() in _SUFFIXES):
+        try:
+            exists = path.exists()
+        except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
+            exists = False
+        if path.suffix and (exists or "/" in spec or path.suffix.lower() in PART_SUFFIXES):
             return cls.from_file(path)
         return cls.builtin(spec)
 
 
-_SUFFIXES = {".json", ".geojson", ".wkt", ".dxf"}
-
-
 def builtin_names() -> list[str]:
-    """Names accepted by :meth:`Part.builtin` (``gear:N`` and ``random:N:SEED`` as patterns)."""
+    """Names accepted by :meth:`Part.builtin` (``gear:N`` and ``random:N:SEED`` as patterns).
+
+    Examples
+    --------
+    >>> builtin_names()[:2]
+    ['triangle', 'rectangle']
+    """
     from planner import shapes
 
     return shapes.names()
-
-
-def load_json_text(text: str, source: str) -> dict:
-    """Parse JSON, raising PartError naming the file and position on failure."""
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PartError(f"{source}: not valid JSON ({exc.msg} at line {exc.lineno})") from None

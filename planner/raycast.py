@@ -11,9 +11,27 @@ Examples
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 
+from planner.errors import PartError, PlanError
+
 __all__ = ["first_hit", "sample_ball"]
+
+
+def _finite_rows(a: object, what: str) -> np.ndarray:
+    """A finite float (k, 2) array: NaN or inf would only surface as numpy warnings later."""
+    try:
+        arr = np.atleast_2d(np.asarray(a, float))
+    except (TypeError, ValueError):
+        raise PlanError(f"{what} must be numbers in a k x 2 array") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise PlanError(f"{what} must be a k x 2 array, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise PlanError(f"{what} must be finite")
+    return arr
 
 
 def first_hit(
@@ -36,12 +54,28 @@ def first_hit(
         Distance to the first hit, ``inf`` where the ray misses.
     edge : (k,) int array
         Index of the edge hit, -1 where it misses.
+
+    Raises
+    ------
+    PartError
+        Vertices that are not a finite (N, 2) array with N >= 2.
+    PlanError
+        Rays that are not finite (k, 2) arrays of equal length, or chunk below 1.
     """
-    v = np.asarray(vertices, float)
+    try:
+        v = _finite_rows(vertices, "vertices")
+    except PlanError as exc:
+        raise PartError(str(exc)) from None
+    if len(v) < 2:
+        raise PartError(f"vertices must have at least 2 rows, got {len(v)}")
     a = v
     e = np.roll(v, -1, axis=0) - v
-    starts = np.atleast_2d(np.asarray(starts, float))
-    dirs = np.atleast_2d(np.asarray(directions, float))
+    starts = _finite_rows(starts, "ray starts")
+    dirs = _finite_rows(directions, "ray directions")
+    if len(starts) != len(dirs):
+        raise PlanError(f"{len(starts)} ray starts but {len(dirs)} directions")
+    if not isinstance(chunk, numbers.Integral) or chunk < 1:
+        raise PlanError(f"chunk must be a positive integer, got {chunk!r}")
     t_out = np.full(len(starts), np.inf)
     e_out = np.full(len(starts), -1, int)
     for lo in range(0, len(starts), chunk):
@@ -81,7 +115,25 @@ def sample_ball(
     norm : {"1", "2", "inf"}
     surface : bool
         Sample the ball's surface instead (the poses that move points the most).
+
+    Raises
+    ------
+    PlanError
+        ``n`` not a non-negative integer, ``sigma`` negative or not finite, ``radius``
+        not positive and finite, or an unknown norm.
+
+    Examples
+    --------
+    >>> w = sample_ball(np.random.default_rng(0), 3, 0.5, 10.0, surface=True)
+    >>> w.shape, [round(float(x), 12) for x in np.linalg.norm(w * [1, 1, 10.0], axis=1)]
+    ((3, 3), [0.5, 0.5, 0.5])
     """
+    if not isinstance(n, numbers.Integral) or isinstance(n, bool) or n < 0:
+        raise PlanError(f"n must be a non-negative integer, got {n!r}")
+    if not (isinstance(sigma, numbers.Real) and math.isfinite(sigma) and sigma >= 0):
+        raise PlanError(f"sigma must be a non-negative finite number, got {sigma!r}")
+    if not (isinstance(radius, numbers.Real) and math.isfinite(radius) and radius > 0):
+        raise PlanError(f"radius must be a positive finite number, got {radius!r}")
     from planner.displacement import norm_values, parse_norm
 
     norm = parse_norm(norm)

@@ -19,12 +19,32 @@ False
 from __future__ import annotations
 
 import math
+import numbers
+import re
 
 import numpy as np
 
-from planner.part import Part, PartError
+from planner.errors import PartError
+from planner.part import Part
 
-__all__ = ["make", "names", "gear", "random_polygon", "FIXED"]
+__all__ = [
+    "make",
+    "names",
+    "gear",
+    "random_polygon",
+    "FIXED",
+    "MAX_GEAR_TEETH",
+    "MAX_RANDOM_EDGES",
+    "MAX_SEED",
+]
+
+#: Most teeth ``gear:N`` builds (4 vertices each): large enough for benchmarks,
+#: small enough that a typo cannot exhaust memory.
+MAX_GEAR_TEETH = 100_000
+#: Most edges ``random:N:SEED`` builds.
+MAX_RANDOM_EDGES = 1_000_000
+#: Largest seed: numpy's generators take any non-negative integer; 64 bits is plenty.
+MAX_SEED = 2**64 - 1
 
 
 def _t_slot() -> np.ndarray:
@@ -76,9 +96,19 @@ def gear(teeth: int, module: float = 2.0) -> np.ndarray:
         Number of teeth, at least 3.
     module : float
         Pitch diameter over teeth (mm); addendum = module, dedendum = 1.25 module.
+
+    Raises
+    ------
+    PartError
+        Teeth not an integer in 3..MAX_GEAR_TEETH, or module not a positive number.
+
+    Examples
+    --------
+    >>> gear(3).shape
+    (12, 2)
     """
-    if teeth < 3:
-        raise PartError(f"gear:N needs N >= 3 teeth, got {teeth}")
+    _check_int(teeth, "gear teeth", 3, MAX_GEAR_TEETH)
+    _check_length(module, "gear module")
     rp = teeth * module / 2.0
     ra, rr = rp + module, rp - 1.25 * module
     pitch = 2 * math.pi / teeth
@@ -104,9 +134,21 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
         same twisted into a spiral, which is not star-shaped. ``None``: the seed picks.
     radius : float
         Mean distance of the vertices from the origin.
+
+    Raises
+    ------
+    PartError
+        ``n`` or ``seed`` out of range or not integers, an unknown kind, or a radius
+        that is not a positive number.
+
+    Examples
+    --------
+    >>> random_polygon(12, 0, "star").n_edges
+    12
     """
-    if n < 3:
-        raise PartError(f"random:N:SEED needs N >= 3 edges, got {n}")
+    _check_int(n, "random polygon edges N", 3, MAX_RANDOM_EDGES)
+    _check_int(seed, "random polygon SEED", 0, MAX_SEED)
+    _check_length(radius, "random polygon radius")
     rng = np.random.default_rng(seed)
     if kind is None:
         kind = "star" if rng.random() < 0.5 else "twist"
@@ -143,28 +185,81 @@ def names() -> list[str]:
     return [*FIXED, "gear:N", "random:N:SEED[:star|:twist]"]
 
 
+def _check_int(value: object, what: str, lo: int, hi: int) -> None:
+    # numpy integers are fine; bools and floats (even 5.0) are not counts.
+    if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
+        raise PartError(f"{what} must be an integer, got {type(value).__name__}")
+    if not lo <= int(value) <= hi:
+        raise PartError(f"{what} must be in {lo}..{hi}, got {int(value)}")
+
+
+def _check_length(value: object, what: str) -> None:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    if not (ok and math.isfinite(float(value)) and 0 < float(value) <= 1e12):
+        raise PartError(f"{what} must be a positive length up to 1e12, got {value!r:.40}")
+
+
+def _short(spec: str) -> str:
+    return repr(spec if len(spec) <= 40 else spec[:37] + "...")
+
+
 def _int_field(text: str, what: str, spec: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise PartError(f"built-in {spec!r}: {what} must be an integer, got {text!r}") from None
+    # A plain decimal only: int() would also take "1_0" and fail slowly on 5000 digits.
+    digits = text.strip()
+    if not re.fullmatch(r"[+-]?[0-9]+", digits):
+        raise PartError(
+            f"built-in {_short(spec)}: {what} must be a decimal integer, got {text[:25]!r}"
+        )
+    if len(digits) > 25:
+        raise PartError(f"built-in {_short(spec)}: {what} has {len(digits)} digits, too large")
+    return int(digits)
 
 
 def make(spec: str) -> Part:
-    """Build a built-in part from its name; raise PartError for an unknown name."""
+    """Build a built-in part from its name.
+
+    Parameters
+    ----------
+    spec : str
+        A fixed name, ``gear:N`` or ``random:N:SEED[:star|:twist]`` (case-insensitive).
+
+    Raises
+    ------
+    PartError
+        An unknown name, or a family with missing, non-integer or out-of-range fields.
+
+    Examples
+    --------
+    >>> make("gear:12").n_edges
+    48
+    >>> make("random:5")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: built-in 'random:5': expected random:N:SEED[:star|:twist]
+    """
+    if not isinstance(spec, str):
+        raise PartError(f"a built-in part name must be a string, got {type(spec).__name__}")
     key = spec.strip().lower()
     if key in FIXED:
         return Part(FIXED[key], name=key)
     head, *rest = key.split(":")
-    if head == "gear" and len(rest) == 1:
-        n = _int_field(rest[0], "N", spec)
-        if not 3 <= n <= 100_000:
-            raise PartError(f"built-in {spec!r}: gear teeth must be in 3..100000")
-        return Part(gear(n), name=f"gear:{n}")
-    if head == "random" and len(rest) in (2, 3):
-        n = _int_field(rest[0], "N", spec)
-        if not 3 <= n <= 1_000_000:
-            raise PartError(f"built-in {spec!r}: N must be in 3..1000000")
-        seed = _int_field(rest[1], "SEED", spec)
-        return random_polygon(n, seed, rest[2] if len(rest) == 3 else None)
-    raise PartError(f"unknown part {spec!r}: not a file, and not a built-in ({', '.join(names())})")
+    try:
+        if head == "gear":
+            if len(rest) != 1:
+                raise PartError("expected gear:N")
+            n = _int_field(rest[0], "N", spec)
+            return Part(gear(n), name=f"gear:{n}")
+        if head == "random":
+            if len(rest) not in (2, 3):
+                raise PartError("expected random:N:SEED[:star|:twist]")
+            n = _int_field(rest[0], "N", spec)
+            seed = _int_field(rest[1], "SEED", spec)
+            return random_polygon(n, seed, rest[2] if len(rest) == 3 else None)
+    except PartError as exc:
+        msg = str(exc)
+        raise PartError(
+            msg if msg.startswith("built-in") else f"built-in {_short(spec)}: {msg}"
+        ) from None
+    raise PartError(
+        f"unknown part {_short(spec)}: not a file, and not a built-in ({', '.join(names())})"
+    )

@@ -24,7 +24,8 @@ from planner.shapes import FIXED
         ([[0, 0], [1, 1], [2, 2], [3, 3]], "zero area"),
         ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "N x 2"),
         ([[0, 0], [4, 4], [4, 0], [0, 2]], "self-intersection: edge 0"),
-        ([[0, 0], [2, 2], [2, 0], [0, 2]], "zero area"),  # a symmetric bowtie
+        # A symmetric bowtie has zero signed area, but the crossing is the problem.
+        ([[0, 0], [2, 2], [2, 0], [0, 2]], r"self-intersection: edge 0 .* at \(1, 1\)"),
         ([[0, 0], [4, 0], [4, 4], [0, 4], [6, 2]], "self-intersection"),
     ],
 )
