@@ -29,6 +29,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +70,7 @@ def parse_norm(norm: object) -> str:
 
 
 def norm_values(w: np.ndarray, norm: str) -> np.ndarray:
-    """Row-wise m-norm of an (..., 3) array of weighted displacements."""
+    """Row-wise m-norm of an (..., d) array of weighted displacements."""
     ord_ = {"1": 1, "2": 2, "inf": np.inf}[parse_norm(norm)]
     return np.linalg.norm(np.asarray(w, float), ord=ord_, axis=-1)
 
@@ -92,9 +93,15 @@ def motion_bound(sigma: float, norm: str) -> float:
     return factor * float(sigma)
 
 
+def _as_gradients(G: np.ndarray) -> np.ndarray:
+    """G as a 2-D (k, d) array; a flat array is read as planar (d = 3) gradients."""
+    G = np.asarray(G, float)
+    return G if G.ndim == 2 else G.reshape(-1, 3)
+
+
 def rank(G: np.ndarray) -> int:
-    """Numerical rank of the gradient matrix (3 is needed for a bounded S)."""
-    G = np.asarray(G, float).reshape(-1, 3)
+    """Numerical rank of the (k, d) gradient matrix (d is needed for a bounded S)."""
+    G = _as_gradients(G)
     if len(G) == 0:
         return 0
     s = np.linalg.svd(G, compute_uv=False)
@@ -104,23 +111,23 @@ def rank(G: np.ndarray) -> int:
 def _whiten(G: np.ndarray):
     """Return (U, A) with G A = U orthonormal, or None when G is rank deficient."""
     U, s, Vt = np.linalg.svd(G, full_matrices=False)
-    if len(s) < 3 or s[-1] <= _RANK_RTOL * s[0]:
+    if len(s) < G.shape[1] or s[-1] <= _RANK_RTOL * s[0]:
         return None
     return U, Vt.T / s
 
 
 def _unit_vertices(U: np.ndarray) -> np.ndarray:
-    """Vertices of {z : |U z| <= 1} for U with orthonormal columns."""
+    """Vertices of {z : |U z| <= 1} for U with orthonormal columns (any dimension)."""
     halfspaces = np.vstack(
         [np.hstack([U, -np.ones((len(U), 1))]), np.hstack([-U, -np.ones((len(U), 1))])]
     )
     try:
-        return HalfspaceIntersection(halfspaces, np.zeros(3)).intersections
+        return HalfspaceIntersection(halfspaces, np.zeros(U.shape[1])).intersections
     except (QhullError, ValueError):
         # Polar duality: a facet {a.x = b} of conv(+-u) is the vertex a / b of the set.
         hull = ConvexHull(np.vstack([U, -U]), qhull_options="QJ")
         eq = hull.equations
-        return eq[:, :3] / (-eq[:, 3:4])
+        return eq[:, :-1] / (-eq[:, -1:])
 
 
 def vertices(G: np.ndarray, eps: float) -> np.ndarray | None:
@@ -128,10 +135,10 @@ def vertices(G: np.ndarray, eps: float) -> np.ndarray | None:
 
     Returns
     -------
-    numpy.ndarray of shape (V, 3), or None when S is unbounded (rank(G) < 3).
+    numpy.ndarray of shape (V, d), or None when S is unbounded (rank(G) < d).
     """
-    G = np.asarray(G, float).reshape(-1, 3)
-    if len(G) < 3:
+    G = _as_gradients(G)
+    if len(G) < G.shape[1]:
         return None
     white = _whiten(G)
     if white is None:
@@ -145,8 +152,8 @@ def gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
 
     Parameters
     ----------
-    G : array_like, shape (k, 3)
-        Weighted reading gradients of the probes.
+    G : array_like, shape (k, d)
+        Weighted reading gradients of the probes (d = 3 for planar poses).
     eps : float
         Reading error bound.
     norm : {"1", "2", "inf"}
@@ -155,7 +162,7 @@ def gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
     Returns
     -------
     float
-        ``inf`` when the probes leave a direction unconstrained (rank < 3).
+        ``inf`` when the probes leave a direction unconstrained (rank < d).
     """
     v = vertices(G, eps)
     if v is None:
@@ -169,15 +176,15 @@ def gamma_dual(G: np.ndarray, eps: float) -> float:
     This is the push-pull grasp quality of the probes' wrenches (thesis section 6);
     it must agree with :func:`gamma` for ``norm="2"``.
     """
-    G = np.asarray(G, float).reshape(-1, 3)
-    if rank(G) < 3:
+    G = _as_gradients(G)
+    if rank(G) < G.shape[1]:
         return math.inf
     pts = np.vstack([G, -G])
     try:
         eq = ConvexHull(pts).equations
     except QhullError:
         eq = ConvexHull(pts, qhull_options="QJ").equations
-    r = float((-eq[:, 3]).min())
+    r = float((-eq[:, -1]).min())
     return 2.0 * float(eps) / r if r > 0 else math.inf
 
 
@@ -187,10 +194,10 @@ class Witness:
 
     Attributes
     ----------
-    weighted : numpy.ndarray, shape (3,)
-        The vertex of S attaining Gamma, as (x, y, R theta).
-    displacement : numpy.ndarray, shape (3,)
-        The same as a pose displacement (x, y, theta) in radians.
+    weighted : numpy.ndarray, shape (d,)
+        The vertex of S attaining Gamma, as (x, y, R theta) for planar poses.
+    displacement : numpy.ndarray, shape (d,)
+        The same with rotations unweighted: (x, y, theta) in radians for planar poses.
     gamma : float
         Its m-norm, equal to Gamma(S).
     reading_offsets : numpy.ndarray, shape (k,)
@@ -204,19 +211,52 @@ class Witness:
     reading_offsets: np.ndarray
 
 
-def witness(G: np.ndarray, eps: float, radius: float, norm: str = "2") -> Witness:
+#: Rotation coordinates (weighted by R) of the displacement spaces whose layout is fixed:
+#: planar (x, y, R theta) and spatial (x, y, z, R theta_x, R theta_y, R theta_z).
+_ROTATIONS = {3: (2,), 6: (3, 4, 5)}
+
+
+def witness(
+    G: np.ndarray,
+    eps: float,
+    radius: float,
+    norm: str = "2",
+    rotations: Sequence[int] | None = None,
+) -> Witness:
     """The vertex of S that attains Gamma, and readings consistent with it and nominal.
+
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+    eps, radius : float
+    norm : {"1", "2", "inf"}
+    rotations : sequence of int, optional
+        Coordinates weighted by the radius (divided by it in ``displacement``). Default:
+        ``(2,)`` for d = 3, ``(3, 4, 5)`` for d = 6; required for any other d.
 
     Raises
     ------
     ValueError
-        When S is unbounded (no finite witness exists).
+        When S is unbounded (no finite witness exists), or ``rotations`` is needed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> wit = witness(np.eye(3), eps=0.5, radius=2.0, norm="inf")
+    >>> float(wit.gamma), [abs(float(x)) for x in wit.displacement]
+    (1.0, [1.0, 1.0, 0.5])
     """
-    G = np.asarray(G, float).reshape(-1, 3)
+    G = _as_gradients(G)
+    d = G.shape[1]
+    if rotations is None:
+        if d not in _ROTATIONS:
+            raise ValueError(f"say which of the {d} coordinates are rotations (rotations=...)")
+        rotations = _ROTATIONS[d]
     v = vertices(G, eps)
     if v is None:
         raise ValueError("the probes leave a direction unconstrained: Gamma is infinite")
     norms = norm_values(v, norm)
     w = v[int(np.argmax(norms))]
-    disp = np.array([w[0], w[1], w[2] / radius])
+    disp = w.copy()
+    disp[list(rotations)] /= radius
     return Witness(w, disp, float(norms.max()), G @ w / 2.0)

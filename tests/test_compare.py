@@ -12,13 +12,17 @@ from planner.compare import (
     d_optimal,
     e_optimal,
     joshi_boyd,
+    markdown,
     max_min,
+    plot_comparison,
     random_subsets,
     three_two_one,
 )
 from planner.cover import CoverProblem, best_with_k
 from planner.displacement import gamma
+from planner.errors import PlanError
 from planner.part import Part
+from planner.peers import peer_select
 from planner.probes import candidates
 
 
@@ -83,17 +87,41 @@ def test_exact_fixed_k_matches_brute_force_on_a_small_part():
     np.testing.assert_allclose(r.gamma, brute, rtol=1e-4)
 
 
-def test_compare_cli(tmp_path, capsys):
-    import json
+def test_markdown_reports_the_tolerance_it_was_given():
+    c = compare(candidates(Part.builtin("rectangle"), 0.5), 0.025, ks=(3,), tolerance=0.3)
+    assert c.tolerance == 0.3 and c.to_dict()["tolerance"] == 0.3
+    np.testing.assert_allclose(c.target, 1.3 * c.gamma_all, rtol=1e-12)
+    assert "(tolerance 0.3)" in markdown(c) and "(tolerance 0.1)" not in markdown(c)
 
-    from planner.cli import main
 
-    out = tmp_path / "c.json"
-    assert main(["compare", "rectangle", "--k", "3,4", "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
-    assert data["schema"] == "probe-compare/1" and set(data["gamma"]) >= set(PEERS)
-    capsys.readouterr()
-    for argv in (["compare", "rectangle", "--k", "2"], ["compare", "rectangle", "--k", "x"]):
-        assert main(argv) == 2
-        err = capsys.readouterr().err
-        assert err.startswith("probe: error:") and err.count("\n") == 1
+def test_bad_comparison_inputs_are_plan_errors():
+    c = candidates(Part.builtin("rectangle"), 0.5)
+    with pytest.raises(PlanError, match="at least 3"):
+        compare(c, 0.025, ks=(2,))
+    with pytest.raises(PlanError, match="no k in the list fits"):
+        compare(c, 0.025, ks=(len(c) + 1,))
+    with pytest.raises(PlanError, match="tolerance"):
+        compare(c, 0.025, ks=(3,), tolerance=-1)
+    with pytest.raises(PlanError, match="peer must be one of"):
+        peer_select("nosuch", c, 3, 0.025)
+
+
+def test_plot_comparison_writes_a_png_without_pyplot_state(tmp_path):
+    import matplotlib.pyplot as plt
+
+    c = compare(candidates(Part.builtin("rectangle"), 0.5), 0.025, ks=(3, 4))
+    before = plt.get_fignums()
+    plot_comparison(c, tmp_path / "c.png")
+    assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+    assert plt.get_fignums() == before
+
+
+def test_design_peers_work_in_higher_dimensions():
+    rng = np.random.default_rng(3)
+    G = rng.normal(size=(30, 6))
+    for fn in (d_optimal, e_optimal, a_optimal, joshi_boyd):
+        idx = fn(G, 7)
+        assert len(set(idx.tolist())) == 7
+        assert np.linalg.matrix_rank(G[idx]) == 6, fn.__name__
+    idx = max_min(G, 7)
+    assert np.isfinite(gamma(G[idx], 0.025))

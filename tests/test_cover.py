@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner.cover import CoverProblem, best_with_k, bronnimann_goodrich, exact, greedy, solve
 from planner.displacement import gamma
@@ -118,7 +120,7 @@ def test_bad_groups_and_costs():
 
 
 def test_weighted_sample_is_distinct_and_proportional():
-    from planner.cover import _weighted_sample
+    from planner.cover.bg import _weighted_sample
 
     rng = np.random.default_rng(0)
     w = np.array([8.0, 4.0, 2.0, 1.0, 1.0])
@@ -143,3 +145,45 @@ def test_smallest_subcover_finds_the_minimum_inside_a_cover():
     sub = smallest_subcover(pr, np.arange(pr.n_elements), target)
     assert len(sub) == exact(pr, target).count
     assert not len(pr.violations(sub, target, most=1)[0])
+
+
+@pytest.mark.parametrize("dim, n", [(4, 40), (6, 12)])
+def test_covers_are_generic_in_the_gradient_dimension(dim, n):
+    rng = np.random.default_rng(dim)
+    G = rng.normal(size=(n, dim))
+    pr = CoverProblem(G, 0.025)
+    assert pr.dim == dim and pr.min_elements == dim
+    target = pr.gamma_all * 1.2
+    ex = exact(pr, target, time_limit=60)
+    assert ex.optimal and ex.count >= dim
+    for method in ("bg", "greedy", "auto"):
+        r = solve(pr, target, method)
+        assert gamma(G[r.probes], pr.eps) <= target * (1 + 1e-9), method
+        assert r.count >= ex.count, method
+    with pytest.raises(PlanError, match=f"at least {dim} probes"):
+        best_with_k(pr, dim - 1)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    dim=st.integers(2, 4),
+    n=st.integers(5, 9),
+    seed=st.integers(0, 2**16),
+    slack=st.floats(0.05, 1.0),
+)
+def test_exact_matches_brute_force_and_heuristics_never_beat_it(dim, n, seed, slack):
+    from itertools import combinations
+
+    G = np.random.default_rng(seed).normal(size=(n, dim))
+    pr = CoverProblem(G, 0.5)
+    target = pr.gamma_all * (1 + slack)
+    # Independent oracle: the smallest subset whose Gamma (by hull) meets the target.
+    brute = next(
+        k
+        for k in range(dim, n + 1)
+        if any(gamma(G[list(s)], 0.5) <= target * (1 + 1e-9) for s in combinations(range(n), k))
+    )
+    ex = exact(pr, target, time_limit=60)
+    assert ex.optimal and ex.count == brute and ex.lower_bound == brute
+    for method in ("bg", "greedy", "auto"):
+        assert solve(pr, target, method).count >= brute, method

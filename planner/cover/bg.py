@@ -1,0 +1,156 @@
+"""Bronnimann-Goodrich iterative reweighting with weighted random nets (thesis section 7).
+
+Draw a weighted net of the guessed size c; while some range misses it, double the
+weights of that range's elements; grow c when the rounds allowed for it run out. After
+a success, search downward (nets one smaller, from the concentrated weights), then take
+the smallest certified subset of the final net. Each round is linear in n (vectorized);
+the net-local steps do not depend on n.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from planner.cover.problem import (
+    CoverProblem,
+    CoverResult,
+    _check_target,
+    _result,
+    _unreachable,
+    prune,
+    smallest_subcover,
+)
+
+__all__ = ["bronnimann_goodrich"]
+
+
+def bronnimann_goodrich(
+    problem: CoverProblem,
+    target: float,
+    seed: int | None = 0,
+    time_limit: float | None = None,
+) -> CoverResult:
+    """Bronnimann-Goodrich reweighting with weighted random nets (thesis section 7).
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    target : float
+        Gamma to certify.
+    seed : int, optional
+        Seed of the net sampler; same seed, same cover.
+    time_limit : float, optional
+        Seconds; on expiry the whole candidate set (pruned) is returned.
+    """
+    t0 = time.perf_counter()
+    rho = _check_target(problem, target)
+    rng = np.random.default_rng(seed)
+    n = problem.n_elements
+    min_size = problem.min_elements
+    c = float(min_size)
+    rounds = 0
+    while True:
+        weights = 1.0 / problem.costs
+        size = min(n, int(math.ceil(c)))
+        allowed = int(8 * c * math.log2(max(2.0, n / c))) + 10
+        for _ in range(allowed):
+            rounds += 1
+            if time_limit is not None and time.perf_counter() - t0 > time_limit:
+                full = prune(problem, np.arange(n), target)
+                return _result(
+                    problem,
+                    full,
+                    "bg",
+                    t0,
+                    target,
+                    rounds=rounds,
+                    notes=["time limit: pruned the full set"],
+                )
+            net = _weighted_sample(rng, weights, size)
+            dirs, _ = problem.violations(net, target, most=1)
+            if not len(dirs):
+                order = sorted(net, key=lambda e: (weights[e] / problem.costs[e], -e))
+                cover = prune(problem, net, target, order=order)
+                cover, extra = _shrink(problem, cover, target, weights, rng, rho, allowed, min_size)
+                cover = smallest_subcover(problem, cover, target)
+                return _result(problem, cover, "bg", t0, target, rounds=rounds + extra)
+            hit = problem.hits(dirs[0], rho)
+            if not hit.any():
+                raise _unreachable(problem, target)
+            # Double every missed range (the multiplicative-weights form). The original
+            # doubles only light ranges, which protects its analysis with true eps-nets;
+            # our nets have the guessed size c, far below eps-net size, and waiting for
+            # a light miss wastes most rounds (measured: worst count ratio 1.67 vs 1.25).
+            np.multiply(weights, 2.0, out=weights, where=hit)
+            _rescale(weights, rounds)
+        if size >= n:
+            # Every element in the net and still a range unhit: impossible (checked above).
+            raise _unreachable(problem, target)  # pragma: no cover
+        c *= 1.25
+
+
+def _rescale(weights: np.ndarray, rounds: int) -> None:
+    """Keep doubled weights finite: they at most double per round, so look every 256."""
+    if rounds % 256 == 0:
+        weights /= weights.max()
+
+
+def _shrink(
+    problem: CoverProblem,
+    cover: np.ndarray,
+    target: float,
+    weights: np.ndarray,
+    rng: np.random.Generator,
+    rho: float,
+    allowed: int,
+    min_size: int,
+) -> tuple[np.ndarray, int]:
+    """Search downward: with the weights concentrated, look for nets one smaller.
+
+    Bronnimann-Goodrich find the size guess by doubling; this is the other half of
+    that search, started from the weights that produced ``cover``. Each attempt runs
+    the same reweighting rounds (linear in n each) and stops at the first failure.
+    """
+    best = np.asarray(cover)
+    rounds = 0
+    while len(best) > min_size:
+        size = len(best) - 1
+        w = weights.copy()
+        for _ in range(allowed):
+            rounds += 1
+            net = _weighted_sample(rng, w, size)
+            dirs, _ = problem.violations(net, target, most=1)
+            if not len(dirs):
+                best = prune(problem, net, target)
+                break
+            np.multiply(w, 2.0, out=w, where=problem.hits(dirs[0], rho))
+            _rescale(w, rounds)
+        else:
+            return best, rounds
+        weights = w
+    return best, rounds
+
+
+def _weighted_sample(rng: np.random.Generator, weights: np.ndarray, size: int) -> np.ndarray:
+    """``size`` distinct elements drawn with probability proportional to weight.
+
+    I.i.d. inverse-CDF draws with repeats rejected: exactly successive sampling without
+    replacement, at one cumulative sum (O(n)) plus O(size log n) per net.
+    """
+    n = len(weights)
+    if size >= n:
+        return np.arange(n)
+    cdf = np.cumsum(weights)
+    chosen: dict[int, None] = {}
+    for _ in range(64):
+        draws = np.searchsorted(cdf, rng.random(2 * size) * cdf[-1], side="right")
+        for i in np.minimum(draws, n - 1).tolist():
+            chosen.setdefault(i)
+            if len(chosen) == size:
+                return np.sort(np.fromiter(chosen, int, size))
+    # Weight concentrated on fewer than `size` elements: fill by Efraimidis-Spirakis keys.
+    keys = np.log(rng.random(n)) / weights
+    return np.sort(np.argpartition(-keys, size - 1)[:size])

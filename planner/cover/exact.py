@@ -1,0 +1,175 @@
+"""Exact minimum covers: MILP (HiGHS) over lazily generated covering rows."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp
+from scipy.sparse import csr_matrix
+
+from planner.cover.greedy import greedy
+from planner.cover.problem import (
+    CoverProblem,
+    CoverResult,
+    _check_target,
+    _result,
+    _seed_directions,
+)
+from planner.defaults import DEFAULT_TIME_LIMIT
+
+__all__ = ["exact"]
+
+
+def exact(
+    problem: CoverProblem,
+    target: float,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    incumbent: CoverResult | None = None,
+) -> CoverResult:
+    """Minimum-count (or minimum-cost) cover by MILP with lazily generated rows.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    target : float
+    time_limit : float
+        Seconds for the whole loop. On expiry the best certified cover is returned
+        (the incumbent, by default a greedy cover) with the proven lower bound.
+    incumbent : CoverResult, optional
+        A certified cover to fall back on; its discovered directions seed the rows.
+    """
+    t0 = time.perf_counter()
+    rho = _check_target(problem, target)
+    if incumbent is None:
+        incumbent = greedy(problem, target)
+    W = incumbent.directions
+    if W is None:
+        W = _seed_directions(problem)
+    hits = problem.strength(W) >= rho
+    lower = 0.0
+    rounds = 0
+    while lower < incumbent.cost - 1e-9:
+        rounds += 1
+        remaining = time_limit - (time.perf_counter() - t0)
+        if remaining <= 0:
+            break
+        status, value, chosen = _solve_rows(problem, hits, incumbent.cost, remaining)
+        if status == "infeasible":
+            # No cover beats the incumbent even on these rows: the incumbent is optimal.
+            lower = incumbent.cost
+            break
+        if status != "optimal":
+            if value is not None:
+                lower = max(lower, _ceil_bound(value, problem))
+            break
+        lower = max(lower, _ceil_bound(value, problem))
+        dirs, _ = problem.violations(chosen, target, most=16)
+        if not len(dirs):
+            return _result(
+                problem,
+                chosen,
+                "exact",
+                t0,
+                target,
+                rounds=rounds,
+                lower_bound=lower,
+                optimal=True,
+                directions=W,
+            )
+        W = np.vstack([W, dirs])
+        hits = np.hstack([hits, problem.strength(dirs) >= rho])
+    optimal = bool(lower >= incumbent.cost - 1e-9)
+    note = (
+        f"exact proved optimal the cover {incumbent.method} found"
+        if optimal
+        else f"exact stopped at its {time_limit:g} s limit; returned the {incumbent.method} cover"
+    )
+    return CoverResult(
+        incumbent.elements,
+        incumbent.probes,
+        incumbent.gamma,
+        incumbent.cost,
+        "exact" if optimal else incumbent.method,
+        lower_bound=lower,
+        optimal=optimal,
+        elapsed_s=time.perf_counter() - t0,
+        rounds=rounds,
+        notes=[note],
+        directions=W,
+    )
+
+
+def _reduce(hits: np.ndarray, costs: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Set-cover presolve: drop dominated rows and columns of ``hits`` (elements x rows).
+
+    A row whose hit set contains another row's is implied by it; a column whose hit
+    set lies inside a no-more-expensive column's can be swapped for it. Both leave the
+    optimum of the covering MILP unchanged. Returns (columns kept, rows kept).
+    """
+    cols = np.arange(hits.shape[0])
+    rows = np.arange(hits.shape[1])
+    for _ in range(passes):
+        H = hits[np.ix_(cols, rows)].astype(np.float32)
+        # Rows: q inside r when q hits nothing r misses; ties broken by index.
+        R = H.T @ (1.0 - H)  # [q, r] = elements q hits and r misses
+        inside = R == 0
+        size = H.sum(axis=0)
+        idx = np.arange(len(rows))
+        smaller = (size[:, None] < size[None, :]) | (
+            (size[:, None] == size[None, :]) & (idx[:, None] < idx[None, :])
+        )
+        drop_r = (inside & smaller).any(axis=0)
+        rows = rows[~drop_r]
+        H = H[:, ~drop_r]
+        # Columns: j inside k with cost_k <= cost_j (ties by index) is never needed.
+        C = H @ (1.0 - H).T  # [j, k] = rows j hits and k misses
+        inside = C == 0
+        cj = costs[cols]
+        jdx = np.arange(len(cols))
+        better = (
+            (cj[None, :] < cj[:, None])
+            | ((cj[None, :] == cj[:, None]) & (H.sum(1)[None, :] > H.sum(1)[:, None]))
+            | (
+                (cj[None, :] == cj[:, None])
+                & (H.sum(1)[None, :] == H.sum(1)[:, None])
+                & (jdx[None, :] < jdx[:, None])
+            )
+        )
+        drop_c = (inside & better).any(axis=1)
+        if not drop_c.any() and not drop_r.any():
+            break
+        cols = cols[~drop_c]
+    return cols, rows
+
+
+def _solve_rows(
+    problem: CoverProblem, hits: np.ndarray, incumbent_cost: float, time_limit: float
+) -> tuple[str, float | None, np.ndarray | None]:
+    """Min-cost cover of the rows ``hits`` (elements x directions) strictly cheaper than
+    the incumbent. Returns (status, value or bound, chosen elements)."""
+    cols, keep_rows = _reduce(hits, problem.costs)
+    A = csr_matrix(hits[np.ix_(cols, keep_rows)].T.astype(float))
+    costs = problem.costs[cols]
+    rows = [LinearConstraint(A, lb=np.ones(A.shape[0]), ub=np.inf)]
+    if problem.unit_costs:
+        rows.append(LinearConstraint(np.ones((1, len(cols))), lb=0, ub=incumbent_cost - 1))
+    res = milp(
+        c=costs,
+        constraints=rows,
+        integrality=np.ones(len(cols)),
+        bounds=Bounds(0, 1),
+        options={"time_limit": time_limit, "disp": False},
+    )
+    if res.status == 0 and res.x is not None:
+        return "optimal", float(res.fun), cols[res.x > 0.5]
+    if res.status == 2:
+        return "infeasible", None, None
+    bound = getattr(res, "mip_dual_bound", None)
+    return "stopped", (float(bound) if bound is not None and np.isfinite(bound) else None), None
+
+
+def _ceil_bound(value: float, problem: CoverProblem) -> float:
+    # With unit costs the optimum is an integer: round the relaxation's bound up.
+    return float(math.ceil(value - 1e-6)) if problem.unit_costs else float(value)

@@ -1,0 +1,159 @@
+"""Fixed-k covers: the lowest Gamma reachable with at most k probes."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from planner.cover.auto import EXACT_LIMIT, METHODS, solve
+from planner.cover.exact import _solve_rows
+from planner.cover.problem import (
+    _SLACK,
+    CoverProblem,
+    CoverResult,
+    _result,
+    _seed_directions,
+)
+from planner.defaults import DEFAULT_METHOD, DEFAULT_TIME_LIMIT
+from planner.errors import PlanError
+
+__all__ = ["best_with_k"]
+
+
+def best_with_k(
+    problem: CoverProblem,
+    k: int,
+    method: str = DEFAULT_METHOD,
+    seed: int | None = 0,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    rtol: float = 1e-4,
+) -> CoverResult:
+    """The lowest Gamma reachable with at most ``k`` probes.
+
+    ``bg`` and ``greedy`` bisect on the target with their covers. ``exact`` bisects with
+    the MILP, keeping the lazily found directions from step to step; it is optimal to
+    ``rtol`` when it finishes, and the lower end of its bracket is a proven lower bound
+    on the optimal Gamma (``bracket``). ``auto`` runs bg and greedy, then exact seeded
+    with their best when there are at most :data:`EXACT_LIMIT` elements, and returns
+    the lowest Gamma.
+    """
+    if method not in METHODS:
+        raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if k < problem.min_elements:
+        raise PlanError(
+            f"max_probes={k} cannot constrain all {problem.dim} pose coordinates: "
+            f"at least {problem.min_elements} probes are needed"
+        )
+    if not math.isfinite(problem.gamma_all):
+        raise PlanError("the candidates leave a direction unconstrained: Gamma is infinite")
+    t0 = time.perf_counter()
+    # The direct exact search counts elements with unit costs; otherwise bisect covers.
+    direct = problem._order is None and problem.unit_costs
+    if method in ("bg", "greedy") or (method == "exact" and not direct):
+        return _bisect_k(problem, k, method, seed, time_limit, rtol)
+    if method == "exact":
+        start = _bisect_k(problem, k, "greedy", seed, time_limit, rtol)
+        return _exact_k(problem, k, time_limit - (time.perf_counter() - t0), rtol, start)
+    results = [_bisect_k(problem, k, m, seed, time_limit, rtol) for m in ("bg", "greedy")]
+    if direct and problem.n_elements <= EXACT_LIMIT:
+        start = min(results, key=lambda r: r.gamma)
+        left = max(1.0, time_limit - (time.perf_counter() - t0))
+        results.append(_exact_k(problem, k, left, rtol, start))
+    best = min(results, key=lambda r: (r.gamma, METHODS.index(r.method)))
+    best.elapsed_s = time.perf_counter() - t0
+    best.notes = [*best.notes, *(f"auto: {r.method} reached {r.gamma:.6g}" for r in results)]
+    return best
+
+
+def _bisect_k(
+    problem: CoverProblem,
+    k: int,
+    method: str,
+    seed: int | None,
+    time_limit: float,
+    rtol: float,
+) -> CoverResult:
+    """Bisection on the target, with ``method``'s covers, for at most k probes."""
+    t0 = time.perf_counter()
+    g_all = problem.gamma_all
+
+    def run(target: float) -> CoverResult:
+        left = max(1.0, time_limit - (time.perf_counter() - t0))
+        return solve(problem, target, method, seed, left)
+
+    best: CoverResult | None = None
+    hi = g_all * (1.0 + 1e-6)
+    lo = g_all * (1.0 - 1e-12)
+    res = run(hi)
+    if res.count <= k:
+        best = res
+    else:
+        lo = hi
+        hi = g_all * 2.0
+        while True:
+            res = run(hi)
+            if res.count <= k:
+                best = res
+                break
+            lo = hi
+            hi *= 2.0
+            if hi > g_all * 1e12:
+                raise PlanError(f"no cover with {k} probes reaches a finite Gamma")
+        hi = min(hi, best.gamma)
+        while hi > lo * (1.0 + rtol) and time.perf_counter() - t0 < time_limit:
+            mid = math.sqrt(lo * hi)
+            res = run(mid)
+            if res.count <= k:
+                if res.gamma < best.gamma:
+                    best = res
+                hi = min(mid, res.gamma)
+            else:
+                lo = mid
+    best.elapsed_s = time.perf_counter() - t0
+    best.notes = [*best.notes, f"fixed k={k}: Gamma bracket [{lo:.6g}, {best.gamma:.6g}]"]
+    best.bracket = (lo, best.gamma)
+    return best
+
+
+def _exact_k(
+    problem: CoverProblem, k: int, time_limit: float, rtol: float, start: CoverResult
+) -> CoverResult:
+    """Exact fixed-k search: bisection on the target with the MILP, rows kept between steps.
+
+    Only a direction's hit set changes with the target, so directions found at one step
+    seed the next, which then needs few rounds. A step whose MILP is infeasible proves
+    that no k probes reach that target: the bracket's lower end is a proven bound.
+    """
+    t0 = time.perf_counter()
+    best = np.asarray(start.elements, int)
+    hi = problem.gamma(best)
+    lo = problem.gamma_all
+    W = _seed_directions(problem) if start.directions is None else start.directions
+    finished = True
+    while hi > lo * (1 + rtol) and finished:
+        mid = math.sqrt(lo * hi)
+        rho = 2 * problem.eps / mid
+        while True:
+            left = time_limit - (time.perf_counter() - t0)
+            if left <= 0:
+                finished = False
+                break
+            status, _, chosen = _solve_rows(problem, problem.strength(W) >= rho, k + 1, left)
+            if status == "infeasible":
+                lo = mid
+                break
+            if status != "optimal":
+                finished = False
+                break
+            dirs, g = problem.violations(chosen, mid, most=16)
+            if not len(dirs):
+                best, hi = chosen, min(mid, g)
+                break
+            W = np.vstack([W, dirs])
+    out = _result(problem, best, "exact", t0, hi * (1 + _SLACK), optimal=finished, directions=W)
+    out.bracket = (lo, out.gamma)
+    note = "optimal to the bisection tolerance" if finished else "stopped at the time limit"
+    out.notes = [f"exact fixed k={k}: Gamma bracket [{lo:.6g}, {out.gamma:.6g}], {note}"]
+    return out

@@ -1,0 +1,341 @@
+"""The cover problem shared by every method: candidates, ranges, certificates, results.
+
+A cover is certified exactly by a hull of its own gradients (:meth:`CoverProblem.violations`);
+everything here is generic in the dimension d of the gradients (3 for planar poses).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from itertools import combinations
+
+import numpy as np
+
+from planner.displacement import norm_values, parse_norm, vertices
+from planner.errors import PlanError
+
+__all__ = ["CoverProblem", "CoverResult", "prune", "smallest_subcover"]
+
+# Relative slack when comparing Gamma against its target (floating-point hulls).
+_SLACK = 1e-9
+
+
+class CoverProblem:
+    """Candidate gradients, grouped into elements, with the quality to certify.
+
+    Parameters
+    ----------
+    G : array_like, shape (n, d)
+        Weighted reading gradients of all candidate probes (d = 3 for planar poses).
+    eps : float
+        Reading error bound.
+    norm : {"1", "2", "inf"}
+    groups : sequence of sequences of int, optional
+        Probe indices chosen together (all or none). Default: each probe alone. Every
+        probe must belong to exactly one group.
+    costs : array_like, optional
+        Cost per element (default 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = CoverProblem(np.eye(4), eps=0.5)
+    >>> p.dim, p.n_elements, float(p.gamma_all)
+    (4, 4, 2.0)
+    """
+
+    def __init__(
+        self,
+        G: np.ndarray,
+        eps: float,
+        norm: str = "2",
+        groups: Sequence[Sequence[int]] | None = None,
+        costs: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        G = np.asarray(G, float)
+        if G.ndim == 1 and G.size:
+            G = G[None, :]  # one gradient
+        if G.ndim != 2 or G.shape[1] == 0:
+            raise PlanError(f"gradients must be an (n, d) array, got shape {G.shape}")
+        if not np.isfinite(G).all():
+            raise PlanError("gradients must be finite numbers")
+        self.G = G
+        self.dim = int(G.shape[1])
+        self.eps = float(eps)
+        if not (self.eps > 0 and math.isfinite(self.eps)):
+            raise PlanError(f"eps must be a positive number, got {eps}")
+        self.norm = parse_norm(norm)
+        n = len(self.G)
+        if groups is None:
+            self.groups = [np.array([k]) for k in range(n)]
+            self._order = None
+        else:
+            self.groups = [np.asarray(g, int).ravel() for g in groups]
+            flat = np.concatenate(self.groups) if self.groups else np.zeros(0, int)
+            if len(flat) != n or (np.sort(flat) != np.arange(n)).any():
+                raise PlanError("groups must partition the candidate probes (each exactly once)")
+            self._order = flat
+            self._starts = np.cumsum([0] + [len(g) for g in self.groups[:-1]])
+        self.n_elements = len(self.groups)
+        self.sizes = np.array([len(g) for g in self.groups])
+        if costs is None:
+            self.costs = np.ones(self.n_elements)
+        else:
+            self.costs = np.asarray(costs, float).ravel()
+            if self.costs.shape != (self.n_elements,) or not (self.costs > 0).all():
+                raise PlanError(
+                    f"costs must be {self.n_elements} positive numbers, one per element"
+                )
+        self.unit_costs = bool((self.costs == 1).all())
+        self._vertices_all: np.ndarray | None = None
+        self._vertices_done = False
+        self._G32: np.ndarray | None = None
+
+    @property
+    def min_elements(self) -> int:
+        """Fewest elements that can bound S: d single probes, or one group."""
+        return 1 if self._order is not None else self.dim
+
+    @property
+    def vertices_all(self) -> np.ndarray | None:
+        """Vertices of S for every candidate (None when unbounded), computed once."""
+        if not self._vertices_done:
+            self._vertices_all = vertices(self.G, self.eps)
+            self._vertices_done = True
+        return self._vertices_all
+
+    @property
+    def gamma_all(self) -> float:
+        """Gamma of the full candidate set: the best any subset can reach."""
+        v = self.vertices_all
+        return math.inf if v is None else float(norm_values(v, self.norm).max())
+
+    def probes_of(self, elements: np.ndarray) -> np.ndarray:
+        """Sorted probe indices of a set of elements."""
+        elements = np.asarray(elements, int)
+        if self._order is None:
+            return np.sort(elements)
+        if not elements.size:
+            return np.zeros(0, int)
+        return np.sort(np.concatenate([self.groups[e] for e in elements]))
+
+    def gamma(self, elements: np.ndarray) -> float:
+        """Gamma of the probes in ``elements``."""
+        v = vertices(self.G[self.probes_of(elements)], self.eps)
+        return math.inf if v is None else float(norm_values(v, self.norm).max())
+
+    def hits(self, w: np.ndarray, rho: float) -> np.ndarray:
+        """Elements hitting direction ``w``: ``max_k |g_k . w| >= rho``, as a mask.
+
+        In float32: bg uses these ranges only to steer its weights (every cover is
+        certified in float64 by hull), and half the memory traffic is most of its cost.
+        """
+        if self._order is not None:
+            return self.strength(w)[:, 0] >= rho
+        if self._G32 is None:
+            self._G32 = self.G.astype(np.float32)
+        return np.abs(self._G32 @ np.asarray(w, np.float32)) >= np.float32(rho)
+
+    def strength(self, W: np.ndarray) -> np.ndarray:
+        """``max_{k in element} |g_k . w|`` for each element and direction, shape (n_el, m)."""
+        W = np.atleast_2d(np.asarray(W, float))
+        a = np.abs(self.G @ W.T)
+        if self._order is None:
+            return a
+        return np.maximum.reduceat(a[self._order], self._starts, axis=0)
+
+    def violations(
+        self, elements: np.ndarray, target: float, most: int | None = None
+    ) -> tuple[np.ndarray, float]:
+        """Directions that ``elements`` leave unhit at ``target``, most violated first.
+
+        Returns
+        -------
+        directions : numpy.ndarray, shape (m, d)
+            Unit directions in the m-norm; empty when the cover is certified.
+        gamma : float
+            Gamma of the elements (inf when S is unbounded).
+        """
+        Gs = self.G[self.probes_of(elements)]
+        v = vertices(Gs, self.eps) if len(Gs) >= self.dim else None
+        if v is None:
+            return self._null_directions(Gs), math.inf
+        norms = norm_values(v, self.norm)
+        g = float(norms.max())
+        bad = np.flatnonzero(norms > target * (1.0 + _SLACK))
+        if not bad.size:
+            return np.zeros((0, self.dim)), g
+        bad = bad[np.argsort(-norms[bad], kind="stable")]
+        # v and -v are both vertices of the symmetric S and define the same range.
+        bad = bad[: 2 * most] if most else bad
+        dirs = v[bad] / norms[bad, None]
+        return _drop_antipodes(dirs)[: most or None], g
+
+    def _null_directions(self, Gs: np.ndarray) -> np.ndarray:
+        """Unit directions that ``Gs`` leaves unconstrained (S unbounded along them)."""
+        d = self.dim
+        if len(Gs) == 0:
+            null = np.eye(d)
+        else:
+            _, s, Vt = np.linalg.svd(Gs, full_matrices=True)
+            s = np.concatenate([s, np.zeros(d - len(s))])
+            null = Vt[s <= 1e-10 * max(s[0], 1e-300)]
+        return null / norm_values(null, self.norm)[:, None]
+
+
+def _drop_antipodes(dirs: np.ndarray) -> np.ndarray:
+    """Keep one of each +-pair of directions (they define the same range)."""
+    if len(dirs) < 2:
+        return dirs
+    keep = [0]
+    for i in range(1, len(dirs)):
+        if all(np.abs(dirs[i] + dirs[j]).max() > 1e-9 for j in keep):
+            keep.append(i)
+    return dirs[keep]
+
+
+@dataclass
+class CoverResult:
+    """A certified cover.
+
+    Attributes
+    ----------
+    elements : numpy.ndarray of int
+        Chosen elements (sorted).
+    probes : numpy.ndarray of int
+        Their probe indices (sorted).
+    gamma : float
+        Gamma(S) of the chosen probes, certified by hull.
+    cost : float
+        Total cost of the elements.
+    method : str
+        Which algorithm produced it.
+    lower_bound : float or None
+        Proven lower bound on the optimal count (or cost), where known.
+    optimal : bool
+        True when proven optimal.
+    elapsed_s : float
+    rounds : int
+        Reweighting rounds (bg), lazy row rounds (exact) or refinement rounds (greedy).
+    """
+
+    elements: np.ndarray
+    probes: np.ndarray
+    gamma: float
+    cost: float
+    method: str
+    lower_bound: float | None = None
+    optimal: bool = False
+    elapsed_s: float = 0.0
+    rounds: int = 0
+    notes: list[str] = field(default_factory=list)
+    directions: np.ndarray | None = field(default=None, repr=False)
+    bracket: tuple[float, float] | None = None
+
+    @property
+    def count(self) -> int:
+        """Number of probes chosen."""
+        return len(self.probes)
+
+
+def _unreachable(problem: CoverProblem, target: float) -> PlanError:
+    return PlanError(
+        f"target Gamma {target:.6g} is unreachable: the best reachable Gamma with all "
+        f"{len(problem.G)} candidates is {problem.gamma_all:.6g}"
+    )
+
+
+def _result(
+    problem: CoverProblem, elements: np.ndarray, method: str, t0: float, target: float, **kw
+) -> CoverResult:
+    """A CoverResult for ``elements``, certified here (a failure is a bug, not bad input)."""
+    elements = np.unique(np.asarray(elements, int))
+    dirs, g = problem.violations(elements, target, most=1)
+    if len(dirs):  # pragma: no cover - every caller certifies first
+        raise AssertionError(f"{method} produced an uncertified cover")
+    return CoverResult(
+        elements,
+        problem.probes_of(elements),
+        g,
+        float(problem.costs[elements].sum()),
+        method,
+        elapsed_s=time.perf_counter() - t0,
+        **kw,
+    )
+
+
+def _check_target(problem: CoverProblem, target: float) -> float:
+    """Validate ``target`` against the problem; return the hitting threshold rho."""
+    if not (target > 0) or not math.isfinite(target):
+        raise PlanError(f"target Gamma must be a positive number, got {target}")
+    if not math.isfinite(problem.gamma_all):
+        raise PlanError("the candidates leave a direction unconstrained: Gamma is infinite")
+    if target < problem.gamma_all * (1.0 - _SLACK):
+        raise _unreachable(problem, target)
+    return 2.0 * problem.eps / target
+
+
+def _seed_directions(problem: CoverProblem, limit: int = 256) -> np.ndarray:
+    """Hard directions to start from: the vertices of S for all candidates, plus axes."""
+    eye = np.eye(problem.dim)
+    axes = eye / norm_values(eye, problem.norm)[:, None]
+    v = problem.vertices_all
+    if v is None:
+        return axes
+    norms = norm_values(v, problem.norm)
+    top = np.argsort(-norms, kind="stable")[: 2 * limit]
+    dirs = np.vstack([v[top] / norms[top, None], axes])
+    return _drop_antipodes(dirs)[:limit]
+
+
+def prune(
+    problem: CoverProblem,
+    elements: np.ndarray,
+    target: float,
+    order: Sequence[int] | None = None,
+) -> np.ndarray:
+    """Drop elements one at a time while the cover stays certified.
+
+    ``order`` gives the removal attempts (default: most expensive, then last first).
+    """
+    current = list(np.unique(elements))
+    if order is None:
+        order = sorted(current, key=lambda e: (-problem.costs[e], -e))
+    for e in order:
+        if e not in current or len(current) <= 1:
+            continue
+        trial = [x for x in current if x != e]
+        if not len(problem.violations(np.array(trial), target, most=1)[0]):
+            current = trial
+    return np.array(current, int)
+
+
+def smallest_subcover(
+    problem: CoverProblem, elements: np.ndarray, target: float, budget: int = 4000
+) -> np.ndarray:
+    """The smallest (then cheapest) certified sub-cover of a small cover, by enumeration.
+
+    Tries subsets in order of size, each certified by hull, within ``budget`` hull
+    checks; returns ``elements`` unchanged when none smaller is found in budget. Used on
+    bg's net, whose size does not depend on n, so the work stays constant per call.
+    """
+    elements = np.unique(np.asarray(elements, int))
+    m = len(elements)
+    low = problem.min_elements
+    checks = 0
+    for k in range(low, m):
+        combos = math.comb(m, k)
+        if checks + combos > budget:
+            break
+        found = [
+            np.array(sub)
+            for sub in combinations(elements.tolist(), k)
+            if not len(problem.violations(np.array(sub), target, most=1)[0])
+        ]
+        checks += combos
+        if found:
+            return min(found, key=lambda e: (problem.costs[e].sum(), problem.gamma(e)))
+    return elements
