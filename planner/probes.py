@@ -101,15 +101,43 @@ class Probe:
 
     @classmethod
     def from_dict(cls, data: dict) -> Probe:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Raises
+        ------
+        PlanError
+            A field missing, of the wrong shape, not finite, or a zero direction.
+        """
+        if not isinstance(data, dict):
+            raise PlanError(f"a probe must be an object, got {type(data).__name__}")
+        start = _vector(data, "start", 2)
+        direction = _vector(data, "direction", 2)
+        length = float(np.hypot(*direction))
+        if not length > 1e-12:
+            raise PlanError("a probe's direction is the zero vector")
+        edge = data.get("edge")
+        if isinstance(edge, bool) or not isinstance(edge, int):
+            raise PlanError(f"a probe's edge must be an integer, got {edge!r}")
         return cls(
-            np.asarray(data["start"], float),
-            np.asarray(data["direction"], float),
-            int(data["edge"]),
-            np.asarray(data["contact"], float),
-            np.asarray(data["normal"], float),
-            np.asarray(data["gradient"], float),
+            start,
+            direction / length,
+            edge,
+            _vector(data, "contact", 2),
+            _vector(data, "normal", 2),
+            _vector(data, "gradient", 3),
         )
+
+
+def _vector(data: dict, key: str, size: int) -> np.ndarray:
+    value = data.get(key)
+    ok = isinstance(value, list) and len(value) == size
+    ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    if not ok:
+        raise PlanError(f"a probe's {key} must be {size} numbers, got {value!r}")
+    out = np.asarray(value, float)
+    if not np.isfinite(out).all() or (np.abs(out) > 1e150).any():
+        raise PlanError(f"a probe's {key} must be finite numbers of a sane size, got {value!r}")
+    return out
 
 
 def gradients(

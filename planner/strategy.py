@@ -22,18 +22,24 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.certificate import Certificate, certify
 from planner.cover import CoverProblem, best_with_k, solve
+from planner.defaults import (
+    DEFAULT_EPS,
+    DEFAULT_METHOD,
+    DEFAULT_NORM,
+    DEFAULT_SIGMA,
+    DEFAULT_TIME_LIMIT,
+    DEFAULT_TOLERANCE,
+)
 from planner.displacement import Witness, gamma, motion_bound, parse_norm, witness
-from planner.errors import PlanError
-from planner.part import Part, PartError
-from planner.probes import Candidates, Probe, candidates
+from planner.errors import PartError, PlanError
+from planner.part import Part
+from planner.probes import Candidates, Probe, candidates, gradients
 
 __all__ = ["Strategy", "plan", "SCHEMA", "DEFAULT_SIGMA", "DEFAULT_EPS", "DEFAULT_TOLERANCE"]
 
 SCHEMA = "probe-plan/1"
-DEFAULT_SIGMA = 0.5
-DEFAULT_EPS = 0.025
-DEFAULT_TOLERANCE = 0.1
 
 
 @dataclass
@@ -60,6 +66,11 @@ class Strategy:
         Gamma with every candidate: the best any subset can do.
     lower_bound : int or None
         Proven lower bound on the optimal count, where known.
+    gamma_certified : float
+        Bound on the pose error for the exact reading model over the whole sigma-ball
+        (:mod:`planner.certificate`); ``inf`` when it does not close.
+    certified : bool
+        True when ``gamma_certified`` is finite.
     elapsed_s : float
         Planning time (candidates included).
     candidates : Candidates or None
@@ -82,6 +93,21 @@ class Strategy:
     elapsed_s: float
     candidates: Candidates | None = field(default=None, repr=False)
     notes: list[str] = field(default_factory=list)
+    certificate: Certificate | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.certificate is None:
+            self.certificate = certify(self)
+
+    @property
+    def gamma_certified(self) -> float:
+        """The finite-sigma bound on the pose error (``inf`` when it does not close)."""
+        return self.certificate.gamma_certified
+
+    @property
+    def certified(self) -> bool:
+        """True when the finite-sigma certificate closed."""
+        return self.certificate.certified
 
     @property
     def count(self) -> int:
@@ -122,6 +148,9 @@ class Strategy:
             "probes": [p.to_dict() for p in self.probes],
             "gamma": _json_float(self.gamma),
             "gamma_all": _json_float(self.gamma_all),
+            "gamma_certified": _json_float(self.gamma_certified),
+            "certified": self.certified,
+            "certificate_note": self.certificate.note,
             "lower_bound": self.lower_bound,
             "elapsed_s": self.elapsed_s,
             "notes": list(self.notes),
@@ -129,7 +158,7 @@ class Strategy:
 
     def to_json(self, indent: int | None = 1) -> str:
         """Serialize as ``probe-plan/1`` JSON text."""
-        return json.dumps(self.to_dict(), indent=indent)
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def save(self, path: str | Path) -> None:
         """Write ``to_json()`` to a file."""
@@ -154,35 +183,42 @@ class Strategy:
         try:
             pd = data["part"]
             part = Part(pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"))
+            if not isinstance(data["probes"], list) or not data["probes"]:
+                raise PlanError("probes must be a non-empty list")
             probes = [Probe.from_dict(p) for p in data["probes"]]
-            out = cls(
-                part=part,
-                sigma=float(data["sigma"]),
-                eps=float(data["eps"]),
-                norm=parse_norm(data["norm"]),
-                target=dict(data["target"]),
-                method=str(data["method"]),
-                seed=data.get("seed"),
-                n_candidates=int(data["candidates"]),
-                probes=probes,
-                gamma=float(data["gamma"]),
-                gamma_all=float(data["gamma_all"]),
-                lower_bound=data.get("lower_bound"),
-                elapsed_s=float(data["elapsed_s"]),
-                notes=list(data.get("notes", [])),
-            )
+            sigma = _positive("sigma", data["sigma"])
+            eps = _positive("eps", data["eps"])
+            norm = parse_norm(data["norm"])
+            target = data["target"]
+            if not isinstance(target, dict):
+                raise PlanError("target must be an object")
+            fields = {
+                "method": str(data["method"]),
+                "seed": data.get("seed"),
+                "n_candidates": int(data["candidates"]),
+                "lower_bound": data.get("lower_bound"),
+                "elapsed_s": float(data["elapsed_s"]),
+                "notes": [str(n) for n in data.get("notes", [])],
+            }
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, PartError | PlanError):
                 raise PlanError(f"plan: {exc}") from None
             raise PlanError(f"plan: missing or malformed field ({exc})") from None
         if len(part.vertices) != len(pd["vertices"]):
             raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
-        for i, p in enumerate(probes):
-            if not 0 <= p.edge < part.n_edges:
-                raise PlanError(
-                    f"plan: probe {i} targets edge {p.edge}, the part has {part.n_edges}"
-                )
-        return out
+        probes = [_checked_probe(part, i, p) for i, p in enumerate(probes)]
+        G = np.array([p.gradient for p in probes])
+        return cls(
+            part=part,
+            sigma=sigma,
+            eps=eps,
+            norm=norm,
+            target=dict(target),
+            probes=probes,
+            gamma=gamma(G, eps, norm),
+            gamma_all=float(data["gamma_all"]) if data.get("gamma_all") is not None else math.inf,
+            **fields,
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> Strategy:
@@ -226,6 +262,33 @@ class Strategy:
         return plot_strategy(self, path, ax)
 
 
+def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
+    """The probe with contact, normal and gradient re-derived from its start, direction
+    and edge; a plan whose stored geometry disagrees with its own part is refused."""
+    if not 0 <= p.edge < part.n_edges:
+        raise PlanError(f"plan: probe {i} targets edge {p.edge}, the part has {part.n_edges}")
+    a = part.vertices[p.edge]
+    b = part.vertices[(p.edge + 1) % part.n_edges]
+    n = part.normals[p.edge]
+    denom = float(n @ p.direction)
+    if not abs(denom) > 1e-9:
+        raise PlanError(f"plan: probe {i} travels parallel to its edge {p.edge}")
+    contact = p.start + float(n @ (a - p.start)) / denom * p.direction
+    tol = 1e-6 * part.radius
+    along = float((contact - a) @ (b - a)) / float((b - a) @ (b - a))
+    length = float(np.linalg.norm(b - a))
+    if (
+        not (-tol / length <= along <= 1 + tol / length)
+        or np.linalg.norm(contact - p.contact) > tol
+    ):
+        raise PlanError(
+            f"plan: probe {i} does not meet edge {p.edge} at its stored contact "
+            f"(the beam meets that edge's line at {contact.round(6).tolist()})"
+        )
+    g = gradients(part, contact[None], p.direction[None], n[None])[0]
+    return Probe(p.start, p.direction, p.edge, contact, n.copy(), g)
+
+
 def _json_float(x: float) -> float | None:
     return None if not math.isfinite(x) else float(x)
 
@@ -244,17 +307,17 @@ def plan(
     part: Part,
     sigma: float = DEFAULT_SIGMA,
     eps: float = DEFAULT_EPS,
-    norm: str = "2",
+    norm: str = DEFAULT_NORM,
     tolerance: float | None = None,
     target_gamma: float | None = None,
     max_probes: int | None = None,
-    method: str = "auto",
+    method: str = DEFAULT_METHOD,
     directions: str | Sequence[float] | np.ndarray | None = None,
     interior: int = 0,
     groups: Sequence[Sequence[int]] | None = None,
     costs: Sequence[float] | None = None,
     seed: int | None = 0,
-    time_limit: float = 30.0,
+    time_limit: float = DEFAULT_TIME_LIMIT,
 ) -> Strategy:
     """Compute a near-minimal probing strategy for ``part``.
 
@@ -299,6 +362,7 @@ def plan(
     t0 = time.perf_counter()
     sigma = _positive("sigma", sigma)
     eps = _positive("eps", eps)
+    time_limit = _positive("time_limit", time_limit)
     norm = parse_norm(norm)
     chosen_targets = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
     if len(chosen_targets) > 1:
@@ -329,7 +393,7 @@ def plan(
     lower_count = None
     if lower is not None and problem.unit_costs and problem._order is None and max_probes is None:
         lower_count = int(lower)
-    return Strategy(
+    out = Strategy(
         part=part,
         sigma=sigma,
         eps=eps,
@@ -346,3 +410,5 @@ def plan(
         candidates=cands,
         notes=[*part.notes, *result.notes],
     )
+    out.notes.append(out.certificate.note)
+    return out

@@ -53,10 +53,11 @@ def plan_table(s: Strategy) -> str:
         ("Gamma", f"{s.gamma:.6g} {units}"),
         ("Gamma_all", f"{s.gamma_all:.6g} {units}"),
     ]
-    certified = getattr(s, "gamma_certified", None)
-    if certified is not None:
-        value = f"{certified:.6g} {units}" if certified != float("inf") else "none (see notes)"
-        rows.append(("certified", value))
+    if s.certified:
+        ratio = s.gamma_certified / s.gamma
+        rows.append(("certified", f"{s.gamma_certified:.6g} {units} ({ratio:.4f} Gamma)"))
+    else:
+        rows.append(("certified", s.certificate.note))
     rows += [
         ("count", str(s.count)),
         ("lower bound", lb),

@@ -1,0 +1,195 @@
+"""The finite-sigma certificate against independent oracles on the exact reading model.
+
+Oracles: (1) the gradient drift bound against the largest drift found by sampling the
+sigma-ball and its surface; (2) gamma_certified against a brute-force search (SLSQP
+from many starts, toward the witness and at random) for the worst pair of poses in the
+ball that explain the same readings within eps; hypothesis drives that search over
+random parts and random sign patterns of worst-case readings.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize
+
+from planner import Part, plan
+from planner.certificate import certified_gamma, certify, gradient_drift, largest_closing_sigma
+from planner.displacement import norm_values
+from planner.estimate import ReadingModel
+from planner.raycast import sample_ball
+
+BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
+
+
+def _weighted_jacobian(model: ReadingModel, poses: np.ndarray) -> np.ndarray:
+    J = model.jacobian(poses)
+    J[..., 2] /= model.part.radius
+    return J
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+@pytest.mark.parametrize("name", ["rectangle", "t-slot", "gear:12", "random:80:5"])
+def test_drift_bound_holds_and_is_tight_against_sampling(name, norm):
+    s = plan(Part.resolve(name), norm=norm)
+    c = certify(s)
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(7)
+    R = s.part.radius
+    poses = np.vstack(
+        [
+            sample_ball(rng, 20000, s.sigma, R, norm),
+            sample_ball(rng, 20000, s.sigma, R, norm, surface=True),
+        ]
+    )
+    sampled = np.linalg.norm(_weighted_jacobian(model, poses) - s.gradients[None], axis=2).max(0)
+    assert (sampled <= c.drift * (1 + 1e-12)).all(), sampled / c.drift
+    # Tight: sampling the surface reaches most of the enclosure (cells of 1/64 of the range).
+    assert (sampled >= 0.9 * c.drift).all(), sampled / c.drift
+
+
+def _worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
+    """Largest ||w_e - w_t||_m over poses in the ball explaining common readings."""
+    k = len(model)
+    scale = np.array([1.0, 1.0, R])
+
+    def unpack(z):
+        return z[:3], z[3:]
+
+    def in_ball(o):
+        return (
+            sigma - float(norm_values((o * scale)[None], norm)[0])
+            if norm != "2"
+            else (sigma**2 - float(((o * scale) ** 2).sum()))
+        )
+
+    cons = [
+        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
+        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
+    ]
+    if signs is None:
+        # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda z: 2 * eps - np.abs(model.readings(z[3:]) - model.readings(z[:3])),
+            }
+        )
+    else:
+        # Readings at the worst corners: r = h(o_t) + signs eps; o_e must explain them.
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda z: (
+                    eps - np.abs(model.readings(z[3:]) - model.readings(z[:3]) - signs * eps)
+                ),
+            }
+        )
+    w_star = np.linalg.lstsq(gradients, 2 * eps * np.sign(rng.normal(size=k)), rcond=None)[0]
+    best = 0.0
+    for i in range(starts):
+        o_t = sample_ball(rng, 1, sigma, R, norm)[0] * 0.5
+        direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
+        z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
+
+        def objective(z):
+            d = (z[3:] - z[:3]) * scale
+            if norm == "2":
+                return -float(d @ d)
+            return -(float(norm_values(d[None], norm)[0]) ** 2)
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = minimize(
+                objective,
+                z0,
+                constraints=cons,
+                method="SLSQP",
+                options={"maxiter": 300, "ftol": 1e-15},
+            )
+        z = res.x
+        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
+        if feasible:
+            d = (z[3:] - z[:3]) * scale
+            best = max(best, float(norm_values(d[None], norm)[0]))
+    return best
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_certificate_closes_within_ten_percent_and_no_pair_breaks_it(name):
+    s = plan(Part.resolve(name))
+    c = certify(s)
+    assert c.certified and s.gamma <= c.gamma_certified <= 1.10 * s.gamma
+    worst = _worst_pair(
+        ReadingModel.of(s),
+        s.gradients,
+        s.sigma,
+        s.eps,
+        s.part.radius,
+        s.norm,
+        np.random.default_rng(3),
+    )
+    assert worst <= c.gamma_certified
+    # The search is a real adversary: it gets near Gamma (the first-order worst case).
+    assert worst >= 0.9 * s.gamma
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    n=st.integers(20, 200),
+    seed=st.integers(0, 10_000),
+    radius=st.floats(10.0, 100.0),
+    norm=st.sampled_from(["1", "2", "inf"]),
+    sign_seed=st.integers(0, 2**32 - 1),
+)
+def test_property_search_finds_no_pair_beyond_the_certificate(n, seed, radius, norm, sign_seed):
+    base = Part.resolve(f"random:{n}:{seed}")
+    part = Part(base.vertices * (radius / base.radius), name="scaled")
+    try:
+        s = plan(part, norm=norm)
+    except ValueError:
+        return  # no valid probes at this sigma on this part: nothing to certify
+    c = certify(s)
+    if not c.certified:
+        assert largest_closing_sigma(s) < s.sigma
+        return
+    rng = np.random.default_rng(sign_seed)
+    signs = rng.choice([-1.0, 1.0], size=s.count)
+    worst = _worst_pair(
+        ReadingModel.of(s), s.gradients, s.sigma, s.eps, s.part.radius, norm, rng, signs, 6
+    )
+    assert worst <= c.gamma_certified, (worst, c.gamma_certified)
+
+
+def test_no_drift_gives_gamma_and_large_drift_gives_no_certificate():
+    G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
+    g0, _ = certified_gamma(G, np.zeros(4), eps=0.5, sigma=10.0, norm="inf")
+    assert math.isclose(g0, 1.0, rel_tol=1e-9)
+    g1, _ = certified_gamma(G, np.full(4, 0.05), eps=0.5, sigma=10.0, norm="inf")
+    assert g0 < g1 < 1.2
+    assert certified_gamma(G, np.full(4, 5.0), eps=0.5, sigma=10.0) == (math.inf, math.inf)
+    assert certified_gamma(G[:2], np.zeros(2), eps=0.5, sigma=10.0)[0] == math.inf
+
+
+def test_an_edge_that_can_turn_edge_on_has_infinite_drift():
+    # The beam grazes its edge at 1 degree; a ball of 2 degrees of rotation can flip it.
+    ell = np.array([[math.cos(math.radians(1)), math.sin(math.radians(1))]])
+    d = gradient_drift([[-50.0, 0.0]], ell, [[0.0, 0.0]], [[0.0, 1.0]], [0.0, -5.0], 10.0, 0.35)
+    assert math.isinf(d[0])
+
+
+def test_too_large_sigma_says_so_and_suggests_one_that_closes():
+    small = Part(Part.builtin("rectangle").vertices * 0.15, name="small")  # R = 3.5 mm
+    s = plan(small, sigma=1.0)
+    c = certify(s)
+    assert not c.certified and math.isinf(c.gamma_certified)
+    best = largest_closing_sigma(s)
+    assert 0 < best < s.sigma
+    assert certify(s, sigma=best).certified and not certify(s, sigma=best * 1.02).certified
+    assert f"closes for sigma <= {best:.3g}" in c.note and "\n" not in c.note
+    assert s.to_dict()["gamma_certified"] is None and s.to_dict()["certified"] is False
