@@ -59,30 +59,40 @@ def load(path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part
     suffix = path.suffix.lower()
     if suffix not in PART_SUFFIXES:
         raise PartError(
-            f"{path}: unknown part file type {suffix!r} (use {', '.join(PART_SUFFIXES)})"
+            f"{_show(path)}: unknown part file type {suffix!r} (use {', '.join(PART_SUFFIXES)})"
         )
     try:
         exists, regular = path.exists(), path.is_file()
-    except (OSError, ValueError) as exc:  # NUL bytes, names too long for the OS
-        raise PartError(f"{path}: not a usable path ({_one_line(exc)})") from None
+    except (OSError, ValueError) as exc:  # permissions, OS-specific name limits
+        raise PartError(f"{_show(path)}: not a usable path ({_one_line(exc)})") from None
     if not exists:
-        raise PartError(f"{path}: no such file")
+        raise PartError(f"{_show(path)}: no such file")
     if not regular:
-        raise PartError(f"{path}: not a regular file")
+        raise PartError(f"{_show(path)}: not a regular file")
     if suffix == ".dxf":
         return load_dxf(path, chord_tolerance)
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
-        raise PartError(f"{path}: cannot read ({_one_line(exc)})") from None
+        raise PartError(f"{_show(path)}: cannot read ({_one_line(exc)})") from None
     try:
         return _from_text(text, suffix, path.stem)
     except PartError as exc:
-        raise PartError(f"{path}: {exc}") from None
+        raise PartError(f"{_show(path)}: {exc}") from None
+
+
+def _show(path: Path) -> str:
+    """The path for a message: control characters escaped, very long names shortened."""
+    text = str(path)
+    if not text.isprintable():
+        text = repr(text)[1:-1]
+    return text if len(text) <= 160 else f"{text[:80]}...{text[-60:]}"
 
 
 def _one_line(exc: object) -> str:
-    return " ".join(str(exc).split())
+    # An OSError's text repeats the (possibly huge) file name; its strerror does not.
+    text = getattr(exc, "strerror", None) or str(exc)
+    return " ".join(text.split())[:160]
 
 
 def _from_text(text: str, suffix: str, name: str) -> Part:
@@ -122,10 +132,13 @@ def _label(props: dict, key: str, default: str) -> str:
 
 def _ring(coords: object, where: str) -> np.ndarray:
     """One ring of positions, checked for type, finiteness and range before any arithmetic."""
-    if not isinstance(coords, (list, np.ndarray)):
-        raise PartError(f"{where} must be a list of positions, got {type(coords).__name__}")
     # GeoJSON and WKT positions may carry a third (height) coordinate: drop it.
-    pts = [p[:2] if isinstance(p, (list, np.ndarray)) and len(p) == 3 else p for p in coords]
+    if isinstance(coords, np.ndarray) and coords.ndim == 2 and coords.shape[1] in (2, 3):
+        pts: object = coords[:, :2]  # from shapely: already numeric, keep it vectorized
+    elif isinstance(coords, list):
+        pts = [p[:2] if isinstance(p, list) and len(p) == 3 else p for p in coords]
+    else:
+        raise PartError(f"{where} must be a list of positions, got {type(coords).__name__}")
     try:
         return as_vertex_array(pts)
     except PartError as exc:
@@ -267,7 +280,9 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
     try:
         doc = ezdxf.readfile(str(path))
     except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError) as exc:
-        raise PartError(f"{path}: not a readable DXF file ({_one_line(exc)[:120]})") from None
+        raise PartError(
+            f"{_show(path)}: not a readable DXF file ({_one_line(exc)[:120]})"
+        ) from None
     pieces: list[np.ndarray] = []
     kinds = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLINE")
     for entity in doc.modelspace():
@@ -280,7 +295,7 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
             continue  # a degenerate entity (zero radius, bad spline) draws nothing
         if not len(control):
             continue
-        where = f"{path}: {entity.dxftype()} {entity.dxf.handle}"
+        where = f"{_show(path)}: {entity.dxftype()} {entity.dxf.handle}"
         try:
             as_vertex_array(control)  # finite and in range before flattening does arithmetic
         except PartError as exc:
@@ -294,11 +309,12 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
         if len(pts) >= 2:
             pieces.append(pts)
     if not pieces:
-        raise PartError(f"{path}: no LINE, ARC, CIRCLE or polyline entities in model space")
+        raise PartError(f"{_show(path)}: no LINE, ARC, CIRCLE or polyline entities in model space")
     loops = chain_loops(pieces)
     if not loops:
         raise PartError(
-            f"{path}: no closed loop: {len(pieces)} segments do not join end to end into an outline"
+            f"{_show(path)}: no closed loop: {len(pieces)} segments do not join end to end "
+            "into an outline"
         )
     best = int(np.argmax([abs(signed_area(lp)) for lp in loops]))
     notes = [f"arcs polygonized to a chord tolerance of {tol:g}"]
@@ -307,7 +323,7 @@ def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
     try:
         return Part(loops[best], name=path.stem, units=_dxf_units(doc), notes=notes)
     except PartError as exc:
-        raise PartError(f"{path}: {exc}") from None
+        raise PartError(f"{_show(path)}: {exc}") from None
 
 
 def _chord_tolerance(value: object) -> float:

@@ -71,6 +71,15 @@ def _pairs_to_array(vertices: object) -> np.ndarray:
         raise PartError(
             f"vertices must be a list of [x, y] pairs of numbers, got {type(vertices).__name__}"
         )
+    # Fast path for what JSON gives: lists of plain int/float pairs (type() is exact, so
+    # bool, a subclass of int, falls through to the item-by-item check and its message).
+    if all(type(p) in (list, tuple) and len(p) == 2 for p in vertices):
+        flat = [c for p in vertices for c in p]
+        if set(map(type, flat)) <= {int, float}:
+            try:
+                return np.array(flat, dtype=float).reshape(-1, 2)
+            except OverflowError:
+                pass  # an int beyond float range: the loop below names the vertex
     out = np.empty((len(vertices), 2))
     for i, p in enumerate(vertices):
         if isinstance(p, np.ndarray):
