@@ -5,6 +5,10 @@ dropped (and said so in ``Part.notes``). DXF drawings as CAD programs export the
 handled: closed polylines, and LINE / ARC / CIRCLE / open polyline pieces in any order
 and direction, chained end to end into closed loops; the largest loop is the outline.
 
+Content is checked as structure before any library sees it (GeoJSON members and their
+types, empty WKT, finite in-range coordinates), so every bad file ends as one
+:class:`~planner.errors.PartError` line starting with the file name.
+
 Examples
 --------
 >>> import tempfile, pathlib

@@ -58,8 +58,10 @@ class Part:
     Raises
     ------
     PartError
-        Fewer than 3 vertices, non-numeric or non-finite values, zero area, or a
-        self-intersection (naming the two edges and the crossing point).
+        Fewer than 3 distinct vertices; values that are not numbers (strings and
+        booleans included), not finite, or beyond :data:`MAX_COORDINATE`; a
+        self-intersection (naming the repeated vertex, or the two edges and the
+        crossing point), checked before zero area. See :mod:`planner.outline`.
 
     Examples
     --------

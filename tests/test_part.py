@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
+from planner import shapes
 from planner.part import Part, PartError, builtin_names
 from planner.shapes import FIXED
 
@@ -221,3 +222,54 @@ def test_hypothesis_radial_polygons_validate_and_keep_their_area(n, seed, scale)
 
     assert_allclose(p.area, shapely.Polygon(pts).area, rtol=1e-9)
     assert p.polygon.is_valid
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: shapes.gear(True), "must be an integer, got bool"),
+        (lambda: shapes.gear(5.0), "must be an integer, got float"),
+        (lambda: shapes.gear(10**9), "must be in 3..100000"),
+        (lambda: shapes.gear(5, -2.0), "module must be a positive"),
+        (
+            lambda: shapes.random_polygon(5, -1),
+            "SEED must be in 0..",
+        ),
+        (
+            lambda: shapes.random_polygon(5, 1, radius=np.nan),
+            "radius must be a positive",
+        ),
+    ],
+)
+def test_shape_builders_check_their_arguments(call, message):
+    with pytest.raises(PartError, match=message):
+        call()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (([[0, 0], [1, 0], [0, 1]], [[np.inf, 0]], [[1, 0]]), "ray starts must be finite"),
+        (([[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 1]], [[1, 0]]), "2 ray starts but 1"),
+        (([[0, 0]], [[0, 0]], [[1, 0]]), "at least 2 rows"),
+        (([[0, np.nan], [1, 0]], [[0, 0]], [[1, 0]]), "vertices must be finite"),
+    ],
+)
+def test_first_hit_rejects_bad_arrays_without_warnings(args, message):
+    from planner.errors import PlanError
+    from planner.raycast import first_hit
+
+    with pytest.raises((PartError, PlanError), match=message):
+        first_hit(*(np.asarray(a, float) for a in args))
+
+
+@pytest.mark.parametrize(
+    "n, sigma, radius, message",
+    [(-1, 0.5, 1.0, "n must be"), (3, np.nan, 1.0, "sigma must be"), (3, 0.5, 0.0, "radius")],
+)
+def test_sample_ball_rejects_bad_parameters(n, sigma, radius, message):
+    from planner.errors import PlanError
+    from planner.raycast import sample_ball
+
+    with pytest.raises(PlanError, match=message):
+        sample_ball(np.random.default_rng(0), n, sigma, radius)
