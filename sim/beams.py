@@ -13,15 +13,31 @@ distance at which it first breaks. Two fidelities:
     ``resolution``: what a real binary sensor with finite sampling reports.
 
 A beam that never breaks gives a missing reading (NaN), never a number.
+
+Many poses at once (:meth:`Beams.read_many`): instead of moving the part to each pose,
+each pose's beams are moved by the inverse pose into the frame of the part at its
+nominal pose, and every beam of every pose is cast in one batch. A rigid motion keeps
+the fraction of a ray at which it first hits, so the readings are the same.
+
+Examples
+--------
+>>> from planner import Part
+>>> b = Beams([[-30.0, 10.0]], [[1.0, 0.0]], 60.0)
+>>> with Scene(Part.builtin("rectangle")) as scene:
+...     b.read_many(scene, [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]).round(9).tolist()
+[[30.0], [30.5]]
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from sim.scene import Scene
+from sim.defaults import beam_travel
+from sim.errors import SimError
+from sim.scene import MAX_RAYS_PER_BATCH, Scene
 
 __all__ = ["Beams", "NoiseModel", "NOISE_KINDS", "MODES"]
 
@@ -52,9 +68,17 @@ class NoiseModel:
 
     def __post_init__(self):
         if self.kind not in NOISE_KINDS:
-            raise ValueError(f"noise must be one of {', '.join(NOISE_KINDS)}, got {self.kind!r}")
+            raise SimError(f"noise must be one of {', '.join(NOISE_KINDS)}, got {self.kind!r}")
+        if not (math.isfinite(self.eps) and self.eps >= 0.0):
+            raise SimError(f"noise eps must be a finite non-negative length, got {self.eps}")
+        if not math.isfinite(self.bias):
+            raise SimError(f"bias must be finite, got {self.bias}")
         if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
+            raise SimError(f"dropout must be in [0, 1), got {self.dropout}")
+
+    def settings(self) -> dict:
+        """The settings as a JSON-ready dict (what a resumed campaign must match)."""
+        return {"eps": self.eps, "kind": self.kind, "bias": self.bias, "dropout": self.dropout}
 
     def apply(self, readings: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Noisy copy of ``readings`` (NaN stays NaN)."""
@@ -96,8 +120,11 @@ class Beams:
         """Beams for a strategy's probes, each sweeping its standoff plus the part's width."""
         P = strategy.probes
         nominal = np.array([p.nominal_reading for p in P])
+        radius = strategy.part.radius
         return cls(
-            [p.start for p in P], [p.direction for p in P], nominal + 2.0 * strategy.part.radius
+            [p.start for p in P],
+            [p.direction for p in P],
+            [beam_travel(n, radius) for n in nominal],
         )
 
     def __len__(self) -> int:
@@ -117,7 +144,65 @@ class Beams:
             step = step if step is not None else 0.01 * scene.part.radius
             resolution = resolution if resolution is not None else 1e-6 * scene.part.radius
             return self.read_binary(scene, step, resolution)
-        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        raise SimError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+
+    def in_part_frame(self, part, poses) -> Beams:
+        """These beams for each pose, moved into the frame of ``part`` at its nominal pose.
+
+        The part at displacement (x, y, theta) maps a nominal point ``q`` to
+        ``c + t + rot(theta) (q - c)``; the inverse maps each beam start ``p`` to
+        ``c + rot(-theta) (p - c - t)`` and turns its direction by ``-theta``.
+
+        Returns
+        -------
+        Beams
+            ``len(poses) * len(self)`` beams, pose-major.
+        """
+        o = np.asarray(poses, float).reshape(-1, 3)
+        c = np.asarray(part.centroid, float)
+        cos, sin = np.cos(o[:, 2])[:, None], np.sin(o[:, 2])[:, None]
+        rel = self.starts[None, :, :] - c - o[:, None, :2]
+        starts = np.stack(
+            [
+                c[0] + cos * rel[..., 0] + sin * rel[..., 1],
+                c[1] - sin * rel[..., 0] + cos * rel[..., 1],
+            ],
+            axis=-1,
+        )
+        d = self.dirs[None, :, :]
+        dirs = np.stack(
+            [cos * d[..., 0] + sin * d[..., 1], -sin * d[..., 0] + cos * d[..., 1]], axis=-1
+        )
+        travel = np.broadcast_to(self.travel, (len(o), len(self)))
+        return Beams(starts.reshape(-1, 2), dirs.reshape(-1, 2), travel.reshape(-1))
+
+    def read_many(
+        self,
+        scene: Scene,
+        poses,
+        mode: str = "swept",
+        step: float | None = None,
+        resolution: float | None = None,
+    ) -> np.ndarray:
+        """Noise-free readings (B, k) with the part at each of B poses, in few ray batches.
+
+        The scene's part is left at its nominal pose. ``binary`` beams are sampled in
+        groups of poses whose samples fit one ray batch.
+        """
+        o = np.asarray(poses, float).reshape(-1, 3)
+        k = len(self)
+        scene.set_pose((0.0, 0.0, 0.0))
+        if mode == "swept" or not len(o):
+            per_call = len(o)
+        else:
+            step = step if step is not None else 0.01 * scene.part.radius
+            samples = int(np.ceil(self.travel.max() / step)) + 1 if k else 1
+            per_call = max(1, MAX_RAYS_PER_BATCH // max(1, k * samples))
+        out = np.empty((len(o), k))
+        for lo in range(0, len(o), max(1, per_call)):
+            moved = self.in_part_frame(scene.part, o[lo : lo + per_call])
+            out[lo : lo + per_call] = moved.read(scene, mode, step, resolution).reshape(-1, k)
+        return out
 
     def read_swept(self, scene: Scene) -> np.ndarray:
         z = np.full((len(self), 1), scene.thickness / 2.0)

@@ -27,13 +27,14 @@ import itertools
 import json
 from pathlib import Path
 
-import numpy as np
-
 from planner.part import Part
 from planner.strategy import plan
 from sim.beams import MODES, NOISE_KINDS, NoiseModel
-from sim.campaign import read_trials, run_campaign
-from sim.trial import POSE_MODES
+from sim.campaign import run_campaign
+from sim.defaults import EXECUTORS, POSE_MODES
+from sim.errors import SimError
+from sim.plots import plot_grid as _plot_grid
+from sim.records import read_block
 
 __all__ = ["load_config", "run_grid", "plot_grid", "DEFAULTS"]
 
@@ -60,7 +61,7 @@ def load_config(source: str | Path | dict) -> dict:
 
     Raises
     ------
-    ValueError
+    SimError
         Unknown keys, or values of the wrong kind, named in one line.
     """
     if isinstance(source, dict):
@@ -72,30 +73,31 @@ def load_config(source: str | Path | dict) -> dict:
         try:
             data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
         except OSError as exc:
-            raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+            raise SimError(f"{path}: cannot read ({exc.strerror})") from None
         except yaml.YAMLError as exc:
-            raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+            raise SimError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(data, dict):
-            raise ValueError(f"{path}: expected a mapping of settings")
+            raise SimError(f"{path}: expected a mapping of settings")
     unknown = sorted(set(data) - set(DEFAULTS))
     if unknown:
-        raise ValueError(f"unknown setting(s) {', '.join(unknown)}; known: {', '.join(DEFAULTS)}")
+        raise SimError(f"unknown setting(s) {', '.join(unknown)}; known: {', '.join(DEFAULTS)}")
     cfg = {**DEFAULTS, **data}
     for key in _LISTS:
         if not isinstance(cfg[key], list):
             cfg[key] = [cfg[key]]
         if not cfg[key]:
-            raise ValueError(f"{key} must not be empty")
+            raise SimError(f"{key} must not be empty")
     for key in ("trials", "workers", "seed"):
         if not isinstance(cfg[key], int) or cfg[key] < (0 if key == "seed" else 1):
-            raise ValueError(
+            raise SimError(
                 f"{key} must be a {'non-negative' if key == 'seed' else 'positive'} integer"
             )
     for n in cfg["noise"]:
         if n not in NOISE_KINDS:
-            raise ValueError(f"noise must be among {', '.join(NOISE_KINDS)}, got {n!r}")
-    if cfg["mode"] not in MODES or cfg["pose"] not in POSE_MODES:
-        raise ValueError(f"mode must be one of {MODES} and pose one of {POSE_MODES}")
+            raise SimError(f"noise must be among {', '.join(NOISE_KINDS)}, got {n!r}")
+    for key, allowed in (("mode", MODES), ("pose", POSE_MODES), ("executor", EXECUTORS)):
+        if cfg[key] not in allowed:
+            raise SimError(f"{key} must be one of {', '.join(allowed)}, got {cfg[key]!r}")
     return cfg
 
 
@@ -168,33 +170,9 @@ def run_grid(config: dict, progress: bool = True) -> list[dict]:
 
 def plot_grid(out: Path, rows: list[dict]) -> Path:
     """Error against Gamma for every trial of every cell, coloured by part."""
-    from planner.plotting import new_axes
-
-    fig, ax = new_axes((6.5, 5.0))
-    parts = sorted({r["part"] for r in rows})
-    colors = dict(
-        zip(
-            parts,
-            ["#d1495b", "#00798c", "#edae49", "#30638e", "#66a182", "#8d5a97"] * 10,
-            strict=False,
-        )
-    )
-    top = 0.0
+    out = Path(out)
+    trials = {}
     for r in rows:
-        trials = read_trials(out / r["cell"] / "trials.csv")
-        g = np.array([t["gamma"] for t in trials])
-        e = np.array([t["error"] for t in trials])
-        ax.scatter(g, e, s=3, alpha=0.35, color=colors[r["part"]])
-        top = max(top, float(np.nanmax(g)))
-    for p in parts:
-        ax.scatter([], [], s=12, color=colors[p], label=p)
-    ax.plot([0, top * 1.05], [0, top * 1.05], color="#33404f", lw=1.5, label="error = Gamma")
-    ax.set_xlabel("Gamma at the estimate")
-    ax.set_ylabel("pose error (weighted metric)")
-    total = sum(r["trials"] for r in rows)
-    bad = sum(r["violations"] for r in rows)
-    ax.set_title(f"{len(rows)} campaigns, {total} trials, {bad} violations", fontsize=9)
-    ax.legend(fontsize=7, markerscale=1.5)
-    path = out / "error_vs_gamma_all.png"
-    fig.savefig(path, bbox_inches="tight")
-    return path
+        block = read_block(out / r["cell"] / "trials.csv", r["trials"])
+        trials[r["cell"]] = (block["gamma"], block["error"])
+    return _plot_grid(out, rows, trials)

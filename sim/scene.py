@@ -15,7 +15,7 @@ Examples
 >>> from planner import Part
 >>> with Scene(Part.builtin("rectangle")) as scene:
 ...     scene.set_pose([0.1, 0.0, 0.0])
-...     [round(v, 12) for v in scene.pose()]
+...     scene.pose().round(12).tolist()
 [0.1, 0.0, 0.0]
 """
 
@@ -31,6 +31,7 @@ import numpy as np
 import shapely
 
 from planner.part import Part
+from sim.defaults import thickness as default_thickness
 
 __all__ = ["Scene", "prism_mesh", "import_pybullet", "MAX_RAYS_PER_BATCH"]
 
@@ -113,7 +114,7 @@ class Scene:
     ----------
     part : Part
     thickness : float, optional
-        Prism height (part units); default a fifth of the part radius.
+        Prism height (part units); default :func:`sim.defaults.thickness` of the radius.
     gui : bool
         Open a window (needs a display); DIRECT mode otherwise.
     table : bool
@@ -126,7 +127,7 @@ class Scene:
         pybullet, bullet_client = import_pybullet()
 
         self.part = part
-        self.thickness = float(thickness) if thickness else 0.2 * part.radius
+        self.thickness = float(thickness) if thickness else default_thickness(part.radius)
         self._pb = pybullet
         with _quiet_stdout():  # pybullet prints its build banner from C on every connect
             self.client = bullet_client.BulletClient(
@@ -181,10 +182,10 @@ class Scene:
             out = self.client.rayTestBatch(froms[lo:hi], tos[lo:hi])
             if len(out) != hi - lo:  # pragma: no cover - guards the silent-empty trap
                 raise RuntimeError(f"pybullet returned {len(out)} results for {hi - lo} rays")
-            for k, hit in enumerate(out):
-                if hit[0] >= 0:
-                    ids[lo + k] = hit[0]
-                    frac[lo + k] = hit[2]
+            # One pass over pybullet's tuples, then numpy: a Python branch per ray costs more.
+            hits = np.array([(h[0], h[2]) for h in out], float).reshape(-1, 2)
+            ids[lo:hi] = hits[:, 0]
+            frac[lo:hi] = np.where(hits[:, 0] >= 0, hits[:, 1], np.nan)
         return frac, ids
 
     # -- lifetime --------------------------------------------------------------------

@@ -10,7 +10,8 @@ Compound shapes cannot help here: ``createCollisionShapeArray`` takes no mesh ve
 and silently keeps only 16 children. Each convex piece is its own link on a fixed joint
 to the base, whose frame is the part's centroid.
 
-Units are the part's (millimetres for the built-ins), so gravity is 9810 mm/s^2.
+Units are the part's (millimetres for the built-ins): gravity is
+:func:`sim.defaults.gravity` of the part's units, 9806.65 mm/s^2 for millimetres.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import shapely
 
 from planner.displacement import norm_values
 from planner.part import Part
+from sim.defaults import gravity
 
 __all__ = ["convex_pieces", "Settler"]
 
@@ -88,7 +90,8 @@ class Settler:
             self.client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self._closed = False
         c = self.client
-        c.setGravity(0, 0, -9810.0)
+        self.gravity = gravity(part.units)
+        c.setGravity(0, 0, -self.gravity)
         c.setTimeStep(1.0 / 480.0)
         plane = c.createCollisionShape(pybullet.GEOM_PLANE)
         self.table = c.createMultiBody(0, plane)
@@ -191,7 +194,7 @@ class Settler:
             No drop out of ``tries`` landed within sigma.
         """
         R = self.part.radius
-        g = 9810.0
+        g = self.gravity
         # At the largest push the part travels v t_fall in the air, then slides
         # v^2 / (2 mu g): set that to sigma / 2 and solve the quadratic for v.
         t_fall = math.sqrt(2 * self.height / g)

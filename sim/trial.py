@@ -1,13 +1,32 @@
-"""One Monte Carlo trial: draw a true pose, read the beams in pybullet, estimate, score.
+"""Monte Carlo trials: draw true poses, read the beams in pybullet, estimate, score.
 
 The score is the pose error ``||o_est - o_true||_m`` in the weighted metric, and its
-ratio to Gamma at the estimate. A trial violates the bound when the error exceeds
-``factor * Gamma``, with the linearization factor derived in
-:func:`planner.estimate.linearization_factor` (not tuned).
+ratio to Gamma at the estimate. Whether a trial breaks the bound is decided in one
+place, :func:`bound_check`, so the certificate it applies can change without touching
+the rest.
+
+Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
+then its noise from its own generator, the beams of every trial in the block go to
+pybullet in one ray batch, and estimation is batched; the result is a
+:class:`TrialBlock` of columns, the shape ``trials.csv`` is written from.
+
+Examples
+--------
+>>> import numpy as np
+>>> from planner import Part, plan
+>>> from sim.beams import NoiseModel
+>>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+>>> runner = TrialRunner(s, NoiseModel(s.eps))
+>>> rngs = [np.random.default_rng(np.random.SeedSequence(0, spawn_key=(i,))) for i in range(3)]
+>>> block = runner.run_block([0, 1, 2], rngs)
+>>> len(block), block["trial"].tolist(), bool(block["violation"].any())
+(3, [0, 1, 2], False)
+>>> runner.close()
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
@@ -15,12 +34,23 @@ import numpy as np
 from planner.displacement import norm_values
 from planner.estimate import ReadingModel, estimate_many, linearization_factors
 from planner.raycast import sample_ball
-from sim.beams import Beams, NoiseModel
+from sim.beams import MODES, Beams, NoiseModel
+from sim.defaults import POSE_MODES, thickness
+from sim.errors import SimError
 from sim.scene import Scene
 
-__all__ = ["TrialRecord", "TrialRunner", "CSV_FIELDS", "POSE_MODES"]
+__all__ = [
+    "TrialRecord",
+    "TrialBlock",
+    "TrialRunner",
+    "CSV_FIELDS",
+    "POSE_MODES",
+    "ENGINES",
+    "bound_check",
+]
 
-POSE_MODES = ("uniform", "settle")
+#: Where readings come from: pybullet ray tests, or the exact numpy reading model.
+ENGINES = ("pybullet", "model")
 
 
 @dataclass
@@ -44,11 +74,97 @@ class TrialRecord:
     model_gap: float
 
     def row(self) -> dict:
+        """The record as a ``{column: value}`` dict."""
         return asdict(self)
 
 
 #: Columns of ``trials.csv``: the record's fields, in order.
 CSV_FIELDS = [f.name for f in fields(TrialRecord)]
+#: Column dtypes (everything else is float).
+_INT_FIELDS = ("trial", "missing")
+_BOOL_FIELDS = ("consistent", "violation")
+
+
+def _dtype(name: str):
+    return np.int64 if name in _INT_FIELDS else bool if name in _BOOL_FIELDS else np.float64
+
+
+class TrialBlock:
+    """Trials as columns: one numpy array per ``trials.csv`` field, all of one length.
+
+    Parameters
+    ----------
+    columns : mapping of str to array_like
+        Every name in :data:`CSV_FIELDS`; values are converted to the column's dtype.
+
+    Examples
+    --------
+    >>> b = TrialBlock.empty()
+    >>> len(b), b["ratio"].dtype.name
+    (0, 'float64')
+    """
+
+    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
+        self.columns = {k: np.asarray(columns[k], _dtype(k)).reshape(-1) for k in CSV_FIELDS}
+        sizes = {len(v) for v in self.columns.values()}
+        if len(sizes) > 1:
+            raise ValueError(f"columns of different lengths {sorted(sizes)}")
+
+    @classmethod
+    def empty(cls) -> TrialBlock:
+        """A block of no trials."""
+        return cls({k: np.zeros(0) for k in CSV_FIELDS})
+
+    def __len__(self) -> int:
+        return len(self.columns["trial"])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def take(self, mask) -> TrialBlock:
+        """The trials selected by a boolean mask or an index array."""
+        return TrialBlock({k: v[mask] for k, v in self.columns.items()})
+
+    def records(self) -> list[TrialRecord]:
+        """One :class:`TrialRecord` per trial (plain Python values)."""
+        cols = [self.columns[k].tolist() for k in CSV_FIELDS]
+        return [TrialRecord(*vals) for vals in zip(*cols, strict=True)]
+
+
+def bound_check(
+    model: ReadingModel,
+    strategy,
+    poses: np.ndarray,
+    gammas: np.ndarray,
+    used: np.ndarray,
+    errors: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which trials break the Gamma bound, and the factor on Gamma each one was held to.
+
+    Today the bound is ``error <= f Gamma`` with the linearization factor
+    ``f >= 1`` of :func:`planner.estimate.linearization_factors` (derived, not tuned),
+    over the region of radius ``sigma + Gamma`` that holds both poses.
+
+    Parameters
+    ----------
+    model : planner.estimate.ReadingModel
+    strategy : planner.Strategy
+    poses : (B, 3) array
+        The estimates.
+    gammas : (B,) array
+        Gamma of the probes read, at each estimate.
+    used : (B, k) bool array
+        Which probes each trial read.
+    errors : (B,) array
+        Weighted pose errors.
+
+    Returns
+    -------
+    factors, violations : (B,) arrays
+    """
+    s = strategy
+    factors = linearization_factors(model, poses, gammas, used, s.eps, s.norm, s.sigma + gammas)
+    return factors, errors > factors * gammas
 
 
 class TrialRunner:
@@ -66,6 +182,11 @@ class TrialRunner:
     pose : {"uniform", "settle"}
         True poses uniform in the sigma-ball, or dropped by a feeder and settled by
         pybullet (:mod:`sim.settle`), redrawn until inside the ball.
+
+    Raises
+    ------
+    SimError
+        An unknown mode, engine or pose mode.
     """
 
     def __init__(
@@ -77,10 +198,12 @@ class TrialRunner:
         engine: str = "pybullet",
         pose: str = "uniform",
     ):
-        if engine not in ("pybullet", "model"):
-            raise ValueError(f"engine must be 'pybullet' or 'model', got {engine!r}")
+        if engine not in ENGINES:
+            raise SimError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
         if pose not in POSE_MODES:
-            raise ValueError(f"pose must be one of {', '.join(POSE_MODES)}, got {pose!r}")
+            raise SimError(f"pose must be one of {', '.join(POSE_MODES)}, got {pose!r}")
+        if mode not in MODES:
+            raise SimError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         self.pose_mode = pose
         self.strategy = strategy
         self.noise = noise
@@ -90,6 +213,7 @@ class TrialRunner:
         self.scene = Scene(strategy.part) if engine == "pybullet" else None
         self.beams = Beams.of(strategy)
         self.model = ReadingModel.of(strategy)
+        self._weights = np.array([1.0, 1.0, strategy.part.radius])
         self._settler = None
 
     def draw_pose(self, rng: np.random.Generator) -> np.ndarray:
@@ -100,8 +224,8 @@ class TrialRunner:
         if self._settler is None:
             from sim.settle import Settler
 
-            thickness = self.scene.thickness if self.scene is not None else 0.2 * s.part.radius
-            self._settler = Settler(s.part, thickness)
+            h = self.scene.thickness if self.scene is not None else thickness(s.part.radius)
+            self._settler = Settler(s.part, h)
         return self._settler.settled_pose(rng, s.sigma, s.norm)
 
     def run(self, index: int, rng: np.random.Generator, pose=None) -> TrialRecord:
@@ -109,61 +233,61 @@ class TrialRunner:
         return self.run_many([index], [rng], None if pose is None else [pose])[0]
 
     def run_many(self, indices, rngs, poses=None) -> list[TrialRecord]:
-        """Run several trials, each on its own stream; estimation is batched across them.
+        """:meth:`run_block` as a list of records."""
+        return self.run_block(indices, rngs, poses).records()
+
+    def readings(self, poses: np.ndarray) -> np.ndarray:
+        """Noise-free readings (B, k) at true poses (B, 3), all in one ray batch."""
+        if self.scene is None:
+            return self.model.readings(poses)
+        return self.beams.read_many(self.scene, poses, self.mode)
+
+    def run_block(
+        self, indices: Sequence[int], rngs: Sequence[np.random.Generator], poses=None
+    ) -> TrialBlock:
+        """Run several trials, each on its own stream; reading and estimation are batched.
 
         Each trial draws its true pose and then its noise from its own generator, in that
-        order, so a trial's result does not depend on which others share its batch.
+        order, so a trial's readings do not depend on which others share its block.
         """
         s = self.strategy
-        truths, clean, noisy = [], [], []
-        for j, rng in enumerate(rngs):
-            o_true = self.draw_pose(rng) if poses is None else np.asarray(poses[j], float)
-            if self.scene is None:
-                r = self.model.readings(o_true)
-            else:
-                self.scene.set_pose(o_true)
-                r = self.beams.read(self.scene, self.mode)
-            truths.append(o_true)
-            clean.append(r)
-            noisy.append(self.noise.apply(r, rng))
-        truths, clean = np.array(truths), np.array(clean)
+        if poses is None:
+            truths = np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, 3)
+        else:
+            truths = np.asarray(poses, float).reshape(-1, 3)
+        clean = self.readings(truths)
+        noisy = np.array([self.noise.apply(r, rng) for r, rng in zip(clean, rngs, strict=True)])
         gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
-        estimates = estimate_many(self.model, np.array(noisy), s.eps, s.norm, self.estimator)
-        est_poses = np.array([e.pose for e in estimates])
-        gammas = np.array([e.gamma for e in estimates])
-        factors = linearization_factors(
-            self.model,
-            est_poses,
-            gammas,
-            np.array([e.used for e in estimates]),
-            s.eps,
-            s.norm,
-            s.sigma + gammas,
-        )
-        w = np.array([1.0, 1.0, s.part.radius])
-        errors = norm_values((est_poses - truths) * w, s.norm)
+        estimates = estimate_many(self.model, noisy, s.eps, s.norm, self.estimator)
+        est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)
+        gammas = np.array([e.gamma for e in estimates], float)
+        used = np.array([e.used for e in estimates], bool).reshape(len(estimates), -1)
+        errors = norm_values((est_poses - truths) * self._weights, s.norm)
+        factors, violations = bound_check(self.model, s, est_poses, gammas, used, errors)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
-        out = []
-        for j, (index, est) in enumerate(zip(indices, estimates, strict=True)):
-            out.append(
-                TrialRecord(
-                    int(index),
-                    *map(float, truths[j]),
-                    *map(float, est.pose),
-                    float(errors[j]),
-                    est.gamma,
-                    float(ratios[j]),
-                    est.consistent,
-                    float(factors[j]),
-                    bool(errors[j] > factors[j] * est.gamma),
-                    int((~est.used).sum()),
-                    float(gaps[j]),
-                )
-            )
-        return out
+        return TrialBlock(
+            {
+                "trial": np.asarray(indices, np.int64),
+                "x_true": truths[:, 0],
+                "y_true": truths[:, 1],
+                "theta_true": truths[:, 2],
+                "x_est": est_poses[:, 0],
+                "y_est": est_poses[:, 1],
+                "theta_est": est_poses[:, 2],
+                "error": errors,
+                "gamma": gammas,
+                "ratio": ratios,
+                "consistent": [e.consistent for e in estimates],
+                "bound_factor": factors,
+                "violation": violations,
+                "missing": (~used).sum(axis=1),
+                "model_gap": gaps,
+            }
+        )
 
     def close(self) -> None:
+        """Disconnect the scene and the settling world; calling it again is harmless."""
         if self.scene is not None:
             self.scene.close()
         if self._settler is not None:

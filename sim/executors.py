@@ -1,0 +1,270 @@
+"""Where campaign trials run: in process, a local process pool, or Dask.
+
+Every executor maps :func:`run_chunk` over chunks of trial indices and yields the
+results *in chunk order* (so rows reach ``trials.csv`` in trial order), keeping only a
+bounded window of chunks in flight, so memory does not grow with the campaign.
+
+Worker processes build their :class:`sim.trial.TrialRunner` (a pybullet scene) once
+and keep it in a per-process cache keyed by the :class:`WorkerInit`; that cache is the
+one piece of module state, and it lives only in worker processes (the in-process
+executor builds its own runner and closes it).
+
+Workers started here end with the process that started them (:func:`watch_parent`):
+a killed campaign leaves no pool or Dask worker behind.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> from sim.beams import NoiseModel
+>>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+>>> init = WorkerInit.of(s, NoiseModel(s.eps))
+>>> with open_executor("local", 1, None, init) as run:
+...     [c.block["trial"].tolist() for c in run(0, [[0, 1], [2]])]
+[[0, 1], [2]]
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.beams import NoiseModel
+from sim.defaults import EXECUTORS
+from sim.errors import SimError
+from sim.records import Chunk, format_rows
+from sim.trial import TrialRunner
+
+__all__ = [
+    "WorkerInit",
+    "Chunk",
+    "run_chunk",
+    "trial_rngs",
+    "open_executor",
+    "watch_parent",
+    "EXECUTORS",
+]
+
+#: Chunks in flight per worker: enough to keep every worker busy, few enough to bound memory.
+_WINDOW_PER_WORKER = 3
+#: Seconds between checks of the parent in the portable fallback of :func:`watch_parent`.
+_PARENT_POLL_S = 0.5
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+@dataclass(frozen=True)
+class WorkerInit:
+    """Everything a worker needs to build its trial runner (hashable, picklable).
+
+    Attributes
+    ----------
+    plan_json : str
+        The strategy as ``probe-plan/1`` JSON.
+    noise : tuple of (str, value) pairs
+        The :class:`NoiseModel` fields.
+    mode, estimator, pose : str
+        As for :class:`sim.trial.TrialRunner`.
+    """
+
+    plan_json: str
+    noise: tuple
+    mode: str = "swept"
+    estimator: str = "consistent"
+    pose: str = "uniform"
+
+    @classmethod
+    def of(
+        cls,
+        strategy,
+        noise: NoiseModel,
+        mode: str = "swept",
+        estimator: str = "consistent",
+        pose: str = "uniform",
+    ) -> WorkerInit:
+        """The init for ``strategy`` with these settings."""
+        return cls(
+            strategy.to_json(), tuple(sorted(noise.settings().items())), mode, estimator, pose
+        )
+
+    def build(self) -> TrialRunner:
+        """A fresh runner (it owns a pybullet scene: close it)."""
+        from planner.strategy import Strategy
+
+        return TrialRunner(
+            Strategy.from_json(self.plan_json),
+            NoiseModel(**dict(self.noise)),
+            self.mode,
+            self.estimator,
+            pose=self.pose,
+        )
+
+
+# The per-process worker cache: one runner per init, built on a worker's first chunk.
+_RUNNERS: dict[WorkerInit, TrialRunner] = {}
+
+
+def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
+    """Trial i's generator: child i of ``SeedSequence(seed)``, built directly.
+
+    ``SeedSequence(seed, spawn_key=(i,))`` is exactly ``SeedSequence(seed).spawn(n)[i]``
+    for any n > i, without spawning the i children before it.
+    """
+    return [
+        np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(i),))) for i in indices
+    ]
+
+
+def _chunk(runner: TrialRunner, seed: int, indices) -> Chunk:
+    block = runner.run_block(indices, trial_rngs(seed, indices))
+    # Formatting here keeps the parent's work per chunk to one write.
+    return Chunk(block, format_rows(block))
+
+
+def run_chunk(init: WorkerInit, seed: int, indices) -> Chunk:
+    """Run trials ``indices`` in this worker process (its cached runner for ``init``)."""
+    runner = _RUNNERS.get(init)
+    if runner is None:
+        runner = _RUNNERS[init] = init.build()
+    return _chunk(runner, seed, indices)
+
+
+def watch_parent(parent: int) -> None:
+    """End this process when process ``parent`` dies (a worker initializer).
+
+    On Linux the kernel sends SIGTERM on the parent's death (``prctl(PR_SET_PDEATHSIG)``);
+    elsewhere, or if that fails, a daemon thread polls the parent pid. Does nothing when
+    ``parent`` is not this process's parent (a remote Dask worker, say).
+    """
+    if os.getppid() != parent:
+        return
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) == 0:
+                if os.getppid() != parent:  # died before the call took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):  # pragma: no cover - no usable libc
+            pass
+
+    def poll() -> None:  # pragma: no cover - exercised off Linux
+        while os.getppid() == parent:
+            time.sleep(_PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=poll, name="watch-parent", daemon=True).start()
+
+
+def _ordered(submit: Callable, tasks: Iterable, window: int) -> Iterator:
+    """Results of ``submit(task).result()`` in task order, at most ``window`` in flight."""
+    pending: deque = deque()
+    for task in tasks:
+        pending.append(submit(task))
+        if len(pending) >= window:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
+
+
+Runner = Callable[[int, Iterable], Iterator[Chunk]]
+
+
+@contextlib.contextmanager
+def open_executor(
+    kind: str, workers: int, address: str | None, init: WorkerInit
+) -> Iterator[Runner]:
+    """Yield ``run(seed, chunks) -> iterator of Chunk`` (chunk order) for the executor.
+
+    Parameters
+    ----------
+    kind : {"local", "dask"}
+    workers : int
+        Processes; ``local`` with one worker runs in this process.
+    address : str, optional
+        A Dask scheduler; without it ``dask`` starts a ``LocalCluster`` of ``workers``.
+    init : WorkerInit
+
+    Raises
+    ------
+    SimError
+        Unknown executor, Dask missing or its scheduler unreachable.
+    """
+    if kind not in EXECUTORS:
+        raise SimError(f"executor must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+    if workers < 1:
+        raise SimError(f"workers must be at least 1, got {workers}")
+    if kind == "local":
+        with _local(workers, init) as run:
+            yield run
+    else:
+        with _dask(workers, address, init) as run:
+            yield run
+
+
+@contextlib.contextmanager
+def _local(workers: int, init: WorkerInit) -> Iterator[Runner]:
+    if workers == 1:
+        runner = init.build()
+        try:
+            yield lambda seed, chunks: (_chunk(runner, seed, c) for c in chunks)
+        finally:
+            runner.close()
+        return
+    pool = ProcessPoolExecutor(workers, initializer=watch_parent, initargs=(os.getpid(),))
+    try:
+        yield lambda seed, chunks: _ordered(
+            lambda c: pool.submit(run_chunk, init, seed, c), chunks, workers * _WINDOW_PER_WORKER
+        )
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runner]:
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SimError(
+            "the dask executor needs dask.distributed: pip install 'probe-testbed[dask]'"
+        ) from None
+    cluster = None
+    try:
+        if address:
+            client = Client(address, timeout="5s")
+        else:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            client = Client(cluster)
+            # Our workers are our children: they end with us (a no-op for remote ones).
+            client.run(watch_parent, os.getpid())
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise SimError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        n = max(1, len(client.scheduler_info().get("workers", {})))
+        init_f = client.scatter(init, broadcast=True)
+
+        def run(seed: int, chunks: Iterable) -> Iterator[Chunk]:
+            return _ordered(
+                lambda c: client.submit(run_chunk, init_f, seed, c, pure=False),
+                chunks,
+                n * _WINDOW_PER_WORKER,
+            )
+
+        yield run
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

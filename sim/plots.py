@@ -1,0 +1,100 @@
+"""Campaign plots, drawn with matplotlib's object API (no pyplot state, nothing left open).
+
+Examples
+--------
+>>> fig, ax = new_figure((3.0, 2.0))
+>>> type(fig).__name__, len(fig.axes)
+('Figure', 1)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["new_figure", "plot_campaign", "plot_grid", "PART_COLORS"]
+
+#: Colours cycled over parts.
+PART_COLORS = ("#d1495b", "#00798c", "#edae49", "#30638e", "#66a182", "#8d5a97")
+
+
+def new_figure(figsize: tuple[float, float] = (6.5, 4.0)):
+    """A figure and its axes, not registered with pyplot (so nothing needs closing)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=110)
+    return fig, fig.subplots()
+
+
+def plot_campaign(rows: Sequence[dict], summary: dict, out_dir: str | Path) -> list[Path]:
+    """Histogram of error / Gamma with the bound, and error against Gamma.
+
+    Only the trials the summary covers (trial < ``summary["trials"]``) are drawn.
+    Writes ``ratio_hist.png`` and ``error_vs_gamma.png`` into ``out_dir``.
+    """
+    out = Path(out_dir)
+    rows = [r for r in rows if r["trial"] < summary["trials"]]
+    ratio = np.array([r["ratio"] for r in rows], float)
+    err = np.array([r["error"] for r in rows], float)
+    gam = np.array([r["gamma"] for r in rows], float)
+    paths = [out / "ratio_hist.png", out / "error_vs_gamma.png"]
+    fig, ax = new_figure((6.5, 4.0))
+    ax.hist(ratio[np.isfinite(ratio)], bins=60, color="#30638e")
+    ax.axvline(1.0, color="#d1495b", lw=2, label="bound: error = Gamma")
+    ax.set_xlabel("error / Gamma")
+    ax.set_ylabel("trials")
+    ax.set_title(
+        f"{summary['part']}: {summary['trials']} trials, {summary['violations']} violations",
+        fontsize=9,
+    )
+    ax.legend(fontsize=8)
+    fig.savefig(paths[0], bbox_inches="tight")
+    fig, ax = new_figure((5.0, 4.5))
+    ax.scatter(gam, err, s=4, alpha=0.4, color="#00798c")
+    finite = gam[np.isfinite(gam)]
+    lim = float(finite.max()) * 1.05 if finite.size else 1.0
+    ax.plot([0, lim], [0, lim], color="#d1495b", lw=1.5, label="error = Gamma")
+    ax.set_xlabel("Gamma at the estimate")
+    ax.set_ylabel("pose error (weighted)")
+    ax.legend(fontsize=8)
+    fig.savefig(paths[1], bbox_inches="tight")
+    return paths
+
+
+def plot_grid(out: str | Path, cells: Sequence[dict], trials: dict[str, tuple]) -> Path:
+    """Error against Gamma for every trial of every grid cell, coloured by part.
+
+    Parameters
+    ----------
+    out : str or Path
+        Where ``error_vs_gamma_all.png`` goes.
+    cells : sequence of dict
+        Grid rows with ``cell``, ``part``, ``trials`` and ``violations``.
+    trials : dict
+        ``cell -> (gamma, error)`` arrays of its trials.
+    """
+    out = Path(out)
+    fig, ax = new_figure((6.5, 5.0))
+    parts = sorted({r["part"] for r in cells})
+    colors = {p: PART_COLORS[i % len(PART_COLORS)] for i, p in enumerate(parts)}
+    top = 0.0
+    for r in cells:
+        g, e = trials[r["cell"]]
+        ax.scatter(g, e, s=3, alpha=0.35, color=colors[r["part"]])
+        finite = g[np.isfinite(g)]
+        if finite.size:
+            top = max(top, float(finite.max()))
+    for p in parts:
+        ax.scatter([], [], s=12, color=colors[p], label=p)
+    ax.plot([0, top * 1.05], [0, top * 1.05], color="#33404f", lw=1.5, label="error = Gamma")
+    ax.set_xlabel("Gamma at the estimate")
+    ax.set_ylabel("pose error (weighted metric)")
+    total = sum(r["trials"] for r in cells)
+    bad = sum(r["violations"] for r in cells)
+    ax.set_title(f"{len(cells)} campaigns, {total} trials, {bad} violations", fontsize=9)
+    ax.legend(fontsize=7, markerscale=1.5)
+    path = out / "error_vs_gamma_all.png"
+    fig.savefig(path, bbox_inches="tight")
+    return path

@@ -1,0 +1,322 @@
+"""``trials.csv``: writing rows as they are produced, reading them back, resuming.
+
+The file is append-only, one row per trial, in trial order, each row ending in
+``\\r\\n`` (what ``csv.DictWriter`` wrote, so older files resume unchanged). A row
+counts only once its line end is on disk: a run killed mid-row leaves a torn last line,
+which :class:`TrialLog` cuts off before appending, and whose trial is run again.
+
+Resuming is refused, in one line naming the setting, when the directory holds trials
+of another plan or settings (:func:`check_resume`).
+
+Examples
+--------
+>>> import tempfile
+>>> from pathlib import Path
+>>> from sim.trial import TrialBlock
+>>> path = Path(tempfile.mkdtemp()) / "trials.csv"
+>>> with TrialLog(path, trials=3) as log:
+...     log.todo().tolist()
+[0, 1, 2]
+>>> with path.open("ab") as f:  # one finished row, then one torn by a kill
+...     _ = f.write(format_rows(TrialBlock.empty()).encode())
+...     _ = f.write(b"0,0.1,0,0,0.1,0,0,0,1,0,True,1,False,0,0\\r\\n1,0.2,0,0")
+>>> [r["trial"] for r in read_trials(path)]
+[0]
+>>> with TrialLog(path, trials=3) as log:
+...     log.todo().tolist(), len(log.scanned)
+([1, 2], 1)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim.errors import SimError
+from sim.trial import CSV_FIELDS, TrialBlock
+
+__all__ = [
+    "Chunk",
+    "TrialLog",
+    "format_rows",
+    "read_block",
+    "read_trials",
+    "campaign_settings",
+    "check_resume",
+    "write_atomic",
+    "LINE_END",
+    "HEADER",
+]
+
+LINE_END = "\r\n"
+HEADER = ",".join(CSV_FIELDS) + LINE_END
+#: Rows parsed per batch while scanning a file (bounds the scan's memory).
+_SCAN_BATCH = 20_000
+#: Seconds between fsyncs while appending (rows are flushed to the OS after every chunk).
+_FSYNC_INTERVAL_S = 10.0
+
+
+@dataclass
+class Chunk:
+    """A chunk of finished trials: its columns and the same rows as ``trials.csv`` text."""
+
+    block: TrialBlock
+    text: str
+
+
+def format_rows(block: TrialBlock) -> str:
+    """The rows of ``block`` as ``trials.csv`` text (``repr`` of each value, as csv does)."""
+    cols = [block[k].tolist() for k in CSV_FIELDS]
+    return "".join(",".join(map(repr, row)) + LINE_END for row in zip(*cols, strict=True))
+
+
+def _parse_value(key: str, value: str):
+    if key in ("trial", "missing"):
+        return int(value)
+    if key in ("consistent", "violation"):
+        if value not in ("True", "False"):
+            raise ValueError(value)
+        return value == "True"
+    return float(value)
+
+
+def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
+    """Complete data lines to a block; a malformed one is a :class:`SimError` naming it."""
+    rows = []
+    for n, line in enumerate(lines, first_line):
+        fields = line.rstrip("\r").split(",")
+        try:
+            if len(fields) != len(CSV_FIELDS):
+                raise ValueError(f"{len(fields)} fields")
+            rows.append([_parse_value(k, v) for k, v in zip(CSV_FIELDS, fields, strict=True)])
+        except ValueError:
+            raise SimError(f"{path} line {n} is not a trials.csv row: use another --out") from None
+    if not rows:
+        return TrialBlock.empty()
+    return TrialBlock(dict(zip(CSV_FIELDS, zip(*rows, strict=True), strict=True)))
+
+
+def _complete_size(f) -> int:
+    """Bytes up to and including the last line end (a torn last line excluded)."""
+    size = f.seek(0, os.SEEK_END)
+    pos = size
+    while pos > 0:
+        step = min(65536, pos)
+        f.seek(pos - step)
+        buf = f.read(step)
+        k = buf.rfind(b"\n")
+        if k >= 0:
+            return pos - step + k + 1
+        pos -= step
+    return 0
+
+
+def _blocks(path: Path, limit: int | None) -> Iterator[TrialBlock]:
+    """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order."""
+    with path.open("rb") as f:
+        end = _complete_size(f)
+        f.seek(0)
+        header = f.readline() if end else b""
+        if f.tell() > end:
+            return  # only a torn header
+        if header.decode("utf-8", "replace").rstrip("\r\n") != HEADER.rstrip("\r\n"):
+            raise SimError(f"{path} has other columns than trials.csv: use another --out")
+        line_no = 2
+        while f.tell() < end:
+            lines = []
+            while f.tell() < end and len(lines) < _SCAN_BATCH:
+                lines.append(f.readline().decode("utf-8", "replace").rstrip("\n"))
+            block = _parse_lines(lines, line_no, path)
+            line_no += len(lines)
+            t = block["trial"]
+            block = block.take((t >= 0) & (t < (limit if limit is not None else np.inf)))
+            yield block
+
+
+def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
+    """The complete rows of a ``trials.csv`` as one block (trials < ``limit`` only).
+
+    A missing file is an empty block; a torn last line is left out.
+
+    Raises
+    ------
+    SimError
+        Other columns, or a malformed row before the last line.
+    """
+    path = Path(path)
+    if not path.exists():
+        return TrialBlock.empty()
+    blocks = list(_blocks(path, limit))
+    if not blocks:
+        return TrialBlock.empty()
+    return TrialBlock({k: np.concatenate([b[k] for b in blocks]) for k in CSV_FIELDS})
+
+
+def read_trials(path: str | Path, limit: int | None = None) -> list[dict]:
+    """Rows of a ``trials.csv`` as dicts of Python values, in file order.
+
+    Parameters
+    ----------
+    path : str or Path
+    limit : int, optional
+        Keep trials ``0 .. limit - 1`` only (what a campaign of ``limit`` trials reports).
+    """
+    return [r.row() for r in read_block(path, limit).records()]
+
+
+class TrialLog:
+    """An append-only ``trials.csv`` for a campaign of ``trials`` trials.
+
+    Opening it cuts a torn last line, writes the header into a new file, and scans the
+    rows on disk once: :attr:`scanned` holds those with trial < ``trials`` (the first
+    row of each trial), :meth:`todo` the trials still to run. :meth:`append` writes and
+    flushes a chunk's rows; the file is fsynced every few seconds and on close.
+
+    Parameters
+    ----------
+    path : Path
+    trials : int
+
+    Raises
+    ------
+    SimError
+        The file has other columns or a malformed row, or cannot be written.
+    """
+
+    def __init__(self, path: str | Path, trials: int) -> None:
+        self.path = Path(path)
+        self.trials = int(trials)
+        self.done = np.zeros(self.trials, bool)
+        kept = []
+        try:
+            self._f = self.path.open("ab+")
+        except OSError as exc:
+            raise SimError(f"cannot write {self.path}: {exc.strerror}") from None
+        try:
+            end = _complete_size(self._f)
+            self._f.truncate(end)
+            if end == 0:
+                self._f.write(HEADER.encode())
+                self._f.flush()
+            for block in _blocks(self.path, self.trials):
+                idx = block["trial"]
+                first = ~self.done[idx] & _first_of(idx)
+                self.done[idx[first]] = True
+                kept.append(block.take(first))
+        except BaseException:
+            self._f.close()
+            raise
+        self.scanned = (
+            TrialBlock({k: np.concatenate([b[k] for b in kept]) for k in CSV_FIELDS})
+            if kept
+            else TrialBlock.empty()
+        )
+        self._synced = time.monotonic()
+
+    def todo(self) -> np.ndarray:
+        """Trials not yet on disk, ascending."""
+        return np.flatnonzero(~self.done)
+
+    def append(self, chunk: Chunk) -> None:
+        """Write a chunk's rows and flush them to the OS."""
+        self._f.write(chunk.text.encode())
+        self._f.flush()
+        self.done[chunk.block["trial"]] = True
+        if time.monotonic() - self._synced > _FSYNC_INTERVAL_S:
+            os.fsync(self._f.fileno())
+            self._synced = time.monotonic()
+
+    def close(self) -> None:
+        """Flush, fsync and close (calling it again is harmless)."""
+        if not self._f.closed:
+            self._f.flush()
+            os.fsync(self._f.fileno())
+            self._f.close()
+
+    def __enter__(self) -> TrialLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _first_of(idx: np.ndarray) -> np.ndarray:
+    """Mask of the first occurrence of each value in ``idx``."""
+    first = np.zeros(len(idx), bool)
+    first[np.unique(idx, return_index=True)[1]] = True
+    return first
+
+
+def campaign_settings(strategy, noise, seed: int, mode: str, estimator: str, pose: str) -> dict:
+    """The settings that change a trial, as written to ``campaign.json``.
+
+    The plan's own settings (probes, sigma, eps, norm) are checked against ``plan.json``.
+    """
+    return {
+        "seed": seed,
+        "noise": noise.settings(),
+        "mode": mode,
+        "estimator": estimator,
+        "pose": pose,
+    }
+
+
+#: How each setting is named in a refusal.
+_NOISE_NAMES = {"kind": "noise", "eps": "noise eps", "bias": "bias", "dropout": "dropout"}
+
+
+def _differences(old_plan: dict, new_plan: dict, old: dict, new: dict) -> list[str]:
+    diff = [k for k in ("sigma", "eps", "norm") if old_plan.get(k) != new_plan[k]]
+    if old_plan.get("probes") != new_plan["probes"]:
+        diff.append("probes")
+    for key, value in new.items():
+        if key == "noise":
+            was = old.get("noise") or {}
+            diff += [_NOISE_NAMES[k] for k in value if was.get(k) != value[k]]
+        elif old.get(key) != value:
+            diff.append(key)
+    return diff
+
+
+def check_resume(out: Path, strategy, settings: dict) -> None:
+    """Refuse to append to trials of another plan or other settings.
+
+    Raises
+    ------
+    SimError
+        One line naming every differing setting (probes, sigma, eps, norm, seed, noise,
+        noise eps, bias, dropout, mode, estimator, pose).
+    """
+    csv_path = out / "trials.csv"
+    if not csv_path.exists() or csv_path.stat().st_size <= len(HEADER):
+        return
+    plan_path, settings_path = out / "plan.json", out / "campaign.json"
+    if not (plan_path.exists() and settings_path.exists()):
+        raise SimError(
+            f"{out} holds trials.csv without plan.json and campaign.json: use another --out"
+        )
+    try:
+        old_plan = json.loads(plan_path.read_text())
+        old = json.loads(settings_path.read_text())
+    except (OSError, ValueError):
+        raise SimError(
+            f"{out}: cannot read plan.json or campaign.json: use another --out"
+        ) from None
+    diff = _differences(old_plan, json.loads(strategy.to_json()), old, settings)
+    if "probes" in diff and len(diff) == 1:
+        raise SimError(f"{out} holds trials of a different plan: use another --out")
+    if diff:
+        raise SimError(f"{out} holds trials with other {', '.join(diff)}: use another --out")
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file (never half a file)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)

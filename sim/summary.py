@@ -1,0 +1,103 @@
+"""The ``probe-validate/1`` summary of a campaign, accumulated chunk by chunk.
+
+:class:`SummaryAccumulator` takes trial blocks as they are produced (and those a
+resumed campaign finds on disk), so the summary never re-reads ``trials.csv``; it keeps
+counts and maxima, and the finite ratios (8 bytes a trial) for the median and 99th
+percentile.
+
+Examples
+--------
+>>> import numpy as np
+>>> from sim.trial import CSV_FIELDS, TrialBlock
+>>> cols = {k: np.zeros(2) for k in CSV_FIELDS}
+>>> cols.update(ratio=[0.25, 0.5], consistent=[True, True], gamma=[1.0, 1.0])
+>>> acc = SummaryAccumulator()
+>>> acc.add(TrialBlock(cols))
+>>> acc.trials, acc.stats()["max_ratio"], acc.stats()["median_ratio"]
+(2, 0.5, 0.375)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.trial import CSV_FIELDS, TrialBlock
+
+__all__ = ["SUMMARY_SCHEMA", "SummaryAccumulator", "summarize"]
+
+SUMMARY_SCHEMA = "probe-validate/1"
+
+
+class SummaryAccumulator:
+    """Counts, maxima and ratios of the trials added so far."""
+
+    def __init__(self) -> None:
+        self.trials = 0
+        self.violations = 0
+        self.violations_raw = 0
+        self.inconsistent = 0
+        self._ratios: list[np.ndarray] = []
+        self._max_factor = -math.inf
+        self._max_gap = -math.inf
+
+    def add(self, block: TrialBlock) -> None:
+        """Count the trials of ``block``."""
+        if not len(block):
+            return
+        self.trials += len(block)
+        self.violations += int(block["violation"].sum())
+        self.violations_raw += int((block["error"] > block["gamma"]).sum())
+        self.inconsistent += int((~block["consistent"]).sum())
+        ratio = block["ratio"]
+        self._ratios.append(ratio[np.isfinite(ratio)])
+        self._max_factor = max(self._max_factor, float(block["bound_factor"].max()))
+        gaps = block["model_gap"][~np.isnan(block["model_gap"])]
+        if gaps.size:
+            self._max_gap = max(self._max_gap, float(gaps.max()))
+
+    def stats(self) -> dict:
+        """The trial statistics of the summary (None where there is nothing to report)."""
+        finite = np.concatenate(self._ratios) if self._ratios else np.zeros(0)
+        return {
+            "trials": self.trials,
+            "violations": self.violations,
+            "violations_raw": self.violations_raw,
+            "inconsistent": self.inconsistent,
+            "max_ratio": float(finite.max()) if finite.size else None,
+            "median_ratio": float(np.median(finite)) if finite.size else None,
+            "p99_ratio": float(np.percentile(finite, 99)) if finite.size else None,
+            "max_bound_factor": self._max_factor if self.trials else None,
+            "max_model_gap": self._max_gap if self._max_gap > -math.inf else None,
+        }
+
+    def summary(
+        self, strategy, seed: int, noise, mode: str, rate: float | None, pose: str = "uniform"
+    ) -> dict:
+        """The ``probe-validate/1`` summary (keys in their historical order)."""
+        st = self.stats()
+        return {
+            "schema": SUMMARY_SCHEMA,
+            "engine": "pybullet",
+            "part": strategy.part.name,
+            **{k: v for k, v in st.items() if k != "max_model_gap"},
+            "gamma": strategy.gamma,
+            "probes": strategy.count,
+            "trials_per_s": rate,
+            "seed": seed,
+            "noise": noise.kind,
+            "mode": mode,
+            "max_model_gap": st["max_model_gap"],
+            "pose": pose,
+        }
+
+
+def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: float | None) -> dict:
+    """The ``probe-validate/1`` summary of trial rows (dicts, as :func:`read_trials` gives)."""
+    acc = SummaryAccumulator()
+    if rows:
+        acc.add(TrialBlock({k: [r[k] for r in rows] for k in CSV_FIELDS}))
+    out = acc.summary(strategy, seed, noise, mode, rate)
+    del out["pose"]  # rows do not say how their poses were drawn
+    return out

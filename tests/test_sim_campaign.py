@@ -1,0 +1,271 @@
+"""Campaigns: resumption after any interruption, refused mixes, the summary, executors."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planner import Part, plan
+from sim.beams import NoiseModel
+from sim.campaign import read_trials, run_campaign
+from sim.errors import SimError
+from sim.records import HEADER
+from sim.trial import CSV_FIELDS
+
+TRIALS = 40
+CHUNK = 6
+
+
+@pytest.fixture(scope="module")
+def rectangle():
+    return plan(Part.builtin("rectangle"), 0.3, 0.025)
+
+
+@pytest.fixture(scope="module")
+def full_run(rectangle, tmp_path_factory):
+    """An uninterrupted campaign, to compare interrupted ones with."""
+    out = tmp_path_factory.mktemp("full")
+    summary = run_campaign(rectangle, TRIALS, out, seed=7, progress=False, chunk=CHUNK)
+    return out, summary
+
+
+def _without_rate(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k != "trials_per_s"}
+
+
+def _resume_after_cut(rectangle, full_run, tmp_path, cut: int, workers: int = 1) -> bytes:
+    full, summary = full_run
+    text = (full / "trials.csv").read_bytes()
+    out = tmp_path / "cut"
+    shutil.copytree(full, out)
+    (out / "trials.csv").write_bytes(text[:cut])
+    again = run_campaign(
+        rectangle, TRIALS, out, seed=7, progress=False, chunk=CHUNK, workers=workers
+    )
+    assert _without_rate(again) == _without_rate(summary)
+    return (out / "trials.csv").read_bytes()
+
+
+def test_rows_are_in_trial_order_with_the_documented_columns(full_run):
+    full, summary = full_run
+    with (full / "trials.csv").open() as f:
+        header = next(csv.reader(f))
+    assert header == CSV_FIELDS
+    assert [r["trial"] for r in read_trials(full / "trials.csv")] == list(range(TRIALS))
+    assert summary["trials"] == TRIALS and summary["violations"] == 0
+
+
+def test_a_row_torn_inside_its_last_field_is_run_again(rectangle, full_run, tmp_path):
+    """A kill after a row's last field began but before its line end: the row is redone."""
+    full, _ = full_run
+    text = (full / "trials.csv").read_bytes()
+    lines = text.splitlines(keepends=True)
+    cut = sum(map(len, lines[:31])) - 4  # row 30 loses its line end and a digit or two
+    assert not text[:cut].endswith(b"\n")
+    assert _resume_after_cut(rectangle, full_run, tmp_path, cut) == text
+
+
+def test_interrupted_campaign_resumes_with_several_workers(rectangle, full_run, tmp_path):
+    full, _ = full_run
+    text = (full / "trials.csv").read_bytes()
+    cut = len(text) // 3
+    assert _resume_after_cut(rectangle, full_run, tmp_path, cut, workers=2) == text
+
+
+@settings(
+    max_examples=8,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(fraction=st.floats(0.0, 1.0))
+def test_resuming_after_a_cut_at_any_byte_gives_the_uninterrupted_file(
+    rectangle, full_run, tmp_path, fraction
+):
+    full, _ = full_run
+    text = (full / "trials.csv").read_bytes()
+    cut = round(fraction * len(text))
+    target = Path(tempfile.mkdtemp(dir=tmp_path))
+    assert _resume_after_cut(rectangle, full_run, target, cut) == text
+
+
+def test_a_finished_campaign_is_not_run_again(rectangle, full_run, tmp_path):
+    full, summary = full_run
+    out = tmp_path / "again"
+    shutil.copytree(full, out)
+    again = run_campaign(rectangle, TRIALS, out, seed=7, progress=False)
+    assert again["trials_per_s"] is None  # nothing new was run
+    assert _without_rate(again) == _without_rate(summary)
+
+
+def test_the_summary_covers_exactly_the_trials_asked_for(rectangle, full_run, tmp_path):
+    full, _ = full_run
+    out = tmp_path / "longer"
+    shutil.copytree(full, out)
+    fresh = run_campaign(rectangle, 10, tmp_path / "fresh", seed=7, progress=False)
+    fewer = run_campaign(rectangle, 10, out, seed=7, progress=False)
+    assert fewer["trials"] == 10
+    assert _without_rate(fewer) == _without_rate(fresh)
+    # The rows beyond stay on disk, untouched.
+    assert len(read_trials(out / "trials.csv")) == TRIALS
+    assert [r["trial"] for r in read_trials(out / "trials.csv", limit=10)] == list(range(10))
+
+
+def test_a_malformed_row_before_the_end_is_refused(rectangle, full_run, tmp_path):
+    full, _ = full_run
+    out = tmp_path / "bad"
+    shutil.copytree(full, out)
+    lines = (out / "trials.csv").read_bytes().splitlines(keepends=True)
+    lines[5] = b"5,oops\r\n"
+    (out / "trials.csv").write_bytes(b"".join(lines))
+    with pytest.raises(SimError, match="line 6"):
+        run_campaign(rectangle, TRIALS, out, seed=7, progress=False)
+    (out / "trials.csv").write_text("a,b,c\r\n")
+    with pytest.raises(SimError, match="other columns"):
+        run_campaign(rectangle, TRIALS, out, seed=7, progress=False)
+
+
+def _replanned(s, **changes):
+    """The same probes with other plan settings (as a plan file edited by hand)."""
+    return dataclasses.replace(s, **changes)
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        ({"seed": 2}, "seed"),
+        ({"noise": ("gaussian", 0.0, 0.0)}, "noise"),
+        ({"noise": ("uniform", 0.001, 0.0)}, "bias"),
+        ({"noise": ("uniform", 0.0, 0.1)}, "dropout"),
+        ({"mode": "binary"}, "mode"),
+        ({"pose": "settle"}, "pose"),
+        ({"estimator": "minimax"}, "estimator"),
+        ({"plan": {"sigma": 0.25}}, "sigma"),
+        ({"plan": {"norm": "inf"}}, "norm"),
+        ({"plan": {"sigma": 0.25, "norm": "1"}}, "sigma, norm"),
+        ({"plan": {"eps": 0.02}}, "eps"),
+    ],
+)
+def test_resuming_with_any_other_setting_is_refused(rectangle, tmp_path, change, word):
+    run_campaign(rectangle, 5, tmp_path, seed=1, progress=False)
+    s = _replanned(rectangle, **change.get("plan", {}))
+    kwargs = {k: v for k, v in change.items() if k not in ("plan", "noise")}
+    if "noise" in change:
+        kind, bias, dropout = change["noise"]
+        kwargs["noise"] = NoiseModel(s.eps, kind, bias, dropout)
+    kwargs.setdefault("seed", 1)
+    with pytest.raises(SimError, match=f"other {word}") as info:
+        run_campaign(s, 10, tmp_path, progress=False, **kwargs)
+    assert "\n" not in str(info.value)
+    assert run_campaign(rectangle, 10, tmp_path, seed=1, progress=False)["trials"] == 10
+
+
+def test_resuming_with_other_probes_is_refused(rectangle, tmp_path):
+    run_campaign(rectangle, 5, tmp_path, progress=False)
+    other = _replanned(rectangle, probes=rectangle.probes[::-1])
+    with pytest.raises(SimError, match="different plan"):
+        run_campaign(other, 5, tmp_path, progress=False)
+
+
+def test_trials_without_their_settings_are_refused(rectangle, tmp_path):
+    (tmp_path / "trials.csv").write_text(HEADER + "0" + ",0" * (len(CSV_FIELDS) - 1) + "\r\n")
+    with pytest.raises(SimError, match="without plan.json"):
+        run_campaign(rectangle, 5, tmp_path, progress=False)
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"trials": 0}, "trials"),
+        ({"workers": 0}, "workers"),
+        ({"chunk": 0}, "chunk"),
+        ({"seed": -1}, "seed"),
+        ({"executor": "ray"}, "executor"),
+        ({"mode": "laser"}, "mode"),
+        ({"pose": "thrown"}, "pose"),
+        ({"estimator": "guess"}, "estimator"),
+    ],
+)
+def test_bad_campaign_arguments_are_one_line_sim_errors(rectangle, tmp_path, kwargs, word):
+    args = {"trials": 5, **kwargs}
+    with pytest.raises(SimError, match=word):
+        run_campaign(rectangle, out_dir=tmp_path, progress=False, **args)
+    assert not (tmp_path / "trials.csv").exists()
+
+
+def test_summary_json_is_the_returned_summary(full_run):
+    full, summary = full_run
+    assert json.loads((full / "summary.json").read_text()) == summary
+    assert json.loads((full / "campaign.json").read_text())["noise"]["kind"] == "uniform"
+
+
+def test_dask_executor_gives_the_same_rows_in_the_same_order(rectangle, full_run, tmp_path):
+    pytest.importorskip("distributed")
+    full, _ = full_run
+    run_campaign(
+        rectangle, TRIALS, tmp_path, seed=7, workers=2, progress=False, chunk=7, executor="dask"
+    )
+    assert (tmp_path / "trials.csv").read_bytes() == (full / "trials.csv").read_bytes()
+
+
+def test_validate_cli_writes_outputs_and_rejects_bad_input(tmp_path, capsys):
+    from probe_cli.main import main
+
+    out = tmp_path / "v"
+    assert main(["validate", "rectangle", "--trials", "30", "--out", str(out)]) == 0
+    for f in ("plan.json", "trials.csv", "summary.json", "ratio_hist.png", "plan.png"):
+        assert (out / f).exists()
+    capsys.readouterr()
+    assert main(["validate", "rectangle", "--trials", "0", "--out", str(tmp_path / "z")]) == 2
+    assert (
+        main(["validate", "star", "--plan", str(out / "plan.json"), "--out", str(tmp_path / "y")])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "trials" in err and "made for part" in err
+
+
+def test_unreachable_dask_address_is_one_line_exit_2(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    from probe_cli.main import main
+
+    argv = ["validate", "rectangle", "--trials", "5", "--executor", "dask"]
+    argv += ["--dask-address", "tcp://127.0.0.1:9", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler" in err and err.count("\n") == 1
+
+
+def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
+    from sim.grid import load_config, run_grid
+
+    cfg = {
+        "out": str(tmp_path),
+        "trials": 12,
+        "parts": ["rectangle", "star"],
+        "sigma": 0.3,
+        "noise": ["uniform", "gaussian"],
+    }
+    rows = run_grid(cfg, progress=False)
+    assert len(rows) == 4 and all(r["violations"] == 0 and r["trials"] == 12 for r in rows)
+    assert (tmp_path / "campaigns.csv").exists() and (tmp_path / "error_vs_gamma_all.png").exists()
+    # Resuming the grid re-reads the finished cells instead of redoing them.
+    again = run_grid(cfg, progress=False)
+    assert [r["trials"] for r in again] == [12] * 4
+    assert all(r["trials_per_s"] is None for r in again)
+    for bad, message in [
+        ({"bogus": 1}, "unknown setting"),
+        ({"trials": 0}, "trials"),
+        ({"noise": ["loud"]}, "noise"),
+        ({"parts": []}, "empty"),
+        ({"executor": "ray"}, "executor"),
+    ]:
+        with pytest.raises(SimError, match=message):
+            load_config(bad)
