@@ -17,10 +17,12 @@ Examples
 from gymnasium.envs.registration import register, registry
 
 from envs.active import ActiveProbingEnv
+from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
 
-__all__ = ["ENV_IDS", "ProbePlacementEnv", "ActiveProbingEnv"]
+__all__ = ["ENV_IDS", "ProbePlacementEnv", "ActiveProbingEnv", "EnvArgumentError", "ResetNeeded"]
 
+#: The registered environment ids.
 ENV_IDS = ("ProbeTestbed/ProbePlacement-v0", "ProbeTestbed/ActiveProbing-v0")
 
 for _id, _entry in zip(

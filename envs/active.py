@@ -9,17 +9,25 @@ from gymnasium import spaces
 
 from envs.base import ProbeEnvBase
 from envs.episode import (
+    DEFAULT_ENV_SIGMA,
     FEATURE_BOUND,
     FEATURES,
-    draw_episode,
+    LOG_GAMMA_CAP,
     log_gamma,
 )
 from envs.rendering import render_frame
+from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
 from planner.displacement import gamma
-from planner.estimate import ReadingModel, estimate, pose_error
+from planner.estimate import Estimate, ReadingModel, estimate, pose_error
 from planner.raycast import sample_ball
+from sim.beams import Beams, NoiseModel
+from sim.defaults import beam_travel
+from sim.scene import Scene
 
 __all__ = ["ActiveProbingEnv"]
+
+#: Length of the ``"global"`` observation.
+GLOBAL_FEATURES = 5
 
 
 class ActiveProbingEnv(ProbeEnvBase):
@@ -33,43 +41,74 @@ class ActiveProbingEnv(ProbeEnvBase):
     and the pose is estimated from the readings with the simulation's estimator.
 
     ## Action Space
-    ``Discrete(max_candidates + 1)``: read candidate ``a``, or stop (the last action).
-    Padded and already read candidates are masked (``info["action_mask"]`` int8,
-    ``action_masks()``); stop is always allowed.
+    ``Discrete(max_candidates + 1)``: read candidate ``a``, or stop (``stop_action``,
+    the last). Padded and already read candidates are masked (``info["action_mask"]``
+    int8, ``action_masks()``); stop is always allowed. Anything that is not an integer
+    of the action space (a float, a string, a bool) raises ``EnvArgumentError``.
 
     ## Observation Space
-    A non-nested ``Dict``:
+    A non-nested ``Dict``; every value is clipped into its Box (for every accepted
+    constructor argument), since a few-probe estimate can lie far outside the sigma-ball:
 
-    - ``"candidates"``: ``Box(max_candidates * 10,)`` float32, row-major: the 9 ProbePlacement
-      features (the selected flag marks read probes) and the reading's offset from
-      its nominal value in units of sigma (0 where unread).
+    - ``"candidates"``: ``Box(-10, 10, (max_candidates * 10,))`` float32, row-major: the
+      9 ProbePlacement features (the selected flag marks read probes) and the reading's
+      offset from its nominal value in units of sigma (0 where unread or missed).
     - ``"global"``: ``Box(5)`` float32: ``log(Gamma / Gamma_all)`` of the probes read
-      (clipped to [0, 10]), probes used over the budget, and the current estimate
-      (x, y, R theta) over sigma (zero until three probes are read).
+      (in [0, 10]), probes used over the budget (in [0, 1]), and the current estimate
+      (x, y, R theta) over sigma (in [-10, 10]; zero until three probes are read).
 
     ## Rewards
     ``-probe_cost`` per reading; at the end ``-error / Gamma_all``, with the weighted
     pose error of the final estimate (of the nominal pose if fewer than 3 readings).
-    An invalid or repeated action earns ``invalid_penalty`` and changes nothing.
+    A padded or repeated candidate earns ``invalid_penalty`` and changes nothing.
 
     ## Starting State
     No reading taken; the true pose hidden (``info["true_pose"]`` reveals it).
 
     ## Episode End
     Terminated by the stop action. Truncated when ``budget`` readings are taken or
-    after ``2 * budget`` steps; the final reward is paid either way.
+    after ``2 * budget`` steps; the final reward is paid either way, and the final
+    ``info`` holds ``error``, ``consistent`` and ``gamma`` (Gamma of the probes read, at
+    the estimate). ``step()`` after the end, before ``reset()`` or after ``close()``
+    raises ``ResetNeeded`` (a ``RuntimeError``).
 
     ## Arguments
-    ``parts``, ``max_candidates=64``, ``sigma=0.3``, ``eps=0.025``, ``probe_cost=0.05``,
-    ``budget=12``, ``invalid_penalty=-1.0``, ``render_mode`` (None or "rgb_array").
+    ``parts`` (as ProbePlacement), ``max_candidates=64``, ``sigma=0.3``, ``eps=0.025``,
+    ``probe_cost=0.05`` (>= 0), ``budget=12``, ``invalid_penalty=-1.0`` (<= 0),
+    ``render_mode`` (None or "rgb_array"). Arguments out of range raise
+    ``EnvArgumentError`` (a ``ValueError``). The episode's target, read by the planner
+    baseline, is ``(1 + DEFAULT_TOLERANCE) * Gamma_all``.
+
+    ## Version History
+    - v0: initial release. Observations are clipped into their Box, stepping after the
+      end raises, and arguments and actions are checked.
+
+    Examples
+    --------
+    >>> env = ActiveProbingEnv(parts=["l-bracket"])
+    >>> obs, info = env.reset(seed=0)
+    >>> env.observation_space.contains(obs), info["probes_used"]
+    (True, 0)
+    >>> for a in range(3):
+    ...     obs, reward, terminated, truncated, info = env.step(a)
+    >>> env.chosen, env.observation_space.contains(obs)
+    ([0, 1, 2], True)
+    >>> obs, reward, terminated, truncated, info = env.step(env.stop_action)
+    >>> terminated, info["consistent"], bool(info["error"] <= 1.1 * info["gamma"])
+    (True, True, True)
+    >>> env.step(3)
+    Traceback (most recent call last):
+    ...
+    envs.errors.ResetNeeded: the episode has ended: call reset() before step()
+    >>> env.close()
     """
 
     def __init__(
         self,
         parts: Sequence | None = None,
         max_candidates: int = 64,
-        sigma: float = 0.3,
-        eps: float = 0.025,
+        sigma: float = DEFAULT_ENV_SIGMA,
+        eps: float = DEFAULT_EPS,
         probe_cost: float = 0.05,
         budget: int = 12,
         invalid_penalty: float = -1.0,
@@ -80,19 +119,29 @@ class ActiveProbingEnv(ProbeEnvBase):
         )
         self.stop_action = self.max_candidates
         self.action_space = spaces.Discrete(self.max_candidates + 1)
+        b = FEATURE_BOUND
         self.observation_space = spaces.Dict(
             {
                 "candidates": spaces.Box(
-                    -FEATURE_BOUND,
-                    FEATURE_BOUND,
-                    (self.max_candidates * (FEATURES + 1),),
-                    np.float32,
+                    -b, b, (self.max_candidates * (FEATURES + 1),), np.float32
                 ),
-                "global": spaces.Box(-FEATURE_BOUND, FEATURE_BOUND, (5,), np.float32),
+                "global": spaces.Box(
+                    np.array([0.0, 0.0, -b, -b, -b], np.float32),
+                    np.array([LOG_GAMMA_CAP, 1.0, b, b, b], np.float32),
+                    dtype=np.float32,
+                ),
             }
         )
-        self._scene = None
-        self._scene_part = None
+        self.readings: list[float] = []
+        self._pose_true = np.zeros(3)
+        self._pose_est = np.zeros(3)
+        self._scene: Scene | None = None
+        self._scene_part: tuple | None = None
+
+    @property
+    def read(self) -> list[int]:
+        """Candidates read so far, in order (an alias of :attr:`chosen`)."""
+        return self.chosen
 
     # -- helpers -----------------------------------------------------------------------
     def action_masks(self) -> np.ndarray:
@@ -101,12 +150,10 @@ class ActiveProbingEnv(ProbeEnvBase):
         mask[-1] = True
         if self.episode is not None:
             mask[: self.episode.n] = True
-            mask[self.read] = False
+            mask[self._chosen] = False
         return mask
 
-    def _scene_for(self, part):
-        from sim.scene import Scene
-
+    def _scene_for(self, part) -> Scene:
         # Episodes redraw Part objects; the same outline keeps its scene.
         key = (part.name, part.vertices.tobytes())
         if self._scene is None or self._scene_part != key:
@@ -116,27 +163,48 @@ class ActiveProbingEnv(ProbeEnvBase):
             self._scene_part = key
         return self._scene
 
-    def _estimate(self):
+    def _estimate(self) -> tuple[np.ndarray, Estimate | None]:
         ep = self.episode
-        if len(self.read) < 3:
+        if len(self._chosen) < 3:
             return np.zeros(3), None
-        idx = ep.index[self.read]
+        idx = ep.index[self._chosen]
         c = ep.cands
         model = ReadingModel(ep.part, c.starts[idx], c.directions[idx], c.edges[idx])
         est = estimate(model, np.array(self.readings), self.eps)
         return est.pose, est
 
+    def _read_beam(self, a: int) -> float:
+        ep = self.episode
+        j = ep.index[a]
+        c = ep.cands
+        beam = Beams(
+            c.starts[j][None],
+            c.directions[j][None],
+            beam_travel(c.nominal_readings[j], ep.part.radius),
+        )
+        clean = beam.read(self._scene)
+        return float(NoiseModel(self.eps).apply(clean, self.np_random)[0])
+
     def _obs(self) -> dict:
         ep = self.episode
         cand = np.zeros((self.max_candidates, FEATURES + 1), np.float32)
         cand[:, :FEATURES] = ep.features
-        cand[self.read, 7] = 1.0
-        nominal = ep.cands.nominal_readings[ep.index[self.read]] if self.read else []
-        cand[self.read, FEATURES] = (np.array(self.readings) - nominal) / self.sigma
-        g = gamma(ep.gradients[self.read], self.eps) if self.read else float("inf")
+        read = self._chosen
+        cand[read, 7] = 1.0
+        if read:
+            nominal = ep.cands.nominal_readings[ep.index[read]]
+            offset = (np.array(self.readings) - nominal) / self.sigma
+            # A missed beam (NaN) reads as unread; noise larger than sigma is clipped.
+            cand[read, FEATURES] = np.clip(np.nan_to_num(offset), -FEATURE_BOUND, FEATURE_BOUND)
+        g = gamma(ep.gradients[read], self.eps) if read else float("inf")
         w = self._pose_est * np.array([1.0, 1.0, ep.part.radius]) / self.sigma
         glob = np.array(
-            [log_gamma(g, ep.problem.gamma_all), len(self.read) / self.budget, *w], np.float32
+            [
+                log_gamma(g, ep.problem.gamma_all),
+                len(read) / self.budget,
+                *np.clip(w, -FEATURE_BOUND, FEATURE_BOUND),
+            ],
+            np.float32,
         )
         return {"candidates": cand.ravel(), "global": glob}
 
@@ -145,25 +213,9 @@ class ActiveProbingEnv(ProbeEnvBase):
             "action_mask": self.action_masks().astype(np.int8),
             "true_pose": self._pose_true.copy(),
             "estimated_pose": self._pose_est.copy(),
-            "probes_used": len(self.read),
+            "probes_used": len(self._chosen),
             "part": self.episode.part.name,
         }
-
-    # -- gymnasium API -----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        parts = [options["part"]] if options and "part" in options else self.parts
-        self.episode = draw_episode(
-            self.np_random, parts, self.max_candidates, self.sigma, self.eps, 0.1
-        )
-        part = self.episode.part
-        self._pose_true = sample_ball(self.np_random, 1, self.sigma, part.radius)[0]
-        self._scene_for(part).set_pose(self._pose_true)
-        self.read: list[int] = []
-        self.readings: list[float] = []
-        self._pose_est = np.zeros(3)
-        self._steps = 0
-        return self._obs(), self._info()
 
     def _final_reward(self, info: dict) -> float:
         ep = self.episode
@@ -178,52 +230,54 @@ class ActiveProbingEnv(ProbeEnvBase):
         )
         return -err / ep.problem.gamma_all
 
+    # -- gymnasium API -----------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Draw a part, its candidates and a hidden pose; see the class docstring."""
+        super().reset(seed=seed)
+        part = self._draw(options, DEFAULT_TOLERANCE).part
+        self._pose_true = sample_ball(self.np_random, 1, self.sigma, part.radius)[0]
+        self._scene_for(part).set_pose(self._pose_true)
+        self.readings = []
+        self._pose_est = np.zeros(3)
+        return self._obs(), self._info()
+
     def step(self, action):
-        if self.episode is None:
-            raise RuntimeError("call reset() before step()")
-        a = int(action)
-        self._steps += 1
+        """Read candidate ``action``, or stop; see the class docstring."""
+        a = self._begin_step(action)
         ep = self.episode
         terminated = a == self.stop_action
         reward = 0.0
         if not terminated:
-            if not (0 <= a < ep.n) or a in self.read:
+            if a >= ep.n or a in self._chosen:
                 reward = self.invalid_penalty
             else:
-                j = ep.index[a]
-                c = ep.cands
-                from sim.beams import Beams, NoiseModel
-
-                beam = Beams(
-                    c.starts[j][None],
-                    c.directions[j][None],
-                    c.nominal_readings[j] + 2 * ep.part.radius,
-                )
-                clean = beam.read(self._scene)
-                r = NoiseModel(self.eps).apply(clean, self.np_random)[0]
-                self.read.append(a)
-                self.readings.append(float(r))
+                self.readings.append(self._read_beam(a))
+                self._chosen.append(a)
                 reward = -self.probe_cost
-                if len(self.read) >= 3:
+                if len(self._chosen) >= 3:
                     self._pose_est = self._estimate()[0]
         truncated = not terminated and (
-            len(self.read) >= self.budget or self._steps >= 2 * self.budget
+            len(self._chosen) >= self.budget or self._steps >= 2 * self.budget
         )
         info = self._info()
         if terminated or truncated:
             reward += self._final_reward(info)
+        self._end_if(terminated, truncated)
         return self._obs(), float(reward), bool(terminated), bool(truncated), info
 
     def render(self):
+        """The part at its true pose with the beams read (rgb_array), or None."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
         ep = self.episode
-        chosen = ep.index[self.read] if self.read else np.zeros(0, int)
-        title = f"{ep.part.name}: {len(self.read)} readings"
+        chosen = ep.index[self._chosen] if self._chosen else np.zeros(0, int)
+        title = f"{ep.part.name}: {len(self._chosen)} readings"
         moved = ep.part.__class__(ep.part.transformed(self._pose_true), name=ep.part.name)
         return render_frame(moved, ep.cands, ep.index, chosen, title, readings=self.readings)
 
     def close(self):
+        """Free the pybullet scene and end the episode (``reset()`` starts a new one)."""
+        super().close()
         if self._scene is not None:
             self._scene.close()
             self._scene = None

@@ -1,4 +1,4 @@
-"""The constructor state both environments share."""
+"""The constructor, episode bookkeeping and step protocol both environments share."""
 
 from __future__ import annotations
 
@@ -6,15 +6,48 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 
-from envs.episode import DEFAULT_PARTS, Episode, check_arguments
+from envs.checks import check_action, check_int, check_real, check_render_mode
+from envs.episode import DEFAULT_PARTS, Episode, draw_episode
+from envs.errors import EnvArgumentError, ResetNeeded
+from planner.part import Part
 
 __all__ = ["ProbeEnvBase"]
 
 
 class ProbeEnvBase(gym.Env):
-    """Arguments, checks and rendering metadata common to the probe environments."""
+    """Arguments, checks, episode state and rendering metadata of the probe environments.
+
+    All episode state is created here, before the first ``reset()``, so every attribute
+    exists on a fresh env (as gymnasium's CartPole does); ``reset()`` only refills it.
+
+    Parameters
+    ----------
+    parts : sequence or None
+        Part specs drawn from: built-in names, file paths, ``Part`` objects, or
+        ``"random"``; None for :data:`envs.episode.DEFAULT_PARTS`. Named parts are
+        resolved here, so a bad name fails at construction.
+    max_candidates, budget : int
+        At least 3 (a pose has three degrees of freedom).
+    sigma, eps : float
+        Positive and finite.
+    probe_cost : float
+        Finite and >= 0.
+    invalid_penalty : float
+        Finite and <= 0.
+    render_mode : str or None
+        None or ``"rgb_array"``.
+
+    Raises
+    ------
+    EnvArgumentError
+        An argument out of range (one-line message naming it).
+    PartError
+        A part spec that names no part.
+    """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    #: The action that ends the episode, or None if the env has none.
+    stop_action: int | None = None
 
     def __init__(
         self,
@@ -27,12 +60,65 @@ class ProbeEnvBase(gym.Env):
         invalid_penalty: float,
         render_mode: str | None,
     ):
-        check_arguments(render_mode, self.metadata, max_candidates, budget, sigma, eps)
-        self.parts = list(parts) if parts else list(DEFAULT_PARTS)
-        self.max_candidates = int(max_candidates)
-        self.sigma, self.eps = float(sigma), float(eps)
-        self.probe_cost = float(probe_cost)
-        self.budget = int(budget)
-        self.invalid_penalty = float(invalid_penalty)
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        self.max_candidates = check_int("max_candidates", max_candidates, 3)
+        self.budget = check_int("budget", budget, 3)
+        self.sigma = check_real("sigma", sigma, 0.0)
+        self.eps = check_real("eps", eps, 0.0)
+        self.probe_cost = check_real("probe_cost", probe_cost, 0.0, inclusive=True)
+        self.invalid_penalty = check_real("invalid_penalty", invalid_penalty, high=0.0)
+        if isinstance(parts, (str, Part)):
+            raise EnvArgumentError(f"parts must be a sequence of part specs, got {parts!r}")
+        self.parts = list(parts) if parts is not None else list(DEFAULT_PARTS)
+        if not self.parts:
+            raise EnvArgumentError("parts must name at least one part")
+        # Resolved once: a bad name fails now, and files are not re-read every reset.
+        self._pool = [p if p == "random" else _resolve_spec(p) for p in self.parts]
         self.render_mode = render_mode
         self.episode: Episode | None = None
+        self._chosen: list[int] = []
+        self._steps = 0
+        self._running = False
+
+    @property
+    def chosen(self) -> list[int]:
+        """Candidates chosen so far this episode, in order (action indices; a copy).
+
+        This is the public way for a policy to read the env's choices.
+        """
+        return list(self._chosen)
+
+    def _draw(self, options: dict | None, tolerance: float) -> Episode:
+        """Draw the next episode (``options["part"]`` fixes its part) and clear the state."""
+        pool = [_resolve_spec(options["part"])] if options and "part" in options else self._pool
+        self.episode = draw_episode(
+            self.np_random, pool, self.max_candidates, self.sigma, self.eps, tolerance
+        )
+        self._chosen = []
+        self._steps = 0
+        self._running = True
+        return self.episode
+
+    def _begin_step(self, action: object) -> int:
+        """Check that an episode runs and the action is in the action space; count the step."""
+        if not self._running:
+            state = "the episode has ended" if self.episode is not None else "no episode runs"
+            raise ResetNeeded(f"{state}: call reset() before step()")
+        a = check_action(action, int(self.action_space.n))
+        self._steps += 1
+        return a
+
+    def _end_if(self, terminated: bool, truncated: bool) -> None:
+        if terminated or truncated:
+            self._running = False
+
+    def close(self) -> None:
+        """End the episode; ``step()`` then raises until the next ``reset()``."""
+        self.episode = None
+        self._running = False
+
+
+def _resolve_spec(spec) -> Part | str:
+    if isinstance(spec, Part) or spec == "random":
+        return spec
+    return Part.resolve(str(spec))

@@ -1,8 +1,9 @@
 """Baseline policies for both environments, and a seeded evaluation loop.
 
 A policy is called as ``policy(env, obs, info) -> action`` after ``policy.reset(env)``
-at the start of each episode; it may read the env's public attributes (the planner
-baseline reads the episode's candidates, as a planner in a workcell would).
+at the start of each episode; it may read the env's public attributes: ``episode``
+(the part and its candidates, as a planner in a workcell would see them), ``chosen``
+(the candidates taken so far) and ``stop_action`` (None where the env has no stop).
 
 Examples
 --------
@@ -20,14 +21,17 @@ import numpy as np
 from planner.cover import solve
 from planner.displacement import gamma
 
-__all__ = ["MaskedRandomPolicy", "PlannerGreedyPolicy", "evaluate"]
+__all__ = ["MaskedRandomPolicy", "PlannerGreedyPolicy", "evaluate", "STOP_PROBABILITY"]
+
+#: The random policy's chance per step of stopping once it has three readings.
+STOP_PROBABILITY = 0.15
 
 
 class MaskedRandomPolicy:
     """A uniformly random valid action (never an invalid or repeated one).
 
     In ActiveProbing it reads random probes and, once three are read, stops with
-    probability 0.15 per step (so episodes vary in length, as a naive user's would).
+    probability ``STOP_PROBABILITY`` per step (so episodes vary in length, as a naive user's would).
 
     Parameters
     ----------
@@ -41,16 +45,17 @@ class MaskedRandomPolicy:
         self.rng = np.random.default_rng(seed)
 
     def reset(self, env) -> None:
-        pass
+        """Nothing to plan: the policy keeps only its generator."""
 
     def __call__(self, env, obs, info) -> int:
+        """A random unmasked action (stop only after three readings, at random)."""
         mask = info["action_mask"].astype(bool)
-        unwrapped = env.unwrapped
-        if hasattr(unwrapped, "stop_action") and mask[:-1].any():
+        u = env.unwrapped
+        if u.stop_action is not None and mask[:-1].any():
             mask = mask.copy()
-            mask[-1] = False  # read something before stopping, as a naive user would
-            if len(unwrapped.read) >= 3 and self.rng.random() < 0.15:
-                return unwrapped.stop_action
+            mask[u.stop_action] = False  # read something before stopping, as a naive user would
+            if len(u.chosen) >= 3 and self.rng.random() < STOP_PROBABILITY:
+                return u.stop_action
         return int(self.rng.choice(np.flatnonzero(mask)))
 
 
@@ -65,18 +70,20 @@ class PlannerGreedyPolicy:
     name = "planner-greedy"
 
     def reset(self, env) -> None:
+        """Plan the cover of the episode ``env`` has just drawn."""
         u = env.unwrapped
         ep = u.episode
         self.cover = [int(e) for e in solve(ep.problem, ep.target, "auto").elements]
         self.todo = list(self.cover)
 
     def __call__(self, env, obs, info) -> int:
+        """The remaining cover member that lowers Gamma most, or stop when none remain."""
         u = env.unwrapped
         ep = u.episode
         if not self.todo:
-            return getattr(u, "stop_action", 0)
-        # ProbePlacement keeps its choices in `selected`, ActiveProbing its in `read`.
-        taken = list(u.selected if hasattr(u, "selected") else u.read)
+            # Only ActiveProbing outlives the cover (ProbePlacement ends at the target).
+            return u.stop_action if u.stop_action is not None else 0
+        taken = u.chosen
 
         def after(j):
             g = gamma(ep.gradients[[*taken, j]], ep.problem.eps)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from envs.checks import check_int, check_real, check_render_mode
 from planner.cover import CoverProblem
 from planner.errors import PartError, PlanError
 from planner.part import Part
@@ -21,6 +22,7 @@ __all__ = [
     "Episode",
     "draw_episode",
     "DEFAULT_PARTS",
+    "DEFAULT_ENV_SIGMA",
     "FEATURES",
     "FEATURE_BOUND",
     "check_arguments",
@@ -29,6 +31,9 @@ __all__ = [
 
 #: Built-ins drawn from by default; ``random`` stands for a seeded random polygon.
 DEFAULT_PARTS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12", "random")
+#: The environments' default pose uncertainty: smaller than the planner's
+#: ``DEFAULT_SIGMA`` so that the default parts keep many valid candidates.
+DEFAULT_ENV_SIGMA = 0.3
 #: Per-candidate features: gradient (3), contact and normal in the centroid frame
 #: scaled by R (2 + 2), selected, valid.
 FEATURES = 9
@@ -41,14 +46,25 @@ FEATURE_BOUND = 10.0
 
 
 def check_arguments(render_mode, metadata, max_candidates, budget, sigma, eps) -> None:
-    """The constructor checks both environments share; ValueError naming the argument."""
-    if render_mode is not None and render_mode not in metadata["render_modes"]:
-        modes = ", ".join(metadata["render_modes"])
-        raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
-    if max_candidates < 3 or budget < 3:
-        raise ValueError("max_candidates and budget must be at least 3")
-    if not (sigma > 0 and eps > 0):
-        raise ValueError(f"sigma and eps must be positive, got {sigma} and {eps}")
+    """The constructor checks both environments share (kept for callers of the old API).
+
+    Raises
+    ------
+    envs.errors.EnvArgumentError
+        A ValueError naming the argument out of range.
+
+    Examples
+    --------
+    >>> check_arguments(None, {"render_modes": ["rgb_array"]}, 64, 12, 0.3, float("inf"))
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: eps must be a finite number > 0, got inf
+    """
+    check_render_mode(render_mode, metadata["render_modes"])
+    check_int("max_candidates", max_candidates, 3)
+    check_int("budget", budget, 3)
+    check_real("sigma", sigma, 0.0)
+    check_real("eps", eps, 0.0)
 
 
 def log_gamma(g: float, g_all: float) -> float:
@@ -91,6 +107,7 @@ class Episode:
 
     @property
     def gradients(self) -> np.ndarray:
+        """Weighted gradients of the kept candidates, shape (n, 3)."""
         return self.cands.gradients[self.index]
 
 
@@ -116,7 +133,7 @@ def draw_episode(
 
     Raises
     ------
-    ValueError
+    PlanError
         No part in ``tries`` draws admits a constraining candidate set.
     """
     last = None
@@ -143,4 +160,4 @@ def draw_episode(
         feats[: len(index), 8] = 1.0
         np.clip(feats, -FEATURE_BOUND, FEATURE_BOUND, out=feats)
         return Episode(part, cands, index, problem, (1 + tolerance) * problem.gamma_all, feats)
-    raise ValueError(f"no usable part in {tries} draws: {last}")
+    raise PlanError(f"no usable part in {tries} draws: {last}")

@@ -2,23 +2,29 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from gymnasium import spaces
 
 from envs.base import ProbeEnvBase
+from envs.checks import check_real
 from envs.episode import (
+    DEFAULT_ENV_SIGMA,
     FEATURE_BOUND,
     FEATURES,
     LOG_GAMMA_CAP,
-    draw_episode,
     log_gamma,
 )
 from envs.rendering import render_frame
+from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
 from planner.displacement import gamma
 
 __all__ = ["ProbePlacementEnv"]
+
+# Gamma is compared with the target up to this relative rounding slack.
+TARGET_RTOL = 1e-9
 
 
 class ProbePlacementEnv(ProbeEnvBase):
@@ -35,43 +41,71 @@ class ProbePlacementEnv(ProbeEnvBase):
     ## Action Space
     ``Discrete(max_candidates)``: the index of a candidate. Padded, invalid or already
     chosen indices are masked: ``info["action_mask"]`` (int8) and ``action_masks()``.
+    Anything that is not an integer of the action space (a float, a string, a bool)
+    raises ``EnvArgumentError``.
 
     ## Observation Space
     A non-nested ``Dict`` (SB3's ``MultiInputPolicy`` accepts it):
 
-    - ``"candidates"``: ``Box(max_candidates * 9,)`` float32, row-major (reshape to
-      ``(max_candidates, 9)``; flat, as SB3's policies expect), per candidate: weighted
-      gradient g (3), contact point and outward normal in the centroid frame scaled by
-      the part radius (2 + 2), selected flag, valid flag (0 for padding).
-    - ``"global"``: ``Box(3)`` float32: ``log(Gamma / Gamma_all)`` now (clipped to
-      [0, 10]; 10 while Gamma is infinite), ``log(target / Gamma_all)``, probes used
-      over the budget.
+    - ``"candidates"``: ``Box(-10, 10, (max_candidates * 9,))`` float32, row-major
+      (reshape to ``(max_candidates, 9)``; flat, as SB3's policies expect), per
+      candidate: weighted gradient g (3), contact point and outward normal in the
+      centroid frame scaled by the part radius (2 + 2), selected flag, valid flag (0 for
+      padding); clipped to the Box (oblique probes can have large gradients).
+    - ``"global"``: ``Box(3)`` float32: ``log(Gamma / Gamma_all)`` now (in [0, 10]; 10
+      while Gamma is infinite), ``log(target / Gamma_all)`` (in [0, 10]), probes used
+      over the budget (in [0, 1]).
 
     ## Rewards
-    Each valid step: the drop in clipped ``log Gamma`` minus ``probe_cost``. An invalid
-    or repeated action changes nothing and earns ``invalid_penalty`` (default -1).
+    Each valid step: the drop in clipped ``log Gamma`` minus ``probe_cost``. A padded
+    or repeated candidate changes nothing and earns ``invalid_penalty`` (default -1).
 
     ## Starting State
     No probe chosen; ``log Gamma`` at its cap.
 
     ## Episode End
     Terminated when Gamma <= target. Truncated when ``budget`` probes are chosen, or
-    after ``2 * budget`` steps (invalid actions included).
+    after ``2 * budget`` steps (invalid actions included). ``step()`` after the end,
+    before ``reset()`` or after ``close()`` raises ``ResetNeeded`` (a ``RuntimeError``).
 
     ## Arguments
     ``parts`` (sequence of built-in names, file paths, Part objects, or "random"),
-    ``max_candidates=64``, ``sigma=0.3``, ``eps=0.025``, ``tolerance=0.1``,
-    ``probe_cost=0.05``, ``budget=12``, ``invalid_penalty=-1.0``, ``render_mode``
-    (None or "rgb_array"). ``reset(options={"part": ...})`` fixes the next part.
+    ``max_candidates=64``, ``sigma=0.3``, ``eps=0.025``, ``tolerance=0.1`` (>= 0),
+    ``probe_cost=0.05`` (>= 0), ``budget=12``, ``invalid_penalty=-1.0`` (<= 0),
+    ``render_mode`` (None or "rgb_array"). Arguments out of range raise
+    ``EnvArgumentError`` (a ``ValueError``). ``reset(options={"part": ...})`` fixes the
+    next part.
+
+    ## Version History
+    - v0: initial release. Stepping after the end raises, and arguments and actions
+      are checked.
+
+    Examples
+    --------
+    >>> env = ProbePlacementEnv(parts=["triangle"])
+    >>> obs, info = env.reset(seed=0)
+    >>> obs["candidates"].shape, env.observation_space.contains(obs)
+    ((576,), True)
+    >>> obs, reward, terminated, truncated, info = env.step(0)
+    >>> env.chosen, info["probes_used"]
+    ([0], 1)
+    >>> env.step(2.0)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: action must be an integer in [0, 64), got 2.0
+    >>> ProbePlacementEnv(tolerance=-0.5)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: tolerance must be a finite number >= 0, got -0.5
     """
 
     def __init__(
         self,
         parts: Sequence | None = None,
         max_candidates: int = 64,
-        sigma: float = 0.3,
-        eps: float = 0.025,
-        tolerance: float = 0.1,
+        sigma: float = DEFAULT_ENV_SIGMA,
+        eps: float = DEFAULT_EPS,
+        tolerance: float = DEFAULT_TOLERANCE,
         probe_cost: float = 0.05,
         budget: int = 12,
         invalid_penalty: float = -1.0,
@@ -80,7 +114,7 @@ class ProbePlacementEnv(ProbeEnvBase):
         super().__init__(
             parts, max_candidates, sigma, eps, probe_cost, budget, invalid_penalty, render_mode
         )
-        self.tolerance = float(tolerance)
+        self.tolerance = check_real("tolerance", tolerance, 0.0, inclusive=True)
         self.action_space = spaces.Discrete(self.max_candidates)
         self.observation_space = spaces.Dict(
             {
@@ -94,10 +128,13 @@ class ProbePlacementEnv(ProbeEnvBase):
                 ),
             }
         )
-        self.selected: list[int] = []
-        self._steps = 0
         self._log_gamma = LOG_GAMMA_CAP
-        self._gamma = float("inf")
+        self._gamma = math.inf
+
+    @property
+    def selected(self) -> list[int]:
+        """Candidates chosen so far, in order (an alias of :attr:`chosen`)."""
+        return self.chosen
 
     # -- helpers -----------------------------------------------------------------------
     def action_masks(self) -> np.ndarray:
@@ -105,21 +142,16 @@ class ProbePlacementEnv(ProbeEnvBase):
         mask = np.zeros(self.max_candidates, bool)
         if self.episode is not None:
             mask[: self.episode.n] = True
-            mask[self.selected] = False
+            mask[self._chosen] = False
         return mask
 
     def _obs(self) -> dict:
         ep = self.episode
         cand = ep.features.copy()
-        cand[self.selected, 7] = 1.0
-        glob = np.array(
-            [
-                self._log_gamma,
-                min(np.log(ep.target / ep.problem.gamma_all), LOG_GAMMA_CAP),
-                len(self.selected) / self.budget,
-            ],
-            np.float32,
-        )
+        cand[self._chosen, 7] = 1.0
+        # log(1 + tolerance) >= 0 for the accepted tolerances; capped as log Gamma is.
+        log_target = min(max(math.log(ep.target / ep.problem.gamma_all), 0.0), LOG_GAMMA_CAP)
+        glob = np.array([self._log_gamma, log_target, len(self._chosen) / self.budget], np.float32)
         return {"candidates": cand.ravel(), "global": glob}
 
     def _info(self) -> dict:
@@ -129,56 +161,49 @@ class ProbePlacementEnv(ProbeEnvBase):
             "gamma": self._gamma,
             "target": ep.target,
             "gamma_all": ep.problem.gamma_all,
-            "probes_used": len(self.selected),
+            "probes_used": len(self._chosen),
             "part": ep.part.name,
             "candidates": ep.n,
         }
 
     # -- gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Draw a part and its candidates; see the class docstring."""
         super().reset(seed=seed)
-        parts = [options["part"]] if options and "part" in options else self.parts
-        self.episode = draw_episode(
-            self.np_random, parts, self.max_candidates, self.sigma, self.eps, self.tolerance
-        )
-        self.selected = []
-        self._steps = 0
-        self._gamma = float("inf")
+        self._draw(options, self.tolerance)
+        self._gamma = math.inf
         self._log_gamma = LOG_GAMMA_CAP
         return self._obs(), self._info()
 
     def step(self, action):
-        if self.episode is None:
-            raise RuntimeError("call reset() before step()")
-        a = int(action)
-        self._steps += 1
+        """Add candidate ``action``; see the class docstring."""
+        a = self._begin_step(action)
         ep = self.episode
-        if not (0 <= a < ep.n) or a in self.selected:
+        if a >= ep.n or a in self._chosen:
             reward = self.invalid_penalty
             terminated = False
         else:
-            self.selected.append(a)
-            self._gamma = gamma(ep.gradients[self.selected], self.eps)
+            self._chosen.append(a)
+            self._gamma = gamma(ep.gradients[self._chosen], self.eps)
             new_log = log_gamma(self._gamma, ep.problem.gamma_all)
             reward = (self._log_gamma - new_log) - self.probe_cost
             self._log_gamma = new_log
-            terminated = self._gamma <= ep.target * (1 + 1e-9)
+            terminated = self._gamma <= ep.target * (1 + TARGET_RTOL)
         truncated = not terminated and (
-            len(self.selected) >= self.budget or self._steps >= 2 * self.budget
+            len(self._chosen) >= self.budget or self._steps >= 2 * self.budget
         )
+        self._end_if(terminated, truncated)
         return self._obs(), float(reward), bool(terminated), bool(truncated), self._info()
 
     def render(self):
+        """The part, its candidates and the chosen probes (rgb_array), or None."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
         ep = self.episode
         idx = ep.index
-        chosen = idx[self.selected] if self.selected else np.zeros(0, int)
+        chosen = idx[self._chosen] if self._chosen else np.zeros(0, int)
         title = (
-            f"{ep.part.name}: {len(self.selected)} probes, "
+            f"{ep.part.name}: {len(self._chosen)} probes, "
             f"Gamma {self._gamma:.3g} (target {ep.target:.3g})"
         )
         return render_frame(ep.part, ep.cands, idx, chosen, title)
-
-    def close(self):
-        self.episode = None

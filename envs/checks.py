@@ -1,0 +1,104 @@
+"""Checks of the environments' constructor arguments and actions.
+
+Every argument is checked to be finite and in range when the env is built, so that
+no accepted argument can put an observation outside ``observation_space`` or a NaN
+into a reward. Actions follow ``Discrete.contains``, except that booleans are
+refused: ``True`` is an ``int`` to Python, never a meant candidate index.
+
+Examples
+--------
+>>> check_real("sigma", 0.3, low=0.0)
+0.3
+>>> check_real("tolerance", float("nan"), low=0.0, inclusive=True)
+Traceback (most recent call last):
+...
+envs.errors.EnvArgumentError: tolerance must be a finite number >= 0, got nan
+>>> check_action(np.int64(2), 5)
+2
+>>> check_action(True, 5)
+Traceback (most recent call last):
+...
+envs.errors.EnvArgumentError: action must be an integer in [0, 5), got True
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from envs.errors import EnvArgumentError
+
+__all__ = ["check_real", "check_int", "check_action", "check_render_mode"]
+
+
+def check_real(
+    name: str,
+    value: object,
+    low: float = -math.inf,
+    inclusive: bool = False,
+    high: float = math.inf,
+) -> float:
+    """``value`` as a float, finite, above ``low`` (or equal if ``inclusive``), at most ``high``.
+
+    Raises
+    ------
+    EnvArgumentError
+        Not a real number, not finite, or out of range.
+    """
+    sign = ">=" if inclusive else ">"
+    span = "" if low == -math.inf else f" {sign} {low:g}"
+    span += "" if high == math.inf else f"{' and' if span else ''} <= {high:g}"
+    problem = f"{name} must be a finite number{span}, got {value!r}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise EnvArgumentError(problem)
+    x = float(value)
+    if not math.isfinite(x) or x < low or (x == low and not inclusive) or x > high:
+        raise EnvArgumentError(problem)
+    return x
+
+
+def check_int(name: str, value: object, low: int) -> int:
+    """``value`` as an int, at least ``low`` (numpy integers accepted, booleans not).
+
+    Raises
+    ------
+    EnvArgumentError
+        Not an integer, or below ``low``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise EnvArgumentError(f"{name} must be an integer >= {low}, got {value!r}")
+    if int(value) < low:
+        raise EnvArgumentError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def check_action(action: object, n: int) -> int:
+    """``action`` as an int in ``[0, n)``: a Python or numpy integer, or a 0-d integer array.
+
+    Raises
+    ------
+    EnvArgumentError
+        A float, string, boolean, or an integer out of range.
+    """
+    a = action
+    if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
+        a = a.item()
+    if isinstance(a, (bool, np.bool_)) or not isinstance(a, numbers.Integral) or not 0 <= a < n:
+        raise EnvArgumentError(f"action must be an integer in [0, {n}), got {action!r}")
+    return int(a)
+
+
+def check_render_mode(render_mode: object, modes: list[str]) -> None:
+    """Refuse a render mode the env does not offer.
+
+    Raises
+    ------
+    EnvArgumentError
+        ``render_mode`` is neither None nor one of ``modes``.
+    """
+    if render_mode is not None and render_mode not in modes:
+        raise EnvArgumentError(
+            f"render_mode must be None or one of {', '.join(modes)}, got {render_mode!r}"
+        )
