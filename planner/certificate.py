@@ -62,20 +62,24 @@ True
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import HalfspaceIntersection, QhullError
 
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.interval import Interval
 
 __all__ = [
     "Certificate",
+    "Drift",
     "gradient_drift",
     "certified_gamma",
     "certify",
     "largest_closing_sigma",
+    "certified_for_subsets",
     "DRIFT_CELLS",
 ]
 
@@ -84,6 +88,26 @@ DRIFT_CELLS = 64
 # Iterations of the top-down fixed point (it contracts geometrically when it closes).
 _MAX_ITERATIONS = 200
 _RTOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Drift:
+    """How far reading gradients move over the sigma-ball, bounded two ways.
+
+    Attributes
+    ----------
+    components : numpy.ndarray, shape (k, d)
+        ``E_kj >= sup_{w in B} |d_j h_k(w) - g_kj|`` per weighted coordinate j.
+    norm : numpy.ndarray, shape (k,)
+        ``delta_k >= sup_{w in B} ||grad h_k(w) - g_k||_2``.
+    """
+
+    components: np.ndarray
+    norm: np.ndarray
+
+    def subset(self, mask) -> Drift:
+        """The drift of the probes selected by ``mask``."""
+        return Drift(self.components[mask], self.norm[mask])
 
 
 @dataclass(frozen=True)
@@ -96,18 +120,15 @@ class Certificate:
         Bound on ``||w_e - w_t||_m`` for the exact model (``inf`` when it does not close).
     certified : bool
         True when the bound closed below the trivial ``2 sigma``.
-    drift : numpy.ndarray
-        Per probe, the bound on how far its weighted gradient moves over the sigma-ball.
-    rho : float
-        The final bound on ``||w_e - w_t||_2`` of the iteration.
+    drift : Drift
+        Per probe, bounds on how far its weighted gradient moves over the sigma-ball.
     note : str
         One line saying how it closed, or why not.
     """
 
     gamma_certified: float
     certified: bool
-    drift: np.ndarray
-    rho: float
+    drift: Drift
     note: str
 
 
@@ -135,7 +156,7 @@ def gradient_drift(
     norm: str = "2",
     cells: int = DRIFT_CELLS,
 ) -> np.ndarray:
-    """``delta_k``: bound on ``||grad h_k(w) - grad h_k(0)||_2`` over the sigma-ball.
+    """Bounds on how far each probe's weighted gradient moves over the sigma-ball.
 
     Parameters
     ----------
@@ -153,13 +174,13 @@ def gradient_drift(
 
     Returns
     -------
-    numpy.ndarray, shape (k,)
+    Drift
         ``inf`` for a probe whose edge could turn edge-on to the beam inside the ball.
 
     Examples
     --------
     >>> d = gradient_drift([[0, -50.0]], [[0, 1.0]], [[0, -10.0]], [[0, -1.0]], [0, 0], 10.0, 0.1)
-    >>> 0.0 < float(d[0]) < 0.05
+    >>> 0.0 < float(d.norm[0]) < 0.05 and bool((d.components[0] <= d.norm[0] + 1e-15).all())
     True
     """
     norm = parse_norm(norm)
@@ -177,14 +198,14 @@ def gradient_drift(
     edges = np.linspace(-sigma / R, sigma / R, cells + 1)
     theta = Interval(edges[None, :-1], edges[None, 1:])
     if not (edges[-1] < math.pi / 2):
-        return np.full(len(s), np.inf)
+        return Drift(np.full((len(s), 3), np.inf), np.full(len(s), np.inf))
     C, S = theta.cos(), theta.sin()
     D = C * nl + S * ml  # n_theta . l
     facing = (D.lo > 0) | (D.hi < 0)
-    out = np.full(len(s), np.inf)
+    out = np.full((len(s), 4), np.inf)  # the three components and the 2-norm
     ok = facing.all(axis=1)
     if not ok.any():
-        return out
+        return Drift(out[:, :3], out[:, 3])
     keep = np.flatnonzero(ok)
 
     def sel(v):
@@ -200,7 +221,12 @@ def gradient_drift(
     D = C1 * nl + S1 * ml
     mtl = C1 * ml - S1 * nl  # m_theta . l
     K = (C1 * ms - S1 * ns) + mtl / D * (na - C1 * ns - S1 * ms)
-    trans2 = (C1 / D - 1.0 / nl).square() + (S1 / D).square()
+    # Translation part n_theta / D - n / D0 = (C/D - 1/D0) n + (S/D) m.
+    along_n, along_m = C1 / D - 1.0 / nl, S1 / D
+    trans2 = along_n.square() + along_m.square()
+    nk0, mk0 = n[keep][:, None, :], m[keep][:, None, :]
+    tx = along_n * nk0[..., 0] + along_m * mk0[..., 0]
+    ty = along_n * nk0[..., 1] + along_m * mk0[..., 1]
     rot = (K / D - K0 / nl).abs()
     # beta = ((m_theta . l) n_theta - D m_theta) / D, in world coordinates.
     nk, mk = n[keep][:, None, :], m[keep][:, None, :]
@@ -216,8 +242,11 @@ def gradient_drift(
     T = _slice_size(sigma, R, theta, norm)
     rot_total = rot + beta * T / absD if norm == "2" else rot + beta * T
     bound = (trans2 + (rot_total / R).square()).sqrt()
-    out[keep] = bound.hi.max(axis=1)
-    return out
+    out[keep, 0] = tx.abs().hi.max(axis=1)
+    out[keep, 1] = ty.abs().hi.max(axis=1)
+    out[keep, 2] = (rot_total / R).hi.max(axis=1)
+    out[keep, 3] = bound.hi.max(axis=1)
+    return Drift(out[:, :3], out[:, 3])
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -230,43 +259,74 @@ def _diameter_2(sigma: float, norm: str, dim: int) -> float:
 
 
 def certified_gamma(
-    G: np.ndarray, drift: np.ndarray, eps: float, sigma: float, norm: str = "2"
-) -> tuple[float, float]:
-    """The top-down fixed point of the proof: ``(gamma_certified, rho)``.
+    G: np.ndarray, drift: Drift, eps: float, sigma: float, norm: str = "2"
+) -> float:
+    """``gamma_certified`` of the proof: the smaller of its two bounds (both proven).
 
     Parameters
     ----------
     G : array_like, shape (k, d)
         Weighted gradients at the nominal pose.
-    drift : array_like, shape (k,)
+    drift : Drift
         :func:`gradient_drift` of the same probes.
     eps, sigma : float
     norm : {"1", "2", "inf"}
 
     Returns
     -------
-    (float, float)
-        ``(inf, inf)`` when the bound does not close.
+    float
+        ``inf`` when neither bound closes below the trivial ``2 sigma``.
 
     Examples
     --------
     >>> import numpy as np
-    >>> g, r = certified_gamma(np.eye(3), np.zeros(3), eps=0.5, sigma=10.0, norm="inf")
-    >>> round(g, 12)  # no drift: exactly Gamma, the cube |w_i| <= 1
+    >>> none = Drift(np.zeros((3, 3)), np.zeros(3))
+    >>> round(certified_gamma(np.eye(3), none, eps=0.5, sigma=10.0, norm="inf"), 12)
     1.0
     """
     norm = parse_norm(norm)
     G = np.asarray(G, float)
-    drift = np.asarray(drift, float).ravel()
-    if len(G) == 0 or not np.isfinite(drift).all():
-        return math.inf, math.inf
-    dim = G.shape[1]
-    rho = _diameter_2(sigma, norm, dim)
-    v = None
+    if G.ndim != 2 or len(G) == 0:
+        return math.inf
+    if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
+        return math.inf
+    best = min(
+        _orthant_bound(G, drift.components, eps, sigma, norm),
+        _fixed_point_bound(G, drift.norm, eps, sigma, norm),
+    )
+    return best if best < 2.0 * sigma else math.inf
+
+
+def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
+    """Steps 2-3 with ``|(gbar_k - g_k) . d| <= sum_j E_kj |d_j|``, solved exactly.
+
+    Inside an orthant (signs of d fixed) the right-hand side is linear in d, so the
+    set of d it allows is a polytope; the bound is the largest m-norm of a vertex over
+    the orthants (half of them, by the symmetry d -> -d), within ``|d_j| <= 2 sigma``.
+    """
+    k, dim = G.shape
+    best = 0.0
+    for tail in itertools.product((1.0, -1.0), repeat=dim - 1):
+        sign = np.array((1.0, *tail))
+        A = np.vstack([G - E * sign, -G - E * sign, -np.diag(sign), np.diag(sign)])
+        b = np.concatenate([np.full(2 * k, 2.0 * eps), np.zeros(dim), np.full(dim, 2.0 * sigma)])
+        # A point strictly inside this orthant's polytope, near the origin.
+        tiny = 1e-3 * eps / (1.0 + np.abs(A).sum(axis=1).max())
+        try:
+            v = HalfspaceIntersection(np.hstack([A, -b[:, None]]), sign * tiny).intersections
+        except (QhullError, ValueError):
+            return math.inf
+        best = max(best, float(norm_values(v, norm).max()))
+    return best
+
+
+def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str) -> float:
+    """Steps 2-4 with ``|(gbar_k - g_k) . d| <= delta_k ||d||_2``: the top-down iteration."""
+    rho = _diameter_2(sigma, norm, G.shape[1])
     for _ in range(_MAX_ITERATIONS):
-        v = _vertices(G, eps, drift, rho)
+        v = _vertices(G, eps, delta, rho)
         if v is None:
-            return math.inf, math.inf
+            return math.inf
         new = float(np.linalg.norm(v, axis=1).max())
         if new >= rho:  # no contraction: the iteration proves nothing below rho
             break
@@ -274,17 +334,14 @@ def certified_gamma(
         rho = new
         if converged:
             break
-    v = _vertices(G, eps, drift, rho)
-    g = float(norm_values(v, norm).max()) if v is not None else math.inf
-    if not g < 2.0 * sigma:
-        return math.inf, math.inf
-    return g, rho
+    v = _vertices(G, eps, delta, rho)
+    return float(norm_values(v, norm).max()) if v is not None else math.inf
 
 
-def _vertices(G: np.ndarray, eps: float, drift: np.ndarray, rho: float):
+def _vertices(G: np.ndarray, eps: float, delta: np.ndarray, rho: float):
     """Vertices of ``P(rho) = {d : |g_k . d| <= 2 eps + delta_k rho}``."""
     # Scale each row to a common right-hand side 2 eps: the same polytope.
-    scale = (2.0 * eps) / (2.0 * eps + drift * rho)
+    scale = (2.0 * eps) / (2.0 * eps + delta * rho)
     return vertices(G * scale[:, None], eps)
 
 
@@ -314,20 +371,20 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         sig,
         s.norm,
     )
-    g, rho = certified_gamma(s.gradients, drift, s.eps, sig, s.norm)
+    g = certified_gamma(s.gradients, drift, s.eps, sig, s.norm)
     units = part.units
     if math.isfinite(g):
         note = (
             f"certified: pose error <= {g:.6g} {units} for the exact model over the "
             f"sigma-ball ({g / s.gamma:.4f} Gamma)"
         )
-        return Certificate(g, True, drift, rho, note)
+        return Certificate(g, True, drift, note)
     best = largest_closing_sigma(s)
     hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
     note = (
         f"no finite-sigma certificate at sigma {sig:g} {units}: the part is too small for it{hint}"
     )
-    return Certificate(math.inf, False, drift, math.inf, note)
+    return Certificate(math.inf, False, drift, note)
 
 
 def largest_closing_sigma(strategy, steps: int = 30) -> float:
@@ -358,5 +415,42 @@ def _closes(strategy, sigma: float) -> bool:
         strategy.norm,
     )
     return math.isfinite(
-        certified_gamma(strategy.gradients, drift, strategy.eps, sigma, strategy.norm)[0]
+        certified_gamma(strategy.gradients, drift, strategy.eps, sigma, strategy.norm)
     )
+
+
+def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
+    """``gamma_certified`` of the probes each trial actually read (lost readings drop out).
+
+    Parameters
+    ----------
+    strategy : Strategy
+    used : array_like of bool, shape (B, k)
+        Per trial, which of the strategy's probes were read.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        ``inf`` where the subset leaves a direction unconstrained or does not certify.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("rectangle"))
+    >>> full = np.ones((1, s.count), bool)
+    >>> bool(certified_for_subsets(s, full)[0] == s.gamma_certified)
+    True
+    """
+    used = np.asarray(used, bool).reshape(-1, strategy.count)
+    drift = strategy.certificate.drift
+    G = strategy.gradients
+    out = np.empty(len(used))
+    masks, inverse = np.unique(used, axis=0, return_inverse=True)
+    for j, mask in enumerate(masks):
+        if mask.all():
+            value = strategy.gamma_certified
+        else:
+            sub = drift.subset(mask)
+            value = certified_gamma(G[mask], sub, strategy.eps, strategy.sigma, strategy.norm)
+        out[inverse.ravel() == j] = value
+    return out

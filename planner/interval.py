@@ -16,7 +16,7 @@ Examples
 >>> y = (x * x - x).hi  # x^2 - x on [1, 2] lies in [-1, 3] (dependency widens it)
 >>> float(y[0]) >= 3.0
 True
->>> float(Interval.point(0.5).cos().lo[0]) <= math.cos(0.5)
+>>> float(Interval.point([0.5]).cos().lo[0]) <= math.cos(0.5)
 True
 """
 

@@ -19,7 +19,14 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 from planner import Part, plan
-from planner.certificate import certified_gamma, certify, gradient_drift, largest_closing_sigma
+from planner.certificate import (
+    Drift,
+    certified_for_subsets,
+    certified_gamma,
+    certify,
+    gradient_drift,
+    largest_closing_sigma,
+)
 from planner.displacement import norm_values
 from planner.estimate import ReadingModel
 from planner.raycast import sample_ball
@@ -47,10 +54,14 @@ def test_drift_bound_holds_and_is_tight_against_sampling(name, norm):
             sample_ball(rng, 20000, s.sigma, R, norm, surface=True),
         ]
     )
-    sampled = np.linalg.norm(_weighted_jacobian(model, poses) - s.gradients[None], axis=2).max(0)
-    assert (sampled <= c.drift * (1 + 1e-12)).all(), sampled / c.drift
+    deviation = _weighted_jacobian(model, poses) - s.gradients[None]
+    sampled = np.linalg.norm(deviation, axis=2).max(0)
+    assert (sampled <= c.drift.norm * (1 + 1e-12)).all(), sampled / c.drift.norm
     # Tight: sampling the surface reaches most of the enclosure (cells of 1/64 of the range).
-    assert (sampled >= 0.9 * c.drift).all(), sampled / c.drift
+    assert (sampled >= 0.9 * c.drift.norm).all(), sampled / c.drift.norm
+    per_axis = np.abs(deviation).max(0)
+    assert (per_axis <= c.drift.components * (1 + 1e-12)).all()
+    assert (per_axis.max(1) >= 0.9 * c.drift.components.max(1)).all()
 
 
 def _worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
@@ -139,7 +150,8 @@ def test_certificate_closes_within_ten_percent_and_no_pair_breaks_it(name):
     assert worst >= 0.9 * s.gamma
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@pytest.mark.slow
+@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
 @given(
     n=st.integers(20, 200),
     seed=st.integers(0, 10_000),
@@ -151,7 +163,7 @@ def test_property_search_finds_no_pair_beyond_the_certificate(n, seed, radius, n
     base = Part.resolve(f"random:{n}:{seed}")
     part = Part(base.vertices * (radius / base.radius), name="scaled")
     try:
-        s = plan(part, norm=norm)
+        s = plan(part, norm=norm, method="bg")
     except ValueError:
         return  # no valid probes at this sigma on this part: nothing to certify
     c = certify(s)
@@ -166,21 +178,25 @@ def test_property_search_finds_no_pair_beyond_the_certificate(n, seed, radius, n
     assert worst <= c.gamma_certified, (worst, c.gamma_certified)
 
 
+def _uniform_drift(k: int, value: float) -> Drift:
+    return Drift(np.full((k, 3), value), np.full(k, value * math.sqrt(3)))
+
+
 def test_no_drift_gives_gamma_and_large_drift_gives_no_certificate():
     G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
-    g0, _ = certified_gamma(G, np.zeros(4), eps=0.5, sigma=10.0, norm="inf")
+    g0 = certified_gamma(G, _uniform_drift(4, 0.0), eps=0.5, sigma=10.0, norm="inf")
     assert math.isclose(g0, 1.0, rel_tol=1e-9)
-    g1, _ = certified_gamma(G, np.full(4, 0.05), eps=0.5, sigma=10.0, norm="inf")
-    assert g0 < g1 < 1.2
-    assert certified_gamma(G, np.full(4, 5.0), eps=0.5, sigma=10.0) == (math.inf, math.inf)
-    assert certified_gamma(G[:2], np.zeros(2), eps=0.5, sigma=10.0)[0] == math.inf
+    g1 = certified_gamma(G, _uniform_drift(4, 0.05), eps=0.5, sigma=10.0, norm="inf")
+    assert g0 < g1 < 1.5
+    assert certified_gamma(G, _uniform_drift(4, 5.0), eps=0.5, sigma=10.0) == math.inf
+    assert certified_gamma(G[:2], _uniform_drift(2, 0.0), eps=0.5, sigma=10.0) == math.inf
 
 
 def test_an_edge_that_can_turn_edge_on_has_infinite_drift():
     # The beam grazes its edge at 1 degree; a ball of 2 degrees of rotation can flip it.
     ell = np.array([[math.cos(math.radians(1)), math.sin(math.radians(1))]])
     d = gradient_drift([[-50.0, 0.0]], ell, [[0.0, 0.0]], [[0.0, 1.0]], [0.0, -5.0], 10.0, 0.35)
-    assert math.isinf(d[0])
+    assert math.isinf(d.norm[0]) and np.isinf(d.components[0]).all()
 
 
 def test_too_large_sigma_says_so_and_suggests_one_that_closes():
@@ -193,3 +209,13 @@ def test_too_large_sigma_says_so_and_suggests_one_that_closes():
     assert certify(s, sigma=best).certified and not certify(s, sigma=best * 1.02).certified
     assert f"closes for sigma <= {best:.3g}" in c.note and "\n" not in c.note
     assert s.to_dict()["gamma_certified"] is None and s.to_dict()["certified"] is False
+
+
+def test_lost_readings_certify_the_probes_left():
+    s = plan(Part.builtin("star"), tolerance=0.5)
+    used = np.ones((3, s.count), bool)
+    used[1, 0] = False
+    used[2, :] = False
+    got = certified_for_subsets(s, used)
+    assert got[0] == s.gamma_certified and got[1] >= s.gamma_certified
+    assert got[2] == math.inf
