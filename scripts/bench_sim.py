@@ -1,31 +1,53 @@
-"""Trials per second (read + estimate) in one process: pybullet beside the numpy model.
+"""Validation throughput as users get it: ``probe validate`` beside the bare pybullet cycle.
 
-For strategies of 6, 20 and 100 probes on random parts of 10 ... 10^4 edges, times
-``TrialRunner.run_many`` over a batch of trials with readings from pybullet ray tests,
-and with readings from the exact numpy reading model, in the same run. The target:
-at least 2000 trials/s for a 10-probe strategy on a 100-edge part.
+On a 100-edge random part with 10 probes spread around it:
 
-Usage: python scripts/bench_sim.py [--trials 2000] [--out PATH]
+- ``probe validate`` from the command line (``python -m probe_cli validate``, one
+  worker), timed for two run lengths (3,000 and 30,000 trials by default); the
+  difference excludes start-up (imports, planning-file load, pybullet connect).
+- The bare pybullet cycle, measured in the same run: reset the part's pose and cast
+  one ray batch of the same beams on the same part, nothing else.
+- Their ratio, beside the goal (>= 0.25).
+- Dask: 2 local workers against 1 on 20,000 trials (start-up differenced away too),
+  beside the goal (>= 1.7x), with a check that rows come in trial order.
+- For context, the in-process runner with the numpy reading model instead of pybullet
+  (what estimation alone costs).
+
+Writes ``runs/bench/sim.json``.
+
+Usage: python scripts/bench_sim.py [--trials 30000] [--dask-trials 20000] [--no-dask]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import print_table, write_json  # noqa: E402
+from _common import write_json  # noqa: E402
 
 from planner.displacement import gamma  # noqa: E402
 from planner.part import Part  # noqa: E402
 from planner.probes import candidates  # noqa: E402
 from planner.strategy import Strategy  # noqa: E402
-from sim.beams import NoiseModel  # noqa: E402
+from sim.beams import Beams, NoiseModel  # noqa: E402
+from sim.executors import trial_rngs  # noqa: E402
+from sim.scene import Scene  # noqa: E402
 from sim.trial import TrialRunner  # noqa: E402
+
+PART = "random:100:1:star"
+PROBES = 10
+GOAL_RATIO = 0.25
+GOAL_DASK = 1.7
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def strategy_with(part: Part, k: int, sigma: float, eps: float) -> Strategy | None:
@@ -52,56 +74,142 @@ def strategy_with(part: Part, k: int, sigma: float, eps: float) -> Strategy | No
     )
 
 
-def rate(strategy: Strategy, engine: str, trials: int) -> tuple[float, int]:
-    runner = TrialRunner(strategy, NoiseModel(strategy.eps), engine=engine)
-    seqs = np.random.SeedSequence(0).spawn(trials)
-    rngs = [np.random.default_rng(s) for s in seqs]
-    runner.run_many(range(10), rngs[:10])  # warm up
+def bench_strategy() -> Strategy:
+    """The benchmark's strategy: 10 spread probes on the 100-edge random part."""
+    part = Part.builtin(PART)
+    sigma = min(0.5, 0.05 * float(part.edge_lengths.mean()))
+    s = strategy_with(part, PROBES, sigma, sigma / 20)
+    if s is None or not math.isfinite(s.gamma):
+        raise SystemExit(f"bench_sim: no finite {PROBES}-probe strategy on {PART}")
+    return s
+
+
+def _cli() -> list[str]:
+    module = "probe_cli" if (ROOT / "probe_cli").is_dir() else "planner.cli"
+    return [sys.executable, "-m", module]
+
+
+def cli_seconds(plan_path: Path, trials: int, work: Path, workers: int = 1) -> float:
+    """Wall time of one fresh ``probe validate`` run."""
+    out = work / f"validate-{trials}-{workers}"
+    shutil.rmtree(out, ignore_errors=True)
+    argv = [*_cli(), "validate", PART, "--plan", str(plan_path), "--trials", str(trials)]
+    argv += ["--workers", str(workers), "--out", str(out)]
     t0 = time.perf_counter()
-    records = []
-    for lo in range(0, trials, 500):
-        records += runner.run_many(range(lo, min(lo + 500, trials)), rngs[lo : lo + 500])
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
-    runner.close()
-    return trials / elapsed, sum(r.violation for r in records)
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"bench_sim: probe validate failed:\n{done.stderr}")
+    return elapsed
+
+
+def differenced_rate(seconds, short: int, long: int) -> float:
+    """Trials per second between two run lengths (start-up cancels)."""
+    t_short, t_long = seconds(short), seconds(long)
+    return (long - short) / max(t_long - t_short, 1e-9)
+
+
+def bare_cycle_rate(s: Strategy, cycles: int) -> float:
+    """Pose resets + one ray batch of the strategy's beams, per second."""
+    beams = Beams.of(s)
+    with Scene(s.part) as scene:
+        z = np.full((len(beams), 1), scene.thickness / 2.0)
+        froms = np.ascontiguousarray(np.hstack([beams.starts, z]))
+        tos = np.ascontiguousarray(
+            np.hstack([beams.starts + beams.dirs * beams.travel[:, None], z])
+        )
+        c, client, body = s.part.centroid, scene.client, scene.part_id
+        poses = np.random.default_rng(0).uniform(-1e-3, 1e-3, (cycles, 3))
+        t0 = time.perf_counter()
+        for x, y, th in poses:
+            client.resetBasePositionAndOrientation(
+                body, [c[0] + x, c[1] + y, 0.0], [0.0, 0.0, math.sin(th / 2), math.cos(th / 2)]
+            )
+            client.rayTestBatch(froms, tos)
+        return cycles / (time.perf_counter() - t0)
+
+
+def model_rate(s: Strategy, trials: int) -> float:
+    """In-process trials per second with the numpy reading model (estimation's cost)."""
+    runner = TrialRunner(s, NoiseModel(s.eps), engine="model")
+    try:
+        t0 = time.perf_counter()
+        for lo in range(0, trials, 1638):
+            idx = list(range(lo, min(lo + 1638, trials)))
+            runner.run_block(idx, trial_rngs(0, idx))
+        return trials / (time.perf_counter() - t0)
+    finally:
+        runner.close()
+
+
+def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
+    """Differenced Dask rates for 1 and 2 local workers, and whether rows stay in order."""
+    from sim.campaign import run_campaign
+    from sim.records import read_block
+
+    def seconds(workers: int, n: int) -> float:
+        out = work / f"dask-{workers}-{n}"
+        shutil.rmtree(out, ignore_errors=True)
+        t0 = time.perf_counter()
+        run_campaign(s, n, out, workers=workers, progress=False, executor="dask")
+        elapsed = time.perf_counter() - t0
+        rows = read_block(out / "trials.csv")["trial"]
+        if rows.tolist() != list(range(n)):
+            raise SystemExit("bench_sim: Dask rows are not in trial order")
+        return elapsed
+
+    short = max(1, trials // 5)
+    rates = {w: differenced_rate(lambda n, w=w: seconds(w, n), short, trials) for w in (1, 2)}
+    return {"one_worker": rates[1], "two_workers": rates[2], "speedup": rates[2] / rates[1]}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=2000)
-    ap.add_argument("--out", default="bench-results/bench_sim.json")
+    ap.add_argument("--trials", type=int, default=30_000, help="the long run's trials")
+    ap.add_argument("--dask-trials", type=int, default=20_000)
+    ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "runs" / "bench" / "sim.json"))
     args = ap.parse_args(argv)
-    rows = []
-    for n in (10, 100, 1000, 10_000):
-        part = Part.builtin(f"random:{n}:1:star")
-        sigma = min(0.5, 0.05 * float(part.edge_lengths.mean()))
-        for k in (6, 10, 20, 100):
-            s = strategy_with(part, k, sigma, sigma / 20)
-            if s is None or not np.isfinite(s.gamma):
-                continue
-            pb, v_pb = rate(s, "pybullet", args.trials)
-            model, v_m = rate(s, "model", args.trials)
-            rows.append(
-                {
-                    "edges": n,
-                    "probes": s.count,
-                    "pybullet_trials_per_s": pb,
-                    "model_trials_per_s": model,
-                    "violations": v_pb + v_m,
-                }
-            )
-            print(
-                f"  {n} edges, {s.count} probes: pybullet {pb:.0f}/s, model {model:.0f}/s",
-                flush=True,
-            )
-    print_table(
-        rows, ["edges", "probes", "pybullet_trials_per_s", "model_trials_per_s", "violations"]
-    )
-    target = [r for r in rows if r["edges"] == 100 and r["probes"] == 10]
-    if target:
-        rate_10 = target[0]["pybullet_trials_per_s"]
-        print(f"10 probes, 100 edges: {rate_10:.0f} trials/s (target >= 2000)")
-    write_json(args.out, {"trials": args.trials, "rows": rows})
+    s = bench_strategy()
+    work = Path(tempfile.mkdtemp(prefix="bench_sim-"))
+    try:
+        plan_path = work / "plan.json"
+        s.save(plan_path)
+        short = max(1, args.trials // 10)
+        cli = differenced_rate(lambda n: cli_seconds(plan_path, n, work), short, args.trials)
+        bare = bare_cycle_rate(s, 20_000)
+        ratio = cli / bare
+        print(f"{PART}, {s.count} probes, one worker:")
+        print(f"  probe validate      {cli:9.0f} trials/s ({short} vs {args.trials} trials)")
+        print(f"  bare pybullet cycle {bare:9.0f} cycles/s (pose reset + one ray batch)")
+        print(f"  ratio               {ratio:9.3f}   (goal >= {GOAL_RATIO})")
+        model = model_rate(s, min(args.trials, 10_000))
+        print(f"  numpy-model runner  {model:9.0f} trials/s (estimation without pybullet)")
+        payload = {
+            "part": PART,
+            "probes": s.count,
+            "trials": [short, args.trials],
+            "validate_trials_per_s": cli,
+            "bare_cycles_per_s": bare,
+            "ratio": ratio,
+            "goal_ratio": GOAL_RATIO,
+            "model_runner_trials_per_s": model,
+        }
+        if not args.no_dask:
+            try:
+                d = dask_rates(s, args.dask_trials, work)
+            except ImportError:
+                print("  dask: not installed")
+            else:
+                print(
+                    f"  dask 1 / 2 workers  {d['one_worker']:9.0f} / {d['two_workers']:.0f} "
+                    f"trials/s: {d['speedup']:.2f}x (goal >= {GOAL_DASK}x), rows in trial order"
+                )
+                payload["dask"] = {**d, "trials": args.dask_trials, "goal_speedup": GOAL_DASK}
+        write_json(args.out, payload)
+        print(f"wrote {args.out}")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     return 0
 
 

@@ -80,10 +80,12 @@ class NoiseModel:
         """The settings as a JSON-ready dict (what a resumed campaign must match)."""
         return {"eps": self.eps, "kind": self.kind, "bias": self.bias, "dropout": self.dropout}
 
-    def apply(self, readings: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Noisy copy of ``readings`` (NaN stays NaN)."""
-        r = np.array(readings, float)
-        k = len(r)
+    def draw(self, rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """The offsets (bias included) and the lost-reading mask for ``k`` readings.
+
+        The noise is drawn first, then the dropout, so a trial's stream does not depend
+        on the readings it perturbs.
+        """
         if self.kind == "uniform":
             noise = rng.uniform(-self.eps, self.eps, k)
         elif self.kind == "gaussian":
@@ -94,10 +96,28 @@ class NoiseModel:
                 bad = np.abs(noise) > self.eps
         else:
             noise = np.zeros(k)
-        r = r + noise + self.bias
+        lost = rng.random(k) < self.dropout if self.dropout else None
+        return noise, lost
+
+    def apply(self, readings: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Noisy copy of ``readings`` (NaN stays NaN)."""
+        r = np.array(readings, float)
+        return self.apply_many(r[None, :], [rng])[0]
+
+    def apply_many(self, readings: np.ndarray, rngs) -> np.ndarray:
+        """Noisy copy of readings (B, k), row b drawn from ``rngs[b]``.
+
+        Each row gets exactly what :meth:`apply` would give it.
+        """
+        R = np.array(readings, float).reshape(len(rngs), -1)
+        k = R.shape[1]
+        draws = [self.draw(rng, k) for rng in rngs]
+        if not draws:
+            return R
+        R = R + np.array([d[0] for d in draws]) + self.bias
         if self.dropout:
-            r[rng.random(k) < self.dropout] = np.nan
-        return r
+            R[np.array([d[1] for d in draws])] = np.nan
+        return R
 
 
 class Beams:

@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from planner.displacement import norm_values
+from planner.displacement import norm_values, parse_norm
 from planner.estimate import ReadingModel, estimate_many, linearization_factors
 from planner.raycast import sample_ball
 from sim.beams import MODES, Beams, NoiseModel
@@ -47,6 +47,7 @@ __all__ = [
     "POSE_MODES",
     "ENGINES",
     "bound_check",
+    "uniform_poses",
 ]
 
 #: Where readings come from: pybullet ray tests, or the exact numpy reading model.
@@ -167,6 +168,38 @@ def bound_check(
     return factors, errors > factors * gammas
 
 
+def uniform_poses(
+    rngs: Sequence[np.random.Generator], sigma: float, radius: float, norm: str = "2"
+) -> np.ndarray:
+    """``sample_ball(rng, 1, sigma, radius, norm)[0]`` for each generator, stacked (B, 3).
+
+    The same draws in the same order from each stream, with the arithmetic done once
+    for all rows: the per-trial cost is the draws alone (a test holds the two equal).
+    """
+    norm = parse_norm(norm)
+    if not len(rngs):
+        return np.zeros((0, 3))
+    if norm == "2":
+        w = np.empty((len(rngs), 3))
+        r = np.empty(len(rngs))
+        for j, rng in enumerate(rngs):
+            w[j] = rng.normal(size=3)
+            r[j] = rng.random()
+        w /= np.linalg.norm(w, axis=1, keepdims=True)
+        w *= (r ** (1 / 3))[:, None]
+    elif norm == "inf":
+        w = np.array([rng.uniform(-1, 1, 3) for rng in rngs])
+    else:
+        w = np.empty((len(rngs), 3))
+        for j, rng in enumerate(rngs):
+            e = rng.exponential(size=(1, 4))
+            w[j] = (e[:, :3] / e.sum(axis=1, keepdims=True))[0]
+            w[j] *= rng.choice([-1.0, 1.0], size=3)
+    w *= sigma
+    w[:, 2] /= radius
+    return w
+
+
 class TrialRunner:
     """Runs trials of one strategy in one scene (one per worker process).
 
@@ -216,6 +249,13 @@ class TrialRunner:
         self._weights = np.array([1.0, 1.0, strategy.part.radius])
         self._settler = None
 
+    def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        """True poses (B, 3), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
+        s = self.strategy
+        if self.pose_mode == "uniform":
+            return uniform_poses(rngs, s.sigma, s.part.radius, s.norm)
+        return np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, 3)
+
     def draw_pose(self, rng: np.random.Generator) -> np.ndarray:
         """A true pose: uniform in the sigma-ball, or settled by physics inside it."""
         s = self.strategy
@@ -252,11 +292,11 @@ class TrialRunner:
         """
         s = self.strategy
         if poses is None:
-            truths = np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, 3)
+            truths = self.draw_poses(rngs)
         else:
             truths = np.asarray(poses, float).reshape(-1, 3)
         clean = self.readings(truths)
-        noisy = np.array([self.noise.apply(r, rng) for r, rng in zip(clean, rngs, strict=True)])
+        noisy = self.noise.apply_many(clean, rngs)
         gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
         estimates = estimate_many(self.model, noisy, s.eps, s.norm, self.estimator)
         est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)

@@ -201,3 +201,25 @@ def test_chebyshev_fit_with_three_readings_is_exact():
     J = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0.2, 1]])
     b = np.array([0.1, -0.2, 0.05])
     assert_allclose(J @ _chebyshev_vertices(J, b), b, atol=1e-15)
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_batched_pose_draws_are_sample_balls_draws(norm):
+    from sim.trial import uniform_poses
+
+    batched = uniform_poses(trial_rngs(3, range(200)), 0.3, 17.0, norm)
+    one_by_one = [sample_ball(g, 1, 0.3, 17.0, norm)[0] for g in trial_rngs(3, range(200))]
+    assert batched.tolist() == np.array(one_by_one).tolist()  # bit for bit
+
+
+@pytest.mark.parametrize(
+    "noise",
+    [NoiseModel(0.025), NoiseModel(0.025, "gaussian", 0.001, 0.3), NoiseModel(0.025, "none")],
+)
+def test_batched_noise_is_each_rows_own_noise(noise):
+    readings = np.linspace(1.0, 2.0, 50).reshape(10, 5)
+    readings[3, 1] = np.nan
+    batched = noise.apply_many(readings, trial_rngs(1, range(10)))
+    rows = [noise.apply(r, g) for r, g in zip(readings, trial_rngs(1, range(10)), strict=True)]
+    assert_allclose(batched, np.array(rows), rtol=0, atol=0)
+    assert np.isnan(batched[3, 1])
