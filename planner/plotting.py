@@ -1,6 +1,23 @@
 """Pictures of strategies: part, candidates, chosen probes with their sigma strips.
 
-matplotlib is imported lazily with the Agg backend, so plotting works headless.
+Figures are built with matplotlib's object API (``Figure`` on a ``FigureCanvasAgg``),
+never through pyplot: nothing is registered in pyplot's figure manager, so nothing
+leaks however many figures a campaign draws, and no display is needed. A figure lives
+as long as its caller holds it. When a caller passes ``ax``, the drawing goes there
+and the caller's figure is returned as it is (never closed). matplotlib is imported
+lazily, so the planner does not need it until it draws.
+
+Examples
+--------
+>>> from planner.part import Part
+>>> from planner.strategy import plan
+>>> s = plan(Part.builtin("triangle"), 0.3, method="greedy")
+>>> fig = plot_strategy(s)
+>>> type(fig).__name__, len(fig.axes)
+('Figure', 1)
+>>> import matplotlib.pyplot as plt
+>>> plt.get_fignums()  # nothing registered with pyplot
+[]
 """
 
 from __future__ import annotations
@@ -15,24 +32,57 @@ __all__ = [
     "plot_edge_regions",
     "plot_translation_regions",
     "plot_polytope",
+    "plot_errors_in_polytope",
+    "new_figure",
     "new_axes",
     "draw_part",
+    "DPI",
 ]
 
+#: Resolution of every figure drawn here (dots per inch).
+DPI = 110
 
-def new_axes(figsize=(7.0, 6.0)):
-    """A figure and axes on the headless Agg backend."""
-    import matplotlib
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+def new_figure(figsize: tuple[float, float] = (7.0, 6.0)):
+    """An empty ``matplotlib.figure.Figure`` on its own Agg canvas (no pyplot).
 
-    fig, ax = plt.subplots(figsize=figsize, dpi=110)
-    return fig, ax
+    Examples
+    --------
+    >>> fig = new_figure((4.0, 3.0))
+    >>> fig.get_size_inches().tolist(), type(fig.canvas).__name__
+    ([4.0, 3.0], 'FigureCanvasAgg')
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=DPI)
+    FigureCanvasAgg(fig)  # attaches itself as fig.canvas: savefig works headless
+    return fig
+
+
+def new_axes(figsize: tuple[float, float] = (7.0, 6.0)):
+    """A figure (see :func:`new_figure`) and one axes on it.
+
+    Examples
+    --------
+    >>> fig, ax = new_axes()
+    >>> ax.figure is fig
+    True
+    """
+    fig = new_figure(figsize)
+    return fig, fig.add_subplot()
 
 
 def draw_part(ax, vertices: np.ndarray, **kw) -> None:
-    """Fill the outline of a part."""
+    """Fill the outline of a part on ``ax`` (keyword arguments style the patch).
+
+    Examples
+    --------
+    >>> fig, ax = new_axes()
+    >>> draw_part(ax, np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    >>> len(ax.patches)
+    1
+    """
     from matplotlib.patches import Polygon
 
     style = {"facecolor": "#d9dee6", "edgecolor": "#33404f", "linewidth": 1.2, "zorder": 1}
@@ -41,7 +91,22 @@ def draw_part(ax, vertices: np.ndarray, **kw) -> None:
 
 
 def plot_strategy(strategy, path: str | Path | None = None, ax=None):
-    """Draw ``strategy`` (see :meth:`planner.Strategy.plot`)."""
+    """Draw ``strategy``: part, candidates, chosen probes and strips (see ``Strategy.plot``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A new figure, or ``ax``'s figure when ``ax`` is given (drawn on, not closed).
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.strategy import plan
+    >>> s = plan(Part.builtin("triangle"), 0.3, method="greedy")
+    >>> fig, ax = new_axes()
+    >>> plot_strategy(s, ax=ax) is fig
+    True
+    """
     from matplotlib.patches import Polygon
 
     if ax is None:
@@ -95,7 +160,21 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
 
 
 def plot_candidates(candidates, path: str | Path | None = None, ax=None):
-    """All candidate probes as arrows on the part (thesis figure 2)."""
+    """All candidate probes as arrows on the part (thesis figure 2).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A new figure, or ``ax``'s figure when ``ax`` is given.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> fig = plot_candidates(candidates(Part.builtin("triangle"), 0.3))
+    >>> len(fig.axes)
+    1
+    """
     if ax is None:
         fig, ax = new_axes()
     else:
@@ -148,6 +227,13 @@ def plot_edge_regions(part, edge: int, sigma: float, eps: float, path=None, norm
     weighted rotation ``b = R theta`` are seen: each probe bounds ``|a + c_k b| <= 2 eps``
     with ``c_k = (p_k_perp . n) / R``. Probes at the ends give the smallest region;
     moved inward it grows, and coincident at the centre it is an unbounded strip.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> fig = plot_edge_regions(Part.builtin("rectangle"), 0, 0.3, 0.025)
+    >>> len(fig.axes)
+    3
     """
     from planner.displacement import motion_bound
 
@@ -156,8 +242,7 @@ def plot_edge_regions(part, edge: int, sigma: float, eps: float, path=None, norm
     n = part.normals[edge]
     L = part.edge_lengths[edge]
     u_end = motion_bound(sigma, norm) * (1 + 1e-6)
-    fig, axes = new_axes((11.0, 3.8))
-    fig.clf()
+    fig = new_figure((11.0, 3.8))
     axes = fig.subplots(1, 3)
     titles = ["(a) probes at the ends", "(b) probes moved inward", "(c) probes at the centre"]
     fractions = [0.0, 0.6, 1.0]
@@ -192,13 +277,22 @@ def plot_translation_regions(part, probes, drop: int, eps: float, path=None):
 
     With theta = 0 each probe bounds ``|n_k . t| / |n_k . l_k| <= 2 eps``: a slab in the
     (x, y) plane; S is their intersection. Removing a probe removes a slab.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> part = Part.builtin("triangle")
+    >>> cands = candidates(part, 0.3)
+    >>> fig = plot_translation_regions(part, cands.probes([0, 1, 2]), 1, 0.025)
+    >>> len(fig.axes)
+    2
     """
     from matplotlib.patches import Polygon
 
     coeffs = np.array([p.normal / abs(float(p.normal @ p.direction)) for p in probes])
     box = 6 * eps
-    fig, axes = new_axes((10.0, 4.2))
-    fig.clf()
+    fig = new_figure((10.0, 4.2))
     ax_part, ax_s = fig.subplots(1, 2)
     draw_part(ax_part, part.vertices)
     for i, p in enumerate(probes):
@@ -240,11 +334,17 @@ def plot_translation_regions(part, probes, drop: int, eps: float, path=None):
 
 
 def plot_polytope(strategy, path=None):
-    """S in weighted displacement space and its dual conv(+-g) with the inscribed sphere."""
-    import matplotlib
+    """S in weighted displacement space and its dual conv(+-g) with the inscribed sphere.
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.strategy import plan
+    >>> fig = plot_polytope(plan(Part.builtin("triangle"), 0.3, method="greedy"))
+    >>> [ax.name for ax in fig.axes]
+    ['3d', '3d']
+    """
+    import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3d projection)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
     from scipy.spatial import ConvexHull
 
@@ -252,7 +352,7 @@ def plot_polytope(strategy, path=None):
 
     G = strategy.gradients
     V = vertices(G, strategy.eps)
-    fig = plt.figure(figsize=(11, 5), dpi=110)
+    fig = new_figure((11.0, 5.0))
     ax1 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     if V is not None:
@@ -292,6 +392,129 @@ def plot_polytope(strategy, path=None):
     for setter in (ax2.set_xlim, ax2.set_ylim, ax2.set_zlim):
         setter(-lim, lim)
     ax2.set_title(f"dual: conv(+-g), inradius r = 2 eps / Gamma = {r:.4g}", fontsize=9)
+    if path is not None:
+        fig.savefig(path, bbox_inches="tight")
+    return fig
+
+
+#: Coordinate names of the displacement spaces whose layout is fixed (weighted rotations).
+_AXIS_NAMES = {
+    3: ("x", "y", "R theta"),
+    6: ("x", "y", "z", "R theta_x", "R theta_y", "R theta_z"),
+}
+#: Most panels drawn for a high-dimensional S.
+_MAX_PANELS = 6
+
+
+def _coordinate_pairs(d: int) -> list[tuple[int, int]]:
+    """Pairs of coordinates to project on: all pairs up to d = 4, else within blocks of 3.
+
+    In 6-D the blocks are the translations and the weighted rotations, so the panels
+    show the pairs that share units and meaning rather than 15 mixed ones.
+    """
+    from itertools import combinations
+
+    if d <= 4:
+        return list(combinations(range(d), 2))
+    pairs = [p for b in range(0, d - 1, 3) for p in combinations(range(b, min(b + 3, d)), 2)]
+    return pairs[:_MAX_PANELS]
+
+
+def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, witness=None):
+    """Trial pose errors inside the strategy's polytope S, in 2-D projections.
+
+    Each panel projects S (the convex hull of its vertices' projections), the errors
+    and the witness (the vertex of S attaining Gamma, and its mirror: S is symmetric)
+    on a pair of coordinates: x-y, x-R theta and y-R theta for planar poses. An error
+    of a consistent estimate lies in S up to the exact model's few percent, so a
+    point far outside a projection is a broken bound.
+
+    Parameters
+    ----------
+    strategy : Strategy
+    errors : array_like, shape (n, d)
+        Weighted displacements, estimate minus truth: (x, y, R theta) for planar poses.
+        Rows with NaN (trials without an estimate) are left out and counted.
+    path : str or Path, optional
+        Write a PNG there.
+    witness : Witness or array_like of shape (d,), optional
+        The point to mark; ``strategy.witness()`` by default.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    PlanError
+        ``errors`` or ``witness`` of the wrong shape.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.strategy import plan
+    >>> s = plan(Part.builtin("triangle"), 0.3, method="greedy")
+    >>> errors = np.random.default_rng(0).uniform(-0.5, 0.5, (50, 3)) * s.gamma
+    >>> fig = plot_errors_in_polytope(s, errors)
+    >>> [ax.get_xlabel() + " / " + ax.get_ylabel() for ax in fig.axes]
+    ['x / y', 'x / R theta', 'y / R theta']
+    >>> plot_errors_in_polytope(s, errors[:, :2])
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: errors must have shape (n, 3) (weighted displacements), got (50, 2)
+    """
+    from matplotlib.patches import Polygon
+    from scipy.spatial import ConvexHull, QhullError
+
+    from planner.displacement import vertices
+    from planner.errors import PlanError
+
+    G = np.asarray(strategy.gradients, float)
+    d = G.shape[1]
+    E = np.asarray(errors, float)
+    if E.ndim != 2 or E.shape[1] != d:
+        raise PlanError(f"errors must have shape (n, {d}) (weighted displacements), got {E.shape}")
+    finite = np.isfinite(E).all(axis=1)
+    E = E[finite]
+    w = strategy.witness().weighted if witness is None else getattr(witness, "weighted", witness)
+    w = np.asarray(w, float).ravel()
+    if w.shape != (d,):
+        raise PlanError(f"witness must have shape ({d},), got {w.shape}")
+    V = vertices(G, strategy.eps)
+    names = _AXIS_NAMES.get(d, tuple(f"w{i}" for i in range(d)))
+    pairs = _coordinate_pairs(d)
+    cols = min(len(pairs), 3)
+    rows = -(-len(pairs) // cols)
+    fig = new_figure((4.2 * cols, 4.0 * rows))
+    fig.set_layout_engine("constrained")  # keeps each panel's labels off its neighbour
+    axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
+    for ax, (i, j) in zip(axes, pairs, strict=False):
+        if V is not None:
+            P = V[:, [i, j]]
+            try:
+                ring = P[ConvexHull(P).vertices]
+            except QhullError:  # S flat in this projection (a segment): draw its span
+                ring = P[[int(P[:, 0].argmin()), int(P[:, 0].argmax())]]
+            ax.add_patch(
+                Polygon(ring, closed=True, facecolor="#9fc5e8", edgecolor="#30638e", lw=1.0)
+            )
+        ax.scatter(E[:, i], E[:, j], s=5, alpha=0.5, color="#00798c", lw=0, label="errors")
+        ax.plot([w[i], -w[i]], [w[j], -w[j]], "*", color="#d1495b", ms=9, label="witness (+-)")
+        ax.set_xlabel(names[i])
+        ax.set_ylabel(names[j])
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+    for ax in axes[len(pairs) :]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize=7, loc="upper right")
+    dropped = int((~finite).sum())
+    note = f", {dropped} without an estimate" if dropped else ""
+    bounded = "" if V is not None else " (S unbounded: not drawn)"
+    fig.suptitle(
+        f"{strategy.part.name}: {len(E)} trial errors and S{bounded}{note}; "
+        f"Gamma = {strategy.gamma:.4g}",
+        fontsize=9,
+    )
     if path is not None:
         fig.savefig(path, bbox_inches="tight")
     return fig
