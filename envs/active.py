@@ -231,7 +231,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         return -err / ep.problem.gamma_all
 
     # -- gymnasium API -----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Draw a part, its candidates and a hidden pose; see the class docstring."""
         super().reset(seed=seed)
         part = self._draw(options, DEFAULT_TOLERANCE).part
@@ -241,7 +241,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         self._pose_est = np.zeros(3)
         return self._obs(), self._info()
 
-    def step(self, action):
+    def step(self, action: object) -> tuple[dict, float, bool, bool, dict]:
         """Read candidate ``action``, or stop; see the class docstring."""
         a = self._begin_step(action)
         ep = self.episode
@@ -265,7 +265,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         self._end_if(terminated, truncated)
         return self._obs(), float(reward), bool(terminated), bool(truncated), info
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         """The part at its true pose with the beams read (rgb_array), or None."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
@@ -275,7 +275,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         moved = ep.part.__class__(ep.part.transformed(self._pose_true), name=ep.part.name)
         return render_frame(moved, ep.cands, ep.index, chosen, title, readings=self.readings)
 
-    def close(self):
+    def close(self) -> None:
         """Free the pybullet scene and end the episode (``reset()`` starts a new one)."""
         super().close()
         if self._scene is not None:

@@ -167,7 +167,7 @@ class ProbePlacementEnv(ProbeEnvBase):
         }
 
     # -- gymnasium API -----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Draw a part and its candidates; see the class docstring."""
         super().reset(seed=seed)
         self._draw(options, self.tolerance)
@@ -175,7 +175,7 @@ class ProbePlacementEnv(ProbeEnvBase):
         self._log_gamma = LOG_GAMMA_CAP
         return self._obs(), self._info()
 
-    def step(self, action):
+    def step(self, action: object) -> tuple[dict, float, bool, bool, dict]:
         """Add candidate ``action``; see the class docstring."""
         a = self._begin_step(action)
         ep = self.episode
@@ -195,7 +195,7 @@ class ProbePlacementEnv(ProbeEnvBase):
         self._end_if(terminated, truncated)
         return self._obs(), float(reward), bool(terminated), bool(truncated), self._info()
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         """The part, its candidates and the chosen probes (rgb_array), or None."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None

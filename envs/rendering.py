@@ -9,7 +9,8 @@ import numpy as np
 
 __all__ = ["render_frame", "FRAME_SIZE"]
 
-FRAME_SIZE = (400, 400)  # width, height in pixels
+#: Frame width and height in pixels.
+FRAME_SIZE = (400, 400)
 
 
 def render_frame(part, cands, candidate_index, chosen, title: str, readings=None) -> np.ndarray:
@@ -26,11 +27,20 @@ def render_frame(part, cands, candidate_index, chosen, title: str, readings=None
     title : str
     readings : sequence of float, optional
         Reading per chosen probe: the beam is drawn to where it broke.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> part = Part.builtin("triangle")
+    >>> cands = candidates(part, 0.3)
+    >>> frame = render_frame(part, cands, np.arange(len(cands)), [0], "one probe")
+    >>> frame.shape, frame.dtype.name
+    ((400, 400, 3), 'uint8')
     """
     try:
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
+        # The object API draws on its own Agg canvas: no pyplot, and the user's
+        # backend choice is left alone.
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
