@@ -400,14 +400,9 @@ def test_chosen_is_a_copy_that_policies_can_read():
     assert env.chosen == env.selected == [2]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="planner.estimate's Chebyshev fit raises 'argmin of an empty sequence' "
-    "(being fixed in planner/estimate.py); remove this mark when it lands",
-)
 def test_active_probing_t_slot_large_sigma_estimates_without_crashing():
-    # Found by masked random actions (default_rng(0)) at seed 22.
+    # Found by masked random actions (default_rng(0)) at seed 22: the estimator's exact
+    # Chebyshev fit raised "argmin of an empty sequence" (fixed in planner.chebyshev).
     env = gym.make(envs.ENV_IDS[1], parts=["t-slot"], sigma=2, eps=0.25)
     u = env.unwrapped
     obs, info = env.reset(seed=22)
