@@ -13,12 +13,9 @@ from pathlib import Path
 
 from planner.errors import PartError, PlanError
 from planner.part import Part
-from planner.plotting import (
-    plot_candidates,
-    plot_edge_regions,
-    plot_polytope,
-    plot_translation_regions,
-)
+from planner.plot_polytope import plot_polytope
+from planner.plot_regions import plot_edge_regions, plot_translation_regions
+from planner.plotting import plot_candidates
 from planner.probes import candidates
 from planner.strategy import Strategy, plan
 
