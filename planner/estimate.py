@@ -5,20 +5,23 @@ line at the displaced pose, with no small-angle approximation; its Jacobian is
 analytic. Estimators:
 
 ``consistent`` (default)
-    Gauss-Newton least squares on the exact model, vectorized over many trials, or the
-    Chebyshev estimate where least squares leaves a residual above eps.
+    Gauss-Newton least squares on the exact model, vectorized over many trials, or,
+    where that pose leaves the sigma-ball or a residual above eps, a pose of the ball
+    that explains every reading within eps (:mod:`planner.chebyshev`).
 ``lsq``
     Linearized least squares about the nominal pose (one Gauss-Newton step).
 ``minimax``
-    Chebyshev estimate: minimize ``max_k |h_k(o) - r_k|`` by LP, re-linearizing at the
-    estimate until it settles. Any consistent pose exists iff its optimum is <= eps.
+    Chebyshev estimate: minimize ``max_k |h_k(o) - r_k|`` over the sigma-ball on the
+    exact model (trust-region sequential LP). A consistent pose exists iff its
+    optimum is <= eps.
 ``nonlinear``
     Least squares on the exact model iterated to convergence from the nominal pose.
 
 Every result carries the pose, the residuals, Gamma of the probes actually read at the
-estimate, and a consistency flag: readings that no pose explains within eps (a bumped
-part, a wrong edge, a bad sensor) are flagged, never silently absorbed. Missing
-readings (NaN) are estimated around.
+estimate, and a consistency flag: readings that no pose of the sigma-ball explains
+within eps (a bumped part, a wrong edge, a bad sensor) are flagged, never silently
+absorbed. Missing readings (NaN) are estimated around. Results are bit-identical
+whatever the batch: every batched formula is elementwise or a sum over a small axis.
 
 Why a consistent estimate obeys the bound
 -----------------------------------------
@@ -38,10 +41,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
-from planner.displacement import gamma, norm_values, parse_norm
-from planner.part import Part
+from planner.chebyshev import (  # noqa: F401 - _chebyshev_vertices: kept importable
+    _chebyshev_vertices,
+    ball_norms,
+    minimax_in_ball,
+    spd_solve,
+    worst_residuals,
+)
+from planner.displacement import norm_values, parse_norm
+from planner.errors import PlanError
+from planner.gamma_batch import batch_gamma
+from planner.reading_model import ReadingModel, weighted
 
 __all__ = [
     "ReadingModel",
@@ -52,80 +63,10 @@ __all__ = [
     "linearization_factor",
     "linearization_factors",
     "pose_error",
+    "weighted",
 ]
 
 ESTIMATORS = ("consistent", "minimax", "lsq", "nonlinear")
-
-
-class ReadingModel:
-    """Exact readings of a set of probes on a part, as a function of pose displacement.
-
-    Parameters
-    ----------
-    part : Part
-    starts, directions : (k, 2) arrays
-    edges : (k,) int array
-        Target edge per probe.
-    """
-
-    def __init__(self, part: Part, starts, directions, edges) -> None:
-        self.part = part
-        self.starts = np.asarray(starts, float).reshape(-1, 2)
-        self.dirs = np.asarray(directions, float).reshape(-1, 2)
-        self.edges = np.asarray(edges, int).ravel()
-        self.rel = part.vertices[self.edges] - part.centroid  # edge start, centroid frame
-        self.normals = part.normals[self.edges]
-
-    @classmethod
-    def of(cls, strategy) -> ReadingModel:
-        """The model of a :class:`planner.Strategy`'s probes."""
-        P = strategy.probes
-        return cls(
-            strategy.part,
-            [p.start for p in P],
-            [p.direction for p in P],
-            [p.edge for p in P],
-        )
-
-    def __len__(self) -> int:
-        return len(self.edges)
-
-    def subset(self, mask: np.ndarray) -> ReadingModel:
-        """The model of the probes selected by a boolean mask or index array."""
-        return ReadingModel(self.part, self.starts[mask], self.dirs[mask], self.edges[mask])
-
-    def _parts(self, o):
-        """Terms of h = N / D at displacements ``o`` of shape (..., 3), each (..., k)."""
-        o = np.asarray(o, float)
-        x, y, th = o[..., 0:1], o[..., 1:2], o[..., 2:3]
-        c, s = np.cos(th), np.sin(th)
-        n = self.normals
-        nx = c * n[:, 0] - s * n[:, 1]  # the rotated normal
-        ny = s * n[:, 0] + c * n[:, 1]
-        ux = self.part.centroid[0] + x - self.starts[:, 0]  # start -> displaced centroid
-        uy = self.part.centroid[1] + y - self.starts[:, 1]
-        N = np.einsum("ij,ij->i", n, self.rel) + nx * ux + ny * uy
-        D = nx * self.dirs[:, 0] + ny * self.dirs[:, 1]
-        return nx, ny, ux, uy, N, D
-
-    def readings(self, o) -> np.ndarray:
-        """Exact readings at displacement(s) ``o``: shape (k,) for one pose, (B, k) for B."""
-        *_, N, D = self._parts(o)
-        return N / D
-
-    def jacobian(self, o) -> np.ndarray:
-        """d readings / d (x, y, theta), analytic: (k, 3) for one pose, (B, k, 3) for B."""
-        nx, ny, ux, uy, N, D = self._parts(o)
-        # d(nx, ny)/d theta = (-ny, nx): the rotated normal turned a quarter.
-        dN_dth = -ny * ux + nx * uy
-        dD_dth = -ny * self.dirs[:, 0] + nx * self.dirs[:, 1]
-        return np.stack([nx / D, ny / D, (dN_dth * D - N * dD_dth) / (D * D)], axis=-1)
-
-    def weighted_jacobian(self, o) -> np.ndarray:
-        """Jacobian in weighted coordinates (x, y, R theta): the gradients g at ``o``."""
-        J = self.jacobian(o)
-        J[:, 2] /= self.part.radius
-        return J
 
 
 def linearization_factor(
@@ -224,109 +165,36 @@ class Estimate:
     chebyshev: float = math.nan
 
 
-# Up to this many readings the linearized Chebyshev fit is solved by vertex enumeration.
-_ENUMERATE_MAX = 10
-
-
-def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Exact ``argmin_x max_k |J_k x - b_k|`` for 3 unknowns and few rows.
-
-    The LP over (x, tau) attains its optimum at a vertex where 4 constraints are tight:
-    ``J_S x - b_S = s tau`` for a 4-row subset S and signs s (s and -s give the same x,
-    so the first sign is fixed). All such vertices are solved in one batch; the one with
-    the smallest worst residual is the optimum.
-    """
-    from itertools import combinations, product
-
-    k = len(b)
-    if k <= 3:  # as many readings as unknowns: the fit is exact (tau = 0)
-        return np.linalg.lstsq(J, b, rcond=None)[0]
-    subsets = np.array(list(combinations(range(k), 4)), dtype=int)
-    signs = np.array([(1, *rest) for rest in product((1, -1), repeat=3)], float)
-    S = np.repeat(subsets, len(signs), axis=0)
-    sg = np.tile(signs, (len(subsets), 1))
-    A = np.concatenate([J[S], -sg[..., None]], axis=2)
-    ok = np.abs(np.linalg.det(A)) > 1e-12 * np.abs(A).max() ** 4
-    sol = np.linalg.solve(A[ok], b[S[ok]][..., None])[..., 0]
-    worst = np.abs(sol[:, :3] @ J.T - b).max(axis=1)
-    return sol[int(np.argmin(worst)), :3]
-
-
-def _chebyshev_lp(J: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The same fit by LP (HiGHS), for many rows."""
-    k = len(b)
-    A = np.vstack([np.hstack([J, -np.ones((k, 1))]), np.hstack([-J, -np.ones((k, 1))])])
-    res = linprog(
-        [0, 0, 0, 1],
-        A_ub=A,
-        b_ub=np.concatenate([b, -b]),
-        bounds=[(None, None)] * 3 + [(0, None)],
-        method="highs",
-    )
-    return res.x[:3] if res.status == 0 else np.zeros(3)
-
-
-def _minimax(model: ReadingModel, r: np.ndarray, o0: np.ndarray, iters: int = 8):
-    """Chebyshev estimate on the exact model by sequential linearization.
-
-    Returns (pose, the exact model's largest residual there).
-    """
-    o = np.array(o0, float)
-    fit = _chebyshev_vertices if len(r) <= _ENUMERATE_MAX else _chebyshev_lp
-    for _ in range(iters):
-        step = fit(model.jacobian(o), r - model.readings(o))
-        o = o + step
-        if np.abs(step).max() < 1e-12 * max(1.0, model.part.radius):
-            break
-    return o, float(np.abs(model.readings(o) - r).max())
-
-
 def _gauss_newton(model: ReadingModel, R: np.ndarray, used: np.ndarray, iters: int) -> np.ndarray:
-    """Least-squares poses for B reading vectors at once (missing readings weigh 0)."""
-    B = len(R)
-    o = np.zeros((B, 3))
+    """Least-squares poses for B reading vectors at once (missing readings weigh 0).
+
+    Each row stops on its own once its step is negligible, and the normal equations are
+    formed by sums over the probe axis only: a row's pose does not depend on its batch.
+    """
+    rad = model.part.radius
+    o = np.zeros((len(R), 3))
     w = used.astype(float)
     r = np.where(used, R, 0.0)
-    ridge = 1e-12 * np.eye(3)  # keeps rank-deficient trials solvable; they are flagged
+    active = np.ones(len(R), bool)
     for _ in range(iters):
-        J = model.jacobian(o) * w[..., None]
-        res = (r - model.readings(o)) * w
-        A = np.einsum("bki,bkj->bij", J, J) + ridge
-        step = np.linalg.solve(A, np.einsum("bki,bk->bi", J, res)[..., None])[..., 0]
-        o = o + step
-        if np.abs(step).max() < 1e-13 * model.part.radius:
+        rows = np.flatnonzero(active)
+        if rows.size == 0:
             break
+        Jw = model.weighted_jacobian(o[rows]) * w[rows, :, None]
+        res = (r[rows] - model.readings(o[rows])) * w[rows]
+        A = np.empty((rows.size, 3, 3))
+        for i in range(3):
+            for j in range(i + 1):
+                A[:, i, j] = A[:, j, i] = (Jw[..., i] * Jw[..., j]).sum(axis=1)
+        # A relative ridge keeps rank-deficient rows solvable; they are flagged later.
+        ridge = 1e-12 * (A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]) / 3.0 + 1e-300
+        for i in range(3):
+            A[:, i, i] += ridge
+        g = np.stack([(Jw[..., i] * res).sum(axis=1) for i in range(3)], axis=1)
+        u = spd_solve(A, g)
+        o[rows] += u / np.array([1.0, 1.0, rad])
+        active[rows[np.abs(u).max(axis=1) < 1e-13 * rad]] = False
     return o
-
-
-def _lawson(J: np.ndarray, b: np.ndarray, mask: np.ndarray, target: float, iters: int = 60):
-    """Lawson's reweighted least squares toward ``min_x max_k |J_k x - b_k|``, batched.
-
-    Stops per row as soon as every residual is within ``target``: any such x will do,
-    since it makes the row consistent. Returns (x, settled mask).
-    """
-    B = len(b)
-    w = mask / mask.sum(axis=1, keepdims=True)
-    x = np.zeros((B, 3))
-    done = np.zeros(B, bool)
-    ridge = 1e-14 * np.eye(3)
-    for _ in range(iters):
-        Jw = J * w[..., None]
-        A = np.einsum("bki,bkj->bij", Jw, J) + ridge
-        trial = np.linalg.solve(A, np.einsum("bki,bk->bi", Jw, b)[..., None])[..., 0]
-        res = np.abs(np.einsum("bki,bi->bk", J, trial) - b) * mask
-        ok = (res.max(axis=1) <= target) & ~done
-        x[ok] = trial[ok]
-        done |= ok
-        if done.all():
-            break
-        w = w * res
-        w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
-    return x, done
-
-
-def _worst_residuals(model: ReadingModel, poses: np.ndarray, R: np.ndarray, used: np.ndarray):
-    return np.where(used, np.abs(model.readings(poses) - np.where(used, R, 0.0)), 0.0).max(axis=1)
 
 
 def estimate_many(
@@ -336,14 +204,17 @@ def estimate_many(
     norm: str = "2",
     method: str = "consistent",
     rtol: float = 1e-9,
+    sigma: float | None = None,
 ) -> list[Estimate]:
     """Estimate poses for many reading vectors (rows of ``readings``; NaN = missing).
 
-    Everything but Gamma runs vectorized over the rows. Consistency is settled by the
-    method's own estimate when it explains every reading within eps; otherwise by a
-    batched Lawson iteration toward the Chebyshev fit (linearized at that estimate,
-    verified on the exact model); only rows still unsettled pay for the exact
-    Chebyshev solve, which decides them.
+    Consistency means that some pose in the sigma-ball explains every reading within
+    eps (up to the slack ``eps rtol + 1e-12 R`` for floating point). It is settled by
+    the method's own estimate when that lies in the ball and explains the readings;
+    otherwise :func:`planner.chebyshev.minimax_in_ball` decides it, by a monotone
+    trust-region iteration that cannot cycle. Everything, Gamma included, runs
+    vectorized over the rows, and each row's result is bit-identical whatever the
+    batch it is estimated in.
 
     Parameters
     ----------
@@ -351,68 +222,76 @@ def estimate_many(
     readings : array_like, shape (B, k)
     eps : float
     norm : str
-        Norm of Gamma.
+        Norm of Gamma and of the sigma-ball.
     method : {"consistent", "minimax", "lsq", "nonlinear"}
-        ``consistent`` (the default): Gauss-Newton least squares on the exact model, or a
-        pose that explains every reading within eps where least squares does not, so
-        the estimate is consistent whenever any pose is, and the Gamma bound applies.
+        ``consistent`` (the default): Gauss-Newton least squares on the exact model when
+        it lies in the ball and explains every reading within eps, else a pose of the
+        ball that does (the Chebyshev fit in the ball when none does), so the Gamma
+        bound applies whenever the readings are consistent. ``minimax``: the Chebyshev
+        fit in the ball. ``lsq`` and ``nonlinear`` report their least-squares pose as
+        is (it may lie outside the ball); their consistency flag is decided as above.
     rtol : float
         Relative slack of the consistency test (floating point only).
+    sigma : float, optional
+        Radius of the prior ball ``||(x, y, R theta)||_m <= sigma``. Without it the
+        ball of radius R is used (poses that move the part by about its own size).
+
+    Raises
+    ------
+    PlanError
+        Unknown method, a readings array of the wrong width, or eps, sigma not
+        positive and finite.
     """
     if method not in ESTIMATORS:
-        raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {method!r}")
+        raise PlanError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {method!r}")
+    norm = parse_norm(norm)
     R = np.atleast_2d(np.asarray(readings, float))
-    if R.shape[1] != len(model):
-        raise ValueError(f"{R.shape[1]} readings for {len(model)} probes")
+    if R.ndim != 2 or R.shape[1] != len(model):
+        raise PlanError(f"{R.shape[-1]} readings for {len(model)} probes")
+    rad = model.part.radius
+    ball = rad if sigma is None else float(sigma)
+    if not (math.isfinite(eps) and eps > 0 and math.isfinite(ball) and ball > 0):
+        raise PlanError(f"eps and sigma must be positive and finite, got {eps} and {sigma}")
     used = np.isfinite(R)
     enough = used.sum(axis=1) >= 3
-    tol = eps * (1.0 + rtol) + 1e-12 * model.part.radius
+    tol = eps * (1.0 + rtol) + 1e-12 * rad
+    B = len(R)
+    cheb = np.full(B, np.nan)
     if method == "minimax":
-        poses = np.zeros((len(R), 3))
-        settled = np.zeros(len(R), bool)
+        poses = np.zeros((B, 3))
+        todo = np.flatnonzero(enough)
+        consistent = np.zeros(B, bool)
     else:
         iters = {"lsq": 1, "consistent": 8, "nonlinear": 20}[method]
         poses = _gauss_newton(model, R, used, iters)
-        settled = enough & (_worst_residuals(model, poses, R, used) <= tol)
-    consistent = settled.copy()
-    cheb = np.full(len(R), np.nan)
-    todo = np.flatnonzero(enough & ~settled & (method != "minimax"))
+        in_ball = ball_norms(weighted(poses, rad), norm) <= ball
+        consistent = enough & in_ball & (worst_residuals(model, poses, R, used) <= tol)
+        todo = np.flatnonzero(enough & ~consistent)
     if todo.size:
-        # Lawson on the linearization at each unsettled estimate; keep what the exact
-        # model confirms (aiming a little inside eps leaves room for the second order).
-        o = poses[todo]
-        m = used[todo]
-        J = model.jacobian(o) * m[..., None]
-        b = np.where(m, R[todo] - model.readings(o), 0.0)
-        step, ok = _lawson(J, b, m.astype(float), eps * (1.0 - 1e-6), iters=200)
-        cand = o + step
-        ok &= _worst_residuals(model, cand, R[todo], m) <= tol
-        consistent[todo[ok]] = True
-        if method == "consistent":
-            poses[todo[ok]] = cand[ok]
-    for b_ in np.flatnonzero(enough & ~consistent):
-        # Nothing cheaper settled it: the exact Chebyshev optimum decides.
-        u = used[b_]
-        sub = model if u.all() else model.subset(u)
-        o_mm, cheb[b_] = _minimax(sub, R[b_, u], poses[b_])
-        consistent[b_] = cheb[b_] <= tol
+        # Any pose of the ball within tol settles consistency; only the minimax method
+        # needs the optimum itself.
+        stop = None if method == "minimax" else tol
+        o_mm, cheb[todo] = minimax_in_ball(
+            model, R[todo], used[todo], poses[todo], eps, ball, norm, stop_below=stop
+        )
+        consistent[todo] = cheb[todo] <= tol
         if method in ("consistent", "minimax"):
-            poses[b_] = o_mm
+            poses[todo] = o_mm
     residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
+    gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
     out = []
-    for b_ in range(len(R)):
+    for b_ in range(B):
         u = used[b_]
         if not enough[b_]:
             nan = np.full(len(model), np.nan)
             out.append(Estimate(np.zeros(3), nan, math.nan, math.inf, False, u, method))
             continue
-        sub = model if u.all() else model.subset(u)
         out.append(
             Estimate(
                 poses[b_],
                 residuals[b_],
                 float(np.nanmax(np.abs(residuals[b_]))),
-                gamma(sub.weighted_jacobian(poses[b_]), eps, norm),
+                float(gammas[b_]),
                 bool(consistent[b_]),
                 u,
                 method,
@@ -429,20 +308,22 @@ def estimate(
     norm: str = "2",
     method: str = "consistent",
     rtol: float = 1e-9,
+    sigma: float | None = None,
 ) -> Estimate:
     """Estimate the pose displacement from one reading vector (NaN = missing).
 
-    See :func:`estimate_many` for the methods.
+    See :func:`estimate_many` for the methods and the parameters; the result is the
+    same as that row's in any batch.
 
     Raises
     ------
-    ValueError
-        Unknown method, or a readings array of the wrong length.
+    PlanError
+        Unknown method, a readings array of the wrong shape, or bad eps, sigma.
     """
     r = np.asarray(readings, float)
     if r.ndim != 1:
-        raise ValueError("estimate() takes one reading vector; use estimate_many() for several")
-    return estimate_many(model, r[None, :], eps, norm, method, rtol)[0]
+        raise PlanError("estimate() takes one reading vector; use estimate_many() for several")
+    return estimate_many(model, r[None, :], eps, norm, method, rtol, sigma)[0]
 
 
 def pose_error(o_est, o_true, radius: float, norm: str = "2") -> float:

@@ -1,0 +1,301 @@
+"""The Chebyshev fit on the exact reading model, inside the sigma-ball, batched.
+
+``minimax_in_ball`` minimizes ``F(o) = max_k |h_k(o) - r_k|`` over the ball
+``{o : ||(x, y, R theta)||_m <= sigma}`` for many reading vectors at once, by Madsen's
+trust-region method for minimax problems (K. Madsen, *An algorithm for minimax solution
+of overdetermined systems of non-linear equations*, 1975): at the current pose, the
+linearized fit is solved inside a box of half-width Delta and the ball; the step is
+kept only if the exact F falls by at least 1% of what the linearization predicted, and
+Delta grows or shrinks with that ratio. F never increases, so the iteration cannot
+cycle, and every limit point is a stationary point of F on the ball (Madsen's
+theorem); each row stops on its own when its predicted decrease vanishes.
+
+The linearized subproblems are small LPs (3 unknowns and the bound tau) solved by a
+batched log-barrier method: damped Newton steps on a self-concordant barrier stay
+strictly feasible with no line search (Nesterov-Nemirovski), and the 2-norm ball enters
+exactly through ``-log(sigma^2 - ||p||^2)``, so no polytope approximation is needed.
+Every row follows its own barrier schedule and stopping test, and sums run over the
+small axes only, so a row's result does not depend on the others in its batch.
+
+Examples
+--------
+>>> import numpy as np
+>>> A = np.array([[[4.0, 2.0], [2.0, 3.0]]])
+>>> spd_solve(A, np.array([[2.0, 1.0]])).round(12).tolist()
+[[0.5, 0.0]]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.displacement import parse_norm
+from planner.reading_model import ReadingModel, weighted
+
+__all__ = ["spd_solve", "ball_norms", "minimax_in_ball", "worst_residuals"]
+
+# Barrier schedule: t grows by this factor once a row is centred (Newton decrement below
+# _CENTRED); a row's LP is done when its duality-gap bound nu / t falls below the gap.
+_MU = 50.0
+_CENTRED = 0.05
+_LP_ITERS = 400
+# One-norm ball as a polytope: s . p <= sigma for the 8 sign vectors s.
+_SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], float)
+
+
+def spd_solve(A: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Solve ``A x = g`` for a batch of small symmetric positive definite matrices.
+
+    An elementwise Cholesky factorization (loops over the small dimension only), so
+    each row's result is the same whatever the batch shape.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (B, n, n)
+    g : numpy.ndarray, shape (B, n)
+    """
+    n = A.shape[-1]
+    L = np.zeros_like(A)
+    for j in range(n):
+        d = A[:, j, j] - sum(L[:, j, q] * L[:, j, q] for q in range(j))
+        L[:, j, j] = np.sqrt(np.maximum(d, 1e-300))
+        for i in range(j + 1, n):
+            off = A[:, i, j] - sum(L[:, i, q] * L[:, j, q] for q in range(j))
+            L[:, i, j] = off / L[:, j, j]
+    y = np.zeros_like(g)
+    for i in range(n):
+        y[:, i] = (g[:, i] - sum(L[:, i, q] * y[:, q] for q in range(i))) / L[:, i, i]
+    x = np.zeros_like(g)
+    for i in reversed(range(n)):
+        x[:, i] = (y[:, i] - sum(L[:, q, i] * x[:, q] for q in range(i + 1, n))) / L[:, i, i]
+    return x
+
+
+def ball_norms(w: np.ndarray, norm: str) -> np.ndarray:
+    """Row-wise m-norm of weighted displacements ``(..., 3)``, by elementwise formulas.
+
+    Examples
+    --------
+    >>> ball_norms(np.array([[3.0, -4.0, 0.0]]), "2").tolist()
+    [5.0]
+    >>> ball_norms(np.array([[3.0, -4.0, 1.0]]), "1").tolist()
+    [8.0]
+    """
+    a = np.abs(np.asarray(w, float))
+    m = parse_norm(norm)
+    if m == "1":
+        return a[..., 0] + a[..., 1] + a[..., 2]
+    if m == "inf":
+        return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
+    return np.sqrt(a[..., 0] ** 2 + a[..., 1] ** 2 + a[..., 2] ** 2)
+
+
+def worst_residuals(model: ReadingModel, poses, R: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """``max_k |h_k(o) - r_k|`` over the probes read, per row (0 with none read)."""
+    res = np.abs(model.readings(poses) - np.where(used, R, 0.0))
+    return np.where(used, res, 0.0).max(axis=-1)
+
+
+def _lp_rows(Jw, b, used, p0, delta, sigma, norm):
+    """The LP's linear rows ``a . z <= c`` over z = (u, tau), with their weights."""
+    B, k = b.shape
+    box = np.stack([np.eye(3), -np.eye(3)]).reshape(6, 3)
+    hi = np.repeat(delta[:, None], 6, axis=1)
+    if norm == "inf":  # the inf-ball is a box too: keep the tighter bound per side
+        hi = np.minimum(hi, sigma - np.concatenate([p0, -p0], axis=1))
+    blocks = [
+        (np.concatenate([Jw, -np.ones((B, k, 1))], axis=2), b, used),
+        (np.concatenate([-Jw, -np.ones((B, k, 1))], axis=2), -b, used),
+        (np.broadcast_to(np.hstack([box, np.zeros((6, 1))]), (B, 6, 4)), hi, None),
+    ]
+    if norm == "1":
+        sp = sum(_SIGNS[None, :, i] * p0[:, None, i] for i in range(3))
+        blocks.append(
+            (np.broadcast_to(np.hstack([_SIGNS, np.zeros((8, 1))]), (B, 8, 4)), sigma - sp, None)
+        )
+    A = np.concatenate([blk[0] for blk in blocks], axis=1)
+    c = np.concatenate([blk[1] for blk in blocks], axis=1)
+    wt = np.concatenate(
+        [np.ones(blk[1].shape) if blk[2] is None else blk[2].astype(float) for blk in blocks],
+        axis=1,
+    )
+    return A, c, wt
+
+
+def _slacks(A, c, z):
+    return c - sum(A[..., j] * z[:, None, j] for j in range(4))
+
+
+def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
+    """Batched ``argmin_u max_k |Jw_k u - b_k|`` with ``|u_i| <= delta``, ``p0 + u`` in ball.
+
+    ``p0`` must lie strictly inside the ball; ``scale`` sets the starting bound's margin,
+    ``gap`` the absolute accuracy; a row also stops once its linearized worst residual
+    is at most its ``target`` (any such step will do), or when its slacks reach the
+    rounding level of its data. Returns u, strictly feasible.
+    """
+    B, k = b.shape
+    A, c, wt = _lp_rows(Jw, b, used, p0, delta, sigma, norm)
+    two = norm == "2"
+    nu = wt.sum(axis=1) + (1.0 if two else 0.0)
+    z = np.zeros((B, 4))
+    z[:, 3] = np.where(used, np.abs(b), 0.0).max(axis=1) + scale
+    t = nu / z[:, 3]
+    floor = 1e-14 * (np.abs(c).max(axis=1) + z[:, 3])
+    goal = np.full(B, -np.inf) if target is None else np.asarray(target, float)
+    res_rows = wt[:, : 2 * k] > 0
+    active = np.ones(B, bool)
+    for _ in range(_LP_ITERS):
+        rows = np.flatnonzero(active)
+        if rows.size == 0:
+            break
+        Ar, wr, zr, tr = A[rows], wt[rows], z[rows], t[rows]
+        s = _slacks(Ar, c[rows], zr)
+        inv = wr / s
+        g = np.stack([(inv * Ar[..., j]).sum(axis=1) for j in range(4)], axis=1)
+        g[:, 3] += tr
+        inv2 = inv / s
+        H = np.empty((rows.size, 4, 4))
+        for i in range(4):
+            for j in range(i + 1):
+                H[:, i, j] = H[:, j, i] = (inv2 * Ar[..., i] * Ar[..., j]).sum(axis=1)
+        if two:
+            p = p0[rows] + zr[:, :3]
+            q = sigma**2 - (p[:, 0] ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2)
+            g[:, :3] += 2.0 * p / q[:, None]
+            for i in range(3):
+                H[:, i, i] += 2.0 / q
+                for j in range(3):
+                    H[:, i, j] += 4.0 * p[:, i] * p[:, j] / q**2
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            dz = -spd_solve(H, g)
+            dec = -sum(g[:, j] * dz[:, j] for j in range(4))
+            lam = np.sqrt(np.where(np.isfinite(dec), np.maximum(dec, 0.0), np.inf))
+            # Damped Newton (step 1 / (1 + lambda)) stays in the domain of a
+            # self-concordant barrier; near the centre the full step does too.
+            step = np.where(lam < 0.25, 1.0, 1.0 / (1.0 + lam))
+            z_new = zr + step[:, None] * dz
+            s_new = _slacks(Ar, c[rows], z_new)
+            ok = np.isfinite(z_new).all(axis=1) & (s_new.min(axis=1) > 0)
+            if two:
+                p = p0[rows] + z_new[:, :3]
+                ok &= sigma**2 - (p[:, 0] ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2) > 0
+        z[rows[ok]] = z_new[ok]
+        lin = z_new[:, 3] - np.where(res_rows[rows], s_new[:, : 2 * k], np.inf).min(axis=1)
+        centred = lam < _CENTRED
+        done = ~ok | (centred & (nu[rows] / tr <= gap)) | (lin <= goal[rows])
+        done |= s_new.min(axis=1) <= floor[rows]
+        t[rows] = np.where(centred & ~done, tr * _MU, tr)
+        active[rows[done]] = False
+    return z[:, :3]
+
+
+def minimax_in_ball(
+    model: ReadingModel,
+    R: np.ndarray,
+    used: np.ndarray,
+    o0: np.ndarray,
+    eps: float,
+    sigma: float,
+    norm: str,
+    stop_below: float | None = None,
+    max_iter: int = 40,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Minimize ``max_k |h_k(o) - r_k|`` over the sigma-ball, for B reading vectors.
+
+    Parameters
+    ----------
+    model : ReadingModel
+    R : numpy.ndarray, shape (B, k)
+        Readings (entries where ``used`` is False are ignored).
+    used : numpy.ndarray of bool, shape (B, k)
+    o0 : numpy.ndarray, shape (B, 3)
+        Starting poses; moved strictly inside the ball if they are not.
+    eps : float
+        Reading error bound: the scale of the stopping tolerances (1e-10 eps).
+    sigma : float
+    norm : {"1", "2", "inf"}
+    stop_below : float, optional
+        A row stops as soon as its F is at most this (any such pose will do).
+    max_iter : int
+        Trust-region iterations at most (F decreases monotonically in any case).
+
+    Returns
+    -------
+    poses : numpy.ndarray, shape (B, 3)
+        Poses inside the ball (the minimizers, or the first below ``stop_below``).
+    values : numpy.ndarray, shape (B,)
+        F at those poses, on the exact model.
+    """
+    norm = parse_norm(norm)
+    rad = model.part.radius
+    p = weighted(np.atleast_2d(o0), rad)
+    # A strictly interior start keeps the barrier subproblems strictly feasible.
+    nrm = ball_norms(p, norm)
+    p = p * np.minimum(1.0, 0.999 * sigma / np.maximum(nrm, 1e-300))[:, None]
+    o = p.copy()
+    o[:, 2] /= rad
+    F = worst_residuals(model, o, R, used)
+    delta = np.full(len(o), 2.0 * sigma)
+    tiny = 1e-10 * eps
+    active = np.ones(len(o), bool)
+    for it in range(max_iter):
+        if stop_below is not None:
+            active &= F > stop_below
+        rows = np.flatnonzero(active)
+        if rows.size == 0:
+            break
+        m = used[rows]
+        Jw = model.weighted_jacobian(o[rows]) * m[..., None]
+        b = np.where(m, R[rows] - model.readings(o[rows]), 0.0)
+        # A first step only needs to clear stop_below with a little room for the second
+        # order; later ones solve their LP fully, as the convergence theorem assumes.
+        target = None if stop_below is None or it else np.full(rows.size, 0.99 * stop_below)
+        u = _lp_fit(Jw, b, m, p[rows], delta[rows], sigma, norm, eps, 1e-3 * tiny, target)
+        lin = sum(Jw[..., j] * u[:, None, j] for j in range(3)) - b
+        pred = F[rows] - np.where(m, np.abs(lin), 0.0).max(axis=1)
+        o_new = o[rows] + u / np.array([1.0, 1.0, rad])
+        F_new = worst_residuals(model, o_new, R[rows], m)
+        ared = F[rows] - F_new
+        stationary = pred <= tiny
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rho = np.where(stationary, 0.0, ared / pred)
+        accept = ~stationary & (rho >= 0.01)
+        step = np.abs(u).max(axis=1)
+        # Madsen's update: shrink on poor agreement, grow on good agreement.
+        grown = np.where(rho > 0.75, np.maximum(delta[rows], 2 * step), delta[rows])
+        new_delta = np.where(rho < 0.25, step / 4.0, grown)
+        delta[rows] = np.minimum(new_delta, 2.0 * sigma)
+        acc = rows[accept]
+        o[acc], p[acc], F[acc] = o_new[accept], weighted(o_new[accept], rad), F_new[accept]
+        active[rows[stationary | (delta[rows] <= 1e-13 * max(sigma, 1.0))]] = False
+    return o, F
+
+
+def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Linearized ``argmin_x max_k |J_k x - b_k|`` by vertex enumeration (no ball).
+
+    Kept for callers of the former estimator; the estimator itself uses
+    :func:`minimax_in_ball`. With 3 rows or fewer the fit is least squares (exact when
+    J has full rank); when no 4-row vertex is regular (J of rank below 3), the least
+    squares solution is returned instead of failing.
+    """
+    from itertools import combinations, product
+
+    J = np.asarray(J, float)
+    b = np.asarray(b, float)
+    k = len(b)
+    if k <= 3:
+        return np.linalg.lstsq(J, b, rcond=None)[0]
+    subsets = np.array(list(combinations(range(k), 4)), dtype=int)
+    signs = np.array([(1, *rest) for rest in product((1, -1), repeat=3)], float)
+    S = np.repeat(subsets, len(signs), axis=0)
+    sg = np.tile(signs, (len(subsets), 1))
+    A = np.concatenate([J[S], -sg[..., None]], axis=2)
+    scale = np.abs(A).max()
+    ok = np.abs(np.linalg.det(A)) > 1e-12 * scale**4 if scale > 0 else np.zeros(len(A), bool)
+    if not ok.any():
+        return np.linalg.lstsq(J, b, rcond=None)[0]
+    sol = np.linalg.solve(A[ok], b[S[ok]][..., None])[..., 0]
+    worst = np.abs(sol[:, :3] @ J.T - b).max(axis=1)
+    return sol[int(np.argmin(worst)), :3]

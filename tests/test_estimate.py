@@ -1,0 +1,321 @@
+"""Pose estimation on the exact reading model: consistency, the prior ball, batching, adversary."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+from scipy.optimize import linprog
+
+from planner import Part, plan
+from planner.adversary import adversary
+from planner.chebyshev import ball_norms, minimax_in_ball
+from planner.displacement import gamma
+from planner.errors import PlanError
+from planner.estimate import ReadingModel, estimate, estimate_many, pose_error, weighted
+from planner.gamma_batch import batch_gamma
+from planner.raycast import sample_ball
+
+BUILTINS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12")
+
+
+@pytest.fixture(scope="module")
+def strategies():
+    return {
+        n: plan(Part.builtin(n), 0.3, 0.025) for n in ("rectangle", "l-bracket", "t-slot", "star")
+    }
+
+
+@pytest.fixture(scope="module")
+def star_inf():
+    return plan(Part.builtin("star"), sigma=0.5, eps=0.025, norm="inf")
+
+
+@pytest.fixture(scope="module")
+def tslot_wide():
+    return plan(Part.builtin("t-slot"), sigma=2.0, eps=0.25)
+
+
+def in_ball(poses, sigma, radius, norm):
+    return ball_norms(weighted(np.atleast_2d(poses), radius), norm) <= sigma
+
+
+# -- issue 9 item 2: consistent readings were flagged inconsistent (a 2-cycle) -------------
+
+
+@settings(max_examples=6, deadline=None)
+@given(s=st.floats(0.9999, 1.0))
+def test_readings_the_nominal_pose_explains_are_consistent(star_inf, s):
+    st_ = star_inf
+    model = ReadingModel.of(st_)
+    offsets = s * st_.eps * np.array([1.0, 1.0, 1.0, -1.0])
+    assert st_.count == 4
+    r = model.readings(np.zeros(3)) + offsets
+    assert np.abs(model.readings(np.zeros(3)) - r).max() <= st_.eps  # nominal explains them
+    for method in ("consistent", "minimax"):
+        est = estimate(model, r, st_.eps, "inf", method=method, sigma=st_.sigma)
+        assert est.consistent, (method, est.max_residual)
+        assert est.max_residual <= st_.eps * (1 + 1e-9)
+        assert in_ball(est.pose, st_.sigma, st_.part.radius, "inf").all()
+
+
+def test_the_trust_region_fit_decreases_from_any_start(star_inf):
+    """Started away from the optimum the iteration descends to it instead of cycling."""
+    st_ = star_inf
+    model = ReadingModel.of(st_)
+    r = model.readings(np.zeros(3)) + st_.eps * np.array([1.0, 1.0, 1.0, -1.0])
+    rng = np.random.default_rng(3)
+    starts = sample_ball(rng, 20, st_.sigma, st_.part.radius, "inf")
+    R = np.repeat(r[None], 20, axis=0)
+    used = np.ones_like(R, bool)
+    poses, F = minimax_in_ball(model, R, used, starts, st_.eps, st_.sigma, "inf")
+    assert (F <= st_.eps * (1 + 1e-9)).all()
+    assert in_ball(poses, st_.sigma, st_.part.radius, "inf").all()
+    assert_allclose(F, np.abs(model.readings(poses) - R).max(axis=1), rtol=0, atol=0)
+
+
+# -- issue 9 item 3: the crash on rank-deficient linearizations ------------------------------
+
+# ActiveProbing-v0(parts=["t-slot"], sigma=2, eps=0.25), seed 22: the four beams read and
+# the readings that made the former estimator raise "argmin of an empty sequence".
+CRASH = {
+    "starts": [
+        [-0.6568542551775192, 10.171570043984115],
+        [20.65685425517752, 9.828429956015887],
+        [10.171570043984113, 20.65685425517752],
+        [9.828429956015887, -0.6568542551775192],
+    ],
+    "dirs": [[1.0, -2.960594732333751e-16], [-1.0, 0.0], [-0.0, -1.0], [-0.0, 1.0]],
+    "edges": [31, 13, 22, 4],
+    "readings": [4.627667205590213, 6.908779386355291, 6.833660115296354, 4.823544841381162],
+    "true": [-1.0740588344036401, -0.9252718815700881, -0.07076608357694929],
+}
+
+
+@pytest.mark.parametrize("method", ["consistent", "minimax", "lsq", "nonlinear"])
+def test_env_seed_22_readings_are_estimated_not_crashed(method):
+    part = Part.builtin("t-slot")
+    model = ReadingModel(part, CRASH["starts"], CRASH["dirs"], CRASH["edges"])
+    r = np.array(CRASH["readings"])
+    eps, sigma = 0.25, 2.0
+    assert np.abs(model.readings(np.array(CRASH["true"])) - r).max() < 0.2439
+    est = estimate(model, r, eps, method=method, sigma=sigma)
+    assert est.consistent  # the true pose explains the readings
+    if method in ("consistent", "minimax"):
+        assert est.max_residual <= eps * (1 + 1e-9)
+        assert in_ball(est.pose, sigma, part.radius, "2").all()
+
+
+# -- issue 9 item 4: estimates far outside the prior ----------------------------------------
+
+
+@pytest.mark.parametrize("norm", ["1", "2"])  # at sigma 2 the inf-ball leaves no probe
+def test_wide_prior_estimates_stay_in_the_ball(norm):
+    s = plan(Part.builtin("t-slot"), sigma=2.0, eps=0.25, norm=norm)
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(7)
+    o = sample_ball(rng, 400, s.sigma, s.part.radius, norm)
+    R = model.readings(o) + rng.uniform(-s.eps, s.eps, (400, s.count))
+    ests = estimate_many(model, R, s.eps, norm, sigma=s.sigma)
+    poses = np.array([e.pose for e in ests])
+    assert all(e.consistent for e in ests)  # every true pose explains its readings
+    assert in_ball(poses, s.sigma, s.part.radius, norm).all()
+    assert max(e.max_residual for e in ests) <= s.eps * (1 + 1e-9)
+    errors = ball_norms(weighted(poses - o, s.part.radius), norm)
+    # Two poses of the ball are at most its diameter apart (the former estimator was
+    # 3.9 Gamma away, with theta = 4.15 rad).
+    assert errors.max() <= 2 * s.sigma * (1 + 1e-12)
+
+
+def test_readings_no_pose_of_the_ball_explains_are_inconsistent(strategies):
+    s = strategies["l-bracket"]
+    model = ReadingModel.of(s)
+    bumped = np.array([3 * s.sigma, -2 * s.sigma, 0.0])
+    est = estimate(model, model.readings(bumped), s.eps, sigma=s.sigma)
+    assert not est.consistent and est.chebyshev > s.eps
+    assert in_ball(est.pose, s.sigma, s.part.radius, "2").all()
+
+
+@pytest.mark.parametrize("norm", ["1", "inf"])
+def test_minimax_value_is_no_worse_than_an_exact_theta_grid(strategies, norm):
+    """Independent oracle: at a fixed theta the readings are affine in (x, y), so the
+    Chebyshev fit on each slice of the ball is an exact LP (HiGHS)."""
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    R_ = s.part.radius
+    rng = np.random.default_rng(11)
+    truth = np.array([1.6 * s.sigma, -0.5 * s.sigma, 0.4 * s.sigma / R_])  # outside the ball
+    r = model.readings(truth) + rng.uniform(-s.eps, s.eps, s.count)
+    est = estimate(model, r, s.eps, norm, method="minimax", sigma=s.sigma)
+    best = np.inf
+    for th in np.linspace(-s.sigma / R_, s.sigma / R_, 201)[1:-1]:
+        J = model.jacobian(np.array([0.0, 0.0, th]))[:, :2]  # exact in (x, y) at this theta
+        h0 = model.readings(np.array([0.0, 0.0, th]))
+        A = np.vstack(
+            [np.hstack([J, -np.ones((s.count, 1))]), np.hstack([-J, -np.ones((s.count, 1))])]
+        )
+        b = np.concatenate([r - h0, h0 - r])
+        room = s.sigma - R_ * abs(th)
+        if norm == "inf":
+            bounds = [(-s.sigma, s.sigma)] * 2 + [(0, None)]
+        else:
+            signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], float)
+            A = np.vstack([A, np.hstack([signs, np.zeros((4, 1))])])
+            b = np.concatenate([b, np.full(4, room)])
+            bounds = [(None, None)] * 2 + [(0, None)]
+        res = linprog([0, 0, 1], A_ub=A, b_ub=b, bounds=bounds, method="highs")
+        best = min(best, res.fun)
+    assert est.chebyshev <= best + 1e-9 * s.eps
+    assert est.consistent == (est.chebyshev <= s.eps * (1 + 1e-9) + 1e-12 * R_)
+
+
+# -- issue 9 item 6: results depend on batching ---------------------------------------------
+
+
+@pytest.mark.slow
+@settings(max_examples=15, deadline=None)
+@given(
+    cuts=st.lists(st.integers(1, 59), max_size=6, unique=True),
+    norm=st.sampled_from(["1", "2", "inf"]),
+    method=st.sampled_from(["consistent", "minimax", "nonlinear"]),
+)
+def test_results_do_not_depend_on_the_batch(strategies, cuts, norm, method):
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(5)
+    o = sample_ball(rng, 60, 1.2 * s.sigma, s.part.radius, norm)  # some outside: inconsistent
+    R = model.readings(o) + rng.uniform(-2 * s.eps, 2 * s.eps, (60, s.count))
+    R[3, 1] = np.nan
+
+    def arrays(ests):
+        return (
+            np.array([e.pose for e in ests]),
+            np.array([e.residuals for e in ests]),
+            np.array([[e.gamma, e.max_residual, e.chebyshev, e.consistent] for e in ests]),
+        )
+
+    whole = arrays(estimate_many(model, R, s.eps, norm, method, sigma=s.sigma))
+    edges = [0, *sorted(cuts), 60]
+    parts = [
+        estimate_many(model, R[a:b], s.eps, norm, method, sigma=s.sigma)
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
+        if b > a
+    ]
+    split = arrays([e for p in parts for e in p])
+    for a, b in zip(whole, split, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(3, 9), norm=st.sampled_from(["1", "2", "inf"]))
+def test_batched_gamma_matches_the_hull(seed, k, norm):
+    rng = np.random.default_rng(seed)
+    G = rng.normal(size=(4, k, 3))
+    used = rng.random((4, k)) > 0.15
+    got = batch_gamma(G, used, 0.1, norm)
+    want = np.array([gamma(G[i, used[i]], 0.1, norm) for i in range(4)])
+    assert np.array_equal(np.isfinite(got), np.isfinite(want))
+    f = np.isfinite(want)
+    assert_allclose(got[f], want[f], rtol=1e-9)
+
+
+# -- the adversary ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_the_adversary_reaches_gamma_and_keeps_every_constraint(name):
+    s = plan(Part.builtin(name))
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(2)
+    # Random truths where the witness fits inside the ball on both sides, and the nominal.
+    o = np.vstack([np.zeros(3), sample_ball(rng, 100, s.sigma - s.gamma, s.part.radius, s.norm)])
+    r0 = model.readings(o)
+    r, o_e = adversary(model, o, r0, s.eps, s.sigma, s.norm, s.witness().weighted)
+    assert (np.abs(r - r0) <= s.eps).all()
+    assert (np.abs(model.readings(o_e) - r) <= s.eps).all()
+    assert in_ball(o_e, s.sigma, s.part.radius, s.norm).all()
+    errors = ball_norms(weighted(o_e - o, s.part.radius), s.norm)
+    assert errors.min() >= 0.95 * s.gamma
+    assert errors.max() <= s.gamma * (1 + 1e-12)  # t <= 1: never beyond the witness
+    # The estimator accepts the adversary's readings: they are consistent.
+    ests = estimate_many(model, r, s.eps, s.norm, sigma=s.sigma)
+    assert all(e.consistent for e in ests)
+
+
+def test_the_adversary_rejects_readings_the_truth_does_not_explain(strategies):
+    s = strategies["rectangle"]
+    model = ReadingModel.of(s)
+    r0 = model.readings(np.zeros(3)) + 2 * s.eps
+    with pytest.raises(PlanError, match="exceed eps"):
+        adversary(model, np.zeros(3), r0, s.eps, s.sigma, s.norm, s.witness().weighted)
+
+
+# -- inputs, and the tests kept from the simulation's suite ---------------------------------
+
+
+def test_bad_inputs_are_plan_errors(strategies):
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    r = model.readings(np.zeros(3))
+    with pytest.raises(PlanError, match="estimator must be one of"):
+        estimate(model, r, s.eps, method="magic")
+    with pytest.raises(PlanError, match="readings for"):
+        estimate(model, r[:-1], s.eps)
+    with pytest.raises(PlanError, match="positive"):
+        estimate(model, r, 0.0)
+    with pytest.raises(PlanError, match="positive"):
+        estimate(model, r, s.eps, sigma=-1.0)
+
+
+def test_missing_readings_are_nan_and_estimated_around(strategies, rng):
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    o = sample_ball(rng, 1, s.sigma, s.part.radius)[0]
+    r = model.readings(o) + rng.uniform(-s.eps, s.eps, s.count)
+    r[0] = np.nan
+    est = estimate(model, r, s.eps, sigma=s.sigma)
+    assert not est.used[0] and np.isnan(est.residuals[0])
+    assert est.consistent
+    assert est.gamma >= s.gamma  # fewer probes, larger bound
+
+
+@pytest.mark.parametrize("method", ["minimax", "lsq", "nonlinear", "consistent"])
+def test_estimators_recover_noise_free_poses(strategies, method, rng):
+    s = strategies["l-bracket"]
+    model = ReadingModel.of(s)
+    for o in sample_ball(rng, 5, s.sigma, s.part.radius):
+        est = estimate(model, model.readings(o), s.eps, method=method, sigma=s.sigma)
+        assert est.consistent
+        if method != "minimax":  # minimax may stop anywhere with zero residual
+            tol = 1e-8 if method != "lsq" else 0.2 * s.sigma  # lsq is linearized
+            assert pose_error(est.pose, o, s.part.radius) < tol * s.part.radius
+
+
+def test_the_bound_is_tight_at_the_witness(strategies):
+    """Readings that nominal and the witness both explain: an estimate Gamma away is valid."""
+    s = strategies["l-bracket"]
+    model = ReadingModel.of(s)
+    w = s.witness()
+    nominal = model.readings(np.zeros(3))
+    readings = nominal + w.reading_offsets
+    assert np.abs(nominal - readings).max() <= s.eps * (1 + 1e-9)
+    second_order = np.abs(model.readings(w.displacement) - nominal - s.gradients @ w.weighted).max()
+    assert second_order < 0.05 * s.eps
+    for truth in (np.zeros(3), w.displacement):
+        est = estimate(model, readings, s.eps * (1 + second_order / s.eps), sigma=s.sigma)
+        assert est.consistent
+        assert pose_error(est.pose, truth, s.part.radius) <= s.gamma * 1.1
+
+
+def test_chebyshev_fit_with_three_readings_is_exact():
+    from planner.estimate import _chebyshev_vertices
+
+    J = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0.2, 1]])
+    b = np.array([0.1, -0.2, 0.05])
+    assert_allclose(J @ _chebyshev_vertices(J, b), b, atol=1e-15)
+    # A rank-deficient J (the seed-22 beams are two opposed pairs) falls back, not fails.
+    J4 = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1, 0], [0, -1, 0]])
+    x = _chebyshev_vertices(J4, np.array([0.1, 0.1, 0.2, -0.2]))
+    assert np.isfinite(x).all()
