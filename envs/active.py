@@ -170,7 +170,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         idx = ep.index[self._chosen]
         c = ep.cands
         model = ReadingModel(ep.part, c.starts[idx], c.directions[idx], c.edges[idx])
-        est = estimate(model, np.array(self.readings), self.eps)
+        est = estimate(model, np.array(self.readings), self.eps, sigma=self.sigma)
         return est.pose, est
 
     def _read_beam(self, a: int) -> float:

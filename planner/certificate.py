@@ -80,6 +80,7 @@ __all__ = [
     "certify",
     "largest_closing_sigma",
     "certified_for_subsets",
+    "certify_probes",
     "DRIFT_CELLS",
 ]
 
@@ -343,6 +344,43 @@ def _vertices(G: np.ndarray, eps: float, delta: np.ndarray, rho: float):
     # Scale each row to a common right-hand side 2 eps: the same polytope.
     scale = (2.0 * eps) / (2.0 * eps + delta * rho)
     return vertices(G * scale[:, None], eps)
+
+
+def certify_probes(
+    part, starts, directions, edges, eps: float, sigma: float, norm: str = "2"
+) -> float:
+    """``gamma_certified`` of any set of probes valid over the sigma-ball (``inf`` if none).
+
+    Parameters
+    ----------
+    part : Part
+    starts, directions : array_like, shape (k, 2)
+    edges : array_like of int, shape (k,)
+        Target edge of each probe.
+    eps, sigma : float
+    norm : {"1", "2", "inf"}
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("star"))
+    >>> g = certify_probes(s.part, [p.start for p in s.probes], [p.direction for p in s.probes],
+    ...                    [p.edge for p in s.probes], s.eps, s.sigma)
+    >>> bool(abs(g - s.gamma_certified) < 1e-12 * g)
+    True
+    """
+    from planner.probes import gradients  # probes imports displacement, not this module
+
+    starts = np.asarray(starts, float).reshape(-1, 2)
+    directions = np.asarray(directions, float).reshape(-1, 2)
+    edges = np.asarray(edges, int).ravel()
+    n = part.normals[edges]
+    a = part.vertices[edges]
+    # Contacts on each edge's line at the nominal pose, for the nominal gradients.
+    lam = np.einsum("ij,ij->i", n, a - starts) / np.einsum("ij,ij->i", n, directions)
+    G = gradients(part, starts + lam[:, None] * directions, directions, n)
+    drift = gradient_drift(starts, directions, a, n, part.centroid, part.radius, sigma, norm)
+    return certified_gamma(G, drift, eps, sigma, norm)
 
 
 def certify(strategy, sigma: float | None = None) -> Certificate:

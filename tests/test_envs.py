@@ -18,9 +18,10 @@ from envs.active import ActiveProbingEnv
 from envs.baselines import MaskedRandomPolicy, PlannerGreedyPolicy, evaluate
 from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
+from planner.certificate import certify_probes
 from planner.cover import solve
 from planner.errors import PartError, PlanError
-from planner.estimate import ReadingModel, linearization_factor, pose_error
+from planner.estimate import ReadingModel, pose_error
 
 SMALL = {"parts": ["l-bracket", "star", "random"]}
 
@@ -160,9 +161,10 @@ def test_active_probing_estimate_error_is_within_the_certified_gamma():
         g = info["gamma"]
         # Gamma of the probes read, at the estimate, is finite and near the planner's.
         assert np.isfinite(g) and g <= 1.2 * u.episode.target
-        f = linearization_factor(_read_model(u), info["estimated_pose"], g, u.eps, "2", u.sigma + g)
-        assert 1.0 <= f < 1.1  # the exact model adds a few percent at most
-        assert info["error"] <= f * g
+        m = _read_model(u)
+        bound = certify_probes(m.part, m.starts, m.dirs, m.edges, u.eps, u.sigma, "2")
+        assert g <= bound < 1.1 * g  # the exact model adds a few percent at most
+        assert info["error"] <= bound
         radius = u.episode.part.radius
         assert info["error"] == pytest.approx(
             pose_error(info["estimated_pose"], info["true_pose"], radius)
@@ -252,9 +254,10 @@ def test_active_probing_observations_stay_in_the_space(kwargs, actions, seed):
     _check_observations_inside(ActiveProbingEnv, kwargs, actions, seed)
 
 
-def test_active_probing_clips_far_estimates_into_the_box():
-    # eps = 2 gave observations up to 3079 before they were clipped: estimates from
-    # readings far noisier than sigma wander well outside the sigma-ball.
+def test_active_probing_estimates_stay_in_the_prior_and_the_box():
+    # eps = 2 gave observations up to 3079: estimates from readings far noisier than
+    # sigma wandered outside the sigma-ball. They are now constrained to it (the clip
+    # to the Box stays as a safeguard).
     env = ActiveProbingEnv(eps=2.0)
     bound = envs.episode.FEATURE_BOUND
     top = 0.0
@@ -268,7 +271,7 @@ def test_active_probing_clips_far_estimates_into_the_box():
             top = max(top, float(np.abs(w).max()))
             if term or trunc:
                 break
-    assert top > bound  # the clip was exercised
+    assert 0.1 < top <= 1.0 + 1e-9  # the weighted 2-norm ball has radius sigma
     env.close()
 
 
