@@ -19,7 +19,7 @@ Examples
 [0, 1, 2]
 >>> with path.open("ab") as f:  # one finished row, then one torn by a kill
 ...     _ = f.write(format_rows(TrialBlock.empty()).encode())
-...     _ = f.write(b"0,0.1,0,0,0.1,0,0,0,1,0,True,1,False,0,0\\r\\n1,0.2,0,0")
+...     _ = f.write(b"0,0.1,0,0,0.1,0,0,0,1,0,True,1.1,False,False,0,0\\r\\n1,0.2,0,0")
 >>> [r["trial"] for r in read_trials(path)]
 [0]
 >>> with TrialLog(path, trials=3) as log:
@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.errors import SimError
-from sim.trial import CSV_FIELDS, TrialBlock
+from sim.trial import BOOL_FIELDS, CSV_FIELDS, INT_FIELDS, TrialBlock
 
 __all__ = [
     "Chunk",
@@ -77,9 +77,9 @@ def format_rows(block: TrialBlock) -> str:
 
 
 def _parse_value(key: str, value: str):
-    if key in ("trial", "missing"):
+    if key in INT_FIELDS:
         return int(value)
-    if key in ("consistent", "violation"):
+    if key in BOOL_FIELDS:
         if value not in ("True", "False"):
             raise ValueError(value)
         return value == "True"

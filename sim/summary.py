@@ -11,6 +11,7 @@ Examples
 >>> from sim.trial import CSV_FIELDS, TrialBlock
 >>> cols = {k: np.zeros(2) for k in CSV_FIELDS}
 >>> cols.update(ratio=[0.25, 0.5], consistent=[True, True], gamma=[1.0, 1.0])
+>>> cols.update(gamma_certified=[1.1, 1.1], outside_noise=[False, False], violation=[0, 0])
 >>> acc = SummaryAccumulator()
 >>> acc.add(TrialBlock(cols))
 >>> acc.trials, acc.stats()["max_ratio"], acc.stats()["median_ratio"]
@@ -38,8 +39,11 @@ class SummaryAccumulator:
         self.violations = 0
         self.violations_raw = 0
         self.inconsistent = 0
+        self.outside_noise = 0
+        self.outside_noise_violations = 0
+        self.unbounded = 0
         self._ratios: list[np.ndarray] = []
-        self._max_factor = -math.inf
+        self._max_certified_ratio = -math.inf
         self._max_gap = -math.inf
 
     def add(self, block: TrialBlock) -> None:
@@ -50,9 +54,18 @@ class SummaryAccumulator:
         self.violations += int(block["violation"].sum())
         self.violations_raw += int((block["error"] > block["gamma"]).sum())
         self.inconsistent += int((~block["consistent"]).sum())
+        outside = block["outside_noise"]
+        self.outside_noise += int(outside.sum())
+        self.outside_noise_violations += int((outside & block["violation"]).sum())
+        bound = block["gamma_certified"]
+        finite = np.isfinite(bound)
+        self.unbounded += int((~finite).sum())
         ratio = block["ratio"]
         self._ratios.append(ratio[np.isfinite(ratio)])
-        self._max_factor = max(self._max_factor, float(block["bound_factor"].max()))
+        if finite.any():
+            errors = np.where(np.isnan(block["error"]), np.inf, block["error"])
+            worst = float((errors[finite] / bound[finite]).max())
+            self._max_certified_ratio = max(self._max_certified_ratio, worst)
         gaps = block["model_gap"][~np.isnan(block["model_gap"])]
         if gaps.size:
             self._max_gap = max(self._max_gap, float(gaps.max()))
@@ -64,11 +77,14 @@ class SummaryAccumulator:
             "trials": self.trials,
             "violations": self.violations,
             "violations_raw": self.violations_raw,
+            "outside_noise_model": self.outside_noise,
+            "violations_outside_noise_model": self.outside_noise_violations,
+            "unbounded": self.unbounded,
             "inconsistent": self.inconsistent,
             "max_ratio": float(finite.max()) if finite.size else None,
             "median_ratio": float(np.median(finite)) if finite.size else None,
             "p99_ratio": float(np.percentile(finite, 99)) if finite.size else None,
-            "max_bound_factor": self._max_factor if self.trials else None,
+            "max_certified_ratio": _finite(self._max_certified_ratio),
             "max_model_gap": self._max_gap if self._max_gap > -math.inf else None,
         }
 
@@ -83,6 +99,9 @@ class SummaryAccumulator:
             "part": strategy.part.name,
             **{k: v for k, v in st.items() if k != "max_model_gap"},
             "gamma": strategy.gamma,
+            "gamma_certified": _finite(strategy.gamma_certified),
+            "certified": strategy.certified,
+            "certificate_note": strategy.certificate.note,
             "probes": strategy.count,
             "trials_per_s": rate,
             "seed": seed,
@@ -91,6 +110,11 @@ class SummaryAccumulator:
             "max_model_gap": st["max_model_gap"],
             "pose": pose,
         }
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None where it is not a finite number (summary.json is strict JSON)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: float | None) -> dict:

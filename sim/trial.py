@@ -2,8 +2,7 @@
 
 The score is the pose error ``||o_est - o_true||_m`` in the weighted metric, and its
 ratio to Gamma at the estimate. Whether a trial breaks the bound is decided in one
-place, :func:`bound_check`, so the certificate it applies can change without touching
-the rest.
+place, :func:`bound_check`: the finite-sigma certificate of the probes read.
 
 Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
 then its noise from its own generator, the beams of every trial in the block go to
@@ -31,8 +30,9 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from planner.displacement import norm_values, parse_norm
-from planner.estimate import ReadingModel, estimate_many, linearization_factors
+from planner.certificate import certified_for_subsets
+from planner.displacement import gamma, norm_values, parse_norm
+from planner.estimate import ReadingModel, estimate_many
 from planner.raycast import sample_ball
 from sim.beams import MODES, Beams, NoiseModel
 from sim.defaults import POSE_MODES, thickness
@@ -44,6 +44,8 @@ __all__ = [
     "TrialBlock",
     "TrialRunner",
     "CSV_FIELDS",
+    "INT_FIELDS",
+    "BOOL_FIELDS",
     "POSE_MODES",
     "ENGINES",
     "bound_check",
@@ -69,7 +71,8 @@ class TrialRecord:
     gamma: float
     ratio: float
     consistent: bool
-    bound_factor: float
+    gamma_certified: float
+    outside_noise: bool
     violation: bool
     missing: int
     model_gap: float
@@ -82,12 +85,13 @@ class TrialRecord:
 #: Columns of ``trials.csv``: the record's fields, in order.
 CSV_FIELDS = [f.name for f in fields(TrialRecord)]
 #: Column dtypes (everything else is float).
-_INT_FIELDS = ("trial", "missing")
-_BOOL_FIELDS = ("consistent", "violation")
+#: The integer and boolean columns of ``trials.csv`` (the others are floats).
+INT_FIELDS = ("trial", "missing")
+BOOL_FIELDS = ("consistent", "outside_noise", "violation")
 
 
 def _dtype(name: str):
-    return np.int64 if name in _INT_FIELDS else bool if name in _BOOL_FIELDS else np.float64
+    return np.int64 if name in INT_FIELDS else bool if name in BOOL_FIELDS else np.float64
 
 
 class TrialBlock:
@@ -132,28 +136,19 @@ class TrialBlock:
         return [TrialRecord(*vals) for vals in zip(*cols, strict=True)]
 
 
-def bound_check(
-    model: ReadingModel,
-    strategy,
-    poses: np.ndarray,
-    gammas: np.ndarray,
-    used: np.ndarray,
-    errors: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Which trials break the Gamma bound, and the factor on Gamma each one was held to.
+def bound_check(strategy, used: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which trials break the certified bound, and the bound each one was held to.
 
-    Today the bound is ``error <= f Gamma`` with the linearization factor
-    ``f >= 1`` of :func:`planner.estimate.linearization_factors` (derived, not tuned),
-    over the region of radius ``sigma + Gamma`` that holds both poses.
+    The bound is the finite-sigma certificate of the probes each trial read
+    (:func:`planner.certificate.certified_for_subsets`): it holds for the exact
+    readings, so any excess is a violation, whatever its cause (readings outside the
+    noise model, a bad plan, a bug). It never switches itself off: where no
+    certificate closes, trials are held to Gamma of the probes read, and the campaign
+    reports that it has no certificate (exit code 3).
 
     Parameters
     ----------
-    model : planner.estimate.ReadingModel
     strategy : planner.Strategy
-    poses : (B, 3) array
-        The estimates.
-    gammas : (B,) array
-        Gamma of the probes read, at each estimate.
     used : (B, k) bool array
         Which probes each trial read.
     errors : (B,) array
@@ -161,11 +156,19 @@ def bound_check(
 
     Returns
     -------
-    factors, violations : (B,) arrays
+    bounds, violations : (B,) arrays
     """
     s = strategy
-    factors = linearization_factors(model, poses, gammas, used, s.eps, s.norm, s.sigma + gammas)
-    return factors, errors > factors * gammas
+    if s.certified:
+        bounds = certified_for_subsets(s, used)
+    else:
+        masks, inverse = np.unique(used, axis=0, return_inverse=True)
+        per_mask = np.array([gamma(s.gradients[m], s.eps, s.norm) for m in masks], float)
+        bounds = per_mask[inverse.ravel()]
+    # A NaN error (no estimate) breaks a finite bound; too few readings to bound the
+    # pose (inf) promise nothing, and the summary counts those trials apart.
+    violations = np.isfinite(bounds) & ~(errors <= bounds)
+    return bounds, violations
 
 
 def uniform_poses(
@@ -298,12 +301,14 @@ class TrialRunner:
         clean = self.readings(truths)
         noisy = self.noise.apply_many(clean, rngs)
         gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
-        estimates = estimate_many(self.model, noisy, s.eps, s.norm, self.estimator)
+        estimates = estimate_many(self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma)
         est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)
         gammas = np.array([e.gamma for e in estimates], float)
         used = np.array([e.used for e in estimates], bool).reshape(len(estimates), -1)
         errors = norm_values((est_poses - truths) * self._weights, s.norm)
-        factors, violations = bound_check(self.model, s, est_poses, gammas, used, errors)
+        bounds, violations = bound_check(s, used, errors)
+        injected = np.where(np.isnan(noisy) | np.isnan(clean), 0.0, np.abs(noisy - clean))
+        outside = (injected > s.eps).any(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
         return TrialBlock(
@@ -319,7 +324,8 @@ class TrialRunner:
                 "gamma": gammas,
                 "ratio": ratios,
                 "consistent": [e.consistent for e in estimates],
-                "bound_factor": factors,
+                "gamma_certified": bounds,
+                "outside_noise": outside,
                 "violation": violations,
                 "missing": (~used).sum(axis=1),
                 "model_gap": gaps,

@@ -102,10 +102,13 @@ def test_zero_violations_over_2000_trials_on_several_parts(strategies, tmp_path)
         )
         assert summary["violations"] == 0, summary
         assert summary["inconsistent"] == 0
-        assert summary["max_bound_factor"] < 1.2  # the derived slack is a few percent
-        assert summary["max_model_gap"] < 1e-9 * strategies[name].part.radius
+        s = strategies[name]
+        assert summary["certified"] and summary["gamma_certified"] == s.gamma_certified
+        assert summary["gamma_certified"] <= 1.1 * s.gamma  # the exact model adds little
+        assert summary["max_model_gap"] < 1e-9 * s.part.radius
         # The uniform noise spreads the errors: the bound is approached, not just obeyed.
-        assert 0.2 < summary["max_ratio"] <= summary["max_bound_factor"]
+        assert 0.2 < summary["max_certified_ratio"] <= 1.0
+        assert summary["outside_noise_model"] == 0 and summary["unbounded"] == 0
         total += summary["trials"]
     assert total >= 2000
 
