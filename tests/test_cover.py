@@ -187,3 +187,39 @@ def test_exact_matches_brute_force_and_heuristics_never_beat_it(dim, n, seed, sl
     assert ex.optimal and ex.count == brute and ex.lower_bound == brute
     for method in ("bg", "greedy", "auto"):
         assert solve(pr, target, method).count >= brute, method
+
+
+@pytest.mark.parametrize("name", ["l-bracket", "gear:12", "random:60:2:twist"])
+def test_every_method_reports_a_valid_lower_bound(name):
+    pr = _problem(name)
+    target = pr.gamma_all * 1.1
+    optimum = exact(pr, target, time_limit=60)
+    assert optimum.optimal
+    for method in ("bg", "greedy", "exact", "auto"):
+        r = solve(pr, target, method)
+        # A proven bound: never above the optimum, and at least the d probes S needs.
+        assert r.lower_bound is not None, method
+        assert pr.dim <= r.lower_bound <= optimum.count, method
+        assert r.optimal == (r.lower_bound >= r.cost), method
+
+
+def test_exact_out_of_time_is_never_worse_than_the_heuristics():
+    pr = _problem("random:60:2:twist")
+    target = pr.gamma_all * 1.1
+    bg = bronnimann_goodrich(pr, target, seed=0)
+    gr = greedy(pr, target)
+    r = exact(pr, target, time_limit=1e-3)
+    assert r.count <= min(bg.count, gr.count)
+    assert r.lower_bound is not None and r.lower_bound <= r.count
+
+
+def test_restricted_problem_keeps_gradients_groups_and_costs():
+    from planner.cover.problem import restrict
+
+    c = candidates(Part.builtin("rectangle"), 0.5)
+    groups = [np.flatnonzero(c.edges == e) for e in range(4)]
+    pr = CoverProblem(c.gradients, 0.025, groups=groups, costs=[1.0, 2.0, 3.0, 4.0])
+    sub = restrict(pr, np.array([3, 1]))
+    assert sub.costs.tolist() == [4.0, 2.0]
+    np.testing.assert_array_equal(sub.G[sub.groups[0]], pr.G[pr.groups[3]])
+    assert sub.gamma(np.array([0, 1])) == pr.gamma(np.array([1, 3]))

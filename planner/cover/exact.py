@@ -9,6 +9,8 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import csr_matrix
 
+from planner.cover.bg import bronnimann_goodrich
+from planner.cover.bound import lp_bound
 from planner.cover.greedy import greedy
 from planner.cover.problem import (
     CoverProblem,
@@ -19,7 +21,7 @@ from planner.cover.problem import (
 )
 from planner.defaults import DEFAULT_TIME_LIMIT
 
-__all__ = ["exact"]
+__all__ = ["exact", "best_heuristic"]
 
 
 def exact(
@@ -36,19 +38,24 @@ def exact(
     target : float
     time_limit : float
         Seconds for the whole loop. On expiry the best certified cover is returned
-        (the incumbent, by default a greedy cover) with the proven lower bound.
+        (the incumbent, by default the better of bg and greedy) with the proven lower
+        bound, so exact never returns a worse cover than the heuristics.
     incumbent : CoverResult, optional
         A certified cover to fall back on; its discovered directions seed the rows.
     """
     t0 = time.perf_counter()
     rho = _check_target(problem, target)
     if incumbent is None:
-        incumbent = greedy(problem, target)
+        # bg gets no share of the limit: a cut-short bg returns the pruned full set.
+        incumbent = best_heuristic(problem, target)
     W = incumbent.directions
     if W is None:
         W = _seed_directions(problem)
     hits = problem.strength(W) >= rho
-    lower = 0.0
+    # The LP bound over the starting rows often proves the heuristic cover optimal at once.
+    lower = lp_bound(problem, rho, W, pool=incumbent.elements)
+    if incumbent.lower_bound is not None:
+        lower = max(lower, incumbent.lower_bound)
     rounds = 0
     while lower < incumbent.cost - 1e-9:
         rounds += 1
@@ -78,6 +85,7 @@ def exact(
                 optimal=True,
                 directions=W,
             )
+        dirs = _more_rows(problem, chosen, target, dirs)
         W = np.vstack([W, dirs])
         hits = np.hstack([hits, problem.strength(dirs) >= rho])
     optimal = bool(lower >= incumbent.cost - 1e-9)
@@ -99,6 +107,37 @@ def exact(
         notes=[note],
         directions=W,
     )
+
+
+def _more_rows(
+    problem: CoverProblem, chosen: np.ndarray, target: float, dirs: np.ndarray
+) -> np.ndarray:
+    """Rows cutting off ``chosen`` and its neighbours: the violated vertex directions of
+    ``chosen`` and of every subset one smaller (any unit direction is a valid row; these
+    are the ones near the MILP's current optimum, which is where the next one will sit)."""
+    extra = [dirs]
+    chosen = np.asarray(chosen, int)
+    if len(chosen) > problem.min_elements:
+        for j in range(len(chosen)):
+            sub = np.delete(chosen, j)
+            extra.append(problem.violations(sub, target, most=4)[0])
+    out = np.vstack([e for e in extra if len(e)])
+    return out[np.isfinite(out).all(axis=1)]
+
+
+def best_heuristic(
+    problem: CoverProblem, target: float, seed: int | None = 0, time_limit: float | None = None
+) -> CoverResult:
+    """The cheaper (then lower-Gamma) of the bg and greedy covers, with greedy's rows.
+
+    The rows (directions) greedy discovered are kept on the result because they are the
+    ones a cover must hit, the best seed for exact's MILP and for the LP bound.
+    """
+    gr = greedy(problem, target)
+    bg = bronnimann_goodrich(problem, target, seed, time_limit)
+    best = min((bg, gr), key=lambda r: (r.cost, r.gamma))
+    best.directions = gr.directions
+    return best
 
 
 def _reduce(hits: np.ndarray, costs: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:

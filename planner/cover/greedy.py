@@ -1,4 +1,9 @@
-"""Greedy set cover over lazily discovered ranges, then redundancy pruning."""
+"""Greedy set cover over lazily discovered ranges, then redundancy pruning.
+
+Incremental: each element's gain (uncovered ranges it hits) is kept as a count and
+updated when a range becomes covered or is discovered, so a pick costs one argmax, and
+each range's hit column is computed twice at most (O(n) memory, no hit matrix).
+"""
 
 from __future__ import annotations
 
@@ -13,10 +18,47 @@ from planner.cover.problem import (
     _result,
     _seed_directions,
     _unreachable,
+    hit_columns,
     prune,
 )
 
 __all__ = ["greedy"]
+
+
+class _Gains:
+    """Uncovered ranges and every element's count of them."""
+
+    def __init__(self, problem: CoverProblem, rho: float) -> None:
+        self.problem, self.rho = problem, rho
+        self.W = np.zeros((0, problem.dim))
+        self.covered = np.zeros(0, bool)
+        self.gain = np.zeros(problem.n_elements, np.int64)
+        self.chosen: list[int] = []
+
+    def add(self, dirs: np.ndarray) -> bool:
+        """Add ranges; those the chosen elements hit start covered. False if one is empty."""
+        dirs = np.atleast_2d(dirs)
+        chosen = np.array(self.chosen, int)
+        new_cov = np.zeros(len(dirs), bool)
+        for block, hits in hit_columns(self.problem, dirs, self.rho):
+            if not hits.any(axis=0).all():
+                return False
+            done = hits[chosen].any(axis=0) if len(chosen) else np.zeros(hits.shape[1], bool)
+            new_cov[block] = done
+            self.gain += hits[:, ~done].sum(axis=1)
+        self.W = np.vstack([self.W, dirs])
+        self.covered = np.concatenate([self.covered, new_cov])
+        return True
+
+    def take(self, element: int) -> None:
+        """Choose ``element``: its uncovered ranges become covered, gains drop by them."""
+        self.chosen.append(element)
+        open_ = np.flatnonzero(~self.covered)
+        reach = self.problem.strength_of([element], self.W[open_])[0]
+        mine = open_[reach >= self.rho]
+        self.covered[mine] = True
+        for _, hits in hit_columns(self.problem, self.W[mine], self.rho):
+            self.gain -= hits.sum(axis=1)
 
 
 def greedy(
@@ -27,31 +69,35 @@ def greedy(
     Starts from the ranges of the full set's vertex directions; after covering them,
     certifies by hull and adds every range the cover still misses, until none does.
     Picks the element hitting the most uncovered ranges per unit cost.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    target : float
+        Gamma to certify.
+    directions : array_like, shape (m, d), optional
+        Ranges to start from (default: the hardest vertex directions of the full set).
     """
     t0 = time.perf_counter()
     rho = _check_target(problem, target)
     W = _seed_directions(problem) if directions is None else np.asarray(directions, float)
-    hits = problem.strength(W) >= rho
-    chosen: list[int] = []
-    covered = np.zeros(len(W), bool)
+    state = _Gains(problem, rho)
+    if not state.add(W):
+        raise _unreachable(problem, target)
     rounds = 0
     while True:
         rounds += 1
-        while not covered.all():
-            gain = hits[:, ~covered].sum(axis=1) / problem.costs
-            best = int(np.argmax(gain))
-            if gain[best] == 0:
+        while not state.covered.all():
+            score = state.gain / problem.costs
+            best = int(np.argmax(score))
+            if score[best] <= 0:  # pragma: no cover - every added range has a hitter
                 raise _unreachable(problem, target)
-            chosen.append(best)
-            covered |= hits[best]
-        dirs, _ = problem.violations(np.array(chosen), target, most=16)
+            state.take(best)
+        dirs, _ = problem.violations(np.array(state.chosen), target, most=16)
         if not len(dirs):
             break
-        new_hits = problem.strength(dirs) >= rho
-        if not new_hits.any(axis=0).all():
+        if not state.add(dirs):
             raise _unreachable(problem, target)
-        W = np.vstack([W, dirs])
-        hits = np.hstack([hits, new_hits])
-        covered = np.concatenate([covered, np.zeros(len(dirs), bool)])
+    chosen = state.chosen
     cover = prune(problem, np.array(chosen), target, order=chosen[::-1])
-    return _result(problem, cover, "greedy", t0, target, rounds=rounds, directions=W)
+    return _result(problem, cover, "greedy", t0, target, rounds=rounds, directions=state.W)

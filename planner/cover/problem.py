@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import combinations
 
@@ -17,7 +17,7 @@ import numpy as np
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 
-__all__ = ["CoverProblem", "CoverResult", "prune", "smallest_subcover"]
+__all__ = ["CoverProblem", "CoverResult", "hit_columns", "prune", "smallest_subcover"]
 
 # Relative slack when comparing Gamma against its target (floating-point hulls).
 _SLACK = 1e-9
@@ -147,6 +147,16 @@ class CoverProblem:
             return a
         return np.maximum.reduceat(a[self._order], self._starts, axis=0)
 
+    def strength_of(self, elements: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """:meth:`strength` restricted to ``elements`` (rows in their order), O(|elements|)."""
+        elements = np.asarray(elements, int)
+        W = np.atleast_2d(np.asarray(W, float))
+        if self._order is None:
+            return np.abs(self.G[elements] @ W.T)
+        return np.array(
+            [np.abs(self.G[self.groups[e]] @ W.T).max(axis=0) for e in elements]
+        ).reshape(len(elements), len(W))
+
     def violations(
         self, elements: np.ndarray, target: float, most: int | None = None
     ) -> tuple[np.ndarray, float]:
@@ -187,14 +197,33 @@ class CoverProblem:
 
 
 def _drop_antipodes(dirs: np.ndarray) -> np.ndarray:
-    """Keep one of each +-pair of directions (they define the same range)."""
+    """Keep one of each +-pair of directions (they define the same range), first kept."""
     if len(dirs) < 2:
         return dirs
-    keep = [0]
-    for i in range(1, len(dirs)):
-        if all(np.abs(dirs[i] + dirs[j]).max() > 1e-9 for j in keep):
+    # Pairwise test vectorized (callers pass at most a few hundred directions); the
+    # scan over rows stays sequential because a kept direction masks later ones.
+    anti = (np.abs(dirs[:, None, :] + dirs[None, :, :]).max(axis=2) <= 1e-9).tolist()
+    keep: list[int] = []
+    for i in range(len(dirs)):
+        row = anti[i]
+        if not any(row[j] for j in keep):
             keep.append(i)
     return dirs[keep]
+
+
+def hit_columns(
+    problem: CoverProblem, W: np.ndarray, rho: float
+) -> Iterator[tuple[slice, np.ndarray]]:
+    """Hit masks of the directions ``W`` in column blocks: (block, mask n_elements x block).
+
+    Blocks keep the float64 products near 2**23 entries whatever n, so memory stays
+    O(n) (the masks are float64 products thresholded in place of whole hit matrices).
+    """
+    W = np.atleast_2d(np.asarray(W, float))
+    step = max(1, (1 << 23) // max(1, len(problem.G)))
+    for start in range(0, len(W), step):
+        block = slice(start, min(start + step, len(W)))
+        yield block, problem.strength(W[block]) >= rho
 
 
 @dataclass
@@ -339,3 +368,23 @@ def smallest_subcover(
         if found:
             return min(found, key=lambda e: (problem.costs[e].sum(), problem.gamma(e)))
     return elements
+
+
+def restrict(problem: CoverProblem, elements: np.ndarray) -> CoverProblem:
+    """The same problem on a subset of its elements (rows of the result map to ``elements``).
+
+    Any cover of the restricted problem is a cover of the original one with the same
+    Gamma (certification uses only the chosen gradients); its optimum can only be worse.
+    """
+    elements = np.asarray(elements, int)
+    if problem._order is None:
+        return CoverProblem(
+            problem.G[elements], problem.eps, problem.norm, costs=problem.costs[elements]
+        )
+    probes = [problem.groups[e] for e in elements]
+    flat = np.concatenate(probes)
+    sizes = np.cumsum([0] + [len(p) for p in probes])
+    groups = [np.arange(sizes[i], sizes[i + 1]) for i in range(len(probes))]
+    return CoverProblem(
+        problem.G[flat], problem.eps, problem.norm, groups=groups, costs=problem.costs[elements]
+    )
