@@ -176,8 +176,18 @@ def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, wi
             ax.add_patch(
                 Polygon(ring, closed=True, facecolor="#9fc5e8", edgecolor="#30638e", lw=1.0)
             )
-        ax.scatter(E[:, i], E[:, j], s=5, alpha=0.5, color="#00798c", lw=0, label="errors")
-        ax.plot([w[i], -w[i]], [w[j], -w[j]], "*", color="#d1495b", ms=9, label="witness (+-)")
+        ax.scatter(E[:, i], E[:, j], s=6, alpha=0.5, color="#00798c", lw=0, label="errors")
+        # Hollow markers: adversarial errors sit on the witness and must stay visible.
+        ax.plot(
+            [w[i], -w[i]],
+            [w[j], -w[j]],
+            "o",
+            mfc="none",
+            mec="#d1495b",
+            ms=11,
+            mew=1.5,
+            label="witness (+-)",
+        )
         ax.set_xlabel(names[i])
         ax.set_ylabel(names[j])
         ax.set_aspect("equal", adjustable="datalim")

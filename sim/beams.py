@@ -41,7 +41,7 @@ from sim.scene import MAX_RAYS_PER_BATCH, Scene
 
 __all__ = ["Beams", "NoiseModel", "NOISE_KINDS", "MODES"]
 
-NOISE_KINDS = ("uniform", "gaussian", "none")
+NOISE_KINDS = ("uniform", "gaussian", "none", "adversarial")
 MODES = ("swept", "binary")
 
 
@@ -54,7 +54,9 @@ class NoiseModel:
     eps : float
         Error bound: uniform noise is drawn from [-eps, eps] (the thesis's model);
         Gaussian noise has standard deviation eps / 2, truncated at +-eps.
-    kind : {"uniform", "gaussian", "none"}
+    kind : {"uniform", "gaussian", "none", "adversarial"}
+        ``adversarial`` adds nothing here: the trial runner chooses the readings
+        together with the estimate (:func:`planner.adversary.adversary`).
     bias : float
         A constant offset added to every reading (it can push errors past eps).
     dropout : float
@@ -75,6 +77,8 @@ class NoiseModel:
             raise SimError(f"bias must be finite, got {self.bias}")
         if not 0.0 <= self.dropout < 1.0:
             raise SimError(f"dropout must be in [0, 1), got {self.dropout}")
+        if self.kind == "adversarial" and (self.bias or self.dropout):
+            raise SimError("adversarial noise takes no --bias or --dropout: it is the worst case")
 
     def settings(self) -> dict:
         """The settings as a JSON-ready dict (what a resumed campaign must match)."""

@@ -28,21 +28,28 @@ def new_figure(figsize: tuple[float, float] = (6.5, 4.0)):
     return fig, fig.subplots()
 
 
-def plot_campaign(rows: Sequence[dict], summary: dict, out_dir: str | Path) -> list[Path]:
-    """Histogram of error / Gamma with the bound, and error against Gamma.
+def plot_campaign(
+    rows: Sequence[dict], summary: dict, out_dir: str | Path, strategy=None
+) -> list[Path]:
+    """Histogram of error / Gamma with both bounds, and the trial errors inside S.
 
     Only the trials the summary covers (trial < ``summary["trials"]``) are drawn.
-    Writes ``ratio_hist.png`` and ``error_vs_gamma.png`` into ``out_dir``.
+    Writes ``ratio_hist.png`` and, given the ``strategy``, ``error_in_s.png`` (the
+    errors in weighted displacement space, over the projections of S, with the
+    witness marked) into ``out_dir``.
     """
+    from planner.plot_polytope import plot_errors_in_polytope
+
     out = Path(out_dir)
     rows = [r for r in rows if r["trial"] < summary["trials"]]
     ratio = np.array([r["ratio"] for r in rows], float)
-    err = np.array([r["error"] for r in rows], float)
-    gam = np.array([r["gamma"] for r in rows], float)
-    paths = [out / "ratio_hist.png", out / "error_vs_gamma.png"]
+    paths = [out / "ratio_hist.png"]
     fig, ax = new_figure((6.5, 4.0))
     ax.hist(ratio[np.isfinite(ratio)], bins=60, color="#30638e")
-    ax.axvline(1.0, color="#d1495b", lw=2, label="bound: error = Gamma")
+    ax.axvline(1.0, color="#edae49", lw=2, label="error = Gamma (first order)")
+    certified = summary.get("gamma_certified")
+    if certified is not None and summary.get("gamma"):
+        ax.axvline(certified / summary["gamma"], color="#d1495b", lw=2, label="certified bound")
     ax.set_xlabel("error / Gamma")
     ax.set_ylabel("trials")
     ax.set_title(
@@ -51,15 +58,14 @@ def plot_campaign(rows: Sequence[dict], summary: dict, out_dir: str | Path) -> l
     )
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    fig, ax = new_figure((5.0, 4.5))
-    ax.scatter(gam, err, s=4, alpha=0.4, color="#00798c")
-    finite = gam[np.isfinite(gam)]
-    lim = float(finite.max()) * 1.05 if finite.size else 1.0
-    ax.plot([0, lim], [0, lim], color="#d1495b", lw=1.5, label="error = Gamma")
-    ax.set_xlabel("Gamma at the estimate")
-    ax.set_ylabel("pose error (weighted)")
-    ax.legend(fontsize=8)
-    fig.savefig(paths[1], bbox_inches="tight")
+    if strategy is not None and rows:
+        R = strategy.part.radius
+        keys = ("x", "y", "theta")
+        est = np.array([[r[f"{k}_est"] for k in keys] for r in rows], float)
+        true = np.array([[r[f"{k}_true"] for k in keys] for r in rows], float)
+        errors = (est - true) * np.array([1.0, 1.0, R])
+        paths.append(out / "error_in_s.png")
+        plot_errors_in_polytope(strategy, errors, paths[-1], witness=strategy.witness())
     return paths
 
 

@@ -30,6 +30,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from planner.adversary import adversary
 from planner.certificate import certified_for_subsets
 from planner.displacement import gamma, norm_values, parse_norm
 from planner.estimate import ReadingModel, estimate_many
@@ -301,10 +302,18 @@ class TrialRunner:
         clean = self.readings(truths)
         noisy = self.noise.apply_many(clean, rngs)
         gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
-        estimates = estimate_many(self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma)
-        est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)
-        gammas = np.array([e.gamma for e in estimates], float)
-        used = np.array([e.used for e in estimates], bool).reshape(len(estimates), -1)
+        if self.noise.kind == "adversarial":
+            noisy, est_poses, consistent = self._adversary(truths, clean)
+            gammas = np.full(len(truths), s.gamma)
+            used = np.ones(noisy.shape, bool)
+        else:
+            estimates = estimate_many(
+                self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma
+            )
+            est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)
+            gammas = np.array([e.gamma for e in estimates], float)
+            used = np.array([e.used for e in estimates], bool).reshape(len(estimates), -1)
+            consistent = [e.consistent for e in estimates]
         errors = norm_values((est_poses - truths) * self._weights, s.norm)
         bounds, violations = bound_check(s, used, errors)
         injected = np.where(np.isnan(noisy) | np.isnan(clean), 0.0, np.abs(noisy - clean))
@@ -323,7 +332,7 @@ class TrialRunner:
                 "error": errors,
                 "gamma": gammas,
                 "ratio": ratios,
-                "consistent": [e.consistent for e in estimates],
+                "consistent": consistent,
                 "gamma_certified": bounds,
                 "outside_noise": outside,
                 "violation": violations,
@@ -331,6 +340,15 @@ class TrialRunner:
                 "model_gap": gaps,
             }
         )
+
+    def _adversary(self, truths: np.ndarray, clean: np.ndarray):
+        """The thesis's adversary: readings within eps of pybullet's, and the estimate
+        that explains them within eps as far from the truth as S allows."""
+        s = self.strategy
+        w = s.witness().weighted
+        noisy, est = adversary(self.model, truths, clean, s.eps, s.sigma, s.norm, w)
+        residual = np.abs(self.model.readings(est) - noisy).max(axis=1)
+        return noisy, est, residual <= s.eps * (1.0 + 1e-9)
 
     def close(self) -> None:
         """Disconnect the scene and the settling world; calling it again is harmless."""

@@ -108,7 +108,7 @@ def validate(
         pose=pose,
     )
     s.plot(out / "plan.png")
-    plot_campaign(read_trials(out / "trials.csv"), summary, out)
+    plot_campaign(read_trials(out / "trials.csv", limit=trials), summary, out, strategy=s)
     return summary
 
 
