@@ -1,17 +1,27 @@
-"""Planning time of bg, greedy and exact against one scipy ConvexHull, n = 10^2 .. 10^5.
+"""Planner speed and strength (issue 12): each measured ratio printed beside its goal.
 
-Each row: a part (random polygon or gear) with n edges, its candidate count, the time
-to build candidates, each method's time and count, and one ConvexHull of the +-candidate
-gradients timed in the same run. The last lines fit time ~ n^k for bg and check the
-targets: at 10^5 edges bg within 3x one hull; bg's count vs exact's where exact finishes.
+1. ``auto`` (the default ``probe plan`` cover) at --edges edges (default 10^5) against
+   one ``scipy.spatial.ConvexHull`` of its candidates' +-gradients, timed side by side
+   in the same run, on random, gear and wavy outlines (wavy: r = 50 + 5 sin 7phi +
+   sin 31phi, generated here). Goal: auto / hull <= 1.5.
+2. ``exact`` on random:1500:5 at sigma 0.01, eps 0.0005: never worse than bg, and
+   certified (count == proven lower bound) within 30 s. Goal: count / lower bound = 1.
+3. The default plan (``planner.plan``, auto) of 200-1000 edge parts: wall time and a
+   lower bound on every plan. Goal: <= 2 s, bound present.
+4. Scaling: plan time vs candidates over 10^3 .. --max-candidates (fitted exponent),
+   and the peak traced memory of the cover at the largest size.
 
-Usage: python scripts/bench_planner.py [--max-edges 100000] [--exact-limit 60] [--out PATH]
+Writes ``runs/bench/planner.json``. Usage:
+python scripts/bench_planner.py [--edges 100000] [--max-candidates 1000000] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -20,114 +30,163 @@ from scipy.spatial import ConvexHull
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, timed, write_json  # noqa: E402
 
-from planner.cover import CoverProblem, bronnimann_goodrich, exact, greedy  # noqa: E402
+from planner import plan  # noqa: E402
+from planner.cover import CoverProblem, bronnimann_goodrich, exact, solve  # noqa: E402
 from planner.part import Part  # noqa: E402
 from planner.probes import candidates  # noqa: E402
 
 
-def part_for(kind: str, n: int) -> Part:
-    return Part.builtin(f"random:{n}:1:star" if kind == "random" else f"gear:{n // 4}")
+def wavy(n: int) -> Part:
+    """The wavy outline r = 50 + 5 sin 7phi + sin 31phi with n vertices."""
+    phi = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    r = 50.0 + 5.0 * np.sin(7 * phi) + np.sin(31 * phi)
+    return Part(np.column_stack([r * np.cos(phi), r * np.sin(phi)]), name=f"wavy:{n}")
 
 
-def bench_one(kind: str, n: int, exact_limit: float, exact_max: int) -> dict:
-    part = part_for(kind, n)
-    mean_edge = float(part.edge_lengths.mean())
-    sigma = min(0.5, 0.05 * mean_edge)
-    eps = sigma / 20
-    cands, t_cand = timed(candidates, part, sigma)
+def outline(kind: str, n: int) -> Part:
+    if kind == "wavy":
+        return wavy(n)
+    return Part.builtin(f"random:{n}:1:star" if kind == "random" else f"gear:{max(3, n // 4)}")
+
+
+def scales(part: Part) -> tuple[float, float]:
+    """sigma and eps that keep most edges probeable at any n (sigma ~ 5% of an edge)."""
+    sigma = min(0.5, 0.05 * float(part.edge_lengths.mean()))
+    return sigma, sigma / 20
+
+
+def auto_vs_hull(kind: str, n: int) -> dict:
+    part = outline(kind, n)
+    sigma, eps = scales(part)
+    cands = candidates(part, sigma)
     G = cands.gradients
     _, t_hull = timed(ConvexHull, np.vstack([G, -G]))
-    problem = CoverProblem(G, eps)
-    _ = problem.gamma_all
-    target = problem.gamma_all * 1.1
-    bg, t_bg = timed(bronnimann_goodrich, problem, target, 0)
-    gr, t_gr = timed(greedy, problem, target)
-    row = {
+    problem = CoverProblem(G, eps)  # fresh: auto pays for Gamma_all's hull itself
+    t0 = time.perf_counter()
+    r = solve(problem, problem.gamma_all * 1.1, "auto")
+    t_auto = time.perf_counter() - t0
+    print(f"  {part.name}: {len(G)} candidates, auto {t_auto:.3g} s, hull {t_hull:.3g} s")
+    return {
         "part": part.name,
-        "edges": part.n_edges,
-        "candidates": len(cands),
-        "t_candidates": t_cand,
+        "candidates": len(G),
         "t_hull": t_hull,
-        "t_bg": t_bg,
+        "t_auto": t_auto,
+        "count": r.count,
+        "lower_bound": r.lower_bound,
+        "ratio": t_auto / t_hull,
+    }
+
+
+def exact_case(time_limit: float) -> dict:
+    part = Part.builtin("random:1500:5")
+    problem = CoverProblem(candidates(part, 0.01).gradients, 0.0005)
+    target = problem.gamma_all * 1.1
+    bg = bronnimann_goodrich(problem, target, 0)
+    ex, t = timed(exact, problem, target, time_limit)
+    print(f"  exact: {ex.count} (bound {ex.lower_bound}) in {t:.3g} s; bg {bg.count}")
+    return {
+        "candidates": problem.n_elements,
         "bg": bg.count,
-        "bg_rounds": bg.rounds,
-        "t_greedy": t_gr,
-        "greedy": gr.count,
-        "t_exact": None,
-        "exact": None,
-        "exact_optimal": None,
-        "lower_bound": None,
+        "exact": ex.count,
+        "lower_bound": ex.lower_bound,
+        "optimal": ex.optimal,
+        "t_exact": t,
     }
-    if len(cands) <= exact_max:
-        inc = min((bg, gr), key=lambda r: r.count)
-        inc.directions = gr.directions
-        ex, t_ex = timed(exact, problem, target, exact_limit, inc)
-        row.update(
-            t_exact=t_ex, exact=ex.count, exact_optimal=ex.optimal, lower_bound=ex.lower_bound
-        )
-    row["bg_over_hull"] = t_bg / t_hull
-    print(
-        f"  {part.name}: {len(cands)} candidates, bg {t_bg:.3g} s, hull {t_hull:.3g} s", flush=True
-    )
-    return row
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--max-edges", type=int, default=100_000)
-    ap.add_argument("--exact-limit", type=float, default=60.0, help="seconds per exact run")
-    ap.add_argument("--exact-max", type=int, default=5000, help="largest candidate count for exact")
-    ap.add_argument("--out", default="bench-results/bench_planner.json")
-    args = ap.parse_args(argv)
-    sizes = [n for n in (100, 1000, 10_000, 100_000) if n <= args.max_edges]
-    rows = [
-        bench_one(kind, n, args.exact_limit, args.exact_max)
-        for kind in ("random", "gear")
-        for n in sizes
-    ]
-    cols = [
-        "part",
-        "edges",
-        "candidates",
-        "t_candidates",
-        "t_hull",
-        "t_bg",
-        "bg",
-        "t_greedy",
-        "greedy",
-        "t_exact",
-        "exact",
-        "exact_optimal",
-        "bg_over_hull",
-    ]
-    print_table(rows, cols)
-    fits = {}
-    for kind in ("random", "gear"):
-        rs = [r for r in rows if r["part"].startswith(kind)]
-        if len(rs) >= 2:
-            x = np.log([r["candidates"] for r in rs])
-            fits[kind] = {
-                m: float(np.polyfit(x, np.log([r[f"t_{m}"] for r in rs]), 1)[0])
-                for m in ("bg", "greedy", "hull")
+def default_plans() -> list[dict]:
+    rows = []
+    for name, sigma in (
+        ("random:200:1", 0.05),
+        ("random:400:2:star", 0.05),
+        ("random:600:3", 0.05),
+        ("random:1000:4", 0.05),
+    ):
+        s, t = timed(plan, Part.builtin(name), sigma=sigma, eps=sigma / 20)
+        rows.append(
+            {
+                "part": name,
+                "candidates": s.n_candidates,
+                "count": s.count,
+                "lower_bound": s.lower_bound,
+                "t_plan": t,
             }
-    for kind, f in fits.items():
-        print(
-            f"fitted exponent of time vs candidates ({kind}): "
-            + ", ".join(f"{m} {k:.2f}" for m, k in f.items())
         )
-    ratios = [r["bg"] / r["exact"] for r in rows if r["exact"] and r["exact_optimal"]]
-    largest = [r for r in rows if r["edges"] == max(sizes)]
-    summary = {
-        "bg_over_hull_at_largest": [r["bg_over_hull"] for r in largest],
-        "bg_over_exact_median": float(np.median(ratios)) if ratios else None,
-        "bg_over_exact_max": float(max(ratios)) if ratios else None,
-    }
-    print(f"bg / hull at {max(sizes)} edges: {summary['bg_over_hull_at_largest']} (target <= 3)")
-    print(
-        f"bg count / exact count: median {summary['bg_over_exact_median']}, "
-        f"max {summary['bg_over_exact_max']}"
+        print(f"  plan {name}: {s.count} probes (bound {s.lower_bound}) in {t:.3g} s")
+    return rows
+
+
+def scaling(max_candidates: int) -> dict:
+    sizes, times = [], []
+    peak = None
+    n = 500
+    while 2 * n <= max_candidates:
+        part = outline("random", n)
+        sigma, eps = scales(part)
+        G = candidates(part, sigma).gradients
+        problem = CoverProblem(G, eps)
+        t0 = time.perf_counter()
+        solve(problem, problem.gamma_all * 1.1, "auto")
+        sizes.append(len(G))
+        times.append(time.perf_counter() - t0)
+        print(f"  scaling: {len(G)} candidates in {times[-1]:.3g} s", flush=True)
+        n *= 10
+    if sizes:
+        # Peak memory of the cover alone at the largest size, traced on a fresh problem.
+        problem = CoverProblem(G, eps)
+        tracemalloc.start()
+        solve(problem, problem.gamma_all * 1.1, "auto")
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+    exponent = float(np.polyfit(np.log(sizes), np.log(times), 1)[0]) if len(sizes) >= 2 else None
+    return {"candidates": sizes, "seconds": times, "exponent": exponent, "peak_mib": peak}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--edges", type=int, default=100_000, help="edges for auto vs hull")
+    ap.add_argument("--max-candidates", type=int, default=1_000_000)
+    ap.add_argument("--exact-limit", type=float, default=30.0)
+    ap.add_argument("--quick", action="store_true", help="10^4 edges, 10^5 candidates")
+    ap.add_argument("--out", default="runs/bench/planner.json")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.edges, args.max_candidates = 10_000, 100_000
+    hull_rows = [auto_vs_hull(kind, args.edges) for kind in ("random", "gear", "wavy")]
+    ex = exact_case(args.exact_limit)
+    plans = default_plans()
+    scale = scaling(args.max_candidates)
+    print_table(hull_rows, ["part", "candidates", "t_hull", "t_auto", "ratio", "count"])
+    goals = [
+        *(
+            (f"auto / hull, {r['part']}", r["ratio"], "<= 1.5", r["ratio"] <= 1.5)
+            for r in hull_rows
+        ),
+        ("exact count / bg count", ex["exact"] / ex["bg"], "<= 1", ex["exact"] <= ex["bg"]),
+        (
+            "exact count / lower bound",
+            ex["exact"] / ex["lower_bound"],
+            "= 1 (certified)",
+            bool(ex["optimal"]),
+        ),
+        *(
+            (f"plan s, {p['part']}", p["t_plan"], "<= 2 s, bound", p["t_plan"] <= 2.0)
+            for p in plans
+        ),
+        ("plans without a lower bound", sum(p["lower_bound"] is None for p in plans), "0", None),
+        ("time ~ candidates^k, k", scale["exponent"], "report", None),
+        ("peak MiB at largest size", scale["peak_mib"], "report", None),
+    ]
+    rows = [
+        {"measure": m, "value": v, "goal": g, "met": "-" if ok is None else ("yes" if ok else "NO")}
+        for m, v, g, ok in goals
+    ]
+    print()
+    print_table(rows, ["measure", "value", "goal", "met"])
+    write_json(
+        args.out,
+        {"auto_vs_hull": hull_rows, "exact": ex, "plans": plans, "scaling": scale, "goals": rows},
     )
-    write_json(args.out, {"rows": rows, "fits": fits, "summary": summary})
     return 0
 
 

@@ -19,8 +19,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
 
-from planner.compare import PEERS, compare, markdown, plot_comparison  # noqa: E402
+from planner.compare import compare, markdown, plot_comparison  # noqa: E402
+from planner.defaults import DEFAULT_TOLERANCE  # noqa: E402
 from planner.part import Part  # noqa: E402
+from planner.peers import PEERS  # noqa: E402
 from planner.probes import candidates  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
@@ -32,6 +34,7 @@ def main(argv=None) -> int:
     ap.add_argument("--k", default="3,4,6,8")
     ap.add_argument("--sigma", type=float, default=0.3)
     ap.add_argument("--eps", type=float, default=0.025)
+    ap.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--out", default="bench-results/compare")
     args = ap.parse_args(argv)
@@ -45,7 +48,13 @@ def main(argv=None) -> int:
     results, failures = [], []
     for name in names:
         part = Part.builtin(name)
-        c = compare(candidates(part, args.sigma), args.eps, ks, exact_limit=args.time_limit)
+        c = compare(
+            candidates(part, args.sigma),
+            args.eps,
+            ks,
+            tolerance=args.tolerance,
+            exact_limit=args.time_limit,
+        )
         results.append(c.to_dict())
         print(markdown(c), "\n", flush=True)
         plot_comparison(c, out / f"{name.replace(':', '-')}.png")
@@ -77,7 +86,7 @@ def main(argv=None) -> int:
         print(f"| {m} | " + " | ".join(cells) + " |")
     counts = {m: [p["counts"][m] for p in results] for m in results[0]["counts"]}
     print(
-        "\nprobes to reach tolerance 0.1, median over parts: "
+        f"\nprobes to reach tolerance {args.tolerance:g}, median over parts: "
         + ", ".join(
             f"{m} {np.median([c for c in v if c is not None]):g}" for m, v in counts.items()
         )

@@ -33,7 +33,9 @@ def run_part(n: int, seed: int, time_limit: float) -> dict:
     target = pe.gamma_all * 1.1
     bg = bronnimann_goodrich(pe, target, seed=0)
     gr = greedy(pe, target)
-    ex = exact(pe, target, time_limit, incumbent=min((bg, gr), key=lambda r: r.count))
+    inc = min((bg, gr), key=lambda r: r.count)
+    inc.directions = gr.directions  # greedy's rows seed the MILP and its LP bound
+    ex = exact(pe, target, time_limit, incumbent=inc)
     ex_both = exact(pb, target, time_limit / 4)
     return {
         "part": part.name,

@@ -19,9 +19,10 @@ from planner.cover.problem import CoverProblem, hit_columns
 
 __all__ = ["lp_bound", "trivial_bound"]
 
-# Columns kept per row in the restricted LP, and pricing rounds.
+# Columns kept per row in the restricted LP, and pricing rounds (each round is an LP
+# solve plus an O(n m) pricing; measured: later rounds rarely raise the rounded bound).
 _POOL_PER_ROW = 6
-_ROUNDS = 4
+_ROUNDS = 2
 
 
 def trivial_bound(problem: CoverProblem) -> float:
