@@ -32,14 +32,8 @@ from planner.displacement import gamma
 from planner.errors import PlanError
 from planner.peers import (
     PEERS,
-    a_optimal,
-    d_optimal,
-    e_optimal,
-    joshi_boyd,
-    max_min,
     peer_select,
     random_subsets,
-    three_two_one,
 )
 from planner.probes import Candidates
 
@@ -48,15 +42,6 @@ __all__ = [
     "compare",
     "markdown",
     "plot_comparison",
-    # Re-exported from planner.peers, where the peers now live.
-    "PEERS",
-    "three_two_one",
-    "d_optimal",
-    "e_optimal",
-    "a_optimal",
-    "joshi_boyd",
-    "max_min",
-    "random_subsets",
 ]
 
 

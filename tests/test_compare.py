@@ -5,24 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.compare import (
-    PEERS,
-    a_optimal,
-    compare,
-    d_optimal,
-    e_optimal,
-    joshi_boyd,
-    markdown,
-    max_min,
-    plot_comparison,
-    random_subsets,
-    three_two_one,
-)
+from planner.compare import compare, markdown, plot_comparison
 from planner.cover import CoverProblem, best_with_k
 from planner.displacement import gamma
 from planner.errors import PlanError
 from planner.part import Part
-from planner.peers import peer_select
+from planner.peers import (
+    PEERS,
+    a_optimal,
+    d_optimal,
+    e_optimal,
+    joshi_boyd,
+    max_min,
+    peer_select,
+    random_subsets,
+    three_two_one,
+)
 from planner.probes import candidates
 
 
