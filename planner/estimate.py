@@ -57,7 +57,9 @@ from planner.reading_model import ReadingModel, weighted
 __all__ = [
     "ReadingModel",
     "Estimate",
+    "EstimateBatch",
     "estimate",
+    "estimate_batch",
     "estimate_many",
     "ESTIMATORS",
     "linearization_factor",
@@ -197,7 +199,76 @@ def _gauss_newton(model: ReadingModel, R: np.ndarray, used: np.ndarray, iters: i
     return o
 
 
-def estimate_many(
+@dataclass
+class EstimateBatch:
+    """Estimates of many reading vectors, as columns (what :func:`estimate_batch` returns).
+
+    Attributes
+    ----------
+    poses : numpy.ndarray, shape (B, 3)
+    residuals : numpy.ndarray, shape (B, k)
+        NaN where the reading was missing (every entry NaN below 3 readings).
+    max_residual : numpy.ndarray, shape (B,)
+        NaN below 3 readings.
+    gamma : numpy.ndarray, shape (B,)
+        Gamma of the probes read, at the estimate; NaN where it was not asked for
+        (``gamma=False``), ``inf`` below 3 readings.
+    consistent : numpy.ndarray of bool, shape (B,)
+    used : numpy.ndarray of bool, shape (B, k)
+    method : str
+    chebyshev : numpy.ndarray, shape (B,)
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+    >>> model = ReadingModel.of(s)
+    >>> b = estimate_batch(model, model.readings(np.zeros((2, 3))), s.eps, sigma=s.sigma)
+    >>> len(b), b.consistent.tolist(), bool(np.abs(b.poses).max() < 1e-9)
+    (2, [True, True], True)
+    >>> b.rows()[1].consistent
+    True
+    """
+
+    poses: np.ndarray
+    residuals: np.ndarray
+    max_residual: np.ndarray
+    gamma: np.ndarray
+    consistent: np.ndarray
+    used: np.ndarray
+    method: str
+    chebyshev: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+    def rows(self) -> list[Estimate]:
+        """One :class:`Estimate` per row (rows of fewer than 3 readings at the zero pose)."""
+        k = self.used.shape[1]
+        enough = self.used.sum(axis=1) >= 3
+        out = []
+        for b_ in range(len(self)):
+            u = self.used[b_]
+            if not enough[b_]:
+                nan = np.full(k, np.nan)
+                out.append(Estimate(np.zeros(3), nan, math.nan, math.inf, False, u, self.method))
+                continue
+            out.append(
+                Estimate(
+                    self.poses[b_],
+                    self.residuals[b_],
+                    float(self.max_residual[b_]),
+                    float(self.gamma[b_]),
+                    bool(self.consistent[b_]),
+                    u,
+                    self.method,
+                    float(self.chebyshev[b_]),
+                )
+            )
+        return out
+
+
+def estimate_batch(
     model: ReadingModel,
     readings,
     eps: float,
@@ -205,16 +276,17 @@ def estimate_many(
     method: str = "consistent",
     rtol: float = 1e-9,
     sigma: float | None = None,
-) -> list[Estimate]:
-    """Estimate poses for many reading vectors (rows of ``readings``; NaN = missing).
+    gamma: bool = True,
+) -> EstimateBatch:
+    """Estimate poses for many reading vectors, as columns (rows of ``readings``; NaN = missing).
 
     Consistency means that some pose in the sigma-ball explains every reading within
     eps (up to the slack ``eps rtol + 1e-12 R`` for floating point). It is settled by
-    the method's own estimate when that lies in the ball and explains the readings;
-    otherwise :func:`planner.chebyshev.minimax_in_ball` decides it, by a monotone
-    trust-region iteration that cannot cycle. Everything, Gamma included, runs
-    vectorized over the rows, and each row's result is bit-identical whatever the
-    batch it is estimated in.
+    the method's own estimate when that lies in the ball and explains the readings
+    (the fast path: Gauss-Newton on the exact model); only the other rows go to
+    :func:`planner.chebyshev.minimax_in_ball`, a monotone trust-region iteration that
+    cannot cycle. Everything runs vectorized over the rows, and each row's result is
+    bit-identical whatever the batch it is estimated in.
 
     Parameters
     ----------
@@ -235,6 +307,11 @@ def estimate_many(
     sigma : float, optional
         Radius of the prior ball ``||(x, y, R theta)||_m <= sigma``. Without it the
         ball of radius R is used (poses that move the part by about its own size).
+    gamma : bool
+        Compute Gamma of the probes read at each estimate (vertex enumeration per row,
+        most of the cost for few-probe strategies). ``False`` leaves the column NaN,
+        for callers that bound the error otherwise (the trial runner uses the
+        certificate and the nominal gradients, one value per set of probes read).
 
     Raises
     ------
@@ -277,28 +354,35 @@ def estimate_many(
         consistent[todo] = cheb[todo] <= tol
         if method in ("consistent", "minimax"):
             poses[todo] = o_mm
+    poses[~enough] = 0.0
     residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
-    gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
-    out = []
-    for b_ in range(B):
-        u = used[b_]
-        if not enough[b_]:
-            nan = np.full(len(model), np.nan)
-            out.append(Estimate(np.zeros(3), nan, math.nan, math.inf, False, u, method))
-            continue
-        out.append(
-            Estimate(
-                poses[b_],
-                residuals[b_],
-                float(np.nanmax(np.abs(residuals[b_]))),
-                float(gammas[b_]),
-                bool(consistent[b_]),
-                u,
-                method,
-                float(cheb[b_]),
-            )
-        )
-    return out
+    residuals[~enough] = np.nan
+    # Row maxima over the probes read (NaN rows: too few readings), without nanmax's
+    # per-row warnings and copies.
+    worst = np.where(used, np.abs(np.where(used, residuals, 0.0)), -np.inf).max(axis=1)
+    worst[~enough] = np.nan
+    if gamma:
+        gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
+    else:
+        gammas = np.where(enough, np.nan, np.inf)
+    return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb)
+
+
+def estimate_many(
+    model: ReadingModel,
+    readings,
+    eps: float,
+    norm: str = "2",
+    method: str = "consistent",
+    rtol: float = 1e-9,
+    sigma: float | None = None,
+) -> list[Estimate]:
+    """Estimate poses for many reading vectors (rows of ``readings``; NaN = missing).
+
+    :func:`estimate_batch` (Gamma at the estimate included), one :class:`Estimate`
+    per row; see it for the methods, the parameters and the errors raised.
+    """
+    return estimate_batch(model, readings, eps, norm, method, rtol, sigma).rows()
 
 
 def estimate(

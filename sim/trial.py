@@ -1,8 +1,15 @@
 """Monte Carlo trials: draw true poses, read the beams in pybullet, estimate, score.
 
 The score is the pose error ``||o_est - o_true||_m`` in the weighted metric, and its
-ratio to Gamma at the estimate. Whether a trial breaks the bound is decided in one
-place, :func:`bound_check`: the finite-sigma certificate of the probes read.
+ratio to Gamma. Whether a trial breaks the bound is decided in one place,
+:func:`bound_check`: the finite-sigma certificate of the probes read.
+
+The ``gamma`` column is Gamma of the probes the trial read *at the nominal gradients*
+(the plan's ``gamma`` when every probe is read), one value per distinct set of probes
+read, computed once (:meth:`TrialRunner.nominal_gammas`); ``ratio`` is the error over
+it. Before this, both were taken at each trial's estimate, which re-enumerated S per
+trial for a number that differs from the nominal one only at first order in the pose
+(a few percent at most on the built-ins) and that no verdict used.
 
 Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
 then its noise from its own generator, the beams of every trial in the block go to
@@ -33,7 +40,7 @@ import numpy as np
 from planner.adversary import adversary
 from planner.certificate import certified_for_subsets
 from planner.displacement import gamma, norm_values, parse_norm
-from planner.estimate import ReadingModel, estimate_many
+from planner.estimate import ReadingModel, estimate_batch
 from planner.raycast import sample_ball
 from sim.beams import MODES, Beams, NoiseModel
 from sim.defaults import POSE_MODES, thickness
@@ -252,6 +259,8 @@ class TrialRunner:
         self.model = ReadingModel.of(strategy)
         self._weights = np.array([1.0, 1.0, strategy.part.radius])
         self._settler = None
+        # Gamma at the nominal gradients per set of probes read (see nominal_gammas).
+        self._gammas: dict[bytes, float] = {}
 
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """True poses (B, 3), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
@@ -307,13 +316,11 @@ class TrialRunner:
             gammas = np.full(len(truths), s.gamma)
             used = np.ones(noisy.shape, bool)
         else:
-            estimates = estimate_many(
-                self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma
+            est = estimate_batch(
+                self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma, gamma=False
             )
-            est_poses = np.array([e.pose for e in estimates], float).reshape(-1, 3)
-            gammas = np.array([e.gamma for e in estimates], float)
-            used = np.array([e.used for e in estimates], bool).reshape(len(estimates), -1)
-            consistent = [e.consistent for e in estimates]
+            est_poses, used, consistent = est.poses, est.used, est.consistent
+            gammas = self.nominal_gammas(used)
         errors = norm_values((est_poses - truths) * self._weights, s.norm)
         bounds, violations = bound_check(s, used, errors)
         injected = np.where(np.isnan(noisy) | np.isnan(clean), 0.0, np.abs(noisy - clean))
@@ -340,6 +347,34 @@ class TrialRunner:
                 "model_gap": gaps,
             }
         )
+
+    def nominal_gammas(self, used: np.ndarray) -> np.ndarray:
+        """Gamma of each trial's probes read, at the nominal gradients (the ``gamma`` column).
+
+        One value per distinct set of probes read, computed once per runner: without
+        dropout every trial reads every probe and the column is the plan's Gamma.
+        ``inf`` below 3 readings (or where the probes read leave a direction free).
+
+        Parameters
+        ----------
+        used : (B, k) bool array
+        """
+        s = self.strategy
+        used = np.asarray(used, bool).reshape(-1, s.count)
+        out = np.empty(len(used))
+        if not len(used):
+            return out
+        masks, inverse = np.unique(used, axis=0, return_inverse=True)
+        values = np.empty(len(masks))
+        for j, m in enumerate(masks):
+            key = m.tobytes()
+            if key not in self._gammas:
+                self._gammas[key] = (
+                    float(gamma(s.gradients[m], s.eps, s.norm)) if m.sum() >= 3 else np.inf
+                )
+            values[j] = self._gammas[key]
+        out[:] = values[inverse.ravel()]
+        return out
 
     def _adversary(self, truths: np.ndarray, clean: np.ndarray):
         """The thesis's adversary: readings within eps of pybullet's, and the estimate

@@ -319,3 +319,30 @@ def test_chebyshev_fit_with_three_readings_is_exact():
     J4 = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1, 0], [0, -1, 0]])
     x = _chebyshev_vertices(J4, np.array([0.1, 0.1, 0.2, -0.2]))
     assert np.isfinite(x).all()
+
+
+def test_the_batch_columns_are_the_rows(strategies):
+    """estimate_batch's columns are estimate_many's rows; without Gamma the rest is equal."""
+    from planner.estimate import estimate_batch
+
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(11)
+    o = sample_ball(rng, 30, 1.2 * s.sigma, s.part.radius)
+    R = model.readings(o) + rng.uniform(-1.5 * s.eps, 1.5 * s.eps, (30, s.count))
+    R[2, :] = np.nan
+    R[3, :-2] = np.nan  # two readings: too few to estimate
+    R[4, 0] = np.nan
+    rows = estimate_many(model, R, s.eps, sigma=s.sigma)
+    batch = estimate_batch(model, R, s.eps, sigma=s.sigma)
+    bare = estimate_batch(model, R, s.eps, sigma=s.sigma, gamma=False)
+    for b in (batch, bare):
+        assert np.array_equal(b.poses, [e.pose for e in rows])
+        assert np.array_equal(b.residuals, [e.residuals for e in rows], equal_nan=True)
+        assert np.array_equal(b.max_residual, [e.max_residual for e in rows], equal_nan=True)
+        assert b.consistent.tolist() == [e.consistent for e in rows]
+        assert np.array_equal(b.chebyshev, [e.chebyshev for e in rows], equal_nan=True)
+    assert np.array_equal(batch.gamma, [e.gamma for e in rows])
+    enough = batch.used.sum(axis=1) >= 3
+    assert np.isnan(bare.gamma[enough]).all() and np.isinf(bare.gamma[~enough]).all()
+    assert not batch.consistent[~enough].any() and (~batch.consistent[enough]).any()

@@ -226,3 +226,26 @@ def test_batched_noise_is_each_rows_own_noise(noise):
     rows = [noise.apply(r, g) for r, g in zip(readings, trial_rngs(1, range(10)), strict=True)]
     assert_allclose(batched, np.array(rows), rtol=0, atol=0)
     assert np.isnan(batched[3, 1])
+
+
+def test_gamma_column_is_gamma_of_the_probes_read_at_nominal(strategies, rng):
+    """The column is the hull's Gamma of the nominal gradients of the probes read (an
+    oracle outside the runner's cache): the plan's Gamma when every probe is read."""
+    s = strategies["star"]
+    runner = TrialRunner(s, NoiseModel(s.eps, dropout=0.3), engine="model")
+    try:
+        block = runner.run_block(list(range(60)), trial_rngs(4, range(60)))
+        used = rng.random((30, s.count)) > 0.3
+        used[0] = True
+        got = runner.nominal_gammas(used)
+    finally:
+        runner.close()
+    want = [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= 3 else np.inf for m in used]
+    assert got.tolist() == want
+    assert got[0] == s.gamma
+    full = block["missing"] == 0
+    assert full.any() and (~full).any()
+    assert (block["gamma"][full] == s.gamma).all()
+    assert (block["gamma"][~full] >= s.gamma).all()  # fewer probes, larger bound
+    finite = np.isfinite(block["gamma"])
+    assert block["ratio"][finite].tolist() == (block["error"] / block["gamma"])[finite].tolist()
