@@ -2,8 +2,8 @@
 
 Only the outer boundary matters to a probe that approaches from outside, so holes are
 dropped (and said so in ``Part.notes``). DXF drawings as CAD programs export them are
-handled: closed polylines, and LINE / ARC / CIRCLE / open polyline pieces in any order
-and direction, chained end to end into closed loops; the largest loop is the outline.
+handled by :mod:`planner.dxf` (tolerant reading, block references, loops joined within
+a tolerance, units from the header).
 
 Content is checked as structure before any library sees it (GeoJSON members and their
 types, empty WKT, finite in-range coordinates), so every bad file ends as one
@@ -21,28 +21,25 @@ Examples
 from __future__ import annotations
 
 import json
-import math
-import numbers
 from pathlib import Path
 
 import numpy as np
 import shapely
 
 from planner.defaults import PART_SUFFIXES
+from planner.dxf import join_loops, load_dxf
 from planner.errors import PartError
-from planner.outline import MAX_COORDINATE, as_vertex_array, signed_area
-from planner.part import DXF_CHORD_TOLERANCE, Part
+from planner.outline import as_vertex_array, signed_area
+from planner.part import Part
+from planner.units import canonical_unit
 
 __all__ = ["load", "load_dxf", "chain_loops"]
 
 #: GeoJSON geometry types that are valid but have no outline to probe.
 _NOT_POLYGONS = ("Point", "MultiPoint", "LineString", "MultiLineString", "GeometryCollection")
-#: Largest extent / chord tolerance of one DXF entity: a full circle then flattens to
-#: about pi sqrt(1e10 / 2) ~ 2e5 chords, not to a hang.
-_MAX_DXF_SPAN = 1e10
 
 
-def load(path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
+def load(path: str | Path, chord_tolerance: float | None = None, units: str | None = None) -> Part:
     """Load a part from ``path``, choosing the reader by suffix.
 
     Parameters
@@ -50,8 +47,13 @@ def load(path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part
     path : str or Path
         A ``.json`` part (``{"name", "units", "vertices"}``) or GeoJSON, ``.geojson``,
         ``.wkt`` or ``.dxf`` file.
-    chord_tolerance : float
-        For DXF: the largest distance between an arc and its polygonization.
+    chord_tolerance : float, optional
+        For DXF: the largest distance between an arc and its polygonization, in the
+        drawing's units (default 0.01 mm converted).
+    units : str, optional
+        The unit the part should be in. A file that declares units (a JSON or GeoJSON
+        ``units``, a DXF header) is converted into it; one that does not is read as
+        being in it. Without it, undeclared JSON, GeoJSON and WKT are millimetres.
 
     Raises
     ------
@@ -74,13 +76,16 @@ def load(path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part
     if not regular:
         raise PartError(f"{_show(path)}: not a regular file")
     if suffix == ".dxf":
-        return load_dxf(path, chord_tolerance)
+        return load_dxf(path, chord_tolerance, units)
+    if units is not None and canonical_unit(units) is None:
+        raise PartError(f"{_show(path)}: unknown length unit {units!r:.40}")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise PartError(f"{_show(path)}: cannot read ({_one_line(exc)})") from None
     try:
-        return _from_text(text, suffix, path.stem)
+        part = _from_text(text, suffix, path.stem, units or "mm")
+        return part if units is None else part.converted(units)
     except PartError as exc:
         raise PartError(f"{_show(path)}: {exc}") from None
 
@@ -99,9 +104,9 @@ def _one_line(exc: object) -> str:
     return " ".join(text.split())[:160]
 
 
-def _from_text(text: str, suffix: str, name: str) -> Part:
+def _from_text(text: str, suffix: str, name: str, units: str = "mm") -> Part:
     if suffix == ".wkt":
-        return _from_wkt(text, name)
+        return _from_wkt(text, name, units)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -111,14 +116,14 @@ def _from_text(text: str, suffix: str, name: str) -> Part:
     except ValueError as exc:  # integers past Python's 4300-digit conversion limit
         raise PartError(f"not valid JSON ({_one_line(exc)[:80]})") from None
     if isinstance(data, dict) and "type" in data and "vertices" not in data:
-        return _from_geojson(data, name)
+        return _from_geojson(data, name, units)
     if not isinstance(data, dict) or "vertices" not in data:
         got = type(data).__name__ if not isinstance(data, dict) else "an object without them"
         raise PartError(f'expected {{"name", "units", "vertices"}} or GeoJSON, got {got}')
     return Part(
         data["vertices"],
         name=_label(data, "name", name),
-        units=_label(data, "units", "mm"),
+        units=_label(data, "units", units),
     )
 
 
@@ -191,7 +196,7 @@ def _feature(feature: object, where: str) -> tuple[object, dict]:
     return feature["geometry"], props
 
 
-def _from_geojson(data: dict, name: str) -> Part:
+def _from_geojson(data: dict, name: str, units: str = "mm") -> Part:
     kind = data.get("type")
     if kind == "FeatureCollection":
         feats = data.get("features")
@@ -209,14 +214,16 @@ def _from_geojson(data: dict, name: str) -> Part:
         if not found:
             raise PartError("no feature of the FeatureCollection has a Polygon geometry")
         notes = [f"{skipped} feature(s) without a polygon skipped"] if skipped else []
-        return _from_polygons(found, name, notes)
+        return _from_polygons(found, name, notes, units)
     if kind == "Feature":
         geom, props = _feature(data, "the Feature")
-        return _from_polygons([(p, props) for p in _geojson_polygons(geom, "the Feature")], name)
-    return _from_polygons([(p, {}) for p in _geojson_polygons(data, "the geometry")], name)
+        polys = [(p, props) for p in _geojson_polygons(geom, "the Feature")]
+        return _from_polygons(polys, name, units=units)
+    polys = [(p, {}) for p in _geojson_polygons(data, "the geometry")]
+    return _from_polygons(polys, name, units=units)
 
 
-def _from_wkt(text: str, name: str) -> Part:
+def _from_wkt(text: str, name: str, units: str = "mm") -> Part:
     try:
         # NaN coordinates make shapely warn; they are reported below, as one line.
         with np.errstate(all="ignore"):
@@ -237,11 +244,14 @@ def _from_wkt(text: str, name: str) -> Part:
         polys.append(
             ([_ring(np.asarray(r.coords), f"{where} ring {j}") for j, r in enumerate(rings)], {})
         )
-    return _from_polygons(polys, name)
+    return _from_polygons(polys, name, units=units)
 
 
 def _from_polygons(
-    polys: list[tuple[list[np.ndarray], dict]], name: str, notes: list[str] | None = None
+    polys: list[tuple[list[np.ndarray], dict]],
+    name: str,
+    notes: list[str] | None = None,
+    units: str = "mm",
 ) -> Part:
     """The part from the largest non-empty polygon; coordinates are already checked."""
     notes = list(notes or [])
@@ -256,96 +266,13 @@ def _from_polygons(
     return Part(
         rings[0],
         name=_label(props, "name", name),
-        units=_label(props, "units", "mm"),
+        units=_label(props, "units", units),
         notes=notes,
     )
 
 
-def load_dxf(path: Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
-    """Load the largest closed loop of a DXF drawing's model space.
-
-    Parameters
-    ----------
-    path : Path
-        The drawing.
-    chord_tolerance : float
-        Largest distance between an arc (or bulge, circle) and its chords.
-
-    Raises
-    ------
-    PartError
-        An unreadable drawing, a bad chord tolerance, non-finite or out-of-range
-        coordinates, an entity too large to flatten at this tolerance, or no closed loop.
-    """
-    import ezdxf
-    from ezdxf import path as dxfpath
-
-    tol = _chord_tolerance(chord_tolerance)
-    try:
-        doc = ezdxf.readfile(str(path))
-    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError) as exc:
-        raise PartError(
-            f"{_show(path)}: not a readable DXF file ({_one_line(exc)[:120]})"
-        ) from None
-    pieces: list[np.ndarray] = []
-    kinds = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLINE")
-    for entity in doc.modelspace():
-        if entity.dxftype() not in kinds:
-            continue
-        try:
-            p = dxfpath.make_path(entity)
-            control = np.array([(v.x, v.y) for v in p.control_vertices()], dtype=float)
-        except (TypeError, ValueError, ArithmeticError, ezdxf.DXFError):
-            continue  # a degenerate entity (zero radius, bad spline) draws nothing
-        if not len(control):
-            continue
-        where = f"{_show(path)}: {entity.dxftype()} {entity.dxf.handle}"
-        try:
-            as_vertex_array(control)  # finite and in range before flattening does arithmetic
-        except PartError as exc:
-            raise PartError(f"{where}: {exc}") from None
-        if float(np.ptp(control, axis=0).max()) > _MAX_DXF_SPAN * tol:
-            raise PartError(
-                f"{where} spans more than {_MAX_DXF_SPAN:g} chord tolerances ({tol:g}): "
-                "raise the tolerance"
-            )
-        pts = np.array([(v.x, v.y) for v in p.flattening(tol)], dtype=float)
-        if len(pts) >= 2:
-            pieces.append(pts)
-    if not pieces:
-        raise PartError(f"{_show(path)}: no LINE, ARC, CIRCLE or polyline entities in model space")
-    loops = chain_loops(pieces)
-    if not loops:
-        raise PartError(
-            f"{_show(path)}: no closed loop: {len(pieces)} segments do not join end to end "
-            "into an outline"
-        )
-    best = int(np.argmax([abs(signed_area(lp)) for lp in loops]))
-    notes = [f"arcs polygonized to a chord tolerance of {tol:g}"]
-    if len(loops) > 1:
-        notes.append(f"{len(loops)} closed loops in the drawing; the largest is the outline")
-    try:
-        return Part(loops[best], name=path.stem, units=_dxf_units(doc), notes=notes)
-    except PartError as exc:
-        raise PartError(f"{_show(path)}: {exc}") from None
-
-
-def _chord_tolerance(value: object) -> float:
-    if not isinstance(value, numbers.Real) or isinstance(value, bool):
-        raise PartError(f"chord tolerance must be a number, got {type(value).__name__}")
-    tol = float(value)
-    if not (math.isfinite(tol) and 0 < tol <= MAX_COORDINATE):
-        raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
-    return tol
-
-
-def _dxf_units(doc) -> str:
-    code = doc.header.get("$INSUNITS", 4)
-    return {1: "in", 2: "ft", 4: "mm", 5: "cm", 6: "m", 13: "um"}.get(code, "mm")
-
-
 def chain_loops(pieces: list[np.ndarray], tolerance: float | None = None) -> list[np.ndarray]:
-    """Join polyline pieces end to end into closed loops.
+    """Join polyline pieces end to end into closed loops (see :func:`planner.dxf.join_loops`).
 
     Parameters
     ----------
@@ -357,59 +284,7 @@ def chain_loops(pieces: list[np.ndarray], tolerance: float | None = None) -> lis
     Returns
     -------
     list of (m, 2) arrays
-        Each loop's vertices without the closing repeat. Pieces that do not close
-        into a loop are left out.
+        Each loop's vertices without the closing repeat; pieces in no loop are left out.
     """
-    allpts = np.vstack(pieces)
-    extent = float(np.ptp(allpts, axis=0).max()) or 1.0
-    tol = tolerance if tolerance is not None else 1e-6 * extent
-    loops: list[np.ndarray] = []
-    open_pieces = []
-    for p in pieces:
-        if np.linalg.norm(p[0] - p[-1]) <= tol and len(p) >= 4:
-            loops.append(p[:-1])
-        else:
-            open_pieces.append(p)
-    # Snap endpoints to a grid of cell `tol`; look in neighbouring cells too.
-    ends: dict[tuple[int, int], list[tuple[int, int]]] = {}
-
-    def key(pt: np.ndarray) -> tuple[int, int]:
-        return (math.floor(pt[0] / tol), math.floor(pt[1] / tol))
-
-    for i, p in enumerate(open_pieces):
-        for side, pt in ((0, p[0]), (1, p[-1])):
-            ends.setdefault(key(pt), []).append((i, side))
-
-    def partners(pt: np.ndarray, used: list[bool]):
-        kx, ky = key(pt)
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for i, side in ends.get((kx + dx, ky + dy), ()):
-                    if not used[i]:
-                        q = open_pieces[i][0 if side == 0 else -1]
-                        if np.linalg.norm(q - pt) <= tol:
-                            yield i, side
-
-    used = [False] * len(open_pieces)
-    for start in range(len(open_pieces)):
-        if used[start]:
-            continue
-        used[start] = True
-        chain = [open_pieces[start]]
-        first = open_pieces[start][0]
-        closed = False
-        while True:
-            tail = chain[-1][-1]
-            if len(chain) > 1 and np.linalg.norm(tail - first) <= tol:
-                closed = True
-                break
-            nxt = next(partners(tail, used), None)
-            if nxt is None:
-                break
-            i, side = nxt
-            used[i] = True
-            chain.append(open_pieces[i] if side == 0 else open_pieces[i][::-1])
-        if closed:
-            pts = np.vstack([chain[0]] + [c[1:] for c in chain[1:]])
-            loops.append(pts[:-1])
-    return loops
+    extent = float(np.ptp(np.vstack(pieces), axis=0).max()) or 1.0
+    return join_loops(pieces, tolerance if tolerance is not None else 1e-6 * extent)[0]

@@ -34,7 +34,8 @@ from planner.outline import MAX_COORDINATE, clean_outline, signed_area
 # PartError is defined in planner.errors; it stays importable from here.
 __all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
 
-#: Largest sagitta (mm, or drawing units) allowed when arcs and circles are polygonized.
+#: Largest sagitta (millimetres, converted to the drawing's unit) allowed when arcs and
+#: circles are polygonized.
 DXF_CHORD_TOLERANCE = 0.01
 
 
@@ -230,21 +231,60 @@ class Part:
             "radius": self.radius,
         }
 
+    def converted(self, units: str) -> Part:
+        """The same part with its coordinates expressed in ``units``.
+
+        Raises
+        ------
+        PartError
+            This part's unit or ``units`` is not a known length unit.
+
+        Examples
+        --------
+        >>> p = Part([[0, 0], [25.4, 0], [0, 50.8]], units="mm").converted("in")
+        >>> p.units, p.vertices.tolist()
+        ('in', [[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+        """
+        from planner.units import canonical_unit, convert
+
+        if canonical_unit(self.units) is None:
+            raise PartError(
+                f"{self.name}: its units {self.units!r:.40} are not a known length unit, "
+                "so it cannot be converted"
+            )
+        target = canonical_unit(units)
+        if target is None:
+            raise PartError(f"unknown length unit {units!r:.40}")
+        if target == canonical_unit(self.units):
+            return self
+        factor = convert(1.0, self.units, target)
+        note = f"converted from {self.units} to {target} (x {factor:.10g})"
+        return Part(self.vertices * factor, self.name, target, [*self.notes, note])
+
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
 
     # -- constructors -----------------------------------------------------------------
     @classmethod
-    def from_file(cls, path: str | Path, chord_tolerance: float = DXF_CHORD_TOLERANCE) -> Part:
+    def from_file(
+        cls,
+        path: str | Path,
+        chord_tolerance: float | None = None,
+        units: str | None = None,
+    ) -> Part:
         """Load a part by file suffix.
 
         Parameters
         ----------
         path : str or Path
             ``.json`` (``{"name", "units", "vertices"}`` or GeoJSON), ``.geojson``,
-            ``.wkt`` or ``.dxf``.
-        chord_tolerance : float
-            For DXF: the largest distance between an arc and its polygonization.
+            ``.wkt``, ``.dxf`` or ``.svg``.
+        chord_tolerance : float, optional
+            For DXF: the largest distance between an arc and its polygonization, in the
+            drawing's units (default :data:`DXF_CHORD_TOLERANCE` mm converted).
+        units : str, optional
+            The unit the part should be in: a file that declares its units is
+            converted into it; one that does not is read as being in it.
 
         Raises
         ------
@@ -253,7 +293,7 @@ class Part:
         """
         from planner import loaders
 
-        return loaders.load(Path(path), chord_tolerance)
+        return loaders.load(Path(path), chord_tolerance, units)
 
     @classmethod
     def builtin(cls, name: str) -> Part:
@@ -271,7 +311,7 @@ class Part:
         return shapes.make(name)
 
     @classmethod
-    def resolve(cls, spec: str) -> Part:
+    def resolve(cls, spec: str, units: str | None = None) -> Part:
         """A part from a command-line spec: an existing file path, else a built-in name.
 
         Parameters
@@ -279,6 +319,9 @@ class Part:
         spec : str
             A path (anything with a part-file suffix, a ``/``, or that exists), or a
             built-in name such as ``triangle``, ``gear:N`` or ``random:N:SEED``.
+        units : str, optional
+            Convert the part into this unit (built-ins are in millimetres); for a file
+            without declared units, the unit its numbers are in.
 
         Raises
         ------
@@ -300,8 +343,9 @@ class Part:
         except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
             exists = False
         if path.suffix and (exists or "/" in spec or path.suffix.lower() in PART_SUFFIXES):
-            return cls.from_file(path)
-        return cls.builtin(spec)
+            return cls.from_file(path, units=units)
+        part = cls.builtin(spec)
+        return part if units is None else part.converted(units)
 
 
 def builtin_names() -> list[str]:

@@ -36,6 +36,7 @@ from planner.displacement import Witness, gamma, motion_bound, parse_norm, witne
 from planner.errors import PartError, PlanError
 from planner.part import Part
 from planner.probes import Candidates, Probe, candidates, gradients
+from planner.units import Length
 
 __all__ = ["Strategy", "plan", "SCHEMA", "DEFAULT_SIGMA", "DEFAULT_EPS", "DEFAULT_TOLERANCE"]
 
@@ -138,6 +139,7 @@ class Strategy:
         return {
             "schema": SCHEMA,
             "part": self.part.to_dict(),
+            "units": self.part.units,
             "sigma": self.sigma,
             "eps": self.eps,
             "norm": self.norm,
@@ -324,10 +326,11 @@ def plan(
     Parameters
     ----------
     part : Part
-    sigma : float
-        Pose uncertainty (radius of the weighted-norm ball), part units.
-    eps : float
-        Reading error bound, part units.
+    sigma : float or Length
+        Pose uncertainty (radius of the weighted-norm ball), part units; a
+        :class:`~planner.units.Length` with a unit is converted into them.
+    eps : float or Length
+        Reading error bound, part units (or a :class:`~planner.units.Length`).
     norm : {"1", "2", "inf"}
     tolerance : float, optional
         Target ``Gamma <= (1 + tolerance) Gamma_all``; the default target (0.1) when
@@ -360,6 +363,11 @@ def plan(
         Bad parameters, no constraining candidates, or an unreachable target.
     """
     t0 = time.perf_counter()
+    # A Length with a unit (planner.units) is converted into the part's units here.
+    sigma = sigma.in_units(part.units) if isinstance(sigma, Length) else sigma
+    eps = eps.in_units(part.units) if isinstance(eps, Length) else eps
+    if isinstance(target_gamma, Length):
+        target_gamma = target_gamma.in_units(part.units)
     sigma = _positive("sigma", sigma)
     eps = _positive("eps", eps)
     time_limit = _positive("time_limit", time_limit)

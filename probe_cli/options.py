@@ -21,6 +21,7 @@ from planner.defaults import (
     PART_SUFFIXES,
 )
 from planner.displacement import NORMS
+from planner.units import Length, parse_length
 
 __all__ = [
     "positive_float",
@@ -30,8 +31,13 @@ __all__ = [
     "positive_int",
     "nonnegative_int",
     "int_list",
+    "positive_length",
+    "nonnegative_length",
+    "resolve_lengths",
+    "LENGTH_DESTS",
     "add_part",
     "add_uncertainty",
+    "add_units",
     "add_candidates",
     "add_target",
     "add_solver",
@@ -61,6 +67,45 @@ nonnegative_float = _number("a number >= 0", lambda v: v >= 0)
 finite_float = _number("a finite number", lambda v: True)
 #: A number in [0, 1).
 probability = _number("a probability in [0, 1)", lambda v: 0 <= v < 1)
+
+
+def _length(kind: str, ok: Callable[[float], bool]) -> Callable[[str], Length]:
+    def parse(text: str) -> Length:
+        try:
+            value = parse_length(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        if not ok(float(value)):
+            raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+        return value
+
+    parse.__name__ = kind
+    return parse
+
+
+#: A length > 0 with an optional unit (``0.5mm``, ``0.02in``, ``20mil``; bare: part units).
+positive_length = _length("a positive length", lambda v: v > 0)
+#: A length >= 0 with an optional unit.
+nonnegative_length = _length("a length >= 0", lambda v: v >= 0)
+
+#: Options holding lengths, resolved into the part's units by :func:`resolve_lengths`.
+LENGTH_DESTS = ("sigma", "eps", "target_gamma")
+
+
+def resolve_lengths(args: argparse.Namespace, units: str) -> None:
+    """Replace each :class:`~planner.units.Length` option by its value in ``units``.
+
+    Examples
+    --------
+    >>> ns = argparse.Namespace(sigma=Length(0.5, "mm"), eps=Length(1.0), target_gamma=None)
+    >>> resolve_lengths(ns, "in")
+    >>> round(ns.sigma, 6), ns.eps, ns.target_gamma
+    (0.019685, 1.0, None)
+    """
+    for dest in LENGTH_DESTS:
+        value = getattr(args, dest, None)
+        if isinstance(value, Length):
+            setattr(args, dest, value.in_units(units))
 
 
 def _integer(kind: str, lowest: int) -> Callable[[str], int]:
@@ -108,19 +153,30 @@ def add_part(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_units(p: argparse.ArgumentParser) -> None:
+    """``--units``: convert the part into a unit (or give an undeclared drawing's unit)."""
+    p.add_argument(
+        "--units",
+        help="the part's unit: a file that declares units is converted into it, one that "
+        "does not (a DXF with $INSUNITS 0) is read in it; built-ins are in mm",
+    )
+
+
 def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     """``--sigma``, ``--eps`` and ``--norm`` (defaults None when ``defaults`` is False)."""
     p.add_argument(
         "--sigma",
-        type=positive_float,
-        default=DEFAULT_SIGMA if defaults else None,
-        help=f"pose uncertainty, part units (default {DEFAULT_SIGMA})",
+        type=positive_length,
+        default=Length(DEFAULT_SIGMA, "mm") if defaults else None,
+        help=f"pose uncertainty, e.g. 0.5mm or 0.02in; bare numbers in the part's units "
+        f"(default {DEFAULT_SIGMA} mm, converted)",
     )
     p.add_argument(
         "--eps",
-        type=positive_float,
-        default=DEFAULT_EPS if defaults else None,
-        help=f"reading error bound, part units (default {DEFAULT_EPS})",
+        type=positive_length,
+        default=Length(DEFAULT_EPS, "mm") if defaults else None,
+        help=f"reading error bound, e.g. 1mil; bare numbers in the part's units "
+        f"(default {DEFAULT_EPS} mm, converted)",
     )
     p.add_argument(
         "--norm",
@@ -153,7 +209,9 @@ def add_target(p: argparse.ArgumentParser) -> None:
         type=nonnegative_float,
         help=f"Gamma <= (1+T) Gamma_all (default {DEFAULT_TOLERANCE})",
     )
-    target.add_argument("--target-gamma", type=positive_float, help="absolute target on Gamma")
+    target.add_argument(
+        "--target-gamma", type=positive_length, help="absolute target on Gamma (a length)"
+    )
     target.add_argument("--max-probes", type=positive_int, help="best Gamma with at most K probes")
 
 
@@ -177,6 +235,7 @@ def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool =
 
 #: The options that change a plan (validate refuses them beside ``--plan``).
 PLAN_DESTS = (
+    "units",
     "sigma",
     "eps",
     "norm",

@@ -49,6 +49,7 @@ def plan_table(s: Strategy) -> str:
     lb = "-" if s.lower_bound is None else str(s.lower_bound)
     rows = [
         ("part", f"{s.part.name} ({s.part.n_edges} edges, R = {s.part.radius:.4g} {units})"),
+        ("sigma, eps", f"{s.sigma:.6g} {units}, {s.eps:.6g} {units} ({s.norm}-norm)"),
         ("probes", f"{s.count} of {s.n_candidates} candidates"),
         ("Gamma", f"{s.gamma:.6g} {units}"),
         ("Gamma_all", f"{s.gamma_all:.6g} {units}"),

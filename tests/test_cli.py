@@ -133,3 +133,41 @@ def test_broken_pipe_is_quiet():
         timeout=120,
     )
     assert r.stdout.count("\n") == 1 and r.stderr == ""
+
+
+def _plan_json(argv, capsys) -> dict:
+    assert main([*argv, "--json", "-"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_lengths_take_units_and_defaults_are_millimetres(capsys):
+    # The rectangle in inches: the defaults are 0.5 mm and 0.025 mm converted.
+    d = _plan_json(["plan", "rectangle", "--units", "in"], capsys)
+    assert d["units"] == d["part"]["units"] == "in"
+    assert d["sigma"] == pytest.approx(0.5 / 25.4, rel=1e-12)
+    assert d["eps"] == pytest.approx(0.025 / 25.4, rel=1e-12)
+    # A suffixed length is converted; a bare one is in the part's units.
+    d = _plan_json(["plan", "rectangle", "--sigma", "20mil", "--eps", "0.001"], capsys)
+    assert d["sigma"] == pytest.approx(0.508, rel=1e-12) and d["eps"] == 0.001
+
+
+def test_units_mm_converts_the_part(capsys):
+    mm = _plan_json(["plan", "rectangle"], capsys)
+    inch = _plan_json(["plan", "rectangle", "--units", "in"], capsys)
+    assert inch["part"]["radius"] == pytest.approx(mm["part"]["radius"] / 25.4, rel=1e-12)
+    # Same physical inputs, same physical Gamma.
+    assert inch["gamma"] * 25.4 == pytest.approx(mm["gamma"], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["plan", "rectangle", "--sigma", "2furlong"], "unknown length unit"),
+        (["plan", "rectangle", "--eps=-1mm"], "positive length"),
+        (["plan", "rectangle", "--units", "parsec-ish"], "unknown length unit"),
+    ],
+)
+def test_bad_lengths_are_one_line_exit_2(argv, fragment, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and "\n" not in err

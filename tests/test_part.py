@@ -181,7 +181,7 @@ def test_dxf_unordered_lines_and_arcs_chain_to_the_outline(tmp_path, seed):
     assert_allclose(p.area, exact_area, rtol=2e-3)
     assert_allclose(p.vertices.min(0), [0, 0], atol=1e-9)
     assert_allclose(p.vertices.max(0), [40, 20], atol=1e-3)
-    assert any("largest" in n for n in p.notes)
+    assert any("1 hole(s)" in n for n in p.notes)
 
 
 def test_dxf_without_closed_loop(tmp_path):

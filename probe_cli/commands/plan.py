@@ -16,6 +16,7 @@ __all__ = ["register", "add_plan_options", "plan_from_args", "run"]
 def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     """Every option that shapes a plan (shared with ``validate``)."""
     options.add_part(p)
+    options.add_units(p)
     options.add_uncertainty(p, defaults)
     options.add_target(p)
     options.add_candidates(p, defaults)
@@ -32,9 +33,16 @@ def register(sub) -> None:
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strategy:
-    """Resolve the part (unless given) and plan with the parsed options."""
+    """Resolve the part (unless given) and plan with the parsed options.
+
+    Lengths typed with a unit (and the defaults, in millimetres) are converted into the
+    part's units; bare numbers are already in them.
+    """
+    if part is None:
+        part = Part.resolve(args.part, getattr(args, "units", None))
+    options.resolve_lengths(args, part.units)
     return plan_strategy(
-        Part.resolve(args.part) if part is None else part,
+        part,
         sigma=args.sigma,
         eps=args.eps,
         norm=args.norm,

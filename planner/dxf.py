@@ -1,0 +1,364 @@
+"""Read a part's outline from a DXF drawing as CAD programs export it.
+
+The reading is tolerant, in this order: ezdxf in recover mode (which repairs most
+structural damage); when even that refuses the file, trimesh's reader
+(``trimesh.load_path``), which accepts drawings ezdxf rejects, such as an LWPOLYLINE
+without its subclass marker. Block references (INSERT) are expanded with their
+transforms, nested blocks, scaling, rotation and mirroring included (ezdxf's
+``virtual_entities``). LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and POLYLINE
+(with bulges) are flattened within a chord tolerance.
+
+Pieces are joined into loops where their ends meet within a tolerance relative to the
+drawing's size (:data:`JOIN_TOLERANCE` of its bounding-box diagonal, stated in a note),
+by a graph of end clusters (scipy's KD-tree, networkx's Eulerian circuits) rather than
+by hand-written chaining. The largest loop is the part; loops inside it are holes
+(reported: a probe from outside never meets them); other loops are reported too.
+
+Units come from ``$INSUNITS`` (every code mapped, :data:`planner.units.INSUNITS`),
+then ``$MEASUREMENT``; a drawing that declares neither needs ``units``.
+
+Examples
+--------
+>>> import tempfile, pathlib, ezdxf
+>>> doc = ezdxf.new(units=4)
+>>> _ = doc.modelspace().add_lwpolyline([(0, 0), (30, 0), (30, 20), (0, 20)], close=True)
+>>> path = pathlib.Path(tempfile.mkdtemp()) / "plate.dxf"
+>>> doc.saveas(path)
+>>> part = load_dxf(path)
+>>> part.area, part.units
+(600.0, 'mm')
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+
+from planner.errors import PartError
+from planner.outline import MAX_COORDINATE, as_vertex_array, signed_area
+from planner.part import DXF_CHORD_TOLERANCE, Part
+from planner.units import canonical_unit, convert, dxf_units
+
+__all__ = ["load_dxf", "join_loops", "JOIN_TOLERANCE", "DXF_KINDS"]
+
+#: Ends closer than this fraction of the drawing's bounding-box diagonal are joined.
+JOIN_TOLERANCE = 1e-5
+#: The entity types that can carry an outline.
+DXF_KINDS = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLINE")
+#: Largest extent / chord tolerance of one entity: a full circle then flattens to about
+#: pi sqrt(1e10 / 2) ~ 2e5 chords, not to a hang.
+_MAX_DXF_SPAN = 1e10
+#: Deepest block nesting followed (a block that inserts itself would never end).
+_MAX_DEPTH = 16
+
+
+def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None = None) -> Part:
+    """Load the outline of a DXF drawing (model space, block references expanded).
+
+    Parameters
+    ----------
+    path : Path
+        The drawing.
+    chord_tolerance : float, optional
+        Largest distance between an arc (or bulge, circle, spline) and its chords, in
+        the drawing's units; default :data:`~planner.part.DXF_CHORD_TOLERANCE` mm.
+    units : str, optional
+        The unit the part should be in: the drawing is converted from its declared
+        units into it, or, when it declares none, read as being in it.
+
+    Raises
+    ------
+    PartError
+        One line naming the file and the problem: unreadable by both readers, no
+        units, a bad chord tolerance, out-of-range coordinates, no closed loop.
+    """
+    show = _show(path)
+    try:
+        doc = _read_ezdxf(path)
+        if doc is not None:
+            declared = dxf_units(doc.header.get("$INSUNITS", 0), doc.header.get("$MEASUREMENT"))
+            file_units = _units(declared, units)
+            tol = _tolerance(chord_tolerance, file_units)
+            pieces = _ezdxf_pieces(doc, tol)
+            reader = "ezdxf (recover mode)"
+        else:
+            path2d, reason = _read_trimesh(path)
+            if path2d is None:
+                raise PartError(f"not a readable DXF file ({reason})")
+            file_units = _units(canonical_unit(path2d.units or ""), units)
+            tol = _tolerance(chord_tolerance, file_units)
+            pieces = _trimesh_pieces(path2d, tol)
+            reader = "trimesh (ezdxf refused the file)"
+        if not pieces:
+            raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
+        part = _part(pieces, path.stem, file_units, tol, reader)
+    except PartError as exc:
+        raise PartError(f"{show}: {exc}") from None
+    if units is not None and canonical_unit(units) != canonical_unit(file_units):
+        part = part.converted(units)
+    return part
+
+
+def _show(path: Path) -> str:
+    text = str(path)
+    if not text.isprintable():
+        text = repr(text)[1:-1]
+    return text if len(text) <= 160 else f"{text[:80]}...{text[-60:]}"
+
+
+def _one_line(exc: object) -> str:
+    text = getattr(exc, "strerror", None) or str(exc)
+    return " ".join(text.split())[:120]
+
+
+def _units(declared: str | None, requested: str | None) -> str:
+    """The unit of the drawing's numbers: declared, else the requested one."""
+    if requested is not None and canonical_unit(requested) is None:
+        raise PartError(f"unknown length unit {requested!r:.40}")
+    if declared is not None:
+        return declared
+    if requested is None:
+        raise PartError(
+            "the drawing declares no units ($INSUNITS 0 and no $MEASUREMENT): give --units"
+        )
+    return canonical_unit(requested)  # type: ignore[return-value]
+
+
+def _tolerance(value: object, file_units: str) -> float:
+    if value is None:
+        return convert(DXF_CHORD_TOLERANCE, "mm", file_units)
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        raise PartError(f"chord tolerance must be a number, got {type(value).__name__}")
+    tol = float(value)
+    if not (math.isfinite(tol) and 0 < tol <= MAX_COORDINATE):
+        raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
+    return tol
+
+
+def _read_ezdxf(path: Path):
+    """The document in ezdxf's recover mode, or None when it refuses the file."""
+    import ezdxf
+    from ezdxf import recover
+
+    try:
+        doc, _auditor = recover.readfile(str(path))
+    except OSError as exc:
+        raise PartError(f"cannot read ({_one_line(exc)})") from None
+    except (ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError, IndexError, KeyError):
+        return None
+    return doc
+
+
+def _read_trimesh(path: Path):
+    """trimesh's Path2D of the drawing, or (None, the reason it failed)."""
+    import trimesh
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load_path(str(path))
+    except Exception as exc:  # noqa: BLE001 - any failure of the fallback reader is "unreadable"
+        return None, _one_line(exc) or type(exc).__name__
+    if not hasattr(loaded, "entities") or not len(loaded.entities):
+        return None, "no entities"
+    return loaded, ""
+
+
+def _entities(container, depth: int = 0):
+    """The outline entities of a layout or block, INSERTs expanded into world coordinates."""
+    for entity in container:
+        kind = entity.dxftype()
+        if kind == "INSERT":
+            if depth >= _MAX_DEPTH:
+                raise PartError(
+                    f"blocks nested more than {_MAX_DEPTH} deep (a block inserts itself?)"
+                )
+            try:
+                virtual = list(entity.virtual_entities())
+            except Exception:  # noqa: BLE001 - a broken block reference draws nothing
+                continue
+            yield from _entities(virtual, depth + 1)
+        elif kind in DXF_KINDS:
+            yield entity
+
+
+def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
+    import ezdxf
+    from ezdxf import path as dxfpath
+
+    pieces = []
+    for entity in _entities(doc.modelspace()):
+        try:
+            p = dxfpath.make_path(entity)
+            control = np.array([(v.x, v.y) for v in p.control_vertices()], dtype=float)
+        except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
+            continue  # a degenerate entity (zero radius, bad spline) draws nothing
+        if not len(control):
+            continue
+        where = f"{entity.dxftype()} {entity.dxf.get('handle', '?')}"
+        _check(control, where, tol)
+        pts = np.array([(v.x, v.y) for v in p.flattening(tol)], dtype=float)
+        if len(pts) >= 2:
+            pieces.append(pts)
+    return pieces
+
+
+def _trimesh_pieces(path2d, tol: float) -> list[np.ndarray]:
+    vertices = np.asarray(path2d.vertices, dtype=float)[:, :2]
+    _check(vertices, "the drawing", tol)
+    pieces = []
+    for entity in path2d.entities:
+        try:
+            if type(entity).__name__ == "Arc":
+                pts = _arc_points(entity.center(path2d.vertices), entity.closed, tol)
+            else:
+                pts = np.asarray(entity.discrete(path2d.vertices, scale=path2d.scale), float)
+        except (ValueError, ArithmeticError, IndexError):
+            continue
+        pts = pts[:, :2]
+        if len(pts) >= 2 and np.isfinite(pts).all():
+            pieces.append(pts)
+    return pieces
+
+
+def _arc_points(info, closed: bool, tol: float) -> np.ndarray:
+    """Points on a trimesh arc, sagitta at most ``tol``."""
+    r = float(info.radius)
+    a0, a1 = (float(a) for a in info.angles)
+    span = 2 * math.pi if closed else float(info.span)
+    if not closed and (a1 - a0) % (2 * math.pi) > span + 1e-9:
+        a0, a1 = a1, a0  # trimesh gives the pair in the arc's sense
+    step = 2 * math.acos(max(-1.0, 1 - tol / r)) if r > tol else math.pi / 2
+    n = max(2, math.ceil(span / max(step, 1e-6)) + 1)
+    t = a0 + np.linspace(0, span, n)
+    return np.column_stack([np.cos(t), np.sin(t)]) * r + np.asarray(info.center, float)[:2]
+
+
+def _check(control: np.ndarray, where: str, tol: float) -> None:
+    try:
+        as_vertex_array(control)  # finite and in range before flattening does arithmetic
+    except PartError as exc:
+        raise PartError(f"{where}: {exc}") from None
+    if float(np.ptp(control, axis=0).max()) > _MAX_DXF_SPAN * tol:
+        raise PartError(
+            f"{where} spans more than {_MAX_DXF_SPAN:g} chord tolerances ({tol:g}): "
+            "raise the tolerance"
+        )
+
+
+def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndarray], int]:
+    """Join polyline pieces whose ends meet within ``tolerance`` into closed loops.
+
+    Ends are clustered (pairs within ``tolerance`` by a KD-tree, clusters as connected
+    components); pieces are edges of a multigraph on the clusters, and each component
+    whose every node has degree 2 is one loop, ordered by its Eulerian circuit.
+
+    Parameters
+    ----------
+    pieces : list of (k, 2) arrays
+        Polylines in any order and direction.
+    tolerance : float
+        Ends closer than this are the same point.
+
+    Returns
+    -------
+    loops : list of (m, 2) arrays
+        Each loop's vertices without the closing repeat.
+    dangling : int
+        How many pieces belong to no loop (open chains, branches).
+
+    Examples
+    --------
+    >>> sq = [np.array([[0.0, 0], [1, 0]]), np.array([[0.0, 1], [1, 1]]),
+    ...       np.array([[1.0, 1], [1, 0]]), np.array([[0.0, 0], [0, 1]])]
+    >>> loops, dangling = join_loops(sq, 1e-9)
+    >>> len(loops), len(loops[0]), dangling
+    (1, 4, 0)
+    """
+    ends = np.vstack([[p[0], p[-1]] for p in pieces])
+    pairs = cKDTree(ends).query_pairs(tolerance, output_type="ndarray")
+    links = nx.Graph()
+    links.add_nodes_from(range(len(ends)))
+    links.add_edges_from(pairs.tolist())
+    cluster = np.empty(len(ends), dtype=int)
+    for c, members in enumerate(nx.connected_components(links)):
+        cluster[list(members)] = c
+    graph = nx.MultiGraph()
+    for i in range(len(pieces)):
+        graph.add_edge(int(cluster[2 * i]), int(cluster[2 * i + 1]), key=i)
+    loops, dangling = [], 0
+    for nodes in nx.connected_components(graph):
+        sub = graph.subgraph(nodes)
+        if any(d != 2 for _, d in sub.degree()):
+            dangling += sub.number_of_edges()
+            continue
+        chain = []
+        for u, _v, i in nx.eulerian_circuit(sub, keys=True):
+            p = pieces[i]
+            forward = cluster[2 * i] == u
+            seg = p if forward else p[::-1]
+            chain.append(seg[:-1])  # the next piece starts where this one ends
+        loop = np.vstack(chain)
+        if len(loop) >= 3:
+            loops.append(loop)
+        else:
+            dangling += sub.number_of_edges()
+    return loops, dangling
+
+
+def _nearest_open_ends(pieces: list[np.ndarray], tolerance: float) -> float:
+    """The smallest distance between two ends that were not joined (for the message)."""
+    ends = np.vstack([[p[0], p[-1]] for p in pieces])
+    dist, _ = cKDTree(ends).query(ends, k=min(len(ends), 3))
+    d = np.atleast_2d(dist)[:, 1:]
+    d = d[d > tolerance]
+    return float(d.min()) if d.size else math.inf
+
+
+def _part(pieces: list[np.ndarray], name: str, units: str, tol: float, reader: str) -> Part:
+    allpts = np.vstack(pieces)
+    size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0
+    join = JOIN_TOLERANCE * size
+    loops, dangling = join_loops(pieces, join)
+    if not loops:
+        gap = _nearest_open_ends(pieces, join)
+        raise PartError(
+            f"no closed loop: {len(pieces)} pieces do not join end to end into an outline "
+            f"(nearest unjoined ends {gap:.3g} {units} apart; joined within {join:.3g} {units})"
+        )
+    # Zero-area loops (a polyline drawn back over itself) bound nothing.
+    flat = [lp for lp in loops if abs(signed_area(lp)) <= (join * size) or len(lp) < 3]
+    loops = [lp for lp in loops if abs(signed_area(lp)) > (join * size) and len(lp) >= 3]
+    if not loops:
+        raise PartError(f"no closed loop encloses any area ({len(flat)} degenerate loop(s))")
+    areas = [abs(signed_area(lp)) for lp in loops]
+    best = int(np.argmax(areas))
+    outer = shapely.Polygon(loops[best])
+    inside = [
+        k
+        for k, lp in enumerate(loops)
+        if k != best and outer.is_valid and outer.contains(shapely.Point(lp[0]))
+    ]
+    others = len(loops) - 1 - len(inside)
+    notes = [
+        f"read by {reader}; units {units}",
+        f"curves flattened to a chord tolerance of {tol:.3g} {units}",
+        f"loops joined where ends meet within {join:.3g} {units} "
+        f"({JOIN_TOLERANCE:g} of the drawing's size)",
+    ]
+    if inside:
+        notes.append(f"{len(inside)} hole(s) ignored: a probe from outside never meets a hole")
+    if others:
+        notes.append(f"{others} other closed loop(s) outside the outline ignored")
+    if flat:
+        notes.append(f"{len(flat)} degenerate loop(s) enclosing no area ignored")
+    if dangling:
+        notes.append(f"{dangling} piece(s) in no closed loop ignored")
+    return Part(loops[best], name=name, units=units, notes=notes)

@@ -1,0 +1,208 @@
+"""Real CAD drawings: the six files of ../shared/data/cad2d, units, blocks and gaps."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from planner import Part, plan
+from planner.dxf import join_loops
+from planner.errors import PartError
+from planner.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
+
+CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
+needs_cad = pytest.mark.skipif(not CAD.is_dir(), reason="the shared CAD drawings are absent")
+
+
+def _note(part: Part, fragment: str) -> str:
+    found = [n for n in part.notes if fragment in n]
+    assert found, (fragment, part.notes)
+    return found[0]
+
+
+# -- the six drawings, as their README says ---------------------------------------------
+@needs_cad
+def test_wrench_loads_in_inches_with_its_hole():
+    p = Part.from_file(CAD / "wrench.dxf")
+    assert p.units == "in"
+    assert "1 hole(s)" in _note(p, "hole")
+    # The arcs are flattened finely: many more vertices than its 35 LINEs.
+    assert p.n_edges > 39
+
+
+@needs_cad
+def test_cycloidal_loads_in_inches_with_holes():
+    p = Part.from_file(CAD / "125_cycloidal.DXF")
+    assert p.units == "in" and p.n_edges >= 400
+    assert int(_note(p, "hole").split()[0]) >= 1
+    # A disc about 1.71 in across: the outline's bounding box, in inches.
+    assert_allclose(np.ptp(p.vertices, axis=0), [1.711, 1.712], atol=2e-3)
+
+
+@needs_cad
+def test_insert_expands_the_block_reference():
+    p = Part.from_file(CAD / "insert.dxf")
+    # The block's rectangle is 175 x 154.5 mm, placed by INSERT at an offset.
+    assert p.units == "mm"
+    assert_allclose(p.area, 175 * 154.5, rtol=1e-9)
+    assert p.vertices[:, 0].min() > 300  # moved by the insert point, not at the block's
+
+
+@needs_cad
+def test_spline_1_falls_back_to_trimesh():
+    p = Part.from_file(CAD / "spline_1.dxf")
+    assert "trimesh" in _note(p, "read by")
+    assert p.units == "in" and p.area > 0
+
+
+@needs_cad
+def test_sliding_base_outer_loop_and_holes_reported():
+    p = Part.from_file(CAD / "sliding-base.dxf")
+    assert p.units == "in"
+    assert "hole(s)" in _note(p, "hole")
+
+
+@needs_cad
+def test_broken_loop_is_refused_in_one_line():
+    with pytest.raises(PartError) as info:
+        Part.from_file(CAD / "broken_loop.dxf")
+    message = str(info.value)
+    assert "\n" not in message and "no closed loop" in message
+    assert "0.1 mm apart" in message  # the gap that does not close, measured
+
+
+@needs_cad
+def test_wrench_default_plan_uses_millimetre_defaults_in_inches():
+    s = plan(Part.from_file(CAD / "wrench.dxf"), Length(0.5, "mm"), Length(0.025, "mm"))
+    assert s.sigma == pytest.approx(0.5 / 25.4, rel=1e-12)
+    assert s.eps == pytest.approx(0.025 / 25.4, rel=1e-12)
+    assert math.isfinite(s.gamma) and s.to_dict()["units"] == "in"
+
+
+@needs_cad
+def test_units_mm_converts_the_drawing():
+    inch = Part.from_file(CAD / "wrench.dxf")
+    mm = Part.from_file(CAD / "wrench.dxf", units="mm")
+    assert mm.units == "mm"
+    assert_allclose(mm.vertices, inch.vertices * 25.4, rtol=1e-12)
+    assert_allclose(mm.radius, inch.radius * 25.4, rtol=1e-12)
+
+
+# -- units ----------------------------------------------------------------------------
+def test_every_insunits_code_is_mapped_to_a_known_unit():
+    assert set(INSUNITS) == set(range(25))
+    for code, unit in INSUNITS.items():
+        assert (unit is None) == (code == 0)
+        assert unit is None or unit in MM_PER_UNIT
+    assert [INSUNITS[c] for c in (3, 8, 9, 10, 14)] == ["mi", "uin", "mil", "yd", "dm"]
+
+
+@pytest.mark.parametrize(
+    "text, mm",
+    [("0.5mm", 0.5), ("0.02in", 0.508), ("20mil", 0.508), ("1e-3 m", 1.0), ("2 um", 0.002)],
+)
+def test_parse_length_with_units(text, mm):
+    assert parse_length(text).in_units("mm") == pytest.approx(mm, rel=1e-12)
+
+
+@pytest.mark.parametrize("text", ["", "mm", "1 furlong", "nan", "inf mm", "1..2"])
+def test_parse_length_refuses_junk(text):
+    with pytest.raises(ValueError):
+        parse_length(text)
+
+
+def test_conversion_round_trips():
+    for unit in MM_PER_UNIT:
+        assert convert(convert(1.5, "mm", unit), unit, "mm") == pytest.approx(1.5, rel=1e-12)
+
+
+def test_dxf_units_fall_back_to_measurement():
+    assert dxf_units(0, 0) == "in" and dxf_units(0, 1) == "mm"
+    assert dxf_units(None, None) is None and dxf_units(14, 0) == "dm"
+
+
+def _save(doc, path: Path) -> Path:
+    doc.saveas(path)
+    return path
+
+
+def _plate(msp, dx=0.0, dy=0.0, w=40.0, h=20.0):
+    return msp.add_lwpolyline([(dx, dy), (dx + w, dy), (dx + w, dy + h), (dx, dy + h)], close=True)
+
+
+@pytest.mark.parametrize("code", [1, 3, 9, 10, 14])
+def test_insunits_label_the_part(tmp_path, code):
+    doc = ezdxf.new(units=code)
+    _plate(doc.modelspace())
+    p = Part.from_file(_save(doc, tmp_path / "p.dxf"))
+    assert p.units == INSUNITS[code]
+    mm = Part.from_file(tmp_path / "p.dxf", units="mm")
+    assert_allclose(mm.area, 800 * MM_PER_UNIT[INSUNITS[code]] ** 2, rtol=1e-12)
+
+
+def test_unitless_drawing_without_measurement_asks_for_units(tmp_path):
+    doc = ezdxf.new(units=0)
+    _plate(doc.modelspace())
+    del doc.header["$MEASUREMENT"]
+    path = _save(doc, tmp_path / "p.dxf")
+    with pytest.raises(PartError, match="declares no units.*--units"):
+        Part.from_file(path)
+    assert Part.from_file(path, units="in").units == "in"
+
+
+# -- blocks and gaps ------------------------------------------------------------------
+def test_nested_scaled_rotated_mirrored_inserts(tmp_path):
+    doc = ezdxf.new(units=4)
+    inner = doc.blocks.new("INNER")
+    inner.add_line((0, 0), (10, 0))
+    inner.add_line((10, 0), (10, 5))
+    inner.add_arc((5, 5), 5, 0, 180)  # the top: a half disc of radius 5
+    inner.add_line((0, 5), (0, 0))
+    outer = doc.blocks.new("OUTER")
+    outer.add_blockref("INNER", (0, 0), dxfattribs={"xscale": 2, "yscale": 2})
+    doc.modelspace().add_blockref(
+        "OUTER", (100, 50), dxfattribs={"rotation": 90, "xscale": -1, "yscale": 1}
+    )
+    p = Part.from_file(_save(doc, tmp_path / "b.dxf"))
+    # Scale 2 both ways: area 4 x (50 + 12.5 pi); rotation and mirroring keep it.
+    assert_allclose(p.area, 4 * (50 + 12.5 * math.pi), rtol=1e-3)
+    # Mirror x, then rotate 90 degrees: block x -> world -y... the part sits below y=50.
+    lo, hi = p.vertices.min(0), p.vertices.max(0)
+    assert_allclose([lo[1], hi[1]], [50 - 20, 50], atol=1e-9)
+    assert_allclose([lo[0], hi[0]], [100 - 20, 100], atol=1e-3)
+
+
+def test_gaps_of_1e4_on_a_40_unit_part_are_joined(tmp_path):
+    doc = ezdxf.new(units=4)
+    msp = doc.modelspace()
+    gap = 1e-4
+    corners = [(0, 0), (40, 0), (40, 20), (0, 20)]
+    for k, a in enumerate(corners):
+        b = corners[(k + 1) % 4]
+        msp.add_line(a, (b[0] + gap, b[1] - gap))  # each end misses the next start
+    p = Part.from_file(_save(doc, tmp_path / "g.dxf"))
+    assert_allclose(p.area, 800, rtol=1e-4)
+    assert "joined" in _note(p, "joined")
+
+
+def test_join_loops_matches_a_brute_force_pairing():
+    # Shuffled and reversed pieces of a hexagon, plus an open piece: one loop, 1 dangling.
+    rng = np.random.default_rng(3)
+    hexagon = np.array([[math.cos(a), math.sin(a)] for a in np.arange(6) * math.pi / 3])
+    pieces = [np.array([hexagon[k], hexagon[(k + 1) % 6]]) for k in range(6)]
+    pieces = [p[::-1] if rng.random() < 0.5 else p for p in pieces]
+    order = rng.permutation(6)
+    loops, dangling = join_loops([pieces[k] for k in order] + [np.array([[5, 5], [6, 6]])], 1e-9)
+    assert len(loops) == 1 and dangling == 1
+    # Brute force: every hexagon vertex appears once, consecutive ones are neighbours.
+    lp = loops[0]
+    assert len(lp) == 6
+    idx = [int(np.argmin(np.linalg.norm(hexagon - v, axis=1))) for v in lp]
+    assert sorted(idx) == list(range(6))
+    steps = {(b - a) % 6 for a, b in zip(idx, idx[1:] + idx[:1], strict=True)}
+    assert steps in ({1}, {5})
