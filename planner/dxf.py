@@ -172,42 +172,91 @@ def _read_trimesh(path: Path):
 
 
 def _entities(container, depth: int = 0):
-    """The outline entities of a layout or block, INSERTs expanded into world coordinates."""
+    """Outline primitives of a layout or block in world coordinates.
+
+    INSERTs are expanded with their transforms and polylines into their LINE and ARC
+    pieces (bulges become true arcs), so every curve is sampled on itself below.
+    """
     for entity in container:
         kind = entity.dxftype()
-        if kind == "INSERT":
+        if kind in ("INSERT", "LWPOLYLINE", "POLYLINE"):
             if depth >= _MAX_DEPTH:
-                raise PartError(
-                    f"blocks nested more than {_MAX_DEPTH} deep (a block inserts itself?)"
-                )
+                raise PartError(f"blocks nested more than {_MAX_DEPTH} deep (a self-insert?)")
             try:
                 virtual = list(entity.virtual_entities())
-            except Exception:  # noqa: BLE001 - a broken block reference draws nothing
+            except Exception:  # noqa: BLE001 - a broken reference or polyline draws nothing
                 continue
-            yield from _entities(virtual, depth + 1)
+            pieces = _entities(virtual, depth + 1)
+            if kind == "INSERT":
+                yield from pieces
+            else:  # a polyline stays one piece: its vertices in order
+                yield from _polyline(entity, list(pieces))
         elif kind in DXF_KINDS:
             yield entity
 
 
+def _polyline(entity, pieces: list):
+    """The pieces of a polyline, marked as one chain (a tuple) so they stay in order."""
+    yield ("chain", entity, pieces)
+
+
+def _points(entity, tol: float) -> np.ndarray:
+    """Points along one primitive, on the curve itself (sagitta at most ``tol``)."""
+    kind = entity.dxftype()
+    if kind == "LINE":
+        pts = [entity.dxf.start, entity.dxf.end]
+    elif kind in ("ARC", "CIRCLE"):
+        pts = list(entity.flattening(tol))
+    else:  # ELLIPSE, SPLINE
+        pts = list(entity.flattening(tol))
+    return np.array([(p[0], p[1]) for p in pts], dtype=float)
+
+
 def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
     import ezdxf
-    from ezdxf import path as dxfpath
 
     pieces = []
-    for entity in _entities(doc.modelspace()):
-        try:
-            p = dxfpath.make_path(entity)
-            control = np.array([(v.x, v.y) for v in p.control_vertices()], dtype=float)
-        except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
-            continue  # a degenerate entity (zero radius, bad spline) draws nothing
-        if not len(control):
-            continue
-        where = f"{entity.dxftype()} {entity.dxf.get('handle', '?')}"
-        _check(control, where, tol)
-        pts = np.array([(v.x, v.y) for v in p.flattening(tol)], dtype=float)
-        if len(pts) >= 2:
-            pieces.append(pts)
+    for item in _entities(doc.modelspace()):
+        parts = item[2] if isinstance(item, tuple) else [item]
+        chain = []
+        for entity in parts:
+            if isinstance(entity, tuple):
+                continue
+            where = f"{entity.dxftype()} {entity.dxf.get('handle', '?')}"
+            try:
+                control = _control(entity)
+            except (TypeError, ValueError, AttributeError, IndexError, ezdxf.DXFError):
+                continue
+            _check(control, where, tol)  # a PartError here is the user's to see
+            try:
+                pts = _points(entity, tol)
+            except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
+                continue  # a degenerate entity (zero radius, bad spline) draws nothing
+            if len(pts) >= 2 and np.isfinite(pts).all():
+                chain.append(pts)
+        if isinstance(item, tuple):
+            if chain:  # consecutive pieces of one polyline share their ends
+                pieces.append(np.vstack([chain[0]] + [c[1:] for c in chain[1:]]))
+        else:
+            pieces += chain
     return pieces
+
+
+def _control(entity) -> np.ndarray:
+    """Defining points of a primitive (checked for range before any flattening)."""
+    kind = entity.dxftype()
+    d = entity.dxf
+    if kind == "LINE":
+        pts = [d.start, d.end]
+    elif kind in ("ARC", "CIRCLE"):
+        c, r = d.center, d.radius
+        pts = [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]
+    elif kind == "ELLIPSE":
+        c, m = d.center, d.major_axis
+        pts = [(c[0] - m[0], c[1] - m[1]), (c[0] + m[0], c[1] + m[1])]
+    else:
+        pts = list(entity.control_points) or list(entity.fit_points)
+    return np.array([(p[0], p[1]) for p in pts], dtype=float)
 
 
 def _trimesh_pieces(path2d, tol: float) -> list[np.ndarray]:
