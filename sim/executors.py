@@ -43,6 +43,7 @@ from sim.beams import NoiseModel
 from sim.defaults import EXECUTORS
 from sim.errors import SimError
 from sim.records import Chunk, format_rows
+from sim.seeding import spawned_generators
 from sim.trial import TrialRunner
 
 __all__ = [
@@ -117,11 +118,10 @@ def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
     """Trial i's generator: child i of ``SeedSequence(seed)``, built directly.
 
     ``SeedSequence(seed, spawn_key=(i,))`` is exactly ``SeedSequence(seed).spawn(n)[i]``
-    for any n > i, without spawning the i children before it.
+    for any n > i, without spawning the i children before it; the states of a whole
+    chunk are hashed at once (:func:`sim.seeding.spawned_generators`, the same streams).
     """
-    return [
-        np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(i),))) for i in indices
-    ]
+    return spawned_generators(seed, indices)
 
 
 def _chunk(runner: TrialRunner, seed: int, indices) -> Chunk:

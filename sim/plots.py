@@ -14,8 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["new_figure", "plot_campaign", "plot_grid", "PART_COLORS"]
+__all__ = [
+    "new_figure",
+    "plot_campaign",
+    "plot_grid",
+    "scatter_subset",
+    "PART_COLORS",
+    "MAX_SCATTER",
+]
 
+#: At most this many trials are drawn in the errors-in-S scatter.
+MAX_SCATTER = 20_000
 #: Colours cycled over parts.
 PART_COLORS = ("#d1495b", "#00798c", "#edae49", "#30638e", "#66a182", "#8d5a97")
 
@@ -28,21 +37,60 @@ def new_figure(figsize: tuple[float, float] = (6.5, 4.0)):
     return fig, fig.subplots()
 
 
-def plot_campaign(
-    rows: Sequence[dict], summary: dict, out_dir: str | Path, strategy=None
-) -> list[Path]:
+def _columns(rows, names: Sequence[str]) -> dict[str, np.ndarray]:
+    """Columns of trial rows: a :class:`sim.records.TrialRows` (or anything with a
+    ``block``) gives its arrays directly, a list of dicts is gathered."""
+    block = getattr(rows, "block", None)
+    if block is not None:
+        return {k: np.asarray(block[k]) for k in names}
+    return {k: np.array([r[k] for r in rows], float) for k in names}
+
+
+def scatter_subset(ratio: np.ndarray, most: int = MAX_SCATTER) -> np.ndarray:
+    """Indices of at most ``most`` trials to draw: evenly spaced, plus the worst ratios.
+
+    A scatter of every trial costs time and memory in proportion to the campaign; the
+    largest ratios (the trials that approach the bound) are always kept.
+
+    Examples
+    --------
+    >>> scatter_subset(np.array([0.1, 0.9, 0.2, 0.3, 0.8]), most=3).tolist()  # worst: 1
+    [0, 1, 4]
+    >>> scatter_subset(np.arange(3.0)).tolist()
+    [0, 1, 2]
+    """
+    n = len(ratio)
+    if n <= most:
+        return np.arange(n)
+    keyed = np.where(np.isnan(ratio), np.inf, ratio)  # NaN: no estimate, always shown
+    worst = np.argsort(-keyed, kind="stable")[: most // 2]
+    spread = np.linspace(0, n - 1, most - len(worst)).round().astype(int)
+    return np.unique(np.concatenate([worst, spread]))[:most]
+
+
+def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> list[Path]:
     """Histogram of error / Gamma with both bounds, and the trial errors inside S.
 
     Only the trials the summary covers (trial < ``summary["trials"]``) are drawn.
-    Writes ``ratio_hist.png`` and, given the ``strategy``, ``error_in_s.png`` (the
-    errors in weighted displacement space, over the projections of S, with the
-    witness marked) into ``out_dir``.
+    Writes ``ratio_hist.png`` (every trial) and, given the ``strategy``,
+    ``error_in_s.png`` (the errors in weighted displacement space, over the projections
+    of S, with the witness marked; at most :data:`MAX_SCATTER` trials, the worst
+    ratios among them, see :func:`scatter_subset`) into ``out_dir``.
+
+    Parameters
+    ----------
+    rows : sequence of dict, or TrialRows
+        Trial rows (:func:`sim.records.read_trials`); columns are read directly when
+        the rows hold them.
     """
     from planner.plot_polytope import plot_errors_in_polytope
 
     out = Path(out_dir)
-    rows = [r for r in rows if r["trial"] < summary["trials"]]
-    ratio = np.array([r["ratio"] for r in rows], float)
+    names = ("trial", "ratio", "x_est", "y_est", "theta_est", "x_true", "y_true", "theta_true")
+    cols = _columns(rows, names) if len(rows) else {k: np.zeros(0) for k in names}
+    keep = cols["trial"] < summary["trials"]
+    cols = {k: v[keep] for k, v in cols.items()}
+    ratio = cols["ratio"].astype(float)
     paths = [out / "ratio_hist.png"]
     fig, ax = new_figure((6.5, 4.0))
     ax.hist(ratio[np.isfinite(ratio)], bins=60, color="#30638e")
@@ -58,12 +106,12 @@ def plot_campaign(
     )
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    if strategy is not None and rows:
+    if strategy is not None and len(ratio):
         R = strategy.part.radius
-        keys = ("x", "y", "theta")
-        est = np.array([[r[f"{k}_est"] for k in keys] for r in rows], float)
-        true = np.array([[r[f"{k}_true"] for k in keys] for r in rows], float)
-        errors = (est - true) * np.array([1.0, 1.0, R])
+        pick = scatter_subset(ratio)
+        est = np.stack([cols[f"{k}_est"][pick] for k in ("x", "y", "theta")], axis=1)
+        true = np.stack([cols[f"{k}_true"][pick] for k in ("x", "y", "theta")], axis=1)
+        errors = (est.astype(float) - true) * np.array([1.0, 1.0, R])
         paths.append(out / "error_in_s.png")
         plot_errors_in_polytope(strategy, errors, paths[-1], witness=strategy.witness())
     return paths

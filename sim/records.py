@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +47,7 @@ __all__ = [
     "format_rows",
     "read_block",
     "read_trials",
+    "TrialRows",
     "campaign_settings",
     "check_resume",
     "write_atomic",
@@ -72,8 +73,11 @@ class Chunk:
 
 def format_rows(block: TrialBlock) -> str:
     """The rows of ``block`` as ``trials.csv`` text (``repr`` of each value, as csv does)."""
-    cols = [block[k].tolist() for k in CSV_FIELDS]
-    return "".join(",".join(map(repr, row)) + LINE_END for row in zip(*cols, strict=True))
+    # Column by column: one map(repr) per column, then one join per row.
+    cols = [list(map(repr, block[k].tolist())) for k in CSV_FIELDS]
+    if not cols[0]:
+        return ""
+    return LINE_END.join(map(",".join, zip(*cols, strict=True))) + LINE_END
 
 
 def _parse_value(key: str, value: str):
@@ -87,7 +91,36 @@ def _parse_value(key: str, value: str):
 
 
 def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
-    """Complete data lines to a block; a malformed one is a :class:`SimError` naming it."""
+    """Complete data lines to a block; a malformed one is a :class:`SimError` naming it.
+
+    Columns are converted by numpy at once; any line it cannot convert sends the batch
+    through :func:`_parse_slowly`, line by line, to name the first bad one.
+    """
+    if not lines:
+        return TrialBlock.empty()
+    rows = [line.rstrip("\r").split(",") for line in lines]
+    if all(len(r) == len(CSV_FIELDS) for r in rows):
+        cols = dict(zip(CSV_FIELDS, zip(*rows, strict=True), strict=True))
+        try:
+            out = {}
+            for k in CSV_FIELDS:
+                text = np.array(cols[k], dtype=str)
+                if k in BOOL_FIELDS:
+                    truth = text == "True"
+                    if not (truth | (text == "False")).all():
+                        raise ValueError(k)
+                    out[k] = truth
+                elif k in INT_FIELDS:
+                    out[k] = np.array([int(v) for v in cols[k]], np.int64)
+                else:
+                    out[k] = text.astype(float)
+            return TrialBlock(out)
+        except ValueError:
+            pass
+    return _parse_slowly(lines, first_line, path)
+
+
+def _parse_slowly(lines: list[str], first_line: int, path: Path) -> TrialBlock:
     rows = []
     for n, line in enumerate(lines, first_line):
         fields = line.rstrip("\r").split(",")
@@ -97,8 +130,6 @@ def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
             rows.append([_parse_value(k, v) for k, v in zip(CSV_FIELDS, fields, strict=True)])
         except ValueError:
             raise SimError(f"{path} line {n} is not a trials.csv row: use another --out") from None
-    if not rows:
-        return TrialBlock.empty()
     return TrialBlock(dict(zip(CSV_FIELDS, zip(*rows, strict=True), strict=True)))
 
 
@@ -158,7 +189,7 @@ def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
     return TrialBlock({k: np.concatenate([b[k] for b in blocks]) for k in CSV_FIELDS})
 
 
-def read_trials(path: str | Path, limit: int | None = None) -> list[dict]:
+def read_trials(path: str | Path, limit: int | None = None) -> TrialRows:
     """Rows of a ``trials.csv`` as dicts of Python values, in file order.
 
     Parameters
@@ -166,8 +197,60 @@ def read_trials(path: str | Path, limit: int | None = None) -> list[dict]:
     path : str or Path
     limit : int, optional
         Keep trials ``0 .. limit - 1`` only (what a campaign of ``limit`` trials reports).
+
+    Returns
+    -------
+    TrialRows
+        A sequence of dicts, held as columns (a dict is made when a row is asked for).
     """
-    return [r.row() for r in read_block(path, limit).records()]
+    return TrialRows(read_block(path, limit))
+
+
+class TrialRows(Sequence):
+    """Trials as a read-only sequence of ``{column: value}`` dicts, stored as columns.
+
+    A list of dicts costs about a kilobyte per trial; this holds the
+    :class:`sim.trial.TrialBlock` (16 numbers a trial) and builds a row's dict on
+    access. It compares equal to a list of the same dicts.
+
+    Parameters
+    ----------
+    block : TrialBlock
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sim.trial import CSV_FIELDS, TrialBlock
+    >>> rows = TrialRows(TrialBlock({k: np.arange(2) for k in CSV_FIELDS}))
+    >>> len(rows), rows[1]["trial"], rows[-1]["consistent"], [r["error"] for r in rows]
+    (2, 1, True, [0.0, 1.0])
+    """
+
+    def __init__(self, block: TrialBlock) -> None:
+        self.block = block
+
+    def __len__(self) -> int:
+        return len(self.block)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return TrialRows(self.block.take(np.arange(len(self))[i]))
+        n = len(self)
+        j = i + n if i < 0 else i
+        if not 0 <= j < n:
+            raise IndexError(i)
+        return {k: self.block[k][j].item() for k in CSV_FIELDS}
+
+    def __iter__(self) -> Iterator[dict]:
+        cols = [self.block[k].tolist() for k in CSV_FIELDS]
+        return (dict(zip(CSV_FIELDS, vals, strict=True)) for vals in zip(*cols, strict=True))
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, TrialRows | list | tuple):
+            return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
 
 
 class TrialLog:

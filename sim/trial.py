@@ -32,6 +32,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 
@@ -46,6 +47,7 @@ from sim.beams import MODES, Beams, NoiseModel
 from sim.defaults import POSE_MODES, thickness
 from sim.errors import SimError
 from sim.scene import Scene
+from sim.subsets import PerSubset, distinct_sets
 
 __all__ = [
     "TrialRecord",
@@ -57,6 +59,8 @@ __all__ = [
     "POSE_MODES",
     "ENGINES",
     "bound_check",
+    "held_to",
+    "nominal_gammas",
     "uniform_poses",
 ]
 
@@ -144,7 +148,9 @@ class TrialBlock:
         return [TrialRecord(*vals) for vals in zip(*cols, strict=True)]
 
 
-def bound_check(strategy, used: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def bound_check(
+    strategy, used: np.ndarray, errors: np.ndarray, bounds: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Which trials break the certified bound, and the bound each one was held to.
 
     The bound is the finite-sigma certificate of the probes each trial read
@@ -161,22 +167,49 @@ def bound_check(strategy, used: np.ndarray, errors: np.ndarray) -> tuple[np.ndar
         Which probes each trial read.
     errors : (B,) array
         Weighted pose errors.
+    bounds : (B,) array, optional
+        :func:`held_to` of ``used``, when the caller has it (a runner caches it per set
+        of probes read).
 
     Returns
     -------
     bounds, violations : (B,) arrays
     """
-    s = strategy
-    if s.certified:
-        bounds = certified_for_subsets(s, used)
-    else:
-        masks, inverse = np.unique(used, axis=0, return_inverse=True)
-        per_mask = np.array([gamma(s.gradients[m], s.eps, s.norm) for m in masks], float)
-        bounds = per_mask[inverse.ravel()]
+    if bounds is None:
+        sets, inverse = distinct_sets(np.asarray(used, bool).reshape(len(errors), -1))
+        bounds = held_to(strategy, sets)[inverse]
     # A NaN error (no estimate) breaks a finite bound; too few readings to bound the
     # pose (inf) promise nothing, and the summary counts those trials apart.
     violations = np.isfinite(bounds) & ~(errors <= bounds)
     return bounds, violations
+
+
+def held_to(strategy, sets: np.ndarray) -> np.ndarray:
+    """The bound trials reading each set of probes are held to (see :func:`bound_check`).
+
+    Parameters
+    ----------
+    strategy : planner.Strategy
+    sets : (M, k) bool array
+    """
+    s = strategy
+    if s.certified:
+        return certified_for_subsets(s, sets)
+    return nominal_gammas(s, sets)
+
+
+def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
+    """Gamma of each set of probes at the nominal gradients (``inf`` below 3 probes).
+
+    Parameters
+    ----------
+    strategy : planner.Strategy
+    sets : (M, k) bool array
+    """
+    s = strategy
+    return np.array(
+        [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= 3 else np.inf for m in sets], float
+    )
 
 
 def uniform_poses(
@@ -259,8 +292,9 @@ class TrialRunner:
         self.model = ReadingModel.of(strategy)
         self._weights = np.array([1.0, 1.0, strategy.part.radius])
         self._settler = None
-        # Gamma at the nominal gradients per set of probes read (see nominal_gammas).
-        self._gammas: dict[bytes, float] = {}
+        # Per set of probes read, computed once: Gamma at nominal, and the bound.
+        self._gammas = PerSubset(functools.partial(nominal_gammas, strategy))
+        self._bounds = PerSubset(functools.partial(held_to, strategy))
 
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """True poses (B, 3), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
@@ -322,7 +356,7 @@ class TrialRunner:
             est_poses, used, consistent = est.poses, est.used, est.consistent
             gammas = self.nominal_gammas(used)
         errors = norm_values((est_poses - truths) * self._weights, s.norm)
-        bounds, violations = bound_check(s, used, errors)
+        bounds, violations = bound_check(s, used, errors, self._bounds(used))
         injected = np.where(np.isnan(noisy) | np.isnan(clean), 0.0, np.abs(noisy - clean))
         outside = (injected > s.eps).any(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -359,22 +393,7 @@ class TrialRunner:
         ----------
         used : (B, k) bool array
         """
-        s = self.strategy
-        used = np.asarray(used, bool).reshape(-1, s.count)
-        out = np.empty(len(used))
-        if not len(used):
-            return out
-        masks, inverse = np.unique(used, axis=0, return_inverse=True)
-        values = np.empty(len(masks))
-        for j, m in enumerate(masks):
-            key = m.tobytes()
-            if key not in self._gammas:
-                self._gammas[key] = (
-                    float(gamma(s.gradients[m], s.eps, s.norm)) if m.sum() >= 3 else np.inf
-                )
-            values[j] = self._gammas[key]
-        out[:] = values[inverse.ravel()]
-        return out
+        return self._gammas(np.asarray(used, bool).reshape(-1, self.strategy.count))
 
     def _adversary(self, truths: np.ndarray, clean: np.ndarray):
         """The thesis's adversary: readings within eps of pybullet's, and the estimate

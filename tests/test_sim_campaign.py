@@ -9,6 +9,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -269,3 +270,40 @@ def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
     ]:
         with pytest.raises(SimError, match=message):
             load_config(bad)
+
+
+def test_rows_parsed_by_columns_are_the_rows_parsed_one_by_one(full_run, tmp_path):
+    """The numpy column parse gives what the line-by-line one does, NaN and inf included,
+    and the rows compare equal to plain dicts of Python values."""
+    from sim.records import _parse_slowly, read_block
+
+    full, _ = full_run
+    lines = (full / "trials.csv").read_bytes().decode().split("\r\n")[1:-1]
+    fields = lines[3].split(",")
+    fields[CSV_FIELDS.index("x_est")], fields[CSV_FIELDS.index("y_est")] = "nan", "-inf"
+    lines[3] = ",".join(fields)
+    path = tmp_path / "trials.csv"
+    path.write_bytes((HEADER + "".join(line + "\r\n" for line in lines)).encode())
+    fast = read_block(path)
+    slow = _parse_slowly(lines, 2, path)
+    for k in CSV_FIELDS:
+        assert fast[k].dtype == slow[k].dtype, k
+        assert np.array_equal(fast[k], slow[k], equal_nan=fast[k].dtype.kind == "f"), k
+    assert np.isnan(fast["x_est"][3]) and fast["y_est"][3] == -np.inf
+    rows = read_trials(path)
+    plain = [dataclasses.asdict(r) for r in slow.records()]
+    assert len(rows) == len(plain) and list(rows)[5] == plain[5] and rows[-1] == plain[-1]
+    assert all(type(rows[0][k]) is type(plain[0][k]) for k in CSV_FIELDS)
+    assert rows[5:9] == plain[5:9]
+
+
+def test_the_error_scatter_keeps_the_worst_trials_and_is_bounded():
+    from sim.plots import scatter_subset
+
+    rng = np.random.default_rng(0)
+    ratio = rng.random(50_000)
+    ratio[123] = np.nan
+    pick = scatter_subset(ratio, most=1000)
+    assert len(pick) <= 1000 and len(np.unique(pick)) == len(pick)
+    worst = np.argsort(-np.where(np.isnan(ratio), np.inf, ratio))[:500]
+    assert set(worst.tolist()) <= set(pick.tolist()) and 123 in pick

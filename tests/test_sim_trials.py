@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
@@ -249,3 +251,28 @@ def test_gamma_column_is_gamma_of_the_probes_read_at_nominal(strategies, rng):
     assert (block["gamma"][~full] >= s.gamma).all()  # fewer probes, larger bound
     finite = np.isfinite(block["gamma"])
     assert block["ratio"][finite].tolist() == (block["error"] / block["gamma"])[finite].tolist()
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.one_of(st.integers(0, 2**32 - 1), st.integers(0, 2**200)),
+    indices=st.lists(st.integers(0, 2**40), min_size=1, max_size=5),
+)
+def test_batched_seeding_is_numpys_seed_sequence(seed, indices):
+    """States hashed for a whole chunk are SeedSequence's, and so are the streams."""
+    from sim.seeding import spawned_states
+
+    ours = trial_rngs(seed, indices)
+    for i, g in zip(indices, ours, strict=True):
+        ref = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
+        assert g.bit_generator.state == ref.bit_generator.state
+        assert g.integers(0, 2**62, 3).tolist() == ref.integers(0, 2**62, 3).tolist()
+    small = [i % 2**32 for i in indices]
+    want = [
+        np.random.SeedSequence(seed, spawn_key=(i,)).generate_state(4, np.uint64) for i in small
+    ]
+    assert spawned_states(seed, small).tolist() == np.array(want).tolist()
+    # Generator.spawn still works, from the real sequence.
+    child = ours[0].spawn(1)[0].random()
+    ref = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(indices[0],)))
+    assert child == ref.spawn(1)[0].random()

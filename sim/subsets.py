@@ -1,0 +1,74 @@
+"""Values that depend only on which probes a trial read, computed once per set.
+
+A campaign's trials read every probe unless readings drop out, so a chunk holds few
+distinct sets of probes read; the certified bound and Gamma of each set are computed
+once per runner and looked up after (a dict keyed by the packed set).
+
+Examples
+--------
+>>> import numpy as np
+>>> calls = []
+>>> per_set = PerSubset(lambda masks: calls.append(len(masks)) or masks.sum(axis=1) * 1.0)
+>>> used = np.array([[1, 1, 0], [1, 1, 1], [1, 1, 0]], bool)
+>>> per_set(used).tolist(), per_set(used[:1]).tolist(), calls
+([2.0, 3.0, 2.0], [2.0], [2])
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["distinct_sets", "PerSubset"]
+
+# Up to this many probes a set packs into one int64 key (1-D unique: no row sort).
+_PACK_MAX = 62
+
+
+def distinct_sets(used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a (B, k) bool array and each row's index among them.
+
+    Examples
+    --------
+    >>> sets, inverse = distinct_sets(np.array([[1, 0], [1, 1], [1, 0]], bool))
+    >>> sets.astype(int).tolist(), inverse.tolist()
+    ([[1, 0], [1, 1]], [0, 1, 0])
+    """
+    used = np.asarray(used, bool)
+    B, k = used.shape
+    if B and used.all():  # the common case: every probe read
+        return used[:1].copy(), np.zeros(B, np.intp)
+    if k > _PACK_MAX:
+        sets, inverse = np.unique(used, axis=0, return_inverse=True)
+        return sets, inverse.reshape(-1)
+    keys = used.astype(np.int64) @ (np.int64(1) << np.arange(k, dtype=np.int64))
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    return used[first], inverse.reshape(-1)
+
+
+class PerSubset:
+    """``fn`` over sets of probes read, cached per set.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(sets)``: an (M, k) bool array of distinct sets to an (M,) array of values.
+    """
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.fn = fn
+        self._values: dict[bytes, float] = {}
+
+    def __call__(self, used: np.ndarray) -> np.ndarray:
+        """The value of each row's set, (B,)."""
+        used = np.asarray(used, bool)
+        if not len(used):
+            return np.zeros(0)
+        sets, inverse = distinct_sets(used)
+        keys = [m.tobytes() for m in sets]
+        new = [j for j, key in enumerate(keys) if key not in self._values]
+        if new:
+            for j, v in zip(new, np.asarray(self.fn(sets[new]), float), strict=True):
+                self._values[keys[j]] = float(v)
+        return np.array([self._values[key] for key in keys], float)[inverse]
