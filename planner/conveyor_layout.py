@@ -1,0 +1,287 @@
+"""Candidate conveyor layouts: beams (or light grids) at lateral offsets, as cover elements.
+
+Each element of the cover is one beam, or one light grid of ``array`` beams at
+``pitch`` (all or none), placed on a lattice of lateral offsets at ``resolution``
+inside mounting zones. An element brings every valid reading of its beams
+(:func:`planner.conveyor_beams.beam_readings`). A single beam is a candidate only where
+it is valid; in a grid, a beam that is not valid at that placement (it passes too near
+a vertex, or misses the part) is *ignored*: the grid's other beams still count, and the
+ignored ones are listed so the reader drops their readings too.
+
+Spacing
+-------
+Physical layouts need beams ``min_spacing`` apart. Dropping beams after the cover can
+break its certificate, so the spacing is a conflict constraint of the cover instead:
+each element occupies the span of its beams, widened by ``min_spacing / 2`` on each
+side, and two elements whose widened spans overlap conflict. Spans on a line form an
+interval graph, whose maximal cliques are "the spans holding the left end of some
+span": one ``sum x <= 1`` row per clique encodes every conflict exactly
+(:func:`conflict_cliques`). Grids always conflict when their spans overlap.
+
+Examples
+--------
+>>> from planner.part import Part
+>>> lc = layout_candidates(Part.builtin("rectangle"), 30.0, sigma=0.3, resolution=1.0)
+>>> lc.n_elements > 10, set(lc.kinds) == {"entry", "exit"}
+(True, True)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.conveyor_beams import BeamReadings, beam_readings, belt_axes, lateral_extent
+from planner.errors import PlanError
+from planner.part import Part
+
+__all__ = ["LayoutCandidates", "layout_candidates", "conflict_cliques", "parse_zones", "READINGS"]
+
+#: Which readings a beam contributes: every crossing, or its leading-edge entry only.
+READINGS = ("all", "entry")
+
+#: Default lattice: this many candidate offsets across the part's lateral extent.
+_DEFAULT_OFFSETS = 200
+
+
+@dataclass(frozen=True, eq=False)
+class LayoutCandidates:
+    """Cover elements of a conveyor layout and their readings.
+
+    Attributes
+    ----------
+    probes : list of Probe
+        Every reading of every element, element by element.
+    kinds : list of str
+        "entry" or "exit" per reading.
+    speed_gradients : numpy.ndarray, shape (n,)
+        d reading / d (relative speed error) per reading (clock stamps).
+    groups : list of numpy.ndarray
+        Reading indices per element (a partition).
+    offsets : list of numpy.ndarray
+        Beam offsets per element (one for a single beam, ``array`` for a grid).
+    ignored : list of numpy.ndarray
+        Offsets of a grid's beams whose readings are not used at that placement.
+    beam_readings : list of list of int
+        Per element, per used beam, its reading indices.
+    costs : numpy.ndarray
+    spans : numpy.ndarray, shape (n_elements, 2)
+        Lateral span of each element's beams.
+    zones : list of tuple
+    resolution : float
+    """
+
+    probes: list
+    kinds: list
+    speed_gradients: np.ndarray
+    groups: list
+    offsets: list
+    ignored: list
+    beam_readings: list
+    costs: np.ndarray
+    spans: np.ndarray
+    zones: list
+    resolution: float
+
+    @property
+    def n_elements(self) -> int:
+        """Number of candidate elements."""
+        return len(self.groups)
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """Weighted pose gradients of every reading, shape (n, 3)."""
+        return np.array([p.gradient for p in self.probes]).reshape(-1, 3)
+
+
+def parse_zones(zones, extent: tuple[float, float]) -> list[tuple[float, float]]:
+    """Mounting zones as sorted (lo, hi) pairs; None: the part's lateral extent.
+
+    Raises
+    ------
+    PlanError
+        A zone that is not two finite numbers with lo < hi.
+    """
+    if zones is None:
+        return [tuple(extent)]
+    out = []
+    for z in zones:
+        try:
+            lo, hi = (float(v) for v in z)
+        except (TypeError, ValueError):
+            raise PlanError(f"a zone must be a pair (lo, hi) of offsets, got {z!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise PlanError(f"a zone must have finite ends with lo < hi, got {z!r}")
+        out.append((lo, hi))
+    if not out:
+        raise PlanError("zones: give at least one (lo, hi) range")
+    return sorted(out)
+
+
+def _zone_costs(beam_cost, n_zones: int) -> np.ndarray:
+    costs = (
+        np.broadcast_to(np.asarray(beam_cost, float), (n_zones,))
+        if np.ndim(beam_cost) == 0
+        else np.asarray(beam_cost, float)
+    )
+    if costs.shape != (n_zones,) or not (np.isfinite(costs).all() and (costs > 0).all()):
+        raise PlanError(f"beam_cost must be a positive number or one per zone ({n_zones})")
+    return np.array(costs, float)
+
+
+def layout_candidates(
+    part: Part,
+    direction_deg: float,
+    sigma: float,
+    norm: str = "2",
+    zones: Sequence[Sequence[float]] | None = None,
+    resolution: float | None = None,
+    step: float = 0.0,
+    array: int | None = None,
+    pitch: float | None = None,
+    beam_cost: float | Sequence[float] = 1.0,
+    readings: str = "all",
+) -> LayoutCandidates:
+    """Candidate beams (or grids) on a lattice of offsets in the zones, with their readings.
+
+    Parameters
+    ----------
+    part : Part
+    direction_deg : float
+        Belt direction in the part's nominal frame.
+    sigma : float
+    norm : {"1", "2", "inf"}
+    zones : sequence of (lo, hi), optional
+        Lateral ranges where sensors can be mounted (default: the part's extent,
+        widened by a grid's length for grids).
+    resolution : float, optional
+        Lattice step of candidate offsets (default: the extent / 200).
+    step : float
+        Scan step (:func:`planner.conveyor_beams.scan_step`) for the crossing gaps.
+    array : int, optional
+        Beams per light grid; None for single beams.
+    pitch : float, optional
+        Grid pitch (required with ``array``).
+    beam_cost : float or sequence of float
+        Cost per element (beam, or grid), or one per zone.
+    readings : {"all", "entry"}
+        Every crossing, or only each beam's leading-edge entry.
+
+    Raises
+    ------
+    PlanError
+        Bad zones, costs, array or pitch, or no valid candidate in the zones.
+    """
+    if readings not in READINGS:
+        raise PlanError(f"readings must be one of {', '.join(READINGS)}, got {readings!r}")
+    b, a = belt_axes(direction_deg)
+    extent = lateral_extent(part, a)
+    n_beams = 1
+    if array is not None:
+        if isinstance(array, bool) or not isinstance(array, int | np.integer) or array < 1:
+            raise PlanError(f"array must be a positive number of beams, got {array!r}")
+        if pitch is None or not (math.isfinite(pitch) and pitch > 0):
+            raise PlanError(f"a light grid needs a positive pitch, got {pitch!r}")
+        n_beams = int(array)
+    length = (n_beams - 1) * (pitch or 0.0)
+    default = (extent[0] - length, extent[1] + length) if array is not None else extent
+    zone_list = parse_zones(zones, default)
+    costs_by_zone = _zone_costs(beam_cost, len(zone_list))
+    if resolution is None:
+        resolution = (extent[1] - extent[0]) / _DEFAULT_OFFSETS
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise PlanError(f"resolution must be a positive length, got {resolution!r}")
+    cache: dict[float, BeamReadings] = {}
+
+    def beam(o: float) -> BeamReadings:
+        key = round(o, 12)
+        if key not in cache:
+            cache[key] = beam_readings(part, o, direction_deg, sigma, norm, step)
+        return cache[key]
+
+    probes, kinds, speed, groups, offsets, ignored, per_beam, costs, spans = ([] for _ in range(9))
+    for zi, (lo, hi) in enumerate(zone_list):
+        first, last = (
+            math.ceil(lo / resolution - 1e-9),
+            math.floor((hi - length) / resolution + 1e-9),
+        )
+        for k in range(first, last + 1):
+            o0 = k * resolution
+            beams = [beam(o0 + i * (pitch or 0.0)) for i in range(n_beams)]
+            used = [bm for bm in beams if bm.valid]
+            if not used or (array is None and not beams[0].valid):
+                continue
+            idx, rows = [], []
+            for bm in used:
+                take = 1 if readings == "entry" else len(bm.probes)
+                rows.append(list(range(len(probes) + len(idx), len(probes) + len(idx) + take)))
+                idx.extend(rows[-1])
+                probes.extend(bm.probes[:take])
+                kinds.extend(bm.kinds[:take])
+                speed.extend(bm.speed_gradient[:take].tolist())
+            groups.append(np.array(idx, int))
+            offsets.append(np.array([bm.offset for bm in beams]))
+            ignored.append(np.array([bm.offset for bm in beams if not bm.valid]))
+            per_beam.append(rows)
+            costs.append(costs_by_zone[zi])
+            spans.append((o0, o0 + length))
+    if not groups:
+        raise PlanError(
+            f"no valid beam in the zones for belt direction {float(direction_deg):g} deg "
+            f"at sigma {sigma:g}: every candidate offset passes too near a vertex"
+        )
+    return LayoutCandidates(
+        probes,
+        kinds,
+        np.array(speed, float),
+        groups,
+        offsets,
+        ignored,
+        per_beam,
+        np.array(costs, float),
+        np.array(spans, float).reshape(-1, 2),
+        zone_list,
+        float(resolution),
+    )
+
+
+def conflict_cliques(spans: np.ndarray, min_spacing: float, grids: bool) -> list[np.ndarray]:
+    """Maximal cliques of the conflict (interval) graph of the elements' spans.
+
+    Two elements conflict when their spans come closer than ``min_spacing`` (or overlap,
+    for grids). Each clique is the set of widened spans holding some span's left end;
+    one ``sum x <= 1`` per clique is the whole conflict structure. Cliques of one
+    element are dropped.
+
+    Examples
+    --------
+    >>> spans = np.array([[0.0, 0.0], [1.0, 1.0], [2.4, 2.4]])
+    >>> [c.tolist() for c in conflict_cliques(spans, 1.5, grids=False)]
+    [[0, 1], [1, 2]]
+    """
+    spans = np.asarray(spans, float).reshape(-1, 2)
+    if min_spacing <= 0 and not grids:
+        return []
+    half = 0.5 * float(min_spacing)
+    # Spacing exactly min_spacing is allowed: shrink the widened spans by a hair.
+    slack = 1e-9 * max(1.0, float(np.abs(spans).max(initial=0.0)))
+    lo, hi = spans[:, 0] - half + slack, spans[:, 1] + half - slack
+    if min_spacing <= 0:  # grids only: their own spans must not overlap
+        lo, hi = spans[:, 0] - slack, spans[:, 1] + slack
+    out, seen = [], set()
+    for x in np.unique(lo):
+        members = np.flatnonzero((lo <= x) & (hi > x) | (lo == x))
+        key = tuple(members.tolist())
+        if len(members) > 1 and key not in seen:
+            seen.add(key)
+            out.append(members)
+    # Keep maximal cliques only (a clique inside another adds nothing).
+    sets = [set(c.tolist()) for c in out]
+    return [
+        c
+        for i, c in enumerate(out)
+        if not any(i != j and sets[i] < sets[j] for j in range(len(out)))
+    ]
