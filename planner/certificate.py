@@ -397,18 +397,8 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
     sig = s.sigma if sigma is None else float(sigma)
     if sig > s.sigma * (1 + 1e-12):
         raise ValueError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
-    P = s.probes
     part = s.part
-    drift = gradient_drift(
-        [p.start for p in P],
-        [p.direction for p in P],
-        [part.vertices[p.edge] for p in P],
-        [part.normals[p.edge] for p in P],
-        part.centroid,
-        part.radius,
-        sig,
-        s.norm,
-    )
+    drift = _drift(s, sig)
     g = certified_gamma(s.gradients, drift, s.eps, sig, s.norm)
     units = part.units
     if math.isfinite(g):
@@ -423,6 +413,13 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         f"no finite-sigma certificate at sigma {sig:g} {units}: the part is too small for it{hint}"
     )
     return Certificate(math.inf, False, drift, note)
+
+
+def _drift(strategy, sigma: float) -> Drift:
+    """Per probe, by its feature's kind: lines here, arcs in :mod:`planner.arc_certificate`."""
+    from planner.arc_certificate import probe_drift  # it imports this module
+
+    return probe_drift(strategy.part, strategy.probes, sigma, strategy.norm)
 
 
 def largest_closing_sigma(strategy, steps: int = 30) -> float:
@@ -440,18 +437,7 @@ def largest_closing_sigma(strategy, steps: int = 30) -> float:
 
 
 def _closes(strategy, sigma: float) -> bool:
-    P = strategy.probes
-    part = strategy.part
-    drift = gradient_drift(
-        [p.start for p in P],
-        [p.direction for p in P],
-        [part.vertices[p.edge] for p in P],
-        [part.normals[p.edge] for p in P],
-        part.centroid,
-        part.radius,
-        sigma,
-        strategy.norm,
-    )
+    drift = _drift(strategy, sigma)
     return math.isfinite(
         certified_gamma(strategy.gradients, drift, strategy.eps, sigma, strategy.norm)
     )

@@ -410,4 +410,5 @@ def _part(pieces: list[np.ndarray], name: str, units: str, tol: float, reader: s
         notes.append(f"{len(flat)} degenerate loop(s) enclosing no area ignored")
     if dangling:
         notes.append(f"{dangling} piece(s) in no closed loop ignored")
-    return Part(loops[best], name=name, units=units, notes=notes)
+    # Smooth chains (flattened arcs, splines, chords of a curve) become arc features.
+    return Part(loops[best], name=name, units=units, notes=notes, curves=tol)

@@ -29,6 +29,7 @@ import shapely
 
 from planner.defaults import PART_SUFFIXES
 from planner.errors import PartError
+from planner.features import Arc, Feature, Line, fit_features, line_features
 from planner.outline import MAX_COORDINATE, clean_outline, signed_area
 
 # PartError is defined in planner.errors; it stays importable from here.
@@ -55,6 +56,12 @@ class Part:
         Length unit of the coordinates (``sigma``, ``eps`` and Gamma share it).
     notes : sequence of str, optional
         Notes from a loader (for example "holes ignored"); cleaning notes are appended.
+    curves : float, optional
+        Fit circular arcs to smooth chains of edges within this distance
+        (:func:`planner.features.fit_features`); default: every edge is a line.
+    boundary : sequence of Line and Arc, optional
+        The exact boundary features, in order (from a probe-plan/2 file); each polygon
+        edge is assigned to the feature nearest its midpoint.
 
     Raises
     ------
@@ -84,15 +91,80 @@ class Part:
         name: str = "part",
         units: str = "mm",
         notes: Sequence[str] = (),
+        curves: float | None = None,
+        boundary: Sequence[Feature] | None = None,
     ) -> None:
         v, cleaning = clean_outline(vertices)
         all_notes = [*notes, *cleaning]
         v.setflags(write=False)
+        if boundary is not None:
+            feats, owner = list(boundary), _nearest_feature(v, list(boundary))
+        elif curves is not None:
+            feats, owner = fit_features(v, float(curves))
+            arcs = sum(f.kind == "arc" for f in feats)
+            if arcs:
+                all_notes.append(
+                    f"{arcs} circular arc(s) fitted within {float(curves):.3g} {units}; "
+                    f"{len(feats) - arcs} line(s)"
+                )
+        else:
+            feats, owner = line_features(v)
+        owner.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "units", str(units))
         object.__setattr__(self, "notes", all_notes)
+        object.__setattr__(self, "_boundary", tuple(feats))
+        object.__setattr__(self, "_owner", owner)
         object.__setattr__(self, "_cache", {})
+
+    # -- boundary features ------------------------------------------------------------
+    @property
+    def boundary(self) -> tuple[Feature, ...]:
+        """The exact boundary: lines and circular arcs in order (see :mod:`planner.features`).
+
+        Examples
+        --------
+        >>> [f.kind for f in Part([[0, 0], [1, 0], [0, 1]]).boundary]
+        ['line', 'line', 'line']
+        """
+        return self._boundary  # type: ignore[attr-defined]
+
+    @property
+    def edge_feature(self) -> np.ndarray:
+        """The boundary feature each polygon edge belongs to, shape (N,)."""
+        return self._owner  # type: ignore[attr-defined]
+
+    @property
+    def has_arcs(self) -> bool:
+        """True when some boundary feature is a circular arc."""
+        return any(f.kind == "arc" for f in self.boundary)
+
+    @property
+    def line_edges(self) -> np.ndarray:
+        """Indices of the polygon edges that are exact (line features), shape (M,)."""
+        kinds = np.array([f.kind == "line" for f in self.boundary], bool)
+        return np.flatnonzero(kinds[self.edge_feature])
+
+    @property
+    def boundary_slack(self) -> float:
+        """Largest distance between the polygon and the exact boundary (0 without arcs)."""
+
+        def compute() -> float:
+            worst = 0.0
+            for k, f in enumerate(self.boundary):
+                if f.kind != "arc":
+                    continue
+                edges = np.flatnonzero(self.edge_feature == k)
+                a, b = self.vertices[edges], self.vertices[(edges + 1) % self.n_edges]
+                c = np.asarray(f.center)
+                dev = np.abs(np.hypot(*(a - c).T) - f.radius).max()
+                half = np.hypot(*(b - a).T) / 2.0
+                sag = f.radius - np.sqrt(np.maximum(f.radius**2 - half**2, 0.0))
+                worst = max(worst, float(dev + sag.max()))
+            return worst
+
+        return self._cached("slack", compute)
 
     # -- geometry ---------------------------------------------------------------------
     def _cached(self, key: str, fn):
@@ -227,6 +299,7 @@ class Part:
             "name": self.name,
             "units": self.units,
             "vertices": self.vertices.tolist(),
+            "boundary": [f.to_dict() for f in self.boundary],
             "centroid": self.centroid.tolist(),
             "radius": self.radius,
         }
@@ -259,7 +332,8 @@ class Part:
             return self
         factor = convert(1.0, self.units, target)
         note = f"converted from {self.units} to {target} (x {factor:.10g})"
-        return Part(self.vertices * factor, self.name, target, [*self.notes, note])
+        feats = [_scaled(f, factor) for f in self.boundary]
+        return Part(self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats)
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
@@ -346,6 +420,39 @@ class Part:
             return cls.from_file(path, units=units)
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
+
+
+def _scaled(f: Feature, factor: float) -> Feature:
+    if f.kind == "line":
+        return Line(
+            (f.start[0] * factor, f.start[1] * factor), (f.end[0] * factor, f.end[1] * factor)
+        )
+    c = (f.center[0] * factor, f.center[1] * factor)
+    return Arc(c, f.radius * factor, f.start_angle, f.end_angle, f.convex)
+
+
+def _nearest_feature(v: np.ndarray, feats: list[Feature]) -> np.ndarray:
+    """The feature nearest each edge's midpoint (a plan file's boundary onto its polygon)."""
+    if not feats:
+        raise PartError("the boundary has no features")
+    mid = (v + np.roll(v, -1, axis=0)) / 2.0
+    dist = np.empty((len(mid), len(feats)))
+    for k, f in enumerate(feats):
+        if f.kind == "line":
+            a, b = np.asarray(f.start), np.asarray(f.end)
+            ab = b - a
+            t = np.clip((mid - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+            dist[:, k] = np.hypot(*(mid - a - t[:, None] * ab).T)
+        else:
+            rel = mid - np.asarray(f.center)
+            on = f.contains_angle(np.arctan2(rel[:, 1], rel[:, 0]))
+            radial = np.abs(np.hypot(*rel.T) - f.radius)
+            ends = np.minimum(
+                np.hypot(*(mid - f.point(f.start_angle)).T),
+                np.hypot(*(mid - f.point(f.end_angle)).T),
+            )
+            dist[:, k] = np.where(on, radial, ends)
+    return np.argmin(dist, axis=1)
 
 
 def builtin_names() -> list[str]:

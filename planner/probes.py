@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from planner.arc_probes import arc_candidates
 from planner.displacement import motion_bound, parse_norm, rank
 from planner.errors import PlanError
 from planner.part import Part
@@ -74,6 +75,9 @@ class Probe:
         Outward unit normal of the target edge.
     gradient : numpy.ndarray, shape (3,)
         Weighted reading gradient g (reading change per (x, y, R theta)).
+    feature : int
+        Index of the target boundary feature (``Part.boundary``); -1: the feature of
+        ``edge`` (a probe-plan/1 file, whose features are its edges).
     """
 
     start: np.ndarray
@@ -82,6 +86,7 @@ class Probe:
     contact: np.ndarray
     normal: np.ndarray
     gradient: np.ndarray
+    feature: int = -1
 
     @property
     def nominal_reading(self) -> float:
@@ -94,6 +99,7 @@ class Probe:
             "start": self.start.tolist(),
             "direction": self.direction.tolist(),
             "edge": int(self.edge),
+            "feature": int(self.feature),
             "contact": self.contact.tolist(),
             "normal": self.normal.tolist(),
             "gradient": self.gradient.tolist(),
@@ -118,6 +124,9 @@ class Probe:
         edge = data.get("edge")
         if isinstance(edge, bool) or not isinstance(edge, int):
             raise PlanError(f"a probe's edge must be an integer, got {edge!r}")
+        feature = data.get("feature", -1)
+        if isinstance(feature, bool) or not isinstance(feature, int):
+            raise PlanError(f"a probe's feature must be an integer, got {feature!r}")
         return cls(
             start,
             direction / length,
@@ -125,6 +134,7 @@ class Probe:
             _vector(data, "contact", 2),
             _vector(data, "normal", 2),
             _vector(data, "gradient", 3),
+            feature,
         )
 
 
@@ -208,7 +218,9 @@ class Candidates:
     interior : numpy.ndarray of bool, shape (k,)
         True for the optional edge-interior candidates.
     edges_long_enough : int
-        Edges whose length admits the strip constraint for some allowed direction.
+        Edges (and arcs) whose length admits the strip constraint for some direction.
+    features : numpy.ndarray of int, shape (k,)
+        Target boundary feature of each candidate (``Part.boundary``).
     """
 
     part: Part
@@ -222,6 +234,11 @@ class Candidates:
     gradients: np.ndarray
     interior: np.ndarray
     edges_long_enough: int
+    features: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.features is None:
+            object.__setattr__(self, "features", self.part.edge_feature[self.edges])
 
     def __len__(self) -> int:
         return len(self.edges)
@@ -234,6 +251,7 @@ class Candidates:
             self.contacts[i].copy(),
             self.normals[i].copy(),
             self.gradients[i].copy(),
+            int(self.features[i]),
         )
 
     def probes(self, indices: Sequence[int] | np.ndarray | None = None) -> list[Probe]:
@@ -270,16 +288,18 @@ def _validity(
 ):
     """Exact conservative validity test (module docstring, rules 3 and 4).
 
-    Returns the valid mask.
+    Returns the valid mask. Clearances grow by ``Part.boundary_slack``: arcs bulge out
+    of their chords by at most that.
     """
     normals = part.normals
-    starts, ends = _approach(part, contacts, dirs, edges, h)
+    starts, ends = _approach(part, contacts, dirs, edges, h + part.boundary_slack)
+    clear = h + part.boundary_slack
     ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
     tree = part.edge_tree
-    pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=h)
+    pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=clear)
     ok[pi] = False
     corridors = shapely.linestrings(np.stack([starts, ends], axis=1))
-    ci, cj = tree.query(corridors, predicate="dwithin", distance=h)
+    ci, cj = tree.query(corridors, predicate="dwithin", distance=clear)
     other = cj != edges[ci]
     facing = np.einsum("ij,ij->i", normals[cj], dirs[ci]) < sin_th + 1e-12
     ok[ci[other & facing]] = False
@@ -334,13 +354,15 @@ def candidates(
     allowed = parse_directions(directions)
     n_edges = part.n_edges
     normals, tangents, lengths = part.normals, part.tangents, part.edge_lengths
+    # Only exact edges carry line probes: an arc's chords are not its boundary.
+    exact = part.line_edges
     if allowed is None:
-        pair_edge = np.arange(n_edges)
-        pair_dir = -normals
+        pair_edge = exact
+        pair_dir = -normals[exact]
     else:
-        dots = normals @ allowed.T
+        dots = normals[exact] @ allowed.T
         pe, pd = np.nonzero(dots < -sin_th - 1e-12)
-        pair_edge, pair_dir = pe, allowed[pd]
+        pair_edge, pair_dir = exact[pe], allowed[pd]
     c = -np.einsum("ij,ij->i", normals[pair_edge], pair_dir)
     keep = c > sin_th + 1e-12
     pair_edge, pair_dir, c = pair_edge[keep], pair_dir[keep], c[keep]
@@ -399,14 +421,26 @@ def candidates(
     edges = pair_edge[idx]
     dirs = pair_dir[idx]
     contacts = contact_at(idx, u)
-    starts = _approach(part, contacts, dirs, edges, h)[0]
+    starts = _approach(part, contacts, dirs, edges, h + part.boundary_slack)[0]
     cand_normals = normals[edges]
-    grads = gradients(part, contacts, dirs, cand_normals) if len(idx) else np.zeros((0, 3))
+    feats = part.edge_feature[edges]
+    if part.has_arcs:
+        arcs = arc_candidates(part, h, theta_max, allowed, interior)
+        starts = np.vstack([starts, arcs["starts"]])
+        dirs = np.vstack([dirs, arcs["directions"]])
+        contacts = np.vstack([contacts, arcs["contacts"]])
+        cand_normals = np.vstack([cand_normals, arcs["normals"]])
+        edges = np.concatenate([edges, arcs["edges"]])
+        feats = np.concatenate([feats, arcs["features"]])
+        interior_mask = np.concatenate([interior_mask, arcs["interior"]])
+        edges_long_enough += int(arcs["arcs_long_enough"])
+    grads = gradients(part, contacts, dirs, cand_normals) if len(edges) else np.zeros((0, 3))
     if rank(grads) < 3:
-        with_probe = int(np.unique(edges).size)
+        with_probe = int(np.unique(feats).size)
         detail = "" if with_probe == edges_long_enough else f" ({with_probe} with a clear approach)"
+        what = f"{len(part.boundary)} edges and arcs" if part.has_arcs else f"{n_edges} edges"
         raise PlanError(
-            f"sigma={sigma:g} leaves {edges_long_enough} of {n_edges} edges long enough for a "
+            f"sigma={sigma:g} leaves {edges_long_enough} of {what} long enough for a "
             f"probe{detail}: the pose cannot be constrained"
         )
     return Candidates(
@@ -421,4 +455,5 @@ def candidates(
         grads,
         interior_mask,
         edges_long_enough,
+        feats,
     )

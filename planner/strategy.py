@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.arc_probes import ray_arc_hit
 from planner.certificate import Certificate, certify
 from planner.cover import CoverProblem, best_with_k, solve
 from planner.defaults import (
@@ -34,13 +35,24 @@ from planner.defaults import (
 )
 from planner.displacement import Witness, gamma, motion_bound, parse_norm, witness
 from planner.errors import PartError, PlanError
+from planner.features import feature_from_dict
 from planner.part import Part
 from planner.probes import Candidates, Probe, candidates, gradients
 from planner.units import Length
 
-__all__ = ["Strategy", "plan", "SCHEMA", "DEFAULT_SIGMA", "DEFAULT_EPS", "DEFAULT_TOLERANCE"]
+__all__ = [
+    "Strategy",
+    "plan",
+    "SCHEMA",
+    "READABLE_SCHEMAS",
+    "DEFAULT_SIGMA",
+    "DEFAULT_EPS",
+    "DEFAULT_TOLERANCE",
+]
 
-SCHEMA = "probe-plan/1"
+SCHEMA = "probe-plan/2"
+#: Every plan schema :meth:`Strategy.from_json` reads (version 1: polygons, no features).
+READABLE_SCHEMAS = ("probe-plan/1", "probe-plan/2")
 
 
 @dataclass
@@ -135,7 +147,7 @@ class Strategy:
 
     # -- JSON ------------------------------------------------------------------------
     def to_dict(self) -> dict:
-        """The ``probe-plan/1`` object."""
+        """The ``probe-plan/2`` object (part.boundary lists features; probes name theirs)."""
         return {
             "schema": SCHEMA,
             "part": self.part.to_dict(),
@@ -159,7 +171,7 @@ class Strategy:
         }
 
     def to_json(self, indent: int | None = 1) -> str:
-        """Serialize as ``probe-plan/1`` JSON text."""
+        """Serialize as ``probe-plan/2`` JSON text."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def save(self, path: str | Path) -> None:
@@ -168,23 +180,31 @@ class Strategy:
 
     @classmethod
     def from_json(cls, data: str | dict) -> Strategy:
-        """Rebuild a strategy from ``probe-plan/1`` JSON text or its parsed object.
+        """Rebuild a strategy from ``probe-plan/1`` or ``/2`` JSON text or its parsed object.
 
         Raises
         ------
         PlanError
-            Not a ``probe-plan/1`` document, or fields missing or inconsistent.
+            Not a probe-plan document, or fields missing or inconsistent.
         """
         if isinstance(data, str):
             try:
                 data = json.loads(data)
             except json.JSONDecodeError as exc:
                 raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-        if not isinstance(data, dict) or data.get("schema") != SCHEMA:
-            raise PlanError(f"plan: expected schema {SCHEMA!r}")
+        if not isinstance(data, dict) or data.get("schema") not in READABLE_SCHEMAS:
+            raise PlanError(f"plan: expected schema {' or '.join(map(repr, READABLE_SCHEMAS))}")
         try:
             pd = data["part"]
-            part = Part(pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"))
+            boundary = pd.get("boundary") if data["schema"] != "probe-plan/1" else None
+            if boundary is not None and not isinstance(boundary, list):
+                raise PlanError("part.boundary must be a list of features")
+            part = Part(
+                pd["vertices"],
+                name=pd.get("name", "part"),
+                units=pd.get("units", "mm"),
+                boundary=None if boundary is None else [feature_from_dict(f) for f in boundary],
+            )
             if not isinstance(data["probes"], list) or not data["probes"]:
                 raise PlanError("probes must be a non-empty list")
             probes = [Probe.from_dict(p) for p in data["probes"]]
@@ -224,7 +244,7 @@ class Strategy:
 
     @classmethod
     def load(cls, path: str | Path) -> Strategy:
-        """Read a ``probe-plan/1`` file."""
+        """Read a ``probe-plan/1`` or ``/2`` file."""
         try:
             text = Path(path).read_text(encoding="utf-8")
         except OSError as exc:
@@ -266,9 +286,14 @@ class Strategy:
 
 def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
     """The probe with contact, normal and gradient re-derived from its start, direction
-    and edge; a plan whose stored geometry disagrees with its own part is refused."""
+    and edge (or arc); a plan whose stored geometry disagrees with its own part is refused."""
     if not 0 <= p.edge < part.n_edges:
         raise PlanError(f"plan: probe {i} targets edge {p.edge}, the part has {part.n_edges}")
+    if not -1 <= p.feature < len(part.boundary):
+        raise PlanError(f"plan: probe {i} targets feature {p.feature}, the part has fewer")
+    feature = p.feature if p.feature >= 0 else int(part.edge_feature[p.edge])
+    if part.boundary[feature].kind == "arc":
+        return _checked_arc_probe(part, i, p, feature)
     a = part.vertices[p.edge]
     b = part.vertices[(p.edge + 1) % part.n_edges]
     n = part.normals[p.edge]
@@ -288,7 +313,24 @@ def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
             f"(the beam meets that edge's line at {contact.round(6).tolist()})"
         )
     g = gradients(part, contact[None], p.direction[None], n[None])[0]
-    return Probe(p.start, p.direction, p.edge, contact, n.copy(), g)
+    return Probe(p.start, p.direction, p.edge, contact, n.copy(), g, int(part.edge_feature[p.edge]))
+
+
+def _checked_arc_probe(part: Part, i: int, p: Probe, feature: int) -> Probe:
+    arc = part.boundary[feature]
+    t = float(ray_arc_hit(p.start, p.direction, arc.center, arc.radius))
+    tol = 1e-6 * part.radius
+    contact = p.start + t * p.direction if math.isfinite(t) else None
+    if contact is None or np.linalg.norm(contact - p.contact) > tol:
+        raise PlanError(
+            f"plan: probe {i} does not meet arc feature {feature} at its stored contact"
+        )
+    rel = contact - np.asarray(arc.center)
+    if not arc.contains_angle(math.atan2(rel[1], rel[0])):
+        raise PlanError(f"plan: probe {i} meets the circle of feature {feature} off the arc")
+    n = rel / arc.radius
+    g = gradients(part, contact[None], p.direction[None], n[None])[0]
+    return Probe(p.start, p.direction, p.edge, contact, n, g, feature)
 
 
 def _json_float(x: float) -> float | None:

@@ -18,7 +18,7 @@ def test_plan_prints_table_and_writes_json(tmp_path, capsys):
     text = capsys.readouterr().out
     for word in ("probes", "Gamma", "Gamma_all", "lower bound", "time"):
         assert word in text
-    assert json.loads(out.read_text())["schema"] == "probe-plan/1"
+    assert json.loads(out.read_text())["schema"] == "probe-plan/2"
     assert png.exists()
 
 

@@ -73,9 +73,18 @@ def test_json_contract_and_round_trip(tmp_path):
         "elapsed_s",
     ]:
         assert key in data
-    assert data["schema"] == "probe-plan/1"
-    assert set(data["part"]) >= {"name", "units", "vertices", "centroid", "radius"}
-    assert set(data["probes"][0]) == {"start", "direction", "edge", "contact", "normal", "gradient"}
+    assert data["schema"] == "probe-plan/2"
+    assert set(data["part"]) >= {"name", "units", "vertices", "boundary", "centroid", "radius"}
+    assert set(data["probes"][0]) == {
+        "start",
+        "direction",
+        "edge",
+        "feature",
+        "contact",
+        "normal",
+        "gradient",
+    }
+    assert all(f["kind"] == "line" for f in data["part"]["boundary"])
     path = tmp_path / "plan.json"
     s.save(path)
     back = Strategy.load(path)
@@ -130,3 +139,16 @@ def test_witness_of_a_strategy():
     s = plan(Part.builtin("triangle"))
     w = s.witness()
     assert_allclose(w.gamma, s.gamma, rtol=1e-9)
+
+
+def test_reads_probe_plan_1(tmp_path):
+    # A version-1 file: no boundary, no probe features; it reads as all-line features.
+    s = plan(Part.builtin("t-slot"))
+    old = s.to_dict()
+    old["schema"] = "probe-plan/1"
+    del old["part"]["boundary"]
+    for p in old["probes"]:
+        del p["feature"]
+    back = Strategy.from_json(old)
+    assert back.count == s.count and back.gamma == s.gamma
+    assert [p.feature for p in back.probes] == [int(s.part.edge_feature[p.edge]) for p in s.probes]

@@ -1,0 +1,198 @@
+"""Gradient drift of probes on circular arcs, and the per-feature dispatch of the certificate.
+
+:func:`arc_gradient_drift` has the contract of
+:func:`planner.certificate.gradient_drift` (a :class:`~planner.certificate.Drift`
+bounding, over the sigma-ball, how far each probe's weighted gradient moves), derived
+for a ray meeting a circle.
+
+Derivation
+----------
+Work relative to the centroid. A probe starts at s, travels along unit l; let
+``l_perp = J l`` (J the quarter turn). Its target is a circle of radius r whose center
+is q at the nominal pose, ``Rot(theta) q + t`` at pose (t, theta). With
+``w = Rot(theta) q + t - s`` the beam meets the circle first at distance
+``h = w . l - sqrt(r^2 - P^2)``, ``P = w . l_perp`` (the beam's offset from the
+center), where the outward normal is ``n = -cos(alpha) l - sin(alpha) l_perp``,
+``sin(alpha) = P / r``: the contact slides along the arc as P changes and the normal
+turns with it (curvature 1/r). Differentiating,
+
+    d h / d t = l + tan(alpha) l_perp = n / (n . l),
+    d h / d (R theta) = (J Rot(theta) q) . (l + tan(alpha) l_perp) / R,
+
+the line formula with the normal at the contact. Over the t-slice of the ball at
+rotation theta, ``|t . l_perp| <= ||t||_2 <= T2(theta)``, so P lies in
+``P0 + (Rot(theta) q - q) . l_perp + [-T2, T2]``; tan(alpha) increases with P, so it is
+enclosed by its values at the ends (widened by a few ulps). The theta range is cut into
+cells and everything else is enclosed by interval arithmetic (:mod:`planner.interval`).
+The deviation from the nominal gradient g0 is then bounded per component
+(translation: ``|tan(alpha) - tan(alpha0)| |l_perp|``, rotation: ``|rot - g0_3|``) and in
+the 2-norm. A probe whose offset could reach the radius (``|P| >= r``) gets ``inf``.
+
+Examples
+--------
+>>> d = arc_gradient_drift([[0, -50.0]], [[0, 1.0]], [[0, 0.0]], [5.0], [0, 0], 10.0, 0.1)
+>>> 0.0 < float(d.norm[0]) < 0.1 and bool((d.components[0] <= d.norm[0] + 1e-15).all())
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.certificate import DRIFT_CELLS, Drift, _slice_size, gradient_drift
+from planner.displacement import parse_norm
+from planner.interval import Interval
+
+__all__ = ["arc_gradient_drift", "arc_nominal_gradients", "probe_drift"]
+
+# Relative widening of the monotone tan(alpha) enclosure: covers its float rounding.
+_WIDEN = 1e-13
+
+
+def arc_nominal_gradients(starts, directions, centers, radii, centroid, radius: float):
+    """Weighted gradients at the nominal pose of probes on circles, shape (k, 3)."""
+    s = np.asarray(starts, float).reshape(-1, 2) - np.asarray(centroid, float)
+    ell = np.asarray(directions, float).reshape(-1, 2)
+    q = np.asarray(centers, float).reshape(-1, 2) - np.asarray(centroid, float)
+    r = np.asarray(radii, float).ravel()
+    lp = np.stack([-ell[:, 1], ell[:, 0]], axis=1)
+    P0 = np.einsum("ij,ij->i", q - s, lp)
+    tan0 = P0 / np.sqrt(np.maximum(r * r - P0 * P0, 0.0))
+    v = np.stack([-q[:, 1], q[:, 0]], axis=1)  # J q
+    along = ell + tan0[:, None] * lp
+    return np.column_stack([along, np.einsum("ij,ij->i", v, along) / radius])
+
+
+def arc_gradient_drift(
+    starts,
+    directions,
+    centers,
+    radii,
+    centroid,
+    radius: float,
+    sigma: float,
+    norm: str = "2",
+    cells: int = DRIFT_CELLS,
+) -> Drift:
+    """Bounds on how far each arc probe's weighted gradient moves over the sigma-ball.
+
+    Parameters
+    ----------
+    starts, directions : array_like, shape (k, 2)
+        Probe starts and unit travel directions.
+    centers : array_like, shape (k, 2)
+        Each target circle's center at the nominal pose.
+    radii : array_like, shape (k,)
+    centroid : array_like, shape (2,)
+    radius : float
+        The part radius R (rotation weight).
+    sigma : float
+    norm : {"1", "2", "inf"}
+    cells : int
+        Cells of the rotation range.
+
+    Returns
+    -------
+    Drift
+        ``inf`` for a probe whose beam could miss its circle inside the ball.
+    """
+    norm = parse_norm(norm)
+    s = np.asarray(starts, float).reshape(-1, 2) - np.asarray(centroid, float)
+    ell = np.asarray(directions, float).reshape(-1, 2)
+    q = np.asarray(centers, float).reshape(-1, 2) - np.asarray(centroid, float)
+    r = np.asarray(radii, float).ravel()[:, None]
+    k = len(s)
+    R = float(radius)
+    out = np.full((k, 4), np.inf)
+    edges = np.linspace(-sigma / R, sigma / R, cells + 1)
+    if not (edges[-1] < math.pi / 2) or k == 0:
+        return Drift(out[:, :3], out[:, 3])
+    theta = Interval(edges[None, :-1], edges[None, 1:])
+    C, S = theta.cos(), theta.sin()
+    lp = np.stack([-ell[:, 1], ell[:, 0]], axis=1)
+    g0 = arc_nominal_gradients(s, ell, q, r.ravel(), np.zeros(2), R)
+    P0 = np.einsum("ij,ij->i", q - s, lp)[:, None]
+    tan0 = g0[:, 0:1] * lp[:, 0:1] + g0[:, 1:2] * lp[:, 1:2]  # tan(alpha0) = g0 . l_perp
+
+    def rotated_dot(vec: np.ndarray, axis: np.ndarray) -> Interval:
+        # (Rot(theta) vec) . axis = C (vec . axis) + S ((J vec) . axis), per probe (k, 1)
+        # and cell (1, C).
+        a = (vec[:, 0] * axis[:, 0] + vec[:, 1] * axis[:, 1])[:, None]
+        b = (vec[:, 0] * axis[:, 1] - vec[:, 1] * axis[:, 0])[:, None]
+        return C * a + S * b
+
+    # Translation slice: ||t||_2 <= T2 (the 1-ball's t-slice lies in the 2-ball of its
+    # radius; the inf-ball's in sqrt(2) times it).
+    T = _slice_size(sigma, R, theta, norm)
+    T2 = T * (math.sqrt(2.0) if norm == "inf" else 1.0) * (1.0 + 1e-15)
+    # P = P0 + (Rot(theta) q - q) . l_perp + [-T2, T2]
+    P = rotated_dot(q, lp) - Interval.point((q * lp).sum(1)[:, None]) + P0
+    P = Interval(P.lo - T2, P.hi + T2)
+    inside = (np.maximum(np.abs(P.lo), np.abs(P.hi)) < r * (1.0 - 1e-12)).all(axis=1)
+    if not inside.any():
+        return Drift(out[:, :3], out[:, 3])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f_lo = P.lo / np.sqrt(np.maximum(r * r - P.lo * P.lo, 0.0))
+        f_hi = P.hi / np.sqrt(np.maximum(r * r - P.hi * P.hi, 0.0))
+    tiny = np.finfo(float).tiny
+    tan = Interval(f_lo - _WIDEN * np.abs(f_lo) - tiny, f_hi + _WIDEN * np.abs(f_hi) + tiny)
+    v = np.stack([-q[:, 1], q[:, 0]], axis=1)  # J q: Rot(theta) J q = J Rot(theta) q
+    A = rotated_dot(v, ell)
+    B = rotated_dot(v, lp)
+    rot = (A + tan * B) * (1.0 / R) - Interval.point(g0[:, 2:3])
+    dtan = (tan - Interval.point(tan0)).abs()
+    bound = (dtan.square() + rot.square()).sqrt()
+    comp_x = (dtan * np.abs(lp[:, 0:1])).hi.max(axis=1)
+    comp_y = (dtan * np.abs(lp[:, 1:2])).hi.max(axis=1)
+    keep = inside
+    out[keep, 0] = comp_x[keep]
+    out[keep, 1] = comp_y[keep]
+    out[keep, 2] = rot.abs().hi.max(axis=1)[keep]
+    out[keep, 3] = bound.hi.max(axis=1)[keep]
+    return Drift(out[:, :3], out[:, 3])
+
+
+def probe_drift(part, probes, sigma: float, norm: str) -> Drift:
+    """The drift of a plan's probes, each bounded by the rule of its feature's kind.
+
+    Line probes use :func:`planner.certificate.gradient_drift` on their edge, arc
+    probes :func:`arc_gradient_drift` on their circle.
+    """
+    k = len(probes)
+    comps, norms = np.full((k, 3), np.inf), np.full(k, np.inf)
+    kinds = [_feature(part, p).kind for p in probes]
+    lines = [i for i in range(k) if kinds[i] == "line"]
+    arcs = [i for i in range(k) if kinds[i] == "arc"]
+    if lines:
+        d = gradient_drift(
+            [probes[i].start for i in lines],
+            [probes[i].direction for i in lines],
+            [part.vertices[probes[i].edge] for i in lines],
+            [part.normals[probes[i].edge] for i in lines],
+            part.centroid,
+            part.radius,
+            sigma,
+            norm,
+        )
+        comps[lines], norms[lines] = d.components, d.norm
+    if arcs:
+        feats = [_feature(part, probes[i]) for i in arcs]
+        d = arc_gradient_drift(
+            [probes[i].start for i in arcs],
+            [probes[i].direction for i in arcs],
+            [f.center for f in feats],
+            [f.radius for f in feats],
+            part.centroid,
+            part.radius,
+            sigma,
+            norm,
+        )
+        comps[arcs], norms[arcs] = d.components, d.norm
+    return Drift(comps, norms)
+
+
+def _feature(part, probe):
+    index = probe.feature if probe.feature >= 0 else int(part.edge_feature[probe.edge])
+    return part.boundary[index]
