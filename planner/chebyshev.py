@@ -32,13 +32,22 @@ import numpy as np
 from planner.displacement import parse_norm
 from planner.reading_model import ReadingModel, weighted
 
-__all__ = ["spd_solve", "ball_norms", "minimax_in_ball", "worst_residuals"]
+__all__ = [
+    "spd_solve",
+    "ball_norms",
+    "minimax_in_ball",
+    "lawson_in_ball",
+    "worst_residuals",
+    "LAWSON_ITERS",
+]
 
 # Barrier schedule: t grows by this factor once a row is centred (Newton decrement below
 # _CENTRED); a row's LP is done when its duality-gap bound nu / t falls below the gap.
 _MU = 50.0
 _CENTRED = 0.05
 _LP_ITERS = 400
+#: Lawson iterations before a row goes to the trust-region fit (most stop within 3).
+LAWSON_ITERS = 6
 # One-norm ball as a polytope: s . p <= sigma for the 8 sign vectors s.
 _SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], float)
 
@@ -270,6 +279,82 @@ def minimax_in_ball(
         o[acc], p[acc], F[acc] = o_new[accept], weighted(o_new[accept], rad), F_new[accept]
         active[rows[stationary | (delta[rows] <= 1e-13 * max(sigma, 1.0))]] = False
     return o, F
+
+
+def lawson_in_ball(
+    model: ReadingModel,
+    R: np.ndarray,
+    used: np.ndarray,
+    o0: np.ndarray,
+    sigma: float,
+    norm: str,
+    stop_below: float,
+    iters: int = LAWSON_ITERS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lawson's reweighted least squares toward the Chebyshev fit, for B reading vectors.
+
+    Each iteration multiplies each probe's weight by its absolute residual (Lawson,
+    1961: the weights converge to the minimax fit's multipliers) and takes one
+    Gauss-Newton step of the weighted least squares on the exact model. It is cheap
+    (one 3x3 solve per row and iteration) and, where the readings are consistent,
+    usually finds a pose within ``stop_below`` in a few iterations; it proves nothing
+    when it does not (:func:`minimax_in_ball` decides those rows).
+
+    Parameters
+    ----------
+    model : ReadingModel
+    R, used : numpy.ndarray, shape (B, k)
+    o0 : numpy.ndarray, shape (B, 3)
+        Starting poses (the least-squares fit, say).
+    sigma : float
+    norm : {"1", "2", "inf"}
+    stop_below : float
+        A row stops at its first pose of the ball with F at most this.
+    iters : int
+
+    Returns
+    -------
+    poses : numpy.ndarray, shape (B, 3)
+        Per row the pose of the ball with the least F visited (``o0`` if none was).
+    values : numpy.ndarray, shape (B,)
+        F there on the exact model (``inf`` where no visited pose lies in the ball).
+    """
+    norm = parse_norm(norm)
+    rad = model.part.radius
+    scale = np.array([1.0, 1.0, rad])
+    o = np.array(o0, float).reshape(-1, 3)
+    r = np.where(used, R, 0.0)
+    inside = ball_norms(weighted(o, rad), norm) <= sigma
+    best_o = o.copy()
+    best_F = np.where(inside, worst_residuals(model, o, R, used), np.inf)
+    w = used.astype(float)
+    active = best_F > stop_below
+    for _ in range(iters):
+        rows = np.flatnonzero(active)
+        if rows.size == 0:
+            break
+        res = np.where(used[rows], r[rows] - model.readings(o[rows]), 0.0)
+        wr = w[rows] * np.abs(res)
+        total = wr.sum(axis=1)
+        # Zero residuals everywhere: the row is already exact and stopped above.
+        wr = wr / np.where(total > 0, total, 1.0)[:, None]
+        w[rows] = wr
+        J = model.weighted_jacobian(o[rows])
+        A = np.empty((rows.size, 3, 3))
+        for i in range(3):
+            for j in range(i + 1):
+                A[:, i, j] = A[:, j, i] = (wr * J[..., i] * J[..., j]).sum(axis=1)
+        ridge = 1e-12 * (A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]) / 3.0 + 1e-300
+        for i in range(3):
+            A[:, i, i] += ridge
+        g = np.stack([(wr * J[..., i] * res).sum(axis=1) for i in range(3)], axis=1)
+        o[rows] += spd_solve(A, g) / scale
+        F = worst_residuals(model, o[rows], R[rows], used[rows])
+        better = (ball_norms(weighted(o[rows], rad), norm) <= sigma) & (F < best_F[rows])
+        best_o[rows[better]] = o[rows[better]]
+        best_F[rows[better]] = F[better]
+        active[rows[best_F[rows] <= stop_below]] = False
+    return best_o, best_F
 
 
 def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:

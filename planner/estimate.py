@@ -45,6 +45,7 @@ import numpy as np
 from planner.chebyshev import (  # noqa: F401 - _chebyshev_vertices: kept importable
     _chebyshev_vertices,
     ball_norms,
+    lawson_in_ball,
     minimax_in_ball,
     spd_solve,
     worst_residuals,
@@ -344,9 +345,19 @@ def estimate_batch(
         in_ball = ball_norms(weighted(poses, rad), norm) <= ball
         consistent = enough & in_ball & (worst_residuals(model, poses, R, used) <= tol)
         todo = np.flatnonzero(enough & ~consistent)
+    if todo.size and method != "minimax":
+        # Any pose of the ball within tol settles consistency: Lawson's cheap iteration
+        # finds one for most rows; the trust-region fit decides the rest.
+        o_l, f_l = lawson_in_ball(model, R[todo], used[todo], poses[todo], ball, norm, tol)
+        settled = f_l <= tol
+        done = todo[settled]
+        consistent[done] = True
+        cheb[done] = f_l[settled]
+        if method == "consistent":
+            poses[done] = o_l[settled]
+        todo = todo[~settled]
     if todo.size:
-        # Any pose of the ball within tol settles consistency; only the minimax method
-        # needs the optimum itself.
+        # Only the minimax method needs the optimum itself.
         stop = None if method == "minimax" else tol
         o_mm, cheb[todo] = minimax_in_ball(
             model, R[todo], used[todo], poses[todo], eps, ball, norm, stop_below=stop

@@ -8,6 +8,8 @@ On a 100-edge random part with 10 probes spread around it:
 - The bare pybullet cycle, measured in the same run: reset the part's pose and cast
   one ray batch of the same beams on the same part, nothing else.
 - Their ratio, beside the goal (>= 0.25).
+- Constant cost per trial: the campaign loop's trials/s (``summary.json``) at 10^3
+  and 10^5 trials, beside the goal (within 10%), and the command's peak memory at both.
 - Dask: 2 local workers against 1 on 20,000 trials (start-up differenced away too),
   beside the goal (>= 1.7x), with a check that rows come in trial order.
 - For context, the in-process runner with the numpy reading model instead of pybullet
@@ -16,12 +18,15 @@ On a 100-edge random part with 10 probes spread around it:
 Writes ``runs/bench/sim.json``.
 
 Usage: python scripts/bench_sim.py [--trials 30000] [--dask-trials 20000] [--no-dask]
+       [--constant 1000,100000]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -47,6 +52,8 @@ PART = "random:100:1:star"
 PROBES = 10
 GOAL_RATIO = 0.25
 GOAL_DASK = 1.7
+#: trials/s at the large campaign within this fraction of trials/s at the small one.
+GOAL_CONSTANT = 0.10
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -89,18 +96,55 @@ def _cli() -> list[str]:
     return [sys.executable, "-m", module]
 
 
-def cli_seconds(plan_path: Path, trials: int, work: Path, workers: int = 1) -> float:
-    """Wall time of one fresh ``probe validate`` run."""
+def cli_run(plan_path: Path, trials: int, work: Path, workers: int = 1) -> dict:
+    """One fresh ``probe validate`` run: wall time, peak memory, the campaign loop's rate.
+
+    ``loop_trials_per_s`` is the summary's ``trials_per_s`` (the campaign loop alone,
+    timed inside the command); ``max_rss_mb`` the process's peak resident memory.
+    """
     out = work / f"validate-{trials}-{workers}"
     shutil.rmtree(out, ignore_errors=True)
     argv = [*_cli(), "validate", PART, "--plan", str(plan_path), "--trials", str(trials)]
     argv += ["--workers", str(workers), "--out", str(out)]
     t0 = time.perf_counter()
-    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.Popen(
+        argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
     elapsed = time.perf_counter() - t0
-    if done.returncode not in (0, 1):
-        raise SystemExit(f"bench_sim: probe validate failed:\n{done.stderr}")
-    return elapsed
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode not in (0, 1):
+        raise SystemExit(f"bench_sim: probe validate failed:\n{err}")
+    summary = json.loads((out / "summary.json").read_text())
+    return {
+        "seconds": elapsed,
+        "max_rss_mb": usage.ru_maxrss / 1024.0,  # Linux reports kilobytes
+        "loop_trials_per_s": summary["trials_per_s"],
+    }
+
+
+def cli_seconds(plan_path: Path, trials: int, work: Path, workers: int = 1) -> float:
+    """Wall time of one fresh ``probe validate`` run."""
+    return cli_run(plan_path, trials, work, workers)["seconds"]
+
+
+def constant_cost(plan_path: Path, work: Path, small: int, large: int) -> dict:
+    """Trials/s and peak memory of ``probe validate`` at two campaign sizes.
+
+    The rates are the campaign loop's own (``summary.json``), so start-up and the final
+    plots do not enter; memory is the whole command's peak (plots included).
+    """
+    runs = {n: cli_run(plan_path, n, work) for n in (small, large)}
+    a, b = runs[small], runs[large]
+    return {
+        "trials": [small, large],
+        "trials_per_s": [a["loop_trials_per_s"], b["loop_trials_per_s"]],
+        "rate_ratio": b["loop_trials_per_s"] / a["loop_trials_per_s"],
+        "max_rss_mb": [a["max_rss_mb"], b["max_rss_mb"]],
+        "rss_growth_bytes_per_trial": (b["max_rss_mb"] - a["max_rss_mb"]) * 2**20 / (large - small),
+        "goal_rate_ratio": [1 - GOAL_CONSTANT, 1 + GOAL_CONSTANT],
+    }
 
 
 def differenced_rate(seconds, short: int, long: int) -> float:
@@ -168,6 +212,11 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=30_000, help="the long run's trials")
     ap.add_argument("--dask-trials", type=int, default=20_000)
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument(
+        "--constant",
+        default="1000,100000",
+        help="two campaign sizes for the constant-cost check ('' skips it)",
+    )
     ap.add_argument("--out", default=str(ROOT / "runs" / "bench" / "sim.json"))
     args = ap.parse_args(argv)
     s = bench_strategy()
@@ -195,6 +244,19 @@ def main(argv=None) -> int:
             "goal_ratio": GOAL_RATIO,
             "model_runner_trials_per_s": model,
         }
+        if args.constant:
+            small, large = (int(v) for v in args.constant.split(","))
+            c = constant_cost(plan_path, work, small, large)
+            r, m = c["trials_per_s"], c["max_rss_mb"]
+            print(
+                f"  constant cost       {r[0]:9.0f} / {r[1]:.0f} trials/s at {small} / {large} "
+                f"trials: {c['rate_ratio']:.3f} (goal within {GOAL_CONSTANT:.0%} of 1)"
+            )
+            print(
+                f"  peak memory         {m[0]:9.1f} / {m[1]:.1f} MB: "
+                f"{c['rss_growth_bytes_per_trial']:.0f} bytes a trial"
+            )
+            payload["constant_cost"] = c
         if not args.no_dask:
             try:
                 d = dask_rates(s, args.dask_trials, work)

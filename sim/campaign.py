@@ -41,26 +41,36 @@ __all__ = [
     "read_trials",
     "plot_campaign",
     "chunk_size",
+    "MIN_CHUNK",
     "SUMMARY_SCHEMA",
     "EXECUTORS",
 ]
 
 #: At least this many chunks per worker, for balance and rows on disk early.
 _CHUNKS_PER_WORKER = 4
+#: Chunks are not cut below this many trials while every worker still gets one.
+MIN_CHUNK = 512
 
 
 def chunk_size(probes: int, todo: int, workers: int) -> int:
     """Trials per task: as many as one ray batch holds, fewer to keep every worker busy.
 
-    Short campaigns still come in a few chunks, so their rows reach the disk as they go.
+    Campaigns come in a few chunks per worker, so their rows reach the disk as they go,
+    but no chunk is cut below :data:`MIN_CHUNK` trials unless a worker would then sit
+    idle: each chunk pays a fixed cost (the ray batch call, the estimator's iterations),
+    and small chunks would make a short campaign's trials dearer than a long one's.
 
     Examples
     --------
-    >>> chunk_size(10, 30_000, 1), chunk_size(10, 3000, 1), chunk_size(10, 200, 2)
-    (1638, 750, 25)
+    >>> chunk_size(10, 30_000, 1), chunk_size(10, 3000, 1), chunk_size(10, 1000, 1)
+    (1638, 750, 512)
+    >>> chunk_size(10, 200, 2), chunk_size(10, 3, 2)
+    (100, 2)
     """
     most = max(1, MAX_RAYS_PER_BATCH // max(1, probes))
-    return max(1, min(most, math.ceil(todo / (workers * _CHUNKS_PER_WORKER))))
+    per_worker = math.ceil(todo / max(1, workers))
+    size = max(math.ceil(todo / (workers * _CHUNKS_PER_WORKER)), min(MIN_CHUNK, per_worker))
+    return max(1, min(most, size))
 
 
 def _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed) -> None:

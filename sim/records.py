@@ -56,6 +56,7 @@ __all__ = [
 ]
 
 LINE_END = "\r\n"
+_BOOLS = {"True": True, "False": False}
 HEADER = ",".join(CSV_FIELDS) + LINE_END
 #: Rows parsed per batch while scanning a file (bounds the scan's memory).
 _SCAN_BATCH = 20_000
@@ -104,18 +105,15 @@ def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
         try:
             out = {}
             for k in CSV_FIELDS:
-                text = np.array(cols[k], dtype=str)
+                # float() and int() per value: the slow path's own conversions.
                 if k in BOOL_FIELDS:
-                    truth = text == "True"
-                    if not (truth | (text == "False")).all():
-                        raise ValueError(k)
-                    out[k] = truth
+                    out[k] = np.array([_BOOLS[v] for v in cols[k]], bool)
                 elif k in INT_FIELDS:
-                    out[k] = np.array([int(v) for v in cols[k]], np.int64)
+                    out[k] = np.array(list(map(int, cols[k])), np.int64)
                 else:
-                    out[k] = text.astype(float)
+                    out[k] = np.fromiter(map(float, cols[k]), float, len(rows))
             return TrialBlock(out)
-        except ValueError:
+        except (KeyError, ValueError):
             pass
     return _parse_slowly(lines, first_line, path)
 

@@ -88,16 +88,18 @@ def spawned_states(seed: int, indices: Iterable[int], n_words: int = _PCG64_WORD
     idx = [int(i) for i in indices]
     if not idx:
         return np.zeros((0, n_words), np.uint64)
-    spawn = [_words(i) for i in idx]
-    width = len(spawn[0])
-    if any(len(w) != width for w in spawn):
-        raise ValueError("indices of different word counts: split them")
+    if max(idx) <= _MASK:  # one word each: no per-index splitting
+        spawn = np.array(idx, np.uint32)[:, None]
+    else:
+        spawn = [_words(i) for i in idx]
+        if any(len(w) != len(spawn[0]) for w in spawn):
+            raise ValueError("indices of different word counts: split them")
     run = _words(int(seed))
     # A spawned sequence pads its run entropy to the pool size (get_assembled_entropy).
     run += [0] * (_POOL - len(run))
     n = len(idx)
     entropy = [np.full(n, w, np.uint32) for w in run]
-    entropy += list(np.array(spawn, np.uint32).T)
+    entropy += list(np.array(spawn, np.uint32).T)  # spawn key words, one array each
     h = _Hash()
     mixer = [h(entropy[i]) if i < len(entropy) else h(np.zeros(n, np.uint32)) for i in range(_POOL)]
     for src in range(_POOL):

@@ -346,3 +346,28 @@ def test_the_batch_columns_are_the_rows(strategies):
     enough = batch.used.sum(axis=1) >= 3
     assert np.isnan(bare.gamma[enough]).all() and np.isinf(bare.gamma[~enough]).all()
     assert not batch.consistent[~enough].any() and (~batch.consistent[enough]).any()
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_lawson_settles_most_rows_and_reports_its_poses_exactly(strategies, norm):
+    """Lawson's poses lie in the ball, their F is the exact worst residual, and it
+    settles most rows the least squares fit leaves above eps (the truth explains them)."""
+    from planner.chebyshev import lawson_in_ball, worst_residuals
+    from planner.estimate import _gauss_newton
+
+    s = strategies["star"]
+    model = ReadingModel.of(s)
+    rng = np.random.default_rng(4)
+    o = sample_ball(rng, 3000, s.sigma, s.part.radius, norm)
+    R = model.readings(o) + rng.uniform(-s.eps, s.eps, (3000, s.count))
+    used = np.ones(R.shape, bool)
+    ls = _gauss_newton(model, R, used, 8)
+    tol = s.eps * (1 + 1e-9)
+    bad = np.flatnonzero(worst_residuals(model, ls, R, used) > tol)
+    assert bad.size > 20  # the fast path leaves work: the test exercises something
+    poses, F = lawson_in_ball(model, R[bad], used[bad], ls[bad], s.sigma, norm, tol)
+    found = np.isfinite(F)
+    assert in_ball(poses[found], s.sigma, s.part.radius, norm).all()
+    exact = worst_residuals(model, poses[found], R[bad][found], used[bad][found])
+    assert np.array_equal(F[found], exact)
+    assert (F <= tol).mean() > 0.8
