@@ -307,3 +307,32 @@ def test_the_error_scatter_keeps_the_worst_trials_and_is_bounded():
     assert len(pick) <= 1000 and len(np.unique(pick)) == len(pick)
     worst = np.argsort(-np.where(np.isnan(ratio), np.inf, ratio))[:500]
     assert set(worst.tolist()) <= set(pick.tolist()) and 123 in pick
+
+
+def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_path):
+    """A scheduler started apart (as ``dask scheduler`` / ``dask worker`` would), then
+    ``probe validate --executor dask --dask-address`` from a shell: the same rows as a
+    local run, in trial order, and the cluster is left running for its owner."""
+    distributed = pytest.importorskip("distributed")
+    import subprocess
+    import sys
+
+    plan_path = tmp_path / "plan.json"
+    rectangle.save(plan_path)
+    local = run_campaign(rectangle, 30, tmp_path / "local", seed=3, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        argv = [sys.executable, "-m", "probe_cli", "validate", "rectangle"]
+        argv += ["--plan", str(plan_path), "--trials", "30", "--seed", "3"]
+        argv += ["--executor", "dask", "--dask-address", cluster.scheduler_address]
+        argv += ["--out", str(tmp_path / "remote")]
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        with distributed.Client(cluster.scheduler_address, timeout="10s") as client:
+            assert len(client.scheduler_info()["workers"]) == 2  # still up after the run
+    remote = json.loads((tmp_path / "remote" / "summary.json").read_text())
+    assert _without_rate(remote) == _without_rate(local)
+    text = (tmp_path / "remote" / "trials.csv").read_bytes()
+    assert text == (tmp_path / "local" / "trials.csv").read_bytes()
+    assert [r["trial"] for r in read_trials(tmp_path / "remote" / "trials.csv")] == list(range(30))
