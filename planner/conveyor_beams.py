@@ -21,8 +21,9 @@ the beam's line with the part's boundary is one reading, recorded as a line prob
 
 Both are ``r = (d_contact)`` along their own direction, so the usual gradient
 ``g = (n_x, n_y, (p_perp . n) / R) / (n . l)`` holds with l the record's own direction:
-for an exit ``l = +b``, which flips the sign against the beam's travel (a part moved
-forward makes the beam leave it later in X, i.e. a *smaller* exit reading). The
+for an exit ``l = +b``, the opposite convention to the beam's travel. Moving the part
+forward by d along the belt brings every event d earlier in belt position: an entry
+reading shrinks by d and an exit reading grows by d (``g . (b, 0)`` is -1 and +1). The
 derivation: the crossing point x of a fixed line with the edge moved rigidly by a small
 ``(t, theta)`` shifts along l by ``n . (t + theta p_perp) / (n . l)``, the edge's motion
 along its normal divided by the line's rate across it; rotating the normal itself only

@@ -217,7 +217,7 @@ def layout_candidates(
             idx, rows = [], []
             for bm in used:
                 take = 1 if readings == "entry" else len(bm.probes)
-                rows.append(list(range(len(probes) + len(idx), len(probes) + len(idx) + take)))
+                rows.append(list(range(len(probes), len(probes) + take)))
                 idx.extend(rows[-1])
                 probes.extend(bm.probes[:take])
                 kinds.extend(bm.kinds[:take])
