@@ -1,0 +1,141 @@
+"""Built-in spatial parts, sized in millimetres like real small parts.
+
+``block-pocket`` (a 60 x 40 x 20 block with a 30 x 20 x 10 pocket in its top),
+``l-bracket`` (an L profile 40 x 30, 10 thick, extruded 20), ``stepped-shaft`` (radius
+10 for 20, then radius 6 for 25, as 16-sided prisms: each side panel a narrow facet)
+and ``tetrahedron`` (the corner of a 20 mm cube).
+
+Rectilinear parts come from :func:`box_grid`, which any test or caller can use to
+build a union of grid cells (thin ribs, plates) with exactly coplanar faces.
+
+Examples
+--------
+>>> from planner.mesh_shapes import make, names
+>>> names()
+['block-pocket', 'l-bracket', 'stepped-shaft', 'tetrahedron']
+>>> m = make("block-pocket")
+>>> round(m.volume), m.radius > 30
+(42000, True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import trimesh
+
+from planner.errors import PartError
+from planner.mesh import Mesh
+
+__all__ = ["make", "names", "box_grid", "revolved"]
+
+
+def box_grid(
+    xs: Sequence[float],
+    ys: Sequence[float],
+    zs: Sequence[float],
+    occupied: np.ndarray,
+    name: str = "grid",
+) -> Mesh:
+    """The union of the occupied cells of a rectilinear grid, as a closed mesh.
+
+    Parameters
+    ----------
+    xs, ys, zs : sequences of increasing floats
+        Grid planes along each axis.
+    occupied : array_like of bool, shape (len(xs) - 1, len(ys) - 1, len(zs) - 1)
+    name : str
+
+    Examples
+    --------
+    >>> box_grid([0, 2], [0, 3], [0, 4], np.ones((1, 1, 1), bool)).volume
+    24.0
+    """
+    axes = [np.asarray(a, float) for a in (xs, ys, zs)]
+    occ = np.asarray(occupied, bool)
+    shape = tuple(len(a) - 1 for a in axes)
+    if occ.shape != shape or any((np.diff(a) <= 0).any() for a in axes):
+        raise PartError(f"box_grid: need increasing planes and an occupancy array of {shape}")
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    dims = tuple(len(a) for a in axes)
+    padded = np.pad(occ, 1)
+    quads = []
+    for a in range(3):
+        b, c = (a + 1) % 3, (a + 2) % 3
+        for side in (1, -1):
+            step = [0, 0, 0]
+            step[a] = side
+            nb = np.roll(padded, -side, axis=a)[1:-1, 1:-1, 1:-1]
+            cells = np.argwhere(occ & ~nb)
+            base = cells.copy()
+            if side == 1:
+                base[:, a] += 1
+            corner = []
+            for db, dc in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                q = base.copy()
+                q[:, b] += db
+                q[:, c] += dc
+                corner.append(np.ravel_multi_index(q.T, dims))
+            quad = np.stack(corner, axis=1)
+            quads.append(quad if side == 1 else quad[:, ::-1])
+    quads = np.concatenate(quads)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    used, inverse = np.unique(faces, return_inverse=True)
+    return Mesh(nodes[used], inverse.reshape(-1, 3), name=name, source="builtin")
+
+
+def revolved(profile: Sequence[Sequence[float]], sections: int, name: str) -> Mesh:
+    """A solid of revolution about z of a (radius, z) profile that starts and ends on the axis."""
+    tm = trimesh.creation.revolve(np.asarray(profile, float), sections=int(sections))
+    return Mesh(tm.vertices, tm.faces, name=name, source="builtin")
+
+
+def _block_pocket() -> Mesh:
+    occ = np.ones((3, 3, 2), bool)
+    occ[1, 1, 1] = False
+    return box_grid([0, 15, 45, 60], [0, 10, 30, 40], [0, 10, 20], occ, "block-pocket")
+
+
+def _l_bracket() -> Mesh:
+    occ = np.ones((2, 2, 1), bool)
+    occ[1, 1, 0] = False
+    return box_grid([0, 10, 40], [0, 10, 30], [0, 20], occ, "l-bracket")
+
+
+def _stepped_shaft() -> Mesh:
+    profile = [[0, 0], [10, 0], [10, 20], [6, 20], [6, 45], [0, 45]]
+    return revolved(profile, 16, "stepped-shaft")
+
+
+def _tetrahedron() -> Mesh:
+    v = np.array([[0, 0, 0], [20, 0, 0], [0, 20, 0], [0, 0, 20]], float)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    return Mesh(v, f, name="tetrahedron", source="builtin")
+
+
+_BUILDERS = {
+    "block-pocket": _block_pocket,
+    "l-bracket": _l_bracket,
+    "stepped-shaft": _stepped_shaft,
+    "tetrahedron": _tetrahedron,
+}
+
+
+def names() -> list[str]:
+    """Names of the built-in spatial parts."""
+    return list(_BUILDERS)
+
+
+def make(name: str) -> Mesh:
+    """Build a spatial part by name.
+
+    Raises
+    ------
+    PartError
+        An unknown name.
+    """
+    key = str(name).strip().lower()
+    if key not in _BUILDERS:
+        raise PartError(f"unknown spatial part {name!r}; built-ins: {', '.join(_BUILDERS)}")
+    return _BUILDERS[key]()

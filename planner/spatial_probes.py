@@ -1,0 +1,512 @@
+"""Candidate line probes on meshes and their 6-D reading gradients.
+
+A displacement is ``(x, y, z, rx, ry, rz)``: rotation by the rotation vector r about
+the volume centroid, then translation; weighted, ``w = (x, y, z, R r)``. A probe starts
+at s and travels along the unit direction l; its reading is the distance to the first
+hit. At a contact p (relative to the centroid) on a facet of outward normal n, a
+displaced plane ``n' . x = n . p + n' . t`` (``n' = Q n``) meets the beam at the
+distance ``lambda = (n . p + n' . (t - s)) / (n' . l)``; differentiating at the nominal
+pose (``d n' = delta x n`` for a small rotation delta) gives the weighted gradient
+
+    g = (n, (p x n) / R) / (n . l),    reading change ~ g . w.
+
+For a planar part (n, p in the xy-plane, rotation about z) the last entry is
+``(p_x n_y - p_y n_x) / R = (p_perp . n) / R``: the planar formula of
+:mod:`planner.probes`, with the same sign (n . l < 0, so pushing the part toward the
+beam shortens the reading).
+
+Validity
+--------
+Let ``theta_max`` bound the rotation angle over the sigma-ball B (``sigma / R`` for the
+1- and 2-norms, ``sqrt(3) sigma / R`` for the inf-norm) and ``h`` the motion of any part
+point (:func:`spatial_motion_bound`). A rotation by at most theta_max changes the angle
+between a normal and the plane perpendicular to l by at most theta_max. A candidate is
+kept only if, for every pose in B, its first hit lies on its target facet F:
+
+1. *F faces the beam*: ``c = -n . l > sin(theta_max)``, so every displaced normal has
+   ``-n' . l >= c_min = sin(asin(c) - theta_max) > 0``.
+2. *The tube crosses F*: the disk D of radius ``u = h / c_min`` about the contact, in
+   F's plane, lies inside F (at least u from F's boundary). The displaced disk T(D) has
+   its centre within h of the beam, and its projection along l is an ellipse of minor
+   semi-axis ``u |n' . l| >= h`` about that centre, so the beam meets T(D), part of
+   T(F), at a point q with ``|q - c| <= h + u``. On a tessellated curved region every
+   triangle is its own facet, so the whole tube must stay on one triangle.
+3. *The corridor is clear*: no triangle outside F that could face the beam
+   (``n_j . l < sin(theta_max)``) comes within h of the corridor, the segment from the
+   start to ``c + (h + u) l``; kept slivers count as facing. Every triangle moves by at
+   most h, so none of them touches the corridor in any pose.
+4. *The start is outside*: the start lies at ``t0 = 2 max(h + u, h / c)`` before the
+   contact, farther than h from F's plane and (rule 3) from every other triangle, so
+   no pose moves the part over it.
+
+Then the first hit is on T(F): the ray starts outside T(part) (rule 4); its first
+contact x with the closed surface is preceded by outside points, so some face whose
+closure holds x has ``n' . l <= 0`` (if every incident face had ``n' . l > 0``, then
+-l would point into the inner side of each, and into the solid's local cone at x,
+whether x is inside a face, on an edge or at a vertex, so the points just before x
+would be inside). Such faces outside F stay off the corridor (rule 3), and the
+corridor reaches q (rule 2); every point of F's plane gives the same reading, so the
+reading is the distance to T(F)'s plane.
+
+Candidates sit as near as rule 2 allows to each corner of each facet (thesis 4.2):
+on a bisector for single triangles, on the inner offset of the facet polygon otherwise.
+
+Examples
+--------
+>>> from planner.mesh import Mesh
+>>> c = spatial_candidates(Mesh.builtin("tetrahedron"), sigma=0.5)
+>>> len(c), c.gradients.shape
+(12, (12, 6))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+
+from planner.displacement import parse_norm, rank
+from planner.errors import PlanError
+from planner.segment_distance import segment_triangle_distance
+
+__all__ = [
+    "SpatialProbe",
+    "SpatialCandidates",
+    "spatial_candidates",
+    "spatial_gradients",
+    "spatial_motion_bound",
+    "max_rotation",
+    "parse_spatial_directions",
+    "AXIS_DIRECTIONS_3D",
+]
+
+AXIS_DIRECTIONS_3D = np.vstack([np.eye(3), -np.eye(3)])
+
+# Placements keep this relative margin beyond the proven radius, so rounding cannot
+# put a contact exactly on the limit of rule 2.
+_MARGIN = 1e-6
+
+
+def spatial_motion_bound(sigma: float, norm: str) -> float:
+    """Largest motion of any part point over the 6-D sigma-ball of the weighted m-norm.
+
+    A point at distance rho <= R from the centroid moves by at most
+    ``|t| + rho |r| <= |t| + R |r|`` (the chord ``2 rho sin(|r|/2) <= rho |r|``).
+    Over ``||(t, R r)||_m <= sigma``: m = 1 gives ``sigma``; m = 2 gives ``sqrt(2) sigma``
+    (Cauchy-Schwarz on ``(|t|, R|r|)``); m = inf gives ``2 sqrt(3) sigma``
+    (``|t|, R|r| <= sqrt(3) sigma``).
+
+    Examples
+    --------
+    >>> round(spatial_motion_bound(1.0, "inf"), 12)
+    3.464101615138
+    """
+    factor = {"1": 1.0, "2": math.sqrt(2.0), "inf": 2.0 * math.sqrt(3.0)}[parse_norm(norm)]
+    return factor * float(sigma)
+
+
+def max_rotation(sigma: float, radius: float, norm: str) -> float:
+    """Largest rotation angle ``|r|`` over the sigma-ball (radians)."""
+    factor = math.sqrt(3.0) if parse_norm(norm) == "inf" else 1.0
+    return factor * float(sigma) / float(radius)
+
+
+def spatial_gradients(
+    centroid: np.ndarray,
+    radius: float,
+    contacts: np.ndarray,
+    directions: np.ndarray,
+    normals: np.ndarray,
+) -> np.ndarray:
+    """Weighted reading gradients ``(n, (p x n) / R) / (n . l)``, shape (k, 6)."""
+    p = np.asarray(contacts, float).reshape(-1, 3) - np.asarray(centroid, float)
+    n = np.asarray(normals, float).reshape(-1, 3)
+    nl = np.einsum("ij,ij->i", n, np.asarray(directions, float).reshape(-1, 3))
+    return np.hstack([n, np.cross(p, n) / float(radius)]) / nl[:, None]
+
+
+def parse_spatial_directions(spec) -> np.ndarray | None:
+    """Allowed travel directions: None (each facet's inward normal) or a (d, 3) array.
+
+    Parameters
+    ----------
+    spec : None, "normal", "axis" (the six axis directions), or an array of vectors.
+
+    Raises
+    ------
+    ValueError
+        Anything else, a zero vector, or non-finite numbers.
+    """
+    if spec is None:
+        return None
+    if isinstance(spec, str):
+        text = spec.strip().lower()
+        if text in ("normal", "normals", ""):
+            return None
+        if text == "axis":
+            return AXIS_DIRECTIONS_3D.copy()
+        raise ValueError(f"directions must be 'normal', 'axis' or (d, 3) vectors, got {spec!r}")
+    arr = np.asarray(spec, float)
+    if arr.ndim == 1 and arr.size == 3:
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != 3 or not len(arr) or not np.isfinite(arr).all():
+        raise ValueError("directions: expected a (d, 3) array of finite vectors")
+    lengths = np.linalg.norm(arr, axis=1)
+    if (lengths == 0).any():
+        raise ValueError("directions: a zero direction vector")
+    return arr / lengths[:, None]
+
+
+@dataclass(frozen=True, eq=False)
+class SpatialProbe:
+    """One line probe in space (fields as in ``probe-plan/2``).
+
+    Attributes
+    ----------
+    start, direction, contact, normal : numpy.ndarray, shape (3,)
+    facet : int
+        Target facet (:class:`planner.facets.Facets`).
+    face : int
+        The triangle holding the nominal contact.
+    gradient : numpy.ndarray, shape (6,)
+    """
+
+    start: np.ndarray
+    direction: np.ndarray
+    facet: int
+    face: int
+    contact: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray
+
+    @property
+    def nominal_reading(self) -> float:
+        """Distance from start to contact."""
+        return float(np.linalg.norm(self.contact - self.start))
+
+    def to_dict(self) -> dict:
+        """The probe as a ``probe-plan/2`` object."""
+        return {
+            "start": self.start.tolist(),
+            "direction": self.direction.tolist(),
+            "facet": int(self.facet),
+            "face": int(self.face),
+            "contact": self.contact.tolist(),
+            "normal": self.normal.tolist(),
+            "gradient": self.gradient.tolist(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class SpatialCandidates:
+    """Valid candidate probes of a mesh, as parallel arrays.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    sigma : float
+    norm : str
+    starts, directions, contacts, normals : numpy.ndarray, shape (k, 3)
+    facets, faces : numpy.ndarray of int, shape (k,)
+    gradients : numpy.ndarray, shape (k, 6)
+    skipped : dict
+        Facet index -> one-line reason it holds no candidate.
+    """
+
+    mesh: object
+    sigma: float
+    norm: str
+    starts: np.ndarray
+    directions: np.ndarray
+    facets: np.ndarray
+    faces: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    gradients: np.ndarray
+    skipped: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.facets)
+
+    def __getitem__(self, i: int) -> SpatialProbe:
+        return SpatialProbe(
+            self.starts[i].copy(),
+            self.directions[i].copy(),
+            int(self.facets[i]),
+            int(self.faces[i]),
+            self.contacts[i].copy(),
+            self.normals[i].copy(),
+            self.gradients[i].copy(),
+        )
+
+    def probes(self, indices=None) -> list[SpatialProbe]:
+        """Probe objects for the given indices (all when None)."""
+        idx = range(len(self)) if indices is None else indices
+        return [self[int(i)] for i in idx]
+
+    def skipped_summary(self) -> str:
+        """One line: how many facets hold no candidate, and why (by reason)."""
+        if not self.skipped:
+            return "every usable facet holds a candidate"
+        reasons: dict[str, int] = {}
+        for text in self.skipped.values():
+            key = text.split(":", 1)[0]
+            reasons[key] = reasons.get(key, 0) + 1
+        parts = ", ".join(f"{n} {k}" for k, n in sorted(reasons.items(), key=lambda kv: -kv[1]))
+        return f"{len(self.skipped)} of {len(self.mesh.facets)} facets hold no candidate: {parts}"
+
+
+def _triangle_corner_contacts(tri: np.ndarray, u: np.ndarray):
+    """Points at distance u from both edges at each corner, and which triangles fit them.
+
+    Returns (contacts (n, 3, 3), fits (n,)): a triangle fits the disk when its inradius
+    exceeds u, and then the three bisector points lie inside at least u from every edge.
+    """
+    out = np.empty_like(tri)
+    for i in range(3):
+        a, b, c = tri[:, i], tri[:, (i + 1) % 3], tri[:, (i + 2) % 3]
+        e1 = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+        e2 = (c - a) / np.linalg.norm(c - a, axis=1)[:, None]
+        half_sin = np.linalg.norm(e1 - e2, axis=1) / 2.0
+        bis = e1 + e2
+        bis /= np.linalg.norm(bis, axis=1)[:, None]
+        out[:, i] = a + (u / half_sin)[:, None] * bis
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    perimeter = sum(np.linalg.norm(tri[:, (i + 1) % 3] - tri[:, i], axis=1) for i in range(3))
+    return out, area2 / perimeter > u
+
+
+def _polygon_corner_contacts(facets, k: int, u: float) -> np.ndarray:
+    """Contacts near each corner of a multi-triangle facet, at least u from its boundary."""
+    poly = facets.polygon(k)
+    # The offset's arcs are chords (inside the true offset): shrink a little more, then
+    # check every point exactly against the boundary.
+    inner = poly.buffer(-u * 1.02, quad_segs=8)
+    if inner.is_empty:
+        return np.zeros((0, 3))
+    corners = shapely.get_coordinates(poly.boundary)
+    pts = shapely.points(corners)
+    near = shapely.get_coordinates(shapely.shortest_line(inner, pts))[0::2]
+    near = np.unique(np.round(near, 12), axis=0)
+    boundary = poly.boundary
+    ok = shapely.distance(shapely.points(near), boundary) >= u
+    ok &= shapely.contains_xy(poly, near[:, 0], near[:, 1])
+    near = near[ok]
+    origin, basis = facets.frame(k)
+    return origin + near @ basis
+
+
+def _face_of(facets, facet: np.ndarray, contacts: np.ndarray, spheres) -> np.ndarray:
+    """The member triangle of each contact's facet that it is deepest inside."""
+    out = np.array([facets.members[int(k)][0] for k in facet], np.int64)
+    multi = np.flatnonzero(facets.sizes[facet] > 1)
+    if not multi.size:
+        return out
+    centers, radii = spheres
+    ci, tj = _pairs_near(centers, radii, contacts[multi], np.zeros(len(multi)), 0.0)
+    same = facets.face_facet[tj] == facet[multi][ci]
+    ci, tj = ci[same], tj[same]
+    depth = _min_barycentric(facets.mesh.triangles[tj], contacts[multi][ci])
+    # Highest depth per candidate: sort by (candidate, -depth), keep each first row.
+    order = np.lexsort((-depth, ci))
+    ci, tj = ci[order], tj[order]
+    first = np.flatnonzero(np.concatenate([[True], ci[1:] != ci[:-1]]))
+    out[multi[ci[first]]] = tj[first]
+    return out
+
+
+def _min_barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Smallest barycentric coordinate of each point in its triangle's plane (>= 0 inside)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.einsum("ij,ij->i", n, n)
+    la = np.einsum("ij,ij->i", np.cross(c - b, p - b), n) / nn
+    lb = np.einsum("ij,ij->i", np.cross(a - c, p - c), n) / nn
+    return np.minimum(np.minimum(la, lb), 1.0 - la - lb)
+
+
+def _pairs_near(centers, radii, mid, half, h):
+    """Candidate-triangle pairs whose bounding spheres come within h of the corridor.
+
+    Triangles are bucketed by radius (factors of 2), each bucket with its own k-d tree,
+    so one large triangle does not widen the search for all the small ones.
+    """
+    ci_all, tj_all = [], []
+    scale = np.log2(np.maximum(radii, 1e-300))
+    bucket = np.floor(scale - scale.min()).astype(np.int64)
+    for b in np.unique(bucket):
+        idx = np.flatnonzero(bucket == b)
+        tree = cKDTree(centers[idx])
+        lists = tree.query_ball_point(mid, half + h + radii[idx].max())
+        lengths = np.fromiter((len(x) for x in lists), np.int64, count=len(lists))
+        if not lengths.sum():
+            continue
+        ci = np.repeat(np.arange(len(mid)), lengths)
+        tj = idx[np.concatenate([np.asarray(x, np.int64) for x in lists if x])]
+        near = np.linalg.norm(mid[ci] - centers[tj], axis=1) <= half[ci] + h + radii[tj]
+        ci_all.append(ci[near])
+        tj_all.append(tj[near])
+    if not ci_all:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(ci_all), np.concatenate(tj_all)
+
+
+def _spheres(tri: np.ndarray):
+    """Bounding spheres of triangles: centres (their centroids) and radii."""
+    centers = tri.mean(axis=1)
+    return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
+
+
+def _blocked(mesh, facets, starts, ends, dirs, target, h: float, sin_th: float, spheres):
+    """Rule 3: a triangle outside the target facet, able to face the beam, within h."""
+    tri = mesh.triangles
+    centers, tri_r = spheres
+    mid = 0.5 * (starts + ends)
+    half = 0.5 * np.linalg.norm(ends - starts, axis=1)
+    ci, tj = _pairs_near(centers, tri_r, mid, half, h)
+    keep = facets.face_facet[tj] != target[ci]
+    facing = np.einsum("ij,ij->i", mesh.face_normals[tj], dirs[ci]) < sin_th + 1e-12
+    keep &= facing | mesh.degenerate[tj]
+    ci, tj = ci[keep], tj[keep]
+    # Exact lower bound first: both ends on one side of a triangle's plane, farther than
+    # h from it, put the whole segment (and so the triangle) farther than h away.
+    n, a = mesh.face_normals[tj], tri[tj, 0]
+    d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
+    d1 = np.einsum("ij,ij->i", n, ends[ci] - a)
+    far = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
+    far &= ~mesh.degenerate[tj]
+    # Likewise a triangle wholly more than h before the start or past the end, along l.
+    along = np.einsum("ijk,ik->ij", tri[tj] - starts[ci][:, None], dirs[ci])
+    length = np.einsum("ij,ij->i", ends[ci] - starts[ci], dirs[ci])
+    far |= (along.min(axis=1) > length + h) | (along.max(axis=1) < -h)
+    ci, tj = ci[~far], tj[~far]
+    out = np.zeros(len(mid), bool)
+    chunk = 200_000
+    for lo in range(0, len(ci), chunk):
+        c, t = ci[lo : lo + chunk], tj[lo : lo + chunk]
+        seg = np.stack([starts[c], ends[c]], axis=1)
+        hit = segment_triangle_distance(seg, tri[t]) <= h
+        out[c[hit]] = True
+    return out
+
+
+def spatial_candidates(
+    mesh,
+    sigma: float,
+    norm: str = "2",
+    directions=None,
+) -> SpatialCandidates:
+    """Valid candidate probes near the corners of every facet (module docstring).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    sigma : float
+        Radius of the 6-D ball of weighted displacements, in the mesh's units.
+    norm : {"1", "2", "inf"}
+    directions : optional
+        None or "normal" (each facet's inward normal), "axis", or (d, 3) vectors.
+
+    Raises
+    ------
+    PlanError
+        Bad sigma, rotations too large, or candidates that cannot constrain 6 DOF.
+    """
+    sigma = float(sigma)
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise PlanError(f"sigma must be a positive number, got {sigma}")
+    norm = parse_norm(norm)
+    R = mesh.radius
+    theta = max_rotation(sigma, R, norm)
+    if theta >= math.pi / 4:
+        raise PlanError(
+            f"sigma={sigma:g} allows rotations of {math.degrees(theta):.0f} degrees: "
+            "far too large for pose refinement"
+        )
+    h = spatial_motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R
+    sin_th = math.sin(theta)
+    allowed = parse_spatial_directions(directions)
+    facets = mesh.facets
+    skipped: dict[int, str] = {}
+    usable = np.flatnonzero(facets.usable)
+    for k in np.flatnonzero(~facets.usable):
+        skipped[int(k)] = "sliver: zero area"
+    fn = facets.normals
+    if allowed is None:
+        pair_facet, pair_dir = usable, -fn[usable]
+    else:
+        dots = fn[usable] @ allowed.T
+        pf, pd = np.nonzero(dots < -sin_th - 1e-12)
+        pair_facet, pair_dir = usable[pf], allowed[pd]
+        for k in np.setdiff1d(usable, pair_facet):
+            skipped[int(k)] = "no direction: no allowed direction faces it in every pose"
+    c = -np.einsum("ij,ij->i", fn[pair_facet], pair_dir)
+    keep = c > sin_th + 1e-12
+    pair_facet, pair_dir, c = pair_facet[keep], pair_dir[keep], c[keep]
+    c_min = np.sin(np.arcsin(np.clip(c, -1.0, 1.0)) - theta)
+    u = h / c_min * (1.0 + _MARGIN)
+    # Rule 2: contacts near each corner with their disk inside the facet.
+    single = facets.sizes[pair_facet] == 1
+    tri = mesh.triangles
+    cand_pair, cand_contact = [], []
+    if single.any():
+        si = np.flatnonzero(single)
+        faces = np.array([facets.members[k][0] for k in pair_facet[si]], np.int64)
+        pts, fits = _triangle_corner_contacts(tri[faces], u[si])
+        cand_pair.append(np.repeat(si[fits], 3))
+        cand_contact.append(pts[fits].reshape(-1, 3))
+    for i in np.flatnonzero(~single):
+        pts = _polygon_corner_contacts(facets, int(pair_facet[i]), float(u[i]))
+        cand_pair.append(np.full(len(pts), i))
+        cand_contact.append(pts)
+    pidx = np.concatenate(cand_pair) if cand_pair else np.zeros(0, np.int64)
+    contacts = np.concatenate(cand_contact) if cand_contact else np.zeros((0, 3))
+    fitted = set(np.unique(pair_facet[pidx]).tolist())
+    for i in np.setdiff1d(np.arange(len(pair_facet)), pidx):
+        k = int(pair_facet[i])
+        if k not in fitted and k not in skipped:
+            skipped[k] = (
+                f"too small: facet {k} has no point {u[i]:.3g} {mesh.units} from its edges "
+                "(the sigma-tube does not fit)"
+            )
+    for k in np.setdiff1d(usable, pair_facet):
+        skipped.setdefault(int(k), "edge-on: it does not face its beam in every pose")
+    dirs = pair_dir[pidx]
+    up = u[pidx]
+    reach = h + up
+    t0 = 2.0 * np.maximum(reach, h / c[pidx])
+    starts = contacts - t0[:, None] * dirs
+    ends = contacts + (reach * (1.0 + _MARGIN))[:, None] * dirs
+    target = pair_facet[pidx]
+    spheres = _spheres(tri)
+    ok = np.ones(len(pidx), bool)
+    if len(pidx):
+        ok = ~_blocked(mesh, facets, starts, ends, dirs, target, h, sin_th, spheres)
+    for k in np.setdiff1d(np.array(sorted(fitted), np.int64), target[ok]):
+        skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
+    starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]
+    order = np.lexsort((contacts[:, 2], contacts[:, 1], contacts[:, 0], target))
+    starts, dirs, target, contacts = starts[order], dirs[order], target[order], contacts[order]
+    normals = fn[target]
+    grads = spatial_gradients(mesh.centroid, R, contacts, dirs, normals)
+    if rank(grads) < 6:
+        raise PlanError(
+            f"sigma={sigma:g}: the {len(np.unique(target))} facets with valid probes cannot "
+            f"constrain all 6 degrees of freedom ({len(skipped)} of {len(facets)} facets skipped)"
+        )
+    return SpatialCandidates(
+        mesh,
+        sigma,
+        norm,
+        starts,
+        dirs,
+        target,
+        _face_of(facets, target, contacts, spheres),
+        contacts,
+        normals,
+        grads,
+        {k: skipped[k] for k in sorted(skipped)},
+    )
