@@ -1,0 +1,102 @@
+"""Conveyor validation in pybullet (issue 11): quantised scans, jitter, the certified bound."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from planner import Part
+from planner.conveyor import plan_conveyor
+from planner.raycast import sample_ball
+from planner.reading_model import ReadingModel
+from sim.conveyor import ray_slack, scan_readings, validate_conveyor
+from sim.errors import SimError
+from sim.scene import Scene
+
+SPEED, RATE, DEG = 200.0, 1000.0, 20.0
+
+
+def _plan(name, **kw):
+    return plan_conveyor(Part.builtin(name), DEG, 0.3, speed=SPEED, scan_rate=RATE, **kw)
+
+
+def _model(plan):
+    P = plan.probes
+    return ReadingModel(
+        plan.part, [p.start for p in P], [p.direction for p in P], [p.edge for p in P]
+    )
+
+
+@pytest.mark.parametrize("name", ["star", "l-bracket"])
+def test_scan_readings_are_quantised_within_eps_and_fill_it(name):
+    plan = _plan(name, jitter=3e-5, encoder=50.0)
+    part = plan.part
+    rng = np.random.default_rng(2)
+    poses = sample_ball(rng, 200, plan.sigma, part.radius)
+    with Scene(part, table=False) as scene:
+        readings, matched = scan_readings(plan, scene, poses, rng)
+        fuzz = ray_slack(part, scene.thickness)
+    assert matched.all()
+    err = readings - _model(plan).readings(poses)
+    slope = min(abs(float(p.normal @ p.direction)) for p in plan.probes)
+    assert np.abs(err).max() <= plan.eps + fuzz / slope
+    # Quantisation is real: errors spread over most of [-eps, eps], on both sides.
+    assert err.max() > 0.8 * plan.eps and err.min() < -0.8 * plan.eps
+
+
+def test_fine_scans_without_jitter_match_the_exact_model():
+    plan = plan_conveyor(Part.builtin("t-slot"), DEG, 0.3, speed=10.0, scan_rate=1e4)
+    assert plan.eps == pytest.approx(5e-4)
+    rng = np.random.default_rng(0)
+    poses = sample_ball(rng, 4, plan.sigma, plan.part.radius)
+    with Scene(plan.part, table=False) as scene:
+        readings, matched = scan_readings(plan, scene, poses, rng)
+        fuzz = ray_slack(plan.part, scene.thickness)
+    assert matched.all()
+    err = np.abs(readings - _model(plan).readings(poses))
+    slope = min(abs(float(p.normal @ p.direction)) for p in plan.probes)
+    assert err.max() <= plan.eps + fuzz / slope
+
+
+def test_validation_holds_the_bound_and_can_fail():
+    plan = _plan("t-slot", jitter=2e-5)
+    v = validate_conveyor(plan, trials=300, seed=4)
+    assert v.violations == 0 and v.mismatched == 0 and v.inconsistent == 0
+    assert 0.2 < v.max_ratio <= 1.0
+    assert v.max_reading_error <= v.eps_used
+    json.dumps(v.to_dict(), allow_nan=False)
+    # The same scans held to a quarter of the timing eps: the check must catch it.
+    tight = dataclasses.replace(plan, eps=plan.eps / 4)
+    assert validate_conveyor(tight, trials=100, seed=4).violations > 0
+
+
+def test_validation_is_seeded():
+    plan = _plan("rectangle")
+    a = validate_conveyor(plan, trials=40, seed=9)
+    b = validate_conveyor(plan, trials=40, seed=9)
+    np.testing.assert_array_equal(a.errors, b.errors)
+
+
+def test_validation_refuses_plans_it_cannot_simulate():
+    plan = plan_conveyor(Part.builtin("star"), DEG, 0.3, eps=0.1)
+    with pytest.raises(SimError, match="speed and scan_rate"):
+        validate_conveyor(plan, trials=5)
+    unknown = _plan("star", speed_tolerance=0.01)
+    with pytest.raises(SimError, match="known belt speed"):
+        validate_conveyor(unknown, trials=5)
+    with pytest.raises(SimError, match="trials"):
+        validate_conveyor(_plan("star"), trials=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name", ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
+)
+def test_2000_quantised_conveyor_trials_give_no_violation(name):
+    plan = _plan(name, jitter=2e-5)
+    v = validate_conveyor(plan, trials=2000, seed=0)
+    assert v.violations == 0 and v.trials == 2000
+    assert v.max_ratio <= 1.0
