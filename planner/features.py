@@ -5,8 +5,8 @@ and, beside it, as an ordered list of features: each a :class:`Line` or an
 :class:`Arc` covering a run of consecutive polygon edges. Arcs come from CAD curves
 (ARC, CIRCLE, bulges) or are fitted within a tolerance to smooth chains of chords
 (splines, ellipses, a cycloid exported as hundreds of short segments): a chain whose
-vertices all lie within ``tolerance`` of one circle, turning the same way at every
-vertex by less than :data:`MAX_TURN`, is one arc.
+vertices all lie within ``tolerance`` of one circle (chord midpoints included), turning the
+same way at every vertex by less than :data:`MAX_TURN`, is one arc.
 
 Arcs are counter-clockwise from ``start_angle`` to ``end_angle`` (radians,
 ``end_angle > start_angle``) around ``center``. On a counter-clockwise outline a
@@ -198,7 +198,11 @@ def _fits(v: np.ndarray, i: int, j: int, turns: np.ndarray, tol: float, extent: 
         return None
     center, radius = fit
     dev = np.abs(np.hypot(*(pts - center).T) - radius).max()
-    return (center, radius) if dev <= tol else None
+    # The chords must hug the circle too: a long straight edge tangent to an arc has
+    # its ends near a huge circle, but its middle far from it.
+    half = np.hypot(*np.diff(pts, axis=0).T).max() / 2.0
+    sagitta = radius - math.sqrt(max(radius * radius - half * half, 0.0))
+    return (center, radius) if dev <= tol and sagitta <= tol else None
 
 
 def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature], np.ndarray]:

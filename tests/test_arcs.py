@@ -1,0 +1,262 @@
+"""Arc features: fitting, candidates, the exact arc reading model, drift and certificate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from planner import Part, plan
+from planner.arc_certificate import arc_gradient_drift, arc_nominal_gradients
+from planner.arc_model import ArcReadingModel, PlanModel
+from planner.displacement import motion_bound
+from planner.errors import PlanError
+from planner.strategy import Strategy
+
+SAG = 1e-7  # chord sagitta of the test outlines: far below eps
+
+
+def _arc(center, r, a0, a1, sag=SAG):
+    """Points on an arc from angle a0 to a1 (either sense), endpoint excluded."""
+    step = 2 * math.acos(1 - sag / r)
+    n = max(4, math.ceil(abs(a1 - a0) / step))
+    t = a0 + (a1 - a0) * np.arange(n) / n
+    return np.column_stack([np.cos(t), np.sin(t)]) * r + np.asarray(center, float)
+
+
+def _line(a, b, n=1):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a + (b - a) * (np.arange(n) / n)[:, None]
+
+
+def rounded_rectangle(w=40.0, h=24.0, r=6.0) -> np.ndarray:
+    hw, hh = w / 2, h / 2
+    pts = [
+        _line((-hw + r, -hh), (hw - r, -hh)),
+        _arc((hw - r, -hh + r), r, -math.pi / 2, 0),
+        _line((hw, -hh + r), (hw, hh - r)),
+        _arc((hw - r, hh - r), r, 0, math.pi / 2),
+        _line((hw - r, hh), (-hw + r, hh)),
+        _arc((-hw + r, hh - r), r, math.pi / 2, math.pi),
+        _line((-hw, hh - r), (-hw, -hh + r)),
+        _arc((-hw + r, -hh + r), r, math.pi, 1.5 * math.pi),
+    ]
+    return np.vstack(pts)
+
+
+def slot(length=30.0, r=8.0) -> np.ndarray:
+    half = length / 2
+    return np.vstack(
+        [
+            _line((-half, -r), (half, -r)),
+            _arc((half, 0), r, -math.pi / 2, math.pi / 2),
+            _line((half, r), (-half, r)),
+            _arc((-half, 0), r, math.pi / 2, 1.5 * math.pi),
+        ]
+    )
+
+
+def arc_gear(teeth=6, outer=20.0, inner=15.0, duty=0.5) -> np.ndarray:
+    """Teeth whose tips and roots are arcs about the center, with radial flanks."""
+    pts = []
+    pitch = 2 * math.pi / teeth
+    for k in range(teeth):
+        a = k * pitch
+        tip = a + duty * pitch
+        pts.append(_arc((0, 0), outer, a, tip))
+        pts.append(_line(outer * np.array([math.cos(tip), math.sin(tip)]), (0, 0), 1)[:0])
+        pts.append(_arc((0, 0), inner, tip, a + pitch))
+    return np.vstack([p for p in pts if len(p)])
+
+
+SHAPES = {"rounded-rectangle": rounded_rectangle, "slot": slot, "arc-gear": arc_gear}
+
+
+def _part(name: str, curves: float | None = 1e-6) -> Part:
+    return Part(SHAPES[name](), name=name, curves=curves)
+
+
+# -- fitting -------------------------------------------------------------------------
+def test_fitted_features_of_a_rounded_rectangle():
+    p = _part("rounded-rectangle")
+    kinds = [f.kind for f in p.boundary]
+    assert kinds.count("arc") == 4 and kinds.count("line") == 4
+    for f in p.boundary:
+        if f.kind == "arc":
+            assert f.convex
+            assert_allclose(f.radius, 6.0, rtol=1e-6)
+            assert_allclose(f.span, math.pi / 2, rtol=1e-4)
+    assert p.boundary_slack < 10 * SAG
+
+
+def test_arc_gear_has_convex_tips_and_concave_roots():
+    p = _part("arc-gear")
+    arcs = [f for f in p.boundary if f.kind == "arc"]
+    assert len(arcs) == 12
+    radii = sorted(round(f.radius, 4) for f in arcs)
+    assert radii == [15.0] * 6 + [20.0] * 6
+    assert all(f.convex for f in arcs)  # both are CCW about the center
+
+
+# -- exact reading model -------------------------------------------------------------
+def _first_hit_on_polygon(vertices: np.ndarray, start, direction, span: float) -> float:
+    """Independent oracle: shapely's intersection of the ray with the outline."""
+    ray = shapely.LineString([start, np.asarray(start) + span * np.asarray(direction)])
+    hit = ray.intersection(shapely.Polygon(vertices).exterior)
+    pts = np.array([g.coords[0] for g in getattr(hit, "geoms", [hit])] if not hit.is_empty else [])
+    return float(np.min(np.hypot(*(pts - start).T))) if len(pts) else math.nan
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_arc_reading_model_matches_ray_casting_over_the_ball(name):
+    part = _part(name)
+    s = plan(part, sigma=0.5, eps=0.025, tolerance=1e-6)
+    model = PlanModel.of(s)
+    assert any(part.boundary[p.feature].kind == "arc" for p in s.probes)
+    rng = np.random.default_rng(1)
+    w = rng.normal(size=(40, 3))
+    w *= (0.5 * rng.random(40) ** (1 / 3) / np.linalg.norm(w, axis=1))[:, None]
+    o = w.copy()
+    o[:, 2] /= part.radius
+    got = model.readings(o)
+    for b in range(len(o)):
+        moved = part.transformed(o[b])
+        for k, p in enumerate(s.probes):
+            truth = _first_hit_on_polygon(moved, p.start, p.direction, 4 * part.radius)
+            # The polygon is within its chord sagitta of the arcs.
+            assert abs(got[b, k] - truth) <= 2 * part.boundary_slack + 1e-9 * part.radius
+
+
+@given(
+    x=st.floats(-0.3, 0.3), y=st.floats(-0.3, 0.3), th=st.floats(-0.01, 0.01), k=st.integers(0, 7)
+)
+@settings(max_examples=40, deadline=None)
+def test_arc_jacobian_matches_finite_differences(x, y, th, k):
+    part = _part("rounded-rectangle")
+    arcs = [i for i, f in enumerate(part.boundary) if f.kind == "arc"]
+    f = part.boundary[arcs[k % 4]]
+    phi = (f.start_angle + f.end_angle) / 2
+    u = np.array([math.cos(phi), math.sin(phi)])
+    start = np.asarray(f.center) + (f.radius + 5) * u
+    m = ArcReadingModel(part, [start], [-u], [arcs[k % 4]])
+    o = np.array([x, y, th])
+    J = m.jacobian(o)[0]
+    step = 1e-6
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = step
+        fd = (m.readings(o + e)[0] - m.readings(o - e)[0]) / (2 * step)
+        assert abs(fd - J[j]) <= 1e-6 * (1 + abs(J[j]))
+
+
+# -- drift and certificate -----------------------------------------------------------
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_arc_gradient_drift_bounds_sampled_gradients(norm):
+    part = _part("slot")
+    sigma = 0.4
+    s = plan(part, sigma=sigma, eps=0.025, norm=norm, tolerance=1e-6)
+    arc_probes = [p for p in s.probes if part.boundary[p.feature].kind == "arc"]
+    assert arc_probes
+    feats = [part.boundary[p.feature] for p in arc_probes]
+    args = (
+        [p.start for p in arc_probes],
+        [p.direction for p in arc_probes],
+        [f.center for f in feats],
+        [f.radius for f in feats],
+        part.centroid,
+        part.radius,
+    )
+    drift = arc_gradient_drift(*args, sigma, norm)
+    g0 = arc_nominal_gradients(*args)
+    assert_allclose(g0, np.array([p.gradient for p in arc_probes]), atol=1e-12)
+    m = ArcReadingModel(part, args[0], args[1], [p.feature for p in arc_probes])
+    rng = np.random.default_rng(2)
+    w = rng.uniform(-sigma, sigma, size=(4000, 3))
+    # Onto the ball's surface too: the extremes live there.
+    size = {"1": np.abs(w).sum(1), "2": np.linalg.norm(w, axis=1), "inf": np.abs(w).max(1)}[norm]
+    w = w / size[:, None] * sigma * np.where(rng.random(4000) < 0.5, 1.0, rng.random(4000))[:, None]
+    o = w.copy()
+    o[:, 2] /= part.radius
+    dev = m.weighted_jacobian(o) - g0
+    assert (np.abs(dev) <= drift.components[None] * (1 + 1e-9) + 1e-15).all()
+    assert (np.linalg.norm(dev, axis=2) <= drift.norm[None] * (1 + 1e-9) + 1e-15).all()
+    # Not vacuous: the samples reach a good part of the bound.
+    assert (np.linalg.norm(dev, axis=2).max(0) > 0.3 * drift.norm).all()
+
+
+@pytest.mark.parametrize("name", ["rounded-rectangle", "slot"])
+def test_arc_probes_do_no_worse_than_chords(name):
+    arcs = plan(_part(name), sigma=0.5, eps=0.025, tolerance=1e-6)
+    assert any(arcs.part.boundary[p.feature].kind == "arc" for p in arcs.probes)
+    try:
+        chords = plan(_part(name, curves=None), sigma=0.5, eps=0.025, tolerance=1e-6)
+        chord_gamma = chords.gamma_all
+    except PlanError:  # the chords are too short to probe: nothing constrains the pose
+        chord_gamma = math.inf
+    assert arcs.gamma_all <= chord_gamma * (1 + 1e-9)
+    if name == "rounded-rectangle":  # flat sides alone constrain it: a finite comparison
+        assert math.isfinite(chord_gamma) and arcs.gamma_all < chord_gamma
+
+
+@pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
+def test_certificate_holds_under_brute_force(name):
+    part = _part(name)
+    sigma, eps = 0.3, 0.025
+    s = plan(part, sigma=sigma, eps=eps, tolerance=1e-6)
+    assert s.certified, s.certificate.note
+    assert any(part.boundary[p.feature].kind == "arc" for p in s.probes)
+    model = PlanModel.of(s)
+    rng = np.random.default_rng(3)
+    n = 20000
+    # True poses in the ball; estimates near the worst directions, past Gamma.
+    wt = rng.normal(size=(n, 3))
+    wt *= (sigma * rng.random(n) ** (1 / 3) / np.linalg.norm(wt, axis=1))[:, None]
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    wit = s.witness()
+    lead = np.asarray(wit.weighted, float)
+    d[: n // 2] = lead / np.linalg.norm(lead) + 0.05 * d[: n // 2]
+    d *= (s.gamma * rng.uniform(0.5, 1.5, n) / np.linalg.norm(d, axis=1))[:, None]
+    we = wt + d
+    inside = np.linalg.norm(we, axis=1) <= sigma
+    wt, we = wt[inside], we[inside]
+
+    def pose(w):
+        o = w.copy()
+        o[:, 2] /= part.radius
+        return o
+
+    gap = np.abs(model.readings(pose(we)) - model.readings(pose(wt))).max(axis=1)
+    consistent = gap <= 2 * eps
+    err = np.linalg.norm(we - wt, axis=1)
+    assert consistent.sum() > 100  # the test explores consistent pairs
+    assert err[consistent].max() <= s.gamma_certified * (1 + 1e-9)
+    # Sharp enough to matter: some consistent pair errs by more than half of Gamma.
+    assert err[consistent].max() > 0.5 * s.gamma
+
+
+def test_plan_2_round_trip_keeps_arcs(tmp_path):
+    s = plan(_part("slot"), sigma=0.3, eps=0.025)
+    path = tmp_path / "slot.json"
+    s.save(path)
+    back = Strategy.load(path)
+    assert [f.kind for f in back.part.boundary] == [f.kind for f in s.part.boundary]
+    assert [p.feature for p in back.probes] == [p.feature for p in s.probes]
+    assert_allclose(back.gradients, s.gradients, atol=1e-9)
+    assert back.gamma_certified == pytest.approx(s.gamma_certified, rel=1e-9)
+    # A probe moved off its arc is refused.
+    data = s.to_dict()
+    k = next(i for i, p in enumerate(s.probes) if s.part.boundary[p.feature].kind == "arc")
+    data["probes"][k]["contact"][0] += 1.0
+    with pytest.raises(ValueError, match="arc feature"):
+        Strategy.from_json(data)
+
+
+def test_motion_bound_is_what_validity_uses():
+    # Guard for the test tolerances above: the 2-norm motion bound is sqrt(2) sigma.
+    assert motion_bound(0.5, "2") == pytest.approx(math.sqrt(2) * 0.5)
