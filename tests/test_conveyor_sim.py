@@ -91,7 +91,7 @@ def test_validation_refuses_plans_it_cannot_simulate():
         validate_conveyor(_plan("star"), trials=0)
 
 
-@pytest.mark.slow
+# About 1-2 s each here (2000 trials of ~300 scans): not slow by the 20 s rule.
 @pytest.mark.parametrize(
     "name", ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 )
@@ -100,3 +100,22 @@ def test_2000_quantised_conveyor_trials_give_no_violation(name):
     v = validate_conveyor(plan, trials=2000, seed=0)
     assert v.violations == 0 and v.trials == 2000
     assert v.max_ratio <= 1.0
+
+
+def test_demo_script_prints_the_tables_and_fails_cleanly(tmp_path):
+    import subprocess
+    import sys
+
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "conveyor_demo.py"
+    cmd = [sys.executable, str(script), "--out", str(tmp_path)]
+    r = subprocess.run(
+        [*cmd, "--parts", "l-bracket", "--trials", "50", "--draws", "3"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "| l-bracket | 50 | 0 |" in r.stdout and "entry only" in r.stdout
+    assert json.loads((tmp_path / "conveyor.json").read_text())["l-bracket"]["validation"]
+    bad = subprocess.run([*cmd, "--parts", "nosuch"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
