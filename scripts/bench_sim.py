@@ -129,20 +129,37 @@ def cli_seconds(plan_path: Path, trials: int, work: Path, workers: int = 1) -> f
     return cli_run(plan_path, trials, work, workers)["seconds"]
 
 
-def constant_cost(plan_path: Path, work: Path, small: int, large: int) -> dict:
-    """Trials/s and peak memory of ``probe validate`` at two campaign sizes.
+def campaign_seconds(s: Strategy, trials: int, work: Path, **kwargs) -> float:
+    """Wall time of one fresh in-process campaign (what ``probe validate`` runs)."""
+    from sim.campaign import run_campaign
 
-    The rates are the campaign loop's own (``summary.json``), so start-up and the final
-    plots do not enter; memory is the whole command's peak (plots included).
+    out = work / f"campaign-{trials}-{kwargs.get('workers', 1)}"
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
+    run_campaign(s, trials, out, progress=False, **kwargs)
+    return time.perf_counter() - t0
+
+
+def constant_cost(s: Strategy, plan_path: Path, work: Path, small: int, large: int) -> dict:
+    """Marginal trials/s at two campaign sizes, and ``probe validate``'s peak memory there.
+
+    Each rate is differenced between n and 2n trials of the in-process campaign (the
+    code ``probe validate`` runs, chunking and ``trials.csv`` included), so the
+    scene's start-up cancels; the small size is the median of 3. Memory is the whole
+    command's peak resident size (plots included) at n trials.
     """
-    runs = {n: cli_run(plan_path, n, work) for n in (small, large)}
-    a, b = runs[small], runs[large]
+
+    def rate(n: int) -> float:
+        return n / max(campaign_seconds(s, 2 * n, work) - campaign_seconds(s, n, work), 1e-9)
+
+    rates = [float(np.median([rate(small) for _ in range(3)])), rate(large)]
+    rss = [cli_run(plan_path, n, work)["max_rss_mb"] for n in (small, large)]
     return {
         "trials": [small, large],
-        "trials_per_s": [a["loop_trials_per_s"], b["loop_trials_per_s"]],
-        "rate_ratio": b["loop_trials_per_s"] / a["loop_trials_per_s"],
-        "max_rss_mb": [a["max_rss_mb"], b["max_rss_mb"]],
-        "rss_growth_bytes_per_trial": (b["max_rss_mb"] - a["max_rss_mb"]) * 2**20 / (large - small),
+        "trials_per_s": rates,
+        "rate_ratio": rates[1] / rates[0],
+        "max_rss_mb": rss,
+        "rss_growth_bytes_per_trial": (rss[1] - rss[0]) * 2**20 / (large - small),
         "goal_rate_ratio": [1 - GOAL_CONSTANT, 1 + GOAL_CONSTANT],
     }
 
@@ -187,23 +204,33 @@ def model_rate(s: Strategy, trials: int) -> float:
 
 
 def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
-    """Differenced Dask rates for 1 and 2 local workers, and whether rows stay in order."""
-    from sim.campaign import run_campaign
+    """Differenced Dask rates for 1 and 2 local workers, and whether rows stay in order.
+
+    Each worker count gets its own ``LocalCluster``, started first and reached through
+    its address (as ``--dask-address`` does), so cluster start-up is not timed; a warm-up
+    campaign builds every worker's runner, and the short and long campaigns that follow
+    difference away what is left (the client's connection, the first chunks).
+    """
+    from distributed import LocalCluster
+
     from sim.records import read_block
 
-    def seconds(workers: int, n: int) -> float:
-        out = work / f"dask-{workers}-{n}"
-        shutil.rmtree(out, ignore_errors=True)
-        t0 = time.perf_counter()
-        run_campaign(s, n, out, workers=workers, progress=False, executor="dask")
-        elapsed = time.perf_counter() - t0
-        rows = read_block(out / "trials.csv")["trial"]
+    def seconds(workers: int, n: int, address: str) -> float:
+        elapsed = campaign_seconds(s, n, work, workers=workers, executor="dask", address=address)
+        rows = read_block(work / f"campaign-{n}-{workers}" / "trials.csv")["trial"]
         if rows.tolist() != list(range(n)):
             raise SystemExit("bench_sim: Dask rows are not in trial order")
         return elapsed
 
     short = max(1, trials // 5)
-    rates = {w: differenced_rate(lambda n, w=w: seconds(w, n), short, trials) for w in (1, 2)}
+    rates = {}
+    for w in (1, 2):
+        with LocalCluster(
+            n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster:
+            address = cluster.scheduler_address
+            seconds(w, 2 * w * 64, address)  # warm-up: every worker builds its runner
+            rates[w] = differenced_rate(lambda n, w=w, a=address: seconds(w, n, a), short, trials)
     return {"one_worker": rates[1], "two_workers": rates[2], "speedup": rates[2] / rates[1]}
 
 
@@ -246,7 +273,7 @@ def main(argv=None) -> int:
         }
         if args.constant:
             small, large = (int(v) for v in args.constant.split(","))
-            c = constant_cost(plan_path, work, small, large)
+            c = constant_cost(s, plan_path, work, small, large)
             r, m = c["trials_per_s"], c["max_rss_mb"]
             print(
                 f"  constant cost       {r[0]:9.0f} / {r[1]:.0f} trials/s at {small} / {large} "

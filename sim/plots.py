@@ -9,7 +9,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,20 +37,26 @@ def new_figure(figsize: tuple[float, float] = (6.5, 4.0)):
     return fig, fig.subplots()
 
 
-def _columns(rows, names: Sequence[str]) -> dict[str, np.ndarray]:
-    """Columns of trial rows: a :class:`sim.records.TrialRows` (or anything with a
-    ``block``) gives its arrays directly, a list of dicts is gathered."""
-    block = getattr(rows, "block", None)
-    if block is not None:
-        return {k: np.asarray(block[k]) for k in names}
-    return {k: np.array([r[k] for r in rows], float) for k in names}
+_PLOT_COLUMNS = ("trial", "ratio", "x_est", "y_est", "theta_est", "x_true", "y_true", "theta_true")
+_HIST_BINS = 60
+
+
+def _column_blocks(rows) -> Iterator[dict[str, np.ndarray]]:
+    """The plotted columns of trial rows, block by block: streamed from a file's
+    :class:`sim.records.TrialRows`, whole from a block, gathered from a list of dicts."""
+    if hasattr(rows, "blocks"):
+        for b in rows.blocks():
+            yield {k: np.asarray(b[k]) for k in _PLOT_COLUMNS}
+    elif len(rows):
+        yield {k: np.array([r[k] for r in rows], float) for k in _PLOT_COLUMNS}
 
 
 def scatter_subset(ratio: np.ndarray, most: int = MAX_SCATTER) -> np.ndarray:
     """Indices of at most ``most`` trials to draw: evenly spaced, plus the worst ratios.
 
     A scatter of every trial costs time and memory in proportion to the campaign; the
-    largest ratios (the trials that approach the bound) are always kept.
+    largest ratios (the trials that approach the bound) are always kept, and trials
+    without a ratio (no estimate) count as the worst.
 
     Examples
     --------
@@ -62,55 +68,89 @@ def scatter_subset(ratio: np.ndarray, most: int = MAX_SCATTER) -> np.ndarray:
     n = len(ratio)
     if n <= most:
         return np.arange(n)
-    keyed = np.where(np.isnan(ratio), np.inf, ratio)  # NaN: no estimate, always shown
+    keyed = np.where(np.isnan(ratio), np.inf, ratio)
     worst = np.argsort(-keyed, kind="stable")[: most // 2]
     spread = np.linspace(0, n - 1, most - len(worst)).round().astype(int)
     return np.unique(np.concatenate([worst, spread]))[:most]
 
 
+class _Picked:
+    """The scatter's trials, gathered in one pass: evenly spaced trial numbers, and the
+    worst ratios so far (a bounded set, merged block by block)."""
+
+    def __init__(self, trials: int, most: int) -> None:
+        self.most = most
+        self.worst = most // 2
+        self.spread = np.unique(np.linspace(0, max(trials - 1, 0), most - self.worst).round())
+        self.keep: dict[str, np.ndarray] = {k: np.zeros(0) for k in _PLOT_COLUMNS}
+        self.spread_rows: list[dict[str, np.ndarray]] = []
+
+    def add(self, cols: dict[str, np.ndarray]) -> None:
+        hit = np.isin(cols["trial"], self.spread)
+        self.spread_rows.append({k: v[hit] for k, v in cols.items()})
+        both = {k: np.concatenate([self.keep[k], cols[k]]) for k in _PLOT_COLUMNS}
+        key = np.where(np.isnan(both["ratio"]), np.inf, both["ratio"])
+        top = np.argsort(-key, kind="stable")[: self.worst]
+        self.keep = {k: v[top] for k, v in both.items()}
+
+    def columns(self) -> dict[str, np.ndarray]:
+        parts = [self.keep, *self.spread_rows]
+        cols = {k: np.concatenate([p[k] for p in parts]) for k in _PLOT_COLUMNS}
+        _, first = np.unique(cols["trial"], return_index=True)
+        return {k: v[first] for k, v in cols.items()}
+
+
 def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> list[Path]:
     """Histogram of error / Gamma with both bounds, and the trial errors inside S.
 
-    Only the trials the summary covers (trial < ``summary["trials"]``) are drawn.
-    Writes ``ratio_hist.png`` (every trial) and, given the ``strategy``,
-    ``error_in_s.png`` (the errors in weighted displacement space, over the projections
-    of S, with the witness marked; at most :data:`MAX_SCATTER` trials, the worst
-    ratios among them, see :func:`scatter_subset`) into ``out_dir``.
+    Only the trials the summary covers (trial < ``summary["trials"]``) are drawn, in
+    one pass over the rows, holding a bounded amount whatever their number: the
+    histogram (every trial; 60 bins from 0 to the summary's ``max_ratio``) is counted
+    block by block, and ``error_in_s.png`` (given the ``strategy``: the errors in
+    weighted displacement space, over the projections of S, with the witness marked)
+    draws at most :data:`MAX_SCATTER` trials, evenly spaced ones and the worst ratios.
 
     Parameters
     ----------
     rows : sequence of dict, or TrialRows
-        Trial rows (:func:`sim.records.read_trials`); columns are read directly when
-        the rows hold them.
+        Trial rows (:func:`sim.records.read_trials` streams its file).
+    summary : dict
+    out_dir : str or Path
+    strategy : Strategy, optional
     """
     from planner.plot_polytope import plot_errors_in_polytope
 
     out = Path(out_dir)
-    names = ("trial", "ratio", "x_est", "y_est", "theta_est", "x_true", "y_true", "theta_true")
-    cols = _columns(rows, names) if len(rows) else {k: np.zeros(0) for k in names}
-    keep = cols["trial"] < summary["trials"]
-    cols = {k: v[keep] for k, v in cols.items()}
-    ratio = cols["ratio"].astype(float)
+    n = int(summary["trials"])
+    top = summary.get("max_ratio")
+    edges = np.linspace(0.0, top if top else 1.0, _HIST_BINS + 1)
+    counts = np.zeros(_HIST_BINS)
+    picked = _Picked(n, MAX_SCATTER)
+    seen = 0
+    for cols in _column_blocks(rows):
+        keep = cols["trial"] < n
+        cols = {k: v[keep] for k, v in cols.items()}
+        ratio = cols["ratio"].astype(float)
+        counts += np.histogram(ratio[np.isfinite(ratio)], bins=edges)[0]
+        picked.add(cols)
+        seen += len(ratio)
     paths = [out / "ratio_hist.png"]
     fig, ax = new_figure((6.5, 4.0))
-    ax.hist(ratio[np.isfinite(ratio)], bins=60, color="#30638e")
+    ax.hist(edges[:-1], bins=edges, weights=counts, color="#30638e")
     ax.axvline(1.0, color="#edae49", lw=2, label="error = Gamma (first order)")
     certified = summary.get("gamma_certified")
     if certified is not None and summary.get("gamma"):
         ax.axvline(certified / summary["gamma"], color="#d1495b", lw=2, label="certified bound")
     ax.set_xlabel("error / Gamma")
     ax.set_ylabel("trials")
-    ax.set_title(
-        f"{summary['part']}: {summary['trials']} trials, {summary['violations']} violations",
-        fontsize=9,
-    )
+    ax.set_title(f"{summary['part']}: {n} trials, {summary['violations']} violations", fontsize=9)
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    if strategy is not None and len(ratio):
+    if strategy is not None and seen:
+        cols = picked.columns()
         R = strategy.part.radius
-        pick = scatter_subset(ratio)
-        est = np.stack([cols[f"{k}_est"][pick] for k in ("x", "y", "theta")], axis=1)
-        true = np.stack([cols[f"{k}_true"][pick] for k in ("x", "y", "theta")], axis=1)
+        est = np.stack([cols[f"{k}_est"] for k in ("x", "y", "theta")], axis=1)
+        true = np.stack([cols[f"{k}_true"] for k in ("x", "y", "theta")], axis=1)
         errors = (est.astype(float) - true) * np.array([1.0, 1.0, R])
         paths.append(out / "error_in_s.png")
         plot_errors_in_polytope(strategy, errors, paths[-1], witness=strategy.witness())

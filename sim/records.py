@@ -59,7 +59,7 @@ LINE_END = "\r\n"
 _BOOLS = {"True": True, "False": False}
 HEADER = ",".join(CSV_FIELDS) + LINE_END
 #: Rows parsed per batch while scanning a file (bounds the scan's memory).
-_SCAN_BATCH = 20_000
+_SCAN_BATCH = 4096
 #: Seconds between fsyncs while appending (rows are flushed to the OS after every chunk).
 _FSYNC_INTERVAL_S = 10.0
 
@@ -199,21 +199,29 @@ def read_trials(path: str | Path, limit: int | None = None) -> TrialRows:
     Returns
     -------
     TrialRows
-        A sequence of dicts, held as columns (a dict is made when a row is asked for).
+        A sequence of dicts that reads the file when it is used: iterating it, or
+        :meth:`TrialRows.blocks`, streams the file in bounded blocks; ``len`` and
+        indexing read it once into columns.
     """
-    return TrialRows(read_block(path, limit))
+    return TrialRows(path=Path(path), limit=limit)
 
 
 class TrialRows(Sequence):
-    """Trials as a read-only sequence of ``{column: value}`` dicts, stored as columns.
+    """Trials as a read-only sequence of ``{column: value}`` dicts.
 
-    A list of dicts costs about a kilobyte per trial; this holds the
-    :class:`sim.trial.TrialBlock` (16 numbers a trial) and builds a row's dict on
-    access. It compares equal to a list of the same dicts.
+    A list of dicts costs about a kilobyte per trial. These rows are either a
+    :class:`sim.trial.TrialBlock` in memory (16 numbers a trial) or a ``trials.csv``
+    read on use: :meth:`blocks` and iteration stream it in blocks of a few thousand
+    rows (memory flat in the trial count); ``len`` and indexing load it once, as
+    columns. A dict is built when a row is asked for, and the rows compare equal to a
+    list of the same dicts.
 
     Parameters
     ----------
-    block : TrialBlock
+    block : TrialBlock, optional
+    path : Path, optional
+        A ``trials.csv`` to read instead (rows with trial < ``limit``).
+    limit : int, optional
 
     Examples
     --------
@@ -224,8 +232,28 @@ class TrialRows(Sequence):
     (2, 1, True, [0.0, 1.0])
     """
 
-    def __init__(self, block: TrialBlock) -> None:
-        self.block = block
+    def __init__(
+        self, block: TrialBlock | None = None, path: Path | None = None, limit: int | None = None
+    ) -> None:
+        if (block is None) == (path is None):
+            raise ValueError("TrialRows takes a block or a path")
+        self._block = block
+        self.path = path
+        self.limit = limit
+
+    @property
+    def block(self) -> TrialBlock:
+        """Every row as one block (read from the file on first use)."""
+        if self._block is None:
+            self._block = read_block(self.path, self.limit)
+        return self._block
+
+    def blocks(self) -> Iterator[TrialBlock]:
+        """The rows in blocks, streamed from the file unless they are in memory."""
+        if self._block is not None:
+            yield self._block
+        elif self.path.exists():
+            yield from _blocks(self.path, self.limit)
 
     def __len__(self) -> int:
         return len(self.block)
@@ -240,8 +268,11 @@ class TrialRows(Sequence):
         return {k: self.block[k][j].item() for k in CSV_FIELDS}
 
     def __iter__(self) -> Iterator[dict]:
-        cols = [self.block[k].tolist() for k in CSV_FIELDS]
-        return (dict(zip(CSV_FIELDS, vals, strict=True)) for vals in zip(*cols, strict=True))
+        for b in self.blocks():
+            cols = [b[k].tolist() for k in CSV_FIELDS]
+            yield from (
+                dict(zip(CSV_FIELDS, vals, strict=True)) for vals in zip(*cols, strict=True)
+            )
 
     def __eq__(self, other) -> bool:
         if isinstance(other, TrialRows | list | tuple):

@@ -336,3 +336,38 @@ def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_pa
     text = (tmp_path / "remote" / "trials.csv").read_bytes()
     assert text == (tmp_path / "local" / "trials.csv").read_bytes()
     assert [r["trial"] for r in read_trials(tmp_path / "remote" / "trials.csv")] == list(range(30))
+
+
+def test_the_streamed_scatter_picks_what_the_whole_campaign_would():
+    """Block by block, the plot keeps exactly scatter_subset's trials of the whole run."""
+    from sim.plots import _PLOT_COLUMNS, _Picked, scatter_subset
+
+    rng = np.random.default_rng(1)
+    n, most = 30_000, 1000
+    cols = {k: rng.random(n) for k in _PLOT_COLUMNS}
+    cols["trial"] = np.arange(n)
+    cols["ratio"][[5, 17_000]] = np.nan
+    cols["ratio"][100:140] = 0.999  # ties among the worst
+    picked = _Picked(n, most)
+    for lo in range(0, n, 4096):
+        picked.add({k: v[lo : lo + 4096] for k, v in cols.items()})
+    got = picked.columns()
+    want = scatter_subset(cols["ratio"], most)
+    assert got["trial"].astype(int).tolist() == want.tolist()
+    assert got["x_est"].tolist() == cols["x_est"][want].tolist()
+
+
+def test_campaign_plots_stream_the_file(rectangle, full_run, tmp_path):
+    from sim.plots import plot_campaign
+    from sim.records import TrialRows
+
+    full, summary = full_run
+    rows = read_trials(full / "trials.csv")
+    assert isinstance(rows, TrialRows) and rows._block is None  # nothing read yet
+    paths = plot_campaign(rows, summary, tmp_path, strategy=rectangle)
+    assert rows._block is None  # streamed, not loaded
+    assert [p.name for p in paths] == ["ratio_hist.png", "error_in_s.png"]
+    assert all(p.stat().st_size > 0 for p in paths)
+    (tmp_path / "listed").mkdir()
+    listed = plot_campaign(list(rows), summary, tmp_path / "listed")
+    assert listed == [tmp_path / "listed" / "ratio_hist.png"] and listed[0].exists()
