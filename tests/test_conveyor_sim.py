@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -103,11 +106,6 @@ def test_2000_quantised_conveyor_trials_give_no_violation(name):
 
 
 def test_demo_script_prints_the_tables_and_fails_cleanly(tmp_path):
-    import subprocess
-    import sys
-
-    from pathlib import Path
-
     script = Path(__file__).resolve().parents[1] / "scripts" / "conveyor_demo.py"
     cmd = [sys.executable, str(script), "--out", str(tmp_path)]
     r = subprocess.run(
