@@ -308,3 +308,35 @@ def test_bad_input_is_one_line(kwargs, match):
     with pytest.raises(PlanError, match=match) as info:
         plan_conveyor(part, deg, 0.3, speed=SPEED, scan_rate=RATE, **kwargs)
     assert "\n" not in str(info.value)
+
+
+def test_plans_round_trip_through_json_and_tampering_is_refused():
+    from planner.conveyor_io import conveyor_plan_from_json, conveyor_plan_to_json
+
+    kw = dict(speed=SPEED, scan_rate=RATE)
+    for plan in (
+        plan_conveyor(Part.builtin("star"), DEG, 0.3, **kw),
+        plan_conveyor(Part.builtin("star"), DEG, 0.3, array=4, pitch=3.0, **kw),
+        plan_conveyor(Part.builtin("l-bracket"), DEG, 0.3, readings="entry", **kw),
+        plan_conveyor(Part.builtin("l-bracket"), DEG, 0.3, speed_tolerance=0.02, **kw),
+    ):
+        back = conveyor_plan_from_json(conveyor_plan_to_json(plan))
+        assert back.count == plan.count and back.kinds == plan.kinds
+        assert back.gamma == pytest.approx(plan.gamma, rel=1e-12)
+        np.testing.assert_allclose(back.gradients, plan.gradients)
+        assert back.gamma_certified == plan.gamma_certified or (
+            back.gamma_certified == pytest.approx(plan.gamma_certified, rel=1e-12)
+        )
+    d = plan.to_dict()
+    d["probes"][0]["edge"] = (d["probes"][0]["edge"] + 1) % plan.part.n_edges
+    with pytest.raises(PlanError, match="do not match"):
+        conveyor_plan_from_json(d)
+    d = plan.to_dict()
+    _, a = belt_axes(DEG)
+    d["beams"][0]["offset"] = float(plan.part.vertices[0] @ a)  # through a vertex
+    with pytest.raises(PlanError, match="not valid"):
+        conveyor_plan_from_json(d)
+    with pytest.raises(PlanError, match="schema"):
+        conveyor_plan_from_json({"schema": "probe-plan/1"})
+    with pytest.raises(PlanError, match="JSON"):
+        conveyor_plan_from_json("{not json")
