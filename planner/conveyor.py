@@ -46,7 +46,7 @@ from planner.certificate import certify_probes
 from planner.conveyor_beams import EPS_FORMULA, check_timing, scan_step, timing_eps
 from planner.conveyor_cover import solve_with_conflicts
 from planner.conveyor_layout import LayoutCandidates, conflict_cliques, layout_candidates
-from planner.cover import CoverProblem
+from planner.cover import METHODS, CoverProblem
 from planner.defaults import DEFAULT_NORM, DEFAULT_TIME_LIMIT, DEFAULT_TOLERANCE
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
@@ -282,6 +282,8 @@ def plan_conveyor(
         raise PlanError(f"eps must be a positive number, got {eps}")
     if not (math.isfinite(min_spacing) and min_spacing >= 0):
         raise PlanError(f"min_spacing must be a non-negative length, got {min_spacing!r}")
+    if method not in METHODS:
+        raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if not (math.isfinite(tolerance) and tolerance >= 0):
         raise PlanError(f"tolerance must be a non-negative number, got {tolerance!r}")
     lc = layout_candidates(

@@ -299,6 +299,8 @@ def test_json_is_strict_and_complete():
         (dict(beam_cost=[1.0, 2.0]), "beam_cost"),
         (dict(zones=[(1000.0, 2000.0)]), "no valid beam"),
         (dict(min_spacing=1000.0, tolerance=0.0), "unreachable"),
+        (dict(method="magic", min_spacing=1.0), "method"),
+        (dict(target_gamma=0.01), "unreachable"),
     ],
 )
 def test_bad_input_is_one_line(kwargs, match):
