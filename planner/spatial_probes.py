@@ -36,8 +36,11 @@ kept only if, for every pose in B, its first hit lies on its target facet F:
    start to ``c + (h + u) l``; kept slivers count as facing. Every triangle moves by at
    most h, so none of them touches the corridor in any pose.
 4. *The start is outside*: the start lies at ``t0 = 2 max(h + u, h / c)`` before the
-   contact, farther than h from F's plane and (rule 3) from every other triangle, so
-   no pose moves the part over it.
+   contact (farther than h from F's plane), farther than h from every other triangle,
+   and no triangle outside F meets the segment from it to the contact. The point just
+   before the contact is outside (F faces the beam), so the start is too, and no pose
+   moves the part over it. (Back-facing triangles are exempt from rule 3 only: a
+   probe into a slot must not start inside the slot's far wall.)
 
 Then the first hit is on T(F): the ray starts outside T(part) (rule 4); its first
 contact x with the closed surface is preceded by outside points, so some face whose
@@ -360,35 +363,45 @@ def _spheres(tri: np.ndarray):
     return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
 
 
-def _blocked(mesh, facets, starts, ends, dirs, target, h: float, sin_th: float, spheres):
-    """Rule 3: a triangle outside the target facet, able to face the beam, within h."""
+def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres):
+    """Rules 3 and 4: True where a triangle outside the target facet breaks them.
+
+    A triangle that could face the beam must stay farther than h from the corridor
+    ``[start, end]``; any other must stay farther than h from the start and must not
+    meet the segment ``[start, contact]`` (so the start is outside the part).
+    """
     tri = mesh.triangles
     centers, tri_r = spheres
     mid = 0.5 * (starts + ends)
     half = 0.5 * np.linalg.norm(ends - starts, axis=1)
     ci, tj = _pairs_near(centers, tri_r, mid, half, h)
     keep = facets.face_facet[tj] != target[ci]
-    facing = np.einsum("ij,ij->i", mesh.face_normals[tj], dirs[ci]) < sin_th + 1e-12
-    keep &= facing | mesh.degenerate[tj]
     ci, tj = ci[keep], tj[keep]
-    # Exact lower bound first: both ends on one side of a triangle's plane, farther than
-    # h from it, put the whole segment (and so the triangle) farther than h away.
+    facing = np.einsum("ij,ij->i", mesh.face_normals[tj], dirs[ci]) < sin_th + 1e-12
+    facing |= mesh.degenerate[tj]
+    # Exact lower bounds first: both ends on one side of a triangle's plane, farther
+    # than h from it, put the whole segment (and so the triangle) farther than h away.
     n, a = mesh.face_normals[tj], tri[tj, 0]
     d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
     d1 = np.einsum("ij,ij->i", n, ends[ci] - a)
+    dc = np.einsum("ij,ij->i", n, contacts[ci] - a)
     far = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
+    # A back-facing triangle matters only near the start or across [start, contact].
+    far |= ~facing & (np.abs(d0) > h) & (np.sign(d0) == np.sign(dc)) & (dc != 0)
     far &= ~mesh.degenerate[tj]
     # Likewise a triangle wholly more than h before the start or past the end, along l.
     along = np.einsum("ijk,ik->ij", tri[tj] - starts[ci][:, None], dirs[ci])
     length = np.einsum("ij,ij->i", ends[ci] - starts[ci], dirs[ci])
     far |= (along.min(axis=1) > length + h) | (along.max(axis=1) < -h)
-    ci, tj = ci[~far], tj[~far]
+    ci, tj, facing = ci[~far], tj[~far], facing[~far]
     out = np.zeros(len(mid), bool)
     chunk = 200_000
     for lo in range(0, len(ci), chunk):
-        c, t = ci[lo : lo + chunk], tj[lo : lo + chunk]
-        seg = np.stack([starts[c], ends[c]], axis=1)
-        hit = segment_triangle_distance(seg, tri[t]) <= h
+        c, t, f = ci[lo : lo + chunk], tj[lo : lo + chunk], facing[lo : lo + chunk]
+        seg = np.stack([starts[c], np.where(f[:, None], ends[c], contacts[c])], axis=1)
+        dist = segment_triangle_distance(seg, tri[t])
+        near_start = segment_triangle_distance(np.stack([starts[c], starts[c]], axis=1), tri[t])
+        hit = np.where(f, dist <= h, (dist <= 1e-12 * mesh.radius) | (near_start <= h))
         out[c[hit]] = True
     return out
 
@@ -484,7 +497,7 @@ def spatial_candidates(
     spheres = _spheres(tri)
     ok = np.ones(len(pidx), bool)
     if len(pidx):
-        ok = ~_blocked(mesh, facets, starts, ends, dirs, target, h, sin_th, spheres)
+        ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres)
     for k in np.setdiff1d(np.array(sorted(fitted), np.int64), target[ok]):
         skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
     starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]

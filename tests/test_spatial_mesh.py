@@ -1,0 +1,178 @@
+"""Meshes: loading through trimesh, the one-line checks, built-ins, and facet merging."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner.errors import PartError
+from planner.facets import NORMAL_ATOL
+from planner.mesh import Mesh, rotation_matrix
+from planner.mesh_shapes import box_grid, make, names
+
+DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+
+
+def cube(size=10.0):
+    return box_grid([0, size], [0, size], [0, size], np.ones((1, 1, 1), bool), "cube")
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".obj", ".ply"])
+def test_round_trip_through_files(tmp_path, suffix):
+    m = make("block-pocket")
+    path = tmp_path / f"part{suffix}"
+    m.trimesh.export(path)
+    back = Mesh.from_file(path, units="mm")
+    assert back.n_faces == m.n_faces
+    assert abs(back.volume - m.volume) <= 1e-9 * m.volume
+    assert np.allclose(back.centroid, m.centroid, atol=1e-9 * m.radius)
+    assert len(back.facets) == len(m.facets) == 11
+    assert back.name == "part" and back.units == "mm" and back.source == str(path)
+
+
+def test_units_from_argument_else_assumed_with_a_note(tmp_path):
+    path = tmp_path / "c.stl"
+    cube().trimesh.export(path)
+    assert Mesh.from_file(path, units="in").units == "in"
+    m = Mesh.from_file(path)
+    assert m.units == "mm" and any("no units" in n for n in m.notes)
+    mm = Mesh.from_file(path, units="m").converted("mm")
+    assert mm.units == "mm" and abs(mm.radius - 1000 * m.radius) < 1e-9 * mm.radius
+
+
+def test_builtins_have_their_analytic_volumes():
+    assert make("block-pocket").volume == pytest.approx(60 * 40 * 20 - 30 * 20 * 10, rel=1e-12)
+    assert make("l-bracket").volume == pytest.approx((40 * 30 - 30 * 20) * 20, rel=1e-12)
+    assert make("tetrahedron").volume == pytest.approx(20**3 / 6, rel=1e-12)
+
+    # 16-gon prisms: area (n/2) r^2 sin(2 pi / n).
+    def prism(r, length):
+        return 8 * r * r * np.sin(2 * np.pi / 16) * length
+
+    assert make("stepped-shaft").volume == pytest.approx(prism(10, 20) + prism(6, 25), rel=1e-9)
+    for name in names():
+        m = make(name)
+        d = np.linalg.norm(m.vertices - m.centroid, axis=1)
+        assert m.radius == d.max()
+
+
+def test_centroid_is_the_volume_centroid():
+    # The L-bracket's cells, by hand: areas 100, 300, 200 at x 5, 25, 5 and y 5, 5, 20.
+    assert np.allclose(make("l-bracket").centroid, [15, 10, 10], atol=1e-12)
+
+
+def test_transformed_rotates_about_the_centroid_then_translates():
+    m = make("tetrahedron")
+    r = np.array([0.1, -0.2, 0.3])
+    v = m.transformed([1, 2, 3, *r])
+    expect = (m.vertices - m.centroid) @ rotation_matrix(r).T + m.centroid + [1, 2, 3]
+    assert np.allclose(v, expect, atol=1e-12)
+    assert np.allclose(v.mean(0) - m.vertices.mean(0), [1, 2, 3], atol=1e-9)
+
+
+BAD = [
+    ("open", lambda v, f: (v, f[:-1]), "not watertight"),
+    ("flipped one face", lambda v, f: (v, np.vstack([f[:-1], f[-1:, ::-1]])), "consistently"),
+    ("nan", lambda v, f: (np.where(np.arange(len(v))[:, None] == 0, np.nan, v), f), "finite"),
+    ("index", lambda v, f: (v, np.where(f == f.max(), len(v) + 5, f)), "outside the"),
+    ("shape", lambda v, f: (v[:, :2], f), "(n, 3)"),
+    ("few", lambda v, f: (v[:4], f[:2] % 4), "not watertight"),
+]
+
+
+@pytest.mark.parametrize("label,mutate,message", BAD, ids=[b[0] for b in BAD])
+def test_bad_meshes_raise_one_line_part_errors(label, mutate, message):
+    c = cube()
+    v, f = mutate(c.vertices.copy(), c.faces.copy())
+    with pytest.raises(PartError) as info:
+        Mesh(v, f, name="bad")
+    text = str(info.value)
+    assert message in text and "\n" not in text and "'bad'" in text
+
+
+def test_two_bodies_are_refused():
+    a, b = cube(), cube()
+    v = np.vstack([a.vertices, b.vertices + 20])
+    f = np.vstack([a.faces, b.faces + len(a.vertices)])
+    with pytest.raises(PartError, match="2 separate bodies"):
+        Mesh(v, f)
+
+
+def test_inside_out_mesh_is_flipped_with_a_note():
+    c = cube()
+    m = Mesh(c.vertices, c.faces[:, ::-1])
+    assert m.volume == pytest.approx(1000.0) and any("flipped" in n for n in m.notes)
+    centers = m.triangles.mean(axis=1) - m.centroid
+    assert (np.einsum("ij,ij->i", m.face_normals, centers) > 0).all()
+
+
+def test_degenerate_faces_refused_unless_kept():
+    c = cube()
+    v = c.vertices.copy()
+    a, b, k = c.faces[0]
+    v[k] = 0.5 * (v[a] + v[b])  # face 0 collapses onto its edge a-b: collinear corners
+    with pytest.raises(PartError, match="degenerate .* first 0"):
+        Mesh(v, c.faces)
+
+
+@pytest.mark.parametrize("name", ["diff_ring.stl", "diff_carrier.stl"])
+def test_pybullet_slivers_refused_by_default_kept_on_request(name):
+    path = DATA / "differential" / name
+    with pytest.raises(PartError, match="slivers='keep'"):
+        Mesh.from_file(path)
+    m = Mesh.from_file(path, slivers="keep")
+    assert m.degenerate.any() and not m.facets.usable.all()
+    assert (m.face_normals[m.degenerate] == 0).all()
+
+
+@pytest.mark.parametrize("name", ["d435i.stl", "xavier.stl"])
+def test_pybullet_multi_body_meshes_refused(name):
+    with pytest.raises(PartError, match="not watertight|separate bodies"):
+        Mesh.from_file(DATA / "quadruped" / "microtaur" / name, units="m")
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(PartError, match="not a mesh file"):
+        Mesh.from_file(tmp_path / "x.dxf")
+    with pytest.raises(PartError, match="no such file"):
+        Mesh.from_file(tmp_path / "x.stl")
+    bad = tmp_path / "bad.obj"
+    bad.write_text("this is not an obj\n")
+    with pytest.raises(PartError):
+        Mesh.from_file(bad)
+    with pytest.raises(PartError, match="unknown spatial part"):
+        make("dodecahedron")
+
+
+def test_facets_merge_only_coplanar_neighbours():
+    f = make("block-pocket").facets
+    assert len(f) == 11 and f.sizes.sum() == 92
+    assert np.isclose(f.areas.sum(), make("block-pocket").trimesh.area)
+    # Each facet's triangles share its plane exactly.
+    m = make("block-pocket")
+    for k in range(len(f)):
+        tri = m.triangles[f.members[k]].reshape(-1, 3)
+        assert np.abs(tri @ f.normals[k] - f.offsets[k]).max() <= 1e-12 * m.radius
+        assert abs(f.polygon(k).area - f.areas[k]) <= 1e-9 * f.areas[k]
+
+
+@pytest.mark.parametrize(
+    "angle,merged", [(1e-10, True), (1e-8, False), (0.5 * NORMAL_ATOL, False), (1e-4, False)]
+)
+def test_facet_tolerances(angle, merged):
+    # The cube's top square is two triangles on a diagonal hinge: lift the corner off
+    # the hinge so one half tilts by `angle` (its distance to the hinge is 10 / sqrt 2).
+    # The far corner then leaves the other half's plane by 7.07 angle: past the offset
+    # tolerance 1e-9 R = 8.7e-9 for angle 1e-8, even though that angle is within
+    # NORMAL_ATOL (both tests must pass to merge).
+    c = cube(10.0)
+    tops = np.flatnonzero(c.face_normals[:, 2] > 0.9)
+    hinge = set(c.faces[tops[0]]) & set(c.faces[tops[1]])
+    corner = next(i for i in c.faces[tops[0]] if i not in hinge)
+    v = c.vertices.copy()
+    v[corner, 2] += np.tan(angle) * 10 / np.sqrt(2)
+    m = Mesh(v, c.faces)
+    assert (m.facets.face_facet[tops[0]] == m.facets.face_facet[tops[1]]) == merged
+    assert len(m.facets) == (6 if merged else 7)
