@@ -44,6 +44,8 @@ __all__ = ["arc_candidates", "arc_margin", "ray_arc_hit", "ARC_POSITIONS"]
 
 #: Contact positions tried per arc end, stepping inward when the approach is blocked.
 ARC_POSITIONS = 6
+#: Contacts placed evenly around a whole circle.
+_AROUND = 8
 
 
 def arc_margin(radius: float, h: float, theta_max: float) -> float:
@@ -133,7 +135,10 @@ def arc_candidates(
         if not f.span > 2.0 * m:
             continue
         wide += 1
-        if allowed is None:
+        if allowed is None and f.span >= 2 * math.pi - 1e-9:
+            # A whole circle has no ends: contacts evenly around it.
+            rows += [(k, f.start_angle + j * 2 * math.pi / _AROUND, 2) for j in range(_AROUND)]
+        elif allowed is None:
             lo, hi = f.start_angle + m, f.end_angle - m
             # From each end inward: the first clear position is kept (as for lines).
             half = (hi - lo) / 2.0

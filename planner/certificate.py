@@ -399,7 +399,7 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         raise ValueError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
     part = s.part
     drift = _drift(s, sig)
-    g = certified_gamma(s.gradients, drift, s.eps, sig, s.norm)
+    g = certified_gamma(s.dof_gradients, drift, s.eps, sig, s.norm)
     units = part.units
     if math.isfinite(g):
         note = (
@@ -419,7 +419,13 @@ def _drift(strategy, sigma: float) -> Drift:
     """Per probe, by its feature's kind: lines here, arcs in :mod:`planner.arc_certificate`."""
     from planner.arc_certificate import probe_drift  # it imports this module
 
-    return probe_drift(strategy.part, strategy.probes, sigma, strategy.norm)
+    drift = probe_drift(strategy.part, strategy.probes, sigma, strategy.norm)
+    dofs = list(getattr(strategy, "dofs", (0, 1, 2)))
+    if len(dofs) == 3:
+        return drift
+    # The planned coordinates only (the others are taken as known): their own 2-norm.
+    comps = drift.components[:, dofs]
+    return Drift(comps, np.minimum(drift.norm, np.sqrt((comps * comps).sum(axis=1))))
 
 
 def largest_closing_sigma(strategy, steps: int = 30) -> float:
@@ -439,7 +445,7 @@ def largest_closing_sigma(strategy, steps: int = 30) -> float:
 def _closes(strategy, sigma: float) -> bool:
     drift = _drift(strategy, sigma)
     return math.isfinite(
-        certified_gamma(strategy.gradients, drift, strategy.eps, sigma, strategy.norm)
+        certified_gamma(strategy.dof_gradients, drift, strategy.eps, sigma, strategy.norm)
     )
 
 
@@ -467,7 +473,7 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     """
     used = np.asarray(used, bool).reshape(-1, strategy.count)
     drift = strategy.certificate.drift
-    G = strategy.gradients
+    G = strategy.dof_gradients
     out = np.empty(len(used))
     masks, inverse = np.unique(used, axis=0, return_inverse=True)
     for j, mask in enumerate(masks):

@@ -205,6 +205,21 @@ def _fits(v: np.ndarray, i: int, j: int, turns: np.ndarray, tol: float, extent: 
     return (center, radius) if dev <= tol and sagitta <= tol else None
 
 
+def _whole_circle(v: np.ndarray, turns: np.ndarray, tol: float, extent: float):
+    """The circle through the whole closed outline within ``tol``, or None."""
+    n = len(v)
+    if n < 4 or not (turns > 0).all():
+        return None
+    fit = _circle(v[0], v[n // 3], v[(2 * n) // 3])
+    if fit is None or fit[1] > _MAX_RADIUS * extent:
+        return None
+    center, radius = fit
+    dev = np.abs(np.hypot(*(v - center).T) - radius).max()
+    half = np.hypot(*(np.roll(v, -1, axis=0) - v).T).max() / 2.0
+    sagitta = radius - math.sqrt(max(radius * radius - half * half, 0.0))
+    return (center, radius) if dev <= tol and sagitta <= tol else None
+
+
 def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature], np.ndarray]:
     """Lines and arcs along a counter-clockwise polygon; arcs fitted within ``tolerance``.
 
@@ -230,7 +245,7 @@ def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature],
     extent = float(np.ptp(v, axis=0).max()) or 1.0
     corners = np.flatnonzero(np.abs(turns) > MAX_TURN)
     start = int(corners[0]) if len(corners) else 0
-    whole = None if len(corners) else _fits(v, 0, n, turns, tolerance, extent)
+    whole = None if len(corners) else _whole_circle(v, turns, tolerance, extent)
     feats: list[Feature] = []
     owner = np.empty(n, int)
     if whole is not None:  # a full circle drawn as a polygon

@@ -306,6 +306,43 @@ def _validity(
     return ok
 
 
+_DOF = ("x", "y", "rotation (theta)")
+
+
+def _null_motion(G: np.ndarray, dofs: list[int]) -> np.ndarray | None:
+    """A weighted motion (x, y, R theta) no gradient sees, or None when G has full rank."""
+    if rank(G) >= len(dofs):
+        return None
+    v = np.zeros(3)
+    v[dofs] = np.linalg.svd(G)[2][-1]
+    return v / np.abs(v).max()
+
+
+def _boundary_invariant(part: Part, v: np.ndarray) -> bool:
+    """True when the motion moves no boundary feature (each slides along itself)."""
+    R = part.radius
+    t, theta = v[:2], v[2] / R
+    tol = 1e-9
+    for f in part.boundary:
+        if f.kind == "line":
+            a, b = np.asarray(f.start), np.asarray(f.end)
+            n = np.array([b[1] - a[1], a[0] - b[0]]) / max(float(np.hypot(*(b - a))), 1e-300)
+            if abs(theta) * R > tol or abs(float(n @ t)) > tol:
+                return False
+        else:
+            q = np.asarray(f.center) - part.centroid
+            if np.hypot(*(t + theta * np.array([-q[1], q[0]]))) > tol * max(R, 1.0):
+                return False
+    return True
+
+
+def _name_motion(v: np.ndarray) -> str:
+    parts = [(d, c) for d, c in enumerate(v) if abs(c) > 1e-6]
+    if len(parts) == 1:
+        return _DOF[parts[0][0]]
+    return "the motion " + " + ".join(f"{c:.3g} {_DOF[d]}" for d, c in parts)
+
+
 def candidates(
     part: Part,
     sigma: float,
@@ -313,6 +350,7 @@ def candidates(
     directions: str | Sequence[float] | np.ndarray | None = None,
     interior: int = 0,
     steps: int = 8,
+    dofs: Sequence[int] = (0, 1, 2),
 ) -> Candidates:
     """Valid candidate probes near both ends of every edge (thesis section 4.2).
 
@@ -330,11 +368,14 @@ def candidates(
         Extra evenly spaced candidates per edge and direction between the two end ones.
     steps : int
         On non-convex parts, how many inward positions to try for a blocked end probe.
+    dofs : sequence of int
+        The pose coordinates (0 x, 1 y, 2 theta) the candidates must constrain.
 
     Raises
     ------
     PlanError
-        When the valid candidates cannot constrain (x, y, theta).
+        When the valid candidates cannot constrain the DOFs; a motion that the
+        exact boundary leaves unobservable (a disc's rotation) is named.
     """
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):
@@ -435,7 +476,15 @@ def candidates(
         interior_mask = np.concatenate([interior_mask, arcs["interior"]])
         edges_long_enough += int(arcs["arcs_long_enough"])
     grads = gradients(part, contacts, dirs, cand_normals) if len(edges) else np.zeros((0, 3))
-    if rank(grads) < 3:
+    dofs = list(dofs)
+    null = _null_motion(grads[:, dofs], dofs) if len(grads) >= len(dofs) else None
+    if null is not None and _boundary_invariant(part, null):
+        motion = _name_motion(null)
+        raise PlanError(
+            f"the boundary leaves {motion} unconstrained: no probe can observe it; "
+            "plan the other DOFs with --dofs (e.g. --dofs xy)"
+        )
+    if rank(grads[:, dofs]) < len(dofs):
         with_probe = int(np.unique(feats).size)
         detail = "" if with_probe == edges_long_enough else f" ({with_probe} with a clear approach)"
         what = f"{len(part.boundary)} edges and arcs" if part.has_arcs else f"{n_edges} edges"

@@ -89,6 +89,9 @@ class Strategy:
     candidates : Candidates or None
         All candidates (not serialized; None after ``from_json``).
     notes : list of str
+    dofs : tuple of int
+        The pose coordinates planned for (0 x, 1 y, 2 theta); Gamma and the
+        certificate are over these. All three unless ``--dofs`` said otherwise.
     """
 
     part: Part
@@ -107,6 +110,7 @@ class Strategy:
     candidates: Candidates | None = field(default=None, repr=False)
     notes: list[str] = field(default_factory=list)
     certificate: Certificate | None = field(default=None, repr=False)
+    dofs: tuple[int, ...] = (0, 1, 2)
 
     def __post_init__(self) -> None:
         if self.certificate is None:
@@ -133,13 +137,18 @@ class Strategy:
         return np.array([p.gradient for p in self.probes]).reshape(-1, 3)
 
     @property
+    def dof_gradients(self) -> np.ndarray:
+        """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
+        return self.gradients[:, list(self.dofs)]
+
+    @property
     def strip_half_width(self) -> float:
         """Largest motion of any part point over the sigma-ball (probe validity)."""
         return motion_bound(self.sigma, self.norm)
 
     def witness(self) -> Witness:
         """The adversarial vertex of S and readings explained by it and by nominal."""
-        return witness(self.gradients, self.eps, self.part.radius, self.norm)
+        return witness(self.dof_gradients, self.eps, self.part.radius, self.norm)
 
     def nominal_readings(self) -> np.ndarray:
         """Each probe's reading at the nominal pose."""
@@ -155,6 +164,7 @@ class Strategy:
             "sigma": self.sigma,
             "eps": self.eps,
             "norm": self.norm,
+            "dofs": [DOF_NAMES[d] for d in self.dofs],
             "target": dict(self.target),
             "method": self.method,
             "seed": self.seed,
@@ -214,7 +224,9 @@ class Strategy:
             target = data["target"]
             if not isinstance(target, dict):
                 raise PlanError("target must be an object")
+            dofs = parse_dofs(data.get("dofs"))
             fields = {
+                "dofs": dofs,
                 "method": str(data["method"]),
                 "seed": data.get("seed"),
                 "n_candidates": int(data["candidates"]),
@@ -229,7 +241,7 @@ class Strategy:
         if len(part.vertices) != len(pd["vertices"]):
             raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
         probes = [_checked_probe(part, i, p) for i, p in enumerate(probes)]
-        G = np.array([p.gradient for p in probes])
+        G = np.array([p.gradient for p in probes])[:, list(dofs)]
         return cls(
             part=part,
             sigma=sigma,
@@ -333,6 +345,47 @@ def _checked_arc_probe(part: Part, i: int, p: Probe, feature: int) -> Probe:
     return Probe(p.start, p.direction, p.edge, contact, n, g, feature)
 
 
+#: Names of the pose coordinates, as ``--dofs`` and the plan JSON spell them.
+DOF_NAMES = ("x", "y", "theta")
+
+
+def parse_dofs(spec: str | Sequence[int] | Sequence[str] | None) -> tuple[int, ...]:
+    """Pose coordinates to plan for: ``"xy"``, ``"x,theta"``, ``["x", "y"]``, ``(0, 2)``.
+
+    Raises
+    ------
+    PlanError
+        An unknown name, a repeat, or none.
+
+    Examples
+    --------
+    >>> parse_dofs("xy"), parse_dofs("x,theta"), parse_dofs(None)
+    ((0, 1), (0, 2), (0, 1, 2))
+    """
+    if spec is None:
+        return (0, 1, 2)
+    if isinstance(spec, str):
+        text = spec.strip().lower().replace(" ", "")
+        items: list = (
+            text.split(",")
+            if "," in text
+            else ([text] if text in ("theta", "t") else list(text.replace("theta", "t")))
+        )
+    else:
+        items = list(spec)
+    out = []
+    for item in items:
+        if isinstance(item, int) and not isinstance(item, bool) and 0 <= item < 3:
+            out.append(item)
+        elif isinstance(item, str) and item in ("x", "y", "theta", "t", "th"):
+            out.append({"x": 0, "y": 1}.get(item, 2))
+        else:
+            raise PlanError(f"dofs: expected x, y and/or theta (like xy or x,theta), got {spec!r}")
+    if not out or len(set(out)) != len(out):
+        raise PlanError(f"dofs: name each of x, y, theta at most once, got {spec!r}")
+    return tuple(sorted(out))
+
+
 def _json_float(x: float) -> float | None:
     return None if not math.isfinite(x) else float(x)
 
@@ -362,6 +415,7 @@ def plan(
     costs: Sequence[float] | None = None,
     seed: int | None = 0,
     time_limit: float = DEFAULT_TIME_LIMIT,
+    dofs: str | Sequence[int] | None = None,
 ) -> Strategy:
     """Compute a near-minimal probing strategy for ``part``.
 
@@ -394,6 +448,9 @@ def plan(
         Seed for bg; same inputs and seed, same strategy.
     time_limit : float
         Seconds for exact (and the auto default's exact run).
+    dofs : str or sequence of int, optional
+        Plan for these pose coordinates only (``"xy"``, ``"x,theta"``, ``(0, 1)``):
+        for a part whose boundary leaves a motion unobservable (a disc's rotation).
 
     Returns
     -------
@@ -402,7 +459,8 @@ def plan(
     Raises
     ------
     PlanError
-        Bad parameters, no constraining candidates, or an unreachable target.
+        Bad parameters, no constraining candidates (naming an unobservable motion),
+        or an unreachable target.
     """
     t0 = time.perf_counter()
     # A Length with a unit (planner.units) is converted into the part's units here.
@@ -431,8 +489,10 @@ def plan(
         max_probes = int(max_probes)
         if costs is not None:
             raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
-    cands = candidates(part, sigma, norm, directions=directions, interior=interior)
-    problem = CoverProblem(cands.gradients, eps, norm, groups=groups, costs=costs)
+    dof_idx = parse_dofs(dofs)
+    cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
+    G_all = cands.gradients[:, list(dof_idx)]
+    problem = CoverProblem(G_all, eps, norm, groups=groups, costs=costs)
     g_all = problem.gamma_all
     if max_probes is not None:
         result = best_with_k(problem, max_probes, method, seed, time_limit)
@@ -453,12 +513,13 @@ def plan(
         seed=seed,
         n_candidates=len(cands),
         probes=cands.probes(result.probes),
-        gamma=gamma(cands.gradients[result.probes], eps, norm),
+        gamma=gamma(G_all[result.probes], eps, norm),
         gamma_all=g_all,
         lower_bound=lower_count,
         elapsed_s=time.perf_counter() - t0,
         candidates=cands,
         notes=[*part.notes, *result.notes],
+        dofs=dof_idx,
     )
     out.notes.append(out.certificate.note)
     return out

@@ -246,4 +246,5 @@ PLAN_DESTS = (
     "max_probes",
     "method",
     "time_limit",
+    "dofs",
 )

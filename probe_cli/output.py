@@ -36,6 +36,12 @@ def _pt(v) -> str:
     return "(" + ", ".join(f"{float(c):.4f}" for c in v) + ")"
 
 
+def _over(s: Strategy) -> str:
+    if len(s.dofs) == 3:
+        return ""
+    return " over " + ", ".join(("x", "y", "theta")[d] for d in s.dofs)
+
+
 def plan_table(s: Strategy) -> str:
     """The summary table ``probe plan`` prints.
 
@@ -51,7 +57,7 @@ def plan_table(s: Strategy) -> str:
         ("part", f"{s.part.name} ({s.part.n_edges} edges, R = {s.part.radius:.4g} {units})"),
         ("sigma, eps", f"{s.sigma:.6g} {units}, {s.eps:.6g} {units} ({s.norm}-norm)"),
         ("probes", f"{s.count} of {s.n_candidates} candidates"),
-        ("Gamma", f"{s.gamma:.6g} {units}"),
+        ("Gamma", f"{s.gamma:.6g} {units}" + _over(s)),
         ("Gamma_all", f"{s.gamma_all:.6g} {units}"),
     ]
     if s.certified:
@@ -67,9 +73,14 @@ def plan_table(s: Strategy) -> str:
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
     lines.append("")
-    lines.append(f"{'#':>3} {'edge':>5} {'start':>22} {'direction':>18} {'contact':>22}")
+    lines.append(
+        f"{'#':>3} {'edge':>5} {'feature':>11} {'start':>22} {'direction':>18} {'contact':>22}"
+    )
     for i, p in enumerate(s.probes):
+        k = p.feature if p.feature >= 0 else int(s.part.edge_feature[p.edge])
+        feat = f"{s.part.boundary[k].kind} {k}"
         lines.append(
-            f"{i:>3} {p.edge:>5} {_pt(p.start):>22} {_pt(p.direction):>18} {_pt(p.contact):>22}"
+            f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start):>22} {_pt(p.direction):>18} "
+            f"{_pt(p.contact):>22}"
         )
     return "\n".join(lines)

@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose
 
 from planner import Part, plan
 from planner.dxf import join_loops
-from planner.errors import PartError
+from planner.errors import PartError, PlanError
 from planner.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
 
 CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
@@ -206,3 +206,43 @@ def test_join_loops_matches_a_brute_force_pairing():
     assert sorted(idx) == list(range(6))
     steps = {(b - a) % 6 for a, b in zip(idx, idx[1:] + idx[:1], strict=True)}
     assert steps in ({1}, {5})
+
+
+# -- unobservable motion ----------------------------------------------------------------
+def _disc(tmp_path: Path) -> Path:
+    doc = ezdxf.new(units=4)
+    doc.modelspace().add_circle((5, 5), 20)
+    return _save(doc, tmp_path / "disc.dxf")
+
+
+def test_a_circle_is_one_arc_not_a_polygon(tmp_path):
+    p = Part.from_file(_disc(tmp_path))
+    assert [f.kind for f in p.boundary] == ["arc"]
+    assert_allclose(p.boundary[0].radius, 20.0, rtol=1e-9)
+    assert_allclose(p.boundary[0].span, 2 * math.pi, rtol=1e-12)
+
+
+def test_disc_rotation_is_said_not_invented(tmp_path):
+    p = Part.from_file(_disc(tmp_path))
+    with pytest.raises(PlanError, match=r"leaves rotation \(theta\) unconstrained.*--dofs"):
+        plan(p)
+    s = plan(p, dofs="xy")
+    assert s.dofs == (0, 1) and s.dof_gradients.shape[1] == 2
+    # Radial probes on a disc: translation only, Gamma near the axis-pair value.
+    assert s.gamma <= 2 * 0.025 * math.sqrt(2) * (1 + 1e-9)
+    assert s.certified
+
+
+def test_dofs_in_the_command_line(tmp_path, capsys):
+    from probe_cli import main
+
+    path = _disc(tmp_path)
+    assert main(["plan", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "--dofs" in err and err.count("\n") == 1
+    assert main(["plan", str(path), "--dofs", "xy", "--json", "-"]) == 0
+    out = capsys.readouterr().out
+    import json
+
+    data = json.loads(out)
+    assert data["dofs"] == ["x", "y"] and data["part"]["boundary"][0]["kind"] == "arc"

@@ -21,6 +21,11 @@ def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     options.add_target(p)
     options.add_candidates(p, defaults)
     options.add_solver(p, method=True, defaults=defaults)
+    p.add_argument(
+        "--dofs",
+        help="plan for these pose coordinates only: xy, x,theta, ... (default all three); "
+        "for parts whose boundary leaves a motion unobservable, such as a disc's rotation",
+    )
 
 
 def register(sub) -> None:
@@ -54,6 +59,7 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
         interior=args.interior,
         seed=args.seed,
         time_limit=args.time_limit,
+        dofs=getattr(args, "dofs", None),
     )
 
 
