@@ -143,16 +143,18 @@ def campaign_seconds(s: Strategy, trials: int, work: Path, **kwargs) -> float:
 def constant_cost(s: Strategy, plan_path: Path, work: Path, small: int, large: int) -> dict:
     """Marginal trials/s at two campaign sizes, and ``probe validate``'s peak memory there.
 
-    Each rate is differenced between n and 2n trials of the in-process campaign (the
-    code ``probe validate`` runs, chunking and ``trials.csv`` included), so the
-    scene's start-up cancels; the small size is the median of 3. Memory is the whole
-    command's peak resident size (plots included) at n trials.
+    Each rate is n over the wall time of an in-process campaign of n trials (the code
+    ``probe validate`` runs, chunking and ``trials.csv`` included) less that of a
+    one-trial campaign (the scene's start-up and one chunk's fixed cost), each the
+    least of a few repeats (the least disturbed by other load on the machine). Memory
+    is the whole command's peak resident size (plots included) at n trials.
     """
 
-    def rate(n: int) -> float:
-        return n / max(campaign_seconds(s, 2 * n, work) - campaign_seconds(s, n, work), 1e-9)
+    def least(n: int, repeats: int) -> float:
+        return min(campaign_seconds(s, n, work) for _ in range(repeats))
 
-    rates = [float(np.median([rate(small) for _ in range(3)])), rate(large)]
+    start = least(1, 5)
+    rates = [small / max(least(small, 5) - start, 1e-9), large / max(least(large, 1) - start, 1e-9)]
     rss = [cli_run(plan_path, n, work)["max_rss_mb"] for n in (small, large)]
     return {
         "trials": [small, large],
@@ -230,7 +232,11 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
         ) as cluster:
             address = cluster.scheduler_address
             seconds(w, 2 * w * 64, address)  # warm-up: every worker builds its runner
-            rates[w] = differenced_rate(lambda n, w=w, a=address: seconds(w, n, a), short, trials)
+            # The least of two differenced measurements: the least disturbed by other load.
+            rates[w] = max(
+                differenced_rate(lambda n, w=w, a=address: seconds(w, n, a), short, trials)
+                for _ in range(2)
+            )
     return {"one_worker": rates[1], "two_workers": rates[2], "speedup": rates[2] / rates[1]}
 
 
