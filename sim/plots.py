@@ -183,7 +183,7 @@ def plot_grid(out: str | Path, cells: Sequence[dict], trials: dict[str, tuple]) 
     for p in parts:
         ax.scatter([], [], s=12, color=colors[p], label=p)
     ax.plot([0, top * 1.05], [0, top * 1.05], color="#33404f", lw=1.5, label="error = Gamma")
-    ax.set_xlabel("Gamma at the estimate")
+    ax.set_xlabel("Gamma of the probes read")
     ax.set_ylabel("pose error (weighted metric)")
     total = sum(r["trials"] for r in cells)
     bad = sum(r["violations"] for r in cells)
