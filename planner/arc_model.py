@@ -19,7 +19,7 @@ Examples
 >>> import numpy as np
 >>> from planner.part import Part
 >>> t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
->>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=1e-9)
+>>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=1e-3)
 >>> m = ArcReadingModel(disc, [[-20.0, 0.0]], [[1.0, 0.0]], [0])
 >>> m.readings(np.zeros(3)).round(9).tolist()
 [10.0]

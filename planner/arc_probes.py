@@ -25,7 +25,7 @@ Examples
 >>> import numpy as np
 >>> from planner.part import Part
 >>> t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
->>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=1e-9)
+>>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.02)
 >>> c = arc_candidates(disc, h=0.5, theta_max=0.05, allowed=None)
 >>> len(c["features"]) > 0, bool(np.allclose(np.hypot(*c["contacts"].T), 10))
 (True, True)

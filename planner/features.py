@@ -18,7 +18,7 @@ Examples
 >>> import numpy as np
 >>> t = np.linspace(0, np.pi, 17)
 >>> half_disc = np.column_stack([np.cos(t), np.sin(t)]) * 10
->>> features, owner = fit_features(half_disc, 1e-9)
+>>> features, owner = fit_features(half_disc, 0.05)  # its chords sag 0.048
 >>> [f.kind for f in features], owner.tolist().count(0)
 (['arc', 'line'], 16)
 >>> round(features[0].radius, 12), features[0].convex
