@@ -342,3 +342,13 @@ def test_plans_round_trip_through_json_and_tampering_is_refused():
         conveyor_plan_from_json({"schema": "probe-plan/1"})
     with pytest.raises(PlanError, match="JSON"):
         conveyor_plan_from_json("{not json")
+
+
+def test_layout_picture_is_written(tmp_path):
+    from planner.conveyor_plot import plot_conveyor
+
+    plan = plan_conveyor(Part.builtin("star"), DEG, 0.3, speed=SPEED, scan_rate=RATE,
+                         array=4, pitch=3.0)  # fmt: skip
+    fig = plot_conveyor(plan, tmp_path / "layout.png")
+    assert (tmp_path / "layout.png").stat().st_size > 1000
+    assert len(fig.axes[0].lines) >= plan.count + 2  # beams plus entry and exit dots
