@@ -1,0 +1,244 @@
+"""Spatial plans: Gamma in 6-D against LPs, the covers, probe-plan/2, the certificate
+against exact ray casting, and the pybullet_data meshes."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+from spatial_oracle import displaced_vertices, first_hits, sample_ball
+
+from planner.certificate import certified_gamma
+from planner.cover import CoverProblem, best_with_k, solve
+from planner.displacement import gamma, gamma_dual, vertices, witness
+from planner.errors import PlanError
+from planner.mesh import Mesh
+from planner.spatial_certificate import spatial_drift
+from planner.spatial_plan import SCHEMA_V2, SpatialStrategy, plan_mesh
+from planner.spatial_probes import spatial_candidates
+
+DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+EPS = 0.025
+
+
+@pytest.fixture(scope="module")
+def pocket():
+    return spatial_candidates(Mesh.builtin("block-pocket"), 0.5)
+
+
+def lp_gamma(G, eps, norm):
+    """max ||w||_m over |G w| <= 2 eps by linear programs (the 1-norm over sign vectors)."""
+    A = np.vstack([G, -G])
+    b = np.full(len(A), 2 * eps)
+    d = G.shape[1]
+    if norm == "inf":
+        objectives = list(np.eye(d))
+    else:
+        signs = np.array(np.meshgrid(*[[1, -1]] * (d - 1), indexing="ij")).reshape(d - 1, -1).T
+        objectives = [np.concatenate([[1], s]) for s in signs]
+    best = 0.0
+    for c in objectives:
+        res = linprog(-c, A_ub=A, b_ub=b, bounds=[(None, None)] * d, method="highs")
+        best = max(best, -res.fun)
+    return best
+
+
+@pytest.mark.parametrize("norm", ["1", "inf"])
+def test_gamma_6d_matches_linear_programs(pocket, norm):
+    rng = np.random.default_rng(0)
+    for size in (6, 9, 20, len(pocket)):
+        G = pocket.gradients[rng.choice(len(pocket), size, replace=False)]
+        g = gamma(G, EPS, norm)
+        if not math.isfinite(g):
+            continue
+        assert g == pytest.approx(lp_gamma(G, EPS, norm), rel=1e-7)
+
+
+def test_gamma_6d_primal_equals_dual(pocket):
+    rng = np.random.default_rng(1)
+    for size in (7, 12, len(pocket)):
+        G = pocket.gradients[rng.choice(len(pocket), size, replace=False)]
+        p, q = gamma(G, EPS, "2"), gamma_dual(G, EPS)
+        assert p == pytest.approx(q, rel=1e-7) or (math.isinf(p) and math.isinf(q))
+
+
+def test_rank_deficient_sets_give_infinite_gamma_without_crashing(pocket):
+    one_facet = pocket.gradients[pocket.facets == pocket.facets[0]]
+    G = np.vstack([one_facet] * 3)
+    assert gamma(G, EPS) == math.inf and gamma_dual(G, EPS) == math.inf
+    assert gamma(G, EPS, "inf") == math.inf and vertices(G, EPS) is None
+    drift = spatial_drift(
+        pocket.mesh,
+        pocket.starts[: len(G)],
+        pocket.directions[: len(G)],
+        pocket.contacts[: len(G)],
+        pocket.normals[: len(G)],
+        0.5,
+    )
+    assert certified_gamma(G, drift, EPS, 0.5) == math.inf
+    with pytest.raises(ValueError, match="unconstrained"):
+        witness(G, EPS, pocket.mesh.radius)
+    problem = CoverProblem(G, EPS)
+    assert problem.gamma_all == math.inf
+
+
+@pytest.mark.parametrize("method", ["bg", "greedy", "exact", "auto"])
+def test_covers_in_6d_meet_their_target(pocket, method):
+    problem = CoverProblem(pocket.gradients, EPS)
+    target = 1.1 * problem.gamma_all
+    result = solve(problem, target, method=method, seed=0, time_limit=5.0)
+    assert gamma(pocket.gradients[result.probes], EPS) <= target * (1 + 1e-9)
+    assert result.count >= 6
+    if result.lower_bound is not None:
+        assert result.lower_bound <= result.count
+
+
+def test_fixed_k_groups_and_costs_in_6d(pocket):
+    problem = CoverProblem(pocket.gradients, EPS)
+    k7 = best_with_k(problem, 7, "bg", seed=0, time_limit=5.0)
+    assert k7.count <= 7 and math.isfinite(gamma(pocket.gradients[k7.probes], EPS))
+    # Groups: every facet's probes together; costs: facets of the pocket cost 3.
+    groups = [np.flatnonzero(pocket.facets == f) for f in np.unique(pocket.facets)]
+    inside = [bool(pocket.contacts[g][:, 2].max() < 19.9) for g in groups]
+    costs = [3.0 if i else 1.0 for i in inside]
+    gp = CoverProblem(pocket.gradients, EPS, groups=groups, costs=costs)
+    res = solve(gp, 1.5 * gp.gamma_all, method="greedy")
+    chosen = set(res.probes.tolist())
+    for g in groups:
+        assert set(g.tolist()) <= chosen or not set(g.tolist()) & chosen
+    assert gamma(pocket.gradients[res.probes], EPS) <= 1.5 * gp.gamma_all * (1 + 1e-9)
+
+
+def test_plan_mesh_fields_and_json_round_trip(tmp_path):
+    s = plan_mesh(Mesh.builtin("l-bracket"), sigma=0.5, eps=EPS, method="greedy")
+    assert s.count == len(s.probes) and s.gradients.shape == (s.count, 6)
+    assert s.gamma_all <= s.gamma <= 1.1 * s.gamma_all * (1 + 1e-9)
+    assert s.certified and s.gamma <= s.gamma_certified < 2 * s.sigma
+    assert set(s.timings) == {"candidates", "hull", "cover", "certificate"}
+    d = json.loads(s.to_json())
+    assert d["schema"] == SCHEMA_V2 and d["dim"] == 3
+    assert set(d["part"]) == {"name", "units", "source", "centroid", "radius", "vertices", "faces"}
+    assert set(d["probes"][0]) == {
+        "start",
+        "direction",
+        "facet",
+        "face",
+        "contact",
+        "normal",
+        "gradient",
+    }
+    for key in ("gamma", "gamma_all", "gamma_certified", "lower_bound", "candidates", "elapsed_s"):
+        assert key in d
+    path = tmp_path / "plan.json"
+    s.save(path)
+    back = SpatialStrategy.load(path)
+    assert back.count == s.count
+    assert np.allclose(back.gradients, s.gradients, rtol=0, atol=1e-12)
+    assert back.gamma == pytest.approx(s.gamma, rel=1e-12)
+    assert back.gamma_certified == pytest.approx(s.gamma_certified, rel=1e-9)
+    w = s.witness()
+    assert w.gamma == pytest.approx(s.gamma, rel=1e-9) and w.displacement.shape == (6,)
+
+
+def test_a_tampered_plan_is_refused():
+    s = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
+    d = s.to_dict()
+    d["probes"][0]["start"] = (np.array(d["probes"][0]["start"]) + [3.0, 3.0, 3.0]).tolist()
+    with pytest.raises(PlanError, match="does not meet face"):
+        SpatialStrategy.from_json(d)
+    d = s.to_dict()
+    d["probes"][0]["facet"] = 99
+    with pytest.raises(PlanError, match="facet must be an index"):
+        SpatialStrategy.from_json(d)
+    with pytest.raises(PlanError, match="probe-plan/2"):
+        SpatialStrategy.from_json({"schema": "probe-plan/1"})
+    with pytest.raises(PlanError, match="not valid JSON"):
+        SpatialStrategy.from_json("{")
+
+
+def test_bad_plan_inputs_are_one_line_plan_errors():
+    m = Mesh.builtin("tetrahedron")
+    for kwargs, message in [
+        ({"sigma": -1}, "sigma"),
+        ({"eps": float("nan")}, "eps"),
+        ({"tolerance": 0.1, "max_probes": 3}, "at most one"),
+        ({"max_probes": 0}, "max_probes"),
+        ({"directions": "sideways"}, "directions"),
+    ]:
+        with pytest.raises(PlanError, match=message):
+            plan_mesh(m, **kwargs)
+
+
+def exact_readings(mesh, probes, w):
+    starts = np.array([p.start for p in probes])
+    dirs = np.array([p.direction for p in probes])
+    return first_hits(displaced_vertices(mesh, w), mesh.faces, starts, dirs)[0]
+
+
+def test_certificate_holds_for_exact_readings_along_the_worst_directions():
+    """Push pose pairs apart along S's worst vertices until some exact reading differs
+    by more than 2 eps: the largest consistent separation never exceeds gamma_certified."""
+    s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=EPS, method="greedy")
+    mesh, P = s.part, s.probes
+    V = vertices(s.gradients, s.eps)
+    worst = V[np.argsort(-np.linalg.norm(V, axis=1))[:6]]
+    rng = np.random.default_rng(3)
+    starts = sample_ball(rng, 6, 0.5 - s.gamma_certified * 0.5)
+    worst_sep = 0.0
+    for w_t in starts:
+        base = exact_readings(mesh, P, w_t)
+        for v in worst:
+            u = v / np.linalg.norm(v)
+            lo, hi = 0.0, 2 * s.gamma_certified
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                r = exact_readings(mesh, P, w_t + mid * u)
+                if np.abs(r - base).max() <= 2 * s.eps:
+                    lo = mid
+                else:
+                    hi = mid
+            worst_sep = max(worst_sep, lo)
+    assert worst_sep <= s.gamma_certified
+    # The linear model's Gamma is approached: the bound is not vacuous.
+    assert worst_sep >= 0.9 * s.gamma
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "path,units",
+    [
+        ("differential/diff_carrier.stl", "mm"),
+        ("differential/diff_pinion.stl", "mm"),
+        ("differential/diff_arm.stl", "mm"),
+        ("differential/diff_motor_cover.stl", "mm"),
+        ("quadruped/microtaur/fr12_h101.stl", "m"),
+        ("quadruped/microtaur/toe_brake.stl", "m"),
+    ],
+)
+def test_pybullet_meshes_plan_with_finite_gamma(path, units):
+    mesh = Mesh.from_file(DATA / path, units=units, slivers="keep")
+    if units == "m":
+        mesh = mesh.converted("mm")
+    s = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy")
+    assert math.isfinite(s.gamma) and s.gamma <= 1.1 * s.gamma_all * (1 + 1e-9)
+    # Every chosen probe passes the sampled SE(3) check with exact ray casting.
+    facets = mesh.facets
+    starts = np.array([p.start for p in s.probes])
+    dirs = np.array([p.direction for p in s.probes])
+    target = np.array([p.facet for p in s.probes])
+    for w in sample_ball(np.random.default_rng(8), 40, 0.5):
+        _, face = first_hits(displaced_vertices(mesh, w), mesh.faces, starts, dirs)
+        assert (face >= 0).all() and (facets.face_facet[face] == target).all()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["diff_leftshaft.stl", "diff_rightshaft.stl"])
+def test_axisymmetric_shafts_are_refused_in_one_line(name):
+    # Their flat facets (end caps) leave the spin about the axis unconstrained.
+    mesh = Mesh.from_file(DATA / "differential" / name)
+    with pytest.raises(PlanError, match="cannot constrain all 6 degrees of freedom"):
+        plan_mesh(mesh, sigma=0.5, eps=EPS)
