@@ -146,6 +146,42 @@ class Part:
         kinds = np.array([f.kind == "line" for f in self.boundary], bool)
         return np.flatnonzero(kinds[self.edge_feature])
 
+    def fine_vertices(self, sagitta: float) -> np.ndarray:
+        """The outline with every arc resampled so its chords sag at most ``sagitta``.
+
+        The polygon's own vertices are kept (lines and the junctions stay exact); between
+        two consecutive vertices of an arc, points on the circle itself are inserted.
+        Without arcs this is :attr:`vertices`.
+
+        Examples
+        --------
+        >>> t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        >>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+        >>> fine = disc.fine_vertices(1e-4)
+        >>> len(fine) > 200, bool(np.allclose(np.hypot(*fine.T), 10))
+        (True, True)
+        """
+        if not self.has_arcs:
+            return self.vertices
+        out = []
+        v, n = self.vertices, self.n_edges
+        for e in range(n):
+            out.append(v[e][None])
+            f = self.boundary[self.edge_feature[e]]
+            if f.kind != "arc":
+                continue
+            c = np.asarray(f.center)
+            a0 = math.atan2(*(v[e] - c)[::-1])
+            a1 = math.atan2(*(v[(e + 1) % n] - c)[::-1])
+            turn = (a1 - a0) % (2 * math.pi)
+            if not f.convex:  # a concave arc is traversed clockwise
+                turn -= 2 * math.pi
+            step = 2.0 * math.acos(max(-1.0, 1.0 - sagitta / f.radius))
+            k = math.ceil(abs(turn) / max(step, 1e-9))
+            if k > 1:
+                out.append(f.point(a0 + turn * np.arange(1, k) / k))
+        return np.vstack(out)
+
     @property
     def boundary_slack(self) -> float:
         """Largest distance between the polygon and the exact boundary (0 without arcs)."""

@@ -66,3 +66,9 @@ def thickness(radius: float) -> float:
 def beam_travel(nominal: float, radius: float) -> float:
     """How far a beam travels before it reports a miss."""
     return float(nominal) + TRAVEL_MARGIN_FACTOR * float(radius)
+
+
+#: Arcs are meshed with chords sagging at most this fraction of the part radius R: at
+#: 1e-6 R the mesh is within eps/20 of the exact arcs for any eps above 2e-5 R.
+ARC_MESH_SAGITTA = 1e-6
+__all__ += ["ARC_MESH_SAGITTA"]

@@ -31,6 +31,7 @@ import numpy as np
 import shapely
 
 from planner.part import Part
+from sim.defaults import ARC_MESH_SAGITTA
 from sim.defaults import thickness as default_thickness
 
 __all__ = ["Scene", "prism_mesh", "import_pybullet", "MAX_RAYS_PER_BATCH"]
@@ -40,9 +41,18 @@ __all__ = ["Scene", "prism_mesh", "import_pybullet", "MAX_RAYS_PER_BATCH"]
 MAX_RAYS_PER_BATCH = 16383
 
 
-def prism_mesh(part: Part, thickness: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (centroid frame, z from 0 to thickness) and triangle indices of the prism."""
-    v2 = part.vertices - part.centroid
+def prism_mesh(
+    part: Part, thickness: float, sagitta: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (centroid frame, z from 0 to thickness) and triangle indices of the prism.
+
+    Arcs are meshed with chords sagging at most ``sagitta`` (default
+    :data:`sim.defaults.ARC_MESH_SAGITTA` of the radius), so beams read the arcs, not
+    the part's coarser polygon.
+    """
+    if sagitta is None:
+        sagitta = ARC_MESH_SAGITTA * part.radius
+    v2 = part.fine_vertices(sagitta) - part.centroid
     n = len(v2)
     tris = shapely.constrained_delaunay_triangles(shapely.Polygon(v2))
     index = {tuple(p): i for i, p in enumerate(v2.tolist())}
@@ -141,6 +151,13 @@ class Scene:
                 0, plane, basePosition=[0, 0, -1e-3 * part.radius]
             )
         verts, faces = prism_mesh(part, self.thickness)
+        #: What the mesh used, for reports: arcs are meshed finer than the part's polygon.
+        self.mesh_note = (
+            f"arcs meshed with chords sagging <= {ARC_MESH_SAGITTA * part.radius:.3g} "
+            f"{part.units} ({len(verts) // 2} outline vertices)"
+            if part.has_arcs
+            else f"the polygon's {part.n_edges} edges meshed as they are"
+        )
         shape = self.client.createCollisionShape(
             pybullet.GEOM_MESH,
             vertices=verts.tolist(),

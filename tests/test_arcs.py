@@ -34,43 +34,43 @@ def _line(a, b, n=1):
     return a + (b - a) * (np.arange(n) / n)[:, None]
 
 
-def rounded_rectangle(w=40.0, h=24.0, r=6.0) -> np.ndarray:
+def rounded_rectangle(w=40.0, h=24.0, r=6.0, sag=SAG) -> np.ndarray:
     hw, hh = w / 2, h / 2
     pts = [
         _line((-hw + r, -hh), (hw - r, -hh)),
-        _arc((hw - r, -hh + r), r, -math.pi / 2, 0),
+        _arc((hw - r, -hh + r), r, -math.pi / 2, 0, sag=sag),
         _line((hw, -hh + r), (hw, hh - r)),
-        _arc((hw - r, hh - r), r, 0, math.pi / 2),
+        _arc((hw - r, hh - r), r, 0, math.pi / 2, sag=sag),
         _line((hw - r, hh), (-hw + r, hh)),
-        _arc((-hw + r, hh - r), r, math.pi / 2, math.pi),
+        _arc((-hw + r, hh - r), r, math.pi / 2, math.pi, sag=sag),
         _line((-hw, hh - r), (-hw, -hh + r)),
-        _arc((-hw + r, -hh + r), r, math.pi, 1.5 * math.pi),
+        _arc((-hw + r, -hh + r), r, math.pi, 1.5 * math.pi, sag=sag),
     ]
     return np.vstack(pts)
 
 
-def slot(length=30.0, r=8.0) -> np.ndarray:
+def slot(length=30.0, r=8.0, sag=SAG) -> np.ndarray:
     half = length / 2
     return np.vstack(
         [
             _line((-half, -r), (half, -r)),
-            _arc((half, 0), r, -math.pi / 2, math.pi / 2),
+            _arc((half, 0), r, -math.pi / 2, math.pi / 2, sag=sag),
             _line((half, r), (-half, r)),
-            _arc((-half, 0), r, math.pi / 2, 1.5 * math.pi),
+            _arc((-half, 0), r, math.pi / 2, 1.5 * math.pi, sag=sag),
         ]
     )
 
 
-def arc_gear(teeth=6, outer=20.0, inner=15.0, duty=0.5) -> np.ndarray:
+def arc_gear(teeth=6, outer=20.0, inner=15.0, duty=0.5, sag=SAG) -> np.ndarray:
     """Teeth whose tips and roots are arcs about the center, with radial flanks."""
     pts = []
     pitch = 2 * math.pi / teeth
     for k in range(teeth):
         a = k * pitch
         tip = a + duty * pitch
-        pts.append(_arc((0, 0), outer, a, tip))
+        pts.append(_arc((0, 0), outer, a, tip, sag=sag))
         pts.append(_line(outer * np.array([math.cos(tip), math.sin(tip)]), (0, 0), 1)[:0])
-        pts.append(_arc((0, 0), inner, tip, a + pitch))
+        pts.append(_arc((0, 0), inner, tip, a + pitch, sag=sag))
     return np.vstack([p for p in pts if len(p)])
 
 
@@ -260,3 +260,35 @@ def test_plan_2_round_trip_keeps_arcs(tmp_path):
 def test_motion_bound_is_what_validity_uses():
     # Guard for the test tolerances above: the 2-norm motion bound is sqrt(2) sigma.
     assert motion_bound(0.5, "2") == pytest.approx(math.sqrt(2) * 0.5)
+
+
+# -- simulation meshes the arcs ------------------------------------------------------
+@pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
+def test_pybullet_reads_the_arcs_within_eps_over_20(name):
+    pytest.importorskip("pybullet")
+    from sim.scene import Scene
+
+    # A coarse polygon (chords sag 0.02): the mesh must refine it, or readings err ~0.02.
+    part = Part(SHAPES[name](sag=0.02), name=name, curves=0.05)
+    assert part.has_arcs and part.boundary_slack > 1e-3
+    eps = 0.025
+    s = plan(part, sigma=0.3, eps=eps, tolerance=1e-6)
+    arc_k = [k for k, p in enumerate(s.probes) if part.boundary[p.feature].kind == "arc"]
+    assert arc_k
+    model = PlanModel.of(s)
+    rng = np.random.default_rng(4)
+    o = rng.uniform(-1, 1, size=(30, 3)) * [0.15, 0.15, 0.15 / part.radius]
+    with Scene(part) as scene:
+        assert "arcs meshed" in scene.mesh_note
+        z = scene.thickness / 2
+        starts = np.array([[*p.start, z] for p in s.probes])
+        span = 4 * part.radius
+        ends = np.array([[*(p.start + span * p.direction), z] for p in s.probes])
+        worst = 0.0
+        for pose in o:
+            scene.set_pose(pose)
+            frac, _ = scene.ray_test(starts, ends)
+            got = frac * span
+            exact = model.readings(pose)
+            worst = max(worst, float(np.abs(got - exact)[arc_k].max()))
+    assert worst < eps / 20, worst
