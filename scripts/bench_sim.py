@@ -143,18 +143,19 @@ def campaign_seconds(s: Strategy, trials: int, work: Path, **kwargs) -> float:
 def constant_cost(s: Strategy, plan_path: Path, work: Path, small: int, large: int) -> dict:
     """Marginal trials/s at two campaign sizes, and ``probe validate``'s peak memory there.
 
-    Each rate is n over the wall time of an in-process campaign of n trials (the code
-    ``probe validate`` runs, chunking and ``trials.csv`` included) less that of a
-    one-trial campaign (the scene's start-up and one chunk's fixed cost), each the
-    least of a few repeats (the least disturbed by other load on the machine). Memory
-    is the whole command's peak resident size (plots included) at n trials.
+    Each rate is differenced between two in-process campaigns (the code ``probe
+    validate`` runs, its chunking and ``trials.csv`` included), so start-up cancels:
+    n and 2n trials for the small size (each the least of 5 repeats, the least
+    disturbed by other load on the machine), n / 2 and n for the large one. Memory is
+    the whole command's peak resident size (plots included) at n trials.
     """
 
     def least(n: int, repeats: int) -> float:
         return min(campaign_seconds(s, n, work) for _ in range(repeats))
 
-    start = least(1, 5)
-    rates = [small / max(least(small, 5) - start, 1e-9), large / max(least(large, 1) - start, 1e-9)]
+    rates = []
+    for n, repeats in ((small, 5), (large // 2, 1)):
+        rates.append(n / max(least(2 * n, repeats) - least(n, repeats), 1e-9))
     rss = [cli_run(plan_path, n, work)["max_rss_mb"] for n in (small, large)]
     return {
         "trials": [small, large],
@@ -205,6 +206,23 @@ def model_rate(s: Strategy, trials: int) -> float:
         runner.close()
 
 
+def parallel_capacity(seconds: float = 1.0) -> float:
+    """How many cores two busy processes get here: 2 t_alone / t_together (2.0: idle).
+
+    Other load on a shared machine caps any two-worker speedup at this.
+    """
+    code = f"import time\nt = time.process_time()\nwhile time.process_time() - t < {seconds}: pass"
+
+    def wall(n: int) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(n)]
+        for p in procs:
+            p.wait()
+        return time.perf_counter() - t0
+
+    return 2.0 * wall(1) / wall(2)
+
+
 def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
     """Differenced Dask rates for 1 and 2 local workers, and whether rows stay in order.
 
@@ -237,7 +255,12 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
                 differenced_rate(lambda n, w=w, a=address: seconds(w, n, a), short, trials)
                 for _ in range(2)
             )
-    return {"one_worker": rates[1], "two_workers": rates[2], "speedup": rates[2] / rates[1]}
+    return {
+        "one_worker": rates[1],
+        "two_workers": rates[2],
+        "speedup": rates[2] / rates[1],
+        "parallel_capacity": parallel_capacity(),
+    }
 
 
 def main(argv=None) -> int:
@@ -299,6 +322,10 @@ def main(argv=None) -> int:
                 print(
                     f"  dask 1 / 2 workers  {d['one_worker']:9.0f} / {d['two_workers']:.0f} "
                     f"trials/s: {d['speedup']:.2f}x (goal >= {GOAL_DASK}x), rows in trial order"
+                )
+                print(
+                    f"  two busy processes  {d['parallel_capacity']:9.2f}x one "
+                    "(what this machine's other load leaves for two workers)"
                 )
                 payload["dask"] = {**d, "trials": args.dask_trials, "goal_speedup": GOAL_DASK}
         write_json(args.out, payload)
