@@ -2,11 +2,13 @@
 
 Each element of the cover is one beam, or one light grid of ``array`` beams at
 ``pitch`` (all or none), placed on a lattice of lateral offsets at ``resolution``
-inside mounting zones. An element brings every valid reading of its beams
-(:func:`planner.conveyor_beams.beam_readings`). A single beam is a candidate only where
-it is valid; in a grid, a beam that is not valid at that placement (it passes too near
-a vertex, or misses the part) is *ignored*: the grid's other beams still count, and the
-ignored ones are listed so the reader drops their readings too.
+inside mounting zones; single beams also sit at the middle of every free gap between
+the vertices' exclusion strips that the lattice steps over. An element brings every
+valid reading of its beams (:func:`planner.conveyor_beams.beam_readings`). A single
+beam is a candidate only where it is valid; in a grid, a beam that is not valid at
+that placement (it passes too near a vertex, or misses the part) is *ignored*: the
+grid's other beams still count, and the ignored ones are listed so the reader drops
+their readings too.
 
 Spacing
 -------
@@ -35,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.conveyor_beams import BeamReadings, beam_readings, belt_axes, lateral_extent
+from planner.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
 from planner.part import Part
 
@@ -194,6 +197,7 @@ def layout_candidates(
         resolution = (extent[1] - extent[0]) / _DEFAULT_OFFSETS
     if not (math.isfinite(resolution) and resolution > 0):
         raise PlanError(f"resolution must be a positive length, got {resolution!r}")
+    h = motion_bound(sigma, parse_norm(norm))
     cache: dict[float, BeamReadings] = {}
 
     def beam(o: float) -> BeamReadings:
@@ -208,8 +212,10 @@ def layout_candidates(
             math.ceil(lo / resolution - 1e-9),
             math.floor((hi - length) / resolution + 1e-9),
         )
-        for k in range(first, last + 1):
-            o0 = k * resolution
+        starts = [k * resolution for k in range(first, last + 1)]
+        if array is None:
+            starts = sorted(set(starts) | set(_gap_midpoints(part, a, lo, hi, h, starts)))
+        for o0 in starts:
             beams = [beam(o0 + i * (pitch or 0.0)) for i in range(n_beams)]
             used = [bm for bm in beams if bm.valid]
             if not used or (array is None and not beams[0].valid):
@@ -246,6 +252,25 @@ def layout_candidates(
         zone_list,
         float(resolution),
     )
+
+
+def _gap_midpoints(part: Part, lateral, lo: float, hi: float, h: float, lattice) -> list:
+    """Midpoints of the free gaps between vertex exclusion strips that hold no lattice point.
+
+    On parts with many vertices the strips ``|a . v - o| <= h`` leave narrow gaps a
+    lattice can step over; each such gap gets one candidate at its middle.
+    """
+    proj = np.sort(part.vertices @ lateral)
+    left, right = proj[:-1] + h, proj[1:] - h
+    keep = (right > left) & (right > lo) & (left < hi)
+    grid = np.asarray(lattice, float)
+    out = []
+    for g0, g1 in zip(left[keep], right[keep], strict=True):
+        if not ((grid > g0) & (grid < g1)).any():
+            mid = 0.5 * (g0 + g1)
+            if lo <= mid <= hi:
+                out.append(float(mid))
+    return out
 
 
 def conflict_cliques(spans: np.ndarray, min_spacing: float, grids: bool) -> list[np.ndarray]:

@@ -101,6 +101,11 @@ class ConveyorValidation:
     mismatched: int
     inconsistent: int
 
+    @property
+    def certified(self) -> bool:
+        """True when the bound closed (else errors are reported with no bound to hold)."""
+        return math.isfinite(self.bound)
+
     def to_dict(self) -> dict:
         """A JSON-ready summary (strict JSON: null where a value does not exist)."""
 
@@ -111,6 +116,7 @@ class ConveyorValidation:
         return {
             "trials": self.trials,
             "violations": self.violations,
+            "certified": self.certified,
             "bound": num(self.bound),
             "eps_used": self.eps_used,
             "max_error": num(float(finite.max())) if finite.size else None,

@@ -67,7 +67,7 @@ def test_fine_scans_without_jitter_match_the_exact_model():
 def test_validation_holds_the_bound_and_can_fail():
     plan = _plan("t-slot", jitter=2e-5)
     v = validate_conveyor(plan, trials=300, seed=4)
-    assert v.violations == 0 and v.mismatched == 0 and v.inconsistent == 0
+    assert v.violations == 0 and v.mismatched == 0 and v.inconsistent == 0 and v.certified
     assert 0.2 < v.max_ratio <= 1.0
     assert v.max_reading_error <= v.eps_used
     json.dumps(v.to_dict(), allow_nan=False)
