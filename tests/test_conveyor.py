@@ -135,7 +135,7 @@ def test_timing_eps_bounds_a_brute_force_scan_and_is_nearly_attained():
     v, f, J, enc = 200.0, 1000.0, 5e-5, 40.0
     eps = timing_eps(v, f, J, enc)
     assert eps == pytest.approx(v / (2 * f) + v * J + 0.5 / enc)
-    worst = 0.0
+    worst = raw_worst = 0.0
     for _ in range(3000):
         X = rng.uniform(-5, 5)
         phase = rng.random()
@@ -145,8 +145,12 @@ def test_timing_eps_bounds_a_brute_force_scan_and_is_nearly_attained():
         first = np.argmax(sample >= X)  # first scan showing the new state
         stamp = np.floor(v * t[first] * enc) / enc + 0.5 / enc - v / (2 * f)
         worst = max(worst, abs(stamp - X))
+        raw = np.floor(v * t[first] * enc) / enc  # the first blocked scan's stamp, uncentred
+        raw_worst = max(raw_worst, abs(raw - X))
     assert worst <= eps * (1 + 1e-12)
     assert worst >= 0.9 * eps  # the bound is not loose
+    # Uncentred stamps need the full step: v / f + v J + 1 / encoder, not eps.
+    assert eps < raw_worst <= v / f + v * J + 1 / enc
     with pytest.raises(PlanError, match="jitter"):
         timing_eps(v, f, jitter=0.6 / f)
     with pytest.raises(PlanError, match="speed"):
