@@ -260,6 +260,12 @@ def plan_conveyor(
     """
     t0 = time.perf_counter()
     norm = parse_norm(norm)
+    for name, value in (("sigma", sigma), ("min_spacing", min_spacing), ("tolerance", tolerance)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+            raise PlanError(f"{name} must be a number, got {value!r}")
+    for name, value in (("eps", eps), ("speed_tolerance", speed_tolerance)):
+        if value is not None and not isinstance(value, int | float | np.floating):
+            raise PlanError(f"{name} must be a number, got {value!r}")
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):
         raise PlanError(f"sigma must be a positive number, got {sigma}")

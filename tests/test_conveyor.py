@@ -305,6 +305,8 @@ def test_json_is_strict_and_complete():
         (dict(min_spacing=1000.0, tolerance=0.0), "unreachable"),
         (dict(method="magic", min_spacing=1.0), "method"),
         (dict(target_gamma=0.01), "unreachable"),
+        (dict(min_spacing="wide"), "min_spacing must be a number"),
+        (dict(eps=[0.1]), "eps must be a number"),
     ],
 )
 def test_bad_input_is_one_line(kwargs, match):
