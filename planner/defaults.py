@@ -36,3 +36,7 @@ DEFAULT_METHOD = "auto"
 DEFAULT_TIME_LIMIT = 30.0
 #: File suffixes a part can be read from (lower case, with the dot).
 PART_SUFFIXES = (".json", ".geojson", ".wkt", ".dxf")
+
+#: Every file suffix a part can be read from: :data:`PART_SUFFIXES` and SVG drawings.
+ALL_PART_SUFFIXES = (*PART_SUFFIXES, ".svg")
+__all__ += ["ALL_PART_SUFFIXES"]

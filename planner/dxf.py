@@ -46,7 +46,7 @@ from planner.outline import MAX_COORDINATE, as_vertex_array, signed_area
 from planner.part import DXF_CHORD_TOLERANCE, Part
 from planner.units import canonical_unit, convert, dxf_units
 
-__all__ = ["load_dxf", "join_loops", "JOIN_TOLERANCE", "DXF_KINDS"]
+__all__ = ["load_dxf", "join_loops", "outline_from_pieces", "JOIN_TOLERANCE", "DXF_KINDS"]
 
 #: Ends closer than this fraction of the drawing's bounding-box diagonal are joined.
 JOIN_TOLERANCE = 1e-5
@@ -98,7 +98,7 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
             reader = "trimesh (ezdxf refused the file)"
         if not pieces:
             raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
-        part = _part(pieces, path.stem, file_units, tol, reader)
+        part = outline_from_pieces(pieces, path.stem, file_units, tol, reader)
     except PartError as exc:
         raise PartError(f"{show}: {exc}") from None
     if units is not None and canonical_unit(units) != canonical_unit(file_units):
@@ -371,7 +371,19 @@ def _nearest_open_ends(pieces: list[np.ndarray], tolerance: float) -> float:
     return float(d.min()) if d.size else math.inf
 
 
-def _part(pieces: list[np.ndarray], name: str, units: str, tol: float, reader: str) -> Part:
+def outline_from_pieces(
+    pieces: list[np.ndarray], name: str, units: str, tol: float, reader: str
+) -> Part:
+    """The part from drawing pieces: loops joined, the largest the outline, holes noted.
+
+    Also used for SVG (:mod:`planner.svg`). ``tol`` is the chord tolerance the pieces
+    were sampled with; smooth chains within it become arc features.
+
+    Raises
+    ------
+    PartError
+        No closed loop (naming the nearest unjoined ends), or none enclosing area.
+    """
     allpts = np.vstack(pieces)
     size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0
     join = JOIN_TOLERANCE * size

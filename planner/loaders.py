@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from planner.defaults import PART_SUFFIXES
+from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.dxf import join_loops, load_dxf
 from planner.errors import PartError
 from planner.outline import as_vertex_array, signed_area
@@ -46,7 +46,7 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     ----------
     path : str or Path
         A ``.json`` part (``{"name", "units", "vertices"}``) or GeoJSON, ``.geojson``,
-        ``.wkt`` or ``.dxf`` file.
+        ``.wkt``, ``.dxf`` or ``.svg`` file.
     chord_tolerance : float, optional
         For DXF: the largest distance between an arc and its polygonization, in the
         drawing's units (default 0.01 mm converted).
@@ -77,6 +77,10 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
         raise PartError(f"{_show(path)}: not a regular file")
     if suffix == ".dxf":
         return load_dxf(path, chord_tolerance, units)
+    if suffix == ".svg":
+        from planner.svg import load_svg
+
+        return load_svg(path, chord_tolerance, units)
     if units is not None and canonical_unit(units) is None:
         raise PartError(f"{_show(path)}: unknown length unit {units!r:.40}")
     try:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from planner.defaults import PART_SUFFIXES
+from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.errors import PartError
 from planner.features import Arc, Feature, Line, fit_features, line_features
 from planner.outline import MAX_COORDINATE, clean_outline, signed_area

@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 
 from planner.cover import METHODS
+from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
@@ -18,7 +19,6 @@ from planner.defaults import (
     DEFAULT_SIGMA,
     DEFAULT_TIME_LIMIT,
     DEFAULT_TOLERANCE,
-    PART_SUFFIXES,
 )
 from planner.displacement import NORMS
 from planner.units import Length, parse_length

@@ -246,3 +246,51 @@ def test_dofs_in_the_command_line(tmp_path, capsys):
 
     data = json.loads(out)
     assert data["dofs"] == ["x", "y"] and data["part"]["boundary"][0]["kind"] == "arc"
+
+
+# -- SVG ----------------------------------------------------------------------------------
+_SVG = '<svg xmlns="http://www.w3.org/2000/svg" {size} viewBox="0 0 100 60">{body}</svg>'
+
+
+def _svg(tmp_path: Path, body: str, size: str = 'width="100mm" height="60mm"') -> Path:
+    path = tmp_path / "p.svg"
+    path.write_text(_SVG.format(size=size, body=body))
+    return path
+
+
+def test_svg_path_with_an_arc_keeps_the_arc(tmp_path):
+    # A 40 x 20 plate whose right end is a half disc of radius 10, in a translated group.
+    body = (
+        '<g transform="translate(10,10)"><path d="M 0 0 L 40 0 A 10 10 0 0 1 40 20 L 0 20 Z"/></g>'
+    )
+    p = Part.from_file(_svg(tmp_path, body))
+    assert p.units == "mm"
+    # The polygon lies within the 0.01 mm chord tolerance inside the arc of length 10 pi.
+    assert 0 <= 40 * 20 + math.pi * 100 / 2 - p.area <= 0.01 * 10 * math.pi
+    arcs = [f for f in p.boundary if f.kind == "arc"]
+    assert len(arcs) == 1 and abs(arcs[0].radius - 10) < 1e-6
+    assert_allclose(arcs[0].span, math.pi, rtol=1e-4)
+
+
+def test_svg_bezier_outline_and_holes(tmp_path):
+    body = '<path d="M 10 10 C 40 0 60 0 90 10 L 90 50 L 10 50 Z"/><circle cx="50" cy="30" r="5"/>'
+    p = Part.from_file(_svg(tmp_path, body))
+    assert "1 hole(s)" in _note(p, "hole")
+    # The Bezier bulges above y = 10 (mirrored: below -10): area above the trapezoid.
+    assert p.area > 80 * 40
+
+
+def test_svg_without_physical_size_needs_units(tmp_path):
+    path = _svg(tmp_path, '<rect x="0" y="0" width="30" height="20"/>', size="")
+    with pytest.raises(PartError, match="no physical size.*--units"):
+        Part.from_file(path)
+    p = Part.from_file(path, units="in")
+    assert p.units == "in" and p.area == pytest.approx(600, rel=1e-9)
+
+
+def test_svg_in_inches_converts_to_mm(tmp_path):
+    # 1 user unit = 0.1 in here: width 10in over a 100-unit viewBox.
+    path = _svg(tmp_path, '<rect x="0" y="0" width="30" height="20"/>', 'width="10in" height="6in"')
+    p = Part.from_file(path)
+    assert p.units == "mm" and p.area == pytest.approx(600 * 2.54**2, rel=1e-9)
+    assert Part.from_file(path, units="in").area == pytest.approx(6.0, rel=1e-9)
