@@ -41,14 +41,14 @@ __all__ = ["load_svg", "SVG_SUFFIX"]
 
 #: The file suffix read here.
 SVG_SUFFIX = ".svg"
-#: Millimetres per CSS pixel.
-_MM_PER_PX = 25.4 / 96.0
-_PHYSICAL = ("mm", "cm", "in", "pt", "pc", "q")
+#: Millimetres per unit of the physical units an SVG size can carry.
+_MM_PER = {"mm": 1.0, "cm": 10.0, "in": 25.4, "pt": 25.4 / 72, "pc": 25.4 / 6, "q": 0.25}
+_PHYSICAL = tuple(_MM_PER)
 _MAX_SAMPLES = 1 << 16
 
 
-def _physical_size(path: Path) -> bool:
-    """True when the root's width (or height) carries a physical unit."""
+def _physical_size(path: Path) -> str | None:
+    """The physical unit of the root's width (or height), or None."""
     try:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
@@ -57,8 +57,8 @@ def _physical_size(path: Path) -> bool:
         value = root.get(key, "")
         m = re.fullmatch(r"\s*[-+]?[\d.eE+-]+\s*([a-zA-Z]*)\s*", value)
         if m and m.group(1).lower() in _PHYSICAL:
-            return True
-    return False
+            return m.group(1).lower()
+    return None
 
 
 def load_svg(path: Path, chord_tolerance: float | None = None, units: str | None = None) -> Part:
@@ -88,7 +88,11 @@ def load_svg(path: Path, chord_tolerance: float | None = None, units: str | None
             raise PartError(f"unknown length unit {units!r:.40}")
         sized = _physical_size(path)
         if sized:
-            file_units, scale = "mm", _MM_PER_PX
+            from svgelements import Length
+
+            # Millimetres per pixel as svgelements converts this unit (it rounds mm/in).
+            file_units = "mm"
+            scale = _MM_PER[sized] / float(Length(f"1{sized}").value(ppi=96.0))
         elif units is None:
             raise PartError(
                 "the SVG declares no physical size (width/height in mm, cm, in, pt or pc): "
