@@ -294,3 +294,35 @@ def test_svg_in_inches_converts_to_mm(tmp_path):
     p = Part.from_file(path)
     assert p.units == "mm" and p.area == pytest.approx(600 * 2.54**2, rel=1e-9)
     assert Part.from_file(path, units="in").area == pytest.approx(6.0, rel=1e-9)
+
+
+# -- the plan as a drawing -----------------------------------------------------------------
+def test_plan_dxf_output_round_trips_the_outline(tmp_path, capsys):
+    from probe_cli import main
+
+    src = tmp_path / "slot.dxf"
+    doc = ezdxf.new(units=4)
+    msp = doc.modelspace()
+    msp.add_line((0, 0), (30, 0))
+    msp.add_arc((30, 8), 8, -90, 90)
+    msp.add_line((30, 16), (0, 16))
+    msp.add_arc((0, 8), 8, 90, 270)
+    doc.saveas(src)
+    out = tmp_path / "plan.dxf"
+    assert main(["plan", str(src), "--dxf", str(out), "--json", str(tmp_path / "p.json")]) == 0
+    plan_data = __import__("json").loads((tmp_path / "p.json").read_text())
+    drawing = ezdxf.readfile(out)
+    assert drawing.header["$INSUNITS"] == 4
+    msp = drawing.modelspace()
+    assert len(msp.query('ARC[layer=="OUTLINE"]')) == 2
+    assert len(msp.query('LINE[layer=="OUTLINE"]')) == 2
+    beams = [e for e in msp.query("LINE") if e.dxf.layer.startswith("PROBE_")]
+    assert len(beams) == len(plan_data["probes"])
+    for e in beams:
+        k = int(e.dxf.layer.split("_")[1])
+        assert_allclose(tuple(e.dxf.end)[:2], plan_data["probes"][k]["contact"], atol=1e-9)
+    # The drawing reads back as the same part.
+    back = Part.from_file(out)
+    # Within the 0.01 mm chord tolerance along the arcs' 16 pi of length.
+    assert 0 <= 30 * 16 + math.pi * 64 - back.area <= 0.01 * 16 * math.pi
+    assert sorted(round(f.radius, 9) for f in back.boundary if f.kind == "arc") == [8.0, 8.0]

@@ -34,6 +34,11 @@ def register(sub) -> None:
     add_plan_options(p)
     p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="draw the strategy")
+    p.add_argument(
+        "--dxf",
+        metavar="OUT.dxf",
+        help="write the plan as a drawing: outline, a layer per beam, contacts as points",
+    )
     p.set_defaults(func=run)
 
 
@@ -72,4 +77,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         s.plot(args.plot)
         print(f"plot written to {args.plot}", file=out)
+    if args.dxf:
+        from planner.dxf_out import write_plan_dxf
+
+        write_plan_dxf(s, args.dxf)
+        print(f"drawing written to {args.dxf}", file=out)
     return 0
