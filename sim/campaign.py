@@ -53,23 +53,27 @@ MIN_CHUNK = 512
 
 
 def chunk_size(probes: int, todo: int, workers: int) -> int:
-    """Trials per task: as many as one ray batch holds, fewer to keep every worker busy.
+    """Trials per task: at most one ray batch, in a whole number of rounds of the workers.
 
-    Campaigns come in a few chunks per worker, so their rows reach the disk as they go,
-    but no chunk is cut below :data:`MIN_CHUNK` trials unless a worker would then sit
-    idle: each chunk pays a fixed cost (the ray batch call, the estimator's iterations),
-    and small chunks would make a short campaign's trials dearer than a long one's.
+    Campaigns come in at least a few chunks per worker, so their rows reach the disk as
+    they go, and the chunk count is a multiple of the workers, so none waits on the
+    others' last chunk; but no chunk is cut below :data:`MIN_CHUNK` trials unless a
+    worker would then sit idle: each chunk pays a fixed cost (the ray batch call, the
+    estimator's iterations), and small chunks would make a short campaign's trials
+    dearer than a long one's.
 
     Examples
     --------
-    >>> chunk_size(10, 30_000, 1), chunk_size(10, 3000, 1), chunk_size(10, 1000, 1)
-    (1638, 750, 512)
-    >>> chunk_size(10, 200, 2), chunk_size(10, 3, 2)
-    (100, 2)
+    >>> chunk_size(10, 30_000, 1), chunk_size(10, 20_000, 2), chunk_size(10, 3000, 1)
+    (1579, 1429, 750)
+    >>> chunk_size(10, 1000, 1), chunk_size(10, 200, 2), chunk_size(10, 3, 2)
+    (512, 100, 2)
     """
     most = max(1, MAX_RAYS_PER_BATCH // max(1, probes))
-    per_worker = math.ceil(todo / max(1, workers))
-    size = max(math.ceil(todo / (workers * _CHUNKS_PER_WORKER)), min(MIN_CHUNK, per_worker))
+    workers = max(1, workers)
+    rounds = max(_CHUNKS_PER_WORKER, math.ceil(todo / (workers * most)))
+    per_worker = math.ceil(todo / workers)
+    size = max(math.ceil(todo / (workers * rounds)), min(MIN_CHUNK, per_worker))
     return max(1, min(most, size))
 
 
