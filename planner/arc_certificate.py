@@ -45,7 +45,7 @@ from planner.certificate import DRIFT_CELLS, Drift, _slice_size, gradient_drift
 from planner.displacement import parse_norm
 from planner.interval import Interval
 
-__all__ = ["arc_gradient_drift", "arc_nominal_gradients", "probe_drift"]
+__all__ = ["arc_gradient_drift", "arc_nominal_gradients", "probe_drift", "uncertified_reason"]
 
 # Relative widening of the monotone tan(alpha) enclosure: covers its float rounding.
 _WIDEN = 1e-13
@@ -196,3 +196,19 @@ def probe_drift(part, probes, sigma: float, norm: str) -> Drift:
 def _feature(part, probe):
     index = probe.feature if probe.feature >= 0 else int(part.edge_feature[probe.edge])
     return part.boundary[index]
+
+
+def uncertified_reason(strategy) -> str:
+    """Why a certificate may not close: arcs that curve a lot, or a part too small."""
+    part = strategy.part
+    radii = [
+        part.boundary[p.feature].radius
+        for p in strategy.probes
+        if p.feature >= 0 and part.boundary[p.feature].kind == "arc"
+    ]
+    if radii:
+        return (
+            f"its arc probes (radius down to {min(radii):.3g} {part.units}) turn their "
+            "normals too much over the sigma-ball for it"
+        )
+    return "the part is too small for it"

@@ -393,6 +393,8 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         Certify for this ball instead (at most the plan's sigma: validity was proven
         for the plan's ball only).
     """
+    from planner.arc_certificate import uncertified_reason  # it imports this module
+
     s = strategy
     sig = s.sigma if sigma is None else float(sigma)
     if sig > s.sigma * (1 + 1e-12):
@@ -409,9 +411,7 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         return Certificate(g, True, drift, note)
     best = largest_closing_sigma(s)
     hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
-    note = (
-        f"no finite-sigma certificate at sigma {sig:g} {units}: the part is too small for it{hint}"
-    )
+    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {uncertified_reason(s)}{hint}"
     return Certificate(math.inf, False, drift, note)
 
 

@@ -39,6 +39,10 @@ __all__ = ["Line", "Arc", "Feature", "fit_features", "line_features", "feature_f
 #: Largest turn at one vertex of a chord chain fitted as an arc (radians): a sharper
 #: turn is a corner.
 MAX_TURN = math.radians(20.0)
+#: A chain's chords may sag from its fitted circle by this many tolerances (its vertices
+#: by one): an exported curve's vertices lie on it, its chords cut inside. A straight
+#: edge tangent to an arc sags far more from any circle through its ends and the arc.
+CHORD_SLACK = 3.0
 #: A fitted circle larger than this many outline extents is a straight line.
 _MAX_RADIUS = 1e4
 
@@ -202,7 +206,7 @@ def _fits(v: np.ndarray, i: int, j: int, turns: np.ndarray, tol: float, extent: 
     # its ends near a huge circle, but its middle far from it.
     half = np.hypot(*np.diff(pts, axis=0).T).max() / 2.0
     sagitta = radius - math.sqrt(max(radius * radius - half * half, 0.0))
-    return (center, radius) if dev <= tol and sagitta <= tol else None
+    return (center, radius) if dev <= tol and sagitta <= CHORD_SLACK * tol else None
 
 
 def _whole_circle(v: np.ndarray, turns: np.ndarray, tol: float, extent: float):
