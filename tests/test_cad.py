@@ -326,3 +326,20 @@ def test_plan_dxf_output_round_trips_the_outline(tmp_path, capsys):
     # Within the 0.01 mm chord tolerance along the arcs' 16 pi of length.
     assert 0 <= 30 * 16 + math.pi * 64 - back.area <= 0.01 * 16 * math.pi
     assert sorted(round(f.radius, 9) for f in back.boundary if f.kind == "arc") == [8.0, 8.0]
+
+
+@needs_cad
+def test_cycloidal_default_plan_probes_its_curved_lobes():
+    p = Part.from_file(CAD / "125_cycloidal.DXF")
+    assert sum(f.kind == "arc" for f in p.boundary) >= 40
+    s = plan(p, Length(0.5, "mm"), Length(0.025, "mm"))
+    assert math.isfinite(s.gamma) and s.count >= 3
+    assert all(p.boundary[q.feature].kind == "arc" for q in s.probes)
+    # Each contact lies on its arc, the beam along the arc's normal there.
+    for q in s.probes:
+        f = p.boundary[q.feature]
+        rel = q.contact - np.asarray(f.center)
+        assert abs(np.hypot(*rel) - f.radius) <= 1e-12 * p.radius
+        assert_allclose(q.normal, rel / f.radius, atol=1e-12)
+    # Honest about the certificate: these lobes curve too much at 0.5 mm.
+    assert s.certified or "arc probes" in s.certificate.note
