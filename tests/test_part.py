@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import ezdxf
 import numpy as np
@@ -273,3 +274,49 @@ def test_sample_ball_rejects_bad_parameters(n, sigma, radius, message):
 
     with pytest.raises(PlanError, match=message):
         sample_ball(np.random.default_rng(0), n, sigma, radius)
+
+
+def _disc_part(r=10.0, n=400, units="mm"):
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return Part(np.column_stack([np.cos(t), np.sin(t)]) * r, units=units, curves=1e-3 * r)
+
+
+def test_converted_scales_arcs_and_keeps_them():
+    mm = _disc_part()
+    inch = mm.converted("in")
+    assert inch.units == "in" and [f.kind for f in inch.boundary] == ["arc"]
+    assert inch.boundary[0].radius == pytest.approx(10 / 25.4, rel=1e-12)
+    assert_allclose(inch.vertices, mm.vertices / 25.4, rtol=1e-12)
+    with pytest.raises(PartError, match="unknown length unit"):
+        mm.converted("furlong")
+
+
+def test_fine_vertices_lie_on_the_arcs_and_keep_the_polygon_vertices():
+    p = _disc_part(n=60)  # chords sag 0.0137: within 3 fit tolerances of 0.01
+    assert p.has_arcs
+    fine = p.fine_vertices(1e-5)
+    assert_allclose(np.hypot(*fine.T), 10.0, rtol=1e-12)
+    # Every polygon vertex is kept, in order; the chords now sag at most 1e-5.
+    assert set(map(tuple, p.vertices.round(12))) <= set(map(tuple, fine.round(12)))
+    half = np.hypot(*np.diff(np.vstack([fine, fine[:1]]), axis=0).T).max() / 2
+    assert 10 - math.sqrt(100 - half * half) <= 1e-5 * (1 + 1e-9)
+    square = Part([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert square.fine_vertices(1e-9) is square.vertices
+
+
+@pytest.mark.parametrize(
+    "boundary, fragment",
+    [
+        ([{"kind": "spline"}], "boundary feature must be"),
+        (
+            [{"kind": "arc", "center": [0, 0], "radius": -1, "start_angle": 0, "end_angle": 1}],
+            "radius > 0",
+        ),
+        ([{"kind": "line", "start": [0, "a"], "end": [1, 0]}], "2 finite numbers"),
+    ],
+)
+def test_bad_boundary_features_are_one_line_errors(boundary, fragment):
+    from planner.features import feature_from_dict
+
+    with pytest.raises(PartError, match=fragment):
+        [feature_from_dict(f) for f in boundary]
