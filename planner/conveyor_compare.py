@@ -37,7 +37,13 @@ import numpy as np
 from planner.conveyor import ConveyorPlan, layout_gamma
 from planner.conveyor_beams import beam_readings, belt_axes, lateral_extent, scan_step
 
-__all__ = ["offsets_gamma", "compare_conveyor", "uniform_offsets", "MAX_UNIFORM_BEAMS"]
+__all__ = [
+    "offsets_gamma",
+    "compare_conveyor",
+    "comparison_markdown",
+    "uniform_offsets",
+    "MAX_UNIFORM_BEAMS",
+]
 
 #: The uniform-grid search stops here (a grid that needs more is reported unreachable).
 MAX_UNIFORM_BEAMS = 400
@@ -138,6 +144,31 @@ def compare_conveyor(
     rows.append(_row("random", k, k * unit, float(np.median(gammas)), target, None))
     rows[-1]["beams_to_target"] = float(np.median(needed))
     return rows
+
+
+def comparison_markdown(rows: list[dict]) -> str:
+    """The rows of :func:`compare_conveyor` as a markdown table.
+
+    Examples
+    --------
+    >>> row = {"method": "planner", "beams": 2, "cost": 2.0, "gamma": 0.21, "reaches": True,
+    ...        "pitch": None}
+    >>> print(comparison_markdown([row]))
+    | layout | beams | cost | Gamma | reaches target | pitch |
+    |---|---|---|---|---|---|
+    | planner | 2 | 2 | 0.21 | yes | - |
+    """
+    lines = [
+        "| layout | beams | cost | Gamma | reaches target | pitch |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        pitch = "-" if r.get("pitch") is None else f"{r['pitch']:.4g}"
+        lines.append(
+            f"| {r['method']} | {r['beams']} | {r['cost']:.4g} | {r['gamma']:.4g} | "
+            f"{'yes' if r['reaches'] else 'no'} | {pitch} |"
+        )
+    return "\n".join(lines)
 
 
 def _row(method, beams, cost, gamma, target, pitch) -> dict:
