@@ -221,7 +221,7 @@ def _whole_circle(v: np.ndarray, turns: np.ndarray, tol: float, extent: float):
     dev = np.abs(np.hypot(*(v - center).T) - radius).max()
     half = np.hypot(*(np.roll(v, -1, axis=0) - v).T).max() / 2.0
     sagitta = radius - math.sqrt(max(radius * radius - half * half, 0.0))
-    return (center, radius) if dev <= tol and sagitta <= tol else None
+    return (center, radius) if dev <= tol and sagitta <= CHORD_SLACK * tol else None
 
 
 def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature], np.ndarray]:
