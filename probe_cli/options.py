@@ -33,6 +33,7 @@ __all__ = [
     "int_list",
     "positive_length",
     "nonnegative_length",
+    "finite_length",
     "resolve_lengths",
     "LENGTH_DESTS",
     "add_part",
@@ -87,12 +88,16 @@ def _length(kind: str, ok: Callable[[float], bool]) -> Callable[[str], Length]:
 positive_length = _length("a positive length", lambda v: v > 0)
 #: A length >= 0 with an optional unit.
 nonnegative_length = _length("a length >= 0", lambda v: v >= 0)
+#: Any finite length with an optional unit (an offset such as ``--bias 1mil``).
+finite_length = _length("a finite length", lambda v: True)
 
 #: Options holding lengths, resolved into the part's units by :func:`resolve_lengths`.
 LENGTH_DESTS = ("sigma", "eps", "target_gamma")
 
 
-def resolve_lengths(args: argparse.Namespace, units: str) -> None:
+def resolve_lengths(
+    args: argparse.Namespace, units: str, dests: tuple[str, ...] = LENGTH_DESTS
+) -> None:
     """Replace each :class:`~planner.units.Length` option by its value in ``units``.
 
     Examples
@@ -102,7 +107,7 @@ def resolve_lengths(args: argparse.Namespace, units: str) -> None:
     >>> round(ns.sigma, 6), ns.eps, ns.target_gamma
     (0.019685, 1.0, None)
     """
-    for dest in LENGTH_DESTS:
+    for dest in dests:
         value = getattr(args, dest, None)
         if isinstance(value, Length):
             setattr(args, dest, value.in_units(units))
