@@ -117,3 +117,12 @@ def test_demo_script_prints_the_tables_and_fails_cleanly(tmp_path):
     assert json.loads((tmp_path / "conveyor.json").read_text())["l-bracket"]["validation"]
     bad = subprocess.run([*cmd, "--parts", "nosuch"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_light_grid_plans_validate_with_surface_poses_and_other_norms():
+    grid = _plan("l-bracket", array=8, pitch=2.5, min_spacing=1.0, jitter=1e-5, encoder=20.0)
+    assert grid.arrays and grid.count >= 4
+    v = validate_conveyor(grid, trials=300, seed=0, surface=True)
+    assert v.violations == 0 and v.certified and v.max_reading_error <= v.eps_used
+    inf = _plan("star", norm="inf")
+    assert validate_conveyor(inf, trials=300, seed=1, surface=True).violations == 0
