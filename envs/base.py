@@ -64,7 +64,8 @@ class ProbeEnvBase(gym.Env):
         self.max_candidates = check_int("max_candidates", max_candidates, 3)
         self.budget = check_int("budget", budget, 3)
         self.sigma = check_real("sigma", sigma, 0.0)
-        self.eps = check_real("eps", eps, 0.0)
+        # Below 1e-9 sigma, Gamma underflows the pose scale: the rewards lose their meaning.
+        self.eps = check_real("eps", eps, 1e-9 * self.sigma, inclusive=True)
         self.probe_cost = check_real("probe_cost", probe_cost, 0.0, inclusive=True)
         self.invalid_penalty = check_real("invalid_penalty", invalid_penalty, high=0.0)
         if isinstance(parts, (str, Part)):

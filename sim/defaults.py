@@ -3,19 +3,20 @@
 Examples
 --------
 >>> from sim.defaults import gravity, thickness
->>> gravity("mm"), gravity("m")
-(9806.65, 9.80665)
+>>> gravity("mm"), gravity("m"), round(gravity("ft"), 4)
+(9806.65, 9.80665, 32.174)
 >>> thickness(10.0)
 2.0
 """
 
 from __future__ import annotations
 
+from planner.units import mm_per_unit
+
 __all__ = [
     "THICKNESS_FACTOR",
     "TRAVEL_MARGIN_FACTOR",
     "STANDARD_GRAVITY",
-    "UNIT_METRES",
     "POSE_MODES",
     "EXECUTORS",
     "gravity",
@@ -29,18 +30,6 @@ THICKNESS_FACTOR = 0.2
 TRAVEL_MARGIN_FACTOR = 2.0
 #: Standard gravity, m/s^2.
 STANDARD_GRAVITY = 9.80665
-#: Metres per unit, for the units parts are drawn in.
-UNIT_METRES = {
-    "m": 1.0,
-    "dm": 0.1,
-    "cm": 0.01,
-    "mm": 0.001,
-    "um": 1e-6,
-    "in": 0.0254,
-    "ft": 0.3048,
-    "mil": 2.54e-5,
-    "yd": 0.9144,
-}
 #: How true poses are drawn: uniform in the sigma-ball, or settled by a feeder drop.
 POSE_MODES = ("uniform", "settle")
 #: Where campaign trials run.
@@ -48,14 +37,19 @@ EXECUTORS = ("local", "dask")
 
 
 def gravity(units: str) -> float:
-    """Standard gravity in ``units`` per second squared (millimetres if unknown).
+    """Standard gravity in ``units`` per second squared.
 
     Parameters
     ----------
     units : str
-        The part's length unit, a key of :data:`UNIT_METRES`.
+        The part's length unit (any name :func:`planner.units.mm_per_unit` knows).
+
+    Raises
+    ------
+    PartError
+        An unknown unit (never a silent fall-back to millimetres).
     """
-    return STANDARD_GRAVITY / UNIT_METRES.get(units, UNIT_METRES["mm"])
+    return STANDARD_GRAVITY * 1000.0 / mm_per_unit(units)
 
 
 def thickness(radius: float) -> float:

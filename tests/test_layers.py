@@ -49,6 +49,15 @@ def _imported_at_runtime(package: str) -> tuple[list[str], set[str]]:
     return data["modules"], set(data["loaded"])
 
 
+# Calls that import a module named by a string: importlib's and the builtin.
+_DYNAMIC_IMPORTS = {"import_module", "__import__"}
+
+
+def _call_name(node: ast.Call) -> str:
+    func = node.func
+    return func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+
+
 def _imported_in_source(package: str) -> dict[str, set[str]]:
     """Top-level names of every import statement in each source file of ``package``."""
     found: dict[str, set[str]] = {}
@@ -59,7 +68,7 @@ def _imported_in_source(package: str) -> dict[str, set[str]]:
                 names |= {a.name.split(".")[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names.add(node.module.split(".")[0])
-            elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module":
+            elif isinstance(node, ast.Call) and _call_name(node) in _DYNAMIC_IMPORTS:
                 if node.args and isinstance(node.args[0], ast.Constant):
                     names.add(str(node.args[0].value).split(".")[0])
         found[str(path.relative_to(ROOT))] = names
@@ -89,8 +98,15 @@ def test_the_source_check_sees_lazy_imports(tmp_path, monkeypatch):
     pkg = tmp_path / "fakepkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("def f():\n    import sim.scene\n    return sim\n")
+    (pkg / "dyn.py").write_text(
+        "from importlib import import_module\n"
+        "def f():\n    return import_module('envs.active'), __import__('probe_cli')\n"
+    )
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
-    assert _imported_in_source("fakepkg") == {"fakepkg/__init__.py": {"sim"}}
+    assert _imported_in_source("fakepkg") == {
+        "fakepkg/__init__.py": {"sim"},
+        "fakepkg/dyn.py": {"importlib", "envs", "probe_cli"},
+    }
 
 
 def test_probe_and_python_m_behave_the_same():

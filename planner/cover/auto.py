@@ -58,7 +58,7 @@ def solve(
     if method not in METHODS:
         raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     t0 = time.perf_counter()
-    rho = _check_target(problem, target)
+    target, rho = _check_target(problem, target)
     if method == "bg":
         result = bronnimann_goodrich(problem, target, seed, time_limit)
     elif method == "greedy":

@@ -46,7 +46,7 @@ def bronnimann_goodrich(
         Seconds; on expiry the whole candidate set (pruned) is returned.
     """
     t0 = time.perf_counter()
-    rho = _check_target(problem, target)
+    target, rho = _check_target(problem, target)
     rng = np.random.default_rng(seed)
     n = problem.n_elements
     min_size = problem.min_elements

@@ -44,7 +44,7 @@ def exact(
         A certified cover to fall back on; its discovered directions seed the rows.
     """
     t0 = time.perf_counter()
-    rho = _check_target(problem, target)
+    target, rho = _check_target(problem, target)
     if incumbent is None:
         # bg gets no share of the limit: a cut-short bg returns the pruned full set.
         incumbent = best_heuristic(problem, target)

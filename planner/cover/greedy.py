@@ -79,7 +79,7 @@ def greedy(
         Ranges to start from (default: the hardest vertex directions of the full set).
     """
     t0 = time.perf_counter()
-    rho = _check_target(problem, target)
+    target, rho = _check_target(problem, target)
     W = _seed_directions(problem) if directions is None else np.asarray(directions, float)
     state = _Gains(problem, rho)
     if not state.add(W):

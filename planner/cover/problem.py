@@ -296,15 +296,25 @@ def _result(
     )
 
 
-def _check_target(problem: CoverProblem, target: float) -> float:
-    """Validate ``target`` against the problem; return the hitting threshold rho."""
+#: Targets above this multiple of Gamma_all are met by the same covers as this one: the
+#: hitting threshold 2 eps / target would otherwise sink into floating-point noise, where
+#: an unconstrained direction looks hit and the search never ends.
+MAX_TARGET_FACTOR = 1e6
+
+
+def _check_target(problem: CoverProblem, target: float) -> tuple[float, float]:
+    """Validate ``target``; return it (capped, see :data:`MAX_TARGET_FACTOR`) and rho.
+
+    A cover certified for the capped target also meets the requested one.
+    """
     if not (target > 0) or not math.isfinite(target):
         raise PlanError(f"target Gamma must be a positive number, got {target}")
     if not math.isfinite(problem.gamma_all):
         raise PlanError("the candidates leave a direction unconstrained: Gamma is infinite")
     if target < problem.gamma_all * (1.0 - _SLACK):
         raise _unreachable(problem, target)
-    return 2.0 * problem.eps / target
+    target = min(float(target), MAX_TARGET_FACTOR * problem.gamma_all)
+    return target, 2.0 * problem.eps / target
 
 
 def _seed_directions(problem: CoverProblem, limit: int = 256) -> np.ndarray:

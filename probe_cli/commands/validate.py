@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -150,9 +151,35 @@ def exit_code(summary: dict) -> int:
     return 0
 
 
+#: Most worker processes one machine is asked for, per core.
+WORKERS_PER_CORE = 4
+
+
+def _check_run_options(args: argparse.Namespace) -> None:
+    cores = os.cpu_count() or 1
+    if args.workers > WORKERS_PER_CORE * cores:
+        raise CliError(
+            f"--workers {args.workers} is more than {WORKERS_PER_CORE} per core "
+            f"on this machine ({cores} cores)"
+        )
+    if args.dask_address and args.executor != "dask":
+        raise CliError("--dask-address needs --executor dask")
+
+
+def _check_bias(args: argparse.Namespace, s: Strategy) -> None:
+    # A bias beyond the part's radius moves readings off the part altogether.
+    if abs(args.bias) > s.part.radius:
+        raise CliError(
+            f"--bias {args.bias:g} is larger than the part's radius "
+            f"({s.part.radius:.4g} {s.part.units})"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """``probe validate``: plan or load, run, print the summary, write JSON."""
+    _check_run_options(args)
     s = _strategy(args)
+    _check_bias(args, s)
     out = Path(args.out)
     summary = validate(
         s,
