@@ -17,16 +17,31 @@ Examples
 from gymnasium.envs.registration import register, registry
 
 from envs.active import ActiveProbingEnv
+from envs.conveyor import ConveyorPlacementEnv
 from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
 
-__all__ = ["ENV_IDS", "ProbePlacementEnv", "ActiveProbingEnv", "EnvArgumentError", "ResetNeeded"]
+__all__ = [
+    "ENV_IDS",
+    "ProbePlacementEnv",
+    "ActiveProbingEnv",
+    "ConveyorPlacementEnv",
+    "EnvArgumentError",
+    "ResetNeeded",
+]
 
 #: The registered environment ids.
-ENV_IDS = ("ProbeTestbed/ProbePlacement-v0", "ProbeTestbed/ActiveProbing-v0")
+ENV_IDS = (
+    "ProbeTestbed/ProbePlacement-v0",
+    "ProbeTestbed/ActiveProbing-v0",
+    "ProbeTestbed/ConveyorPlacement-v0",
+)
+_ENTRY_POINTS = (
+    "envs.placement:ProbePlacementEnv",
+    "envs.active:ActiveProbingEnv",
+    "envs.conveyor:ConveyorPlacementEnv",
+)
 
-for _id, _entry in zip(
-    ENV_IDS, ("envs.placement:ProbePlacementEnv", "envs.active:ActiveProbingEnv"), strict=True
-):
+for _id, _entry in zip(ENV_IDS, _ENTRY_POINTS, strict=True):
     if _id not in registry:
         register(id=_id, entry_point=_entry, max_episode_steps=None)

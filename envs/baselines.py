@@ -18,10 +18,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.conveyor_cover import solve_with_conflicts
 from planner.cover import solve
 from planner.displacement import gamma
 
-__all__ = ["MaskedRandomPolicy", "PlannerGreedyPolicy", "evaluate", "STOP_PROBABILITY"]
+__all__ = [
+    "MaskedRandomPolicy",
+    "PlannerGreedyPolicy",
+    "ConveyorGreedyPolicy",
+    "evaluate",
+    "STOP_PROBABILITY",
+]
 
 #: The random policy's chance per step of stopping once it has three readings.
 STOP_PROBABILITY = 0.15
@@ -88,6 +95,50 @@ class PlannerGreedyPolicy:
         def after(j):
             g = gamma(ep.gradients[[*taken, j]], ep.problem.eps)
             return (g, j)
+
+        pick = min(self.todo, key=after)
+        self.todo.remove(pick)
+        return pick
+
+
+class ConveyorGreedyPolicy:
+    """The planner's conveyor cover for the episode's target, taken in greedy order.
+
+    At reset it plans the cover of the episode's candidate beams as
+    :func:`planner.conveyor.plan_conveyor` does
+    (:func:`planner.conveyor_cover.solve_with_conflicts`, method ``auto``, with the
+    episode's spacing cliques) and keeps it in ``cover``; each step takes the unchosen
+    cover beam that lowers Gamma of the chosen readings most.
+
+    Examples
+    --------
+    >>> from envs.conveyor import ConveyorPlacementEnv
+    >>> env = ConveyorPlacementEnv(parts=["star"], direction_deg=20.0)
+    >>> policy = ConveyorGreedyPolicy()
+    >>> row = evaluate(env, policy, episodes=1, seed=0)[0]
+    >>> row["success"], row["probes"] == len(policy.cover)
+    (True, True)
+    """
+
+    name = "conveyor-greedy"
+
+    def reset(self, env) -> None:
+        """Plan the cover of the beams the episode has just drawn."""
+        ep = env.unwrapped.episode
+        result = solve_with_conflicts(ep.problem, ep.target, ep.cliques, "auto")
+        self.cover = [int(e) for e in result.elements]
+        self.todo = list(self.cover)
+
+    def __call__(self, env, obs, info) -> int:
+        """The remaining cover beam that lowers Gamma most."""
+        u = env.unwrapped
+        ep = u.episode
+        if not self.todo:  # the cover reaches the target, so the episode has ended
+            return 0
+        taken = u.chosen
+
+        def after(j):
+            return (gamma(ep.problem.G[ep.readings_of([*taken, j])], ep.problem.eps), j)
 
         pick = min(self.todo, key=after)
         self.todo.remove(pick)
