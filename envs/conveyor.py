@@ -110,6 +110,7 @@ def draw_conveyor_episode(
     step: float = 0.0,
     min_spacing: float = 0.0,
     tries: int = 20,
+    cache: dict | None = None,
 ) -> ConveyorEpisode:
     """Draw a part and a belt direction whose beams constrain the pose, and pad.
 
@@ -118,6 +119,13 @@ def draw_conveyor_episode(
     kept. A direction that leaves the pose unobservable is redrawn (with a fixed
     ``direction_deg``, the part is).
 
+    Parameters
+    ----------
+    cache : dict, optional
+        Layouts (and whole episodes, when no subset is drawn) by (index in ``parts``,
+        direction), for callers that draw from the same ``parts`` with the same other
+        arguments every time. The generator is drawn from exactly as without it.
+
     Raises
     ------
     PlanError
@@ -125,36 +133,64 @@ def draw_conveyor_episode(
     """
     last = None
     for _ in range(tries):
-        spec = parts[int(rng.integers(0, len(parts)))]
+        k = int(rng.integers(0, len(parts)))
+        spec = parts[k]
         deg = float(rng.uniform(0.0, 360.0)) if direction_deg is None else float(direction_deg)
+        # A "random" spec is a new polygon every draw; a drawn direction never repeats.
+        key = None if cache is None or spec == "random" else (k, deg)
+        hit = cache.get(key) if key is not None else None
+        if isinstance(hit, ConveyorEpisode):
+            return hit
+        if isinstance(hit, Exception):
+            last = hit
+            continue
         try:
-            part = _resolve(spec, rng)
-            lo, hi = lateral_extent(part, belt_axes(deg)[1])
-            lc = layout_candidates(
-                part, deg, sigma, resolution=(hi - lo) / max_candidates, step=step
+            part, lc = (
+                hit if hit is not None else _layout(spec, rng, deg, sigma, step, max_candidates)
             )
         except (PartError, PlanError) as exc:
             last = exc
+            if key is not None:
+                cache[key] = exc
             continue
+        full = lc.n_elements <= max_candidates
         index = np.arange(lc.n_elements)
-        if len(index) > max_candidates:
+        if not full:
             index = np.sort(rng.choice(lc.n_elements, max_candidates, replace=False))
-        groups, start = [], 0
-        for e in index:
-            groups.append(np.arange(start, start + len(lc.groups[e])))
-            start += len(lc.groups[e])
-        rows = np.concatenate([lc.groups[e] for e in index])
-        problem = CoverProblem(lc.gradients[rows], eps, groups=groups)
-        if not math.isfinite(problem.gamma_all):
-            last = PlanError(f"belt direction {deg:g} deg leaves the pose unobservable")
+        ep = _episode(part, deg, lc, index, eps, tolerance, min_spacing, max_candidates)
+        if key is not None:
+            cache[key] = ep if full else (part, lc)
+        if isinstance(ep, PlanError):
+            last = ep
             continue
-        offsets = np.array([float(lc.offsets[e][0]) for e in index])
-        spans = np.column_stack([offsets, offsets])
-        cliques = conflict_cliques(spans, min_spacing, grids=False)
-        feats = _features(part, lc, index, deg, max_candidates)
-        target = (1.0 + tolerance) * problem.gamma_all
-        return ConveyorEpisode(part, deg, lc, index, problem, target, offsets, cliques, feats)
+        return ep
     raise PlanError(f"no usable part and belt direction in {tries} draws: {last}")
+
+
+def _layout(spec, rng, deg: float, sigma: float, step: float, max_candidates: int):
+    """The part of ``spec`` and its candidate beams at belt direction ``deg``."""
+    part = _resolve(spec, rng)
+    lo, hi = lateral_extent(part, belt_axes(deg)[1])
+    return part, layout_candidates(
+        part, deg, sigma, resolution=(hi - lo) / max_candidates, step=step
+    )
+
+
+def _episode(part, deg, lc, index, eps, tolerance, min_spacing, max_candidates):
+    """The episode of the kept beams ``index``, or a PlanError if they leave the pose free."""
+    groups, start = [], 0
+    for e in index:
+        groups.append(np.arange(start, start + len(lc.groups[e])))
+        start += len(lc.groups[e])
+    rows = np.concatenate([lc.groups[e] for e in index])
+    problem = CoverProblem(lc.gradients[rows], eps, groups=groups)
+    if not math.isfinite(problem.gamma_all):
+        return PlanError(f"belt direction {deg:g} deg leaves the pose unobservable")
+    offsets = np.array([float(lc.offsets[e][0]) for e in index])
+    cliques = conflict_cliques(np.column_stack([offsets, offsets]), min_spacing, grids=False)
+    feats = _features(part, lc, index, deg, max_candidates)
+    target = (1.0 + tolerance) * problem.gamma_all
+    return ConveyorEpisode(part, deg, lc, index, problem, target, offsets, cliques, feats)
 
 
 class ConveyorPlacementEnv(ProbeEnvBase):
@@ -288,6 +324,7 @@ class ConveyorPlacementEnv(ProbeEnvBase):
         )
         self.episode: ConveyorEpisode | None = None
         self._blocked = np.zeros(self.max_candidates, bool)
+        self._layouts: dict = {}
         self._log_gamma = LOG_GAMMA_CAP
         self._gamma = math.inf
 
@@ -355,7 +392,8 @@ class ConveyorPlacementEnv(ProbeEnvBase):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Draw a part, a belt direction and the candidate beams; see the class docstring."""
         super().reset(seed=seed)
-        pool = [_resolve_spec(options["part"])] if options and "part" in options else self._pool
+        fixed = options is not None and "part" in options
+        pool = [_resolve_spec(options["part"])] if fixed else self._pool
         self.episode = draw_conveyor_episode(
             self.np_random,
             pool,
@@ -366,6 +404,8 @@ class ConveyorPlacementEnv(ProbeEnvBase):
             self.direction_deg,
             self.step_length,
             self.min_spacing,
+            # Only the env's own pool is drawn from again and again.
+            cache=None if fixed else self._layouts,
         )
         self._chosen = []
         self._steps = 0

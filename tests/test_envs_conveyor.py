@@ -267,3 +267,16 @@ def test_observations_stay_in_the_space(part, deg, sigma, eps_ratio, spacing, ac
         assert env.observation_space.contains(obs) and np.isfinite(reward)
         if term or trunc:
             break
+
+
+def test_cached_layouts_give_the_episodes_a_fresh_env_draws():
+    kwargs = dict(parts=["l-bracket", "gear:12", "random"], direction_deg=40.0, max_candidates=16)
+    used = ConveyorPlacementEnv(**kwargs)
+    for s in range(6):
+        used.reset(seed=s)
+    assert used._layouts  # the named parts' layouts were kept
+    for s in (2, 5):
+        obs_a, info_a = used.reset(seed=s)
+        obs_b, info_b = ConveyorPlacementEnv(**kwargs).reset(seed=s)
+        assert info_a["part"] == info_b["part"] and info_a["gamma_all"] == info_b["gamma_all"]
+        assert all(np.array_equal(obs_a[k], obs_b[k]) for k in obs_a)
