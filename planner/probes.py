@@ -29,6 +29,11 @@ conservative (a probe that passes is valid for every pose):
 Candidates are placed as near as possible to each end of each edge (thesis 4.2); on
 non-convex parts a contact blocked by another edge steps inward along its edge.
 
+On a part with arc features (:attr:`Part.boundary`), only the exact edges (line
+features) carry line probes, the clearances of rules 3 and 4 grow by
+``Part.boundary_slack`` (arcs bulge out of their chords by at most that), and the
+convex arcs carry radial probes near both ends (:mod:`planner.arc_probes`).
+
 Examples
 --------
 >>> from planner.part import Part
