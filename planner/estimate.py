@@ -45,6 +45,7 @@ from planner.chebyshev import (  # noqa: F401 - _chebyshev_vertices: kept import
     spd_solve,
     worst_residuals,
 )
+from planner.chebyshev_polish import polish_in_ball
 from planner.displacement import norm_values, parse_norm
 from planner.errors import PlanError
 from planner.gamma_batch import batch_gamma
@@ -299,6 +300,16 @@ def estimate_batch(
         consistent[todo] = cheb[todo] <= tol
         if method in ("consistent", "minimax"):
             poses[todo] = o_mm
+        # The batched fit stays strictly inside the ball: where it stops just above
+        # eps, an exact LP on the ball's faces has the last word.
+        near = todo[~consistent[todo] & (cheb[todo] <= 1.05 * tol)]
+        if near.size:
+            o_p, f_p = polish_in_ball(model, R[near], used[near], poses[near], ball, norm)
+            better = f_p < cheb[near]
+            cheb[near[better]] = f_p[better]
+            consistent[near] = cheb[near] <= tol
+            if method in ("consistent", "minimax"):
+                poses[near[better]] = o_p[better]
     poses[~enough] = 0.0
     residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
     residuals[~enough] = np.nan

@@ -371,3 +371,40 @@ def test_lawson_settles_most_rows_and_reports_its_poses_exactly(strategies, norm
     exact = worst_residuals(model, poses[found], R[bad][found], used[bad][found])
     assert np.array_equal(F[found], exact)
     assert (F <= tol).mean() > 0.8
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_readings_explained_on_the_balls_surface_are_consistent(norm):
+    # Found by review: the batched fit stays strictly inside the ball, so poses on its
+    # surface (the 1- and inf-balls' faces and corners) were called inconsistent.
+    from planner.estimate import estimate_batch
+    from planner.raycast import sample_ball
+
+    s = plan(Part.builtin("star"), norm=norm)
+    m = ReadingModel.of(s)
+    rng = np.random.default_rng(11)
+    truths = sample_ball(rng, 300, s.sigma, s.part.radius, norm, surface=True)
+    R = m.readings(truths) + rng.uniform(-0.999, 0.999, (300, s.count)) * s.eps
+    b = estimate_batch(m, R, s.eps, norm, sigma=s.sigma, gamma=False)
+    assert b.consistent.all(), int((~b.consistent).sum())
+    reviewed = {
+        "1": (
+            [0.19773099477148925, -0.2965090297457068, -0.00023039901931215957],
+            [
+                1.2644970121725336,
+                0.8635811206979062,
+                0.6240016695121193,
+                0.8893088099690433,
+                0.6139307404820387,
+            ],
+        ),
+        "inf": (
+            [-0.4834723644714709, 0.3132702392002724, 0.02],
+            [1.6923925555845953, 2.553174153622737, 2.6124193734035863, 1.6762212475925289],
+        ),
+    }
+    if norm in reviewed and len(reviewed[norm][1]) == s.count:
+        r = np.array(reviewed[norm][1])[None]
+        for method in ("consistent", "minimax"):
+            e = estimate_batch(m, r, s.eps, norm, method=method, sigma=s.sigma, gamma=False)
+            assert e.consistent[0], method
