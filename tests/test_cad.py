@@ -8,6 +8,8 @@ from pathlib import Path
 import ezdxf
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
@@ -343,3 +345,35 @@ def test_cycloidal_default_plan_probes_its_curved_lobes():
         assert_allclose(q.normal, rel / f.radius, atol=1e-12)
     # Honest about the certificate: these lobes curve too much at 0.5 mm.
     assert s.certified or "arc probes" in s.certificate.note
+
+
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(3, 30),
+    noise=st.floats(0.0, 0.4),
+)
+@settings(max_examples=60, deadline=None)
+def test_join_loops_recovers_any_shuffled_noisy_polygon(seed, n, noise):
+    rng = np.random.default_rng(seed)
+    # A star-shaped polygon: distinct vertices at sorted angles.
+    ang = np.sort(rng.uniform(0, 2 * math.pi, n))
+    if np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi])).min() < 1e-3:
+        return
+    poly = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(5, 10, n)[:, None]
+    tol = 1e-6
+    pieces = []
+    for k in range(n):
+        a, b = poly[k], poly[(k + 1) % n]
+        jitter = rng.normal(size=(2, 2)) * noise * tol / 3  # ends miss by under tol
+        piece = np.array([a, b]) + jitter
+        pieces.append(piece[::-1] if rng.random() < 0.5 else piece)
+    order = rng.permutation(n)
+    loops, dangling = join_loops([pieces[k] for k in order], tol)
+    assert len(loops) == 1 and dangling == 0
+    lp = loops[0]
+    assert len(lp) == n
+    # Brute force: each loop vertex is one polygon vertex, each used once, in cyclic order.
+    idx = [int(np.argmin(np.hypot(*(poly - v).T))) for v in lp]
+    assert sorted(idx) == list(range(n))
+    steps = {(b - a) % n for a, b in zip(idx, idx[1:] + idx[:1], strict=True)}
+    assert steps in ({1}, {n - 1})
