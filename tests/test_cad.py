@@ -377,3 +377,16 @@ def test_join_loops_recovers_any_shuffled_noisy_polygon(seed, n, noise):
     assert sorted(idx) == list(range(n))
     steps = {(b - a) % n for a, b in zip(idx, idx[1:] + idx[:1], strict=True)}
     assert steps in ({1}, {n - 1})
+
+
+@given(
+    value=st.floats(1e-6, 1e6, allow_nan=False, allow_infinity=False),
+    unit=st.sampled_from(sorted(MM_PER_UNIT)),
+    space=st.sampled_from(["", " "]),
+)
+@settings(max_examples=100, deadline=None)
+def test_parse_length_round_trips_every_unit(value, unit, space):
+    parsed = parse_length(f"{value!r}{space}{unit}")
+    assert float(parsed) == value and parsed.unit == unit
+    assert parsed.in_units(unit) == value
+    assert parsed.in_units("mm") == pytest.approx(value * MM_PER_UNIT[unit], rel=1e-12)
