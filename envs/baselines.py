@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envs.conveyor import ConveyorEpisode
 from planner.conveyor_cover import solve_with_conflicts
 from planner.cover import solve
 from planner.displacement import gamma
@@ -71,16 +72,21 @@ class PlannerGreedyPolicy:
 
     At reset it plans a certified cover of the episode's candidates (method ``auto``)
     at the env's target; each step takes the unchosen cover member that lowers Gamma
-    most. In ActiveProbing it reads the cover, then stops.
+    most. In ActiveProbing it reads the cover, then stops. In ConveyorPlacement the
+    members are beams, and it plays :class:`ConveyorGreedyPolicy`'s cover.
     """
 
     name = "planner-greedy"
 
     def reset(self, env) -> None:
         """Plan the cover of the episode ``env`` has just drawn."""
-        u = env.unwrapped
-        ep = u.episode
-        self.cover = [int(e) for e in solve(ep.problem, ep.target, "auto").elements]
+        ep = env.unwrapped.episode
+        if isinstance(ep, ConveyorEpisode):
+            # As plan_conveyor does: without spacing cliques this is solve(..., "auto").
+            result = solve_with_conflicts(ep.problem, ep.target, ep.cliques, "auto")
+        else:
+            result = solve(ep.problem, ep.target, "auto")
+        self.cover = [int(e) for e in result.elements]
         self.todo = list(self.cover)
 
     def __call__(self, env, obs, info) -> int:
@@ -88,27 +94,37 @@ class PlannerGreedyPolicy:
         u = env.unwrapped
         ep = u.episode
         if not self.todo:
-            # Only ActiveProbing outlives the cover (ProbePlacement ends at the target).
+            # Only ActiveProbing outlives the cover (the placements end at the target).
             return u.stop_action if u.stop_action is not None else 0
         taken = u.chosen
+        if isinstance(ep, ConveyorEpisode):
 
-        def after(j):
-            g = gamma(ep.gradients[[*taken, j]], ep.problem.eps)
-            return (g, j)
+            def rows(members):  # a beam brings all its readings
+                return ep.problem.G[ep.readings_of(members)]
+        else:
 
-        pick = min(self.todo, key=after)
+            def rows(members):
+                return ep.gradients[members]
+
+        pick = min(self.todo, key=lambda j: (gamma(rows([*taken, j]), ep.problem.eps), j))
         self.todo.remove(pick)
         return pick
 
 
-class ConveyorGreedyPolicy:
+class ConveyorGreedyPolicy(PlannerGreedyPolicy):
     """The planner's conveyor cover for the episode's target, taken in greedy order.
 
     At reset it plans the cover of the episode's candidate beams as
     :func:`planner.conveyor.plan_conveyor` does
     (:func:`planner.conveyor_cover.solve_with_conflicts`, method ``auto``, with the
     episode's spacing cliques) and keeps it in ``cover``; each step takes the unchosen
-    cover beam that lowers Gamma of the chosen readings most.
+    cover beam that lowers Gamma of the chosen readings most. It is
+    :class:`PlannerGreedyPolicy` under the conveyor's name.
+
+    Raises
+    ------
+    PlanError
+        At reset, when the target is unreachable under the episode's spacing.
 
     Examples
     --------
@@ -121,28 +137,6 @@ class ConveyorGreedyPolicy:
     """
 
     name = "conveyor-greedy"
-
-    def reset(self, env) -> None:
-        """Plan the cover of the beams the episode has just drawn."""
-        ep = env.unwrapped.episode
-        result = solve_with_conflicts(ep.problem, ep.target, ep.cliques, "auto")
-        self.cover = [int(e) for e in result.elements]
-        self.todo = list(self.cover)
-
-    def __call__(self, env, obs, info) -> int:
-        """The remaining cover beam that lowers Gamma most."""
-        u = env.unwrapped
-        ep = u.episode
-        if not self.todo:  # the cover reaches the target, so the episode has ended
-            return 0
-        taken = u.chosen
-
-        def after(j):
-            return (gamma(ep.problem.G[ep.readings_of([*taken, j])], ep.problem.eps), j)
-
-        pick = min(self.todo, key=after)
-        self.todo.remove(pick)
-        return pick
 
 
 def evaluate(env, policy, episodes: int = 20, seed: int = 0) -> list[dict]:

@@ -15,7 +15,12 @@ from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 
 import envs
-from envs.baselines import ConveyorGreedyPolicy, MaskedRandomPolicy, evaluate
+from envs.baselines import (
+    ConveyorGreedyPolicy,
+    MaskedRandomPolicy,
+    PlannerGreedyPolicy,
+    evaluate,
+)
 from envs.conveyor import BEAM_FEATURES, READINGS_SCALE, ConveyorPlacementEnv
 from envs.episode import LOG_GAMMA_CAP, log_gamma
 from envs.errors import EnvArgumentError, ResetNeeded
@@ -280,3 +285,12 @@ def test_cached_layouts_give_the_episodes_a_fresh_env_draws():
         obs_b, info_b = ConveyorPlacementEnv(**kwargs).reset(seed=s)
         assert info_a["part"] == info_b["part"] and info_a["gamma_all"] == info_b["gamma_all"]
         assert all(np.array_equal(obs_a[k], obs_b[k]) for k in obs_a)
+
+
+def test_planner_greedy_plays_the_conveyor_cover_too():
+    # scripts/evaluate_agents.py runs PlannerGreedyPolicy on every registered env.
+    env = gym.make(ENV_ID, parts=["t-slot", "star"], direction_deg=60.0)
+    a = evaluate(env, PlannerGreedyPolicy(), episodes=3, seed=5)
+    b = evaluate(env, ConveyorGreedyPolicy(), episodes=3, seed=5)
+    assert all(r["success"] for r in a) and a == b
+    env.close()
