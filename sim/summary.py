@@ -32,7 +32,17 @@ SUMMARY_SCHEMA = "probe-validate/1"
 
 
 class SummaryAccumulator:
-    """Counts, maxima and ratios of the trials added so far."""
+    """Counts, maxima and ratios of the trials added so far.
+
+    The keys of :meth:`stats`: ``violations`` (errors above the bound each trial was
+    held to: ``gamma_certified`` of the probes it read, or Gamma of them where the plan
+    has no certificate), ``violations_raw`` (errors above first-order Gamma: expected
+    now and then, the exact model's curvature allows up to ``gamma_certified``),
+    ``outside_noise_model`` (trials whose injected reading errors exceeded eps) and
+    ``violations_outside_noise_model``, ``unbounded`` (too few readings to bound the
+    pose), ``inconsistent``, and ratio statistics of error / Gamma; ``max_bound_ratio``
+    is the largest error over the bound held to.
+    """
 
     def __init__(self) -> None:
         self.trials = 0
@@ -84,7 +94,7 @@ class SummaryAccumulator:
             "max_ratio": float(finite.max()) if finite.size else None,
             "median_ratio": float(np.median(finite)) if finite.size else None,
             "p99_ratio": float(np.percentile(finite, 99)) if finite.size else None,
-            "max_certified_ratio": _finite(self._max_certified_ratio),
+            "max_bound_ratio": _finite(self._max_certified_ratio),
             "max_model_gap": self._max_gap if self._max_gap > -math.inf else None,
         }
 
@@ -93,6 +103,9 @@ class SummaryAccumulator:
     ) -> dict:
         """The ``probe-validate/1`` summary (keys in their historical order)."""
         st = self.stats()
+        # Against the certificate when there is one; against Gamma (and said so) if not.
+        bound_ratio = st.pop("max_bound_ratio")
+        st["max_certified_ratio"] = bound_ratio if strategy.certified else None
         return {
             "schema": SUMMARY_SCHEMA,
             "engine": "pybullet",
@@ -102,6 +115,8 @@ class SummaryAccumulator:
             "gamma_certified": _finite(strategy.gamma_certified),
             "certified": strategy.certified,
             "certificate_note": strategy.certificate.note,
+            "held_to": "gamma_certified" if strategy.certified else "gamma (no certificate)",
+            "max_bound_ratio": bound_ratio,
             "probes": strategy.count,
             "trials_per_s": rate,
             "seed": seed,

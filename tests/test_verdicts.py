@@ -62,6 +62,8 @@ def test_no_certificate_still_runs_and_exits_3(tmp_path, capsys):
     assert main(argv) == 3
     s = _strict(out / "summary.json")
     assert s["certified"] is False and s["gamma_certified"] is None
+    assert s["max_certified_ratio"] is None and s["held_to"] == "gamma (no certificate)"
+    assert s["max_bound_ratio"] is not None
     assert "closes for sigma <=" in s["certificate_note"]
     assert s["trials"] == 50
 

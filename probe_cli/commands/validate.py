@@ -124,6 +124,7 @@ _TABLE_KEYS = (
     "inconsistent",
     "max_ratio",
     "max_certified_ratio",
+    "max_bound_ratio",
     "median_ratio",
     "p99_ratio",
     "trials_per_s",
@@ -134,7 +135,7 @@ def summary_table(summary: dict) -> str:
     """The validation summary as aligned ``key  value`` lines (keys it has)."""
     lines = []
     for k in _TABLE_KEYS:
-        if k not in summary:
+        if k not in summary or (k == "max_bound_ratio" and summary.get("certified")):
             continue
         v = summary[k]
         text = "none" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
