@@ -30,7 +30,7 @@ from planner.part import Part
 __all__ = ["ConveyorPlacementEnv", "ConveyorEpisode", "draw_conveyor_episode", "BEAM_FEATURES"]
 
 #: Per-beam features: normalised offset, readings / READINGS_SCALE, RMS gradient (3),
-#: first (entry) gradient (3), chosen, valid.
+#: the first reading's gradient (3), chosen, valid.
 BEAM_FEATURES = 10
 # A beam's reading count is reported over this scale (a convex part gives 2).
 READINGS_SCALE = 8.0
@@ -84,6 +84,7 @@ class ConveyorEpisode:
 
 
 def _features(ep_part: Part, lc: LayoutCandidates, index, direction_deg, max_candidates):
+    """Static per-beam features of the kept beams (class docstring), padded rows zero."""
     feats = np.zeros((max_candidates, BEAM_FEATURES), np.float32)
     lo, hi = lateral_extent(ep_part, belt_axes(direction_deg)[1])
     G = lc.gradients
@@ -130,6 +131,16 @@ def draw_conveyor_episode(
     ------
     PlanError
         No draw in ``tries`` gives a constraining layout.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> rng = np.random.default_rng(0)
+    >>> ep = draw_conveyor_episode(rng, [Part.builtin("rectangle")], 16, 0.3, 0.025, 0.1)
+    >>> ep.n <= 16, len(ep.readings_of(range(ep.n))) == len(ep.problem.G)
+    (True, True)
+    >>> bool(ep.target == 1.1 * ep.problem.gamma_all)
+    True
     """
     last = None
     for _ in range(tries):
