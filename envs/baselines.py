@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.conveyor import ConveyorEpisode
+from envs.conveyor_episode import ConveyorEpisode
 from planner.conveyor_cover import solve_with_conflicts
 from planner.cover import solve
 from planner.displacement import gamma
@@ -70,7 +70,8 @@ class MaskedRandomPolicy:
 class PlannerGreedyPolicy:
     """The planner's cover for the episode's target, taken in greedy order.
 
-    At reset it plans a certified cover of the episode's candidates (method ``auto``)
+    At reset it plans a certified cover of the episode's candidates (``method``, auto
+    by default)
     at the env's target; each step takes the unchosen cover member that lowers Gamma
     most. In ActiveProbing it reads the cover, then stops. In ConveyorPlacement the
     members are beams, and it plays :class:`ConveyorGreedyPolicy`'s cover.
@@ -78,14 +79,19 @@ class PlannerGreedyPolicy:
 
     name = "planner-greedy"
 
+    def __init__(self, method: str = "auto") -> None:
+        # "auto" gives its exact MILP a time budget, so its count can depend on the
+        # machine's load; "bg" (seeded) is the same on every machine.
+        self.method = method
+
     def reset(self, env) -> None:
         """Plan the cover of the episode ``env`` has just drawn."""
         ep = env.unwrapped.episode
         if isinstance(ep, ConveyorEpisode):
-            # As plan_conveyor does: without spacing cliques this is solve(..., "auto").
-            result = solve_with_conflicts(ep.problem, ep.target, ep.cliques, "auto")
+            # As plan_conveyor does: without spacing cliques this is solve(..., method).
+            result = solve_with_conflicts(ep.problem, ep.target, ep.cliques, self.method)
         else:
-            result = solve(ep.problem, ep.target, "auto")
+            result = solve(ep.problem, ep.target, self.method)
         self.cover = [int(e) for e in result.elements]
         self.todo = list(self.cover)
 

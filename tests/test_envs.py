@@ -126,12 +126,13 @@ def test_rgb_array_frames(env_id):
 
 def test_planner_greedy_reaches_the_target_with_the_planners_count_random_needs_more():
     env = gym.make(envs.ENV_IDS[0], **SMALL)
-    planner_rows = evaluate(env, PlannerGreedyPolicy(), episodes=8, seed=10)
+    # bg, seeded: auto's exact step has a time budget, so its count depends on load.
+    planner_rows = evaluate(env, PlannerGreedyPolicy("bg"), episodes=8, seed=10)
     counts = []
     for i, row in enumerate(planner_rows):
         env.reset(seed=10 + i)
         ep = env.unwrapped.episode
-        counts.append(solve(ep.problem, ep.target, "auto").count)
+        counts.append(solve(ep.problem, ep.target, "bg").count)
         assert row["success"] and row["gamma"] <= row["target"] * (1 + 1e-9)
     assert [r["probes"] for r in planner_rows] == counts
     random_rows = evaluate(env, MaskedRandomPolicy(0), episodes=8, seed=10)

@@ -21,7 +21,8 @@ from envs.baselines import (
     PlannerGreedyPolicy,
     evaluate,
 )
-from envs.conveyor import BEAM_FEATURES, READINGS_SCALE, ConveyorPlacementEnv
+from envs.conveyor import ConveyorPlacementEnv
+from envs.conveyor_episode import BEAM_FEATURES, READINGS_SCALE
 from envs.episode import LOG_GAMMA_CAP, log_gamma
 from envs.errors import EnvArgumentError, ResetNeeded
 from planner.conveyor import plan_conveyor
