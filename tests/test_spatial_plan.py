@@ -242,3 +242,14 @@ def test_axisymmetric_shafts_are_refused_in_one_line(name):
     mesh = Mesh.from_file(DATA / "differential" / name)
     with pytest.raises(PlanError, match="cannot constrain all 6 degrees of freedom"):
         plan_mesh(mesh, sigma=0.5, eps=EPS)
+
+
+def test_plot_writes_a_png_with_every_beam(tmp_path):
+    s = plan_mesh(Mesh.builtin("block-pocket"), method="greedy")
+    path = tmp_path / "plan.png"
+    fig = s.plot(path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ax = fig.axes[0]
+    # One beam and one normal per probe.
+    assert len(ax.lines) == 2 * s.count
+    assert f"{s.count} probes" in ax.get_title()

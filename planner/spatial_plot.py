@@ -1,0 +1,87 @@
+"""A 3-D picture of a spatial plan: the mesh, every beam from its start to its contact,
+the contacts, and the target facets' normals.
+
+Built with matplotlib's object API (:func:`planner.plotting.new_figure`), so nothing
+touches pyplot's state. Large meshes are drawn from an even sample of at most
+``max_faces`` triangles (the facets the probes target are always drawn, highlighted).
+
+Examples
+--------
+>>> from planner.mesh import Mesh
+>>> from planner.spatial_plan import plan_mesh
+>>> s = plan_mesh(Mesh.builtin("l-bracket"), method="greedy")
+>>> fig = plot_spatial_strategy(s)
+>>> type(fig).__name__, len(fig.axes)
+('Figure', 1)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from planner.plotting import new_figure
+
+__all__ = ["plot_spatial_strategy", "MAX_FACES"]
+
+#: Most triangles drawn (a sample of the rest keeps the picture readable and fast).
+MAX_FACES = 6000
+
+
+def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: int = MAX_FACES):
+    """Draw the part, its beams and contacts in 3-D; write a PNG when ``path`` is given.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    mesh = strategy.part
+    fig = new_figure((7.5, 6.5))
+    ax = fig.add_subplot(projection="3d")
+    target = {p.facet for p in strategy.probes}
+    hot = np.isin(mesh.facets.face_facet, list(target))
+    rest = np.flatnonzero(~hot)
+    if len(rest) > max_faces:
+        rest = rest[np.linspace(0, len(rest) - 1, max_faces).astype(int)]
+    tri = mesh.triangles
+    ax.add_collection3d(
+        Poly3DCollection(tri[rest], facecolor="0.8", edgecolor="0.55", linewidth=0.2, alpha=0.35)
+    )
+    ax.add_collection3d(
+        Poly3DCollection(
+            tri[hot], facecolor="tab:orange", edgecolor="0.4", linewidth=0.3, alpha=0.6
+        )
+    )
+    R = mesh.radius
+    for i, p in enumerate(strategy.probes):
+        seg = np.stack([p.start, p.contact])
+        ax.plot(*seg.T, color="tab:blue", linewidth=1.2)
+        ax.scatter(*p.contact, color="tab:red", s=12, depthshade=False)
+        tip = p.contact + 0.12 * R * p.normal
+        ax.plot(*np.stack([p.contact, tip]).T, color="tab:green", linewidth=0.8)
+        ax.text(*p.start, str(i), fontsize=7, color="tab:blue")
+    pts = np.vstack([mesh.vertices, [p.start for p in strategy.probes]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2
+    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        set_lim(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+    u = mesh.units
+    ax.set_xlabel(f"x ({u})")
+    ax.set_ylabel(f"y ({u})")
+    ax.set_zlabel(f"z ({u})")
+    cert = strategy.gamma_certified
+    cert_text = f"{cert:.3g}" if np.isfinite(cert) else "none"
+    ax.set_title(
+        f"{mesh.name}: {strategy.count} probes, Gamma {strategy.gamma:.3g} {u} "
+        f"(all {strategy.gamma_all:.3g}), certified {cert_text}\n"
+        f"sigma {strategy.sigma:g}, eps {strategy.eps:g}, {strategy.norm}-norm, "
+        f"{len(mesh.facets)} facets",
+        fontsize=9,
+    )
+    if path is not None:
+        fig.savefig(path)
+    return fig
