@@ -63,8 +63,20 @@ class ReadingModel:
 
     @classmethod
     def of(cls, strategy) -> ReadingModel:
-        """The model of a :class:`planner.Strategy`'s probes."""
+        """The model of a :class:`planner.Strategy`'s probes.
+
+        When a probe targets a circular arc, this is a
+        :class:`planner.arc_model.PlanModel` (same interface): the exact first hit on
+        the arc, not on its chord's line.
+        """
         P = strategy.probes
+        part = strategy.part
+        if part.has_arcs:
+            feats = [p.feature if p.feature >= 0 else int(part.edge_feature[p.edge]) for p in P]
+            if any(part.boundary[k].kind == "arc" for k in feats):
+                from planner.arc_model import PlanModel  # it builds on this module
+
+                return PlanModel.of(strategy)
         return cls(
             strategy.part,
             [p.start for p in P],

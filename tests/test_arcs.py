@@ -292,3 +292,25 @@ def test_pybullet_reads_the_arcs_within_eps_over_20(name):
             exact = model.readings(pose)
             worst = max(worst, float(np.abs(got - exact)[arc_k].max()))
     assert worst < eps / 20, worst
+
+
+# -- validation in pybullet ----------------------------------------------------------
+def test_reading_model_of_an_arc_plan_is_the_arc_model():
+    from planner.reading_model import ReadingModel
+
+    s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
+    m = ReadingModel.of(s)
+    assert isinstance(m, PlanModel)
+    assert_allclose(m.readings(np.zeros(3)), s.nominal_readings(), atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
+def test_curved_parts_validate_without_violations(name, tmp_path):
+    pytest.importorskip("pybullet")
+    from sim.campaign import run_campaign
+
+    s = plan(_part(name), sigma=0.3, eps=0.025, tolerance=1e-6)
+    assert s.certified and any(s.part.boundary[p.feature].kind == "arc" for p in s.probes)
+    summary = run_campaign(s, 300, tmp_path / "run", 0, workers=1)
+    assert summary["violations"] == 0 and summary["inconsistent"] == 0
+    assert summary["outside_noise_model"] == 0
