@@ -9,7 +9,7 @@ from planner.compare import compare, markdown, plot_comparison
 from planner.defaults import DEFAULT_TOLERANCE
 from planner.part import Part
 from planner.probes import candidates
-from probe_cli import options
+from probe_cli import conveyor, options
 from probe_cli.output import report_stream, write_text
 
 __all__ = ["register", "run"]
@@ -34,12 +34,16 @@ def register(sub) -> None:
     )
     p.add_argument("--json", metavar="PATH|-", help="write the comparison JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="plot Gamma against k per method")
-    p.set_defaults(func=run)
+    conveyor.add_conveyor_options(p)
+    p.set_defaults(func=run, _eps_default=p.get_default("eps"))
 
 
 def run(args: argparse.Namespace) -> int:
     """Compare on the part's candidates, print the markdown tables, write JSON and plot."""
-    part = Part.resolve(args.part)
+    if args.conveyor is not None:
+        return conveyor.run_compare(args)
+    part = Part.resolve(args.part, getattr(args, "units", None))
+    options.resolve_lengths(args, part.units)
     cands = candidates(
         part, args.sigma, args.norm, directions=args.directions, interior=args.interior
     )

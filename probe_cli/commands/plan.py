@@ -7,7 +7,7 @@ import argparse
 from planner.part import Part
 from planner.strategy import Strategy
 from planner.strategy import plan as plan_strategy
-from probe_cli import options
+from probe_cli import conveyor, options
 from probe_cli.output import plan_table, report_stream, write_text
 
 __all__ = ["register", "add_plan_options", "plan_from_args", "run"]
@@ -39,7 +39,8 @@ def register(sub) -> None:
         metavar="OUT.dxf",
         help="write the plan as a drawing: outline, a layer per beam, contacts as points",
     )
-    p.set_defaults(func=run)
+    conveyor.add_conveyor_options(p)
+    p.set_defaults(func=run, _eps_default=p.get_default("eps"))
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strategy:
@@ -70,6 +71,8 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
 
 def run(args: argparse.Namespace) -> int:
     """Plan, print the table, write what was asked for."""
+    if args.conveyor is not None:
+        return conveyor.run_plan(args)
     s = plan_from_args(args)
     out = report_stream(args.json)
     print(plan_table(s), file=out)

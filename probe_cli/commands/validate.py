@@ -15,7 +15,7 @@ from pathlib import Path
 
 from planner.part import Part
 from planner.strategy import Strategy
-from probe_cli import options
+from probe_cli import conveyor, options
 from probe_cli.commands.plan import add_plan_options, plan_from_args
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
@@ -37,6 +37,7 @@ def register(sub) -> None:
     p.add_argument("--dask-address", help="Dask scheduler address (default: a LocalCluster)")
     p.add_argument("--out", default="runs/validate", help="output directory")
     p.add_argument("--json", metavar="PATH|-", help="also write summary.json here (- for stdout)")
+    conveyor.add_conveyor_options(p)
     p.set_defaults(func=run)
 
 
@@ -179,6 +180,13 @@ def _check_bias(args: argparse.Namespace, s: Strategy) -> None:
 def run(args: argparse.Namespace) -> int:
     """``probe validate``: plan or load, run, print the summary, write JSON."""
     _check_run_options(args)
+    if args.conveyor is not None:
+        if not args.plan:
+            eps_given = args.eps is not None
+            _fill_plan_defaults(args)
+            # Without --eps, the timing sets eps (see probe_cli.conveyor.plan_from_args).
+            args._eps_default = None if eps_given else args.eps
+        return conveyor.run_validate(args)
     s = _strategy(args)
     _check_bias(args, s)
     out = Path(args.out)

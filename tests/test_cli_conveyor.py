@@ -1,0 +1,55 @@
+"""`probe plan/validate/compare --conveyor`: the conveyor layouts from the command line."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from planner.conveyor_beams import timing_eps
+from probe_cli import main
+
+BELT = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]
+
+
+def test_plan_takes_eps_from_the_timing_and_writes_the_layout(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["plan", "star", *BELT, "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["conveyor"]["direction_deg"] == 20 and data["beams"]
+    assert data["eps"] == pytest.approx(timing_eps(200.0, 1000.0, 0.0, None))
+    every = sorted(i for b in data["beams"] for i in b["readings"])
+    assert every == list(range(len(data["probes"])))
+    assert main(["plan", "star", *BELT, "--eps", "0.05"]) == 0
+    assert "eps  0.05 mm" in capsys.readouterr().out
+
+
+def test_validate_holds_quantised_readings_to_the_bound(tmp_path, capsys):
+    argv = ["validate", "l-bracket", *BELT, "--trials", "400", "--out", str(tmp_path / "v")]
+    assert main([*argv, "--json", str(tmp_path / "s.json")]) == 0
+    s = json.loads(tmp_path.joinpath("s.json").read_text())
+    assert s["trials"] == 400 and s["violations"] == 0 and s["certified"]
+
+
+def test_validate_a_saved_conveyor_plan(tmp_path, capsys):
+    plan = tmp_path / "c.json"
+    assert main(["plan", "t-slot", *BELT, "--json", str(plan)]) == 0
+    argv = ["validate", "t-slot", "--conveyor", "20", "--plan", str(plan), "--trials", "200"]
+    assert main([*argv, "--out", str(tmp_path / "v")]) == 0
+
+
+def test_compare_puts_the_plan_beside_uniform_skew_and_random(capsys):
+    assert main(["compare", "l-bracket", *BELT]) == 0
+    out = capsys.readouterr().out
+    for layout in ("planner", "uniform", "skew", "random"):
+        assert f"| {layout}" in out
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [["--array", "3"], ["--zone", "5:1"], ["--zone", "x"], ["--speed", "-1"], ["--jitter", "nan"]],
+)
+def test_bad_conveyor_options_are_one_line_exit_2(extra, capsys):
+    assert main(["plan", "star", *BELT, *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("probe: error: ") and err.count("\n") == 1
