@@ -202,8 +202,12 @@ class Strategy:
                 data = json.loads(data)
             except json.JSONDecodeError as exc:
                 raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+            except RecursionError:
+                raise PlanError("plan: JSON nested too deeply") from None
         if not isinstance(data, dict) or data.get("schema") not in READABLE_SCHEMAS:
             raise PlanError(f"plan: expected schema {' or '.join(map(repr, READABLE_SCHEMAS))}")
+        if not isinstance(data.get("part"), dict):
+            raise PlanError("plan: part must be an object with the part's vertices")
         try:
             pd = data["part"]
             boundary = pd.get("boundary") if data["schema"] != "probe-plan/1" else None

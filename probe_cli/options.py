@@ -29,6 +29,8 @@ __all__ = [
     "finite_float",
     "probability",
     "positive_int",
+    "trial_count",
+    "MAX_TRIALS",
     "nonnegative_int",
     "int_list",
     "positive_length",
@@ -129,6 +131,25 @@ def _integer(kind: str, lowest: int) -> Callable[[str], int]:
 
 #: An integer >= 1.
 positive_int = _integer("an integer >= 1", 1)
+
+#: Most trials one campaign may ask for (its resume state is 8 bytes a trial).
+MAX_TRIALS = 100_000_000
+
+
+def trial_count(text: str) -> int:
+    """A number of trials: an integer from 1 to :data:`MAX_TRIALS`.
+
+    Examples
+    --------
+    >>> trial_count("2000")
+    2000
+    """
+    value = positive_int(text)
+    if value > MAX_TRIALS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_TRIALS:,} trials, got {text!r}")
+    return value
+
+
 #: An integer >= 0.
 nonnegative_int = _integer("an integer >= 0", 0)
 

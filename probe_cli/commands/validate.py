@@ -43,7 +43,9 @@ def register(sub) -> None:
 
 def add_trial_options(p: argparse.ArgumentParser) -> None:
     """Trials, noise, pose and beam mode: how the simulation reads the plan."""
-    p.add_argument("--trials", type=options.positive_int, default=2000)
+    p.add_argument(
+        "--trials", type=options.trial_count, default=2000, help=f"at most {options.MAX_TRIALS:,}"
+    )
     p.add_argument("--noise", default="uniform", choices=list(NOISE_KINDS))
     p.add_argument("--bias", type=options.finite_float, default=0.0, help="constant reading offset")
     p.add_argument(
