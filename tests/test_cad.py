@@ -18,7 +18,15 @@ from planner.errors import PartError, PlanError
 from planner.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
 
 CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
-needs_cad = pytest.mark.skipif(not CAD.is_dir(), reason="the shared CAD drawings are absent")
+# CI lays shared/ beside the clone: a missing drawing is a failure, not a skip (a check
+# that switches itself off proves nothing).
+needs_cad = pytest.mark.usefixtures("cad_drawings")
+
+
+@pytest.fixture
+def cad_drawings() -> Path:
+    assert CAD.is_dir(), f"the shared CAD drawings are missing: expected them in {CAD}"
+    return CAD
 
 
 def _note(part: Part, fragment: str) -> str:
