@@ -42,6 +42,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from planner.errors import PartError
+from planner.messages import one_line, show_path
 from planner.outline import MAX_COORDINATE, as_vertex_array, signed_area
 from planner.part import DXF_CHORD_TOLERANCE, Part
 from planner.units import canonical_unit, convert, dxf_units
@@ -79,7 +80,7 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
         One line naming the file and the problem: unreadable by both readers, no
         units, a bad chord tolerance, out-of-range coordinates, no closed loop.
     """
-    show = _show(path)
+    show = show_path(path)
     try:
         doc = _read_ezdxf(path)
         if doc is not None:
@@ -104,18 +105,6 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
     if units is not None and canonical_unit(units) != canonical_unit(file_units):
         part = part.converted(units)
     return part
-
-
-def _show(path: Path) -> str:
-    text = str(path)
-    if not text.isprintable():
-        text = repr(text)[1:-1]
-    return text if len(text) <= 160 else f"{text[:80]}...{text[-60:]}"
-
-
-def _one_line(exc: object) -> str:
-    text = getattr(exc, "strerror", None) or str(exc)
-    return " ".join(text.split())[:120]
 
 
 def _units(declared: str | None, requested: str | None) -> str:
@@ -150,7 +139,7 @@ def _read_ezdxf(path: Path):
     try:
         doc, _auditor = recover.readfile(str(path))
     except OSError as exc:
-        raise PartError(f"cannot read ({_one_line(exc)})") from None
+        raise PartError(f"cannot read ({one_line(exc, 120)})") from None
     except (ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError, IndexError, KeyError):
         return None
     return doc
@@ -165,7 +154,7 @@ def _read_trimesh(path: Path):
             warnings.simplefilter("ignore")
             loaded = trimesh.load_path(str(path))
     except Exception as exc:  # noqa: BLE001 - any failure of the fallback reader is "unreadable"
-        return None, _one_line(exc) or type(exc).__name__
+        return None, one_line(exc, 120) or type(exc).__name__
     if not hasattr(loaded, "entities") or not len(loaded.entities):
         return None, "no entities"
     return loaded, ""

@@ -29,6 +29,7 @@ import shapely
 from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.dxf import join_loops, load_dxf
 from planner.errors import PartError
+from planner.messages import one_line, show_path
 from planner.outline import as_vertex_array, signed_area
 from planner.part import Part
 from planner.units import canonical_unit
@@ -65,16 +66,16 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     suffix = path.suffix.lower()
     if suffix not in PART_SUFFIXES:
         raise PartError(
-            f"{_show(path)}: unknown part file type {suffix!r} (use {', '.join(PART_SUFFIXES)})"
+            f"{show_path(path)}: unknown part file type {suffix!r} (use {', '.join(PART_SUFFIXES)})"
         )
     try:
         exists, regular = path.exists(), path.is_file()
     except (OSError, ValueError) as exc:  # permissions, OS-specific name limits
-        raise PartError(f"{_show(path)}: not a usable path ({_one_line(exc)})") from None
+        raise PartError(f"{show_path(path)}: not a usable path ({one_line(exc)})") from None
     if not exists:
-        raise PartError(f"{_show(path)}: no such file")
+        raise PartError(f"{show_path(path)}: no such file")
     if not regular:
-        raise PartError(f"{_show(path)}: not a regular file")
+        raise PartError(f"{show_path(path)}: not a regular file")
     if suffix == ".dxf":
         return load_dxf(path, chord_tolerance, units)
     if suffix == ".svg":
@@ -82,30 +83,16 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
 
         return load_svg(path, chord_tolerance, units)
     if units is not None and canonical_unit(units) is None:
-        raise PartError(f"{_show(path)}: unknown length unit {units!r:.40}")
+        raise PartError(f"{show_path(path)}: unknown length unit {units!r:.40}")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
-        raise PartError(f"{_show(path)}: cannot read ({_one_line(exc)})") from None
+        raise PartError(f"{show_path(path)}: cannot read ({one_line(exc)})") from None
     try:
         part = _from_text(text, suffix, path.stem, units or "mm")
         return part if units is None else part.converted(units)
     except PartError as exc:
-        raise PartError(f"{_show(path)}: {exc}") from None
-
-
-def _show(path: Path) -> str:
-    """The path for a message: control characters escaped, very long names shortened."""
-    text = str(path)
-    if not text.isprintable():
-        text = repr(text)[1:-1]
-    return text if len(text) <= 160 else f"{text[:80]}...{text[-60:]}"
-
-
-def _one_line(exc: object) -> str:
-    # An OSError's text repeats the (possibly huge) file name; its strerror does not.
-    text = getattr(exc, "strerror", None) or str(exc)
-    return " ".join(text.split())[:160]
+        raise PartError(f"{show_path(path)}: {exc}") from None
 
 
 def _from_text(text: str, suffix: str, name: str, units: str = "mm") -> Part:
@@ -118,7 +105,7 @@ def _from_text(text: str, suffix: str, name: str, units: str = "mm") -> Part:
     except RecursionError:
         raise PartError("not valid JSON (nested too deeply)") from None
     except ValueError as exc:  # integers past Python's 4300-digit conversion limit
-        raise PartError(f"not valid JSON ({_one_line(exc)[:80]})") from None
+        raise PartError(f"not valid JSON ({one_line(exc)[:80]})") from None
     if isinstance(data, dict) and "type" in data and "vertices" not in data:
         return _from_geojson(data, name, units)
     if not isinstance(data, dict) or "vertices" not in data:
@@ -233,7 +220,7 @@ def _from_wkt(text: str, name: str, units: str = "mm") -> Part:
         with np.errstate(all="ignore"):
             geom = shapely.from_wkt(text.strip())
     except (shapely.errors.GEOSException, ValueError, TypeError) as exc:
-        raise PartError(f"not valid WKT ({_one_line(exc)[:120]})") from None
+        raise PartError(f"not valid WKT ({one_line(exc)[:120]})") from None
     if isinstance(geom, shapely.Polygon):
         geoms = [geom]
     elif isinstance(geom, shapely.MultiPolygon):
