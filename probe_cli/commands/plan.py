@@ -7,7 +7,7 @@ import argparse
 from planner.part import Part
 from planner.strategy import Strategy
 from planner.strategy import plan as plan_strategy
-from probe_cli import conveyor, options
+from probe_cli import conveyor, options, spatial
 from probe_cli.output import plan_table, report_stream, write_text
 
 __all__ = ["register", "add_plan_options", "plan_from_args", "run"]
@@ -38,6 +38,12 @@ def register(sub) -> None:
         "--dxf",
         metavar="OUT.dxf",
         help="write the plan as a drawing: outline, a layer per beam, contacts as points",
+    )
+    p.add_argument(
+        "--slivers",
+        default="reject",
+        choices=["reject", "keep"],
+        help="meshes: keep zero-area faces that close the surface (never probed)",
     )
     conveyor.add_conveyor_options(p)
     p.set_defaults(func=run, _eps_default=p.get_default("eps"))
@@ -73,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
     """Plan, print the table, write what was asked for."""
     if args.conveyor is not None:
         return conveyor.run_plan(args)
+    if spatial.is_mesh(args.part):
+        return spatial.run_plan(args)
     s = plan_from_args(args)
     out = report_stream(args.json)
     print(plan_table(s), file=out)

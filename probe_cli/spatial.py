@@ -1,0 +1,99 @@
+"""``probe plan part.stl``: 6-DOF strategies for meshes (STL, OBJ, PLY, OFF, GLB).
+
+The same options as planar plans; lengths with units are converted into the mesh's
+units. Validation of spatial plans in pybullet is not wired yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from planner.mesh import Mesh
+from planner.spatial_plan import SpatialStrategy, plan_mesh
+from probe_cli import options
+from probe_cli.errors import CliError
+from probe_cli.output import report_stream, write_text
+
+__all__ = ["MESH_SUFFIXES", "is_mesh", "plan_from_args", "table", "run_plan"]
+
+#: File suffixes planned as spatial meshes.
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
+
+
+def is_mesh(spec: str) -> bool:
+    """True when ``spec`` names a mesh file (by its suffix) or ``mesh:NAME``.
+
+    Examples
+    --------
+    >>> is_mesh("bracket.STL"), is_mesh("mesh:tetrahedron"), is_mesh("star")
+    (True, True, False)
+    """
+    return spec.startswith("mesh:") or Path(spec).suffix.lower() in MESH_SUFFIXES
+
+
+def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
+    """Load the mesh (``mesh:NAME`` for a built-in) and plan with the parsed options."""
+    if getattr(args, "dofs", None):
+        raise CliError("--dofs is for planar parts; a mesh is planned in all 6 coordinates")
+    if args.part.startswith("mesh:"):
+        mesh = Mesh.builtin(args.part[len("mesh:") :])
+    else:
+        mesh = Mesh.from_file(
+            args.part,
+            units=getattr(args, "units", None),
+            slivers=getattr(args, "slivers", "reject"),
+        )
+    options.resolve_lengths(args, mesh.units)
+    return plan_mesh(
+        mesh,
+        sigma=args.sigma,
+        eps=args.eps,
+        norm=args.norm,
+        tolerance=args.tolerance,
+        target_gamma=args.target_gamma,
+        max_probes=args.max_probes,
+        method=args.method,
+        directions=args.directions,
+        seed=args.seed,
+        time_limit=args.time_limit,
+    )
+
+
+def _pt(v) -> str:
+    return "(" + ", ".join(f"{float(c):.3f}" for c in v) + ")"
+
+
+def table(s: SpatialStrategy) -> str:
+    """The summary table of a spatial plan."""
+    u = s.part.units
+    cert = f"{s.gamma_certified:.6g} {u}" if s.certified else "none"
+    rows = [
+        ("part", f"{s.part.name} (R = {s.part.radius:.4g} {u})"),
+        ("probes", f"{s.count} of {s.n_candidates} candidates"),
+        ("Gamma", f"{s.gamma:.6g} {u} (6-DOF)"),
+        ("Gamma_all", f"{s.gamma_all:.6g} {u}"),
+        ("certified", cert),
+        ("lower bound", "-" if s.lower_bound is None else str(s.lower_bound)),
+        ("method", s.method),
+        ("time", f"{s.elapsed_s:.3f} s"),
+    ]
+    lines = [f"{k:>12}  {v}" for k, v in rows]
+    lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
+    for i, p in enumerate(s.probes):
+        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start):>28} {_pt(p.direction):>24}")
+    return "\n".join(lines)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """Plan a mesh, print the table, write JSON (probe-plan/2, dim 3) and a 3-D plot."""
+    if getattr(args, "dxf", None):
+        raise CliError("--dxf writes planar plans; a mesh plan has no drawing")
+    s = plan_from_args(args)
+    out = report_stream(args.json)
+    print(table(s), file=out)
+    write_text(s.to_json(), args.json)
+    if args.plot:
+        s.plot(args.plot)
+        print(f"plot written to {args.plot}", file=out)
+    return 0
