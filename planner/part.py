@@ -147,11 +147,15 @@ class Part:
         return np.flatnonzero(kinds[self.edge_feature])
 
     def fine_vertices(self, sagitta: float) -> np.ndarray:
-        """The outline with every arc resampled so its chords sag at most ``sagitta``.
+        """The outline with every arc resampled on its circle, chords sagging <= ``sagitta``.
 
-        The polygon's own vertices are kept (lines and the junctions stay exact); between
-        two consecutive vertices of an arc, points on the circle itself are inserted.
-        Without arcs this is :attr:`vertices`.
+        What a simulation should mesh so that its beams read the exact boundary: a
+        fitted arc's own polygon vertices lie up to the fit tolerance off its circle,
+        which is a large fraction of eps on a drawing flattened to chords. So inside an
+        arc only points of the circle are used; a junction vertex between two features
+        is kept (lines stay exact), joined to each arc by a radial step onto its circle
+        (at the arc's end angle, outside the open arc that carries probes). Without
+        arcs this is :attr:`vertices`.
 
         Examples
         --------
@@ -163,23 +167,34 @@ class Part:
         """
         if not self.has_arcs:
             return self.vertices
-        out = []
-        v, n = self.vertices, self.n_edges
+        out: list[np.ndarray] = []
+        v, n, owner = self.vertices, self.n_edges, self.edge_feature
         for e in range(n):
-            out.append(v[e][None])
-            f = self.boundary[self.edge_feature[e]]
+            f = self.boundary[owner[e]]
+            junction = owner[e - 1] != owner[e]
             if f.kind != "arc":
+                out.append(v[e][None])
                 continue
             c = np.asarray(f.center)
             a0 = math.atan2(*(v[e] - c)[::-1])
             a1 = math.atan2(*(v[(e + 1) % n] - c)[::-1])
+            if junction:
+                out.append(v[e][None])  # the corner shared with the previous feature
+            # The circle from this vertex's angle (its radial projection) to the next's.
             turn = (a1 - a0) % (2 * math.pi)
             if not f.convex:  # a concave arc is traversed clockwise
                 turn -= 2 * math.pi
+            if not junction or abs(math.hypot(*(v[e] - c)) - f.radius) > 1e-12 * self.radius:
+                out.append(f.point(a0)[None])
             step = 2.0 * math.acos(max(-1.0, 1.0 - sagitta / f.radius))
             k = math.ceil(abs(turn) / max(step, 1e-9))
             if k > 1:
                 out.append(f.point(a0 + turn * np.arange(1, k) / k))
+            if owner[(e + 1) % n] != owner[e]:
+                # The arc's last point on its circle, then the junction vertex (next edge).
+                b = f.point(a0 + turn)
+                if np.hypot(*(b - v[(e + 1) % n])) > 1e-12 * self.radius:
+                    out.append(b[None])
         return np.vstack(out)
 
     @property

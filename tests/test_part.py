@@ -8,6 +8,7 @@ import math
 import ezdxf
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -302,6 +303,28 @@ def test_fine_vertices_lie_on_the_arcs_and_keep_the_polygon_vertices():
     assert 10 - math.sqrt(100 - half * half) <= 1e-5 * (1 + 1e-9)
     square = Part([[0, 0], [1, 0], [1, 1], [0, 1]])
     assert square.fine_vertices(1e-9) is square.vertices
+
+
+def test_fine_vertices_leave_off_circle_vertices_out_of_the_arcs():
+    # A slot whose rounded ends are drawn with vertices jittered off their circles (as a
+    # CAD export flattened within a tolerance): inside each arc only circle points are
+    # meshed, so a simulated beam reads the arc model, not the jitter.
+    rng = np.random.default_rng(3)
+    t = np.linspace(-np.pi / 2, np.pi / 2, 25)
+    cap = np.column_stack([np.cos(t), np.sin(t)]) * 5.0
+    jitter = 1.0 + rng.uniform(-1e-3, 1e-3, (len(t), 1))
+    jitter[[0, -1]] = 1.0  # the junctions with the straight sides
+    right = cap * jitter + [10.0, 0.0]
+    p = Part(np.vstack([right, -right]), curves=0.01)  # the left cap: right turned 180 deg
+    assert sum(f.kind == "arc" for f in p.boundary) == 2
+    fine = p.fine_vertices(1e-6)
+    corners = {tuple(v) for v in p.vertices[p.edge_feature != np.roll(p.edge_feature, 1)]}
+    for f in (f for f in p.boundary if f.kind == "arc"):
+        d = np.abs(np.hypot(*(fine - f.center).T) - f.radius)
+        near = np.hypot(*(fine - f.center).T) < f.radius + 0.5
+        off = [tuple(v) for v in fine[near & (d > 1e-9 * p.radius)]]
+        assert set(off) <= corners, "only junction vertices may lie off a circle"
+    assert shapely.Polygon(fine).is_valid
 
 
 @pytest.mark.parametrize(
