@@ -34,6 +34,7 @@ from sim.plots import plot_campaign
 from sim.records import TrialLog, campaign_settings, check_resume, read_trials, write_atomic
 from sim.scene import MAX_RAYS_PER_BATCH
 from sim.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
+from sim.trial import fields_for, pose_dim
 
 __all__ = [
     "run_campaign",
@@ -161,10 +162,14 @@ def run_campaign(
     check_resume(out, strategy, settings)
     write_atomic(out / "plan.json", strategy.to_json() + "\n")
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
+    if pose_dim(strategy) == 3 and mode != "swept":
+        raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
+    if pose_dim(strategy) == 3 and noise.kind == "adversarial":
+        raise SimError("adversarial noise is planar for now: use uniform or gaussian")
     acc = SummaryAccumulator()
     new = 0
     t0 = time.perf_counter()
-    with TrialLog(out / "trials.csv", trials) as log:
+    with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy))) as log:
         acc.add(log.scanned)
         todo = log.todo()
         size = chunk or chunk_size(strategy.count, len(todo), workers)

@@ -48,6 +48,7 @@ from sim.trial import TrialRunner
 
 __all__ = [
     "WorkerInit",
+    "plan_from_json",
     "Chunk",
     "run_chunk",
     "trial_rngs",
@@ -99,15 +100,26 @@ class WorkerInit:
 
     def build(self) -> TrialRunner:
         """A fresh runner (it owns a pybullet scene: close it)."""
-        from planner.strategy import Strategy
-
         return TrialRunner(
-            Strategy.from_json(self.plan_json),
+            plan_from_json(self.plan_json),
             NoiseModel(**dict(self.noise)),
             self.mode,
             self.estimator,
             pose=self.pose,
         )
+
+
+def plan_from_json(text: str):
+    """A planar :class:`planner.Strategy` or a spatial plan, by the JSON's ``"dim"``."""
+    import json
+
+    if json.loads(text).get("dim") == 3:
+        from planner.spatial_plan import SpatialStrategy
+
+        return SpatialStrategy.from_json(text)
+    from planner.strategy import Strategy
+
+    return Strategy.from_json(text)
 
 
 # The per-process worker cache: one runner per init, built on a worker's first chunk.

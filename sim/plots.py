@@ -146,7 +146,8 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     ax.set_title(f"{summary['part']}: {n} trials, {summary['violations']} violations", fontsize=9)
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    if strategy is not None and seen:
+    # The errors inside S are drawn for planar plans (S of a spatial plan is 6-D).
+    if strategy is not None and seen and getattr(strategy, "dim", 2) == 2:
         cols = picked.columns()
         R = strategy.part.radius
         est = np.stack([cols[f"{k}_est"] for k in ("x", "y", "theta")], axis=1)

@@ -39,7 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from sim.errors import SimError
-from sim.trial import BOOL_FIELDS, CSV_FIELDS, INT_FIELDS, TrialBlock
+from sim.trial import (
+    BOOL_FIELDS,
+    CSV_FIELDS,
+    INT_FIELDS,
+    SPATIAL_CSV_FIELDS,
+    TrialBlock,
+    fields_for,
+    pose_dim,
+)
 
 __all__ = [
     "Chunk",
@@ -53,11 +61,21 @@ __all__ = [
     "write_atomic",
     "LINE_END",
     "HEADER",
+    "header_for",
 ]
 
 LINE_END = "\r\n"
 _BOOLS = {"True": True, "False": False}
 HEADER = ",".join(CSV_FIELDS) + LINE_END
+
+
+def header_for(fields: list[str]) -> str:
+    """The header line of a ``trials.csv`` with these columns."""
+    return ",".join(fields) + LINE_END
+
+
+#: The layouts a ``trials.csv`` may have, by header: planar and spatial plans.
+_LAYOUTS = {header_for(f).rstrip("\r\n"): f for f in (CSV_FIELDS, SPATIAL_CSV_FIELDS)}
 #: Rows parsed per batch while scanning a file (bounds the scan's memory).
 _SCAN_BATCH = 4096
 #: Seconds between fsyncs while appending (rows are flushed to the OS after every chunk).
@@ -75,7 +93,7 @@ class Chunk:
 def format_rows(block: TrialBlock) -> str:
     """The rows of ``block`` as ``trials.csv`` text (``repr`` of each value, as csv does)."""
     # Column by column: one map(repr) per column, then one join per row.
-    cols = [list(map(repr, block[k].tolist())) for k in CSV_FIELDS]
+    cols = [list(map(repr, block[k].tolist())) for k in block.fields]
     if not cols[0]:
         return ""
     return LINE_END.join(map(",".join, zip(*cols, strict=True))) + LINE_END
@@ -91,20 +109,22 @@ def _parse_value(key: str, value: str):
     return float(value)
 
 
-def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
+def _parse_lines(
+    lines: list[str], first_line: int, path: Path, fields: list[str] = CSV_FIELDS
+) -> TrialBlock:
     """Complete data lines to a block; a malformed one is a :class:`SimError` naming it.
 
     Columns are converted by numpy at once; any line it cannot convert sends the batch
     through :func:`_parse_slowly`, line by line, to name the first bad one.
     """
     if not lines:
-        return TrialBlock.empty()
+        return TrialBlock({k: np.zeros(0) for k in fields}, fields)
     rows = [line.rstrip("\r").split(",") for line in lines]
-    if all(len(r) == len(CSV_FIELDS) for r in rows):
-        cols = dict(zip(CSV_FIELDS, zip(*rows, strict=True), strict=True))
+    if all(len(r) == len(fields) for r in rows):
+        cols = dict(zip(fields, zip(*rows, strict=True), strict=True))
         try:
             out = {}
-            for k in CSV_FIELDS:
+            for k in fields:
                 # float() and int() per value: the slow path's own conversions.
                 if k in BOOL_FIELDS:
                     out[k] = np.array([_BOOLS[v] for v in cols[k]], bool)
@@ -112,23 +132,25 @@ def _parse_lines(lines: list[str], first_line: int, path: Path) -> TrialBlock:
                     out[k] = np.array(list(map(int, cols[k])), np.int64)
                 else:
                     out[k] = np.fromiter(map(float, cols[k]), float, len(rows))
-            return TrialBlock(out)
+            return TrialBlock(out, fields)
         except (KeyError, ValueError):
             pass
-    return _parse_slowly(lines, first_line, path)
+    return _parse_slowly(lines, first_line, path, fields)
 
 
-def _parse_slowly(lines: list[str], first_line: int, path: Path) -> TrialBlock:
+def _parse_slowly(
+    lines: list[str], first_line: int, path: Path, fields: list[str] = CSV_FIELDS
+) -> TrialBlock:
     rows = []
     for n, line in enumerate(lines, first_line):
-        fields = line.rstrip("\r").split(",")
+        values = line.rstrip("\r").split(",")
         try:
-            if len(fields) != len(CSV_FIELDS):
-                raise ValueError(f"{len(fields)} fields")
-            rows.append([_parse_value(k, v) for k, v in zip(CSV_FIELDS, fields, strict=True)])
+            if len(values) != len(fields):
+                raise ValueError(f"{len(values)} fields")
+            rows.append([_parse_value(k, v) for k, v in zip(fields, values, strict=True)])
         except ValueError:
             raise SimError(f"{path} line {n} is not a trials.csv row: use another --out") from None
-    return TrialBlock(dict(zip(CSV_FIELDS, zip(*rows, strict=True), strict=True)))
+    return TrialBlock(dict(zip(fields, zip(*rows, strict=True), strict=True)), fields)
 
 
 def _complete_size(f) -> int:
@@ -146,22 +168,29 @@ def _complete_size(f) -> int:
     return 0
 
 
-def _blocks(path: Path, limit: int | None) -> Iterator[TrialBlock]:
-    """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order."""
+def _blocks(
+    path: Path, limit: int | None, expected: list[str] | None = None
+) -> Iterator[TrialBlock]:
+    """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order.
+
+    The columns are those of the file's header (planar or spatial); ``expected`` refuses
+    any other layout.
+    """
     with path.open("rb") as f:
         end = _complete_size(f)
         f.seek(0)
         header = f.readline() if end else b""
         if f.tell() > end:
             return  # only a torn header
-        if header.decode("utf-8", "replace").rstrip("\r\n") != HEADER.rstrip("\r\n"):
+        fields = _LAYOUTS.get(header.decode("utf-8", "replace").rstrip("\r\n"))
+        if fields is None or (expected is not None and fields != expected):
             raise SimError(f"{path} has other columns than trials.csv: use another --out")
         line_no = 2
         while f.tell() < end:
             lines = []
             while f.tell() < end and len(lines) < _SCAN_BATCH:
                 lines.append(f.readline().decode("utf-8", "replace").rstrip("\n"))
-            block = _parse_lines(lines, line_no, path)
+            block = _parse_lines(lines, line_no, path, fields)
             line_no += len(lines)
             t = block["trial"]
             block = block.take((t >= 0) & (t < (limit if limit is not None else np.inf)))
@@ -183,8 +212,16 @@ def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
         return TrialBlock.empty()
     blocks = list(_blocks(path, limit))
     if not blocks:
-        return TrialBlock.empty()
-    return TrialBlock({k: np.concatenate([b[k] for b in blocks]) for k in CSV_FIELDS})
+        return TrialBlock.empty(dim=_file_dim(path))
+    f = blocks[0].fields
+    return TrialBlock({k: np.concatenate([b[k] for b in blocks]) for k in f}, f)
+
+
+def _file_dim(path: Path) -> int:
+    """2 or 3 by the header of a ``trials.csv`` (2 when it has none yet)."""
+    with path.open("rb") as fh:
+        line = fh.readline().decode("utf-8", "replace").rstrip("\r\n")
+    return 3 if _LAYOUTS.get(line) == SPATIAL_CSV_FIELDS else 2
 
 
 def read_trials(path: str | Path, limit: int | None = None) -> TrialRows:
@@ -265,14 +302,12 @@ class TrialRows(Sequence):
         j = i + n if i < 0 else i
         if not 0 <= j < n:
             raise IndexError(i)
-        return {k: self.block[k][j].item() for k in CSV_FIELDS}
+        return {k: self.block[k][j].item() for k in self.block.fields}
 
     def __iter__(self) -> Iterator[dict]:
         for b in self.blocks():
-            cols = [b[k].tolist() for k in CSV_FIELDS]
-            yield from (
-                dict(zip(CSV_FIELDS, vals, strict=True)) for vals in zip(*cols, strict=True)
-            )
+            cols = [b[k].tolist() for k in b.fields]
+            yield from (dict(zip(b.fields, vals, strict=True)) for vals in zip(*cols, strict=True))
 
     def __eq__(self, other) -> bool:
         if isinstance(other, TrialRows | list | tuple):
@@ -294,6 +329,9 @@ class TrialLog:
     ----------
     path : Path
     trials : int
+    fields : list of str
+        The columns (:data:`sim.trial.CSV_FIELDS`, or the spatial ones); a file with
+        other columns is refused.
 
     Raises
     ------
@@ -301,9 +339,10 @@ class TrialLog:
         The file has other columns or a malformed row, or cannot be written.
     """
 
-    def __init__(self, path: str | Path, trials: int) -> None:
+    def __init__(self, path: str | Path, trials: int, fields: list[str] = CSV_FIELDS) -> None:
         self.path = Path(path)
         self.trials = int(trials)
+        self.fields = list(fields)
         self.done = np.zeros(self.trials, bool)
         kept = []
         try:
@@ -314,9 +353,9 @@ class TrialLog:
             end = _complete_size(self._f)
             self._f.truncate(end)
             if end == 0:
-                self._f.write(HEADER.encode())
+                self._f.write(header_for(self.fields).encode())
                 self._f.flush()
-            for block in _blocks(self.path, self.trials):
+            for block in _blocks(self.path, self.trials, self.fields):
                 idx = block["trial"]
                 first = ~self.done[idx] & _first_of(idx)
                 self.done[idx[first]] = True
@@ -324,10 +363,11 @@ class TrialLog:
         except BaseException:
             self._f.close()
             raise
+        f = self.fields
         self.scanned = (
-            TrialBlock({k: np.concatenate([b[k] for b in kept]) for k in CSV_FIELDS})
+            TrialBlock({k: np.concatenate([b[k] for b in kept]) for k in f}, f)
             if kept
-            else TrialBlock.empty()
+            else TrialBlock({k: np.zeros(0) for k in f}, f)
         )
         self._synced = time.monotonic()
 
@@ -406,7 +446,8 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
         noise eps, bias, dropout, mode, estimator, pose).
     """
     csv_path = out / "trials.csv"
-    if not csv_path.exists() or csv_path.stat().st_size <= len(HEADER):
+    header = header_for(fields_for(pose_dim(strategy)))
+    if not csv_path.exists() or csv_path.stat().st_size <= len(header):
         return
     plan_path, settings_path = out / "plan.json", out / "campaign.json"
     if not (plan_path.exists() and settings_path.exists()):

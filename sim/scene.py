@@ -34,7 +34,14 @@ from planner.part import Part
 from sim.defaults import ARC_MESH_SAGITTA
 from sim.defaults import thickness as default_thickness
 
-__all__ = ["Scene", "prism_mesh", "import_pybullet", "MAX_RAYS_PER_BATCH"]
+__all__ = [
+    "BulletWorld",
+    "Scene",
+    "prism_mesh",
+    "prism_note",
+    "import_pybullet",
+    "MAX_RAYS_PER_BATCH",
+]
 
 # pybullet's MAX_RAY_INTERSECTION_BATCH_SIZE is 16384, and a batch of exactly that
 # many rays silently returns an empty list: stay one below.
@@ -78,6 +85,18 @@ def prism_mesh(
     return verts, faces
 
 
+def prism_note(part: Part, outline_vertices: int | None = None) -> str:
+    """What the prism of :func:`prism_mesh` holds, in words (for summaries)."""
+    if not part.has_arcs:
+        return f"the polygon's {part.n_edges} edges meshed as they are"
+    if outline_vertices is None:
+        outline_vertices = len(part.fine_vertices(ARC_MESH_SAGITTA * part.radius))
+    return (
+        f"arcs meshed with chords sagging <= {ARC_MESH_SAGITTA * part.radius:.3g} "
+        f"{part.units} ({outline_vertices} outline vertices)"
+    )
+
+
 @contextlib.contextmanager
 def _quiet_stdout():
     """Silence C-level output on descriptors 1 and 2 (pybullet's build banner).
@@ -117,71 +136,26 @@ def import_pybullet():
     return pybullet, bullet_client
 
 
-class Scene:
-    """A headless pybullet world holding one part.
+class BulletWorld:
+    """One headless pybullet client, its ray tests and its lifetime (shared by the scenes).
 
     Parameters
     ----------
-    part : Part
-    thickness : float, optional
-        Prism height (part units); default :func:`sim.defaults.thickness` of the radius.
     gui : bool
         Open a window (needs a display); DIRECT mode otherwise.
-    table : bool
-        Add a table plane at z = 0 under the part.
     """
 
-    def __init__(
-        self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True
-    ):
-        pybullet, bullet_client = import_pybullet()
+    #: The body the beams are read against (set by the scene that builds it).
+    part_id = -1
 
-        self.part = part
-        self.thickness = float(thickness) if thickness else default_thickness(part.radius)
+    def __init__(self, gui: bool = False) -> None:
+        pybullet, bullet_client = import_pybullet()
         self._pb = pybullet
         with _quiet_stdout():  # pybullet prints its build banner from C on every connect
             self.client = bullet_client.BulletClient(
                 connection_mode=pybullet.GUI if gui else pybullet.DIRECT
             )
         self._closed = False
-        self.table_id = -1
-        if table:
-            plane = self.client.createCollisionShape(pybullet.GEOM_PLANE)
-            self.table_id = self.client.createMultiBody(
-                0, plane, basePosition=[0, 0, -1e-3 * part.radius]
-            )
-        verts, faces = prism_mesh(part, self.thickness)
-        #: What the mesh used, for reports: arcs are meshed finer than the part's polygon.
-        self.mesh_note = (
-            f"arcs meshed with chords sagging <= {ARC_MESH_SAGITTA * part.radius:.3g} "
-            f"{part.units} ({len(verts) // 2} outline vertices)"
-            if part.has_arcs
-            else f"the polygon's {part.n_edges} edges meshed as they are"
-        )
-        shape = self.client.createCollisionShape(
-            pybullet.GEOM_MESH,
-            vertices=verts.tolist(),
-            indices=faces.ravel().tolist(),
-            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
-        )
-        self.part_id = self.client.createMultiBody(0, shape, basePosition=[*part.centroid, 0.0])
-        self._pose = np.zeros(3)
-
-    # -- pose ------------------------------------------------------------------------
-    def set_pose(self, displacement) -> None:
-        """Place the part at displacement (x, y, theta) from its nominal pose."""
-        x, y, th = (float(v) for v in displacement)
-        c = self.part.centroid
-        quat = [0.0, 0.0, math.sin(th / 2), math.cos(th / 2)]
-        self.client.resetBasePositionAndOrientation(self.part_id, [c[0] + x, c[1] + y, 0.0], quat)
-        self._pose = np.array([x, y, th])
-
-    def pose(self) -> np.ndarray:
-        """The part's displacement from nominal, read back from pybullet."""
-        pos, quat = self.client.getBasePositionAndOrientation(self.part_id)
-        th = 2.0 * math.atan2(quat[2], quat[3])
-        th = (th + math.pi) % (2 * math.pi) - math.pi
-        return np.array([pos[0] - self.part.centroid[0], pos[1] - self.part.centroid[1], th])
 
     # -- rays ------------------------------------------------------------------------
     def ray_test(self, froms: np.ndarray, tos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +189,7 @@ class Scene:
             except Exception:  # pragma: no cover - already gone with the server
                 pass
 
-    def __enter__(self) -> Scene:
+    def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
@@ -226,3 +200,59 @@ class Scene:
             self.close()
         except Exception:
             pass
+
+
+class Scene(BulletWorld):
+    """A headless pybullet world holding one part.
+
+    Parameters
+    ----------
+    part : Part
+    thickness : float, optional
+        Prism height (part units); default :func:`sim.defaults.thickness` of the radius.
+    gui : bool
+        Open a window (needs a display); DIRECT mode otherwise.
+    table : bool
+        Add a table plane at z = 0 under the part.
+    """
+
+    def __init__(
+        self, part: Part, thickness: float | None = None, gui: bool = False, table: bool = True
+    ):
+        super().__init__(gui)
+        pybullet = self._pb
+        self.part = part
+        self.thickness = float(thickness) if thickness else default_thickness(part.radius)
+        self.table_id = -1
+        if table:
+            plane = self.client.createCollisionShape(pybullet.GEOM_PLANE)
+            self.table_id = self.client.createMultiBody(
+                0, plane, basePosition=[0, 0, -1e-3 * part.radius]
+            )
+        verts, faces = prism_mesh(part, self.thickness)
+        #: What the mesh used, for reports: arcs are meshed finer than the part's polygon.
+        self.mesh_note = prism_note(part, len(verts) // 2)
+        shape = self.client.createCollisionShape(
+            pybullet.GEOM_MESH,
+            vertices=verts.tolist(),
+            indices=faces.ravel().tolist(),
+            flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
+        )
+        self.part_id = self.client.createMultiBody(0, shape, basePosition=[*part.centroid, 0.0])
+        self._pose = np.zeros(3)
+
+    # -- pose ------------------------------------------------------------------------
+    def set_pose(self, displacement) -> None:
+        """Place the part at displacement (x, y, theta) from its nominal pose."""
+        x, y, th = (float(v) for v in displacement)
+        c = self.part.centroid
+        quat = [0.0, 0.0, math.sin(th / 2), math.cos(th / 2)]
+        self.client.resetBasePositionAndOrientation(self.part_id, [c[0] + x, c[1] + y, 0.0], quat)
+        self._pose = np.array([x, y, th])
+
+    def pose(self) -> np.ndarray:
+        """The part's displacement from nominal, read back from pybullet."""
+        pos, quat = self.client.getBasePositionAndOrientation(self.part_id)
+        th = 2.0 * math.atan2(quat[2], quat[3])
+        th = (th + math.pi) % (2 * math.pi) - math.pi
+        return np.array([pos[0] - self.part.centroid[0], pos[1] - self.part.centroid[1], th])

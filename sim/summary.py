@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from sim.trial import CSV_FIELDS, TrialBlock
+from sim.trial import TrialBlock, pose_dim, scene_note
 
 __all__ = ["SUMMARY_SCHEMA", "SummaryAccumulator", "summarize"]
 
@@ -124,6 +124,8 @@ class SummaryAccumulator:
             "mode": mode,
             "max_model_gap": st["max_model_gap"],
             "pose": pose,
+            "dim": pose_dim(strategy),
+            "mesh_note": scene_note(strategy),
         }
 
 
@@ -136,7 +138,7 @@ def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: flo
     """The ``probe-validate/1`` summary of trial rows (dicts, as :func:`read_trials` gives)."""
     acc = SummaryAccumulator()
     if rows:
-        acc.add(TrialBlock({k: [r[k] for r in rows] for k in CSV_FIELDS}))
+        acc.add(TrialBlock({k: [r[k] for r in rows] for k in rows[0]}))
     out = acc.summary(strategy, seed, noise, mode, rate)
     del out["pose"]  # rows do not say how their poses were drawn
     return out

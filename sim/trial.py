@@ -11,6 +11,11 @@ it. Before this, both were taken at each trial's estimate, which re-enumerated S
 trial for a number that differs from the nominal one only at first order in the pose
 (a few percent at most on the built-ins) and that no verdict used.
 
+Spatial plans (:class:`planner.spatial_plan.SpatialStrategy`, ``dim == 3``) run through
+the same runner: a :class:`sim.mesh_scene.MeshScene`, :class:`sim.spatial_beams.SpatialBeams`,
+6-D poses ``(x, y, z, rx, ry, rz)`` (rotation vectors in radians about the volume
+centroid, weighted by R in the metric) and the rows of :data:`SPATIAL_CSV_FIELDS`.
+
 Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
 then its noise from its own generator, the beams of every trial in the block go to
 pybullet in one ray batch, and estimation is batched; the result is a
@@ -39,7 +44,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from planner.adversary import adversary
-from planner.certificate import certified_for_subsets
+from planner.certificate import certified_for_subsets, certified_gamma
 from planner.displacement import gamma, norm_values, parse_norm
 from planner.estimate import ReadingModel, estimate_batch
 from planner.raycast import sample_ball
@@ -51,6 +56,12 @@ from sim.subsets import PerSubset, distinct_sets
 
 __all__ = [
     "TrialRecord",
+    "SpatialTrialRecord",
+    "SPATIAL_CSV_FIELDS",
+    "POSE_COLUMNS",
+    "fields_for",
+    "pose_dim",
+    "scene_note",
     "TrialBlock",
     "TrialRunner",
     "CSV_FIELDS",
@@ -94,12 +105,78 @@ class TrialRecord:
         return asdict(self)
 
 
+@dataclass
+class SpatialTrialRecord:
+    """One row of a spatial ``trials.csv`` (6-D displacements; rotation vectors in radians)."""
+
+    trial: int
+    x_true: float
+    y_true: float
+    z_true: float
+    rx_true: float
+    ry_true: float
+    rz_true: float
+    x_est: float
+    y_est: float
+    z_est: float
+    rx_est: float
+    ry_est: float
+    rz_est: float
+    error: float
+    gamma: float
+    ratio: float
+    consistent: bool
+    gamma_certified: float
+    outside_noise: bool
+    violation: bool
+    missing: int
+    model_gap: float
+
+    def row(self) -> dict:
+        """The record as a ``{column: value}`` dict."""
+        return asdict(self)
+
+
 #: Columns of ``trials.csv``: the record's fields, in order.
 CSV_FIELDS = [f.name for f in fields(TrialRecord)]
-#: Column dtypes (everything else is float).
+#: Columns of a spatial plan's ``trials.csv``.
+SPATIAL_CSV_FIELDS = [f.name for f in fields(SpatialTrialRecord)]
+#: The pose coordinates of each dimension, as they prefix ``_true`` and ``_est``.
+POSE_COLUMNS = {2: ("x", "y", "theta"), 3: ("x", "y", "z", "rx", "ry", "rz")}
+_RECORDS = {2: TrialRecord, 3: SpatialTrialRecord}
 #: The integer and boolean columns of ``trials.csv`` (the others are floats).
 INT_FIELDS = ("trial", "missing")
 BOOL_FIELDS = ("consistent", "outside_noise", "violation")
+
+
+def pose_dim(strategy) -> int:
+    """The dimension of a strategy's part: 2 (planar) or 3 (spatial, 6-DOF poses)."""
+    return int(getattr(strategy, "dim", 2))
+
+
+def scene_note(strategy) -> str:
+    """What mesh the pybullet scene of ``strategy`` holds (``Scene.mesh_note``), without
+    building the scene."""
+    if pose_dim(strategy) == 3:
+        from sim.mesh_scene import scene_mesh
+
+        return scene_mesh(strategy.part)[2]
+    from sim.scene import prism_note
+
+    return prism_note(strategy.part)
+
+
+def fields_for(dim: int) -> list[str]:
+    """The ``trials.csv`` columns of plans of dimension ``dim`` (2 or 3).
+
+    Examples
+    --------
+    >>> fields_for(3)[:7]
+    ['trial', 'x_true', 'y_true', 'z_true', 'rx_true', 'ry_true', 'rz_true']
+    """
+    if dim not in _RECORDS:
+        raise SimError(f"plans have dimension 2 or 3, got {dim!r}")
+    return CSV_FIELDS if dim == 2 else SPATIAL_CSV_FIELDS
 
 
 def _dtype(name: str):
@@ -112,25 +189,34 @@ class TrialBlock:
     Parameters
     ----------
     columns : mapping of str to array_like
-        Every name in :data:`CSV_FIELDS`; values are converted to the column's dtype.
+        Every name in :data:`CSV_FIELDS` (or :data:`SPATIAL_CSV_FIELDS`); values are
+        converted to the column's dtype.
+    fields : list of str, optional
+        The columns, in order; by default the spatial ones when ``columns`` has
+        ``z_true``, the planar ones otherwise.
 
     Examples
     --------
     >>> b = TrialBlock.empty()
-    >>> len(b), b["ratio"].dtype.name
-    (0, 'float64')
+    >>> len(b), b["ratio"].dtype.name, TrialBlock.empty(dim=3).fields[3]
+    (0, 'float64', 'z_true')
     """
 
-    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
-        self.columns = {k: np.asarray(columns[k], _dtype(k)).reshape(-1) for k in CSV_FIELDS}
+    def __init__(self, columns: Mapping[str, np.ndarray], fields: list[str] | None = None) -> None:
+        if fields is None:
+            fields = SPATIAL_CSV_FIELDS if "z_true" in columns else CSV_FIELDS
+        self.fields = list(fields)
+        self.dim = 3 if self.fields == SPATIAL_CSV_FIELDS else 2
+        self.columns = {k: np.asarray(columns[k], _dtype(k)).reshape(-1) for k in self.fields}
         sizes = {len(v) for v in self.columns.values()}
         if len(sizes) > 1:
             raise ValueError(f"columns of different lengths {sorted(sizes)}")
 
     @classmethod
-    def empty(cls) -> TrialBlock:
-        """A block of no trials."""
-        return cls({k: np.zeros(0) for k in CSV_FIELDS})
+    def empty(cls, dim: int = 2) -> TrialBlock:
+        """A block of no trials (of plans of dimension ``dim``)."""
+        f = fields_for(dim)
+        return cls({k: np.zeros(0) for k in f}, f)
 
     def __len__(self) -> int:
         return len(self.columns["trial"])
@@ -140,12 +226,13 @@ class TrialBlock:
 
     def take(self, mask) -> TrialBlock:
         """The trials selected by a boolean mask or an index array."""
-        return TrialBlock({k: v[mask] for k, v in self.columns.items()})
+        return TrialBlock({k: v[mask] for k, v in self.columns.items()}, self.fields)
 
-    def records(self) -> list[TrialRecord]:
-        """One :class:`TrialRecord` per trial (plain Python values)."""
-        cols = [self.columns[k].tolist() for k in CSV_FIELDS]
-        return [TrialRecord(*vals) for vals in zip(*cols, strict=True)]
+    def records(self) -> list:
+        """One :class:`TrialRecord` (or :class:`SpatialTrialRecord`) per trial."""
+        cols = [self.columns[k].tolist() for k in self.fields]
+        record = _RECORDS[self.dim]
+        return [record(*vals) for vals in zip(*cols, strict=True)]
 
 
 def bound_check(
@@ -193,9 +280,29 @@ def held_to(strategy, sets: np.ndarray) -> np.ndarray:
     sets : (M, k) bool array
     """
     s = strategy
-    if s.certified:
+    if not s.certified:
+        return nominal_gammas(s, sets)
+    if pose_dim(s) == 2:
         return certified_for_subsets(s, sets)
-    return nominal_gammas(s, sets)
+    return _spatial_certified(s, np.asarray(sets, bool).reshape(-1, s.count))
+
+
+def _spatial_certified(s, sets: np.ndarray) -> np.ndarray:
+    """:func:`planner.certificate.certified_for_subsets` for a spatial plan (d = 6).
+
+    The same proof, on the plan's gradients and the drift of the probes read (the
+    planar function asks for ``dof_gradients``, which spatial plans do not have).
+    """
+    out = np.empty(len(sets))
+    for j, mask in enumerate(sets):
+        if mask.all():
+            out[j] = s.gamma_certified
+        elif mask.sum() < 6:
+            out[j] = np.inf
+        else:
+            sub = s.certificate.drift.subset(mask)
+            out[j] = certified_gamma(s.gradients[mask], sub, s.eps, s.sigma, s.norm)
+    return out
 
 
 def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
@@ -207,41 +314,71 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     sets : (M, k) bool array
     """
     s = strategy
+    n = len(POSE_COLUMNS[pose_dim(s)])  # fewer readings than pose coordinates bound nothing
     return np.array(
-        [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= 3 else np.inf for m in sets], float
+        [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float
     )
 
 
 def uniform_poses(
-    rngs: Sequence[np.random.Generator], sigma: float, radius: float, norm: str = "2"
+    rngs: Sequence[np.random.Generator],
+    sigma: float,
+    radius: float,
+    norm: str = "2",
+    dim: int = 2,
 ) -> np.ndarray:
-    """``sample_ball(rng, 1, sigma, radius, norm)[0]`` for each generator, stacked (B, 3).
+    """Poses uniform in the weighted sigma-ball, one per generator, stacked (B, n).
 
-    The same draws in the same order from each stream, with the arithmetic done once
-    for all rows: the per-trial cost is the draws alone (a test holds the two equal).
+    For ``dim`` 2, ``sample_ball(rng, 1, sigma, radius, norm)[0]`` for each generator
+    (n = 3; the same draws in the same order from each stream, with the arithmetic done
+    once for all rows: a test holds the two equal). For ``dim`` 3 the same construction
+    in n = 6 coordinates ``(x, y, z, R rx, R ry, R rz)``: a direction uniform on the
+    sphere and a radius ``sigma u^(1/6)`` (norm 2), a uniform cube (inf), or the
+    exponential-spacings simplex with random signs (norm 1); rotations are then divided
+    by R.
+
+    Examples
+    --------
+    >>> rngs = [np.random.default_rng(i) for i in range(200)]
+    >>> w = uniform_poses(rngs, 0.5, 10.0, "1", dim=3)
+    >>> w.shape, bool((np.abs(w * [1, 1, 1, 10, 10, 10]).sum(axis=1) <= 0.5).all())
+    ((200, 6), True)
     """
     norm = parse_norm(norm)
+    n = len(POSE_COLUMNS[dim])
+    t = 2 if dim == 2 else 3  # translation coordinates come first
     if not len(rngs):
-        return np.zeros((0, 3))
+        return np.zeros((0, n))
     if norm == "2":
-        w = np.empty((len(rngs), 3))
+        w = np.empty((len(rngs), n))
         r = np.empty(len(rngs))
         for j, rng in enumerate(rngs):
-            w[j] = rng.normal(size=3)
+            w[j] = rng.normal(size=n)
             r[j] = rng.random()
         w /= np.linalg.norm(w, axis=1, keepdims=True)
-        w *= (r ** (1 / 3))[:, None]
+        w *= (r ** (1 / n))[:, None]
     elif norm == "inf":
-        w = np.array([rng.uniform(-1, 1, 3) for rng in rngs])
+        w = np.array([rng.uniform(-1, 1, n) for rng in rngs])
     else:
-        w = np.empty((len(rngs), 3))
+        w = np.empty((len(rngs), n))
         for j, rng in enumerate(rngs):
-            e = rng.exponential(size=(1, 4))
-            w[j] = (e[:, :3] / e.sum(axis=1, keepdims=True))[0]
-            w[j] *= rng.choice([-1.0, 1.0], size=3)
+            e = rng.exponential(size=(1, n + 1))
+            w[j] = (e[:, :n] / e.sum(axis=1, keepdims=True))[0]
+            w[j] *= rng.choice([-1.0, 1.0], size=n)
     w *= sigma
-    w[:, 2] /= radius
+    w[:, t:] /= radius
     return w
+
+
+def _check_spatial(mode: str, noise: NoiseModel) -> None:
+    """Refuse what spatial plans cannot run yet, in one line."""
+    if mode != "swept":
+        raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
+    if noise.kind == "adversarial":
+        raise SimError(
+            "adversarial noise is planar for now (planner.adversary takes 3-DOF poses); "
+            "use uniform, gaussian or --bias for spatial plans"
+        )
 
 
 class TrialRunner:
@@ -281,16 +418,32 @@ class TrialRunner:
             raise SimError(f"pose must be one of {', '.join(POSE_MODES)}, got {pose!r}")
         if mode not in MODES:
             raise SimError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        self.dim = pose_dim(strategy)
+        if self.dim == 3:
+            _check_spatial(mode, noise)
         self.pose_mode = pose
         self.strategy = strategy
         self.noise = noise
         self.mode = mode
         self.estimator = estimator
         self.engine = engine
-        self.scene = Scene(strategy.part) if engine == "pybullet" else None
-        self.beams = Beams.of(strategy)
-        self.model = ReadingModel.of(strategy)
-        self._weights = np.array([1.0, 1.0, strategy.part.radius])
+        self.fields = fields_for(self.dim)
+        self.names = POSE_COLUMNS[self.dim]
+        R = strategy.part.radius
+        if self.dim == 2:
+            self.scene = Scene(strategy.part) if engine == "pybullet" else None
+            self.beams = Beams.of(strategy)
+            self.model = ReadingModel.of(strategy)
+            self._weights = np.array([1.0, 1.0, R])
+        else:
+            from planner.mesh_reading import MeshReadingModel
+            from sim.mesh_scene import MeshScene
+            from sim.spatial_beams import SpatialBeams
+
+            self.scene = MeshScene(strategy.part) if engine == "pybullet" else None
+            self.beams = SpatialBeams.of(strategy)
+            self.model = MeshReadingModel.of(strategy)
+            self._weights = np.array([1.0, 1.0, 1.0, R, R, R])
         self._settler = None
         # Per set of probes read, computed once: Gamma at nominal, and the bound.
         self._gammas = PerSubset(functools.partial(nominal_gammas, strategy))
@@ -300,14 +453,22 @@ class TrialRunner:
         """True poses (B, 3), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
         s = self.strategy
         if self.pose_mode == "uniform":
-            return uniform_poses(rngs, s.sigma, s.part.radius, s.norm)
-        return np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, 3)
+            return uniform_poses(rngs, s.sigma, s.part.radius, s.norm, self.dim)
+        return np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, len(self.names))
 
     def draw_pose(self, rng: np.random.Generator) -> np.ndarray:
         """A true pose: uniform in the sigma-ball, or settled by physics inside it."""
         s = self.strategy
         if self.pose_mode == "uniform":
+            if self.dim == 3:
+                return uniform_poses([rng], s.sigma, s.part.radius, s.norm, 3)[0]
             return sample_ball(rng, 1, s.sigma, s.part.radius, s.norm)[0]
+        if self.dim == 3:
+            if self._settler is None:
+                from sim.spatial_settle import MeshSettler
+
+                self._settler = MeshSettler(s.part)
+            return self._settler.settled_pose(rng, s.sigma, s.norm)
         if self._settler is None:
             from sim.settle import Settler
 
@@ -324,7 +485,7 @@ class TrialRunner:
         return self.run_block(indices, rngs, poses).records()
 
     def readings(self, poses: np.ndarray) -> np.ndarray:
-        """Noise-free readings (B, k) at true poses (B, 3), all in one ray batch."""
+        """Noise-free readings (B, k) at true poses (B, 3) or (B, 6), in one ray batch."""
         if self.scene is None:
             return self.model.readings(poses)
         return self.beams.read_many(self.scene, poses, self.mode)
@@ -341,7 +502,7 @@ class TrialRunner:
         if poses is None:
             truths = self.draw_poses(rngs)
         else:
-            truths = np.asarray(poses, float).reshape(-1, 3)
+            truths = np.asarray(poses, float).reshape(-1, len(self.names))
         clean = self.readings(truths)
         noisy = self.noise.apply_many(clean, rngs)
         gaps = np.nanmax(np.abs(clean - self.model.readings(truths)), axis=1, initial=0.0)
@@ -361,15 +522,12 @@ class TrialRunner:
         outside = (injected > s.eps).any(axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
+        pose_cols = {f"{k}_true": truths[:, i] for i, k in enumerate(self.names)}
+        pose_cols.update({f"{k}_est": est_poses[:, i] for i, k in enumerate(self.names)})
         return TrialBlock(
             {
                 "trial": np.asarray(indices, np.int64),
-                "x_true": truths[:, 0],
-                "y_true": truths[:, 1],
-                "theta_true": truths[:, 2],
-                "x_est": est_poses[:, 0],
-                "y_est": est_poses[:, 1],
-                "theta_est": est_poses[:, 2],
+                **pose_cols,
                 "error": errors,
                 "gamma": gammas,
                 "ratio": ratios,
@@ -379,7 +537,8 @@ class TrialRunner:
                 "violation": violations,
                 "missing": (~used).sum(axis=1),
                 "model_gap": gaps,
-            }
+            },
+            self.fields,
         )
 
     def nominal_gammas(self, used: np.ndarray) -> np.ndarray:
@@ -394,6 +553,11 @@ class TrialRunner:
         used : (B, k) bool array
         """
         return self._gammas(np.asarray(used, bool).reshape(-1, self.strategy.count))
+
+    @property
+    def mesh_note(self) -> str | None:
+        """What mesh the pybullet scene used (None for the numpy engine)."""
+        return None if self.scene is None else self.scene.mesh_note
 
     def _adversary(self, truths: np.ndarray, clean: np.ndarray):
         """The thesis's adversary: readings within eps of pybullet's, and the estimate
