@@ -34,6 +34,8 @@ test-fast: $(VENV)/.installed-test
 bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_sim.py
+	$(BIN)/python scripts/bench_spatial.py
+	$(BIN)/python scripts/bench_envs.py --out runs/bench/envs.json
 	$(BIN)/python scripts/thesis_claims.py
 
 clean:
