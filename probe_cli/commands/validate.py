@@ -1,5 +1,9 @@
 """``probe validate``: plan (or load a plan), then prove it in pybullet Monte Carlo trials.
 
+Spatial plans (a mesh file or ``mesh:NAME``, or ``--plan`` of a ``"dim": 3`` file) run
+the same campaign in 6-DOF (:mod:`sim.mesh_scene`); the part may be left out with
+``--plan``, since the plan holds it.
+
 Exit codes: 0 every trial within the certified bound; 1 a trial broke it; 2 bad input;
 3 the plan has no finite certificate (the run still happens and reports errors
 against Gamma).
@@ -15,7 +19,7 @@ from pathlib import Path
 
 from planner.part import Part
 from planner.strategy import Strategy
-from probe_cli import conveyor, options
+from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_plan_options, plan_from_args
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
@@ -30,6 +34,13 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="plan, then run Monte Carlo trials in pybullet")
     # Without --plan these plan the part; with it they must not be given (the plan has them).
     add_plan_options(p, defaults=False)
+    _part_optional(p)
+    p.add_argument(
+        "--slivers",
+        default="reject",
+        choices=["reject", "keep"],
+        help="meshes: keep zero-area faces that close the surface (never probed)",
+    )
     p.add_argument("--plan", help="validate this plan file instead of planning")
     add_trial_options(p)
     p.add_argument("--workers", type=options.positive_int, default=1)
@@ -60,17 +71,67 @@ def add_trial_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", default=MODES[0], choices=list(MODES))
 
 
-def _strategy(args: argparse.Namespace) -> Strategy:
+def _part_optional(p: argparse.ArgumentParser) -> None:
+    """PART may be left out when ``--plan`` is given (the plan file holds the part)."""
+    for action in p._actions:  # argparse has no public way to relax a shared positional
+        if action.dest == "part":
+            action.nargs = "?"
+            action.default = None
+            action.help += "; optional with --plan (the plan holds it)"
+
+
+def _load_plan(path: str):
+    """A planar or a spatial plan, by the file's ``"dim"`` (until
+    ``planner.strategy.load_plan`` lands; a file that does not parse goes to
+    ``Strategy.load`` for its one-line error)."""
+    try:
+        dim = json.loads(Path(path).read_text(encoding="utf-8")).get("dim", 2)
+    except (OSError, ValueError, AttributeError):
+        dim = 2
+    if dim == 3:
+        from planner.spatial_plan import SpatialStrategy
+
+        return SpatialStrategy.load(path)
+    return Strategy.load(path)
+
+
+def _strategy(args: argparse.Namespace):
     given = [d for d in options.PLAN_DESTS if getattr(args, d) is not None]
     if args.plan:
         if given:
             flag = "--" + given[0].replace("_", "-")
             raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
-        s = Strategy.load(args.plan)
-        s.check_matches(Part.resolve(args.part))
+        s = _load_plan(args.plan)
+        if args.part is not None:
+            if getattr(s, "dim", 2) == 3:
+                _check_mesh_matches(s, args)
+            else:
+                s.check_matches(Part.resolve(args.part))
         return s
+    if args.part is None:
+        raise CliError("give a PART to plan, or --plan FILE")
     _fill_plan_defaults(args)
+    if spatial.is_mesh(args.part):
+        return spatial.plan_from_args(args)
     return plan_from_args(args)
+
+
+def _check_mesh_matches(s, args: argparse.Namespace) -> None:
+    """Refuse a spatial plan made for another mesh than PART."""
+    from planner.mesh import Mesh
+
+    if args.part.startswith("mesh:"):
+        mesh = Mesh.builtin(args.part[len("mesh:") :])
+    else:
+        mesh = Mesh.from_file(args.part, units=s.part.units, slivers="keep")
+    same = mesh.vertices.shape == s.part.vertices.shape and mesh.n_faces == s.part.n_faces
+    if same:
+        tol = 1e-9 * s.part.radius
+        same = bool(
+            (mesh.faces == s.part.faces).all() and abs(mesh.vertices - s.part.vertices).max() <= tol
+        )
+    if not same:
+        raise CliError(f"{args.plan} was made for another mesh than {args.part}")
 
 
 def _fill_plan_defaults(args: argparse.Namespace) -> None:
@@ -82,7 +143,7 @@ def _fill_plan_defaults(args: argparse.Namespace) -> None:
 
 
 def validate(
-    s: Strategy,
+    s,
     out: Path,
     trials: int,
     seed: int = 0,
@@ -95,7 +156,8 @@ def validate(
     executor: str = "local",
     address: str | None = None,
 ) -> dict:
-    """Run the campaign for ``s`` into ``out`` and draw its plots; returns the summary."""
+    """Run the campaign for ``s`` (planar or spatial) into ``out``, draw its plots; returns
+    the summary."""
     from sim.campaign import plot_campaign, read_trials, run_campaign
 
     summary = run_campaign(
