@@ -20,26 +20,35 @@ from envs.active import ActiveProbingEnv
 from envs.conveyor import ConveyorPlacementEnv
 from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
+from envs.spatial_placement import SpatialProbePlacementEnv
 
 __all__ = [
     "ENV_IDS",
+    "PLANAR_ENV_IDS",
+    "SPATIAL_ENV_IDS",
     "ProbePlacementEnv",
     "ActiveProbingEnv",
     "ConveyorPlacementEnv",
+    "SpatialProbePlacementEnv",
     "EnvArgumentError",
     "ResetNeeded",
 ]
 
-#: The registered environment ids.
-ENV_IDS = (
+#: The environments of planar parts (polygons with arcs).
+PLANAR_ENV_IDS = (
     "ProbeTestbed/ProbePlacement-v0",
     "ProbeTestbed/ActiveProbing-v0",
     "ProbeTestbed/ConveyorPlacement-v0",
 )
+#: The environments of spatial parts (meshes, 6-DOF poses).
+SPATIAL_ENV_IDS = ("ProbeTestbed/SpatialProbePlacement-v0",)
+#: The registered environment ids (the planar ones first, in their old order).
+ENV_IDS = PLANAR_ENV_IDS + SPATIAL_ENV_IDS
 _ENTRY_POINTS = (
     "envs.placement:ProbePlacementEnv",
     "envs.active:ActiveProbingEnv",
     "envs.conveyor:ConveyorPlacementEnv",
+    "envs.spatial_placement:SpatialProbePlacementEnv",
 )
 
 for _id, _entry in zip(ENV_IDS, _ENTRY_POINTS, strict=True):

@@ -8,17 +8,12 @@ import numpy as np
 from gymnasium import spaces
 
 from envs.base import ProbeEnvBase
-from envs.episode import (
-    DEFAULT_ENV_SIGMA,
-    FEATURE_BOUND,
-    FEATURES,
-    LOG_GAMMA_CAP,
-    log_gamma,
-)
+from envs.episode import DEFAULT_ENV_SIGMA, FEATURE_BOUND, LOG_GAMMA_CAP, Episode, log_gamma
 from envs.rendering import render_frame
+from planner.arc_model import PlanModel
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
 from planner.displacement import gamma
-from planner.estimate import Estimate, ReadingModel, estimate, pose_error
+from planner.estimate import Estimate, ReadingModel, estimate_batch
 from planner.raycast import sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel
@@ -61,6 +56,8 @@ class ActiveProbingEnv(ProbeEnvBase):
     ``-probe_cost`` per reading; at the end ``-error / Gamma_all``, with the weighted
     pose error of the final estimate (of the nominal pose if fewer than 3 readings).
     A padded or repeated candidate earns ``invalid_penalty`` and changes nothing.
+    The estimate is the exact reading model's: the arc model for probes on arcs
+    (``planner.arc_model.PlanModel``), the line model otherwise.
 
     ## Starting State
     No reading taken; the true pose hidden (``info["true_pose"]`` reveals it).
@@ -81,7 +78,8 @@ class ActiveProbingEnv(ProbeEnvBase):
 
     ## Version History
     - v0: initial release. Observations are clipped into their Box, stepping after the
-      end raises, and arguments and actions are checked.
+      end raises, and arguments and actions are checked. Probes on arcs are estimated
+      on the exact arc model (they were read as lines through the arc's chord).
 
     Examples
     --------
@@ -120,21 +118,23 @@ class ActiveProbingEnv(ProbeEnvBase):
         self.stop_action = self.max_candidates
         self.action_space = spaces.Discrete(self.max_candidates + 1)
         b = FEATURE_BOUND
+        d = self.kind.pose_dim
         self.observation_space = spaces.Dict(
             {
                 "candidates": spaces.Box(
-                    -b, b, (self.max_candidates * (FEATURES + 1),), np.float32
+                    -b, b, (self.max_candidates * (self.kind.n_features + 1),), np.float32
                 ),
                 "global": spaces.Box(
-                    np.array([0.0, 0.0, -b, -b, -b], np.float32),
-                    np.array([LOG_GAMMA_CAP, 1.0, b, b, b], np.float32),
+                    np.array([0.0, 0.0] + [-b] * d, np.float32),
+                    np.array([LOG_GAMMA_CAP, 1.0] + [b] * d, np.float32),
                     dtype=np.float32,
                 ),
             }
         )
         self.readings: list[float] = []
-        self._pose_true = np.zeros(3)
-        self._pose_est = np.zeros(3)
+        self._pose_true = np.zeros(d)
+        self._pose_est = np.zeros(d)
+        self._model = None  # the exact reading model of the episode's candidates
         self._scene: Scene | None = None
         self._scene_part: tuple | None = None
 
@@ -163,17 +163,33 @@ class ActiveProbingEnv(ProbeEnvBase):
             self._scene_part = key
         return self._scene
 
-    def _estimate(self) -> tuple[np.ndarray, Estimate | None]:
-        ep = self.episode
-        if len(self._chosen) < 3:
-            return np.zeros(3), None
-        idx = ep.index[self._chosen]
-        c = ep.cands
-        model = ReadingModel(ep.part, c.starts[idx], c.directions[idx], c.edges[idx])
-        est = estimate(model, np.array(self.readings), self.eps, sigma=self.sigma)
-        return est.pose, est
+    # -- what the spatial env replaces ------------------------------------------------
+    #: Whether ``info["gamma"]`` is Gamma at the estimate (else at the nominal pose).
+    _gamma_at_estimate = True
 
-    def _read_beam(self, a: int) -> float:
+    @staticmethod
+    def _reading_model(ep: Episode):
+        """The exact reading model of the episode's kept candidates, in action order.
+
+        Probes on arcs need the arc model (the first hit on the circle): a line model
+        would read them on the arc's chord.
+        """
+        c, idx = ep.cands, ep.index
+        args = (ep.part, c.starts[idx], c.directions[idx], c.edges[idx])
+        if ep.part.has_arcs:
+            feats = c.features[idx]
+            if any(ep.part.boundary[int(k)].kind == "arc" for k in feats):
+                return PlanModel(*args, feats)
+        return ReadingModel(*args)
+
+    def _hide_pose(self, ep: Episode) -> np.ndarray:
+        """Draw the hidden pose and put the part there (the pybullet scene)."""
+        pose = sample_ball(self.np_random, 1, self.sigma, ep.part.radius)[0]
+        self._scene_for(ep.part).set_pose(pose)
+        return pose
+
+    def _clean_reading(self, a: int) -> float:
+        """Candidate ``a``'s beam at the hidden pose, before noise (a pybullet ray test)."""
         ep = self.episode
         j = ep.index[a]
         c = ep.cands
@@ -182,22 +198,50 @@ class ActiveProbingEnv(ProbeEnvBase):
             c.directions[j][None],
             beam_travel(c.nominal_readings[j], ep.part.radius),
         )
-        clean = beam.read(self._scene)
+        return float(beam.read(self._scene)[0])
+
+    # -- helpers, shared -----------------------------------------------------------------
+    def _estimate(self) -> tuple[np.ndarray, Estimate | None]:
+        d = self.kind.pose_dim
+        if len(self._chosen) < d:
+            return np.zeros(d), None
+        model = self._model.subset(np.array(self._chosen))
+        batch = estimate_batch(
+            model,
+            np.array(self.readings)[None],
+            self.eps,
+            "2",
+            sigma=self.sigma,
+            gamma=self._gamma_at_estimate,
+        )
+        est = batch.rows()[0]
+        if not self._gamma_at_estimate:
+            est.gamma = gamma(self.episode.gradients[self._chosen], self.eps)
+        return est.pose, est
+
+    def _pose_error(self, pose: np.ndarray) -> float:
+        """Weighted 2-norm error of ``pose`` against the hidden one (rotations times R)."""
+        w = (np.asarray(pose) - self._pose_true) * self.kind.weights(self.episode.part.radius)
+        return float(np.sqrt(np.sum(w * w)))
+
+    def _read_beam(self, a: int) -> float:
+        clean = np.array([self._clean_reading(a)])
         return float(NoiseModel(self.eps).apply(clean, self.np_random)[0])
 
     def _obs(self) -> dict:
         ep = self.episode
-        cand = np.zeros((self.max_candidates, FEATURES + 1), np.float32)
-        cand[:, :FEATURES] = ep.features
+        nf = self.kind.n_features
+        cand = np.zeros((self.max_candidates, nf + 1), np.float32)
+        cand[:, :nf] = ep.features
         read = self._chosen
-        cand[read, 7] = 1.0
+        cand[read, self.kind.selected_column] = 1.0
         if read:
-            nominal = ep.cands.nominal_readings[ep.index[read]]
+            nominal = _nominal_readings(ep.cands)[ep.index[read]]
             offset = (np.array(self.readings) - nominal) / self.sigma
             # A missed beam (NaN) reads as unread; noise larger than sigma is clipped.
-            cand[read, FEATURES] = np.clip(np.nan_to_num(offset), -FEATURE_BOUND, FEATURE_BOUND)
+            cand[read, nf] = np.clip(np.nan_to_num(offset), -FEATURE_BOUND, FEATURE_BOUND)
         g = gamma(ep.gradients[read], self.eps) if read else float("inf")
-        w = self._pose_est * np.array([1.0, 1.0, ep.part.radius]) / self.sigma
+        w = self._pose_est * self.kind.weights(ep.part.radius) / self.sigma
         glob = np.array(
             [
                 log_gamma(g, ep.problem.gamma_all),
@@ -221,7 +265,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         ep = self.episode
         pose, est = self._estimate()
         self._pose_est = pose
-        err = pose_error(pose, self._pose_true, ep.part.radius)
+        err = self._pose_error(pose)
         info.update(
             estimated_pose=pose.copy(),
             error=err,
@@ -234,11 +278,11 @@ class ActiveProbingEnv(ProbeEnvBase):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Draw a part, its candidates and a hidden pose; see the class docstring."""
         super().reset(seed=seed)
-        part = self._draw(options, DEFAULT_TOLERANCE).part
-        self._pose_true = sample_ball(self.np_random, 1, self.sigma, part.radius)[0]
-        self._scene_for(part).set_pose(self._pose_true)
+        ep = self._draw(options, DEFAULT_TOLERANCE)
+        self._model = self._reading_model(ep)
+        self._pose_true = self._hide_pose(ep)
         self.readings = []
-        self._pose_est = np.zeros(3)
+        self._pose_est = np.zeros(self.kind.pose_dim)
         return self._obs(), self._info()
 
     def step(self, action: object) -> tuple[dict, float, bool, bool, dict]:
@@ -254,7 +298,7 @@ class ActiveProbingEnv(ProbeEnvBase):
                 self.readings.append(self._read_beam(a))
                 self._chosen.append(a)
                 reward = -self.probe_cost
-                if len(self._chosen) >= 3:
+                if len(self._chosen) >= self.kind.pose_dim:
                     self._pose_est = self._estimate()[0]
         truncated = not terminated and (
             len(self._chosen) >= self.budget or self._steps >= 2 * self.budget
@@ -278,7 +322,13 @@ class ActiveProbingEnv(ProbeEnvBase):
     def close(self) -> None:
         """Free the pybullet scene and end the episode (``reset()`` starts a new one)."""
         super().close()
+        self._model = None
         if self._scene is not None:
             self._scene.close()
             self._scene = None
             self._scene_part = None
+
+
+def _nominal_readings(cands) -> np.ndarray:
+    """Distance from each candidate's start to its contact (planar or spatial)."""
+    return np.linalg.norm(cands.contacts - cands.starts, axis=1)

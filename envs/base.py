@@ -1,4 +1,9 @@
-"""The constructor, episode bookkeeping and step protocol both environments share."""
+"""The constructor, episode bookkeeping and step protocol the environments share.
+
+The planar and the spatial environments differ only in their :class:`EpisodeKind`
+(the class attribute ``kind``): how parts are named, their candidates and features,
+and the pose's dimension.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from envs.checks import check_action, check_int, check_real, check_render_mode
-from envs.episode import DEFAULT_PARTS, Episode, draw_episode
+from envs.episode import PLANAR, Episode, EpisodeKind, draw_episode
 from envs.errors import EnvArgumentError, ResetNeeded
 from planner.part import Part
 
@@ -24,10 +29,11 @@ class ProbeEnvBase(gym.Env):
     ----------
     parts : sequence or None
         Part specs drawn from: built-in names, file paths, ``Part`` objects, or
-        ``"random"``; None for :data:`envs.episode.DEFAULT_PARTS`. Named parts are
-        resolved here, so a bad name fails at construction.
+        ``"random"`` (planar); mesh built-ins, mesh files or ``Mesh`` objects
+        (spatial); None for ``kind.default_parts``. Named parts are resolved here, so a
+        bad name fails at construction.
     max_candidates, budget : int
-        At least 3 (a pose has three degrees of freedom).
+        At least ``kind.pose_dim`` (3 planar, 6 spatial: the pose's degrees of freedom).
     sigma, eps : float
         Positive and finite.
     probe_cost : float
@@ -48,6 +54,8 @@ class ProbeEnvBase(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
     #: The action that ends the episode, or None if the env has none.
     stop_action: int | None = None
+    #: Planar polygons or spatial meshes (:data:`envs.spatial_episode.SPATIAL`).
+    kind: EpisodeKind = PLANAR
 
     def __init__(
         self,
@@ -61,8 +69,9 @@ class ProbeEnvBase(gym.Env):
         render_mode: str | None,
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
-        self.max_candidates = check_int("max_candidates", max_candidates, 3)
-        self.budget = check_int("budget", budget, 3)
+        dof = self.kind.pose_dim
+        self.max_candidates = check_int("max_candidates", max_candidates, dof)
+        self.budget = check_int("budget", budget, dof)
         self.sigma = check_real("sigma", sigma, 0.0)
         # Below 1e-9 sigma, Gamma underflows the pose scale: the rewards lose their meaning.
         self.eps = check_real("eps", eps, 1e-9 * self.sigma, inclusive=True)
@@ -70,11 +79,13 @@ class ProbeEnvBase(gym.Env):
         self.invalid_penalty = check_real("invalid_penalty", invalid_penalty, high=0.0)
         if isinstance(parts, (str, Part)):
             raise EnvArgumentError(f"parts must be a sequence of part specs, got {parts!r}")
-        self.parts = list(parts) if parts is not None else list(DEFAULT_PARTS)
+        self.parts = list(parts) if parts is not None else list(self.kind.default_parts)
         if not self.parts:
             raise EnvArgumentError("parts must name at least one part")
         # Resolved once: a bad name fails now, and files are not re-read every reset.
-        self._pool = [p if p == "random" else _resolve_spec(p) for p in self.parts]
+        self._pool = [self.kind.resolve_spec(p) for p in self.parts]
+        # Candidates per part object of the pool (they depend on the part and sigma only).
+        self._candidate_cache: dict = {}
         self.render_mode = render_mode
         self.episode: Episode | None = None
         self._chosen: list[int] = []
@@ -91,9 +102,17 @@ class ProbeEnvBase(gym.Env):
 
     def _draw(self, options: dict | None, tolerance: float) -> Episode:
         """Draw the next episode (``options["part"]`` fixes its part) and clear the state."""
-        pool = [_resolve_spec(options["part"])] if options and "part" in options else self._pool
+        fixed = options is not None and "part" in options
+        pool = [self.kind.resolve_spec(options["part"])] if fixed else self._pool
         self.episode = draw_episode(
-            self.np_random, pool, self.max_candidates, self.sigma, self.eps, tolerance
+            self.np_random,
+            pool,
+            self.max_candidates,
+            self.sigma,
+            self.eps,
+            tolerance,
+            kind=self.kind,
+            cache=None if fixed else self._candidate_cache,
         )
         self._chosen = []
         self._steps = 0

@@ -1,13 +1,17 @@
-"""What both environments share: drawing an episode's part and its padded candidates.
+"""What the environments share: drawing an episode's part and its padded candidates.
 
 Kept apart from the env classes, as panda-gym keeps its task apart from its env, so
-the baselines and scripts can use the same episodes without gymnasium.
+the baselines and scripts can use the same episodes without gymnasium. What differs
+between planar polygons and spatial meshes (how a spec names a part, the candidates,
+the per-candidate features, the pose's dimension) is an :class:`EpisodeKind`:
+:data:`PLANAR` here, :data:`envs.spatial_episode.SPATIAL` for meshes; everything else
+is one code path.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +24,8 @@ from planner.probes import Candidates, candidates
 
 __all__ = [
     "Episode",
+    "EpisodeKind",
+    "PLANAR",
     "draw_episode",
     "DEFAULT_PARTS",
     "DEFAULT_ENV_SIGMA",
@@ -80,8 +86,8 @@ class Episode:
 
     Attributes
     ----------
-    part : Part
-    cands : Candidates
+    part : Part or Mesh
+    cands : Candidates or SpatialCandidates
         The valid candidates (at most ``max_candidates``, a seeded subset if more).
     index : numpy.ndarray
         Which of the part's candidates were kept.
@@ -89,7 +95,7 @@ class Episode:
         Cover problem on the kept candidates.
     target : float
         Gamma to reach: ``(1 + tolerance) Gamma_all`` of the kept candidates.
-    features : numpy.ndarray, shape (max_candidates, FEATURES)
+    features : numpy.ndarray, shape (max_candidates, kind.n_features)
         Static features (selected column zero), float32, padded rows zero.
     """
 
@@ -107,7 +113,7 @@ class Episode:
 
     @property
     def gradients(self) -> np.ndarray:
-        """Weighted gradients of the kept candidates, shape (n, 3)."""
+        """Weighted gradients of the kept candidates, shape (n, d) (d = 3, or 6 for meshes)."""
         return self.cands.gradients[self.index]
 
 
@@ -120,6 +126,98 @@ def _resolve(spec, rng: np.random.Generator) -> Part:
     return Part.resolve(str(spec))
 
 
+def _planar_spec(spec) -> Part | str:
+    if isinstance(spec, Part) or spec == "random":
+        return spec
+    return Part.resolve(str(spec))
+
+
+def _planar_geometry(part: Part, cands: Candidates, index: np.ndarray) -> np.ndarray:
+    R = part.radius
+    return np.hstack(
+        [cands.gradients[index], (cands.contacts[index] - part.centroid) / R, cands.normals[index]]
+    )
+
+
+@dataclass(frozen=True)
+class EpisodeKind:
+    """What differs between the planar and the spatial environments' episodes.
+
+    Attributes
+    ----------
+    name : str
+    pose_dim : int
+        Coordinates of a pose displacement: 3 ``(x, y, theta)`` or 6 ``(x, y, z, r)``.
+    rotation_dims : int
+        How many of them (the last ones) are rotations, weighted by the part radius R.
+    n_features : int
+        Per-candidate features: the geometry columns, then selected, then valid.
+    default_parts : tuple
+        Drawn from when the env is given no parts.
+    resolve_spec : callable
+        ``spec -> part`` at construction (``"random"`` may stay a string, drawn per
+        episode); raises ``PartError`` for a spec that names no part.
+    draw_part : callable
+        ``(resolved spec, rng) -> part`` per episode.
+    candidates : callable
+        ``(part, sigma) -> candidates`` (raises ``PlanError`` or ``PartError``).
+    geometry : callable
+        ``(part, candidates, index) -> (len(index), n_features - 2)`` array: gradient,
+        contact relative to the centroid over R, outward normal.
+    """
+
+    name: str
+    pose_dim: int
+    rotation_dims: int
+    n_features: int
+    default_parts: tuple
+    resolve_spec: Callable
+    draw_part: Callable
+    candidates: Callable
+    geometry: Callable
+
+    @property
+    def selected_column(self) -> int:
+        """The feature column flagging chosen (or read) candidates."""
+        return self.n_features - 2
+
+    def weights(self, radius: float) -> np.ndarray:
+        """Per-coordinate weights of the pose metric: 1 for translations, R for rotations.
+
+        Examples
+        --------
+        >>> PLANAR.weights(2.0).tolist()
+        [1.0, 1.0, 2.0]
+        """
+        t = self.pose_dim - self.rotation_dims
+        return np.array([1.0] * t + [float(radius)] * self.rotation_dims)
+
+
+#: Planar polygons (``planner.part.Part``) and their candidates (``planner.probes``).
+PLANAR = EpisodeKind(
+    name="planar",
+    pose_dim=3,
+    rotation_dims=1,
+    n_features=FEATURES,
+    default_parts=DEFAULT_PARTS,
+    resolve_spec=_planar_spec,
+    draw_part=lambda spec, rng: _resolve(spec, rng),
+    candidates=candidates,
+    geometry=_planar_geometry,
+)
+
+
+def _cached_candidates(kind: EpisodeKind, part, sigma: float, cache: dict | None):
+    # Keyed by identity, with the part kept in the entry: a recycled id() never matches.
+    if cache is None:
+        return kind.candidates(part, sigma)
+    hit = cache.get(id(part))
+    if hit is None or hit[0] is not part:
+        hit = (part, kind.candidates(part, sigma))
+        cache[id(part)] = hit
+    return hit[1]
+
+
 def draw_episode(
     rng: np.random.Generator,
     parts: Sequence,
@@ -128,8 +226,24 @@ def draw_episode(
     eps: float,
     tolerance: float,
     tries: int = 20,
+    kind: EpisodeKind = PLANAR,
+    cache: dict | None = None,
 ) -> Episode:
     """Draw a part (redrawing ones that admit no constraining candidates) and pad.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    parts : sequence
+        Resolved specs (``kind.resolve_spec``).
+    max_candidates : int
+    sigma, eps, tolerance : float
+    tries : int
+    kind : EpisodeKind
+        :data:`PLANAR` (the default) or :data:`envs.spatial_episode.SPATIAL`.
+    cache : dict, optional
+        Candidates per part object, reused across calls (they depend on the part and
+        sigma only; give one cache per sigma). Random parts are new objects every draw.
 
     Raises
     ------
@@ -140,8 +254,9 @@ def draw_episode(
     for _ in range(tries):
         spec = parts[int(rng.integers(0, len(parts)))]
         try:
-            part = _resolve(spec, rng)
-            cands = candidates(part, sigma)
+            part = kind.draw_part(spec, rng)
+            # Parts drawn anew (random polygons) are never cached: the cache would grow.
+            cands = _cached_candidates(kind, part, sigma, cache if part is spec else None)
         except (PartError, PlanError) as exc:
             last = exc
             continue
@@ -152,12 +267,9 @@ def draw_episode(
         if not math.isfinite(problem.gamma_all):
             last = PlanError("the kept candidates do not constrain the pose")
             continue
-        feats = np.zeros((max_candidates, FEATURES), np.float32)
-        R = part.radius
-        feats[: len(index), 0:3] = cands.gradients[index]
-        feats[: len(index), 3:5] = (cands.contacts[index] - part.centroid) / R
-        feats[: len(index), 5:7] = cands.normals[index]
-        feats[: len(index), 8] = 1.0
+        feats = np.zeros((max_candidates, kind.n_features), np.float32)
+        feats[: len(index), : kind.n_features - 2] = kind.geometry(part, cands, index)
+        feats[: len(index), kind.n_features - 1] = 1.0
         np.clip(feats, -FEATURE_BOUND, FEATURE_BOUND, out=feats)
         return Episode(part, cands, index, problem, (1 + tolerance) * problem.gamma_all, feats)
     raise PlanError(f"no usable part in {tries} draws: {last}")

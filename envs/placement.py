@@ -13,7 +13,6 @@ from envs.checks import check_real
 from envs.episode import (
     DEFAULT_ENV_SIGMA,
     FEATURE_BOUND,
-    FEATURES,
     LOG_GAMMA_CAP,
     log_gamma,
 )
@@ -119,7 +118,10 @@ class ProbePlacementEnv(ProbeEnvBase):
         self.observation_space = spaces.Dict(
             {
                 "candidates": spaces.Box(
-                    -FEATURE_BOUND, FEATURE_BOUND, (self.max_candidates * FEATURES,), np.float32
+                    -FEATURE_BOUND,
+                    FEATURE_BOUND,
+                    (self.max_candidates * self.kind.n_features,),
+                    np.float32,
                 ),
                 "global": spaces.Box(
                     np.array([0.0, 0.0, 0.0], np.float32),
@@ -148,7 +150,7 @@ class ProbePlacementEnv(ProbeEnvBase):
     def _obs(self) -> dict:
         ep = self.episode
         cand = ep.features.copy()
-        cand[self._chosen, 7] = 1.0
+        cand[self._chosen, self.kind.selected_column] = 1.0
         # log(1 + tolerance) >= 0 for the accepted tolerances; capped as log Gamma is.
         log_target = min(max(math.log(ep.target / ep.problem.gamma_all), 0.0), LOG_GAMMA_CAP)
         glob = np.array([self._log_gamma, log_target, len(self._chosen) / self.budget], np.float32)

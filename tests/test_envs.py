@@ -26,7 +26,7 @@ from planner.estimate import ReadingModel, pose_error
 SMALL = {"parts": ["l-bracket", "star", "random"]}
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_check_env_passes_without_warnings(env_id):
     env = gym.make(env_id, **SMALL)
     with warnings.catch_warnings():
@@ -36,7 +36,7 @@ def test_check_env_passes_without_warnings(env_id):
     env.close()  # twice is harmless
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_same_seed_same_episode(env_id):
     def run(seed):
         env = gym.make(env_id, **SMALL)
@@ -68,7 +68,7 @@ def test_make_with_module_prefix_needs_no_prior_import():
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_async_vector_env_steps(env_id):
     vec = gym.make_vec(env_id, 4, vectorization_mode="async", **SMALL)
     try:
@@ -83,7 +83,7 @@ def test_async_vector_env_steps(env_id):
         vec.close()
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_sb3_check_env(env_id):
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
     env = gym.make(env_id, **SMALL)
@@ -93,7 +93,7 @@ def test_sb3_check_env(env_id):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_padded_and_repeated_actions_are_penalized_and_change_nothing(env_id):
     env = gym.make(env_id, parts=["triangle"], max_candidates=64)
     u = env.unwrapped
@@ -113,7 +113,7 @@ def test_padded_and_repeated_actions_are_penalized_and_change_nothing(env_id):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", envs.PLANAR_ENV_IDS)
 def test_rgb_array_frames(env_id):
     env = gym.make(env_id, render_mode="rgb_array", **SMALL)
     env.reset(seed=0)
