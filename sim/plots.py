@@ -44,11 +44,12 @@ _HIST_BINS = 60
 def _column_blocks(rows) -> Iterator[dict[str, np.ndarray]]:
     """The plotted columns of trial rows, block by block: streamed from a file's
     :class:`sim.records.TrialRows`, whole from a block, gathered from a list of dicts."""
+    # Spatial rows have no theta: the histogram needs the trial and ratio columns only.
     if hasattr(rows, "blocks"):
         for b in rows.blocks():
-            yield {k: np.asarray(b[k]) for k in _PLOT_COLUMNS}
+            yield {k: np.asarray(b[k]) for k in _PLOT_COLUMNS if k in b.columns}
     elif len(rows):
-        yield {k: np.array([r[k] for r in rows], float) for k in _PLOT_COLUMNS}
+        yield {k: np.array([r[k] for r in rows], float) for k in _PLOT_COLUMNS if k in rows[0]}
 
 
 def scatter_subset(ratio: np.ndarray, most: int = MAX_SCATTER) -> np.ndarray:
@@ -126,13 +127,16 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     edges = np.linspace(0.0, top if top else 1.0, _HIST_BINS + 1)
     counts = np.zeros(_HIST_BINS)
     picked = _Picked(n, MAX_SCATTER)
+    # The errors inside S are drawn for planar plans (S of a spatial plan is 6-D).
+    scatter = strategy is not None and getattr(strategy, "dim", 2) == 2
     seen = 0
     for cols in _column_blocks(rows):
         keep = cols["trial"] < n
         cols = {k: v[keep] for k, v in cols.items()}
         ratio = cols["ratio"].astype(float)
         counts += np.histogram(ratio[np.isfinite(ratio)], bins=edges)[0]
-        picked.add(cols)
+        if scatter:
+            picked.add(cols)
         seen += len(ratio)
     paths = [out / "ratio_hist.png"]
     fig, ax = new_figure((6.5, 4.0))
@@ -146,8 +150,7 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     ax.set_title(f"{summary['part']}: {n} trials, {summary['violations']} violations", fontsize=9)
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    # The errors inside S are drawn for planar plans (S of a spatial plan is 6-D).
-    if strategy is not None and seen and getattr(strategy, "dim", 2) == 2:
+    if scatter and seen:
         cols = picked.columns()
         R = strategy.part.radius
         est = np.stack([cols[f"{k}_est"] for k in ("x", "y", "theta")], axis=1)
