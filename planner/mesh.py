@@ -219,6 +219,15 @@ class Mesh:
             self._cache["facets"] = Facets.of(self)
         return self._cache["facets"]
 
+    @property
+    def patches(self):
+        """The smooth surface patches (:class:`planner.surface_patches.SurfacePatches`)."""
+        if "patches" not in self._cache:
+            from planner.surface_patches import SurfacePatches
+
+            self._cache["patches"] = SurfacePatches.of(self)
+        return self._cache["patches"]
+
     def transformed(self, displacement: Sequence[float]) -> np.ndarray:
         """Vertices displaced by ``(x, y, z, rx, ry, rz)``: rotate about the centroid, then
         translate (the rotation vector in radians)."""

@@ -32,6 +32,12 @@ nominal contact p and meets the facet's plane within ``h / D_min`` of that point
 Each is an upper bound by the triangle inequality, evaluated in floating point and
 widened by a relative 1e-9 (far above the rounding of these few operations).
 
+That bound assumes the beam meets the probe's facet plane in every pose. A probe whose
+tube can reach a triangle off that plane (a curved patch, :mod:`planner.surface_probes`)
+gets instead the bound over every triangle it can hit
+(:func:`planner.surface_certificate.tube_drift_rows`); which probes those are is found
+from the mesh, so plans read back from files are certified the same way.
+
 Examples
 --------
 >>> import numpy as np
@@ -52,6 +58,7 @@ import numpy as np
 from planner.certificate import Certificate, Drift, certified_gamma
 from planner.displacement import parse_norm
 from planner.spatial_probes import max_rotation, spatial_gradients, spatial_motion_bound
+from planner.surface_certificate import tube_drift_rows
 
 __all__ = ["spatial_drift", "certify_spatial", "largest_closing_sigma_spatial"]
 
@@ -98,6 +105,11 @@ def spatial_drift(mesh, starts, directions, contacts, normals, sigma: float, nor
     total = np.sqrt(trans_norm**2 + rot**2) * _WIDEN
     components[~ok] = np.inf
     total[~ok] = np.inf
+    # Probes whose tube can reach triangles off their facet's plane (curved patches):
+    # the bound over every triangle the tube can hit (planner.surface_certificate).
+    rows, comps, tot = tube_drift_rows(mesh, starts, ell, p + mesh.centroid, n, sigma, norm)
+    components[rows] = comps[rows]
+    total[rows] = tot[rows]
     return Drift(components.reshape(k, 6), total)
 
 

@@ -69,11 +69,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 
 from planner.displacement import parse_norm, rank
 from planner.errors import PlanError
 from planner.segment_distance import segment_triangle_distance
+from planner.surface_patches import mesh_spheres
+from planner.surface_patches import pairs_near as _pairs_near
+from planner.surface_probes import patch_candidates
 
 __all__ = [
     "SpatialProbe",
@@ -175,6 +177,10 @@ class SpatialProbe:
     face : int
         The triangle holding the nominal contact.
     gradient : numpy.ndarray, shape (6,)
+    patch : int
+        The smooth patch (:mod:`planner.surface_patches`) of a probe whose tube spans
+        several triangles of it (:mod:`planner.surface_probes`); -1 for a probe whose
+        tube stays on its planar facet.
     """
 
     start: np.ndarray
@@ -184,6 +190,7 @@ class SpatialProbe:
     contact: np.ndarray
     normal: np.ndarray
     gradient: np.ndarray
+    patch: int = -1
 
     @property
     def nominal_reading(self) -> float:
@@ -191,8 +198,8 @@ class SpatialProbe:
         return float(np.linalg.norm(self.contact - self.start))
 
     def to_dict(self) -> dict:
-        """The probe as a ``probe-plan/2`` object."""
-        return {
+        """The probe as a ``probe-plan/2`` object (``patch`` only for patch probes)."""
+        out = {
             "start": self.start.tolist(),
             "direction": self.direction.tolist(),
             "facet": int(self.facet),
@@ -201,6 +208,9 @@ class SpatialProbe:
             "normal": self.normal.tolist(),
             "gradient": self.gradient.tolist(),
         }
+        if self.patch >= 0:
+            out["patch"] = int(self.patch)
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,7 +226,12 @@ class SpatialCandidates:
     facets, faces : numpy.ndarray of int, shape (k,)
     gradients : numpy.ndarray, shape (k, 6)
     skipped : dict
-        Facet index -> one-line reason it holds no candidate.
+        Facet index -> one-line reason it holds no candidate (facets reached by patch
+        probes are not listed).
+    patches : numpy.ndarray of int, shape (k,)
+        Patch of each patch probe, -1 for facet probes (:attr:`SpatialProbe.patch`).
+    patch_skipped : dict
+        Patch index -> one-line reason it holds no patch probe (patches tried only).
     """
 
     mesh: object
@@ -230,6 +245,12 @@ class SpatialCandidates:
     normals: np.ndarray
     gradients: np.ndarray
     skipped: dict = field(default_factory=dict)
+    patches: np.ndarray | None = None
+    patch_skipped: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.patches is None:
+            object.__setattr__(self, "patches", np.full(len(self.facets), -1, np.int64))
 
     def __len__(self) -> int:
         return len(self.facets)
@@ -243,6 +264,7 @@ class SpatialCandidates:
             self.contacts[i].copy(),
             self.normals[i].copy(),
             self.gradients[i].copy(),
+            int(self.patches[i]),
         )
 
     def probes(self, indices=None) -> list[SpatialProbe]:
@@ -252,14 +274,21 @@ class SpatialCandidates:
 
     def skipped_summary(self) -> str:
         """One line: how many facets hold no candidate, and why (by reason)."""
+        tail = ""
+        if self.patch_skipped:
+            tail = f"; {len(self.patch_skipped)} curved patches hold no probe"
+        if (self.patches >= 0).any():
+            n = len(np.unique(self.patches[self.patches >= 0]))
+            tail = f"; {n} curved patches hold probes{tail}"
         if not self.skipped:
-            return "every usable facet holds a candidate"
+            return "every usable facet holds a candidate" + tail
         reasons: dict[str, int] = {}
         for text in self.skipped.values():
             key = text.split(":", 1)[0]
             reasons[key] = reasons.get(key, 0) + 1
         parts = ", ".join(f"{n} {k}" for k, n in sorted(reasons.items(), key=lambda kv: -kv[1]))
-        return f"{len(self.skipped)} of {len(self.mesh.facets)} facets hold no candidate: {parts}"
+        n = len(self.skipped)
+        return f"{n} of {len(self.mesh.facets)} facets hold no candidate: {parts}{tail}"
 
 
 def _triangle_corner_contacts(tri: np.ndarray, u: np.ndarray):
@@ -331,38 +360,6 @@ def _min_barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.minimum(np.minimum(la, lb), 1.0 - la - lb)
 
 
-def _pairs_near(centers, radii, mid, half, h):
-    """Candidate-triangle pairs whose bounding spheres come within h of the corridor.
-
-    Triangles are bucketed by radius (factors of 2), each bucket with its own k-d tree,
-    so one large triangle does not widen the search for all the small ones.
-    """
-    ci_all, tj_all = [], []
-    scale = np.log2(np.maximum(radii, 1e-300))
-    bucket = np.floor(scale - scale.min()).astype(np.int64)
-    for b in np.unique(bucket):
-        idx = np.flatnonzero(bucket == b)
-        tree = cKDTree(centers[idx])
-        lists = tree.query_ball_point(mid, half + h + radii[idx].max())
-        lengths = np.fromiter((len(x) for x in lists), np.int64, count=len(lists))
-        if not lengths.sum():
-            continue
-        ci = np.repeat(np.arange(len(mid)), lengths)
-        tj = idx[np.concatenate([np.asarray(x, np.int64) for x in lists if x])]
-        near = np.linalg.norm(mid[ci] - centers[tj], axis=1) <= half[ci] + h + radii[tj]
-        ci_all.append(ci[near])
-        tj_all.append(tj[near])
-    if not ci_all:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate(ci_all), np.concatenate(tj_all)
-
-
-def _spheres(tri: np.ndarray):
-    """Bounding spheres of triangles: centres (their centroids) and radii."""
-    centers = tri.mean(axis=1)
-    return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
-
-
 def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres):
     """Rules 3 and 4: True where a triangle outside the target facet breaks them.
 
@@ -411,6 +408,7 @@ def spatial_candidates(
     sigma: float,
     norm: str = "2",
     directions=None,
+    patches: bool = True,
 ) -> SpatialCandidates:
     """Valid candidate probes near the corners of every facet (module docstring).
 
@@ -422,6 +420,9 @@ def spatial_candidates(
     norm : {"1", "2", "inf"}
     directions : optional
         None or "normal" (each facet's inward normal), "axis", or (d, 3) vectors.
+    patches : bool
+        Also place probes on smooth curved patches where the facets are too small
+        (:mod:`planner.surface_probes`); False for facet probes only.
 
     Raises
     ------
@@ -494,7 +495,7 @@ def spatial_candidates(
     starts = contacts - t0[:, None] * dirs
     ends = contacts + (reach * (1.0 + _MARGIN))[:, None] * dirs
     target = pair_facet[pidx]
-    spheres = _spheres(tri)
+    spheres = mesh_spheres(mesh)
     ok = np.ones(len(pidx), bool)
     if len(pidx):
         ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres)
@@ -503,12 +504,27 @@ def spatial_candidates(
     starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]
     order = np.lexsort((contacts[:, 2], contacts[:, 1], contacts[:, 0], target))
     starts, dirs, target, contacts = starts[order], dirs[order], target[order], contacts[order]
+    faces = _face_of(facets, target, contacts, spheres)
+    patch = np.full(len(target), -1, np.int64)
+    patch_skipped: dict[int, str] = {}
+    if patches:
+        extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed)
+        for k in np.unique(facets.face_facet[extra["members"]]):
+            skipped.pop(int(k), None)
+        starts = np.vstack([starts, extra["starts"]])
+        dirs = np.vstack([dirs, extra["directions"]])
+        contacts = np.vstack([contacts, extra["contacts"]])
+        target = np.concatenate([target, facets.face_facet[extra["faces"]]])
+        faces = np.concatenate([faces, extra["faces"]])
+        patch = np.concatenate([patch, extra["patches"]])
     normals = fn[target]
     grads = spatial_gradients(mesh.centroid, R, contacts, dirs, normals)
     if rank(grads) < 6:
+        n_patch = len(np.unique(patch[patch >= 0]))
         raise PlanError(
-            f"sigma={sigma:g}: the {len(np.unique(target))} facets with valid probes cannot "
-            f"constrain all 6 degrees of freedom ({len(skipped)} of {len(facets)} facets skipped)"
+            f"sigma={sigma:g}: the {len(np.unique(target[patch < 0]))} facets and {n_patch} "
+            "curved patches with valid probes cannot constrain all 6 degrees of freedom "
+            f"({len(skipped)} of {len(facets)} facets skipped)"
         )
     return SpatialCandidates(
         mesh,
@@ -517,9 +533,36 @@ def spatial_candidates(
         starts,
         dirs,
         target,
-        _face_of(facets, target, contacts, spheres),
+        faces,
         contacts,
         normals,
         grads,
         {k: skipped[k] for k in sorted(skipped)},
+        patch,
+        {k: patch_skipped[k] for k in sorted(patch_skipped)},
     )
+
+
+def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed):
+    """Patch probes on the triangles of facets too small (or blocked) for a facet probe.
+
+    Returns the probes (:func:`planner.surface_probes.patch_candidates`, plus
+    ``members``: the triangles of every patch that holds one) and, per patch tried in
+    vain, the reason.
+    """
+    facets, patches = mesh.facets, mesh.patches
+    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked"))]
+    faces = np.concatenate([facets.members[k] for k in small]) if small else np.zeros(0, int)
+    faces = faces[patches.sizes[patches.face_patch[faces]] >= 2] if len(faces) else faces
+    out = patch_candidates(mesh, faces, theta, h, allowed)
+    held = np.unique(out["patches"])
+    out["members"] = (
+        np.concatenate([patches.members[p] for p in held]) if len(held) else np.zeros(0, int)
+    )
+    reasons = {}
+    for p in np.setdiff1d(out["tried"], held):
+        reasons[int(p)] = (
+            f"too curved or small: patch {p} ({patches.sizes[p]} triangles) has no point whose "
+            "sigma-tube stays on it, facing the beam"
+        )
+    return out, reasons

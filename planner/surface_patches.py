@@ -1,0 +1,216 @@
+"""Smooth surface patches of a mesh, and which triangles come near a probe's tube.
+
+A tessellated curved region (a cylinder, a gear tooth's flank, a fillet) is many small
+triangles, each its own planar facet (:mod:`planner.facets`), often smaller than the
+sigma-tube. A *patch* joins neighbouring triangles whose normals turn by at most
+:data:`PATCH_ANGLE` across their shared edge, so a patch is a piece of surface without
+creases; :mod:`planner.surface_probes` places probes whose whole tube stays on one patch
+facing the beam, and :mod:`planner.surface_certificate` bounds their gradients' drift
+over the triangles the tube can reach. Kept slivers belong to no patch (index -1).
+
+Examples
+--------
+>>> from planner.mesh import Mesh
+>>> p = Mesh.builtin("stepped-shaft").patches   # 16-sided: each cylinder side is one patch
+>>> int((p.sizes == 32).sum()), int(p.face_patch.min())   # three steps
+(3, 0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+from trimesh.triangles import closest_point
+
+from planner.segment_distance import segment_triangle_distance
+
+__all__ = ["SurfacePatches", "PATCH_ANGLE", "bounding_spheres", "pairs_near", "faces_near"]
+
+#: Largest angle (radians) between the normals of neighbours joined into one patch:
+#: 25 degrees, beyond the 22.5 degrees of a 16-sided cylinder's panels and below any
+#: deliberate crease (chamfers are 45 degrees).
+PATCH_ANGLE = math.radians(25.0)
+
+
+@dataclass(eq=False)
+class SurfacePatches:
+    """The smooth patches of a mesh as parallel arrays.
+
+    Attributes
+    ----------
+    face_patch : numpy.ndarray of int, shape (F,)
+        Patch of each triangle, -1 for kept slivers.
+    members : list of numpy.ndarray
+        Triangles of each patch.
+    """
+
+    face_patch: np.ndarray
+    members: list
+
+    def __len__(self) -> int:
+        return len(self.members)
+
+    @property
+    def sizes(self) -> np.ndarray:
+        """Triangles per patch."""
+        return np.array([len(m) for m in self.members], np.int64)
+
+    @classmethod
+    def of(cls, mesh, max_angle: float = PATCH_ANGLE) -> SurfacePatches:
+        """Join the neighbours of a :class:`planner.mesh.Mesh` that meet at a small angle."""
+        tm = mesh.trimesh
+        normals = mesh.face_normals
+        F = mesh.n_faces
+        pairs = np.asarray(tm.face_adjacency, np.int64).reshape(-1, 2)
+        a, b = pairs[:, 0], pairs[:, 1]
+        ok = ~mesh.degenerate[a] & ~mesh.degenerate[b]
+        chord = np.linalg.norm(normals[a] - normals[b], axis=1)
+        ok &= chord <= 2.0 * math.sin(max_angle / 2.0)
+        graph = coo_matrix((np.ones(int(ok.sum())), (a[ok], b[ok])), shape=(F, F))
+        _, labels = connected_components(graph, directed=False)
+        labels = np.where(mesh.degenerate, -1, labels)
+        # Number patches in order of their first triangle, so they are stable.
+        kept = np.flatnonzero(labels >= 0)
+        uniq, first = np.unique(labels[kept], return_index=True)
+        rank = np.empty(int(uniq.max()) + 1 if len(uniq) else 0, np.int64)
+        rank[uniq[np.argsort(first, kind="stable")]] = np.arange(len(uniq))
+        out = np.full(F, -1, np.int64)
+        out[kept] = rank[labels[kept]]
+        order = kept[np.argsort(out[kept], kind="stable")]
+        splits = np.flatnonzero(np.diff(out[order])) + 1
+        members = np.split(order, splits) if len(order) else []
+        return cls(out, members)
+
+
+def bounding_spheres(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding spheres of triangles, shape (F, 3, 3): centres (centroids) and radii."""
+    centers = tri.mean(axis=1)
+    return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
+
+
+def pairs_near(centers, radii, mid, half, h):
+    """Query-triangle pairs whose bounding spheres come within h of the balls (mid, half).
+
+    Triangles are bucketed by radius and queries by half-length (factors of 2), each
+    pair of buckets searched with two k-d trees at once, so one large triangle or one
+    long segment does not widen the search for all the others. Every pair whose
+    triangle comes within h of a query segment (centre mid, half-length half) is
+    returned, and some more.
+    """
+    mid = np.asarray(mid, float).reshape(-1, 3)
+    half = np.asarray(half, float).reshape(-1)
+    if not len(mid) or not len(centers):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ci_all, tj_all = [], []
+    scale = np.log2(np.maximum(radii, 1e-300))
+    t_bucket = np.floor(scale - scale.min()).astype(np.int64)
+    q_scale = np.log2(np.maximum(half, 1e-3 * max(h, 1e-300)) + h)
+    q_bucket = np.floor(q_scale - q_scale.min()).astype(np.int64)
+    t_groups = [np.flatnonzero(t_bucket == b) for b in np.unique(t_bucket)]
+    t_trees = [cKDTree(centers[idx]) for idx in t_groups]
+    for qb in np.unique(q_bucket):
+        qi = np.flatnonzero(q_bucket == qb)
+        q_tree = cKDTree(mid[qi])
+        for idx, tree in zip(t_groups, t_trees, strict=True):
+            reach = float(half[qi].max() + h + radii[idx].max())
+            m = q_tree.sparse_distance_matrix(tree, reach, output_type="ndarray")
+            if not len(m):
+                continue
+            ci, tj, dist = qi[m["i"]], idx[m["j"]], m["v"]
+            near = dist <= half[ci] + h + radii[tj]
+            ci_all.append(ci[near])
+            tj_all.append(tj[near])
+    if not ci_all:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(ci_all).astype(np.int64), np.concatenate(tj_all).astype(np.int64)
+
+
+def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
+    """All (segment, triangle) pairs at exact distance <= h, for segments [start, end].
+
+    Parameters
+    ----------
+    mesh : Mesh
+    starts, ends : numpy.ndarray, shape (k, 3)
+        Segment ends (equal ends make a point).
+    h : float
+    select : callable, optional
+        ``select(ci, tj) -> bool mask``: only the pairs it keeps are measured (the
+        others are dropped unmeasured; a cheap way to skip pairs that cannot matter).
+
+    Returns
+    -------
+    (ci, tj) : numpy.ndarray of int
+        Segment and triangle indices, sorted by segment.
+    """
+    starts = np.asarray(starts, float).reshape(-1, 3)
+    ends = np.asarray(ends, float).reshape(-1, 3)
+    tri = mesh.triangles
+    centers, radii = mesh_spheres(mesh)
+    # Query along pieces of at most 2 h, whose spheres hug the corridor: far fewer
+    # pairs than one sphere about each whole segment.
+    length = np.linalg.norm(ends - starts, axis=1)
+    pieces = np.maximum(1, np.ceil(length / (2.0 * h))).astype(np.int64)
+    owner = np.repeat(np.arange(len(starts)), pieces)
+    j = np.arange(len(owner)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = (j + 0.5) / pieces[owner]
+    mid = starts[owner] + frac[:, None] * (ends - starts)[owner]
+    half = 0.5 * length[owner] / pieces[owner]
+    pi, tj = pairs_near(centers, radii, mid, half, h)
+    ci = owner[pi]
+    if len(ci):
+        uniq = np.unique(ci * mesh.n_faces + tj)
+        ci, tj = uniq // mesh.n_faces, uniq % mesh.n_faces
+    if select is not None and len(ci):
+        keep = select(ci, tj)
+        ci, tj = ci[keep], tj[keep]
+    if len(ci):
+        keep = ~_surely_far(mesh, starts, ends, ci, tj, h)
+        ci, tj = ci[keep], tj[keep]
+    hit = np.zeros(len(ci), bool)
+    point = np.all(starts == ends, axis=1)
+    for lo in range(0, len(ci), chunk):
+        c, t = ci[lo : lo + chunk], tj[lo : lo + chunk]
+        dist = np.empty(len(c))
+        pt = point[c]
+        if pt.any():
+            q = starts[c[pt]]
+            dist[pt] = np.linalg.norm(closest_point(tri[t[pt]], q) - q, axis=1)
+        if (~pt).any():
+            seg = np.stack([starts[c[~pt]], ends[c[~pt]]], axis=1)
+            dist[~pt] = segment_triangle_distance(seg, tri[t[~pt]])
+        hit[lo : lo + chunk] = dist <= h
+    ci, tj = ci[hit], tj[hit]
+    order = np.argsort(ci, kind="stable")
+    return ci[order], tj[order]
+
+
+def _surely_far(mesh, starts, ends, ci, tj, h: float) -> np.ndarray:
+    """Pairs proven farther than h apart by a plane: the segment wholly more than h to one
+    side of the triangle's plane, or the triangle wholly more than h beyond one end of
+    the segment along its axis (exact lower bounds; slivers are never proven far)."""
+    tri = mesh.triangles
+    n, a = mesh.face_normals[tj], tri[tj, 0]
+    d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
+    d1 = np.einsum("ij,ij->i", n, ends[ci] - a)
+    far = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
+    far &= ~mesh.degenerate[tj]
+    axis = ends[ci] - starts[ci]
+    length = np.linalg.norm(axis, axis=1)
+    unit = axis / np.where(length > 0, length, 1.0)[:, None]
+    along = np.einsum("ijk,ik->ij", tri[tj] - starts[ci][:, None], unit)
+    far |= (along.min(axis=1) > length + h) | (along.max(axis=1) < -h)
+    return far
+
+
+def mesh_spheres(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles' bounding spheres, computed once per mesh."""
+    cache = mesh._cache  # noqa: SLF001 - the mesh's own per-instance cache
+    if "spheres" not in cache:
+        cache["spheres"] = bounding_spheres(mesh.triangles)
+    return cache["spheres"]
