@@ -14,11 +14,15 @@ On a 100-edge random part with 10 probes spread around it:
   beside the goal (>= 1.7x), with a check that rows come in trial order.
 - For context, the in-process runner with the numpy reading model instead of pybullet
   (what estimation alone costs).
+- Spatial plans (issue 14): 12 probes spread over the candidates of pybullet_data's
+  ``diff_pinion`` (14,800 triangles), ``probe validate diff_pinion.stl --plan`` timed at
+  two run lengths and differenced, beside the bare cycle on the same mesh and beams
+  (reset the 6-DOF pose + one ray batch), measured in the same run.
 
 Writes ``runs/bench/sim.json``.
 
 Usage: python scripts/bench_sim.py [--trials 30000] [--dask-trials 20000] [--no-dask]
-       [--constant 1000,100000]
+       [--constant 1000,100000] [--spatial-trials 2000] [--spatial-only]
 """
 
 from __future__ import annotations
@@ -193,6 +197,104 @@ def bare_cycle_rate(s: Strategy, cycles: int) -> float:
         return cycles / (time.perf_counter() - t0)
 
 
+SPATIAL_PART = "differential/diff_pinion.stl"
+SPATIAL_PROBES = 12
+
+
+def spatial_bench_strategy():
+    """12 candidates spread over diff_pinion's (sigma 0.5 mm, eps 0.025 mm), and its path.
+
+    A fixed-size strategy to time, as for the planar part: the cover is not what is timed.
+    """
+    import pybullet_data
+
+    from planner.mesh import Mesh
+    from planner.spatial_plan import SpatialStrategy
+    from planner.spatial_probes import spatial_candidates
+
+    path = Path(pybullet_data.getDataPath()) / SPATIAL_PART
+    mesh = Mesh.from_file(path)
+    sigma, eps = 0.5, 0.025
+    cands = spatial_candidates(mesh, sigma, "2")
+    idx = np.unique(np.linspace(0, len(cands) - 1, SPATIAL_PROBES).round().astype(int))
+    G = cands.gradients
+    s = SpatialStrategy(
+        part=mesh,
+        sigma=sigma,
+        eps=eps,
+        norm="2",
+        target={"tolerance": None, "target_gamma": None, "max_probes": SPATIAL_PROBES},
+        method="spread",
+        seed=None,
+        n_candidates=len(cands),
+        probes=cands.probes(idx),
+        gamma=gamma(G[idx], eps),
+        gamma_all=gamma(G, eps),
+        lower_bound=None,
+        elapsed_s=0.0,
+    )
+    return s, path
+
+
+def spatial_cli_seconds(part: Path, plan_path: Path, trials: int, work: Path) -> float:
+    """Wall time of one fresh ``probe validate PART.stl --plan`` run (one worker)."""
+    out = work / f"spatial-{trials}"
+    shutil.rmtree(out, ignore_errors=True)
+    argv = [*_cli(), "validate", str(part), "--plan", str(plan_path), "--trials", str(trials)]
+    argv += ["--out", str(out)]
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode not in (0, 1, 3):
+        raise SystemExit(f"bench_sim: spatial probe validate failed:\n{proc.stderr}")
+    return elapsed
+
+
+def spatial_bare_cycle_rate(s, cycles: int) -> float:
+    """6-DOF pose resets + one ray batch of the strategy's beams on the mesh, per second."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.mesh_scene import MeshScene
+    from sim.spatial_beams import SpatialBeams
+
+    beams = SpatialBeams.of(s)
+    froms = np.ascontiguousarray(beams.starts)
+    tos = np.ascontiguousarray(beams.starts + beams.dirs * beams.travel[:, None])
+    rng = np.random.default_rng(0)
+    pos = s.part.centroid + rng.uniform(-1e-3, 1e-3, (cycles, 3))
+    quats = Rotation.from_rotvec(rng.uniform(-1e-4, 1e-4, (cycles, 3))).as_quat()
+    with MeshScene(s.part) as scene:
+        client, body = scene.client, scene.part_id
+        t0 = time.perf_counter()
+        for p, q in zip(pos.tolist(), quats.tolist(), strict=True):
+            client.resetBasePositionAndOrientation(body, p, q)
+            client.rayTestBatch(froms, tos)
+        return cycles / (time.perf_counter() - t0)
+
+
+def spatial_section(work: Path, trials: int) -> dict:
+    """Spatial trials/s through ``probe validate`` beside the bare cycle, one run."""
+    s, part = spatial_bench_strategy()
+    plan_path = work / "spatial-plan.json"
+    s.save(plan_path)
+    short = max(1, trials // 10)
+    cli = differenced_rate(lambda n: spatial_cli_seconds(part, plan_path, n, work), short, trials)
+    bare = spatial_bare_cycle_rate(s, 20_000)
+    print(f"diff_pinion ({s.part.n_faces} triangles), {s.count} probes, one worker:")
+    print(f"  probe validate      {cli:9.0f} trials/s ({short} vs {trials} trials)")
+    print(f"  bare pybullet cycle {bare:9.0f} cycles/s (6-DOF pose reset + one ray batch)")
+    print(f"  ratio               {cli / bare:9.3f}")
+    return {
+        "part": "diff_pinion",
+        "triangles": s.part.n_faces,
+        "probes": s.count,
+        "trials": [short, trials],
+        "validate_trials_per_s": cli,
+        "bare_cycles_per_s": bare,
+        "ratio": cli / bare,
+    }
+
+
 def model_rate(s: Strategy, trials: int) -> float:
     """In-process trials per second with the numpy reading model (estimation's cost)."""
     runner = TrialRunner(s, NoiseModel(s.eps), engine="model")
@@ -273,10 +375,20 @@ def main(argv=None) -> int:
         default="1000,100000",
         help="two campaign sizes for the constant-cost check ('' skips it)",
     )
+    ap.add_argument("--spatial-trials", type=int, default=2000, help="0 skips the spatial part")
+    ap.add_argument("--spatial-only", action="store_true", help="time the spatial part alone")
     ap.add_argument("--out", default=str(ROOT / "runs" / "bench" / "sim.json"))
     args = ap.parse_args(argv)
     s = bench_strategy()
     work = Path(tempfile.mkdtemp(prefix="bench_sim-"))
+    if args.spatial_only:
+        try:
+            out = Path(args.out).with_name("sim_spatial.json")
+            write_json(out, {"spatial": spatial_section(work, args.spatial_trials)})
+            print(f"wrote {out}")
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+        return 0
     try:
         plan_path = work / "plan.json"
         s.save(plan_path)
@@ -328,6 +440,8 @@ def main(argv=None) -> int:
                     "(what this machine's other load leaves for two workers)"
                 )
                 payload["dask"] = {**d, "trials": args.dask_trials, "goal_speedup": GOAL_DASK}
+        if args.spatial_trials:
+            payload["spatial"] = spatial_section(work, args.spatial_trials)
         write_json(args.out, payload)
         print(f"wrote {args.out}")
     finally:
