@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -176,3 +177,17 @@ def test_facet_tolerances(angle, merged):
     m = Mesh(v, c.faces)
     assert (m.facets.face_facet[tops[0]] == m.facets.face_facet[tops[1]]) == merged
     assert len(m.facets) == (6 if merged else 7)
+
+
+def test_patches_join_neighbours_within_the_patch_angle_only():
+    from planner.mesh_shapes import revolved
+    from planner.surface_patches import PATCH_ANGLE
+
+    # A 16-sided shaft's panels turn 22.5 degrees (< 25): each cylinder is one patch, and
+    # the 90-degree edges to the caps and the step separate them.
+    p = Mesh.builtin("stepped-shaft").patches
+    assert sorted(p.sizes.tolist()) == [16, 16, 32, 32, 32]
+    assert math.radians(22.5) < PATCH_ANGLE < math.radians(30)
+    # 12 sides turn 30 degrees: every side panel (2 triangles) is a patch of its own.
+    p12 = revolved([[0, 0], [10, 0], [10, 20], [0, 20]], 12, "prism12").patches
+    assert sorted(p12.sizes.tolist()) == [2] * 12 + [12, 12]

@@ -28,14 +28,18 @@ DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages
 
 
 def assert_valid(cands, poses, norm_tol=1e-9):
-    """Every candidate's first hit is on its facet, at every pose, by exact ray casting."""
+    """Every candidate's first hit is on its facet (a patch probe's: on its patch, facing
+    the beam), at every pose, by exact ray casting."""
     mesh = cands.mesh
     facets = mesh.facets
+    on_patch = cands.patches >= 0
     for w in poses:
         v = displaced_vertices(mesh, w)
         dist, face = first_hits(v, mesh.faces, cands.starts, cands.directions)
         assert (face >= 0).all(), "a valid probe missed the part"
-        assert (facets.face_facet[face] == cands.facets).all(), f"first hit off target at {w}"
+        hit_facet = facets.face_facet[face] == cands.facets
+        hit_patch = mesh.patches.face_patch[face] == cands.patches
+        assert np.where(on_patch, hit_patch, hit_facet).all(), f"first hit off target at {w}"
         # The reading is the distance to the displaced facet's plane.
         tri0 = v[mesh.faces[face, 0]]
         n = np.cross(v[mesh.faces[face, 1]] - tri0, v[mesh.faces[face, 2]] - tri0)
@@ -244,6 +248,8 @@ def test_random_rectilinear_parts_valid_over_the_ball(removed, widths, seed):
 
 PYBULLET_MESHES = [
     ("differential/diff_pinion.stl", "mm"),
+    ("differential/diff_leftshaft.stl", "mm"),
+    ("differential/diff_spider.stl", "mm"),
     ("differential/diff_carrier.stl", "mm"),
     ("differential/diff_arm.stl", "mm"),
     ("quadruped/microtaur/fr12_h101.stl", "m"),
@@ -258,6 +264,8 @@ def test_pybullet_meshes_candidates_valid_over_the_ball(path, units):
         mesh = mesh.converted("mm")
     cands = spatial_candidates(mesh, 0.5)
     assert len(cands) >= 6
+    if "diff_" in path and "carrier" not in path and "arm" not in path:
+        assert (cands.patches >= 0).sum() >= 20  # curved: gear teeth and shafts need patches
     sub = np.random.default_rng(6).choice(len(cands), size=min(len(cands), 150), replace=False)
     sub_cands = _subset(cands, sub)
     assert_valid(sub_cands, sample_ball(np.random.default_rng(7), 16, 0.5))
@@ -275,4 +283,87 @@ def _subset(cands, idx):
         contacts=cands.contacts[idx],
         normals=cands.normals[idx],
         gradients=cands.gradients[idx],
+        patches=cands.patches[idx],
     )
+
+
+# -- curved patches (planner.surface_probes / surface_certificate) ------------------------
+
+
+def _cylinder(radius=10.0, height=30.0, sections=96):
+    from planner.mesh_shapes import revolved
+
+    return revolved([[0, 0], [radius, 0], [radius, height], [0, height]], sections, "cyl")
+
+
+def test_fine_cylinder_side_gets_patch_probes_valid_over_the_ball():
+    # 96 panels 0.65 mm wide: no facet fits the tube (diameter 1.41 at sigma 0.5).
+    mesh = _cylinder()
+    cands = spatial_candidates(mesh, 0.5)
+    side = cands.patches >= 0
+    assert side.sum() >= 20
+    assert (np.abs(cands.normals[side, 2]) < 1e-9).all()
+    assert "curved patches hold probes" in cands.skipped_summary()
+    assert_valid(cands, sample_ball(np.random.default_rng(11), 40, 0.5))
+
+
+def test_faceted_cylinder_rotation_about_its_axis_is_only_what_the_facets_give():
+    """No invented information: a side probe's rz entry is the real facet's, at most
+    r sin(pi / sections) / (R c) (contact off its panel's centre line), so rotation
+    about the axis is barely observable."""
+    mesh = _cylinder(sections=96)
+    cands = spatial_candidates(mesh, 0.5)
+    side = cands.patches >= 0
+    c = -np.einsum("ij,ij->i", cands.normals, cands.directions)
+    bound = 10.0 * math.sin(math.pi / 96) / (mesh.radius * c[side])
+    assert (np.abs(cands.gradients[side, 5]) <= bound * (1 + 1e-9)).all()
+    assert np.abs(cands.gradients[side, 5]).max() > 0  # the facets are real: not zero
+
+
+def test_patch_readings_obey_the_mean_value_drift_bound():
+    """Between any two poses of the ball, the exact reading changes by gbar . dw with
+    |gbar - g0| <= delta (the certificate's claim), checked by exact ray casting."""
+    from planner.spatial_certificate import spatial_drift
+
+    mesh = _cylinder(sections=64)
+    sigma = 0.5
+    cands = spatial_candidates(mesh, sigma)
+    idx = np.flatnonzero(cands.patches >= 0)
+    sub = _subset(cands, idx)
+    drift = spatial_drift(mesh, sub.starts, sub.directions, sub.contacts, sub.normals, sigma)
+    assert np.isfinite(drift.norm).all()
+    poses = sample_ball(np.random.default_rng(12), 30, sigma)
+    reads = [
+        first_hits(displaced_vertices(mesh, w), mesh.faces, sub.starts, sub.directions)[0]
+        for w in poses
+    ]
+    for i in range(0, len(poses) - 1):
+        dw = poses[i + 1] - poses[i]
+        excess = np.abs(reads[i + 1] - reads[i] - sub.gradients @ dw)
+        assert (excess <= drift.norm * np.linalg.norm(dw) + 1e-9 * mesh.radius).all()
+    # The planar bound would not do: the tube spans panels whose normals turn 5.6 degrees.
+    planar = 2.0 * math.sin(math.pi / 64)
+    assert (drift.norm > planar).all()
+
+
+def test_too_curved_patch_is_named_in_the_skipped_reasons():
+    from planner.mesh_shapes import revolved
+
+    # A neck of radius 0.8 between two discs: at sigma 0.5 its normal turns too fast.
+    profile = [[0, 0], [10, 0], [10, 10], [0.8, 10], [0.8, 14], [10, 14], [10, 24], [0, 24]]
+    mesh = revolved(profile, 64, "necked")
+    cands = spatial_candidates(mesh, 0.5)
+    neck = {
+        int(p) for p in mesh.patches.face_patch[np.abs(mesh.triangles[:, :, 2].mean(1) - 12) < 1.9]
+    }
+    assert neck & set(cands.patch_skipped)
+    for p in neck & set(cands.patch_skipped):
+        assert f"patch {p}" in cands.patch_skipped[p] and "sigma-tube" in cands.patch_skipped[p]
+    assert not set(cands.patches.tolist()) & neck
+    assert_valid(cands, sample_ball(np.random.default_rng(13), 20, 0.5))
+
+
+def test_patch_probes_can_be_turned_off():
+    mesh = _cylinder(sections=96)
+    with pytest.raises(PlanError, match="cannot constrain all 6 degrees of freedom"):
+        spatial_candidates(mesh, 0.5, patches=False)
