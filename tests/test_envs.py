@@ -416,3 +416,50 @@ def test_active_probing_t_slot_large_sigma_estimates_without_crashing():
     obs, r, term, trunc, info = env.step(u.stop_action)
     assert term and np.isfinite(r)
     env.close()
+
+
+# -- parts with arcs: the exact arc model ---------------------------------------------------
+def _slot(length=30.0, r=8.0, sag=0.02) -> np.ndarray:
+    """A slot: two lines and two half circles, as chord chains sagging ``sag``."""
+    n = max(4, int(np.ceil(np.pi / (2 * np.arccos(1 - sag / r)))))
+    t = np.arange(n) / n * np.pi
+    right = np.column_stack([length / 2 + r * np.sin(t), -r * np.cos(t)])
+    left = np.column_stack([-length / 2 - r * np.sin(t), r * np.cos(t)])
+    return np.vstack([right, left])
+
+
+def test_active_probing_estimates_arc_probes_on_the_arc_model():
+    from planner.arc_model import PlanModel
+    from planner.part import Part
+
+    part = Part(_slot(), name="slot", curves=0.05)
+    assert part.has_arcs
+    env = ActiveProbingEnv(parts=[part], eps=0.025)
+    policy = PlannerGreedyPolicy("greedy")
+    arcs_read = 0
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        assert isinstance(env._model, PlanModel)
+        policy.reset(env)
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(env, obs, info))
+            done = term or trunc
+        feats = env.episode.cands.features[env.episode.index[env.chosen]]
+        arcs_read += sum(part.boundary[int(k)].kind == "arc" for k in feats)
+        # pybullet reads the meshed arcs within eps / 1000 of the arc model (sim tests), so
+        # the uniform noise keeps the readings consistent and the error within about Gamma
+        # (plus the model's few-percent curvature slack).
+        assert info["consistent"] and info["error"] <= 1.1 * info["gamma"]
+        # pybullet's beams agree with the arc model; the chord lines' model misses them by
+        # most of eps (the outline's chords sag 0.02), which would eat the noise budget.
+        o, read = info["true_pose"], env.chosen
+        clean = np.array([env._clean_reading(a) for a in read])
+        arc_model = env._model.subset(np.array(read)).readings(o)
+        assert np.abs(clean - arc_model).max() < env.eps / 20
+        c, idx = env.episode.cands, env.episode.index[read]
+        line = ReadingModel(part, c.starts[idx], c.directions[idx], c.edges[idx]).readings(o)
+        on_arc = np.array([part.boundary[int(k)].kind == "arc" for k in feats])
+        assert (np.abs(line - clean)[on_arc] > env.eps / 2).all()
+    assert arcs_read > 0
+    env.close()

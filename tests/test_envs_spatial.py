@@ -195,7 +195,7 @@ def test_features_are_the_6d_gradients_contacts_and_normals():
 
 def test_gamma_in_info_matches_the_hull_oracle_and_the_certificate_bounds_it():
     env = SpatialProbePlacementEnv(parts=["l-bracket", "block-pocket", "tetrahedron"])
-    policy = PlannerGreedyPolicy("bg")
+    policy = PlannerGreedyPolicy("greedy")
     for seed in range(3):
         obs, info = env.reset(seed=seed)
         assert info["gamma_all"] == pytest.approx(
@@ -219,12 +219,14 @@ def test_gamma_in_info_matches_the_hull_oracle_and_the_certificate_bounds_it():
 
 def test_planner_greedy_reaches_the_target_with_the_planners_count_random_needs_more():
     env = gym.make(PLACEMENT)  # the four built-ins
-    planner_rows = evaluate(env, PlannerGreedyPolicy("bg"), episodes=8, seed=10)
+    # greedy: bg is exact here too but takes 20 s on the tetrahedron, whose cover is all
+    # 12 candidates (planner speed, issue 12).
+    planner_rows = evaluate(env, PlannerGreedyPolicy("greedy"), episodes=8, seed=10)
     counts = []
     for i, row in enumerate(planner_rows):
         env.reset(seed=10 + i)
         ep = env.unwrapped.episode
-        counts.append(solve(ep.problem, ep.target, "bg").count)
+        counts.append(solve(ep.problem, ep.target, "greedy").count)
         assert row["success"] and row["gamma"] <= row["target"] * (1 + 1e-9)
     assert [r["probes"] for r in planner_rows] == counts
     assert min(counts) >= 6  # six degrees of freedom
