@@ -223,3 +223,99 @@ def test_restricted_problem_keeps_gradients_groups_and_costs():
     assert sub.costs.tolist() == [4.0, 2.0]
     np.testing.assert_array_equal(sub.G[sub.groups[0]], pr.G[pr.groups[3]])
     assert sub.gamma(np.array([0, 1])) == pr.gamma(np.array([1, 3]))
+
+
+# --- Large candidate sets (issue 12): cutting-plane Gamma_all, pooled auto, swaps ---
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    dim=st.sampled_from([3, 4, 6]),
+    n=st.integers(10, 400),
+    seed=st.integers(0, 10_000),
+    norm=st.sampled_from(["1", "2", "inf"]),
+    spread=st.floats(0.05, 1.0),
+)
+def test_cutting_plane_gamma_matches_the_full_hull(dim, n, seed, norm, spread):
+    from planner.cover.large import cut_gamma
+
+    rng = np.random.default_rng(seed)
+    # Anisotropic gradients (thin polytopes, as nearly circular parts give).
+    G = rng.normal(size=(n, dim)) * np.geomspace(1.0, spread, dim)
+    cut = cut_gamma(G, 0.01, norm)
+    exact_gamma = gamma(G, 0.01, norm)
+    # Both are hull computations on well-conditioned (whitened) rows: they agree to
+    # rounding; the cut stops within a relative 1e-10 of the optimum, from above.
+    assert cut.gamma == pytest.approx(exact_gamma, rel=1e-9)
+    assert gamma(G[cut.core], 0.01, norm) == pytest.approx(exact_gamma, rel=1e-9)
+
+
+def _large_problem(name="random:2200:3:star", groups=False):
+    from planner.cover.large import LARGE_ABOVE
+
+    part = Part.builtin(name)
+    sigma = 0.05 * float(part.edge_lengths.mean())
+    c = candidates(part, sigma)
+    assert len(c.gradients) > LARGE_ABOVE  # the large path, not the full hull
+    if not groups:
+        return CoverProblem(c.gradients, sigma / 20), c
+    pairs = [np.arange(k, min(k + 2, len(c.gradients))) for k in range(0, len(c.gradients), 2)]
+    return CoverProblem(c.gradients, sigma / 20, groups=pairs), c
+
+
+def test_large_gamma_all_is_the_hull_gamma():
+    pr, c = _large_problem()
+    assert pr.large
+    assert pr.gamma_all == pytest.approx(gamma(pr.G, pr.eps, "2"), rel=1e-9)
+    assert pr.gamma(pr.core_elements) == pytest.approx(pr.gamma_all, rel=1e-9)
+
+
+def test_large_auto_is_certified_and_no_worse_than_bg_on_everything():
+    pr, _ = _large_problem()
+    target = pr.gamma_all * 1.1
+    r = solve(pr, target, "auto")
+    assert any("pool" in note for note in r.notes)
+    # Independent check: Gamma recomputed from the chosen gradients of the full set.
+    assert gamma(pr.G[r.probes], pr.eps, "2") <= target * (1 + 1e-9)
+    bg = bronnimann_goodrich(pr, target, seed=0)
+    assert r.count <= bg.count
+    assert pr.dim <= r.lower_bound <= r.count
+
+
+def test_large_groups_map_the_core_to_their_elements():
+    pr, _ = _large_problem(groups=True)
+    core = pr.core_elements
+    assert set(pr.probes_of(core).tolist()) >= set(pr.cut.core.tolist())
+    r = solve(pr, pr.gamma_all * 1.1, "auto")
+    for e in r.elements:  # all or none
+        assert set(pr.groups[e].tolist()) <= set(r.probes.tolist())
+    assert gamma(pr.G[r.probes], pr.eps, "2") <= pr.gamma_all * 1.1 * (1 + 1e-9)
+
+
+@settings(max_examples=10, deadline=None)
+@given(n=st.integers(8, 40), seed=st.integers(0, 10_000), slack=st.floats(0.05, 0.6))
+def test_swaps_never_grow_a_cover_and_keep_it_certified(n, seed, slack):
+    from planner.cover.swap import swap_down
+
+    G = np.random.default_rng(seed).normal(size=(n, 3))
+    pr = CoverProblem(G, 0.01)
+    target = pr.gamma_all * (1 + slack)
+    start = np.arange(n)  # the whole set: a valid, maximally redundant cover
+    rho = 2 * pr.eps / target
+    out = swap_down(pr, start, target, rho, np.eye(3))
+    assert len(out) <= n
+    assert gamma(G[out], 0.01, "2") <= target * (1 + 1e-9)
+    # Two-for-one swaps from the whole set reach at most the optimum's neighbourhood;
+    # they can never go below the true optimum.
+    assert len(out) >= exact(pr, target, time_limit=60).count
+
+
+def test_bg_with_known_ranges_is_certified_and_reproducible():
+    pr = _problem("random:60:2:twist")
+    target = pr.gamma_all * 1.1
+    W = greedy(pr, target).directions
+    a = bronnimann_goodrich(pr, target, seed=3, directions=W)
+    b = bronnimann_goodrich(pr, target, seed=3, directions=W)
+    assert a.elements.tolist() == b.elements.tolist()
+    assert gamma(pr.G[a.probes], pr.eps, "2") <= target * (1 + 1e-9)
+    assert a.count >= exact(pr, target, time_limit=60).count

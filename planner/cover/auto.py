@@ -10,6 +10,7 @@ from planner.cover.bg import bronnimann_goodrich
 from planner.cover.bound import _row_pool, lp_bound
 from planner.cover.exact import exact
 from planner.cover.greedy import greedy
+from planner.cover.large import LARGE_ABOVE
 from planner.cover.problem import (
     CoverProblem,
     CoverResult,
@@ -18,6 +19,7 @@ from planner.cover.problem import (
     _seed_directions,
     restrict,
 )
+from planner.cover.swap import swap_down
 from planner.defaults import DEFAULT_METHOD, DEFAULT_TIME_LIMIT
 from planner.errors import PlanError
 
@@ -31,8 +33,9 @@ EXACT_LIMIT = 1000
 #: Seconds ``auto`` gives exact at most (``method="exact"`` gets the whole time limit):
 #: the default plan must stay interactive, and the LP bound is kept either way.
 AUTO_EXACT_SECONDS = 1.0
-#: Elements above which ``auto`` runs bg on a pool of strong candidates, not on all.
-POOL_ABOVE = 20_000
+#: Elements above which ``auto`` runs greedy and bg on a pool of strong candidates (the
+#: same threshold as the cutting-plane Gamma_all: :data:`planner.cover.large.LARGE_ABOVE`).
+POOL_ABOVE = LARGE_ABOVE
 
 
 def solve(
@@ -46,10 +49,12 @@ def solve(
 
     ``auto`` runs greedy and bg; with at most :data:`EXACT_LIMIT` elements it also runs
     exact within ``min(time_limit, AUTO_EXACT_SECONDS)``. Above :data:`POOL_ABOVE`
-    elements bg runs on a pool: the few strongest elements along each of greedy's rows
-    (bg's rounds are linear in the elements it sees, and the pool holds every element a
-    greedy row ranks near the top). It returns the cheapest cover (then the lowest
-    Gamma) and names the method that produced it.
+    elements greedy and bg run on a pool: the few strongest elements along each of the
+    hardest directions, plus the cutting-plane core that reaches Gamma_all
+    (:mod:`planner.cover.large`); each cover is then improved by 2-for-1 swaps
+    (:func:`planner.cover.swap.swap_down`). One pass over the candidates builds the
+    pool, so the plan costs a fraction of one hull of its candidates. It returns the
+    cheapest cover (then the lowest Gamma) and names the method that produced it.
 
     Every result carries a proven ``lower_bound`` on the optimal cost: the covering LP
     over the discovered rows (:func:`planner.cover.bound.lp_bound`), or exact's MILP
@@ -68,7 +73,7 @@ def solve(
     else:
         result = _auto(problem, target, seed, time_limit, rho)
     W = result.directions if result.directions is not None else _seed_directions(problem)
-    lower = lp_bound(problem, rho, W, pool=result.elements)
+    lower = lp_bound(problem, rho, W, pool=result.elements, columns=result.pool)
     if result.lower_bound is not None:
         lower = max(lower, result.lower_bound)
     result.lower_bound = lower
@@ -80,15 +85,10 @@ def solve(
 def _auto(
     problem: CoverProblem, target: float, seed: int | None, time_limit: float, rho: float
 ) -> CoverResult:
-    t0 = time.perf_counter()
-    gr = greedy(problem, target)
     if problem.n_elements > POOL_ABOVE:
-        pool = np.union1d(_row_pool(problem, gr.directions, rho), gr.elements)
-        sub = restrict(problem, pool)
-        inner = bronnimann_goodrich(sub, target, seed, time_limit)
-        bg = _result(problem, pool[inner.elements], "bg", t0, target, rounds=inner.rounds)
-        bg.notes = [f"bg on a pool of {len(pool)} strong candidates"]
+        gr, bg = _pooled(problem, target, seed, time_limit, rho)
     else:
+        gr = greedy(problem, target)
         bg = bronnimann_goodrich(problem, target, seed, time_limit)
     results = [bg, gr]
     if problem.n_elements <= EXACT_LIMIT:
@@ -112,4 +112,36 @@ def _auto(
             *(f"auto: {r.method} gave cost {r.cost:g} in {r.elapsed_s:.3g} s" for r in results),
         ],
         directions=results[-1].directions if len(results) > 2 else gr.directions,
+        pool=gr.pool,
     )
+
+
+def _pooled(
+    problem: CoverProblem, target: float, seed: int | None, time_limit: float, rho: float
+) -> tuple[CoverResult, CoverResult]:
+    """Greedy and bg on the pool of strong candidates; both are covers of ``problem``.
+
+    The pool is the few strongest elements (per cost) along each hard direction of the
+    whole set (the cutting-plane core's vertices) plus the core itself, which reaches
+    Gamma_all, so every target the whole set reaches the pool reaches too. One pass
+    over the candidates builds it; greedy and bg then never see the other elements.
+    """
+    W = _seed_directions(problem)
+    pool = np.union1d(_row_pool(problem, W, rho), problem.core_elements)
+    sub = restrict(problem, pool)
+    note = f"greedy and bg on a pool of {len(pool)} strong candidates"
+    covers = []
+    gr = greedy(sub, target, directions=W)
+    bg = bronnimann_goodrich(sub, target, seed, time_limit, directions=gr.directions)
+    # bg's count varies by one with its seed here; 2-for-1 swaps on the pool close it.
+    for inner in (gr, bg):
+        better = swap_down(sub, inner.elements, target, rho, gr.directions)
+        if len(better) < len(inner.elements):
+            inner.elements = better
+            note += f"; {inner.method} improved by swaps"
+    for name, inner in (("greedy", gr), ("bg", bg)):
+        r = _result(problem, pool[inner.elements], name, time.perf_counter(), target)
+        r.rounds, r.directions, r.notes, r.pool = inner.rounds, inner.directions, [note], pool
+        r.elapsed_s += inner.elapsed_s
+        covers.append(r)
+    return covers[0], covers[1]

@@ -32,6 +32,7 @@ def bronnimann_goodrich(
     target: float,
     seed: int | None = 0,
     time_limit: float | None = None,
+    directions: np.ndarray | None = None,
 ) -> CoverResult:
     """Bronnimann-Goodrich reweighting with weighted random nets (thesis section 7).
 
@@ -44,9 +45,16 @@ def bronnimann_goodrich(
         Seed of the net sampler; same seed, same cover.
     time_limit : float, optional
         Seconds; on expiry the whole candidate set (pruned) is returned.
+    directions : array_like, shape (m, d), optional
+        Known ranges (unit directions, e.g. greedy's). When given, a net that misses
+        one of the ranges found so far is reweighted by that range, without a hull;
+        only nets that hit every known range are certified by hull (and a range they
+        miss joins the known ones). Any missed range is a valid step of the method;
+        this one costs a (net x m) product instead of a vertex enumeration.
     """
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)
+    oracle = _Oracle(problem, target, rho, directions)
     rng = np.random.default_rng(seed)
     n = problem.n_elements
     min_size = problem.min_elements
@@ -70,11 +78,13 @@ def bronnimann_goodrich(
                     notes=["time limit: pruned the full set"],
                 )
             net = _weighted_sample(rng, weights, size)
-            dirs, _ = problem.violations(net, target, most=1)
+            dirs = oracle.missed(net)
             if not len(dirs):
                 order = sorted(net, key=lambda e: (weights[e] / problem.costs[e], -e))
                 cover = prune(problem, net, target, order=order)
-                cover, extra = _shrink(problem, cover, target, weights, rng, rho, allowed, min_size)
+                cover, extra = _shrink(
+                    problem, cover, target, weights, rng, rho, allowed, min_size, oracle
+                )
                 cover = smallest_subcover(problem, cover, target)
                 return _result(problem, cover, "bg", t0, target, rounds=rounds + extra)
             hit = problem.hits(dirs[0], rho)
@@ -92,6 +102,28 @@ def bronnimann_goodrich(
         c *= 1.25
 
 
+class _Oracle:
+    """A range the net misses: from the known ranges if any, else from the net's hull."""
+
+    def __init__(
+        self, problem: CoverProblem, target: float, rho: float, directions: np.ndarray | None
+    ) -> None:
+        self.problem, self.target, self.rho = problem, target, rho
+        self.known = None if directions is None else np.atleast_2d(np.asarray(directions, float))
+
+    def missed(self, net: np.ndarray) -> np.ndarray:
+        """One direction no element of ``net`` hits (shape (1, d)), or none (certified)."""
+        if self.known is not None and len(self.known):
+            reach = self.problem.strength_of(net, self.known).max(axis=0)
+            worst = int(np.argmin(reach))
+            if reach[worst] < self.rho:
+                return self.known[worst : worst + 1]
+        dirs, _ = self.problem.violations(net, self.target, most=1)
+        if self.known is not None and len(dirs):
+            self.known = np.vstack([self.known, dirs])
+        return dirs
+
+
 def _rescale(weights: np.ndarray, rounds: int) -> None:
     """Keep doubled weights finite: they at most double per round, so look every 256."""
     if rounds % 256 == 0:
@@ -107,6 +139,7 @@ def _shrink(
     rho: float,
     allowed: int,
     min_size: int,
+    oracle: _Oracle,
 ) -> tuple[np.ndarray, int]:
     """Search downward: with the weights concentrated, look for nets one smaller.
 
@@ -122,7 +155,7 @@ def _shrink(
         for _ in range(allowed):
             rounds += 1
             net = _weighted_sample(rng, w, size)
-            dirs, _ = problem.violations(net, target, most=1)
+            dirs = oracle.missed(net)
             if not len(dirs):
                 best = prune(problem, net, target)
                 break

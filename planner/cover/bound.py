@@ -15,7 +15,8 @@ import math
 import numpy as np
 from scipy.optimize import linprog
 
-from planner.cover.problem import CoverProblem, hit_columns
+from planner.cover.large import top_per_direction
+from planner.cover.problem import CoverProblem, hit_rows
 
 __all__ = ["lp_bound", "trivial_bound"]
 
@@ -44,6 +45,7 @@ def lp_bound(
     rho: float,
     directions: np.ndarray,
     pool: np.ndarray | None = None,
+    columns: np.ndarray | None = None,
 ) -> float:
     """A proven lower bound on the optimal cost of hitting every direction at ``rho``.
 
@@ -56,6 +58,10 @@ def lp_bound(
         Ranges every cover must hit (any unit directions are valid rows).
     pool : array_like of int, optional
         Elements to start the restricted LP with (e.g. the heuristic covers).
+    columns : array_like of int, optional
+        The restricted LP's starting columns, in place of the strongest few per row
+        (a pass over every element); e.g. the pool a large plan was solved on. The
+        bound stays valid whatever the columns: pricing checks every element.
 
     Returns
     -------
@@ -73,7 +79,7 @@ def lp_bound(
     base = trivial_bound(problem)
     if not len(W):
         return base
-    strength = _row_pool(problem, W, rho)
+    strength = _row_pool(problem, W, rho) if columns is None else np.asarray(columns, int)
     cols = np.unique(np.concatenate([strength, np.asarray(pool if pool is not None else [], int)]))
     value = 0.0
     for _ in range(_ROUNDS):
@@ -92,8 +98,10 @@ def lp_bound(
         y = np.maximum(-np.asarray(res.ineqlin.marginals, float), 0.0)
         # Price every element: the largest (A^T y)_k / c_k scales y to dual feasibility.
         load = np.zeros(problem.n_elements)
-        for block, hits in hit_columns(problem, W, rho):
-            load += hits.astype(float) @ y[block]
+        # Only rows with y > 0 load any element (a basic dual has few of them).
+        live = np.flatnonzero(y > 0)
+        for block, hits in hit_rows(problem, W[live], rho):
+            load += y[live[block]] @ hits
         ratio = load / problem.costs
         worst = float(ratio.max())
         value = max(value, float(y.sum()) / max(1.0, worst))
@@ -109,10 +117,8 @@ def lp_bound(
 
 def _row_pool(problem: CoverProblem, W: np.ndarray, rho: float) -> np.ndarray:
     """The few strongest elements (per cost) of every row: the restricted LP's columns."""
-    keep = []
-    step = max(1, (1 << 23) // max(1, problem.n_elements))
-    for start in range(0, len(W), step):
-        s = problem.strength(W[start : start + step]) / problem.costs[:, None]
-        t = min(_POOL_PER_ROW, len(s))
-        keep.append(np.argpartition(-s, t - 1, axis=0)[:t].ravel())
-    return np.unique(np.concatenate(keep))
+    if problem.unit_costs:
+        rows = lambda Wb: problem.strength_rows(Wb, np.float32)  # noqa: E731
+    else:
+        rows = lambda Wb: problem.strength_rows(Wb, np.float32) / problem.costs  # noqa: E731
+    return top_per_direction(rows, problem.n_elements, W, _POOL_PER_ROW)

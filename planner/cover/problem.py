@@ -14,10 +14,18 @@ from itertools import combinations
 
 import numpy as np
 
+from planner.cover.large import LARGE_ABOVE, Cut, cut_gamma
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 
-__all__ = ["CoverProblem", "CoverResult", "hit_columns", "prune", "smallest_subcover"]
+__all__ = [
+    "CoverProblem",
+    "CoverResult",
+    "hit_columns",
+    "hit_rows",
+    "prune",
+    "smallest_subcover",
+]
 
 # Relative slack when comparing Gamma against its target (floating-point hulls).
 _SLACK = 1e-9
@@ -93,6 +101,7 @@ class CoverProblem:
         self._vertices_all: np.ndarray | None = None
         self._vertices_done = False
         self._G32: np.ndarray | None = None
+        self._cut: Cut | None = None
 
     @property
     def min_elements(self) -> int:
@@ -108,10 +117,35 @@ class CoverProblem:
         return self._vertices_all
 
     @property
+    def large(self) -> bool:
+        """True above :data:`planner.cover.large.LARGE_ABOVE` probes: Gamma_all and the
+        seed directions then come from cutting planes, not a hull of every candidate."""
+        return len(self.G) > LARGE_ABOVE
+
+    @property
+    def cut(self) -> Cut:
+        """Gamma_all by cutting planes, with its core rows (computed once)."""
+        if self._cut is None:
+            self._cut = cut_gamma(self.G, self.eps, self.norm)
+        return self._cut
+
+    @property
     def gamma_all(self) -> float:
         """Gamma of the full candidate set: the best any subset can reach."""
+        if self.large:
+            return self.cut.gamma
         v = self.vertices_all
         return math.inf if v is None else float(norm_values(v, self.norm).max())
+
+    @property
+    def core_elements(self) -> np.ndarray:
+        """Elements holding the cutting-plane core: together they reach Gamma_all."""
+        core = self.cut.core
+        if self._order is None:
+            return core
+        owner = np.empty(len(self.G), int)
+        owner[self._order] = np.repeat(np.arange(self.n_elements), self.sizes)
+        return np.unique(owner[core])
 
     def probes_of(self, elements: np.ndarray) -> np.ndarray:
         """Sorted probe indices of a set of elements."""
@@ -146,6 +180,24 @@ class CoverProblem:
         if self._order is None:
             return a
         return np.maximum.reduceat(a[self._order], self._starts, axis=0)
+
+    def strength_rows(self, W: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+        """:meth:`strength` transposed, shape (m, n_el): one contiguous row per direction.
+
+        ``W @ G.T`` keeps each direction's products contiguous, so per-direction
+        reductions (argmax, top-k, thresholds) stream through memory; at 2 x 10^5
+        candidates this is several times faster than reducing down the columns of
+        ``G @ W.T``. ``dtype=np.float32`` halves the traffic where the strengths only
+        steer (pools); bounds and certificates use float64.
+        """
+        W = np.atleast_2d(np.asarray(W, float))
+        if self._order is not None:
+            return np.ascontiguousarray(self.strength(W).T, dtype=dtype)
+        if dtype == np.float32:
+            if self._G32 is None:
+                self._G32 = self.G.astype(np.float32)
+            return np.abs(W.astype(np.float32) @ self._G32.T)
+        return np.abs(W @ self.G.T)
 
     def strength_of(self, elements: np.ndarray, W: np.ndarray) -> np.ndarray:
         """:meth:`strength` restricted to ``elements`` (rows in their order), O(|elements|)."""
@@ -217,13 +269,22 @@ def hit_columns(
     """Hit masks of the directions ``W`` in column blocks: (block, mask n_elements x block).
 
     Blocks keep the float64 products near 2**23 entries whatever n, so memory stays
-    O(n) (the masks are float64 products thresholded in place of whole hit matrices).
+    O(n) (no whole hit matrix). The masks are views of row-major (block, n) masks
+    (:meth:`CoverProblem.strength_rows`), which stream through memory.
     """
+    for block, rows in hit_rows(problem, W, rho):
+        yield block, rows.T
+
+
+def hit_rows(
+    problem: CoverProblem, W: np.ndarray, rho: float
+) -> Iterator[tuple[slice, np.ndarray]]:
+    """Hit masks of the directions ``W`` in row blocks: (block, mask block x n_elements)."""
     W = np.atleast_2d(np.asarray(W, float))
     step = max(1, (1 << 23) // max(1, len(problem.G)))
     for start in range(0, len(W), step):
         block = slice(start, min(start + step, len(W)))
-        yield block, problem.strength(W[block]) >= rho
+        yield block, problem.strength_rows(W[block]) >= rho
 
 
 @dataclass
@@ -263,6 +324,8 @@ class CoverResult:
     notes: list[str] = field(default_factory=list)
     directions: np.ndarray | None = field(default=None, repr=False)
     bracket: tuple[float, float] | None = None
+    #: Elements a large problem was solved on (auto's pool), where one was used.
+    pool: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def count(self) -> int:
@@ -321,7 +384,9 @@ def _seed_directions(problem: CoverProblem, limit: int = 256) -> np.ndarray:
     """Hard directions to start from: the vertices of S for all candidates, plus axes."""
     eye = np.eye(problem.dim)
     axes = eye / norm_values(eye, problem.norm)[:, None]
-    v = problem.vertices_all
+    # Large sets: the hardest vertices of the cutting-plane core's polytope (they
+    # bound S from outside; any unit direction is a valid range).
+    v = problem.cut.vertices if problem.large else problem.vertices_all
     if v is None:
         return axes
     norms = norm_values(v, problem.norm)
