@@ -82,10 +82,19 @@ __all__ = [
     "certified_for_subsets",
     "certify_probes",
     "DRIFT_CELLS",
+    "COUPLED_ABOVE",
+    "COUPLED_ENOUGH",
+    "rho_bound",
 ]
 
 #: Cells the rotation range is cut into for the interval enclosures.
 DRIFT_CELLS = 64
+#: The coupled bound (:mod:`planner.certificate_coupled`) is tried when the per-probe
+#: bound stands more than this fraction above Gamma (or does not close); inf: never.
+COUPLED_ABOVE = 0.05
+#: ... and refines its cells until they stand within this fraction of Gamma (or its
+#: budget ends).
+COUPLED_ENOUGH = 0.03
 # Iterations of the top-down fixed point (it contracts geometrically when it closes).
 _MAX_ITERATIONS = 200
 _RTOL = 1e-10
@@ -298,6 +307,29 @@ def certified_gamma(
     return best if best < 2.0 * sigma else math.inf
 
 
+def rho_bound(G: np.ndarray, drift: Drift, eps: float, sigma: float, norm: str = "2") -> float:
+    """A proven bound on ``||w_e - w_t||_2`` (the 2-norm of the two bounds; ``inf`` if none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> none = Drift(np.zeros((3, 3)), np.zeros(3))
+    >>> round(rho_bound(np.eye(3), none, eps=0.5, sigma=10.0), 12)  # sqrt(3), S's corner
+    1.732050807569
+    """
+    norm = parse_norm(norm)
+    G = np.asarray(G, float)
+    if G.ndim != 2 or len(G) == 0:
+        return math.inf
+    if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
+        return math.inf
+    best = min(
+        _orthant_bound(G, drift.components, eps, sigma, "2"),
+        _fixed_point_bound(G, drift.norm, eps, sigma, norm, measure="2"),
+    )
+    return best if best < _diameter_2(sigma, norm, G.shape[1]) else math.inf
+
+
 def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
     """Steps 2-3 with ``|(gbar_k - g_k) . d| <= sum_j E_kj |d_j|``, solved exactly.
 
@@ -321,8 +353,11 @@ def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
     return best
 
 
-def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str) -> float:
-    """Steps 2-4 with ``|(gbar_k - g_k) . d| <= delta_k ||d||_2``: the top-down iteration."""
+def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str, measure=None) -> float:
+    """Steps 2-4 with ``|(gbar_k - g_k) . d| <= delta_k ||d||_2``: the top-down iteration.
+
+    The ball is the ``norm`` ball; the bound is in the ``measure`` norm (default ``norm``).
+    """
     rho = _diameter_2(sigma, norm, G.shape[1])
     for _ in range(_MAX_ITERATIONS):
         v = _vertices(G, eps, delta, rho)
@@ -336,7 +371,8 @@ def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str) -> float:
         if converged:
             break
     v = _vertices(G, eps, delta, rho)
-    return float(norm_values(v, norm).max()) if v is not None else math.inf
+    out = norm if measure is None else measure
+    return float(norm_values(v, out).max()) if v is not None else math.inf
 
 
 def _vertices(G: np.ndarray, eps: float, delta: np.ndarray, rho: float):
@@ -401,12 +437,12 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         raise ValueError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
     part = s.part
     drift = _drift(s, sig)
-    g = certified_gamma(s.dof_gradients, drift, s.eps, sig, s.norm)
+    g, how = _combined(s, sig, drift)
     units = part.units
     if math.isfinite(g):
         note = (
             f"certified: pose error <= {g:.6g} {units} for the exact model over the "
-            f"sigma-ball ({g / s.gamma:.4f} Gamma)"
+            f"sigma-ball ({g / s.gamma:.4f} Gamma, {how})"
         )
         return Certificate(g, True, drift, note)
     best = largest_closing_sigma(s)
@@ -443,10 +479,24 @@ def largest_closing_sigma(strategy, steps: int = 30) -> float:
 
 
 def _closes(strategy, sigma: float) -> bool:
+    # The coupled bound only decreases as it refines: stopping below 2 sigma agrees with
+    # what certify() decides.
     drift = _drift(strategy, sigma)
-    return math.isfinite(
-        certified_gamma(strategy.dof_gradients, drift, strategy.eps, sigma, strategy.norm)
-    )
+    return math.isfinite(_combined(strategy, sigma, drift, until=2.0 * sigma)[0])
+
+
+def _combined(strategy, sigma: float, drift: Drift, until: float | None = None):
+    """The smaller of the per-probe bound and the coupled one, and which one it was."""
+    from planner.certificate_coupled import coupled_gamma_of  # it imports this module
+
+    s = strategy
+    g = certified_gamma(s.dof_gradients, drift, s.eps, sigma, s.norm)
+    # The coupled bound costs a branch and bound: only where the first leaves room.
+    if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
+        c = coupled_gamma_of(s, sigma, drift, until=until, enough=s.gamma * (1.0 + COUPLED_ENOUGH))
+        if c < min(g, 2.0 * sigma):
+            return c, "coupled midpoint bound"
+    return g, "per-probe drift bound"
 
 
 def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:

@@ -27,8 +27,10 @@ from planner.certificate import (
     gradient_drift,
     largest_closing_sigma,
 )
-from planner.displacement import norm_values
+from planner.certificate_coupled import LineProbes, _vertex_bounds
+from planner.displacement import gamma, norm_values
 from planner.estimate import ReadingModel
+from planner.interval import Interval
 from planner.raycast import sample_ball
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
@@ -199,8 +201,15 @@ def test_an_edge_that_can_turn_edge_on_has_infinite_drift():
     assert math.isinf(d.norm[0]) and np.isinf(d.components[0]).all()
 
 
-def test_too_large_sigma_says_so_and_suggests_one_that_closes():
+def test_too_large_sigma_says_so_and_suggests_one_that_closes(monkeypatch):
+    import planner.certificate as certificate
+
     small = Part(Part.builtin("rectangle").vertices * 0.15, name="small")  # R = 3.5 mm
+    # The coupled midpoint bound closes here (1.39 Gamma), the per-probe one does not.
+    coupled = plan(small, sigma=1.0)
+    assert coupled.certified and "coupled midpoint bound" in coupled.certificate.note
+    # With the per-probe bound alone: the bisection and the note.
+    monkeypatch.setattr(certificate, "COUPLED_ABOVE", math.inf)
     s = plan(small, sigma=1.0)
     c = certify(s)
     assert not c.certified and math.isinf(c.gamma_certified)
@@ -209,6 +218,17 @@ def test_too_large_sigma_says_so_and_suggests_one_that_closes():
     assert certify(s, sigma=best).certified and not certify(s, sigma=best * 1.02).certified
     assert f"closes for sigma <= {best:.3g}" in c.note and "\n" not in c.note
     assert s.to_dict()["gamma_certified"] is None and s.to_dict()["certified"] is False
+    assert coupled.gamma_certified < 2 * s.sigma
+
+
+def test_no_bound_closes_when_gamma_nears_the_ball_and_no_sigma_is_suggested():
+    # Gamma = 1.87 against the ball's diameter 2: the exact model's curvature cannot fit,
+    # and a smaller ball (diameter < Gamma) never fits.
+    small = Part(Part.builtin("rectangle").vertices * 0.15, name="small")
+    s = plan(small, sigma=1.0, eps=0.4)
+    assert not s.certified and math.isinf(s.gamma_certified)
+    assert largest_closing_sigma(s) < s.gamma / 2 + 1e-12
+    assert "\n" not in s.certificate.note and "no finite-sigma certificate" in s.certificate.note
 
 
 def test_lost_readings_certify_the_probes_left():
@@ -219,3 +239,128 @@ def test_lost_readings_certify_the_probes_left():
     got = certified_for_subsets(s, used)
     assert got[0] == s.gamma_certified and got[1] >= s.gamma_certified
     assert got[2] == math.inf
+
+
+# -- the coupled midpoint bound (planner/certificate_coupled.py) ---------------------
+
+
+def _lines(s) -> LineProbes:
+    P, part = s.probes, s.part
+    return LineProbes(
+        [p.start for p in P],
+        [p.direction for p in P],
+        part.vertices[[p.edge for p in P]],
+        part.normals[[p.edge for p in P]],
+        part.centroid,
+        part.radius,
+    )
+
+
+def _scaled(name: str, radius: float) -> Part:
+    base = Part.resolve(name)
+    return Part(base.vertices * (radius / base.radius), name="scaled")
+
+
+def _point(x) -> Interval:
+    return Interval.point(np.asarray(x, float)[None, :])
+
+
+@pytest.mark.parametrize("name", ["t-slot", "random:80:5:twist"])
+def test_midpoint_gradient_and_remainder_bound_the_exact_reading_differences(name):
+    s = plan(_scaled(name, 12.0))
+    L, model, R = _lines(s), ReadingModel.of(s), s.part.radius
+    rng = np.random.default_rng(1)
+    w_t = sample_ball(rng, 3000, s.sigma, R, "2")
+    w_e = sample_ball(rng, 3000, s.sigma, R, "2")
+    unweight = np.array([1.0, 1.0, 1.0 / R])
+    h_t, h_e = model.readings(w_t * unweight), model.readings(w_e * unweight)
+    mid, d = 0.5 * (w_t + w_e), w_e - w_t
+    g = L.gradient(_point(mid[:, 2] / R), _point(mid[:, 0]), _point(mid[:, 1]))
+    g_m = np.stack([x.lo for x in g], axis=-1)  # (k, N, 3)
+    # The analytic midpoint gradient is the exact model's.
+    assert np.allclose(g_m, model.weighted_jacobian(mid * unweight).transpose(1, 0, 2), atol=1e-12)
+    first = np.einsum("knj,nj->kn", g_m, d)
+    gap = np.abs((h_e - h_t).T - first)
+    # Step 3's remainder over the whole rotation range of the ball.
+    top = s.sigma / R
+    whole = Interval(np.full((1, len(d)), -top), np.full((1, len(d)), top))
+    e_r = L.remainder(whole, _point(mid[:, 0]), _point(mid[:, 1]))  # (k, N, 3)
+    dth = np.abs(d[:, 2]) / R
+    bound = dth**2 / 8 * (e_r[..., 0] * np.abs(d[:, 0]) + e_r[..., 1] * np.abs(d[:, 1]))
+    bound += dth**2 / 8 * e_r[..., 2] * np.abs(d[:, 2])  # dth^3/24 sup|F'''| in its form
+    assert (gap <= bound * (1 + 1e-9) + 1e-13).all()
+    # The remainder is second order: it is small beside the first-order change, and real.
+    assert gap.max() > 1e-3 * bound.max() and gap.max() < 1e-2 * np.abs(first).max()
+
+
+def test_cell_enclosures_hold_the_sampled_gradients():
+    s = plan(_scaled("random:147:2306:twist", 14.7))
+    L, model, R = _lines(s), ReadingModel.of(s), s.part.radius
+    rng = np.random.default_rng(2)
+    lo = np.array([0.1, -0.2, -0.3]) * s.sigma
+    hi = lo + 0.25 * s.sigma
+    pts = rng.uniform(lo, hi, size=(5000, 3))
+    th = Interval(np.array([[lo[2] / R]]), np.array([[hi[2] / R]]))
+    tx, ty = Interval(lo[None, :1], hi[None, :1]), Interval(lo[None, 1:2], hi[None, 1:2])
+    mid, w = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    c = np.stack(
+        [x.lo[:, 0] for x in L.gradient(_point([mid[2] / R]), _point([mid[0]]), _point([mid[1]]))],
+        axis=-1,
+    )
+    rad = L.cell_radius(th, tx, ty, w[2] / R, w[0], w[1])[:, 0]
+    sampled = model.weighted_jacobian(pts * np.array([1, 1, 1 / R])) - c[None]
+    reach = np.abs(sampled).max(axis=0)
+    assert (reach <= rad * (1 + 1e-12)).all()
+    assert (reach >= 0.5 * rad).all()  # a mean-value enclosure: tight to first order
+
+
+def test_vertex_enumeration_matches_qhull():
+    rng = np.random.default_rng(3)
+    for k in (3, 4, 7, 12):
+        A = rng.normal(size=(20, k, 3))
+        got_2, got_inf = _vertex_bounds(A, 0.05, "2")[0], _vertex_bounds(A, 0.05, "inf")[0]
+        want_2 = np.array([gamma(a, 0.025, "2") for a in A])
+        want_inf = np.array([gamma(a, 0.025, "inf") for a in A])
+        assert np.allclose(got_2, want_2, rtol=1e-8) and np.allclose(got_inf, want_inf, rtol=1e-8)
+        assert (got_2 >= want_2 * (1 - 1e-12)).all()
+
+
+def test_the_worst_small_part_certifies_within_ten_percent_and_no_pair_breaks_it():
+    # Issue 9: 1.61 Gamma with the per-probe bound; brute force finds 1.08.
+    s = plan(_scaled("random:147:2306:twist", 14.7), method="bg")
+    assert s.certified and s.gamma_certified <= 1.10 * s.gamma, s.gamma_certified / s.gamma
+    rng = np.random.default_rng(5)
+    worst = _worst_pair(
+        ReadingModel.of(s), s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16
+    )
+    assert 1.0 * s.gamma <= worst <= s.gamma_certified
+
+
+@pytest.mark.slow
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    n=st.integers(20, 200),
+    seed=st.integers(0, 10_000),
+    variant=st.sampled_from(["", ":twist", ":star"]),
+    radius=st.floats(10.0, 20.0),
+    norm=st.sampled_from(["1", "2", "inf"]),
+    sign_seed=st.integers(0, 2**32 - 1),
+)
+def test_property_search_at_small_radius_never_beats_the_coupled_bound(
+    n, seed, variant, radius, norm, sign_seed
+):
+    try:
+        s = plan(_scaled(f"random:{n}:{seed}{variant}", radius), norm=norm, method="bg")
+    except ValueError:
+        return  # no valid probes at this sigma on this part
+    if not s.certified:
+        return
+    rng = np.random.default_rng(sign_seed)
+    signs = rng.choice([-1.0, 1.0], size=s.count)
+    model = ReadingModel.of(s)
+    for pattern in (None, signs):
+        worst = _worst_pair(
+            model, s.gradients, s.sigma, s.eps, s.part.radius, norm, rng, pattern, 6
+        )
+        assert worst <= s.gamma_certified, (worst, s.gamma_certified)
+    assert math.isfinite(s.gamma_certified)
