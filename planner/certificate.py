@@ -34,6 +34,14 @@ Proof
    is about ``Gamma delta / (2 eps)``). Finally ``d in P(rho_J)``, so
    ``||d||_m <= max_{v in vertices P(rho_J)} ||v||_m =: gamma_certified``.
 
+A third proven bound couples the probes (:mod:`planner.certificate_coupled`): all
+share one segment, so every line probe's gradient is taken at the segment's midpoint,
+with a second-order remainder, over cells of midpoints (a branch and bound), and the
+ball itself bounds d given the midpoint. It is tried where the per-probe bound stands
+above ``1 + COUPLED_ABOVE`` Gamma or does not close, and ``gamma_certified`` is the
+smallest of the bounds. :func:`certify_probes` and the lost-reading subsets of
+:func:`certified_for_subsets` use the per-probe bounds only (cheaper; still proven).
+
 The certificate closes when the iteration contracts and ends below the m-diameter
 ``2 sigma`` of B (the trivial bound); otherwise there is none (``inf``) and
 :func:`largest_closing_sigma` says which sigma would close for the same probes.
@@ -385,7 +393,10 @@ def _vertices(G: np.ndarray, eps: float, delta: np.ndarray, rho: float):
 def certify_probes(
     part, starts, directions, edges, eps: float, sigma: float, norm: str = "2"
 ) -> float:
-    """``gamma_certified`` of any set of probes valid over the sigma-ball (``inf`` if none).
+    """The per-probe ``gamma_certified`` of probes valid over the sigma-ball (``inf`` if none).
+
+    The coupled bound of :func:`certify` is not tried here: this is the cheaper of the
+    two, for callers that certify many probe sets (conveyor layouts).
 
     Parameters
     ----------
@@ -512,6 +523,8 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     -------
     numpy.ndarray, shape (B,)
         ``inf`` where the subset leaves a direction unconstrained or does not certify.
+        The full set has the plan's ``gamma_certified``; a strict subset the per-probe
+        bound (the coupled one per subset would cost a branch and bound each).
 
     Examples
     --------

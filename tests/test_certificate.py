@@ -364,3 +364,14 @@ def test_property_search_at_small_radius_never_beats_the_coupled_bound(
         )
         assert worst <= s.gamma_certified, (worst, s.gamma_certified)
     assert math.isfinite(s.gamma_certified)
+
+
+def test_where_the_exact_model_itself_exceeds_ten_percent_the_bound_follows_it():
+    # At R = 10 mm this plan's three probes lose conditioning as the part turns: pose
+    # pairs in the ball explain the same readings 1.18 Gamma apart, so no sound bound
+    # can be within 10%. The coupled bound stays within 3% of what the search finds.
+    s = plan(_scaled("random:155:9616", 10.0), method="bg")
+    rng = np.random.default_rng(0)
+    model = ReadingModel.of(s)
+    worst = _worst_pair(model, s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16)
+    assert 1.10 * s.gamma < worst <= s.gamma_certified <= 1.03 * worst
