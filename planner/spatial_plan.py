@@ -27,7 +27,6 @@ True
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -35,22 +34,35 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.certificate import Certificate
-from planner.cover import CoverProblem, best_with_k, solve
+from planner.certificate import Certificate, Drift, certified_gamma
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
     DEFAULT_NORM,
     DEFAULT_SIGMA,
     DEFAULT_TIME_LIMIT,
-    DEFAULT_TOLERANCE,
 )
-from planner.displacement import Witness, gamma, parse_norm, witness
-from planner.errors import PartError, PlanError
+from planner.displacement import gamma, parse_norm, rank
+from planner.errors import PlanError
 from planner.mesh import Mesh
-from planner.spatial_certificate import certify_spatial
+from planner.plan_base import (
+    PlanBase,
+    check_targets,
+    common_fields,
+    finish_gamma,
+    malformed_fields,
+    parse_plan_text,
+    positive,
+    run_cover,
+)
+from planner.spatial_certificate import certify_spatial, spatial_drift
+from planner.spatial_dofs import (
+    SPATIAL_DOF_NAMES,
+    dof_spec,
+    parse_spatial_dofs,
+    unobservable_message,
+)
 from planner.spatial_probes import (
-    SpatialCandidates,
     SpatialProbe,
     spatial_candidates,
     spatial_gradients,
@@ -63,7 +75,7 @@ SCHEMA_V2 = "probe-plan/2"
 
 
 @dataclass
-class SpatialStrategy:
+class SpatialStrategy(PlanBase):
     """A chosen set of spatial probes and how good it is (fields as :class:`Strategy`).
 
     Attributes
@@ -86,102 +98,37 @@ class SpatialStrategy:
     timings : dict
         Seconds spent on candidates, the hull (Gamma of all candidates), the cover and
         the certificate.
+    dofs : tuple of int
+        The pose coordinates planned for (0-5: x, y, z, rx, ry, rz); Gamma and the
+        certificate are over these. All six unless ``--dofs`` said otherwise.
     """
 
-    part: Mesh
-    sigma: float
-    eps: float
-    norm: str
-    target: dict
-    method: str
-    seed: int | None
-    n_candidates: int
-    probes: list[SpatialProbe]
-    gamma: float
-    gamma_all: float
-    lower_bound: int | None
-    elapsed_s: float
-    candidates: SpatialCandidates | None = field(default=None, repr=False)
-    notes: list[str] = field(default_factory=list)
     skipped: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
-    certificate: Certificate | None = field(default=None, repr=False)
+    dofs: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
 
     def __post_init__(self) -> None:
         if self.certificate is None:
             t0 = time.perf_counter()
-            self.certificate = certify_spatial(self)
+            self.certificate = certify_spatial(self) if len(self.dofs) == 6 else _certify_dofs(self)
             self.timings["certificate"] = time.perf_counter() - t0
 
     dim = 3
-
-    @property
-    def gamma_certified(self) -> float:
-        """The finite-sigma bound on the pose error (``inf`` when it does not close)."""
-        return self.certificate.gamma_certified
-
-    @property
-    def certified(self) -> bool:
-        """True when the finite-sigma certificate closed."""
-        return self.certificate.certified
-
-    @property
-    def count(self) -> int:
-        """Number of probes."""
-        return len(self.probes)
-
-    @property
-    def gradients(self) -> np.ndarray:
-        """The chosen probes' weighted gradients, shape (count, 6)."""
-        return np.array([p.gradient for p in self.probes]).reshape(-1, 6)
+    GRADIENT_DIM = 6
+    ROTATIONS = (3, 4, 5)
+    DOF_NAMES = SPATIAL_DOF_NAMES
 
     @property
     def strip_half_width(self) -> float:
         """Largest motion of any part point over the sigma-ball (the tube's radius)."""
         return spatial_motion_bound(self.sigma, self.norm)
 
-    def witness(self) -> Witness:
-        """The adversarial vertex of S: ``(x, y, z, R rx, R ry, R rz)`` and readings."""
-        return witness(self.gradients, self.eps, self.part.radius, self.norm)
-
-    def nominal_readings(self) -> np.ndarray:
-        """Each probe's reading at the nominal pose."""
-        return np.array([p.nominal_reading for p in self.probes])
-
     # -- JSON ------------------------------------------------------------------------
-    def to_dict(self) -> dict:
-        """The ``probe-plan/2`` object."""
-        return {
-            "schema": SCHEMA_V2,
-            "dim": 3,
-            "part": self.part.to_dict(),
-            "sigma": self.sigma,
-            "eps": self.eps,
-            "norm": self.norm,
-            "target": dict(self.target),
-            "method": self.method,
-            "seed": self.seed,
-            "candidates": self.n_candidates,
-            "probes": [p.to_dict() for p in self.probes],
-            "gamma": _json_float(self.gamma),
-            "gamma_all": _json_float(self.gamma_all),
-            "gamma_certified": _json_float(self.gamma_certified),
-            "certified": self.certified,
-            "certificate_note": self.certificate.note,
-            "lower_bound": self.lower_bound,
-            "skipped": {str(k): v for k, v in self.skipped.items()},
-            "timings": dict(self.timings),
-            "elapsed_s": self.elapsed_s,
-            "notes": list(self.notes),
-        }
+    def _dict_head(self) -> dict:
+        return {"dim": 3, "part": self.part.to_dict()}
 
-    def to_json(self, indent: int | None = 1) -> str:
-        """Serialize as ``probe-plan/2`` JSON text."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
-
-    def save(self, path: str | Path) -> None:
-        """Write ``to_json()`` to a file."""
-        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+    def _dict_tail(self) -> dict:
+        return {"skipped": {str(k): v for k, v in self.skipped.items()}, "timings": self.timings}
 
     @classmethod
     def from_json(cls, data: str | dict) -> SpatialStrategy:
@@ -193,69 +140,26 @@ class SpatialStrategy:
             Not a ``probe-plan/2`` document with ``"dim": 3``, fields missing, or a
             probe that does not meet its stored face.
         """
-        if isinstance(data, str):
-            try:
-                data = json.loads(data)
-            except json.JSONDecodeError as exc:
-                raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-        if not isinstance(data, dict) or data.get("schema") != SCHEMA_V2 or data.get("dim") != 3:
+        data = parse_plan_text(data)
+        if data.get("schema") != SCHEMA_V2 or data.get("dim") != 3:
             raise PlanError(f"plan: expected schema {SCHEMA_V2!r} with dim 3")
-        try:
+        with malformed_fields():
             pd = data["part"]
-            slivers = "keep"  # a stored mesh was checked when planned; slivers stay
             mesh = Mesh(
                 pd["vertices"],
                 pd["faces"],
                 name=pd.get("name", "part"),
                 units=pd.get("units", "mm"),
                 source=pd.get("source", "plan"),
-                slivers=slivers,
+                slivers="keep",  # a stored mesh was checked when planned; slivers stay
             )
             if not isinstance(data["probes"], list) or not data["probes"]:
                 raise PlanError("probes must be a non-empty list")
             probes = [_checked_probe(mesh, i, p) for i, p in enumerate(data["probes"])]
-            sigma = _positive("sigma", data["sigma"])
-            eps = _positive("eps", data["eps"])
-            norm = parse_norm(data["norm"])
-            fields = {
-                "target": dict(data["target"]),
-                "method": str(data["method"]),
-                "seed": data.get("seed"),
-                "n_candidates": int(data["candidates"]),
-                "lower_bound": data.get("lower_bound"),
-                "elapsed_s": float(data["elapsed_s"]),
-                "notes": [str(n) for n in data.get("notes", [])],
-                "skipped": {int(k): str(v) for k, v in dict(data.get("skipped", {})).items()},
-                "timings": {str(k): float(v) for k, v in dict(data.get("timings", {})).items()},
-            }
-        except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, PartError | PlanError):
-                raise PlanError(f"plan: {exc}") from None
-            raise PlanError(f"plan: missing or malformed field ({exc})") from None
-        G = np.array([p.gradient for p in probes])
-        g_all = data.get("gamma_all")
-        return cls(
-            part=mesh,
-            sigma=sigma,
-            eps=eps,
-            norm=norm,
-            probes=probes,
-            gamma=gamma(G, eps, norm),
-            gamma_all=float(g_all) if g_all is not None else math.inf,
-            **fields,
-        )
-
-    @classmethod
-    def load(cls, path: str | Path) -> SpatialStrategy:
-        """Read a ``probe-plan/2`` file."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise PlanError(f"{path}: cannot read plan ({exc.strerror})") from None
-        try:
-            return cls.from_json(text)
-        except PlanError as exc:
-            raise PlanError(f"{path}: {exc}") from None
+            fields = common_fields(data, parse_spatial_dofs)
+            fields["skipped"] = {int(k): str(v) for k, v in dict(data.get("skipped", {})).items()}
+            fields["timings"] = {str(k): float(v) for k, v in dict(data.get("timings", {})).items()}
+        return cls(part=mesh, probes=probes, gamma=finish_gamma(probes, fields), **fields)
 
     def plot(self, path: str | Path | None = None):
         """A 3-D picture of the part, its beams and contacts (PNG when ``path`` is given)."""
@@ -309,18 +213,28 @@ def _checked_probe(mesh: Mesh, i: int, data: dict) -> SpatialProbe:
     return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g)
 
 
-def _json_float(x: float) -> float | None:
-    return None if not math.isfinite(x) else float(x)
-
-
-def _positive(name: str, value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise PlanError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise PlanError(f"{name} must be positive, got {value:g}")
-    return value
+def _certify_dofs(strategy: SpatialStrategy) -> Certificate:
+    """The certificate over the planned coordinates only (the others taken as known, as
+    for planar ``--dofs``): the 6-D drift bounds restricted to the kept columns."""
+    dofs = list(strategy.dofs)
+    P = strategy.probes
+    starts, dirs, contacts, normals = (
+        np.array([getattr(q, f) for q in P]) for f in ("start", "direction", "contact", "normal")
+    )
+    sigma, norm = strategy.sigma, strategy.norm
+    full = spatial_drift(strategy.part, starts, dirs, contacts, normals, sigma, norm)
+    comps = full.components[:, dofs]
+    drift = Drift(comps, np.minimum(full.norm, np.sqrt((comps * comps).sum(axis=1))))
+    g = certified_gamma(strategy.dof_gradients, drift, strategy.eps, sigma, norm)
+    units, names = strategy.part.units, dof_spec(strategy.dofs)
+    if math.isfinite(g):
+        note = (
+            f"certified: pose error in {names} <= {g:.6g} {units} for the exact model over "
+            f"the sigma-ball ({g / strategy.gamma:.4f} Gamma), the other coordinates known"
+        )
+        return Certificate(g, True, drift, note)
+    note = f"no finite-sigma certificate for {names} at sigma {strategy.sigma:g} {units}"
+    return Certificate(math.inf, False, drift, note)
 
 
 def plan_mesh(
@@ -337,6 +251,7 @@ def plan_mesh(
     costs=None,
     seed: int | None = 0,
     time_limit: float = DEFAULT_TIME_LIMIT,
+    dofs=None,
 ) -> SpatialStrategy:
     """Compute a near-minimal 6-DOF probing strategy for a mesh.
 
@@ -356,49 +271,35 @@ def plan_mesh(
         Candidates chosen all-or-none, and costs per element (see CoverProblem).
     seed : int, optional
     time_limit : float
+    dofs : str or sequence, optional
+        Plan for these coordinates only (``"x,y,z,rx,ry"``, names or indices 0-5; see
+        :func:`planner.spatial_dofs.parse_spatial_dofs`): for a part whose candidates
+        leave a motion unobservable. Gamma and the certificate are over these.
 
     Raises
     ------
     PlanError
-        Bad parameters, candidates that cannot constrain 6 DOF, or an unreachable target.
+        Bad parameters, candidates that cannot constrain the planned coordinates (the
+        message names the unobservable motion and the ``--dofs`` to plan instead), or
+        an unreachable target.
     """
     t0 = time.perf_counter()
-    sigma, eps = _positive("sigma", sigma), _positive("eps", eps)
-    time_limit = _positive("time_limit", time_limit)
+    sigma, eps = positive("sigma", sigma), positive("eps", eps)
+    time_limit = positive("time_limit", time_limit)
     norm = parse_norm(norm)
-    chosen = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
-    if len(chosen) > 1:
-        raise PlanError("give at most one of tolerance, target_gamma and max_probes")
-    if not chosen:
-        tolerance = DEFAULT_TOLERANCE
-    if tolerance is not None:
-        tolerance = float(tolerance)
-        if not (math.isfinite(tolerance) and tolerance >= 0):
-            raise PlanError(f"tolerance must be >= 0, got {tolerance:g}")
-    if target_gamma is not None:
-        target_gamma = _positive("target_gamma", target_gamma)
-    if max_probes is not None:
-        if isinstance(max_probes, bool) or int(max_probes) != max_probes or max_probes < 1:
-            raise PlanError(f"max_probes must be a positive integer, got {max_probes}")
-        max_probes = int(max_probes)
+    targets = check_targets(tolerance, target_gamma, max_probes)
+    dof_idx = parse_spatial_dofs(dofs)
     try:
         cands = spatial_candidates(part, sigma, norm, directions=directions)
     except ValueError as exc:
         raise PlanError(str(exc)) from None
     t_cands = time.perf_counter()
-    problem = CoverProblem(cands.gradients, eps, norm, groups=groups, costs=costs)
-    g_all = problem.gamma_all
-    t_hull = time.perf_counter()
-    if max_probes is not None:
-        result = best_with_k(problem, max_probes, method, seed, time_limit)
-    else:
-        target = target_gamma if target_gamma is not None else (1.0 + tolerance) * g_all
-        result = solve(problem, target, method, seed, time_limit)
-    t_cover = time.perf_counter()
-    lower = result.lower_bound
-    lower_count = None
-    if lower is not None and problem.unit_costs and groups is None and max_probes is None:
-        lower_count = int(lower)
+    G_all = cands.gradients[:, list(dof_idx)]
+    if rank(G_all) < len(dof_idx):
+        raise PlanError(unobservable_message(cands.gradients, part.centroid, part.radius, dof_idx))
+    run = run_cover(G_all, eps, norm, targets, method, seed, time_limit, groups, costs)
+    result = run.result
+    tolerance, target_gamma, max_probes = targets
     out = SpatialStrategy(
         part=part,
         sigma=sigma,
@@ -409,18 +310,15 @@ def plan_mesh(
         seed=seed,
         n_candidates=len(cands),
         probes=cands.probes(result.probes),
-        gamma=gamma(cands.gradients[result.probes], eps, norm),
-        gamma_all=g_all,
-        lower_bound=lower_count,
+        gamma=gamma(G_all[result.probes], eps, norm),
+        gamma_all=run.gamma_all,
+        lower_bound=run.lower_count,
         elapsed_s=0.0,
         candidates=cands,
         notes=[*part.notes, *result.notes, cands.skipped_summary()],
         skipped=dict(cands.skipped),
-        timings={
-            "candidates": t_cands - t0,
-            "hull": t_hull - t_cands,
-            "cover": t_cover - t_hull,
-        },
+        timings={"candidates": t_cands - t0, "hull": run.hull_s, "cover": run.cover_s},
+        dofs=dof_idx,
     )
     out.elapsed_s = time.perf_counter() - t0
     out.notes.append(out.certificate.note)

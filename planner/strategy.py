@@ -13,18 +13,16 @@ True
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from planner.arc_probes import ray_arc_hit
-from planner.certificate import Certificate, certify
-from planner.cover import CoverProblem, best_with_k, solve
+from planner.certificate import certify
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
@@ -33,16 +31,30 @@ from planner.defaults import (
     DEFAULT_TIME_LIMIT,
     DEFAULT_TOLERANCE,
 )
-from planner.displacement import Witness, gamma, motion_bound, parse_norm, witness
-from planner.errors import PartError, PlanError
+from planner.displacement import gamma, motion_bound, parse_norm
+from planner.errors import PlanError
 from planner.features import feature_from_dict
 from planner.part import Part
-from planner.probes import Candidates, Probe, candidates, gradients
+from planner.plan_base import (
+    PlanBase,
+    check_targets,
+    common_fields,
+    finish_gamma,
+    malformed_fields,
+    parse_plan_text,
+    positive,
+    read_plan_file,
+    run_cover,
+)
+from planner.probes import Probe, candidates, gradients
 from planner.units import Length
 
 __all__ = [
     "Strategy",
     "plan",
+    "load_plan",
+    "parse_dofs",
+    "DOF_NAMES",
     "SCHEMA",
     "READABLE_SCHEMAS",
     "DEFAULT_SIGMA",
@@ -50,13 +62,13 @@ __all__ = [
     "DEFAULT_TOLERANCE",
 ]
 
-SCHEMA = "probe-plan/2"
+SCHEMA = PlanBase.SCHEMA
 #: Every plan schema :meth:`Strategy.from_json` reads (version 1: polygons, no features).
 READABLE_SCHEMAS = ("probe-plan/1", "probe-plan/2")
 
 
 @dataclass
-class Strategy:
+class Strategy(PlanBase):
     """A chosen set of probes and how good it is.
 
     Attributes
@@ -94,22 +106,6 @@ class Strategy:
         certificate are over these. All three unless ``--dofs`` said otherwise.
     """
 
-    part: Part
-    sigma: float
-    eps: float
-    norm: str
-    target: dict
-    method: str
-    seed: int | None
-    n_candidates: int
-    probes: list[Probe]
-    gamma: float
-    gamma_all: float
-    lower_bound: int | None
-    elapsed_s: float
-    candidates: Candidates | None = field(default=None, repr=False)
-    notes: list[str] = field(default_factory=list)
-    certificate: Certificate | None = field(default=None, repr=False)
     dofs: tuple[int, ...] = (0, 1, 2)
 
     def __post_init__(self) -> None:
@@ -117,76 +113,14 @@ class Strategy:
             self.certificate = certify(self)
 
     @property
-    def gamma_certified(self) -> float:
-        """The finite-sigma bound on the pose error (``inf`` when it does not close)."""
-        return self.certificate.gamma_certified
-
-    @property
-    def certified(self) -> bool:
-        """True when the finite-sigma certificate closed."""
-        return self.certificate.certified
-
-    @property
-    def count(self) -> int:
-        """Number of probes."""
-        return len(self.probes)
-
-    @property
-    def gradients(self) -> np.ndarray:
-        """The chosen probes' weighted gradients, shape (count, 3)."""
-        return np.array([p.gradient for p in self.probes]).reshape(-1, 3)
-
-    @property
-    def dof_gradients(self) -> np.ndarray:
-        """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
-        return self.gradients[:, list(self.dofs)]
-
-    @property
     def strip_half_width(self) -> float:
         """Largest motion of any part point over the sigma-ball (probe validity)."""
         return motion_bound(self.sigma, self.norm)
 
-    def witness(self) -> Witness:
-        """The adversarial vertex of S and readings explained by it and by nominal."""
-        return witness(self.dof_gradients, self.eps, self.part.radius, self.norm)
-
-    def nominal_readings(self) -> np.ndarray:
-        """Each probe's reading at the nominal pose."""
-        return np.array([p.nominal_reading for p in self.probes])
-
     # -- JSON ------------------------------------------------------------------------
-    def to_dict(self) -> dict:
-        """The ``probe-plan/2`` object (part.boundary lists features; probes name theirs)."""
-        return {
-            "schema": SCHEMA,
-            "part": self.part.to_dict(),
-            "units": self.part.units,
-            "sigma": self.sigma,
-            "eps": self.eps,
-            "norm": self.norm,
-            "dofs": [DOF_NAMES[d] for d in self.dofs],
-            "target": dict(self.target),
-            "method": self.method,
-            "seed": self.seed,
-            "candidates": self.n_candidates,
-            "probes": [p.to_dict() for p in self.probes],
-            "gamma": _json_float(self.gamma),
-            "gamma_all": _json_float(self.gamma_all),
-            "gamma_certified": _json_float(self.gamma_certified),
-            "certified": self.certified,
-            "certificate_note": self.certificate.note,
-            "lower_bound": self.lower_bound,
-            "elapsed_s": self.elapsed_s,
-            "notes": list(self.notes),
-        }
-
-    def to_json(self, indent: int | None = 1) -> str:
-        """Serialize as ``probe-plan/2`` JSON text."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
-
-    def save(self, path: str | Path) -> None:
-        """Write ``to_json()`` to a file."""
-        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+    def _dict_head(self) -> dict:
+        # part.boundary lists the features; probes name theirs.
+        return {"part": self.part.to_dict(), "units": self.part.units}
 
     @classmethod
     def from_json(cls, data: str | dict) -> Strategy:
@@ -197,19 +131,15 @@ class Strategy:
         PlanError
             Not a probe-plan document, or fields missing or inconsistent.
         """
-        if isinstance(data, str):
-            try:
-                data = json.loads(data)
-            except json.JSONDecodeError as exc:
-                raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-            except RecursionError:
-                raise PlanError("plan: JSON nested too deeply") from None
-        if not isinstance(data, dict) or data.get("schema") not in READABLE_SCHEMAS:
+        data = parse_plan_text(data)
+        if data.get("dim", 2) != 2:
+            raise PlanError(f"plan: a dim-{data.get('dim')} plan is not planar (use load_plan)")
+        if data.get("schema") not in READABLE_SCHEMAS:
             raise PlanError(f"plan: expected schema {' or '.join(map(repr, READABLE_SCHEMAS))}")
         if not isinstance(data.get("part"), dict):
             raise PlanError("plan: part must be an object with the part's vertices")
-        try:
-            pd = data["part"]
+        pd = data["part"]
+        with malformed_fields():
             boundary = pd.get("boundary") if data["schema"] != "probe-plan/1" else None
             if boundary is not None and not isinstance(boundary, list):
                 raise PlanError("part.boundary must be a list of features")
@@ -222,53 +152,11 @@ class Strategy:
             if not isinstance(data["probes"], list) or not data["probes"]:
                 raise PlanError("probes must be a non-empty list")
             probes = [Probe.from_dict(p) for p in data["probes"]]
-            sigma = _positive("sigma", data["sigma"])
-            eps = _positive("eps", data["eps"])
-            norm = parse_norm(data["norm"])
-            target = data["target"]
-            if not isinstance(target, dict):
-                raise PlanError("target must be an object")
-            dofs = parse_dofs(data.get("dofs"))
-            fields = {
-                "dofs": dofs,
-                "method": str(data["method"]),
-                "seed": data.get("seed"),
-                "n_candidates": int(data["candidates"]),
-                "lower_bound": data.get("lower_bound"),
-                "elapsed_s": float(data["elapsed_s"]),
-                "notes": [str(n) for n in data.get("notes", [])],
-            }
-        except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, PartError | PlanError):
-                raise PlanError(f"plan: {exc}") from None
-            raise PlanError(f"plan: missing or malformed field ({exc})") from None
+            fields = common_fields(data, parse_dofs)
         if len(part.vertices) != len(pd["vertices"]):
             raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
         probes = [_checked_probe(part, i, p) for i, p in enumerate(probes)]
-        G = np.array([p.gradient for p in probes])[:, list(dofs)]
-        return cls(
-            part=part,
-            sigma=sigma,
-            eps=eps,
-            norm=norm,
-            target=dict(target),
-            probes=probes,
-            gamma=gamma(G, eps, norm),
-            gamma_all=float(data["gamma_all"]) if data.get("gamma_all") is not None else math.inf,
-            **fields,
-        )
-
-    @classmethod
-    def load(cls, path: str | Path) -> Strategy:
-        """Read a ``probe-plan/1`` or ``/2`` file."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as exc:
-            raise PlanError(f"{path}: cannot read plan ({exc.strerror})") from None
-        try:
-            return cls.from_json(text)
-        except PlanError as exc:
-            raise PlanError(f"{path}: {exc}") from None
+        return cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
 
     def check_matches(self, part: Part, rtol: float = 1e-9) -> None:
         """Raise PlanError unless ``part`` is the outline this plan was made for."""
@@ -298,6 +186,55 @@ class Strategy:
         from planner.plotting import plot_strategy
 
         return plot_strategy(self, path, ax)
+
+
+def load_plan(source: str | Path | dict):
+    """Read any plan: a :class:`Strategy` or a spatial one, by the file's ``"dim"``.
+
+    Parameters
+    ----------
+    source : str, Path or dict
+        A path to a plan file, the JSON text itself (anything starting with ``{``), or
+        the parsed object. ``"dim": 3`` gives a
+        :class:`planner.spatial_plan.SpatialStrategy`; no ``dim`` (every planar file,
+        ``probe-plan/1`` included) or ``"dim": 2`` a :class:`Strategy`.
+
+    Raises
+    ------
+    PlanError
+        One line: the file cannot be read, is not a plan, or does not check.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
+    >>> type(load_plan(s.to_json())).__name__, load_plan(s.to_dict()).count
+    ('Strategy', 4)
+    >>> load_plan('{"schema": "probe-plan/2", "dim": 4}')
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: dim must be 2 (planar) or 3 (spatial), got 4
+    """
+    where = None
+    if isinstance(source, Path) or (
+        isinstance(source, str) and not source.lstrip().startswith("{")
+    ):
+        where = str(source)
+        source = read_plan_file(source)
+    try:
+        data = parse_plan_text(source)
+        dim = data.get("dim", 2)
+        if isinstance(dim, bool) or dim not in (2, 3):
+            raise PlanError(f"plan: dim must be 2 (planar) or 3 (spatial), got {dim!r}")
+        if dim == 3:
+            from planner.spatial_plan import SpatialStrategy  # it imports this module
+
+            return SpatialStrategy.from_json(data)
+        return Strategy.from_json(data)
+    except PlanError as exc:
+        if where is None:
+            raise
+        raise PlanError(f"{where}: {exc}") from None
 
 
 def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
@@ -390,20 +327,6 @@ def parse_dofs(spec: str | Sequence[int] | Sequence[str] | None) -> tuple[int, .
     return tuple(sorted(out))
 
 
-def _json_float(x: float) -> float | None:
-    return None if not math.isfinite(x) else float(x)
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise PlanError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise PlanError(f"{name} must be positive, got {value:g}")
-    return value
-
-
 def plan(
     part: Part,
     sigma: float = DEFAULT_SIGMA,
@@ -472,41 +395,28 @@ def plan(
     eps = eps.in_units(part.units) if isinstance(eps, Length) else eps
     if isinstance(target_gamma, Length):
         target_gamma = target_gamma.in_units(part.units)
-    sigma = _positive("sigma", sigma)
-    eps = _positive("eps", eps)
-    time_limit = _positive("time_limit", time_limit)
+    sigma = positive("sigma", sigma)
+    eps = positive("eps", eps)
+    time_limit = positive("time_limit", time_limit)
     norm = parse_norm(norm)
-    chosen_targets = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
-    if len(chosen_targets) > 1:
-        raise PlanError("give at most one of tolerance, target_gamma and max_probes")
-    if not chosen_targets:
-        tolerance = DEFAULT_TOLERANCE
-    if tolerance is not None:
-        tolerance = float(tolerance)
-        if not (math.isfinite(tolerance) and tolerance >= 0):
-            raise PlanError(f"tolerance must be >= 0, got {tolerance:g}")
-    if target_gamma is not None:
-        target_gamma = _positive("target_gamma", target_gamma)
-    if max_probes is not None:
-        if int(max_probes) != max_probes or max_probes < 1:
-            raise PlanError(f"max_probes must be a positive integer, got {max_probes}")
-        max_probes = int(max_probes)
-        if costs is not None:
-            raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
+    tolerance, target_gamma, max_probes = check_targets(tolerance, target_gamma, max_probes)
+    if max_probes is not None and costs is not None:
+        raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
     dof_idx = parse_dofs(dofs)
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]
-    problem = CoverProblem(G_all, eps, norm, groups=groups, costs=costs)
-    g_all = problem.gamma_all
-    if max_probes is not None:
-        result = best_with_k(problem, max_probes, method, seed, time_limit)
-    else:
-        target = target_gamma if target_gamma is not None else (1.0 + tolerance) * g_all
-        result = solve(problem, target, method, seed, time_limit)
-    lower = result.lower_bound
-    lower_count = None
-    if lower is not None and problem.unit_costs and problem._order is None and max_probes is None:
-        lower_count = int(lower)
+    run = run_cover(
+        G_all,
+        eps,
+        norm,
+        (tolerance, target_gamma, max_probes),
+        method,
+        seed,
+        time_limit,
+        groups=groups,
+        costs=costs,
+    )
+    result = run.result
     out = Strategy(
         part=part,
         sigma=sigma,
@@ -518,8 +428,8 @@ def plan(
         n_candidates=len(cands),
         probes=cands.probes(result.probes),
         gamma=gamma(G_all[result.probes], eps, norm),
-        gamma_all=g_all,
-        lower_bound=lower_count,
+        gamma_all=run.gamma_all,
+        lower_bound=run.lower_count,
         elapsed_s=time.perf_counter() - t0,
         candidates=cands,
         notes=[*part.notes, *result.notes],

@@ -1,0 +1,341 @@
+"""What planar and spatial plans share: one base for :class:`planner.Strategy` and
+:class:`planner.spatial_plan.SpatialStrategy`, and the steps both planners run.
+
+A plan is a set of probes with weighted gradients of dimension ``d`` (3 for planar
+poses ``(x, y, R theta)``, 6 for spatial ``(x, y, z, R rx, R ry, R rz)``), planned for
+the coordinates ``dofs`` (all of them unless ``--dofs`` said otherwise). Everything
+here depends only on that: the certificate's accessors, the witness, the JSON text,
+reading and writing files, the checks of the targets and the cover run.
+
+Examples
+--------
+>>> positive("sigma", "0.5"), json_float(float("inf"))
+(0.5, None)
+>>> check_targets(None, None, None)
+(0.1, None, None)
+>>> check_targets(None, None, 4)
+(None, None, 4)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from planner.cover import CoverProblem, best_with_k, solve
+from planner.defaults import DEFAULT_TOLERANCE
+from planner.displacement import Witness, gamma, parse_norm, witness
+from planner.errors import PartError, PlanError
+
+__all__ = [
+    "PlanBase",
+    "CoverRun",
+    "check_targets",
+    "run_cover",
+    "parse_plan_text",
+    "read_plan_file",
+    "malformed_fields",
+    "common_fields",
+    "finish_gamma",
+    "json_float",
+    "positive",
+]
+
+
+@dataclass
+class PlanBase:
+    """The fields, accessors, witness and file I/O of planar and spatial strategies.
+
+    A subclass adds its own fields (with defaults) and ``dofs``, sets the class
+    constants ``GRADIENT_DIM``, ``ROTATIONS`` and ``DOF_NAMES``, defines
+    ``from_json``, and may add keys to the JSON with ``_dict_head`` (after the schema)
+    and ``_dict_tail`` (before ``elapsed_s``). See :class:`planner.Strategy` for the
+    meaning of each field.
+    """
+
+    part: object
+    sigma: float
+    eps: float
+    norm: str
+    target: dict
+    method: str
+    seed: int | None
+    n_candidates: int
+    probes: list
+    gamma: float
+    gamma_all: float
+    lower_bound: int | None
+    elapsed_s: float
+    candidates: object | None = field(default=None, repr=False)
+    notes: list[str] = field(default_factory=list)
+    certificate: object | None = field(default=None, repr=False)
+
+    GRADIENT_DIM: ClassVar[int] = 3
+    ROTATIONS: ClassVar[tuple[int, ...]] = (2,)
+    DOF_NAMES: ClassVar[tuple[str, ...]] = ("x", "y", "theta")
+    SCHEMA: ClassVar[str] = "probe-plan/2"
+
+    @property
+    def gamma_certified(self) -> float:
+        """The finite-sigma bound on the pose error (``inf`` when it does not close)."""
+        return self.certificate.gamma_certified
+
+    @property
+    def certified(self) -> bool:
+        """True when the finite-sigma certificate closed."""
+        return self.certificate.certified
+
+    @property
+    def count(self) -> int:
+        """Number of probes."""
+        return len(self.probes)
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """The chosen probes' weighted gradients, shape (count, d)."""
+        return np.array([p.gradient for p in self.probes]).reshape(-1, self.GRADIENT_DIM)
+
+    @property
+    def dof_gradients(self) -> np.ndarray:
+        """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
+        return self.gradients[:, list(self.dofs)]
+
+    def witness(self) -> Witness:
+        """The adversarial vertex of S (planned coordinates) and readings explained by it
+        and by the nominal pose."""
+        # Rotation columns are counted within the planned coordinates, so a plan that
+        # drops a coordinate still unweights the right ones.
+        rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
+        return witness(self.dof_gradients, self.eps, self.part.radius, self.norm, rot)
+
+    def nominal_readings(self) -> np.ndarray:
+        """Each probe's reading at the nominal pose."""
+        return np.array([p.nominal_reading for p in self.probes])
+
+    def _dict_head(self) -> dict:
+        return {}
+
+    def _dict_tail(self) -> dict:
+        return {}
+
+    def to_dict(self) -> dict:
+        """The ``probe-plan/2`` object (see the module of each subclass for its keys)."""
+        return {
+            "schema": self.SCHEMA,
+            **self._dict_head(),
+            "sigma": self.sigma,
+            "eps": self.eps,
+            "norm": self.norm,
+            "dofs": [self.DOF_NAMES[d] for d in self.dofs],
+            "target": dict(self.target),
+            "method": self.method,
+            "seed": self.seed,
+            "candidates": self.n_candidates,
+            "probes": [p.to_dict() for p in self.probes],
+            "gamma": json_float(self.gamma),
+            "gamma_all": json_float(self.gamma_all),
+            "gamma_certified": json_float(self.gamma_certified),
+            "certified": self.certified,
+            "certificate_note": self.certificate.note,
+            "lower_bound": self.lower_bound,
+            **self._dict_tail(),
+            "elapsed_s": self.elapsed_s,
+            "notes": list(self.notes),
+        }
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """Serialize as ``probe-plan/2`` JSON text (strict: no NaN or infinity)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def save(self, path: str | Path) -> None:
+        """Write ``to_json()`` to a file."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path):
+        """Read a plan file of this class (errors name the file)."""
+        text = read_plan_file(path)
+        try:
+            return cls.from_json(text)
+        except PlanError as exc:
+            raise PlanError(f"{path}: {exc}") from None
+
+
+@contextmanager
+def malformed_fields():
+    """Turn a missing or malformed field of a plan document into one PlanError line."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, PartError | PlanError):
+            raise PlanError(f"plan: {exc}") from None
+        raise PlanError(f"plan: missing or malformed field ({exc})") from None
+
+
+def common_fields(data: dict, parse_dofs: Callable) -> dict:
+    """The fields every plan document has, checked, as keyword arguments of the class
+    (all but ``part``, ``probes`` and ``gamma``, which :func:`finish_gamma` gives).
+
+    Raises
+    ------
+    PlanError
+        A field missing or malformed (inside :func:`malformed_fields`).
+    """
+    if not isinstance(data["target"], dict):
+        raise PlanError("target must be an object")
+    g_all = data.get("gamma_all")
+    return {
+        "sigma": positive("sigma", data["sigma"]),
+        "eps": positive("eps", data["eps"]),
+        "norm": parse_norm(data["norm"]),
+        "dofs": parse_dofs(data.get("dofs")),
+        "target": dict(data["target"]),
+        "method": str(data["method"]),
+        "seed": data.get("seed"),
+        "n_candidates": int(data["candidates"]),
+        "lower_bound": data.get("lower_bound"),
+        "elapsed_s": float(data["elapsed_s"]),
+        "notes": [str(n) for n in data.get("notes", [])],
+        "gamma_all": float(g_all) if g_all is not None else math.inf,
+    }
+
+
+def finish_gamma(probes: list, fields: dict) -> float:
+    """Gamma of re-derived probes over the planned coordinates of ``fields``."""
+    G = np.array([p.gradient for p in probes])[:, list(fields["dofs"])]
+    return gamma(G, fields["eps"], fields["norm"])
+
+
+def read_plan_file(path: str | Path) -> str:
+    """The text of a plan file, or a one-line PlanError naming it."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise PlanError(f"{path}: cannot read plan ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise PlanError(f"{path}: not a text file (a plan is JSON)") from None
+
+
+def parse_plan_text(data: str | dict) -> dict:
+    """JSON text (or an already parsed object) as the plan's top-level dict.
+
+    Raises
+    ------
+    PlanError
+        Invalid JSON, nesting too deep, or not an object.
+
+    Examples
+    --------
+    >>> parse_plan_text('{"schema": "probe-plan/2"}')
+    {'schema': 'probe-plan/2'}
+    >>> parse_plan_text("[1")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: not valid JSON (Expecting ',' delimiter at line 1)
+    """
+    if isinstance(data, str):
+        try:
+            data = json.loads(data)
+        except json.JSONDecodeError as exc:
+            raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        except RecursionError:
+            raise PlanError("plan: JSON nested too deeply") from None
+    if not isinstance(data, dict):
+        raise PlanError("plan: expected a JSON object with a probe-plan schema")
+    return data
+
+
+def json_float(x: float) -> float | None:
+    """``x`` as a JSON number, or None where it is not finite."""
+    return None if not math.isfinite(x) else float(x)
+
+
+def positive(name: str, value) -> float:
+    """``value`` as a positive finite float, or a PlanError naming ``name``."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise PlanError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise PlanError(f"{name} must be positive, got {value:g}")
+    return value
+
+
+def check_targets(tolerance, target_gamma, max_probes) -> tuple:
+    """The one target of a plan, checked: ``(tolerance, target_gamma, max_probes)``.
+
+    The default tolerance (0.1) applies when none is given.
+
+    Raises
+    ------
+    PlanError
+        More than one target, or one out of range.
+    """
+    chosen = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
+    if len(chosen) > 1:
+        raise PlanError("give at most one of tolerance, target_gamma and max_probes")
+    if not chosen:
+        tolerance = DEFAULT_TOLERANCE
+    if tolerance is not None:
+        tolerance = float(tolerance)
+        if not (math.isfinite(tolerance) and tolerance >= 0):
+            raise PlanError(f"tolerance must be >= 0, got {tolerance:g}")
+    if target_gamma is not None:
+        target_gamma = positive("target_gamma", target_gamma)
+    if max_probes is not None:
+        if isinstance(max_probes, bool) or int(max_probes) != max_probes or max_probes < 1:
+            raise PlanError(f"max_probes must be a positive integer, got {max_probes}")
+        max_probes = int(max_probes)
+    return tolerance, target_gamma, max_probes
+
+
+@dataclass(frozen=True)
+class CoverRun:
+    """What :func:`run_cover` found: the cover, Gamma_all, the proven count bound, and
+    the seconds spent on the hull (Gamma_all) and on the cover."""
+
+    result: object
+    gamma_all: float
+    lower_count: int | None
+    hull_s: float = 0.0
+    cover_s: float = 0.0
+
+
+def run_cover(
+    G: np.ndarray,
+    eps: float,
+    norm: str,
+    targets: tuple,
+    method: str,
+    seed,
+    time_limit: float,
+    groups=None,
+    costs=None,
+) -> CoverRun:
+    """Solve the cover for the checked ``targets`` (:func:`check_targets`) on gradients G.
+
+    The lower bound is a probe count only for unit costs, no groups and no fixed k.
+    """
+    tolerance, target_gamma, max_probes = targets
+    t0 = time.perf_counter()
+    problem = CoverProblem(G, eps, norm, groups=groups, costs=costs)
+    g_all = problem.gamma_all
+    t1 = time.perf_counter()
+    if max_probes is not None:
+        result = best_with_k(problem, max_probes, method, seed, time_limit)
+    else:
+        target = target_gamma if target_gamma is not None else (1.0 + tolerance) * g_all
+        result = solve(problem, target, method, seed, time_limit)
+    lower = result.lower_bound
+    lower_count = None
+    if lower is not None and problem.unit_costs and groups is None and max_probes is None:
+        lower_count = int(lower)
+    return CoverRun(result, g_all, lower_count, t1 - t0, time.perf_counter() - t1)
