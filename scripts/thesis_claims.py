@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", type=int, default=50)
     ap.add_argument("--time-limit", type=float, default=40.0)
-    ap.add_argument("--out", default="bench-results/thesis_claims.json")
+    ap.add_argument("--out", default="runs/bench/thesis_claims.json")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(2026)
     sizes = rng.integers(20, 201, args.parts)

@@ -134,11 +134,11 @@ def _pooled(
     gr = greedy(sub, target, directions=W)
     bg = bronnimann_goodrich(sub, target, seed, time_limit, directions=gr.directions)
     # bg's count varies by one with its seed here; 2-for-1 swaps on the pool close it.
-    for inner in (gr, bg):
-        better = swap_down(sub, inner.elements, target, rho, gr.directions)
-        if len(better) < len(inner.elements):
-            inner.elements = better
-            note += f"; {inner.method} improved by swaps"
+    inner = min((bg, gr), key=lambda r: (r.cost, r.gamma))  # only the better one
+    better = swap_down(sub, inner.elements, target, rho, gr.directions)
+    if len(better) < len(inner.elements):
+        inner.elements = better
+        note += f"; {inner.method} improved by swaps"
     for name, inner in (("greedy", gr), ("bg", bg)):
         r = _result(problem, pool[inner.elements], name, time.perf_counter(), target)
         r.rounds, r.directions, r.notes, r.pool = inner.rounds, inner.directions, [note], pool

@@ -78,7 +78,9 @@ class CoverProblem:
         self.norm = parse_norm(norm)
         n = len(self.G)
         if groups is None:
-            self.groups = [np.array([k]) for k in range(n)]
+            # One row per probe: groups[e] is array([e]) as for explicit groups, without
+            # building n small arrays (0.1-0.3 s at 2 x 10^4 candidates).
+            self.groups = np.arange(n)[:, None]
             self._order = None
         else:
             self.groups = [np.asarray(g, int).ravel() for g in groups]
@@ -88,7 +90,10 @@ class CoverProblem:
             self._order = flat
             self._starts = np.cumsum([0] + [len(g) for g in self.groups[:-1]])
         self.n_elements = len(self.groups)
-        self.sizes = np.array([len(g) for g in self.groups])
+        if self._order is None:
+            self.sizes = np.ones(n, int)
+        else:
+            self.sizes = np.array([len(g) for g in self.groups])
         if costs is None:
             self.costs = np.ones(self.n_elements)
         else:

@@ -1,0 +1,271 @@
+"""Render the README's Measured tables from the benchmark JSON (``make bench`` output).
+
+Reads ``runs/bench/planner.json`` (and ``planner_scaling.json``), ``sim.json``,
+``thesis_claims.json`` and ``spatial.json`` where present, and prints Markdown on
+stdout, so the README's numbers are regenerated, never typed. A missing file is named
+in one line and skipped; keys a file lacks print as "-".
+
+Usage: python scripts/bench_table.py [--dir runs/bench]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+__all__ = ["render", "main"]
+
+
+def _num(v, digits: int = 3) -> str:
+    """A number in a table cell: ``digits`` significant figures, '-' when absent."""
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return f"{v:,}"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "inf" if v > 0 else "-"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _table(header: list[str], rows: list[list]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += [
+        "| " + " | ".join(_num(c) if not isinstance(c, str) else c for c in r) + " |" for r in rows
+    ]
+    return out
+
+
+def _load(folder: Path, name: str, lines: list[str]) -> dict | None:
+    path = folder / name
+    if not path.exists():
+        lines.append(f"_{path} not found: run its benchmark first._")
+        lines.append("")
+        return None
+    return json.loads(path.read_text())
+
+
+def _planner(folder: Path, lines: list[str]) -> None:
+    data = _load(folder, "planner.json", lines)
+    if data is None:
+        return
+    edges = data.get("edges")
+    lines.append(
+        f"Default `probe plan` cover (`auto`) against one `scipy.spatial.ConvexHull` of its "
+        f"candidates, side by side in one run, best of repeats "
+        f"(`scripts/bench_planner.py`, {_num(edges)} edges):"
+    )
+    lines.append("")
+    rows = [
+        [
+            r.get("part"),
+            r.get("candidates"),
+            r.get("t_hull"),
+            r.get("t_auto"),
+            r.get("ratio"),
+            r.get("count"),
+            r.get("lower_bound"),
+            r.get("t_plan"),
+        ]
+        for r in data.get("auto_vs_hull", [])
+    ]
+    lines += _table(
+        [
+            "outline",
+            "candidates",
+            "hull s",
+            "auto s",
+            "auto / hull (goal <= 1.5)",
+            "probes",
+            "lower bound",
+            "whole plan s",
+        ],
+        rows,
+    )
+    lines.append("")
+    ex = data.get("exact")
+    if ex:
+        lines.append(
+            f"`exact` on random:1500:5, sigma 0.01, eps 0.0005 ({_num(ex.get('candidates'))} "
+            f"candidates): {_num(ex.get('exact'))} probes, proven lower bound "
+            f"{_num(ex.get('lower_bound'))}, certified optimal: {_num(ex.get('optimal'))}, "
+            f"in {_num(ex.get('t_exact'))} s (bg: {_num(ex.get('bg'))})."
+        )
+        lines.append("")
+    plans = data.get("plans") or []
+    if plans:
+        lines += _table(
+            ["default plan", "candidates", "probes", "lower bound", "seconds (goal <= 2)"],
+            [
+                [
+                    p.get("part"),
+                    p.get("candidates"),
+                    p.get("count"),
+                    p.get("lower_bound"),
+                    p.get("t_plan"),
+                ]
+                for p in plans
+            ],
+        )
+        lines.append("")
+    scale_file = folder / "planner_scaling.json"
+    scale = json.loads(scale_file.read_text()).get("scaling") if scale_file.exists() else None
+    scale = scale or data.get("scaling")
+    if scale and scale.get("candidates"):
+        lines.append(
+            f"Scaling (`--scaling`): auto's time ~ candidates^{_num(scale.get('exponent'))} over "
+            f"{_num(scale['candidates'][0])} .. {_num(scale['candidates'][-1])} candidates; peak "
+            f"traced memory of the cover at the largest size {_num(scale.get('peak_mib'))} MiB "
+            f"(the gradients alone {_num(scale.get('gradients_mib'))} MiB), process peak RSS "
+            f"{_num(scale.get('max_rss_mib'))} MiB."
+        )
+        lines.append("")
+        lines += _table(
+            ["candidates", "auto s"],
+            [[c, t] for c, t in zip(scale["candidates"], scale["seconds"], strict=True)],
+        )
+        lines.append("")
+
+
+def _sim(folder: Path, lines: list[str]) -> None:
+    data = _load(folder, "sim.json", lines)
+    if data is None:
+        return
+    lines.append(
+        f"Simulation (`scripts/bench_sim.py`, {data.get('part', '-')}, "
+        f"{_num(data.get('probes'))} probes):"
+    )
+    lines.append("")
+    rows = [
+        [
+            "`probe validate` over the bare pybullet cycle",
+            data.get("ratio"),
+            f">= {_num(data.get('goal_ratio'))}",
+        ],
+        ["`probe validate` trials/s", data.get("validate_trials_per_s"), "-"],
+        ["bare pybullet cycles/s", data.get("bare_cycles_per_s"), "-"],
+        ["in-process model runner trials/s", data.get("model_runner_trials_per_s"), "-"],
+    ]
+    cc = data.get("constant_cost") or {}
+    if cc:
+        trials = cc.get("trials") or ["?", "?"]
+        rows.append(
+            [
+                f"trials/s at {_num(trials[-1])} over {_num(trials[0])} trials",
+                cc.get("rate_ratio"),
+                "within 10%",
+            ]
+        )
+        rss = cc.get("max_rss_mb") or []
+        rows.append(["peak RSS, MB (same runs)", " / ".join(_num(x, 4) for x in rss), "flat"])
+    dk = data.get("dask") or {}
+    if dk:
+        rows.append(
+            [
+                f"Dask 2 workers over 1 ({_num(dk.get('trials'))} trials)",
+                dk.get("speedup"),
+                f">= {_num(dk.get('goal_speedup'))}",
+            ]
+        )
+        rows.append(["two busy processes over one (capacity)", dk.get("parallel_capacity"), "-"])
+    known = {"machine", "part", "probes", "trials", "ratio", "goal_ratio", "constant_cost", "dask"}
+    known |= {"validate_trials_per_s", "bare_cycles_per_s", "model_runner_trials_per_s"}
+    for k, v in data.items():  # anything bench_sim adds later still shows
+        if k not in known and isinstance(v, (int, float)):
+            rows.append([k, v, "-"])
+    lines += _table(["measure", "value", "goal"], rows)
+    lines.append("")
+
+
+def _thesis(folder: Path, lines: list[str]) -> None:
+    data = _load(folder, "thesis_claims.json", lines)
+    if data is None:
+        return
+    s = data.get("summary") or {}
+    if not data.get("complete"):
+        lines.append("_thesis_claims.json is incomplete (the run was interrupted)._")
+        lines.append("")
+    lines.append(
+        f"Thesis claims (`scripts/thesis_claims.py`, {_num(s.get('parts'))} seeded random parts "
+        f"of 20-200 edges, exact optimal on {_num(s.get('exact_optimal'))}):"
+    )
+    lines.append("")
+    lines += _table(
+        ["measure", "median", "max", "target"],
+        [
+            [
+                "bg count / exact count",
+                s.get("bg_over_exact_median"),
+                s.get("bg_over_exact_max"),
+                "1.25 / 1.5",
+            ],
+            [
+                "greedy count / exact count",
+                s.get("greedy_over_exact_median"),
+                s.get("greedy_over_exact_max"),
+                "-",
+            ],
+            [
+                "Gamma_all gain from 3 interior candidates per edge",
+                "-",
+                s.get("interior_gamma_all_gain_max"),
+                "0 (thesis)",
+            ],
+            [
+                "parts where interior candidates lower the exact count",
+                "-",
+                s.get("parts_where_interior_lowers_exact_count"),
+                "0 (thesis)",
+            ],
+        ],
+    )
+    lines.append("")
+
+
+def _spatial(folder: Path, lines: list[str]) -> None:
+    path = folder / "spatial.json"
+    if not path.exists():
+        return  # optional
+    data = json.loads(path.read_text())
+    rows = data.get("rows") or []
+    if not rows:
+        return
+    args = data.get("args") or {}
+    lines.append(
+        f"Spatial plans (`scripts/bench_spatial.py`, method {args.get('method', '-')}, "
+        f"sigma {_num(args.get('sigma'))}, eps {_num(args.get('eps'))}):"
+    )
+    lines.append("")
+    cols = ["mesh", "faces", "candidates", "count", "gamma", "gamma_all", "certified", "total"]
+    lines += _table(
+        ["mesh", "faces", "candidates", "probes", "Gamma", "Gamma_all", "certified", "seconds"],
+        [[r.get(c) for c in cols] for r in rows],
+    )
+    lines.append("")
+
+
+def render(folder: str | Path = "runs/bench") -> str:
+    """The Markdown of every table, from the JSON files in ``folder``."""
+    folder = Path(folder)
+    lines: list[str] = []
+    for section in (_planner, _thesis, _sim, _spatial):
+        section(folder, lines)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dir", default="runs/bench", help="folder of the benchmark JSON")
+    args = ap.parse_args(argv)
+    sys.stdout.write(render(args.dir))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
