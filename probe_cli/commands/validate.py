@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from planner.part import Part
-from planner.strategy import Strategy
+from planner.strategy import Strategy, load_plan
 from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_plan_options, plan_from_args
 from probe_cli.errors import CliError
@@ -81,18 +81,8 @@ def _part_optional(p: argparse.ArgumentParser) -> None:
 
 
 def _load_plan(path: str):
-    """A planar or a spatial plan, by the file's ``"dim"`` (until
-    ``planner.strategy.load_plan`` lands; a file that does not parse goes to
-    ``Strategy.load`` for its one-line error)."""
-    try:
-        dim = json.loads(Path(path).read_text(encoding="utf-8")).get("dim", 2)
-    except (OSError, ValueError, AttributeError):
-        dim = 2
-    if dim == 3:
-        from planner.spatial_plan import SpatialStrategy
-
-        return SpatialStrategy.load(path)
-    return Strategy.load(path)
+    """A planar or a spatial plan, by the file's ``"dim"``."""
+    return load_plan(Path(path))
 
 
 def _strategy(args: argparse.Namespace):
