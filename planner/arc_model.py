@@ -10,6 +10,13 @@ and ``dh/dt = l + tan(alpha) l_perp``, ``dh/dtheta = (J Rot(theta) q) . dh/dt`` 
 ``tan(alpha) = P / sqrt(r^2 - P^2)``. Validity (:mod:`planner.arc_probes`) keeps the hit
 on the arc over the sigma-ball, so the circle's first hit is the part's.
 
+Beyond the ball a beam may miss the circle (``|P| >= r``), where the square root has no
+value. An estimator's iterates can wander there before coming back, so past
+``|P| = P_c = EXTEND r`` the model continues the circle by its tangent line (value and
+slope continuous, ``tan(alpha)`` held at its value at ``P_c``): every reading is finite
+everywhere, and exact wherever ``|P| <= P_c``, which validity guarantees over the
+sigma-ball (:mod:`planner.arc_probes` requires the slide ``h_c <= EXTEND r``).
+
 :class:`ArcReadingModel` has the interface of :class:`planner.reading_model.ReadingModel`
 (``readings(o)`` and ``jacobian(o)`` for o of shape (3,) or (B, 3)); :class:`PlanModel`
 combines both for a plan with line and arc probes, in the plan's probe order.
@@ -33,7 +40,11 @@ import numpy as np
 
 from planner.part import Part
 
-__all__ = ["ArcReadingModel", "PlanModel"]
+__all__ = ["ArcReadingModel", "PlanModel", "EXTEND"]
+
+#: Fraction of the radius beyond which a beam's offset from the center is continued by
+#: the tangent (the model stays finite off the circle; exact inside).
+EXTEND = 0.999
 
 
 class ArcReadingModel:
@@ -77,20 +88,22 @@ class ArcReadingModel:
         wy = self.part.centroid[1] + y + qy - self.starts[:, 1]
         along = wx * self.dirs[:, 0] + wy * self.dirs[:, 1]
         P = wx * self.perp[:, 0] + wy * self.perp[:, 1]
-        with np.errstate(invalid="ignore"):
-            root = np.sqrt(self.r * self.r - P * P)  # nan where the beam misses
-        return qx, qy, along, P, root
+        # Past |P| = P_c the circle is continued by its tangent (module docstring).
+        pc = EXTEND * self.r
+        Pin = np.clip(P, -pc, pc)
+        root = np.sqrt(self.r * self.r - Pin * Pin)
+        tan = Pin / root
+        depth = root - tan * (P - Pin)  # sqrt(r^2 - P^2) inside, its tangent outside
+        return qx, qy, along, tan, depth
 
     def readings(self, o) -> np.ndarray:
         """Exact readings at displacement(s) ``o``: shape (k,) for one pose, (B, k) for B."""
-        _, _, along, _, root = self._parts(o)
-        return along - root
+        _, _, along, _, depth = self._parts(o)
+        return along - depth
 
     def jacobian(self, o) -> np.ndarray:
         """d readings / d (x, y, theta): (k, 3) for one pose, (B, k, 3) for B."""
-        qx, qy, _, P, root = self._parts(o)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tan = P / root
+        qx, qy, _, tan, _ = self._parts(o)
         gx = self.dirs[:, 0] + tan * self.perp[:, 0]
         gy = self.dirs[:, 1] + tan * self.perp[:, 1]
         gth = -qy * gx + qx * gy  # (J Rot(theta) q) . (gx, gy)

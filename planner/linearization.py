@@ -11,6 +11,23 @@ gradients, bounded from the Hessian of h below), hence ``x = ||d||_m`` satisfies
 ``x <= Gamma (1 + a x^2)``, ``a = kappa c_m^2 / (2 eps)``, ``c_m`` with
 ``||d||_2 <= c_m ||d||_m``; the small root of that quadratic is the bound.
 
+Probes on arcs
+--------------
+A plan with arc probes has a :class:`planner.arc_model.PlanModel`: its line probes keep
+the bound above, its arc probes get their own. With w the circle's center relative to
+the start, ``P = w . l_perp``, ``S = sqrt(r^2 - P^2)`` and weighted coordinates
+``u = (x, y, R theta)``, the reading ``h = w . l - S`` has Hessian
+
+    H = H(w . l) + tan(alpha) H(P) + (r^2 / S^3) grad P grad P^T,
+
+where only the ``(R theta)^2`` entries of ``H(w . l)`` and ``H(P)`` are nonzero, each at
+most ``|q| / R^2`` (q the center relative to the centroid), and
+``||grad P||^2 <= 1 + |q|^2 / R^2``. Over the region ``|P| <= |P_0| + |t| + |q| |theta|``
+(t, theta bounded by the estimate plus the region's radius), so with ``P_max`` that
+bound and ``S_min = sqrt(r^2 - P_max^2)``,
+``kappa <= |q| (1 + P_max / S_min) / R^2 + r^2 (1 + |q|^2 / R^2) / S_min^3``; no bound
+(``inf``) once the region reaches ``P_max >= EXTEND r`` (the beam could leave the arc).
+
 Examples
 --------
 >>> from planner import Part, plan
@@ -27,6 +44,7 @@ import math
 
 import numpy as np
 
+from planner.arc_model import EXTEND
 from planner.displacement import parse_norm
 from planner.reading_model import ReadingModel
 
@@ -40,8 +58,8 @@ def linearization_factor(
 
     Parameters
     ----------
-    model : ReadingModel
-        The probes read.
+    model : ReadingModel or planner.arc_model.PlanModel
+        The probes read (a plan with arc probes has a PlanModel).
     o : array_like
         The estimate (Gamma and G are taken there).
     gamma_est : float
@@ -68,6 +86,42 @@ def linearization_factors(model: ReadingModel, poses, gammas, used, eps, norm, r
     poses = np.asarray(poses, float)
     gammas = np.asarray(gammas, float)
     regions = np.asarray(regions, float)
+    used = np.asarray(used, bool).reshape(len(poses), -1)
+    if hasattr(model, "arc_idx"):  # a PlanModel: lines and arcs bounded apart
+        kappa = np.zeros(len(poses))
+        facing = np.ones(len(poses), bool)
+        if len(model.line_idx):
+            k_l, f_l = _line_kappa(model.lines, poses, used[:, model.line_idx], regions)
+            kappa, facing = np.maximum(kappa, k_l), facing & f_l
+        if len(model.arc_idx):
+            k_a = _arc_kappa(model.arcs, poses, used[:, model.arc_idx], regions)
+            kappa = np.maximum(kappa, k_a)
+            facing &= np.isfinite(k_a)
+    else:
+        kappa, facing = _line_kappa(model, poses, used, regions)
+    return _factor(kappa, facing, gammas, eps, norm, regions)
+
+
+def _arc_kappa(arcs, poses, used, regions) -> np.ndarray:
+    """Per estimate, the largest Hessian bound of its arc probes (module docstring)."""
+    R = arcs.part.radius
+    qn = np.hypot(*arcs.q.T)[None, :]
+    w0 = arcs.part.centroid + arcs.q - arcs.starts
+    P0 = np.abs(np.einsum("ij,ij->i", w0, arcs.perp))[None, :]
+    t_max = (np.hypot(poses[:, 0], poses[:, 1]) + regions)[:, None]
+    th_max = (np.abs(poses[:, 2]) + regions / R)[:, None]
+    P_max = P0 + t_max + qn * th_max
+    r = arcs.r[None, :]
+    inside = P_max < EXTEND * r
+    S = np.sqrt(np.maximum(r * r - np.minimum(P_max, r) ** 2, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = qn * (1.0 + P_max / S) / R**2 + r * r * (1.0 + qn * qn / R**2) / S**3
+    k = np.where(inside, k, np.inf)
+    return np.where(used, k, 0.0).max(axis=1, initial=0.0)
+
+
+def _line_kappa(model: ReadingModel, poses, used, regions):
+    """Per estimate, the Hessian bound of its line probes and whether all face their beams."""
     R = model.part.radius
     th_range = np.minimum(np.abs(poses[:, 2]) + regions / R, math.pi / 2)
     n_dot_l = np.abs(np.einsum("ij,ij->i", model.normals, model.dirs))
@@ -82,8 +136,14 @@ def linearization_factors(model: ReadingModel, poses, gammas, used, eps, norm, r
         # d2/dT2 = 0; |d2/dT d(R theta)| <= (1/D + 1/D^2)/R; |d2/d(R theta)2| below.
         A = (1.0 / D_min + 1.0 / D_min**2) / R
         B = (u_max / D_min + 2 * u_max / D_min**2 + N_max / D_min + 2 * N_max / D_min**3) / R**2
-        kappa = np.where(used, np.sqrt(2 * A**2 + B**2), 0.0).max(axis=1)
-        facing = np.where(used, D_min, 1.0).min(axis=1) > 0
+        kappa = np.where(used, np.sqrt(2 * A**2 + B**2), 0.0).max(axis=1, initial=0.0)
+    facing = np.where(used, D_min, 1.0).min(axis=1, initial=1.0) > 0
+    return kappa, facing
+
+
+def _factor(kappa, facing, gammas, eps, norm, regions) -> np.ndarray:
+    """The small root of ``x <= Gamma (1 + a x^2)`` over Gamma, per estimate."""
+    with np.errstate(divide="ignore", invalid="ignore"):
         c_m = {"1": 1.0, "2": 1.0, "inf": math.sqrt(3.0)}[parse_norm(norm)]
         a = kappa * c_m**2 / (2.0 * eps)
         disc = 1.0 - 4.0 * a * gammas**2

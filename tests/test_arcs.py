@@ -314,3 +314,80 @@ def test_curved_parts_validate_without_violations(name, tmp_path):
     summary = run_campaign(s, 300, tmp_path / "run", 0, workers=1)
     assert summary["violations"] == 0 and summary["inconsistent"] == 0
     assert summary["outside_noise_model"] == 0
+
+
+# -- the model off the circle, the estimator's bound, certified plans -----------------------
+def test_arc_model_is_finite_everywhere_and_exact_inside_extend():
+    from planner.arc_model import EXTEND
+    from planner.arc_probes import ray_arc_hit
+
+    disc = Part(_arc((0, 0), 10.0, 0, 2 * math.pi, sag=1e-6), curves=1e-5)
+    m = ArcReadingModel(disc, [[-30.0, 0.0]], [[1.0, 0.0]], [0])
+    # Offsets across the whole circle and beyond it, where the beam misses.
+    y = np.linspace(-15, 15, 301)
+    o = np.column_stack([np.zeros_like(y), y, np.zeros_like(y)])
+    h = m.readings(o)[:, 0]
+    assert np.isfinite(h).all() and np.isfinite(m.jacobian(o)).all()
+    exact = np.array(
+        [ray_arc_hit([-30.0, -yy], [1.0, 0.0], disc.boundary[0].center, 10.0) for yy in y]
+    )
+    inside = np.abs(y) <= EXTEND * 10.0
+    assert_allclose(h[inside], exact[inside], atol=1e-9)
+    # Continuous and with a continuous slope where the tangent takes over.
+    step = np.diff(h) / np.diff(y)
+    assert np.abs(np.diff(step)).max() < 10 * np.abs(np.diff(step[inside[1:]])).max()
+
+
+@pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
+def test_arc_hessian_bound_covers_finite_differences(name):
+    from planner.linearization import _arc_kappa
+
+    s = plan(_part(name), sigma=0.3, eps=0.025, tolerance=1e-6)
+    m = PlanModel.of(s).arcs
+    assert len(m)
+    region, R = 0.6, s.part.radius
+    rng = np.random.default_rng(7)
+    kappa = _arc_kappa(m, np.zeros((1, 3)), np.ones((1, len(m)), bool), np.array([region]))[0]
+    assert math.isfinite(kappa)
+    worst = 0.0
+    step = 1e-5
+    for _ in range(200):
+        w = rng.normal(size=3)
+        w *= region * rng.random() / np.linalg.norm(w)
+        for k in range(len(m)):
+            H = np.empty((3, 3))
+            for j in range(3):
+                e = np.zeros(3)
+                e[j] = step
+                hi, lo = (w + e).copy(), (w - e).copy()
+                hi[2] /= R
+                lo[2] /= R
+                Jh = m.weighted_jacobian(hi)[k]
+                Jl = m.weighted_jacobian(lo)[k]
+                H[:, j] = (Jh - Jl) / (2 * step)
+            worst = max(worst, float(np.linalg.norm(H, 2)))
+    assert worst <= kappa * (1 + 1e-6)
+    assert worst > 0.05 * kappa  # not vacuous
+
+
+def test_linearization_factor_of_an_arc_plan():
+    from planner.linearization import linearization_factor
+    from planner.reading_model import ReadingModel
+
+    s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
+    m = ReadingModel.of(s)
+    assert isinstance(m, PlanModel) and len(m.arc_idx)
+    f = linearization_factor(m, np.zeros(3), s.gamma, s.eps, s.norm, s.sigma + s.gamma)
+    assert 1.0 <= f < 1.5
+    # Arc probes only make it larger than the line probes alone would.
+    g = linearization_factor(m.lines, np.zeros(3), s.gamma, s.eps, s.norm, s.sigma + s.gamma)
+    assert f >= g if len(m.line_idx) else True
+
+
+def test_plan_certified_keeps_a_plan_that_certifies():
+    from planner.arc_plan import plan_certified
+
+    part = _part("rounded-rectangle")
+    s = plan_certified(part, 0.3, 0.025, tolerance=1e-6)
+    ref = plan(part, 0.3, 0.025, tolerance=1e-6)
+    assert s.certified and s.sigma == 0.3 and s.gamma == ref.gamma

@@ -398,3 +398,59 @@ def test_parse_length_round_trips_every_unit(value, unit, space):
     assert float(parsed) == value and parsed.unit == unit
     assert parsed.in_units(unit) == value
     assert parsed.in_units("mm") == pytest.approx(value * MM_PER_UNIT[unit], rel=1e-12)
+
+
+# -- the cycloidal disc certifies, at the largest sigma that allows it ----------------------
+def _cycloid_certified():
+    from planner.arc_plan import plan_certified
+
+    p = Part.from_file(CAD / "125_cycloidal.DXF")
+    return p, plan_certified(p, Length(0.5, "mm"), Length(0.025, "mm"))
+
+
+@needs_cad
+def test_cycloidal_certified_plan_names_the_largest_sigma():
+    p, s = _cycloid_certified()
+    default = convert(0.5, "mm", "in")
+    assert s.certified and math.isfinite(s.gamma_certified)
+    assert 0.5 * default < s.sigma < default
+    line = s.certificate.note.split(". ")[0]
+    assert line.startswith(f"no sigma-valid plan certifies at sigma {default:.4g} in")
+    assert f"is {s.sigma:.4g} in" in line and "mm)" in line
+    # Planned for that sigma: candidates valid over its ball, probes on the lobes.
+    assert s.candidates.sigma == s.sigma
+    assert all(p.boundary[q.feature].kind == "arc" for q in s.probes)
+    # The certificate is a bound the trivial one (the ball's diameter) does not give.
+    assert s.gamma <= s.gamma_certified < 2 * s.sigma
+
+
+@needs_cad
+def test_cycloidal_noisy_readings_at_the_default_sigma_are_consistent():
+    # At 0.5 mm the lobes' contacts slide ~24 degrees: Gauss-Newton iterates can leave
+    # the circles; the arc model stays finite there, so the estimator still finds a pose
+    # that explains readings the true pose explains.
+    from planner.estimate import estimate_batch
+    from planner.reading_model import ReadingModel
+
+    p = Part.from_file(CAD / "125_cycloidal.DXF")
+    s = plan(p, Length(0.5, "mm"), Length(0.025, "mm"))
+    m = ReadingModel.of(s)
+    rng = np.random.default_rng(0)
+    # Poses of the ball with large negative rotations, where the estimator had failed.
+    o = np.array([[0.0038, -0.01055, -0.01364], [0.00121, -0.00598, -0.01798]])
+    for pose in o:
+        R = m.readings(pose) + rng.uniform(-s.eps, s.eps, (400, s.count))
+        eb = estimate_batch(m, R, s.eps, s.norm, sigma=s.sigma, gamma=False)
+        assert np.asarray(eb.consistent).all()
+
+
+@needs_cad
+@pytest.mark.slow
+def test_cycloidal_certified_plan_validates_in_pybullet(tmp_path):
+    pytest.importorskip("pybullet")
+    from sim.campaign import run_campaign
+
+    _, s = _cycloid_certified()
+    summary = run_campaign(s, 1000, tmp_path / "run", 0, workers=1)
+    assert summary["violations"] == 0 and summary["inconsistent"] == 0
+    assert summary["outside_noise_model"] == 0
