@@ -58,6 +58,9 @@ class ArcReadingModel:
         Target arc per probe (indices into ``part.boundary``).
     """
 
+    #: Pose coordinates (x, y, theta), as :class:`planner.reading_model.ReadingModel`.
+    dim = 3
+
     def __init__(self, part: Part, starts, directions, features) -> None:
         self.part = part
         self.starts = np.asarray(starts, float).reshape(-1, 2)
@@ -129,6 +132,9 @@ class PlanModel:
     edges, features : (k,) int arrays
         Each probe's polygon edge and boundary feature (-1: the edge's feature).
     """
+
+    #: Pose coordinates (x, y, theta), as :class:`planner.reading_model.ReadingModel`.
+    dim = 3
 
     def __init__(self, part: Part, starts, directions, edges, features) -> None:
         from planner.reading_model import ReadingModel
