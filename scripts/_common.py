@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -36,7 +37,14 @@ def write_json(path: str | Path, payload: dict) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
-        "machine": {"python": platform.python_version(), "cpu": platform.processor()},
+        "machine": {
+            "python": platform.python_version(),
+            "cpu": platform.processor(),
+            "cores": os.cpu_count(),
+            # Load when the results were written: other work on the machine slows every
+            # timing; ratios measured side by side are what to compare across runs.
+            "load_average": list(os.getloadavg()),
+        },
         **payload,
     }
     tmp = path.with_suffix(".tmp")

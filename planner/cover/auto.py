@@ -132,7 +132,14 @@ def _pooled(
     note = f"greedy and bg on a pool of {len(pool)} strong candidates"
     covers = []
     gr = greedy(sub, target, directions=W)
-    bg = bronnimann_goodrich(sub, target, seed, time_limit, directions=gr.directions)
+    # Two bg runs (seeds s and s + 1; bg on the pool costs a small fraction of a pass
+    # over every candidate): its count varies by one with the seed (measured on random,
+    # gear and wavy outlines of 10^4 edges), and the better run is kept.
+    seeds = (seed, None if seed is None else seed + 1)
+    bg = min(
+        (bronnimann_goodrich(sub, target, s, time_limit, directions=gr.directions) for s in seeds),
+        key=lambda r: (r.cost, r.gamma),
+    )
     # bg's count varies by one with its seed here; 2-for-1 swaps on the pool close it.
     inner = min((bg, gr), key=lambda r: (r.cost, r.gamma))  # only the better one
     better = swap_down(sub, inner.elements, target, rho, gr.directions)
