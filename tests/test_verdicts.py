@@ -53,19 +53,35 @@ def test_every_builtin_validates_certified_at_the_defaults(name, tmp_path, capsy
     assert s["violations"] == 0 and s["max_certified_ratio"] <= 1.0
 
 
-def test_no_certificate_still_runs_and_exits_3(tmp_path, capsys):
+def _small_rectangle(tmp_path):
     small = tmp_path / "small.json"
     verts = (Part.builtin("rectangle").vertices * 0.15).tolist()  # R = 3.5 mm
     small.write_text(json.dumps({"name": "small", "units": "mm", "vertices": verts}))
+    return small
+
+
+def test_no_certificate_still_runs_and_exits_3(tmp_path, capsys):
+    # Gamma (1.87 mm) nearly fills the ball's diameter (2 mm): nothing closes.
     out = tmp_path / "v"
-    argv = ["validate", str(small), "--sigma", "1.0", "--trials", "50", "--out", str(out)]
-    assert main(argv) == 3
+    argv = ["validate", str(_small_rectangle(tmp_path)), "--sigma", "1.0", "--eps", "0.4"]
+    assert main([*argv, "--trials", "50", "--out", str(out)]) == 3
     s = _strict(out / "summary.json")
     assert s["certified"] is False and s["gamma_certified"] is None
     assert s["max_certified_ratio"] is None and s["held_to"] == "gamma (no certificate)"
     assert s["max_bound_ratio"] is not None
-    assert "closes for sigma <=" in s["certificate_note"]
+    assert "no finite-sigma certificate" in s["certificate_note"]
     assert s["trials"] == 50
+
+
+def test_the_coupled_bound_certifies_a_small_part_at_large_sigma_and_holds(tmp_path, capsys):
+    # R = 3.5 mm at sigma 1 mm: the per-probe bound does not close, the coupled one does
+    # (1.39 Gamma), and the adversary in pybullet stays within it.
+    out = tmp_path / "v"
+    argv = ["validate", str(_small_rectangle(tmp_path)), "--sigma", "1.0", "--trials", "100"]
+    assert main([*argv, "--noise", "adversarial", "--out", str(out)]) == 0
+    s = _strict(out / "summary.json")
+    assert s["certified"] and s["violations"] == 0 and "coupled" in s["certificate_note"]
+    assert s["max_certified_ratio"] <= 1.0 and s["trials"] == 100
 
 
 def test_a_plan_naming_the_wrong_edge_is_refused(tmp_path, capsys):
