@@ -135,6 +135,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         self._pose_true = np.zeros(d)
         self._pose_est = np.zeros(d)
         self._model = None  # the exact reading model of the episode's candidates
+        self._gamma_cache: tuple[int, float] = (-1, float("inf"))
         self._scene: Scene | None = None
         self._scene_part: tuple | None = None
 
@@ -216,8 +217,16 @@ class ActiveProbingEnv(ProbeEnvBase):
         )
         est = batch.rows()[0]
         if not self._gamma_at_estimate:
-            est.gamma = gamma(self.episode.gradients[self._chosen], self.eps)
+            est.gamma = self._gamma_read()
         return est.pose, est
+
+    def _gamma_read(self) -> float:
+        """Gamma of the probes read, at the nominal gradients (kept until the next read)."""
+        if self._gamma_cache[0] != len(self._chosen):
+            read = self._chosen
+            g = gamma(self.episode.gradients[read], self.eps) if read else float("inf")
+            self._gamma_cache = (len(read), g)
+        return self._gamma_cache[1]
 
     def _pose_error(self, pose: np.ndarray) -> float:
         """Weighted 2-norm error of ``pose`` against the hidden one (rotations times R)."""
@@ -240,7 +249,7 @@ class ActiveProbingEnv(ProbeEnvBase):
             offset = (np.array(self.readings) - nominal) / self.sigma
             # A missed beam (NaN) reads as unread; noise larger than sigma is clipped.
             cand[read, nf] = np.clip(np.nan_to_num(offset), -FEATURE_BOUND, FEATURE_BOUND)
-        g = gamma(ep.gradients[read], self.eps) if read else float("inf")
+        g = self._gamma_read()
         w = self._pose_est * self.kind.weights(ep.part.radius) / self.sigma
         glob = np.array(
             [
@@ -282,6 +291,7 @@ class ActiveProbingEnv(ProbeEnvBase):
         self._model = self._reading_model(ep)
         self._pose_true = self._hide_pose(ep)
         self.readings = []
+        self._gamma_cache = (-1, float("inf"))
         self._pose_est = np.zeros(self.kind.pose_dim)
         return self._obs(), self._info()
 
