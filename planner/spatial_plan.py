@@ -161,6 +161,19 @@ class SpatialStrategy(PlanBase):
             fields["timings"] = {str(k): float(v) for k, v in dict(data.get("timings", {})).items()}
         return cls(part=mesh, probes=probes, gamma=finish_gamma(probes, fields), **fields)
 
+    def check_matches(self, mesh: Mesh, rtol: float = 1e-9) -> None:
+        """Raise PlanError unless ``mesh`` is the mesh this plan was made for (same faces,
+        vertices within ``rtol`` R)."""
+        a, b = self.part, mesh
+        same = a.vertices.shape == b.vertices.shape and a.faces.shape == b.faces.shape
+        same = same and bool((a.faces == b.faces).all())
+        same = same and bool(np.abs(a.vertices - b.vertices).max() <= rtol * a.radius)
+        if not same:
+            raise PlanError(
+                f"the plan was made for mesh {a.name!r} ({a.n_faces} faces), "
+                f"not for {b.name!r} ({b.n_faces} faces)"
+            )
+
     def plot(self, path: str | Path | None = None):
         """A 3-D picture of the part, its beams and contacts (PNG when ``path`` is given)."""
         from planner.spatial_plot import plot_spatial_strategy

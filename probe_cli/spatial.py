@@ -1,7 +1,8 @@
 """``probe plan part.stl``: 6-DOF strategies for meshes (STL, OBJ, PLY, OFF, GLB).
 
 The same options as planar plans; lengths with units are converted into the mesh's
-units. Validation of spatial plans in pybullet is not wired yet.
+units. ``--dofs x,y,z,rx,ry`` plans a subset of the six coordinates (for a part whose
+surface leaves a motion unobservable; the error names it and suggests the flag).
 """
 
 from __future__ import annotations
@@ -10,12 +11,22 @@ import argparse
 from pathlib import Path
 
 from planner.mesh import Mesh
+from planner.part import Part
+from planner.spatial_dofs import dof_spec
 from planner.spatial_plan import SpatialStrategy, plan_mesh
 from probe_cli import options
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
 
-__all__ = ["MESH_SUFFIXES", "is_mesh", "plan_from_args", "table", "run_plan"]
+__all__ = [
+    "MESH_SUFFIXES",
+    "is_mesh",
+    "load_mesh",
+    "check_plan_matches",
+    "plan_from_args",
+    "table",
+    "run_plan",
+]
 
 #: File suffixes planned as spatial meshes.
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
@@ -32,18 +43,37 @@ def is_mesh(spec: str) -> bool:
     return spec.startswith("mesh:") or Path(spec).suffix.lower() in MESH_SUFFIXES
 
 
-def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
-    """Load the mesh (``mesh:NAME`` for a built-in) and plan with the parsed options."""
-    if getattr(args, "dofs", None):
-        raise CliError("--dofs is for planar parts; a mesh is planned in all 6 coordinates")
+def load_mesh(args: argparse.Namespace) -> Mesh:
+    """The mesh ``args.part`` names (``mesh:NAME`` for a built-in), with ``--units`` and
+    ``--slivers`` where the command has them."""
     if args.part.startswith("mesh:"):
-        mesh = Mesh.builtin(args.part[len("mesh:") :])
+        return Mesh.builtin(args.part[len("mesh:") :])
+    return Mesh.from_file(
+        args.part,
+        units=getattr(args, "units", None),
+        slivers=getattr(args, "slivers", "reject"),
+    )
+
+
+def check_plan_matches(s, spec: str, units: str | None = None) -> None:
+    """Refuse a plan (planar or spatial) made for another part than ``spec``."""
+    if getattr(s, "dim", 2) == 3:
+        if not is_mesh(spec):
+            raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
+        if spec.startswith("mesh:"):
+            mesh = Mesh.builtin(spec[len("mesh:") :])
+        else:
+            mesh = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
+        s.check_matches(mesh)
+    elif is_mesh(spec):
+        raise CliError(f"the plan is planar, but {spec} is a mesh")
     else:
-        mesh = Mesh.from_file(
-            args.part,
-            units=getattr(args, "units", None),
-            slivers=getattr(args, "slivers", "reject"),
-        )
+        s.check_matches(Part.resolve(spec, units))
+
+
+def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
+    """Load the mesh and plan with the parsed options."""
+    mesh = load_mesh(args)
     options.resolve_lengths(args, mesh.units)
     return plan_mesh(
         mesh,
@@ -57,6 +87,7 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
         directions=args.directions,
         seed=args.seed,
         time_limit=args.time_limit,
+        dofs=getattr(args, "dofs", None),
     )
 
 
@@ -68,10 +99,11 @@ def table(s: SpatialStrategy) -> str:
     """The summary table of a spatial plan."""
     u = s.part.units
     cert = f"{s.gamma_certified:.6g} {u}" if s.certified else "none"
+    over = "6-DOF" if len(s.dofs) == 6 else "over " + dof_spec(s.dofs)
     rows = [
         ("part", f"{s.part.name} (R = {s.part.radius:.4g} {u})"),
         ("probes", f"{s.count} of {s.n_candidates} candidates"),
-        ("Gamma", f"{s.gamma:.6g} {u} (6-DOF)"),
+        ("Gamma", f"{s.gamma:.6g} {u} ({over})"),
         ("Gamma_all", f"{s.gamma_all:.6g} {u}"),
         ("certified", cert),
         ("lower bound", "-" if s.lower_bound is None else str(s.lower_bound)),
@@ -85,11 +117,13 @@ def table(s: SpatialStrategy) -> str:
     return "\n".join(lines)
 
 
-def run_plan(args: argparse.Namespace) -> int:
-    """Plan a mesh, print the table, write JSON (probe-plan/2, dim 3) and a 3-D plot."""
+def run_plan(args: argparse.Namespace, s: SpatialStrategy | None = None) -> int:
+    """Plan a mesh (or report the given plan), print the table, write JSON
+    (probe-plan/2, dim 3) and a 3-D plot."""
     if getattr(args, "dxf", None):
         raise CliError("--dxf writes planar plans; a mesh plan has no drawing")
-    s = plan_from_args(args)
+    if s is None:
+        s = plan_from_args(args)
     out = report_stream(args.json)
     print(table(s), file=out)
     write_text(s.to_json(), args.json)

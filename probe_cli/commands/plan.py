@@ -1,16 +1,29 @@
-"""``probe plan``: compute a probing strategy, print it, write JSON and a plot."""
+"""``probe plan``: compute a probing strategy, print it, write JSON and a plot.
+
+``probe plan --plan FILE`` reads a stored plan instead (planar or spatial, by its
+``"dim"``), checks it against its part (and against PART when given), and prints and
+writes it as if it had just been planned.
+"""
 
 from __future__ import annotations
 
 import argparse
 
 from planner.part import Part
-from planner.strategy import Strategy
+from planner.strategy import Strategy, load_plan
 from planner.strategy import plan as plan_strategy
 from probe_cli import conveyor, options, spatial
+from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
 
-__all__ = ["register", "add_plan_options", "plan_from_args", "run"]
+__all__ = [
+    "register",
+    "add_plan_options",
+    "add_stored_plan",
+    "stored_plan",
+    "plan_from_args",
+    "run",
+]
 
 
 def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
@@ -23,8 +36,9 @@ def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     options.add_solver(p, method=True, defaults=defaults)
     p.add_argument(
         "--dofs",
-        help="plan for these pose coordinates only: xy, x,theta, ... (default all three); "
-        "for parts whose boundary leaves a motion unobservable, such as a disc's rotation",
+        help="plan for these pose coordinates only: xy, x,theta, ... for planar parts, "
+        "x,y,z,rx,ry, ... for meshes (default all); for parts whose boundary leaves a motion "
+        "unobservable, such as a disc's rotation",
     )
 
 
@@ -46,7 +60,43 @@ def register(sub) -> None:
         help="meshes: keep zero-area faces that close the surface (never probed)",
     )
     conveyor.add_conveyor_options(p)
+    add_stored_plan(p, "report this plan file (planar or spatial) instead of planning")
     p.set_defaults(func=run, _eps_default=p.get_default("eps"))
+
+
+def add_stored_plan(p: argparse.ArgumentParser, help: str) -> None:
+    """``--plan FILE``, with PART optional beside it (the plan file holds the part)."""
+    p.add_argument("--plan", metavar="PLAN.json", help=help)
+    for action in p._actions:  # argparse has no public way to relax a shared positional
+        if action.dest == "part":
+            action.nargs = "?"
+            action.default = None
+            action.help += "; optional with --plan (the plan holds it)"
+    # What "not given" means for each plan-shaping option of this command.
+    p.set_defaults(_plan_defaults={d: p.get_default(d) for d in options.PLAN_DESTS})
+
+
+def stored_plan(args: argparse.Namespace):
+    """The plan ``--plan`` names (a Strategy or a SpatialStrategy), checked against PART
+    when given; None without ``--plan``.
+
+    Raises
+    ------
+    CliError
+        An option that shapes a plan was given beside it, or no PART and no plan.
+    """
+    if not getattr(args, "plan", None):
+        if args.part is None:
+            raise CliError("give a PART to plan, or --plan FILE")
+        return None
+    for dest, default in args._plan_defaults.items():
+        if getattr(args, dest, default) != default:
+            flag = "--" + dest.replace("_", "-")
+            raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
+    s = load_plan(args.plan)
+    if args.part is not None:
+        spatial.check_plan_matches(s, args.part)
+    return s
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strategy:
@@ -78,10 +128,14 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
 def run(args: argparse.Namespace) -> int:
     """Plan, print the table, write what was asked for."""
     if args.conveyor is not None:
+        if args.plan:
+            raise CliError("--plan reads probe plans; a conveyor layout is planned again")
         return conveyor.run_plan(args)
-    if spatial.is_mesh(args.part):
-        return spatial.run_plan(args)
-    s = plan_from_args(args)
+    s = stored_plan(args)
+    if getattr(s, "dim", 2) == 3 or (s is None and spatial.is_mesh(args.part)):
+        return spatial.run_plan(args, s)
+    if s is None:
+        s = plan_from_args(args)
     out = report_stream(args.json)
     print(plan_table(s), file=out)
     write_text(s.to_json(), args.json)
