@@ -27,7 +27,8 @@ from planner.certificate import (
     gradient_drift,
     largest_closing_sigma,
 )
-from planner.certificate_coupled import LineProbes, _vertex_bounds
+from planner.certificate_coupled import LineProbes
+from planner.certificate_polytope import _vertex_bounds
 from planner.displacement import gamma, norm_values
 from planner.estimate import ReadingModel
 from planner.interval import Interval
