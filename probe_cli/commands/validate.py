@@ -114,14 +114,7 @@ def _check_mesh_matches(s, args: argparse.Namespace) -> None:
         mesh = Mesh.builtin(args.part[len("mesh:") :])
     else:
         mesh = Mesh.from_file(args.part, units=s.part.units, slivers="keep")
-    same = mesh.vertices.shape == s.part.vertices.shape and mesh.n_faces == s.part.n_faces
-    if same:
-        tol = 1e-9 * s.part.radius
-        same = bool(
-            (mesh.faces == s.part.faces).all() and abs(mesh.vertices - s.part.vertices).max() <= tol
-        )
-    if not same:
-        raise CliError(f"{args.plan} was made for another mesh than {args.part}")
+    s.check_matches(mesh)
 
 
 def _fill_plan_defaults(args: argparse.Namespace) -> None:
