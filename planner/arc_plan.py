@@ -41,7 +41,7 @@ __all__ = ["plan_certified", "SIGMA_SHRINK", "SIGMA_BISECTIONS"]
 #: Factor by which the sigma search steps down until a plan certifies.
 SIGMA_SHRINK = 0.8
 #: Bisections between the last sigma that failed and the first that certified.
-SIGMA_BISECTIONS = 6
+SIGMA_BISECTIONS = 4
 # Steps down before giving up: 0.8^30 ~ 1e-3 of the requested sigma.
 _MAX_STEPS = 30
 
