@@ -31,6 +31,12 @@ Methods
     The best of those within a time budget. Fixed-k searches are in
     :mod:`planner.cover.fixed_k`.
 
+Large sets (above :data:`planner.cover.large.LARGE_ABOVE` probes) never build the hull
+of every candidate: Gamma_all comes from cutting planes (exact; a few passes over the
+candidates), and ``auto`` solves on a pool of the strongest candidates along the hard
+directions plus the cutting-plane core, then improves the better cover by 2-for-1
+swaps (:mod:`planner.cover.swap`); the lower bound is priced against every candidate.
+
 Elements may be groups of probes chosen all-or-none (a scanning beam array), and may
 carry costs; greedy and exact minimize total cost, bg uses costs as tie-breakers.
 

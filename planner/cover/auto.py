@@ -89,7 +89,7 @@ def _auto(
         gr, bg = _pooled(problem, target, seed, time_limit, rho)
     else:
         gr = greedy(problem, target)
-        bg = bronnimann_goodrich(problem, target, seed, time_limit)
+        bg = _bg_twice(problem, target, seed, time_limit, gr.directions)
     results = [bg, gr]
     if problem.n_elements <= EXACT_LIMIT:
         incumbent = min(results, key=lambda r: (r.cost, r.gamma))
@@ -132,14 +132,7 @@ def _pooled(
     note = f"greedy and bg on a pool of {len(pool)} strong candidates"
     covers = []
     gr = greedy(sub, target, directions=W)
-    # Two bg runs (seeds s and s + 1; bg on the pool costs a small fraction of a pass
-    # over every candidate): its count varies by one with the seed (measured on random,
-    # gear and wavy outlines of 10^4 edges), and the better run is kept.
-    seeds = (seed, None if seed is None else seed + 1)
-    bg = min(
-        (bronnimann_goodrich(sub, target, s, time_limit, directions=gr.directions) for s in seeds),
-        key=lambda r: (r.cost, r.gamma),
-    )
+    bg = _bg_twice(sub, target, seed, time_limit, gr.directions)
     # bg's count varies by one with its seed here; 2-for-1 swaps on the pool close it.
     inner = min((bg, gr), key=lambda r: (r.cost, r.gamma))  # only the better one
     better = swap_down(sub, inner.elements, target, rho, gr.directions)
@@ -152,3 +145,22 @@ def _pooled(
         r.elapsed_s += inner.elapsed_s
         covers.append(r)
     return covers[0], covers[1]
+
+
+def _bg_twice(
+    problem: CoverProblem,
+    target: float,
+    seed: int | None,
+    time_limit: float,
+    directions: np.ndarray,
+) -> CoverResult:
+    """The better of two bg runs (seeds s and s + 1) reweighting from greedy's ranges.
+
+    With the known ranges most rounds need no hull, so one run is 4-10x faster than
+    classic bg (measured on the built-ins and random parts of 40-1500 edges), and its
+    count varies by one with the seed, so the better of two runs is kept: over those
+    parts never worse than classic bg with seed 0, better on gear:12.
+    """
+    seeds = (seed, None if seed is None else seed + 1)
+    runs = [bronnimann_goodrich(problem, target, s, time_limit, directions) for s in seeds]
+    return min(runs, key=lambda r: (r.cost, r.gamma))
