@@ -1,4 +1,4 @@
-"""Baseline policies for both environments, and a seeded evaluation loop.
+"""Baseline policies for the environments (planar and spatial), and a seeded evaluation loop.
 
 A policy is called as ``policy(env, obs, info) -> action`` after ``policy.reset(env)``
 at the start of each episode; it may read the env's public attributes: ``episode``
@@ -31,15 +31,16 @@ __all__ = [
     "STOP_PROBABILITY",
 ]
 
-#: The random policy's chance per step of stopping once it has three readings.
+#: The random policy's chance per step of stopping once it has a pose's readings (3, or 6).
 STOP_PROBABILITY = 0.15
 
 
 class MaskedRandomPolicy:
     """A uniformly random valid action (never an invalid or repeated one).
 
-    In ActiveProbing it reads random probes and, once three are read, stops with
-    probability ``STOP_PROBABILITY`` per step (so episodes vary in length, as a naive user's would).
+    In ActiveProbing it reads random probes and, once three are read (six in
+    SpatialActiveProbing), stops with probability ``STOP_PROBABILITY`` per step (so
+    episodes vary in length, as a naive user's would).
 
     Parameters
     ----------
@@ -56,13 +57,14 @@ class MaskedRandomPolicy:
         """Nothing to plan: the policy keeps only its generator."""
 
     def __call__(self, env, obs, info) -> int:
-        """A random unmasked action (stop only after three readings, at random)."""
+        """A random unmasked action (stop only once a pose is determined, at random)."""
         mask = info["action_mask"].astype(bool)
         u = env.unwrapped
         if u.stop_action is not None and mask[:-1].any():
             mask = mask.copy()
             mask[u.stop_action] = False  # read something before stopping, as a naive user would
-            if len(u.chosen) >= 3 and self.rng.random() < STOP_PROBABILITY:
+            # Once the readings can fix a pose: 3 in the plane, 6 in space.
+            if len(u.chosen) >= u.kind.pose_dim and self.rng.random() < STOP_PROBABILITY:
                 return u.stop_action
         return int(self.rng.choice(np.flatnonzero(mask)))
 
