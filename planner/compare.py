@@ -1,9 +1,12 @@
 """The planner beside what users would pick instead, on the same candidates.
 
 Runs every peer of :mod:`planner.peers` (3-2-1, D/E/A-optimal design, Joshi-Boyd,
-max-min, random), the planner at fixed k (:func:`planner.cover.best_with_k`, method
-bg, and the auto default), and ``exact``: the fixed-k optimum by bisection on the
-radius with the exact cover, wherever it finishes within its time limit. Reports Gamma
+max-min, random), the planner at fixed k (:func:`planner.plan_base.fixed_k`: the
+cover's best k, method bg and the auto default, then swaps on Gamma; what
+``probe plan --max-probes k`` returns), and ``exact``: the fixed-k optimum, by
+enumeration where there are at most ``ENUMERATE_MAX`` k-subsets, else by bisection on
+the radius with the exact cover, wherever it finishes within its time limit. Planar
+and spatial (mesh) candidates alike. Reports Gamma
 by method and k, the probes each method needs to reach the target, and times.
 
 Examples
@@ -19,6 +22,8 @@ True
 
 from __future__ import annotations
 
+import itertools
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -32,12 +37,20 @@ from planner.displacement import gamma
 from planner.errors import PlanError
 from planner.peers import (
     PEERS,
+    max_min_order,
     peer_select,
     random_subsets,
 )
-from planner.probes import Candidates
+from planner.plan_base import fixed_k
+
+#: Most candidates Joshi-Boyd runs on (beyond, its row is "-").
+JOSHI_BOYD_MAX = 800
+#: Most k-subsets the exact row enumerates instead of running the MILP.
+ENUMERATE_MAX = 3000
 
 __all__ = [
+    "JOSHI_BOYD_MAX",
+    "ENUMERATE_MAX",
     "Comparison",
     "compare",
     "markdown",
@@ -105,7 +118,7 @@ class Comparison:
 
 
 def compare(
-    cands: Candidates,
+    cands,
     eps: float,
     ks: Sequence[int] = (3, 4, 6, 8),
     norm: str = DEFAULT_NORM,
@@ -114,12 +127,14 @@ def compare(
     exact_limit: float = 60.0,
     random_draws: int = 51,
     count_cap: int = 40,
+    dofs: Sequence[int] | None = None,
 ) -> Comparison:
     """Run every peer, the planner and the exact optimum on the same candidates.
 
     Parameters
     ----------
-    cands : Candidates
+    cands : Candidates or SpatialCandidates
+        Planar or spatial (a mesh's, with gradients of dimension 6) candidates.
     eps : float
         Reading error bound.
     ks : sequence of int
@@ -134,6 +149,8 @@ def compare(
         Random k-subsets drawn per k (their median Gamma is reported).
     count_cap : int
         Largest k tried when counting a peer's probes to the target.
+    dofs : sequence of int, optional
+        Compare over these gradient columns only (a plan's ``dofs``); all by default.
 
     Raises
     ------
@@ -142,7 +159,7 @@ def compare(
     """
     if not tolerance >= 0:
         raise PlanError(f"tolerance must be a non-negative number, got {tolerance}")
-    G = cands.gradients
+    G = cands.gradients if dofs is None else cands.gradients[:, list(dofs)]
     n, d = G.shape
     ks = sorted({int(k) for k in ks})
     if not ks or ks[0] < d:
@@ -151,8 +168,9 @@ def compare(
     if not ks:
         raise PlanError(f"only {n} candidates: no k in the list fits")
     problem = CoverProblem(G, eps, norm)
+    part = cands.mesh if hasattr(cands, "mesh") else cands.part
     out = Comparison(
-        cands.part.name,
+        part.name,
         n,
         ks,
         problem.gamma_all,
@@ -171,6 +189,16 @@ def compare(
         out.seconds[m][k] = t
         out.selections[m][k] = idx
 
+    order: list[int] = []  # the max-min greedy's picks: its choice for k is a prefix
+
+    def select(m, k):
+        nonlocal order
+        if m == "max-min":
+            if len(order) < k:
+                order = max_min_order(G, k, eps, norm, start=order)
+            return np.sort(np.array(order[:k]))
+        return peer_select(m, cands, k, eps, norm, G=G)
+
     for k in ks:
         for m in PEERS:
             t0 = time.perf_counter()
@@ -180,32 +208,59 @@ def compare(
                 med = int(np.argsort(values)[len(values) // 2])
                 record(m, k, subsets[med], time.perf_counter() - t0)
                 continue
-            record(m, k, peer_select(m, cands, k, eps, norm), time.perf_counter() - t0)
+            if m == "joshi-boyd" and n > JOSHI_BOYD_MAX:
+                continue  # its Newton steps solve an n x n system: left out, reported "-"
+            record(m, k, select(m, k), time.perf_counter() - t0)
         for m, method in (("planner-bg", "bg"), ("planner", "auto")):
             t0 = time.perf_counter()
-            r = best_with_k(problem, k, method, seed, time_limit=exact_limit)
+            r = fixed_k(problem, k, method, seed, exact_limit)  # what plan --max-probes k gives
             record(m, k, r.probes, time.perf_counter() - t0)
         t0 = time.perf_counter()
+        if math.comb(n, k) <= ENUMERATE_MAX:  # few subsets: try them all
+            subsets = list(itertools.combinations(range(n), k))
+            values = [gamma(G[list(s)], eps, norm) for s in subsets]
+            best = int(np.argmin(values))
+            record("exact", k, subsets[best], time.perf_counter() - t0)
+            out.exact_finished[k], out.exact_lower[k] = True, float(values[best])
+            continue
         r = best_with_k(problem, k, "exact", seed, time_limit=exact_limit)
         record("exact", k, r.probes, time.perf_counter() - t0)
         out.exact_finished[k] = r.optimal
         out.exact_lower[k] = r.bracket[0]
     # Counts at the target: the smallest k at which each method's selection reaches it.
+    cap = min(count_cap, n)
+
+    def random_median(k):
+        subsets = random_subsets(n, k, random_draws, seed)
+        return float(np.median([gamma(G[s], eps, norm) for s in subsets]))
+
     for m in PEERS:
         out.counts[m] = None
-        for k in range(d, min(count_cap, n) + 1):
-            if m == "random":
-                subsets = random_subsets(n, k, random_draws, seed)
-                value = float(np.median([gamma(G[s], eps, norm) for s in subsets]))
-            else:
-                value = gamma(G[peer_select(m, cands, k, eps, norm)], eps, norm)
-            if value <= out.target * (1 + 1e-9):
+        if m == "random":
+            out.counts[m] = _bisect_count(random_median, d, cap, out.target)
+            continue
+        if m == "joshi-boyd" and n > JOSHI_BOYD_MAX:
+            continue
+        for k in range(d, cap + 1):
+            if gamma(G[select(m, k)], eps, norm) <= out.target * (1 + 1e-9):
                 out.counts[m] = k
                 break
     for m in ("bg", "greedy", "exact"):
         r = solve(problem, out.target, m, seed, exact_limit)
         out.counts[m] = r.count
     return out
+
+
+def _bisect_count(value, lo: int, hi: int, target: float) -> int | None:
+    """The smallest k in [lo, hi] with ``value(k) <= target``, taking value as
+    non-increasing in k (the median of random draws is, up to sampling noise)."""
+    ok = lambda k: value(k) <= target * (1 + 1e-9)  # noqa: E731
+    if lo > hi or not ok(hi):
+        return None
+    while lo < hi:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if ok(mid) else (mid + 1, hi)
+    return lo
 
 
 def markdown(c: Comparison) -> str:

@@ -4,11 +4,15 @@ Every peer chooses k probes from the same valid candidates (their weighted gradi
 G, plus the part's geometry for the fixture designer's 3-2-1 habit):
 
 ``3-2-1``
-    Two probes at the ends of the longest edge, one on the edge most nearly
-    perpendicular to it; extended to k by the next longest edges.
+    Planar: two probes at the ends of the longest edge, one on the edge most nearly
+    perpendicular to it; extended to k by the next longest edges. Meshes: three
+    probes normal to the primary datum (the largest facet), two to the secondary, one
+    to the tertiary (the largest facets with independent normals), each spread as far
+    apart as possible; extended to k by the next largest facets.
 ``d-optimal``, ``e-optimal``, ``a-optimal``
     Optimal experimental design: maximize log det(G_S^T G_S), maximize its smallest
-    eigenvalue, minimize the trace of its inverse; each greedy, then refined by swaps.
+    eigenvalue, minimize the trace of its inverse; each greedy (sequential selection,
+    as Xiong, Wang and Li 2004 do for D-optimal CMM points), then refined by swaps.
 ``joshi-boyd``
     The convex relaxation of D-optimal selection (Joshi and Boyd 2009) solved by their
     log-barrier Newton method, rounded to the k largest weights, then local swaps.
@@ -33,18 +37,24 @@ True
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from planner.defaults import DEFAULT_NORM
-from planner.displacement import gamma, rank
+from planner.displacement import gamma, norm_values, rank, vertices
 from planner.errors import PlanError
+from planner.peers_spatial import three_two_one_spatial
 from planner.probes import Candidates
 
 __all__ = [
     "PEERS",
     "three_two_one",
+    "three_two_one_spatial",
+    "max_min_order",
+    "best_addition",
+    "swap_polish",
     "d_optimal",
     "e_optimal",
     "a_optimal",
@@ -61,48 +71,73 @@ _RIDGE = 1e-9  # keeps early greedy steps (rank < d) well defined
 
 
 # -- design criteria -------------------------------------------------------------------
+# Each criterion scores a stack of information matrices (m, d, d) at once, so a greedy
+# step or a swap position tries every candidate in one LAPACK call (n in the thousands
+# for meshes).
+def _crit_logdet(M: np.ndarray) -> np.ndarray:
+    return np.linalg.slogdet(M)[1]
+
+
+def _crit_min_eig(M: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvalsh(M)[..., 0]
+
+
+def _crit_neg_trace_inv(M: np.ndarray) -> np.ndarray:
+    return -np.trace(np.linalg.inv(M), axis1=-2, axis2=-1)
+
+
 def _info(G: np.ndarray, idx) -> np.ndarray:
     Gs = G[np.asarray(idx, int)]
     return Gs.T @ Gs + _RIDGE * np.eye(G.shape[1])
 
 
 def _logdet(G, idx) -> float:
-    return float(np.linalg.slogdet(_info(G, idx))[1])
+    return float(_crit_logdet(_info(G, idx)[None])[0])
 
 
-def _min_eig(G, idx) -> float:
-    return float(np.linalg.eigvalsh(_info(G, idx))[0])
+def _with_each(base: np.ndarray, Gj: np.ndarray) -> np.ndarray:
+    """``base + g g^T`` for every row g of Gj: shape (m, d, d)."""
+    return base[None] + Gj[:, :, None] * Gj[:, None, :]
 
 
-def _neg_trace_inv(G, idx) -> float:
-    return -float(np.trace(np.linalg.inv(_info(G, idx))))
+def _greedy_then_swaps(G: np.ndarray, k: int, crit: Callable, swaps: int = 50) -> np.ndarray:
+    """Greedy maximization of ``crit`` to k elements, then best-improvement swaps.
 
-
-def _greedy_then_swaps(G: np.ndarray, k: int, score: Callable, swaps: int = 50) -> np.ndarray:
-    """Greedy maximization of ``score`` to k elements, then best-improvement swaps."""
-    n = len(G)
+    The greedy stage is sequential selection (Xiong, Wang and Li 2004 for D-optimal
+    CMM point selection): each step adds the candidate that most improves the
+    criterion; ties go to the lowest index.
+    """
+    n, d = G.shape
     chosen: list[int] = []
-    for _ in range(k):
-        rest = [j for j in range(n) if j not in chosen]
-        chosen.append(max(rest, key=lambda j: (score(G, [*chosen, j]), -j)))
-    return _swap_refine(G, chosen, score, swaps)
+    base = _RIDGE * np.eye(d)
+    free = np.ones(n, bool)
+    for _ in range(min(k, n)):
+        rest = np.flatnonzero(free)
+        j = int(rest[int(np.argmax(crit(_with_each(base, G[rest]))))])
+        chosen.append(j)
+        free[j] = False
+        base = base + np.outer(G[j], G[j])
+    return _swap_refine(G, chosen, crit, swaps)
 
 
-def _swap_refine(G: np.ndarray, chosen: list[int], score: Callable, swaps: int) -> np.ndarray:
-    """Best-improvement single swaps (one chosen index for one other) until none helps."""
+def _swap_refine(G: np.ndarray, chosen: list[int], crit: Callable, swaps: int) -> np.ndarray:
+    """Single swaps (one chosen index for its best replacement) until none helps."""
     chosen = list(chosen)
-    best = score(G, chosen)
+    n = len(G)
+    best = float(crit(_info(G, chosen)[None])[0])
     for _ in range(swaps):
         improved = False
         for pos in range(len(chosen)):
-            for j in range(len(G)):
-                if j in chosen:
-                    continue
-                trial = chosen.copy()
-                trial[pos] = j
-                value = score(G, trial)
-                if value > best + 1e-12 * max(1.0, abs(best)):
-                    chosen, best, improved = trial, value, True
+            free = np.ones(n, bool)
+            free[chosen] = False
+            rest = np.flatnonzero(free)
+            if not len(rest):
+                break
+            without = _info(G, chosen) - np.outer(G[chosen[pos]], G[chosen[pos]])
+            values = crit(_with_each(without, G[rest]))
+            i = int(np.argmax(values))
+            if values[i] > best + 1e-12 * max(1.0, abs(best)):
+                chosen[pos], best, improved = int(rest[i]), float(values[i]), True
         if not improved:
             break
     return np.sort(np.array(chosen))
@@ -110,17 +145,17 @@ def _swap_refine(G: np.ndarray, chosen: list[int], score: Callable, swaps: int) 
 
 def d_optimal(G: np.ndarray, k: int) -> np.ndarray:
     """k indices maximizing log det(G_S^T G_S): greedy, then swaps."""
-    return _greedy_then_swaps(np.asarray(G, float), k, _logdet)
+    return _greedy_then_swaps(np.asarray(G, float), k, _crit_logdet)
 
 
 def e_optimal(G: np.ndarray, k: int) -> np.ndarray:
     """k indices maximizing the smallest eigenvalue of G_S^T G_S: greedy, then swaps."""
-    return _greedy_then_swaps(np.asarray(G, float), k, _min_eig)
+    return _greedy_then_swaps(np.asarray(G, float), k, _crit_min_eig)
 
 
 def a_optimal(G: np.ndarray, k: int) -> np.ndarray:
     """k indices minimizing trace((G_S^T G_S)^-1): greedy, then swaps."""
-    return _greedy_then_swaps(np.asarray(G, float), k, _neg_trace_inv)
+    return _greedy_then_swaps(np.asarray(G, float), k, _crit_neg_trace_inv)
 
 
 def joshi_boyd(G: np.ndarray, k: int, swaps: int = 50) -> np.ndarray:
@@ -155,7 +190,7 @@ def joshi_boyd(G: np.ndarray, k: int, swaps: int = 50) -> np.ndarray:
             z = z + step * dz
             if float(-grad @ dz) < 1e-10:
                 break
-    return _swap_refine(G, list(np.argsort(-z, kind="stable")[:k]), _logdet, swaps)
+    return _swap_refine(G, list(np.argsort(-z, kind="stable")[:k]), _crit_logdet, swaps)
 
 
 def max_min(G: np.ndarray, k: int, eps: float = 1.0, norm: str = DEFAULT_NORM) -> np.ndarray:
@@ -163,19 +198,115 @@ def max_min(G: np.ndarray, k: int, eps: float = 1.0, norm: str = DEFAULT_NORM) -
 
     Until the chosen probes span d - 1 dimensions, one more probe cannot bound S, so
     Gamma is infinite for every choice; those first steps maximize log det instead.
+    Ties go to the larger log det, then the lower index. The greedy order does not
+    depend on k: ``max_min(G, k)`` is the first k of :func:`max_min_order`.
+    """
+    return np.sort(np.array(max_min_order(G, k, eps, norm), int))
+
+
+def max_min_order(
+    G: np.ndarray, k: int, eps: float = 1.0, norm: str = DEFAULT_NORM, start=()
+) -> list:
+    """The max-min greedy's picks in order (its first j are its choice for j probes),
+    continuing from the picks ``start`` (an earlier call's order) up to k.
+
+    A step evaluates Gamma only where it can win: a vertex v of the current S that a
+    candidate does not cut (``|g . v| <= 2 eps``) stays in S with it, so ``||v||`` is a
+    lower bound on its Gamma; candidates are tried by that bound, stopping once it
+    exceeds the best Gamma found (the same pick as trying every one).
     """
     G = np.asarray(G, float)
-    chosen: list[int] = []
-    for _ in range(k):
-        rest = [j for j in range(len(G)) if j not in chosen]
-        if not chosen or rank(G[chosen]) < G.shape[1] - 1:
-            pick = max(rest, key=lambda j: (_logdet(G, [*chosen, j]), -j))
+    n, d = G.shape
+    chosen: list[int] = [int(j) for j in start]
+    free = np.ones(n, bool)
+    free[chosen] = False
+    while len(chosen) < min(k, n):
+        rest = np.flatnonzero(free)
+        base = _info(G, chosen)
+        logdets = _crit_logdet(_with_each(base, G[rest]))
+        if not chosen or rank(G[chosen]) < d - 1:
+            pick = int(rest[int(np.argmax(logdets))])
         else:
-            pick = min(
-                rest,
-                key=lambda j: (gamma(G[[*chosen, j]], eps, norm), -_logdet(G, [*chosen, j]), j),
-            )
+            pick = _max_min_step(G, chosen, rest, logdets, eps, norm)
         chosen.append(pick)
+        free[pick] = False
+    return chosen
+
+
+def _max_min_step(G, chosen, rest, logdets, eps, norm) -> int:
+    return best_addition(G, chosen, rest, eps, norm, tiebreak=-logdets)[0]
+
+
+def best_addition(
+    G: np.ndarray,
+    chosen,
+    rest,
+    eps: float,
+    norm: str = DEFAULT_NORM,
+    tiebreak: np.ndarray | None = None,
+) -> tuple[int, float]:
+    """The candidate of ``rest`` whose addition to ``chosen`` gives the smallest Gamma.
+
+    Gamma is computed only where it can win. A point of the current S that a candidate
+    does not cut (``|g . v| <= 2 eps``) stays in S with it: the largest norm among the
+    vertices it leaves is a lower bound on its Gamma; where S is unbounded along one
+    null direction u, ``2 eps ||u|| / |g . u|`` is. Candidates are tried by that bound,
+    stopping once it exceeds the best Gamma found: the same pick as trying every one.
+    Ties go to the smaller ``tiebreak`` (default none), then the lower index.
+
+    Returns
+    -------
+    (int, float)
+        The candidate and the Gamma with it.
+    """
+    G = np.asarray(G, float)
+    chosen, rest = [int(j) for j in chosen], np.asarray(rest, int)
+    d = G.shape[1]
+    V = vertices(G[chosen], eps) if chosen else None
+    bound = np.zeros(len(rest))
+    if V is not None:
+        norms = norm_values(V, norm)
+        uncut = np.abs(G[rest] @ V.T) <= 2.0 * eps * (1 + 1e-12)
+        bound = np.where(uncut, norms[None], 0.0).max(axis=1)
+    elif chosen and rank(G[chosen]) == d - 1:
+        u = np.linalg.svd(G[chosen])[2][-1]
+        along = np.abs(G[rest] @ u)
+        with np.errstate(divide="ignore"):
+            bound = np.where(along > 0, 2.0 * eps * norm_values(u[None], norm)[0] / along, np.inf)
+        bound *= 1 - 1e-9  # a float-safe lower bound
+    second = np.zeros(len(rest)) if tiebreak is None else np.asarray(tiebreak, float)
+    best_key, pick = (math.inf, math.inf, 0), int(rest[0])
+    for i in np.argsort(bound, kind="stable"):
+        if bound[i] > best_key[0] * (1 + 1e-9) or (math.isinf(bound[i]) and pick != rest[0]):
+            break
+        j = int(rest[i])
+        key = (gamma(G[[*chosen, j]], eps, norm), float(second[i]), j)
+        if key < best_key:
+            best_key, pick = key, j
+    return pick, best_key[0]
+
+
+def swap_polish(
+    G: np.ndarray, chosen, eps: float, norm: str = DEFAULT_NORM, rounds: int = 20
+) -> np.ndarray:
+    """Single swaps on Gamma itself (each chosen probe for its best replacement, by
+    :func:`best_addition`) until none lowers it: a fixed-k local search."""
+    G = np.asarray(G, float)
+    chosen = [int(j) for j in chosen]
+    best = gamma(G[chosen], eps, norm)
+    for _ in range(rounds):
+        improved = False
+        for pos in range(len(chosen)):
+            free = np.ones(len(G), bool)
+            free[chosen] = False
+            if not free.any():
+                return np.sort(np.array(chosen))
+            others = chosen[:pos] + chosen[pos + 1 :]
+            j, value = best_addition(G, others, np.flatnonzero(free), eps, norm)
+            if value < best * (1 - 1e-9):
+                chosen[pos], best, improved = j, value, True
+        if not improved:
+            break
     return np.sort(np.array(chosen))
 
 
@@ -217,18 +348,25 @@ def random_subsets(n: int, k: int, draws: int = 51, seed: int = 0) -> list[np.nd
 
 
 def peer_select(
-    name: str, cands: Candidates, k: int, eps: float, norm: str = DEFAULT_NORM
+    name: str, cands, k: int, eps: float, norm: str = DEFAULT_NORM, G: np.ndarray | None = None
 ) -> np.ndarray:
     """The k candidate indices the deterministic peer ``name`` picks (not "random").
+
+    ``cands`` is planar :class:`~planner.probes.Candidates` or spatial
+    :class:`~planner.spatial_probes.SpatialCandidates` (3-2-1 uses their geometry); the
+    design criteria use ``G`` (default: the candidates' gradients; pass their planned
+    columns for a plan over some of the coordinates).
 
     Raises
     ------
     PlanError
         For an unknown name (``random`` has no single pick: use :func:`random_subsets`).
     """
-    G = cands.gradients
+    G = cands.gradients if G is None else np.asarray(G, float)
     if name == "3-2-1":
-        return three_two_one(cands, k)
+        return (
+            three_two_one_spatial(cands, k) if hasattr(cands, "mesh") else three_two_one(cands, k)
+        )
     if name == "d-optimal":
         return d_optimal(G, k)
     if name == "e-optimal":

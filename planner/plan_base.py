@@ -24,7 +24,7 @@ import math
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
 
@@ -40,6 +40,7 @@ __all__ = [
     "CoverRun",
     "check_targets",
     "run_cover",
+    "fixed_k",
     "parse_plan_text",
     "read_plan_file",
     "malformed_fields",
@@ -297,6 +298,34 @@ def check_targets(tolerance, target_gamma, max_probes) -> tuple:
     return tolerance, target_gamma, max_probes
 
 
+def fixed_k(problem: CoverProblem, k: int, method: str, seed, time_limit: float):
+    """The best k probes: :func:`planner.cover.best_with_k`, then (unless it proved its
+    answer optimal, or elements are groups) single swaps on Gamma itself
+    (:func:`planner.peers.swap_polish`), which never raise it.
+
+    Returns
+    -------
+    planner.cover.CoverResult
+    """
+    from planner.peers import best_addition, swap_polish  # peers imports planar candidates
+
+    result = best_with_k(problem, k, method, seed, time_limit)
+    if result.optimal or problem.min_elements != problem.dim or not len(result.probes):
+        return result
+    G, eps, norm = problem.G, problem.eps, problem.norm
+    chosen = [int(j) for j in result.probes]
+    while len(chosen) < min(k, len(G)):  # a cover below k: more probes only lower Gamma
+        free = np.ones(len(G), bool)
+        free[chosen] = False
+        chosen.append(best_addition(G, chosen, np.flatnonzero(free), eps, norm)[0])
+    polished = swap_polish(G, chosen, eps, norm)
+    g = gamma(problem.G[polished], problem.eps, problem.norm)
+    if not g < result.gamma * (1 - 1e-9):
+        return result
+    note = f"swaps on Gamma lowered it from {result.gamma:.6g} to {g:.6g}"
+    return replace(result, elements=polished, probes=polished, gamma=g, notes=[*result.notes, note])
+
+
 @dataclass(frozen=True)
 class CoverRun:
     """What :func:`run_cover` found: the cover, Gamma_all, the proven count bound, and
@@ -330,7 +359,7 @@ def run_cover(
     g_all = problem.gamma_all
     t1 = time.perf_counter()
     if max_probes is not None:
-        result = best_with_k(problem, max_probes, method, seed, time_limit)
+        result = fixed_k(problem, max_probes, method, seed, time_limit)
     else:
         target = target_gamma if target_gamma is not None else (1.0 + tolerance) * g_all
         result = solve(problem, target, method, seed, time_limit)

@@ -105,7 +105,7 @@ def unobservable_motions(G: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
     N = np.linalg.svd(G)[2][6 - m :]  # rows: an orthonormal null-space basis
     piv = scipy.linalg.qr(N, pivoting=True)[2][:m]
     dropped = tuple(sorted(int(i) for i in piv))
-    motions = np.linalg.solve(N[:, list(dropped)].T, N)  # unit in its own coordinate
+    motions = np.linalg.solve(N[:, list(dropped)], N)  # unit in its own coordinate
     return motions, dropped
 
 

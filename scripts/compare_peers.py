@@ -5,7 +5,11 @@ prints each part's markdown table and an aggregate, checks that the planner's fi
 Gamma is no worse than the best peer and within 1% of the exact optimum wherever exact
 finished, and writes JSON plus a plot per part.
 
-Usage: python scripts/compare_peers.py [--random 20] [--k 3,4,6,8] [--out DIR]
+With ``--spatial``: the built-in meshes and two pybullet_data parts (diff_carrier and
+the microtaur plate) at sigma 0.5 mm, eps 0.025 mm, k = 6, 8, 10, 12, the same checks,
+and the planner's count to the tolerance against the exact cover's.
+
+Usage: python scripts/compare_peers.py [--random 20] [--k 3,4,6,8] [--out DIR] [--spatial]
 """
 
 from __future__ import annotations
@@ -26,6 +30,26 @@ from planner.peers import PEERS  # noqa: E402
 from planner.probes import candidates  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
+PYBULLET = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+#: The pybullet_data meshes compared with --spatial: (path, units, slivers).
+MESHES = [
+    ("differential/diff_carrier.stl", "mm", "keep"),
+    ("quadruped/microtaur/plate.stl", "m", "reject"),
+]
+
+
+def spatial_parts(sigma: float):
+    """(name, candidates) of the built-in meshes and the pybullet_data ones, in mm."""
+    from planner.mesh import Mesh
+    from planner.mesh_shapes import names
+    from planner.spatial_probes import spatial_candidates
+
+    meshes = [Mesh.builtin(n) for n in names()]
+    for path, units, slivers in MESHES:
+        mesh = Mesh.from_file(PYBULLET / path, units=units, slivers=slivers)
+        meshes.append(mesh.converted("mm") if units != "mm" else mesh)
+    for mesh in meshes:
+        yield mesh.name, spatial_candidates(mesh, sigma)
 
 
 def main(argv=None) -> int:
@@ -37,7 +61,10 @@ def main(argv=None) -> int:
     ap.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--out", default="bench-results/compare")
+    ap.add_argument("--spatial", action="store_true", help="meshes instead of polygons")
     args = ap.parse_args(argv)
+    if args.spatial and args.k == "3,4,6,8":
+        args.k = "6,8,10,12"
     ks = [int(k) for k in args.k.split(",")]
     rng = np.random.default_rng(7)
     names = BUILTINS + [
@@ -46,10 +73,14 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results, failures = [], []
-    for name in names:
-        part = Part.builtin(name)
+    if args.spatial:
+        sigma = 0.5 if args.sigma == 0.3 else args.sigma
+        parts = spatial_parts(sigma)
+    else:
+        parts = ((name, candidates(Part.builtin(name), args.sigma)) for name in names)
+    for name, cands in parts:
         c = compare(
-            candidates(part, args.sigma),
+            cands,
             args.eps,
             ks,
             tolerance=args.tolerance,
@@ -59,7 +90,7 @@ def main(argv=None) -> int:
         print(markdown(c), "\n", flush=True)
         plot_comparison(c, out / f"{name.replace(':', '-')}.png")
         for k in c.ks:
-            best_peer = min(c.gamma[m][k] for m in PEERS)
+            best_peer = min(c.gamma[m][k] for m in PEERS if k in c.gamma[m])
             planner = c.gamma["planner"][k]
             if planner > best_peer * (1 + 1e-4):
                 failures.append(f"{name} k={k}: planner {planner:.6g} > best peer {best_peer:.6g}")
@@ -91,6 +122,18 @@ def main(argv=None) -> int:
             f"{m} {np.median([c for c in v if c is not None]):g}" for m, v in counts.items()
         )
     )
+    ratios = [
+        p["counts"]["bg"] / p["counts"]["exact"]
+        for p in results
+        if p["counts"].get("bg") and p["counts"].get("exact")
+    ]
+    if ratios:
+        print(
+            f"planner (bg) count / exact count: median {np.median(ratios):.3f}, max "
+            f"{np.max(ratios):.3f} over {len(ratios)} parts"
+        )
+        if np.median(ratios) > 1.25:
+            failures.append(f"median count ratio {np.median(ratios):.3f} > 1.25")
     print(f"\n{len(results)} parts; checks failed: {len(failures)}")
     for f in failures:
         print("  " + f)

@@ -123,3 +123,79 @@ def test_design_peers_work_in_higher_dimensions():
         assert np.linalg.matrix_rank(G[idx]) == 6, fn.__name__
     idx = max_min(G, 7)
     assert np.isfinite(gamma(G[idx], 0.025))
+
+
+# -- 6-D peers (meshes) ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def pocket():
+    from planner.mesh import Mesh
+    from planner.spatial_probes import spatial_candidates
+
+    return spatial_candidates(Mesh.builtin("block-pocket"), 0.5)
+
+
+def test_spatial_three_two_one_uses_three_independent_datums(pocket):
+    from planner.peers import three_two_one_spatial
+
+    idx = three_two_one_spatial(pocket, 6)
+    facets, counts = np.unique(pocket.facets[idx], return_counts=True)
+    assert sorted(counts.tolist()) == [1, 2, 3]
+    primary = facets[counts == 3][0]
+    areas = pocket.mesh.facets.areas
+    assert areas[primary] == areas[np.unique(pocket.facets)].max()
+    normals = pocket.mesh.facets.normals[facets]
+    assert abs(np.linalg.det(normals)) > 1e-3  # the datums fix all six DOF
+    # Locators travel along their datum's normal.
+    assert np.allclose(-pocket.directions[idx] @ np.eye(3), pocket.normals[idx], atol=1e-9)
+    assert len(np.unique(three_two_one_spatial(pocket, 11))) == 11
+
+
+def test_best_addition_matches_brute_force():
+    from planner.peers import best_addition
+
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        G = rng.normal(size=(25, 6))
+        chosen = list(rng.choice(25, 5 + trial % 3, replace=False))
+        rest = np.setdiff1d(np.arange(25), chosen)
+        j, value = best_addition(G, chosen, rest, 0.025, ["2", "1", "inf"][trial % 3])
+        brute = [gamma(G[[*chosen, r]], 0.025, ["2", "1", "inf"][trial % 3]) for r in rest]
+        assert value == pytest.approx(min(brute), rel=1e-9)
+        assert j == rest[int(np.argmin(brute))]
+
+
+def test_batched_design_greedy_matches_one_at_a_time(pocket):
+    G = pocket.gradients
+    chosen: list[int] = []
+    for _ in range(8):  # the greedy stage by hand, one slogdet per candidate
+        rest = [j for j in range(len(G)) if j not in chosen]
+        scores = [
+            np.linalg.slogdet(G[[*chosen, j]].T @ G[[*chosen, j]] + 1e-9 * np.eye(6))[1]
+            for j in rest
+        ]
+        chosen.append(rest[int(np.argmax(scores))])
+    from planner.peers import _crit_logdet, _greedy_then_swaps
+
+    assert _greedy_then_swaps(G, 8, _crit_logdet, swaps=0).tolist() == sorted(chosen)
+
+
+def test_max_min_is_a_prefix_order(pocket):
+    from planner.peers import max_min_order
+
+    order = max_min_order(pocket.gradients, 9, 0.025)
+    assert max_min_order(pocket.gradients, 7, 0.025) == order[:7]
+    assert max_min_order(pocket.gradients, 9, 0.025, start=order[:7]) == order
+
+
+@pytest.mark.slow
+def test_spatial_compare_planner_no_worse_than_any_peer(pocket):
+    c = compare(pocket, 0.025, ks=(6, 8), exact_limit=10.0, count_cap=14)
+    assert c.ks == [6, 8] and set(c.gamma) >= {*PEERS, "planner", "exact"}
+    for k in c.ks:
+        best_peer = min(c.gamma[m][k] for m in PEERS if k in c.gamma[m])
+        assert c.gamma["planner"][k] <= best_peer * (1 + 1e-9)
+        for m, values in c.gamma.items():  # the exact optimum is never beaten
+            if c.exact_finished[k] and k in values:
+                assert values[k] >= c.exact_lower[k] * (1 - 1e-9), m
+    with pytest.raises(PlanError, match="at least 6"):
+        compare(pocket, 0.025, ks=(4,))

@@ -240,7 +240,9 @@ def test_pybullet_meshes_plan_with_finite_gamma(path, units):
 def test_axisymmetric_shafts_are_refused_in_one_line(name):
     # Their flat facets (end caps) leave the spin about the axis unconstrained.
     mesh = Mesh.from_file(DATA / "differential" / name)
-    with pytest.raises(PlanError, match="cannot constrain all 6 degrees of freedom"):
+    # Refused by the candidates' rank check, or (once the candidates model the cylinder)
+    # with the spin named.
+    with pytest.raises(PlanError, match="cannot constrain all 6 degrees|not observable by any"):
         plan_mesh(mesh, sigma=0.5, eps=EPS)
 
 
@@ -253,3 +255,90 @@ def test_plot_writes_a_png_with_every_beam(tmp_path):
     # One beam and one normal per probe.
     assert len(ax.lines) == 2 * s.count
     assert f"{s.count} probes" in ax.get_title()
+
+
+# -- one Strategy family: load_plan, dofs ------------------------------------------------
+def test_load_plan_dispatches_on_dim(tmp_path):
+    from planner import Part, plan
+    from planner.strategy import Strategy, load_plan
+
+    s3 = plan_mesh(Mesh.builtin("tetrahedron"), sigma=0.5, eps=EPS, method="greedy")
+    s2 = plan(Part.builtin("rectangle"), sigma=0.5, eps=EPS, method="greedy")
+    path = tmp_path / "t.json"
+    s3.save(path)
+    back = load_plan(path)
+    assert isinstance(back, SpatialStrategy) and back.count == s3.count
+    assert back.gradients.shape == (s3.count, 6) and back.gamma == pytest.approx(s3.gamma)
+    assert isinstance(load_plan(s2.to_json()), Strategy)
+    with pytest.raises(PlanError, match="not planar"):
+        Strategy.from_json(s3.to_dict())
+    with pytest.raises(PlanError, match=r"t\.json"):
+        load_plan(str(path).replace("t.json", "t.json.missing").replace(".missing", "") + "x")
+    bad = dict(s3.to_dict(), dim=True)
+    with pytest.raises(PlanError, match="dim must be 2"):
+        load_plan(bad)
+
+
+def _spinning_candidates(mesh, sigma=0.5):
+    """Probes on a cylinder about the mesh's z axis (radial normals) and on its end caps:
+    no probe can see a spin about the axis (p x n has no z part anywhere)."""
+    from planner.spatial_probes import SpatialCandidates, spatial_gradients
+
+    c = mesh.centroid
+    ang = np.deg2rad([0, 50, 130, 200, 260, 320])
+    radial = np.stack([np.cos(ang), np.sin(ang), np.zeros(6)], axis=1)
+    contacts = [c + 8 * radial + [0, 0, z] for z in (-5.0, 5.0)]
+    normals = [radial, radial]
+    for sign in (1.0, -1.0):
+        cap = c + [[3, 0, 0], [-2, 3, 0], [-2, -3, 0]] + [0, 0, sign * 12]
+        contacts.append(cap)
+        normals.append(np.tile([0, 0, sign], (3, 1)))
+    contacts, normals = np.vstack(contacts), np.vstack(normals)
+    dirs = -normals
+    k = len(contacts)
+    G = spatial_gradients(c, mesh.radius, contacts, dirs, normals)
+    zeros = np.zeros(k, int)
+    return SpatialCandidates(
+        mesh, sigma, "2", contacts + 3 * normals, dirs, zeros, zeros, contacts, normals, G
+    )
+
+
+def test_an_unobservable_spin_is_named_and_dofs_plan_the_rest(monkeypatch):
+    import planner.spatial_plan as sp
+
+    mesh = Mesh.builtin("stepped-shaft")
+    cands = _spinning_candidates(mesh)
+    monkeypatch.setattr(sp, "spatial_candidates", lambda *a, **k: cands)
+    with pytest.raises(PlanError) as info:
+        plan_mesh(mesh, sigma=0.5, eps=EPS)
+    assert str(info.value) == (
+        "rotation about the axis (0, 0, 1) through the centroid is not observable by any "
+        "probe; plan the other coordinates with --dofs x,y,z,rx,ry"
+    )
+    s = plan_mesh(mesh, sigma=0.5, eps=EPS, norm="inf", dofs="x,y,z,rx,ry", method="exact")
+    assert s.dofs == (0, 1, 2, 3, 4) and s.to_dict()["dofs"] == ["x", "y", "z", "rx", "ry"]
+    # Gamma over the kept coordinates, against linear programs on the projected gradients.
+    assert s.gamma_all == pytest.approx(lp_gamma(cands.gradients[:, :5], EPS, "inf"), rel=1e-7)
+    G = np.array([p.gradient for p in s.probes])[:, :5]
+    assert s.gamma == pytest.approx(lp_gamma(G, EPS, "inf"), rel=1e-7)
+    assert math.isfinite(s.gamma) and s.gamma <= 1.1 * s.gamma_all * (1 + 1e-9)
+    assert s.witness().displacement.shape == (5,)
+    assert s.gamma_certified >= s.gamma * (1 - 1e-9) or not s.certified
+
+
+def test_unobservable_motions_span_the_null_space():
+    from planner.spatial_dofs import describe_motion, unobservable_motions
+
+    rng = np.random.default_rng(5)
+    for m in (1, 2, 3):
+        G = rng.normal(size=(12, 6 - m)) @ rng.normal(size=(6 - m, 6))
+        motions, dropped = unobservable_motions(G)
+        assert len(dropped) == m and np.abs(G @ motions.T).max() < 1e-9 * np.abs(G).max()
+        assert np.allclose(motions[:, list(dropped)], np.eye(m), atol=1e-9)
+    # A rotation about (1, 0, 0) through q: velocity r x (p - q), i.e. t = r x (c - q).
+    c, q, R = np.array([1.0, 2.0, 3.0]), np.array([1.0, 5.0, -1.0]), 4.0
+    r = np.array([0.5, 0.0, 0.0])
+    w = np.concatenate([np.cross(r, c - q), R * r])
+    assert describe_motion(w, c, R) == "rotation about the axis (1, 0, 0) through (1, 5, -1)"
+    w_screw = w + np.concatenate([0.2 * r, np.zeros(3)])
+    assert "screw motion" in describe_motion(w_screw, c, R)

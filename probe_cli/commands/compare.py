@@ -1,18 +1,32 @@
-"""``probe compare``: the planner against the usual alternatives, at fixed probe counts."""
+"""``probe compare``: the planner against the usual alternatives, at fixed probe counts.
+
+Planar parts and meshes alike (a mesh's peers choose among its 6-DOF candidates; the
+default counts start at 6). ``--plan FILE`` compares a stored plan (planar or spatial)
+with the peers on its own part, sigma, eps and dofs, at its probe count among the
+others; ``--dofs`` compares over some of the coordinates.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 
-from planner.compare import compare, markdown, plot_comparison
+from planner.compare import Comparison, compare, markdown, plot_comparison
 from planner.defaults import DEFAULT_TOLERANCE
 from planner.part import Part
 from planner.probes import candidates
-from probe_cli import conveyor, options
+from planner.spatial_dofs import parse_spatial_dofs
+from planner.spatial_probes import spatial_candidates
+from planner.strategy import parse_dofs
+from probe_cli import conveyor, options, spatial
+from probe_cli.commands.plan import add_stored_plan, stored_plan
+from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "DEFAULT_KS"]
+
+#: Probe counts compared by default, planar and spatial (at least the 3 or 6 DOF).
+DEFAULT_KS = {2: [3, 4, 6, 8], 3: [6, 8, 10, 12]}
 
 
 def register(sub) -> None:
@@ -30,24 +44,79 @@ def register(sub) -> None:
     options.add_candidates(p)
     options.add_solver(p, method=False)
     p.add_argument(
-        "--k", type=options.int_list, default=[3, 4, 6, 8], help="probe counts, e.g. 3,4,6,8"
+        "--k",
+        type=options.int_list,
+        help="probe counts, e.g. 3,4,6,8 (default 3,4,6,8; 6,8,10,12 for meshes)",
+    )
+    p.add_argument(
+        "--dofs", help="compare over these pose coordinates only (x,y or x,y,z,rx,ry, ...)"
+    )
+    p.add_argument(
+        "--slivers",
+        default="reject",
+        choices=["reject", "keep"],
+        help="meshes: keep zero-area faces that close the surface (never probed)",
     )
     p.add_argument("--json", metavar="PATH|-", help="write the comparison JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="plot Gamma against k per method")
     conveyor.add_conveyor_options(p)
+    add_stored_plan(p, "compare this plan file (planar or spatial) with the peers on its part")
     p.set_defaults(func=run, _eps_default=p.get_default("eps"))
+
+
+def _add_plan_row(c: Comparison, s) -> None:
+    """The stored plan as a row of its own, at its probe count."""
+    c.gamma["plan file"] = {s.count: float(s.gamma)}
+    c.seconds["plan file"] = {s.count: 0.0}
+    c.selections["plan file"] = {}
+    if s.count not in c.ks:
+        c.ks = sorted([*c.ks, s.count])
+
+
+def _from_plan(args: argparse.Namespace, s) -> Comparison:
+    ks = args.k or sorted({*DEFAULT_KS[getattr(s, "dim", 2)], s.count})
+    if getattr(s, "dim", 2) == 3:
+        cands = spatial_candidates(s.part, s.sigma, s.norm)
+    else:
+        cands = candidates(s.part, s.sigma, s.norm, dofs=s.dofs)
+    c = compare(cands, s.eps, ks, s.norm, args.tolerance, args.seed, args.time_limit, dofs=s.dofs)
+    _add_plan_row(c, s)
+    return c
+
+
+def _from_part(args: argparse.Namespace) -> Comparison:
+    if spatial.is_mesh(args.part):
+        mesh = spatial.load_mesh(args)
+        options.resolve_lengths(args, mesh.units)
+        dofs = parse_spatial_dofs(args.dofs)
+        cands = spatial_candidates(mesh, args.sigma, args.norm, directions=args.directions)
+        ks = args.k or DEFAULT_KS[3]
+    else:
+        part = Part.resolve(args.part, getattr(args, "units", None))
+        options.resolve_lengths(args, part.units)
+        dofs = parse_dofs(args.dofs)
+        cands = candidates(
+            part, args.sigma, args.norm, directions=args.directions, interior=args.interior
+        )
+        ks = args.k or DEFAULT_KS[2]
+    ks = [k for k in ks if k >= len(dofs)] if args.k is None else ks
+    return compare(
+        cands, args.eps, ks, args.norm, args.tolerance, args.seed, args.time_limit, dofs=dofs
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Compare on the part's candidates, print the markdown tables, write JSON and plot."""
     if args.conveyor is not None:
+        if args.plan:
+            raise CliError("--plan reads probe plans; a conveyor layout is compared afresh")
+        args.k = args.k or DEFAULT_KS[2]
         return conveyor.run_compare(args)
-    part = Part.resolve(args.part, getattr(args, "units", None))
-    options.resolve_lengths(args, part.units)
-    cands = candidates(
-        part, args.sigma, args.norm, directions=args.directions, interior=args.interior
-    )
-    c = compare(cands, args.eps, args.k, args.norm, args.tolerance, args.seed, args.time_limit)
+    if args.plan and args.dofs:
+        raise CliError("--dofs cannot be combined with --plan: the plan file sets it")
+    # The count target and the exact solver's time are the comparison's own.
+    s = stored_plan(args, allowed=("tolerance", "time_limit"))
+    c = _from_part(args) if s is None else _from_plan(args, s)
     out = report_stream(args.json)
     print(markdown(c), file=out)
     write_text(json.dumps(c.to_dict(), indent=1), args.json)

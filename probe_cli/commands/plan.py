@@ -76,9 +76,9 @@ def add_stored_plan(p: argparse.ArgumentParser, help: str) -> None:
     p.set_defaults(_plan_defaults={d: p.get_default(d) for d in options.PLAN_DESTS})
 
 
-def stored_plan(args: argparse.Namespace):
+def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
     """The plan ``--plan`` names (a Strategy or a SpatialStrategy), checked against PART
-    when given; None without ``--plan``.
+    when given; None without ``--plan``. Options in ``allowed`` may be given beside it.
 
     Raises
     ------
@@ -90,7 +90,7 @@ def stored_plan(args: argparse.Namespace):
             raise CliError("give a PART to plan, or --plan FILE")
         return None
     for dest, default in args._plan_defaults.items():
-        if getattr(args, dest, default) != default:
+        if dest not in allowed and getattr(args, dest, default) != default:
             flag = "--" + dest.replace("_", "-")
             raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
     s = load_plan(args.plan)
