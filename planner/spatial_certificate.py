@@ -155,6 +155,14 @@ def certify_spatial(strategy, sigma: float | None = None) -> Certificate:
         )
         return Certificate(g, True, drift, note)
     best = largest_closing_sigma_spatial(strategy)
-    hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
-    note = f"no finite-sigma certificate at sigma {sig:g} {units}: the part is too small{hint}"
+    if best > 0:
+        why = f"the part is too small; it closes for sigma <= {best:.3g} {units}"
+    else:
+        # No smaller ball helps: the bound must end below the ball's diameter 2 sigma,
+        # and shrinking sigma shrinks that faster than it shrinks the gradients' drift.
+        why = (
+            f"no sigma up to {sig:g} closes (Gamma {strategy.gamma:.3g} {units} is not small "
+            "against the ball, or the probes' gradients drift too far over it)"
+        )
+    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {why}"
     return Certificate(math.inf, False, drift, note)

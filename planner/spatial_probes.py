@@ -397,7 +397,12 @@ def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, sphe
         c, t, f = ci[lo : lo + chunk], tj[lo : lo + chunk], facing[lo : lo + chunk]
         seg = np.stack([starts[c], np.where(f[:, None], ends[c], contacts[c])], axis=1)
         dist = segment_triangle_distance(seg, tri[t])
-        near_start = segment_triangle_distance(np.stack([starts[c], starts[c]], axis=1), tri[t])
+        # The start is on the corridor: only a back-facing triangle needs it measured.
+        near_start = np.full(len(c), np.inf)
+        back = ~f & (dist > 1e-12 * mesh.radius) & (dist <= h)
+        if back.any():
+            pts = np.stack([starts[c[back]], starts[c[back]]], axis=1)
+            near_start[back] = segment_triangle_distance(pts, tri[t[back]])
         hit = np.where(f, dist <= h, (dist <= 1e-12 * mesh.radius) | (near_start <= h))
         out[c[hit]] = True
     return out
@@ -449,6 +454,24 @@ def spatial_candidates(
     for k in np.flatnonzero(~facets.usable):
         skipped[int(k)] = "sliver: zero area"
     fn = facets.normals
+    curved = np.zeros(0, np.int64)
+    if patches:
+        # One-triangle facets of a curved patch (its triangles are not coplanar) get
+        # patch probes only: thinned per grid cell, they replace three corner probes on
+        # each of thousands of tiny triangles.
+        fp = mesh.patches.face_patch
+        first = np.array([m[0] for m in facets.members], np.int64)
+        pf_pairs = np.unique(np.stack([fp, facets.face_facet]), axis=1)
+        n_facets_of = np.bincount(pf_pairs[0][pf_pairs[0] >= 0], minlength=len(mesh.patches))
+        single_facet = facets.sizes[usable] == 1
+        in_curved = (fp[first[usable]] >= 0) & (n_facets_of[np.maximum(fp[first[usable]], 0)] > 1)
+        curved = usable[single_facet & in_curved]
+        for k in curved:
+            skipped[int(k)] = (
+                f"curved: facet {k} is one triangle of curved patch {fp[first[k]]} "
+                "(it takes patch probes only)"
+            )
+        usable = np.setdiff1d(usable, curved)
     if allowed is None:
         pair_facet, pair_dir = usable, -fn[usable]
     else:
@@ -551,7 +574,7 @@ def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed):
     vain, the reason.
     """
     facets, patches = mesh.facets, mesh.patches
-    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked"))]
+    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked", "curved"))]
     faces = np.concatenate([facets.members[k] for k in small]) if small else np.zeros(0, int)
     faces = faces[patches.sizes[patches.face_patch[faces]] >= 2] if len(faces) else faces
     out = patch_candidates(mesh, faces, theta, h, allowed)

@@ -29,6 +29,9 @@ from trimesh.triangles import closest_point
 
 from planner.segment_distance import segment_triangle_distance
 
+# A segment is queried in at most this many pieces (more would only cost time).
+_MAX_PIECES = 8
+
 __all__ = ["SurfacePatches", "PATCH_ANGLE", "bounding_spheres", "pairs_near", "faces_near"]
 
 #: Largest angle (radians) between the normals of neighbours joined into one patch:
@@ -155,7 +158,8 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     # Query along pieces of at most 2 h, whose spheres hug the corridor: far fewer
     # pairs than one sphere about each whole segment.
     length = np.linalg.norm(ends - starts, axis=1)
-    pieces = np.maximum(1, np.ceil(length / (2.0 * h))).astype(np.int64)
+    ratio = length / (2.0 * h) if h > 0 else np.ones_like(length)
+    pieces = np.clip(np.ceil(ratio), 1, _MAX_PIECES).astype(np.int64)
     owner = np.repeat(np.arange(len(starts)), pieces)
     j = np.arange(len(owner)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
     frac = (j + 0.5) / pieces[owner]
@@ -163,15 +167,17 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     half = 0.5 * length[owner] / pieces[owner]
     pi, tj = pairs_near(centers, radii, mid, half, h)
     ci = owner[pi]
-    if len(ci):
-        uniq = np.unique(ci * mesh.n_faces + tj)
-        ci, tj = uniq // mesh.n_faces, uniq % mesh.n_faces
     if select is not None and len(ci):
         keep = select(ci, tj)
         ci, tj = ci[keep], tj[keep]
     if len(ci):
         keep = ~_surely_far(mesh, starts, ends, ci, tj, h)
         ci, tj = ci[keep], tj[keep]
+    if len(ci) and (pieces > 1).any():
+        # Neighbouring pieces find the same triangles: measure each pair once.
+        key = np.sort(ci * mesh.n_faces + tj)
+        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
+        ci, tj = key // mesh.n_faces, key % mesh.n_faces
     hit = np.zeros(len(ci), bool)
     point = np.all(starts == ends, axis=1)
     for lo in range(0, len(ci), chunk):
