@@ -10,6 +10,7 @@ counts, which must agree.
 
     python scripts/validate_spatial.py                    # three parts, 2000 trials each
     python scripts/validate_spatial.py --trials 200 --parts diff_carrier
+    python scripts/validate_spatial.py --plans plans/    # plans/diff_carrier.json, ...
 """
 
 from __future__ import annotations
@@ -69,7 +70,12 @@ def run_part(name: str, args) -> dict:
     rel, extra = PARTS[name]
     path = Path(pybullet_data.getDataPath()) / rel
     out = Path(args.out) / name
-    argv = ["validate", str(path), *extra, "--sigma", "0.5mm", "--eps", "0.025mm"]
+    stored = Path(args.plans) / f"{name}.json" if args.plans else None
+    if stored is not None and stored.exists():
+        # A stored plan of this part (probe plan ... --json): checked against the mesh.
+        argv = ["validate", str(path), "--plan", str(stored)]
+    else:
+        argv = ["validate", str(path), *extra, "--sigma", "0.5mm", "--eps", "0.025mm"]
     argv += ["--trials", str(args.trials), "--workers", str(args.workers), "--out", str(out)]
     argv += ["--noise", args.noise, "--seed", str(args.seed), "--json", str(out / "cli.json")]
     t0 = time.perf_counter()
@@ -101,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise", default="uniform", choices=["uniform", "gaussian"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(ROOT / "runs" / "validate_spatial"))
+    p.add_argument(
+        "--plans", help="a directory of stored plans NAME.json to validate instead of planning"
+    )
     args = p.parse_args(argv)
     names = [n.strip() for n in args.parts.split(",") if n.strip()]
     unknown = [n for n in names if n not in PARTS]
