@@ -8,20 +8,20 @@ at the contact (the reading's first-order change is that of the tangent line).
 Validity over the sigma-ball (every part point moves at most h, every feature turns at
 most ``theta_max``), conservative like :mod:`planner.probes`:
 
-1. ``h_c <= EXTEND r`` (:data:`planner.arc_model.EXTEND`), with
-   ``h_c = h max(1, |c - centroid| / R)`` bounding the motion of the circle's center
-   (which, unlike the part's points, may lie farther than R from the centroid): the
-   center stays within h_c of the beam line, so the beam meets the circle, on its near
-   side, at an angle within ``asin(h_c / r)`` of ``phi`` in the circle's frame; with the
-   rotation, within ``m = asin(h_c / r) + theta_max`` of ``phi`` in the part's frame
-   (and the reading model is exact there);
+1. ``h < r`` and ``sin(m) <= EXTEND`` (:data:`planner.arc_model.EXTEND`), with
+   ``m = asin(h / r) + theta_max``: a part point the displaced beam meets moved by at
+   most h, so in the part's frame it lies within h of the nominal beam line, the radial
+   line through the center; on the circle's near side such points lie within
+   ``asin(h / r)`` of ``phi`` (``m`` adds the rotation, conservatively). In the circle's
+   own frame the hit is then within m of the beam, so its offset from the center stays
+   below ``EXTEND r``, where the reading model is exact;
 2. the arc covers ``[phi - m, phi + m]``: the first hit on the circle is on the arc,
    which faces the beam there (``n . l <= -sqrt(1 - (h / r)^2)``);
 3. the start lies outside the part, farther than ``h + slack`` from every edge
    (``slack = Part.boundary_slack``: the polygon is within it of the arcs);
 4. no edge of another feature that could face the beam comes within ``h + slack`` of
    the corridor from the start to the deepest possible hit,
-   ``p + (h + r - sqrt(r^2 - h_c^2)) l``.
+   ``p + (h + r - sqrt(r^2 - h^2)) l``.
 
 Examples
 --------
@@ -53,18 +53,17 @@ _AROUND = 8
 
 
 def arc_margin(radius: float, h: float, theta_max: float) -> float:
-    """Angle the contact can slide over the sigma-ball (rule 1); ``inf`` past ``EXTEND r``.
-
-    ``h`` bounds the motion of the circle's center (``h_c`` of the module docstring).
+    """Angle the contact can slide over the sigma-ball (rule 1); ``inf`` if rule 1 fails.
 
     Examples
     --------
     >>> round(arc_margin(10.0, 5.0, 0.01), 6), arc_margin(10.0, 10.0, 0.0)
     (0.533599, inf)
     """
-    if not h <= EXTEND * radius:
+    if not h < radius:
         return math.inf
-    return math.asin(h / radius) + theta_max
+    m = math.asin(h / radius) + theta_max
+    return m if m < math.pi / 2 and math.sin(m) <= EXTEND else math.inf
 
 
 def ray_arc_hit(start, direction, center, radius: float):
@@ -85,25 +84,19 @@ def ray_arc_hit(start, direction, center, radius: float):
         return np.where(disc >= 0, along - np.sqrt(np.maximum(disc, 0.0)), np.nan)
 
 
-def _approach(contacts, dirs, radii, h: float, slack: float, hc=None):
-    hc = h if hc is None else hc  # the circle's center may move farther than its points
-    reach = h + radii - np.sqrt(np.maximum(radii * radii - hc * hc, 0.0))
+def _approach(contacts, dirs, radii, h: float, slack: float):
+    reach = h + radii - np.sqrt(np.maximum(radii * radii - h * h, 0.0))
     t0 = 2.0 * (reach + h + slack)
     starts = contacts - t0[:, None] * dirs
     ends = contacts + (reach * (1.0 + 1e-6))[:, None] * dirs
     return starts, ends
 
 
-def _center_motion(part: Part, centers: np.ndarray, h: float) -> np.ndarray:
-    """``h_c`` per arc: h scaled by how far beyond R its center lies from the centroid."""
-    return h * np.maximum(1.0, np.hypot(*(centers - part.centroid).T) / part.radius)
-
-
-def _valid(part: Part, contacts, dirs, feats, radii, h: float, sin_th: float, hc) -> np.ndarray:
+def _valid(part: Part, contacts, dirs, feats, radii, h: float, sin_th: float) -> np.ndarray:
     """Rules 3 and 4 of the module docstring."""
     slack = part.boundary_slack
     clear = h + slack
-    starts, ends = _approach(contacts, dirs, radii, h, slack, hc)
+    starts, ends = _approach(contacts, dirs, radii, h, slack)
     ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
     tree = part.edge_tree
     pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=clear)
@@ -149,8 +142,7 @@ def arc_candidates(
     for k, f in enumerate(part.boundary):
         if f.kind != "arc" or not f.convex:
             continue
-        hc = float(_center_motion(part, np.asarray(f.center, float)[None], h)[0])
-        m = arc_margin(f.radius, hc, theta_max) * (1.0 + 1e-6) + 1e-12
+        m = arc_margin(f.radius, h, theta_max) * (1.0 + 1e-6) + 1e-12
         if not f.span > 2.0 * m:
             continue
         wide += 1
@@ -186,8 +178,7 @@ def arc_candidates(
     normals = np.column_stack([np.cos(phi), np.sin(phi)])
     contacts = centers + radii[:, None] * normals
     dirs = -normals
-    hcs = _center_motion(part, centers, h)
-    ok = _valid(part, contacts, dirs, feats, radii, h, sin_th, hcs)
+    ok = _valid(part, contacts, dirs, feats, radii, h, sin_th)
     # Per arc end keep the first valid position (the one nearest the end), as for lines.
     keep = ok & (where == 2)
     seen: set[tuple[int, int]] = set()
@@ -206,7 +197,7 @@ def arc_candidates(
         feats[idx],
         inner[idx],
     )
-    starts = _approach(contacts, dirs, radii[idx], h, part.boundary_slack, hcs[idx])[0]
+    starts = _approach(contacts, dirs, radii[idx], h, part.boundary_slack)[0]
     return {
         "starts": starts,
         "directions": dirs,

@@ -445,8 +445,10 @@ def candidates(
             found_u.append(u[ok])
             found_interior.append(np.zeros(int(ok.sum()), bool))
             pending = pending[~ok]
-            if part.is_convex:
-                break  # rules 3 and 4 cannot fail on a convex part: no need to step
+            if part.is_convex and part.boundary_slack == 0:
+                # Rules 3 and 4 cannot fail on a convex polygon: no need to step. With
+                # arcs they can: the clearance grows by the slack, past the end offset.
+                break
     if interior:
         j = np.arange(1, interior + 1) / (interior + 1)
         pidx = np.repeat(np.arange(len(pair_edge)), interior)

@@ -391,3 +391,57 @@ def test_plan_certified_keeps_a_plan_that_certifies():
     s = plan_certified(part, 0.3, 0.025, tolerance=1e-6)
     ref = plan(part, 0.3, 0.025, tolerance=1e-6)
     assert s.certified and s.sigma == 0.3 and s.gamma == ref.gamma
+
+
+def test_arc_validity_bounds_a_far_center_motion():
+    # A shallow arc (r = 100) on a part of radius ~20: its center lies ~97 from the
+    # centroid, so a rotation moves it ~5 times farther than any point of the part; the
+    # contact (a part point) still moves by at most h. It must stay on the arc for every
+    # pose of the ball (brute force over its surface, where the slide is largest).
+    r, half = 100.0, 20.0
+    cy = 5.0 - math.sqrt(r * r - half * half)
+    a_hi = math.atan2(5.0 - cy, -half)
+    a_lo = math.atan2(5.0 - cy, half)
+    outline = np.vstack(
+        [
+            _line((-half, 0.0), (half, 0.0)),
+            _line((half, 0.0), (half, 5.0)),
+            _arc((0.0, cy), r, a_lo, a_hi, sag=1e-6),
+            _line((-half, 5.0), (-half, 0.0)),
+        ]
+    )
+    part = Part(outline, name="shallow", curves=1e-5)
+    (k,) = [i for i, f in enumerate(part.boundary) if f.kind == "arc"]
+    arc = part.boundary[k]
+    assert np.hypot(*(np.asarray(arc.center) - part.centroid)) > 4 * part.radius
+    sigma = 0.5
+    s = plan(part, sigma, 0.025, tolerance=1e-6)
+    cands = s.candidates
+    on_arc = np.flatnonzero(cands.features == k)
+    assert on_arc.size
+    model = ArcReadingModel(part, cands.starts[on_arc], cands.directions[on_arc], [k] * on_arc.size)
+    # The ball's surface in (t, R theta), densely: the slide peaks there.
+    a = np.linspace(0, 2 * math.pi, 721)
+    b = np.linspace(-math.pi / 2, math.pi / 2, 181)
+    A, B = np.meshgrid(a, b)
+    w = sigma * np.column_stack(
+        [(np.cos(B) * np.cos(A)).ravel(), (np.cos(B) * np.sin(A)).ravel(), np.sin(B).ravel()]
+    )
+    o = w.copy()
+    o[:, 2] /= part.radius
+    h = model.readings(o)  # (n, k)
+    hit = cands.starts[on_arc][None] + h[..., None] * cands.directions[on_arc][None]
+    # Back into the part's frame: undo the translation, then the rotation about the centroid.
+    c, sn = np.cos(-o[:, 2])[:, None], np.sin(-o[:, 2])[:, None]
+    rel = hit - part.centroid - o[:, None, :2]
+    back = np.stack([c * rel[..., 0] - sn * rel[..., 1], sn * rel[..., 0] + c * rel[..., 1]], -1)
+    back += part.centroid
+    ang = np.arctan2(back[..., 1] - arc.center[1], back[..., 0] - arc.center[0])
+    assert np.allclose(np.hypot(*(back - arc.center).transpose(2, 0, 1)), r, atol=1e-9)
+    assert arc.contains_angle(ang).all()
+    # The slide in the part's frame stays within asin(h / r) of the nominal contact (the
+    # hit is a part point, which moved by at most h), and comes close to it.
+    nominal = np.arctan2(*(cands.contacts[on_arc] - arc.center).T[::-1])
+    slide = np.abs(ang - nominal[None]).max()
+    bound = math.asin(motion_bound(sigma, "2") / r)
+    assert 0.5 * bound < slide <= bound * (1 + 1e-6)
