@@ -32,7 +32,14 @@ from planner.segment_distance import segment_triangle_distance
 # A segment is queried in at most this many pieces (more would only cost time).
 _MAX_PIECES = 8
 
-__all__ = ["SurfacePatches", "PATCH_ANGLE", "bounding_spheres", "pairs_near", "faces_near"]
+__all__ = [
+    "SurfacePatches",
+    "PATCH_ANGLE",
+    "bounding_spheres",
+    "pairs_near",
+    "faces_near",
+    "triangle_trees",
+]
 
 #: Largest angle (radians) between the normals of neighbours joined into one patch:
 #: 25 degrees, beyond the 22.5 degrees of a 16-sided cylinder's panels and below any
@@ -96,26 +103,26 @@ def bounding_spheres(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
 
 
-def pairs_near(centers, radii, mid, half, h):
+def pairs_near(centers, radii, mid, half, h, trees=None):
     """Query-triangle pairs whose bounding spheres come within h of the balls (mid, half).
 
     Triangles are bucketed by radius and queries by half-length (factors of 2), each
-    pair of buckets searched with two k-d trees at once, so one large triangle or one
-    long segment does not widen the search for all the others. Every pair whose
-    triangle comes within h of a query segment (centre mid, half-length half) is
-    returned, and some more.
+    pair of buckets searched with two k-d trees at once (``trees``: the triangles'
+    buckets and trees from :func:`triangle_trees`, built when not given), so one
+    large triangle or one long segment does not widen the search for all the others.
+    Every pair whose triangle comes within h of a query segment (centre mid,
+    half-length half) is returned, and some more.
     """
     mid = np.asarray(mid, float).reshape(-1, 3)
     half = np.asarray(half, float).reshape(-1)
     if not len(mid) or not len(centers):
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     ci_all, tj_all = [], []
-    scale = np.log2(np.maximum(radii, 1e-300))
-    t_bucket = np.floor(scale - scale.min()).astype(np.int64)
     q_scale = np.log2(np.maximum(half, 1e-3 * max(h, 1e-300)) + h)
     q_bucket = np.floor(q_scale - q_scale.min()).astype(np.int64)
-    t_groups = [np.flatnonzero(t_bucket == b) for b in np.unique(t_bucket)]
-    t_trees = [cKDTree(centers[idx]) for idx in t_groups]
+    if trees is None:
+        trees = triangle_trees(centers, radii)
+    t_groups, t_trees = trees
     for qb in np.unique(q_bucket):
         qi = np.flatnonzero(q_bucket == qb)
         q_tree = cKDTree(mid[qi])
@@ -131,6 +138,14 @@ def pairs_near(centers, radii, mid, half, h):
     if not ci_all:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     return np.concatenate(ci_all).astype(np.int64), np.concatenate(tj_all).astype(np.int64)
+
+
+def triangle_trees(centers, radii):
+    """Triangles bucketed by bounding radius (factors of 2) and a k-d tree per bucket."""
+    scale = np.log2(np.maximum(radii, 1e-300))
+    t_bucket = np.floor(scale - scale.min()).astype(np.int64)
+    groups = [np.flatnonzero(t_bucket == b) for b in np.unique(t_bucket)]
+    return groups, [cKDTree(centers[idx]) for idx in groups]
 
 
 def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
@@ -165,7 +180,10 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     frac = (j + 0.5) / pieces[owner]
     mid = starts[owner] + frac[:, None] * (ends - starts)[owner]
     half = 0.5 * length[owner] / pieces[owner]
-    pi, tj = pairs_near(centers, radii, mid, half, h)
+    cache = mesh._cache  # noqa: SLF001 - the mesh's own per-instance cache
+    if "sphere_trees" not in cache:
+        cache["sphere_trees"] = triangle_trees(centers, radii)
+    pi, tj = pairs_near(centers, radii, mid, half, h, cache["sphere_trees"])
     ci = owner[pi]
     if select is not None and len(ci):
         keep = select(ci, tj)
