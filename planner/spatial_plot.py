@@ -1,5 +1,6 @@
-"""A 3-D picture of a spatial plan: the mesh, every beam from its start to its contact,
-the contacts, and the target facets' normals.
+"""A 3-D picture of a spatial plan: the mesh, every beam from its start to its contact
+(continued dashed to 0.3 R where the approach is short), the contacts, and the target
+facets' normals.
 
 Built with matplotlib's object API (:func:`planner.plotting.new_figure`), so nothing
 touches pyplot's state. Large meshes are drawn from an even sample of at most
@@ -56,14 +57,21 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
         )
     )
     R = mesh.radius
+    tails = []
     for i, p in enumerate(strategy.probes):
+        # The beam from its start to the contact; drawn back to at least 0.3 R (dashed
+        # beyond the start) so that short approach distances stay visible.
         seg = np.stack([p.start, p.contact])
-        ax.plot(*seg.T, color="tab:blue", linewidth=1.2)
-        ax.scatter(*p.contact, color="tab:red", s=12, depthshade=False)
+        ax.plot(*seg.T, color="tab:blue", linewidth=1.8)
+        tail = p.contact - max(0.3 * R, p.nominal_reading) * p.direction
+        if p.nominal_reading < 0.3 * R:
+            ax.plot(*np.stack([tail, p.start]).T, color="tab:blue", linewidth=0.9, ls="--")
+        tails.append(tail)
+        ax.scatter(*p.contact, color="tab:red", s=22, depthshade=False)
         tip = p.contact + 0.12 * R * p.normal
         ax.plot(*np.stack([p.contact, tip]).T, color="tab:green", linewidth=0.8)
-        ax.text(*p.start, str(i), fontsize=7, color="tab:blue")
-    pts = np.vstack([mesh.vertices, [p.start for p in strategy.probes]])
+        ax.text(*tail, str(i), fontsize=7, color="tab:blue")
+    pts = np.vstack([mesh.vertices, [p.start for p in strategy.probes], *tails])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2
     for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
@@ -75,8 +83,10 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
     ax.set_zlabel(f"z ({u})")
     cert = strategy.gamma_certified
     cert_text = f"{cert:.3g}" if np.isfinite(cert) else "none"
+    dofs = getattr(strategy, "dofs", tuple(range(6)))
+    over = "" if len(dofs) == 6 else " over " + ",".join(strategy.DOF_NAMES[d] for d in dofs)
     ax.set_title(
-        f"{mesh.name}: {strategy.count} probes, Gamma {strategy.gamma:.3g} {u} "
+        f"{mesh.name}: {strategy.count} probes, Gamma{over} {strategy.gamma:.3g} {u} "
         f"(all {strategy.gamma_all:.3g}), certified {cert_text}\n"
         f"sigma {strategy.sigma:g}, eps {strategy.eps:g}, {strategy.norm}-norm, "
         f"{len(mesh.facets)} facets",

@@ -1,8 +1,12 @@
-"""Reproduce the thesis's figures 2, 4 and 6, and draw S and its dual for a strategy.
+"""Reproduce the thesis's figures 2, 4 and 6, draw S and its dual, and a spatial plan.
 
 Usage: python scripts/figures.py [--out DIR] [--part PART | --plan plan.json]
+                                 [--mesh MESH] [--spatial-png PNG]
 Writes fig2_candidates.png, fig4_edge_regions.png, fig6_translation_regions.png and
-S_and_dual.png (for the given plan, or a plan of PART, default the triangle).
+S_and_dual.png (for the given planar plan, or a plan of PART, default the triangle),
+and the README's 3-D picture of a spatial plan (``docs/img/spatial-plan.png``: the
+pybullet_data differential carrier at sigma 0.5 mm, eps 0.025 mm, with its beams and
+contacts; a spatial ``--plan`` file is drawn instead).
 """
 
 from __future__ import annotations
@@ -17,14 +21,31 @@ from planner.plot_polytope import plot_polytope
 from planner.plot_regions import plot_edge_regions, plot_translation_regions
 from planner.plotting import plot_candidates
 from planner.probes import candidates
-from planner.strategy import Strategy, plan
+from planner.strategy import load_plan, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+CARRIER = ROOT / ".venv/lib/python3.11/site-packages/pybullet_data/differential/diff_carrier.stl"
+
+
+def spatial_plan_figure(mesh_path: Path, png: Path, sigma: float, eps: float, s=None) -> None:
+    """Plan the mesh (millimetres, slivers kept) unless a plan is given, and draw it."""
+    from planner.mesh import Mesh
+    from planner.spatial_plan import plan_mesh
+
+    if s is None:
+        s = plan_mesh(Mesh.from_file(mesh_path, slivers="keep"), sigma, eps, method="greedy")
+    png.parent.mkdir(parents=True, exist_ok=True)
+    s.plot(png)
+    print(f"{png}: {s.part.name}, {s.count} probes, Gamma {s.gamma:.4g} {s.part.units}")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/figures")
     ap.add_argument("--part", default="triangle")
-    ap.add_argument("--plan", help="a probe-plan/1 file for the S and dual figure")
+    ap.add_argument("--plan", help="a plan file: planar for the S and dual figure, or spatial")
+    ap.add_argument("--mesh", default=str(CARRIER), help="the mesh of the spatial figure (mm)")
+    ap.add_argument("--spatial-png", default=str(ROOT / "docs/img/spatial-plan.png"))
     ap.add_argument("--sigma", type=float, default=0.5)
     ap.add_argument("--eps", type=float, default=0.025)
     args = ap.parse_args(argv)
@@ -42,12 +63,12 @@ def main(argv=None) -> int:
         plot_translation_regions(
             triangle, cands.probes(first), 1, args.eps, out / "fig6_translation_regions.png"
         )
-        s = (
-            Strategy.load(args.plan)
-            if args.plan
-            else plan(Part.resolve(args.part), args.sigma, args.eps)
-        )
+        s = load_plan(args.plan) if args.plan else None
+        spatial = s if getattr(s, "dim", 2) == 3 else None
+        if s is None or spatial is not None:
+            s = plan(Part.resolve(args.part), args.sigma, args.eps)
         plot_polytope(s, out / "S_and_dual.png")
+        spatial_plan_figure(Path(args.mesh), Path(args.spatial_png), args.sigma, args.eps, spatial)
     except (PartError, PlanError, ValueError, OSError) as exc:
         print(f"figures: error: {exc}", file=sys.stderr)
         return 2
