@@ -27,10 +27,12 @@ Examples
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from planner.displacement import parse_norm
-from planner.reading_model import ReadingModel, weighted
+from planner.reading_model import ReadingModel, pose_scale, weighted
 
 __all__ = [
     "spd_solve",
@@ -38,6 +40,8 @@ __all__ = [
     "minimax_in_ball",
     "lawson_in_ball",
     "worst_residuals",
+    "finite_jacobian",
+    "model_dim",
     "LAWSON_ITERS",
 ]
 
@@ -48,8 +52,16 @@ _CENTRED = 0.05
 _LP_ITERS = 400
 #: Lawson iterations before a row goes to the trust-region fit (most stop within 3).
 LAWSON_ITERS = 6
-# One-norm ball as a polytope: s . p <= sigma for the 8 sign vectors s.
-_SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], float)
+
+
+def _signs(n: int) -> np.ndarray:
+    """The 1-norm ball as a polytope: ``s . p <= sigma`` for the 2^n sign vectors s."""
+    return np.array(list(itertools.product((1, -1), repeat=n)), float)
+
+
+def model_dim(model) -> int:
+    """Pose coordinates of a reading model: its ``dim`` (3 for planar models without one)."""
+    return int(getattr(model, "dim", 3))
 
 
 def spd_solve(A: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -81,7 +93,8 @@ def spd_solve(A: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 def ball_norms(w: np.ndarray, norm: str) -> np.ndarray:
-    """Row-wise m-norm of weighted displacements ``(..., 3)``, by elementwise formulas.
+    """Row-wise m-norm of weighted displacements ``(..., n)``, by elementwise formulas
+    (coordinates summed left to right, so a row's norm does not depend on its batch).
 
     Examples
     --------
@@ -89,39 +102,66 @@ def ball_norms(w: np.ndarray, norm: str) -> np.ndarray:
     [5.0]
     >>> ball_norms(np.array([[3.0, -4.0, 1.0]]), "1").tolist()
     [8.0]
+    >>> ball_norms(np.array([[1.0, -2.0, 0.0, 0.0, 3.0, 0.5]]), "inf").tolist()
+    [3.0]
     """
     a = np.abs(np.asarray(w, float))
     m = parse_norm(norm)
+    n = a.shape[-1]
     if m == "1":
-        return a[..., 0] + a[..., 1] + a[..., 2]
+        out = a[..., 0] + a[..., 1]
+        for i in range(2, n):
+            out = out + a[..., i]
+        return out
     if m == "inf":
-        return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
-    return np.sqrt(a[..., 0] ** 2 + a[..., 1] ** 2 + a[..., 2] ** 2)
+        out = np.maximum(a[..., 0], a[..., 1])
+        for i in range(2, n):
+            out = np.maximum(out, a[..., i])
+        return out
+    out = a[..., 0] ** 2 + a[..., 1] ** 2
+    for i in range(2, n):
+        out = out + a[..., i] ** 2
+    return np.sqrt(out)
 
 
 def worst_residuals(model: ReadingModel, poses, R: np.ndarray, used: np.ndarray) -> np.ndarray:
-    """``max_k |h_k(o) - r_k|`` over the probes read, per row (0 with none read)."""
+    """``max_k |h_k(o) - r_k|`` over the probes read, per row (0 with none read).
+
+    A probe read whose ray misses the part at the pose (the model reads NaN, possible
+    on meshes far outside the ball) counts as an infinite residual.
+    """
     res = np.abs(model.readings(poses) - np.where(used, R, 0.0))
+    res = np.where(np.isnan(res), np.inf, res)
     return np.where(used, res, 0.0).max(axis=-1)
+
+
+def finite_jacobian(model: ReadingModel, poses, used: np.ndarray):
+    """Weighted Jacobian and readings at ``poses`` with the rows of probes not read, or
+    whose ray misses there, zeroed: (J, h, live) with ``live`` the rows kept."""
+    J = model.weighted_jacobian(poses)
+    h = model.readings(poses)
+    live = used & np.isfinite(h) & np.isfinite(J).all(axis=-1)
+    return np.where(live[..., None], J, 0.0), np.where(live, h, 0.0), live
 
 
 def _lp_rows(Jw, b, used, p0, delta, sigma, norm):
     """The LP's linear rows ``a . z <= c`` over z = (u, tau), with their weights."""
     B, k = b.shape
-    box = np.stack([np.eye(3), -np.eye(3)]).reshape(6, 3)
-    hi = np.repeat(delta[:, None], 6, axis=1)
+    n = Jw.shape[-1]
+    box = np.stack([np.eye(n), -np.eye(n)]).reshape(2 * n, n)
+    hi = np.repeat(delta[:, None], 2 * n, axis=1)
     if norm == "inf":  # the inf-ball is a box too: keep the tighter bound per side
         hi = np.minimum(hi, sigma - np.concatenate([p0, -p0], axis=1))
     blocks = [
         (np.concatenate([Jw, -np.ones((B, k, 1))], axis=2), b, used),
         (np.concatenate([-Jw, -np.ones((B, k, 1))], axis=2), -b, used),
-        (np.broadcast_to(np.hstack([box, np.zeros((6, 1))]), (B, 6, 4)), hi, None),
+        (np.broadcast_to(np.hstack([box, np.zeros((2 * n, 1))]), (B, 2 * n, n + 1)), hi, None),
     ]
     if norm == "1":
-        sp = sum(_SIGNS[None, :, i] * p0[:, None, i] for i in range(3))
-        blocks.append(
-            (np.broadcast_to(np.hstack([_SIGNS, np.zeros((8, 1))]), (B, 8, 4)), sigma - sp, None)
-        )
+        signs = _signs(n)
+        sp = sum(signs[None, :, i] * p0[:, None, i] for i in range(n))
+        rows = np.hstack([signs, np.zeros((len(signs), 1))])
+        blocks.append((np.broadcast_to(rows, (B, len(signs), n + 1)), sigma - sp, None))
     A = np.concatenate([blk[0] for blk in blocks], axis=1)
     c = np.concatenate([blk[1] for blk in blocks], axis=1)
     wt = np.concatenate(
@@ -132,7 +172,7 @@ def _lp_rows(Jw, b, used, p0, delta, sigma, norm):
 
 
 def _slacks(A, c, z):
-    return c - sum(A[..., j] * z[:, None, j] for j in range(4))
+    return c - sum(A[..., j] * z[:, None, j] for j in range(z.shape[1]))
 
 
 def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
@@ -144,12 +184,13 @@ def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
     rounding level of its data. Returns u, strictly feasible.
     """
     B, k = b.shape
+    n = Jw.shape[-1]
     A, c, wt = _lp_rows(Jw, b, used, p0, delta, sigma, norm)
     two = norm == "2"
     nu = wt.sum(axis=1) + (1.0 if two else 0.0)
-    z = np.zeros((B, 4))
-    z[:, 3] = np.where(used, np.abs(b), 0.0).max(axis=1) + scale
-    t = nu / z[:, 3]
+    z = np.zeros((B, n + 1))
+    z[:, n] = np.where(used, np.abs(b), 0.0).max(axis=1) + scale
+    t = nu / z[:, n]
     floor = 1e-14 * (np.abs(c).max(axis=1) + z[:, 3])
     goal = np.full(B, -np.inf) if target is None else np.asarray(target, float)
     res_rows = wt[:, : 2 * k] > 0
@@ -161,24 +202,24 @@ def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
         Ar, wr, zr, tr = A[rows], wt[rows], z[rows], t[rows]
         s = _slacks(Ar, c[rows], zr)
         inv = wr / s
-        g = np.stack([(inv * Ar[..., j]).sum(axis=1) for j in range(4)], axis=1)
-        g[:, 3] += tr
+        g = np.stack([(inv * Ar[..., j]).sum(axis=1) for j in range(n + 1)], axis=1)
+        g[:, n] += tr
         inv2 = inv / s
-        H = np.empty((rows.size, 4, 4))
-        for i in range(4):
+        H = np.empty((rows.size, n + 1, n + 1))
+        for i in range(n + 1):
             for j in range(i + 1):
                 H[:, i, j] = H[:, j, i] = (inv2 * Ar[..., i] * Ar[..., j]).sum(axis=1)
         if two:
-            p = p0[rows] + zr[:, :3]
-            q = sigma**2 - (p[:, 0] ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2)
-            g[:, :3] += 2.0 * p / q[:, None]
-            for i in range(3):
+            p = p0[rows] + zr[:, :n]
+            q = sigma**2 - _sq_norm(p)
+            g[:, :n] += 2.0 * p / q[:, None]
+            for i in range(n):
                 H[:, i, i] += 2.0 / q
-                for j in range(3):
+                for j in range(n):
                     H[:, i, j] += 4.0 * p[:, i] * p[:, j] / q**2
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             dz = -spd_solve(H, g)
-            dec = -sum(g[:, j] * dz[:, j] for j in range(4))
+            dec = -sum(g[:, j] * dz[:, j] for j in range(n + 1))
             lam = np.sqrt(np.where(np.isfinite(dec), np.maximum(dec, 0.0), np.inf))
             # Damped Newton (step 1 / (1 + lambda)) stays in the domain of a
             # self-concordant barrier; near the centre the full step does too.
@@ -187,16 +228,24 @@ def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
             s_new = _slacks(Ar, c[rows], z_new)
             ok = np.isfinite(z_new).all(axis=1) & (s_new.min(axis=1) > 0)
             if two:
-                p = p0[rows] + z_new[:, :3]
-                ok &= sigma**2 - (p[:, 0] ** 2 + p[:, 1] ** 2 + p[:, 2] ** 2) > 0
+                p = p0[rows] + z_new[:, :n]
+                ok &= sigma**2 - _sq_norm(p) > 0
         z[rows[ok]] = z_new[ok]
-        lin = z_new[:, 3] - np.where(res_rows[rows], s_new[:, : 2 * k], np.inf).min(axis=1)
+        lin = z_new[:, n] - np.where(res_rows[rows], s_new[:, : 2 * k], np.inf).min(axis=1)
         centred = lam < _CENTRED
         done = ~ok | (centred & (nu[rows] / tr <= gap)) | (lin <= goal[rows])
         done |= s_new.min(axis=1) <= floor[rows]
         t[rows] = np.where(centred & ~done, tr * _MU, tr)
         active[rows[done]] = False
-    return z[:, :3]
+    return z[:, :n]
+
+
+def _sq_norm(p: np.ndarray) -> np.ndarray:
+    """Row-wise squared 2-norm, summed left to right (batch-independent)."""
+    out = p[:, 0] ** 2 + p[:, 1] ** 2
+    for i in range(2, p.shape[1]):
+        out = out + p[:, i] ** 2
+    return out
 
 
 def minimax_in_ball(
@@ -238,12 +287,13 @@ def minimax_in_ball(
     """
     norm = parse_norm(norm)
     rad = model.part.radius
+    n = model_dim(model)
+    scale = pose_scale(n, rad)
     p = weighted(np.atleast_2d(o0), rad)
     # A strictly interior start keeps the barrier subproblems strictly feasible.
     nrm = ball_norms(p, norm)
     p = p * np.minimum(1.0, 0.999 * sigma / np.maximum(nrm, 1e-300))[:, None]
-    o = p.copy()
-    o[:, 2] /= rad
+    o = p / scale
     F = worst_residuals(model, o, R, used)
     delta = np.full(len(o), 2.0 * sigma)
     tiny = 1e-10 * eps
@@ -254,17 +304,18 @@ def minimax_in_ball(
         rows = np.flatnonzero(active)
         if rows.size == 0:
             break
-        m = used[rows]
-        Jw = model.weighted_jacobian(o[rows]) * m[..., None]
-        b = np.where(m, R[rows] - model.readings(o[rows]), 0.0)
+        # Inside the ball every ray of a valid plan meets the part; a probe whose ray
+        # misses anyway drops out of the linearization (its residual stays infinite).
+        Jw, h, m = finite_jacobian(model, o[rows], used[rows])
+        b = np.where(m, R[rows] - h, 0.0)
         # A first step only needs to clear stop_below with a little room for the second
         # order; later ones solve their LP fully, as the convergence theorem assumes.
         target = None if stop_below is None or it else np.full(rows.size, 0.99 * stop_below)
         u = _lp_fit(Jw, b, m, p[rows], delta[rows], sigma, norm, eps, 1e-3 * tiny, target)
-        lin = sum(Jw[..., j] * u[:, None, j] for j in range(3)) - b
+        lin = sum(Jw[..., j] * u[:, None, j] for j in range(n)) - b
         pred = F[rows] - np.where(m, np.abs(lin), 0.0).max(axis=1)
-        o_new = o[rows] + u / np.array([1.0, 1.0, rad])
-        F_new = worst_residuals(model, o_new, R[rows], m)
+        o_new = o[rows] + u / scale
+        F_new = worst_residuals(model, o_new, R[rows], used[rows])
         ared = F[rows] - F_new
         stationary = pred <= tiny
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -321,8 +372,9 @@ def lawson_in_ball(
     """
     norm = parse_norm(norm)
     rad = model.part.radius
-    scale = np.array([1.0, 1.0, rad])
-    o = np.array(o0, float).reshape(-1, 3)
+    n = model_dim(model)
+    scale = pose_scale(n, rad)
+    o = np.array(o0, float).reshape(-1, n)
     r = np.where(used, R, 0.0)
     inside = ball_norms(weighted(o, rad), norm) <= sigma
     best_o = o.copy()
@@ -333,21 +385,21 @@ def lawson_in_ball(
         rows = np.flatnonzero(active)
         if rows.size == 0:
             break
-        res = np.where(used[rows], r[rows] - model.readings(o[rows]), 0.0)
+        J, h, live = finite_jacobian(model, o[rows], used[rows])
+        res = np.where(live, r[rows] - h, 0.0)
         wr = w[rows] * np.abs(res)
         total = wr.sum(axis=1)
         # Zero residuals everywhere: the row is already exact and stopped above.
         wr = wr / np.where(total > 0, total, 1.0)[:, None]
-        w[rows] = wr
-        J = model.weighted_jacobian(o[rows])
-        A = np.empty((rows.size, 3, 3))
-        for i in range(3):
+        w[rows] = np.where(live, wr, w[rows])  # a ray that missed keeps its weight
+        A = np.empty((rows.size, n, n))
+        for i in range(n):
             for j in range(i + 1):
                 A[:, i, j] = A[:, j, i] = (wr * J[..., i] * J[..., j]).sum(axis=1)
-        ridge = 1e-12 * (A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]) / 3.0 + 1e-300
-        for i in range(3):
+        ridge = _ridge(A)
+        for i in range(n):
             A[:, i, i] += ridge
-        g = np.stack([(wr * J[..., i] * res).sum(axis=1) for i in range(3)], axis=1)
+        g = np.stack([(wr * J[..., i] * res).sum(axis=1) for i in range(n)], axis=1)
         o[rows] += spd_solve(A, g) / scale
         F = worst_residuals(model, o[rows], R[rows], used[rows])
         better = (ball_norms(weighted(o[rows], rad), norm) <= sigma) & (F < best_F[rows])
@@ -355,6 +407,16 @@ def lawson_in_ball(
         best_F[rows[better]] = F[better]
         active[rows[best_F[rows] <= stop_below]] = False
     return best_o, best_F
+
+
+def _ridge(A: np.ndarray) -> np.ndarray:
+    """A relative ridge for batched normal equations (B, n, n): 1e-12 of the mean
+    diagonal (keeps rank-deficient rows solvable; they are flagged elsewhere)."""
+    n = A.shape[-1]
+    trace = A[:, 0, 0] + A[:, 1, 1]
+    for i in range(2, n):
+        trace = trace + A[:, i, i]
+    return 1e-12 * trace / float(n) + 1e-300
 
 
 def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:

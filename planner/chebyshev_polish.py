@@ -28,9 +28,9 @@ import itertools
 import numpy as np
 from scipy.optimize import linprog
 
-from planner.chebyshev import ball_norms, worst_residuals
+from planner.chebyshev import ball_norms, finite_jacobian, model_dim, worst_residuals
 from planner.displacement import parse_norm
-from planner.reading_model import ReadingModel, weighted
+from planner.reading_model import ReadingModel, pose_scale, weighted
 
 __all__ = ["polish_in_ball", "POLISH_ITERS"]
 
@@ -40,15 +40,16 @@ POLISH_ITERS = 30
 
 def _ball_rows(p: np.ndarray, sigma: float, norm: str) -> tuple[np.ndarray, np.ndarray]:
     """Rows ``A u <= b`` keeping ``p + u`` in the m-ball (tangent cut for m = 2)."""
+    d = len(p)
     if norm == "inf":
-        eye = np.eye(3)
+        eye = np.eye(d)
         A = np.vstack([eye, -eye])
         return A, np.concatenate([sigma - p, sigma + p])
     if norm == "1":
-        signs = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
+        signs = np.array(list(itertools.product((1.0, -1.0), repeat=d)))
         return signs, sigma - signs @ p
     n = float(np.linalg.norm(p))
-    direction = p / n if n > 0 else np.array([1.0, 0.0, 0.0])
+    direction = p / n if n > 0 else np.eye(d)[0]
     return direction[None], np.array([sigma - direction @ p])
 
 
@@ -82,17 +83,19 @@ def polish_in_ball(
     """
     norm = parse_norm(norm)
     rad = model.part.radius
-    scale = np.array([1.0, 1.0, rad])
-    poses = np.array(o0, float).reshape(-1, 3)
+    d = model_dim(model)
+    scale = pose_scale(d, rad)
+    poses = np.array(o0, float).reshape(-1, d)
     values = worst_residuals(model, poses, R, used)
     for b in range(len(poses)):
-        m = used[b]
         o, F = poses[b].copy(), float(values[b])
         delta = sigma
         for _ in range(iters):
             p = weighted(o[None], rad)[0]
-            J = model.weighted_jacobian(o)[m]
-            res = R[b, m] - model.readings(o)[m]
+            J_all, h, live = finite_jacobian(model, o[None], used[b][None])
+            m = live[0]
+            J = J_all[0][m]
+            res = R[b, m] - h[0][m]
             A_ball, b_ball = _ball_rows(p, sigma, norm)
             # Variables (u, t): minimise t with |J u - res| <= t, the ball, |u| <= delta.
             k = int(m.sum())
@@ -104,18 +107,20 @@ def polish_in_ball(
                 ]
             )
             rhs = np.concatenate([res, -res, b_ball])
-            bounds = [(-delta, delta)] * 3 + [(0, None)]
-            lp = linprog(np.array([0, 0, 0, 1.0]), A_ub=A, b_ub=rhs, bounds=bounds, method="highs")
+            bounds = [(-delta, delta)] * d + [(0, None)]
+            cost = np.zeros(d + 1)
+            cost[d] = 1.0
+            lp = linprog(cost, A_ub=A, b_ub=rhs, bounds=bounds, method="highs")
             if lp.status != 0:
                 break
-            u = lp.x[:3]
+            u = lp.x[:d]
             cand = p + u
             # HiGHS meets the ball's faces to its feasibility tolerance (and the 2-ball's
             # tangent cut lets a step out a little): pull the step back onto the ball.
             n = float(ball_norms(cand[None], norm)[0])
             cand = cand * min(1.0, sigma * (1.0 - 1e-15) / n) if n > 0 else cand
             o_new = cand / scale
-            F_new = float(worst_residuals(model, o_new[None], R[b : b + 1], m[None])[0])
+            F_new = float(worst_residuals(model, o_new[None], R[b : b + 1], used[b][None])[0])
             if F_new < F:
                 o, F = o_new, F_new
                 delta = min(2.0 * delta, sigma)

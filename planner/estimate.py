@@ -25,6 +25,25 @@ within eps (a bumped part, a wrong edge, a bad sensor) are flagged, never silent
 absorbed. Missing readings (NaN) are estimated around. Results are bit-identical
 whatever the batch: every batched formula is elementwise or a sum over a small axis.
 
+Every estimator is generic in the pose dimension ``model.dim``: 3 for the planar
+models (:class:`ReadingModel`, the arc and plan models), 6 for spatial plans on the
+exact mesh model (:class:`planner.mesh_reading.MeshReadingModel`, weighted coordinates
+``(x, y, z, R rx, R ry, R rz)``); a row needs ``dim`` readings. On a mesh a ray can miss
+the part at poses far outside the ball (the model reads NaN): such a probe sits out
+that step, and a pose where a read probe misses explains nothing.
+
+Examples
+--------
+>>> from planner.mesh import Mesh
+>>> from planner.spatial_plan import plan_mesh
+>>> from planner.mesh_reading import MeshReadingModel
+>>> s = plan_mesh(Mesh.builtin("tetrahedron"), 0.5, 0.025, method="greedy")
+>>> m = MeshReadingModel.of(s)
+>>> o = np.array([[0.2, -0.1, 0.1, 0.0, 0.01, -0.01]])
+>>> b = estimate_batch(m, m.readings(o), s.eps, sigma=s.sigma, gamma=False)
+>>> b.poses.shape, b.consistent.tolist(), bool(pose_error(b.poses[0], o[0], s.part.radius) < 1e-9)
+((1, 6), [True], True)
+
 Why a consistent estimate obeys the bound
 -----------------------------------------
 See :mod:`planner.linearization` (:func:`linearization_factor`, re-exported here).
@@ -39,9 +58,12 @@ import numpy as np
 
 from planner.chebyshev import (  # noqa: F401 - _chebyshev_vertices: kept importable
     _chebyshev_vertices,
+    _ridge,
     ball_norms,
+    finite_jacobian,
     lawson_in_ball,
     minimax_in_ball,
+    model_dim,
     spd_solve,
     worst_residuals,
 )
@@ -50,7 +72,7 @@ from planner.displacement import norm_values, parse_norm
 from planner.errors import PlanError
 from planner.gamma_batch import batch_gamma
 from planner.linearization import linearization_factor, linearization_factors
-from planner.reading_model import ReadingModel, weighted
+from planner.reading_model import ReadingModel, pose_scale, weighted
 
 __all__ = [
     "ReadingModel",
@@ -75,8 +97,9 @@ class Estimate:
 
     Attributes
     ----------
-    pose : numpy.ndarray, shape (3,)
-        Estimated displacement (x, y, theta) from nominal.
+    pose : numpy.ndarray, shape (dim,)
+        Estimated displacement from nominal: (x, y, theta) for planar models,
+        (x, y, z, rx, ry, rz) for spatial ones (:class:`planner.mesh_reading.MeshReadingModel`).
     residuals : numpy.ndarray
         ``h(pose) - readings`` for every probe (NaN where the reading was missing).
     max_residual : float
@@ -110,28 +133,33 @@ def _gauss_newton(model: ReadingModel, R: np.ndarray, used: np.ndarray, iters: i
     formed by sums over the probe axis only: a row's pose does not depend on its batch.
     """
     rad = model.part.radius
-    o = np.zeros((len(R), 3))
-    w = used.astype(float)
+    n = model_dim(model)
+    scale = pose_scale(n, rad)
+    o = np.zeros((len(R), n))
     r = np.where(used, R, 0.0)
     active = np.ones(len(R), bool)
     for _ in range(iters):
         rows = np.flatnonzero(active)
         if rows.size == 0:
             break
-        Jw = model.weighted_jacobian(o[rows]) * w[rows, :, None]
-        res = (r[rows] - model.readings(o[rows])) * w[rows]
-        A = np.empty((rows.size, 3, 3))
-        for i in range(3):
+        # A probe whose ray misses the part at an iterate (meshes only, far outside the
+        # ball) sits out that step.
+        Jw, h, live = finite_jacobian(model, o[rows], used[rows])
+        res = np.where(live, r[rows] - h, 0.0)
+        A = np.empty((rows.size, n, n))
+        for i in range(n):
             for j in range(i + 1):
                 A[:, i, j] = A[:, j, i] = (Jw[..., i] * Jw[..., j]).sum(axis=1)
         # A relative ridge keeps rank-deficient rows solvable; they are flagged later.
-        ridge = 1e-12 * (A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]) / 3.0 + 1e-300
-        for i in range(3):
+        ridge = _ridge(A)
+        for i in range(n):
             A[:, i, i] += ridge
-        g = np.stack([(Jw[..., i] * res).sum(axis=1) for i in range(3)], axis=1)
+        g = np.stack([(Jw[..., i] * res).sum(axis=1) for i in range(n)], axis=1)
         u = spd_solve(A, g)
-        o[rows] += u / np.array([1.0, 1.0, rad])
-        active[rows[np.abs(u).max(axis=1) < 1e-13 * rad]] = False
+        bad = ~np.isfinite(u).all(axis=1)
+        u[bad] = 0.0
+        o[rows] += u / scale
+        active[rows[bad | (np.abs(u).max(axis=1) < 1e-13 * rad)]] = False
     return o
 
 
@@ -141,18 +169,20 @@ class EstimateBatch:
 
     Attributes
     ----------
-    poses : numpy.ndarray, shape (B, 3)
+    poses : numpy.ndarray, shape (B, dim)
     residuals : numpy.ndarray, shape (B, k)
-        NaN where the reading was missing (every entry NaN below 3 readings).
+        NaN where the reading was missing (every entry NaN below ``dim`` readings).
     max_residual : numpy.ndarray, shape (B,)
-        NaN below 3 readings.
+        NaN below ``dim`` readings.
     gamma : numpy.ndarray, shape (B,)
         Gamma of the probes read, at the estimate; NaN where it was not asked for
-        (``gamma=False``), ``inf`` below 3 readings.
+        (``gamma=False``), ``inf`` below ``dim`` readings.
     consistent : numpy.ndarray of bool, shape (B,)
     used : numpy.ndarray of bool, shape (B, k)
     method : str
     chebyshev : numpy.ndarray, shape (B,)
+    dim : int
+        Pose coordinates: 3 (planar) or 6 (spatial).
 
     Examples
     --------
@@ -174,20 +204,23 @@ class EstimateBatch:
     used: np.ndarray
     method: str
     chebyshev: np.ndarray
+    dim: int = 3
 
     def __len__(self) -> int:
         return len(self.poses)
 
     def rows(self) -> list[Estimate]:
-        """One :class:`Estimate` per row (rows of fewer than 3 readings at the zero pose)."""
+        """One :class:`Estimate` per row (rows of fewer than ``dim`` readings at the zero
+        pose)."""
         k = self.used.shape[1]
-        enough = self.used.sum(axis=1) >= 3
+        enough = self.used.sum(axis=1) >= self.dim
         out = []
         for b_ in range(len(self)):
             u = self.used[b_]
             if not enough[b_]:
                 nan = np.full(k, np.nan)
-                out.append(Estimate(np.zeros(3), nan, math.nan, math.inf, False, u, self.method))
+                pose = np.zeros(self.dim)
+                out.append(Estimate(pose, nan, math.nan, math.inf, False, u, self.method))
                 continue
             out.append(
                 Estimate(
@@ -226,7 +259,9 @@ def estimate_batch(
 
     Parameters
     ----------
-    model : ReadingModel
+    model : ReadingModel or MeshReadingModel
+        Any model with ``len``, ``readings``, ``weighted_jacobian``, ``part.radius``
+        and ``dim`` (3 when absent).
     readings : array_like, shape (B, k)
     eps : float
     norm : str
@@ -265,13 +300,14 @@ def estimate_batch(
     ball = rad if sigma is None else float(sigma)
     if not (math.isfinite(eps) and eps > 0 and math.isfinite(ball) and ball > 0):
         raise PlanError(f"eps and sigma must be positive and finite, got {eps} and {sigma}")
+    n = model_dim(model)
     used = np.isfinite(R)
-    enough = used.sum(axis=1) >= 3
+    enough = used.sum(axis=1) >= n
     tol = eps * (1.0 + rtol) + 1e-12 * rad
     B = len(R)
     cheb = np.full(B, np.nan)
     if method == "minimax":
-        poses = np.zeros((B, 3))
+        poses = np.zeros((B, n))
         todo = np.flatnonzero(enough)
         consistent = np.zeros(B, bool)
     else:
@@ -311,17 +347,19 @@ def estimate_batch(
             if method in ("consistent", "minimax"):
                 poses[near[better]] = o_p[better]
     poses[~enough] = 0.0
-    residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
+    with np.errstate(invalid="ignore"):  # a ray that misses reads NaN: so is its residual
+        residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
     residuals[~enough] = np.nan
     # Row maxima over the probes read (NaN rows: too few readings), without nanmax's
     # per-row warnings and copies.
-    worst = np.where(used, np.abs(np.where(used, residuals, 0.0)), -np.inf).max(axis=1)
+    worst = np.where(used, np.abs(np.where(used, residuals, 0.0)), -np.inf)
+    worst = np.where(np.isnan(worst), np.inf, worst).max(axis=1)
     worst[~enough] = np.nan
     if gamma:
         gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
     else:
         gammas = np.where(enough, np.nan, np.inf)
-    return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb)
+    return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb, n)
 
 
 def estimate_many(
@@ -367,7 +405,14 @@ def estimate(
 
 
 def pose_error(o_est, o_true, radius: float, norm: str = "2") -> float:
-    """``||o_est - o_true||_m`` in the weighted metric (theta scaled by R)."""
+    """``||o_est - o_true||_m`` in the weighted metric (rotations scaled by R), for
+    planar poses (3 coordinates) and spatial ones (6).
+
+    Examples
+    --------
+    >>> pose_error([0, 0, 0, 0, 0, 0.1], np.zeros(6), 10.0)
+    1.0
+    """
     d = np.asarray(o_est, float) - np.asarray(o_true, float)
-    d = d * np.array([1.0, 1.0, radius])
+    d = d * pose_scale(d.shape[-1], radius)
     return float(norm_values(d, norm))

@@ -7,7 +7,8 @@ det``; the feasible ones are the vertices, and Gamma is the largest m-norm among
 (every m-norm is convex, so its maximum over S is at a vertex). Everything is
 elementwise over the batch, so a row's Gamma does not depend on the batch. Beyond
 ``ENUMERATE_MAX`` probes the C(k, 3) triples cost more than a hull: each row then goes
-to :func:`planner.displacement.gamma`.
+to :func:`planner.displacement.gamma`, and so does every row of spatial gradients
+(6 columns: its vertices have six tight rows, C(k, 6) of them).
 
 Examples
 --------
@@ -94,8 +95,8 @@ def batch_gamma(G: np.ndarray, used: np.ndarray, eps: float, norm: str = "2") ->
 
     Parameters
     ----------
-    G : numpy.ndarray, shape (B, k, 3)
-        Weighted gradients per row.
+    G : numpy.ndarray, shape (B, k, d)
+        Weighted gradients per row (d = 3 planar, 6 spatial).
     used : numpy.ndarray of bool, shape (B, k)
         The probes read in each row (the others are left out).
     eps : float
@@ -108,12 +109,14 @@ def batch_gamma(G: np.ndarray, used: np.ndarray, eps: float, norm: str = "2") ->
     """
     G = np.where(used[..., None], np.asarray(G, float), 0.0)
     B, k = used.shape
+    d = G.shape[-1]
     out = np.full(B, math.inf)
-    if k > ENUMERATE_MAX:
-        for i in range(B):
-            out[i] = gamma(G[i, used[i]], eps, norm)
+    if k < d:
         return out
-    if k < 3:
+    if k > ENUMERATE_MAX or d != 3:
+        for i in range(B):
+            if used[i].sum() >= d and np.isfinite(G[i, used[i]]).all():
+                out[i] = gamma(G[i, used[i]], eps, norm)
         return out
     pairs, trip = _tables(k)
     chunk = max(1, _CHUNK_ELEMENTS // (len(trip) * k))
