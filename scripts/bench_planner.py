@@ -10,7 +10,7 @@
    certified (count == proven lower bound) within 30 s. Goal: count / lower bound = 1.
 3. The default plan (``planner.plan``, auto) of 200-1000 edge parts: wall time and a
    lower bound on every plan. Goal: <= 2 s, bound present.
-4. With ``--scaling``: auto's time vs candidates over 10^3 .. --max-candidates (log-log
+4. With ``--scaling`` (instead of 1-3): auto's time vs candidates over 10^3 .. --max-candidates (log-log
    slope) and the peak memory at the largest size (traced allocations and the process's
    peak RSS). Takes minutes; written to ``runs/bench/planner_scaling.json``.
 
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=2, help="best of this many, side by side")
     ap.add_argument("--exact-limit", type=float, default=30.0)
     ap.add_argument("--quick", action="store_true", help="10^4 edges")
-    ap.add_argument("--scaling", action="store_true", help="also the 10^3..10^6 fit (minutes)")
+    ap.add_argument("--scaling", action="store_true", help="only the 10^3..10^6 fit (minutes)")
     ap.add_argument("--max-candidates", type=int, default=1_000_000)
     ap.add_argument("--out", default="runs/bench/planner.json")
     args = ap.parse_args(argv)
@@ -190,6 +190,7 @@ def main(argv: list[str] | None = None) -> int:
             ["candidates", "seconds"],
         )
         print(f"slope {scale['exponent']:.3g}, peak traced {scale['peak_mib']:.4g} MiB")
+        return 0
     hull_rows = [auto_vs_hull(kind, args.edges, args.repeat) for kind in ("random", "gear", "wavy")]
     ex = exact_case(args.exact_limit)
     plans = default_plans()
