@@ -10,9 +10,10 @@
    certified (count == proven lower bound) within 30 s. Goal: count / lower bound = 1.
 3. The default plan (``planner.plan``, auto) of 200-1000 edge parts: wall time and a
    lower bound on every plan. Goal: <= 2 s, bound present.
-4. With ``--scaling`` (instead of 1-3): auto's time vs candidates over 10^3 .. --max-candidates (log-log
-   slope) and the peak memory at the largest size (traced allocations and the process's
-   peak RSS). Takes minutes; written to ``runs/bench/planner_scaling.json``.
+4. With ``--scaling`` (instead of 1-3): auto's time vs candidates over 10^3 ..
+   --max-candidates (log-log slope) and the peak memory at the largest size (traced
+   allocations and the process's peak RSS). Takes minutes; written to
+   ``runs/bench/planner_scaling.json``.
 
 Writes ``runs/bench/planner.json``. Usage:
 python scripts/bench_planner.py [--edges 100000] [--quick] [--scaling [--max-candidates N]]

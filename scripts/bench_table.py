@@ -30,6 +30,8 @@ def _num(v, digits: int = 3) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return "inf" if v > 0 else "-"
+        if abs(v) >= 10**digits:
+            return f"{v:,.0f}"  # rates and counts: whole numbers, not 3.91e+03
         return f"{v:.{digits}g}"
     return str(v)
 
@@ -56,10 +58,12 @@ def _planner(folder: Path, lines: list[str]) -> None:
     if data is None:
         return
     edges = data.get("edges")
+    load = (data.get("machine") or {}).get("load_average")
+    busy = f"; load average {load[0]:.1f} on {data['machine'].get('cores')} cores" if load else ""
     lines.append(
         f"Default `probe plan` cover (`auto`) against one `scipy.spatial.ConvexHull` of its "
         f"candidates, side by side in one run, best of repeats "
-        f"(`scripts/bench_planner.py`, {_num(edges)} edges):"
+        f"(`scripts/bench_planner.py`, {_num(edges)} edges{busy}):"
     )
     lines.append("")
     rows = [
