@@ -2,7 +2,10 @@
 
 Importing this package registers the environments (Gymnasium 1.x loads no plugin entry
 points), so ``gymnasium.make("envs:ProbeTestbed/ProbePlacement-v0")`` works without a
-prior import.
+prior import. Planar parts (polygons with arcs): ``ProbePlacement-v0``,
+``ActiveProbing-v0``, ``ConveyorPlacement-v0``; spatial parts (meshes, 6-DOF poses):
+``SpatialProbePlacement-v0`` and ``SpatialActiveProbing-v0``, the same code with the
+:data:`envs.spatial_episode.SPATIAL` episode kind.
 
 Examples
 --------
@@ -12,6 +15,10 @@ Examples
 >>> obs, info = env.reset(seed=0)
 >>> sorted(obs), info["action_mask"].dtype.name
 (['candidates', 'global'], 'int8')
+>>> env = gym.make("ProbeTestbed/SpatialProbePlacement-v0", parts=["l-bracket"])
+>>> obs, info = env.reset(seed=0)
+>>> obs["candidates"].shape, info["part"]
+((896,), 'l-bracket')
 """
 
 from gymnasium.envs.registration import register, registry
@@ -20,6 +27,7 @@ from envs.active import ActiveProbingEnv
 from envs.conveyor import ConveyorPlacementEnv
 from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
+from envs.spatial_active import SpatialActiveProbingEnv
 from envs.spatial_placement import SpatialProbePlacementEnv
 
 __all__ = [
@@ -30,6 +38,7 @@ __all__ = [
     "ActiveProbingEnv",
     "ConveyorPlacementEnv",
     "SpatialProbePlacementEnv",
+    "SpatialActiveProbingEnv",
     "EnvArgumentError",
     "ResetNeeded",
 ]
@@ -41,7 +50,10 @@ PLANAR_ENV_IDS = (
     "ProbeTestbed/ConveyorPlacement-v0",
 )
 #: The environments of spatial parts (meshes, 6-DOF poses).
-SPATIAL_ENV_IDS = ("ProbeTestbed/SpatialProbePlacement-v0",)
+SPATIAL_ENV_IDS = (
+    "ProbeTestbed/SpatialProbePlacement-v0",
+    "ProbeTestbed/SpatialActiveProbing-v0",
+)
 #: The registered environment ids (the planar ones first, in their old order).
 ENV_IDS = PLANAR_ENV_IDS + SPATIAL_ENV_IDS
 _ENTRY_POINTS = (
@@ -49,6 +61,7 @@ _ENTRY_POINTS = (
     "envs.active:ActiveProbingEnv",
     "envs.conveyor:ConveyorPlacementEnv",
     "envs.spatial_placement:SpatialProbePlacementEnv",
+    "envs.spatial_active:SpatialActiveProbingEnv",
 )
 
 for _id, _entry in zip(ENV_IDS, _ENTRY_POINTS, strict=True):

@@ -19,6 +19,7 @@ from scipy.spatial import ConvexHull
 import envs
 from envs.baselines import MaskedRandomPolicy, PlannerGreedyPolicy, evaluate
 from envs.errors import EnvArgumentError
+from envs.spatial_active import SpatialActiveProbingEnv
 from envs.spatial_episode import SPATIAL_FEATURES, resolve_mesh, sample_spatial_ball
 from envs.spatial_placement import SpatialProbePlacementEnv
 from planner.cover import solve
@@ -28,7 +29,6 @@ from planner.mesh import Mesh
 PLACEMENT = "ProbeTestbed/SpatialProbePlacement-v0"
 ACTIVE = "ProbeTestbed/SpatialActiveProbing-v0"
 SMALL = {"parts": ["tetrahedron", "l-bracket"]}
-PYBULLET_DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages"
 
 
 def _gamma_oracle(G: np.ndarray, eps: float) -> float:
@@ -101,8 +101,10 @@ def test_same_seed_same_episode(env_id):
 
     a, b = run(3), run(3)
     assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    others = [run(s) for s in (4, 5, 6)]
-    assert any(not all(np.array_equal(x, y) for x, y in zip(a, c, strict=False)) for c in others)
+    # Another seed draws another episode (lazily: the first that differs settles it).
+    assert any(
+        not all(np.array_equal(x, y) for x, y in zip(a, run(s), strict=False)) for s in (4, 5, 6)
+    )
 
 
 @pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)
@@ -291,8 +293,112 @@ def _check_inside(cls, kwargs, actions, seed):
         env.close()
 
 
-@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_arguments(), st.floats(0.0, 5.0), _ACTIONS, st.integers(0, 2**16))
 def test_placement_observations_stay_in_the_space(kwargs, tolerance, actions, seed):
     _check_inside(SpatialProbePlacementEnv, {**kwargs, "tolerance": tolerance}, actions, seed)
+
+
+# -- active probing ------------------------------------------------------------------------
+def test_active_readings_are_exact_ray_casts_at_the_hidden_pose_within_eps():
+    from spatial_oracle import displaced_vertices, first_hits
+
+    env = SpatialActiveProbingEnv(parts=["block-pocket", "l-bracket"], budget=10)
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        ep, o = env.episode, info["true_pose"]
+        R = ep.part.radius
+        w = o * [1, 1, 1, R, R, R]
+        assert np.linalg.norm(w) <= env.sigma * (1 + 1e-12)
+        for a in range(env.budget):
+            obs, r, term, trunc, info = env.step(a)
+        j = ep.index[env.chosen]
+        c = ep.cands
+        verts = displaced_vertices(ep.part, w)
+        dist, face = first_hits(verts, ep.part.faces, c.starts[j], c.directions[j])
+        assert (face >= 0).all()
+        # Readings carry uniform noise within eps; the clean ones are the exact first hits
+        # (both Moller-Trumbore in float64 on coordinates of size R).
+        assert np.abs(np.array(env.readings) - dist).max() <= env.eps * (1 + 1e-9)
+        clean = [env._clean_reading(a) for a in env.chosen]
+        np.testing.assert_allclose(clean, dist, rtol=0, atol=1e-9 * R)
+        # The observed offsets are the readings minus the nominal ones, over sigma.
+        F = obs["candidates"].reshape(env.max_candidates, SPATIAL_FEATURES + 1)
+        nominal = np.linalg.norm(c.contacts[j] - c.starts[j], axis=1)
+        offsets = (np.array(env.readings) - nominal) / env.sigma
+        np.testing.assert_allclose(F[env.chosen, -1], np.clip(offsets, -10, 10), atol=1e-5)
+        assert (F[env.chosen, 12] == 1).all()
+    env.close()
+
+
+def test_active_planner_cover_then_stop_is_consistent_and_within_the_certificate():
+    env = gym.make(ACTIVE, parts=["l-bracket", "block-pocket", "tetrahedron"])
+    u = env.unwrapped
+    policy = PlannerGreedyPolicy("greedy")
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        policy.reset(env)
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(env, obs, info))
+            done = term or trunc
+        assert term and info["consistent"] and info["probes_used"] == len(policy.cover)
+        G = u.episode.gradients[u.chosen]
+        assert info["gamma"] == pytest.approx(_gamma_oracle(G, u.eps), rel=1e-9)
+        assert info["gamma"] <= u.episode.target * (1 + 1e-9)
+        # Every consistent estimate is within the finite-sigma certificate of the truth.
+        assert info["gamma"] <= info["gamma_certified"] < 1.5 * info["gamma"]
+        R = u.episode.part.radius
+        d = (info["estimated_pose"] - info["true_pose"]) * [1, 1, 1, R, R, R]
+        assert info["error"] == pytest.approx(float(np.linalg.norm(d)), rel=1e-12)
+        assert info["error"] <= info["gamma_certified"]
+        assert r == pytest.approx(-info["error"] / u.episode.problem.gamma_all)
+        est = np.clip(info["estimated_pose"] * [1, 1, 1, R, R, R] / u.sigma, -10, 10)
+        np.testing.assert_allclose(obs["global"][2:], est, rtol=1e-6, atol=1e-7)
+    env.close()
+
+
+def test_active_stopping_blind_costs_the_nominal_pose_error():
+    env = SpatialActiveProbingEnv(parts=["tetrahedron"])
+    obs, info = env.reset(seed=0)
+    for a in range(5):  # five readings: still below six degrees of freedom
+        obs, r, term, trunc, info = env.step(a)
+        assert not (term or trunc) and (obs["global"][2:] == 0).all()
+    obs, r, term, trunc, info = env.step(env.stop_action)
+    assert term and info["consistent"] is None and info["gamma_certified"] == math.inf
+    R = env.episode.part.radius
+    err = float(np.linalg.norm(info["true_pose"] * [1, 1, 1, R, R, R]))
+    assert 0 < err <= env.sigma * (1 + 1e-12)
+    assert info["error"] == pytest.approx(err)
+    assert r == pytest.approx(-err / env.episode.problem.gamma_all)
+    env.close()
+
+
+def test_active_budget_truncates_and_pays_the_final_reward():
+    env = SpatialActiveProbingEnv(parts=["l-bracket"], budget=6)
+    env.reset(seed=1)
+    for a in range(5):
+        assert env.step(a)[3] is False
+    *_, term, trunc, info = env.step(5)
+    assert trunc and not term and np.isfinite(info["error"]) and "gamma_certified" in info
+    env.close()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_arguments(), _ACTIONS, st.integers(0, 2**16))
+def test_active_observations_stay_in_the_space(kwargs, actions, seed):
+    _check_inside(SpatialActiveProbingEnv, kwargs, actions, seed)
+
+
+def test_a_pybullet_data_part_by_its_path_plans_to_its_target():
+    pybullet_data = pytest.importorskip("pybullet_data")
+    path = Path(pybullet_data.getDataPath()) / "differential" / "diff_carrier.stl"
+    env = SpatialProbePlacementEnv(parts=[str(path)], sigma=0.5)  # millimetres
+    rows = evaluate(env, PlannerGreedyPolicy("greedy"), episodes=2, seed=0)
+    assert all(r["success"] and r["part"] == "diff_carrier" for r in rows)
+    assert all(6 <= r["probes"] <= env.budget for r in rows)
+    # Kept slivers close the surface; no candidate targets one.
+    mesh = env.episode.part
+    assert mesh.degenerate.any()
+    assert not mesh.degenerate[env.episode.cands.faces].any()
+    env.close()
