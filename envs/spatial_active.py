@@ -8,12 +8,19 @@ import numpy as np
 
 from envs.active import ActiveProbingEnv
 from envs.episode import DEFAULT_ENV_SIGMA, Episode
+from envs.errors import EnvArgumentError
 from envs.rendering import render_spatial_frame
 from envs.spatial_episode import SPATIAL, certified_gamma_of, sample_spatial_ball
 from planner.defaults import DEFAULT_EPS
 from planner.mesh_reading import MeshReadingModel
+from sim.defaults import beam_travel
+from sim.mesh_scene import MeshScene
+from sim.spatial_beams import SpatialBeams
 
-__all__ = ["SpatialActiveProbingEnv"]
+__all__ = ["SpatialActiveProbingEnv", "BEAM_SOURCES"]
+
+#: Where the readings come from: a pybullet ray test, or exact ray casting in numpy.
+BEAM_SOURCES = ("pybullet", "exact")
 
 
 class SpatialActiveProbingEnv(ActiveProbingEnv):
@@ -23,13 +30,16 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
     ActiveProbing in space. Each episode draws a mesh and its valid candidate probes
     (as SpatialProbePlacement does) and a hidden true displacement
     ``(x, y, z, rx, ry, rz)`` uniform in the 6-D weighted sigma-ball
-    ``||(x, y, z, R r)||_2 <= sigma``. Each action reads one candidate's beam there:
-    the exact first hit of its ray with the displaced mesh
-    (``planner.mesh_reading.MeshReadingModel``, the ray moved into the part's frame
-    and cast against every triangle it can reach), plus noise uniform within eps. The
-    stop action ends the episode; the pose is estimated from the readings on the same
-    exact model (``planner.estimate.estimate_batch``: least squares, then a pose of the
-    sigma-ball explaining every reading within eps, with the consistency flag).
+    ``||(x, y, z, R r)||_2 <= sigma``. Each action reads one candidate's beam there,
+    plus noise uniform within eps: by default (``beams="pybullet"``, as the planar env
+    does) a ray test in a headless pybullet scene holding the mesh as a static concave
+    body (``sim.mesh_scene``, ``sim.spatial_beams``); with ``beams="exact"`` the exact
+    first hit of the ray with the displaced mesh (``planner.mesh_reading``: the ray
+    moved into the part's frame, Moller-Trumbore on every triangle it can reach; no
+    physics client). The two agree to ~1e-14 of the part's size. The stop action ends
+    the episode; the pose is estimated from the readings on the exact model
+    (``planner.estimate.estimate_batch``: least squares, then a pose of the sigma-ball
+    explaining every reading within eps, with the consistency flag).
 
     ## Action Space
     ``Discrete(max_candidates + 1)``: read candidate ``a``, or stop (``stop_action``,
@@ -66,10 +76,13 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
     ## Arguments
     ``parts`` (as SpatialProbePlacement), ``max_candidates=64`` (>= 6), ``sigma=0.3``,
     ``eps=0.025``, ``probe_cost=0.05``, ``budget=16`` (>= 6), ``invalid_penalty=-1.0``,
-    ``render_mode`` (None or "rgb_array": the mesh at its true pose, in 3-D).
+    ``render_mode`` (None or "rgb_array": the mesh at its true pose, in 3-D),
+    ``beams`` ("pybullet" or "exact"). Arguments out of range raise
+    ``EnvArgumentError``.
 
     ## Version History
-    - v0: initial release (the ActiveProbing-v0 code with 6-D poses and mesh readings).
+    - v0: initial release (the ActiveProbing-v0 code with 6-D poses and mesh readings;
+      pybullet beams by default, exact ray casting with ``beams="exact"``).
 
     Examples
     --------
@@ -97,10 +110,14 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
         budget: int = 16,
         invalid_penalty: float = -1.0,
         render_mode: str | None = None,
+        beams: str = "pybullet",
     ):
+        if beams not in BEAM_SOURCES:
+            raise EnvArgumentError(f"beams must be one of {', '.join(BEAM_SOURCES)}, got {beams!r}")
         super().__init__(
             parts, max_candidates, sigma, eps, probe_cost, budget, invalid_penalty, render_mode
         )
+        self.beams = beams
         self._clean = np.zeros(0)
 
     def _reading_model(self, ep: Episode) -> MeshReadingModel:
@@ -109,9 +126,25 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
 
     def _hide_pose(self, ep: Episode) -> np.ndarray:
         pose = sample_spatial_ball(self.np_random, 1, self.sigma, ep.part.radius)[0]
-        # Every candidate's exact reading at the hidden pose, at once (one batched cast).
-        self._clean = self._model.readings(pose)
+        # Every candidate's reading at the hidden pose, at once (one batch of rays).
+        if self.beams == "exact":
+            self._clean = self._model.readings(pose)
+        else:
+            c, idx = ep.cands, ep.index
+            nominal = np.linalg.norm(c.contacts[idx] - c.starts[idx], axis=1)
+            travel = [beam_travel(r, ep.part.radius) for r in nominal]
+            rays = SpatialBeams(c.starts[idx], c.directions[idx], travel)
+            self._clean = rays.read_many(self._mesh_scene(ep.part), pose[None])[0]
         return pose
+
+    def _mesh_scene(self, mesh) -> MeshScene:
+        # One pybullet client per env, rebuilt only when the episode's mesh changes.
+        if self._scene is None or self._scene_part is not mesh:
+            if self._scene is not None:
+                self._scene.close()
+            self._scene = MeshScene(mesh)
+            self._scene_part = mesh
+        return self._scene
 
     def _clean_reading(self, a: int) -> float:
         return float(self._clean[a])

@@ -142,11 +142,13 @@ def test_rgb_array_frames_in_3d(env_id):
         ({"sigma": -1.0}, "sigma"),
         ({"eps": float("nan")}, "eps"),
         ({"parts": "tetrahedron"}, "parts"),
+        ({"beams": "swept"}, "beams"),
     ],
 )
 def test_out_of_range_arguments_are_refused_in_one_line(kwargs, name):
+    cls = SpatialActiveProbingEnv if "beams" in kwargs else SpatialProbePlacementEnv
     with pytest.raises(EnvArgumentError, match=f"^{name} ") as exc:
-        SpatialProbePlacementEnv(**kwargs)
+        cls(**kwargs)
     assert "\n" not in str(exc.value)
 
 
@@ -300,10 +302,11 @@ def test_placement_observations_stay_in_the_space(kwargs, tolerance, actions, se
 
 
 # -- active probing ------------------------------------------------------------------------
-def test_active_readings_are_exact_ray_casts_at_the_hidden_pose_within_eps():
+@pytest.mark.parametrize("beams", ["pybullet", "exact"])
+def test_active_readings_are_exact_ray_casts_at_the_hidden_pose_within_eps(beams):
     from spatial_oracle import displaced_vertices, first_hits
 
-    env = SpatialActiveProbingEnv(parts=["block-pocket", "l-bracket"], budget=10)
+    env = SpatialActiveProbingEnv(parts=["block-pocket", "l-bracket"], budget=10, beams=beams)
     for seed in range(3):
         obs, info = env.reset(seed=seed)
         ep, o = env.episode, info["true_pose"]
