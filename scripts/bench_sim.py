@@ -215,7 +215,8 @@ def spatial_bench_strategy():
     path = Path(pybullet_data.getDataPath()) / SPATIAL_PART
     mesh = Mesh.from_file(path)
     sigma, eps = 0.5, 0.025
-    cands = spatial_candidates(mesh, sigma, "2")
+    # Facet candidates only: the curved-patch search is planning's cost, not the trials'.
+    cands = spatial_candidates(mesh, sigma, "2", patches=False)
     idx = np.unique(np.linspace(0, len(cands) - 1, SPATIAL_PROBES).round().astype(int))
     G = cands.gradients
     s = SpatialStrategy(
