@@ -1,9 +1,11 @@
 """The planner beside what users would pick instead, on the same candidates.
 
 Runs every peer of :mod:`planner.peers` (3-2-1, D/E/A-optimal design, Joshi-Boyd,
-max-min, random), the planner at fixed k (:func:`planner.plan_base.fixed_k`: the
-cover's best k, method bg and the auto default, then swaps on Gamma; what
-``probe plan --max-probes k`` returns), and ``exact``: the fixed-k optimum, by
+max-min, random), the planner at fixed k (:func:`planner.plan_base.fixed_k`):
+``planner-bg`` is the cover's best k (method bg) polished by swaps on Gamma, and
+``planner`` what ``probe plan --max-probes k`` returns (the auto default, with the
+swaps also started from the max-min, A- and D-optimal picks, so it is no worse than
+those three by construction), and ``exact``: the fixed-k optimum, by
 enumeration where there are at most ``ENUMERATE_MAX`` k-subsets, else by bisection on
 the radius with the exact cover, wherever it finishes within its time limit. Planar
 and spatial (mesh) candidates alike. Reports Gamma
@@ -213,7 +215,8 @@ def compare(
             record(m, k, select(m, k), time.perf_counter() - t0)
         for m, method in (("planner-bg", "bg"), ("planner", "auto")):
             t0 = time.perf_counter()
-            r = fixed_k(problem, k, method, seed, exact_limit)  # what plan --max-probes k gives
+            # What plan --max-probes k --method M gives; bg alone without the extra starts.
+            r = fixed_k(problem, k, method, seed, exact_limit, multistart=m == "planner")
             record(m, k, r.probes, time.perf_counter() - t0)
         t0 = time.perf_counter()
         if math.comb(n, k) <= ENUMERATE_MAX:  # few subsets: try them all

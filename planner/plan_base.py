@@ -298,16 +298,30 @@ def check_targets(tolerance, target_gamma, max_probes) -> tuple:
     return tolerance, target_gamma, max_probes
 
 
-def fixed_k(problem: CoverProblem, k: int, method: str, seed, time_limit: float):
-    """The best k probes: :func:`planner.cover.best_with_k`, then (unless it proved its
-    answer optimal, or elements are groups) single swaps on Gamma itself
-    (:func:`planner.peers.swap_polish`), which never raise it.
+def fixed_k(
+    problem: CoverProblem, k: int, method: str, seed, time_limit: float, multistart: bool = True
+):
+    """The best k probes the planner finds: a local search on Gamma itself.
+
+    :func:`planner.cover.best_with_k` gives the cover's k probes (filled up to k by the
+    probe that lowers Gamma most, where the cover needs fewer). Unless it proved them
+    optimal (or elements are groups), single swaps on Gamma
+    (:func:`planner.peers.swap_polish`) improve them; with ``multistart`` the same
+    swaps also start from the max-min greedy and the A- and D-optimal designs, and the
+    lowest Gamma wins. Swaps never raise Gamma, so the result is no worse than any of
+    its starts (by construction: say so when comparing with those peers).
 
     Returns
     -------
     planner.cover.CoverResult
     """
-    from planner.peers import best_addition, swap_polish  # peers imports planar candidates
+    from planner.peers import (  # peers imports the planar candidates
+        a_optimal,
+        best_addition,
+        d_optimal,
+        max_min,
+        swap_polish,
+    )
 
     result = best_with_k(problem, k, method, seed, time_limit)
     if result.optimal or problem.min_elements != problem.dim or not len(result.probes):
@@ -318,12 +332,22 @@ def fixed_k(problem: CoverProblem, k: int, method: str, seed, time_limit: float)
         free = np.ones(len(G), bool)
         free[chosen] = False
         chosen.append(best_addition(G, chosen, np.flatnonzero(free), eps, norm)[0])
-    polished = swap_polish(G, chosen, eps, norm)
-    g = gamma(problem.G[polished], problem.eps, problem.norm)
+    starts = {"cover": chosen}
+    if multistart and k <= len(G):
+        starts.update({"max-min": max_min(G, k, eps, norm), "a-optimal": a_optimal(G, k)})
+        starts["d-optimal"] = d_optimal(G, k)
+    best_name, best, g = "cover", None, math.inf
+    for name, start in starts.items():
+        polished = swap_polish(G, start, eps, norm)
+        value = gamma(G[polished], eps, norm)
+        if value < g * (1 - 1e-12):
+            best_name, best, g = name, polished, value
     if not g < result.gamma * (1 - 1e-9):
         return result
-    note = f"swaps on Gamma lowered it from {result.gamma:.6g} to {g:.6g}"
-    return replace(result, elements=polished, probes=polished, gamma=g, notes=[*result.notes, note])
+    note = (
+        f"swaps on Gamma from the {best_name} start lowered it from {result.gamma:.6g} to {g:.6g}"
+    )
+    return replace(result, elements=best, probes=best, gamma=g, notes=[*result.notes, note])
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
+
 from planner.mesh import Mesh
 from probe_cli import main
 
@@ -30,8 +33,95 @@ def test_bad_mesh_input_is_one_line_exit_2(tmp_path, capsys):
     for argv in (
         ["plan", str(broken)],
         ["plan", "mesh:nosuch"],
-        ["plan", "mesh:tetrahedron", "--dofs", "xy"],
+        ["plan", "mesh:tetrahedron", "--dofs", "theta"],
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.startswith("probe: error: ") and err.count("\n") == 1, err
+
+
+def test_plan_and_compare_read_dim_3_plan_files(tmp_path, capsys):
+    plan = tmp_path / "t.json"
+    assert main(["plan", "mesh:tetrahedron", "--json", str(plan), "--method", "bg"]) == 0
+    first = capsys.readouterr().out
+    again = tmp_path / "again.json"
+    png = tmp_path / "t.png"
+    assert main(["plan", "--plan", str(plan), "--json", str(again), "--plot", str(png)]) == 0
+    assert "(6-DOF)" in capsys.readouterr().out and png.stat().st_size > 10_000
+    a, b = json.loads(plan.read_text()), json.loads(again.read_text())
+    assert b["dim"] == 3 and len(a["probes"]) == len(b["probes"])
+    for key in ("start", "direction", "contact", "gradient"):  # re-derived: equal to rounding
+        x = np.array([p[key] for p in a["probes"]])
+        assert np.allclose(x, [p[key] for p in b["probes"]], rtol=0, atol=1e-12 * np.abs(x).max())
+    assert b["gamma"] == pytest.approx(a["gamma"], rel=1e-12)
+    assert "Gamma" in first
+    assert main(["plan", "mesh:tetrahedron", "--plan", str(plan)]) == 0  # the same mesh
+    capsys.readouterr()
+
+
+def test_bad_plan_files_are_one_line_exit_2(tmp_path, capsys):
+    plan = tmp_path / "t.json"
+    assert main(["plan", "mesh:tetrahedron", "--json", str(plan), "--method", "bg"]) == 0
+    capsys.readouterr()
+    data = json.loads(plan.read_text())
+    cases = {
+        "garbage.json": "{",
+        "dim4.json": json.dumps(dict(data, dim=4)),
+        "moved.json": json.dumps(
+            dict(data, probes=[dict(data["probes"][0], start=[99.0, 99.0, 99.0])])
+        ),
+    }
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+    for argv in (
+        *(["plan", "--plan", str(tmp_path / n)] for n in cases),
+        ["compare", "--plan", str(tmp_path / "dim4.json")],
+        ["plan", "--plan", str(tmp_path / "missing.json")],
+        ["plan", "--plan", str(plan), "--sigma", "0.3"],
+        ["plan", "mesh:l-bracket", "--plan", str(plan)],
+        ["plan", "star", "--plan", str(plan)],
+        ["compare", "--plan", str(plan), "--dofs", "x,y,z"],
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("probe: error: ") and err.count("\n") == 1, (argv, err)
+
+
+def test_an_unobservable_spin_exits_2_naming_it_and_dofs_plans(monkeypatch, tmp_path, capsys):
+    from test_spatial_plan import _spinning_candidates
+
+    import planner.spatial_plan as sp
+
+    cands = _spinning_candidates(Mesh.builtin("stepped-shaft"))
+    monkeypatch.setattr(sp, "spatial_candidates", lambda *a, **k: cands)
+    assert main(["plan", "mesh:stepped-shaft"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "rotation about the axis (0, 0, 1) through the centroid" in err
+    assert "--dofs x,y,z,rx,ry" in err
+    out = tmp_path / "s.json"
+    argv = ["plan", "mesh:stepped-shaft", "--dofs", "x,y,z,rx,ry", "--json", str(out)]
+    assert main(argv) == 0
+    assert "(over x,y,z,rx,ry)" in capsys.readouterr().out
+    assert json.loads(out.read_text())["dofs"] == ["x", "y", "z", "rx", "ry"]
+
+
+@pytest.mark.slow
+def test_compare_a_mesh_and_a_spatial_plan(tmp_path, capsys):
+    plan = tmp_path / "t.json"
+    assert main(["plan", "mesh:tetrahedron", "--json", str(plan), "--max-probes", "8"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "c.json"
+    argv = ["compare", "--plan", str(plan), "--k", "6,8", "--time-limit", "5", "--json", str(out)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "| 3-2-1 |" in text and "| plan file |" in text
+    c = json.loads(out.read_text())
+    assert (
+        c["ks"] == [6, 8] and c["gamma"]["plan file"]["8"] == json.loads(plan.read_text())["gamma"]
+    )
+    peers = [
+        c["gamma"][m]["8"] for m in ("3-2-1", "d-optimal", "e-optimal", "a-optimal", "max-min")
+    ]
+    assert c["gamma"]["planner"]["8"] <= min(peers) * (1 + 1e-9)
+    assert main(["compare", "mesh:tetrahedron", "--k", "4"]) == 2  # below the 6 DOF
+    assert "at least 6" in capsys.readouterr().err
