@@ -152,3 +152,20 @@ def test_reads_probe_plan_1(tmp_path):
     back = Strategy.from_json(old)
     assert back.count == s.count and back.gamma == s.gamma
     assert [p.feature for p in back.probes] == [int(s.part.edge_feature[p.edge]) for p in s.probes]
+
+
+def test_load_plan_reads_planar_files_and_the_witness_follows_the_dofs(tmp_path):
+    from planner.strategy import load_plan
+
+    s = plan(Part.builtin("l-bracket"), sigma=0.3, eps=0.025, dofs="xy", method="exact")
+    path = tmp_path / "p.json"
+    s.save(path)
+    back = load_plan(path)
+    assert isinstance(back, Strategy) and back.dofs == (0, 1)
+    assert back.gamma == pytest.approx(s.gamma, rel=1e-12)
+    # Over x, y only nothing is a rotation: the witness is not rescaled by R.
+    w = back.witness()
+    assert w.displacement.shape == (2,) and np.array_equal(w.displacement, w.weighted)
+    assert float(np.abs(back.dof_gradients @ w.weighted).max()) <= 2 * s.eps * (1 + 1e-9)
+    full = load_plan(plan(Part.builtin("l-bracket"), sigma=0.3, eps=0.025).to_json()).witness()
+    assert full.displacement[2] == pytest.approx(full.weighted[2] / s.part.radius)
