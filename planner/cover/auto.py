@@ -10,7 +10,6 @@ from planner.cover.bg import bronnimann_goodrich
 from planner.cover.bound import _row_pool, lp_bound
 from planner.cover.exact import exact
 from planner.cover.greedy import greedy
-from planner.cover.large import LARGE_ABOVE
 from planner.cover.problem import (
     CoverProblem,
     CoverResult,
@@ -33,9 +32,10 @@ EXACT_LIMIT = 1000
 #: Seconds ``auto`` gives exact at most (``method="exact"`` gets the whole time limit):
 #: the default plan must stay interactive, and the LP bound is kept either way.
 AUTO_EXACT_SECONDS = 1.0
-#: Elements above which ``auto`` runs greedy and bg on a pool of strong candidates (the
-#: same threshold as the cutting-plane Gamma_all: :data:`planner.cover.large.LARGE_ABOVE`).
-POOL_ABOVE = LARGE_ABOVE
+#: Elements above which ``auto`` runs greedy and bg on a pool of strong candidates
+#: (measured on random outlines of 2000-3200 candidates: same counts, 4-5x faster than
+#: bg on every candidate; below it ``auto`` also runs exact up to :data:`EXACT_LIMIT`).
+POOL_ABOVE = 1500
 
 
 def solve(

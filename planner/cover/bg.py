@@ -85,7 +85,7 @@ def bronnimann_goodrich(
                 cover, extra = _shrink(
                     problem, cover, target, weights, rng, rho, allowed, min_size, oracle
                 )
-                cover = smallest_subcover(problem, cover, target)
+                cover = smallest_subcover(problem, cover, target, directions=oracle.known)
                 return _result(problem, cover, "bg", t0, target, rounds=rounds + extra)
             hit = problem.hits(dirs[0], rho)
             if not hit.any():

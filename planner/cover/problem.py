@@ -423,27 +423,44 @@ def prune(
 
 
 def smallest_subcover(
-    problem: CoverProblem, elements: np.ndarray, target: float, budget: int = 4000
+    problem: CoverProblem,
+    elements: np.ndarray,
+    target: float,
+    budget: int = 4000,
+    directions: np.ndarray | None = None,
 ) -> np.ndarray:
     """The smallest (then cheapest) certified sub-cover of a small cover, by enumeration.
 
-    Tries subsets in order of size, each certified by hull, within ``budget`` hull
-    checks; returns ``elements`` unchanged when none smaller is found in budget. Used on
-    bg's net, whose size does not depend on n, so the work stays constant per call.
+    Tries subsets in order of size, each certified by hull, within ``budget`` subsets;
+    returns ``elements`` unchanged when none smaller is found in budget. Used on bg's
+    net, whose size does not depend on n, so the work stays constant per call.
+
+    ``directions`` (known ranges, unit directions) skip the hull of any subset that
+    misses one of them clearly (it cannot be certified), which changes nothing but the
+    time: in 6-D a hull costs ~10 ms and most subsets miss a known range.
     """
     elements = np.unique(np.asarray(elements, int))
     m = len(elements)
     low = problem.min_elements
     checks = 0
+    if directions is not None and len(directions):
+        rho = 2.0 * problem.eps / target
+        # Missed by a clear margin only, so the hull's own slack decides the rest.
+        H = problem.strength_of(elements, directions) >= rho * (1.0 - 1e-6)
+        hit = {e: H[i] for i, e in enumerate(elements.tolist())}
+    else:
+        hit = None
+
+    def certified(sub: tuple) -> bool:
+        if hit is not None and not np.logical_or.reduce([hit[e] for e in sub]).all():
+            return False
+        return not len(problem.violations(np.array(sub), target, most=1)[0])
+
     for k in range(low, m):
         combos = math.comb(m, k)
         if checks + combos > budget:
             break
-        found = [
-            np.array(sub)
-            for sub in combinations(elements.tolist(), k)
-            if not len(problem.violations(np.array(sub), target, most=1)[0])
-        ]
+        found = [np.array(sub) for sub in combinations(elements.tolist(), k) if certified(sub)]
         checks += combos
         if found:
             return min(found, key=lambda e: (problem.costs[e].sum(), problem.gamma(e)))
