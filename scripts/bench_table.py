@@ -129,6 +129,15 @@ def _planner(folder: Path, lines: list[str]) -> None:
             f"(the gradients alone {_num(scale.get('gradients_mib'))} MiB), process peak RSS "
             f"{_num(scale.get('max_rss_mib'))} MiB."
         )
+        big = [(c, t) for c, t in zip(scale["candidates"], scale["seconds"], strict=True)]
+        big = [(math.log(c), math.log(t)) for c, t in big if c >= 10_000 and t > 0]
+        if len(big) >= 2:
+            # Least-squares slope over 10^4 and up, where fixed costs (exact's budget below
+            # 1000 elements, start-up of the small path) no longer dominate.
+            mx = sum(x for x, _ in big) / len(big)
+            my = sum(y for _, y in big) / len(big)
+            slope = sum((x - mx) * (y - my) for x, y in big) / sum((x - mx) ** 2 for x, _ in big)
+            lines.append(f"Slope over 10^4 candidates and up: {_num(slope)}.")
         lines.append("")
         lines += _table(
             ["candidates", "auto s"],
