@@ -150,7 +150,8 @@ def test_reads_probe_plan_1(tmp_path):
     for p in old["probes"]:
         del p["feature"]
     back = Strategy.from_json(old)
-    assert back.count == s.count and back.gamma == s.gamma
+    # Gradients are re-derived from the part when read: equal up to rounding.
+    assert back.count == s.count and back.gamma == pytest.approx(s.gamma, rel=1e-12)
     assert [p.feature for p in back.probes] == [int(s.part.edge_feature[p.edge]) for p in s.probes]
 
 
