@@ -54,6 +54,13 @@ reading is the distance to T(F)'s plane.
 Candidates sit as near as rule 2 allows to each corner of each facet (thesis 4.2):
 on a bisector for single triangles, on the inner offset of the facet polygon otherwise.
 
+Curved regions. A one-triangle facet of a curved patch (:mod:`planner.surface_patches`),
+and any facet too small or blocked, gets no corner probes; its patch gets probes whose
+whole tube stays on the patch facing the beam, at triangle centroids thinned to a few
+per grid cell (:mod:`planner.surface_probes`, with their own validity proof; their
+``patches`` entry is the patch, -1 for facet probes). Their reading follows the plane of
+whichever triangle is hit, and the certificate bounds the drift over all of them.
+
 Examples
 --------
 >>> from planner.mesh import Mesh
