@@ -4,8 +4,8 @@ Runs every peer of :mod:`planner.peers` (3-2-1, D/E/A-optimal design, Joshi-Boyd
 max-min, random), the planner at fixed k (:func:`planner.plan_base.fixed_k`):
 ``planner-bg`` is the cover's best k (method bg) polished by swaps on Gamma, and
 ``planner`` what ``probe plan --max-probes k`` returns (the auto default, with the
-swaps also started from the max-min, A- and D-optimal picks, so it is no worse than
-those three by construction), and ``exact``: the fixed-k optimum, by
+swaps also started from the max-min, A-, D- and E-optimal picks, so it is no worse
+than those four by construction), and ``exact``: the fixed-k optimum, by
 enumeration where there are at most ``ENUMERATE_MAX`` k-subsets, else by bisection on
 the radius with the exact cover, wherever it finishes within its time limit. Planar
 and spatial (mesh) candidates alike. Reports Gamma
@@ -230,6 +230,12 @@ def compare(
         record("exact", k, r.probes, time.perf_counter() - t0)
         out.exact_finished[k] = r.optimal
         out.exact_lower[k] = r.bracket[0]
+    # A claimed optimum that another method beats is no optimum: report it unfinished.
+    for k in ks:
+        found = min(v[k] for v in out.gamma.values() if k in v)
+        if out.exact_finished.get(k) and found < out.gamma["exact"][k] * (1 - 1e-9):
+            out.exact_finished[k] = False
+            out.exact_lower[k] = min(out.exact_lower[k], found)
     # Counts at the target: the smallest k at which each method's selection reaches it.
     cap = min(count_cap, n)
 

@@ -304,11 +304,11 @@ def fixed_k(
     """The best k probes the planner finds: a local search on Gamma itself.
 
     :func:`planner.cover.best_with_k` gives the cover's k probes (filled up to k by the
-    probe that lowers Gamma most, where the cover needs fewer). Unless it proved them
-    optimal (or elements are groups), single swaps on Gamma
+    probe that lowers Gamma most, where the cover needs fewer). Unless elements are
+    groups, single swaps on Gamma
     (:func:`planner.peers.swap_polish`) improve them; with ``multistart`` the same
-    swaps also start from the max-min greedy and the A- and D-optimal designs, and the
-    lowest Gamma wins. Swaps never raise Gamma, so the result is no worse than any of
+    swaps also start from the max-min greedy and the A-, D- and E-optimal designs, and
+    the lowest Gamma wins. Swaps never raise Gamma, so the result is no worse than any of
     its starts (by construction: say so when comparing with those peers).
 
     Returns
@@ -324,7 +324,9 @@ def fixed_k(
     )
 
     result = best_with_k(problem, k, method, seed, time_limit)
-    if result.optimal or problem.min_elements != problem.dim or not len(result.probes):
+    # The swaps run even after a claimed optimum: they cost little, and a claim they
+    # beat is wrong (seen with the MILP's bisection on 6-D meshes).
+    if problem.min_elements != problem.dim or not len(result.probes):
         return result
     G, eps, norm = problem.G, problem.eps, problem.norm
     chosen = [int(j) for j in result.probes]

@@ -62,6 +62,7 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--out", default="bench-results/compare")
     ap.add_argument("--spatial", action="store_true", help="meshes instead of polygons")
+    ap.add_argument("--only", help="with --spatial: the meshes whose name contains this")
     args = ap.parse_args(argv)
     if args.spatial and args.k == "3,4,6,8":
         args.k = "6,8,10,12"
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
     results, failures = [], []
     if args.spatial:
         sigma = 0.5 if args.sigma == 0.3 else args.sigma
-        parts = spatial_parts(sigma)
+        parts = (p for p in spatial_parts(sigma) if args.only is None or args.only in p[0])
     else:
         parts = ((name, candidates(Part.builtin(name), args.sigma)) for name in names)
     for name, cands in parts:
