@@ -138,8 +138,9 @@ def worst_residuals(model: ReadingModel, poses, R: np.ndarray, used: np.ndarray)
 def finite_jacobian(model: ReadingModel, poses, used: np.ndarray):
     """Weighted Jacobian and readings at ``poses`` with the rows of probes not read, or
     whose ray misses there, zeroed: (J, h, live) with ``live`` the rows kept."""
-    J = model.weighted_jacobian(poses)
-    h = model.readings(poses)
+    both = getattr(model, "readings_and_weighted_jacobian", None)  # one pass on meshes
+    h, J = both(poses) if both is not None else (model.readings(poses), None)
+    J = model.weighted_jacobian(poses) if J is None else J
     live = used & np.isfinite(h) & np.isfinite(J).all(axis=-1)
     return np.where(live[..., None], J, 0.0), np.where(live, h, 0.0), live
 

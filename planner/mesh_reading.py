@@ -408,6 +408,15 @@ class MeshReadingModel:
 
         Exact at the hit triangle (NaN rows where a ray misses).
         """
+        return self._both(o)[1]
+
+    def readings_and_weighted_jacobian(self, o) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`readings` and :meth:`weighted_jacobian` from one intersection pass."""
+        h, J = self._both(o)
+        J[..., 3:] /= self.part.radius
+        return h, J
+
+    def _both(self, o) -> tuple[np.ndarray, np.ndarray]:
         o2, single = self._poses(o)
         h, face, Q = self._first_hits(o2)
         n = _apply(Q, self._normals[np.maximum(face, 0)])  # displaced normals n' (B, k, 3)
@@ -420,7 +429,7 @@ class MeshReadingModel:
         JL = left_jacobians(o2[:, 3:])
         dr = sum(JL[:, None, j, :] * m[..., j, None] for j in range(3))  # J_l^T m
         J = np.concatenate([n * inv[..., None], dr], axis=-1)
-        return J[0] if single else J
+        return (h[0], J[0]) if single else (h, J)
 
     def weighted_jacobian(self, o) -> np.ndarray:
         """Jacobian in weighted coordinates (x, y, z, R rx, R ry, R rz): the gradients g."""
