@@ -252,8 +252,11 @@ def test_plot_writes_a_png_with_every_beam(tmp_path):
     fig = s.plot(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     ax = fig.axes[0]
-    # One beam and one normal per probe.
-    assert len(ax.lines) == 2 * s.count
+    # One beam and one normal per probe, and a dashed extension of each short approach.
+    solid = [line for line in ax.lines if line.get_linestyle() == "-"]
+    dashed = [line for line in ax.lines if line.get_linestyle() == "--"]
+    assert len(solid) == 2 * s.count
+    assert len(dashed) == sum(p.nominal_reading < 0.3 * s.part.radius for p in s.probes)
     assert f"{s.count} probes" in ax.get_title()
 
 
