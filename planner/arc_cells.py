@@ -37,7 +37,8 @@ with the notation of :mod:`planner.arc_certificate`: a beam from s along unit l,
    it), ``tan(alpha)`` increases with P, so its values at the ends of the P enclosure
    (widened by a relative 1e-13 for their rounding) enclose it; g's components are
    then enclosed by interval arithmetic, ``g - c`` per component, and ``e`` is the
-   outward-rounded 2-norm of the largest absolute values.
+   outward-rounded 2-norm of the largest absolute values. The rotation range of D is
+   cut into pieces (they cover it) and ``e`` is the largest of their bounds.
 
 The bound shrinks with the cell and with rho (interval enclosures of Lipschitz
 formulas converge linearly in the width), so a branch and bound on the cells closes
@@ -71,6 +72,8 @@ __all__ = ["ArcCellProbes"]
 
 # Relative widening of the monotone tan(alpha) enclosure: covers its float rounding.
 _WIDEN = 1e-13
+# Pieces the rotation range of each region is cut into.
+_THETA_PIECES = 4
 
 
 def _out(x: np.ndarray, up: bool) -> np.ndarray:
@@ -169,9 +172,26 @@ class ArcCellProbes:
         top = float(sigma)
         dlo = np.maximum(_out(lo - half, False), -top)
         dhi = np.minimum(_out(hi + half, True), top)
+        if not (np.maximum(-dlo[:, 2], dhi[:, 2]) / R < 1.5).all():
+            return c, e  # rotations near a quarter turn: no enclosure (never at usable sigma)
+        # The rotation range is cut into pieces (the enclosure's dependency on theta
+        # shrinks with their width); the bound is the largest over the pieces.
+        n = _THETA_PIECES
+        frac = np.linspace(0.0, 1.0, n + 1)
+        plo, phi = np.repeat(dlo, n, axis=0), np.repeat(dhi, n, axis=0)
+        span = dhi[:, 2] - dlo[:, 2]
+        cut = dlo[:, 2:3] + span[:, None] * frac[None]  # (N, n + 1)
+        plo[:, 2], phi[:, 2] = cut[:, :-1].ravel(), cut[:, 1:].ravel()
+        phi[n - 1 :: n, 2] = dhi[:, 2]  # the last piece ends exactly at the region's end
+        cc = np.repeat(c, n, axis=0)
+        sup = self._sup(plo, phi, cc, sigma, norm)  # (k, N n)
+        e[:] = sup.reshape(k, N, n).max(axis=2).T
+        return c, e
+
+    def _sup(self, dlo, dhi, c, sigma: float, norm: str) -> np.ndarray:
+        """Step 3: ``sup ||g - c||_2`` over the ball's poses in boxes, (k, M); inf if unsure."""
+        R = self.R
         th_lo, th_hi = _out(dlo[None, :, 2] / R, False), _out(dhi[None, :, 2] / R, True)
-        if not (np.maximum(-th_lo, th_hi) < math.pi / 2).all():
-            return c, e  # rotations of a quarter turn: no enclosure (never at usable sigma)
         theta = Interval(th_lo, th_hi)
         C, S = theta.cos(), theta.sin()
         tx, ty = (
@@ -201,5 +221,4 @@ class ArcCellProbes:
         dy = tan * self.lp[:, 1:2] + (Interval.point(self.ell[:, 1:2]) - c[..., 1].T)
         d3 = (rot(self.v, self.ell) + tan * rot(self.v, self.lp)) * (1.0 / R) - c[..., 2].T
         bound = (dx.abs().square() + dy.abs().square() + d3.abs().square()).sqrt()
-        e[:] = np.where(inside, bound.hi, np.inf).T
-        return c, e
+        return np.where(inside, bound.hi, np.inf)

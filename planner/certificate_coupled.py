@@ -41,8 +41,12 @@ Proof
    half-widths h), by the mean value theorem ``g(m) in g(q) +- E_Q`` with
    ``E_Q = |dg/dth| h_th + |dg/dt| h_t`` enclosed over Q by interval arithmetic
    (:mod:`planner.interval`, outward rounded; g(q) itself enclosed the same way).
-   Arc probes keep the bound of :mod:`planner.certificate`: their mean gradient lies
-   within their drift of the nominal one, for every cell.
+   Arc probes get their own per-cell rows (:class:`planner.arc_cells.ArcCellProbes`):
+   the gradient at the cell's center, and the bound on how far the gradient moves over
+   the cell dilated by ``rho / 2`` (where every segment with midpoint in the cell
+   lies), which bounds their mean gradient; where the whole-ball drift from the
+   nominal gradient is smaller, that row and drift are used instead (both hold). Rows
+   given as ``fixed_rows`` keep a whole-ball drift, for every cell.
 6. *A polytope per cell.* So for pairs whose midpoint lies in Q,
    ``|c_k . d| <= 2 eps + delta_k rho`` with ``c_k`` the center and
    ``delta_k = ||E_Qk + e_rk||_2``: d lies in that polytope, whose vertices (every
@@ -191,8 +195,13 @@ def _split(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class _Problem:
     """The rows of one certificate: line probes by cells, other rows fixed."""
 
-    def __init__(self, lines, fixed_rows, fixed_drift, eps, sigma, norm):
+    def __init__(self, lines, fixed_rows, fixed_drift, eps, sigma, norm, arcs=None, arc_ball=None):
         self.lines, self.eps, self.sigma, self.norm = lines, eps, sigma, norm
+        self.arcs = arcs if arcs is not None and len(arcs) else None
+        # The arcs' nominal rows and whole-ball drift, (j, 3) and (j,), if known.
+        self.arc_ball = None
+        if self.arcs is not None and arc_ball is not None:
+            self.arc_ball = tuple(np.asarray(v, float) for v in arc_ball)
         self.fixed = np.asarray(fixed_rows, float).reshape(-1, 3)
         self.fixed_drift = np.asarray(fixed_drift, float).ravel()
 
@@ -246,6 +255,15 @@ class _Problem:
             rows.append(np.transpose(c, (1, 0, 2)))
             delta = np.sqrt((e * e).sum(axis=-1)) * (1.0 + 1e-15)
             drift.append(delta.T)
+        if self.arcs is not None:  # a second family of per-cell rows
+            c, e = self.arcs.rows_and_drift(lo, hi, rho, sigma, self.norm)
+            if self.arc_ball is not None:  # either bound holds: keep the smaller per cell
+                g0, d0 = self.arc_ball
+                worse = d0[None] < e
+                c = np.where(worse[..., None], g0[None], c)
+                e = np.where(worse, d0[None], e)
+            rows.append(c)
+            drift.append(e)
         if len(self.fixed):
             rows.append(np.broadcast_to(self.fixed[None], (N, *self.fixed.shape)))
             drift.append(np.broadcast_to(self.fixed_drift[None], (N, len(self.fixed))))
@@ -283,6 +301,8 @@ def coupled_gamma(
     budget: int | None = None,
     until: float | None = None,
     enough: float = 0.0,
+    arcs=None,
+    arc_ball=None,
 ) -> tuple[float, float]:
     """The coupled bound of the module's proof, and its 2-norm companion.
 
@@ -302,6 +322,11 @@ def coupled_gamma(
         Stop splitting once the bound is below this (it only decreases as cells split).
     enough : float
         Cells whose bound is at most this are not split (good enough for the caller).
+    arcs : ArcCellProbes, optional
+        Arc probes, with rows and drift per cell (:mod:`planner.arc_cells`).
+    arc_ball : (array_like, array_like), optional
+        The arcs' nominal weighted gradients (j, 3) and 2-norm drift over the ball (j,):
+        per cell and arc, the row with the smaller drift is used (both are proven).
 
     Returns
     -------
@@ -312,8 +337,10 @@ def coupled_gamma(
     budget = COUPLED_CELLS if budget is None else int(budget)
     fixed_rows = np.zeros((0, 3)) if fixed_rows is None else fixed_rows
     fixed_drift = np.zeros(0) if fixed_drift is None else fixed_drift
-    problem = _Problem(lines, fixed_rows, fixed_drift, float(eps), float(sigma), norm)
-    k = len(lines) + len(problem.fixed)
+    problem = _Problem(
+        lines, fixed_rows, fixed_drift, float(eps), float(sigma), norm, arcs, arc_ball
+    )
+    k = len(lines) + len(problem.fixed) + (0 if problem.arcs is None else len(problem.arcs))
     if k < 3 or k > 40:
         return math.inf, math.inf
     diameter = 2.0 * sigma * (math.sqrt(3.0) if norm == "inf" else 1.0)
@@ -378,6 +405,7 @@ def coupled_gamma_of(
     until, enough : float, optional
         Passed to :func:`coupled_gamma`.
     """
+    from planner.arc_cells import ArcCellProbes
     from planner.arc_certificate import _feature, probe_drift  # they import certificate
 
     s = strategy
@@ -395,7 +423,18 @@ def coupled_gamma_of(
 
     rho = rho_bound(G[idx], drift.subset(idx), s.eps, sig, s.norm)
     line = [i for i in idx if _feature(s.part, probes[i]).kind == "line"]
-    other = [i for i in idx if i not in set(line)]
+    other = [i for i in idx if _feature(s.part, probes[i]).kind == "arc"]
+    if len(line) + len(other) < len(idx):
+        return math.inf  # a feature kind with no per-cell rule
+    feats = [_feature(s.part, probes[i]) for i in other]
+    arcs = ArcCellProbes(
+        np.array([probes[i].start for i in other]).reshape(-1, 2),
+        np.array([probes[i].direction for i in other]).reshape(-1, 2),
+        np.array([f.center for f in feats]).reshape(-1, 2),
+        np.array([f.radius for f in feats]),
+        s.part.centroid,
+        s.part.radius,
+    )
     lines = LineProbes(
         np.array([probes[i].start for i in line]).reshape(-1, 2),
         np.array([probes[i].direction for i in line]).reshape(-1, 2),
@@ -410,9 +449,9 @@ def coupled_gamma_of(
         sig,
         s.norm,
         rho,
-        G[other].reshape(-1, 3),
-        drift.norm[other],
         until=until,
         enough=enough,
+        arcs=arcs,
+        arc_ball=(G[other].reshape(-1, 3), drift.norm[other]),
     )
     return g

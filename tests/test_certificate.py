@@ -376,3 +376,20 @@ def test_where_the_exact_model_itself_exceeds_ten_percent_the_bound_follows_it()
     model = ReadingModel.of(s)
     worst = _worst_pair(model, s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16)
     assert 1.10 * s.gamma < worst <= s.gamma_certified <= 1.03 * worst
+
+
+def test_coupled_bound_with_per_cell_arc_rows_survives_the_adversary():
+    # The cycloid's lobes (planner/arc_cells.py): at a quarter of the default sigma the
+    # coupled bound with per-cell arc rows closes; no pose pair found beats it.
+    from planner.arc_model import PlanModel
+    from planner.certificate_coupled import coupled_gamma_of
+
+    part = Part.from_file("/work/shared/data/cad2d/125_cycloidal.DXF")
+    s = plan(part, sigma=0.5 / 25.4 / 4, eps=0.025 / 25.4)
+    g = coupled_gamma_of(s)
+    assert s.gamma <= g < 2 * s.sigma
+    rng = np.random.default_rng(0)
+    worst = _worst_pair(
+        PlanModel.of(s), s.gradients, s.sigma, s.eps, part.radius, "2", rng, None, 8
+    )
+    assert 0.9 * s.gamma <= worst <= g, (worst, g, s.gamma)
