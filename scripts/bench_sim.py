@@ -14,10 +14,10 @@ On a 100-edge random part with 10 probes spread around it:
   beside the goal (>= 1.7x), with a check that rows come in trial order.
 - For context, the in-process runner with the numpy reading model instead of pybullet
   (what estimation alone costs).
-- Spatial plans (issue 14): 12 probes spread over the candidates of pybullet_data's
-  ``diff_pinion`` (14,800 triangles), ``probe validate diff_pinion.stl --plan`` timed at
-  two run lengths and differenced, beside the bare cycle on the same mesh and beams
-  (reset the 6-DOF pose + one ray batch), measured in the same run.
+- Spatial plans (issue 14): a 12-probe plan of pybullet_data's microtaur ``plate``
+  (15,108 triangles), ``probe validate plate.stl --plan`` timed at two run lengths and
+  differenced, beside the bare cycle on the same mesh and beams (reset the 6-DOF pose +
+  one ray batch), measured in the same run.
 
 Writes ``runs/bench/sim.json``.
 
@@ -197,43 +197,25 @@ def bare_cycle_rate(s: Strategy, cycles: int) -> float:
         return cycles / (time.perf_counter() - t0)
 
 
-SPATIAL_PART = "differential/diff_pinion.stl"
+SPATIAL_PART = "quadruped/microtaur/plate.stl"
 SPATIAL_PROBES = 12
 
 
 def spatial_bench_strategy():
-    """12 candidates spread over diff_pinion's (sigma 0.5 mm, eps 0.025 mm), and its path.
+    """A 12-probe greedy plan of pybullet_data's microtaur plate (15,108 triangles, metres;
+    sigma 0.5 mm, eps 0.025 mm), and the mesh's path.
 
-    A fixed-size strategy to time, as for the planar part: the cover is not what is timed.
+    Not the gears (diff_pinion's 14,800 triangles): their spin is barely observable, so
+    any 12 probes leave Gamma of metres and the estimator's fall-backs dominate a trial.
     """
     import pybullet_data
 
     from planner.mesh import Mesh
-    from planner.spatial_plan import SpatialStrategy
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial_plan import plan_mesh
 
     path = Path(pybullet_data.getDataPath()) / SPATIAL_PART
-    mesh = Mesh.from_file(path)
-    sigma, eps = 0.5, 0.025
-    # Facet candidates only: the curved-patch search is planning's cost, not the trials'.
-    cands = spatial_candidates(mesh, sigma, "2", patches=False)
-    idx = np.unique(np.linspace(0, len(cands) - 1, SPATIAL_PROBES).round().astype(int))
-    G = cands.gradients
-    s = SpatialStrategy(
-        part=mesh,
-        sigma=sigma,
-        eps=eps,
-        norm="2",
-        target={"tolerance": None, "target_gamma": None, "max_probes": SPATIAL_PROBES},
-        method="spread",
-        seed=None,
-        n_candidates=len(cands),
-        probes=cands.probes(idx),
-        gamma=gamma(G[idx], eps),
-        gamma_all=gamma(G, eps),
-        lower_bound=None,
-        elapsed_s=0.0,
-    )
+    mesh = Mesh.from_file(path, units="m")
+    s = plan_mesh(mesh, 0.5e-3, 0.025e-3, max_probes=SPATIAL_PROBES, method="greedy")
     return s, path
 
 
@@ -273,20 +255,33 @@ def spatial_bare_cycle_rate(s, cycles: int) -> float:
         return cycles / (time.perf_counter() - t0)
 
 
-def spatial_section(work: Path, trials: int) -> dict:
-    """Spatial trials/s through ``probe validate`` beside the bare cycle, one run."""
-    s, part = spatial_bench_strategy()
+def spatial_section(work: Path, trials: int, plan: str | None = None) -> dict:
+    """Spatial trials/s through ``probe validate`` beside the bare cycle, one run.
+
+    ``plan``: a stored plan of the plate to time instead of planning one (any probe count).
+    """
+    if plan:
+        import pybullet_data
+
+        from planner.spatial_plan import SpatialStrategy
+
+        s = SpatialStrategy.load(plan)
+        part = Path(pybullet_data.getDataPath()) / SPATIAL_PART
+    else:
+        s, part = spatial_bench_strategy()
     plan_path = work / "spatial-plan.json"
     s.save(plan_path)
     short = max(1, trials // 10)
     cli = differenced_rate(lambda n: spatial_cli_seconds(part, plan_path, n, work), short, trials)
     bare = spatial_bare_cycle_rate(s, 20_000)
-    print(f"diff_pinion ({s.part.n_faces} triangles), {s.count} probes, one worker:")
+    print(f"{s.part.name} ({s.part.n_faces} triangles), {s.count} probes, one worker:")
     print(f"  probe validate      {cli:9.0f} trials/s ({short} vs {trials} trials)")
     print(f"  bare pybullet cycle {bare:9.0f} cycles/s (6-DOF pose reset + one ray batch)")
     print(f"  ratio               {cli / bare:9.3f}")
     return {
-        "part": "diff_pinion",
+        "part": s.part.name,
+        "gamma": s.gamma,
+        "gamma_certified": s.gamma_certified if s.certified else None,
         "triangles": s.part.n_faces,
         "probes": s.count,
         "trials": [short, trials],
@@ -378,6 +373,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--spatial-trials", type=int, default=2000, help="0 skips the spatial part")
     ap.add_argument("--spatial-only", action="store_true", help="time the spatial part alone")
+    ap.add_argument("--spatial-plan", help="a stored plan of the plate (skips planning it)")
     ap.add_argument("--out", default=str(ROOT / "runs" / "bench" / "sim.json"))
     args = ap.parse_args(argv)
     s = bench_strategy()
@@ -385,7 +381,8 @@ def main(argv=None) -> int:
     if args.spatial_only:
         try:
             out = Path(args.out).with_name("sim_spatial.json")
-            write_json(out, {"spatial": spatial_section(work, args.spatial_trials)})
+            spatial = spatial_section(work, args.spatial_trials, args.spatial_plan)
+            write_json(out, {"spatial": spatial})
             print(f"wrote {out}")
         finally:
             shutil.rmtree(work, ignore_errors=True)
@@ -442,7 +439,7 @@ def main(argv=None) -> int:
                 )
                 payload["dask"] = {**d, "trials": args.dask_trials, "goal_speedup": GOAL_DASK}
         if args.spatial_trials:
-            payload["spatial"] = spatial_section(work, args.spatial_trials)
+            payload["spatial"] = spatial_section(work, args.spatial_trials, args.spatial_plan)
         write_json(args.out, payload)
         print(f"wrote {args.out}")
     finally:
