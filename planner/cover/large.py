@@ -27,13 +27,30 @@ import numpy as np
 
 from planner.displacement import norm_values, vertices
 
-__all__ = ["Cut", "cut_gamma", "top_per_direction", "LARGE_ABOVE"]
+__all__ = ["Cut", "cut_gamma", "top_per_direction", "LARGE_ABOVE", "LARGE_ABOVE_6D", "is_large"]
 
 #: Probes above which Gamma_all and the seed directions come from :func:`cut_gamma`
 #: rather than a hull of every candidate (measured: the full hull is 0.3-0.6 s at
 #: 2 x 10^4 candidates and 5-10 s at 2 x 10^5; below a few thousand it is milliseconds,
 #: and keeping it there leaves every small plan exactly as it was).
 LARGE_ABOVE = 4000
+
+#: The same threshold in five or more dimensions, where qhull's cost grows with the
+#: number of facets (measured on pybullet_data's differential carrier, 1261 spatial
+#: candidates: the full 6-D hull took about 187 s, the cutting planes 0.8 s).
+LARGE_ABOVE_6D = 200
+
+
+def is_large(n: int, dim: int) -> bool:
+    """True when ``n`` candidates in ``dim`` dimensions take the cutting-plane path.
+
+    Examples
+    --------
+    >>> is_large(1000, 3), is_large(1000, 6), is_large(5000, 3)
+    (False, True, True)
+    """
+    return n > (LARGE_ABOVE_6D if dim >= 5 else LARGE_ABOVE)
+
 
 # Vertices of S_C checked against every row per round, and rounds at most (measured:
 # 5-40 rounds on random, gear and wavy outlines of 10^4-10^6 candidates).

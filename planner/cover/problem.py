@@ -14,7 +14,7 @@ from itertools import combinations
 
 import numpy as np
 
-from planner.cover.large import LARGE_ABOVE, Cut, cut_gamma
+from planner.cover.large import Cut, cut_gamma, is_large
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 
@@ -123,9 +123,10 @@ class CoverProblem:
 
     @property
     def large(self) -> bool:
-        """True above :data:`planner.cover.large.LARGE_ABOVE` probes: Gamma_all and the
-        seed directions then come from cutting planes, not a hull of every candidate."""
-        return len(self.G) > LARGE_ABOVE
+        """True above :data:`planner.cover.large.LARGE_ABOVE` probes (fewer in 5 or more
+        dimensions, :func:`planner.cover.large.is_large`): Gamma_all and the seed
+        directions then come from cutting planes, not a hull of every candidate."""
+        return is_large(len(self.G), self.dim)
 
     @property
     def cut(self) -> Cut:
