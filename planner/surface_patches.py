@@ -181,17 +181,21 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     mid = starts[owner] + frac[:, None] * (ends - starts)[owner]
     half = 0.5 * length[owner] / pieces[owner]
     cache = mesh._cache  # noqa: SLF001 - the mesh's own per-instance cache
-    if "sphere_trees" not in cache:
-        cache["sphere_trees"] = triangle_trees(centers, radii)
-    pi, tj = pairs_near(centers, radii, mid, half, h, cache["sphere_trees"])
-    ci = owner[pi]
+    if "piece_trees" not in cache:
+        # Long triangles are searched as pieces of bounded size (each names its triangle),
+        # so a corridor near one does not pair with every long triangle around.
+        p_centers, p_radii, parent = _split_spheres(tri, radii)
+        cache["piece_trees"] = (p_centers, p_radii, parent, triangle_trees(p_centers, p_radii))
+    p_centers, p_radii, parent, trees = cache["piece_trees"]
+    pi, pj = pairs_near(p_centers, p_radii, mid, half, h, trees)
+    ci, tj = owner[pi], parent[pj]
     if select is not None and len(ci):
         keep = select(ci, tj)
         ci, tj = ci[keep], tj[keep]
     if len(ci):
         keep = ~_surely_far(mesh, starts, ends, ci, tj, h)
         ci, tj = ci[keep], tj[keep]
-    if len(ci) and (pieces > 1).any():
+    if len(ci):
         # Neighbouring pieces find the same triangles: measure each pair once.
         key = np.sort(ci * mesh.n_faces + tj)
         key = key[np.concatenate([[True], key[1:] != key[:-1]])]
@@ -212,6 +216,37 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     ci, tj = ci[hit], tj[hit]
     order = np.argsort(ci, kind="stable")
     return ci[order], tj[order]
+
+
+def _split_spheres(tri: np.ndarray, radii: np.ndarray, levels: int = 5):
+    """Bounding spheres of triangle pieces: a triangle much larger than the median is cut
+    in four (midpoints) up to ``levels`` times; returns centres, radii and each piece's
+    triangle. The pieces cover their triangle, so the search misses no pair."""
+    cap = 2.0 * float(np.median(radii)) if len(radii) else 0.0
+    parent = np.arange(len(tri))
+    done_c, done_r, done_p = [], [], []
+    for _ in range(levels):
+        centers, r = bounding_spheres(tri)
+        big = r > cap
+        done_c.append(centers[~big])
+        done_r.append(r[~big])
+        done_p.append(parent[~big])
+        if not big.any():
+            tri = tri[:0]
+            break
+        t, parent = tri[big], parent[big]
+        a, b, c = t[:, 0], t[:, 1], t[:, 2]
+        ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
+        tri = np.concatenate(
+            [np.stack(x, axis=1) for x in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))]
+        )
+        parent = np.tile(parent, 4)
+    if len(tri):
+        centers, r = bounding_spheres(tri)
+        done_c.append(centers)
+        done_r.append(r)
+        done_p.append(parent)
+    return np.concatenate(done_c), np.concatenate(done_r), np.concatenate(done_p)
 
 
 def _surely_far(mesh, starts, ends, ci, tj, h: float) -> np.ndarray:
