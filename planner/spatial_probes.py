@@ -462,6 +462,7 @@ def spatial_candidates(
         skipped[int(k)] = "sliver: zero area"
     fn = facets.normals
     curved = np.zeros(0, np.int64)
+    pre = None
     if patches:
         # One-triangle facets of a curved patch (its triangles are not coplanar) get
         # patch probes only: thinned per grid cell, they replace three corner probes on
@@ -473,6 +474,10 @@ def spatial_candidates(
         single_facet = facets.sizes[usable] == 1
         in_curved = (fp[first[usable]] >= 0) & (n_facets_of[np.maximum(fp[first[usable]], 0)] > 1)
         curved = usable[single_facet & in_curved]
+        # Only where the patch holds a patch probe: elsewhere (thin brackets, tight
+        # curvature) the corner probes of the facet rule stay.
+        pre = patch_candidates(mesh, first[curved], theta, h, allowed)
+        curved = curved[np.isin(fp[first[curved]], pre["patches"])]
         for k in curved:
             skipped[int(k)] = (
                 f"curved: facet {k} is one triangle of curved patch {fp[first[k]]} "
@@ -538,7 +543,7 @@ def spatial_candidates(
     patch = np.full(len(target), -1, np.int64)
     patch_skipped: dict[int, str] = {}
     if patches:
-        extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed)
+        extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed, pre)
         for k in np.unique(facets.face_facet[extra["members"]]):
             skipped.pop(int(k), None)
         starts = np.vstack([starts, extra["starts"]])
@@ -573,18 +578,24 @@ def spatial_candidates(
     )
 
 
-def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed):
+def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed, pre=None):
     """Patch probes on the triangles of facets too small (or blocked) for a facet probe.
 
-    Returns the probes (:func:`planner.surface_probes.patch_candidates`, plus
-    ``members``: the triangles of every patch that holds one) and, per patch tried in
-    vain, the reason.
+    Returns the probes (:func:`planner.surface_probes.patch_candidates`, with those of
+    ``pre`` on the curved facets, plus ``members``: the triangles of every patch that
+    holds one) and, per patch tried in vain, the reason.
     """
     facets, patches = mesh.facets, mesh.patches
-    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked", "curved"))]
+    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked"))]
     faces = np.concatenate([facets.members[k] for k in small]) if small else np.zeros(0, int)
     faces = faces[patches.sizes[patches.face_patch[faces]] >= 2] if len(faces) else faces
     out = patch_candidates(mesh, faces, theta, h, allowed)
+    if pre is not None:
+        for key in ("starts", "directions", "contacts"):
+            out[key] = np.vstack([pre[key], out[key]])
+        for key in ("faces", "patches", "tried"):
+            out[key] = np.concatenate([pre[key], out[key]])
+        out["tried"] = np.unique(out["tried"])
     held = np.unique(out["patches"])
     out["members"] = (
         np.concatenate([patches.members[p] for p in held]) if len(held) else np.zeros(0, int)
