@@ -403,7 +403,11 @@ def test_readings_explained_on_the_balls_surface_are_consistent(norm):
             [1.6923925555845953, 2.553174153622737, 2.6124193734035863, 1.6762212475925289],
         ),
     }
-    if norm in reviewed and len(reviewed[norm][1]) == s.count:
+    if norm in reviewed:
+        # The review's readings belong to the bg plan (auto may pick other probes).
+        s = plan(Part.builtin("star"), norm=norm, method="bg")
+        m = ReadingModel.of(s)
+        assert len(reviewed[norm][1]) == s.count
         r = np.array(reviewed[norm][1])[None]
         for method in ("consistent", "minimax"):
             e = estimate_batch(m, r, s.eps, norm, method=method, sigma=s.sigma, gamma=False)

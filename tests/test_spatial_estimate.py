@@ -175,7 +175,9 @@ def test_readings_match_trimesh_on_the_carrier(carrier):
             m.readings(np.zeros(6))
             - np.linalg.norm(cands.contacts[pick] - cands.starts[pick], axis=1)
         ).max()
-        <= 1e3 * ULP * mesh.radius
+        # Patch probes' contacts come from their triangle's plane (float32 STL vertices,
+        # normals within NORMAL_ATOL): measured up to 8e-10 R off the Moller-Trumbore hit.
+        <= 1e-8 * mesh.radius
     )
     # Facet normals are averages over coplanar triangles (within NORMAL_ATOL), the
     # model's are the hit triangle's own.
