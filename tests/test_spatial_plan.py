@@ -230,20 +230,30 @@ def test_pybullet_meshes_plan_with_finite_gamma(path, units):
     starts = np.array([p.start for p in s.probes])
     dirs = np.array([p.direction for p in s.probes])
     target = np.array([p.facet for p in s.probes])
+    # A probe on a curved patch may hit any triangle of its patch (planner.surface_probes).
+    patch = np.array([getattr(p, "patch", -1) for p in s.probes])
+    on_patch = patch >= 0
     for w in sample_ball(np.random.default_rng(8), 40, 0.5):
         _, face = first_hits(displaced_vertices(mesh, w), mesh.faces, starts, dirs)
-        assert (face >= 0).all() and (facets.face_facet[face] == target).all()
+        assert (face >= 0).all()
+        on_facet = facets.face_facet[face] == target
+        in_patch = mesh.patches.face_patch[face] == patch
+        assert np.where(on_patch, in_patch, on_facet).all()
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["diff_leftshaft.stl", "diff_rightshaft.stl"])
-def test_axisymmetric_shafts_are_refused_in_one_line(name):
-    # Their flat facets (end caps) leave the spin about the axis unconstrained.
+def test_tessellated_shafts_see_their_spin_only_through_facets(name):
+    # The cylinder's curved patches hold probes; the spin about the axis is seen only
+    # through the tessellation's facets (the mesh is the part), so Gamma is finite but
+    # about sigma, and no certificate closes. Planning the other five coordinates
+    # gives a far smaller Gamma.
     mesh = Mesh.from_file(DATA / "differential" / name)
-    # Refused by the candidates' rank check, or (once the candidates model the cylinder)
-    # with the spin named.
-    with pytest.raises(PlanError, match="cannot constrain all 6 degrees|not observable by any"):
-        plan_mesh(mesh, sigma=0.5, eps=EPS)
+    s = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy")
+    assert math.isfinite(s.gamma) and s.gamma > 0.5 * 0.5
+    assert not s.certified
+    five = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy", dofs="x,y,z,rx,ry")
+    assert five.gamma < 0.5 * s.gamma
 
 
 def test_plot_writes_a_png_with_every_beam(tmp_path):
