@@ -224,6 +224,20 @@ def _check_bias(args: argparse.Namespace, s: Strategy) -> None:
         )
 
 
+def _check_dofs(s) -> None:
+    # The estimator fits every pose coordinate and the trials move every one, while a
+    # --dofs plan bounds only the coordinates it kept: refuse rather than give a verdict
+    # that mixes the two (found by review: exit 2 after writing trials, or false
+    # violations made of the unobserved spin).
+    full = tuple(range(len(s.gradients[0]))) if len(s.probes) else ()
+    dofs = tuple(getattr(s, "dofs", full))
+    if len(dofs) < (6 if getattr(s, "dim", 2) == 3 else 3):
+        raise CliError(
+            "validate: a --dofs plan cannot be validated yet (the simulation moves and "
+            "estimates every pose coordinate); validate a plan of all of them"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """``probe validate``: plan or load, run, print the summary, write JSON."""
     _check_run_options(args)
@@ -235,6 +249,7 @@ def run(args: argparse.Namespace) -> int:
             args._eps_default = None if eps_given else args.eps
         return conveyor.run_validate(args)
     s = _strategy(args)
+    _check_dofs(s)
     _check_bias(args, s)
     out = Path(args.out)
     summary = validate(
