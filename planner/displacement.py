@@ -118,6 +118,10 @@ def _whiten(G: np.ndarray):
 
 def _unit_vertices(U: np.ndarray) -> np.ndarray:
     """Vertices of {z : |U z| <= 1} for U with orthonormal columns (any dimension)."""
+    if U.shape[1] == 1:
+        # qhull needs two dimensions; in one, S is the interval of the strongest row.
+        top = float(np.abs(U[:, 0]).max())
+        return np.array([[1.0 / top], [-1.0 / top]])
     halfspaces = np.vstack(
         [np.hstack([U, -np.ones((len(U), 1))]), np.hstack([-U, -np.ones((len(U), 1))])]
     )

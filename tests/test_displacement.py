@@ -106,3 +106,14 @@ def test_witness_is_a_vertex_explained_by_both_poses(rng):
     assert (np.abs(c.gradients @ w.weighted - w.reading_offsets) <= eps * (1 + 1e-9)).all()
     # At a vertex, three constraints are tight.
     assert (np.isclose(np.abs(c.gradients @ w.weighted), 2 * eps, rtol=1e-9)).sum() >= 3
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_one_coordinate_gamma_is_the_strongest_row(norm):
+    # Found by review: qhull needs two dimensions, so --dofs x crashed.
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        g = rng.normal(size=(int(rng.integers(1, 6)), 1))
+        expected = 2 * 0.025 / np.abs(g).max()
+        assert gamma(g, 0.025, norm) == pytest.approx(expected, rel=1e-12)
+    assert gamma(np.zeros((3, 1)), 0.025, norm) == math.inf
