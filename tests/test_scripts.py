@@ -14,10 +14,14 @@ def _run(*args):
 
 
 def test_figures_script_writes_every_figure(tmp_path):
-    r = _run("scripts/figures.py", "--out", str(tmp_path), "--part", "l-bracket")
+    # The spatial picture goes to tmp_path too: a test must not rewrite the README's.
+    spatial = tmp_path / "spatial.png"
+    args = ("--out", str(tmp_path), "--part", "l-bracket", "--spatial-png", str(spatial))
+    r = _run("scripts/figures.py", *args)
     assert r.returncode == 0, r.stderr
     for name in ("fig2_candidates", "fig4_edge_regions", "fig6_translation_regions", "S_and_dual"):
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert spatial.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_figures_script_bad_part_is_one_line_exit_2(tmp_path):
