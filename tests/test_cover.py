@@ -319,3 +319,21 @@ def test_bg_with_known_ranges_is_certified_and_reproducible():
     assert a.elements.tolist() == b.elements.tolist()
     assert gamma(pr.G[a.probes], pr.eps, "2") <= target * (1 + 1e-9)
     assert a.count >= exact(pr, target, time_limit=60).count
+
+
+def test_fixed_k_claims_optimal_only_with_a_proof():
+    # Found by review: on the block-pocket's 6-D candidates, best_with_k(k=6) returned
+    # bg's result flagged optimal with a "bracket" [0.144616, 0.144625], while the
+    # A-optimal pick of 6 probes reaches 0.1407.
+    from planner.mesh import Mesh
+    from planner.peers import a_optimal
+    from planner.spatial_probes import spatial_candidates
+
+    c = spatial_candidates(Mesh.builtin("block-pocket"), 0.5, "2")
+    p = CoverProblem(c.gradients, 0.025, "2")
+    peer = gamma(c.gradients[a_optimal(c.gradients, 6)], 0.025, "2")
+    for method in ("bg", "auto"):
+        r = best_with_k(p, 6, method=method, time_limit=3)
+        assert r.bracket[0] <= peer * (1 + 1e-9)
+        if r.optimal:
+            assert r.gamma <= peer * (1 + 1e-4)

@@ -62,6 +62,13 @@ def best_with_k(
         left = max(1.0, time_limit - (time.perf_counter() - t0))
         results.append(_exact_k(problem, k, left, rtol, start))
     best = min(results, key=lambda r: (r.gamma, METHODS.index(r.method)))
+    # Only a finished exact search proves a fixed-k optimum; the heuristics' flags speak
+    # of their last cover's count, never of Gamma at k (found by review: bg's result
+    # claimed optimal at 0.1446 where A-optimal's 6 probes reach 0.1407).
+    proofs = [r for r in results if r.method == "exact" and r.optimal]
+    if proofs and proofs[0].gamma <= best.gamma * (1.0 + rtol) * (1.0 + _SLACK):
+        best.optimal = True
+        best.bracket = (proofs[0].bracket[0], best.gamma)
     best.elapsed_s = time.perf_counter() - t0
     best.notes = [*best.notes, *(f"auto: {r.method} reached {r.gamma:.6g}" for r in results)]
     return best
@@ -112,8 +119,13 @@ def _bisect_k(
             else:
                 lo = mid
     best.elapsed_s = time.perf_counter() - t0
-    best.notes = [*best.notes, f"fixed k={k}: Gamma bracket [{lo:.6g}, {best.gamma:.6g}]"]
-    best.bracket = (lo, best.gamma)
+    best.notes = [
+        *best.notes,
+        f"fixed k={k}: heuristic bracket [{lo:.6g}, {best.gamma:.6g}] (not a proof)",
+    ]
+    # A heuristic that misses a target proves nothing: Gamma_all is the proven bound.
+    best.bracket = (g_all, best.gamma)
+    best.optimal = False
     return best
 
 
