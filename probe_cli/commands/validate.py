@@ -20,7 +20,7 @@ from pathlib import Path
 from planner.part import Part
 from planner.strategy import Strategy, load_plan
 from probe_cli import conveyor, options, spatial
-from probe_cli.commands.plan import add_plan_options, plan_from_args
+from probe_cli.commands.plan import add_plan_options, add_stored_plan, plan_from_args
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
 from sim.beams import MODES, NOISE_KINDS, NoiseModel
@@ -34,14 +34,13 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="plan, then run Monte Carlo trials in pybullet")
     # Without --plan these plan the part; with it they must not be given (the plan has them).
     add_plan_options(p, defaults=False)
-    _part_optional(p)
     p.add_argument(
         "--slivers",
         default="reject",
         choices=["reject", "keep"],
         help="meshes: keep zero-area faces that close the surface (never probed)",
     )
-    p.add_argument("--plan", help="validate this plan file instead of planning")
+    add_stored_plan(p, "validate this plan file instead of planning")
     add_trial_options(p)
     p.add_argument("--workers", type=options.positive_int, default=1)
     p.add_argument("--executor", default="local", choices=list(EXECUTORS))
@@ -69,15 +68,6 @@ def add_trial_options(p: argparse.ArgumentParser) -> None:
         help="true poses uniform in the sigma-ball, or dropped by a feeder and settled",
     )
     p.add_argument("--mode", default=MODES[0], choices=list(MODES))
-
-
-def _part_optional(p: argparse.ArgumentParser) -> None:
-    """PART may be left out when ``--plan`` is given (the plan file holds the part)."""
-    for action in p._actions:  # argparse has no public way to relax a shared positional
-        if action.dest == "part":
-            action.nargs = "?"
-            action.default = None
-            action.help += "; optional with --plan (the plan holds it)"
 
 
 def _load_plan(path: str):
