@@ -47,7 +47,10 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
     """The mesh ``args.part`` names (``mesh:NAME`` for a built-in), with ``--units`` and
     ``--slivers`` where the command has them."""
     if args.part.startswith("mesh:"):
-        return Mesh.builtin(args.part[len("mesh:") :])
+        mesh = Mesh.builtin(args.part[len("mesh:") :])
+        units = getattr(args, "units", None)
+        # As for planar parts, --units converts a built-in (found by review: ignored).
+        return mesh if units is None or units == mesh.units else mesh.converted(units)
     return Mesh.from_file(
         args.part,
         units=getattr(args, "units", None),

@@ -125,3 +125,14 @@ def test_compare_a_mesh_and_a_spatial_plan(tmp_path, capsys):
     assert c["gamma"]["planner"]["8"] <= min(peers) * (1 + 1e-9)
     assert main(["compare", "mesh:tetrahedron", "--k", "4"]) == 2  # below the 6 DOF
     assert "at least 6" in capsys.readouterr().err
+
+
+def test_units_convert_a_builtin_mesh_or_fail_in_one_line(capsys):
+    # Found by review: --units was ignored for mesh:NAME.
+    argv = ["plan", "mesh:tetrahedron", "--method", "greedy", "--json", "-"]
+    assert main([*argv, "--units", "in"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["part"]["units"] == "in"
+    assert main(["plan", "mesh:tetrahedron", "--units", "furlong"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown units 'furlong'" in err and err.count("\n") == 1
