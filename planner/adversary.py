@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.chebyshev import ball_norms
+from planner.chebyshev import ball_norms, model_dim
 from planner.errors import PlanError
-from planner.reading_model import ReadingModel, weighted
+from planner.reading_model import ReadingModel, unweighted, weighted
 
 __all__ = ["adversary"]
 
@@ -44,7 +44,7 @@ _HALVINGS = 60
 def _admissible(model, o_t, w, t, r0, eps, sigma, norm, radius):
     """The adversary's constraints at o_t + t w, exactly as floating point sees them."""
     p = weighted(o_t, radius) + t[:, None] * w
-    o = p / np.array([1.0, 1.0, radius])
+    o = unweighted(p, radius)
     h = model.readings(o)
     r = 0.5 * (r0 + h)
     ok = ball_norms(p, norm) <= sigma
@@ -68,15 +68,18 @@ def adversary(
     Parameters
     ----------
     model : ReadingModel
+        Or any model of the same interface (a spatial
+        :class:`planner.mesh_reading.MeshReadingModel`: poses of ``model.dim`` = 6).
     o_true : array_like, shape (B, 3) or (3,)
-        True poses (x, y, theta), inside the sigma-ball.
+        True poses (x, y, theta), inside the sigma-ball ((B, 6) for spatial models).
     r0 : array_like, shape (B, k) or (k,)
         Their actual readings (noise-free model readings, or pybullet's), within eps
         of ``h(o_true)``.
     eps, sigma : float
     norm : {"1", "2", "inf"}
     witness : array_like, shape (3,) or (B, 3)
-        The weighted witness ``w*`` of S, ``(x, y, R theta)`` (``Witness.weighted``).
+        The weighted witness ``w*`` of S, ``(x, y, R theta)`` (``Witness.weighted``;
+        six coordinates for spatial models).
     radius : float, optional
         Pose radius R (the part's, by default).
 
@@ -96,7 +99,7 @@ def adversary(
     o_t = np.atleast_2d(np.asarray(o_true, float))
     r0 = np.atleast_2d(np.asarray(r0, float))
     w = np.broadcast_to(np.asarray(witness, float), o_t.shape)
-    if o_t.shape[1] != 3 or r0.shape != (len(o_t), len(model)):
+    if o_t.shape[1] != model_dim(model) or r0.shape != (len(o_t), len(model)):
         raise PlanError(f"poses {o_t.shape} and readings {r0.shape} do not match the model")
     B = len(o_t)
     # Both signs of the witness in one batch: rows [0, B) go along +w*, [B, 2B) along -w*.

@@ -164,8 +164,6 @@ def run_campaign(
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
     if pose_dim(strategy) == 3 and mode != "swept":
         raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
-    if pose_dim(strategy) == 3 and noise.kind == "adversarial":
-        raise SimError("adversarial noise is planar for now: use uniform or gaussian")
     acc = SummaryAccumulator()
     new = 0
     t0 = time.perf_counter()

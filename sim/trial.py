@@ -374,11 +374,6 @@ def _check_spatial(mode: str, noise: NoiseModel) -> None:
     """Refuse what spatial plans cannot run yet, in one line."""
     if mode != "swept":
         raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
-    if noise.kind == "adversarial":
-        raise SimError(
-            "adversarial noise is planar for now (planner.adversary takes 3-DOF poses); "
-            "use uniform, gaussian or --bias for spatial plans"
-        )
 
 
 class TrialRunner:

@@ -255,8 +255,20 @@ def test_a_planar_directory_is_not_resumed_with_a_spatial_plan(block, tmp_path):
 def test_spatial_plans_refuse_planar_only_modes(block, tmp_path):
     with pytest.raises(ValueError, match="use swept"):
         run_campaign(block, 5, tmp_path / "a", mode="binary", progress=False)
-    with pytest.raises(ValueError, match="adversarial"):
-        run_campaign(block, 5, tmp_path / "b", noise=NoiseModel(block.eps, "adversarial"))
+
+
+def test_the_adversary_reaches_gamma_in_6d_within_the_certificate(block):
+    # The thesis's adversary along the 6-D witness: readings within eps of pybullet's,
+    # an estimate that explains them as far from the truth as S allows.
+    runner = TrialRunner(block, NoiseModel(block.eps, "adversarial"))
+    try:
+        b = runner.run_block(list(range(40)), trial_rngs(0, range(40)))
+    finally:
+        runner.close()
+    assert b["consistent"].all() and not b["violation"].any()
+    assert (b["error"] <= block.gamma_certified).all()
+    # Tight: near the ball's centre the whole witness fits (error = Gamma).
+    assert b["error"].max() >= 0.95 * block.gamma
 
 
 def _cli(*argv: str) -> subprocess.CompletedProcess:
