@@ -40,7 +40,7 @@ PARTS = {
     "plate": ("quadruped/microtaur/plate.stl", ["--units", "m"]),
     "channel": ("quadruped/microtaur/channel.stl", ["--units", "m"]),
 }
-DEFAULT_PARTS = ("diff_carrier", "diff_arm", "fr12_h101")
+DEFAULT_PARTS = ("diff_carrier", "fr12_h101", "plate")
 
 
 def rederive(out: Path, trials: int) -> dict:
