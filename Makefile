@@ -1,6 +1,8 @@
 # Two entry points for a fresh machine: `make demo` and `make test`.
 PYTHON ?= python3
 VENV := .venv
+# pytest-xdist processes: one per logical core (`make test TEST_WORKERS=0` runs in-process).
+TEST_WORKERS ?= logical
 BIN := $(VENV)/bin
 
 .PHONY: demo test test-fast lint bench clean
@@ -24,12 +26,12 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 # The same without the tests marked slow (20 s or more each).
 test-fast: $(VENV)/.installed-test
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) -m "not slow"
 
 bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_planner.py
