@@ -20,6 +20,7 @@ from planner.part import Part
 from probe_cli import options
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
+from probe_cli.spatial import is_mesh
 
 __all__ = [
     "add_conveyor_options",
@@ -81,6 +82,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     if (args.array is None) != (args.pitch is None):
         raise CliError("--array and --pitch go together")
     if part is None:
+        if args.part is not None and is_mesh(args.part):
+            # A belt carries a planar section past planar beams (it said "unknown part").
+            raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
         part = Part.resolve(args.part, getattr(args, "units", None))
     eps_default = getattr(args, "_eps_default", None)
     timed = args.speed is not None and args.scan_rate is not None

@@ -76,6 +76,9 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
 
 def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     """Load the mesh and plan with the parsed options."""
+    if getattr(args, "interior", 0):
+        # Planar option: a mesh's candidates sit at facet corners (it was silently ignored).
+        raise CliError("--interior adds candidates along planar edges; meshes have none")
     mesh = load_mesh(args)
     options.resolve_lengths(args, mesh.units)
     return plan_mesh(

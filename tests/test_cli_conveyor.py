@@ -53,3 +53,15 @@ def test_bad_conveyor_options_are_one_line_exit_2(extra, capsys):
     assert main(["plan", "star", *BELT, *extra]) == 2
     err = capsys.readouterr().err
     assert err.startswith("probe: error: ") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("command", ["plan", "validate", "compare"])
+def test_a_mesh_on_a_conveyor_is_refused_by_name(command, capsys):
+    assert main([command, "mesh:tetrahedron", *BELT]) == 2
+    err = capsys.readouterr().err
+    assert err == "probe: error: --conveyor plans planar parts; mesh:tetrahedron is a mesh\n"
+
+
+def test_interior_candidates_are_refused_for_a_mesh(capsys):
+    assert main(["plan", "mesh:tetrahedron", "--interior", "2"]) == 2
+    assert "--interior" in capsys.readouterr().err
