@@ -16,8 +16,32 @@ __all__ = ["PartError", "PlanError"]
 
 
 class PartError(ValueError):
-    """A part outline that cannot be used, with a message naming the problem and where."""
+    """A part outline that cannot be used, with a message naming the problem and where.
+
+    Raised by :class:`planner.part.Part`, the loaders and the built-in shapes; being a
+    ``ValueError``, the command line prints it as one line and exits with code 2.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> try:
+    ...     Part([[0, 0], [1, 0]])
+    ... except PartError as exc:
+    ...     print(type(exc).__name__, isinstance(exc, ValueError))
+    PartError True
+    """
 
 
 class PlanError(ValueError):
-    """Planning inputs that admit no strategy (message names the problem)."""
+    """Planning inputs that admit no strategy (message names the problem).
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.strategy import plan
+    >>> try:
+    ...     plan(Part.resolve("triangle"), sigma=-1.0)
+    ... except PlanError as exc:
+    ...     print(type(exc).__name__, isinstance(exc, ValueError))
+    PlanError True
+    """

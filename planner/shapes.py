@@ -181,7 +181,23 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
 
 
 def names() -> list[str]:
-    """Built-in names, with the two families as patterns."""
+    """Built-in names, with the two families as patterns.
+
+    Returns
+    -------
+    list of str
+        The fixed shapes of :data:`FIXED` in order, then ``"gear:N"`` and
+        ``"random:N:SEED[:star|:twist]"``; each is a valid ``make`` argument once the
+        pattern's fields are filled in.
+
+    Examples
+    --------
+    >>> names()  # doctest: +NORMALIZE_WHITESPACE
+    ['triangle', 'rectangle', 'l-bracket', 't-slot', 'star',
+     'gear:N', 'random:N:SEED[:star|:twist]']
+    >>> make(names()[0]).n_edges
+    3
+    """
     return [*FIXED, "gear:N", "random:N:SEED[:star|:twist]"]
 
 

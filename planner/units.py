@@ -158,10 +158,31 @@ def canonical_unit(name: object) -> str | None:
 def mm_per_unit(name: str) -> float:
     """Millimetres in one ``name``.
 
+    Parameters
+    ----------
+    name : str
+        A length unit or one of its aliases (``"in"``, ``"inch"``, ``"mil"``, ``"m"``...),
+        case-insensitive.
+
+    Returns
+    -------
+    float
+        The unit's length in millimetres.
+
     Raises
     ------
     PartError
         ``name`` is not a known length unit.
+
+    Examples
+    --------
+    >>> mm_per_unit("in"), mm_per_unit("mil"), mm_per_unit("m")
+    (25.4, 0.0254, 1000.0)
+    >>> try:
+    ...     mm_per_unit("furlong-ish")
+    ... except PartError as exc:
+    ...     print(str(exc)[:38])
+    unknown length unit 'furlong-ish' (kno
     """
     unit = canonical_unit(name)
     if unit is None:
