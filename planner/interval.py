@@ -46,6 +46,26 @@ class Interval:
     ----------
     lo, hi : numpy.ndarray
         Lower and upper ends, ``lo <= hi``.
+
+    Notes
+    -----
+    Every operation returns an enclosure: each value the formula takes for points in
+    the operands lies in the result. Results are widened outward by two ulps, so the
+    enclosure survives floating-point rounding; the price is a few ulps of width even
+    on exact inputs. Repeated operands are treated as independent (``x * x`` is wider
+    than ``x.square()``), the usual dependency effect of interval arithmetic.
+
+    Examples
+    --------
+    >>> x = Interval(np.array([-1.0, 1.0]), np.array([2.0, 2.0]))
+    >>> sq, prod = x.square(), x * x
+    >>> np.round(sq.lo, 6).tolist(), np.round(sq.hi, 6).tolist()
+    ([0.0, 1.0], [4.0, 4.0])
+    >>> np.round(prod.lo, 6).tolist()  # dependency: x * x on [-1, 2] reaches -2
+    [-2.0, 1.0]
+    >>> c = Interval(np.array([0.0]), np.array([0.1])).cos()
+    >>> bool(c.lo[0] <= math.cos(0.1) and c.hi[0] >= 1.0)
+    True
     """
 
     lo: np.ndarray

@@ -74,6 +74,24 @@ def linearization_factor(
     -------
     float
         ``inf`` if the bound does not close (far too nonlinear for this eps).
+
+    Notes
+    -----
+    The bound and its proof are in the module docstring: the small root of
+    ``x <= Gamma (1 + a x^2)`` over Gamma. It is ``inf`` when the quadratic has no
+    real root, when a probe could stop facing its beam over the region, or when the
+    region is wide enough to hold the large root too.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.reading_model import ReadingModel
+    >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+    >>> m = ReadingModel.of(s)
+    >>> round(linearization_factor(m, np.zeros(3), s.gamma, s.eps, s.norm, s.sigma + s.gamma), 3)
+    1.044
+    >>> linearization_factor(m, np.zeros(3), s.gamma, 1e-9, s.norm, 0.4)  # eps far too small
+    inf
     """
     used = np.ones((1, len(model)), bool)
     return float(
@@ -82,7 +100,41 @@ def linearization_factor(
 
 
 def linearization_factors(model: ReadingModel, poses, gammas, used, eps, norm, regions):
-    """:func:`linearization_factor` for B estimates at once; ``used`` masks each one's probes."""
+    """:func:`linearization_factor` for B estimates at once; ``used`` masks each one's probes.
+
+    Parameters
+    ----------
+    model : ReadingModel or planner.arc_model.PlanModel
+        The K probes that may be read.
+    poses : array_like, shape (B, 3)
+        The estimates.
+    gammas : array_like, shape (B,)
+        Gamma of each estimate's probes, taken at the estimate.
+    used : array_like of bool, shape (B, K)
+        Which probes each estimate used (the others do not enter its bound).
+    eps : float
+    norm : str
+    regions : array_like, shape (B,)
+        Radius of each estimate's region (weighted 2-norm), as in
+        :func:`linearization_factor`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        The factor per estimate, ``inf`` where its bound does not close.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.reading_model import ReadingModel
+    >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+    >>> m = ReadingModel.of(s)
+    >>> used = np.ones((2, len(m)), bool)
+    >>> f = linearization_factors(m, np.zeros((2, 3)), [s.gamma] * 2, used, s.eps, s.norm,
+    ...                           [0.4, 50.0])
+    >>> np.round(f, 3).tolist()  # a region of 50 mm lets a probe turn away from its beam
+    [1.044, inf]
+    """
     poses = np.asarray(poses, float)
     gammas = np.asarray(gammas, float)
     regions = np.asarray(regions, float)
