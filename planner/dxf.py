@@ -79,6 +79,24 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
     PartError
         One line naming the file and the problem: unreadable by both readers, no
         units, a bad chord tolerance, out-of-range coordinates, no closed loop.
+
+    Examples
+    --------
+    A 30 x 20 mm plate with a bore (the hole is noted and ignored):
+
+    >>> import tempfile, ezdxf
+    >>> d = Path(tempfile.mkdtemp())
+    >>> doc = ezdxf.new(units=4)  # $INSUNITS 4: millimetres
+    >>> _ = doc.modelspace().add_lwpolyline([(0, 0), (30, 0), (30, 20), (0, 20)], close=True)
+    >>> _ = doc.modelspace().add_circle((15, 10), 3)
+    >>> doc.saveas(d / "plate.dxf")
+    >>> p = load_dxf(d / "plate.dxf")
+    >>> p.name, p.units, p.area, p.n_edges
+    ('plate', 'mm', 600.0, 4)
+    >>> p.notes[-1]
+    '1 hole(s) ignored: a probe from outside never meets a hole'
+    >>> round(load_dxf(d / "plate.dxf", units="in").area, 4)
+    0.93
     """
     show = show_path(path)
     try:
@@ -368,10 +386,38 @@ def outline_from_pieces(
     Also used for SVG (:mod:`planner.svg`). ``tol`` is the chord tolerance the pieces
     were sampled with; smooth chains within it become arc features.
 
+    Parameters
+    ----------
+    pieces : list of (k, 2) arrays
+        Sampled polylines in any order and direction.
+    name, units : str
+        The part's name and the unit of the coordinates.
+    tol : float
+        The chord tolerance the pieces were sampled with (in ``units``).
+    reader : str
+        Which reader produced the pieces, for the notes.
+
+    Returns
+    -------
+    Part
+        The largest loop, its notes saying how it was read and what was ignored.
+
     Raises
     ------
     PartError
         No closed loop (naming the nearest unjoined ends), or none enclosing area.
+
+    Examples
+    --------
+    >>> pieces = [np.array([[0.0, 0], [2, 0]]), np.array([[0.0, 2], [0, 0]]),
+    ...           np.array([[2.0, 0], [2, 2], [0, 2]])]
+    >>> p = outline_from_pieces(pieces, "square", "mm", 0.01, "hand")
+    >>> p.area, p.notes[0]
+    (4.0, 'read by hand; units mm')
+    >>> outline_from_pieces(pieces[:2], "open", "mm", 0.01, "hand")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: no closed loop: 2 pieces do not join end to end ...
     """
     allpts = np.vstack(pieces)
     size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0

@@ -61,6 +61,23 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     PartError
         One line naming the file and the problem: missing or unreadable file, unknown
         suffix, malformed content, or no usable outline in it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> f = d / "wedge.json"
+    >>> _ = f.write_text('{"name": "wedge", "units": "in", "vertices": [[0, 0], [1, 0], [0, 1]]}')
+    >>> p = load(f)
+    >>> p.name, p.units, p.area
+    ('wedge', 'in', 0.5)
+    >>> q = load(f, units="mm")  # declared inches, converted
+    >>> q.units, round(q.area, 2)
+    ('mm', 322.58)
+    >>> load(d / "missing.wkt")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: .../missing.wkt: no such file
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -276,6 +293,13 @@ def chain_loops(pieces: list[np.ndarray], tolerance: float | None = None) -> lis
     -------
     list of (m, 2) arrays
         Each loop's vertices without the closing repeat; pieces in no loop are left out.
+
+    Examples
+    --------
+    >>> pieces = [np.array([[0.0, 0], [2, 0]]), np.array([[0.0, 2], [0, 0]]),
+    ...           np.array([[2.0, 0], [2, 2], [0, 2]])]
+    >>> [loop.tolist() for loop in chain_loops(pieces)]
+    [[[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]]]
     """
     extent = float(np.ptp(np.vstack(pieces), axis=0).max()) or 1.0
     return join_loops(pieces, tolerance if tolerance is not None else 1e-6 * extent)[0]

@@ -259,6 +259,18 @@ def clean_outline(vertices: object) -> tuple[np.ndarray, list[str]]:
     PartError
         Wrong types or shape, non-finite or out-of-range coordinates, fewer than 3
         distinct vertices, a repeated vertex or crossing edges, or zero area.
+
+    Examples
+    --------
+    >>> v, notes = clean_outline([[0, 0], [5, 0], [10, 0], [10, 10], [10, 10], [0, 10]])
+    >>> v.tolist()
+    [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]
+    >>> notes
+    ['merged 1 duplicate consecutive vertices', 'merged 1 collinear vertices']
+    >>> clean_outline([[0, 0], [1, 1], [2, 2]])
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: zero area: all vertices are collinear
     """
     notes: list[str] = []
     v = _clean(as_vertex_array(vertices), notes)

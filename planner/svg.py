@@ -78,6 +78,20 @@ def load_svg(path: Path, chord_tolerance: float | None = None, units: str | None
     PartError
         One line naming the file: unreadable, no physical size and no ``units``, no shapes,
         or no closed loop.
+
+    Examples
+    --------
+    A 40 x 20 mm rectangle (SVG's y-down frame is mirrored to y-up):
+
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "plate.svg"
+    >>> _ = f.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="40mm" height="20mm" '
+    ...                  'viewBox="0 0 40 20"><rect width="40" height="20"/></svg>')
+    >>> p = load_svg(f)
+    >>> p.units, round(p.area, 6), p.n_edges
+    ('mm', 800.0, 4)
+    >>> p.notes[-1]
+    "SVG's y-down frame mirrored to y-up"
     """
     from svgelements import SVG, Close, Move, Shape
     from svgelements import Path as SvgPath
