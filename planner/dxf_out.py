@@ -32,10 +32,36 @@ __all__ = ["write_plan_dxf"]
 def write_plan_dxf(strategy, path: str | Path) -> None:
     """Write ``strategy`` as a DXF drawing at ``path``.
 
+    Parameters
+    ----------
+    strategy : planner.strategy.Strategy
+        The plan: its part's boundary features and its probes are drawn, in the part's
+        units and frame.
+    path : str or Path
+        The drawing to write (overwritten).
+
     Raises
     ------
     PlanError
         The file cannot be written (one line).
+
+    Examples
+    --------
+    >>> import tempfile, ezdxf
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"))
+    >>> out = Path(tempfile.mkdtemp()) / "triangle-plan.dxf"
+    >>> write_plan_dxf(s, out)
+    >>> msp = ezdxf.readfile(out).modelspace()
+    >>> len(msp.query('LINE[layer=="OUTLINE"]')), len(msp.query("POINT")) == len(s.probes)
+    (3, True)
+    >>> contact = msp.query("POINT")[0].dxf.location
+    >>> [round(c, 4) for c in contact][:2] == s.probes[0].contact.round(4).tolist()
+    True
+    >>> write_plan_dxf(s, "/nonexistent/dir/x.dxf")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: cannot write /nonexistent/dir/x.dxf: No such file or directory
     """
     import ezdxf
 
