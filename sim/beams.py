@@ -61,6 +61,26 @@ class NoiseModel:
         A constant offset added to every reading (it can push errors past eps).
     dropout : float
         Probability that a reading is lost (NaN).
+
+    Raises
+    ------
+    SimError
+        An unknown kind, a negative or non-finite eps or bias, a dropout outside
+        [0, 1), or a bias or dropout with adversarial noise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> noise = NoiseModel(0.025)
+    >>> noisy = noise.apply(np.array([1.0, 2.0, np.nan]), np.random.default_rng(0))
+    >>> bool(np.all(np.abs(noisy[:2] - [1.0, 2.0]) <= 0.025)), bool(np.isnan(noisy[2]))
+    (True, True)
+    >>> NoiseModel(0.025, bias=0.01, kind="none").apply(np.ones(2), None).tolist()
+    [1.01, 1.01]
+    >>> NoiseModel(0.025, kind="pink")
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: noise must be one of uniform, gaussian, none, adversarial, got 'pink'
     """
 
     eps: float
@@ -132,6 +152,29 @@ class Beams:
     starts, directions : (k, 2) arrays
     travel : (k,) array
         How far each beam sweeps before it gives up (a miss).
+
+    Notes
+    -----
+    ``binary`` readings can come short by up to about 1e-4 of a triangle's size:
+    Bullet accepts vertical ray hits slightly past a triangle's edges
+    (``tests/test_sim_scene.py``). ``swept`` readings are exact to double precision.
+
+    Examples
+    --------
+    The beams of a plan for the rectangle, read at the nominal pose, agree with the
+    planner's nominal readings:
+
+    >>> import numpy as np
+    >>> from planner import Part, plan
+    >>> strategy = plan(Part.builtin("rectangle"), method="greedy")
+    >>> beams = Beams.of(strategy)
+    >>> with Scene(strategy.part) as scene:
+    ...     swept = beams.read(scene)
+    ...     binary = beams.read(scene, "binary")
+    >>> len(beams), bool(np.allclose(swept, strategy.nominal_readings(), atol=1e-9))
+    (4, True)
+    >>> bool(np.all(np.abs(binary - swept) <= 1e-4 * strategy.part.radius))
+    True
     """
 
     def __init__(self, starts, directions, travel) -> None:

@@ -48,17 +48,66 @@ def gravity(units: str) -> float:
     ------
     PartError
         An unknown unit (never a silent fall-back to millimetres).
+
+    Examples
+    --------
+    >>> gravity("mm"), round(gravity("in"), 3)
+    (9806.65, 386.089)
+    >>> gravity("furlong")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: ...
     """
     return STANDARD_GRAVITY * 1000.0 / mm_per_unit(units)
 
 
 def thickness(radius: float) -> float:
-    """Extrusion thickness of a planar part of radius ``radius``."""
+    """Extrusion thickness of a planar part of radius ``radius``.
+
+    Parameters
+    ----------
+    radius : float
+        The part radius R (largest vertex distance from the centroid), part units.
+
+    Returns
+    -------
+    float
+        :data:`THICKNESS_FACTOR` times R, in the part's units (the beams cross the
+        prism at half this height).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> part = Part.builtin("triangle")
+    >>> thickness(part.radius) == THICKNESS_FACTOR * part.radius
+    True
+    >>> thickness(5)
+    1.0
+    """
     return THICKNESS_FACTOR * float(radius)
 
 
 def beam_travel(nominal: float, radius: float) -> float:
-    """How far a beam travels before it reports a miss."""
+    """How far a beam travels before it reports a miss.
+
+    Parameters
+    ----------
+    nominal : float
+        The probe's reading at the nominal pose (part units).
+    radius : float
+        The part radius R.
+
+    Returns
+    -------
+    float
+        ``nominal`` plus :data:`TRAVEL_MARGIN_FACTOR` radii: past that, a beam that
+        has not broken reports a miss (NaN), never a number.
+
+    Examples
+    --------
+    >>> beam_travel(3.0, 10.0)
+    23.0
+    """
     return float(nominal) + TRAVEL_MARGIN_FACTOR * float(radius)
 
 

@@ -56,6 +56,35 @@ def prism_mesh(
     Arcs are meshed with chords sagging at most ``sagitta`` (default
     :data:`sim.defaults.ARC_MESH_SAGITTA` of the radius), so beams read the arcs, not
     the part's coarser polygon.
+
+    Parameters
+    ----------
+    part : Part
+    thickness : float
+        Prism height, part units.
+    sagitta : float, optional
+        Largest chord sagitta for arcs, part units.
+
+    Returns
+    -------
+    vertices : numpy.ndarray, shape (2n, 3)
+        The n outline vertices at z = 0, then the same at z = ``thickness``, relative
+        to the part's centroid.
+    faces : numpy.ndarray of int, shape (4n - 4, 3)
+        Triangles wound outward (top, bottom, then two per side): a closed mesh, which
+        pybullet needs with ``GEOM_FORCE_CONCAVE_TRIMESH``.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> from planner import Part
+    >>> part = Part.builtin("rectangle")
+    >>> verts, faces = prism_mesh(part, 2.0)
+    >>> verts.shape, faces.shape
+    ((8, 3), (12, 3))
+    >>> mesh = trimesh.Trimesh(verts, faces)
+    >>> mesh.is_watertight, round(float(mesh.volume), 6) == round(2.0 * part.area, 6)
+    (True, True)
     """
     if sagitta is None:
         sagitta = ARC_MESH_SAGITTA * part.radius
@@ -86,7 +115,26 @@ def prism_mesh(
 
 
 def prism_note(part: Part, outline_vertices: int | None = None) -> str:
-    """What the prism of :func:`prism_mesh` holds, in words (for summaries)."""
+    """What the prism of :func:`prism_mesh` holds, in words (for summaries).
+
+    Parameters
+    ----------
+    part : Part
+    outline_vertices : int, optional
+        The outline's vertex count in the mesh, when the caller has it (else it is
+        recomputed at the default sagitta).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> prism_note(Part.builtin("rectangle"))
+    "the polygon's 4 edges meshed as they are"
+    >>> t = np.linspace(0.0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([10 * np.cos(t), 10 * np.sin(t)]), curves=0.01)
+    >>> prism_note(half_disc)
+    'arcs meshed with chords sagging <= 1.09e-05 mm (1089 outline vertices)'
+    """
     if not part.has_arcs:
         return f"the polygon's {part.n_edges} edges meshed as they are"
     if outline_vertices is None:
@@ -129,7 +177,20 @@ def _quiet_stdout():
 
 
 def import_pybullet():
-    """pybullet and its BulletClient, imported without the banner it prints from C."""
+    """pybullet and its BulletClient, imported without the banner it prints from C.
+
+    Returns
+    -------
+    pybullet : module
+    bullet_client : module
+        ``pybullet_utils.bullet_client``.
+
+    Examples
+    --------
+    >>> pybullet, bullet_client = import_pybullet()
+    >>> pybullet.__name__, bullet_client.BulletClient.__name__
+    ('pybullet', 'BulletClient')
+    """
     with _quiet_stdout():
         import pybullet
         from pybullet_utils import bullet_client
@@ -143,6 +204,17 @@ class BulletWorld:
     ----------
     gui : bool
         Open a window (needs a display); DIRECT mode otherwise.
+
+    Examples
+    --------
+    An empty world: a ray that meets nothing reports NaN and body -1.
+
+    >>> import numpy as np
+    >>> with BulletWorld() as world:
+    ...     frac, ids = world.ray_test(np.zeros((1, 3)), np.ones((1, 3)))
+    >>> frac.tolist(), ids.tolist(), world.part_id
+    ([nan], [-1], -1)
+    >>> world.close()  # closing twice is harmless
     """
 
     #: The body the beams are read against (set by the scene that builds it).
@@ -214,6 +286,24 @@ class Scene(BulletWorld):
         Open a window (needs a display); DIRECT mode otherwise.
     table : bool
         Add a table plane at z = 0 under the part.
+
+    Examples
+    --------
+    A horizontal ray at mid-height from 10 mm left of the rectangle's left edge, with
+    the part turned 90 degrees about its centroid (20, 12.5): the edge is then at
+    x = 20 - 12.5 = 7.5.
+
+    >>> import math
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> with Scene(Part.builtin("rectangle")) as scene:
+    ...     z = scene.thickness / 2
+    ...     before, _ = scene.ray_test([[-10.0, 12.5, z]], [[30.0, 12.5, z]])
+    ...     scene.set_pose([0.0, 0.0, math.pi / 2])
+    ...     after, ids = scene.ray_test([[-10.0, 12.5, z]], [[30.0, 12.5, z]])
+    ...     hit_part = bool(ids[0] == scene.part_id)
+    >>> round(float(before[0] * 40), 9), round(float(after[0] * 40), 9), hit_part
+    (10.0, 17.5, True)
     """
 
     def __init__(

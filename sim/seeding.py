@@ -84,6 +84,21 @@ def spawned_states(seed: int, indices: Iterable[int], n_words: int = _PCG64_WORD
     Returns
     -------
     numpy.ndarray of uint64, shape (len(indices), n_words)
+
+    Raises
+    ------
+    ValueError
+        Indices of different 32-bit word counts in one call.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> states = spawned_states(7, [0, 3])
+    >>> states.shape, states.dtype.name
+    ((2, 4), 'uint64')
+    >>> ref = np.random.SeedSequence(7, spawn_key=(3,)).generate_state(4, np.uint64)
+    >>> bool((states[1] == ref).all())
+    True
     """
     idx = [int(i) for i in indices]
     if not idx:
@@ -125,6 +140,24 @@ class FixedSeedSequence(ISpawnableSeedSequence):
 
     ``spawn`` (for ``Generator.spawn``) goes to the real ``SeedSequence(seed,
     spawn_key=(index,))``, built on first use.
+
+    Parameters
+    ----------
+    state : numpy.ndarray of uint64
+        The state :func:`spawned_states` computed for this child.
+    seed : int
+        The campaign seed.
+    index : int
+        The trial index (the spawn key).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fixed = FixedSeedSequence(spawned_states(7, [3])[0], 7, 3)
+    >>> ours = np.random.Generator(np.random.PCG64(fixed)).random(3)
+    >>> ref = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(3,))).random(3)
+    >>> bool((ours == ref).all()), fixed.real.spawn_key
+    (True, (3,))
     """
 
     __slots__ = ("_state", "_seed", "_index", "_real")
@@ -156,10 +189,34 @@ class FixedSeedSequence(ISpawnableSeedSequence):
 def spawned_generators(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
     """``default_rng(SeedSequence(seed, spawn_key=(i,)))`` for each index, the same streams.
 
+    Parameters
+    ----------
+    seed : int
+        The campaign seed, non-negative.
+    indices : iterable of int
+        Trial indices, non-negative.
+
+    Returns
+    -------
+    list of numpy.random.Generator
+        One PCG64 generator per index, in order.
+
     Raises
     ------
     ValueError
         A negative seed or index.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> (g,) = spawned_generators(7, [3])
+    >>> ref = np.random.default_rng(np.random.SeedSequence(7).spawn(4)[3])
+    >>> bool((g.random(5) == ref.random(5)).all())
+    True
+    >>> spawned_generators(-1, [0])
+    Traceback (most recent call last):
+    ...
+    ValueError: seed and trial indices must be non-negative, got seed -1
     """
     idx = [int(i) for i in indices]
     if int(seed) < 0 or any(i < 0 for i in idx):

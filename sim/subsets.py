@@ -54,6 +54,27 @@ class PerSubset:
     ----------
     fn : callable
         ``fn(sets)``: an (M, k) bool array of distinct sets to an (M,) array of values.
+
+    Notes
+    -----
+    ``fn`` sees each distinct set once over the object's life, however many calls and
+    rows repeat it: the certified bound of a set of probes costs far more than a lookup.
+
+    Examples
+    --------
+    Gamma of the probes each trial read, for a 3-probe strategy of the triangle (the
+    second trial lost its third reading):
+
+    >>> import numpy as np
+    >>> from planner import Part, plan
+    >>> from planner.displacement import gamma
+    >>> strategy = plan(Part.builtin("triangle"), 0.5, 0.025, max_probes=3, method="greedy")
+    >>> G = strategy.gradients
+    >>> gamma_of = PerSubset(lambda sets: np.array([gamma(G[m], 0.025) for m in sets]))
+    >>> used = np.array([[1, 1, 1], [1, 1, 0], [1, 1, 1]], bool)
+    >>> g = gamma_of(used)
+    >>> bool(g[0] == g[2]), round(float(g[0] / strategy.gamma), 6), float(g[1])
+    (True, 1.0, inf)
     """
 
     def __init__(self, fn: Callable[[np.ndarray], np.ndarray]) -> None:
