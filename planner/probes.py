@@ -83,6 +83,21 @@ class Probe:
     feature : int
         Index of the target boundary feature (``Part.boundary``); -1: the feature of
         ``edge`` (a probe-plan/1 file, whose features are its edges).
+
+    Examples
+    --------
+    The first candidate of the 40 x 25 rectangle travels up onto its bottom edge:
+
+    >>> p = candidates(Part.builtin("rectangle"), sigma=0.5)[0]
+    >>> p.edge, (p.direction + 0.0).tolist(), p.normal.tolist()
+    (0, [0.0, 1.0], [0.0, -1.0])
+    >>> np.round(p.contact, 4).tolist(), round(p.nominal_reading, 4)
+    ([0.7071, 0.0], 1.4142)
+    >>> (np.round(p.gradient, 4) + 0.0).tolist()  # reading change per (x, y, R theta)
+    [0.0, 1.0, -0.818]
+    >>> q = Probe.from_dict(p.to_dict())  # the probe-plan/1 JSON object round-trips
+    >>> bool(np.array_equal(q.start, p.start) and np.array_equal(q.gradient, p.gradient))
+    True
     """
 
     start: np.ndarray
@@ -158,7 +173,33 @@ def _vector(data: dict, key: str, size: int) -> np.ndarray:
 def gradients(
     part: Part, contacts: np.ndarray, directions: np.ndarray, normals: np.ndarray
 ) -> np.ndarray:
-    """Weighted reading gradients ``(n_x, n_y, (p_perp . n)/R) / (n . l)``, shape (k, 3)."""
+    """Weighted reading gradients ``(n_x, n_y, (p_perp . n)/R) / (n . l)``, shape (k, 3).
+
+    Parameters
+    ----------
+    part : Part
+        Gives the centroid (origin of rotations) and the radius R.
+    contacts, directions, normals : numpy.ndarray, shape (k, 2)
+        Nominal contact points (part frame), unit travel directions and the outward
+        unit normals of the edges met there.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, 3)
+        Row k: the first-order change of probe k's reading per weighted displacement
+        ``(x, y, R theta)`` (module docstring).
+
+    Examples
+    --------
+    On the rectangle (centroid (20, 12.5)): a beam up onto the bottom edge below the
+    centroid reads y only; one onto the right edge level with it reads -x:
+
+    >>> part = Part.builtin("rectangle")
+    >>> g = gradients(part, np.array([[20.0, 0.0], [40.0, 12.5]]),
+    ...               np.array([[0.0, 1.0], [-1.0, 0.0]]), np.array([[0.0, -1.0], [1.0, 0.0]]))
+    >>> (np.round(g, 4) + 0.0).tolist()
+    [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
+    """
     rel = np.asarray(contacts, float) - part.centroid
     n = np.asarray(normals, float)
     perp_dot_n = -rel[:, 1] * n[:, 0] + rel[:, 0] * n[:, 1]
@@ -174,10 +215,30 @@ def parse_directions(spec: str | Sequence[float] | np.ndarray | None) -> np.ndar
     spec : "normal", "axis", "DEG,DEG,...", a sequence of angles in degrees, or an
         array of direction vectors.
 
+    Returns
+    -------
+    numpy.ndarray or None
+        Unit direction vectors, one a row; None for ``"normal"`` (or None).
+
     Raises
     ------
     ValueError
         An unparseable spec.
+
+    Examples
+    --------
+    >>> np.round(parse_directions("0,90"), 6).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    >>> parse_directions("axis").tolist()
+    [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]
+    >>> parse_directions("normal") is None
+    True
+    >>> parse_directions([[3.0, 4.0]]).tolist()
+    [[0.6, 0.8]]
+    >>> parse_directions("up")
+    Traceback (most recent call last):
+    ...
+    ValueError: directions must be 'normal', 'axis' or angles in degrees like '0,90,180', got 'up'
     """
     if spec is None:
         return None
@@ -226,6 +287,16 @@ class Candidates:
         Edges (and arcs) whose length admits the strip constraint for some direction.
     features : numpy.ndarray of int, shape (k,)
         Target boundary feature of each candidate (``Part.boundary``).
+
+    Examples
+    --------
+    >>> c = candidates(Part.builtin("rectangle"), sigma=0.5)
+    >>> len(c), c.edges.tolist(), c.edges_long_enough
+    (8, [0, 0, 1, 1, 2, 2, 3, 3], 4)
+    >>> c.gradients.shape, [p.edge for p in c.probes([0, 7])]
+    ((8, 3), [0, 3])
+    >>> np.round(c.nominal_readings[:2], 4).tolist()
+    [1.4142, 1.4142]
     """
 
     part: Part
@@ -381,6 +452,16 @@ def candidates(
     PlanError
         When the valid candidates cannot constrain the DOFs; a motion that the
         exact boundary leaves unobservable (a disc's rotation) is named.
+
+    Examples
+    --------
+    >>> part = Part.builtin("rectangle")
+    >>> len(candidates(part, 0.5)), len(candidates(part, 0.5, directions="axis", interior=1))
+    (8, 12)
+    >>> candidates(part, 30.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma=30 leaves 0 of 4 edges long enough for a probe: ...
     """
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):
