@@ -104,6 +104,25 @@ class Strategy(PlanBase):
     dofs : tuple of int
         The pose coordinates planned for (0 x, 1 y, 2 theta); Gamma and the
         certificate are over these. All three unless ``--dofs`` said otherwise.
+
+    Examples
+    --------
+    >>> s = plan(Part.resolve("triangle"))  # sigma 0.5 mm, eps 0.025 mm, tolerance 0.1
+    >>> s.count, s.n_candidates, s.method
+    (5, 6, 'bg')
+    >>> round(s.gamma, 4), round(s.gamma_all, 4), s.gamma <= 1.1 * s.gamma_all
+    (0.0672, 0.0636, True)
+    >>> s.certified, round(s.gamma_certified, 4)
+    (True, 0.0687)
+    >>> round(s.strip_half_width / s.sigma, 6)  # sqrt(2) sigma in the 2-norm
+    1.414214
+    >>> back = Strategy.from_json(s.to_json())
+    >>> back.count, back.candidates is None, abs(back.gamma - s.gamma) < 1e-12
+    (5, True, True)
+    >>> back.check_matches(Part.resolve("rectangle"))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: the plan was made for part 'triangle' (3 edges), not for ...
     """
 
     dofs: tuple[int, ...] = (0, 1, 2)
@@ -388,6 +407,22 @@ def plan(
     PlanError
         Bad parameters, no constraining candidates (naming an unobservable motion),
         or an unreachable target.
+
+    Examples
+    --------
+    >>> part = Part.resolve("rectangle")
+    >>> s = plan(part, sigma=0.5, eps=0.025, method="exact")
+    >>> s.count, s.lower_bound, round(s.gamma, 4)  # exact proves 4 probes are needed
+    (4, 4, 0.0707)
+    >>> s.notes[-1][:40]
+    'certified: pose error <= 0.0722435 mm fo'
+    >>> t = plan(Part.resolve("triangle"), max_probes=3, method="exact")
+    >>> t.count, round(t.gamma, 4)
+    (3, 0.0744)
+    >>> plan(part, sigma=0.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma must be positive, got 0
     """
     t0 = time.perf_counter()
     # A Length with a unit (planner.units) is converted into the part's units here.
