@@ -56,6 +56,14 @@ class Line:
     start, end : tuple of float
     edges : tuple of int
         The polygon edges it covers (first, last), inclusive.
+
+    Examples
+    --------
+    >>> line = Line((0.0, 0.0), (40.0, 0.0), (0, 0))
+    >>> line.kind, line.to_dict()
+    ('line', {'kind': 'line', 'start': [0.0, 0.0], 'end': [40.0, 0.0]})
+    >>> feature_from_dict(line.to_dict()).end  # edges are not serialized
+    (40.0, 0.0)
     """
 
     start: tuple[float, float]
@@ -84,6 +92,21 @@ class Arc:
         along it); False for a concave fillet.
     edges : tuple of int
         The polygon edges it covers (first, last), inclusive.
+
+    Examples
+    --------
+    The upper half of a circle of radius 10 about the origin:
+
+    >>> arc = Arc((0.0, 0.0), 10.0, 0.0, math.pi, True, (0, 15))
+    >>> arc.kind, round(arc.span, 6)
+    ('arc', 3.141593)
+    >>> (np.round(arc.point([0.0, math.pi / 2]), 6) + 0.0).tolist()
+    [[10.0, 0.0], [0.0, 10.0]]
+    >>> arc.contains_angle([0.5, 1.5, -0.5], margin=0.2).tolist()
+    [True, True, False]
+    >>> back = feature_from_dict(arc.to_dict())
+    >>> back.radius, back.convex, back.span == arc.span
+    (10.0, True, True)
     """
 
     center: tuple[float, float]
@@ -165,7 +188,26 @@ def feature_from_dict(data: object) -> Feature:
 
 
 def line_features(vertices: np.ndarray) -> tuple[list[Feature], np.ndarray]:
-    """Every polygon edge its own line feature."""
+    """Every polygon edge its own line feature.
+
+    Parameters
+    ----------
+    vertices : (N, 2) array
+        A clean counter-clockwise outline.
+
+    Returns
+    -------
+    features : list of Line
+        Edge k is ``Line(vertices[k], vertices[k + 1], (k, k))``.
+    owner : (N,) int array
+        ``arange(N)``: each edge is its own feature.
+
+    Examples
+    --------
+    >>> feats, owner = line_features(np.array([[0.0, 0.0], [50.0, 0.0], [15.0, 35.0]]))
+    >>> [(f.start, f.end, f.edges) for f in feats][1], owner.tolist()
+    (((50.0, 0.0), (15.0, 35.0), (1, 1)), [0, 1, 2])
+    """
     v = np.asarray(vertices, float)
     nxt = np.roll(v, -1, axis=0)
     feats: list[Feature] = [
@@ -240,6 +282,21 @@ def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature],
         In boundary order, starting at a corner (or at vertex 0 of a smooth outline).
     owner : (N,) int array
         The feature each polygon edge belongs to.
+
+    Examples
+    --------
+    A 40-gon inscribed in a circle of radius 10 is one whole-circle arc; a square stays
+    four lines:
+
+    >>> t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    >>> feats, owner = fit_features(np.column_stack([np.cos(t), np.sin(t)]) * 10, 0.05)
+    >>> len(feats), feats[0].kind, round(feats[0].radius, 9), round(feats[0].span, 6)
+    (1, 'arc', 10.0, 6.283185)
+    >>> set(owner.tolist())
+    {0}
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> [f.kind for f in fit_features(square, 0.05)[0]]
+    ['line', 'line', 'line', 'line']
     """
     v = np.asarray(vertices, float)
     n = len(v)
