@@ -60,6 +60,25 @@ class PlanBase:
     ``from_json``, and may add keys to the JSON with ``_dict_head`` (after the schema)
     and ``_dict_tail`` (before ``elapsed_s``). See :class:`planner.Strategy` for the
     meaning of each field.
+
+    Examples
+    --------
+    A planar plan is a PlanBase with 3-D gradients:
+
+    >>> import tempfile
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"))
+    >>> isinstance(s, PlanBase), s.GRADIENT_DIM, s.count, s.gradients.shape
+    (True, 3, 5, (5, 3))
+    >>> np.round(s.nominal_readings(), 4).tolist()
+    [1.4142, 1.4142, 1.4142, 1.4142, 1.4142]
+    >>> w = s.witness()  # the vertex of S where Gamma is attained
+    >>> bool(abs(w.gamma - s.gamma) <= 1e-9 * s.gamma)
+    True
+    >>> f = Path(tempfile.mkdtemp()) / "triangle.json"
+    >>> s.save(f)
+    >>> type(s).load(f).count, s.to_dict()["schema"]
+    (5, 'probe-plan/2')
     """
 
     part: object
@@ -172,7 +191,24 @@ class PlanBase:
 
 @contextmanager
 def malformed_fields():
-    """Turn a missing or malformed field of a plan document into one PlanError line."""
+    """Turn a missing or malformed field of a plan document into one PlanError line.
+
+    A ``KeyError``, ``TypeError`` or ``ValueError`` raised in the ``with`` block becomes a
+    :class:`PlanError` starting ``plan:`` (a PartError or PlanError keeps its message).
+
+    Examples
+    --------
+    >>> with malformed_fields():
+    ...     {"eps": 0.025}["sigma"]
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: missing or malformed field ('sigma')
+    >>> with malformed_fields():
+    ...     positive("eps", -1)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: eps must be positive, got -1
+    """
     try:
         yield
     except (KeyError, TypeError, ValueError) as exc:
@@ -185,10 +221,29 @@ def common_fields(data: dict, parse_dofs: Callable) -> dict:
     """The fields every plan document has, checked, as keyword arguments of the class
     (all but ``part``, ``probes`` and ``gamma``, which :func:`finish_gamma` gives).
 
+    Parameters
+    ----------
+    data : dict
+        The parsed plan document.
+    parse_dofs : callable
+        Reads the document's ``"dofs"`` (planar or spatial names).
+
     Raises
     ------
     PlanError
         A field missing or malformed (inside :func:`malformed_fields`).
+
+    Examples
+    --------
+    >>> import json
+    >>> from planner import Part, plan
+    >>> from planner.strategy import parse_dofs
+    >>> s = plan(Part.resolve("triangle"))
+    >>> fields = common_fields(json.loads(s.to_json()), parse_dofs)
+    >>> fields["sigma"], fields["dofs"], fields["n_candidates"]
+    (0.5, (0, 1, 2), 6)
+    >>> abs(finish_gamma(s.probes, fields) - s.gamma) < 1e-12
+    True
     """
     if not isinstance(data["target"], dict):
         raise PlanError("target must be an object")
@@ -210,13 +265,45 @@ def common_fields(data: dict, parse_dofs: Callable) -> dict:
 
 
 def finish_gamma(probes: list, fields: dict) -> float:
-    """Gamma of re-derived probes over the planned coordinates of ``fields``."""
+    """Gamma of re-derived probes over the planned coordinates of ``fields``.
+
+    Parameters
+    ----------
+    probes : list
+        Probes with a ``gradient`` each (planar or spatial).
+    fields : dict
+        At least ``dofs``, ``eps`` and ``norm``, as :func:`common_fields` gives them.
+
+    Examples
+    --------
+    Two orthogonal probes leave the rotation free; x and y alone are bounded by 2 eps:
+
+    >>> from types import SimpleNamespace as P
+    >>> probes = [P(gradient=np.array([1.0, 0, 0])), P(gradient=np.array([0, 1.0, 0]))]
+    >>> finish_gamma(probes, {"dofs": (0, 1, 2), "eps": 0.025, "norm": "2"})
+    inf
+    >>> round(finish_gamma(probes, {"dofs": (0, 1), "eps": 0.025, "norm": "inf"}), 6)
+    0.05
+    """
     G = np.array([p.gradient for p in probes])[:, list(fields["dofs"])]
     return gamma(G, fields["eps"], fields["norm"])
 
 
 def read_plan_file(path: str | Path) -> str:
-    """The text of a plan file, or a one-line PlanError naming it."""
+    """The text of a plan file, or a one-line PlanError naming it.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "p.json").write_text("{}")
+    >>> read_plan_file(d / "p.json")
+    '{}'
+    >>> read_plan_file(d / "missing.json")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: .../missing.json: cannot read plan (No such file or directory)
+    """
     try:
         return Path(path).read_text(encoding="utf-8")
     except OSError as exc:
@@ -255,12 +342,34 @@ def parse_plan_text(data: str | dict) -> dict:
 
 
 def json_float(x: float) -> float | None:
-    """``x`` as a JSON number, or None where it is not finite."""
+    """``x`` as a JSON number, or None where it is not finite.
+
+    Strict JSON has no NaN or infinity; an unbounded Gamma is written as ``null``.
+
+    Examples
+    --------
+    >>> json_float(np.float64(0.25)), json_float(float("inf")), json_float(float("nan"))
+    (0.25, None, None)
+    """
     return None if not math.isfinite(x) else float(x)
 
 
 def positive(name: str, value) -> float:
-    """``value`` as a positive finite float, or a PlanError naming ``name``."""
+    """``value`` as a positive finite float, or a PlanError naming ``name``.
+
+    Examples
+    --------
+    >>> positive("eps", 2), positive("sigma", "0.5")
+    (2.0, 0.5)
+    >>> positive("sigma", "half")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma must be a number, got 'half'
+    >>> positive("eps", float("inf"))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps must be positive, got inf
+    """
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -279,6 +388,19 @@ def check_targets(tolerance, target_gamma, max_probes) -> tuple:
     ------
     PlanError
         More than one target, or one out of range.
+
+    Examples
+    --------
+    >>> check_targets(None, None, None), check_targets(None, 0.07, None)
+    ((0.1, None, None), (None, 0.07, None))
+    >>> check_targets(0.1, None, 3)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: give at most one of tolerance, target_gamma and max_probes
+    >>> check_targets(None, None, 2.5)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: max_probes must be a positive integer, got 2.5
     """
     chosen = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
     if len(chosen) > 1:
@@ -311,9 +433,35 @@ def fixed_k(
     the lowest Gamma wins. Swaps never raise Gamma, so the result is no worse than any of
     its starts (by construction: say so when comparing with those peers).
 
+    Parameters
+    ----------
+    problem : planner.cover.CoverProblem
+    k : int
+        The number of probes.
+    method : str
+        The cover method for the first k (see :func:`planner.cover.solve`).
+    seed : int or None
+    time_limit : float
+        Seconds for an exact method.
+    multistart : bool
+        Also polish the max-min, A-, D- and E-optimal starts.
+
     Returns
     -------
     planner.cover.CoverResult
+
+    Examples
+    --------
+    The best 3 of the rectangle's 8 candidates (a cover within 10% of Gamma_all needs 4;
+    3 still bound x, y and theta, at a larger Gamma):
+
+    >>> from planner import Part
+    >>> from planner.cover import CoverProblem
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("rectangle"), 0.5).gradients
+    >>> r = fixed_k(CoverProblem(G, 0.025, "2"), 3, "greedy", 0, 5.0)
+    >>> len(r.probes), round(r.gamma, 4)
+    (3, 0.1011)
     """
     from planner.peers import (  # peers imports the planar candidates
         a_optimal,
@@ -355,7 +503,29 @@ def fixed_k(
 @dataclass(frozen=True)
 class CoverRun:
     """What :func:`run_cover` found: the cover, Gamma_all, the proven count bound, and
-    the seconds spent on the hull (Gamma_all) and on the cover."""
+    the seconds spent on the hull (Gamma_all) and on the cover.
+
+    Attributes
+    ----------
+    result : planner.cover.CoverResult
+    gamma_all : float
+        Gamma with every candidate.
+    lower_count : int or None
+        A proven lower bound on the probe count (unit costs, no groups, no fixed k).
+    hull_s, cover_s : float
+        Seconds for Gamma_all and for the cover.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("rectangle"), 0.5).gradients
+    >>> run = run_cover(G, 0.025, "2", check_targets(None, None, None), "exact", 0, 10.0)
+    >>> isinstance(run, CoverRun), len(run.result.probes), run.lower_count
+    (True, 4, 4)
+    >>> round(run.gamma_all, 4), run.hull_s >= 0 and run.cover_s >= 0
+    (0.0707, True)
+    """
 
     result: object
     gamma_all: float
@@ -378,6 +548,32 @@ def run_cover(
     """Solve the cover for the checked ``targets`` (:func:`check_targets`) on gradients G.
 
     The lower bound is a probe count only for unit costs, no groups and no fixed k.
+
+    Parameters
+    ----------
+    G : numpy.ndarray, shape (n, d)
+        Candidate gradients over the planned coordinates.
+    eps : float
+    norm : str
+    targets : tuple
+        ``(tolerance, target_gamma, max_probes)`` from :func:`check_targets`.
+    method, seed, time_limit
+        As for :func:`planner.cover.solve`.
+    groups, costs : optional
+        Candidate groups chosen all or none, and costs per candidate or group.
+
+    Returns
+    -------
+    CoverRun
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("rectangle"), 0.5).gradients
+    >>> run = run_cover(G, 0.025, "2", check_targets(None, None, 3), "exact", 0, 10.0)
+    >>> len(run.result.probes), round(run.result.gamma, 4), run.lower_count  # fixed k
+    (3, 0.1011, None)
     """
     tolerance, target_gamma, max_probes = targets
     t0 = time.perf_counter()
