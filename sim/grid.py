@@ -59,10 +59,34 @@ _LISTS = ("parts", "sigma", "eps", "noise", "method")
 def load_config(source: str | Path | dict) -> dict:
     """Read and check a grid configuration (YAML file or dict), filling defaults.
 
+    Parameters
+    ----------
+    source : str, Path or dict
+        A YAML file's path, or the settings themselves.
+
+    Returns
+    -------
+    dict
+        Every key of :data:`DEFAULTS`, the list-valued ones as lists.
+
     Raises
     ------
     SimError
         Unknown keys, or values of the wrong kind, named in one line.
+
+    Examples
+    --------
+    >>> cfg = load_config({"parts": "star", "sigma": [0.3, 0.5], "trials": 100})
+    >>> cfg["parts"], cfg["sigma"], cfg["trials"], cfg["noise"]
+    (['star'], [0.3, 0.5], 100, ['uniform'])
+    >>> load_config({"trails": 100})
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: unknown setting(s) trails; known: out, seed, trials, ...
+    >>> load_config({"noise": "pink"})
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: noise must be among uniform, gaussian, none, adversarial, got 'pink'
     """
     if isinstance(source, dict):
         data = dict(source)
@@ -107,7 +131,37 @@ def _cell_name(part: str, sigma, eps, noise, method) -> str:
 
 
 def run_grid(config: dict, progress: bool = True) -> list[dict]:
-    """Run (or resume) every cell; return one summary row per cell."""
+    """Run (or resume) every cell; return one summary row per cell.
+
+    Parameters
+    ----------
+    config : dict
+        Settings as :func:`load_config` takes them (checked again here).
+    progress : bool
+        Print a line per cell (and the campaigns' progress).
+
+    Returns
+    -------
+    list of dict
+        Per cell: its name, part, settings, plan size and Gamma, and the campaign's
+        trial counts and ratio statistics (what ``campaigns.csv`` holds).
+
+    Examples
+    --------
+    A grid of one cell and two trials (a real campaign, kept tiny):
+
+    >>> import os, tempfile
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     rows = run_grid({"out": out, "trials": 2, "parts": ["rectangle"],
+    ...                      "method": ["greedy"]}, progress=False)
+    ...     files = sorted(os.listdir(out))
+    >>> files
+    ['campaigns.csv', 'error_vs_gamma_all.png', 'grid.json',
+     'rectangle_s0.5_e0.025_uniform_greedy']
+    >>> row = rows[0]
+    >>> row["probes"], row["trials"], row["violations"], row["max_ratio"] <= 1.0
+    (4, 2, 0, True)
+    """
     cfg = load_config(config)
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
@@ -169,7 +223,30 @@ def run_grid(config: dict, progress: bool = True) -> list[dict]:
 
 
 def plot_grid(out: Path, rows: list[dict]) -> Path:
-    """Error against Gamma for every trial of every cell, coloured by part."""
+    """Error against Gamma for every trial of every cell, coloured by part.
+
+    Parameters
+    ----------
+    out : Path
+        The grid's directory: cell ``c``'s trials are read from ``out/c/trials.csv``.
+    rows : list of dict
+        :func:`run_grid`'s rows (``cell``, ``part``, ``trials``, ``violations``).
+
+    Returns
+    -------
+    Path
+        ``out / "error_vs_gamma_all.png"``.
+
+    Examples
+    --------
+    A cell whose campaign has not written a trial yet is drawn empty, not refused:
+
+    >>> import tempfile
+    >>> rows = [{"cell": "star_s0.5", "part": "star", "trials": 0, "violations": 0}]
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     plot_grid(out, rows).name
+    'error_vs_gamma_all.png'
+    """
     out = Path(out)
     trials = {}
     for r in rows:

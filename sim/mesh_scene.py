@@ -65,6 +65,24 @@ class MeshScene(BulletWorld):
     ----------
     mesh_note : str
         What mesh the scene used (for the summary).
+
+    Examples
+    --------
+    A ray up the tetrahedron's centroid line (x = y = 5 mm) enters through the base
+    z = 0 and leaves through the slanted face x + y + z = 20, at z = 10; lifting the
+    part by 1 mm moves the entry by 1 mm:
+
+    >>> import numpy as np
+    >>> from planner.mesh import Mesh
+    >>> from sim.spatial_beams import SpatialBeams
+    >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
+    >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
+    ...     crossings = beam.read_crossings(scene)[0]
+    ...     scene.set_pose([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    ...     lifted = beam.read(scene)
+    ...     note = scene.mesh_note
+    >>> np.round(crossings, 9).tolist(), round(float(lifted[0]), 9), note
+    ([50.0, 60.0], 51.0, 'the mesh as it is: 4 triangles, 4 vertices')
     """
 
     def __init__(self, mesh: Mesh, gui: bool = False) -> None:

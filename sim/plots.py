@@ -30,7 +30,24 @@ PART_COLORS = ("#d1495b", "#00798c", "#edae49", "#30638e", "#66a182", "#8d5a97")
 
 
 def new_figure(figsize: tuple[float, float] = (6.5, 4.0)):
-    """A figure and its axes, not registered with pyplot (so nothing needs closing)."""
+    """A figure and its axes, not registered with pyplot (so nothing needs closing).
+
+    Parameters
+    ----------
+    figsize : (float, float)
+        Width and height in inches (drawn at 110 dpi).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    ax : matplotlib.axes.Axes
+
+    Examples
+    --------
+    >>> fig, ax = new_figure((4.0, 3.0))
+    >>> fig.get_size_inches().tolist(), float(fig.dpi), ax in fig.axes
+    ([4.0, 3.0], 110.0, True)
+    """
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, dpi=110)
@@ -116,8 +133,31 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     rows : sequence of dict, or TrialRows
         Trial rows (:func:`sim.records.read_trials` streams its file).
     summary : dict
+        The campaign summary: ``trials``, ``max_ratio``, ``gamma``,
+        ``gamma_certified``, ``part`` and ``violations`` are read.
     out_dir : str or Path
+        An existing directory.
     strategy : Strategy, optional
+        A planar plan: also draw ``error_in_s.png`` (rows then need the ``*_est`` and
+        ``*_true`` pose columns).
+
+    Returns
+    -------
+    list of Path
+        The files written: ``ratio_hist.png``, then ``error_in_s.png`` if drawn.
+
+    Examples
+    --------
+    Four trials (the last without an estimate), summarized without a strategy:
+
+    >>> import tempfile
+    >>> rows = [{"trial": i, "ratio": r} for i, r in enumerate([0.2, 0.5, 0.9, float("nan")])]
+    >>> summary = {"trials": 4, "max_ratio": 0.9, "gamma": 0.07, "gamma_certified": 0.072,
+    ...            "part": "rectangle", "violations": 0}
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     paths = plot_campaign(rows, summary, out)
+    ...     [(p.name, p.stat().st_size > 0) for p in paths]
+    [('ratio_hist.png', True)]
     """
     from planner.plot_polytope import plot_errors_in_polytope
 
@@ -172,6 +212,23 @@ def plot_grid(out: str | Path, cells: Sequence[dict], trials: dict[str, tuple]) 
         Grid rows with ``cell``, ``part``, ``trials`` and ``violations``.
     trials : dict
         ``cell -> (gamma, error)`` arrays of its trials.
+
+    Returns
+    -------
+    Path
+        ``out / "error_vs_gamma_all.png"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> cells = [{"cell": "a", "part": "rectangle", "trials": 3, "violations": 0},
+    ...          {"cell": "b", "part": "star", "trials": 2, "violations": 0}]
+    >>> trials = {"a": (np.full(3, 0.07), np.array([0.01, 0.03, 0.02])),
+    ...           "b": (np.array([0.05, np.inf]), np.array([0.01, 0.2]))}
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     path = plot_grid(out, cells, trials)
+    ...     path.name, path.exists()
+    ('error_vs_gamma_all.png', True)
     """
     out = Path(out)
     fig, ax = new_figure((6.5, 5.0))

@@ -33,6 +33,29 @@ def convex_pieces(part: Part) -> list[np.ndarray]:
 
     Constrained Delaunay triangles are merged across shared diagonals while the union
     stays convex; the result has at most 4x the minimum number of convex pieces.
+
+    Parameters
+    ----------
+    part : Part
+
+    Returns
+    -------
+    list of numpy.ndarray, each (n_i, 2)
+        The pieces' vertices relative to the part's centroid, counter-clockwise, no
+        closing repeat.
+
+    Examples
+    --------
+    The L-bracket splits into two convex pieces that tile it:
+
+    >>> import shapely
+    >>> from planner import Part
+    >>> part = Part.builtin("l-bracket")
+    >>> pieces = convex_pieces(part)
+    >>> len(pieces), round(sum(shapely.Polygon(p).area for p in pieces), 9) == part.area
+    (2, True)
+    >>> all(shapely.Polygon(p).convex_hull.area <= shapely.Polygon(p).area + 1e-9 for p in pieces)
+    True
     """
     v2 = part.vertices - part.centroid
     pieces = [
@@ -73,6 +96,21 @@ class Settler:
         Feeder drop height above the table; default one thickness.
     friction : float
         Coulomb friction of part and table.
+
+    Examples
+    --------
+    The L-bracket dropped by the feeder settles inside the sigma-ball, and flat (a
+    planar pose):
+
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> from sim.defaults import thickness
+    >>> part = Part.builtin("l-bracket")
+    >>> settler = Settler(part, thickness(part.radius))
+    >>> pose = settler.settled_pose(np.random.default_rng(0), sigma=0.5)
+    >>> settler.close()
+    >>> settler.n_pieces, pose.shape, bool(np.linalg.norm(pose * [1, 1, part.radius]) <= 0.5)
+    (2, (3,), True)
     """
 
     def __init__(

@@ -45,6 +45,27 @@ class SpatialBeams:
     starts, directions : (k, 3) arrays
     travel : (k,) array or float
         How far each beam travels before it gives up (a miss).
+
+    Examples
+    --------
+    The probes of a plan for the tetrahedron read, at the nominal pose, what the
+    planner predicts; a mode other than ``swept`` is refused:
+
+    >>> import numpy as np
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_plan import plan_mesh
+    >>> from sim.mesh_scene import MeshScene
+    >>> strategy = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
+    >>> beams = SpatialBeams.of(strategy)
+    >>> predicted = [p.nominal_reading for p in strategy.probes]
+    >>> with MeshScene(strategy.part) as scene:
+    ...     readings = beams.read(scene)
+    ...     beams.read(scene, "binary")
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: mode 'binary' is for planar parts; a spatial probe is one ray: use swept
+    >>> len(beams), bool(np.allclose(readings, predicted, atol=1e-9))
+    (12, True)
     """
 
     def __init__(self, starts, directions, travel) -> None:

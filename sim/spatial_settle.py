@@ -67,6 +67,20 @@ class MeshSettler(BulletWorld):
         Feeder drop height above the resting pose; default ``DROP_HEIGHT_FACTOR * R``.
     friction : float
         Coulomb friction of part and table.
+
+    Examples
+    --------
+    The tetrahedron rests on its base z = 0, so a drop lands back near its nominal
+    pose; the 6-D pose metric weights the rotation vector by R:
+
+    >>> import numpy as np
+    >>> from planner.mesh import Mesh
+    >>> mesh = Mesh.builtin("tetrahedron")
+    >>> with MeshSettler(mesh) as settler:
+    ...     pose = settler.settled_pose(np.random.default_rng(1), sigma=0.5)
+    >>> w = np.array([1, 1, 1, mesh.radius, mesh.radius, mesh.radius])
+    >>> pose.shape, bool(np.linalg.norm(pose * w) <= 0.5), round(settler.height, 4)
+    ((6,), True, 0.3317)
     """
 
     def __init__(self, mesh: Mesh, height: float | None = None, friction: float = 0.5) -> None:
