@@ -89,6 +89,20 @@ class ConveyorValidation:
     max_reading_error : float
         Largest |reading - exact reading at the true pose|, over the trials.
     mismatched, inconsistent : int
+        Trials whose beams saw other crossings than the plan's; trials whose readings
+        no pose in the ball explains within ``eps_used``.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> v = validate_conveyor(plan, trials=5, seed=1)
+    >>> v.certified, v.errors.shape, bool(v.max_reading_error <= v.eps_used)
+    (True, (5,), True)
+    >>> d = v.to_dict()
+    >>> d["trials"], d["violations"], d["mismatched"], bool(d["max_error"] <= d["bound"])
+    (5, 0, 0, True)
     """
 
     trials: int
@@ -165,6 +179,34 @@ def scan_readings(
         One per plan reading (NaN for a trial whose beam saw other crossings).
     matched : numpy.ndarray of bool, shape (B,)
         False where some beam's crossings differed from the plan's.
+
+    Raises
+    ------
+    SimError
+        A plan without timing, or with an unknown belt speed.
+
+    Examples
+    --------
+    At the nominal pose the scanned readings differ from the exact ones by at most
+    half a scan's travel (the plan's eps, 200 / (2 1000) = 0.1 mm) plus Bullet's ray
+    slack:
+
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> from planner.reading_model import ReadingModel
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> P = plan.probes
+    >>> model = ReadingModel(plan.part, [q.start for q in P], [q.direction for q in P],
+    ...                      [q.edge for q in P])
+    >>> with Scene(plan.part, table=False) as scene:
+    ...     readings, matched = scan_readings(plan, scene, np.zeros((2, 3)),
+    ...                                       np.random.default_rng(0))
+    ...     slack = ray_slack(plan.part, scene.thickness)
+    >>> plan.kinds, matched.tolist(), round(plan.eps, 6)
+    (['entry', 'exit', 'entry', 'exit'], [True, True], 0.1)
+    >>> bool(np.all(np.abs(readings - model.readings(np.zeros((1, 3)))) <= plan.eps + slack))
+    True
     """
     speed, rate, jitter, encoder = _timing(plan)
     part = plan.part
@@ -234,10 +276,32 @@ def validate_conveyor(
     surface : bool
         Draw true poses on the sigma-ball's surface (the hardest poses).
 
+    Returns
+    -------
+    ConveyorValidation
+
     Raises
     ------
     SimError
         A plan without timing, with an unknown speed, or a bad trial count.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> part = Part.builtin("rectangle")
+    >>> plan = plan_conveyor(part, 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> v = validate_conveyor(plan, trials=10, seed=2, surface=True)
+    >>> v.violations, v.inconsistent, bool(v.max_ratio <= 1.0)
+    (0, 0, True)
+    >>> validate_conveyor(plan_conveyor(part, 20.0, 0.3, eps=0.1), trials=10)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: conveyor validation needs a plan made with speed and scan_rate
+    >>> validate_conveyor(plan, trials=0)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: trials must be a positive integer, got 0
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise SimError(f"trials must be a positive integer, got {trials!r}")
