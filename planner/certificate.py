@@ -118,6 +118,19 @@ class Drift:
         ``E_kj >= sup_{w in B} |d_j h_k(w) - g_kj|`` per weighted coordinate j.
     norm : numpy.ndarray, shape (k,)
         ``delta_k >= sup_{w in B} ||grad h_k(w) - g_k||_2``.
+
+    Examples
+    --------
+    No drift leaves Gamma itself; a small drift widens the bound a little; a drift
+    as large as the gradients leaves no bound at all:
+
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
+    >>> def uniform(e):
+    ...     return Drift(np.full((4, 3), e), np.full(4, e * math.sqrt(3)))
+    >>> [round(certified_gamma(G, uniform(e), 0.5, 10.0, "inf"), 4) for e in (0.0, 0.05, 5.0)]
+    [1.0, 1.1765, inf]
+    >>> uniform(0.05).subset([True, False, True, False]).components.shape
+    (2, 3)
     """
 
     components: np.ndarray
@@ -142,6 +155,18 @@ class Certificate:
         Per probe, bounds on how far its weighted gradient moves over the sigma-ball.
     note : str
         One line saying how it closed, or why not.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> c = s.certificate  # certify(s), computed when the plan is made
+    >>> c.certified, round(c.gamma_certified, 4), round(s.gamma, 4)
+    (True, 0.0722, 0.0707)
+    >>> c.drift.components.shape, np.round(c.drift.norm, 4).tolist()
+    ((4, 3), [0.0285, 0.033, 0.033, 0.0285])
+    >>> c.note
+    'certified: pose error <= 0.0722435 mm ... (1.0217 Gamma, per-probe drift bound)'
     """
 
     gamma_certified: float
@@ -439,6 +464,28 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
     sigma : float, optional
         Certify for this ball instead (at most the plan's sigma: validity was proven
         for the plan's ball only).
+
+    Returns
+    -------
+    Certificate
+        Its note names the bound that closed, or why none did and the largest sigma
+        (:func:`largest_closing_sigma`) at which one does.
+
+    Raises
+    ------
+    ValueError
+        ``sigma`` above the plan's.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> round(certify(s).gamma_certified, 4), round(certify(s, sigma=0.25).gamma_certified, 4)
+    (0.0722, 0.0715)
+    >>> certify(s, sigma=1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: cannot certify sigma 1 above the plan's 0.5
     """
     from planner.arc_certificate import uncertified_reason  # it imports this module
 
@@ -476,7 +523,25 @@ def _drift(strategy, sigma: float) -> Drift:
 
 
 def largest_closing_sigma(strategy, steps: int = 30) -> float:
-    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none."""
+    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none.
+
+    Parameters
+    ----------
+    strategy : Strategy
+    steps : int
+        Bisection steps on ``[0, sigma]``: the answer is within ``sigma / 2**steps``
+        below the true threshold (it is the bracket's lower end, so it does close).
+
+    Examples
+    --------
+    The rectangle's plan certifies at its own sigma, so the bisection only ever moves
+    up, ending ``sigma / 2**steps`` short of it:
+
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> largest_closing_sigma(s, steps=6), 0.5 * (1 - 2**-6)
+    (0.4921875, 0.4921875)
+    """
     lo, hi = 0.0, strategy.sigma
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
