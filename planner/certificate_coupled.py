@@ -104,6 +104,25 @@ class LineProbes:
     centroid : array_like, shape (2,)
     radius : float
         The rotation weight R.
+
+    Examples
+    --------
+    At the nominal pose (point intervals at 0) the enclosed gradient is the plan's:
+
+    >>> from planner import Part, plan
+    >>> from planner.interval import Interval
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> edges = [p.edge for p in s.probes]
+    >>> lines = LineProbes([p.start for p in s.probes], [p.direction for p in s.probes],
+    ...                    s.part.vertices[edges], s.part.normals[edges],
+    ...                    s.part.centroid, s.part.radius)
+    >>> zero = Interval.point(np.zeros(1))
+    >>> gx, gy, g3 = lines.gradient(zero, zero, zero)
+    >>> G = np.column_stack([gx.hi[:, 0], gy.hi[:, 0], g3.hi[:, 0]])
+    >>> len(lines), bool(np.allclose(G, s.gradients, atol=1e-12))
+    (4, True)
+    >>> lines.facing(Interval(np.array([-0.02]), np.array([0.02]))).tolist()
+    [True]
     """
 
     def __init__(self, starts, directions, points, normals, centroid, radius: float):
@@ -332,6 +351,25 @@ def coupled_gamma(
     -------
     (float, float)
         Bounds on ``||w_e - w_t||_m`` and ``||w_e - w_t||_2`` (``inf`` when none).
+
+    Examples
+    --------
+    The rectangle's four probes (Gamma 0.0707 mm): the default budget refines the cells
+    down to 1.004 Gamma; 64 cells leave a looser bound, still a proven one:
+
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> edges = [p.edge for p in s.probes]
+    >>> lines = LineProbes([p.start for p in s.probes], [p.direction for p in s.probes],
+    ...                    s.part.vertices[edges], s.part.normals[edges],
+    ...                    s.part.centroid, s.part.radius)
+    >>> [round(b, 4) for b in coupled_gamma(lines, s.eps, s.sigma, s.norm)]
+    [0.071, 0.071]
+    >>> round(coupled_gamma(lines, s.eps, s.sigma, s.norm, budget=64)[0], 4)
+    0.0857
+    >>> coupled_gamma(lines, s.eps, s.sigma, s.norm, fixed_rows=np.zeros((40, 3)),
+    ...               fixed_drift=np.zeros(40))  # more than 40 probes: not attempted
+    (inf, inf)
     """
     norm = parse_norm(norm)
     budget = COUPLED_CELLS if budget is None else int(budget)
@@ -404,6 +442,23 @@ def coupled_gamma_of(
         The probes to certify.
     until, enough : float, optional
         Passed to :func:`coupled_gamma`.
+
+    Returns
+    -------
+    float
+        The bound on ``||w_e - w_t||_m``; ``inf`` when the probes do not bound every
+        direction, a drift is unbounded, or the plan drops a coordinate.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> round(coupled_gamma_of(s, until=1.05 * s.gamma), 4), round(s.gamma, 4)  # stop early
+    (0.0718, 0.0707)
+    >>> round(coupled_gamma_of(s, mask=[True, True, True, False], enough=1.0), 3)  # one lost
+    0.174
+    >>> round(coupled_gamma_of(s, sigma=0.01), 6)  # no better than the ball's diameter
+    0.02
     """
     from planner.arc_cells import ArcCellProbes
     from planner.arc_certificate import _feature, probe_drift  # they import certificate
