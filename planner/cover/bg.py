@@ -23,6 +23,7 @@ from planner.cover.problem import (
     prune,
     smallest_subcover,
 )
+from planner.cover.separate import WALK_MIN_DIM, find_missed
 
 __all__ = ["bronnimann_goodrich"]
 
@@ -81,7 +82,7 @@ def bronnimann_goodrich(
             dirs = oracle.missed(net)
             if not len(dirs):
                 order = sorted(net, key=lambda e: (weights[e] / problem.costs[e], -e))
-                cover = prune(problem, net, target, order=order)
+                cover = prune(problem, net, target, order=order, directions=oracle.known)
                 cover, extra = _shrink(
                     problem, cover, target, weights, rng, rho, allowed, min_size, oracle
                 )
@@ -103,13 +104,23 @@ def bronnimann_goodrich(
 
 
 class _Oracle:
-    """A range the net misses: from the known ranges if any, else from the net's hull."""
+    """A range the net misses: from the known ranges if any, else from the net's hull.
+
+    From :data:`planner.cover.separate.WALK_MIN_DIM` dimensions on, the ranges found are
+    always kept as known ones, and a vertex walk on the net's polytope is tried before
+    the hull (:func:`planner.cover.separate.find_missed`): a 6-D hull of a net costs
+    2-20 ms, a walk well under one, and a net is certified only by its hull.
+    """
 
     def __init__(
         self, problem: CoverProblem, target: float, rho: float, directions: np.ndarray | None
     ) -> None:
         self.problem, self.target, self.rho = problem, target, rho
-        self.known = None if directions is None else np.atleast_2d(np.asarray(directions, float))
+        self.walks = problem.dim >= WALK_MIN_DIM
+        if directions is not None:
+            self.known = np.atleast_2d(np.asarray(directions, float))
+        else:
+            self.known = np.zeros((0, problem.dim)) if self.walks else None
 
     def missed(self, net: np.ndarray) -> np.ndarray:
         """One direction no element of ``net`` hits (shape (1, d)), or none (certified)."""
@@ -118,7 +129,10 @@ class _Oracle:
             worst = int(np.argmin(reach))
             if reach[worst] < self.rho:
                 return self.known[worst : worst + 1]
-        dirs, _ = self.problem.violations(net, self.target, most=1)
+        if self.walks:
+            dirs, _ = find_missed(self.problem, net, self.target, self.known, most=1)
+        else:
+            dirs, _ = self.problem.violations(net, self.target, most=1)
         if self.known is not None and len(dirs):
             self.known = np.vstack([self.known, dirs])
         return dirs
@@ -157,7 +171,7 @@ def _shrink(
             net = _weighted_sample(rng, w, size)
             dirs = oracle.missed(net)
             if not len(dirs):
-                best = prune(problem, net, target)
+                best = prune(problem, net, target, directions=oracle.known)
                 break
             np.multiply(w, 2.0, out=w, where=problem.hits(dirs[0], rho))
             _rescale(w, rounds)

@@ -19,6 +19,7 @@ from planner.cover.problem import (
     _result,
     _seed_directions,
 )
+from planner.cover.separate import find_missed
 from planner.defaults import DEFAULT_TIME_LIMIT
 
 __all__ = ["exact", "best_heuristic"]
@@ -120,7 +121,7 @@ def _more_rows(
     if len(chosen) > problem.min_elements:
         for j in range(len(chosen)):
             sub = np.delete(chosen, j)
-            extra.append(problem.violations(sub, target, most=4)[0])
+            extra.append(find_missed(problem, sub, target, dirs, most=4)[0])
     out = np.vstack([e for e in extra if len(e)])
     return out[np.isfinite(out).all(axis=1)]
 

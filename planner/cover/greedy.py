@@ -21,6 +21,7 @@ from planner.cover.problem import (
     hit_columns,
     prune,
 )
+from planner.cover.separate import find_missed
 
 __all__ = ["greedy"]
 
@@ -93,11 +94,13 @@ def greedy(
             if score[best] <= 0:  # pragma: no cover - every added range has a hitter
                 raise _unreachable(problem, target)
             state.take(best)
-        dirs, _ = problem.violations(np.array(state.chosen), target, most=16)
+        # In 5+ dimensions walks from the least reached known ranges find new ones
+        # without a hull; the loop ends only on a hull's certificate.
+        dirs, _ = find_missed(problem, np.array(state.chosen), target, state.W, most=16)
         if not len(dirs):
             break
         if not state.add(dirs):
             raise _unreachable(problem, target)
     chosen = state.chosen
-    cover = prune(problem, np.array(chosen), target, order=chosen[::-1])
+    cover = prune(problem, np.array(chosen), target, order=chosen[::-1], directions=state.W)
     return _result(problem, cover, "greedy", t0, target, rounds=rounds, directions=state.W)

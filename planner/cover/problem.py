@@ -15,6 +15,7 @@ from itertools import combinations
 import numpy as np
 
 from planner.cover.large import Cut, cut_gamma, is_large
+from planner.cover.separate import find_missed
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 
@@ -406,10 +407,14 @@ def prune(
     elements: np.ndarray,
     target: float,
     order: Sequence[int] | None = None,
+    directions: np.ndarray | None = None,
 ) -> np.ndarray:
     """Drop elements one at a time while the cover stays certified.
 
     ``order`` gives the removal attempts (default: most expensive, then last first).
+    ``directions`` (known ranges) let a failed attempt be seen without a hull in 5 or
+    more dimensions (:func:`planner.cover.separate.find_missed`); the verdicts, and so
+    the result, are those of the hull.
     """
     current = list(np.unique(elements))
     if order is None:
@@ -418,7 +423,7 @@ def prune(
         if e not in current or len(current) <= 1:
             continue
         trial = [x for x in current if x != e]
-        if not len(problem.violations(np.array(trial), target, most=1)[0]):
+        if not len(find_missed(problem, np.array(trial), target, directions)[0]):
             current = trial
     return np.array(current, int)
 
@@ -455,7 +460,7 @@ def smallest_subcover(
     def certified(sub: tuple) -> bool:
         if hit is not None and not np.logical_or.reduce([hit[e] for e in sub]).all():
             return False
-        return not len(problem.violations(np.array(sub), target, most=1)[0])
+        return not len(find_missed(problem, np.array(sub), target, directions)[0])
 
     for k in range(low, m):
         combos = math.comb(m, k)

@@ -14,6 +14,7 @@ from itertools import combinations
 import numpy as np
 
 from planner.cover.problem import CoverProblem
+from planner.cover.separate import find_missed
 
 __all__ = ["swap_down"]
 
@@ -80,7 +81,7 @@ def swap_down(
                     break
                 checks += 1
                 trial = np.union1d(rest, [c])
-                dirs, _ = problem.violations(trial, target, most=1)
+                dirs, _ = find_missed(problem, trial, target, W, most=1)
                 if not len(dirs):
                     current, improved = trial, True
                     break
