@@ -49,6 +49,27 @@ class ProbeEnvBase(gym.Env):
         An argument out of range (one-line message naming it).
     PartError
         A part spec that names no part.
+
+    Examples
+    --------
+    The concrete environments share this constructor and its checks:
+
+    >>> from envs.placement import ProbePlacementEnv
+    >>> env = ProbePlacementEnv(parts=["triangle"])
+    >>> isinstance(env, ProbeEnvBase), env.kind.name, env.episode, env.chosen
+    (True, 'planar', None, [])
+    >>> _, info = env.reset(seed=0)
+    >>> env.episode.part.name, env.chosen, env.stop_action
+    ('triangle', [], None)
+    >>> env.close()
+    >>> ProbePlacementEnv(parts="triangle")
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: parts must be a sequence of part specs, got 'triangle'
+    >>> ProbePlacementEnv(parts=["triangle"], budget=2)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: budget must be an integer >= 3, got 2
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}

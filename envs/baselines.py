@@ -46,6 +46,20 @@ class MaskedRandomPolicy:
     ----------
     seed : int
         Seed of the policy's own generator.
+
+    Examples
+    --------
+    In ProbePlacement the random policy takes valid candidates until Gamma reaches
+    the target; in ActiveProbing it reads at least three beams before it may stop:
+
+    >>> from envs.active import ActiveProbingEnv
+    >>> from envs.placement import ProbePlacementEnv
+    >>> rows = evaluate(ProbePlacementEnv(parts=["triangle"]), MaskedRandomPolicy(0), 2, seed=0)
+    >>> [(r["success"], r["gamma"] <= r["target"]) for r in rows]
+    [(True, True), (True, True)]
+    >>> rows = evaluate(ActiveProbingEnv(parts=["triangle"]), MaskedRandomPolicy(0), 2, seed=0)
+    >>> all(r["probes"] >= 3 and r["error"] >= 0.0 for r in rows)
+    True
     """
 
     name = "random"
@@ -77,6 +91,24 @@ class PlannerGreedyPolicy:
     at the env's target; each step takes the unchosen cover member that lowers Gamma
     most. In ActiveProbing it reads the cover, then stops. In ConveyorPlacement the
     members are beams, and it plays :class:`ConveyorGreedyPolicy`'s cover.
+
+    Parameters
+    ----------
+    method : str
+        The cover method (:func:`planner.cover.solve`); ``"bg"`` is seeded, so its
+        count does not depend on the machine's load.
+
+    Examples
+    --------
+    The policy takes exactly the cover it planned at reset, and reaches the target:
+
+    >>> from envs.placement import ProbePlacementEnv
+    >>> env = ProbePlacementEnv(parts=["triangle"])
+    >>> policy = PlannerGreedyPolicy(method="bg")
+    >>> row = evaluate(env, policy, episodes=1, seed=0)[0]
+    >>> taken = sorted(env.unwrapped.chosen)
+    >>> row["success"], row["probes"] == len(policy.cover), taken == sorted(policy.cover)
+    (True, True, True)
     """
 
     name = "planner-greedy"
@@ -152,6 +184,30 @@ def evaluate(env, policy, episodes: int = 20, seed: int = 0) -> list[dict]:
 
     Rows hold ``return``, ``probes`` (used), ``success`` (placement: target reached),
     and ``gamma`` (placement) or ``error`` (active probing).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        One of the probe environments (or a ``gym.make`` wrapper of one).
+    policy : callable
+        ``policy(env, obs, info) -> action``, with ``policy.reset(env)``.
+    episodes : int
+    seed : int
+        Episode ``i`` is ``env.reset(seed=seed + i)``: the same rows on every run.
+
+    Returns
+    -------
+    list of dict
+        Also ``part``, and ``target`` in the placement environments.
+
+    Examples
+    --------
+    >>> from envs.active import ActiveProbingEnv
+    >>> env = ActiveProbingEnv(parts=["triangle"])
+    >>> a = evaluate(env, PlannerGreedyPolicy(method="bg"), episodes=2, seed=3)
+    >>> b = evaluate(env, PlannerGreedyPolicy(method="bg"), episodes=2, seed=3)
+    >>> a == b, sorted(a[0])
+    (True, ['error', 'part', 'probes', 'return', 'success'])
     """
     rows = []
     for i in range(episodes):

@@ -42,10 +42,37 @@ def check_real(
 ) -> float:
     """``value`` as a float, finite, above ``low`` (or equal if ``inclusive``), at most ``high``.
 
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        What the caller passed.
+    low, high : float
+        The range; ``low`` itself is allowed only when ``inclusive``.
+    inclusive : bool
+
+    Returns
+    -------
+    float
+
     Raises
     ------
     EnvArgumentError
         Not a real number, not finite, or out of range.
+
+    Examples
+    --------
+    >>> check_real("eps", np.float32(0.5), low=0.0)
+    0.5
+    >>> check_real("dropout", 1.5, low=0.0, inclusive=True, high=1.0)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: dropout must be a finite number >= 0 and <= 1, got 1.5
+    >>> check_real("sigma", True, low=0.0)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: sigma must be a finite number > 0, got True
     """
     sign = ">=" if inclusive else ">"
     span = "" if low == -math.inf else f" {sign} {low:g}"
@@ -62,10 +89,30 @@ def check_real(
 def check_int(name: str, value: object, low: int) -> int:
     """``value`` as an int, at least ``low`` (numpy integers accepted, booleans not).
 
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+    low : int
+
+    Returns
+    -------
+    int
+
     Raises
     ------
     EnvArgumentError
         Not an integer, or below ``low``.
+
+    Examples
+    --------
+    >>> check_int("max_steps", np.int64(8), low=1)
+    8
+    >>> check_int("max_steps", 8.0, low=1)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: max_steps must be an integer >= 1, got 8.0
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise EnvArgumentError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -77,10 +124,33 @@ def check_int(name: str, value: object, low: int) -> int:
 def check_action(action: object, n: int) -> int:
     """``action`` as an int in ``[0, n)``: a Python or numpy integer, or a 0-d integer array.
 
+    Parameters
+    ----------
+    action : object
+    n : int
+        The number of actions (``Discrete(n)``).
+
+    Returns
+    -------
+    int
+
     Raises
     ------
     EnvArgumentError
         A float, string, boolean, or an integer out of range.
+
+    Examples
+    --------
+    >>> check_action(np.array(3), 5)
+    3
+    >>> check_action(5, 5)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: action must be an integer in [0, 5), got 5
+    >>> check_action(1.0, 5)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: action must be an integer in [0, 5), got 1.0
     """
     a = action
     if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
@@ -93,10 +163,25 @@ def check_action(action: object, n: int) -> int:
 def check_render_mode(render_mode: object, modes: list[str]) -> None:
     """Refuse a render mode the env does not offer.
 
+    Parameters
+    ----------
+    render_mode : object
+    modes : list of str
+        The env's ``metadata["render_modes"]``.
+
     Raises
     ------
     EnvArgumentError
         ``render_mode`` is neither None nor one of ``modes``.
+
+    Examples
+    --------
+    >>> check_render_mode(None, ["rgb_array"]), check_render_mode("rgb_array", ["rgb_array"])
+    (None, None)
+    >>> check_render_mode("human", ["rgb_array"])
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: render_mode must be None or one of rgb_array, got 'human'
     """
     if render_mode is not None and render_mode not in modes:
         raise EnvArgumentError(

@@ -57,6 +57,19 @@ class ConveyorEpisode:
         Spacing conflicts among the kept beams (empty without ``min_spacing``).
     features : numpy.ndarray, shape (max_candidates, BEAM_FEATURES)
         Static features (chosen column zero), float32, padded rows zero.
+
+    Examples
+    --------
+    Beams across a belt at 30 degrees to the rectangle: each crosses the convex part
+    twice (an entry and an exit), and beams closer than ``min_spacing`` conflict:
+
+    >>> from planner import Part
+    >>> ep = draw_conveyor_episode(np.random.default_rng(0), [Part.builtin("rectangle")],
+    ...                            16, 0.3, 0.025, 0.1, direction_deg=30.0, min_spacing=5.0)
+    >>> ep.n, ep.problem.G.shape, ep.readings_of([0, 1]).tolist()
+    (16, (32, 3), [0, 1, 2, 3])
+    >>> bool(np.all(np.diff(ep.offsets) > 0)), ep.cliques[0].tolist()
+    (True, [0, 1])
     """
 
     part: Part

@@ -74,7 +74,20 @@ def check_arguments(render_mode, metadata, max_candidates, budget, sigma, eps) -
 
 
 def log_gamma(g: float, g_all: float) -> float:
-    """``log(Gamma / Gamma_all)`` clipped to [0, LOG_GAMMA_CAP] (infinite Gamma: the cap)."""
+    """``log(Gamma / Gamma_all)`` clipped to [0, LOG_GAMMA_CAP] (infinite Gamma: the cap).
+
+    Parameters
+    ----------
+    g : float
+        Gamma of the chosen probes (infinite below rank 3, or 6 in space).
+    g_all : float
+        Gamma of all the episode's candidates (finite, positive).
+
+    Examples
+    --------
+    >>> round(log_gamma(0.2, 0.1), 6), log_gamma(float("inf"), 0.1), log_gamma(0.05, 0.1)
+    (0.693147, 10.0, 0.0)
+    """
     if not math.isfinite(g):
         return LOG_GAMMA_CAP
     return float(min(max(math.log(g / g_all), 0.0), LOG_GAMMA_CAP))
@@ -97,6 +110,18 @@ class Episode:
         Gamma to reach: ``(1 + tolerance) Gamma_all`` of the kept candidates.
     features : numpy.ndarray, shape (max_candidates, kind.n_features)
         Static features (selected column zero), float32, padded rows zero.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> ep = draw_episode(np.random.default_rng(0), [Part.builtin("triangle")], 16, 0.3,
+    ...                   0.025, 0.1)
+    >>> ep.n, ep.gradients.shape, ep.features.shape, ep.features.dtype.name
+    (6, (6, 3), (16, 9), 'float32')
+    >>> ep.features[:, -1].tolist() == [1.0] * 6 + [0.0] * 10  # the valid flags
+    True
+    >>> round(ep.target / ep.problem.gamma_all, 9)
+    1.1
     """
 
     part: Part
@@ -164,6 +189,14 @@ class EpisodeKind:
     geometry : callable
         ``(part, candidates, index) -> (len(index), n_features - 2)`` array: gradient,
         contact relative to the centroid over R, outward normal.
+
+    Examples
+    --------
+    >>> from envs.spatial_episode import SPATIAL
+    >>> [(k.name, k.pose_dim, k.n_features, k.selected_column) for k in (PLANAR, SPATIAL)]
+    [('planar', 3, 9, 7), ('spatial', 6, ..., ...)]
+    >>> SPATIAL.weights(2.0).tolist()
+    [1.0, 1.0, 1.0, 2.0, 2.0, 2.0]
     """
 
     name: str
@@ -245,10 +278,29 @@ def draw_episode(
         Candidates per part object, reused across calls (they depend on the part and
         sigma only; give one cache per sigma). Random parts are new objects every draw.
 
+    Returns
+    -------
+    Episode
+
     Raises
     ------
     PlanError
         No part in ``tries`` draws admits a constraining candidate set.
+
+    Examples
+    --------
+    With more candidates than ``max_candidates`` a seeded subset is kept; a cache
+    makes the next draw of the same part reuse its candidates:
+
+    >>> from planner import Part
+    >>> part = Part.builtin("l-bracket")
+    >>> cache = {}
+    >>> ep = draw_episode(np.random.default_rng(0), [part], 4, 0.3, 0.025, 0.1, cache=cache)
+    >>> len(ep.cands) > 4, ep.n, ep.index.tolist() == sorted(ep.index.tolist()), len(cache)
+    (True, 4, True, 1)
+    >>> again = draw_episode(np.random.default_rng(1), [part], 4, 0.3, 0.025, 0.1, cache=cache)
+    >>> again.cands is ep.cands
+    True
     """
     last = None
     for _ in range(tries):

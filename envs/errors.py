@@ -18,8 +18,32 @@ __all__ = ["EnvArgumentError", "ResetNeeded"]
 
 
 class EnvArgumentError(ValueError):
-    """A constructor argument or an action outside its documented range."""
+    """A constructor argument or an action outside its documented range.
+
+    A ``ValueError``: the command line and callers that catch the planner's bad-input
+    errors catch these too.
+
+    Examples
+    --------
+    >>> from envs.checks import check_int
+    >>> try:
+    ...     check_int("max_steps", 0, low=1)
+    ... except ValueError as exc:
+    ...     print(type(exc).__name__, exc)
+    EnvArgumentError max_steps must be an integer >= 1, got 0
+    """
 
 
 class ResetNeeded(RuntimeError):
-    """``step()`` called with no episode running: call ``reset()`` first."""
+    """``step()`` called with no episode running: call ``reset()`` first.
+
+    Examples
+    --------
+    >>> from envs.placement import ProbePlacementEnv
+    >>> env = ProbePlacementEnv(parts=["triangle"])
+    >>> env.step(0)
+    Traceback (most recent call last):
+    ...
+    envs.errors.ResetNeeded: no episode runs: call reset() before step()
+    >>> env.close()
+    """
