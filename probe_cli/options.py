@@ -71,6 +71,83 @@ finite_float = _number("a finite number", lambda v: True)
 #: A number in [0, 1).
 probability = _number("a probability in [0, 1)", lambda v: 0 <= v < 1)
 
+# The argument types are closures made by a factory: their docstrings are set here, one
+# per type, so that each names its own range and runs its own examples.
+positive_float.__doc__ = """A finite number > 0, from its text (an argparse ``type``).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a number, not finite, or not positive (argparse prints it in one line).
+
+    Examples
+    --------
+    >>> positive_float("0.5"), positive_float("1e3")
+    (0.5, 1000.0)
+    >>> positive_float("0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a positive number, got '0'
+    >>> positive_float("nan")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a positive number, got 'nan'
+    """
+nonnegative_float.__doc__ = """A finite number >= 0, from its text (an argparse ``type``).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a number, not finite, or negative.
+
+    Examples
+    --------
+    >>> nonnegative_float("0"), nonnegative_float("0.1")
+    (0.0, 0.1)
+    >>> nonnegative_float("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a number >= 0, got '-1'
+    """
+finite_float.__doc__ = """Any finite number, from its text (an argparse ``type``).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a number, or infinite or NaN.
+
+    Examples
+    --------
+    >>> finite_float("-2.5")
+    -2.5
+    >>> finite_float("inf")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a finite number, got 'inf'
+    >>> finite_float("abc")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a number, got 'abc'
+    """
+probability.__doc__ = """A number in [0, 1), from its text (an argparse ``type``; ``--dropout``).
+
+    1 is refused: a reading lost with certainty leaves nothing to validate.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a number, or outside [0, 1).
+
+    Examples
+    --------
+    >>> probability("0"), probability("0.25")
+    (0.0, 0.25)
+    >>> probability("1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a probability in [0, 1), got '1'
+    """
+
 
 def _length(kind: str, ok: Callable[[float], bool]) -> Callable[[str], Length]:
     def parse(text: str) -> Length:
@@ -92,6 +169,73 @@ positive_length = _length("a positive length", lambda v: v > 0)
 nonnegative_length = _length("a length >= 0", lambda v: v >= 0)
 #: Any finite length with an optional unit (an offset such as ``--bias 1mil``).
 finite_length = _length("a finite length", lambda v: True)
+
+positive_length.__doc__ = """A length > 0 with an optional unit (an argparse ``type``).
+
+    Returns
+    -------
+    planner.units.Length
+        The value and its unit (None for a bare number: the part's units), converted
+        by :func:`resolve_lengths` once the part's units are known.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a length, an unknown unit, or not positive.
+
+    Examples
+    --------
+    >>> positive_length("0.5mm"), positive_length("20mil"), positive_length("3")
+    (Length(0.5, 'mm'), Length(20.0, 'mil'), Length(3.0, None))
+    >>> round(positive_length("20mil").in_units("mm"), 6)
+    0.508
+    >>> positive_length("0in")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a positive length, got '0in'
+    >>> positive_length("1 furlong")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: unknown length unit 'furlong' in '1 furlong'
+    """
+nonnegative_length.__doc__ = """A length >= 0 with an optional unit (an argparse ``type``).
+
+    Returns
+    -------
+    planner.units.Length
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a length, an unknown unit, or negative.
+
+    Examples
+    --------
+    >>> nonnegative_length("0in")
+    Length(0.0, 'in')
+    >>> nonnegative_length("-1mm")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected a length >= 0, got '-1mm'
+    """
+finite_length.__doc__ = """Any finite length, unit optional (an argparse ``type``: ``--bias``).
+
+    Returns
+    -------
+    planner.units.Length
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not a finite length, or an unknown unit.
+
+    Examples
+    --------
+    >>> finite_length("-1mil")
+    Length(-1.0, 'mil')
+    >>> round(finite_length("-1mil").in_units("mm"), 6)
+    -0.0254
+    """
 
 #: Options holding lengths, resolved into the part's units by :func:`resolve_lengths`.
 LENGTH_DESTS = ("sigma", "eps", "target_gamma")
@@ -131,6 +275,26 @@ def _integer(kind: str, lowest: int) -> Callable[[str], int]:
 
 #: An integer >= 1.
 positive_int = _integer("an integer >= 1", 1)
+positive_int.__doc__ = """An integer >= 1, from its text (an argparse ``type``).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not an integer (``2.5`` included), or below 1.
+
+    Examples
+    --------
+    >>> positive_int("3")
+    3
+    >>> positive_int("0")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected an integer >= 1, got '0'
+    >>> positive_int("2.5")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected an integer, got '2.5'
+    """
 
 #: Most trials one campaign may ask for (its resume state is 8 bytes a trial).
 MAX_TRIALS = 100_000_000
@@ -152,6 +316,22 @@ def trial_count(text: str) -> int:
 
 #: An integer >= 0.
 nonnegative_int = _integer("an integer >= 0", 0)
+nonnegative_int.__doc__ = """An integer >= 0, from its text (an argparse ``type``).
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not an integer, or negative.
+
+    Examples
+    --------
+    >>> nonnegative_int("0")
+    0
+    >>> nonnegative_int("-1")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: expected an integer >= 0, got '-1'
+    """
 
 
 def int_list(text: str) -> list[int]:
@@ -173,14 +353,39 @@ def int_list(text: str) -> list[int]:
 
 
 def add_part(p: argparse.ArgumentParser) -> None:
-    """The positional PART: a file or a built-in name."""
+    """The positional PART: a file or a built-in name.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_part(p)
+    >>> p.parse_args(["t-slot"]).part
+    't-slot'
+    """
     p.add_argument(
         "part", help=f"a part file ({' '.join(PART_SUFFIXES)}) or a built-in name (probe parts)"
     )
 
 
 def add_units(p: argparse.ArgumentParser) -> None:
-    """``--units``: convert the part into a unit (or give an undeclared drawing's unit)."""
+    """``--units``: convert the part into a unit (or give an undeclared drawing's unit).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_units(p)
+    >>> p.parse_args([]).units, p.parse_args(["--units", "in"]).units
+    (None, 'in')
+    """
     p.add_argument(
         "--units",
         help="the part's unit: a file that declares units is converted into it, one that "
@@ -189,7 +394,32 @@ def add_units(p: argparse.ArgumentParser) -> None:
 
 
 def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
-    """``--sigma``, ``--eps`` and ``--norm`` (defaults None when ``defaults`` is False)."""
+    """``--sigma``, ``--eps`` and ``--norm`` (defaults None when ``defaults`` is False).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    defaults : bool
+        Give the planner's defaults (0.5 mm, 0.025 mm, norm 2); without them an option
+        left out stays None (``validate --plan`` takes the plan's own values).
+
+    Examples
+    --------
+    Lengths stay :class:`~planner.units.Length` until the part's units are known:
+
+    >>> p = argparse.ArgumentParser()
+    >>> add_uncertainty(p)
+    >>> ns = p.parse_args(["--sigma", "20mil"])
+    >>> ns.sigma, ns.eps, ns.norm
+    (Length(20.0, 'mil'), Length(0.025, 'mm'), '2')
+    >>> resolve_lengths(ns, "mm")
+    >>> round(ns.sigma, 6), ns.eps
+    (0.508, 0.025)
+    >>> q = argparse.ArgumentParser()
+    >>> add_uncertainty(q, defaults=False)
+    >>> vars(q.parse_args([]))
+    {'sigma': None, 'eps': None, 'norm': None}
+    """
     p.add_argument(
         "--sigma",
         type=positive_length,
@@ -213,7 +443,23 @@ def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
 
 
 def add_candidates(p: argparse.ArgumentParser, defaults: bool = True) -> None:
-    """``--directions`` and ``--interior``: which candidate probes exist."""
+    """``--directions`` and ``--interior``: which candidate probes exist.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    defaults : bool
+        Give the defaults (``normal``, 0); else an option left out stays None.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_candidates(p)
+    >>> vars(p.parse_args(["--directions", "0,90", "--interior", "2"]))
+    {'directions': '0,90', 'interior': 2}
+    >>> vars(p.parse_args([]))
+    {'directions': 'normal', 'interior': 0}
+    """
     p.add_argument(
         "--directions",
         default="normal" if defaults else None,
@@ -228,7 +474,27 @@ def add_candidates(p: argparse.ArgumentParser, defaults: bool = True) -> None:
 
 
 def add_target(p: argparse.ArgumentParser) -> None:
-    """The three mutually exclusive targets of a plan."""
+    """The three mutually exclusive targets of a plan.
+
+    ``--tolerance``, ``--target-gamma`` (a length) and ``--max-probes``; none given
+    means the planner's default tolerance.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser(exit_on_error=False)
+    >>> add_target(p)
+    >>> vars(p.parse_args(["--max-probes", "4"]))
+    {'tolerance': None, 'target_gamma': None, 'max_probes': 4}
+    >>> try:
+    ...     p.parse_args(["--tolerance", "0.1", "--max-probes", "4"])
+    ... except argparse.ArgumentError as exc:
+    ...     print(exc)
+    argument --max-probes: not allowed with argument --tolerance
+    """
     target = p.add_mutually_exclusive_group()
     target.add_argument(
         "--tolerance",
@@ -242,7 +508,27 @@ def add_target(p: argparse.ArgumentParser) -> None:
 
 
 def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool = True) -> None:
-    """``--method`` (optional), ``--seed`` and ``--time-limit``."""
+    """``--method`` (optional), ``--seed`` and ``--time-limit``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    method : bool
+        Add ``--method`` (``probe compare`` runs every method and has none).
+    defaults : bool
+        Give the defaults; else ``--method`` and ``--time-limit`` left out stay None.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_solver(p)
+    >>> vars(p.parse_args(["--method", "exact"]))
+    {'method': 'exact', 'seed': 0, 'time_limit': 30.0}
+    >>> q = argparse.ArgumentParser()
+    >>> add_solver(q, method=False)
+    >>> vars(q.parse_args(["--seed", "3"]))
+    {'seed': 3, 'time_limit': 30.0}
+    """
     if method:
         p.add_argument(
             "--method",
