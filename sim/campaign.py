@@ -167,8 +167,7 @@ def run_campaign(
     acc = SummaryAccumulator()
     new = 0
     t0 = time.perf_counter()
-    with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy))) as log:
-        acc.add(log.scanned)
+    with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:
         todo = log.todo()
         size = chunk or chunk_size(strategy.count, len(todo), workers)
         chunks = (todo[i : i + size].tolist() for i in range(0, len(todo), size))

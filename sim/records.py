@@ -32,7 +32,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -321,9 +321,11 @@ class TrialLog:
     """An append-only ``trials.csv`` for a campaign of ``trials`` trials.
 
     Opening it cuts a torn last line, writes the header into a new file, and scans the
-    rows on disk once: :attr:`scanned` holds those with trial < ``trials`` (the first
-    row of each trial), :meth:`todo` the trials still to run. :meth:`append` writes and
-    flushes a chunk's rows; the file is fsynced every few seconds and on close.
+    rows on disk once: the first row of each trial < ``trials`` goes, block by block, to
+    ``on_scan`` when given (a summary counting them: memory flat in the rows on disk),
+    into :attr:`scanned` otherwise; :meth:`todo` gives the trials still to run.
+    :meth:`append` writes and flushes a chunk's rows; the file is fsynced every few
+    seconds and on close.
 
     Parameters
     ----------
@@ -332,6 +334,8 @@ class TrialLog:
     fields : list of str
         The columns (:data:`sim.trial.CSV_FIELDS`, or the spatial ones); a file with
         other columns is refused.
+    on_scan : callable, optional
+        Takes each block of rows found on disk; :attr:`scanned` is then empty.
 
     Raises
     ------
@@ -339,7 +343,13 @@ class TrialLog:
         The file has other columns or a malformed row, or cannot be written.
     """
 
-    def __init__(self, path: str | Path, trials: int, fields: list[str] = CSV_FIELDS) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        trials: int,
+        fields: list[str] = CSV_FIELDS,
+        on_scan: Callable[[TrialBlock], None] | None = None,
+    ) -> None:
         self.path = Path(path)
         self.trials = int(trials)
         self.fields = list(fields)
@@ -359,7 +369,10 @@ class TrialLog:
                 idx = block["trial"]
                 first = ~self.done[idx] & _first_of(idx)
                 self.done[idx[first]] = True
-                kept.append(block.take(first))
+                if on_scan is None:
+                    kept.append(block.take(first))
+                else:
+                    on_scan(block.take(first))
         except BaseException:
             self._f.close()
             raise

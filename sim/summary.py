@@ -2,8 +2,9 @@
 
 :class:`SummaryAccumulator` takes trial blocks as they are produced (and those a
 resumed campaign finds on disk), so the summary never re-reads ``trials.csv``; it keeps
-counts and maxima, and the finite ratios (8 bytes a trial) for the median and 99th
-percentile.
+counts and maxima, and the finite ratios in a :class:`QuantileSketch` for the median and
+99th percentile: memory flat in the trial count, the quantiles within relative
+:data:`QUANTILE_RELATIVE_ERROR` (1e-4) of numpy's, the largest ratio exact.
 
 Examples
 --------
@@ -26,9 +27,135 @@ import numpy as np
 
 from sim.trial import TrialBlock, pose_dim, scene_note
 
-__all__ = ["SUMMARY_SCHEMA", "SummaryAccumulator", "summarize"]
+__all__ = [
+    "SUMMARY_SCHEMA",
+    "QUANTILE_RELATIVE_ERROR",
+    "QuantileSketch",
+    "SummaryAccumulator",
+    "summarize",
+]
 
 SUMMARY_SCHEMA = "probe-validate/1"
+#: Relative accuracy of the summary's median and p99 ratio (``quantile_relative_error``).
+QUANTILE_RELATIVE_ERROR = 1e-4
+
+
+class QuantileSketch:
+    """Quantiles of a stream of non-negative values, in memory bounded by their spread.
+
+    Values are counted in logarithmic bins (DDSketch: Masson, Rim and Lee, VLDB 2019):
+    bin k holds the values in ``(g^(k-1), g^k]``, ``g = (1 + a) / (1 - a)``, and stands
+    for ``2 g^k / (1 + g)``, within relative ``a`` of every value in it. Zeros are
+    counted apart; the least and largest values are kept exactly.
+
+    :meth:`quantile` follows numpy's default (linear) definition: the order statistics
+    at ranks ``floor(h)`` and ``floor(h) + 1``, ``h = q (n - 1)``, interpolated. Each is
+    replaced by its bin's value (by the exact value at ranks 0 and n - 1), so the result
+    is within relative ``a`` of ``np.quantile`` (plus float rounding, ~1e-12 a).
+
+    Memory is one count per bin between the least and the largest nonzero value, never
+    per value: ``ln(max / min) / (2 a)`` bins, 23,000 (184 kB) for ratios spread over a
+    factor 100 at ``a = 1e-4``. Past :data:`MAX_BINS` bins the lowest ones are merged,
+    so only values more than ``g ** MAX_BINS`` (about 2e11 at the default) below the
+    largest lose the accuracy. Counts are integers: the same values added in any order
+    or grouping give the same quantiles.
+
+    Parameters
+    ----------
+    relative_error : float
+        ``a``, in (0, 1).
+
+    Examples
+    --------
+    >>> sk = QuantileSketch()
+    >>> sk.add(np.array([0.25, 0.5, 2.0, 3.0]))
+    >>> sk.count, sk.max, round(sk.quantile(0.5), 3), round(sk.quantile(0.6), 3)
+    (4, 3.0, 1.25, 1.7)
+    """
+
+    #: Most bins kept (8 bytes each): 1 MiB.
+    MAX_BINS = 1 << 17
+
+    def __init__(self, relative_error: float = QUANTILE_RELATIVE_ERROR) -> None:
+        if not 0.0 < relative_error < 1.0:
+            raise ValueError(f"relative_error must be in (0, 1), got {relative_error!r}")
+        self.relative_error = float(relative_error)
+        self._gamma = (1.0 + relative_error) / (1.0 - relative_error)
+        self._log_gamma = math.log(self._gamma)
+        self.count = 0
+        self.zeros = 0
+        self.min = math.inf
+        self.max = -math.inf
+        self._lo = 0  # the key of _counts[0]
+        self._counts = np.zeros(0, np.int64)
+
+    def add(self, values: np.ndarray) -> None:
+        """Count ``values`` (finite, non-negative).
+
+        Raises
+        ------
+        ValueError
+            A negative, infinite or NaN value.
+        """
+        x = np.asarray(values, float).reshape(-1)
+        if not x.size:
+            return
+        if not np.isfinite(x).all() or (x < 0).any():
+            raise ValueError("QuantileSketch counts finite non-negative values only")
+        self.count += x.size
+        self.min = min(self.min, float(x.min()))
+        self.max = max(self.max, float(x.max()))
+        pos = x[x > 0]
+        self.zeros += x.size - pos.size
+        if not pos.size:
+            return
+        keys = np.ceil(np.log(pos) / self._log_gamma).astype(np.int64)
+        lo, hi = int(keys.min()), int(keys.max())
+        if self._counts.size:
+            lo, hi = min(lo, self._lo), max(hi, self._lo + self._counts.size - 1)
+        lo = max(lo, hi - self.MAX_BINS + 1)  # past the cap, the lowest bins merge
+        if not self._counts.size or lo != self._lo or hi - lo + 1 != self._counts.size:
+            self._counts = self._regrid(lo, hi)
+        self._counts += np.bincount(np.maximum(keys, lo) - lo, minlength=self._counts.size)
+
+    def _regrid(self, lo: int, hi: int) -> np.ndarray:
+        """The counts on bins ``lo .. hi`` (a range that holds every bin but merged ones)."""
+        counts = np.zeros(hi - lo + 1, np.int64)
+        if self._counts.size:
+            start = self._lo - lo
+            if start < 0:  # bins below lo fold into bin lo
+                counts[0] += self._counts[:-start].sum()
+                counts[: self._counts.size + start] += self._counts[-start:]
+            else:
+                counts[start : start + self._counts.size] += self._counts
+        self._lo = lo
+        return counts
+
+    def _at_rank(self, r: int, cum: np.ndarray) -> float:
+        """The r-th least value (0-based) as the sketch knows it (``cum``: counts summed)."""
+        if r <= 0:
+            return self.min
+        if r >= self.count - 1:
+            return self.max
+        if r < self.zeros:
+            return 0.0
+        k = self._lo + int(np.searchsorted(cum, r - self.zeros, "right"))
+        value = 2.0 * self._gamma**k / (1.0 + self._gamma)
+        return min(max(value, self.min), self.max)
+
+    def quantile(self, q: float) -> float | None:
+        """The q-quantile (numpy's linear definition) within the relative error; None if empty."""
+        if not 0.0 <= q <= 1.0:
+            raise ValueError(f"q must be in [0, 1], got {q!r}")
+        if not self.count:
+            return None
+        cum = np.cumsum(self._counts)
+        h = q * (self.count - 1)
+        r = math.floor(h)
+        lo = self._at_rank(r, cum)
+        if h == r:
+            return lo
+        return lo + (h - r) * (self._at_rank(r + 1, cum) - lo)
 
 
 class SummaryAccumulator:
@@ -52,7 +179,7 @@ class SummaryAccumulator:
         self.outside_noise = 0
         self.outside_noise_violations = 0
         self.unbounded = 0
-        self._ratios: list[np.ndarray] = []
+        self._ratios = QuantileSketch()
         self._max_certified_ratio = -math.inf
         self._max_gap = -math.inf
 
@@ -71,7 +198,7 @@ class SummaryAccumulator:
         finite = np.isfinite(bound)
         self.unbounded += int((~finite).sum())
         ratio = block["ratio"]
-        self._ratios.append(ratio[np.isfinite(ratio)])
+        self._ratios.add(ratio[np.isfinite(ratio)])
         if finite.any():
             errors = np.where(np.isnan(block["error"]), np.inf, block["error"])
             worst = float((errors[finite] / bound[finite]).max())
@@ -82,7 +209,7 @@ class SummaryAccumulator:
 
     def stats(self) -> dict:
         """The trial statistics of the summary (None where there is nothing to report)."""
-        finite = np.concatenate(self._ratios) if self._ratios else np.zeros(0)
+        ratios = self._ratios
         return {
             "trials": self.trials,
             "violations": self.violations,
@@ -91,9 +218,9 @@ class SummaryAccumulator:
             "violations_outside_noise_model": self.outside_noise_violations,
             "unbounded": self.unbounded,
             "inconsistent": self.inconsistent,
-            "max_ratio": float(finite.max()) if finite.size else None,
-            "median_ratio": float(np.median(finite)) if finite.size else None,
-            "p99_ratio": float(np.percentile(finite, 99)) if finite.size else None,
+            "max_ratio": ratios.max if ratios.count else None,
+            "median_ratio": ratios.quantile(0.5),
+            "p99_ratio": ratios.quantile(0.99),
             "max_bound_ratio": _finite(self._max_certified_ratio),
             "max_model_gap": self._max_gap if self._max_gap > -math.inf else None,
         }
@@ -126,6 +253,7 @@ class SummaryAccumulator:
             "pose": pose,
             "dim": pose_dim(strategy),
             "mesh_note": scene_note(strategy),
+            "quantile_relative_error": self._ratios.relative_error,
         }
 
 
