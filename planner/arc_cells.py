@@ -97,6 +97,24 @@ class ArcCellProbes:
         The rotation center (the area centroid).
     radius : float
         The part radius R (rotation weight).
+
+    Examples
+    --------
+    A beam straight down onto the top of a half disc's arc, and one cell of midpoints
+    around the nominal pose:
+
+    >>> from planner.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> arc = half_disc.boundary[0]  # radius 10 about the origin; centroid (0, 4.24)
+    >>> cells = ArcCellProbes([[0.0, 20.0]], [[0.0, -1.0]], [arc.center], [arc.radius],
+    ...                       half_disc.centroid, half_disc.radius)
+    >>> lo = np.full((1, 3), -0.05)
+    >>> c, e = cells.rows_and_drift(lo, -lo, rho=0.1, sigma=0.5)
+    >>> len(cells), c.shape, (np.round(c[0, 0], 4) + 0.0).tolist()
+    (1, (1, 1, 3), [0.0, -1.0, 0.0])
+    >>> round(float(e[0, 0]), 4)  # the normal turns over the dilated cell
+    0.0155
     """
 
     def __init__(self, starts, directions, centers, radii, centroid, radius: float):

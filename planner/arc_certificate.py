@@ -52,7 +52,36 @@ _WIDEN = 1e-13
 
 
 def arc_nominal_gradients(starts, directions, centers, radii, centroid, radius: float):
-    """Weighted gradients at the nominal pose of probes on circles, shape (k, 3)."""
+    """Weighted gradients at the nominal pose of probes on circles, shape (k, 3).
+
+    Parameters
+    ----------
+    starts, directions : array_like, shape (k, 2)
+        Probe starts and unit travel directions.
+    centers : array_like, shape (k, 2)
+        Each target circle's center at the nominal pose.
+    radii : array_like, shape (k,)
+    centroid : array_like, shape (2,)
+    radius : float
+        The part radius R (rotation weight).
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, 3)
+        ``(l + tan(alpha0) l_perp, (J q) . (l + tan(alpha0) l_perp) / R)`` (module
+        docstring), q the center relative to the centroid.
+
+    Examples
+    --------
+    Beams down onto a circle of radius 10 about the origin (centroid (0, 5), R = 10):
+    through the center, the reading sees translation along the beam only; offset by 6,
+    the contact (6, 8) has normal (0.6, 0.8), so ``n / (n . l) = (-0.75, -1)``:
+
+    >>> g = arc_nominal_gradients([[0.0, 20.0], [6.0, 20.0]], [[0.0, -1.0]] * 2,
+    ...                           [[0.0, 0.0]] * 2, [10.0, 10.0], [0.0, 5.0], 10.0)
+    >>> (np.round(g, 4) + 0.0).tolist()
+    [[0.0, -1.0, 0.0], [-0.75, -1.0, -0.375]]
+    """
     s = np.asarray(starts, float).reshape(-1, 2) - np.asarray(centroid, float)
     ell = np.asarray(directions, float).reshape(-1, 2)
     q = np.asarray(centers, float).reshape(-1, 2) - np.asarray(centroid, float)
@@ -97,6 +126,22 @@ def arc_gradient_drift(
     -------
     Drift
         ``inf`` for a probe whose beam could miss its circle inside the ball.
+
+    Examples
+    --------
+    The beam down onto the top of a half disc's arc: the contact slides, so the
+    x component drifts most; a beam grazing the circle's edge may miss it:
+
+    >>> from planner.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> arc = half_disc.boundary[0]  # radius 10 about the origin; centroid (0, 4.24)
+    >>> args = ([arc.center], [arc.radius], half_disc.centroid, half_disc.radius, 0.5)
+    >>> d = arc_gradient_drift([[0.0, 20.0]], [[0.0, -1.0]], *args)
+    >>> np.round(d.components, 4).tolist(), np.round(d.norm, 4).tolist()
+    ([[0.0544, 0.0, 0.0227]], [0.0589])
+    >>> arc_gradient_drift([[9.99, 20.0]], [[0.0, -1.0]], *args).norm.tolist()
+    [inf]
     """
     norm = parse_norm(norm)
     s = np.asarray(starts, float).reshape(-1, 2) - np.asarray(centroid, float)
@@ -159,6 +204,37 @@ def probe_drift(part, probes, sigma: float, norm: str) -> Drift:
 
     Line probes use :func:`planner.certificate.gradient_drift` on their edge, arc
     probes :func:`arc_gradient_drift` on their circle.
+
+    Parameters
+    ----------
+    part : Part
+    probes : list of Probe
+        Each names its target edge and, where known, its boundary feature.
+    sigma : float
+    norm : {"1", "2", "inf"}
+
+    Returns
+    -------
+    Drift
+        In the order of ``probes``.
+
+    Examples
+    --------
+    A half disc's plan: two probes on the flat side (feature 1), one on the arc:
+
+    >>> from planner.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> arc = half_disc.boundary[0]  # radius 10 about the origin; centroid (0, 4.24)
+    >>> from planner import plan
+    >>> s = plan(half_disc, 0.5, 0.025)
+    >>> [p.feature for p in s.probes]
+    [1, 1, 0]
+    >>> d = probe_drift(s.part, s.probes, s.sigma, s.norm)
+    >>> np.round(d.norm, 4).tolist()
+    [0.0584, 0.0584, 0.0502]
+    >>> bool(np.array_equal(d.norm, s.certificate.drift.norm))
+    True
     """
     k = len(probes)
     comps, norms = np.full((k, 3), np.inf), np.full(k, np.inf)
@@ -199,7 +275,23 @@ def _feature(part, probe):
 
 
 def uncertified_reason(strategy) -> str:
-    """Why a certificate may not close: arcs that curve a lot, or a part too small."""
+    """Why a certificate may not close: arcs that curve a lot, or a part too small.
+
+    The text completes the note of an uncertified plan ("no finite-sigma certificate
+    at sigma ...: <reason>"); it names the smallest radius among the plan's arc probes.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> uncertified_reason(plan(Part.resolve("rectangle")))
+    'the part is too small for it'
+    >>> from planner.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> arc = half_disc.boundary[0]  # radius 10 about the origin; centroid (0, 4.24)
+    >>> uncertified_reason(plan(half_disc, 0.5, 0.025))
+    'its arc probes (radius down to 10 mm) turn their normals too much over the sigma-ball for it'
+    """
     part = strategy.part
     radii = [
         part.boundary[p.feature].radius

@@ -56,6 +56,27 @@ class ArcReadingModel:
     starts, directions : (k, 2) arrays
     features : (k,) int array
         Target arc per probe (indices into ``part.boundary``).
+
+    Raises
+    ------
+    ValueError
+        A target feature that is not an arc.
+
+    Examples
+    --------
+    A beam straight down onto the top of a half disc's arc (radius 10 about the origin):
+
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> m = ArcReadingModel(half_disc, [[0.0, 20.0]], [[0.0, -1.0]], [0])
+    >>> m.readings(np.zeros(3)).round(6).tolist(), m.readings([0.0, 0.3, 0.0]).round(6).tolist()
+    ([10.0], [9.7])
+    >>> (np.round(m.weighted_jacobian(np.zeros(3)), 4) + 0.0).tolist()
+    [[0.0, -1.0, 0.0]]
+    >>> ArcReadingModel(half_disc, [[0.0, -20.0]], [[0.0, 1.0]], [1])  # the flat side
+    Traceback (most recent call last):
+    ...
+    ValueError: ArcReadingModel: every target feature must be an arc
     """
 
     #: Pose coordinates (x, y, theta), as :class:`planner.reading_model.ReadingModel`.
@@ -131,6 +152,25 @@ class PlanModel:
     starts, directions : (k, 2) arrays
     edges, features : (k,) int arrays
         Each probe's polygon edge and boundary feature (-1: the edge's feature).
+
+    Examples
+    --------
+    A half disc's plan: two line probes on its flat side, one arc probe; at the nominal
+    pose the model reads the plan's nominal readings and its gradients:
+
+    >>> from planner import plan
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> s = plan(half_disc, 0.5, 0.025)
+    >>> m = PlanModel.of(s)
+    >>> len(m), m.line_idx.tolist(), m.arc_idx.tolist()
+    (3, [0, 1], [2])
+    >>> bool(np.allclose(m.readings(np.zeros(3)), s.nominal_readings()))
+    True
+    >>> bool(np.allclose(m.weighted_jacobian(np.zeros(3)), s.gradients))
+    True
+    >>> len(m.subset([0, 2])), m.readings(np.zeros((4, 3))).shape
+    (2, (4, 3))
     """
 
     #: Pose coordinates (x, y, theta), as :class:`planner.reading_model.ReadingModel`.
