@@ -67,6 +67,26 @@ def plan_certified(part, sigma, eps, plan_fn=None, **options):
         sigma found below it, its certificate note starting with one line that names the
         requested sigma and the one planned for; else the plan at the requested sigma,
         uncertified, as :func:`planner.plan` made it.
+
+    Examples
+    --------
+    The search, with a planner whose certificate (as if the part curved tightly)
+    fails for sigma above 0.45: it steps down to 0.4, then bisects geometrically
+    between 0.4 and 0.5, ending at 0.4472:
+
+    >>> import dataclasses, math
+    >>> from planner import Part, plan
+    >>> def fussy(part, sigma, eps, **options):
+    ...     s = plan(part, sigma, eps, **options)
+    ...     if sigma > 0.45:
+    ...         s.certificate = dataclasses.replace(
+    ...             s.certificate, gamma_certified=math.inf, certified=False)
+    ...     return s
+    >>> s = plan_certified(Part.builtin("rectangle"), 0.5, 0.025, plan_fn=fussy, method="greedy")
+    >>> round(s.sigma, 4), s.certified
+    (0.4472, True)
+    >>> s.certificate.note.split(": ")[0]
+    'no sigma-valid plan certifies at sigma 0.5 mm; the largest sigma found that does is 0.4472 mm'
     """
     if plan_fn is None:
         from planner.strategy import plan as plan_fn  # the planner imports this layer

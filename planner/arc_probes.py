@@ -135,6 +135,23 @@ def arc_candidates(
     dict of arrays
         ``starts, directions, contacts, normals`` (k, 2), ``features, edges`` (k,) and
         ``interior`` (k,) bool; ``arcs_long_enough`` (0-d) counts arcs wide enough.
+
+    Examples
+    --------
+    A half disc of radius 10 at sigma 0.5 (2-norm): one radial probe near each end of
+    its arc, stepped in from the corners by the margin the contact can slide:
+
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> h, theta_max = 0.5 * math.sqrt(2), 0.5 / half_disc.radius
+    >>> c = arc_candidates(half_disc, h, theta_max, allowed=None)
+    >>> int(c["arcs_long_enough"]), c["features"].tolist(), np.round(c["contacts"], 3).tolist()
+    (1, [0, 0], [[9.932, 1.165], [-9.932, 1.165]])
+    >>> bool(np.allclose(c["directions"], -c["normals"]))  # radial, toward the center
+    True
+    >>> c = arc_candidates(half_disc, h, theta_max, allowed=None, interior=1)
+    >>> c["interior"].tolist()
+    [False, False, True]
     """
     sin_th = math.sin(theta_max)
     rows: list[tuple[int, float, int]] = []  # (feature, contact angle, 0/1 end or 2 interior)
