@@ -93,6 +93,23 @@ class ConveyorPlan:
     notes : list of str
     resolution : float or None
         Lattice step of the candidate offsets.
+
+    Examples
+    --------
+    The rectangle on a belt at 30 degrees, 200 mm/s past beams scanned at 1 kHz (eps
+    0.1 mm): two beams, each reading an entry and an exit:
+
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, speed=200.0,
+    ...                   scan_rate=1000.0)
+    >>> p.count, p.kinds, p.gradients.shape
+    (2, ['entry', 'exit', 'entry', 'exit'], (4, 3))
+    >>> [b["readings"] for b in p.beams], p.arrays
+    ([[0, 1], [2, 3]], [])
+    >>> round(p.gamma, 4), round(p.target_gamma, 4), p.cost, round(p.gamma_certified, 4)
+    (0.2, 0.22, 2.0, 0.2074)
+    >>> d = p.to_dict()
+    >>> d["schema"], d["certified"], d["conveyor"]["speed"]
+    ('probe-plan-conveyor/1', True, 200.0)
     """
 
     part: Part
@@ -253,10 +270,31 @@ def plan_conveyor(
         Absolute target.
     time_limit : float
 
+    Returns
+    -------
+    ConveyorPlan
+
     Raises
     ------
     PlanError
         Bad inputs, no valid beam, or an unreachable target (one-line messages).
+
+    Examples
+    --------
+    With eps given directly and beams at least 5 mm apart (the conflict MILP runs):
+
+    >>> part = Part.builtin("rectangle")
+    >>> p = plan_conveyor(part, 30.0, sigma=0.3, eps=0.05, min_spacing=5.0)
+    >>> p.count, p.method, [round(b["offset"], 3) for b in p.beams]
+    (2, 'exact-conflicts', [-19.159, 20.825])
+    >>> plan_conveyor(part, 0.0, sigma=0.3, eps=0.05)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: belt direction 0 deg leaves the pose unobservable ...
+    >>> plan_conveyor(part, 30.0, sigma=0.3, speed=200.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: give both speed and scan_rate (or neither, with eps)
     """
     t0 = time.perf_counter()
     norm = parse_norm(norm)

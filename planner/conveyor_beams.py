@@ -130,7 +130,26 @@ def belt_axes(direction_deg: float) -> tuple[np.ndarray, np.ndarray]:
 def check_timing(
     speed: float, scan_rate: float, jitter: float = 0.0, encoder: float | None = None
 ) -> None:
-    """Raise :class:`PlanError` naming the first timing input that is out of range."""
+    """Raise :class:`PlanError` naming the first timing input that is out of range.
+
+    Parameters
+    ----------
+    speed, scan_rate, jitter, encoder
+        As for :func:`timing_eps`; the jitter must stay below half a scan period so
+        that scans stay in order.
+
+    Examples
+    --------
+    >>> check_timing(200.0, 1000.0, jitter=1e-4, encoder=100.0)  # fine: returns None
+    >>> check_timing(200.0, 1000.0, jitter=0.001)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: jitter 0.001 s must stay below half a scan period (0.0005 s)
+    >>> check_timing(-1.0, 1000.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: speed must be a positive number, got -1.0
+    """
     for name, value in (("speed", speed), ("scan_rate", scan_rate)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise PlanError(f"{name} must be a positive number, got {value!r}")
@@ -173,12 +192,36 @@ def timing_eps(
 
 
 def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
-    """Largest belt travel between two samples: ``speed / scan_rate + 2 speed jitter``."""
+    """Largest belt travel between two samples: ``speed / scan_rate + 2 speed jitter``.
+
+    Consecutive crossings of one beam must stay farther apart than this along the belt,
+    or a scan could miss a state change (validity rule 2 of the module docstring).
+
+    Examples
+    --------
+    >>> scan_step(200.0, 1000.0), round(scan_step(200.0, 1000.0, jitter=1e-4), 12)
+    (0.2, 0.24)
+    """
     return speed / scan_rate + 2.0 * speed * jitter
 
 
 def lateral_extent(part: Part, lateral: np.ndarray) -> tuple[float, float]:
-    """Smallest and largest lateral offset of the part's vertices."""
+    """Smallest and largest lateral offset of the part's vertices.
+
+    Parameters
+    ----------
+    part : Part
+    lateral : numpy.ndarray, shape (2,)
+        The lateral axis a (:func:`belt_axes`).
+
+    Examples
+    --------
+    The 40 x 25 rectangle on a belt along x spans offsets 0 to 25 (its height):
+
+    >>> b, a = belt_axes(0.0)
+    >>> lateral_extent(Part.builtin("rectangle"), a)
+    (0.0, 25.0)
+    """
     s = part.vertices @ lateral
     return float(s.min()), float(s.max())
 
@@ -194,6 +237,16 @@ def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
         Nominal crossing points.
     clearance : float
         Smallest distance of a vertex from the line (rule 1 of the validity test).
+
+    Examples
+    --------
+    A beam at y = 10 across the rectangle on a belt along +x meets the right edge (1)
+    first, then the left edge (3):
+
+    >>> b, a = belt_axes(0.0)
+    >>> edges, points, clearance = crossings(Part.builtin("rectangle"), 10.0, b, a)
+    >>> edges.tolist(), points.tolist(), clearance
+    ([1, 3], [[40.0, 10.0], [0.0, 10.0]], 10.0)
     """
     v = part.vertices
     s = v @ lateral - float(offset)
@@ -207,7 +260,34 @@ def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
 
 
 def crossing_reach(part: Part, edges: np.ndarray, belt: np.ndarray, h: float) -> np.ndarray:
-    """How far each crossing can move along the beam over the ball: ``h (1 + slant)``."""
+    """How far each crossing can move along the beam over the ball: ``h (1 + slant)``.
+
+    Parameters
+    ----------
+    part : Part
+    edges : numpy.ndarray of int
+        The crossed edges.
+    belt : numpy.ndarray, shape (2,)
+        The belt direction b.
+    h : float
+        Largest motion of a part point over the ball.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``h (1 + sqrt(1 - c^2) / c)``, ``c = |n . b|``: an edge square to the belt
+        moves its crossing by h, a slanted one farther.
+
+    Examples
+    --------
+    >>> part = Part.builtin("rectangle")
+    >>> b, _ = belt_axes(0.0)
+    >>> crossing_reach(part, np.array([1, 3]), b, 0.5).tolist()  # square edges: h
+    [0.5, 0.5]
+    >>> b, _ = belt_axes(30.0)
+    >>> np.round(crossing_reach(part, np.array([2, 3]), b, 0.5), 4).tolist()
+    [1.366, 0.7887]
+    """
     c = np.abs(part.normals[edges] @ belt)
     return h * (1.0 + np.sqrt(np.clip(1.0 - c * c, 0.0, None)) / c)
 
@@ -231,6 +311,20 @@ class BeamReadings:
     speed_gradient : numpy.ndarray, shape (m,)
         d reading / d delta for a relative belt-speed error delta with clock stamps
         (``b . x`` for an entry, ``-b . x`` for an exit; module :mod:`planner.conveyor`).
+
+    Examples
+    --------
+    A beam at y = 10 across the rectangle on a belt along +x: the entry (right edge)
+    shrinks and the exit (left edge) grows as the part moves forward (gradient x
+    components -1 and +1):
+
+    >>> beam = beam_readings(Part.builtin("rectangle"), 10.0, 0.0, sigma=0.3)
+    >>> beam.valid, beam.kinds, beam.reason
+    (True, ('entry', 'exit'), '')
+    >>> [(np.round(p.gradient, 4) + 0.0).tolist() for p in beam.probes]
+    [[-1.0, 0.0, -0.106], [1.0, 0.0, 0.106]]
+    >>> (beam.speed_gradient + 0.0).tolist()
+    [40.0, 0.0]
     """
 
     offset: float
@@ -263,6 +357,21 @@ def beam_readings(
     norm : {"1", "2", "inf"}
     step : float
         Scan step :func:`scan_step`: consecutive crossings must stay farther apart.
+
+    Returns
+    -------
+    BeamReadings
+        Invalid ones say why in ``reason``.
+
+    Examples
+    --------
+    >>> part = Part.builtin("rectangle")
+    >>> beam_readings(part, 0.2, 0.0, sigma=0.3).reason  # h = 0.3 sqrt(2)
+    'passes 0.2 from a vertex (needs more than 0.424)'
+    >>> beam_readings(part, 30.0, 0.0, sigma=0.3).reason
+    'misses the part'
+    >>> beam_readings(part, 5.0, 30.0, sigma=0.3, step=40.0).reason
+    'two crossings can come 36.6 apart (scan step 40)'
     """
     b, a = belt_axes(direction_deg)
     h = motion_bound(sigma, parse_norm(norm)) * (1.0 + _MARGIN) + 1e-12 * part.radius
