@@ -81,7 +81,31 @@ def offsets_gamma(plan: ConveyorPlan, offsets, readings: str = "all") -> float:
 
 
 def uniform_offsets(plan: ConveyorPlan, n: int) -> np.ndarray:
-    """``n`` evenly spaced offsets across the part's lateral extent (cell centres)."""
+    """``n`` evenly spaced offsets across the part's lateral extent (cell centres).
+
+    Parameters
+    ----------
+    plan : ConveyorPlan
+        Gives the part and the belt direction.
+    n : int
+        Number of beams.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``lo + (k + 1/2) (hi - lo) / n``, ``(lo, hi)`` the part's lateral extent.
+
+    Examples
+    --------
+    At 30 degrees the rectangle spans lateral offsets -20 to 21.65 (its corners
+    (40, 0) and (0, 25)):
+
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> np.round(uniform_offsets(p, 4), 4).tolist()
+    [-14.7937, -4.381, 6.0316, 16.4443]
+    """
     lo, hi = lateral_extent(plan.part, belt_axes(plan.direction_deg)[1])
     return lo + (np.arange(n) + 0.5) * (hi - lo) / n
 
@@ -104,6 +128,34 @@ def compare_conveyor(
 
     ``cost`` is beams times the plan's cheapest beam cost (grids: per beam); ``reaches``
     says whether Gamma meets the plan's target.
+
+    Parameters
+    ----------
+    plan : ConveyorPlan
+    draws : int
+        Random layouts drawn (the ``random`` row reports medians).
+    seed : int
+        Seed of the random layouts.
+    readings : {"all", "entry"}
+        How every layout is read (as the plan was).
+
+    Returns
+    -------
+    list of dict
+        Rows ``planner``, ``uniform``, ``uniform-same-pitch``, ``skew`` and ``random``
+        (module docstring); the last also has ``beams_to_target``.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> rows = compare_conveyor(p, draws=1)
+    >>> [(r["method"], r["beams"], r["reaches"]) for r in rows]  # doctest: +NORMALIZE_WHITESPACE
+    [('planner', 2, True), ('uniform', 5, True), ('uniform-same-pitch', 201, True),
+     ('skew', 3, False), ('random', 2, False)]
+    >>> round(rows[1]["gamma"], 4), round(rows[1]["pitch"], 4)
+    (0.2153, 8.3301)
     """
     target = plan.target_gamma * (1.0 + 1e-9)
     unit = plan.cost / max(plan.count, 1)
