@@ -79,6 +79,29 @@ def solve_with_conflicts(
     PlanError
         The target is unreachable under the conflicts, or the MILP ran out of time
         before it found a certified cover.
+
+    Returns
+    -------
+    planner.cover.CoverResult
+        ``method`` ``"exact-conflicts"`` when the conflict MILP ran (its cost is then
+        optimal under the conflicts, and ``lower_bound`` says so).
+
+    Examples
+    --------
+    Elements 0 and 1 (almost the same probe) conflict; forcing 1 in leaves 0 out:
+
+    >>> from planner.cover import CoverProblem
+    >>> G = np.array([[1, 0, 0], [1, 0.01, 0], [0, 1, 0], [0, 0, 1]], float)
+    >>> problem = CoverProblem(G, eps=0.5)
+    >>> r = solve_with_conflicts(problem, 2.0, [np.array([0, 1])], forced=[1])
+    >>> r.elements.tolist(), r.method, round(r.gamma, 4)
+    ([1, 2, 3], 'exact-conflicts', 1.7378)
+    >>> solve_with_conflicts(problem, 2.0, [], method="exact").method  # no conflicts
+    'exact'
+    >>> solve_with_conflicts(problem, 0.5, [np.array([0, 1])])
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: target Gamma 0.5 is unreachable with beams this far apart: ...
     """
     t0 = time.perf_counter()
     if not (math.isfinite(target) and target > 0):
