@@ -41,12 +41,43 @@ __all__ = [
 
 
 def conveyor_plan_to_json(plan: ConveyorPlan, indent: int | None = 1) -> str:
-    """The plan as strict JSON text (no NaN or infinity)."""
+    """The plan as strict JSON text (no NaN or infinity).
+
+    Parameters
+    ----------
+    plan : ConveyorPlan
+    indent : int or None
+        As for :func:`json.dumps` (None: one line).
+
+    Examples
+    --------
+    >>> import json
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> d = json.loads(conveyor_plan_to_json(p))
+    >>> d["schema"], len(d["beams"]), round(d["gamma"], 4)
+    ('probe-plan-conveyor/1', 2, 0.2)
+    >>> conveyor_plan_to_json(p, indent=None)[:40]
+    '{"schema": "probe-plan-conveyor/1", "par'
+    """
     return json.dumps(plan.to_dict(), indent=indent, allow_nan=False)
 
 
 def save_conveyor_plan(plan: ConveyorPlan, path: str | Path) -> None:
-    """Write :func:`conveyor_plan_to_json` to a file."""
+    """Write :func:`conveyor_plan_to_json` to a file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> f = Path(tempfile.mkdtemp()) / "belt.json"
+    >>> save_conveyor_plan(p, f)
+    >>> load_conveyor_plan(f).count
+    2
+    """
     Path(path).write_text(conveyor_plan_to_json(plan) + "\n", encoding="utf-8")
 
 
@@ -67,6 +98,29 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
     PlanError
         Not a conveyor plan, fields missing or malformed, or a beam whose readings do
         not re-derive from the part.
+
+    Examples
+    --------
+    Gamma is recomputed from the beams, not read: a beam moved by 0.5 mm gives its own
+    Gamma; one moved onto a vertex is refused:
+
+    >>> import json
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> d = json.loads(conveyor_plan_to_json(p))
+    >>> d["beams"][0]["offset"] += 0.5
+    >>> round(conveyor_plan_from_json(d).gamma, 5), round(p.gamma, 5)
+    (0.20012, 0.2)
+    >>> d["beams"][0]["offset"] = 0.0
+    >>> conveyor_plan_from_json(d)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: beam 0 at offset 0 is not valid: passes 0 from a vertex ...
+    >>> conveyor_plan_from_json('{"schema": "probe-plan/2"}')
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: expected schema 'probe-plan-conveyor/1'
     """
     if isinstance(data, str):
         try:
@@ -143,7 +197,29 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
 
 
 def load_conveyor_plan(path: str | Path) -> ConveyorPlan:
-    """Read a ``probe-plan-conveyor/1`` file (checked as :func:`conveyor_plan_from_json`)."""
+    """Read a ``probe-plan-conveyor/1`` file (checked as :func:`conveyor_plan_from_json`).
+
+    Raises
+    ------
+    PlanError
+        The file cannot be read, or its plan does not check; the message names the file.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> f = Path(tempfile.mkdtemp()) / "belt.json"
+    >>> save_conveyor_plan(p, f)
+    >>> q = load_conveyor_plan(f)
+    >>> q.count, abs(q.gamma - p.gamma) < 1e-12, q.gamma_certified == p.gamma_certified
+    (2, True, True)
+    >>> load_conveyor_plan(f.parent / "missing.json")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: .../missing.json: cannot read plan (No such file or directory)
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
