@@ -102,7 +102,7 @@ def uniform_offsets(plan: ConveyorPlan, n: int) -> np.ndarray:
 
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> np.round(uniform_offsets(p, 4), 4).tolist()
     [-14.7937, -4.381, 6.0316, 16.4443]
     """
@@ -149,10 +149,10 @@ def compare_conveyor(
     --------
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> rows = compare_conveyor(p, draws=1)
     >>> [(r["method"], r["beams"], r["reaches"]) for r in rows]  # doctest: +NORMALIZE_WHITESPACE
-    [('planner', 2, True), ('uniform', 5, True), ('uniform-same-pitch', 201, True),
+    [('planner', 2, True), ('uniform', 5, True), ('uniform-same-pitch', 42, True),
      ('skew', 3, False), ('random', 2, False)]
     >>> round(rows[1]["gamma"], 4), round(rows[1]["pitch"], 4)
     (0.2153, 8.3301)

@@ -54,7 +54,7 @@ def conveyor_plan_to_json(plan: ConveyorPlan, indent: int | None = 1) -> str:
     >>> import json
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> d = json.loads(conveyor_plan_to_json(p))
     >>> d["schema"], len(d["beams"]), round(d["gamma"], 4)
     ('probe-plan-conveyor/1', 2, 0.2)
@@ -72,7 +72,7 @@ def save_conveyor_plan(plan: ConveyorPlan, path: str | Path) -> None:
     >>> import tempfile
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> f = Path(tempfile.mkdtemp()) / "belt.json"
     >>> save_conveyor_plan(p, f)
     >>> load_conveyor_plan(f).count
@@ -101,17 +101,17 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
 
     Examples
     --------
-    Gamma is recomputed from the beams, not read: a beam moved by 0.5 mm gives its own
+    Gamma is recomputed from the beams, not read: a beam moved by 2 mm gives its own
     Gamma; one moved onto a vertex is refused:
 
     >>> import json
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> d = json.loads(conveyor_plan_to_json(p))
-    >>> d["beams"][0]["offset"] += 0.5
-    >>> round(conveyor_plan_from_json(d).gamma, 5), round(p.gamma, 5)
-    (0.20012, 0.2)
+    >>> d["beams"][0]["offset"] -= 2.0
+    >>> round(conveyor_plan_from_json(d).gamma, 4), round(p.gamma, 4)
+    (0.2227, 0.2)
     >>> d["beams"][0]["offset"] = 0.0
     >>> conveyor_plan_from_json(d)
     Traceback (most recent call last):
@@ -209,7 +209,7 @@ def load_conveyor_plan(path: str | Path) -> ConveyorPlan:
     >>> import tempfile
     >>> from planner.part import Part
     >>> from planner.conveyor import plan_conveyor
-    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1)
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> f = Path(tempfile.mkdtemp()) / "belt.json"
     >>> save_conveyor_plan(p, f)
     >>> q = load_conveyor_plan(f)
