@@ -75,6 +75,18 @@ class LayoutCandidates:
         Lateral span of each element's beams.
     zones : list of tuple
     resolution : float
+
+    Examples
+    --------
+    Single beams on a 1 mm lattice across the rectangle at 30 degrees: each element is
+    one beam with its entry and exit readings:
+
+    >>> from planner.part import Part
+    >>> lc = layout_candidates(Part.builtin("rectangle"), 30.0, sigma=0.3, resolution=1.0)
+    >>> lc.n_elements, len(lc.probes), lc.gradients.shape
+    (38, 76, (76, 3))
+    >>> lc.offsets[0].tolist(), lc.groups[0].tolist(), lc.kinds[:2], lc.spans[0].tolist()
+    ([-19.0], [0, 1], ['entry', 'exit'], [-19.0, -19.0])
     """
 
     probes: list
@@ -103,10 +115,26 @@ class LayoutCandidates:
 def parse_zones(zones, extent: tuple[float, float]) -> list[tuple[float, float]]:
     """Mounting zones as sorted (lo, hi) pairs; None: the part's lateral extent.
 
+    Parameters
+    ----------
+    zones : sequence of (lo, hi) or None
+        Lateral offset ranges.
+    extent : (float, float)
+        The default zone (the part's lateral extent).
+
     Raises
     ------
     PlanError
         A zone that is not two finite numbers with lo < hi.
+
+    Examples
+    --------
+    >>> parse_zones(None, (0.0, 25.0)), parse_zones([(5, 9), [0, 2]], (0.0, 25.0))
+    ([(0.0, 25.0)], [(0.0, 2.0), (5.0, 9.0)])
+    >>> parse_zones([(3, 1)], (0.0, 25.0))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: a zone must have finite ends with lo < hi, got (3, 1)
     """
     if zones is None:
         return [tuple(extent)]
@@ -173,10 +201,33 @@ def layout_candidates(
     readings : {"all", "entry"}
         Every crossing, or only each beam's leading-edge entry.
 
+    Returns
+    -------
+    LayoutCandidates
+
     Raises
     ------
     PlanError
         Bad zones, costs, array or pitch, or no valid candidate in the zones.
+
+    Examples
+    --------
+    Two mounting zones with their own beam costs, and light grids of 4 beams at pitch 2
+    (a grid's beams that miss the part are ignored, not fatal):
+
+    >>> from planner.part import Part
+    >>> part = Part.builtin("rectangle")
+    >>> lc = layout_candidates(part, 30.0, 0.3, resolution=1.0,
+    ...                        zones=[(-20, -10), (10, 20)], beam_cost=[1.0, 2.0])
+    >>> lc.n_elements, sorted(set(lc.costs.tolist()))
+    (21, [1.0, 2.0])
+    >>> grids = layout_candidates(part, 30.0, 0.3, resolution=1.0, array=4, pitch=2.0)
+    >>> grids.offsets[0].tolist(), grids.ignored[0].tolist()
+    ([-25.0, -23.0, -21.0, -19.0], [-25.0, -23.0, -21.0])
+    >>> layout_candidates(part, 30.0, 0.3, zones=[(100, 200)])
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: no valid beam in the zones for belt direction 30 deg ...
     """
     if readings not in READINGS:
         raise PlanError(f"readings must be one of {', '.join(READINGS)}, got {readings!r}")
