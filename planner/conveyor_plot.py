@@ -41,6 +41,24 @@ def plot_conveyor(plan: ConveyorPlan, path: str | Path | None = None, ax=None):
         Where to save (any format matplotlib writes).
     ax : matplotlib Axes, optional
         Draw there instead of on a new figure (the caller's figure is returned).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Not registered with pyplot: nothing to close, nothing shown.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from planner.part import Part
+    >>> from planner.conveyor import plan_conveyor
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
+    >>> out = Path(tempfile.mkdtemp()) / "belt.png"
+    >>> fig = plot_conveyor(p, out)
+    >>> out.read_bytes()[:4], fig.axes[0].get_title()
+    (b'\x89PNG', 'rectangle: 2 beams, Gamma 0.2 mm (eps 0.1, belt 30 deg)')
+    >>> len(fig.axes[0].lines)  # two beam traces, the entries and the exits
+    4
     """
     if ax is None:
         fig, ax = new_axes()
