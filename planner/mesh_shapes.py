@@ -28,7 +28,7 @@ import trimesh
 from planner.errors import PartError
 from planner.mesh import Mesh
 
-__all__ = ["make", "names", "box_grid", "revolved"]
+__all__ = ["make", "names", "box_grid", "revolved", "pin_plate"]
 
 
 def box_grid(
@@ -83,6 +83,47 @@ def box_grid(
     faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     used, inverse = np.unique(faces, return_inverse=True)
     return Mesh(nodes[used], inverse.reshape(-1, 3), name=name, source="builtin")
+
+
+def pin_plate(
+    nx: int,
+    ny: int,
+    pitch: float = 7.0,
+    width: float = 3.0,
+    base: float = 3.0,
+    height: float = 6.0,
+    margin: float = 2.0,
+) -> Mesh:
+    """A pin-fin heat sink: a plate with a grid of square pins, every face planar.
+
+    ``nx`` by ``ny`` pins ``width`` square and ``height`` tall at ``pitch`` on a plate
+    ``base`` thick with ``margin`` beyond the outer pins' cells (millimetres). Each pin
+    has 5 facets (top and four walls), the plate 6 (floor with a hole per pin, bottom,
+    four sides): ``5 nx ny + 6`` facets, exactly known geometry, one watertight body (a
+    :func:`box_grid`, so every face is cut at the grid planes). The defaults leave 4 mm
+    between pins, room for a 0.5 mm sigma-tube to reach every wall. The speed benchmark
+    (``scripts/bench_spatial.py``) plans 45 x 45 (10,131 facets) and 142 x 142 (100,826).
+
+    Examples
+    --------
+    >>> m = pin_plate(3, 2)
+    >>> len(m.facets), m.volume == (2 * 2 + 3 * 7) * (2 * 2 + 2 * 7) * 3 + 6 * 9 * 6
+    (36, True)
+    """
+    if min(int(nx), int(ny)) < 1 or not 0 < width < pitch:
+        raise PartError("pin_plate: need at least one pin each way and 0 < width < pitch")
+    gap = (pitch - width) / 2.0
+
+    def planes(n: int) -> list[float]:
+        starts = margin + pitch * np.arange(int(n)) + gap
+        inner = np.stack([starts, starts + width], axis=1).reshape(-1)
+        return [0.0, *inner.tolist(), 2.0 * margin + pitch * int(n)]
+
+    xs, ys = planes(nx), planes(ny)
+    occ = np.zeros((len(xs) - 1, len(ys) - 1, 2), bool)
+    occ[:, :, 0] = True
+    occ[1:-1:2, 1:-1:2, 1] = True
+    return box_grid(xs, ys, [0.0, base, base + height], occ, f"pin-plate-{nx}x{ny}")
 
 
 def revolved(profile: Sequence[Sequence[float]], sections: int, name: str) -> Mesh:

@@ -10,7 +10,9 @@ built on the dimension-generic cover code with d = 6.
 vertices, faces}; ``probes`` [{start, direction, facet, face, contact, normal,
 gradient}]; ``gamma``, ``gamma_all``, ``gamma_certified`` (null when infinite),
 ``certified``, ``certificate_note``, ``lower_bound``, ``candidates``, ``skipped`` (facet
--> reason), ``timings`` (candidates, hull, cover, certificate seconds), ``elapsed_s``.
+-> reason), ``timings`` (candidates, pool, hull, cover, certificate seconds), ``elapsed_s``.
+Above :data:`planner.spatial_pool.POOL_ABOVE` candidates the cover chooses among the
+extreme lever arms of each beam class (Gamma_all unchanged; said in the notes).
 A plan is checked when read: each probe's contact is re-derived from its start,
 direction and facet plane and must lie on its stored face.
 
@@ -62,6 +64,7 @@ from planner.spatial_dofs import (
     parse_spatial_dofs,
     unobservable_message,
 )
+from planner.spatial_pool import POOL_ABOVE, class_hull_pool
 from planner.spatial_probes import (
     SpatialProbe,
     spatial_candidates,
@@ -310,8 +313,21 @@ def plan_mesh(
     G_all = cands.gradients[:, list(dof_idx)]
     if rank(G_all) < len(dof_idx):
         raise PlanError(unobservable_message(cands.gradients, part.centroid, part.radius, dof_idx))
-    run = run_cover(G_all, eps, norm, targets, method, seed, time_limit, groups, costs)
+    # Large parts cover the pool of extreme lever arms per beam class (Gamma_all is the
+    # whole set's: planner.spatial_pool); groups and costs index every candidate.
+    pool = np.arange(len(cands))
+    pool_notes = []
+    if len(cands) > POOL_ABOVE and groups is None and costs is None:
+        pool = class_hull_pool(cands)
+        pool_notes.append(
+            f"pool: the cover chose among {len(pool)} of {len(cands)} candidates, the extreme "
+            f"lever arms of each beam class ({len(cands) - len(pool)} left out; Gamma_all is "
+            "the whole set's)"
+        )
+    t_pool = time.perf_counter()
+    run = run_cover(G_all[pool], eps, norm, targets, method, seed, time_limit, groups, costs)
     result = run.result
+    chosen = pool[np.asarray(result.probes, np.int64)]
     tolerance, target_gamma, max_probes = targets
     out = SpatialStrategy(
         part=part,
@@ -322,15 +338,21 @@ def plan_mesh(
         method=result.method,
         seed=seed,
         n_candidates=len(cands),
-        probes=cands.probes(result.probes),
-        gamma=gamma(G_all[result.probes], eps, norm),
+        probes=cands.probes(chosen),
+        gamma=gamma(G_all[chosen], eps, norm),
         gamma_all=run.gamma_all,
-        lower_bound=run.lower_count,
+        # A count proven for the pool is no bound for the whole set.
+        lower_bound=run.lower_count if len(pool) == len(cands) else None,
         elapsed_s=0.0,
         candidates=cands,
-        notes=[*part.notes, *result.notes, cands.skipped_summary()],
+        notes=[*part.notes, *result.notes, cands.skipped_summary(), *pool_notes],
         skipped=dict(cands.skipped),
-        timings={"candidates": t_cands - t0, "hull": run.hull_s, "cover": run.cover_s},
+        timings={
+            "candidates": t_cands - t0,
+            "pool": t_pool - t_cands,
+            "hull": run.hull_s,
+            "cover": run.cover_s,
+        },
         dofs=dof_idx,
     )
     out.elapsed_s = time.perf_counter() - t0

@@ -76,11 +76,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+from trimesh.triangles import closest_point
 
 from planner.displacement import parse_norm, rank
 from planner.errors import PlanError
 from planner.segment_distance import segment_triangle_distance
-from planner.surface_patches import mesh_spheres
+from planner.surface_patches import faces_near, mesh_spheres
 from planner.surface_patches import pairs_near as _pairs_near
 from planner.surface_probes import patch_candidates
 
@@ -318,24 +319,97 @@ def _triangle_corner_contacts(tri: np.ndarray, u: np.ndarray):
     return out, area2 / perimeter > u
 
 
-def _polygon_corner_contacts(facets, k: int, u: float) -> np.ndarray:
-    """Contacts near each corner of a multi-triangle facet, at least u from its boundary."""
-    poly = facets.polygon(k)
+def _polygon_corner_contacts(facets, ks: np.ndarray, us: np.ndarray):
+    """Contacts near each corner of multi-triangle facets, at least u from the boundary.
+
+    For facet ``ks[i]`` with radius ``us[i]``: the points of its inner offset nearest to
+    each corner of its boundary, kept where they are checked exactly to lie inside it,
+    at least u from its boundary. Vectorized over facets (shapely's array functions);
+    facets with more than :data:`_BIG_RING` corners find the nearest points through an
+    STR tree of the offset's edges, not against the whole polygon per corner.
+
+    Returns (owner (m,) indices into ``ks``, contacts (m, 3)).
+    """
+    ks = np.asarray(ks, np.int64)
+    us = np.asarray(us, float)
+    if not len(ks):
+        return np.zeros(0, np.int64), np.zeros((0, 3))
+    polys = facets.polygons(ks)
     # The offset's arcs are chords (inside the true offset): shrink a little more, then
     # check every point exactly against the boundary.
-    inner = poly.buffer(-u * 1.02, quad_segs=8)
-    if inner.is_empty:
-        return np.zeros((0, 3))
-    corners = shapely.get_coordinates(poly.boundary)
-    pts = shapely.points(corners)
-    near = shapely.get_coordinates(shapely.shortest_line(inner, pts))[0::2]
-    near = np.unique(np.round(near, 12), axis=0)
-    boundary = poly.boundary
-    ok = shapely.distance(shapely.points(near), boundary) >= u
-    ok &= shapely.contains_xy(poly, near[:, 0], near[:, 1])
-    near = near[ok]
-    origin, basis = facets.frame(k)
-    return origin + near @ basis
+    inner = shapely.buffer(polys, -us * 1.02, quad_segs=8)
+    boundary = shapely.boundary(polys)
+    corners, owner = shapely.get_coordinates(boundary, return_index=True)
+    n_corners = np.bincount(owner, minlength=len(ks))
+    empty = shapely.is_empty(inner)
+    small = ~empty & (n_corners <= _BIG_RING)
+    sel = small[owner]
+    near = np.full(corners.shape, np.nan)
+    if sel.any():
+        lines = shapely.shortest_line(inner[owner[sel]], shapely.points(corners[sel]))
+        near[sel] = shapely.get_coordinates(lines)[0::2]
+    for i in np.flatnonzero(~empty & ~small):
+        rows = np.flatnonzero(owner == i)
+        near[rows] = _nearest_on(inner[i], corners[rows])
+    keep = ~np.isnan(near[:, 0])
+    owner, near = owner[keep], np.round(near[keep], 12)
+    # One point per facet and position (neighbouring corners can share one).
+    rows = np.unique(np.column_stack([owner, near]), axis=0)
+    owner, near = rows[:, 0].astype(np.int64), rows[:, 1:]
+    ok = _far_from(boundary, owner, near, us[owner])
+    ok &= shapely.contains_xy(polys[owner], near[:, 0], near[:, 1])
+    owner, near = owner[ok], near[ok]
+    origins, bases = facets.frames()
+    k = ks[owner]
+    return owner, origins[k] + np.einsum("ij,ijk->ik", near, bases[k])
+
+
+# Above this many boundary corners a facet's nearest points and distances go through an
+# STR tree of its edges (the plain calls are linear in the corners per corner).
+_BIG_RING = 2000
+
+
+def _edges(geom) -> np.ndarray:
+    """The edges of a polygonal region's rings, or of a boundary's lines, as line strings."""
+    parts = shapely.get_parts(geom)
+    polygonal = shapely.get_type_id(parts) == 3
+    rings = np.concatenate([shapely.get_rings(parts[polygonal]), parts[~polygonal]])
+    xy, ring = shapely.get_coordinates(rings, return_index=True)
+    # Consecutive coordinates of one ring are an edge.
+    same = ring[1:] == ring[:-1]
+    return shapely.linestrings(np.stack([xy[:-1][same], xy[1:][same]], axis=1))
+
+
+def _nearest_on(region, points: np.ndarray) -> np.ndarray:
+    """Nearest points of a polygonal region to points outside it, through an STR tree of
+    its edges (the nearest point of a region to an outside point is on its boundary)."""
+    edges = _edges(region)
+    tree = shapely.STRtree(edges)
+    pts = shapely.points(points)
+    qi, ej = tree.query_nearest(pts, all_matches=False)
+    out = np.full(points.shape, np.nan)
+    out[qi] = shapely.get_coordinates(shapely.shortest_line(edges[ej], pts[qi]))[0::2]
+    return out
+
+
+def _far_from(boundary: np.ndarray, owner: np.ndarray, pts: np.ndarray, u: np.ndarray):
+    """True where each point is at least u from its facet's boundary (exact distances;
+    facets with many corners through an STR tree of their edges)."""
+    ok = np.zeros(len(pts), bool)
+    n_corners = shapely.get_num_coordinates(boundary)
+    small = n_corners[owner] <= _BIG_RING
+    if small.any():
+        ok[small] = shapely.distance(shapely.points(pts[small]), boundary[owner[small]]) >= u[small]
+    for i in np.unique(owner[~small]):
+        rows = np.flatnonzero(owner == i)
+        edges = _edges(boundary[i])
+        p = shapely.points(pts[rows])
+        qi, ej = shapely.STRtree(edges).query(p, predicate="dwithin", distance=u[rows].max())
+        d = shapely.distance(p[qi], edges[ej])
+        bad = np.zeros(len(rows), bool)
+        bad[qi[d < u[rows][qi]]] = True
+        ok[rows] = ~bad
+    return ok
 
 
 def _face_of(facets, facet: np.ndarray, contacts: np.ndarray, spheres) -> np.ndarray:
@@ -367,51 +441,45 @@ def _min_barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.minimum(np.minimum(la, lb), 1.0 - la - lb)
 
 
-def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres):
+def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th):
     """Rules 3 and 4: True where a triangle outside the target facet breaks them.
 
     A triangle that could face the beam must stay farther than h from the corridor
     ``[start, end]``; any other must stay farther than h from the start and must not
-    meet the segment ``[start, contact]`` (so the start is outside the part).
+    meet the segment ``[start, contact]`` (so the start is outside the part). Both
+    conditions can fail only for a triangle within h of the corridor, so the search is
+    :func:`planner.surface_patches.faces_near` (every pair at exact distance <= h, its
+    culling steps exact lower bounds), then the back-facing pairs are measured again.
     """
     tri = mesh.triangles
-    centers, tri_r = spheres
-    mid = 0.5 * (starts + ends)
-    half = 0.5 * np.linalg.norm(ends - starts, axis=1)
-    ci, tj = _pairs_near(centers, tri_r, mid, half, h)
-    keep = facets.face_facet[tj] != target[ci]
-    ci, tj = ci[keep], tj[keep]
+
+    def other_facet(ci, tj):
+        return facets.face_facet[tj] != target[ci]
+
+    ci, tj = faces_near(mesh, starts, ends, h, select=other_facet)
+    out = np.zeros(len(starts), bool)
     facing = np.einsum("ij,ij->i", mesh.face_normals[tj], dirs[ci]) < sin_th + 1e-12
     facing |= mesh.degenerate[tj]
-    # Exact lower bounds first: both ends on one side of a triangle's plane, farther
-    # than h from it, put the whole segment (and so the triangle) farther than h away.
+    # A facing triangle within h of the corridor breaks rule 3.
+    out[ci[facing]] = True
+    ci, tj = ci[~facing], tj[~facing]
+    # A back-facing one matters only near the start or across [start, contact]: a start
+    # more than h from its plane with the contact on the same side rules out both.
     n, a = mesh.face_normals[tj], tri[tj, 0]
     d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
-    d1 = np.einsum("ij,ij->i", n, ends[ci] - a)
     dc = np.einsum("ij,ij->i", n, contacts[ci] - a)
-    far = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
-    # A back-facing triangle matters only near the start or across [start, contact].
-    far |= ~facing & (np.abs(d0) > h) & (np.sign(d0) == np.sign(dc)) & (dc != 0)
-    far &= ~mesh.degenerate[tj]
-    # Likewise a triangle wholly more than h before the start or past the end, along l.
-    along = np.einsum("ijk,ik->ij", tri[tj] - starts[ci][:, None], dirs[ci])
-    length = np.einsum("ij,ij->i", ends[ci] - starts[ci], dirs[ci])
-    far |= (along.min(axis=1) > length + h) | (along.max(axis=1) < -h)
-    ci, tj, facing = ci[~far], tj[~far], facing[~far]
-    out = np.zeros(len(mid), bool)
-    chunk = 200_000
-    for lo in range(0, len(ci), chunk):
-        c, t, f = ci[lo : lo + chunk], tj[lo : lo + chunk], facing[lo : lo + chunk]
-        seg = np.stack([starts[c], np.where(f[:, None], ends[c], contacts[c])], axis=1)
-        dist = segment_triangle_distance(seg, tri[t])
-        # The start is on the corridor: only a back-facing triangle needs it measured.
-        near_start = np.full(len(c), np.inf)
-        back = ~f & (dist > 1e-12 * mesh.radius) & (dist <= h)
+    far = (np.abs(d0) > h) & (np.sign(d0) == np.sign(dc)) & (dc != 0)
+    ci, tj = ci[~far], tj[~far]
+    if len(ci):
+        seg = np.stack([starts[ci], contacts[ci]], axis=1)
+        dist = segment_triangle_distance(seg, tri[tj])
+        near_start = np.full(len(ci), np.inf)
+        back = (dist > 1e-12 * mesh.radius) & (dist <= h)
         if back.any():
-            pts = np.stack([starts[c[back]], starts[c[back]]], axis=1)
-            near_start[back] = segment_triangle_distance(pts, tri[t[back]])
-        hit = np.where(f, dist <= h, (dist <= 1e-12 * mesh.radius) | (near_start <= h))
-        out[c[hit]] = True
+            q = starts[ci[back]]
+            near_start[back] = np.linalg.norm(closest_point(tri[tj[back]], q) - q, axis=1)
+        hit = (dist <= 1e-12 * mesh.radius) | (near_start <= h)
+        out[ci[hit]] = True
     return out
 
 
@@ -507,10 +575,10 @@ def spatial_candidates(
         pts, fits = _triangle_corner_contacts(tri[faces], u[si])
         cand_pair.append(np.repeat(si[fits], 3))
         cand_contact.append(pts[fits].reshape(-1, 3))
-    for i in np.flatnonzero(~single):
-        pts = _polygon_corner_contacts(facets, int(pair_facet[i]), float(u[i]))
-        cand_pair.append(np.full(len(pts), i))
-        cand_contact.append(pts)
+    multi = np.flatnonzero(~single)
+    owner, pts = _polygon_corner_contacts(facets, pair_facet[multi], u[multi])
+    cand_pair.append(multi[owner])
+    cand_contact.append(pts)
     pidx = np.concatenate(cand_pair) if cand_pair else np.zeros(0, np.int64)
     contacts = np.concatenate(cand_contact) if cand_contact else np.zeros((0, 3))
     fitted = set(np.unique(pair_facet[pidx]).tolist())
@@ -533,7 +601,7 @@ def spatial_candidates(
     spheres = mesh_spheres(mesh)
     ok = np.ones(len(pidx), bool)
     if len(pidx):
-        ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th, spheres)
+        ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th)
     for k in np.setdiff1d(np.array(sorted(fitted), np.int64), target[ok]):
         skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
     starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]

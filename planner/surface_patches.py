@@ -188,18 +188,31 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
         cache["piece_trees"] = (p_centers, p_radii, parent, triangle_trees(p_centers, p_radii))
     p_centers, p_radii, parent, trees = cache["piece_trees"]
     pi, pj = pairs_near(p_centers, p_radii, mid, half, h, trees)
-    ci, tj = owner[pi], parent[pj]
+    # A piece whose sphere stays more than h from the segment's whole line (distance of
+    # its centre minus its radius, an exact lower bound) cannot bring its triangle near.
+    axis = ends - starts
+    length = np.linalg.norm(axis, axis=1)
+    unit = axis / np.where(length > 0, length, 1.0)[:, None]
+    for lo in range(0, len(pi), chunk):
+        sl = slice(lo, lo + chunk)
+        d = p_centers[pj[sl]] - starts[owner[pi[sl]]]
+        off = np.linalg.norm(np.cross(d, unit[owner[pi[sl]]]), axis=1)
+        # The zero-length segments' "line" is their point: use the whole distance.
+        off = np.where(length[owner[pi[sl]]] > 0, off, np.linalg.norm(d, axis=1))
+        pj[sl] = np.where(off > (h + p_radii[pj[sl]]) * (1.0 + 1e-9), -1, pj[sl])
+    keep = pj >= 0
+    ci, tj = owner[pi[keep]], parent[pj[keep]]
+    if len(ci):
+        # Neighbouring pieces find the same triangles: measure each pair once.
+        key = np.sort(ci * mesh.n_faces + tj)
+        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
+        ci, tj = key // mesh.n_faces, key % mesh.n_faces
     if select is not None and len(ci):
         keep = select(ci, tj)
         ci, tj = ci[keep], tj[keep]
     if len(ci):
         keep = ~_surely_far(mesh, starts, ends, ci, tj, h)
         ci, tj = ci[keep], tj[keep]
-    if len(ci):
-        # Neighbouring pieces find the same triangles: measure each pair once.
-        key = np.sort(ci * mesh.n_faces + tj)
-        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
-        ci, tj = key // mesh.n_faces, key % mesh.n_faces
     hit = np.zeros(len(ci), bool)
     point = np.all(starts == ends, axis=1)
     for lo in range(0, len(ci), chunk):
@@ -249,22 +262,58 @@ def _split_spheres(tri: np.ndarray, radii: np.ndarray, levels: int = 5):
     return np.concatenate(done_c), np.concatenate(done_r), np.concatenate(done_p)
 
 
-def _surely_far(mesh, starts, ends, ci, tj, h: float) -> np.ndarray:
-    """Pairs proven farther than h apart by a plane: the segment wholly more than h to one
-    side of the triangle's plane, or the triangle wholly more than h beyond one end of
-    the segment along its axis (exact lower bounds; slivers are never proven far)."""
-    tri = mesh.triangles
-    n, a = mesh.face_normals[tj], tri[tj, 0]
-    d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
-    d1 = np.einsum("ij,ij->i", n, ends[ci] - a)
-    far = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
-    far &= ~mesh.degenerate[tj]
-    axis = ends[ci] - starts[ci]
+def _surely_far(mesh, starts, ends, ci, tj, h: float, chunk: int = 100_000) -> np.ndarray:
+    """Pairs proven farther than h apart by a separating plane (exact lower bounds):
+
+    - the segment wholly more than h to one side of the triangle's plane (slivers, whose
+      normal means nothing, are never proven far this way);
+    - the triangle wholly more than h beyond one end of the segment along its axis;
+    - the triangle wholly more than h to one side of one of four planes through the
+      segment's line (normals e1, e2, (e1 +- e2) / sqrt 2, perpendicular to the axis):
+      every point of the segment is at 0 along such a normal, so the gap is a distance
+      bound. What is left is an octagonal prism about the corridor, 1.08 h wide,
+      instead of the bounding spheres' balls.
+    """
+    axis = ends - starts
     length = np.linalg.norm(axis, axis=1)
     unit = axis / np.where(length > 0, length, 1.0)[:, None]
-    along = np.einsum("ijk,ik->ij", tri[tj] - starts[ci][:, None], unit)
-    far |= (along.min(axis=1) > length + h) | (along.max(axis=1) < -h)
+    e1, e2 = _perpendiculars(unit)
+    axes = [e1, e2, (e1 + e2) * _HALF_SQRT2, (e1 - e2) * _HALF_SQRT2]
+    far = np.zeros(len(ci), bool)
+    # In chunks, each test only on the pairs the earlier ones left (the perpendicular
+    # planes first: about a thin corridor they drop most pairs).
+    for lo in range(0, len(ci), chunk):
+        idx = np.arange(lo, min(lo + chunk, len(ci)))
+        for e in axes:
+            rel = mesh.triangles[tj[idx]] - starts[ci[idx]][:, None]
+            side = np.einsum("ijk,ik->ij", rel, e[ci[idx]])
+            gone = (side.min(axis=1) > h) | (side.max(axis=1) < -h)
+            far[idx[gone]] = True
+            idx = idx[~gone]
+        c, t = ci[idx], tj[idx]
+        rel = mesh.triangles[t] - starts[c][:, None]
+        along = np.einsum("ijk,ik->ij", rel, unit[c])
+        gone = (along.min(axis=1) > length[c] + h) | (along.max(axis=1) < -h)
+        n, a = mesh.face_normals[t], mesh.triangles[t, 0]
+        d0 = np.einsum("ij,ij->i", n, starts[c] - a)
+        d1 = np.einsum("ij,ij->i", n, ends[c] - a)
+        plane = ((d0 > h) & (d1 > h)) | ((d0 < -h) & (d1 < -h))
+        gone |= plane & ~mesh.degenerate[t]
+        far[idx[gone]] = True
     return far
+
+
+_HALF_SQRT2 = math.sqrt(0.5)
+
+
+def _perpendiculars(unit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors perpendicular to each unit row of ``unit`` and to each other (for
+    a zero row, those of the x axis: a point is at 0 along every direction)."""
+    unit = np.where((unit == 0).all(axis=1)[:, None], np.array([1.0, 0.0, 0.0]), unit)
+    helper = np.eye(3)[np.argmin(np.abs(unit), axis=1)]
+    e1 = np.cross(unit, helper)
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    return e1, np.cross(unit, e1)
 
 
 def mesh_spheres(mesh) -> tuple[np.ndarray, np.ndarray]:
