@@ -29,7 +29,7 @@ from planner.strategy import Strategy
 from sim.beams import MODES, NoiseModel
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
-from sim.executors import WorkerInit, open_executor
+from sim.executors import DASK_BATCHES_PER_TASK, WorkerInit, open_executor
 from sim.plots import plot_campaign
 from sim.records import TrialLog, campaign_settings, check_resume, read_trials, write_atomic
 from sim.scene import MAX_RAYS_PER_BATCH
@@ -53,15 +53,17 @@ _CHUNKS_PER_WORKER = 4
 MIN_CHUNK = 512
 
 
-def chunk_size(probes: int, todo: int, workers: int) -> int:
-    """Trials per task: at most one ray batch, in a whole number of rounds of the workers.
+def chunk_size(probes: int, todo: int, workers: int, batches: int = 1) -> int:
+    """Trials per task: at most ``batches`` ray batches, in whole rounds of the workers.
 
     Campaigns come in at least a few chunks per worker, so their rows reach the disk as
     they go, and the chunk count is a multiple of the workers, so none waits on the
     others' last chunk; but no chunk is cut below :data:`MIN_CHUNK` trials unless a
     worker would then sit idle: each chunk pays a fixed cost (the ray batch call, the
     estimator's iterations), and small chunks would make a short campaign's trials
-    dearer than a long one's.
+    dearer than a long one's. Dask tasks take several batches
+    (:data:`sim.executors.DASK_BATCHES_PER_TASK`): each costs its client and scheduler
+    milliseconds of CPU that two workers on two cores would otherwise have.
 
     Examples
     --------
@@ -69,8 +71,10 @@ def chunk_size(probes: int, todo: int, workers: int) -> int:
     (1579, 1429, 750)
     >>> chunk_size(10, 1000, 1), chunk_size(10, 200, 2), chunk_size(10, 3, 2)
     (512, 100, 2)
+    >>> chunk_size(10, 20_000, 2, batches=8), chunk_size(10, 10**6, 2, batches=8)
+    (2500, 12821)
     """
-    most = max(1, MAX_RAYS_PER_BATCH // max(1, probes))
+    most = max(1, batches * (MAX_RAYS_PER_BATCH // max(1, probes)))
     workers = max(1, workers)
     rounds = max(_CHUNKS_PER_WORKER, math.ceil(todo / (workers * most)))
     per_worker = math.ceil(todo / workers)
@@ -160,7 +164,8 @@ def run_campaign(
         raise SimError(f"cannot create output directory {out}: {exc.strerror}") from None
     settings = campaign_settings(strategy, noise, seed, mode, estimator, pose)
     check_resume(out, strategy, settings)
-    write_atomic(out / "plan.json", strategy.to_json() + "\n")
+    plan_json = strategy.to_json()  # once: ~20 ms on a 100-edge part, per campaign
+    write_atomic(out / "plan.json", plan_json + "\n")
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
     if pose_dim(strategy) == 3 and mode != "swept":
         raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
@@ -169,9 +174,12 @@ def run_campaign(
     t0 = time.perf_counter()
     with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:
         todo = log.todo()
-        size = chunk or chunk_size(strategy.count, len(todo), workers)
-        chunks = (todo[i : i + size].tolist() for i in range(0, len(todo), size))
-        init = WorkerInit.of(strategy, noise, mode, estimator, pose)
+        batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
+        size = chunk or chunk_size(strategy.count, len(todo), workers, batches)
+        # Index arrays, not lists: Dask walks a list argument element by element (20,000
+        # calls on 20,000 trials, ~0.1 s of client CPU), and pickles an array in one piece.
+        chunks = (todo[i : i + size] for i in range(0, len(todo), size))
+        init = WorkerInit(plan_json, tuple(sorted(noise.settings().items())), mode, estimator, pose)
         bar = _progress(len(todo), progress)
         try:
             with open_executor(executor, workers, address, init) as run:

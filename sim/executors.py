@@ -12,6 +12,15 @@ executor builds its own runner and closes it).
 Workers started here end with the process that started them (:func:`watch_parent`):
 a killed campaign leaves no pool or Dask worker behind.
 
+Dask costs a campaign two ways, both measured on 20,000 trials of 10 probes: each task
+costs the client and scheduler ~4-7 ms of CPU (so Dask tasks are a few ray batches,
+:data:`DASK_BATCHES_PER_TASK`, where the local pool's are one), and an idle cluster's
+housekeeping (a 20 ms event-loop tick, a 10 ms statistical profiler in every worker, work
+stealing, memory monitors) takes ~4% of a core in the client process and ~3% in each
+worker. With two workers on two cores every CPU-second of that is taken from a worker;
+:data:`DASK_CONFIG` turns it down for the clusters started here (:func:`local_cluster`),
+and is what to give your own (``dask.config`` or ``DASK_*`` environment variables).
+
 Examples
 --------
 >>> from planner import Part, plan
@@ -43,8 +52,9 @@ from sim.beams import NoiseModel
 from sim.defaults import EXECUTORS
 from sim.errors import SimError
 from sim.records import Chunk, format_rows
+from sim.scene import MAX_RAYS_PER_BATCH
 from sim.seeding import spawned_generators
-from sim.trial import TrialRunner
+from sim.trial import TrialBlock, TrialRunner
 
 __all__ = [
     "WorkerInit",
@@ -54,6 +64,9 @@ __all__ = [
     "trial_rngs",
     "open_executor",
     "watch_parent",
+    "local_cluster",
+    "DASK_CONFIG",
+    "DASK_BATCHES_PER_TASK",
     "EXECUTORS",
 ]
 
@@ -62,6 +75,18 @@ _WINDOW_PER_WORKER = 3
 #: Seconds between checks of the parent in the portable fallback of :func:`watch_parent`.
 _PARENT_POLL_S = 0.5
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+#: Ray batches per Dask task: a task's client and scheduler CPU is then ~1% of its work.
+DASK_BATCHES_PER_TASK = 8
+#: Dask housekeeping turned down for campaigns (a few long tasks, nothing to rebalance):
+#: 4x less CPU when idle in the client, 7x less in each worker (measured on 2 cores).
+DASK_CONFIG = {
+    "distributed.admin.tick.interval": "1s",  # event-loop health checks (20 ms)
+    "distributed.admin.system-monitor.interval": "5s",  # CPU and memory samples (500 ms)
+    "distributed.worker.profile.enabled": False,  # a 10 ms stack sampler per worker
+    "distributed.worker.memory.monitor-interval": "1s",  # (100 ms)
+    "distributed.scheduler.work-stealing": False,  # equal chunks, each on its own worker
+    "distributed.scheduler.active-memory-manager.start": False,  # no replicas to trim
+}
 
 
 @dataclass(frozen=True)
@@ -137,7 +162,15 @@ def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
 
 
 def _chunk(runner: TrialRunner, seed: int, indices) -> Chunk:
-    block = runner.run_block(indices, trial_rngs(seed, indices))
+    indices = np.asarray(indices, np.int64)
+    most = max(1, MAX_RAYS_PER_BATCH // max(1, runner.strategy.count))
+    # A task of several ray batches (Dask's) runs them one block each: the same work per
+    # trial as a task of one, rows identical (every trial draws from its own stream).
+    blocks = [
+        runner.run_block(part, trial_rngs(seed, part))
+        for part in np.split(indices, range(most, len(indices), most))
+    ]
+    block = blocks[0] if len(blocks) == 1 else TrialBlock.concat(blocks)
     # Formatting here keeps the parent's work per chunk to one write.
     return Chunk(block, format_rows(block))
 
@@ -241,10 +274,26 @@ def _local(workers: int, init: WorkerInit) -> Iterator[Runner]:
         pool.shutdown(cancel_futures=True)
 
 
+def local_cluster(workers: int):
+    """A Dask ``LocalCluster`` of ``workers`` one-thread processes, with :data:`DASK_CONFIG`.
+
+    What ``--executor dask`` starts without ``--dask-address`` (the workers inherit the
+    configuration; close the cluster, or use it as a context manager).
+    """
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(DASK_CONFIG):
+        return LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+
+
 @contextlib.contextmanager
 def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runner]:
     try:
-        from distributed import Client, LocalCluster
+        import dask
+        from distributed import Client
     except ImportError:
         raise SimError(
             "the dask executor needs dask.distributed: pip install 'probe-testbed[dask]'"
@@ -254,10 +303,9 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
         if address:
             client = Client(address, timeout="5s")
         else:
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-            )
-            client = Client(cluster)
+            cluster = local_cluster(workers)
+            with dask.config.set(DASK_CONFIG):
+                client = Client(cluster)
             # Our workers are our children: they end with us (a no-op for remote ones).
             client.run(watch_parent, os.getpid())
     except (OSError, TimeoutError) as exc:
@@ -270,7 +318,10 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
 
         def run(seed: int, chunks: Iterable) -> Iterator[Chunk]:
             return _ordered(
-                lambda c: client.submit(run_chunk, init_f, seed, c, pure=False),
+                # An array: Dask would walk a list of indices one element at a time.
+                lambda c: client.submit(
+                    run_chunk, init_f, seed, np.asarray(c, np.int64), pure=False
+                ),
                 chunks,
                 n * _WINDOW_PER_WORKER,
             )

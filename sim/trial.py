@@ -218,6 +218,19 @@ class TrialBlock:
         f = fields_for(dim)
         return cls({k: np.zeros(0) for k in f}, f)
 
+    @classmethod
+    def concat(cls, blocks: Sequence[TrialBlock]) -> TrialBlock:
+        """The trials of ``blocks`` (at least one, all of one layout), in order.
+
+        Examples
+        --------
+        >>> b = TrialBlock({k: np.arange(2) for k in CSV_FIELDS})
+        >>> TrialBlock.concat([b, b])["trial"].tolist()
+        [0, 1, 0, 1]
+        """
+        f = blocks[0].fields
+        return cls({k: np.concatenate([b.columns[k] for b in blocks]) for k in f}, f)
+
     def __len__(self) -> int:
         return len(self.columns["trial"])
 
