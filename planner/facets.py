@@ -112,7 +112,10 @@ class Facets:
         splits = np.flatnonzero(np.diff(labels[order])) + 1
         members = np.split(order, splits)
         areas_f = np.asarray(tm.area_faces, float)
-        biggest = np.array([m[np.argmax(areas_f[m])] for m in members])
+        # The largest triangle of each facet (the first of equals, as argmax picks).
+        by_area = np.lexsort((-areas_f[order], labels[order]))
+        first_of = np.concatenate([[0], splits])
+        biggest = order[by_area[first_of]]
         fn = normals[biggest]
         usable = ~mesh.degenerate[biggest]
         offsets = np.einsum("ij,ij->i", fn, tri[biggest, 0])

@@ -145,14 +145,17 @@ class Mesh:
 
     def _check_topology(self, v: np.ndarray, f: np.ndarray) -> None:
         edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        _, counts = np.unique(edges, axis=0, return_counts=True)
+        # One integer per undirected edge: a 1-D unique, far faster than rows.
+        _, counts = np.unique(edges[:, 0] * (int(f.max()) + 1) + edges[:, 1], return_counts=True)
         if (counts != 2).any():
             bad = counts[counts != 2]
             what = "1 face" if bad[0] == 1 else f"{int(bad[0])} faces"
             raise PartError(
                 f"mesh {self.name!r}: not watertight ({int(len(bad))} edges used by {what}, not 2)"
             )
-        tm = trimesh.Trimesh(v, f, process=False, validate=False)
+        tm = getattr(self, "_tm", None)
+        if tm is None or tm.faces is not f and not np.array_equal(tm.faces, f):
+            tm = trimesh.Trimesh(v, f, process=False, validate=False)
         if not tm.is_winding_consistent:
             raise PartError(f"mesh {self.name!r}: faces are not consistently wound")
         bodies = int(tm.body_count)

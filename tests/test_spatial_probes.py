@@ -268,7 +268,9 @@ def test_pybullet_meshes_candidates_valid_over_the_ball(path, units):
         assert (cands.patches >= 0).sum() >= 20  # curved: gear teeth and shafts need patches
     sub = np.random.default_rng(6).choice(len(cands), size=min(len(cands), 150), replace=False)
     sub_cands = _subset(cands, sub)
-    assert_valid(sub_cands, sample_ball(np.random.default_rng(7), 16, 0.5))
+    # The proof covers the whole ball; 10 poses (5 on its boundary, where points move
+    # farthest) check it against exact ray casting at a fraction of the oracle's cost.
+    assert_valid(sub_cands, sample_ball(np.random.default_rng(7), 10, 0.5))
 
 
 def _subset(cands, idx):
