@@ -10,13 +10,21 @@
    certified (count == proven lower bound) within 30 s. Goal: count / lower bound = 1.
 3. The default plan (``planner.plan``, auto) of 200-1000 edge parts: wall time and a
    lower bound on every plan. Goal: <= 2 s, bound present.
-4. With ``--scaling`` (instead of 1-3): auto's time vs candidates over 10^3 ..
+4. The 6-D cover (issue 13) on pybullet_data meshes of 10^3 .. 6 x 10^4 faces at sigma
+   0.5 mm, eps 0.025 mm, tolerance 0.1: Gamma_all (cutting planes) and the ``auto``
+   cover timed apart from the candidates (built first, not timed here; see
+   scripts/bench_spatial.py), each in wall and process CPU seconds (CPU is the honest
+   number on a shared machine), with the hulls the cover computed. Goal: the cover in a
+   few seconds, so that the whole plan of 10^4 facets fits in 10 s. ``--spatial`` runs
+   only this stage; ``--quick`` leaves out the ring gear (57,640 faces).
+5. With ``--scaling`` (instead of 1-4): auto's time vs candidates over 10^3 ..
    --max-candidates (log-log slope) and the peak memory at the largest size (traced
    allocations and the process's peak RSS). Takes minutes; written to
    ``runs/bench/planner_scaling.json``.
 
 Writes ``runs/bench/planner.json``. Usage:
-python scripts/bench_planner.py [--edges 100000] [--quick] [--scaling [--max-candidates N]]
+python scripts/bench_planner.py [--edges 100000] [--quick] [--spatial]
+[--scaling [--max-candidates N]]
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ from _common import print_table, timed, write_json  # noqa: E402
 
 from planner import plan  # noqa: E402
 from planner.cover import CoverProblem, bronnimann_goodrich, exact, solve  # noqa: E402
+from planner.mesh import Mesh  # noqa: E402
 from planner.part import Part  # noqa: E402
 from planner.probes import candidates  # noqa: E402
 
@@ -133,20 +142,90 @@ def default_plans() -> list[dict]:
     return rows
 
 
+#: pybullet_data meshes for the 6-D cover stage: (path, units), smallest first.
+SPATIAL = [
+    ("quadruped/microtaur/fr12_h101.stl", "m"),
+    ("differential/diff_carrier.stl", "mm"),
+    ("differential/diff_pinion.stl", "mm"),
+    ("quadruped/microtaur/plate.stl", "m"),
+    ("differential/diff_ring.stl", "mm"),
+]
+
+
+def _cpu_and_wall(fn, *args):
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn(*args)
+    return out, time.process_time() - c0, time.perf_counter() - t0
+
+
+def _spatial_row(name: str, units: str) -> dict:
+    import pybullet_data
+
+    from planner.spatial_probes import spatial_candidates
+
+    mesh = Mesh.from_file(Path(pybullet_data.getDataPath()) / name, units=units, slivers="keep")
+    mesh = mesh.converted("mm") if units == "m" else mesh
+    cands, c_cpu, _ = _cpu_and_wall(spatial_candidates, mesh, 0.5, "2")
+    problem = CoverProblem(cands.gradients, 0.025)
+    hulls = [0]
+    original = CoverProblem.violations
+
+    def counted(self, *a, **kw):
+        hulls[0] += 1
+        return original(self, *a, **kw)
+
+    CoverProblem.violations = counted  # counts every hull the cover computes
+    try:
+        g_all, g_cpu, g_wall = _cpu_and_wall(lambda: problem.gamma_all)
+        r, r_cpu, r_wall = _cpu_and_wall(solve, problem, g_all * 1.1, "auto")
+    finally:
+        CoverProblem.violations = original
+    row = {
+        "part": Path(name).stem,
+        "faces": len(mesh.faces),
+        "candidates": len(cands),
+        "candidates_cpu_s": c_cpu,
+        "gamma_all_cpu_s": g_cpu,
+        "gamma_all_wall_s": g_wall,
+        "cover_cpu_s": r_cpu,
+        "cover_wall_s": r_wall,
+        "hulls": hulls[0],
+        "count": r.count,
+        "lower_bound": r.lower_bound,
+        "gamma_over_all": r.gamma / g_all,
+        "method": r.method,
+    }
+    print(
+        f"  6-D {row['part']}: {len(cands)} candidates, Gamma_all {g_cpu:.3g} s CPU, "
+        f"cover {r_cpu:.3g} s CPU ({r_wall:.3g} s wall, {hulls[0]} hulls), {r.count} probes",
+        flush=True,
+    )
+    return row
+
+
+def spatial_cover(quick: bool) -> list[dict]:
+    """Gamma_all and the auto cover in 6-D on pybullet_data meshes (see the docstring)."""
+    return [_spatial_row(name, units) for name, units in (SPATIAL[:-1] if quick else SPATIAL)]
+
+
 def scaling(max_candidates: int) -> dict:
     """auto's time vs candidates (random star outlines), slope, and peak memory."""
-    sizes, times = [], []
+    sizes, times, cpu = [], [], []
     n = 500
     while 2 * n <= max_candidates:
         part = outline("random", n)
         sigma, eps = scales(part)
         G = candidates(part, sigma).gradients
         problem = CoverProblem(G, eps)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         solve(problem, problem.gamma_all * 1.1, "auto")
         sizes.append(len(G))
         times.append(time.perf_counter() - t0)
-        print(f"  scaling: {len(G)} candidates in {times[-1]:.3g} s", flush=True)
+        cpu.append(time.process_time() - c0)
+        print(
+            f"  scaling: {len(G)} candidates in {times[-1]:.3g} s ({cpu[-1]:.3g} s CPU)",
+            flush=True,
+        )
         n = int(n * math.sqrt(10))  # two sizes per decade
     peak = None
     if sizes:
@@ -157,11 +236,16 @@ def scaling(max_candidates: int) -> dict:
         solve(problem, problem.gamma_all * 1.1, "auto")
         peak = tracemalloc.get_traced_memory()[1] / 2**20
         tracemalloc.stop()
-    exponent = float(np.polyfit(np.log(sizes), np.log(times), 1)[0]) if len(sizes) >= 2 else None
+    fit = len(sizes) >= 2
+    exponent = float(np.polyfit(np.log(sizes), np.log(times), 1)[0]) if fit else None
+    # CPU seconds include BLAS threads; on a shared machine they move less than wall.
+    cpu_exponent = float(np.polyfit(np.log(sizes), np.log(cpu), 1)[0]) if fit else None
     return {
         "candidates": sizes,
         "seconds": times,
+        "cpu_seconds": cpu,
         "exponent": exponent,
+        "cpu_exponent": cpu_exponent,
         "peak_mib": peak,
         "gradients_mib": sizes[-1] * 3 * 8 / 2**20 if sizes else None,
         "max_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
@@ -176,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="10^4 edges")
     ap.add_argument("--scaling", action="store_true", help="only the 10^3..10^6 fit (minutes)")
     ap.add_argument("--max-candidates", type=int, default=1_000_000)
+    ap.add_argument("--spatial", action="store_true", help="only the 6-D cover stage")
     ap.add_argument("--out", default="runs/bench/planner.json")
     args = ap.parse_args(argv)
     if args.quick:
@@ -190,15 +275,36 @@ def main(argv: list[str] | None = None) -> int:
             ],
             ["candidates", "seconds"],
         )
-        print(f"slope {scale['exponent']:.3g}, peak traced {scale['peak_mib']:.4g} MiB")
+        print(
+            f"slope {scale['exponent']:.3g} (CPU {scale['cpu_exponent']:.3g}), "
+            f"peak traced {scale['peak_mib']:.4g} MiB"
+        )
+        return 0
+    spatial_columns = [
+        "part",
+        "faces",
+        "candidates",
+        "gamma_all_cpu_s",
+        "cover_cpu_s",
+        "cover_wall_s",
+        "hulls",
+        "count",
+    ]
+    if args.spatial:
+        spatial = spatial_cover(args.quick)
+        write_json(Path(args.out).with_name("planner_spatial.json"), {"spatial_cover": spatial})
+        print_table(spatial, spatial_columns)
         return 0
     hull_rows = [auto_vs_hull(kind, args.edges, args.repeat) for kind in ("random", "gear", "wavy")]
     ex = exact_case(args.exact_limit)
     plans = default_plans()
+    spatial = spatial_cover(args.quick)
     print_table(
         hull_rows,
         ["part", "candidates", "t_hull", "t_auto", "ratio", "count", "t_plan", "plan_ratio"],
     )
+    print()
+    print_table(spatial, spatial_columns)
     goals = [
         *(
             (f"auto / hull, {r['part']}", r["ratio"], "<= 1.5", r["ratio"] <= 1.5)
@@ -216,6 +322,15 @@ def main(argv: list[str] | None = None) -> int:
             for p in plans
         ),
         ("plans without a lower bound", sum(p["lower_bound"] is None for p in plans), "0", None),
+        *(
+            (
+                f"6-D cover CPU s, {r['part']} ({r['faces']} faces)",
+                r["cover_cpu_s"] + r["gamma_all_cpu_s"],
+                "<= 5 s",
+                r["cover_cpu_s"] + r["gamma_all_cpu_s"] <= 5.0,
+            )
+            for r in spatial
+        ),
     ]
     rows = [
         {"measure": m, "value": v, "goal": g, "met": "-" if ok is None else ("yes" if ok else "NO")}
@@ -230,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
             "auto_vs_hull": hull_rows,
             "exact": ex,
             "plans": plans,
+            "spatial_cover": spatial,
             "goals": rows,
         },
     )
