@@ -128,7 +128,8 @@ def _pooled(
     """
     W = _seed_directions(problem)
     pool = np.union1d(_row_pool(problem, W, rho), problem.core_elements)
-    sub = restrict(problem, pool)
+    # The pool holds the core, so its Gamma is Gamma_all: no hull of the pool.
+    sub = restrict(problem, pool, gamma_all=problem.gamma_all)
     note = f"greedy and bg on a pool of {len(pool)} strong candidates"
     covers = []
     gr = greedy(sub, target, directions=W)

@@ -108,6 +108,8 @@ class CoverProblem:
         self._vertices_done = False
         self._G32: np.ndarray | None = None
         self._cut: Cut | None = None
+        # Gamma_all where it is known without a hull (a pool holding the core, restrict).
+        self._known_gamma: float | None = None
 
     @property
     def min_elements(self) -> int:
@@ -139,6 +141,8 @@ class CoverProblem:
     @property
     def gamma_all(self) -> float:
         """Gamma of the full candidate set: the best any subset can reach."""
+        if self._known_gamma is not None:
+            return self._known_gamma
         if self.large:
             return self.cut.gamma
         v = self.vertices_all
@@ -473,21 +477,33 @@ def smallest_subcover(
     return elements
 
 
-def restrict(problem: CoverProblem, elements: np.ndarray) -> CoverProblem:
+def restrict(
+    problem: CoverProblem, elements: np.ndarray, gamma_all: float | None = None
+) -> CoverProblem:
     """The same problem on a subset of its elements (rows of the result map to ``elements``).
 
     Any cover of the restricted problem is a cover of the original one with the same
     Gamma (certification uses only the chosen gradients); its optimum can only be worse.
+    ``gamma_all`` is the subset's Gamma where the caller knows it (a pool holding the
+    cutting-plane core reaches the whole set's Gamma_all), saving its hull: in 6-D that
+    hull of a few hundred candidates takes about a second.
     """
     elements = np.asarray(elements, int)
     if problem._order is None:
-        return CoverProblem(
+        out = CoverProblem(
             problem.G[elements], problem.eps, problem.norm, costs=problem.costs[elements]
         )
-    probes = [problem.groups[e] for e in elements]
-    flat = np.concatenate(probes)
-    sizes = np.cumsum([0] + [len(p) for p in probes])
-    groups = [np.arange(sizes[i], sizes[i + 1]) for i in range(len(probes))]
-    return CoverProblem(
-        problem.G[flat], problem.eps, problem.norm, groups=groups, costs=problem.costs[elements]
-    )
+    else:
+        probes = [problem.groups[e] for e in elements]
+        flat = np.concatenate(probes)
+        sizes = np.cumsum([0] + [len(p) for p in probes])
+        groups = [np.arange(sizes[i], sizes[i + 1]) for i in range(len(probes))]
+        out = CoverProblem(
+            problem.G[flat],
+            problem.eps,
+            problem.norm,
+            groups=groups,
+            costs=problem.costs[elements],
+        )
+    out._known_gamma = None if gamma_all is None else float(gamma_all)
+    return out
