@@ -43,7 +43,23 @@ def _zone(text: str) -> tuple[float, float]:
 
 
 def add_conveyor_options(p: argparse.ArgumentParser) -> None:
-    """The conveyor options (inactive unless ``--conveyor`` is given)."""
+    """The conveyor options (inactive unless ``--conveyor`` is given).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser (``plan``, ``validate`` and ``compare`` take them).
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_conveyor_options(p)
+    >>> ns = p.parse_args(["--conveyor", "20", "--speed", "200", "--zone=-10:10"])
+    >>> ns.conveyor, ns.speed, ns.scan_rate, ns.zone, ns.readings
+    (20.0, 200.0, None, [(-10.0, 10.0)], 'all')
+    >>> p.parse_args([]).conveyor is None  # no --conveyor: a probe plan
+    True
+    """
     g = p.add_argument_group("conveyor layouts (with --conveyor DEG)")
     g.add_argument(
         "--conveyor",
@@ -78,6 +94,36 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
 
     With ``--speed`` and ``--scan-rate`` eps comes from the timing unless ``--eps`` is
     given; without them ``--eps`` (or its default) is used.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``plan``, ``validate`` or ``compare`` options with ``--conveyor``.
+    part : Part, optional
+        The part, if already resolved (else ``args.part`` is).
+
+    Returns
+    -------
+    ConveyorPlan
+
+    Raises
+    ------
+    CliError
+        ``--array`` without ``--pitch`` (or the reverse), or a mesh part.
+
+    Examples
+    --------
+    >>> from probe_cli.main import build_parser
+    >>> parse = build_parser().parse_args
+    >>> args = parse(["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3",
+    ...               "--speed", "200", "--scan-rate", "1000"])
+    >>> plan = plan_from_args(args)
+    >>> round(plan.eps, 6), plan.count, bool(plan.gamma <= plan.target_gamma)
+    (0.1, 2, True)
+    >>> plan_from_args(parse(["plan", "mesh:tetrahedron", "--conveyor", "20"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --conveyor plans planar parts; mesh:tetrahedron is a mesh
     """
     if (args.array is None) != (args.pitch is None):
         raise CliError("--array and --pitch go together")
@@ -116,7 +162,32 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
 
 
 def table(plan: ConveyorPlan) -> str:
-    """The summary table of a conveyor plan."""
+    """The summary table of a conveyor plan.
+
+    Parameters
+    ----------
+    plan : ConveyorPlan
+
+    Returns
+    -------
+    str
+        One row per setting and result, then one row per beam (offset, readings).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> lines = table(plan).splitlines()
+    >>> for line in lines[:2]:
+    ...     print(line)
+            part  rectangle (R = 23.58 mm)
+            belt  20 deg, speed 200 mm/s, scan 1000 Hz, jitter 0 s
+    >>> for line in lines[-3:]:
+    ...     print(line)
+     beam       offset  readings
+        0     -12.8247         2
+        1      18.2148         2
+    """
     u = plan.part.units
     t = plan.timing
     certified = plan.gamma_certified
@@ -148,7 +219,35 @@ def _timing_text(t: dict, units: str) -> str:
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    """``probe plan PART --conveyor DEG``."""
+    """``probe plan PART --conveyor DEG``: plan the layout, print its table, write JSON
+    (``probe-plan-conveyor/1``) and a plot when asked.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``plan`` options.
+
+    Returns
+    -------
+    int
+        0.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> from probe_cli.main import build_parser
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = pathlib.Path(tmp, "belt.json")
+    ...     args = build_parser().parse_args(
+    ...         ["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--speed", "200",
+    ...          "--scan-rate", "1000", "--json", str(out)])
+    ...     rc = run_plan(args)
+    ...     data = json.loads(out.read_text())
+            part  rectangle (R = 23.58 mm)
+    ...
+    >>> rc, data["schema"], len(data["beams"]), data["conveyor"]["speed"]
+    (0, 'probe-plan-conveyor/1', 2, 200.0)
+    """
     plan = plan_from_args(args)
     out = report_stream(args.json)
     print(table(plan), file=out)
@@ -160,7 +259,38 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def run_validate(args: argparse.Namespace) -> int:
-    """``probe validate PART --conveyor DEG``: quantised pybullet passes, held to the bound."""
+    """``probe validate PART --conveyor DEG``: quantised pybullet passes, held to the bound.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``validate`` options (``--plan`` reads a stored conveyor plan).
+
+    Returns
+    -------
+    int
+        0 every trial within the certified bound, 1 a violation, 3 no certificate.
+
+    Examples
+    --------
+    A stored layout (``probe plan ... --conveyor 20 --json belt.json``), 5 passes:
+
+    >>> import contextlib, io, pathlib, tempfile
+    >>> from planner import Part
+    >>> from planner.conveyor_io import conveyor_plan_to_json
+    >>> from probe_cli.main import build_parser
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> text = io.StringIO()
+    >>> with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(text):
+    ...     path = pathlib.Path(tmp, "belt.json")
+    ...     _ = path.write_text(conveyor_plan_to_json(plan))
+    ...     args = build_parser().parse_args(
+    ...         ["validate", "--plan", str(path), "--conveyor", "20", "--trials", "5"])
+    ...     rc = run_validate(args)
+    >>> rows = dict(line.split(None, 1) for line in text.getvalue().splitlines()[-10:])
+    >>> rc, rows["trials"], rows["violations"], rows["certified"]
+    (0, '5', '0', 'True')
+    """
     from sim.conveyor import validate_conveyor
 
     plan = load_conveyor_plan(args.plan) if args.plan else plan_from_args(args)
@@ -177,7 +307,34 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 def run_compare(args: argparse.Namespace) -> int:
-    """``probe compare PART --conveyor DEG``: the layout against uniform, skew and random."""
+    """``probe compare PART --conveyor DEG``: the layout against uniform, skew and random.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``compare`` options.
+
+    Returns
+    -------
+    int
+        0 (a Markdown table on stdout, JSON rows where ``--json`` says).
+
+    Examples
+    --------
+    >>> import contextlib, io
+    >>> from probe_cli.main import build_parser
+    >>> args = build_parser().parse_args(
+    ...     ["compare", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--speed", "200",
+    ...      "--scan-rate", "1000"])
+    >>> text = io.StringIO()
+    >>> with contextlib.redirect_stdout(text):
+    ...     rc = run_compare(args)
+    >>> lines = text.getvalue().splitlines()
+    >>> rc, lines[0]
+    (0, '| layout | beams | cost | Gamma | reaches target | pitch |')
+    >>> [line.split(" | ")[0] for line in lines[2:]]
+    ['| planner', '| uniform', '| uniform-same-pitch', '| skew', '| random']
+    """
     plan = plan_from_args(args)
     rows = compare_conveyor(plan, seed=args.seed)
     out = report_stream(args.json)

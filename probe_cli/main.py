@@ -51,6 +51,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     ----------
     argv : sequence of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        :data:`EXIT_OK`, :data:`EXIT_VIOLATION`, :data:`EXIT_USAGE`,
+        :data:`EXIT_UNCERTIFIED`, or 130 when interrupted.
+
+    Examples
+    --------
+    >>> main(["parts"])
+    triangle                        3 edges  R =  30.64 mm  convex
+    ...
+    0
+
+    Bad input of any kind is one line on stderr and exit code 2:
+
+    >>> import contextlib, io
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     main(["plan", "triangle", "--sigma", "-1"])
+    2
+    >>> print(err.getvalue().strip())
+    probe: error: argument --sigma: expected a positive length, got '-1'
     """
     try:
         args = build_parser().parse_args(argv)

@@ -13,12 +13,62 @@ __all__ = ["write_text", "report_stream", "plan_table"]
 
 
 def report_stream(json_dest: str | None) -> TextIO:
-    """Where human-readable output goes: stderr when the JSON goes to stdout."""
+    """Where human-readable output goes: stderr when the JSON goes to stdout.
+
+    Parameters
+    ----------
+    json_dest : str or None
+        The ``--json`` destination: a path, ``-`` for stdout, or None.
+
+    Returns
+    -------
+    file object
+        ``sys.stderr`` for ``-`` (so ``--json - | jq`` reads JSON only), else
+        ``sys.stdout``.
+
+    Examples
+    --------
+    >>> import sys
+    >>> report_stream("-") is sys.stderr, report_stream("plan.json") is sys.stdout
+    (True, True)
+    >>> report_stream(None) is sys.stdout
+    True
+    """
     return sys.stderr if json_dest == "-" else sys.stdout
 
 
 def write_text(text: str, dest: str | None) -> None:
-    """Write ``text`` (plus a newline) to ``dest``: a path, ``-`` for stdout, or None."""
+    """Write ``text`` (plus a newline) to ``dest``: a path, ``-`` for stdout, or None.
+
+    Parameters
+    ----------
+    text : str
+    dest : str or None
+        A path (its directories are created), ``-`` for stdout, or None to write
+        nothing.
+
+    Raises
+    ------
+    CliError
+        The file cannot be written (one line naming it and why).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> write_text('{"a": 1}', "-")
+    {"a": 1}
+    >>> write_text("ignored", None)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp, "out", "plan.json")
+    ...     write_text("{}", str(path))
+    ...     path.read_text().splitlines()
+    ['{}']
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     write_text("{}", tmp)  # a directory, not a file
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: cannot write ...: Is a directory
+    """
     if dest is None:
         return
     if dest == "-":
