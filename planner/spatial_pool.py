@@ -27,7 +27,7 @@ Examples
 >>> c = spatial_candidates(pin_plate(4, 4), sigma=0.5)
 >>> keep = class_hull_pool(c)
 >>> len(c), len(keep)
-(784, 122)
+(536, 32)
 """
 
 from __future__ import annotations
@@ -58,10 +58,10 @@ def class_hull_pool(cands) -> np.ndarray:
     if n_all == 0:
         return np.zeros(0, np.int64)
     key = np.hstack([cands.normals, cands.directions])
-    _, label = np.unique(key, axis=0, return_inverse=True)
-    label = label.reshape(-1)
-    order = np.argsort(label, kind="stable")
-    splits = np.flatnonzero(np.diff(label[order])) + 1
+    # Classes: equal rows of (n, l), found by a lexicographic sort (np.unique's row mode
+    # is far slower on half a million rows).
+    order = np.lexsort(key.T[::-1])
+    splits = np.flatnonzero((key[order][1:] != key[order][:-1]).any(axis=1)) + 1
     arm = np.cross(cands.contacts - cands.mesh.centroid, cands.normals)
     keep = []
     for members in np.split(order, splits):

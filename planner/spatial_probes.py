@@ -353,11 +353,15 @@ def _polygon_corner_contacts(facets, ks: np.ndarray, us: np.ndarray):
         near[rows] = _nearest_on(inner[i], corners[rows])
     keep = ~np.isnan(near[:, 0])
     owner, near = owner[keep], np.round(near[keep], 12)
-    # One point per facet and position (neighbouring corners can share one).
-    rows = np.unique(np.column_stack([owner, near]), axis=0)
-    owner, near = rows[:, 0].astype(np.int64), rows[:, 1:]
+    # One point per facet and position (neighbouring corners can share one), in the
+    # order of np.unique's rows (facet, then x, then y) without its slow row sort.
+    order = np.lexsort((near[:, 1], near[:, 0], owner))
+    owner, near = owner[order], near[order]
+    new = np.ones(len(owner), bool)
+    new[1:] = (owner[1:] != owner[:-1]) | (near[1:] != near[:-1]).any(axis=1)
+    owner, near = owner[new], near[new]
     ok = _far_from(boundary, owner, near, us[owner])
-    ok &= shapely.contains_xy(polys[owner], near[:, 0], near[:, 1])
+    ok &= _inside(polys, owner, near)
     owner, near = owner[ok], near[ok]
     origins, bases = facets.frames()
     k = ks[owner]
@@ -390,6 +394,20 @@ def _nearest_on(region, points: np.ndarray) -> np.ndarray:
     out = np.full(points.shape, np.nan)
     out[qi] = shapely.get_coordinates(shapely.shortest_line(edges[ej], pts[qi]))[0::2]
     return out
+
+
+def _inside(polys: np.ndarray, owner: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """True where each point lies inside its facet's polygon (a big one prepared once)."""
+    inside = np.zeros(len(pts), bool)
+    counts = np.bincount(owner, minlength=len(polys))
+    small = counts[owner] <= _BIG_RING
+    if small.any():
+        inside[small] = shapely.contains_xy(polys[owner[small]], pts[small, 0], pts[small, 1])
+    for i in np.unique(owner[~small]):
+        rows = np.flatnonzero(owner == i)
+        shapely.prepare(polys[i])
+        inside[rows] = shapely.contains_xy(polys[i], pts[rows, 0], pts[rows, 1])
+    return inside
 
 
 def _far_from(boundary: np.ndarray, owner: np.ndarray, pts: np.ndarray, u: np.ndarray):
