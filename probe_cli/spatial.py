@@ -45,7 +45,32 @@ def is_mesh(spec: str) -> bool:
 
 def load_mesh(args: argparse.Namespace) -> Mesh:
     """The mesh ``args.part`` names (``mesh:NAME`` for a built-in), with ``--units`` and
-    ``--slivers`` where the command has them."""
+    ``--slivers`` where the command has them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``part``, and optionally ``units`` and ``slivers``.
+
+    Returns
+    -------
+    planner.mesh.Mesh
+        Converted into ``--units`` when given (a built-in is in mm).
+
+    Raises
+    ------
+    PartError
+        An unknown built-in, or a file that cannot be read as a mesh.
+
+    Examples
+    --------
+    >>> mesh = load_mesh(argparse.Namespace(part="mesh:tetrahedron", units=None))
+    >>> mesh.units, round(mesh.radius, 4)
+    ('mm', 16.5831)
+    >>> inches = load_mesh(argparse.Namespace(part="mesh:tetrahedron", units="in"))
+    >>> inches.units, round(inches.radius * 25.4, 4)
+    ('in', 16.5831)
+    """
     if args.part.startswith("mesh:"):
         mesh = Mesh.builtin(args.part[len("mesh:") :])
         units = getattr(args, "units", None)
@@ -59,7 +84,37 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
 
 
 def check_plan_matches(s, spec: str, units: str | None = None) -> None:
-    """Refuse a plan (planar or spatial) made for another part than ``spec``."""
+    """Refuse a plan (planar or spatial) made for another part than ``spec``.
+
+    Parameters
+    ----------
+    s : Strategy or SpatialStrategy
+    spec : str
+        The PART given beside ``--plan``.
+    units : str, optional
+        ``--units``: the unit a mesh file is read in (default the plan's).
+
+    Raises
+    ------
+    CliError
+        A spatial plan with a planar part, or the reverse.
+    PlanError
+        A plan made for another part of the same kind.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("triangle"), method="greedy")
+    >>> check_plan_matches(s, "triangle")  # the same part: nothing to say
+    >>> check_plan_matches(s, "star")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: the plan was made for part 'triangle' (3 edges), not for 'star' ...
+    >>> check_plan_matches(s, "mesh:tetrahedron")
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: the plan is planar, but mesh:tetrahedron is a mesh
+    """
     if getattr(s, "dim", 2) == 3:
         if not is_mesh(spec):
             raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
@@ -75,7 +130,34 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
 
 
 def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
-    """Load the mesh and plan with the parsed options."""
+    """Load the mesh and plan with the parsed options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``plan`` (or ``validate``) options naming a mesh.
+
+    Returns
+    -------
+    SpatialStrategy
+
+    Raises
+    ------
+    CliError
+        ``--interior``, which only planar parts have.
+
+    Examples
+    --------
+    >>> from probe_cli.main import build_parser
+    >>> parse = build_parser().parse_args
+    >>> s = plan_from_args(parse(["plan", "mesh:tetrahedron", "--method", "greedy"]))
+    >>> s.count, s.part.name, len(s.dofs)
+    (12, 'tetrahedron', 6)
+    >>> plan_from_args(parse(["plan", "mesh:tetrahedron", "--interior", "2"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --interior adds candidates along planar edges; meshes have none
+    """
     if getattr(args, "interior", 0):
         # Planar option: a mesh's candidates sit at facet corners (it was silently ignored).
         raise CliError("--interior adds candidates along planar edges; meshes have none")
@@ -102,7 +184,31 @@ def _pt(v) -> str:
 
 
 def table(s: SpatialStrategy) -> str:
-    """The summary table of a spatial plan."""
+    """The summary table of a spatial plan.
+
+    Parameters
+    ----------
+    s : SpatialStrategy
+
+    Returns
+    -------
+    str
+        One row per result, then one row per probe (facet, start, direction).
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> s = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
+    >>> lines = table(s).splitlines()
+    >>> for line in lines[:4]:
+    ...     print(line)
+            part  tetrahedron (R = 16.58 mm)
+          probes  12 of 12 candidates
+           Gamma  0.0949404 mm (6-DOF)
+       Gamma_all  0.0949404 mm
+    >>> len(lines) == 10 + s.count
+    True
+    """
     u = s.part.units
     cert = f"{s.gamma_certified:.6g} {u}" if s.certified else "none"
     over = "6-DOF" if len(s.dofs) == 6 else "over " + dof_spec(s.dofs)
@@ -125,7 +231,40 @@ def table(s: SpatialStrategy) -> str:
 
 def run_plan(args: argparse.Namespace, s: SpatialStrategy | None = None) -> int:
     """Plan a mesh (or report the given plan), print the table, write JSON
-    (probe-plan/2, dim 3) and a 3-D plot."""
+    (probe-plan/2, dim 3) and a 3-D plot.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``plan`` options.
+    s : SpatialStrategy, optional
+        A stored plan to report instead of planning.
+
+    Returns
+    -------
+    int
+        0.
+
+    Raises
+    ------
+    CliError
+        ``--dxf``, which only planar plans have.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> from probe_cli.main import build_parser
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = pathlib.Path(tmp, "tet.json")
+    ...     args = build_parser().parse_args(
+    ...         ["plan", "mesh:tetrahedron", "--method", "greedy", "--json", str(out)])
+    ...     rc = run_plan(args)
+    ...     data = json.loads(out.read_text())
+            part  tetrahedron (R = 16.58 mm)
+    ...
+    >>> rc, data["schema"], data["dim"], len(data["probes"])
+    (0, 'probe-plan/2', 3, 12)
+    """
     if getattr(args, "dxf", None):
         raise CliError("--dxf writes planar plans; a mesh plan has no drawing")
     if s is None:
