@@ -14,7 +14,21 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> None:
-    """Add ``demo`` to the subcommands."""
+    """Add ``demo`` to the subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers`` returned.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers(dest="command"))
+    >>> args = parser.parse_args(["demo"])
+    >>> args.part, args.trials, args.out, args.func is run
+    ('l-bracket', 1000, 'runs/demo', True)
+    """
     p = sub.add_parser("demo", help="plan and validate a built-in part (what make demo runs)")
     p.add_argument("--part", default="l-bracket")
     p.add_argument("--trials", type=options.positive_int, default=1000)
@@ -23,7 +37,37 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Plan at the defaults, run the trials, print the plan and the summary."""
+    """Plan at the defaults, run the trials, print the plan and the summary.
+
+    Writes what ``probe validate`` writes into ``args.out`` (``plan.json``,
+    ``trials.csv``, ``summary.json``, ``campaign.json`` and the three plots).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``part``, ``trials`` and ``out``.
+
+    Returns
+    -------
+    int
+        The exit code of ``probe validate``: 0 every trial within the certified bound,
+        1 a violation, 3 no finite certificate.
+
+    Raises
+    ------
+    PartError
+        A part that names no part, before any trial runs.
+
+    Examples
+    --------
+    A real run is a campaign of ``--trials`` pybullet trials and three plots (seconds:
+    ``make demo``), too slow for an example; a bad part is refused before it starts:
+
+    >>> run(argparse.Namespace(part="no-such-part", trials=10, out="unused"))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PartError: unknown part 'no-such-part': not a file, and not a built-in ...
+    """
     part = Part.resolve(args.part)
     s = plan(part)
     out = Path(args.out)

@@ -10,13 +10,52 @@ __all__ = ["register", "run"]
 
 
 def register(sub) -> None:
-    """Add ``parts`` to the subcommands."""
+    """Add ``parts`` to the subcommands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers`` returned.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers(dest="command"))
+    >>> args = parser.parse_args(["parts"])
+    >>> args.command, args.func is run
+    ('parts', True)
+    """
     p = sub.add_parser("parts", help="list the built-in parts")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print one line per built-in: edges, radius and convexity."""
+    """Print one line per built-in: edges, radius and convexity.
+
+    Families with parameters (``gear:N``, ``random:N:SEED``) are printed as spelled.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Unused (``parts`` takes no options).
+
+    Returns
+    -------
+    int
+        0.
+
+    Examples
+    --------
+    >>> run(argparse.Namespace())
+    triangle                        3 edges  R =  30.64 mm  convex
+    rectangle                       4 edges  R =  23.58 mm  convex
+    l-bracket                       6 edges  R =  26.93 mm  non-convex
+    t-slot                         36 edges  R =  14.14 mm  non-convex
+    star                           10 edges  R =  25.00 mm  non-convex
+    gear:N
+    random:N:SEED[:star|:twist]
+    0
+    """
     for name in builtin_names():
         if ":" in name:  # a family such as gear:N, spelled with its parameters
             print(name)
