@@ -57,17 +57,25 @@ def _grad(w: np.ndarray, norm: str) -> np.ndarray:
     return g
 
 
+def _norms(x: np.ndarray, norm: str) -> np.ndarray:
+    """m-norm along the last axis (the walk's hot path; same values as norm_values)."""
+    if norm == "2":
+        return np.sqrt((x * x).sum(axis=-1))
+    return np.abs(x).sum(axis=-1) if norm == "1" else np.abs(x).max(axis=-1)
+
+
 def _ratio(Gw: np.ndarray, Gp: np.ndarray, b: float, scale: np.ndarray) -> np.ndarray:
     """Step lengths along each column of Gp until each row's slab is left (inf if never).
 
     Row i leaves ``|g_i . w| <= b`` along p at ``t = (b - sgn(g_i.p) g_i.w) / |g_i.p|``;
     rows moving less than a relative 1e-12 of their size are parallel to p.
     """
-    Gw = Gw.reshape(len(Gw), *([1] * (Gp.ndim - 1)))
+    if Gp.ndim == 2:
+        Gw = Gw[:, None]
     absp = np.abs(Gp)
-    moving = absp > 1e-12 * scale.reshape(Gw.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(moving, (b - np.sign(Gp) * Gw) / np.where(moving, absp, 1.0), np.inf)
+    moving = absp > 1e-12 * scale
+    t = (b - np.sign(Gp) * Gw) / np.where(moving, absp, 1.0)
+    t[~moving] = np.inf
     return np.maximum(t, 0.0)
 
 
@@ -87,8 +95,8 @@ def walk(G: np.ndarray, b: float, norm: str, start: np.ndarray) -> np.ndarray | 
     Returns
     -------
     numpy.ndarray of shape (d,), or None
-        A point of S (a vertex unless the walk met a degenerate corner), or None when
-        ``start`` is not usable (zero, or along an unbounded direction of S).
+        A vertex of S, or None when ``start`` is not usable (zero, or along an
+        unbounded direction of S).
 
     Examples
     --------
@@ -99,55 +107,65 @@ def walk(G: np.ndarray, b: float, norm: str, start: np.ndarray) -> np.ndarray | 
     (True, 1.732051)
     """
     k, d = G.shape
-    scale = np.linalg.norm(G, axis=1)
+    scale = np.sqrt((G * G).sum(axis=1))
     u = np.asarray(start, float)
-    reach = float(np.abs(G @ u).max()) if k else 0.0
+    Gw = G @ u
+    reach = float(np.abs(Gw).max()) if k else 0.0
     if not reach > 0:
         return None
     w = u * (b / reach)
-    # Phase 1: climb inside faces until d tight rows fix a vertex.
-    for _ in range(d + 1):
-        Gw = G @ w
-        tight = np.abs(Gw) >= b * (1.0 - _TIGHT)
-        A = G[tight]
-        _, s, Vt = np.linalg.svd(A, full_matrices=True) if len(A) else (None, [], np.eye(d))
-        r = int((np.asarray(s) > 1e-10 * max(float(s[0]) if len(s) else 0.0, 1e-300)).sum())
-        if r >= d:
-            break
-        null = Vt[r:]
-        p = null.T @ (null @ _grad(w, norm))
-        if np.linalg.norm(p) <= 1e-12 * np.linalg.norm(w):
-            p = null[0]
-        if _grad(w, norm) @ p < 0:
+    Gw *= b / reach
+    # Phase 1: climb inside faces, one tight row at a time (an explicit basis, so that
+    # duplicate or antipodal rows never make it singular), until d rows fix a vertex.
+    basis = [int(np.argmax(np.abs(Gw)))]
+    Q = (G[basis[0]] / scale[basis[0]])[None, :]
+    while len(basis) < d:
+        grad = _grad(w, norm)
+        p = grad - Q.T @ (Q @ grad)
+        if not np.sqrt(p @ p) > 1e-12 * np.sqrt(grad @ grad):
+            # The gradient is normal to the face: any direction in it ascends (convexity).
+            resid = np.eye(d) - Q.T @ Q
+            p = resid[int(np.argmax((resid * resid).sum(axis=1)))]
+        p = p / np.sqrt(p @ p)  # unit: _ratio's parallel test is relative to |g|
+        if grad @ p < 0:
             p = -p
-        t = float(_ratio(Gw, G @ p, b, scale).min())
-        if not np.isfinite(t):
+        Gp = G @ p
+        t = _ratio(Gw, Gp, b, scale)
+        i = int(np.argmin(t))
+        if not np.isfinite(t[i]):
             return None  # S unbounded along p
-        w = w + t * p
-    else:
-        return w
+        w = w + t[i] * p
+        Gw = Gw + t[i] * Gp
+        q = G[i] - Q.T @ (Q @ G[i])
+        qn = float(np.sqrt(q @ q))
+        if not qn > 1e-12 * scale[i]:
+            return w  # rounding left no new independent row: stop at this face point
+        basis.append(i)
+        Q = np.vstack([Q, q / qn])
     # Phase 2: pivot to the farthest adjacent vertex while it is strictly farther.
-    best = float(norm_values(w, norm))
+    best = float(_norms(w, norm))
     for _ in range(_MAX_PIVOTS):
-        Gw = G @ w
-        order = np.argsort(-np.abs(Gw), kind="stable")[:d]
-        M = np.sign(Gw[order])[:, None] * G[order]
+        M = np.sign(Gw[basis])[:, None] * G[basis]
         try:
-            E = -np.linalg.inv(M)  # column j keeps the other d - 1 rows tight
+            E = -np.linalg.inv(M)  # column j leaves row basis[j], keeps the others tight
         except np.linalg.LinAlgError:
             break
-        if not np.isfinite(E).all():
-            break
-        t = _ratio(Gw, G @ E, b, scale).min(axis=0)
+        GE = G @ E
+        # Parallel test relative to |g| |e_j|, as for unit directions.
+        T = _ratio(Gw, GE, b, scale[:, None] * np.sqrt((E * E).sum(axis=0))[None, :])
+        block = np.argmin(T, axis=0)
+        t = T[block, np.arange(d)]
         ok = np.isfinite(t)
         if not ok.any():
             break
-        cand = w[None, :] + (np.where(ok, t, 0.0)[:, None] * E.T)
-        norms = np.where(ok, norm_values(cand, norm), -np.inf)
+        cand = w[None, :] + np.where(ok, t, 0.0)[:, None] * E.T
+        norms = np.where(ok, _norms(cand, norm), -np.inf)
         j = int(np.argmax(norms))
         if not norms[j] > best * (1.0 + 1e-12):
             break
         w, best = cand[j], float(norms[j])
+        Gw = Gw + t[j] * GE[:, j]
+        basis[j] = int(block[j])
     return w
 
 
