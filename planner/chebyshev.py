@@ -122,6 +122,14 @@ def minimax_in_ball(
     p = p * np.minimum(1.0, 0.999 * sigma / np.maximum(nrm, 1e-300))[:, None]
     o = p / scale
     F = worst_residuals(model, o, R, used)
+    blind = np.flatnonzero(~np.isfinite(F))
+    if blind.size:
+        # A start where a read ray misses (an oversized ball, far from the part) gives
+        # the linearization nothing to pull that probe back with: start those rows at
+        # the nominal pose instead, where every ray of a valid plan meets the part.
+        F0 = worst_residuals(model, np.zeros((blind.size, n)), R[blind], used[blind])
+        back = blind[F0 < F[blind]]
+        o[back], p[back], F[back] = 0.0, 0.0, F0[F0 < F[blind]]
     delta = np.full(len(o), 2.0 * sigma)
     tiny = 1e-10 * eps
     active = np.ones(len(o), bool)
@@ -143,10 +151,14 @@ def minimax_in_ball(
         pred = F[rows] - np.where(m, np.abs(lin), 0.0).max(axis=1)
         o_new = o[rows] + u / scale
         F_new = worst_residuals(model, o_new, R[rows], used[rows])
-        ared = F[rows] - F_new
         stationary = pred <= tiny
         with np.errstate(divide="ignore", invalid="ignore"):
+            ared = F[rows] - F_new  # inf - inf where both poses miss
             rho = np.where(stationary, 0.0, ared / pred)
+        # From a pose where a read ray misses, reaching one where every ray hits is
+        # progress; staying where one misses is not (inf / inf says neither).
+        lost = ~np.isfinite(F[rows])
+        rho = np.where(lost, np.where(np.isfinite(F_new), 1.0, 0.0), rho)
         accept = ~stationary & (rho >= 0.01)
         step = np.abs(u).max(axis=1)
         # Madsen's update: shrink on poor agreement, grow on good agreement.

@@ -69,7 +69,7 @@ def polish_in_ball(
     model : ReadingModel
     R, used : numpy.ndarray, shape (B, k)
     o0 : numpy.ndarray, shape (B, 3)
-        Starting poses in the ball.
+        Starting poses (pulled back onto the ball where outside it).
     sigma : float
     norm : {"1", "2", "inf"}
     iters : int
@@ -86,6 +86,11 @@ def polish_in_ball(
     d = model_dim(model)
     scale = pose_scale(d, rad)
     poses = np.array(o0, float).reshape(-1, d)
+    # A start outside the ball is pulled back onto it radially: the values returned
+    # are always the worst residual at a pose of the closed ball.
+    size = ball_norms(weighted(poses, rad), norm)
+    out = size > sigma
+    poses[out] *= (sigma * (1.0 - 1e-15) / size[out])[:, None]
     values = worst_residuals(model, poses, R, used)
     for b in range(len(poses)):
         o, F = poses[b].copy(), float(values[b])

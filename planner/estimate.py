@@ -73,6 +73,7 @@ from planner.estimate_result import Estimate, EstimateBatch
 from planner.gamma_batch import batch_gamma
 from planner.linearization import linearization_factor, linearization_factors
 from planner.reading_model import ReadingModel, pose_scale, weighted
+from planner.reading_screen import screen_readings
 
 __all__ = [
     "ReadingModel",
@@ -89,6 +90,9 @@ __all__ = [
 ]
 
 ESTIMATORS = ("consistent", "minimax", "lsq", "nonlinear")
+#: Rows the Chebyshev fit leaves at most this many times the tolerance above it (or at
+#: an infinite residual) are fitted again from a second start.
+RESTART_BELOW = 2.0
 
 
 def _gauss_newton(model: ReadingModel, R: np.ndarray, used: np.ndarray, iters: int) -> np.ndarray:
@@ -193,24 +197,28 @@ def estimate_batch(
         raise PlanError(f"eps and sigma must be positive and finite, got {eps} and {sigma}")
     n = model_dim(model)
     used = np.isfinite(R)
+    kinds = screen_readings(model, R, eps, ball, norm)
+    fit = kinds.fit  # the finite readings within reach (all of them, in the usual case)
     enough = used.sum(axis=1) >= n
     tol = eps * (1.0 + rtol) + 1e-12 * rad
     B = len(R)
     cheb = np.full(B, np.nan)
+    cheb[kinds.out_of_reach] = math.inf  # no pose explains a reading: decided here
+    open_ = enough & ~kinds.out_of_reach
     if method == "minimax":
         poses = np.zeros((B, n))
-        todo = np.flatnonzero(enough)
+        todo = np.flatnonzero(open_)
         consistent = np.zeros(B, bool)
     else:
         iters = {"lsq": 1, "consistent": 8, "nonlinear": 20}[method]
-        poses = _gauss_newton(model, R, used, iters)
+        poses = _gauss_newton(model, R, fit, iters)
         in_ball = ball_norms(weighted(poses, rad), norm) <= ball
-        consistent = enough & in_ball & (worst_residuals(model, poses, R, used) <= tol)
-        todo = np.flatnonzero(enough & ~consistent)
+        consistent = open_ & in_ball & (worst_residuals(model, poses, R, fit) <= tol)
+        todo = np.flatnonzero(open_ & ~consistent)
     if todo.size and method != "minimax":
         # Any pose of the ball within tol settles consistency: Lawson's cheap iteration
         # finds one for most rows; the trust-region fit decides the rest.
-        o_l, f_l = lawson_in_ball(model, R[todo], used[todo], poses[todo], ball, norm, tol)
+        o_l, f_l = lawson_in_ball(model, R[todo], fit[todo], poses[todo], ball, norm, tol)
         settled = f_l <= tol
         done = todo[settled]
         consistent[done] = True
@@ -219,38 +227,77 @@ def estimate_batch(
             poses[done] = o_l[settled]
         todo = todo[~settled]
     if todo.size:
-        # Only the minimax method needs the optimum itself.
-        stop = None if method == "minimax" else tol
-        o_mm, cheb[todo] = minimax_in_ball(
-            model, R[todo], used[todo], poses[todo], eps, ball, norm, stop_below=stop
-        )
-        consistent[todo] = cheb[todo] <= tol
+        o_mm, f_mm = _fit_in_ball(model, R, fit, todo, poses[todo], eps, ball, norm, method, tol)
+        cheb[todo] = f_mm
+        consistent[todo] = f_mm <= tol
         if method in ("consistent", "minimax"):
             poses[todo] = o_mm
-        # The batched fit stays strictly inside the ball: where it stops just above
-        # eps, an exact LP on the ball's faces has the last word.
-        near = todo[~consistent[todo] & (cheb[todo] <= 1.05 * tol)]
-        if near.size:
-            o_p, f_p = polish_in_ball(model, R[near], used[near], poses[near], ball, norm)
-            better = f_p < cheb[near]
-            cheb[near[better]] = f_p[better]
-            consistent[near] = cheb[near] <= tol
-            if method in ("consistent", "minimax"):
-                poses[near[better]] = o_p[better]
     poses[~enough] = 0.0
+    h = model.readings(poses)
+    blind = kinds.blind & enough[:, None]
+    if blind.any():
+        # A beam that saw nothing is explained only by a pose where the model's ray
+        # misses the part too (never at a pose of a valid plan's ball).
+        seen = np.isnan(h) | ~blind
+        consistent &= seen.all(axis=1)
     with np.errstate(invalid="ignore"):  # a ray that misses reads NaN: so is its residual
-        residuals = np.where(used, model.readings(poses) - np.where(used, R, 0.0), np.nan)
+        residuals = np.where(used, h - np.where(used, R, 0.0), np.nan)
+    # A blind beam's residual is -inf where the model's ray hits (NaN where it misses
+    # too); a reading of -inf is infinitely far from any.
+    residuals = np.where(blind & ~np.isnan(h), -np.inf, residuals)
+    residuals = np.where(R == -np.inf, np.inf, residuals)
     residuals[~enough] = np.nan
     # Row maxima over the probes read (NaN rows: too few readings), without nanmax's
     # per-row warnings and copies.
-    worst = np.where(used, np.abs(np.where(used, residuals, 0.0)), -np.inf)
-    worst = np.where(np.isnan(worst), np.inf, worst).max(axis=1)
+    counted = used | (R == -np.inf) | blind
+    worst = np.where(counted, np.abs(np.where(counted, residuals, 0.0)), -np.inf)
+    worst = np.where(np.isnan(worst) & used, np.inf, worst)
+    worst = np.where(np.isnan(worst), -np.inf, worst).max(axis=1)
     worst[~enough] = np.nan
     if gamma:
         gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
     else:
         gammas = np.where(enough, np.nan, np.inf)
     return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb, n)
+
+
+def _fit_in_ball(model, R, fit, todo, starts, eps, ball, norm, method, tol):
+    """The Chebyshev fit in the ball for rows ``todo`` (the trust-region fit, then an
+    exact LP where it stops just above eps), restarted once where it ends unsettled.
+
+    The fit is local: where it ends at an infinite worst residual (the search reached
+    poses where a read ray misses) or within ``RESTART_BELOW`` tol (a local minimum
+    just above eps; true readings at the noise's corners make such ones), it runs
+    again from a second start, the nominal pose (or, when it started there, the
+    least-squares pose), and the better result is kept.
+    """
+    stop = None if method == "minimax" else tol  # only the minimax method needs the optimum
+    o, f = _fit_once(model, R[todo], fit[todo], starts, eps, ball, norm, stop, tol)
+    again = np.flatnonzero((f > tol) & (~np.isfinite(f) | (f <= RESTART_BELOW * tol)))
+    if again.size:
+        rows = todo[again]
+        nominal = ~(np.abs(starts[again]) > 0).any(axis=1)
+        second = np.zeros((again.size, starts.shape[1]))
+        if nominal.any():
+            least = _gauss_newton(model, R[rows[nominal]], fit[rows[nominal]], 8)
+            second[nominal] = least
+        o2, f2 = _fit_once(model, R[rows], fit[rows], second, eps, ball, norm, stop, tol)
+        better = f2 < f[again]
+        o[again[better]], f[again[better]] = o2[better], f2[better]
+    return o, f
+
+
+def _fit_once(model, R, fit, starts, eps, ball, norm, stop, tol):
+    """One trust-region Chebyshev fit, then the exact LP on rows just above ``tol``."""
+    o, f = minimax_in_ball(model, R, fit, starts, eps, ball, norm, stop_below=stop)
+    # The batched fit stays strictly inside the ball: where it stops just above eps,
+    # an exact LP on the ball's faces has the last word.
+    near = np.flatnonzero((f > tol) & (f <= 1.05 * tol))
+    if near.size:
+        o_p, f_p = polish_in_ball(model, R[near], fit[near], o[near], ball, norm)
+        better = f_p < f[near]
+        o[near[better]], f[near[better]] = o_p[better], f_p[better]
+    return o, f
 
 
 def estimate_many(
