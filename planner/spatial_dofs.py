@@ -50,10 +50,28 @@ def parse_spatial_dofs(spec: str | Sequence[int] | Sequence[str] | None) -> tupl
     """Spatial pose coordinates to plan for: ``"x,y,z,rx,ry"``, ``"xyzrz"``, names or
     indices (0-5); all six for None.
 
+    Returns
+    -------
+    tuple of int
+        The coordinate indices, sorted (0-2 the translations, 3-5 the rotations).
+
     Raises
     ------
     PlanError
         An unknown name, a repeat, or none.
+
+    Examples
+    --------
+    >>> parse_spatial_dofs("rz,x"), parse_spatial_dofs([5, "x"])
+    ((0, 5), (0, 5))
+    >>> parse_spatial_dofs("x,w")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: dofs: expected names among x, y, z, rx, ry, rz ... got 'x,w'
+    >>> parse_spatial_dofs("xx")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: dofs: name each of x, y, z, rx, ry, rz at most once, got 'xx'
     """
     if spec is None:
         return tuple(range(6))
@@ -80,7 +98,15 @@ def parse_spatial_dofs(spec: str | Sequence[int] | Sequence[str] | None) -> tupl
 
 
 def dof_spec(dofs: Sequence[int]) -> str:
-    """The ``--dofs`` text of coordinate indices: ``(0, 1, 2, 3, 4)`` -> ``"x,y,z,rx,ry"``."""
+    """The ``--dofs`` text of coordinate indices: ``(0, 1, 2, 3, 4)`` -> ``"x,y,z,rx,ry"``.
+
+    The inverse of :func:`parse_spatial_dofs` on sorted indices.
+
+    Examples
+    --------
+    >>> dof_spec((0, 1, 2, 3, 4)), dof_spec(parse_spatial_dofs("rz,x"))
+    ('x,y,z,rx,ry', 'x,rz')
+    """
     return ",".join(SPATIAL_DOF_NAMES[d] for d in dofs)
 
 
@@ -95,6 +121,17 @@ def unobservable_motions(G: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
     dropped : tuple of int
         Coordinates whose removal leaves the others observable (the null space's
         largest components, by pivoted QR), sorted.
+
+    Examples
+    --------
+    Probes that read x, y, z and R rx only leave the two other rotations unseen:
+
+    >>> G = np.eye(6)[:4]
+    >>> motions, dropped = unobservable_motions(G)
+    >>> dropped, (np.round(motions, 6) + 0.0).tolist()
+    ((4, 5), [[0.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    >>> unobservable_motions(np.eye(6))[1]  # every motion seen
+    ()
     """
     G = np.asarray(G, float).reshape(-1, 6)
     m = 6 - rank(G)
@@ -154,6 +191,30 @@ def unobservable_message(
 
     Only motions of the coordinates ``dofs`` count (the others are taken as known), and
     the suggested ``--dofs`` is a subset of them.
+
+    Parameters
+    ----------
+    G : numpy.ndarray, shape (k, 6)
+        Weighted gradients ``(x, y, z, R rx, R ry, R rz)`` of the candidates.
+    centroid : numpy.ndarray, shape (3,)
+        The rotation center, for describing rotation axes in the part's frame.
+    radius : float
+        The rotation weight R.
+    dofs : sequence of int
+        The coordinates being planned for.
+
+    Examples
+    --------
+    Probes that read only the translations: every rotation is unseen, and a plan of
+    the rotations alone has nothing left to suggest:
+
+    >>> G = np.eye(6)[:3]
+    >>> unobservable_message(G, np.zeros(3), 2.0).split("; ")[1]
+    'plan the other coordinates with --dofs x,y,z'
+    >>> unobservable_message(G, np.zeros(3), 2.0, dofs=(3, 4, 5)).endswith("by any probe")
+    True
+    >>> print(unobservable_message(np.eye(6)[:5], np.zeros(3), 2.0, dofs=(0, 1, 2, 3, 4)))
+    None
     """
     G = np.asarray(G, float).reshape(-1, 6)
     known = [d for d in range(6) if d not in dofs]
