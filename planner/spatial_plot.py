@@ -33,9 +33,32 @@ MAX_FACES = 6000
 def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: int = MAX_FACES):
     """Draw the part, its beams and contacts in 3-D; write a PNG when ``path`` is given.
 
+    Parameters
+    ----------
+    strategy : planner.spatial_plan.SpatialStrategy
+    path : str or Path, optional
+        Where to save (any format matplotlib writes).
+    max_faces : int
+        Most untargeted triangles drawn (an even sample); targeted facets always are.
+
     Returns
     -------
     matplotlib.figure.Figure
+        Not registered with pyplot: nothing to close, nothing shown.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_plan import plan_mesh
+    >>> s = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
+    >>> out = Path(tempfile.mkdtemp()) / "tetrahedron.png"
+    >>> fig = plot_spatial_strategy(s, out, max_faces=1)
+    >>> out.read_bytes()[:4], s.count
+    (b'\x89PNG', 12)
+    >>> print(fig.axes[0].get_title())
+    tetrahedron: 12 probes, Gamma 0.0949 mm (all 0.0949), certified 0.135
+    sigma 0.5, eps 0.025, 2-norm, 4 facets
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
