@@ -31,6 +31,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -133,40 +134,69 @@ def cli_seconds(plan_path: Path, trials: int, work: Path, workers: int = 1) -> f
     return cli_run(plan_path, trials, work, workers)["seconds"]
 
 
-def campaign_seconds(s: Strategy, trials: int, work: Path, **kwargs) -> float:
-    """Wall time of one fresh in-process campaign (what ``probe validate`` runs)."""
+#: Repeats of the small campaign and of the start-up run (interleaved; see constant_cost).
+_SMALL_REPEATS = 30
+
+
+def _timed_campaign(s: Strategy, trials: int, work: Path, **kwargs) -> tuple[float, float]:
+    """(wall, CPU) seconds of one fresh in-process campaign (CPU: this process's, all
+    threads; with one worker every trial runs here, pybullet included)."""
     from sim.campaign import run_campaign
 
     out = work / f"campaign-{trials}-{kwargs.get('workers', 1)}"
     shutil.rmtree(out, ignore_errors=True)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     run_campaign(s, trials, out, progress=False, **kwargs)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def constant_cost(s: Strategy, plan_path: Path, work: Path, small: int, large: int) -> dict:
-    """Marginal trials/s at two campaign sizes, and ``probe validate``'s peak memory there.
+    """Trials/s of a campaign of ``small`` and of ``large`` trials, and the command's memory.
 
-    Each rate is differenced between two in-process campaigns (the code ``probe
-    validate`` runs, its chunking and ``trials.csv`` included), so start-up cancels:
-    n and 2n trials for the small size (each the least of 5 repeats, the least
-    disturbed by other load on the machine), n / 2 and n for the large one. Memory is
-    the whole command's peak resident size (plots included) at n trials.
+    A campaign of n trials costs a start-up S (its files, the runner's pybullet scene)
+    and then its trials; its rate is ``(n - 1) / (t(n) - t(1))``: the same work at both
+    ends (a whole campaign of n trials, its chunking, ``trials.csv`` and summary
+    included), less the same start-up (a campaign of one trial). The small end's
+    difference is ~0.1 s, so it is summed over :data:`_SMALL_REPEATS` campaigns (30,000
+    trials), each beside a start-up run (interleaved, so drifting load falls on both),
+    and timer and per-run jitter are well under 1%; the large end is one campaign, run
+    halfway through them, less the median start-up. Both in wall time and in CPU time
+    (``trials_per_s_cpu``; on a loaded machine the CPU rates are the ones to compare:
+    with one worker every trial runs in this process).
+
+    Memory is ``probe validate``'s peak resident size (plots included) at ``small``,
+    ``large / 4`` and ``large`` trials: past 20,000 trials the error scatter is capped
+    and chunks are full, so ``rss_growth_bytes_per_trial`` (between the last two) is
+    what each further trial costs.
     """
-
-    def least(n: int, repeats: int) -> float:
-        return min(campaign_seconds(s, n, work) for _ in range(repeats))
-
-    rates = []
-    for n, repeats in ((small, 5), (large // 2, 1)):
-        rates.append(n / max(least(2 * n, repeats) - least(n, repeats), 1e-9))
-    rss = [cli_run(plan_path, n, work)["max_rss_mb"] for n in (small, large)]
+    ones = []
+    walls, cpus = [0.0, 0.0], [0.0, 0.0]
+    for i in range(_SMALL_REPEATS):
+        if i == _SMALL_REPEATS // 2:  # the large run in the middle: the same load, on average
+            w, c = _timed_campaign(s, large, work)
+        one = _timed_campaign(s, 1, work)
+        ones.append(one)
+        w_small, c_small = _timed_campaign(s, small, work)
+        walls[0] += w_small - one[0]
+        cpus[0] += c_small - one[1]
+    one_wall = float(np.median([o[0] for o in ones]))
+    one_cpu = float(np.median([o[1] for o in ones]))
+    walls[1], cpus[1] = w - one_wall, c - one_cpu
+    n = [_SMALL_REPEATS * (small - 1), large - 1]
+    rates = [n[i] / max(walls[i], 1e-9) for i in range(2)]
+    cpu_rates = [n[i] / max(cpus[i], 1e-9) for i in range(2)]
+    rss_trials = [small, large // 4, large]
+    rss = [cli_run(plan_path, t, work)["max_rss_mb"] for t in rss_trials]
     return {
         "trials": [small, large],
         "trials_per_s": rates,
         "rate_ratio": rates[1] / rates[0],
+        "trials_per_s_cpu": cpu_rates,
+        "cpu_rate_ratio": cpu_rates[1] / cpu_rates[0],
+        "startup_s": one_wall,
+        "rss_trials": rss_trials,
         "max_rss_mb": rss,
-        "rss_growth_bytes_per_trial": (rss[1] - rss[0]) * 2**20 / (large - small),
+        "rss_growth_bytes_per_trial": (rss[2] - rss[1]) * 2**20 / (rss_trials[2] - rss_trials[1]),
         "goal_rate_ratio": [1 - GOAL_CONSTANT, 1 + GOAL_CONSTANT],
     }
 
@@ -321,43 +351,94 @@ def parallel_capacity(seconds: float = 1.0) -> float:
     return 2.0 * wall(1) / wall(2)
 
 
+def _worker_cpu(pids: list[int]) -> float:
+    """CPU seconds (all threads) the processes ``pids`` have used so far."""
+    import psutil  # a dependency of dask.distributed
+
+    return sum(sum(psutil.Process(p).cpu_times()[:2]) for p in pids)
+
+
+def _differenced(samples: dict[int, list[tuple]], short: int, long: int) -> dict:
+    """Per-trial figures between the short and long runs: each (wall, client CPU, worker
+    CPU) pair of runs differenced; the best wall rate (the least disturbed), mean CPU."""
+    n = long - short
+    pairs = list(zip(samples[short], samples[long], strict=True))
+    wall = max(n / max(b[0] - a[0], 1e-9) for a, b in pairs)
+    client = float(np.mean([(b[1] - a[1]) / n for a, b in pairs]))
+    workers = float(np.mean([(b[2] - a[2]) / n for a, b in pairs]))
+    return {"rate": wall, "client_cpu_s": client, "worker_cpu_s": workers}
+
+
 def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
-    """Differenced Dask rates for 1 and 2 local workers, and whether rows stay in order.
+    """Dask with 1 and 2 local workers: differenced rates, CPU per trial, trial order.
 
-    Each worker count gets its own ``LocalCluster``, started first and reached through
-    its address (as ``--dask-address`` does), so cluster start-up is not timed; a warm-up
-    campaign builds every worker's runner, and the short and long campaigns that follow
-    difference away what is left (the client's connection, the first chunks).
+    Each worker count gets the ``LocalCluster`` that ``--executor dask`` starts
+    (:func:`sim.executors.local_cluster`, its configuration included), started first
+    and reached through its address (as ``--dask-address`` does), so cluster start-up is
+    not timed; a warm-up campaign builds every worker's runner, and short and long
+    campaigns (twice each) difference away what is left (the client's connection, the
+    first task).
+
+    Beside the rates, CPU per trial: the workers' (all their threads), and this
+    process's, which holds the client and the scheduler. With two workers on two cores,
+    every CPU-second the client and scheduler spend is taken from a worker, so on an
+    idle machine two workers can reach at most ``cpu_speedup_bound = 2 w1 / (w2 + c2)``
+    (w: worker CPU per trial, c: client and scheduler CPU per trial), whatever the load
+    now. The same figures for the local process pool (its workers' CPU counted when the
+    pool has ended) compare the two.
     """
-    from distributed import LocalCluster
+    from distributed import Client
 
+    from sim.executors import local_cluster
     from sim.records import read_block
 
-    def seconds(workers: int, n: int, address: str) -> float:
-        elapsed = campaign_seconds(s, n, work, workers=workers, executor="dask", address=address)
-        rows = read_block(work / f"campaign-{n}-{workers}" / "trials.csv")["trial"]
-        if rows.tolist() != list(range(n)):
-            raise SystemExit("bench_sim: Dask rows are not in trial order")
-        return elapsed
-
     short = max(1, trials // 5)
-    rates = {}
+
+    def run(n: int, pids, **kw) -> tuple[float, float, float]:
+        w0 = _worker_cpu(pids)
+        wall, cpu = _timed_campaign(s, n, work, **kw)
+        if kw.get("executor") == "dask":
+            rows = read_block(work / f"campaign-{n}-{kw['workers']}" / "trials.csv")["trial"]
+            if rows.tolist() != list(range(n)):
+                raise SystemExit("bench_sim: Dask rows are not in trial order")
+        return wall, cpu, _worker_cpu(pids) - w0
+
+    out = {}
     for w in (1, 2):
-        with LocalCluster(
-            n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None
-        ) as cluster:
+        with local_cluster(w) as cluster:
             address = cluster.scheduler_address
-            seconds(w, 2 * w * 64, address)  # warm-up: every worker builds its runner
-            # The least of two differenced measurements: the least disturbed by other load.
-            rates[w] = max(
-                differenced_rate(lambda n, w=w, a=address: seconds(w, n, a), short, trials)
-                for _ in range(2)
-            )
+            with Client(address) as c:
+                pids = list(c.run(os.getpid).values())
+            kw = {"workers": w, "executor": "dask", "address": address}
+            run(2 * w * 64, pids, **kw)  # warm-up: every worker builds its runner
+            samples = {short: [], trials: []}
+            for _ in range(2):
+                for n in (short, trials):
+                    samples[n].append(run(n, pids, **kw))
+            out[w] = _differenced(samples, short, trials)
+    pool = {short: [], trials: []}
+    for _ in range(2):
+        for n in (short, trials):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            wall, cpu, _ = run(n, [], workers=2)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended
+            pool[n].append((wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)))
+    local = _differenced(pool, short, trials)
+    w1, w2, c2 = out[1]["worker_cpu_s"], out[2]["worker_cpu_s"], out[2]["client_cpu_s"]
+    us = 1e6
     return {
-        "one_worker": rates[1],
-        "two_workers": rates[2],
-        "speedup": rates[2] / rates[1],
+        "one_worker": out[1]["rate"],
+        "two_workers": out[2]["rate"],
+        "speedup": out[2]["rate"] / out[1]["rate"],
         "parallel_capacity": parallel_capacity(),
+        "worker_cpu_us_per_trial": [out[1]["worker_cpu_s"] * us, w2 * us],
+        "client_cpu_us_per_trial": [out[1]["client_cpu_s"] * us, c2 * us],
+        "cpu_speedup_bound": 2 * w1 / (w2 + c2),
+        "local_pool": {
+            "two_workers": local["rate"],
+            "worker_cpu_us_per_trial": local["worker_cpu_s"] * us,
+            "parent_cpu_us_per_trial": local["client_cpu_s"] * us,
+        },
     }
 
 
@@ -413,14 +494,19 @@ def main(argv=None) -> int:
         if args.constant:
             small, large = (int(v) for v in args.constant.split(","))
             c = constant_cost(s, plan_path, work, small, large)
-            r, m = c["trials_per_s"], c["max_rss_mb"]
+            r, rc, m = c["trials_per_s"], c["trials_per_s_cpu"], c["max_rss_mb"]
             print(
                 f"  constant cost       {r[0]:9.0f} / {r[1]:.0f} trials/s at {small} / {large} "
                 f"trials: {c['rate_ratio']:.3f} (goal within {GOAL_CONSTANT:.0%} of 1)"
             )
             print(
-                f"  peak memory         {m[0]:9.1f} / {m[1]:.1f} MB: "
-                f"{c['rss_growth_bytes_per_trial']:.0f} bytes a trial"
+                f"    by CPU time       {rc[0]:9.0f} / {rc[1]:.0f} trials per CPU-s: "
+                f"{c['cpu_rate_ratio']:.3f} (start-up {c['startup_s']:.3f} s differenced away)"
+            )
+            print(
+                f"  peak memory         {' / '.join(f'{x:.1f}' for x in m)} MB at "
+                f"{' / '.join(map(str, c['rss_trials']))} trials: "
+                f"{c['rss_growth_bytes_per_trial']:.0f} bytes a further trial"
             )
             payload["constant_cost"] = c
         if not args.no_dask:
@@ -436,6 +522,21 @@ def main(argv=None) -> int:
                 print(
                     f"  two busy processes  {d['parallel_capacity']:9.2f}x one "
                     "(what this machine's other load leaves for two workers)"
+                )
+                wc, cc, lp = (
+                    d["worker_cpu_us_per_trial"],
+                    d["client_cpu_us_per_trial"],
+                    d["local_pool"],
+                )
+                print(
+                    f"  dask CPU per trial  workers {wc[0]:.1f} / {wc[1]:.1f} us, client+scheduler "
+                    f"{cc[0]:.1f} / {cc[1]:.1f} us (1 / 2 workers): at most "
+                    f"{d['cpu_speedup_bound']:.2f}x on two idle cores"
+                )
+                print(
+                    f"  local pool (2)      workers {lp['worker_cpu_us_per_trial']:.1f} us, "
+                    f"parent {lp['parent_cpu_us_per_trial']:.1f} us a trial; "
+                    f"{lp['two_workers']:.0f} trials/s"
                 )
                 payload["dask"] = {**d, "trials": args.dask_trials, "goal_speedup": GOAL_DASK}
         if args.spatial_trials:

@@ -47,7 +47,7 @@ __all__ = [
     "EXECUTORS",
 ]
 
-#: At least this many chunks per worker, for balance and rows on disk early.
+#: At least this many chunks per worker (of several), for balance.
 _CHUNKS_PER_WORKER = 4
 #: Chunks are not cut below this many trials while every worker still gets one.
 MIN_CHUNK = 512
@@ -56,26 +56,30 @@ MIN_CHUNK = 512
 def chunk_size(probes: int, todo: int, workers: int, batches: int = 1) -> int:
     """Trials per task: at most ``batches`` ray batches, in whole rounds of the workers.
 
-    Campaigns come in at least a few chunks per worker, so their rows reach the disk as
-    they go, and the chunk count is a multiple of the workers, so none waits on the
-    others' last chunk; but no chunk is cut below :data:`MIN_CHUNK` trials unless a
-    worker would then sit idle: each chunk pays a fixed cost (the ray batch call, the
-    estimator's iterations), and small chunks would make a short campaign's trials
-    dearer than a long one's. Dask tasks take several batches
-    (:data:`sim.executors.DASK_BATCHES_PER_TASK`): each costs its client and scheduler
-    milliseconds of CPU that two workers on two cores would otherwise have.
+    Each chunk pays a fixed cost (the ray batch call, the estimator's iterations: a few
+    milliseconds, 5-15% of a 512-trial chunk's time), so chunks are as large as they
+    may be. One worker takes equal chunks of at most ``batches`` ray batches (rows
+    still reach the disk every batch or so), so a short campaign's trials cost what a
+    long one's do. Several workers get at least a few chunks each, for balance, in a
+    multiple of the workers, so none waits on the others' last chunk; but no chunk is
+    cut below :data:`MIN_CHUNK` trials unless a worker would then sit idle. Dask tasks
+    take several batches (:data:`sim.executors.DASK_BATCHES_PER_TASK`): each costs its
+    client and scheduler milliseconds of CPU that two workers on two cores would
+    otherwise have.
 
     Examples
     --------
     >>> chunk_size(10, 30_000, 1), chunk_size(10, 20_000, 2), chunk_size(10, 3000, 1)
-    (1579, 1429, 750)
+    (1579, 1429, 1500)
     >>> chunk_size(10, 1000, 1), chunk_size(10, 200, 2), chunk_size(10, 3, 2)
-    (512, 100, 2)
+    (1000, 100, 2)
     >>> chunk_size(10, 20_000, 2, batches=8), chunk_size(10, 10**6, 2, batches=8)
     (2500, 12821)
     """
     most = max(1, batches * (MAX_RAYS_PER_BATCH // max(1, probes)))
     workers = max(1, workers)
+    if workers == 1:
+        return max(1, math.ceil(todo / max(1, math.ceil(todo / most))))
     rounds = max(_CHUNKS_PER_WORKER, math.ceil(todo / (workers * most)))
     per_worker = math.ceil(todo / workers)
     size = max(math.ceil(todo / (workers * rounds)), min(MIN_CHUNK, per_worker))

@@ -289,6 +289,30 @@ def local_cluster(workers: int):
         )
 
 
+def _refused(address: str) -> None:
+    """Raise ConnectionRefusedError at once if nothing listens at a ``tcp://host:port``.
+
+    Dask's client retries a refused connection until its timeout (5 s); a plain connect
+    says so in a millisecond. Other addresses (tls://, a bare host) are left to Dask.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return
+    try:
+        url = urlsplit(address)
+        host, port = url.hostname, url.port
+    except ValueError:
+        return
+    if host and port:
+        try:
+            socket.create_connection((host, port), timeout=5.0).close()
+        except TimeoutError:
+            return  # slow, not refused: Dask decides
+        # ConnectionRefusedError (an OSError) propagates: nothing listens there.
+
+
 @contextlib.contextmanager
 def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runner]:
     try:
@@ -301,6 +325,7 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
     cluster = None
     try:
         if address:
+            _refused(address)
             client = Client(address, timeout="5s")
         else:
             cluster = local_cluster(workers)

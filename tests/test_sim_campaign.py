@@ -371,3 +371,64 @@ def test_campaign_plots_stream_the_file(rectangle, full_run, tmp_path):
     (tmp_path / "listed").mkdir()
     listed = plot_campaign(list(rows), summary, tmp_path / "listed")
     assert listed == [tmp_path / "listed" / "ratio_hist.png"] and listed[0].exists()
+
+
+def test_a_task_of_several_ray_batches_gives_the_rows_of_one_batch_each(
+    rectangle, full_run, monkeypatch
+):
+    """Dask tasks span several ray batches, run one block each: the same rows."""
+    import sim.executors as ex
+    from sim.records import format_rows
+
+    full, _ = full_run
+    # Batches of 4 trials: 40 trials are 10 blocks inside one task.
+    monkeypatch.setattr(ex, "MAX_RAYS_PER_BATCH", 4 * rectangle.count)
+    init = ex.WorkerInit.of(rectangle, NoiseModel(rectangle.eps))
+    runner = init.build()
+    try:
+        chunk = ex._chunk(runner, 7, np.arange(TRIALS))
+    finally:
+        runner.close()
+    body = (full / "trials.csv").read_bytes().split(b"\r\n", 1)[1]
+    assert chunk.text.encode() == body == format_rows(chunk.block).encode()
+
+
+def test_chunks_are_equal_and_full_for_one_worker_and_balanced_for_several():
+    from sim.campaign import MIN_CHUNK, chunk_size
+    from sim.scene import MAX_RAYS_PER_BATCH
+
+    for probes, todo in [(10, 1000), (10, 2000), (3, 10**5), (40, 7777), (10, 1)]:
+        most = MAX_RAYS_PER_BATCH // probes
+        size = chunk_size(probes, todo, 1)
+        n = -(-todo // size)
+        assert size <= most and n == -(-todo // most)  # as few chunks as batches allow
+        assert todo - (n - 1) * size >= size - n  # the last one hardly shorter
+        dask = chunk_size(probes, todo, 2, batches=8)
+        assert dask <= 8 * most and (dask >= min(MIN_CHUNK, -(-todo // 2)) or dask == most)
+
+
+def test_clusters_started_here_run_with_the_campaign_configuration():
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    from sim.executors import DASK_CONFIG, local_cluster
+
+    with local_cluster(1) as cluster, distributed.Client(cluster) as client:
+        seen = client.run(lambda: {k: dask.config.get(k) for k in DASK_CONFIG})
+    assert list(seen.values()) == [DASK_CONFIG]
+
+
+def test_a_refused_dask_address_fails_at_once():
+    import socket
+    import time
+
+    from sim.executors import _refused
+
+    with socket.socket() as s:  # a port just freed: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.perf_counter()
+    with pytest.raises(ConnectionRefusedError):
+        _refused(f"tcp://127.0.0.1:{port}")
+    assert time.perf_counter() - t0 < 2.5  # Dask's own client waits its whole 5 s
+    _refused("tls://127.0.0.1:1")  # other schemes are Dask's to judge

@@ -89,12 +89,13 @@ def test_workers_end_when_the_campaign_is_killed(tmp_path, executor):
     assert not left, f"{len(left)} worker processes outlived their campaign"
 
 
-@pytest.mark.slow
 def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
-    argv = [sys.executable, "-m", "probe_cli", "validate", "star", "--trials", "3000"]
+    from planner.strategy import load_plan
+    from sim.campaign import run_campaign
+
+    trials = 10_000  # four chunks of the star's 5 probes: the kill lands between them
+    argv = [sys.executable, "-m", "probe_cli", "validate", "star", "--trials", str(trials)]
     argv += ["--seed", "4"]
-    full = tmp_path / "full"
-    subprocess.run([*argv, "--out", str(full)], check=True, capture_output=True)
     cut = tmp_path / "cut"
     proc = subprocess.Popen(
         [*argv, "--out", str(cut)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
@@ -106,6 +107,10 @@ def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     done_before = len(read_trials(csv_path))
-    assert 0 < done_before < 3000, "the run was not interrupted mid-way"
+    assert 0 < done_before < trials, "the run was not interrupted mid-way"
     subprocess.run([*argv, "--out", str(cut)], check=True, capture_output=True)
+    # The uninterrupted run, in process (a command's start-up saved): the plan the command
+    # made and its default settings.
+    full = tmp_path / "full"
+    run_campaign(load_plan(cut / "plan.json"), trials, full, seed=4, progress=False)
     assert csv_path.read_bytes() == (full / "trials.csv").read_bytes()
