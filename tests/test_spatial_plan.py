@@ -118,7 +118,7 @@ def test_plan_mesh_fields_and_json_round_trip(tmp_path):
     assert s.count == len(s.probes) and s.gradients.shape == (s.count, 6)
     assert s.gamma_all <= s.gamma <= 1.1 * s.gamma_all * (1 + 1e-9)
     assert s.certified and s.gamma <= s.gamma_certified < 2 * s.sigma
-    assert set(s.timings) == {"candidates", "hull", "cover", "certificate"}
+    assert set(s.timings) == {"candidates", "pool", "hull", "cover", "certificate"}
     d = json.loads(s.to_json())
     assert d["schema"] == SCHEMA_V2 and d["dim"] == 3
     assert set(d["part"]) == {"name", "units", "source", "centroid", "radius", "vertices", "faces"}
@@ -142,6 +142,26 @@ def test_plan_mesh_fields_and_json_round_trip(tmp_path):
     assert back.gamma_certified == pytest.approx(s.gamma_certified, rel=1e-9)
     w = s.witness()
     assert w.gamma == pytest.approx(s.gamma, rel=1e-9) and w.displacement.shape == (6,)
+
+
+def test_large_plans_cover_the_class_hull_pool_with_the_whole_sets_gamma_all(monkeypatch):
+    import planner.spatial_plan as spatial_plan_mod
+    from planner.mesh_shapes import pin_plate
+
+    mesh = pin_plate(3, 3)
+    whole = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy")
+    monkeypatch.setattr(spatial_plan_mod, "POOL_ABOVE", 10)
+    pooled = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy")
+    note = [n for n in pooled.notes if n.startswith("pool:")]
+    assert len(note) == 1 and f"of {whole.n_candidates} candidates" in note[0]
+    assert not any(n.startswith("pool:") for n in whole.notes)
+    assert pooled.n_candidates == whole.n_candidates
+    # Gamma_all of the pool is the whole set's; the pooled cover meets the same target.
+    assert pooled.gamma_all == pytest.approx(whole.gamma_all, rel=1e-9)
+    assert pooled.gamma <= 1.1 * whole.gamma_all * (1 + 1e-9)
+    # A count proven on the pool would be no bound for the whole set.
+    assert pooled.lower_bound is None
+    assert pooled.certified
 
 
 def test_a_tampered_plan_is_refused():
