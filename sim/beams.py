@@ -109,6 +109,22 @@ class NoiseModel:
 
         The noise is drawn first, then the dropout, so a trial's stream does not depend
         on the readings it perturbs.
+
+        Returns
+        -------
+        noise : numpy.ndarray, shape (k,)
+            Within [-eps, eps] (``uniform``, ``gaussian``); zeros otherwise.
+        lost : numpy.ndarray of bool or None
+            Which readings drop out; None without dropout.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> noise, lost = NoiseModel(0.025, dropout=0.5).draw(np.random.default_rng(0), 4)
+        >>> noise.shape, bool(np.all(np.abs(noise) <= 0.025)), lost.dtype.name
+        ((4,), True, 'bool')
+        >>> NoiseModel(0.025, "none").draw(np.random.default_rng(0), 2)
+        (array([0., 0.]), None)
         """
         if self.kind == "uniform":
             noise = rng.uniform(-self.eps, self.eps, k)
@@ -184,7 +200,18 @@ class Beams:
 
     @classmethod
     def of(cls, strategy) -> Beams:
-        """Beams for a strategy's probes, each sweeping its standoff plus the part's width."""
+        """Beams for a strategy's probes, each sweeping its standoff plus the part's width.
+
+        Parameters
+        ----------
+        strategy : Strategy
+
+        Returns
+        -------
+        Beams
+            One beam per probe: its start, its direction, and
+            :func:`sim.defaults.beam_travel` of its nominal reading.
+        """
         P = strategy.probes
         nominal = np.array([p.nominal_reading for p in P])
         radius = strategy.part.radius
@@ -204,7 +231,21 @@ class Beams:
         step: float | None = None,
         resolution: float | None = None,
     ):
-        """Noise-free readings in ``scene``: distance to the first break, NaN on a miss."""
+        """Noise-free readings in ``scene``: distance to the first break, NaN on a miss.
+
+        Parameters
+        ----------
+        scene : Scene
+            The part as it stands in the scene.
+        mode : {"swept", "binary"}
+        step, resolution : float, optional
+            ``binary`` sampling step and bisection resolution; default 0.01 R and 1e-6 R.
+
+        Raises
+        ------
+        SimError
+            An unknown mode.
+        """
         if mode == "swept":
             return self.read_swept(scene)
         if mode == "binary":
@@ -224,6 +265,18 @@ class Beams:
         -------
         Beams
             ``len(poses) * len(self)`` beams, pose-major.
+
+        Examples
+        --------
+        The rectangle (centroid (20, 12.5)) turned a quarter turn: a beam from the left
+        becomes, in the part's frame, a beam from above going down:
+
+        >>> import math
+        >>> from planner import Part
+        >>> beams = Beams([[-30.0, 12.5]], [[1.0, 0.0]], 60.0)
+        >>> moved = beams.in_part_frame(Part.builtin("rectangle"), [[0.0, 0.0, math.pi / 2]])
+        >>> np.round(moved.starts, 9).tolist(), np.round(moved.dirs, 9).tolist()
+        ([[20.0, 62.5]], [[0.0, -1.0]])
         """
         o = np.asarray(poses, float).reshape(-1, 3)
         c = np.asarray(part.centroid, float)
@@ -255,6 +308,14 @@ class Beams:
 
         The scene's part is left at its nominal pose. ``binary`` beams are sampled in
         groups of poses whose samples fit one ray batch.
+
+        Parameters
+        ----------
+        scene : Scene
+        poses : (B, 3) array_like
+            Displacements (x, y, theta) from nominal.
+        mode, step, resolution
+            As for :meth:`read`.
         """
         o = np.asarray(poses, float).reshape(-1, 3)
         k = len(self)
@@ -272,6 +333,20 @@ class Beams:
         return out
 
     def read_swept(self, scene: Scene) -> np.ndarray:
+        """``swept`` readings: one horizontal ray per beam at mid-thickness, one batch.
+
+        A ray that meets another body than the part (or nothing) within its travel is
+        a miss (NaN).
+
+        Examples
+        --------
+        >>> from planner import Part
+        >>> beams = Beams([[-30.0, 12.5], [20.0, -10.0], [-30.0, 40.0]],
+        ...               [[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]], 60.0)
+        >>> with Scene(Part.builtin("rectangle")) as scene:
+        ...     np.round(beams.read_swept(scene), 9).tolist()
+        [30.0, 10.0, nan]
+        """
         z = np.full((len(self), 1), scene.thickness / 2.0)
         froms = np.hstack([self.starts, z])
         tos = np.hstack([self.starts + self.dirs * self.travel[:, None], z])
@@ -291,6 +366,17 @@ class Beams:
         -------
         list of numpy.ndarray
             Per beam, the distances of its state changes from the start, ascending.
+
+        Examples
+        --------
+        Up through the rectangle (y from 0 to 25) from 10 below it; across from the
+        left, with travel ending inside the part (no exit seen):
+
+        >>> from planner import Part
+        >>> beams = Beams([[20.0, -10.0], [-30.0, 12.5]], [[0.0, 1.0], [1.0, 0.0]], 60.0)
+        >>> with Scene(Part.builtin("rectangle")) as scene:
+        ...     [np.round(c, 9).tolist() for c in beams.read_crossings(scene)]
+        [[10.0, 35.0], [30.0]]
         """
         z = scene.thickness / 2.0
         step = 1e-7 * scene.part.radius  # past the wall just hit, far below any eps
@@ -328,6 +414,32 @@ class Beams:
         return ids == scene.part_id
 
     def read_binary(self, scene: Scene, step: float, resolution: float) -> np.ndarray:
+        """``binary`` readings: vertical beams sampled every ``step``, then bisected.
+
+        The first broken sample and the clear one before it bracket the break; the
+        bracket is halved until it is at most ``resolution``. A beam already broken at
+        its start is a sensor fault, reported as NaN, as is a beam never broken.
+
+        Parameters
+        ----------
+        scene : Scene
+        step : float
+            Sampling step along the travel (part units).
+        resolution : float
+            Width of the final bracket.
+
+        Examples
+        --------
+        Bullet accepts vertical hits slightly past a triangle's edge (up to about
+        1e-4 of its size), so binary readings can come short by that much:
+
+        >>> from planner import Part
+        >>> beams = Beams([[-30.0, 12.5], [20.0, 10.0]], [[1.0, 0.0], [0.0, 1.0]], 60.0)
+        >>> with Scene(Part.builtin("rectangle")) as scene:
+        ...     r = beams.read_binary(scene, step=0.5, resolution=1e-6)
+        >>> bool(abs(r[0] - 30.0) <= 1e-4 * 40.0), bool(np.isnan(r[1]))  # 2nd starts inside
+        (True, True)
+        """
         k = len(self)
         n_samples = int(np.ceil(self.travel.max() / step)) + 1
         t = np.arange(n_samples) * step
