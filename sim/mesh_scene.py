@@ -102,7 +102,22 @@ class MeshScene(BulletWorld):
         self._pose = np.zeros(6)
 
     def set_pose(self, displacement) -> None:
-        """Place the part at ``(x, y, z, rx, ry, rz)`` from nominal (rotation vector, rad)."""
+        """Place the part at ``(x, y, z, rx, ry, rz)`` from nominal (rotation vector, rad).
+
+        Raises
+        ------
+        ValueError
+            Not 6 numbers.
+
+        Examples
+        --------
+        >>> from planner.mesh import Mesh
+        >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
+        ...     scene.set_pose([0.0, 0.0, 0.1])
+        Traceback (most recent call last):
+        ...
+        ValueError: a spatial displacement has 6 numbers, got 3
+        """
         d = np.asarray(displacement, float).ravel()
         if d.shape != (6,):
             raise ValueError(f"a spatial displacement has 6 numbers, got {d.size}")

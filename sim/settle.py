@@ -195,6 +195,22 @@ class Settler:
             Largest yaw rate (radians per second) at release.
         steps : int
             Simulation steps (1/480 s each) before the pose is read.
+
+        Examples
+        --------
+        Without a push the rectangle lands where it was released; with a push of
+        50 mm/s it slides, then friction stops it:
+
+        >>> import numpy as np
+        >>> from planner import Part
+        >>> from sim.defaults import thickness
+        >>> part = Part.builtin("rectangle")
+        >>> settler = Settler(part, thickness(part.radius))
+        >>> still = settler.drop(np.random.default_rng(0), push=0.0, spin=0.0)
+        >>> pushed = settler.drop(np.random.default_rng(0), push=50.0, spin=0.0)
+        >>> settler.close()
+        >>> bool(np.abs(still).max() < 1e-3), bool(np.hypot(*pushed[:2]) > 0.1)
+        (True, True)
         """
         c = self.client
         yaw0 = 0.0
@@ -230,6 +246,21 @@ class Settler:
         ------
         RuntimeError
             No drop out of ``tries`` landed within sigma.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from planner import Part
+        >>> part = Part.builtin("rectangle")
+        >>> settler = Settler(part, 5.0)
+        >>> pose = settler.settled_pose(np.random.default_rng(0), sigma=0.3, norm="inf")
+        >>> bool(np.abs(pose * [1, 1, part.radius]).max() <= 0.3)
+        True
+        >>> settler.settled_pose(np.random.default_rng(0), sigma=1e-9, tries=2)
+        Traceback (most recent call last):
+        ...
+        RuntimeError: no drop of 2 landed within sigma=1e-09
+        >>> settler.close()
         """
         R = self.part.radius
         g = self.gravity

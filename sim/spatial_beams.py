@@ -98,6 +98,20 @@ class SpatialBeams:
         -------
         SpatialBeams
             ``len(poses) * len(self)`` beams, pose-major.
+
+        Examples
+        --------
+        Lifting the tetrahedron by 1 mm moves an upward beam 1 mm down in the part's
+        frame; a quarter turn about z through the centroid (5, 5, 5) leaves a beam on
+        the centroid's vertical unchanged:
+
+        >>> import math
+        >>> from planner.mesh import Mesh
+        >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
+        >>> poses = [[0, 0, 1.0, 0, 0, 0], [0, 0, 0, 0, 0, math.pi / 2]]
+        >>> moved = beam.in_part_frame(Mesh.builtin("tetrahedron"), poses)
+        >>> np.round(moved.starts, 9).tolist(), np.round(moved.dirs, 9).tolist()
+        ([[5.0, 5.0, -51.0], [5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
         """
         o = np.asarray(poses, float).reshape(-1, 6)
         c = np.asarray(mesh.centroid, float)
@@ -125,6 +139,16 @@ class SpatialBeams:
         """Noise-free readings (B, k) with the part at each of B poses (6-D displacements).
 
         The scene's part is put (and left) at its nominal pose.
+
+        Examples
+        --------
+        >>> from planner.mesh import Mesh
+        >>> from sim.mesh_scene import MeshScene
+        >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
+        >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
+        ...     r = beam.read_many(scene, [[0.0] * 6, [0, 0, 1.0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0]])
+        >>> np.round(r, 9).tolist()  # lifted: 1 further; slid along x: the base still
+        [[50.0], [51.0], [50.0]]
         """
         o = np.asarray(poses, float).reshape(-1, 6)
         scene.set_pose(np.zeros(6))
