@@ -202,3 +202,19 @@ def test_planar_covers_are_unchanged(name, method):
     count, g = PLANAR[name, method]
     assert r.count == count
     assert r.gamma == pytest.approx(g, rel=1e-9)
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_6d_cutting_planes_match_the_hull_with_or_without_the_incremental_hull(fail, monkeypatch):
+    import planner.cover.large as large
+
+    if fail:  # qhull refusing the incremental hull must leave only fresh hulls
+
+        def refuse(*args, **kwargs):
+            raise large.QhullError("refused")
+
+        monkeypatch.setattr(large, "ConvexHull", refuse)
+    G = _gradients(6, 600, 11, 0.2, "antipodes")
+    cut = large.cut_gamma(G, 0.01, "2")
+    assert cut.gamma == pytest.approx(gamma(G, 0.01, "2"), rel=1e-9)
+    assert gamma(G[cut.core], 0.01, "2") == pytest.approx(cut.gamma, rel=1e-12)

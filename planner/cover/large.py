@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from planner.displacement import norm_values, vertices
 
@@ -59,6 +60,9 @@ _MAX_ROUNDS = 500
 # A vertex satisfying every row within this relative slack counts as inside S; the
 # Gamma returned is then an upper bound within this factor of the exact one.
 _TOL = 1e-10
+# Dimensions from which cut_gamma grows one incremental hull instead of a fresh hull per
+# round (in the plane a fresh hull of the core costs well under a millisecond).
+_INCREMENTAL_MIN_DIM = 5
 # Bytes of products per block (keeps memory O(n) whatever the directions), and the
 # smaller blocks of the row-wise argmax, which stay in cache.
 _BLOCK = 1 << 24
@@ -138,9 +142,16 @@ def cut_gamma(G: np.ndarray, eps: float, norm: str) -> Cut:
     limit = 2.0 * float(eps) * (1.0 + _TOL)
     core = np.unique(_argmax_abs(G, _spread(d))[0])
     rounds = 0
+    inc = _Incremental(G, eps) if d >= _INCREMENTAL_MIN_DIM else None
+    final = False  # True once the round's vertices come from a fresh whitened hull
     while True:
         rounds += 1
-        v = vertices(G[core], eps) if len(core) >= d else None
+        v = None
+        if inc is not None and not final:
+            v = inc.vertices(core)
+        if v is None:
+            final = inc is not None
+            v = vertices(G[core], eps) if len(core) >= d else None
         if v is None:
             # S_C unbounded: add the strongest rows along its free directions.
             _, s, Vt = np.linalg.svd(G[core], full_matrices=True)
@@ -157,11 +168,60 @@ def cut_gamma(G: np.ndarray, eps: float, norm: str) -> Cut:
         top = v[:_BATCH]
         rows, val = _argmax_abs(G, top)
         bad = val > limit
+        if not bad[0] and inc is not None and not final:
+            # The incremental hull says done: confirm on a fresh whitened hull of the
+            # same rows, so Gamma_all comes from the same computation as without it.
+            final = True
+            continue
         if not bad[0] or rounds >= _MAX_ROUNDS:
             # The hardest vertex of S_C lies in S: Gamma(S) = its norm. (At the round
             # limit, ||v|| is still a valid upper bound on Gamma(S).)
             return Cut(float(norms[0]), core, v, rounds)
         core = np.union1d(core, rows[bad])
+        final = False
+
+
+class _Incremental:
+    """Vertices of S_C for a growing core C from one incremental qhull (5+ dimensions).
+
+    The rows are whitened once, by the first full-rank core (its SVD), and each round
+    only adds the new rows' +-points to the hull of conv(+-g) (qhull's ``add_points``):
+    in 6-D a fresh hull of the ring gear's 99-row core has 34,000 vertices and costs
+    0.35 s, the incremental rounds together about a third of the fresh ones. Any qhull
+    failure, or a singular first core, switches the caller back to fresh hulls (None).
+    """
+
+    def __init__(self, G: np.ndarray, eps: float) -> None:
+        self.G, self.eps = G, float(eps)
+        self.hull: ConvexHull | None = None
+        self.rows: np.ndarray = np.zeros(0, int)
+        self.A: np.ndarray | None = None
+        self.failed = False
+
+    def vertices(self, core: np.ndarray) -> np.ndarray | None:
+        if self.failed or len(core) < self.G.shape[1]:
+            return None
+        try:
+            if self.hull is None:
+                _, s, Vt = np.linalg.svd(self.G[core], full_matrices=False)
+                if s[-1] <= 1e-10 * s[0]:
+                    return None  # not yet full rank: fresh hulls decide unboundedness
+                self.A = Vt.T / s
+                U = self.G[core] @ self.A
+                self.hull = ConvexHull(np.vstack([U, -U]), incremental=True)
+            else:
+                new = np.setdiff1d(core, self.rows)
+                if len(new):
+                    U = self.G[new] @ self.A
+                    self.hull.add_points(np.vstack([U, -U]))
+            self.rows = np.asarray(core, int)
+            eq = self.hull.equations
+            with np.errstate(divide="raise", invalid="raise", over="raise"):
+                z = eq[:, :-1] / (-eq[:, -1:])
+            return 2.0 * self.eps * (z @ self.A.T)
+        except (QhullError, ValueError, FloatingPointError):
+            self.failed = True
+            return None
 
 
 def top_per_direction(strength_rows, n: int, W: np.ndarray, per_row: int) -> np.ndarray:
