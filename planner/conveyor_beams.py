@@ -197,6 +197,16 @@ def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
     Consecutive crossings of one beam must stay farther apart than this along the belt,
     or a scan could miss a state change (validity rule 2 of the module docstring).
 
+    Parameters
+    ----------
+    speed : float
+        Belt speed (part units per second); with an unknown speed, its largest value.
+    scan_rate : float
+        Scans per second.
+    jitter : float
+        Bound on the sampling delay (seconds): two samples can be ``2 jitter`` farther
+        apart than a scan period.
+
     Examples
     --------
     >>> scan_step(200.0, 1000.0), round(scan_step(200.0, 1000.0, jitter=1e-4), 12)
@@ -228,6 +238,14 @@ def lateral_extent(part: Part, lateral: np.ndarray) -> tuple[float, float]:
 
 def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
     """Crossings of the beam line ``{offset a + t b}`` with the boundary, in travel order.
+
+    Parameters
+    ----------
+    part : Part
+    offset : float
+        Lateral offset of the beam along ``lateral``.
+    belt, lateral : numpy.ndarray, shape (2,)
+        The belt direction b and the lateral axis a (:func:`belt_axes`).
 
     Returns
     -------

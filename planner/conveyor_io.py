@@ -67,6 +67,12 @@ def conveyor_plan_to_json(plan: ConveyorPlan, indent: int | None = 1) -> str:
 def save_conveyor_plan(plan: ConveyorPlan, path: str | Path) -> None:
     """Write :func:`conveyor_plan_to_json` to a file.
 
+    Parameters
+    ----------
+    plan : ConveyorPlan
+    path : str or Path
+        The file to write (overwritten), UTF-8 with a final newline.
+
     Examples
     --------
     >>> import tempfile

@@ -357,6 +357,13 @@ def json_float(x: float) -> float | None:
 def positive(name: str, value) -> float:
     """``value`` as a positive finite float, or a PlanError naming ``name``.
 
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` accepts (a number, a numeric string).
+
     Examples
     --------
     >>> positive("eps", 2), positive("sigma", "0.5")
@@ -383,6 +390,15 @@ def check_targets(tolerance, target_gamma, max_probes) -> tuple:
     """The one target of a plan, checked: ``(tolerance, target_gamma, max_probes)``.
 
     The default tolerance (0.1) applies when none is given.
+
+    Parameters
+    ----------
+    tolerance : float or None
+        Relative target: ``Gamma <= (1 + tolerance) Gamma_all``, at least 0.
+    target_gamma : float or None
+        Absolute target on Gamma, positive.
+    max_probes : int or None
+        Best Gamma with at most this many probes, a positive integer.
 
     Raises
     ------
