@@ -169,7 +169,17 @@ class FixedSeedSequence(ISpawnableSeedSequence):
         self._real: np.random.SeedSequence | None = None
 
     def generate_state(self, n_words: int, dtype=np.uint32) -> np.ndarray:
-        """The precomputed state when it is what is asked for, else numpy's."""
+        """The precomputed state when it is what is asked for, else numpy's.
+
+        Examples
+        --------
+        >>> real = np.random.SeedSequence(7, spawn_key=(3,))
+        >>> fixed = FixedSeedSequence(spawned_states(7, [3])[0], 7, 3)
+        >>> bool((fixed.generate_state(4, np.uint64) == real.generate_state(4, np.uint64)).all())
+        True
+        >>> bool((fixed.generate_state(3) == real.generate_state(3)).all())  # not precomputed
+        True
+        """
         if np.dtype(dtype) == np.uint64 and n_words == len(self._state):
             return self._state.copy()
         return self.real.generate_state(n_words, dtype)
@@ -182,7 +192,14 @@ class FixedSeedSequence(ISpawnableSeedSequence):
         return self._real
 
     def spawn(self, n_children: int) -> list[np.random.SeedSequence]:
-        """The real sequence's next ``n_children`` children."""
+        """The real sequence's next ``n_children`` children.
+
+        Examples
+        --------
+        >>> fixed = FixedSeedSequence(spawned_states(7, [3])[0], 7, 3)
+        >>> [child.spawn_key for child in fixed.spawn(2)]
+        [(3, 0), (3, 1)]
+        """
         return self.real.spawn(n_children)
 
 
