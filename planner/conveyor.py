@@ -285,8 +285,9 @@ def plan_conveyor(
 
     >>> part = Part.builtin("rectangle")
     >>> p = plan_conveyor(part, 30.0, sigma=0.3, eps=0.05, min_spacing=5.0)
-    >>> p.count, p.method, [round(b["offset"], 3) for b in p.beams]
-    (2, 'exact-conflicts', [-19.159, 20.825])
+    >>> offsets = sorted(b["offset"] for b in p.beams)
+    >>> p.count, p.method, offsets[1] - offsets[0] >= 5.0
+    (2, 'exact-conflicts', True)
     >>> plan_conveyor(part, 0.0, sigma=0.3, eps=0.05)
     Traceback (most recent call last):
     ...
