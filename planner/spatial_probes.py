@@ -687,9 +687,10 @@ def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed, pre=No
         np.concatenate([patches.members[p] for p in held]) if len(held) else np.zeros(0, int)
     )
     reasons = {}
+    sizes = patches.sizes
     for p in np.setdiff1d(out["tried"], held):
         reasons[int(p)] = (
-            f"too curved or small: patch {p} ({patches.sizes[p]} triangles) has no point whose "
+            f"too curved or small: patch {p} ({sizes[p]} triangles) has no point whose "
             "sigma-tube stays on it, facing the beam"
         )
     return out, reasons
