@@ -82,6 +82,10 @@ class Comparison:
         ``exact_finished[k]``.
     selections : dict
         ``selections[method][k]``: the chosen candidate indices.
+    count_optimal : bool
+        Whether the exact cover proved ``counts["exact"]`` optimal.
+    count_lower : float or None
+        Its proven lower bound on the count to the target, where known.
     """
 
     part: str
@@ -96,6 +100,8 @@ class Comparison:
     exact_finished: dict = field(default_factory=dict)
     exact_lower: dict = field(default_factory=dict)
     selections: dict = field(default_factory=dict)
+    count_optimal: bool = False
+    count_lower: float | None = None
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (schema ``probe-compare/1``)."""
@@ -112,6 +118,8 @@ class Comparison:
             "counts": self.counts,
             "exact_finished": {str(k): v for k, v in self.exact_finished.items()},
             "exact_lower": {str(k): v for k, v in self.exact_lower.items()},
+            "count_optimal": self.count_optimal,
+            "count_lower": self.count_lower,
             "selections": {
                 m: {str(k): [int(i) for i in v] for k, v in d.items()}
                 for m, d in self.selections.items()
@@ -257,6 +265,9 @@ def compare(
     for m in ("bg", "greedy", "exact"):
         r = solve(problem, out.target, m, seed, exact_limit)
         out.counts[m] = r.count
+        if m == "exact":
+            lower = None if r.lower_bound is None else float(r.lower_bound)
+            out.count_optimal, out.count_lower = bool(r.optimal), lower
     return out
 
 

@@ -105,26 +105,48 @@ def test_an_unobservable_spin_exits_2_naming_it_and_dofs_plans(monkeypatch, tmp_
     assert json.loads(out.read_text())["dofs"] == ["x", "y", "z", "rx", "ry"]
 
 
-@pytest.mark.slow
 def test_compare_a_mesh_and_a_spatial_plan(tmp_path, capsys):
     plan = tmp_path / "t.json"
-    assert main(["plan", "mesh:tetrahedron", "--json", str(plan), "--max-probes", "8"]) == 0
+    argv = ["plan", "mesh:tetrahedron", "--json", str(plan), "--max-probes", "8"]
+    assert main([*argv, "--method", "bg"]) == 0
     capsys.readouterr()
     out = tmp_path / "c.json"
-    argv = ["compare", "--plan", str(plan), "--k", "6,8", "--time-limit", "5", "--json", str(out)]
-    assert main(argv) == 0
+    # k = 8 only (the plan's count); tolerance 1 keeps the counts' covers small.
+    argv = ["compare", "--plan", str(plan), "--k", "8", "--time-limit", "1", "--tolerance", "1"]
+    assert main([*argv, "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "| 3-2-1 |" in text and "| plan file |" in text
     c = json.loads(out.read_text())
-    assert (
-        c["ks"] == [6, 8] and c["gamma"]["plan file"]["8"] == json.loads(plan.read_text())["gamma"]
-    )
-    peers = [
-        c["gamma"][m]["8"] for m in ("3-2-1", "d-optimal", "e-optimal", "a-optimal", "max-min")
-    ]
+    assert c["ks"] == [8] and c["gamma"]["plan file"]["8"] == json.loads(plan.read_text())["gamma"]
+    peers = [c["gamma"][m]["8"] for m in ("3-2-1", "d-optimal", "e-optimal", "a-optimal")]
+    peers += [c["gamma"][m]["8"] for m in ("max-min", "random", "joshi-boyd")]
     assert c["gamma"]["planner"]["8"] <= min(peers) * (1 + 1e-9)
     assert main(["compare", "mesh:tetrahedron", "--k", "4"]) == 2  # below the 6 DOF
     assert "at least 6" in capsys.readouterr().err
+
+
+def test_compare_takes_units_as_plan_does(tmp_path, capsys):
+    """A metre mesh compares in its own units: bare lengths in metres, unit lengths
+    converted; its Gamma_all is the millimetre part's over 1000."""
+    from planner.cover import CoverProblem
+    from planner.spatial_probes import spatial_candidates
+
+    tet = Mesh.builtin("tetrahedron")
+    tm = tet.trimesh.copy()
+    tm.apply_scale(1e-3)
+    stl = tmp_path / "tet_m.stl"
+    tm.export(stl)
+    g_mm = CoverProblem(spatial_candidates(tet, 0.5).gradients, 0.025).gamma_all
+    out = tmp_path / "c.json"
+    argv = ["compare", str(stl), "--units", "m", "--sigma", "0.0005", "--eps", "0.025mm"]
+    argv += ["--k", "6", "--time-limit", "1", "--tolerance", "1", "--json", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    c = json.loads(out.read_text())
+    assert c["gamma_all"] == pytest.approx(g_mm / 1000, rel=1e-9)
+    assert main(["compare", "mesh:tetrahedron", "--units", "furlong", "--k", "6"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown units 'furlong'" in err and err.count("\n") == 1
 
 
 def test_units_convert_a_builtin_mesh_or_fail_in_one_line(capsys):

@@ -63,8 +63,11 @@ def test_d_optimal_swaps_reach_a_local_optimum(cands):
                 assert logdet(trial) <= base + 1e-9
 
 
-def test_exact_fixed_k_is_never_beaten(cands):
-    c = compare(cands, 0.025, ks=(3, 4), exact_limit=60)
+# Each part at the counts that exercise both exact paths (enumeration: l-bracket k=3;
+# the MILP's bisection elsewhere) without running every part at every k.
+@pytest.mark.parametrize("name, ks", [("l-bracket", (3, 4)), ("star", (4,)), ("random:60:4", (4,))])
+def test_exact_fixed_k_is_never_beaten(name, ks):
+    c = compare(candidates(Part.builtin(name), 0.3), 0.025, ks=ks, exact_limit=60)
     for k in c.ks:
         assert c.exact_finished[k]
         for m, values in c.gamma.items():
@@ -72,6 +75,7 @@ def test_exact_fixed_k_is_never_beaten(cands):
         # The bracket's lower end is a proven bound below the optimum.
         assert c.exact_lower[k] <= c.gamma["exact"][k]
     assert c.counts["exact"] <= min(v for v in c.counts.values() if v is not None)
+    assert c.count_optimal and c.to_dict()["count_optimal"] is True
 
 
 def test_exact_fixed_k_matches_brute_force_on_a_small_part():
@@ -187,15 +191,18 @@ def test_max_min_is_a_prefix_order(pocket):
     assert max_min_order(pocket.gradients, 9, 0.025, start=order[:7]) == order
 
 
-@pytest.mark.slow
 def test_spatial_compare_planner_no_worse_than_any_peer(pocket):
-    c = compare(pocket, 0.025, ks=(6, 8), exact_limit=10.0, count_cap=14)
-    assert c.ks == [6, 8] and set(c.gamma) >= {*PEERS, "planner", "exact"}
-    for k in c.ks:
-        best_peer = min(c.gamma[m][k] for m in PEERS if k in c.gamma[m])
-        assert c.gamma["planner"][k] <= best_peer * (1 + 1e-9)
-        for m, values in c.gamma.items():  # the exact optimum is never beaten
-            if c.exact_finished[k] and k in values:
-                assert values[k] >= c.exact_lower[k] * (1 - 1e-9), m
+    # k = 6 on the block-pocket is the close call (A-optimal 0.1407, E-optimal 0.1499,
+    # the cover alone 0.1417); tolerance 0.5 keeps the counts' covers small.
+    c = compare(pocket, 0.025, ks=(6,), exact_limit=3.0, count_cap=14, tolerance=0.5)
+    assert c.ks == [6] and set(c.gamma) >= {*PEERS, "planner", "planner-bg", "exact"}
+    best_peer = min(c.gamma[m][6] for m in PEERS if 6 in c.gamma[m])
+    assert c.gamma["planner"][6] <= best_peer * (1 + 1e-9)
+    assert c.gamma["planner"][6] <= c.gamma["planner-bg"][6] * (1 + 1e-9)
+    for m, values in c.gamma.items():  # the exact search's bracket is a proven bound
+        assert values[6] >= c.exact_lower[6] * (1 - 1e-9), m
+    # The exact cover's proven lower bound on the count holds for every method's count.
+    assert c.count_lower is not None and c.count_lower >= 6
+    assert all(v >= c.count_lower for v in c.counts.values() if v is not None)
     with pytest.raises(PlanError, match="at least 6"):
         compare(pocket, 0.025, ks=(4,))

@@ -1,9 +1,11 @@
 """``probe compare``: the planner against the usual alternatives, at fixed probe counts.
 
 Planar parts and meshes alike (a mesh's peers choose among its 6-DOF candidates; the
-default counts start at 6). ``--plan FILE`` compares a stored plan (planar or spatial)
-with the peers on its own part, sigma, eps and dofs, at its probe count among the
-others; ``--dofs`` compares over some of the coordinates.
+default counts start at 6). ``--units`` gives or converts the part's unit as ``probe
+plan`` does (pybullet's microtaur meshes are in metres: ``--units m``; lengths with a
+unit are converted, bare ones are in the part's unit). ``--plan FILE`` compares a stored
+plan (planar or spatial) with the peers on its own part, sigma, eps and dofs, at its
+probe count among the others; ``--dofs`` compares over some of the coordinates.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ def register(sub) -> None:
     """Add ``compare`` to the subcommands (only the options it uses)."""
     p = sub.add_parser("compare", help="compare the planner with the usual alternatives")
     options.add_part(p)
+    options.add_units(p)  # as plan: metre meshes, undeclared drawings, converted built-ins
     options.add_uncertainty(p)
     p.add_argument(
         "--tolerance",
