@@ -1,9 +1,9 @@
-"""probe-testbed planner: near-optimal break-beam probing strategies for polygonal parts.
+"""probe-testbed planner: near-optimal break-beam probing strategies for planar parts and meshes.
 
 Pure numpy / scipy / shapely math, after E. Paulos, *Fast Construction of Near Optimal
 Probing Strategies* (Berkeley, 1999): parts, candidate probes, the displacement
-polytope S and its quality Gamma(S), covers that select near-minimal probe sets, pose
-estimation and the ``probe`` command line. Never imports pybullet or gymnasium.
+polytope S and its quality Gamma(S), covers that select near-minimal probe sets,
+and pose estimation. Never imports pybullet or gymnasium (the command line is ``probe_cli``).
 
 Examples
 --------

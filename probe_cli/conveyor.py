@@ -199,7 +199,7 @@ def table(plan: ConveyorPlan) -> str:
             f"{plan.direction_deg:g} deg, {_timing_text(t, u)}",
         ),
         ("eps", f"{plan.eps:.6g} {u}  ({EPS_FORMULA})"),
-        ("beams", f"{len(plan.beams)} ({plan.count} readings), cost {plan.cost:g}"),
+        ("beams", f"{len(plan.beams)} ({len(plan.probes)} readings), cost {plan.cost:g}"),
         ("Gamma", f"{plan.gamma:.6g} {u}"),
         ("Gamma_all", f"{plan.gamma_all:.6g} {u}"),
         ("certified", cert),

@@ -76,7 +76,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe: error: argument --sigma: expected a positive length, got '-1'
     """
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_attach_negative_ranges(argv))
         return int(args.func(args) or 0)
     except BrokenPipeError:
         # The reader went away (``probe parts | head``): stop quietly, as Unix tools do.
@@ -89,6 +89,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("probe: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+#: Options whose value is a range LO:HI, where LO may be negative.
+RANGE_OPTIONS = ("--zone",)
+
+
+def _attach_negative_ranges(argv: Sequence[str] | None) -> list[str]:
+    """``--zone -10:10`` as ``--zone=-10:10``: argparse takes a value that starts with a
+    dash and is not a plain number for an option, so a range left of the belt's centre
+    line was refused ("expected one argument")."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1] in RANGE_OPTIONS and token.startswith("-") and ":" in token:
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
 
 
 def _one_line(exc: BaseException) -> str:

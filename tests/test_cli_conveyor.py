@@ -65,3 +65,18 @@ def test_a_mesh_on_a_conveyor_is_refused_by_name(command, capsys):
 def test_interior_candidates_are_refused_for_a_mesh(capsys):
     assert main(["plan", "mesh:tetrahedron", "--interior", "2"]) == 2
     assert "--interior" in capsys.readouterr().err
+
+
+def test_a_zone_left_of_the_centre_line_is_a_value_not_an_option(tmp_path, capsys):
+    # argparse took "-10:10" for an option ("expected one argument").
+    plan = tmp_path / "z.json"
+    argv = ["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--zone", "-10:10"]
+    assert main([*argv, "--json", str(plan)]) == 0
+    offsets = [b["offset"] for b in json.loads(plan.read_text())["beams"]]
+    assert offsets and all(-10 <= o <= 10 for o in offsets)
+
+
+def test_the_table_counts_readings_not_beams(capsys):
+    argv = ["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--speed", "200"]
+    assert main([*argv, "--scan-rate", "1000"]) == 0
+    assert "beams  2 (4 readings)" in capsys.readouterr().out
