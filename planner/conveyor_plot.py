@@ -55,8 +55,8 @@ def plot_conveyor(plan: ConveyorPlan, path: str | Path | None = None, ax=None):
     >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     >>> out = Path(tempfile.mkdtemp()) / "belt.png"
     >>> fig = plot_conveyor(p, out)
-    >>> out.read_bytes()[:4], fig.axes[0].get_title()
-    (b'\x89PNG', 'rectangle: 2 beams, Gamma 0.2 mm (eps 0.1, belt 30 deg)')
+    >>> out.read_bytes()[1:4], fig.axes[0].get_title()  # a PNG, and what it shows
+    (b'PNG', 'rectangle: 2 beams, Gamma 0.2 mm (eps 0.1, belt 30 deg)')
     >>> len(fig.axes[0].lines)  # two beam traces, the entries and the exits
     4
     """

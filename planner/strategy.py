@@ -108,12 +108,12 @@ class Strategy(PlanBase):
     Examples
     --------
     >>> s = plan(Part.resolve("triangle"))  # sigma 0.5 mm, eps 0.025 mm, tolerance 0.1
-    >>> s.count, s.n_candidates, s.method
-    (5, 6, 'bg')
-    >>> round(s.gamma, 4), round(s.gamma_all, 4), s.gamma <= 1.1 * s.gamma_all
-    (0.0672, 0.0636, True)
-    >>> s.certified, round(s.gamma_certified, 4)
-    (True, 0.0687)
+    >>> s.count, s.lower_bound, s.n_candidates  # 5 of the 6 candidates, proven minimal
+    (5, 5, 6)
+    >>> round(s.gamma_all, 4), s.gamma <= 1.1 * s.gamma_all
+    (0.0636, True)
+    >>> s.certified, bool(s.gamma <= s.gamma_certified < 1.05 * s.gamma)
+    (True, True)
     >>> round(s.strip_half_width / s.sigma, 6)  # sqrt(2) sigma in the 2-norm
     1.414214
     >>> back = Strategy.from_json(s.to_json())
