@@ -381,11 +381,14 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
 
     Beside the rates, CPU per trial: the workers' (all their threads), and this
     process's, which holds the client and the scheduler. With two workers on two cores,
-    every CPU-second the client and scheduler spend is taken from a worker, so on an
-    idle machine two workers can reach at most ``cpu_speedup_bound = 2 w1 / (w2 + c2)``
-    (w: worker CPU per trial, c: client and scheduler CPU per trial), whatever the load
-    now. The same figures for the local process pool (its workers' CPU counted when the
-    pool has ended) compare the two.
+    every CPU-second the client and scheduler spend is taken from a worker, while one
+    worker's own housekeeping runs beside it on the idle second core. The local process
+    pool (its workers' CPU counted when the pool has ended) gives what a trial itself
+    costs, p; so on an idle machine two Dask workers reach at most
+    ``cpu_speedup_bound = 2 p / (w + c)`` of one (w, c: worker and client-and-scheduler
+    CPU per trial with two workers), whatever the load now; ``worker_cpu_over_pool`` is
+    w / p (1.0: no overhead in the workers). CPU per trial itself rises with the
+    machine's load (shared caches), so compare figures of one run, not across runs.
     """
     from distributed import Client
 
@@ -403,7 +406,14 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
                 raise SystemExit("bench_sim: Dask rows are not in trial order")
         return wall, cpu, _worker_cpu(pids) - w0
 
+    def pool_run(n: int) -> tuple[float, float, float]:
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        wall, cpu, _ = run(n, [], workers=2)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended
+        return wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+
     out = {}
+    pool = {short: [], trials: []}
     for w in (1, 2):
         with local_cluster(w) as cluster:
             address = cluster.scheduler_address
@@ -415,16 +425,11 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
             for _ in range(2):
                 for n in (short, trials):
                     samples[n].append(run(n, pids, **kw))
+                    if w == 2:  # the pool beside two Dask workers: the same load on both
+                        pool[n].append(pool_run(n))
             out[w] = _differenced(samples, short, trials)
-    pool = {short: [], trials: []}
-    for _ in range(2):
-        for n in (short, trials):
-            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            wall, cpu, _ = run(n, [], workers=2)
-            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended
-            pool[n].append((wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)))
     local = _differenced(pool, short, trials)
-    w1, w2, c2 = out[1]["worker_cpu_s"], out[2]["worker_cpu_s"], out[2]["client_cpu_s"]
+    w2, c2 = out[2]["worker_cpu_s"], out[2]["client_cpu_s"]
     us = 1e6
     return {
         "one_worker": out[1]["rate"],
@@ -433,7 +438,8 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
         "parallel_capacity": parallel_capacity(),
         "worker_cpu_us_per_trial": [out[1]["worker_cpu_s"] * us, w2 * us],
         "client_cpu_us_per_trial": [out[1]["client_cpu_s"] * us, c2 * us],
-        "cpu_speedup_bound": 2 * w1 / (w2 + c2),
+        "cpu_speedup_bound": 2.0 * local["worker_cpu_s"] / (w2 + c2),
+        "worker_cpu_over_pool": w2 / local["worker_cpu_s"],
         "local_pool": {
             "two_workers": local["rate"],
             "worker_cpu_us_per_trial": local["worker_cpu_s"] * us,
@@ -532,6 +538,10 @@ def main(argv=None) -> int:
                     f"  dask CPU per trial  workers {wc[0]:.1f} / {wc[1]:.1f} us, client+scheduler "
                     f"{cc[0]:.1f} / {cc[1]:.1f} us (1 / 2 workers): at most "
                     f"{d['cpu_speedup_bound']:.2f}x on two idle cores"
+                )
+                print(
+                    f"  dask worker / pool  {d['worker_cpu_over_pool']:9.2f}x the CPU a trial "
+                    "costs a local pool worker (same run)"
                 )
                 print(
                     f"  local pool (2)      workers {lp['worker_cpu_us_per_trial']:.1f} us, "
