@@ -4,12 +4,13 @@ Runs every peer of :mod:`planner.peers` (3-2-1, D/E/A-optimal design, Joshi-Boyd
 max-min, random), the planner at fixed k (:func:`planner.plan_base.fixed_k`):
 ``planner-bg`` is the cover's best k (method bg) polished by swaps on Gamma, and
 ``planner`` what ``probe plan --max-probes k`` returns (the auto default, with the
-swaps also started from the max-min, A-, D- and E-optimal picks, so it is no worse
-than those four by construction), and ``exact``: the fixed-k optimum, by
-enumeration where there are at most ``ENUMERATE_MAX`` k-subsets, else by bisection on
-the radius with the exact cover, wherever it finishes within its time limit. Planar
-and spatial (mesh) candidates alike. Reports Gamma
-by method and k, the probes each method needs to reach the target, and times.
+swaps also started from the max-min, A- and D-optimal picks, so it is no worse than
+those three by construction; E-optimal, Joshi-Boyd, 3-2-1 and random are not starts),
+and ``exact``: the fixed-k optimum, by enumeration where there are at most
+``ENUMERATE_MAX`` k-subsets, else by bisection on the radius with the exact cover,
+wherever it finishes within its time limit. Planar and spatial (mesh) candidates
+alike. Reports Gamma by method and k, the probes each method needs to reach the
+target (with whether the exact cover proved its count), and times.
 
 Examples
 --------
