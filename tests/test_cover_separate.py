@@ -180,26 +180,28 @@ def test_6d_bg_certifies_few_nets_by_hull_and_is_reproducible(monkeypatch):
 
 
 # Planar covers recorded before the walks existed (count, Gamma): the walks are off
-# below WALK_MIN_DIM dimensions, so these must not move.
+# below WALK_MIN_DIM dimensions, so these must not move. (bg and greedy only: auto's
+# exact stage has a wall-clock budget, so its result may depend on the machine's load.)
 PLANAR = {
-    ("l-bracket", "bg"): (4, 0.07555829033320179),
-    ("l-bracket", "auto"): (4, 0.07555829033320177),
-    ("star", "bg"): (5, 0.05718725164849555),
-    ("star", "greedy"): (6, 0.059342796220396204),
-    ("star", "auto"): (5, 0.05718725164849559),
-    ("gear:12", "bg"): (6, 0.05859052028340991),
-    ("gear:12", "auto"): (5, 0.05960080445150818),
-    ("random:40:1", "greedy"): (5, 0.08227585043751563),
-    ("random:40:1", "auto"): (3, 0.07886472418573429),
+    ("l-bracket", "2", "bg"): (4, 0.07555829033320179),
+    ("l-bracket", "inf", "greedy"): (3, 0.07339419607576272),
+    ("t-slot", "1", "bg"): (7, 0.08296980789902794),
+    ("t-slot", "2", "greedy"): (4, 0.07993118769027645),
+    ("star", "2", "bg"): (5, 0.05718725164849555),
+    ("star", "inf", "greedy"): (4, 0.060914343802588956),
+    ("gear:12", "1", "bg"): (5, 0.07837428597997553),
+    ("gear:12", "2", "greedy"): (6, 0.059866150606876785),
+    ("random:40:1", "inf", "bg"): (3, 0.09399407336289872),
+    ("random:40:1", "2", "greedy"): (5, 0.08227585043751563),
 }
 
 
-@pytest.mark.parametrize("name, method", sorted(PLANAR))
-def test_planar_covers_are_unchanged(name, method):
-    c = candidates(Part.builtin(name), 0.5, "2")
-    p = CoverProblem(c.gradients, 0.025, "2")
+@pytest.mark.parametrize("name, norm, method", sorted(PLANAR))
+def test_planar_covers_are_unchanged(name, norm, method):
+    c = candidates(Part.builtin(name), 0.5, norm)
+    p = CoverProblem(c.gradients, 0.025, norm)
     r = solve(p, p.gamma_all * 1.1, method)
-    count, g = PLANAR[name, method]
+    count, g = PLANAR[name, norm, method]
     assert r.count == count
     assert r.gamma == pytest.approx(g, rel=1e-9)
 
