@@ -31,6 +31,12 @@ Methods
     The best of those within a time budget. Fixed-k searches are in
     :mod:`planner.cover.fixed_k`.
 
+In 5 or more dimensions a hull of a net costs milliseconds (hundreds of vertices in
+6-D), so a missed range is first sought without one: the known ranges, then a vertex
+walk on the net's polytope toward larger norms (:mod:`planner.cover.separate`); the hull
+is computed only when these find nothing, and only a hull certifies. Below that (planar
+poses) the hull comes first and every cover is as it was.
+
 Large sets (above :data:`planner.cover.large.LARGE_ABOVE` probes) never build the hull
 of every candidate: Gamma_all comes from cutting planes (exact; a few passes over the
 candidates), and ``auto`` solves on a pool of the strongest candidates along the hard
