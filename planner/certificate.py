@@ -78,6 +78,7 @@ import numpy as np
 from scipy.spatial import HalfspaceIntersection, QhullError
 
 from planner.displacement import norm_values, parse_norm, vertices
+from planner.errors import PlanError
 from planner.interval import Interval
 
 __all__ = [
@@ -473,7 +474,7 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
 
     Raises
     ------
-    ValueError
+    PlanError
         ``sigma`` above the plan's.
 
     Examples
@@ -485,14 +486,14 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
     >>> certify(s, sigma=1.0)
     Traceback (most recent call last):
     ...
-    ValueError: cannot certify sigma 1 above the plan's 0.5
+    planner.errors.PlanError: cannot certify sigma 1 above the plan's 0.5
     """
     from planner.arc_certificate import uncertified_reason  # it imports this module
 
     s = strategy
     sig = s.sigma if sigma is None else float(sigma)
     if sig > s.sigma * (1 + 1e-12):
-        raise ValueError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
+        raise PlanError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
     part = s.part
     drift = _drift(s, sig)
     g, how = _combined(s, sig, drift)

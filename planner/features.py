@@ -312,7 +312,9 @@ def fit_features(vertices: np.ndarray, tolerance: float) -> tuple[list[Feature],
     if whole is not None:  # a full circle drawn as a polygon
         center, radius = whole
         a0 = math.atan2(*(v[0] - center)[::-1])
-        feats.append(Arc(tuple(center), radius, a0, a0 + 2 * math.pi, True, (0, n - 1)))
+        feats.append(
+            Arc(tuple(map(float, center)), float(radius), a0, a0 + 2 * math.pi, True, (0, n - 1))
+        )
         owner[:] = 0
         return feats, owner
     i = start

@@ -92,7 +92,9 @@ def parse_spatial_dofs(spec: str | Sequence[int] | Sequence[str] | None) -> tupl
             raise PlanError(
                 f"dofs: expected names among x, y, z, rx, ry, rz (like x,y,z,rx,ry), got {spec!r}"
             )
-    if not out or len(set(out)) != len(out):
+    if not out:
+        raise PlanError(f"dofs: name at least one of x, y, z, rx, ry, rz, got {spec!r}")
+    if len(set(out)) != len(out):
         raise PlanError(f"dofs: name each of x, y, z, rx, ry, rz at most once, got {spec!r}")
     return tuple(sorted(out))
 
