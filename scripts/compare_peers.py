@@ -134,9 +134,12 @@ def planar_report(results: list[dict], ks: list[int], tolerance: float) -> tuple
 def spatial_report(results: list[dict], ks: list[int], tolerance: float) -> tuple[str, dict]:
     """Per mesh: the planner and planner-bg over the best peer at each k, and the counts."""
     lines = [
-        "Gamma at equal probe count over the best peer's (3-2-1, D/E/A-optimal, max-min, "
-        "random; lower is better), as `planner` / `planner-bg`; `planner` swaps on Gamma "
-        "also from the max-min, A- and D-optimal picks, `planner-bg` is the cover alone:",
+        "Gamma at equal probe count over the best peer's (3-2-1, D/E/A-optimal, Joshi-Boyd "
+        "where it runs, max-min, random; below 1 the planner is better), as `planner` / "
+        "`planner-bg`. `planner` (what `probe plan --max-probes k` returns) swaps on Gamma "
+        "from the auto cover's k probes and also from the max-min, A- and D-optimal picks, "
+        "so it is no worse than those three by construction; `planner-bg` swaps from the bg "
+        "cover's k probes only:",
         "",
         "| part | candidates | Gamma_all (mm) | "
         + " | ".join(f"k = {k}: best peer (mm), planner / bg" for k in ks)
@@ -201,11 +204,13 @@ def spatial_report(results: list[dict], ks: list[int], tolerance: float) -> tupl
 
 
 def _load_parts(parts_dir: Path, settings: dict) -> dict[str, dict]:
-    """The stored part results made with these settings, by part name."""
+    """The stored part results made with these settings, by part name; the exact
+    search's time limit may differ (each part's is reported beside it)."""
     found = {}
     for f in sorted(parts_dir.glob("*.json")):
         data = json.loads(f.read_text())
-        if data.get("settings") == settings:
+        have = {k: v for k, v in data.get("settings", {}).items() if k != "time_limit"}
+        if have == {k: v for k, v in settings.items() if k != "time_limit"}:
             found[data["job"]] = data
     return found
 
@@ -251,7 +256,7 @@ def main(argv=None) -> int:
     for name, load in [] if args.report else jobs:
         if args.resume and name in stored:
             continue
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         part = load()
         if args.spatial:
             from planner.spatial_probes import spatial_candidates
@@ -269,6 +274,7 @@ def main(argv=None) -> int:
             "faces": int(part.n_faces) if args.spatial else None,
             "candidates_s": cand_s,
             "compare_s": time.perf_counter() - t0 - cand_s,
+            "cpu_s": time.process_time() - c0,  # candidates and compare: load-independent
             "comparison": c.to_dict(),
             "markdown": markdown(c),
         }
@@ -293,13 +299,15 @@ def main(argv=None) -> int:
     header = (
         f"# Peers at equal probe count ({'meshes' if args.spatial else 'polygons'})\n\n"
         f"sigma {sigma:g}, eps {args.eps:g}, k = {', '.join(map(str, ks))}, tolerance "
-        f"{args.tolerance:g}, exact limited to {args.time_limit:g} s per run; "
+        f"{args.tolerance:g}; "
         f"`python scripts/compare_peers.py{' --spatial' if args.spatial else ''}`, "
         f"load average at the report {load}.\n"
     )
     times = "\n".join(
         f"- {e['comparison']['part']}: candidates {e['candidates_s']:.1f} s, compare "
-        f"{e['compare_s']:.1f} s" + (f" ({e['faces']} faces)" if e.get("faces") else "")
+        f"{e['compare_s']:.1f} s (CPU, both: {e.get('cpu_s', float('nan')):.0f} s), exact "
+        f"limited to {e['settings']['time_limit']:g} s per run"
+        + (f" ({e['faces']} faces)" if e.get("faces") else "")
         for e in chosen
     )
     checks = f"Checks failed: {len(failures)}" + "".join(f"\n- {f}" for f in failures)
