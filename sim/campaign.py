@@ -177,14 +177,14 @@ def run_campaign(
     new = 0
     t0 = time.perf_counter()
     with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:
-        todo = log.todo()
+        todo = log.remaining()
         batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
-        size = chunk or chunk_size(strategy.count, len(todo), workers, batches)
+        size = chunk or chunk_size(strategy.count, todo, workers, batches)
         # Index arrays, not lists: Dask walks a list argument element by element (20,000
         # calls on 20,000 trials, ~0.1 s of client CPU), and pickles an array in one piece.
-        chunks = (todo[i : i + size] for i in range(0, len(todo), size))
+        chunks = log.todo_chunks(size)
         init = WorkerInit(plan_json, tuple(sorted(noise.settings().items())), mode, estimator, pose)
-        bar = _progress(len(todo), progress)
+        bar = _progress(todo, progress)
         try:
             with open_executor(executor, workers, address, init) as run:
                 for done in run(seed, chunks):

@@ -78,6 +78,8 @@ def header_for(fields: list[str]) -> str:
 _LAYOUTS = {header_for(f).rstrip("\r\n"): f for f in (CSV_FIELDS, SPATIAL_CSV_FIELDS)}
 #: Rows parsed per batch while scanning a file (bounds the scan's memory).
 _SCAN_BATCH = 4096
+#: Trials looked at per step when listing those still to run (8 bytes each, at most).
+_TODO_WINDOW = 1 << 16
 #: Seconds between fsyncs while appending (rows are flushed to the OS after every chunk).
 _FSYNC_INTERVAL_S = 10.0
 
@@ -387,6 +389,35 @@ class TrialLog:
     def todo(self) -> np.ndarray:
         """Trials not yet on disk, ascending."""
         return np.flatnonzero(~self.done)
+
+    def remaining(self) -> int:
+        """How many trials are not yet on disk."""
+        return self.trials - int(np.count_nonzero(self.done))
+
+    def todo_chunks(self, size: int) -> Iterator[np.ndarray]:
+        """:meth:`todo` in arrays of ``size`` trials (the last one shorter), found window
+        by window as they are asked for: memory is a few chunks', where :meth:`todo` of
+        10^8 trials is 800 MB. Rows appended meanwhile are of trials already yielded.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> log = TrialLog(Path(tempfile.mkdtemp()) / "trials.csv", trials=5)
+        >>> [c.tolist() for c in log.todo_chunks(2)]
+        [[0, 1], [2, 3], [4]]
+        >>> log.close()
+        """
+        size = max(1, int(size))
+        window = max(size, _TODO_WINDOW)
+        pending = np.zeros(0, np.int64)
+        for lo in range(0, self.trials, window):
+            found = lo + np.flatnonzero(~self.done[lo : lo + window])
+            pending = np.concatenate([pending, found])
+            while len(pending) >= size:
+                yield pending[:size]
+                pending = pending[size:]
+        if len(pending):
+            yield pending
 
     def append(self, chunk: Chunk) -> None:
         """Write a chunk's rows and flush them to the OS."""

@@ -44,7 +44,11 @@ def register(sub) -> None:
     add_trial_options(p)
     p.add_argument("--workers", type=options.positive_int, default=1)
     p.add_argument("--executor", default="local", choices=list(EXECUTORS))
-    p.add_argument("--dask-address", help="Dask scheduler address (default: a LocalCluster)")
+    p.add_argument(
+        "--dask-address",
+        help="Dask scheduler address (default: a LocalCluster, run with "
+        "sim.executors.DASK_CONFIG, the settings to give your own workers too)",
+    )
     p.add_argument("--out", default="runs/validate", help="output directory")
     p.add_argument("--json", metavar="PATH|-", help="also write summary.json here (- for stdout)")
     conveyor.add_conveyor_options(p)
