@@ -17,9 +17,12 @@ costs the client and scheduler ~4-7 ms of CPU (so Dask tasks are a few ray batch
 :data:`DASK_BATCHES_PER_TASK`, where the local pool's are one), and an idle cluster's
 housekeeping (a 20 ms event-loop tick, a 10 ms statistical profiler in every worker, work
 stealing, memory monitors) takes ~4% of a core in the client process and ~3% in each
-worker. With two workers on two cores every CPU-second of that is taken from a worker;
-:data:`DASK_CONFIG` turns it down for the clusters started here (:func:`local_cluster`),
-and is what to give your own (``dask.config`` or ``DASK_*`` environment variables).
+worker; and Dask's workers trim memory so eagerly that a trial costs them ~7% more
+system CPU in page faults than it costs a pool worker. With two workers on two cores
+every CPU-second of that is taken from a worker; :data:`DASK_CONFIG` turns it down for
+the clusters started here (:func:`local_cluster`), and is what to give your own
+(``dask.config``, ``DASK_*`` environment variables, or the ``MALLOC_*`` variables
+themselves for ``dask worker``).
 
 Examples
 --------
@@ -86,6 +89,12 @@ DASK_CONFIG = {
     "distributed.worker.memory.monitor-interval": "1s",  # (100 ms)
     "distributed.scheduler.work-stealing": False,  # equal chunks, each on its own worker
     "distributed.scheduler.active-memory-manager.start": False,  # no replicas to trim
+    # Dask's workers trim freed memory past 64 KiB (MALLOC_TRIM_THRESHOLD_), which also
+    # freezes glibc's mmap threshold at 128 KiB: every array of a 1638-trial block is then
+    # mapped and unmapped anew, 8x the page faults, ~7 us of system CPU a trial. These
+    # are glibc's own adaptive ceilings; a variable already in the environment wins.
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 1 << 25,
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 1 << 24,
 }
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -415,7 +416,12 @@ def test_clusters_started_here_run_with_the_campaign_configuration():
 
     with local_cluster(1) as cluster, distributed.Client(cluster) as client:
         seen = client.run(lambda: {k: dask.config.get(k) for k in DASK_CONFIG})
+        env = client.run(lambda: os.environ.get("MALLOC_MMAP_THRESHOLD_"))
     assert list(seen.values()) == [DASK_CONFIG]
+    assert list(env.values()) == [str(DASK_CONFIG[_MMAP])]
+
+
+_MMAP = "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_"
 
 
 def test_a_refused_dask_address_fails_at_once():
