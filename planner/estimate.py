@@ -22,7 +22,13 @@ analytic. Estimators:
 Every result carries the pose, the residuals, Gamma of the probes actually read at the
 estimate, and a consistency flag: readings that no pose of the sigma-ball explains
 within eps (a bumped part, a wrong edge, a bad sensor) are flagged, never silently
-absorbed. Missing readings (NaN) are estimated around. Results are bit-identical
+absorbed. Missing readings (NaN) are estimated around. A reading of ``+inf`` (the
+beam travelled its length and saw nothing) is evidence, not a gap: it is explained only
+by a pose where the model's ray misses the part too, which no pose of a valid plan's
+ball does, so there it makes the row inconsistent; ``-inf``, and readings farther than
+any part point can be from the beam's start, are inconsistent before any fit
+(:mod:`planner.reading_screen`), and the pose is fitted to the row's other readings.
+No numpy warning escapes, whatever the readings' size. Results are bit-identical
 whatever the batch: every batched formula is elementwise or a sum over a small axis.
 
 Every estimator is generic in the pose dimension ``model.dim``: 3 for the planar
@@ -90,9 +96,6 @@ __all__ = [
 ]
 
 ESTIMATORS = ("consistent", "minimax", "lsq", "nonlinear")
-#: Rows the Chebyshev fit leaves at most this many times the tolerance above it (or at
-#: an infinite residual) are fitted again from a second start.
-RESTART_BELOW = 2.0
 
 
 def _gauss_newton(model: ReadingModel, R: np.ndarray, used: np.ndarray, iters: int) -> np.ndarray:
@@ -149,8 +152,14 @@ def estimate_batch(
     the method's own estimate when that lies in the ball and explains the readings
     (the fast path: Gauss-Newton on the exact model); only the other rows go to
     :func:`planner.chebyshev.minimax_in_ball`, a monotone trust-region iteration that
-    cannot cycle. Everything runs vectorized over the rows, and each row's result is
-    bit-identical whatever the batch it is estimated in.
+    cannot cycle, restarted once from a second start where it ends at an infinite
+    residual (a read ray missing the part). That search is local: a consistent
+    verdict is proven (a pose is exhibited), an inconsistent one is the best found.
+    Where every residual of true readings sits at exactly +-eps (noise at the corners
+    of its box), the feasible poses can shrink to the truth alone and a local minimum
+    ~1e-4 eps above eps can remain: such rows may still be flagged. Everything runs
+    vectorized over the rows, and each row's result is bit-identical whatever the batch
+    it is estimated in.
 
     Parameters
     ----------
@@ -158,6 +167,12 @@ def estimate_batch(
         Any model with ``len``, ``readings``, ``weighted_jacobian``, ``part.radius``
         and ``dim`` (3 when absent).
     readings : array_like, shape (B, k)
+        NaN: missing (estimated around). ``+inf``: the beam saw nothing, consistent
+        only with a pose where the model's ray misses too (never in a valid plan's
+        ball). ``-inf`` or beyond reach (:func:`planner.reading_screen.reading_reach`):
+        inconsistent, ``chebyshev`` inf; the pose comes from the other readings.
+        Residuals of ``+inf`` readings are ``-inf`` where the model hits, of ``-inf``
+        ones ``inf``; both count in ``max_residual``. ``used`` marks finite readings.
     eps : float
     norm : str
         Norm of Gamma and of the sigma-ball.
@@ -203,18 +218,16 @@ def estimate_batch(
     tol = eps * (1.0 + rtol) + 1e-12 * rad
     B = len(R)
     cheb = np.full(B, np.nan)
-    cheb[kinds.out_of_reach] = math.inf  # no pose explains a reading: decided here
-    open_ = enough & ~kinds.out_of_reach
     if method == "minimax":
         poses = np.zeros((B, n))
-        todo = np.flatnonzero(open_)
+        todo = np.flatnonzero(enough)
         consistent = np.zeros(B, bool)
     else:
         iters = {"lsq": 1, "consistent": 8, "nonlinear": 20}[method]
         poses = _gauss_newton(model, R, fit, iters)
         in_ball = ball_norms(weighted(poses, rad), norm) <= ball
-        consistent = open_ & in_ball & (worst_residuals(model, poses, R, fit) <= tol)
-        todo = np.flatnonzero(open_ & ~consistent)
+        consistent = enough & in_ball & (worst_residuals(model, poses, R, fit) <= tol)
+        todo = np.flatnonzero(enough & ~consistent)
     if todo.size and method != "minimax":
         # Any pose of the ball within tol settles consistency: Lawson's cheap iteration
         # finds one for most rows; the trust-region fit decides the rest.
@@ -232,14 +245,18 @@ def estimate_batch(
         consistent[todo] = f_mm <= tol
         if method in ("consistent", "minimax"):
             poses[todo] = o_mm
+    # A reading out of reach: no pose explains it (the pose is the other readings' fit).
+    cheb[kinds.out_of_reach] = math.inf
+    consistent &= ~kinds.out_of_reach
     poses[~enough] = 0.0
     h = model.readings(poses)
     blind = kinds.blind & enough[:, None]
     if blind.any():
         # A beam that saw nothing is explained only by a pose where the model's ray
         # misses the part too (never at a pose of a valid plan's ball).
-        seen = np.isnan(h) | ~blind
-        consistent &= seen.all(axis=1)
+        seen = (np.isnan(h) | ~blind).all(axis=1)
+        cheb[~seen] = math.inf  # F is infinite at the estimate: that beam's residual
+        consistent &= seen
     with np.errstate(invalid="ignore"):  # a ray that misses reads NaN: so is its residual
         residuals = np.where(used, h - np.where(used, R, 0.0), np.nan)
     # A blind beam's residual is -inf where the model's ray hits (NaN where it misses
@@ -265,15 +282,16 @@ def _fit_in_ball(model, R, fit, todo, starts, eps, ball, norm, method, tol):
     """The Chebyshev fit in the ball for rows ``todo`` (the trust-region fit, then an
     exact LP where it stops just above eps), restarted once where it ends unsettled.
 
-    The fit is local: where it ends at an infinite worst residual (the search reached
-    poses where a read ray misses) or within ``RESTART_BELOW`` tol (a local minimum
-    just above eps; true readings at the noise's corners make such ones), it runs
-    again from a second start, the nominal pose (or, when it started there, the
-    least-squares pose), and the better result is kept.
+    The fit is local: where it ends at an infinite worst residual (the search stayed
+    where a read ray misses the part, in a ball wider than the plan's), it runs again
+    from a second start, the nominal pose (or, when it started there, the
+    least-squares pose), and the better result is kept. Rows that end just above eps
+    are not restarted: on 3600 rows of 12 plans that changed no verdict and doubled
+    the cost of inconsistent rows.
     """
     stop = None if method == "minimax" else tol  # only the minimax method needs the optimum
     o, f = _fit_once(model, R[todo], fit[todo], starts, eps, ball, norm, stop, tol)
-    again = np.flatnonzero((f > tol) & (~np.isfinite(f) | (f <= RESTART_BELOW * tol)))
+    again = np.flatnonzero(~np.isfinite(f))
     if again.size:
         rows = todo[again]
         nominal = ~(np.abs(starts[again]) > 0).any(axis=1)

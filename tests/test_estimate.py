@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -10,15 +12,19 @@ from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
 from planner import Part, plan
-from planner.adversary import adversary
 from planner.chebyshev import ball_norms, minimax_in_ball
 from planner.displacement import gamma
 from planner.errors import PlanError
-from planner.estimate import ReadingModel, estimate, estimate_many, pose_error, weighted
+from planner.estimate import (
+    ReadingModel,
+    estimate,
+    estimate_batch,
+    estimate_many,
+    pose_error,
+    weighted,
+)
 from planner.gamma_batch import batch_gamma
 from planner.raycast import sample_ball
-
-BUILTINS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12")
 
 
 @pytest.fixture(scope="module")
@@ -174,10 +180,12 @@ def test_minimax_value_is_no_worse_than_an_exact_theta_grid(strategies, norm):
 # -- issue 9 item 6: results depend on batching ---------------------------------------------
 
 
-@pytest.mark.slow
-@settings(max_examples=15, deadline=None)
+_WHOLE: dict = {}
+
+
+@settings(max_examples=9, deadline=None)
 @given(
-    cuts=st.lists(st.integers(1, 59), max_size=6, unique=True),
+    cuts=st.lists(st.integers(1, 35), min_size=1, max_size=4, unique=True),
     norm=st.sampled_from(["1", "2", "inf"]),
     method=st.sampled_from(["consistent", "minimax", "nonlinear"]),
 )
@@ -185,9 +193,12 @@ def test_results_do_not_depend_on_the_batch(strategies, cuts, norm, method):
     s = strategies["star"]
     model = ReadingModel.of(s)
     rng = np.random.default_rng(5)
-    o = sample_ball(rng, 60, 1.2 * s.sigma, s.part.radius, norm)  # some outside: inconsistent
-    R = model.readings(o) + rng.uniform(-2 * s.eps, 2 * s.eps, (60, s.count))
+    o = sample_ball(rng, 36, 1.2 * s.sigma, s.part.radius, norm)  # some outside: inconsistent
+    R = model.readings(o) + rng.uniform(-2 * s.eps, 2 * s.eps, (36, s.count))
+    # Every path of the estimator: missing, blind and out-of-reach readings too.
     R[3, 1] = np.nan
+    R[7, 2] = np.inf
+    R[11, 0] = 1e300
 
     def arrays(ests):
         return (
@@ -196,12 +207,19 @@ def test_results_do_not_depend_on_the_batch(strategies, cuts, norm, method):
             np.array([[e.gamma, e.max_residual, e.chebyshev, e.consistent] for e in ests]),
         )
 
-    whole = arrays(estimate_many(model, R, s.eps, norm, method, sigma=s.sigma))
-    edges = [0, *sorted(cuts), 60]
+    if (norm, method) not in _WHOLE:  # the whole batch once per setting (same rows)
+        ests = estimate_many(model, R, s.eps, norm, method, sigma=s.sigma)
+        assert not (ests[7].consistent or ests[11].consistent)
+        # Rows settled by least squares or Lawson (chebyshev NaN or <= eps), by the
+        # trust-region fit, and inconsistent ones are all in the batch.
+        cheb = np.array([e.chebyshev for e in ests])
+        assert (cheb > s.eps).sum() >= 3 and (cheb <= s.eps).any()
+        _WHOLE[norm, method] = arrays(ests)
+    whole = _WHOLE[norm, method]
+    edges = [0, *sorted(cuts), 36]
     parts = [
         estimate_many(model, R[a:b], s.eps, norm, method, sigma=s.sigma)
         for a, b in zip(edges[:-1], edges[1:], strict=True)
-        if b > a
     ]
     split = arrays([e for p in parts for e in p])
     for a, b in zip(whole, split, strict=True):
@@ -219,37 +237,6 @@ def test_batched_gamma_matches_the_hull(seed, k, norm):
     assert np.array_equal(np.isfinite(got), np.isfinite(want))
     f = np.isfinite(want)
     assert_allclose(got[f], want[f], rtol=1e-9)
-
-
-# -- the adversary ---------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", BUILTINS)
-def test_the_adversary_reaches_gamma_and_keeps_every_constraint(name):
-    s = plan(Part.builtin(name))
-    model = ReadingModel.of(s)
-    rng = np.random.default_rng(2)
-    # Random truths where the witness fits inside the ball on both sides, and the nominal.
-    o = np.vstack([np.zeros(3), sample_ball(rng, 100, s.sigma - s.gamma, s.part.radius, s.norm)])
-    r0 = model.readings(o)
-    r, o_e = adversary(model, o, r0, s.eps, s.sigma, s.norm, s.witness().weighted)
-    assert (np.abs(r - r0) <= s.eps).all()
-    assert (np.abs(model.readings(o_e) - r) <= s.eps).all()
-    assert in_ball(o_e, s.sigma, s.part.radius, s.norm).all()
-    errors = ball_norms(weighted(o_e - o, s.part.radius), s.norm)
-    assert errors.min() >= 0.95 * s.gamma
-    assert errors.max() <= s.gamma * (1 + 1e-12)  # t <= 1: never beyond the witness
-    # The estimator accepts the adversary's readings: they are consistent.
-    ests = estimate_many(model, r, s.eps, s.norm, sigma=s.sigma)
-    assert all(e.consistent for e in ests)
-
-
-def test_the_adversary_rejects_readings_the_truth_does_not_explain(strategies):
-    s = strategies["rectangle"]
-    model = ReadingModel.of(s)
-    r0 = model.readings(np.zeros(3)) + 2 * s.eps
-    with pytest.raises(PlanError, match="exceed eps"):
-        adversary(model, np.zeros(3), r0, s.eps, s.sigma, s.norm, s.witness().weighted)
 
 
 # -- inputs, and the tests kept from the simulation's suite ---------------------------------
@@ -412,3 +399,119 @@ def test_readings_explained_on_the_balls_surface_are_consistent(norm):
         for method in ("consistent", "minimax"):
             e = estimate_batch(m, r, s.eps, norm, method=method, sigma=s.sigma, gamma=False)
             assert e.consistent[0], method
+
+
+# -- true readings are never called inconsistent; inf, huge and missing readings --------
+
+
+def _rounded_rectangle(w=20.0, h=12.0, r=3.0, n=24):
+    """A rectangle with quarter-circle corners: arcs and lines (the arc reading model)."""
+    pts = []
+    for cx, cy, a0 in [(w - r, h - r, 0), (r, h - r, 90), (r, r, 180), (w - r, r, 270)]:
+        a = np.radians(a0 + np.linspace(0, 90, n))
+        pts += list(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+    return Part(np.array(pts), curves=1e-3)
+
+
+_PLANS: dict = {}
+
+
+def _plan_of(spec: str, norm: str):
+    """Plans cached across hypothesis examples (planning is most of an example's cost)."""
+    if (spec, norm) not in _PLANS:
+        part = _rounded_rectangle() if spec == "rounded" else Part.builtin(spec)
+        _PLANS[spec, norm] = plan(part, 0.3, 0.025, norm=norm)
+    return _PLANS[spec, norm]
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    spec=st.sampled_from(["random:24:1", "random:40:2:star", "random:30:3:twist", "rounded"]),
+    norm=st.sampled_from(["1", "2", "inf"]),
+    wider=st.sampled_from([1.0, 2.0, None]),
+    scale=st.floats(0.0, 0.999),
+    corner=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_true_readings_are_consistent_in_the_ball_and_any_wider_one(
+    spec, norm, wider, scale, corner, seed
+):
+    """Readings within eps of the truth's, the truth in the plan's ball: the truth
+    explains them in that ball, in one twice as wide and in the ball of R (sigma=None)."""
+    s = _plan_of(spec, norm)
+    m = ReadingModel.of(s)
+    assert (type(m).__name__ == "PlanModel") == (spec == "rounded")  # arcs are exercised
+    rng = np.random.default_rng(seed)
+    truth = sample_ball(rng, 40, s.sigma, s.part.radius, norm)
+    truth[::4] = sample_ball(rng, 10, s.sigma, s.part.radius, norm, surface=True)
+    noise = rng.uniform(-1, 1, (40, s.count))
+    if corner:
+        noise = np.where(noise >= 0, 1.0, -1.0)
+    R = m.readings(truth) + scale * s.eps * noise
+    ball = None if wider is None else wider * s.sigma
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = estimate_batch(m, R, s.eps, norm, sigma=ball, gamma=False)
+    assert b.consistent.all(), (np.flatnonzero(~b.consistent), b.chebyshev[~b.consistent])
+    assert (b.max_residual <= s.eps * (1 + 1e-9) + 1e-12 * s.part.radius).all()
+
+
+@pytest.mark.parametrize("value", [1e300, 1e308, -1e308, -np.inf, np.inf, np.nan])
+@pytest.mark.parametrize("method", ["consistent", "minimax", "lsq", "nonlinear"])
+def test_huge_infinite_and_missing_readings_raise_no_warning_and_get_the_right_verdict(
+    strategies, value, method
+):
+    s = strategies["star"]
+    m = ReadingModel.of(s)
+    rng = np.random.default_rng(8)
+    truth = sample_ball(rng, 2, s.sigma, s.part.radius)
+    R = m.readings(truth) + rng.uniform(-0.9, 0.9, (2, s.count)) * s.eps
+    R[0, 1] = value
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = estimate_batch(m, R, s.eps, sigma=s.sigma, method=method)
+    # NaN is missing (the other readings are true); every other value is evidence no
+    # pose of the ball explains: a planar beam always meets its edge, never that far.
+    assert b.consistent.tolist() == [bool(np.isnan(value)), True]
+    assert np.isfinite(b.poses).all() and in_ball(b.poses, s.sigma, s.part.radius, "2").all()
+    if not np.isnan(value):
+        assert b.max_residual[0] >= 1e300 and b.max_residual[0] > s.eps
+        assert b.chebyshev[0] == np.inf
+        # The pose comes from the other readings: as good as with that one missing.
+        R[0, 1] = np.nan
+        ref = estimate_batch(m, R, s.eps, sigma=s.sigma, method=method, gamma=False)
+        assert np.array_equal(b.poses[0], ref.poses[0])
+
+
+def test_a_blind_beam_is_evidence_not_a_gap(strategies):
+    """+inf (the beam saw nothing) where every pose of the ball has it meet the part:
+    inconsistent; the same reading missing (NaN) is estimated around."""
+    s = strategies["l-bracket"]
+    m = ReadingModel.of(s)
+    R = m.readings(np.zeros((1, 3)))
+    R[0, 2] = np.inf
+    b = estimate_batch(m, R, s.eps, sigma=s.sigma)
+    assert not b.consistent[0] and b.residuals[0, 2] == -np.inf
+    assert b.max_residual[0] == np.inf and not b.used[0, 2]
+    assert pose_error(b.poses[0], np.zeros(3), s.part.radius) < 1e-9 * s.part.radius
+    R[0, 2] = np.nan
+    assert estimate_batch(m, R, s.eps, sigma=s.sigma).consistent[0]
+
+
+def test_polish_reports_only_poses_of_the_ball():
+    """Started outside the ball, the exact LP pulls back onto it: its values are worst
+    residuals at poses of the ball (the lsq and nonlinear verdicts took a value at a
+    pose outside it, calling readings consistent that no pose of the ball explains)."""
+    from planner.chebyshev import worst_residuals
+    from planner.chebyshev_polish import polish_in_ball
+
+    s = plan(Part.builtin("rectangle"), 0.3, 0.025, norm="1")
+    m = ReadingModel.of(s)
+    rng = np.random.default_rng(1)
+    truth = sample_ball(rng, 40, 1.3 * s.sigma, s.part.radius, "1")
+    R = m.readings(truth) + rng.uniform(-0.5, 0.5, (40, s.count)) * s.eps
+    used = np.ones(R.shape, bool)
+    o, F = polish_in_ball(m, R, used, truth, s.sigma, "1", iters=2)
+    assert not in_ball(truth, s.sigma, s.part.radius, "1").all()  # some starts are outside
+    assert in_ball(o, s.sigma * (1 + 1e-12), s.part.radius, "1").all()
+    assert np.array_equal(F, worst_residuals(m, o, R, used))

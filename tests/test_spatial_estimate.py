@@ -9,6 +9,7 @@ gradients at the nominal pose.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,11 @@ def trimesh_readings(mesh: Mesh, pose: np.ndarray, starts, dirs) -> np.ndarray:
     c = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(c, axis=1)
     normals = np.where(length[:, None] > 0, c / np.where(length > 0, length, 1)[:, None], 0)
-    _, ray, loc = ray_triangle_id(tri, starts, dirs, normals, tree=_AllTriangles(tri))
+    # The carrier's sliver triangles (slivers="keep") have zero area: trimesh's
+    # barycentric coordinates divide by it (triangles.py) and come out inf/NaN, which
+    # its own hit test then rejects. The warnings say nothing about the model under test.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        _, ray, loc = ray_triangle_id(tri, starts, dirs, normals, tree=_AllTriangles(tri))
     out = np.full(len(starts), np.inf)
     np.minimum.at(out, ray, np.linalg.norm(loc - starts[ray], axis=1))
     return np.where(np.isfinite(out), out, np.nan)
@@ -353,10 +358,10 @@ def errors_of(s, poses, truth):
     return ball_norms(weighted(poses - truth, s.part.radius), s.norm)
 
 
-def check_estimates(s, b, truth, readings, bound=True):
+def check_estimates(s, b, truth, readings, bound=True, rows=None):
     """Consistent rows: in the ball, explaining every reading within eps by trimesh's
-    own ray casting, and (``bound``: readings within eps of the truth's) within the
-    certified bound of the truth."""
+    own ray casting (``rows``, default the first 8 consistent ones: trimesh is slow),
+    and (``bound``: readings within eps of the truth's) within the certified bound."""
     from planner.chebyshev import ball_norms
     from planner.reading_model import weighted
 
@@ -365,7 +370,8 @@ def check_estimates(s, b, truth, readings, bound=True):
     assert (inside <= s.sigma * (1 + 1e-9)).all()
     m = MeshReadingModel.of(s)
     scale = np.abs(m.starts).max() + s.part.radius
-    for r in np.flatnonzero(b.consistent)[:8]:  # trimesh is slow: a few rows suffice
+    for r in np.flatnonzero(b.consistent)[:8] if rows is None else rows:
+        assert b.consistent[r]
         ref = trimesh_readings(s.part, b.poses[r], m.starts, m.dirs)
         assert np.abs(ref - readings[r]).max() <= s.eps * (1 + 1e-9) + 1e3 * ULP * scale
     err = errors_of(s, b.poses, truth)
@@ -430,24 +436,30 @@ def provably_bumped(s, probe: int, bump: float) -> bool:
     return lp.status == 0 and reach < bump - 2 * s.eps
 
 
-@pytest.mark.slow  # a Chebyshev fit per row and probe: 20-50 s on a loaded machine
 @pytest.mark.parametrize("norm", NORMS)
 def test_a_bumped_reading_is_flagged(norm_plans, norm):
     s = norm_plans["block-pocket", norm]
     m = MeshReadingModel.of(s)
+    k = len(m)
     rng = np.random.default_rng(4)
     truth = poses_of(s.part, sample_ball(rng, 12, s.sigma, norm))
-    R = m.readings(truth) + rng.uniform(-1, 1, (12, len(m))) * s.eps
+    R = m.readings(truth) + rng.uniform(-1, 1, (12, k)) * s.eps
+    # Every (probe, row) bump in one batch (row results do not depend on the batch, so
+    # this is the same as a call per probe, with one vectorized fit instead of k).
+    bumped = np.tile(R, (k, 1))
+    bumped[np.arange(k * 12), np.repeat(np.arange(k), 12)] += 10 * s.eps
+    b = estimate_batch(m, bumped, s.eps, norm, sigma=s.sigma, gamma=False)
+    # Whatever is called consistent really is (a pose of the ball within eps).
+    if b.consistent.any():  # the truth no longer explains them: no bound applies
+        ok = np.flatnonzero(b.consistent)
+        assert (np.abs(m.readings(b.poses[ok]) - bumped[ok]) <= s.eps * (1 + 1e-9)).all()
+        # trimesh on the first consistent row of each probe's bump (<= 8 rows).
+        firsts = np.unique(ok // 12, return_index=True)[1][:8]
+        check_estimates(s, b, np.tile(truth, (k, 1)), bumped, bound=False, rows=ok[firsts])
     flagged = 0
-    for i in range(len(m)):
-        bumped = R.copy()
-        bumped[:, i] += 10 * s.eps
-        b = estimate_batch(m, bumped, s.eps, norm, sigma=s.sigma, gamma=False)
-        # Whatever is called consistent really is (a pose of the ball within eps).
-        if b.consistent.any():  # the truth no longer explains them: no bound applies
-            check_estimates(s, b, truth, bumped, bound=False)
+    for i in range(k):
         if provably_bumped(s, i, 10 * s.eps):
-            assert not b.consistent.any(), f"probe {i}: a provable bump called consistent"
+            assert not b.consistent[i * 12 : (i + 1) * 12].any(), f"probe {i}: called consistent"
             flagged += 1
     # With exactly 6 probes (the inf-norm plan) the other 5 leave a direction free, so
     # a bump of one can always be absorbed unless the ball stops it: nothing to prove.
@@ -461,9 +473,15 @@ def test_a_bumped_reading_is_flagged(norm_plans, norm):
     seed=st.integers(0, 2**32 - 1),
     norm=st.sampled_from(NORMS),
     corner=st.booleans(),
-    scale=st.floats(0.0, 1.0),
+    scale=st.floats(0.0, 0.999),
+    wider=st.sampled_from([1.0, 2.0, None]),
 )
-def test_hypothesis_no_consistent_estimate_outside_the_bound(norm_plans, seed, norm, corner, scale):
+def test_hypothesis_true_readings_are_consistent_and_within_the_bound(
+    norm_plans, seed, norm, corner, scale, wider
+):
+    """Readings within eps of the truth's: consistent in the plan's ball, in one twice
+    as wide and in the ball of R (sigma=None, where rays can miss the part), never a
+    numpy warning; in the plan's ball the estimate is within the certified bound."""
     s = norm_plans["l-bracket", norm]
     m = MeshReadingModel.of(s)
     rng = np.random.default_rng(seed)
@@ -472,9 +490,66 @@ def test_hypothesis_no_consistent_estimate_outside_the_bound(norm_plans, seed, n
     noise = rng.uniform(-1, 1, h.shape) * s.eps * scale
     if corner:
         noise = np.where(noise >= 0, 1.0, -1.0) * s.eps * scale
-    b = estimate_batch(m, h + noise, s.eps, norm, sigma=s.sigma, gamma=False)
-    assert b.consistent.all()
-    assert (errors_of(s, b.poses, truth) <= s.gamma_certified).all()
+    ball = None if wider is None else wider * s.sigma
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        b = estimate_batch(m, h + noise, s.eps, norm, sigma=ball, gamma=False)
+    assert b.consistent.all(), b.chebyshev[~b.consistent] / s.eps
+    if wider == 1.0:
+        assert (errors_of(s, b.poses, truth) <= s.gamma_certified).all()
+
+
+def test_a_search_started_where_rays_miss_comes_back(norm_plans):
+    """In the ball of R a start can sit where read rays miss the part (an infinite
+    worst residual): the trust-region fit used to stay there (inf - inf, a warning, a
+    wrong "inconsistent"); it now starts from the nominal pose and finds the truth."""
+    from planner.chebyshev import minimax_in_ball
+
+    s = norm_plans["l-bracket", "2"]
+    m = MeshReadingModel.of(s)
+    R_ = s.part.radius
+    rng = np.random.default_rng(0)
+    truth = poses_of(s.part, sample_ball(rng, 20, s.sigma, "2"))
+    R = m.readings(truth) + rng.uniform(-1, 1, (20, len(m))) * s.eps
+    far = poses_of(s.part, sample_ball(rng, 20, 0.8 * R_, "2"))
+    assert np.isnan(m.readings(far)).any(axis=1).all()  # every start misses somewhere
+    tol = s.eps * (1 + 1e-9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        o, F = minimax_in_ball(m, R, np.ones(R.shape, bool), far, s.eps, R_, "2", tol)
+        b = estimate_batch(m, R, s.eps, "2", sigma=None, gamma=False)
+    assert (F <= tol).all() and b.consistent.all()
+    assert np.array_equal(F, np.abs(m.readings(o) - R).max(axis=1))
+
+
+def test_a_blind_beam_is_explained_only_where_the_model_misses(norm_plans):
+    """+inf (nothing seen) is evidence: with the plan's beams (each meets the part at
+    every pose of the ball) it is inconsistent; on a beam aimed away from the part
+    (its model ray misses everywhere near nominal) it is what the truth reads, and a
+    finite reading there is what no pose explains."""
+    s = norm_plans["l-bracket", "2"]
+    base = MeshReadingModel.of(s)
+    c = s.part.centroid
+    away = c + [0.0, 0.0, 3 * s.part.radius]  # above the part, looking up
+    m = MeshReadingModel(
+        s.part, np.vstack([base.starts, away]), np.vstack([base.dirs, [0, 0, 1.0]]), s.sigma
+    )
+    rng = np.random.default_rng(3)
+    truth = poses_of(s.part, sample_ball(rng, 6, s.sigma, "2"))
+    R = m.readings(truth) + rng.uniform(-1, 1, (6, len(m))) * s.eps
+    assert np.isnan(R[:, -1]).all()  # that ray misses at every true pose
+    R[:, -1] = np.inf
+    for ball in (s.sigma, None):
+        b = estimate_batch(m, R, s.eps, "2", sigma=ball, gamma=False)
+        assert b.consistent.all() and np.isnan(b.residuals[:, -1]).all()
+    R[:, -1] = 5.0  # the beam saw something where no pose puts the part
+    b = estimate_batch(m, R, s.eps, "2", sigma=s.sigma, gamma=False)
+    assert not b.consistent.any() and (b.max_residual == np.inf).all()
+    # A plan beam that saw nothing: no pose of the ball explains it.
+    R = base.readings(truth)
+    R[:, 0] = np.inf
+    b = estimate_batch(base, R, s.eps, "2", sigma=s.sigma, gamma=False)
+    assert not b.consistent.any() and (b.residuals[:, 0] == -np.inf).all()
 
 
 def test_spatial_estimates_do_not_depend_on_the_batch(norm_plans):
