@@ -29,8 +29,11 @@ from trimesh.triangles import closest_point
 
 from planner.segment_distance import segment_triangle_distance
 
-# A segment is queried in at most this many pieces (more would only cost time).
-_MAX_PIECES = 8
+# A segment is queried in at most this many pieces. Since the line test and the
+# separating planes cull cheaply after the k-d tree, one sphere per segment is fastest
+# (measured, CPU: pinion candidates 3.9 s with 1, 5.0 s with 8; a 10^4-facet pin plate
+# 2.8 s and 4.2 s).
+_MAX_PIECES = 1
 
 __all__ = [
     "SurfacePatches",
@@ -151,6 +154,12 @@ def triangle_trees(centers, radii):
 def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     """All (segment, triangle) pairs at exact distance <= h, for segments [start, end].
 
+    The search is exact: bounding spheres of triangle pieces near pieces of the segment
+    (k-d trees), then pieces whose sphere stays more than h from the segment's line, and
+    pairs a separating plane proves farther than h (:func:`_surely_far`), are dropped
+    unmeasured (each a proven lower bound on the distance); the rest are measured
+    (:func:`planner.segment_distance.segment_triangle_distance`).
+
     Parameters
     ----------
     mesh : Mesh
@@ -170,8 +179,8 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     ends = np.asarray(ends, float).reshape(-1, 3)
     tri = mesh.triangles
     centers, radii = mesh_spheres(mesh)
-    # Query along pieces of at most 2 h, whose spheres hug the corridor: far fewer
-    # pairs than one sphere about each whole segment.
+    # Query along up to _MAX_PIECES pieces of about 2 h (their spheres hug the corridor
+    # more closely than one sphere about the whole segment; see _MAX_PIECES).
     length = np.linalg.norm(ends - starts, axis=1)
     ratio = length / (2.0 * h) if h > 0 else np.ones_like(length)
     pieces = np.clip(np.ceil(ratio), 1, _MAX_PIECES).astype(np.int64)

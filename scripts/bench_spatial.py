@@ -141,7 +141,8 @@ def main() -> None:
             load=_load_average(),
         )
         if n_facets >= 10_000:
-            row["goal_s"] = 10 if n_facets < 100_000 else 120
+            # The goals by the nearer decade (log scale): 10 s at 10^4, 120 at 10^5.
+            row["goal_s"] = 10 if n_facets < 10**4.5 else 120
         rows.append(row)
     cols = [
         "mesh",
