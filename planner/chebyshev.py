@@ -95,7 +95,9 @@ def minimax_in_ball(
         Readings (entries where ``used`` is False are ignored).
     used : numpy.ndarray of bool, shape (B, k)
     o0 : numpy.ndarray, shape (B, 3)
-        Starting poses; moved strictly inside the ball if they are not.
+        Starting poses; moved strictly inside the ball if they are not. A start where a
+        read ray misses the part (infinite F) is replaced by the nominal pose where F
+        is finite there: from a miss the linearization cannot pull that probe back.
     eps : float
         Reading error bound: the scale of the stopping tolerances (1e-10 eps).
     sigma : float
