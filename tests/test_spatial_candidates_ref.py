@@ -96,11 +96,11 @@ def test_pinion_candidates_are_those_of_the_code_before_the_speedup():
 
 
 def test_big_facet_paths_keep_the_facets_and_stay_valid(monkeypatch):
+    import planner.facet_corners as corners_mod
     import planner.facets as facets_mod
-    import planner.spatial_probes as probes_mod
 
     monkeypatch.setattr(facets_mod, "RING_ABOVE", 2)
-    monkeypatch.setattr(probes_mod, "_BIG_RING", 0)
+    monkeypatch.setattr(corners_mod, "BIG_RING", 0)
     c = _candidates("pins-6")
     ref = np.load(REF / "pins-6.npz")
     assert set(c.facets.tolist()) == set(ref["facets"].tolist())
