@@ -146,7 +146,7 @@ def _lp_fit(Jw, b, used, p0, delta, sigma, norm, scale, gap, target=None):
     z = np.zeros((B, n + 1))
     z[:, n] = np.where(used, np.abs(b), 0.0).max(axis=1) + scale
     t = nu / z[:, n]
-    floor = 1e-14 * (np.abs(c).max(axis=1) + z[:, 3])
+    floor = 1e-14 * (np.abs(c).max(axis=1) + z[:, n])
     goal = np.full(B, -np.inf) if target is None else np.asarray(target, float)
     res_rows = wt[:, : 2 * k] > 0
     active = np.ones(B, bool)
