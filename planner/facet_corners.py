@@ -49,6 +49,13 @@ def triangle_corner_contacts(tri: np.ndarray, u: np.ndarray):
     fits : numpy.ndarray of bool, shape (n,)
         The triangle's inradius exceeds u: then its three points lie inside it, at least
         u from every edge.
+
+    Examples
+    --------
+    >>> tri = np.array([[[0.0, 0, 0], [4, 0, 0], [0, 4, 0]]])
+    >>> pts, fits = triangle_corner_contacts(tri, np.array([0.5]))
+    >>> bool(fits[0]), pts[0, 0].round(6).tolist()
+    (True, [0.5, 0.5, 0.0])
     """
     out = np.empty_like(tri)
     for i in range(3):
@@ -86,6 +93,15 @@ def polygon_corner_contacts(facets, ks: np.ndarray, us: np.ndarray):
     owner : numpy.ndarray of int, shape (m,)
         Index into ``ks`` of each contact.
     contacts : numpy.ndarray, shape (m, 3)
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> f = Mesh.builtin("block-pocket").facets
+    >>> top = np.array([int(np.argmax(f.areas))])
+    >>> owner, pts = polygon_corner_contacts(f, top, np.array([0.75]))
+    >>> pts.shape, bool((owner == 0).all())
+    ((12, 3), True)
     """
     ks = np.asarray(ks, np.int64)
     us = np.asarray(us, float)

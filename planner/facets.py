@@ -54,6 +54,13 @@ class Facets:
     areas : numpy.ndarray, shape (K,)
     usable : numpy.ndarray of bool, shape (K,)
         False for sliver facets.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> f = Mesh.builtin("tetrahedron").facets
+    >>> len(f), f.n_faces, f.sizes.tolist()
+    (4, 4, [1, 1, 1, 1])
     """
 
     mesh: object

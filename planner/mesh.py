@@ -72,6 +72,12 @@ class Mesh:
     ------
     PartError
         Any failed check, named in one line.
+
+    Examples
+    --------
+    >>> m = Mesh.builtin("tetrahedron")
+    >>> m.n_faces, round(m.volume, 3)
+    (4, 1333.333)
     """
 
     def __init__(

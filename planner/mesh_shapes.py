@@ -127,7 +127,13 @@ def pin_plate(
 
 
 def revolved(profile: Sequence[Sequence[float]], sections: int, name: str) -> Mesh:
-    """A solid of revolution about z of a (radius, z) profile that starts and ends on the axis."""
+    """A solid of revolution about z of a (radius, z) profile that starts and ends on the axis.
+
+    Examples
+    --------
+    >>> round(revolved([[0, 0], [10, 0], [10, 5], [0, 5]], 64, "disc").volume, 1)  # a 64-gon disc
+    1568.3
+    """
     tm = trimesh.creation.revolve(np.asarray(profile, float), sections=int(sections))
     return Mesh(tm.vertices, tm.faces, name=name, source="builtin")
 
@@ -164,7 +170,13 @@ _BUILDERS = {
 
 
 def names() -> list[str]:
-    """Names of the built-in spatial parts."""
+    """Names of the built-in spatial parts.
+
+    Examples
+    --------
+    >>> "block-pocket" in names()
+    True
+    """
     return list(_BUILDERS)
 
 
@@ -175,6 +187,11 @@ def make(name: str) -> Mesh:
     ------
     PartError
         An unknown name.
+
+    Examples
+    --------
+    >>> make("tetrahedron").n_faces
+    4
     """
     key = str(name).strip().lower()
     if key not in _BUILDERS:

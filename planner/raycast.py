@@ -61,6 +61,13 @@ def first_hit(
         Vertices that are not a finite (N, 2) array with N >= 2.
     PlanError
         Rays that are not finite (k, 2) arrays of equal length, or chunk below 1.
+
+    Examples
+    --------
+    >>> square = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    >>> t, edge = first_hit(square, np.array([[1.0, 5.0]]), np.array([[0.0, -1.0]]))
+    >>> float(t[0]), int(edge[0])
+    (3.0, 2)
     """
     try:
         v = _finite_rows(vertices, "vertices")

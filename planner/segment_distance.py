@@ -36,6 +36,12 @@ def segment_segment_distance(p0, p1, q0, q1) -> np.ndarray:
 
     Ericson's clamped closest-point method (Real-Time Collision Detection, 5.1.9),
     with zero-length segments handled as points.
+
+    Examples
+    --------
+    >>> a0, a1 = np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]])
+    >>> segment_segment_distance(a0, a1, a0 + [0, 1, 0], a1 + [0, 1, 0]).tolist()
+    [1.0]
     """
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a, e, f = _dot(d1, d1), _dot(d2, d2), _dot(d2, r)
@@ -72,7 +78,15 @@ def _crosses(p0, p1, tri) -> np.ndarray:
 
 
 def segment_triangle_distance(segments: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Distances between segments, shape (n, 2, 3), and triangles, shape (n, 3, 3)."""
+    """Distances between segments, shape (n, 2, 3), and triangles, shape (n, 3, 3).
+
+    Examples
+    --------
+    >>> tri = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]]], float)
+    >>> seg = np.array([[[0.2, 0.2, 1.0], [0.2, 0.2, 3.0]]])
+    >>> segment_triangle_distance(seg, tri).round(12).tolist()
+    [1.0]
+    """
     seg = np.asarray(segments, float)
     tri = np.asarray(triangles, float)
     if not len(seg):

@@ -80,6 +80,15 @@ def spatial_drift(mesh, starts, directions, contacts, normals, sigma: float, nor
     -------
     planner.certificate.Drift
         ``inf`` rows for a probe whose facet could turn edge-on inside the ball.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_probes import spatial_candidates
+    >>> c = spatial_candidates(Mesh.builtin("tetrahedron"), sigma=0.5)
+    >>> d = spatial_drift(c.mesh, c.starts, c.directions, c.contacts, c.normals, 0.5)
+    >>> d.components.shape
+    (12, 6)
     """
     norm = parse_norm(norm)
     R = mesh.radius
@@ -123,7 +132,16 @@ def _gamma(strategy, sigma: float) -> tuple[float, Drift]:
 
 
 def largest_closing_sigma_spatial(strategy, steps: int = 30) -> float:
-    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none."""
+    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_plan import plan_mesh
+    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
+    >>> largest_closing_sigma_spatial(s, steps=8)   # it closes at the plan's sigma: 0.5 (1 - 2^-8)
+    0.498046875
+    """
     lo, hi = 0.0, strategy.sigma
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
@@ -142,6 +160,15 @@ def certify_spatial(strategy, sigma: float | None = None) -> Certificate:
     strategy : SpatialStrategy
     sigma : float, optional
         Certify for a smaller ball (validity was proven for the plan's ball only).
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_plan import plan_mesh
+    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
+    >>> c = certify_spatial(s)
+    >>> c.certified, c.gamma_certified == s.gamma_certified, c.gamma_certified >= s.gamma
+    (True, True, True)
     """
     sig = strategy.sigma if sigma is None else float(sigma)
     if sig > strategy.sigma * (1 + 1e-12):

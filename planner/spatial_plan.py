@@ -104,6 +104,13 @@ class SpatialStrategy(PlanBase):
     dofs : tuple of int
         The pose coordinates planned for (0-5: x, y, z, rx, ry, rz); Gamma and the
         certificate are over these. All six unless ``--dofs`` said otherwise.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
+    >>> s.dim, s.GRADIENT_DIM, SpatialStrategy.from_json(s.to_json()).count == s.count
+    (3, 6, True)
     """
 
     skipped: dict = field(default_factory=dict)
@@ -298,6 +305,13 @@ def plan_mesh(
         Bad parameters, candidates that cannot constrain the planned coordinates (the
         message names the unobservable motion and the ``--dofs`` to plan instead), or
         an unreachable target.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
+    >>> s.count >= 6, s.certified, sorted(s.timings)
+    (True, True, ['candidates', 'certificate', 'cover', 'hull', 'pool'])
     """
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)

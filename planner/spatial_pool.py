@@ -53,6 +53,14 @@ def class_hull_pool(cands) -> np.ndarray:
     numpy.ndarray of int
         Every candidate of a class of at most 3, and the vertices of the 2-D hull of
         ``p x n`` in larger classes (module docstring).
+
+    Examples
+    --------
+    >>> from planner.mesh_shapes import pin_plate
+    >>> from planner.spatial_probes import spatial_candidates
+    >>> c = spatial_candidates(pin_plate(4, 4), sigma=0.5)
+    >>> len(c), len(class_hull_pool(c))
+    (536, 32)
     """
     n_all = len(cands)
     if n_all == 0:

@@ -122,7 +122,13 @@ def spatial_motion_bound(sigma: float, norm: str) -> float:
 
 
 def max_rotation(sigma: float, radius: float, norm: str) -> float:
-    """Largest rotation angle ``|r|`` over the sigma-ball (radians)."""
+    """Largest rotation angle ``|r|`` over the sigma-ball (radians).
+
+    Examples
+    --------
+    >>> round(max_rotation(0.5, 10.0, "inf"), 6)   # sqrt(3) sigma / R
+    0.086603
+    """
     factor = math.sqrt(3.0) if parse_norm(norm) == "inf" else 1.0
     return factor * float(sigma) / float(radius)
 
@@ -134,7 +140,14 @@ def spatial_gradients(
     directions: np.ndarray,
     normals: np.ndarray,
 ) -> np.ndarray:
-    """Weighted reading gradients ``(n, (p x n) / R) / (n . l)``, shape (k, 6)."""
+    """Weighted reading gradients ``(n, (p x n) / R) / (n . l)``, shape (k, 6).
+
+    Examples
+    --------
+    >>> g = spatial_gradients(np.zeros(3), 10.0, [[0, 0, 5.0]], [[0, 0, -1.0]], [[0, 0, 1.0]])
+    >>> (g + 0.0).tolist()   # a beam down onto a top face reads z only, with a minus sign
+    [[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]
+    """
     p = np.asarray(contacts, float).reshape(-1, 3) - np.asarray(centroid, float)
     n = np.asarray(normals, float).reshape(-1, 3)
     nl = np.einsum("ij,ij->i", n, np.asarray(directions, float).reshape(-1, 3))
@@ -152,6 +165,13 @@ def parse_spatial_directions(spec) -> np.ndarray | None:
     ------
     ValueError
         Anything else, a zero vector, or non-finite numbers.
+
+    Examples
+    --------
+    >>> parse_spatial_directions("axis").shape, parse_spatial_directions(None)
+    ((6, 3), None)
+    >>> parse_spatial_directions([0, 0, 2]).tolist()
+    [[0.0, 0.0, 1.0]]
     """
     if spec is None:
         return None
@@ -189,6 +209,13 @@ class SpatialProbe:
         The smooth patch (:mod:`planner.surface_patches`) of a probe whose tube spans
         several triangles of it (:mod:`planner.surface_probes`); -1 for a probe whose
         tube stays on its planar facet.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> p = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)[0]
+    >>> p.facet, round(p.nominal_reading, 6), sorted(p.to_dict())
+    (0, 2.828553, ['contact', 'direction', 'face', 'facet', 'gradient', 'normal', 'start'])
     """
 
     start: np.ndarray
@@ -240,6 +267,13 @@ class SpatialCandidates:
         Patch of each patch probe, -1 for facet probes (:attr:`SpatialProbe.patch`).
     patch_skipped : dict
         Patch index -> one-line reason it holds no patch probe (patches tried only).
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> c = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)
+    >>> len(c), c.skipped_summary()
+    (88, 'every usable facet holds a candidate')
     """
 
     mesh: object
@@ -395,6 +429,13 @@ def spatial_candidates(
     ------
     PlanError
         Bad sigma, rotations too large, or candidates that cannot constrain 6 DOF.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> c = spatial_candidates(Mesh.builtin("tetrahedron"), sigma=0.5)
+    >>> len(c), c.gradients.shape
+    (12, (12, 6))
     """
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):

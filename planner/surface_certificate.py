@@ -83,6 +83,17 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
         ``rows`` (k,) bool: the probes that need this bound; ``components`` (k, 6) and
         ``total`` (k,) hold it on those rows (zero elsewhere; ``inf`` where a reachable
         triangle could turn edge-on).
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_probes import spatial_candidates
+    >>> c = spatial_candidates(Mesh.builtin("block-pocket"), 0.5)
+    >>> rows, comps, total = tube_drift_rows(
+    ...     c.mesh, c.starts, c.directions, c.contacts, c.normals, 0.5, "2"
+    ... )
+    >>> int(rows.sum()), comps.shape   # planar facets: every tube stays on its facet's plane
+    (0, (88, 6))
     """
     from planner.spatial_probes import max_rotation, spatial_motion_bound
 

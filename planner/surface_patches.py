@@ -60,6 +60,12 @@ class SurfacePatches:
         Patch of each triangle, -1 for kept slivers.
     members : list of numpy.ndarray
         Triangles of each patch.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> len(SurfacePatches.of(Mesh.builtin("block-pocket")))   # creases everywhere: one per facet
+    11
     """
 
     face_patch: np.ndarray
@@ -101,7 +107,14 @@ class SurfacePatches:
 
 
 def bounding_spheres(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding spheres of triangles, shape (F, 3, 3): centres (centroids) and radii."""
+    """Bounding spheres of triangles, shape (F, 3, 3): centres (centroids) and radii.
+
+    Examples
+    --------
+    >>> c, r = bounding_spheres(np.array([[[0, 0, 0], [2, 0, 0], [0, 2, 0]]], float))
+    >>> c.round(6).tolist(), r.round(6).tolist()
+    ([[0.666667, 0.666667, 0.0]], [1.490712])
+    """
     centers = tri.mean(axis=1)
     return centers, np.linalg.norm(tri - centers[:, None], axis=2).max(axis=1)
 
@@ -115,6 +128,13 @@ def pairs_near(centers, radii, mid, half, h, trees=None):
     large triangle or one long segment does not widen the search for all the others.
     Every pair whose triangle comes within h of a query segment (centre mid,
     half-length half) is returned, and some more.
+
+    Examples
+    --------
+    >>> c, r = bounding_spheres(np.array([[[0, 0, 0], [2, 0, 0], [0, 2, 0]]], float))
+    >>> ci, tj = pairs_near(c, r, [[0.5, 0.5, 1.0], [9, 9, 9]], [0.0, 0.0], 1.0)
+    >>> ci.tolist(), tj.tolist()
+    ([0], [0])
     """
     mid = np.asarray(mid, float).reshape(-1, 3)
     half = np.asarray(half, float).reshape(-1)
@@ -144,7 +164,15 @@ def pairs_near(centers, radii, mid, half, h, trees=None):
 
 
 def triangle_trees(centers, radii):
-    """Triangles bucketed by bounding radius (factors of 2) and a k-d tree per bucket."""
+    """Triangles bucketed by bounding radius (factors of 2) and a k-d tree per bucket.
+
+    Examples
+    --------
+    >>> c, r = bounding_spheres(np.array([[[0, 0, 0], [2, 0, 0], [0, 2, 0]]], float))
+    >>> groups, trees = triangle_trees(c, r)
+    >>> [g.tolist() for g in groups], len(trees)
+    ([[0]], 1)
+    """
     scale = np.log2(np.maximum(radii, 1e-300))
     t_bucket = np.floor(scale - scale.min()).astype(np.int64)
     groups = [np.flatnonzero(t_bucket == b) for b in np.unique(t_bucket)]
@@ -174,6 +202,14 @@ def faces_near(mesh, starts, ends, h: float, select=None, chunk: int = 200_000):
     -------
     (ci, tj) : numpy.ndarray of int
         Segment and triangle indices, sorted by segment.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> m = Mesh.builtin("block-pocket")   # the pocket's floor is at z = 10
+    >>> ci, tj = faces_near(m, np.array([[30.0, 20, 25]]), np.array([[30.0, 20, 9]]), 1.5)
+    >>> ci.tolist(), m.face_normals[tj].round(6).tolist()
+    ([0, 0], [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
     """
     starts = np.asarray(starts, float).reshape(-1, 3)
     ends = np.asarray(ends, float).reshape(-1, 3)

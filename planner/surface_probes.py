@@ -67,6 +67,12 @@ def patch_corridors(contacts, directions, normals, theta: float, h: float):
         Nominal contacts, unit travel directions and the contact triangles' normals.
     theta, h : float
         Largest rotation and largest point motion over the sigma-ball.
+
+    Examples
+    --------
+    >>> s, e = patch_corridors([[0, 0, 0.0]], [[0, 0, -1.0]], [[0, 0, 1.0]], theta=0.0, h=1.0)
+    >>> s.tolist(), e.round(6).tolist()
+    ([[0.0, 0.0, 2.0]], [[0.0, 0.0, -2.000001]])
     """
     c = -np.einsum("ij,ij->i", normals, directions)
     c_min = np.sin(np.arcsin(np.clip(c, 0.0, 1.0)) - theta)
@@ -104,6 +110,15 @@ def patch_candidates(
     dict
         ``starts``, ``directions``, ``contacts`` (k, 3), ``faces``, ``patches`` (k,) and
         ``tried``: the patches that had placements, valid or not.
+
+    Examples
+    --------
+    >>> import math
+    >>> from planner.mesh import Mesh
+    >>> m = Mesh.builtin("stepped-shaft")
+    >>> c = patch_candidates(m, m.patches.members[0], theta=0.5 / m.radius, h=math.sqrt(2) * 0.5)
+    >>> len(c["faces"]) > 0, bool((m.patches.face_patch[c["faces"]] == 0).all())
+    (True, True)
     """
     faces = np.asarray(faces, np.int64).reshape(-1)
     faces = faces[~mesh.degenerate[faces]]
