@@ -355,8 +355,9 @@ def plan_mesh(
         probes=cands.probes(chosen),
         gamma=gamma(G_all[chosen], eps, norm),
         gamma_all=run.gamma_all,
-        # A count proven for the pool is no bound for the whole set.
-        lower_bound=run.lower_count if len(pool) == len(cands) else None,
+        # A count proven for the pool is no bound for the whole set; the rank is: fewer
+        # probes than pose coordinates leave a motion unseen (Gamma = inf).
+        lower_bound=run.lower_count if len(pool) == len(cands) else G_all.shape[1],
         elapsed_s=0.0,
         candidates=cands,
         notes=[*part.notes, *result.notes, cands.skipped_summary(), *pool_notes],

@@ -159,8 +159,8 @@ def test_large_plans_cover_the_class_hull_pool_with_the_whole_sets_gamma_all(mon
     # Gamma_all of the pool is the whole set's; the pooled cover meets the same target.
     assert pooled.gamma_all == pytest.approx(whole.gamma_all, rel=1e-9)
     assert pooled.gamma <= 1.1 * whole.gamma_all * (1 + 1e-9)
-    # A count proven on the pool would be no bound for the whole set.
-    assert pooled.lower_bound is None
+    # A count proven on the pool would be no bound for the whole set; the rank is.
+    assert pooled.lower_bound == 6 <= whole.lower_bound <= whole.count
     assert pooled.certified
 
 
