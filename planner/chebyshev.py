@@ -50,7 +50,18 @@ LAWSON_ITERS = 6
 
 
 def model_dim(model) -> int:
-    """Pose coordinates of a reading model: its ``dim`` (3 for planar models without one)."""
+    """Pose coordinates of a reading model: its ``dim`` (3 for planar models without one).
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.mesh_reading import MeshReadingModel
+    >>> tet = Mesh.builtin("tetrahedron")
+    >>> model_dim(MeshReadingModel(tet, [tet.centroid - [0, 0, 50.0]], [[0, 0, 1.0]]))
+    6
+    >>> model_dim(object())  # no ``dim``: a planar model of an older interface
+    3
+    """
     return int(getattr(model, "dim", 3))
 
 
@@ -59,6 +70,18 @@ def worst_residuals(model: ReadingModel, poses, R: np.ndarray, used: np.ndarray)
 
     A probe read whose ray misses the part at the pose (the model reads NaN, possible
     on meshes far outside the ball) counts as an infinite residual.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> R = m.readings(np.array([[0.1, 0.0, 0.0]]))  # the part shifted right by 0.1
+    >>> worst_residuals(m, np.zeros((1, 3)), R, np.ones((1, 4), bool)).round(12).tolist()
+    [0.1]
+    >>> worst_residuals(m, np.zeros((1, 3)), R, np.array([[False, False, True, True]])).tolist()
+    [0.0]
     """
     res = np.abs(model.readings(poses) - np.where(used, R, 0.0))
     res = np.where(np.isnan(res), np.inf, res)
@@ -67,7 +90,20 @@ def worst_residuals(model: ReadingModel, poses, R: np.ndarray, used: np.ndarray)
 
 def finite_jacobian(model: ReadingModel, poses, used: np.ndarray):
     """Weighted Jacobian and readings at ``poses`` with the rows of probes not read, or
-    whose ray misses there, zeroed: (J, h, live) with ``live`` the rows kept."""
+    whose ray misses there, zeroed: (J, h, live) with ``live`` the rows kept.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> J, h, live = finite_jacobian(m, np.zeros((1, 3)), np.array([[True, True, True, False]]))
+    >>> live.tolist(), h.tolist()
+    ([[True, True, True, False]], [[1.0, 1.0, 1.0, 0.0]])
+    >>> (np.round(J[0], 6) + 0.0).tolist()  # g = (n_x, n_y, (p_perp . n) / R) / (n . l)
+    [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, -0.353553], [0.0, 0.0, 0.0]]
+    """
     both = getattr(model, "readings_and_weighted_jacobian", None)  # one pass on meshes
     h, J = both(poses) if both is not None else (model.readings(poses), None)
     J = model.weighted_jacobian(poses) if J is None else J
@@ -113,6 +149,21 @@ def minimax_in_ball(
         Poses inside the ball (the minimizers, or the first below ``stop_below``).
     values : numpy.ndarray, shape (B,)
         F at those poses, on the exact model.
+
+    Examples
+    --------
+    A left reading 0.04 too long, against a right one that says the opposite: the best
+    fit splits the difference (x = 0.02) and leaves 0.02 on both, more than eps = 0.01.
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> R = m.readings(np.zeros((1, 3)))
+    >>> R[0, 0] += 0.04
+    >>> o, F = minimax_in_ball(m, R, np.ones((1, 4), bool), np.zeros((1, 3)), 0.01, 0.5, "2")
+    >>> np.round(o, 9).tolist(), round(float(F[0]), 9)
+    ([[0.02, 0.0, 0.0]], 0.02)
     """
     norm = parse_norm(norm)
     rad = model.part.radius
@@ -210,6 +261,21 @@ def lawson_in_ball(
         Per row the pose of the ball with the least F visited (``o0`` if none was).
     values : numpy.ndarray, shape (B,)
         F there on the exact model (``inf`` where no visited pose lies in the ball).
+
+    Examples
+    --------
+    Exact readings of a displaced part, from the nominal pose: a pose that explains
+    them is found.
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> o_true = np.array([[0.1, -0.05, 0.02]])
+    >>> R = m.readings(o_true)
+    >>> o, F = lawson_in_ball(m, R, np.ones((1, 4), bool), np.zeros((1, 3)), 0.5, "2", 1e-9)
+    >>> np.round(o, 9).tolist(), bool(F[0] <= 1e-9)
+    ([[0.1, -0.05, 0.02]], True)
     """
     norm = parse_norm(norm)
     rad = model.part.radius

@@ -49,6 +49,19 @@ def spd_solve(A: np.ndarray, g: np.ndarray) -> np.ndarray:
     ----------
     A : numpy.ndarray, shape (B, n, n)
     g : numpy.ndarray, shape (B, n)
+
+    Returns
+    -------
+    numpy.ndarray, shape (B, n)
+
+    Examples
+    --------
+    >>> A = np.array([[[2.0, 0.0], [0.0, 4.0]], [[4.0, 2.0], [2.0, 3.0]]])
+    >>> g = np.array([[2.0, 2.0], [2.0, 1.0]])
+    >>> spd_solve(A, g).round(12).tolist()
+    [[1.0, 0.5], [0.5, 0.0]]
+    >>> bool(np.allclose(spd_solve(A, g), np.linalg.solve(A, g[..., None])[..., 0]))
+    True
     """
     n = A.shape[-1]
     L = np.zeros_like(A)

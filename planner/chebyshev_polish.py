@@ -80,6 +80,26 @@ def polish_in_ball(
         Poses of the closed ball, never worse than ``o0``.
     values : numpy.ndarray, shape (B,)
         The exact worst residual there.
+
+    Examples
+    --------
+    Readings of the part shifted right by 0.15, beyond the inf-ball of radius 0.1: the
+    left and right probes pull x onto the ball's face, and a little y with a turn
+    (``x + y tan(theta)`` is what those two probes see) lowers the worst residual below
+    the 0.05 that x = 0.1 alone leaves, where the trust-region fit stops:
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> R = m.readings(np.array([[0.15, 0.0, 0.0]]))
+    >>> used = np.ones((1, 4), bool)
+    >>> o, F = polish_in_ball(m, R, used, np.zeros((1, 3)), 0.1, "inf")
+    >>> round(float(o[0, 0]), 9), round(float(F[0]), 3)
+    (0.1, 0.049)
+    >>> from planner.chebyshev import minimax_in_ball
+    >>> round(float(minimax_in_ball(m, R, used, np.zeros((1, 3)), 0.01, 0.1, "inf")[1][0]), 6)
+    0.05
     """
     norm = parse_norm(norm)
     rad = model.part.radius
