@@ -179,14 +179,16 @@ def run_campaign(
     with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:
         todo = log.remaining()
         batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
-        size = chunk or chunk_size(strategy.count, todo, workers, batches)
-        # Index arrays, not lists: Dask walks a list argument element by element (20,000
-        # calls on 20,000 trials, ~0.1 s of client CPU), and pickles an array in one piece.
-        chunks = log.todo_chunks(size)
         init = WorkerInit(plan_json, tuple(sorted(noise.settings().items())), mode, estimator, pose)
         bar = _progress(todo, progress)
         try:
             with open_executor(executor, workers, address, init) as run:
+                # A scheduler of its own (--dask-address) has as many workers as it has.
+                n = getattr(run, "workers", workers)
+                size = chunk or chunk_size(strategy.count, todo, n, batches)
+                # Index arrays, not lists: Dask walks a list argument element by element
+                # (20,000 calls on 20,000 trials, ~0.1 s of client CPU); an array is one piece.
+                chunks = log.todo_chunks(size)
                 for done in run(seed, chunks):
                     log.append(done)
                     acc.add(done.block)

@@ -347,7 +347,8 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
             cluster.close()
         raise SimError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     try:
-        n = max(1, len(client.scheduler_info().get("workers", {})))
+        # Every thread of every worker (scheduler_info lists only the first few workers).
+        n = max(1, sum(client.nthreads().values()))
         init_f = client.scatter(init, broadcast=True)
 
         def run(seed: int, chunks: Iterable) -> Iterator[Chunk]:
@@ -360,6 +361,7 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
                 n * _WINDOW_PER_WORKER,
             )
 
+        run.workers = n  # what the scheduler has, whatever --workers said
         yield run
     finally:
         client.close()

@@ -332,6 +332,12 @@ def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_pa
         assert done.returncode == 0, done.stderr
         with distributed.Client(cluster.scheduler_address, timeout="10s") as client:
             assert len(client.scheduler_info()["workers"]) == 2  # still up after the run
+        # Chunks are cut for the cluster's workers, not for --workers (1 by default).
+        from sim.executors import WorkerInit, open_executor
+
+        init = WorkerInit.of(rectangle, NoiseModel(rectangle.eps))
+        with open_executor("dask", 1, cluster.scheduler_address, init) as run:
+            assert run.workers == 2
     remote = json.loads((tmp_path / "remote" / "summary.json").read_text())
     assert _without_rate(remote) == _without_rate(local)
     text = (tmp_path / "remote" / "trials.csv").read_bytes()
