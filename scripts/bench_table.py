@@ -139,9 +139,13 @@ def _planner(folder: Path, lines: list[str]) -> None:
             slope = sum((x - mx) * (y - my) for x, y in big) / sum((x - mx) ** 2 for x, _ in big)
             lines.append(f"Slope over 10^4 candidates and up: {_num(slope)}.")
         lines.append("")
+        cpu = scale.get("cpu_seconds") or [None] * len(scale["seconds"])
+        if scale.get("cpu_exponent") is not None:
+            lines.append(f"In CPU seconds the slope is {_num(scale['cpu_exponent'])} overall.")
+        lines.append("")
         lines += _table(
-            ["candidates", "auto s"],
-            [[c, t] for c, t in zip(scale["candidates"], scale["seconds"], strict=True)],
+            ["candidates", "auto s", "auto CPU s"],
+            [list(r) for r in zip(scale["candidates"], scale["seconds"], cpu, strict=True)],
         )
         lines.append("")
 
@@ -255,9 +259,47 @@ def _spatial(folder: Path, lines: list[str]) -> None:
         f"sigma {_num(args.get('sigma'))}, eps {_num(args.get('eps'))}):"
     )
     lines.append("")
-    cols = ["mesh", "faces", "candidates", "count", "gamma", "gamma_all", "certified", "total"]
+    cols = ["mesh", "faces", "facets", "candidates", "pool", "count", "gamma", "certified"]
     lines += _table(
-        ["mesh", "faces", "candidates", "probes", "Gamma", "Gamma_all", "certified", "seconds"],
+        ["mesh", "faces", "facets", "candidates", "pool", "probes", "Gamma", "certified"],
+        [[r.get(c) for c in cols] for r in rows],
+    )
+    lines.append("")
+    lines.append(
+        "Stage by stage (wall seconds; CPU is the whole plan's process time, the honest "
+        "number when other work shares the cores; goal on the total where the issue sets one):"
+    )
+    lines.append("")
+    stages = ["t_load", "t_facets", "t_candidates", "t_pool", "t_hull", "t_cover"]
+    stages += ["t_certificate", "total", "cpu", "goal_s", "load"]
+    lines += _table(
+        ["mesh", "load", "facets", "candidates", "pool", "hull", "cover", "certificate"]
+        + ["total", "CPU", "goal s", "load avg"],
+        [[r.get("mesh")] + [r.get(c) for c in stages] for r in rows],
+    )
+    lines.append("")
+
+
+def _spatial_cover(folder: Path, lines: list[str]) -> None:
+    rows = None
+    for name in ("planner_spatial.json", "planner.json"):
+        path = folder / name
+        if path.exists():
+            rows = json.loads(path.read_text()).get("spatial_cover")
+            if rows:
+                break
+    if not rows:
+        return  # optional
+    lines.append(
+        "The 6-D cover alone (`scripts/bench_planner.py --spatial`, sigma 0.5 mm, eps 0.025 mm, "
+        "auto to 1.1 Gamma_all; qhull hulls counted):"
+    )
+    lines.append("")
+    cols = ["part", "faces", "candidates", "gamma_all_cpu_s", "cover_cpu_s", "cover_wall_s"]
+    cols += ["hulls", "count", "lower_bound"]
+    lines += _table(
+        ["mesh", "faces", "candidates", "Gamma_all CPU s", "cover CPU s", "cover wall s"]
+        + ["hulls", "probes", "lower bound"],
         [[r.get(c) for c in cols] for r in rows],
     )
     lines.append("")
@@ -267,7 +309,7 @@ def render(folder: str | Path = "runs/bench") -> str:
     """The Markdown of every table, from the JSON files in ``folder``."""
     folder = Path(folder)
     lines: list[str] = []
-    for section in (_planner, _thesis, _sim, _spatial):
+    for section in (_planner, _thesis, _sim, _spatial, _spatial_cover):
         section(folder, lines)
     return "\n".join(lines).rstrip() + "\n"
 
