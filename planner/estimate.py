@@ -199,6 +199,28 @@ def estimate_batch(
     PlanError
         Unknown method, a readings array of the wrong width, or eps, sigma not
         positive and finite.
+
+    Examples
+    --------
+    Three rows: exact readings of a displaced part, a left reading bumped by 0.04 (no
+    pose of the ball explains it within eps = 0.01: its Chebyshev optimum is 0.02), and
+    the first row with its last reading missing.
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> o_true = np.array([0.1, -0.05, 0.02])
+    >>> R = m.readings(np.array([o_true, np.zeros(3), o_true]))
+    >>> R[1, 0] += 0.04
+    >>> R[2, 3] = np.nan
+    >>> b = estimate_batch(m, R, 0.01, sigma=0.5)
+    >>> b.consistent.tolist(), b.used[2].tolist()
+    ([True, False, True], [True, True, True, False])
+    >>> np.round(b.poses, 9).tolist()
+    [[0.1, -0.05, 0.02], [0.02, 0.0, 0.0], [0.1, -0.05, 0.02]]
+    >>> np.round(b.chebyshev, 9).tolist(), np.round(b.gamma, 4).tolist()
+    ([nan, 0.02, nan], [0.0606, 0.06, 1.5526])
     """
     if method not in ESTIMATORS:
         raise PlanError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {method!r}")
@@ -331,6 +353,17 @@ def estimate_many(
 
     :func:`estimate_batch` (Gamma at the estimate included), one :class:`Estimate`
     per row; see it for the methods, the parameters and the errors raised.
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> R = m.readings(np.array([[0.1, -0.05, 0.02], [0.0, 0.0, 0.0]]))
+    >>> R[1, 0] += 0.04  # a bumped left reading
+    >>> [(e.consistent, round(e.max_residual, 9)) for e in estimate_many(m, R, 0.01, sigma=0.5)]
+    [(True, 0.0), (False, 0.02)]
     """
     return estimate_batch(model, readings, eps, norm, method, rtol, sigma).rows()
 
@@ -353,6 +386,23 @@ def estimate(
     ------
     PlanError
         Unknown method, a readings array of the wrong shape, or bad eps, sigma.
+
+    Examples
+    --------
+    The exact model recovers the pose; one linearized step (``lsq``) is off by about
+    the square of the displacement:
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])  # left, right, bottom
+    >>> o_true = np.array([0.1, -0.05, 0.02])
+    >>> e = estimate(m, m.readings(o_true), 0.01, sigma=0.5)
+    >>> e.consistent, np.round(e.pose, 9).tolist(), round(e.gamma, 4)
+    (True, [0.1, -0.05, 0.02], 0.0606)
+    >>> lsq = estimate(m, m.readings(o_true), 0.01, sigma=0.5, method="lsq")
+    >>> round(pose_error(lsq.pose, o_true, square.radius), 4)
+    0.0024
     """
     r = np.asarray(readings, float)
     if r.ndim != 1:

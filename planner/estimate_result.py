@@ -41,6 +41,18 @@ class Estimate:
     chebyshev : float
         The minimax optimum over poses, where it was computed (NaN when the method's
         own estimate already explained every reading within eps, which settles it).
+
+    Examples
+    --------
+    >>> from planner.part import Part
+    >>> from planner.estimate import ReadingModel, estimate
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])
+    >>> r = m.readings(np.zeros(3)) + [0.04, 0.0, 0.0, 0.0]  # a bumped left reading
+    >>> e = estimate(m, r, 0.01, sigma=0.5)
+    >>> e.consistent, e.method, round(e.chebyshev, 9), np.round(e.residuals, 9).tolist()
+    (False, 'consistent', 0.02, [-0.02, -0.02, 0.0, 0.0])
     """
 
     pose: np.ndarray

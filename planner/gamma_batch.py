@@ -106,6 +106,23 @@ def batch_gamma(G: np.ndarray, used: np.ndarray, eps: float, norm: str = "2") ->
     -------
     numpy.ndarray, shape (B,)
         ``inf`` where the read probes leave a direction unconstrained.
+
+    Examples
+    --------
+    A square read from the left, the right and twice from below; without the second
+    bottom probe its rotation is free. The hull of :func:`planner.displacement.gamma`
+    agrees:
+
+    >>> from planner.part import Part
+    >>> from planner.reading_model import ReadingModel
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])
+    >>> G = m.weighted_jacobian(np.zeros((2, 3)))
+    >>> batch_gamma(G, np.array([[1, 1, 1, 1], [1, 1, 1, 0]], bool), 0.01).round(12).tolist()
+    [0.06, inf]
+    >>> round(gamma(G[0], 0.01), 12)
+    0.06
     """
     G = np.where(used[..., None], np.asarray(G, float), 0.0)
     B, k = used.shape
