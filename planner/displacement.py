@@ -57,10 +57,31 @@ _RANK_RTOL = 1e-10
 def parse_norm(norm: object) -> str:
     """Normalize a norm name: 1, 2, inf (as numbers or strings) to "1", "2" or "inf".
 
+    Parameters
+    ----------
+    norm : object
+        ``1``, ``2``, ``1.0``, ``"inf"``, ``"Infinity"``, ``math.inf``...; case and
+        surrounding blanks are ignored.
+
+    Returns
+    -------
+    str
+        One of :data:`NORMS`.
+
     Raises
     ------
     ValueError
         Any other value.
+
+    Examples
+    --------
+    >>> import math
+    >>> parse_norm(2), parse_norm(1.0), parse_norm(" Infinity "), parse_norm(math.inf)
+    ('2', '1', 'inf', 'inf')
+    >>> parse_norm(3)
+    Traceback (most recent call last):
+    ...
+    ValueError: norm must be 1, 2 or inf, got 3
     """
     text = str(norm).strip().lower()
     aliases = {"1": "1", "1.0": "1", "2": "2", "2.0": "2", "inf": "inf", "infinity": "inf"}
@@ -70,7 +91,29 @@ def parse_norm(norm: object) -> str:
 
 
 def norm_values(w: np.ndarray, norm: str) -> np.ndarray:
-    """Row-wise m-norm of an (..., d) array of weighted displacements."""
+    """Row-wise m-norm of an (..., d) array of weighted displacements.
+
+    Parameters
+    ----------
+    w : array_like, shape (..., d)
+        Weighted displacements, e.g. (x, y, R theta) for planar poses.
+    norm : {"1", "2", "inf"}
+        Anything :func:`parse_norm` accepts.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        The norm of each row (the last axis).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = np.array([[3.0, 4.0, 0.0], [1.0, -1.0, 2.0]])
+    >>> norm_values(w, "2").round(4).tolist()
+    [5.0, 2.4495]
+    >>> norm_values(w, "1").tolist(), norm_values(w, "inf").tolist()
+    ([7.0, 4.0], [4.0, 2.0])
+    """
     ord_ = {"1": 1, "2": 2, "inf": np.inf}[parse_norm(norm)]
     return np.linalg.norm(np.asarray(w, float), ord=ord_, axis=-1)
 
@@ -88,6 +131,25 @@ def motion_bound(sigma: float, norm: str) -> float:
     - m = inf: ``|t| <= sqrt(2) sigma`` and ``R |theta| <= sigma``: ``(1 + sqrt(2)) sigma``.
 
     Each bound is attained, so it is the exact strip half-width for probe validity.
+
+    Parameters
+    ----------
+    sigma : float
+        Radius of the pose uncertainty ball (a length: rotation weighted by R).
+    norm : {"1", "2", "inf"}
+        Norm of the weighted pose metric.
+
+    Returns
+    -------
+    float
+        The largest distance any part point can move, in the units of sigma.
+
+    Examples
+    --------
+    >>> round(motion_bound(0.5, "2"), 6)       # sqrt(2) sigma
+    0.707107
+    >>> motion_bound(0.5, "1"), round(motion_bound(0.5, "inf"), 6)   # (1 + sqrt(2)) sigma
+    (0.5, 1.207107)
     """
     factor = {"1": 1.0, "2": math.sqrt(2.0), "inf": 1.0 + math.sqrt(2.0)}[parse_norm(norm)]
     return factor * float(sigma)
@@ -100,7 +162,30 @@ def _as_gradients(G: np.ndarray) -> np.ndarray:
 
 
 def rank(G: np.ndarray) -> int:
-    """Numerical rank of the (k, d) gradient matrix (d is needed for a bounded S)."""
+    """Numerical rank of the (k, d) gradient matrix (d is needed for a bounded S).
+
+    Singular values below ``1e-10`` of the largest count as zero.
+
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+        Weighted reading gradients; a flat array is read as planar (d = 3) rows.
+
+    Returns
+    -------
+    int
+        0 for no probes (or all-zero gradients).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rank(np.eye(3))
+    3
+    >>> rank([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # two parallel probes
+    2
+    >>> rank(np.zeros((0, 3)))
+    0
+    """
     G = _as_gradients(G)
     if len(G) == 0:
         return 0
@@ -137,9 +222,27 @@ def _unit_vertices(U: np.ndarray) -> np.ndarray:
 def vertices(G: np.ndarray, eps: float) -> np.ndarray | None:
     """Vertices of S = {w : |G w| <= 2 eps} in weighted coordinates.
 
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+        Weighted reading gradients (a flat array is read as planar d = 3 rows).
+    eps : float
+        Reading error bound.
+
     Returns
     -------
     numpy.ndarray of shape (V, d), or None when S is unbounded (rank(G) < d).
+
+    Examples
+    --------
+    Three orthogonal unit gradients make S the cube ``|w_i| <= 2 eps``:
+
+    >>> import numpy as np
+    >>> v = vertices(np.eye(3), eps=0.5)
+    >>> v.shape, sorted(np.abs(v).round(6).ravel().tolist()) == [1.0] * 24
+    ((8, 3), True)
+    >>> vertices(np.eye(3)[:2], eps=0.5) is None    # theta is unconstrained
+    True
     """
     G = _as_gradients(G)
     if len(G) < G.shape[1]:
@@ -167,6 +270,20 @@ def gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
     -------
     float
         ``inf`` when the probes leave a direction unconstrained (rank < d).
+
+    Examples
+    --------
+    Two probes along (0.6, +-0.8, 0) cut the corners of the cube ``|w_i| <= 1`` in the
+    x-y plane, so Gamma drops from sqrt(3):
+
+    >>> import numpy as np
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> round(gamma(G[:3], eps=0.5), 6), round(gamma(G, eps=0.5), 6)
+    (1.732051, 1.5)
+    >>> gamma(G, eps=0.5, norm="inf"), round(gamma(G, eps=0.5, norm="1"), 6)
+    (1.0, 2.5)
+    >>> gamma(G[:2], eps=0.5)
+    inf
     """
     v = vertices(G, eps)
     if v is None:
@@ -179,6 +296,29 @@ def gamma_dual(G: np.ndarray, eps: float) -> float:
 
     This is the push-pull grasp quality of the probes' wrenches (thesis section 6);
     it must agree with :func:`gamma` for ``norm="2"``.
+
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+        Weighted reading gradients (a flat array is read as planar d = 3 rows).
+    eps : float
+        Reading error bound.
+
+    Returns
+    -------
+    float
+        ``inf`` when rank(G) < d (the origin is not interior to conv(+-g)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> round(gamma_dual(G, eps=0.5), 6), round(gamma(G, eps=0.5, norm="2"), 6)
+    (1.5, 1.5)
+    >>> round(gamma_dual(np.eye(3), eps=0.5), 6)    # inradius 1/sqrt(3) of the octahedron
+    1.732051
+    >>> gamma_dual(G[:2], eps=0.5)
+    inf
     """
     G = _as_gradients(G)
     if rank(G) < G.shape[1]:
@@ -207,6 +347,18 @@ class Witness:
     reading_offsets : numpy.ndarray, shape (k,)
         Readings minus the nominal readings that both the nominal pose and the
         witness pose explain within eps (in the linear model): ``G w / 2``.
+
+    Examples
+    --------
+    :func:`witness` builds one; the readings offset by ``G w / 2`` are within eps of
+    both the nominal readings (0) and the witness's (``G w``):
+
+    >>> import numpy as np
+    >>> wit = witness(np.eye(3), eps=0.5, radius=2.0, norm="inf")
+    >>> float(wit.gamma), np.abs(wit.reading_offsets).tolist()
+    (1.0, [0.5, 0.5, 0.5])
+    >>> bool(np.allclose(np.abs(wit.weighted), 1.0))
+    True
     """
 
     weighted: np.ndarray
