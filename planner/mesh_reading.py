@@ -102,6 +102,23 @@ class MeshReadingModel:
     starts, dirs : numpy.ndarray, shape (k, 3)
     dim : int
         6: the pose coordinates (x, y, z, rx, ry, rz).
+
+    Examples
+    --------
+    A ray up the z axis, 1 off the centroid, meets the tetrahedron's base (normal
+    ``n = -z``); its weighted gradient is ``(n, (p - c) x n / R) / (n . l)``:
+
+    >>> from planner.mesh import Mesh
+    >>> tet = Mesh.builtin("tetrahedron")
+    >>> m = MeshReadingModel(tet, [tet.centroid + [1.0, 0, -50]], [[0, 0, 1.0]])
+    >>> m.readings(np.zeros(6)).round(12).tolist()
+    [45.0]
+    >>> g = m.weighted_jacobian(np.zeros(6))[0]
+    >>> np.round(g[:3], 12).tolist(), np.round(g[3:] * tet.radius, 12).tolist()
+    ([0.0, 0.0, 1.0], [0.0, -1.0, 0.0])
+    >>> h = m.readings(np.array([[0, 0, 0, 0, 1e-6, 0]]))[0, 0]  # a finite difference
+    >>> round(float(h - 45.0) / 1e-6, 4)
+    -1.0
     """
 
     dim = 6

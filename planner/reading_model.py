@@ -73,7 +73,16 @@ def weighted(o: np.ndarray, radius: float) -> np.ndarray:
 
 
 def unweighted(w: np.ndarray, radius: float) -> np.ndarray:
-    """Poses of weighted displacements: the inverse of :func:`weighted`."""
+    """Poses of weighted displacements: the inverse of :func:`weighted`.
+
+    Examples
+    --------
+    >>> unweighted(np.array([1.0, 2.0, 2.0]), 4.0).tolist()
+    [1.0, 2.0, 0.5]
+    >>> w = np.array([[1.0, 2.0, 3.0, 0.5, 0.25, -1.0]])
+    >>> bool((weighted(unweighted(w, 3.0), 3.0) == w).all())
+    True
+    """
     o = np.array(w, float, copy=True)
     o[..., rotation_axes(o.shape[-1])] /= radius
     return o
@@ -88,6 +97,26 @@ class ReadingModel:
     starts, directions : (k, 2) arrays
     edges : (k,) int array
         Target edge per probe.
+
+    Examples
+    --------
+    A square read from the left at the centroid's height and twice from below. Turning
+    it by theta about its centroid lowers the bottom edge by 0.5 theta at x = 0.5 and
+    raises it as much at x = 1.5 (to first order); the weighted gradient's last entry is
+    that over R = sqrt(2):
+
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [0, 1], [0, 1]], [3, 0, 0])
+    >>> len(m), m.readings(np.zeros(3)).tolist()
+    (3, [1.0, 1.0, 1.0])
+    >>> np.round(m.jacobian(np.zeros(3)), 6).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 1.0, -0.5], [0.0, 1.0, 0.5]]
+    >>> np.round(m.weighted_jacobian(np.zeros(3))[:, 2], 6).tolist()
+    [0.0, -0.353553, 0.353553]
+    >>> m.subset(np.array([True, False, True])).readings(np.array([[0.0, 0.25, 0.0]])).tolist()
+    [[1.0, 1.25]]
     """
 
     #: Pose coordinates (x, y, theta).

@@ -100,6 +100,18 @@ class ReadingKinds:
         ``+inf`` readings: the beam saw nothing.
     out_of_reach : numpy.ndarray of bool, shape (B,)
         Rows with a reading no pose of the ball explains (beyond reach, or ``-inf``).
+
+    Examples
+    --------
+    One probe, four rows: a reading, a dropout, a blind beam and one out of reach.
+
+    >>> from planner.part import Part
+    >>> from planner.reading_model import ReadingModel
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))
+    >>> m = ReadingModel(square, [[-1.0, 1.0]], [[1.0, 0.0]], [3])
+    >>> k = screen_readings(m, np.array([[1.0], [np.nan], [np.inf], [50.0]]), 0.1, 0.5, "2")
+    >>> k.fit[:, 0].tolist(), k.blind[:, 0].tolist(), k.out_of_reach.tolist()
+    ([True, False, False, False], [False, False, True, False], [False, False, False, True])
     """
 
     fit: np.ndarray
