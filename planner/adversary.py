@@ -94,6 +94,32 @@ def adversary(
     ------
     PlanError
         Shapes that do not match, or a true pose whose readings are not within eps.
+
+    Examples
+    --------
+    On a 4-probe square at its nominal pose, the witness of S (Gamma 0.06 at eps
+    0.01) is shortened by the exact model's curvature to about 0.93 of its length;
+    the readings stay within eps of both the truth's and the estimate's:
+
+    >>> from planner.displacement import witness
+    >>> from planner.estimate import pose_error
+    >>> from planner.part import Part
+    >>> square = Part(np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]]))  # centroid (1, 1)
+    >>> m = ReadingModel(square, [[-1.0, 1], [3, 1], [0.5, -1], [1.5, -1]],
+    ...                  [[1.0, 0], [-1, 0], [0, 1], [0, 1]], [3, 1, 0, 0])
+    >>> w = witness(m.weighted_jacobian(np.zeros(3)), 0.01, square.radius)
+    >>> round(w.gamma, 12), np.round(w.weighted, 6).tolist()
+    (0.06, [0.02, 0.0, 0.056569])
+    >>> r0 = m.readings(np.zeros((1, 3)))
+    >>> r, o_e = adversary(m, np.zeros((1, 3)), r0, 0.01, 0.5, "2", w.weighted)
+    >>> bool(np.abs(r - r0).max() <= 0.01 and np.abs(m.readings(o_e) - r).max() <= 0.01)
+    True
+    >>> round(pose_error(o_e[0], np.zeros(3), square.radius) / w.gamma, 2)
+    0.93
+    >>> adversary(m, [[0.0, 0.0, 0.0]], r0 + 0.02, 0.01, 0.5, "2", w.weighted)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: a true pose lies outside the sigma-ball or its readings exceed eps
     """
     rad = model.part.radius if radius is None else float(radius)
     o_t = np.atleast_2d(np.asarray(o_true, float))
