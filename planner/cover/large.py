@@ -82,6 +82,17 @@ class Cut:
     vertices : numpy.ndarray, shape (V, d)
         Vertices of the core's polytope (a superset of S), hardest first.
     rounds : int
+        Cutting-plane rounds taken.
+
+    Examples
+    --------
+    Two probes along (0.6, +-0.8, 0) cut the cube's corners; every row is in the core:
+
+    >>> import numpy as np
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> cut = cut_gamma(G, 0.5, "2")
+    >>> round(cut.gamma, 6), cut.core.tolist(), cut.vertices.shape[1]
+    (1.5, [0, 1, 2, 3, 4], 3)
     """
 
     gamma: float
@@ -230,6 +241,35 @@ def top_per_direction(strength_rows, n: int, W: np.ndarray, per_row: int) -> np.
     ``strength_rows(W_block)`` returns the (m_block, n) strengths, one contiguous row
     per direction; selecting along rows is ~10x faster than ``argpartition`` down the
     columns of an (n, m) array (measured at n = 2 x 10^5).
+
+    Parameters
+    ----------
+    strength_rows : callable
+        ``strength_rows(W_block)`` -> array of shape (m_block, n), e.g.
+        :meth:`planner.cover.problem.CoverProblem.strength_rows`.
+    n : int
+        Number of elements.
+    W : array_like, shape (m, d)
+        Directions.
+    per_row : int
+        Elements kept per direction (all of them when ``per_row >= n``).
+
+    Returns
+    -------
+    numpy.ndarray of int
+        The union of the kept elements, sorted. Ties are broken arbitrarily.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from planner.cover.problem import CoverProblem
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> p = CoverProblem(G, eps=0.5)
+    >>> W = np.array([[0.8, 0.6, 0.0], [0.0, 0.0, 1.0]])
+    >>> top_per_direction(p.strength_rows, len(G), W, 1).tolist()   # 0.96 and 1.0
+    [2, 3]
+    >>> top_per_direction(p.strength_rows, len(G), W[:1], 2).tolist()   # 0.96, 0.8
+    [0, 3]
     """
     W = np.atleast_2d(W)
     keep = []

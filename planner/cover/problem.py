@@ -282,6 +282,31 @@ def hit_columns(
     Blocks keep the float64 products near 2**23 entries whatever n, so memory stays
     O(n) (no whole hit matrix). The masks are views of row-major (block, n) masks
     (:meth:`CoverProblem.strength_rows`), which stream through memory.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    W : array_like, shape (m, d)
+        Directions (ranges).
+    rho : float
+        Hitting threshold, ``2 eps / target``.
+
+    Yields
+    ------
+    block : slice
+        The directions (rows of W) of this block.
+    mask : numpy.ndarray of bool, shape (n_elements, block size)
+        ``mask[e, j]``: element e hits direction ``W[block][j]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> p = CoverProblem(G, eps=0.5)
+    >>> [(b, m.shape) for b, m in hit_columns(p, [[1.0, 0, 0], [0, 0, 1.0]], 0.5)]
+    [(slice(0, 2, None), (5, 2))]
+    >>> next(hit_columns(p, [[1.0, 0, 0], [0, 0, 1.0]], 0.5))[1].tolist()
+    [[True, False], [False, False], [False, True], [True, False], [True, False]]
     """
     for block, rows in hit_rows(problem, W, rho):
         yield block, rows.T
@@ -290,7 +315,37 @@ def hit_columns(
 def hit_rows(
     problem: CoverProblem, W: np.ndarray, rho: float
 ) -> Iterator[tuple[slice, np.ndarray]]:
-    """Hit masks of the directions ``W`` in row blocks: (block, mask block x n_elements)."""
+    """Hit masks of the directions ``W`` in row blocks: (block, mask block x n_elements).
+
+    Element e hits direction w when ``max_{k in e} |g_k . w| >= rho``. Blocks keep the
+    products near 2**23 entries, as in :func:`hit_columns`.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    W : array_like, shape (m, d)
+        Directions (ranges).
+    rho : float
+        Hitting threshold, ``2 eps / target``.
+
+    Yields
+    ------
+    block : slice
+        The directions (rows of W) of this block.
+    mask : numpy.ndarray of bool, shape (block size, n_elements)
+
+    Examples
+    --------
+    Along x, the probes with gradients (1, 0, 0) and (0.6, +-0.8, 0) reach 0.5:
+
+    >>> import numpy as np
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> p = CoverProblem(G, eps=0.5)
+    >>> [(b, m.tolist()) for b, m in hit_rows(p, [[1.0, 0, 0]], 0.5)]
+    [(slice(0, 1, None), [[True, False, False, True, True]])]
+    >>> next(hit_rows(p, [[1.0, 0, 0]], 0.7))[1].tolist()
+    [[True, False, False, False, False]]
+    """
     W = np.atleast_2d(np.asarray(W, float))
     step = max(1, (1 << 23) // max(1, len(problem.G)))
     for start in range(0, len(W), step):
@@ -321,6 +376,28 @@ class CoverResult:
     elapsed_s : float
     rounds : int
         Reweighting rounds (bg), lazy row rounds (exact) or refinement rounds (greedy).
+    notes : list of str
+        What the method wants said (a pool, a time limit, auto's runs).
+    directions : numpy.ndarray, shape (m, d), or None
+        Ranges (unit directions) discovered on the way: seeds for an LP bound or a MILP.
+    bracket : (float, float) or None
+        For fixed-k searches: a proven lower bound on the best Gamma, and the Gamma found.
+    pool : numpy.ndarray of int or None
+        Elements a large problem was solved on (auto's pool), where one was used.
+
+    Examples
+    --------
+    Every method returns one (:func:`planner.cover.solve`); on the t-slot's candidates:
+
+    >>> from planner.cover import solve
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> r = solve(p, 1.1 * p.gamma_all, method="exact")
+    >>> r.method, r.count, r.cost, float(r.lower_bound), r.optimal
+    ('exact', 3, 3.0, 3.0, True)
+    >>> round(r.gamma, 4), bool(r.gamma <= 1.1 * p.gamma_all)
+    (0.0827, True)
     """
 
     elements: np.ndarray
@@ -419,6 +496,37 @@ def prune(
     ``directions`` (known ranges) let a failed attempt be seen without a hull in 5 or
     more dimensions (:func:`planner.cover.separate.find_missed`); the verdicts, and so
     the result, are those of the hull.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    elements : array_like of int
+        A certified cover for ``target``.
+    target : float
+        Gamma to keep certified.
+    order : sequence of int, optional
+        Elements to try removing, in order.
+    directions : array_like, shape (m, d), optional
+        Known ranges (unit directions).
+
+    Returns
+    -------
+    numpy.ndarray of int
+        A cover from which no single element (tried in ``order``) can be dropped;
+        minimal for inclusion, not necessarily of minimum size.
+
+    Examples
+    --------
+    All 56 candidates of the t-slot prune to 4; the optimum is 3
+    (:func:`smallest_subcover`, :func:`planner.cover.exact.exact`):
+
+    >>> import numpy as np
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> kept = prune(p, np.arange(p.n_elements), 1.1 * p.gamma_all)
+    >>> p.n_elements, kept.tolist(), bool(p.gamma(kept) <= 1.1 * p.gamma_all)
+    (56, [0, 2, 21, 23], True)
     """
     current = list(np.unique(elements))
     if order is None:
@@ -448,6 +556,38 @@ def smallest_subcover(
     ``directions`` (known ranges, unit directions) skip the hull of any subset that
     misses one of them clearly (it cannot be certified), which changes nothing but the
     time: in 6-D a hull costs ~10 ms and most subsets miss a known range.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    elements : array_like of int
+        A certified cover for ``target`` (a few elements: the work is up to ``budget``
+        hulls).
+    target : float
+        Gamma to certify.
+    budget : int
+        Most subsets tried; a size whose subsets do not all fit is not tried.
+    directions : array_like, shape (m, d), optional
+        Known ranges (unit directions).
+
+    Returns
+    -------
+    numpy.ndarray of int
+        The smallest certified subset found (cheapest, then lowest Gamma, among those).
+
+    Examples
+    --------
+    Greedy's 4 t-slot probes with the optimal 3 among 7: the 3 are found. No 3 of
+    greedy's own 4 certify, so those come back unchanged.
+
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> smallest_subcover(p, [0, 2, 21, 23, 18, 27, 51], target).tolist()
+    [18, 27, 51]
+    >>> smallest_subcover(p, [0, 2, 21, 23], target).tolist()
+    [0, 2, 21, 23]
     """
     elements = np.unique(np.asarray(elements, int))
     m = len(elements)
