@@ -179,8 +179,14 @@ def _sim(folder: Path, lines: list[str]) -> None:
                 "within 10%",
             ]
         )
+        if cc.get("cpu_rate_ratio") is not None:
+            rows.append(["the same in CPU time (trials per CPU second)", cc["cpu_rate_ratio"], "-"])
         rss = cc.get("max_rss_mb") or []
-        rows.append(["peak RSS, MB (same runs)", " / ".join(_num(x, 4) for x in rss), "flat"])
+        at = cc.get("rss_trials") or trials
+        label = "peak RSS, MB, at " + " / ".join(_num(t) for t in at) + " trials"
+        rows.append([label, " / ".join(_num(x, 4) for x in rss), "flat"])
+        if cc.get("rss_growth_bytes_per_trial") is not None:
+            rows.append(["RSS growth per trial, bytes", cc["rss_growth_bytes_per_trial"], "-"])
     dk = data.get("dask") or {}
     if dk:
         rows.append(
@@ -191,6 +197,10 @@ def _sim(folder: Path, lines: list[str]) -> None:
             ]
         )
         rows.append(["two busy processes over one (capacity)", dk.get("parallel_capacity"), "-"])
+        if dk.get("cpu_speedup_bound") is not None:
+            # 2 p / (w + c): pool worker CPU per trial against Dask worker plus client CPU.
+            bound = dk["cpu_speedup_bound"]
+            rows.append(["speedup the CPU costs allow on 2 idle cores", bound, "-"])
     known = {"machine", "part", "probes", "trials", "ratio", "goal_ratio", "constant_cost", "dask"}
     known |= {"validate_trials_per_s", "bare_cycles_per_s", "model_runner_trials_per_s"}
     for k, v in data.items():  # anything bench_sim adds later still shows
@@ -305,11 +315,46 @@ def _spatial_cover(folder: Path, lines: list[str]) -> None:
     lines.append("")
 
 
+def _meshes(folder: Path, lines: list[str]) -> None:
+    path = folder / "meshes.json"
+    if not path.exists():
+        return  # optional: scripts/plan_meshes.py
+    data = json.loads(path.read_text())
+    rows = data.get("rows") or []
+    if not rows:
+        return
+    args = data.get("args") or {}
+    load = (data.get("machine") or {}).get("load_average") or [None]
+    lines.append(
+        f"Plans of real meshes (`scripts/plan_meshes.py`, auto, sigma {_num(args.get('sigma'))} "
+        f"mm, eps {_num(args.get('eps'))} mm; every probe cast by trimesh at "
+        f"{args.get('poses', '-')} sampled SE(3) poses; load average {_num(load[0])}):"
+    )
+    lines.append("")
+    cols = ["faces", "facets", "candidates", "probes", "gamma", "gamma_all"]
+    rendered = []
+    for r in rows:
+        part = r.get("part", "-")
+        if r.get("dofs", "all") != "all":
+            part += f" (`--dofs {r['dofs']}`)"
+        cert = r.get("gamma_certified")
+        cells = [part] + [r.get(c) for c in cols]
+        cells += ["does not close" if cert is None else cert, r.get("lower_bound")]
+        cells += [r.get("cpu_s"), r.get("wall_s"), f"{r.get('off_target')} / {r.get('checks')}"]
+        rendered.append(cells)
+    lines += _table(
+        ["part", "faces", "facets", "candidates", "probes", "Gamma (mm)", "Gamma_all (mm)"]
+        + ["certified (mm)", "lower bound", "CPU s", "wall s", "off target / checks"],
+        rendered,
+    )
+    lines.append("")
+
+
 def render(folder: str | Path = "runs/bench") -> str:
     """The Markdown of every table, from the JSON files in ``folder``."""
     folder = Path(folder)
     lines: list[str] = []
-    for section in (_planner, _thesis, _sim, _spatial, _spatial_cover):
+    for section in (_planner, _thesis, _sim, _spatial, _spatial_cover, _meshes):
         section(folder, lines)
     return "\n".join(lines).rstrip() + "\n"
 
