@@ -59,6 +59,48 @@ def solve(
     Every result carries a proven ``lower_bound`` on the optimal cost: the covering LP
     over the discovered rows (:func:`planner.cover.bound.lp_bound`), or exact's MILP
     bound where that is higher.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    target : float
+        Gamma to certify (at least Gamma_all).
+    method : {"bg", "greedy", "exact", "auto"}
+    seed : int, optional
+        bg's seed.
+    time_limit : float
+        Seconds.
+
+    Returns
+    -------
+    CoverResult
+        Certified by hull; ``optimal`` when the lower bound meets its cost.
+
+    Raises
+    ------
+    PlanError
+        An unknown method, or a target below Gamma_all or not a positive number.
+
+    Examples
+    --------
+    On the t-slot's candidates greedy takes 4 probes; the LP bound cannot prove it
+    optimal. ``auto`` keeps the best of its runs (3 probes) and exact proves it:
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> g = solve(p, target, method="greedy")
+    >>> g.count, float(g.lower_bound), g.optimal
+    (4, 3.0, False)
+    >>> r = solve(p, target)
+    >>> r.count, float(r.lower_bound), r.optimal, bool(r.gamma <= target)
+    (3, 3.0, True, True)
+    >>> solve(p, target, method="fast")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: method must be one of bg, greedy, exact, auto, got 'fast'
     """
     if method not in METHODS:
         raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")

@@ -52,6 +52,33 @@ def bronnimann_goodrich(
         only nets that hit every known range are certified by hull (and a range they
         miss joins the known ones). Any missed range is a valid step of the method;
         this one costs a (net x m) product instead of a vertex enumeration.
+
+    Returns
+    -------
+    CoverResult
+        Certified by hull; ``method="bg"``, ``rounds`` the reweighting rounds. Its
+        ``lower_bound`` is left to :func:`planner.cover.solve` (the LP bound).
+
+    Raises
+    ------
+    PlanError
+        When ``target`` is below Gamma_all (unreachable) or not a positive number.
+
+    Examples
+    --------
+    On the t-slot's 56 candidates bg finds 3 probes (greedy takes 4), the same for the
+    same seed:
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> r = bronnimann_goodrich(p, target, seed=0)
+    >>> r.method, r.count, round(r.gamma, 4), bool(r.gamma <= target)
+    ('bg', 3, 0.0827, True)
+    >>> bronnimann_goodrich(p, target, seed=0).elements.tolist() == r.elements.tolist()
+    True
     """
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)

@@ -43,6 +43,36 @@ def exact(
         bound, so exact never returns a worse cover than the heuristics.
     incumbent : CoverResult, optional
         A certified cover to fall back on; its discovered directions seed the rows.
+
+    Returns
+    -------
+    CoverResult
+        Certified by hull, with ``lower_bound`` the MILP's proven bound and ``optimal``
+        True when it meets the cost. On expiry short of that, the incumbent (its
+        ``method`` kept) with the bound reached.
+
+    Raises
+    ------
+    PlanError
+        When ``target`` is below Gamma_all (unreachable) or not a positive number.
+
+    Notes
+    -----
+    Each MILP covers only the rows (directions) found so far, so its optimum is a lower
+    bound on the true one; a solution that the hull certifies is therefore optimal.
+
+    Examples
+    --------
+    The t-slot's 56 candidates need 3 probes at 1.1 Gamma_all (greedy takes 4):
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> r = exact(p, target)
+    >>> r.elements.tolist(), round(r.gamma, 4), float(r.lower_bound), r.optimal
+    ([18, 27, 51], 0.0827, 3.0, True)
     """
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)
@@ -133,6 +163,34 @@ def best_heuristic(
 
     The rows (directions) greedy discovered are kept on the result because they are the
     ones a cover must hit, the best seed for exact's MILP and for the LP bound.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    target : float
+        Gamma to certify.
+    seed : int, optional
+        bg's seed.
+    time_limit : float, optional
+        bg's time limit in seconds.
+
+    Returns
+    -------
+    CoverResult
+        bg's or greedy's (``method`` says which), with greedy's ``directions``.
+
+    Examples
+    --------
+    On the t-slot bg's 3 probes beat greedy's 4:
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> r = best_heuristic(p, target)
+    >>> r.method, r.count, r.directions.shape[1]
+    ('bg', 3, 3)
     """
     gr = greedy(problem, target)
     bg = bronnimann_goodrich(problem, target, seed, time_limit)

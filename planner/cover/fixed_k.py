@@ -38,6 +38,52 @@ def best_with_k(
     on the optimal Gamma (``bracket``). ``auto`` runs bg and greedy, then exact seeded
     with their best when there are at most :data:`EXACT_LIMIT` elements, and returns
     the lowest Gamma.
+
+    Parameters
+    ----------
+    problem : CoverProblem
+    k : int
+        Most probes (elements) allowed; at least ``problem.min_elements``.
+    method : {"bg", "greedy", "exact", "auto"}
+    seed : int, optional
+        bg's seed.
+    time_limit : float
+        Seconds.
+    rtol : float
+        Relative width at which the bisection on Gamma stops.
+
+    Returns
+    -------
+    CoverResult
+        At most ``k`` elements, with ``bracket = (lower, found)``: ``found`` its Gamma,
+        ``lower`` a proven lower bound on the best Gamma with k (``optimal`` when they
+        agree to ``rtol``, from exact) or Gamma_all for the heuristics.
+
+    Raises
+    ------
+    PlanError
+        An unknown method, ``k`` too small to bound S, or candidates that leave a
+        direction unconstrained.
+
+    Examples
+    --------
+    The rectangle's 8 candidates: 4 probes reach Gamma_all, the best 3 are provably
+    about 1.43 times worse.
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("rectangle"), 0.5).gradients, eps=0.025)
+    >>> r = best_with_k(p, 3, method="exact")
+    >>> r.count, round(r.gamma, 4), round(p.gamma_all, 4), r.optimal
+    (3, 0.1011, 0.0707, True)
+    >>> low, found = r.bracket
+    >>> bool(low <= found <= low * (1 + 1e-4)), found == r.gamma
+    (True, True)
+    >>> best_with_k(p, 2)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: max_probes=2 cannot constrain all 3 pose coordinates: ...
     """
     if method not in METHODS:
         raise PlanError(f"method must be one of {', '.join(METHODS)}, got {method!r}")

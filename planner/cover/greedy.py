@@ -78,6 +78,35 @@ def greedy(
         Gamma to certify.
     directions : array_like, shape (m, d), optional
         Ranges to start from (default: the hardest vertex directions of the full set).
+
+    Returns
+    -------
+    CoverResult
+        Certified by hull; ``directions`` holds every range discovered (the seeds of
+        exact's MILP and of the LP bound).
+
+    Raises
+    ------
+    PlanError
+        When ``target`` is below Gamma_all (unreachable) or not a positive number.
+
+    Examples
+    --------
+    On the t-slot's candidates greedy needs 4 probes where 3 suffice
+    (:func:`planner.cover.exact.exact`):
+
+    >>> from planner.cover import CoverProblem
+    >>> from planner.part import Part
+    >>> from planner.probes import candidates
+    >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
+    >>> target = 1.1 * p.gamma_all
+    >>> r = greedy(p, target)
+    >>> r.method, r.elements.tolist(), round(r.gamma, 4), r.directions.shape[1]
+    ('greedy', [0, 2, 21, 23], 0.0799, 3)
+    >>> greedy(p, 0.5 * p.gamma_all)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: target Gamma 0.0380456 is unreachable: ...
     """
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)
