@@ -335,6 +335,9 @@ def _meshes(folder: Path, lines: list[str]) -> None:
     rendered = []
     for r in rows:
         part = r.get("part", "-")
+        if "error" in r:  # a part refused: its one-line message across the row
+            rendered.append([part, f"error: {r['error']}"] + ["-"] * 10)
+            continue
         if r.get("dofs", "all") != "all":
             part += f" (`--dofs {r['dofs']}`)"
         cert = r.get("gamma_certified")
