@@ -75,8 +75,8 @@ def bronnimann_goodrich(
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> r = bronnimann_goodrich(p, target, seed=0)
-    >>> r.method, r.count, round(r.gamma, 4), bool(r.gamma <= target)
-    ('bg', 3, 0.0827, True)
+    >>> r.method, r.count, bool(r.gamma <= target)
+    ('bg', 3, True)
     >>> bronnimann_goodrich(p, target, seed=0).elements.tolist() == r.elements.tolist()
     True
     """

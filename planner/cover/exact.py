@@ -63,7 +63,8 @@ def exact(
 
     Examples
     --------
-    The t-slot's 56 candidates need 3 probes at 1.1 Gamma_all (greedy takes 4):
+    The t-slot's 56 candidates need 3 probes at 1.1 Gamma_all (greedy takes 4); 24
+    triples certify, so which one the MILP returns is the solver's choice:
 
     >>> from planner.cover import CoverProblem
     >>> from planner.part import Part
@@ -71,8 +72,8 @@ def exact(
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> r = exact(p, target)
-    >>> r.elements.tolist(), round(r.gamma, 4), float(r.lower_bound), r.optimal
-    ([18, 27, 51], 0.0827, 3.0, True)
+    >>> r.count, bool(r.gamma <= target), float(r.lower_bound), r.optimal
+    (3, True, 3.0, True)
     """
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)

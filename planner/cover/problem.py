@@ -396,8 +396,8 @@ class CoverResult:
     >>> r = solve(p, 1.1 * p.gamma_all, method="exact")
     >>> r.method, r.count, r.cost, float(r.lower_bound), r.optimal
     ('exact', 3, 3.0, 3.0, True)
-    >>> round(r.gamma, 4), bool(r.gamma <= 1.1 * p.gamma_all)
-    (0.0827, True)
+    >>> bool(p.gamma_all <= r.gamma <= 1.1 * p.gamma_all), r.probes.tolist() == r.elements.tolist()
+    (True, True)
     """
 
     elements: np.ndarray
@@ -577,8 +577,8 @@ def smallest_subcover(
 
     Examples
     --------
-    Greedy's 4 t-slot probes with the optimal 3 among 7: the 3 are found. No 3 of
-    greedy's own 4 certify, so those come back unchanged.
+    Greedy's 4 t-slot probes with one of the optimal triples among 7: the triple is
+    found. No 3 of greedy's own 4 certify, so those come back unchanged.
 
     >>> from planner.part import Part
     >>> from planner.probes import candidates
