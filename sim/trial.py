@@ -81,7 +81,16 @@ ENGINES = ("pybullet", "model")
 
 @dataclass
 class TrialRecord:
-    """One row of ``trials.csv`` (pose displacements from nominal; theta in radians)."""
+    """One row of ``trials.csv`` (pose displacements from nominal; theta in radians).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> b = TrialBlock({k: np.arange(2) for k in CSV_FIELDS})
+    >>> r = b.records()[1]
+    >>> type(r).__name__, r.trial, r.error, r.consistent, list(r.row()) == CSV_FIELDS
+    ('TrialRecord', 1, 1.0, True, True)
+    """
 
     trial: int
     x_true: float
@@ -107,7 +116,17 @@ class TrialRecord:
 
 @dataclass
 class SpatialTrialRecord:
-    """One row of a spatial ``trials.csv`` (6-D displacements; rotation vectors in radians)."""
+    """One row of a spatial ``trials.csv`` (6-D displacements; rotation vectors in radians).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cols = {k: np.zeros(1) for k in SPATIAL_CSV_FIELDS}
+    >>> cols["rz_true"] = [0.01]
+    >>> r = TrialBlock(cols).records()[0]
+    >>> type(r).__name__, r.rz_true, r.row()["z_est"], len(r.row())
+    ('SpatialTrialRecord', 0.01, 0.0, 22)
+    """
 
     trial: int
     x_true: float
@@ -150,13 +169,33 @@ BOOL_FIELDS = ("consistent", "outside_noise", "violation")
 
 
 def pose_dim(strategy) -> int:
-    """The dimension of a strategy's part: 2 (planar) or 3 (spatial, 6-DOF poses)."""
+    """The dimension of a strategy's part: 2 (planar) or 3 (spatial, 6-DOF poses).
+
+    A plan without a ``dim`` attribute (every planar one before spatial plans) is planar.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from planner import Part, plan
+    >>> pose_dim(plan(Part.resolve("triangle"), 0.3, 0.025)), pose_dim(SimpleNamespace(dim=3))
+    (2, 3)
+    """
     return int(getattr(strategy, "dim", 2))
 
 
 def scene_note(strategy) -> str:
     """What mesh the pybullet scene of ``strategy`` holds (``Scene.mesh_note``), without
-    building the scene."""
+    building the scene.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> scene = Scene(s.part)
+    >>> scene_note(s) == scene.mesh_note
+    True
+    >>> scene.close()
+    """
     if pose_dim(strategy) == 3:
         from sim.mesh_scene import scene_mesh
 
@@ -274,6 +313,21 @@ def bound_check(
     Returns
     -------
     bounds, violations : (B,) arrays
+
+    Examples
+    --------
+    A triangle's plan read in full by three trials; the third errs by more than its
+    certificate, and a NaN error (no estimate) breaks it too:
+
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> used = np.ones((3, s.count), bool)
+    >>> errors = np.array([0.0, s.gamma_certified, 1.01 * s.gamma_certified])
+    >>> bounds, bad = bound_check(s, used, errors)
+    >>> bool((bounds == s.gamma_certified).all()), bad.tolist()
+    (True, [False, False, True])
+    >>> bound_check(s, used[:1], np.array([np.nan]))[1].tolist()
+    [True]
     """
     if bounds is None:
         sets, inverse = distinct_sets(np.asarray(used, bool).reshape(len(errors), -1))
@@ -291,6 +345,22 @@ def held_to(strategy, sets: np.ndarray) -> np.ndarray:
     ----------
     strategy : planner.Strategy
     sets : (M, k) bool array
+
+    Returns
+    -------
+    (M,) array
+        The finite-sigma certificate of each set (Gamma of it where the plan has no
+        certificate); ``inf`` where the set reads too few probes to bound the pose.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> sets = np.ones((2, s.count), bool)
+    >>> sets[1, 2:] = False  # two probes read: the pose is not bounded
+    >>> b = held_to(s, sets)
+    >>> bool(b[0] == s.gamma_certified), bool(b[0] >= s.gamma), float(b[1])
+    (True, True, inf)
     """
     s = strategy
     if not s.certified:
@@ -325,6 +395,16 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     ----------
     strategy : planner.Strategy
     sets : (M, k) bool array
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> sets = np.ones((2, s.count), bool)
+    >>> sets[1, 2:] = False
+    >>> g = nominal_gammas(s, sets)
+    >>> bool(np.isclose(g[0], s.gamma)), float(g[1])
+    (True, inf)
     """
     s = strategy
     n = len(POSE_COLUMNS[pose_dim(s)])  # fewer readings than pose coordinates bound nothing
@@ -409,6 +489,21 @@ class TrialRunner:
     ------
     SimError
         An unknown mode, engine or pose mode.
+
+    Examples
+    --------
+    The numpy engine (no pybullet scene) on the triangle's plan, one trial at a pose
+    forced to the nominal one:
+
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> runner = TrialRunner(s, NoiseModel(s.eps), engine="model")
+    >>> r = runner.run(0, np.random.default_rng(0), pose=[0.0, 0.0, 0.0])
+    >>> r.trial, r.missing, r.violation, bool(r.error <= s.gamma_certified)
+    (0, 0, False, True)
+    >>> bool(np.isclose(r.gamma, s.gamma)), runner.mesh_note
+    (True, None)
+    >>> runner.close()
     """
 
     def __init__(
