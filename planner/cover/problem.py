@@ -566,7 +566,8 @@ def smallest_subcover(
     target : float
         Gamma to certify.
     budget : int
-        Most subsets tried; a size whose subsets do not all fit is not tried.
+        Most subsets tried: the enumeration stops at the first size whose subsets
+        would not all fit.
     directions : array_like, shape (m, d), optional
         Known ranges (unit directions).
 
