@@ -70,7 +70,15 @@ HEADER = ",".join(CSV_FIELDS) + LINE_END
 
 
 def header_for(fields: list[str]) -> str:
-    """The header line of a ``trials.csv`` with these columns."""
+    """The header line of a ``trials.csv`` with these columns.
+
+    Examples
+    --------
+    >>> header_for(["trial", "error"])
+    'trial,error\\r\\n'
+    >>> header_for(CSV_FIELDS) == HEADER
+    True
+    """
     return ",".join(fields) + LINE_END
 
 
@@ -86,14 +94,37 @@ _FSYNC_INTERVAL_S = 10.0
 
 @dataclass
 class Chunk:
-    """A chunk of finished trials: its columns and the same rows as ``trials.csv`` text."""
+    """A chunk of finished trials: its columns and the same rows as ``trials.csv`` text.
+
+    What a worker sends back (:func:`sim.executors.run_chunk`): the parent appends
+    ``text`` to the file and counts ``block`` into the summary, formatting nothing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block = TrialBlock({k: np.arange(2) for k in CSV_FIELDS})
+    >>> chunk = Chunk(block, format_rows(block))
+    >>> len(chunk.block), chunk.text.count(LINE_END)
+    (2, 2)
+    """
 
     block: TrialBlock
     text: str
 
 
 def format_rows(block: TrialBlock) -> str:
-    """The rows of ``block`` as ``trials.csv`` text (``repr`` of each value, as csv does)."""
+    """The rows of ``block`` as ``trials.csv`` text (``repr`` of each value, as csv does).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cols = {k: np.zeros(1) for k in CSV_FIELDS}
+    >>> cols.update(trial=[7], error=[0.125], consistent=[True])
+    >>> format_rows(TrialBlock(cols))
+    '7,0.0,0.0,0.0,0.0,0.0,0.0,0.125,0.0,0.0,True,0.0,False,False,0,0.0\\r\\n'
+    >>> format_rows(TrialBlock.empty())
+    ''
+    """
     # Column by column: one map(repr) per column, then one join per row.
     cols = [list(map(repr, block[k].tolist())) for k in block.fields]
     if not cols[0]:
@@ -208,6 +239,22 @@ def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
     ------
     SimError
         Other columns, or a malformed row before the last line.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "trials.csv"
+    >>> len(read_block(path))  # no file yet
+    0
+    >>> block = TrialBlock({k: np.arange(3) for k in CSV_FIELDS})
+    >>> _ = path.write_text(HEADER + format_rows(block) + "3,0.1")  # a torn last line
+    >>> read_block(path)["trial"].tolist(), read_block(path, limit=2)["trial"].tolist()
+    ([0, 1, 2], [0, 1])
+    >>> _ = path.write_text("trial,error\\r\\n0,0.1\\r\\n")
+    >>> read_block(path)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: ... has other columns than trials.csv: use another --out
     """
     path = Path(path)
     if not path.exists():
@@ -241,6 +288,16 @@ def read_trials(path: str | Path, limit: int | None = None) -> TrialRows:
         A sequence of dicts that reads the file when it is used: iterating it, or
         :meth:`TrialRows.blocks`, streams the file in bounded blocks; ``len`` and
         indexing read it once into columns.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "trials.csv"
+    >>> block = TrialBlock({k: np.arange(3) for k in CSV_FIELDS})
+    >>> _ = path.write_text(HEADER + format_rows(block))
+    >>> rows = read_trials(path, limit=2)
+    >>> len(rows), [r["trial"] for r in rows], rows[1]["error"], rows[0]["violation"]
+    (2, [0, 1], 1.0, False)
     """
     return TrialRows(path=Path(path), limit=limit)
 
@@ -343,6 +400,24 @@ class TrialLog:
     ------
     SimError
         The file has other columns or a malformed row, or cannot be written.
+
+    Examples
+    --------
+    A campaign of 4 trials that wrote trials 0 and 1, then was started again:
+
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "trials.csv"
+    >>> done = TrialBlock({k: np.arange(2) for k in CSV_FIELDS})
+    >>> with TrialLog(path, trials=4) as log:
+    ...     log.append(Chunk(done, format_rows(done)))
+    ...     log.remaining()
+    2
+    >>> seen = []
+    >>> with TrialLog(path, trials=4, on_scan=seen.append) as log:
+    ...     log.todo().tolist(), sum(map(len, seen)), len(log.scanned)
+    ([2, 3], 2, 0)
+    >>> path.read_text().splitlines()[0] == HEADER.rstrip()
+    True
     """
 
     def __init__(
@@ -453,6 +528,15 @@ def campaign_settings(strategy, noise, seed: int, mode: str, estimator: str, pos
     """The settings that change a trial, as written to ``campaign.json``.
 
     The plan's own settings (probes, sigma, eps, norm) are checked against ``plan.json``.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> c = campaign_settings(s, NoiseModel(s.eps), 0, "swept", "consistent", "uniform")
+    >>> sorted(c), c["noise"]["kind"], c["noise"]["eps"] == s.eps
+    (['estimator', 'mode', 'noise', 'pose', 'seed'], 'uniform', True)
     """
     return {
         "seed": seed,
@@ -488,6 +572,25 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
     SimError
         One line naming every differing setting (probes, sigma, eps, norm, seed, noise,
         noise eps, bias, dropout, mode, estimator, pose).
+
+    Examples
+    --------
+    A directory holding 3 trials of the triangle's plan at seed 0 takes more trials of
+    the same campaign, and refuses another seed and mode:
+
+    >>> import tempfile
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> from sim.campaign import run_campaign
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> out = Path(tempfile.mkdtemp())
+    >>> _ = run_campaign(s, 3, out, seed=0, progress=False)
+    >>> noise = NoiseModel(s.eps)
+    >>> check_resume(out, s, campaign_settings(s, noise, 0, "swept", "consistent", "uniform"))
+    >>> check_resume(out, s, campaign_settings(s, noise, 1, "binary", "consistent", "uniform"))
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: ... holds trials with other seed, mode: use another --out
     """
     csv_path = out / "trials.csv"
     header = header_for(fields_for(pose_dim(strategy)))
@@ -513,7 +616,19 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file (never half a file)."""
+    """Write ``text`` to ``path`` through a temporary file (never half a file).
+
+    The text goes to ``path.tmp`` first, which then replaces ``path`` in one rename: a
+    reader (or a campaign killed meanwhile) sees the old file or the new, never a part.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> write_atomic(folder / "summary.json", '{"trials": 3}\\n')
+    >>> (folder / "summary.json").read_text(), sorted(p.name for p in folder.iterdir())
+    ('{"trials": 3}\\n', ['summary.json'])
+    """
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     tmp.replace(path)
