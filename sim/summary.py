@@ -169,6 +169,29 @@ class SummaryAccumulator:
     ``violations_outside_noise_model``, ``unbounded`` (too few readings to bound the
     pose), ``inconsistent``, and ratio statistics of error / Gamma; ``max_bound_ratio``
     is the largest error over the bound held to.
+
+    Examples
+    --------
+    Two blocks of trials (a campaign's chunks, in any grouping): one trial errs past
+    its bound and one had a reading pushed outside the noise model:
+
+    >>> from sim.trial import CSV_FIELDS
+    >>> def block(errors, bounds, outside):
+    ...     cols = {k: np.zeros(len(errors)) for k in CSV_FIELDS}
+    ...     cols.update(error=errors, gamma=[1.0] * len(errors), ratio=errors)
+    ...     cols.update(gamma_certified=bounds, outside_noise=outside)
+    ...     cols.update(consistent=np.ones(len(errors)), violation=np.greater(errors, bounds))
+    ...     return TrialBlock(cols)
+    >>> acc = SummaryAccumulator()
+    >>> acc.add(block([0.5, 1.05], [1.1, 1.1], [False, False]))
+    >>> acc.add(block([1.2], [1.1], [True]))
+    >>> st = acc.stats()
+    >>> st["trials"], st["violations"], st["violations_raw"], st["outside_noise_model"]
+    (3, 1, 2, 1)
+    >>> st["violations_outside_noise_model"], st["unbounded"], st["max_ratio"]
+    (1, 0, 1.2)
+    >>> round(st["max_bound_ratio"], 4), st["median_ratio"]
+    (1.0909, 1.05)
     """
 
     def __init__(self) -> None:
@@ -263,7 +286,27 @@ def _finite(x: float) -> float | None:
 
 
 def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: float | None) -> dict:
-    """The ``probe-validate/1`` summary of trial rows (dicts, as :func:`read_trials` gives)."""
+    """The ``probe-validate/1`` summary of trial rows (dicts, as :func:`read_trials` gives).
+
+    The summary a campaign wrote, rebuilt from its ``trials.csv``: the same but for the
+    rate (``rate``, None here) and ``pose``, which rows do not record.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> from sim.campaign import read_trials, run_campaign
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> out = Path(tempfile.mkdtemp())
+    >>> written = run_campaign(s, 5, out, seed=3, progress=False)
+    >>> again = summarize(s, read_trials(out / "trials.csv"), 3, NoiseModel(s.eps), "swept", None)
+    >>> again["schema"], again["trials"], again["violations"]
+    ('probe-validate/1', 5, 0)
+    >>> sorted(k for k in written if written[k] != again.get(k))
+    ['pose', 'trials_per_s']
+    """
     acc = SummaryAccumulator()
     if rows:
         acc.add(TrialBlock({k: [r[k] for r in rows] for k in rows[0]}))
