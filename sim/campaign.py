@@ -157,6 +157,29 @@ def run_campaign(
     ------
     SimError
         Bad arguments, or a directory holding trials of another plan or settings.
+
+    Examples
+    --------
+    Four trials of the triangle's plan, then the same campaign asked for six: only
+    trials 4 and 5 run, and the result is that of one campaign of six.
+
+    >>> import tempfile
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> out = Path(tempfile.mkdtemp())
+    >>> first = run_campaign(s, 4, out, seed=1, progress=False)
+    >>> first["schema"], first["trials"], first["violations"], first["held_to"]
+    ('probe-validate/1', 4, 0, 'gamma_certified')
+    >>> sorted(p.name for p in out.iterdir())
+    ['campaign.json', 'plan.json', 'summary.json', 'trials.csv']
+    >>> resumed = run_campaign(s, 6, out, seed=1, progress=False)
+    >>> whole = run_campaign(s, 6, tempfile.mkdtemp(), seed=1, progress=False)
+    >>> resumed["trials"], resumed["max_ratio"] == whole["max_ratio"]
+    (6, True)
+    >>> run_campaign(s, 6, out, seed=2, progress=False)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: ... holds trials with other seed: use another --out
     """
     _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed)
     seed, trials = int(seed), int(trials)

@@ -110,6 +110,19 @@ class WorkerInit:
         The :class:`NoiseModel` fields.
     mode, estimator, pose : str
         As for :class:`sim.trial.TrialRunner`.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> init = WorkerInit.of(s, NoiseModel(s.eps))
+    >>> init == WorkerInit.of(s, NoiseModel(s.eps)), init.mode, dict(init.noise)["kind"]
+    (True, 'swept', 'uniform')
+    >>> runner = init.build()
+    >>> runner.strategy.count == s.count, runner.estimator
+    (True, 'consistent')
+    >>> runner.close()
     """
 
     plan_json: str
@@ -144,7 +157,16 @@ class WorkerInit:
 
 
 def plan_from_json(text: str):
-    """A planar :class:`planner.Strategy` or a spatial plan, by the JSON's ``"dim"``."""
+    """A planar :class:`planner.Strategy` or a spatial plan, by the JSON's ``"dim"``.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> back = plan_from_json(s.to_json())
+    >>> type(back).__name__, back.count == s.count, bool(np.isclose(back.gamma, s.gamma))
+    ('Strategy', True, True)
+    """
     import json
 
     if json.loads(text).get("dim") == 3:
@@ -166,6 +188,15 @@ def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
     ``SeedSequence(seed, spawn_key=(i,))`` is exactly ``SeedSequence(seed).spawn(n)[i]``
     for any n > i, without spawning the i children before it; the states of a whole
     chunk are hashed at once (:func:`sim.seeding.spawned_generators`, the same streams).
+
+    Examples
+    --------
+    >>> a, b = trial_rngs(7, [2, 5])
+    >>> children = np.random.SeedSequence(7).spawn(6)
+    >>> a.random() == np.random.default_rng(children[2]).random()
+    True
+    >>> b.random() == np.random.default_rng(children[5]).random()
+    True
     """
     return spawned_generators(seed, indices)
 
@@ -185,7 +216,24 @@ def _chunk(runner: TrialRunner, seed: int, indices) -> Chunk:
 
 
 def run_chunk(init: WorkerInit, seed: int, indices) -> Chunk:
-    """Run trials ``indices`` in this worker process (its cached runner for ``init``)."""
+    """Run trials ``indices`` in this worker process (its cached runner for ``init``).
+
+    Examples
+    --------
+    Called here, in this process, it builds and caches a runner as a worker would; the
+    rows depend only on the seed and the trial indices, not on how they are chunked:
+
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> init = WorkerInit.of(s, NoiseModel(s.eps))
+    >>> whole = run_chunk(init, 0, [0, 1, 2])
+    >>> whole.block["trial"].tolist(), whole.text.count("\\n")
+    ([0, 1, 2], 3)
+    >>> run_chunk(init, 0, [1, 2]).text == whole.text.split("\\n", 1)[1]
+    True
+    >>> _RUNNERS.pop(init).close()  # this process is no worker: drop its runner
+    """
     runner = _RUNNERS.get(init)
     if runner is None:
         runner = _RUNNERS[init] = init.build()
@@ -198,6 +246,15 @@ def watch_parent(parent: int) -> None:
     On Linux the kernel sends SIGTERM on the parent's death (``prctl(PR_SET_PDEATHSIG)``);
     elsewhere, or if that fails, a daemon thread polls the parent pid. Does nothing when
     ``parent`` is not this process's parent (a remote Dask worker, say).
+
+    Examples
+    --------
+    This process is not its own parent: nothing is set and no thread is started.
+
+    >>> import threading
+    >>> before = threading.active_count()
+    >>> print(watch_parent(os.getpid()), threading.active_count() == before)
+    None True
     """
     if os.getppid() != parent:
         return
@@ -252,6 +309,23 @@ def open_executor(
     ------
     SimError
         Unknown executor, Dask missing or its scheduler unreachable.
+
+    Examples
+    --------
+    One local worker runs the chunks in this process, in order:
+
+    >>> from planner import Part, plan
+    >>> from sim.beams import NoiseModel
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> init = WorkerInit.of(s, NoiseModel(s.eps))
+    >>> with open_executor("local", 1, None, init) as run:
+    ...     [len(c.block) for c in run(0, [[0, 1], [2, 3, 4]])]
+    [2, 3]
+    >>> with open_executor("threads", 1, None, init) as run:
+    ...     pass
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: executor must be one of local, dask, got 'threads'
     """
     if kind not in EXECUTORS:
         raise SimError(f"executor must be one of {', '.join(EXECUTORS)}, got {kind!r}")
@@ -288,6 +362,18 @@ def local_cluster(workers: int):
 
     What ``--executor dask`` starts without ``--dask-address`` (the workers inherit the
     configuration; close the cluster, or use it as a context manager).
+
+    Examples
+    --------
+    Starting a cluster takes seconds (and worker processes), too long for an example;
+    this is the configuration its workers start under:
+
+    >>> import dask
+    >>> with dask.config.set(DASK_CONFIG):
+    ...     dask.config.get("distributed.worker.profile.enabled")
+    False
+    >>> DASK_CONFIG["distributed.scheduler.work-stealing"]
+    False
     """
     import dask
     from distributed import LocalCluster
