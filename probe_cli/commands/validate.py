@@ -30,7 +30,18 @@ __all__ = ["register", "run", "validate", "summary_table", "exit_code"]
 
 
 def register(sub) -> None:
-    """Add ``validate`` to the subcommands."""
+    """Add ``validate`` to the subcommands.
+
+    Examples
+    --------
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers())
+    >>> args = parser.parse_args(["validate", "triangle", "--trials", "50", "--workers", "2"])
+    >>> args.part, args.trials, args.workers, args.executor, args.out, args.func is run
+    ('triangle', 50, 2, 'local', 'runs/validate', True)
+    >>> args.sigma is None  # planned at the plan command's defaults unless given
+    True
+    """
     p = sub.add_parser("validate", help="plan, then run Monte Carlo trials in pybullet")
     # Without --plan these plan the part; with it they must not be given (the plan has them).
     add_plan_options(p, defaults=False)
@@ -134,7 +145,22 @@ def validate(
     address: str | None = None,
 ) -> dict:
     """Run the campaign for ``s`` (planar or spatial) into ``out``, draw its plots; returns
-    the summary."""
+    the summary.
+
+    Examples
+    --------
+    Four trials of the triangle's plan (most of the time goes to the figures):
+
+    >>> import tempfile
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
+    >>> out = Path(tempfile.mkdtemp())
+    >>> summary = validate(s, out, 4, seed=2)
+    >>> summary["trials"], summary["violations"], summary["certified"], exit_code(summary)
+    (4, 0, True, 0)
+    >>> sorted(p.name for p in out.glob("*.json")), (out / "plan.png").exists()
+    (['campaign.json', 'plan.json', 'summary.json'], True)
+    """
     from sim.campaign import plot_campaign, read_trials, run_campaign
 
     summary = run_campaign(
@@ -174,7 +200,26 @@ _TABLE_KEYS = (
 
 
 def summary_table(summary: dict) -> str:
-    """The validation summary as aligned ``key  value`` lines (keys it has)."""
+    """The validation summary as aligned ``key  value`` lines (keys it has).
+
+    Floats are shown to 4 significant digits and None as ``none``; ``max_bound_ratio``
+    is left out of a certified plan's table (it is then ``max_certified_ratio``).
+
+    Examples
+    --------
+    >>> summary = {"part": "triangle", "probes": 5, "gamma": 0.0671531, "trials": 100,
+    ...            "violations": 0, "max_ratio": 0.29961, "max_certified_ratio": 0.2958,
+    ...            "max_bound_ratio": 0.2958, "certified": True, "trials_per_s": None}
+    >>> print(summary_table(summary))
+                    part  triangle
+                  probes  5
+                   gamma  0.06715
+                  trials  100
+              violations  0
+               max_ratio  0.2996
+     max_certified_ratio  0.2958
+            trials_per_s  none
+    """
     lines = []
     for k in _TABLE_KEYS:
         if k not in summary or (k == "max_bound_ratio" and summary.get("certified")):
@@ -186,7 +231,17 @@ def summary_table(summary: dict) -> str:
 
 
 def exit_code(summary: dict) -> int:
-    """0 all within the certified bound, 1 a violation, 3 no finite certificate."""
+    """0 all within the certified bound, 1 a violation, 3 no finite certificate.
+
+    Examples
+    --------
+    >>> exit_code({"violations": 0, "certified": True})
+    0
+    >>> exit_code({"violations": 2, "certified": True}), exit_code({"violations": 2})
+    (1, 1)
+    >>> exit_code({"violations": 0, "certified": False})  # held to Gamma, and no violation
+    3
+    """
     if summary["violations"]:
         return 1
     if summary.get("certified") is False:
@@ -233,7 +288,34 @@ def _check_dofs(s) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``probe validate``: plan or load, run, print the summary, write JSON."""
+    """``probe validate``: plan or load, run, print the summary, write JSON.
+
+    Returns
+    -------
+    int
+        The exit code (:func:`exit_code`).
+
+    Raises
+    ------
+    CliError
+        Bad options (the command line prints them in one line and exits 2).
+
+    Examples
+    --------
+    Options are checked before anything is planned or run (a whole run is the example
+    of :func:`validate`):
+
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers())
+    >>> run(parser.parse_args(["validate", "triangle", "--dask-address", "tcp://h:8786"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --dask-address needs --executor dask
+    >>> run(parser.parse_args(["validate", "--plan", "p.json", "--sigma", "0.3"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --sigma cannot be combined with --plan: the plan file sets it
+    """
     _check_run_options(args)
     if args.conveyor is not None:
         if not args.plan:
