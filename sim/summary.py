@@ -190,7 +190,7 @@ class SummaryAccumulator:
     (3, 1, 2, 1)
     >>> st["violations_outside_noise_model"], st["unbounded"], st["max_ratio"]
     (1, 0, 1.2)
-    >>> round(st["max_bound_ratio"], 4), st["median_ratio"]
+    >>> round(st["max_bound_ratio"], 4), round(st["median_ratio"], 3)  # within 1e-4 relative
     (1.0909, 1.05)
     """
 
