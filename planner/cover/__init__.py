@@ -64,7 +64,8 @@ from planner.cover.bg import bronnimann_goodrich
 from planner.cover.exact import exact
 from planner.cover.fixed_k import best_with_k
 from planner.cover.greedy import greedy
-from planner.cover.problem import CoverProblem, CoverResult, smallest_subcover
+from planner.cover.problem import CoverProblem, CoverResult
+from planner.cover.subsets import smallest_subcover
 
 __all__ = [
     "CoverProblem",

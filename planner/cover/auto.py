@@ -16,8 +16,8 @@ from planner.cover.problem import (
     _check_target,
     _result,
     _seed_directions,
-    restrict,
 )
+from planner.cover.subsets import restrict
 from planner.cover.swap import swap_down
 from planner.defaults import DEFAULT_METHOD, DEFAULT_TIME_LIMIT
 from planner.errors import PlanError

@@ -20,10 +20,9 @@ from planner.cover.problem import (
     _check_target,
     _result,
     _unreachable,
-    prune,
-    smallest_subcover,
 )
 from planner.cover.separate import WALK_MIN_DIM, find_missed
+from planner.cover.subsets import prune, smallest_subcover
 
 __all__ = ["bronnimann_goodrich"]
 

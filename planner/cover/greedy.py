@@ -19,9 +19,9 @@ from planner.cover.problem import (
     _seed_directions,
     _unreachable,
     hit_columns,
-    prune,
 )
 from planner.cover.separate import find_missed
+from planner.cover.subsets import prune
 
 __all__ = ["greedy"]
 
