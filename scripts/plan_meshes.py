@@ -257,7 +257,9 @@ def markdown(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", help="comma-separated part names (default all: " + ",".join(PARTS))
+    ap.add_argument(
+        "--only", help="comma-separated part names (default all: " + ",".join(PARTS) + ")"
+    )
     ap.add_argument("--builtin", help="plan this built-in mesh (mesh:NAME) instead of the parts")
     ap.add_argument("--poses", type=int, default=40, help="sampled poses per probe (40)")
     ap.add_argument("--sigma", type=float, default=0.5, help="pose uncertainty, mm (0.5)")
