@@ -553,7 +553,7 @@ class TrialRunner:
         self._bounds = PerSubset(functools.partial(held_to, strategy))
 
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
-        """True poses (B, 3), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
+        """True poses (B, 3) or (B, 6), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
         s = self.strategy
         if self.pose_mode == "uniform":
             return uniform_poses(rngs, s.sigma, s.part.radius, s.norm, self.dim)
