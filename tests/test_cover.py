@@ -337,3 +337,23 @@ def test_fixed_k_claims_optimal_only_with_a_proof():
         assert r.bracket[0] <= peer * (1 + 1e-9)
         if r.optimal:
             assert r.gamma <= peer * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+@pytest.mark.parametrize("d", [3, 6])
+def test_rank_deficient_sets_on_the_cutting_plane_path_are_unbounded_at_once(d, norm):
+    # Review: a null direction of G looped forever in cut_gamma's unbounded branch.
+    import signal
+
+    from planner.cover.large import LARGE_ABOVE, LARGE_ABOVE_6D, cut_gamma
+
+    n = (LARGE_ABOVE if d < 6 else LARGE_ABOVE_6D) + 10
+    G = np.random.default_rng(d).normal(size=(n, d))
+    G[:, -1] = 0.5 * G[:, 0] + G[:, 1]  # every row orthogonal to (0.5, 1, 0.., -1)
+    signal.signal(signal.SIGALRM, lambda *_: pytest.fail("cut_gamma did not return"))
+    signal.alarm(30)
+    try:
+        assert cut_gamma(G, 0.025, norm).gamma == np.inf
+        assert CoverProblem(G, 0.025, norm).gamma_all == np.inf
+    finally:
+        signal.alarm(0)

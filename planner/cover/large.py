@@ -169,9 +169,15 @@ def cut_gamma(G: np.ndarray, eps: float, norm: str) -> Cut:
             s = np.concatenate([s, np.zeros(d - len(s))])
             free = Vt[s <= 1e-10 * max(float(s[0]) if len(s) else 0.0, 1e-300)]
             rows, val = _argmax_abs(G, free)
-            if (val <= 0).all():
+            # A free direction of the core that every row meets at rounding level is a
+            # null direction of G itself (found by review: a rank-deficient G looped
+            # here forever, re-adding rows already in the core).
+            scale = float(np.abs(G).max()) if G.size else 0.0
+            seen = val > 1e-12 * max(scale, 1e-300)
+            new = np.setdiff1d(rows[seen], core)
+            if not len(new) or rounds >= _MAX_ROUNDS:
                 return Cut(np.inf, core, np.zeros((0, d)), rounds)
-            core = np.union1d(core, rows[val > 0])
+            core = np.union1d(core, new)
             continue
         norms = norm_values(v, norm)
         order = np.argsort(-norms, kind="stable")
