@@ -4,7 +4,8 @@
 resumed campaign finds on disk), so the summary never re-reads ``trials.csv``; it keeps
 counts and maxima, and the finite ratios in a :class:`QuantileSketch` for the median and
 99th percentile: memory flat in the trial count, the quantiles within relative
-:data:`QUANTILE_RELATIVE_ERROR` (1e-4) of numpy's, the largest ratio exact.
+:data:`QUANTILE_RELATIVE_ERROR` (1e-4) of numpy's for every value within a factor of
+about 2.4e11 of the largest (smaller ones share the lowest bin), the largest ratio exact.
 
 Examples
 --------
@@ -123,9 +124,11 @@ class QuantileSketch:
         counts = np.zeros(hi - lo + 1, np.int64)
         if self._counts.size:
             start = self._lo - lo
-            if start < 0:  # bins below lo fold into bin lo
-                counts[0] += self._counts[:-start].sum()
-                counts[: self._counts.size + start] += self._counts[-start:]
+            if start < 0:  # bins below lo fold into bin lo (all of them, if none reach it)
+                k = min(-start, self._counts.size)
+                counts[0] += self._counts[:k].sum()
+                rest = self._counts[k:]
+                counts[: rest.size] += rest
             else:
                 counts[start : start + self._counts.size] += self._counts
         self._lo = lo

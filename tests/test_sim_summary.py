@@ -82,6 +82,19 @@ def test_past_the_bin_cap_only_the_smallest_values_lose_accuracy():
         assert abs(sk.quantile(q) - exact) <= 0.01 * (1 + 1e-9) * exact
 
 
+@pytest.mark.parametrize("first", [[1e-14, 1.1e-14], [1.0, 1.001, 1.002]])
+def test_a_later_block_far_above_every_earlier_value_folds_them(first):
+    # Review: a block more than MAX_BINS bins above all earlier ones crashed the regrid.
+    sk = QuantileSketch()
+    sk.add(np.array(first))
+    top = first[0] * float(sk._gamma) ** (2 * sk.MAX_BINS)
+    sk.add(np.array([top]))
+    assert sk.count == len(first) + 1 and sk.max == top and sk.quantile(1.0) == top
+    assert sk._counts.sum() == sk.count - sk.zeros
+    assert sk._counts.size <= sk.MAX_BINS
+    assert sk.quantile(0.0) == min(first)  # the minimum is kept exactly
+
+
 @pytest.mark.parametrize("bad", [[-1.0], [np.nan], [np.inf]])
 def test_values_it_cannot_count_are_a_value_error(bad):
     with pytest.raises(ValueError, match="non-negative"):
