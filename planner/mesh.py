@@ -33,6 +33,7 @@ import numpy as np
 import trimesh
 
 from planner.errors import PartError
+from planner.units import canonical_unit
 
 __all__ = ["Mesh", "rotation_matrix", "MESH_SUFFIXES", "DEGENERATE_RTOL", "SLIVER_POLICIES"]
 
@@ -304,12 +305,17 @@ class Mesh:
             raise PartError(f"{path}: not a mesh file (expected one of {', '.join(MESH_SUFFIXES)})")
         if not path.is_file():
             raise PartError(f"{path}: no such file")
+        if units is not None and canonical_unit(units) is None:
+            raise PartError(f"unknown length unit {units!r:.40}")  # as for planar parts
         try:
             tm = trimesh.load(str(path), force="mesh", process=False)
         except Exception as exc:  # trimesh raises many types for malformed files
             raise PartError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
         if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
             raise PartError(f"{path}: the file holds no triangles")
+        if not np.isfinite(np.asarray(tm.vertices, float)).all():
+            # Before merging: trimesh's vertex grouping casts NaN to int with a warning.
+            raise PartError(f"{path}: a vertex coordinate is not a finite number")
         tm.merge_vertices()
         file_units = getattr(tm, "units", None)
         out = cls(

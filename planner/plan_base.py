@@ -48,6 +48,8 @@ __all__ = [
     "finish_gamma",
     "json_float",
     "positive",
+    "resolvable_eps",
+    "EPS_FLOOR",
 ]
 
 
@@ -606,3 +608,49 @@ def run_cover(
     if lower is not None and problem.unit_costs and groups is None and max_probes is None:
         lower_count = int(lower)
     return CoverRun(result, g_all, lower_count, t1 - t0, time.perf_counter() - t1)
+
+
+#: The smallest eps, as a fraction of the part radius, that readings can resolve: a
+#: reading of a length about R carries rounding of ~1e-16 R, and below ~1e-300 Gamma
+#: itself underflows to 0 (found by review: ``--eps 1e-320`` was refused as "target
+#: Gamma must be a positive number").
+EPS_FLOOR = 1e-12
+
+
+def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
+    """``eps`` back when readings of a part of this radius can resolve it.
+
+    Parameters
+    ----------
+    eps : float
+        The reading error bound (already checked positive).
+    radius : float
+        The part radius R, in the same units.
+    units : str, optional
+        For the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    PlanError
+        ``eps`` below :data:`EPS_FLOOR` times R.
+
+    Examples
+    --------
+    >>> resolvable_eps(0.025, 30.0)
+    0.025
+    >>> resolvable_eps(1e-320, 30.0, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps=9.99989e-321 mm is below what readings resolve (1e-12 ...
+    """
+    if eps < EPS_FLOOR * radius:
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"eps={eps:g}{unit} is below what readings resolve "
+            f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
+        )
+    return eps

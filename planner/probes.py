@@ -474,7 +474,7 @@ def candidates(
     theta_max = sigma / R
     if theta_max >= math.pi / 2:
         raise PlanError(
-            f"sigma={sigma:g} allows rotations of {math.degrees(theta_max):.0f} degrees: "
+            f"sigma={sigma:g} allows rotations of {math.degrees(theta_max):.3g} degrees: "
             "far too large for pose refinement"
         )
     sin_th = math.sin(theta_max)

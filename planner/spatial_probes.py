@@ -445,7 +445,7 @@ def spatial_candidates(
     theta = max_rotation(sigma, R, norm)
     if theta >= math.pi / 4:
         raise PlanError(
-            f"sigma={sigma:g} allows rotations of {math.degrees(theta):.0f} degrees: "
+            f"sigma={sigma:g} allows rotations of {math.degrees(theta):.3g} degrees: "
             "far too large for pose refinement"
         )
     h = spatial_motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R

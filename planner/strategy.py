@@ -44,6 +44,7 @@ from planner.plan_base import (
     parse_plan_text,
     positive,
     read_plan_file,
+    resolvable_eps,
     run_cover,
 )
 from planner.probes import Probe, candidates, gradients
@@ -437,6 +438,7 @@ def plan(
     tolerance, target_gamma, max_probes = check_targets(tolerance, target_gamma, max_probes)
     if max_probes is not None and costs is not None:
         raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
+    eps = resolvable_eps(eps, part.radius, part.units)
     dof_idx = parse_dofs(dofs)
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]

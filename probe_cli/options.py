@@ -536,7 +536,7 @@ def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool =
             choices=list(METHODS),
             help=f"cover method (default {DEFAULT_METHOD})",
         )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--time-limit",
         type=positive_float,

@@ -185,3 +185,34 @@ def test_validate_refuses_a_dofs_plan_before_running(part, dofs, tmp_path, capsy
     err = capsys.readouterr().err
     assert "--dofs plan cannot be validated" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+NAN_STL = (
+    "solid x\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+    "endloop\nendfacet\nendsolid x\n"
+)
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        # Found by review: each was refused, but in words that did not name the problem.
+        (["plan", "rectangle", "--eps", "1e-320"], "eps=9.99989e-321 mm is below what readings"),
+        (["plan", "mesh:tetrahedron", "--eps", "1e-320"], "below what readings resolve"),
+        (["plan", "rectangle", "--sigma", "1e300"], "rotations of 2.43e+300 degrees"),
+        (["plan", "rectangle", "--seed", "-1"], "argument --seed: expected an integer >= 0"),
+        (["plan", "BOX", "--units", "parsec"], "unknown length unit 'parsec'"),
+        (["plan", "NAN"], "a vertex coordinate is not a finite number"),
+    ],
+)
+def test_refusals_name_the_problem(argv, expected, tmp_path, capsys, recwarn):
+    import trimesh
+
+    box, nan = tmp_path / "box.stl", tmp_path / "nan.stl"
+    trimesh.creation.box((10, 10, 10)).export(box)
+    nan.write_text(NAN_STL)
+    argv = [{"BOX": str(box), "NAN": str(nan)}.get(a, a) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("probe: error: ") and err.count("\n") == 1 and expected in err
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
