@@ -188,6 +188,12 @@ def estimate_batch(
     sigma : float, optional
         Radius of the prior ball ``||(x, y, R theta)||_m <= sigma``. Without it the
         ball of radius R is used (poses that move the part by about its own size).
+        Give the plan's sigma: inside it every beam meets its own facet in every pose
+        (the candidates' validity proof) and the readings are smooth in the pose. In a
+        wider ball beams can miss or reach other faces, and a row the local search
+        flags inconsistent there (above all one with a blind ``+inf`` beam) may be
+        explained by a pose it did not find (review: on meshes at 3 sigma, 26-45% of
+        true rows); the simulation always passes the plan's sigma.
     gamma : bool
         Compute Gamma of the probes read at each estimate (vertex enumeration per row,
         most of the cost for few-probe strategies). ``False`` leaves the column NaN,
