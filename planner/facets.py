@@ -141,8 +141,8 @@ class Facets:
             u = np.where(
                 length[:, None] > 0, u / np.where(length > 0, length, 1.0)[:, None], helper
             )
-            self._polygons["frames"] = (n * self.offsets[:, None], np.stack([u, np.cross(n, u)], 1))
-        return self._polygons["frames"]
+            self._cache["frames"] = (n * self.offsets[:, None], np.stack([u, np.cross(n, u)], 1))
+        return self._cache["frames"]
 
     def frame(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """An origin on facet k's plane and an orthonormal in-plane basis, shape (2, 3)."""
