@@ -447,7 +447,7 @@ def fixed_k(
     probe that lowers Gamma most, where the cover needs fewer). Unless elements are
     groups, single swaps on Gamma
     (:func:`planner.peers.swap_polish`) improve them; with ``multistart`` the same
-    swaps also start from the max-min greedy and the A-, D- and E-optimal designs, and
+    swaps also start from the max-min greedy and the A- and D-optimal designs, and
     the lowest Gamma wins. Swaps never raise Gamma, so the result is no worse than any of
     its starts (by construction: say so when comparing with those peers).
 
@@ -462,7 +462,7 @@ def fixed_k(
     time_limit : float
         Seconds for an exact method.
     multistart : bool
-        Also polish the max-min, A-, D- and E-optimal starts.
+        Also polish the max-min, A- and D-optimal starts.
 
     Returns
     -------
