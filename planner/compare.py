@@ -87,6 +87,18 @@ class Comparison:
         Whether the exact cover proved ``counts["exact"]`` optimal.
     count_lower : float or None
         Its proven lower bound on the count to the target, where known.
+
+    Examples
+    --------
+    Usually made by :func:`compare`; by hand, for a report:
+
+    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1)
+    >>> c.gamma = {"d-optimal": {3: 0.0749}, "exact": {3: 0.0744}}
+    >>> c.seconds = {"d-optimal": {3: 0.001}, "exact": {3: 0.002}}
+    >>> c.counts, c.exact_finished = {"d-optimal": 6, "exact": 5}, {3: True}
+    >>> d = c.to_dict()
+    >>> d["schema"], d["gamma"]["exact"], d["counts"]["exact"]
+    ('probe-compare/1', {'3': 0.0744}, 5)
     """
 
     part: str
@@ -167,6 +179,21 @@ def compare(
     ------
     PlanError
         For a k below d, no k that fits the candidates, or a negative tolerance.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> cands = candidates(Part.builtin("rectangle"), 0.5)
+    >>> c = compare(cands, 0.025, ks=(4,), exact_limit=1.0)
+    >>> c.exact_finished[4], c.gamma["exact"][4] <= min(v[4] for v in c.gamma.values())
+    (True, True)
+    >>> c.counts["exact"] <= c.counts["d-optimal"]
+    True
+    >>> compare(cands, 0.025, ks=(2,))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: every k must be at least 3 to constrain all 3 pose coordinates
     """
     if not tolerance >= 0:
         raise PlanError(f"tolerance must be a non-negative number, got {tolerance}")
@@ -285,7 +312,28 @@ def _bisect_count(value, lo: int, hi: int, target: float) -> int | None:
 
 
 def markdown(c: Comparison) -> str:
-    """A markdown report: Gamma by method and k, counts at the target, times."""
+    """A markdown report: Gamma by method and k, counts at the target, times.
+
+    Examples
+    --------
+    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1)
+    >>> c.gamma = {"d-optimal": {3: 0.0749}, "exact": {3: 0.0744}}
+    >>> c.seconds = {"d-optimal": {3: 0.001}, "exact": {3: 0.002}}
+    >>> c.counts, c.exact_finished = {"d-optimal": 6, "exact": 5}, {3: True}
+    >>> print(markdown(c))
+    ### triangle: 6 candidates, Gamma_all = 0.0636
+    <BLANKLINE>
+    | method | Gamma, k=3 | time (s) |
+    |---|---|---|
+    | d-optimal | 0.0749 | 0.001 |
+    | exact | 0.0744 | 0.002 |
+    <BLANKLINE>
+    Probes needed to reach Gamma <= 0.07 (tolerance 0.1):
+    <BLANKLINE>
+    | d-optimal | exact |
+    |---|---|
+    | 6 | 5 |
+    """
     methods = list(c.gamma)
     lines = [
         f"### {c.part}: {c.n_candidates} candidates, Gamma_all = {c.gamma_all:.4g}",
@@ -318,6 +366,19 @@ def plot_comparison(c: Comparison, path: str | os.PathLike | None = None):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1)
+    >>> c.gamma = {"d-optimal": {3: 0.0749}, "exact": {3: 0.0744}}
+    >>> c.seconds = {"d-optimal": {3: 0.001}, "exact": {3: 0.002}}
+    >>> c.counts, c.exact_finished = {"d-optimal": 6, "exact": 5}, {3: True}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     fig = plot_comparison(c, os.path.join(tmp, "compare.png"))
+    ...     written = os.path.getsize(os.path.join(tmp, "compare.png")) > 0
+    >>> written, [line.get_label() for line in fig.axes[0].get_lines()]
+    (True, ['d-optimal', 'exact', 'all candidates'])
     """
     from matplotlib.figure import Figure
 

@@ -144,17 +144,60 @@ def _swap_refine(G: np.ndarray, chosen: list[int], crit: Callable, swaps: int) -
 
 
 def d_optimal(G: np.ndarray, k: int) -> np.ndarray:
-    """k indices maximizing log det(G_S^T G_S): greedy, then swaps."""
+    """k indices maximizing log det(G_S^T G_S): greedy, then swaps.
+
+    Parameters
+    ----------
+    G : (n, d) array
+        The candidates' weighted gradients.
+    k : int
+        How many to choose.
+
+    Returns
+    -------
+    (k,) int array
+        The chosen rows of G, sorted.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> d_optimal(G, 3).tolist()
+    [1, 3, 5]
+    """
     return _greedy_then_swaps(np.asarray(G, float), k, _crit_logdet)
 
 
 def e_optimal(G: np.ndarray, k: int) -> np.ndarray:
-    """k indices maximizing the smallest eigenvalue of G_S^T G_S: greedy, then swaps."""
+    """k indices maximizing the smallest eigenvalue of G_S^T G_S: greedy, then swaps.
+
+    Parameters and return as :func:`d_optimal`.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> e_optimal(G, 3).tolist()
+    [0, 2, 4]
+    """
     return _greedy_then_swaps(np.asarray(G, float), k, _crit_min_eig)
 
 
 def a_optimal(G: np.ndarray, k: int) -> np.ndarray:
-    """k indices minimizing trace((G_S^T G_S)^-1): greedy, then swaps."""
+    """k indices minimizing trace((G_S^T G_S)^-1): greedy, then swaps.
+
+    Parameters and return as :func:`d_optimal`.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> a_optimal(G, 3).tolist()
+    [0, 2, 4]
+    """
     return _greedy_then_swaps(np.asarray(G, float), k, _crit_neg_trace_inv)
 
 
@@ -165,6 +208,30 @@ def joshi_boyd(G: np.ndarray, k: int, swaps: int = 50) -> np.ndarray:
     ``sum z = k`` by Newton's method with the equality constraint, lowering the barrier
     weight t; takes the k largest z; then improves log det by single swaps (their
     local optimization).
+
+    Parameters
+    ----------
+    G : (n, d) array
+        The candidates' weighted gradients.
+    k : int
+        How many to choose (all n when k >= n).
+    swaps : int
+        Most rounds of single swaps after rounding.
+
+    Returns
+    -------
+    (k,) int array
+        The chosen rows of G, sorted.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> joshi_boyd(G, 3).tolist()
+    [0, 2, 4]
+    >>> joshi_boyd(G, 10).tolist()  # k >= n: every candidate
+    [0, 1, 2, 3, 4, 5]
     """
     G = np.asarray(G, float)
     n = len(G)
@@ -200,6 +267,30 @@ def max_min(G: np.ndarray, k: int, eps: float = 1.0, norm: str = DEFAULT_NORM) -
     Gamma is infinite for every choice; those first steps maximize log det instead.
     Ties go to the larger log det, then the lower index. The greedy order does not
     depend on k: ``max_min(G, k)`` is the first k of :func:`max_min_order`.
+
+    Parameters
+    ----------
+    G : (n, d) array
+        The candidates' weighted gradients.
+    k : int
+        How many to choose.
+    eps : float
+        Reading error bound (Gamma scales with it; the picks do not).
+    norm : {"1", "2", "inf"}
+        The pose metric Gamma is measured in.
+
+    Returns
+    -------
+    (k,) int array
+        The chosen rows of G, sorted.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> max_min(G, 3, eps=0.025).tolist()
+    [1, 3, 5]
     """
     return np.sort(np.array(max_min_order(G, k, eps, norm), int))
 
@@ -214,6 +305,28 @@ def max_min_order(
     candidate does not cut (``|g . v| <= 2 eps``) stays in S with it, so ``||v||`` is a
     lower bound on its Gamma; candidates are tried by that bound, stopping once it
     exceeds the best Gamma found (the same pick as trying every one).
+
+    Parameters
+    ----------
+    G, k, eps, norm
+        As :func:`max_min`.
+    start : sequence of int
+        Picks already made, in order (their order is kept).
+
+    Returns
+    -------
+    list of int
+        The picks in the order made, ``start`` first.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> max_min_order(G, 4, eps=0.025)
+    [1, 3, 5, 4]
+    >>> max_min_order(G, 4, eps=0.025, start=[1, 3, 5])  # continues an earlier order
+    [1, 3, 5, 4]
     """
     G = np.asarray(G, float)
     n, d = G.shape
@@ -254,10 +367,34 @@ def best_addition(
     stopping once it exceeds the best Gamma found: the same pick as trying every one.
     Ties go to the smaller ``tiebreak`` (default none), then the lower index.
 
+    Parameters
+    ----------
+    G : (n, d) array
+        The candidates' weighted gradients.
+    chosen : sequence of int
+        The probes already taken.
+    rest : sequence of int
+        The candidates to try (not in ``chosen``).
+    eps : float
+        Reading error bound.
+    norm : {"1", "2", "inf"}
+    tiebreak : (len(rest),) array, optional
+        Smaller wins among equal Gammas.
+
     Returns
     -------
     (int, float)
         The candidate and the Gamma with it.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> from planner.displacement import gamma
+    >>> j, value = best_addition(G, [0, 1], [2, 3, 4, 5], 0.025)
+    >>> j, round(value, 4), value == gamma(G[[0, 1, j]], 0.025)
+    (4, 0.1118, True)
     """
     G = np.asarray(G, float)
     chosen, rest = [int(j) for j in chosen], np.asarray(rest, int)
@@ -290,7 +427,35 @@ def swap_polish(
     G: np.ndarray, chosen, eps: float, norm: str = DEFAULT_NORM, rounds: int = 20
 ) -> np.ndarray:
     """Single swaps on Gamma itself (each chosen probe for its best replacement, by
-    :func:`best_addition`) until none lowers it: a fixed-k local search."""
+    :func:`best_addition`) until none lowers it: a fixed-k local search.
+
+    Parameters
+    ----------
+    G : (n, d) array
+        The candidates' weighted gradients.
+    chosen : sequence of int
+        The starting k probes.
+    eps : float
+        Reading error bound.
+    norm : {"1", "2", "inf"}
+    rounds : int
+        Most passes over the k positions.
+
+    Returns
+    -------
+    (k,) int array
+        The polished probes, sorted (Gamma never above the start's).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
+    >>> from planner.displacement import gamma
+    >>> polished = swap_polish(G, [0, 1, 2], 0.025)
+    >>> polished.tolist(), bool(gamma(G[polished], 0.025) < gamma(G[[0, 1, 2]], 0.025))
+    ([0, 2, 4], True)
+    """
     G = np.asarray(G, float)
     chosen = [int(j) for j in chosen]
     best = gamma(G[chosen], eps, norm)
@@ -311,7 +476,33 @@ def swap_polish(
 
 
 def three_two_one(cands: Candidates, k: int) -> np.ndarray:
-    """The fixture designer's 3-2-1 scheme, extended to k by the next longest edges."""
+    """The fixture designer's 3-2-1 scheme, extended to k by the next longest edges.
+
+    Two probes at the ends of the longest edge holding two candidates, one on the edge
+    most nearly perpendicular to it, then the next longest edges' candidates.
+
+    Parameters
+    ----------
+    cands : Candidates
+        Planar candidates (their part's edges are used).
+    k : int
+        How many to choose.
+
+    Returns
+    -------
+    (k,) int array
+        Candidate indices, sorted.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> c = candidates(Part.builtin("triangle"), 0.5)
+    >>> three_two_one(c, 3).tolist()
+    [0, 1, 4]
+    >>> c.edges[three_two_one(c, 3)].tolist()  # two on one edge, one on another
+    [0, 0, 2]
+    """
     part = cands.part
     edges = np.unique(cands.edges)
     lengths = part.edge_lengths[edges]
@@ -342,7 +533,32 @@ def three_two_one(cands: Candidates, k: int) -> np.ndarray:
 
 
 def random_subsets(n: int, k: int, draws: int = 51, seed: int = 0) -> list[np.ndarray]:
-    """Seeded random k-subsets of range(n)."""
+    """Seeded random k-subsets of range(n).
+
+    Parameters
+    ----------
+    n : int
+        How many candidates.
+    k : int
+        Subset size (at most n).
+    draws : int
+        How many subsets.
+    seed : int
+        Seed of :func:`numpy.random.default_rng`: the same seed, the same subsets.
+
+    Returns
+    -------
+    list of (k,) int arrays
+        Each sorted, without repeats.
+
+    Examples
+    --------
+    >>> subsets = random_subsets(6, 3, draws=4, seed=1)
+    >>> len(subsets), all(len(set(s.tolist())) == 3 for s in subsets)
+    (4, True)
+    >>> [s.tolist() for s in subsets] == [s.tolist() for s in random_subsets(6, 3, 4, 1)]
+    True
+    """
     rng = np.random.default_rng(seed)
     return [np.sort(rng.choice(n, size=k, replace=False)) for _ in range(draws)]
 
@@ -361,6 +577,20 @@ def peer_select(
     ------
     PlanError
         For an unknown name (``random`` has no single pick: use :func:`random_subsets`).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.probes import candidates
+    >>> c = candidates(Part.builtin("triangle"), 0.5)
+    >>> peer_select("d-optimal", c, 3, eps=0.025).tolist()
+    [1, 3, 5]
+    >>> peer_select("3-2-1", c, 3, eps=0.025).tolist() == three_two_one(c, 3).tolist()
+    True
+    >>> peer_select("random", c, 3, eps=0.025)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: peer must be one of 3-2-1, d-optimal, ..., max-min, got 'random'
     """
     G = cands.gradients if G is None else np.asarray(G, float)
     if name == "3-2-1":

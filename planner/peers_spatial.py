@@ -52,6 +52,29 @@ def three_two_one_spatial(cands, k: int) -> np.ndarray:
     whose normal is independent of both), each set spread as far apart as possible,
     preferring candidates that travel along the facet's normal. Then one probe per
     facet in order of area, farthest from the contacts already taken, until k.
+
+    Parameters
+    ----------
+    cands : SpatialCandidates
+        A mesh's candidates (their mesh's facets are used).
+    k : int
+        How many to choose (at most all of them).
+
+    Returns
+    -------
+    (k,) int array
+        Candidate indices, sorted.
+
+    Examples
+    --------
+    >>> from planner.mesh import Mesh
+    >>> from planner.spatial_probes import spatial_candidates
+    >>> c = spatial_candidates(Mesh.builtin("tetrahedron"), 0.5)
+    >>> picks = three_two_one_spatial(c, 6)
+    >>> picks.tolist()
+    [1, 2, 4, 9, 10, 11]
+    >>> sorted(np.bincount(c.facets[picks]).tolist(), reverse=True)[:3]  # 3, 2, 1 per datum
+    [3, 2, 1]
     """
     facets = cands.mesh.facets
     ids = np.unique(cands.facets)

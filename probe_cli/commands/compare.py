@@ -32,7 +32,22 @@ DEFAULT_KS = {2: [3, 4, 6, 8], 3: [6, 8, 10, 12]}
 
 
 def register(sub) -> None:
-    """Add ``compare`` to the subcommands (only the options it uses)."""
+    """Add ``compare`` to the subcommands (only the options it uses).
+
+    Parameters
+    ----------
+    sub : argparse subparsers action
+        What :meth:`argparse.ArgumentParser.add_subparsers` returned.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers())
+    >>> args = parser.parse_args(["compare", "triangle", "--k", "3,4"])
+    >>> args.part, args.k, args.func is run
+    ('triangle', [3, 4], True)
+    """
     p = sub.add_parser("compare", help="compare the planner with the usual alternatives")
     options.add_part(p)
     options.add_units(p)  # as plan: metre meshes, undeclared drawings, converted built-ins
@@ -109,7 +124,37 @@ def _from_part(args: argparse.Namespace) -> Comparison:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compare on the part's candidates, print the markdown tables, write JSON and plot."""
+    """Compare on the part's candidates, print the markdown tables, write JSON and plot.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        As :func:`register`'s parser made them.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+
+    Raises
+    ------
+    CliError
+        For options that contradict each other (``--plan`` with ``--dofs`` or a
+        conveyor).
+
+    Examples
+    --------
+    The full run takes about a second even on a triangle (the planner's fixed-k
+    search), so here only the arguments it refuses:
+
+    >>> import argparse
+    >>> parser = argparse.ArgumentParser(prog="probe")
+    >>> register(parser.add_subparsers())
+    >>> run(parser.parse_args(["compare", "--plan", "p.json", "--dofs", "x,y"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --dofs cannot be combined with --plan: the plan file sets it
+    """
     if args.conveyor is not None:
         if args.plan:
             raise CliError("--plan reads probe plans; a conveyor layout is compared afresh")
