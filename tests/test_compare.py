@@ -178,7 +178,7 @@ def test_batched_design_greedy_matches_one_at_a_time(pocket):
             for j in rest
         ]
         chosen.append(rest[int(np.argmax(scores))])
-    from planner.peers import _crit_logdet, _greedy_then_swaps
+    from planner.peers_design import _crit_logdet, _greedy_then_swaps
 
     assert _greedy_then_swaps(G, 8, _crit_logdet, swaps=0).tolist() == sorted(chosen)
 
