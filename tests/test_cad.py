@@ -409,7 +409,9 @@ def _cycloid_certified():
 
 
 @needs_cad
-def test_cycloidal_certified_plan_names_the_largest_sigma():
+@pytest.mark.slow
+def test_cycloidal_certified_plan_names_the_largest_sigma_and_validates(tmp_path):
+    # One plan for both claims: plan_certified bisects on sigma (about 20 s).
     p, s = _cycloid_certified()
     default = convert(0.5, "mm", "in")
     assert s.certified and math.isfinite(s.gamma_certified)
@@ -422,6 +424,13 @@ def test_cycloidal_certified_plan_names_the_largest_sigma():
     assert all(p.boundary[q.feature].kind == "arc" for q in s.probes)
     # The certificate is a bound the trivial one (the ball's diameter) does not give.
     assert s.gamma <= s.gamma_certified < 2 * s.sigma
+    # And it holds in pybullet.
+    pytest.importorskip("pybullet")
+    from sim.campaign import run_campaign
+
+    summary = run_campaign(s, 1000, tmp_path / "run", 0, workers=1)
+    assert summary["violations"] == 0 and summary["inconsistent"] == 0
+    assert summary["outside_noise_model"] == 0
 
 
 @needs_cad
@@ -442,15 +451,3 @@ def test_cycloidal_noisy_readings_at_the_default_sigma_are_consistent():
         R = m.readings(pose) + rng.uniform(-s.eps, s.eps, (400, s.count))
         eb = estimate_batch(m, R, s.eps, s.norm, sigma=s.sigma, gamma=False)
         assert np.asarray(eb.consistent).all()
-
-
-@needs_cad
-@pytest.mark.slow
-def test_cycloidal_certified_plan_validates_in_pybullet(tmp_path):
-    pytest.importorskip("pybullet")
-    from sim.campaign import run_campaign
-
-    _, s = _cycloid_certified()
-    summary = run_campaign(s, 1000, tmp_path / "run", 0, workers=1)
-    assert summary["violations"] == 0 and summary["inconsistent"] == 0
-    assert summary["outside_noise_model"] == 0
