@@ -380,7 +380,13 @@ def local_cluster(workers: int):
 
     with dask.config.set(DASK_CONFIG):
         return LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,  # no dashboard (its periodic work would cost workers)
+            # The scheduler's small HTTP server (health, metrics) still starts: on a port
+            # of its own, or a second cluster on this host warns that 8787 is taken.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
         )
 
 

@@ -430,6 +430,28 @@ def test_clusters_started_here_run_with_the_campaign_configuration():
 _MMAP = "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_"
 
 
+def test_a_cluster_started_beside_another_prints_no_port_warning():
+    """Dask's scheduler takes port 8787 for its HTTP routes unless told otherwise, and a
+    second cluster on the host (two campaigns at once) warned that it was in use."""
+    pytest.importorskip("distributed")
+    import socket
+    import warnings
+
+    from sim.executors import local_cluster
+
+    with socket.socket() as taken:
+        try:  # 8787 taken, by us or by whatever holds it already
+            taken.bind(("127.0.0.1", 8787))
+            taken.listen()
+        except OSError:
+            pass
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            with local_cluster(1) as cluster:
+                assert cluster.scheduler_address.startswith("tcp://")
+    assert [str(w.message) for w in seen] == []
+
+
 def test_a_refused_dask_address_fails_at_once():
     import socket
     import time
