@@ -351,6 +351,24 @@ def parallel_capacity(seconds: float = 1.0) -> float:
     return 2.0 * wall(1) / wall(2)
 
 
+def _machine_ticks() -> list[int] | None:
+    """The machine's CPU time by kind (``/proc/stat``'s first line), or None off Linux."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def _steal(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Fraction of the machine's CPU time between two readings that the hypervisor took
+    (``steal``: a virtual core ready to run, its physical core given to another guest)."""
+    if before is None or after is None or len(before) < 8:
+        return None
+    d = [b - a for a, b in zip(before, after, strict=True)]
+    return d[7] / max(1, sum(d))
+
+
 def _worker_cpu(pids: list[int]) -> float:
     """CPU seconds (all threads) the processes ``pids`` have used so far."""
     import psutil  # a dependency of dask.distributed
@@ -358,37 +376,54 @@ def _worker_cpu(pids: list[int]) -> float:
     return sum(sum(psutil.Process(p).cpu_times()[:2]) for p in pids)
 
 
-def _differenced(samples: dict[int, list[tuple]], short: int, long: int) -> dict:
-    """Per-trial figures between the short and long runs: each (wall, client CPU, worker
-    CPU) pair of runs differenced; the best wall rate (the least disturbed), mean CPU."""
+def _differenced(samples: dict[int, list[tuple]], short: int, long: int) -> list[dict]:
+    """Per-trial figures between each pair of short and long runs (wall, client CPU,
+    worker CPU, steal): start-up and the last task's wait cancel."""
     n = long - short
-    pairs = list(zip(samples[short], samples[long], strict=True))
-    wall = max(n / max(b[0] - a[0], 1e-9) for a, b in pairs)
-    client = float(np.mean([(b[1] - a[1]) / n for a, b in pairs]))
-    workers = float(np.mean([(b[2] - a[2]) / n for a, b in pairs]))
-    return {"rate": wall, "client_cpu_s": client, "worker_cpu_s": workers}
+    return [
+        {
+            "rate": n / max(b[0] - a[0], 1e-9),
+            "client_cpu_s": (b[1] - a[1]) / n,
+            "worker_cpu_s": (b[2] - a[2]) / n,
+            "steal": b[3],
+        }
+        for a, b in zip(samples[short], samples[long], strict=True)
+    ]
 
 
-def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
-    """Dask with 1 and 2 local workers: differenced rates, CPU per trial, trial order.
+def _median(pairs: list[dict], key: str) -> float | None:
+    values = [p[key] for p in pairs if p[key] is not None]
+    return float(np.median(values)) if values else None
 
-    Each worker count gets the ``LocalCluster`` that ``--executor dask`` starts
-    (:func:`sim.executors.local_cluster`, its configuration included), started first
-    and reached through its address (as ``--dask-address`` does), so cluster start-up is
-    not timed; a warm-up campaign builds every worker's runner, and short and long
-    campaigns (twice each) difference away what is left (the client's connection, the
-    first task).
+
+#: Rounds of the interleaved Dask measurement (each: both worker counts and the pool).
+DASK_ROUNDS = 5
+
+
+def dask_rates(s: Strategy, trials: int, work: Path, rounds: int = DASK_ROUNDS) -> dict:
+    """Dask with 1 and 2 local workers, interleaved: rates, CPU per trial, trial order.
+
+    Both ``LocalCluster``s that ``--executor dask`` would start
+    (:func:`sim.executors.local_cluster`, its configuration included) are started first
+    and reached through their addresses (as ``--dask-address`` does), so cluster
+    start-up is not timed; a warm-up campaign builds every worker's runner. Then
+    ``rounds`` rounds, each a short and a long campaign on one worker, on two (the order
+    alternating between rounds) and on the local pool of two: the load a shared machine
+    puts on us drifts over a minute, and interleaving gives each worker count the same
+    drift. Each round's short and long campaigns difference away what is left (the
+    client's connection, the first task); ``speedup`` is the median over rounds of that
+    round's two-worker rate over its one-worker rate.
 
     Beside the rates, CPU per trial: the workers' (all their threads), and this
-    process's, which holds the client and the scheduler. With two workers on two cores,
-    every CPU-second the client and scheduler spend is taken from a worker, while one
-    worker's own housekeeping runs beside it on the idle second core. The local process
+    process's, which holds the client and the scheduler; and ``steal``, the share of the
+    machine's CPU time the hypervisor gave to other guests during the long campaigns (a
+    virtual machine's two cores are not two cores when its host is busy: steal rises
+    with both busy, and lowers any two-worker speedup by about that share). The local
     pool (its workers' CPU counted when the pool has ended) gives what a trial itself
-    costs, p; so on an idle machine two Dask workers reach at most
+    costs, p; so on two idle cores two Dask workers reach at most
     ``cpu_speedup_bound = 2 p / (w + c)`` of one (w, c: worker and client-and-scheduler
-    CPU per trial with two workers), whatever the load now; ``worker_cpu_over_pool`` is
-    w / p (1.0: no overhead in the workers). CPU per trial itself rises with the
-    machine's load (shared caches), so compare figures of one run, not across runs.
+    CPU per trial with two workers); ``worker_cpu_over_pool`` is w / p (1.0: no overhead
+    in the workers).
     """
     from distributed import Client
 
@@ -397,53 +432,63 @@ def dask_rates(s: Strategy, trials: int, work: Path) -> dict:
 
     short = max(1, trials // 5)
 
-    def run(n: int, pids, **kw) -> tuple[float, float, float]:
-        w0 = _worker_cpu(pids)
+    def run(n: int, pids, **kw) -> tuple:
+        w0, m0 = _worker_cpu(pids), _machine_ticks()
         wall, cpu = _timed_campaign(s, n, work, **kw)
+        steal = _steal(m0, _machine_ticks())
         if kw.get("executor") == "dask":
             rows = read_block(work / f"campaign-{n}-{kw['workers']}" / "trials.csv")["trial"]
             if rows.tolist() != list(range(n)):
                 raise SystemExit("bench_sim: Dask rows are not in trial order")
-        return wall, cpu, _worker_cpu(pids) - w0
+        return wall, cpu, _worker_cpu(pids) - w0, steal
 
-    def pool_run(n: int) -> tuple[float, float, float]:
+    def pool_run(n: int) -> tuple:
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        wall, cpu, _ = run(n, [], workers=2)
+        wall, cpu, _, steal = run(n, [], workers=2)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended
-        return wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+        return wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime), steal
 
-    out = {}
-    pool = {short: [], trials: []}
-    for w in (1, 2):
-        with local_cluster(w) as cluster:
+    with local_cluster(1) as one, local_cluster(2) as two:
+        setups = {}
+        for w, cluster in ((1, one), (2, two)):
             address = cluster.scheduler_address
             with Client(address) as c:
                 pids = list(c.run(os.getpid).values())
             kw = {"workers": w, "executor": "dask", "address": address}
             run(2 * w * 64, pids, **kw)  # warm-up: every worker builds its runner
-            samples = {short: [], trials: []}
-            for _ in range(2):
+            setups[w] = (pids, kw)
+        samples = {w: {short: [], trials: []} for w in (1, 2, "pool")}
+        capacity = []
+        for r in range(rounds):
+            for w in (1, 2) if r % 2 == 0 else (2, 1):
+                pids, kw = setups[w]
                 for n in (short, trials):
-                    samples[n].append(run(n, pids, **kw))
-                    if w == 2:  # the pool beside two Dask workers: the same load on both
-                        pool[n].append(pool_run(n))
-            out[w] = _differenced(samples, short, trials)
-    local = _differenced(pool, short, trials)
-    w2, c2 = out[2]["worker_cpu_s"], out[2]["client_cpu_s"]
+                    samples[w][n].append(run(n, pids, **kw))
+            for n in (short, trials):
+                samples["pool"][n].append(pool_run(n))
+            capacity.append(parallel_capacity(0.5))
+    per = {w: _differenced(samples[w], short, trials) for w in samples}
+    ratios = [b["rate"] / a["rate"] for a, b in zip(per[1], per[2], strict=True)]
+    w2, c2 = _median(per[2], "worker_cpu_s"), _median(per[2], "client_cpu_s")
+    p = _median(per["pool"], "worker_cpu_s")
     us = 1e6
     return {
-        "one_worker": out[1]["rate"],
-        "two_workers": out[2]["rate"],
-        "speedup": out[2]["rate"] / out[1]["rate"],
-        "parallel_capacity": parallel_capacity(),
-        "worker_cpu_us_per_trial": [out[1]["worker_cpu_s"] * us, w2 * us],
-        "client_cpu_us_per_trial": [out[1]["client_cpu_s"] * us, c2 * us],
-        "cpu_speedup_bound": 2.0 * local["worker_cpu_s"] / (w2 + c2),
-        "worker_cpu_over_pool": w2 / local["worker_cpu_s"],
+        "rounds": rounds,
+        "one_worker": _median(per[1], "rate"),
+        "two_workers": _median(per[2], "rate"),
+        "speedup": float(np.median(ratios)),
+        "speedup_per_round": ratios,
+        "steal": {"one_worker": _median(per[1], "steal"), "two_workers": _median(per[2], "steal")},
+        "parallel_capacity": float(np.median(capacity)),
+        "worker_cpu_us_per_trial": [_median(per[1], "worker_cpu_s") * us, w2 * us],
+        "client_cpu_us_per_trial": [_median(per[1], "client_cpu_s") * us, c2 * us],
+        "cpu_speedup_bound": 2.0 * p / (w2 + c2),
+        "worker_cpu_over_pool": w2 / p,
         "local_pool": {
-            "two_workers": local["rate"],
-            "worker_cpu_us_per_trial": local["worker_cpu_s"] * us,
-            "parent_cpu_us_per_trial": local["client_cpu_s"] * us,
+            "two_workers": _median(per["pool"], "rate"),
+            "worker_cpu_us_per_trial": p * us,
+            "parent_cpu_us_per_trial": _median(per["pool"], "client_cpu_s") * us,
+            "steal": _median(per["pool"], "steal"),
         },
     }
 
@@ -525,6 +570,18 @@ def main(argv=None) -> int:
                     f"  dask 1 / 2 workers  {d['one_worker']:9.0f} / {d['two_workers']:.0f} "
                     f"trials/s: {d['speedup']:.2f}x (goal >= {GOAL_DASK}x), rows in trial order"
                 )
+                rs = d["speedup_per_round"]
+                print(
+                    f"  per round           {' '.join(f'{x:.2f}' for x in rs)} "
+                    f"(median of {d['rounds']} interleaved rounds)"
+                )
+                st = d["steal"]
+                if st["one_worker"] is not None:
+                    print(
+                        f"  hypervisor steal    {100 * st['one_worker']:8.1f}% / "
+                        f"{100 * st['two_workers']:.1f}% of the machine's CPU time "
+                        "(1 / 2 workers; taken by other guests)"
+                    )
                 print(
                     f"  two busy processes  {d['parallel_capacity']:9.2f}x one "
                     "(what this machine's other load leaves for two workers)"
