@@ -196,6 +196,14 @@ def _sim(folder: Path, lines: list[str]) -> None:
                 f">= {_num(dk.get('goal_speedup'))}",
             ]
         )
+        per_round = dk.get("speedup_per_round")
+        if per_round:
+            spread = f"{min(per_round):.2f} - {max(per_round):.2f}"
+            rows.append([f"the same, range over {len(per_round)} interleaved rounds", spread, "-"])
+        steal = dk.get("steal") or {}
+        if steal.get("two_workers") is not None:
+            pct = " / ".join(f"{100 * steal[k]:.1f}" for k in ("one_worker", "two_workers"))
+            rows.append(["hypervisor steal, % of CPU time, 1 / 2 workers", pct, "-"])
         rows.append(["two busy processes over one (capacity)", dk.get("parallel_capacity"), "-"])
         if dk.get("cpu_speedup_bound") is not None:
             # 2 p / (w + c): pool worker CPU per trial against Dask worker plus client CPU.
