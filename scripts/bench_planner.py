@@ -208,22 +208,35 @@ def spatial_cover(quick: bool) -> list[dict]:
     return [_spatial_row(name, units) for name, units in (SPATIAL[:-1] if quick else SPATIAL)]
 
 
+#: Random outlines timed at each size of the scaling fit (their median is fitted): one
+#: outline's cover can take several times another's of the same size.
+SCALING_OUTLINES = 3
+
+
 def scaling(max_candidates: int) -> dict:
-    """auto's time vs candidates (random star outlines), slope, and peak memory."""
+    """auto's time vs candidates (random star outlines), slope, and peak memory.
+
+    At each size, :data:`SCALING_OUTLINES` outlines (seeds 1, 2, ...) are planned and the
+    median of their times is fitted."""
     sizes, times, cpu = [], [], []
     n = 500
     while 2 * n <= max_candidates:
-        part = outline("random", n)
-        sigma, eps = scales(part)
-        G = candidates(part, sigma).gradients
-        problem = CoverProblem(G, eps)
-        c0, t0 = time.process_time(), time.perf_counter()
-        solve(problem, problem.gamma_all * 1.1, "auto")
-        sizes.append(len(G))
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
+        runs = []
+        for seed in range(1, SCALING_OUTLINES + 1):
+            part = Part.builtin(f"random:{n}:{seed}:star")
+            sigma, eps = scales(part)
+            G = candidates(part, sigma).gradients
+            problem = CoverProblem(G, eps)
+            c0, t0 = time.process_time(), time.perf_counter()
+            solve(problem, problem.gamma_all * 1.1, "auto")
+            runs.append((len(G), time.perf_counter() - t0, time.process_time() - c0))
+        m, t, c = (float(np.median([r[i] for r in runs])) for i in range(3))
+        sizes.append(int(m))
+        times.append(t)
+        cpu.append(c)
         print(
-            f"  scaling: {len(G)} candidates in {times[-1]:.3g} s ({cpu[-1]:.3g} s CPU)",
+            f"  scaling: {sizes[-1]} candidates (median of {len(runs)} outlines) in "
+            f"{t:.3g} s ({c:.3g} s CPU)",
             flush=True,
         )
         n = int(n * math.sqrt(10))  # two sizes per decade
