@@ -403,27 +403,27 @@ DASK_ROUNDS = 5
 def dask_rates(s: Strategy, trials: int, work: Path, rounds: int = DASK_ROUNDS) -> dict:
     """Dask with 1 and 2 local workers, interleaved: rates, CPU per trial, trial order.
 
-    Both ``LocalCluster``s that ``--executor dask`` would start
-    (:func:`sim.executors.local_cluster`, its configuration included) are started first
-    and reached through their addresses (as ``--dask-address`` does), so cluster
-    start-up is not timed; a warm-up campaign builds every worker's runner. Then
-    ``rounds`` rounds, each a short and a long campaign on one worker, on two (the order
-    alternating between rounds) and on the local pool of two: the load a shared machine
-    puts on us drifts over a minute, and interleaving gives each worker count the same
-    drift. Each round's short and long campaigns difference away what is left (the
-    client's connection, the first task); ``speedup`` is the median over rounds of that
-    round's two-worker rate over its one-worker rate.
+    ``rounds`` rounds, each a short and a long campaign on one worker, on two (the
+        order alternating between rounds) and on the local pool of two: the load a shared
+        machine puts on us drifts over a minute, and interleaving gives each worker count
+        the same drift. Each worker count gets, each round, the ``LocalCluster`` that
+        ``--executor dask`` starts (:func:`sim.executors.local_cluster`, its configuration
+        included), started first and reached through its address (as ``--dask-address``
+        does), so cluster start-up is not timed; a warm-up campaign builds every worker's
+        runner. Each round's short and long campaigns difference away what is left (the
+        client's connection, the first task); ``speedup`` is the median over rounds of that
+        round's two-worker rate over its one-worker rate.
 
-    Beside the rates, CPU per trial: the workers' (all their threads), and this
-    process's, which holds the client and the scheduler; and ``steal``, the share of the
-    machine's CPU time the hypervisor gave to other guests during the long campaigns (a
-    virtual machine's two cores are not two cores when its host is busy: steal rises
-    with both busy, and lowers any two-worker speedup by about that share). The local
-    pool (its workers' CPU counted when the pool has ended) gives what a trial itself
-    costs, p; so on two idle cores two Dask workers reach at most
-    ``cpu_speedup_bound = 2 p / (w + c)`` of one (w, c: worker and client-and-scheduler
-    CPU per trial with two workers); ``worker_cpu_over_pool`` is w / p (1.0: no overhead
-    in the workers).
+        Beside the rates, CPU per trial: the workers' (all their threads), and this
+        process's, which holds the client and the scheduler; and ``steal``, the share of the
+        machine's CPU time the hypervisor gave to other guests during the long campaigns (a
+        virtual machine's two cores are not two cores when its host is busy: steal rises
+        with both busy, and lowers any two-worker speedup by about that share). The local
+        pool (its workers' CPU counted when the pool has ended) gives what a trial itself
+        costs, p; so on two idle cores two Dask workers reach at most
+        ``cpu_speedup_bound = 2 p / (w + c)`` of one (w, c: worker and client-and-scheduler
+        CPU per trial with two workers); ``worker_cpu_over_pool`` is w / p (1.0: no overhead
+        in the workers).
     """
     from distributed import Client
 
@@ -448,25 +448,23 @@ def dask_rates(s: Strategy, trials: int, work: Path, rounds: int = DASK_ROUNDS) 
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, ended
         return wall, cpu, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime), steal
 
-    with local_cluster(1) as one, local_cluster(2) as two:
-        setups = {}
-        for w, cluster in ((1, one), (2, two)):
-            address = cluster.scheduler_address
-            with Client(address) as c:
-                pids = list(c.run(os.getpid).values())
-            kw = {"workers": w, "executor": "dask", "address": address}
-            run(2 * w * 64, pids, **kw)  # warm-up: every worker builds its runner
-            setups[w] = (pids, kw)
-        samples = {w: {short: [], trials: []} for w in (1, 2, "pool")}
-        capacity = []
-        for r in range(rounds):
-            for w in (1, 2) if r % 2 == 0 else (2, 1):
-                pids, kw = setups[w]
+    samples = {w: {short: [], trials: []} for w in (1, 2, "pool")}
+    capacity = []
+    for r in range(rounds):
+        for w in (1, 2) if r % 2 == 0 else (2, 1):
+            # A cluster of its own each time: an idle one beside would cost the other
+            # a few percent (its nannies' and workers' housekeeping).
+            with local_cluster(w) as cluster:
+                address = cluster.scheduler_address
+                with Client(address) as c:
+                    pids = list(c.run(os.getpid).values())
+                kw = {"workers": w, "executor": "dask", "address": address}
+                run(2 * w * 64, pids, **kw)  # warm-up: every worker builds its runner
                 for n in (short, trials):
                     samples[w][n].append(run(n, pids, **kw))
-            for n in (short, trials):
-                samples["pool"][n].append(pool_run(n))
-            capacity.append(parallel_capacity(0.5))
+        for n in (short, trials):
+            samples["pool"][n].append(pool_run(n))
+        capacity.append(parallel_capacity(0.5))
     per = {w: _differenced(samples[w], short, trials) for w in samples}
     ratios = [b["rate"] / a["rate"] for a, b in zip(per[1], per[2], strict=True)]
     w2, c2 = _median(per[2], "worker_cpu_s"), _median(per[2], "client_cpu_s")
