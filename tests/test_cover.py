@@ -213,6 +213,17 @@ def test_exact_out_of_time_is_never_worse_than_the_heuristics():
     assert r.lower_bound is not None and r.lower_bound <= r.count
 
 
+def test_bg_out_of_time_returns_greedys_certified_cover():
+    """bg once pruned the whole candidate set on expiry: 200 s on 376 6-D candidates
+    where bg itself takes 0.4 s, so a time limit made it 500 times slower."""
+    pr = _problem("random:60:2:twist")
+    target = pr.gamma_all * 1.1
+    r = bronnimann_goodrich(pr, target, seed=0, time_limit=0.0)
+    assert r.method == "greedy" and any("limit" in n for n in r.notes)
+    assert r.elements.tolist() == greedy(pr, target).elements.tolist()
+    assert r.gamma <= target and r.gamma == pr.gamma(r.elements)
+
+
 def test_restricted_problem_keeps_gradients_groups_and_costs():
     from planner.cover.problem import restrict
 

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from planner.cover.greedy import greedy
 from planner.cover.problem import (
     CoverProblem,
     CoverResult,
@@ -44,7 +45,10 @@ def bronnimann_goodrich(
     seed : int, optional
         Seed of the net sampler; same seed, same cover.
     time_limit : float, optional
-        Seconds; on expiry the whole candidate set (pruned) is returned.
+        Seconds; on expiry greedy's cover (:func:`planner.cover.greedy.greedy`,
+        certified, and fast: 0.4 s for 376 6-D candidates, 1.8 s for 200,000 planar
+        ones) is returned, with ``method="greedy"`` and a note saying why. (Pruning the
+        whole candidate set, as bg once did, took 200 s on those 376.)
     directions : array_like, shape (m, d), optional
         Known ranges (unit directions, e.g. greedy's). When given, a net that misses
         one of the ranges found so far is reweighted by that range, without a hull;
@@ -94,16 +98,14 @@ def bronnimann_goodrich(
         for _ in range(allowed):
             rounds += 1
             if time_limit is not None and time.perf_counter() - t0 > time_limit:
-                full = prune(problem, np.arange(n), target)
-                return _result(
-                    problem,
-                    full,
-                    "bg",
-                    t0,
-                    target,
-                    rounds=rounds,
-                    notes=["time limit: pruned the full set"],
-                )
+                fallback = greedy(problem, target, directions)
+                fallback.notes = [
+                    *fallback.notes,
+                    f"bg stopped at its {time_limit:g} s limit after {rounds} rounds: "
+                    "greedy's cover instead",
+                ]
+                fallback.elapsed_s = time.perf_counter() - t0
+                return fallback
             net = _weighted_sample(rng, weights, size)
             dirs = oracle.missed(net)
             if not len(dirs):

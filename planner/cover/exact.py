@@ -78,7 +78,7 @@ def exact(
     t0 = time.perf_counter()
     target, rho = _check_target(problem, target)
     if incumbent is None:
-        # bg gets no share of the limit: a cut-short bg returns the pruned full set.
+        # bg gets no share of the limit: a cut-short bg returns greedy's cover.
         incumbent = best_heuristic(problem, target)
     W = incumbent.directions
     if W is None:
