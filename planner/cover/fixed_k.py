@@ -48,7 +48,9 @@ def best_with_k(
     seed : int, optional
         bg's seed.
     time_limit : float
-        Seconds.
+        Seconds for the whole search (``auto``: bg's bisection, then greedy's, then
+        exact, one budget). A bisection step under way is finished, and exact gets at
+        least one second: expect to overrun by about a step.
     rtol : float
         Relative width at which the bisection on Gamma stops.
 
@@ -102,7 +104,11 @@ def best_with_k(
     if method == "exact":
         start = _bisect_k(problem, k, "greedy", seed, time_limit, rtol)
         return _exact_k(problem, k, time_limit - (time.perf_counter() - t0), rtol, start)
-    results = [_bisect_k(problem, k, m, seed, time_limit, rtol) for m in ("bg", "greedy")]
+    # One budget for the lot: bg's bisection 80% of it, greedy's what bg left (each
+    # finishes the step it is on and always returns its first cover of at most k).
+    results = [_bisect_k(problem, k, "bg", seed, 0.8 * time_limit, rtol)]
+    left = time_limit - (time.perf_counter() - t0)
+    results.append(_bisect_k(problem, k, "greedy", seed, max(0.0, left), rtol))
     if direct and problem.n_elements <= EXACT_LIMIT:
         start = min(results, key=lambda r: r.gamma)
         left = max(1.0, time_limit - (time.perf_counter() - t0))
