@@ -274,17 +274,30 @@ def _feature(part, probe):
     return part.boundary[index]
 
 
-def uncertified_reason(strategy) -> str:
-    """Why a certificate may not close: arcs that curve a lot, or a part too small.
+def uncertified_reason(strategy, sigma: float | None = None) -> str:
+    """Why a certificate may not close: readings no sharper than the ball, arcs that
+    curve a lot, or a part too small for the ball.
 
     The text completes the note of an uncertified plan ("no finite-sigma certificate
-    at sigma ...: <reason>"); it names the smallest radius among the plan's arc probes.
+    at sigma ...: <reason>"). A bound must end below the sigma-ball's diameter 2 sigma
+    (the ball alone bounds the error by that), so where first-order Gamma is not below
+    it the readings cannot help at this eps, whatever the part (found by review: the
+    triangle at sigma 0.02, eps 0.025 was said to be too small). Otherwise it names the
+    smallest radius among the plan's arc probes, or the part's size.
+
+    Parameters
+    ----------
+    strategy : Strategy
+    sigma : float, optional
+        The ball's radius (default the plan's).
 
     Examples
     --------
     >>> from planner import Part, plan
     >>> uncertified_reason(plan(Part.resolve("rectangle")))
     'the part is too small for it'
+    >>> uncertified_reason(plan(Part.resolve("triangle"), 0.02, 0.025))[:50]
+    'Gamma 0.0671 mm is not below the ball diameter 2 s'
     >>> from planner.part import Part
     >>> t = np.linspace(0, np.pi, 33)
     >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
@@ -293,6 +306,13 @@ def uncertified_reason(strategy) -> str:
     'its arc probes (radius down to 10 mm) turn their normals too much over the sigma-ball for it'
     """
     part = strategy.part
+    sigma = strategy.sigma if sigma is None else float(sigma)
+    if not strategy.gamma < 2.0 * sigma:
+        return (
+            f"Gamma {strategy.gamma:.3g} {part.units} is not below the ball diameter "
+            f"2 sigma = {2.0 * sigma:.3g} {part.units}, which bounds the error without "
+            "probes (eps is too large for this sigma)"
+        )
     radii = [
         part.boundary[p.feature].radius
         for p in strategy.probes

@@ -506,7 +506,8 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
         return Certificate(g, True, drift, note)
     best = largest_closing_sigma(s)
     hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
-    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {uncertified_reason(s)}{hint}"
+    why = uncertified_reason(s, sig)
+    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {why}{hint}"
     return Certificate(math.inf, False, drift, note)
 
 

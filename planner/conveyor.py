@@ -51,6 +51,7 @@ from planner.defaults import DEFAULT_NORM, DEFAULT_TIME_LIMIT, DEFAULT_TOLERANCE
 from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 from planner.part import Part
+from planner.plan_base import resolvable_eps, resolvable_sigma
 
 __all__ = ["ConveyorPlan", "plan_conveyor", "layout_gamma", "SCHEMA"]
 
@@ -325,6 +326,8 @@ def plan_conveyor(
     eps = float(eps)
     if not (math.isfinite(eps) and eps > 0):
         raise PlanError(f"eps must be a positive number, got {eps}")
+    eps = resolvable_eps(eps, part.radius, part.units)
+    sigma = resolvable_sigma(sigma, part.radius, part.units)
     if not (math.isfinite(min_spacing) and min_spacing >= 0):
         raise PlanError(f"min_spacing must be a non-negative length, got {min_spacing!r}")
     if method not in METHODS:

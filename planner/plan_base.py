@@ -49,6 +49,7 @@ __all__ = [
     "json_float",
     "positive",
     "resolvable_eps",
+    "resolvable_sigma",
     "EPS_FLOOR",
 ]
 
@@ -654,3 +655,47 @@ def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
             f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
         )
     return eps
+
+
+def resolvable_sigma(sigma: float, radius: float, units: str = "") -> float:
+    """``sigma`` back when poses of a part of this radius can resolve it.
+
+    Below :data:`EPS_FLOOR` times R a displacement is lost in the rounding of the
+    part's own coordinates, and the certificate's arithmetic over- and underflows
+    (found by review: ``--sigma 1e-150`` printed numpy's overflow warnings, and at
+    ``1e-200`` an underflowed bound of 5e-324 was called certified).
+
+    Parameters
+    ----------
+    sigma : float
+        The pose uncertainty (already checked positive).
+    radius : float
+        The part radius R, in the same units.
+    units : str, optional
+        For the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    PlanError
+        ``sigma`` below :data:`EPS_FLOOR` times R.
+
+    Examples
+    --------
+    >>> resolvable_sigma(0.5, 30.0)
+    0.5
+    >>> resolvable_sigma(1e-150, 30.0, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma=1e-150 mm is below what poses resolve (1e-12 of ...
+    """
+    if sigma < EPS_FLOOR * radius:
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"sigma={sigma:g}{unit} is below what poses resolve "
+            f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
+        )
+    return sigma

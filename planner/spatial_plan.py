@@ -56,6 +56,7 @@ from planner.plan_base import (
     parse_plan_text,
     positive,
     resolvable_eps,
+    resolvable_sigma,
     run_cover,
 )
 from planner.spatial_certificate import certify_spatial, spatial_drift
@@ -317,6 +318,7 @@ def plan_mesh(
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
     eps = resolvable_eps(eps, part.radius, part.units)
+    sigma = resolvable_sigma(sigma, part.radius, part.units)
     time_limit = positive("time_limit", time_limit)
     norm = parse_norm(norm)
     targets = check_targets(tolerance, target_gamma, max_probes)

@@ -45,6 +45,7 @@ from planner.plan_base import (
     positive,
     read_plan_file,
     resolvable_eps,
+    resolvable_sigma,
     run_cover,
 )
 from planner.probes import Probe, candidates, gradients
@@ -439,6 +440,7 @@ def plan(
     if max_probes is not None and costs is not None:
         raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
     eps = resolvable_eps(eps, part.radius, part.units)
+    sigma = resolvable_sigma(sigma, part.radius, part.units)
     dof_idx = parse_dofs(dofs)
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]

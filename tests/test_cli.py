@@ -203,6 +203,10 @@ NAN_STL = (
         (["plan", "rectangle", "--seed", "-1"], "argument --seed: expected an integer >= 0"),
         (["plan", "BOX", "--units", "parsec"], "unknown length unit 'parsec'"),
         (["plan", "NAN"], "a vertex coordinate is not a finite number"),
+        # Found by review: numpy's overflow warnings, then a 5e-324 bound called certified.
+        (["plan", "triangle", "--sigma", "1e-150"], "sigma=1e-150 mm is below what poses"),
+        (["plan", "triangle", "--sigma", "1e-200"], "sigma=1e-200 mm is below what poses"),
+        (["plan", "mesh:tetrahedron", "--sigma", "1e-200"], "below what poses resolve"),
     ],
 )
 def test_refusals_name_the_problem(argv, expected, tmp_path, capsys, recwarn):
