@@ -6,7 +6,9 @@ distance at which it first breaks. Two fidelities:
 
 ``swept``
     The equivalent horizontal ray along the travel direction at mid-thickness: all
-    probes of a trial in one ``rayTestBatch``. Exact to pybullet's double precision.
+    probes of a trial in one ``rayTestBatch``. Exact to pybullet's double precision
+    for rays that start outside the part and meet a wall away from its ends (every
+    planned probe: its validity keeps it off corners over the whole sigma-ball).
 ``binary``
     The beam's on/off state sampled along the sweep by vertical ray tests every
     ``step``, then bisection between the last clear and first broken sample down to
@@ -173,7 +175,13 @@ class Beams:
     -----
     ``binary`` readings can come short by up to about 1e-4 of a triangle's size:
     Bullet accepts vertical ray hits slightly past a triangle's edges
-    (``tests/test_sim_scene.py``). ``swept`` readings are exact to double precision.
+    (``tests/test_sim_scene.py``). ``swept`` readings are exact to double precision
+    except in two cases that planned probes never meet: a ray that grazes a corner
+    within that tolerance can be taken by the neighbouring wall's triangle (found by
+    review: 20.36 for an exact 25.20 mm on the t-slot, the hit 2.1e-4 mm outside the
+    outline), and a ray that starts inside the part reports the wall it leaves
+    through, not a miss. Rays of your own near corners or from inside: use the exact
+    model (:class:`planner.estimate.ReadingModel`) to check them.
 
     Examples
     --------

@@ -3,7 +3,11 @@
 A spatial probe is a start point and a unit direction; its reading is the distance the
 beam travels until it first meets the part, a single ray test (the ``swept`` mode of the
 planar beams: there is no extrusion to sample across). A beam that never meets the part
-within its travel gives a missing reading (NaN), never a number.
+within its travel gives a missing reading (NaN), never a number. As in the planar
+scene, Bullet accepts a hit about 1e-4 of a triangle's size past its edges (a ray of
+your own that passes that close outside an edge of the part reads a number), and a ray
+that starts inside the part reports the wall it leaves through; planned probes meet
+neither (their validity keeps them off edges and outside the part over the ball).
 
 Many poses at once (:meth:`SpatialBeams.read_many`): each pose's beams are moved by the
 inverse displacement into the frame of the part at its nominal pose, and every beam of
