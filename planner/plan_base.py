@@ -648,13 +648,7 @@ def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
     ...
     planner.errors.PlanError: eps=9.99989e-321 mm is below what readings resolve (1e-12 ...
     """
-    if eps < EPS_FLOOR * radius:
-        unit = f" {units}" if units else ""
-        raise PlanError(
-            f"eps={eps:g}{unit} is below what readings resolve "
-            f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
-        )
-    return eps
+    return _above_floor("eps", "readings", eps, radius, units)
 
 
 def resolvable_sigma(sigma: float, radius: float, units: str = "") -> float:
@@ -692,10 +686,15 @@ def resolvable_sigma(sigma: float, radius: float, units: str = "") -> float:
     ...
     planner.errors.PlanError: sigma=1e-150 mm is below what poses resolve (1e-12 of ...
     """
-    if sigma < EPS_FLOOR * radius:
+    return _above_floor("sigma", "poses", sigma, radius, units)
+
+
+def _above_floor(name: str, what: str, value: float, radius: float, units: str) -> float:
+    """``value`` back unless it is below :data:`EPS_FLOOR` times R (then a PlanError)."""
+    if value < EPS_FLOOR * radius:
         unit = f" {units}" if units else ""
         raise PlanError(
-            f"sigma={sigma:g}{unit} is below what poses resolve "
+            f"{name}={value:g}{unit} is below what {what} resolve "
             f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
         )
-    return sigma
+    return value
