@@ -307,8 +307,16 @@ class Mesh:
             raise PartError(f"{path}: no such file")
         if units is not None and canonical_unit(units) is None:
             raise PartError(f"unknown length unit {units!r:.40}")  # as for planar parts
+        if suffix == ".stl":
+            problem = _stl_problem(path)
+            if problem:
+                raise PartError(f"{path}: {problem}")
         try:
             tm = trimesh.load(str(path), force="mesh", process=False)
+        except ModuleNotFoundError:
+            # trimesh reaches for an optional text decoder when a file parses as nothing
+            # (found by review: "No module named 'charset_normalizer'" sent users to pip).
+            raise PartError(f"{path}: not a readable {suffix[1:].upper()} file") from None
         except Exception as exc:  # trimesh raises many types for malformed files
             raise PartError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
         if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
@@ -364,3 +372,27 @@ def _array(data, dtype, cols: int, where: str) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != cols or not np.issubdtype(arr.dtype, np.number):
         raise PartError(f"{where}: expected an (n, {cols}) array of numbers, got {arr.shape}")
     return arr
+
+
+def _stl_problem(path: Path) -> str | None:
+    """Why ``path`` is no STL trimesh can read, or None (binary of the right size, or text).
+
+    A binary STL is an 80-byte header, a triangle count n and 50 bytes a triangle: its
+    size is 84 + 50 n exactly. A text STL starts with "solid" (some binary headers do
+    too: the size decides first).
+    """
+    size = path.stat().st_size
+    with path.open("rb") as f:
+        head = f.read(84)
+    if len(head) == 84:
+        n = int.from_bytes(head[80:84], "little")
+        if size == 84 + 50 * n:
+            return None
+    if head.lstrip()[:5].lower() == b"solid":
+        return None
+    if len(head) < 84:
+        return f"not an STL file ({size} bytes, shorter than a binary STL's 84-byte header)"
+    return (
+        f"not a valid binary STL: its header counts {n} triangles ({84 + 50 * n} bytes), "
+        f"the file has {size} bytes (truncated, or not an STL)"
+    )

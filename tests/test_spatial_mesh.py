@@ -147,6 +147,30 @@ def test_file_errors(tmp_path):
         make("dodecahedron")
 
 
+def test_broken_stl_files_are_named_for_what_is_wrong(tmp_path):
+    """Found by review: a truncated binary STL was refused as "No module named
+    'charset_normalizer'" (trimesh's fallback to text), which sends users to pip."""
+    import trimesh
+
+    whole = tmp_path / "box.stl"
+    trimesh.creation.box((10, 10, 10)).export(whole)
+    data = whole.read_bytes()
+    assert Mesh.from_file(whole).n_faces == 12
+    cut = tmp_path / "cut.stl"
+    cut.write_bytes(data[:-20])
+    expected = r"header counts 12 triangles \(684 bytes\), the file has 664 bytes"
+    with pytest.raises(PartError, match=expected):
+        Mesh.from_file(cut)
+    noise = tmp_path / "noise.stl"
+    noise.write_bytes(np.random.default_rng(0).bytes(3000))
+    with pytest.raises(PartError, match="not a valid binary STL"):
+        Mesh.from_file(noise)
+    tiny = tmp_path / "tiny.stl"
+    tiny.write_bytes(b"\x00" * 10)
+    with pytest.raises(PartError, match="shorter than a binary STL's 84-byte header"):
+        Mesh.from_file(tiny)
+
+
 def test_facets_merge_only_coplanar_neighbours():
     f = make("block-pocket").facets
     assert len(f) == 11 and f.sizes.sum() == 92
