@@ -92,11 +92,14 @@ def _approach(contacts, dirs, radii, h: float, slack: float):
     return starts, ends
 
 
-def _valid(part: Part, contacts, dirs, feats, radii, h: float, sin_th: float) -> np.ndarray:
-    """Rules 3 and 4 of the module docstring."""
+def _valid(
+    part: Part, contacts, dirs, feats, radii, h: float, sin_th: float, starts=None
+) -> np.ndarray:
+    """Rules 3 and 4 of the module docstring (``starts``: the candidates' own by default)."""
     slack = part.boundary_slack
     clear = h + slack
-    starts, ends = _approach(contacts, dirs, radii, h, slack)
+    standard, ends = _approach(contacts, dirs, radii, h, slack)
+    starts = standard if starts is None else starts
     ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
     tree = part.edge_tree
     pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=clear)

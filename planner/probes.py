@@ -361,14 +361,17 @@ def _validity(
     edges: np.ndarray,
     h: float,
     sin_th: float,
+    starts: np.ndarray | None = None,
 ):
     """Exact conservative validity test (module docstring, rules 3 and 4).
 
     Returns the valid mask. Clearances grow by ``Part.boundary_slack``: arcs bulge out
-    of their chords by at most that.
+    of their chords by at most that. ``starts`` default to the candidates' own (a
+    plan read from a file passes its stored ones).
     """
     normals = part.normals
-    starts, ends = _approach(part, contacts, dirs, edges, h + part.boundary_slack)
+    standard, ends = _approach(part, contacts, dirs, edges, h + part.boundary_slack)
+    starts = standard if starts is None else starts
     clear = h + part.boundary_slack
     ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
     tree = part.edge_tree

@@ -48,6 +48,7 @@ from planner.plan_base import (
     resolvable_sigma,
     run_cover,
 )
+from planner.probe_validity import invalid_probes
 from planner.probes import Probe, candidates, gradients
 from planner.units import Length
 
@@ -177,6 +178,14 @@ class Strategy(PlanBase):
         if len(part.vertices) != len(pd["vertices"]):
             raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
         probes = [_checked_probe(part, i, p) for i, p in enumerate(probes)]
+        bad = invalid_probes(part, probes, fields["sigma"], fields["norm"])
+        if bad:
+            i, why = bad[0]
+            more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+            raise PlanError(
+                f"plan: probe {i}{more} is not valid at the file's sigma "
+                f"{fields['sigma']:g} {part.units}: {why}; plan again at that sigma"
+            )
         return cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
 
     def check_matches(self, part: Part, rtol: float = 1e-9) -> None:

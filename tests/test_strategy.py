@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -170,3 +171,27 @@ def test_load_plan_reads_planar_files_and_the_witness_follows_the_dofs(tmp_path)
     assert float(np.abs(back.dof_gradients @ w.weighted).max()) <= 2 * s.eps * (1 + 1e-9)
     full = load_plan(plan(Part.builtin("l-bracket"), sigma=0.3, eps=0.025).to_json()).witness()
     assert full.displacement[2] == pytest.approx(full.weighted[2] / s.part.radius)
+
+
+def test_a_plan_file_with_a_raised_sigma_is_refused_not_certified():
+    """Found by review: the l-bracket's plan with its sigma edited from 0.5 to 5 read
+    "certified 0.0839 mm"; in pybullet 152 of 300 trials then broke that bound."""
+    s = plan(Part.builtin("l-bracket"), sigma=0.5, eps=0.025)
+    data = json.loads(s.to_json())
+    for sigma in (5.0, 8.0, 1e308):
+        expected = re.escape(f"not valid at the file's sigma {sigma:g} mm")
+        with pytest.raises(PlanError, match=expected):
+            Strategy.from_json({**data, "sigma": sigma})
+    # A smaller ball keeps every probe valid: the file still reads.
+    assert Strategy.from_json({**data, "sigma": 0.25}).count == s.count
+
+
+@pytest.mark.parametrize("name", ["rectangle", "l-bracket", "t-slot", "star", "gear:12"])
+@pytest.mark.parametrize("norm", ["1", "2", "inf"])
+def test_planned_probes_pass_the_reading_check_at_their_sigma_and_below(name, norm):
+    from planner.probe_validity import invalid_probes
+
+    s = plan(Part.resolve(name), sigma=0.5, eps=0.025, norm=norm, directions="axis")
+    for sigma in (0.5, 0.2, 1e-6):
+        assert invalid_probes(s.part, s.probes, sigma, norm) == [], sigma
+    assert Strategy.from_json(s.to_json()).count == s.count
