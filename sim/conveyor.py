@@ -26,7 +26,9 @@ largest over the top face's triangles (0.005 mm for the one-triangle triangle pa
 a reading crossing its edge at ``|n . l|`` moves along the beam by that over ``|n . l|``,
 so the slack is divided by the smallest ``|n . l|`` of the plan's readings.
 A trial whose beams do not report the plan's crossings, or whose readings no pose
-explains, counts as a violation too.
+explains, counts as a violation too. A ``bias`` is added to every reading after the
+scans (a fault injected on purpose, as ``--bias`` in :class:`sim.beams.NoiseModel`), so
+that one can see the verdict fail.
 
 Examples
 --------
@@ -91,6 +93,8 @@ class ConveyorValidation:
     mismatched, inconsistent : int
         Trials whose beams saw other crossings than the plan's; trials whose readings
         no pose in the ball explains within ``eps_used``.
+    bias : float
+        The constant offset added to every reading (0 unless injected).
 
     Examples
     --------
@@ -114,6 +118,7 @@ class ConveyorValidation:
     max_reading_error: float
     mismatched: int
     inconsistent: int
+    bias: float = 0.0
 
     @property
     def certified(self) -> bool:
@@ -138,6 +143,7 @@ class ConveyorValidation:
             "max_reading_error": num(self.max_reading_error),
             "mismatched": self.mismatched,
             "inconsistent": self.inconsistent,
+            "bias": self.bias,
         }
 
 
@@ -262,7 +268,11 @@ def scan_readings(
 
 
 def validate_conveyor(
-    plan: ConveyorPlan, trials: int = 2000, seed: int = 0, surface: bool = False
+    plan: ConveyorPlan,
+    trials: int = 2000,
+    seed: int = 0,
+    surface: bool = False,
+    bias: float = 0.0,
 ) -> ConveyorValidation:
     """Run ``trials`` conveyor passes in pybullet and hold every error to the certificate.
 
@@ -275,6 +285,9 @@ def validate_conveyor(
         Seeds the poses, phases and jitter (results depend on nothing else).
     surface : bool
         Draw true poses on the sigma-ball's surface (the hardest poses).
+    bias : float
+        Added to every reading after the scans, in the part's units (a fault to inject:
+        beyond the slack left under the bound it breaks the verdict).
 
     Returns
     -------
@@ -283,7 +296,8 @@ def validate_conveyor(
     Raises
     ------
     SimError
-        A plan without timing, with an unknown speed, or a bad trial count.
+        A plan without timing, with an unknown speed, a bad trial count, or a bias that
+        is not a finite number.
 
     Examples
     --------
@@ -302,9 +316,17 @@ def validate_conveyor(
     Traceback (most recent call last):
     ...
     sim.errors.SimError: trials must be a positive integer, got 0
+
+    A 2 mm bias on every reading is caught:
+
+    >>> bad = validate_conveyor(plan, trials=10, seed=2, bias=2.0)
+    >>> bad.violations > 0, bad.to_dict()["bias"]
+    (True, 2.0)
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise SimError(f"trials must be a positive integer, got {trials!r}")
+    if isinstance(bias, bool) or not isinstance(bias, (int, float)) or not math.isfinite(bias):
+        raise SimError(f"bias must be a finite number, got {bias!r}")
     _timing(plan)
     part = plan.part
     rng = np.random.default_rng(seed)
@@ -322,6 +344,8 @@ def validate_conveyor(
         for lo in range(0, trials, _TRIALS_PER_GROUP):
             hi = min(lo + _TRIALS_PER_GROUP, trials)
             readings[lo:hi], matched[lo:hi] = scan_readings(plan, scene, poses[lo:hi], rng)
+    # After the scans, so the draws (and every unbiased number) stay those of the seed.
+    readings = readings + float(bias)
     exact = model.readings(poses)
     reading_err = np.abs(readings - exact)[matched]
     errors = np.full(trials, np.nan)
@@ -350,4 +374,5 @@ def validate_conveyor(
         float(reading_err.max()) if reading_err.size else math.nan,
         mismatched,
         inconsistent,
+        float(bias),
     )
