@@ -45,6 +45,7 @@ from sim.trial import (
     INT_FIELDS,
     SPATIAL_CSV_FIELDS,
     TrialBlock,
+    derived_flags,
     fields_for,
     pose_dim,
 )
@@ -201,13 +202,31 @@ def _complete_size(f) -> int:
     return 0
 
 
+def _disagreement(block: TrialBlock) -> tuple[int, str] | None:
+    """The first row whose ``violation`` or ``ratio`` is not what its own error, gamma
+    and gamma_certified give (:func:`sim.trial.derived_flags`), and what disagrees."""
+    ratio, violation = derived_flags(block)
+    # Exact in practice (floats are written by repr and read back bit for bit); the
+    # tolerance only spares a division rounded another way.
+    bad_ratio = ~np.isclose(block["ratio"], ratio, rtol=1e-12, atol=0.0, equal_nan=True)
+    bad_violation = block["violation"] != violation
+    bad = bad_violation | bad_ratio
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    if bad_violation[i]:
+        return i, "violation flag disagrees with error/gamma_certified"
+    return i, "ratio disagrees with error/gamma"
+
+
 def _blocks(
-    path: Path, limit: int | None, expected: list[str] | None = None
+    path: Path, limit: int | None, expected: list[str] | None = None, verify: bool = False
 ) -> Iterator[TrialBlock]:
     """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order.
 
     The columns are those of the file's header (planar or spatial); ``expected`` refuses
-    any other layout.
+    any other layout. ``verify`` refuses rows whose stored flags disagree with their
+    numbers (:func:`_disagreement`), among those with trial < ``limit``.
     """
     with path.open("rb") as f:
         end = _complete_size(f)
@@ -226,8 +245,16 @@ def _blocks(
             block = _parse_lines(lines, line_no, path, fields)
             line_no += len(lines)
             t = block["trial"]
-            block = block.take((t >= 0) & (t < (limit if limit is not None else np.inf)))
-            yield block
+            keep = (t >= 0) & (t < (limit if limit is not None else np.inf))
+            found = _disagreement(block.take(keep)) if verify else None
+            if found is not None:
+                i, what = found
+                line = line_no - len(lines) + int(np.flatnonzero(keep)[i])
+                raise SimError(
+                    f"{path} line {line} (trial {int(block['trial'][keep][i])}): {what}: "
+                    "the file was edited or damaged; use another --out"
+                )
+            yield block.take(keep)
 
 
 def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
@@ -399,7 +426,9 @@ class TrialLog:
     Raises
     ------
     SimError
-        The file has other columns or a malformed row, or cannot be written.
+        The file has other columns or a malformed row, a row whose ``violation`` or
+        ``ratio`` disagrees with its numbers (an edited or damaged file), or it cannot
+        be written.
 
     Examples
     --------
@@ -408,6 +437,7 @@ class TrialLog:
     >>> import tempfile
     >>> path = Path(tempfile.mkdtemp()) / "trials.csv"
     >>> done = TrialBlock({k: np.arange(2) for k in CSV_FIELDS})
+    >>> done["gamma"][:], done["ratio"][:], done["violation"][:] = 1.0, [0.0, 1.0], False
     >>> with TrialLog(path, trials=4) as log:
     ...     log.append(Chunk(done, format_rows(done)))
     ...     log.remaining()
@@ -418,6 +448,17 @@ class TrialLog:
     ([2, 3], 2, 0)
     >>> path.read_text().splitlines()[0] == HEADER.rstrip()
     True
+
+    A row whose flag says within the bound while its error is above it is refused:
+
+    >>> bad = done.take([1])
+    >>> bad["error"][:] = 9.0
+    >>> with path.open("a") as f:
+    ...     _ = f.write(format_rows(bad))
+    >>> TrialLog(path, trials=4)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: ... line 4 (trial 1): violation flag disagrees with ...
     """
 
     def __init__(
@@ -442,7 +483,8 @@ class TrialLog:
             if end == 0:
                 self._f.write(header_for(self.fields).encode())
                 self._f.flush()
-            for block in _blocks(self.path, self.trials, self.fields):
+            # Rows on disk are counted, not re-run: their verdicts must be their numbers'.
+            for block in _blocks(self.path, self.trials, self.fields, verify=True):
                 idx = block["trial"]
                 first = ~self.done[idx] & _first_of(idx)
                 self.done[idx[first]] = True

@@ -70,6 +70,7 @@ __all__ = [
     "POSE_MODES",
     "ENGINES",
     "bound_check",
+    "derived_flags",
     "held_to",
     "nominal_gammas",
     "uniform_poses",
@@ -332,10 +333,42 @@ def bound_check(
     if bounds is None:
         sets, inverse = distinct_sets(np.asarray(used, bool).reshape(len(errors), -1))
         bounds = held_to(strategy, sets)[inverse]
+    return bounds, _violations(errors, bounds)
+
+
+def _violations(errors: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     # A NaN error (no estimate) breaks a finite bound; too few readings to bound the
     # pose (inf) promise nothing, and the summary counts those trials apart.
-    violations = np.isfinite(bounds) & ~(errors <= bounds)
-    return bounds, violations
+    return np.isfinite(bounds) & ~(errors <= bounds)
+
+
+def _ratios(errors: np.ndarray, gammas: np.ndarray) -> np.ndarray:
+    # NaN where Gamma of the probes read is infinite (too few of them) or zero.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
+
+
+def derived_flags(block: TrialBlock) -> tuple[np.ndarray, np.ndarray]:
+    """The ``ratio`` and ``violation`` columns that a block's own numbers imply.
+
+    What a fresh trial writes (:meth:`TrialRunner.run_block`): ``ratio`` is ``error /
+    gamma`` (NaN where ``gamma`` is infinite or zero) and ``violation`` is an error
+    above a finite ``gamma_certified`` (a NaN error included). A resumed campaign
+    checks the rows on disk against them (:class:`sim.records.TrialLog`), so an edited
+    or damaged row cannot pass its stored flags off as a verdict.
+
+    Examples
+    --------
+    >>> cols = {k: np.zeros(3) for k in CSV_FIELDS}
+    >>> cols.update(error=[0.5, 2.0, 0.5], gamma=[1.0, 1.0, np.inf])
+    >>> cols.update(gamma_certified=[1.1, 1.1, np.inf])
+    >>> ratio, violation = derived_flags(TrialBlock(cols))
+    >>> ratio.tolist()[:2], bool(np.isnan(ratio[2])), violation.tolist()
+    ([0.5, 2.0], True, [False, True, False])
+    """
+    return _ratios(block["error"], block["gamma"]), _violations(
+        block["error"], block["gamma_certified"]
+    )
 
 
 def held_to(strategy, sets: np.ndarray) -> np.ndarray:
@@ -623,8 +656,7 @@ class TrialRunner:
         bounds, violations = bound_check(s, used, errors, self._bounds(used))
         injected = np.where(np.isnan(noisy) | np.isnan(clean), 0.0, np.abs(noisy - clean))
         outside = (injected > s.eps).any(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios = np.where(np.isfinite(gammas) & (gammas > 0), errors / gammas, np.nan)
+        ratios = _ratios(errors, gammas)
         pose_cols = {f"{k}_true": truths[:, i] for i, k in enumerate(self.names)}
         pose_cols.update({f"{k}_est": est_poses[:, i] for i, k in enumerate(self.names)})
         return TrialBlock(
