@@ -196,7 +196,7 @@ def run_campaign(
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
     if pose_dim(strategy) == 3 and mode != "swept":
         raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
-    acc = SummaryAccumulator()
+    acc = SummaryAccumulator(probes=strategy.count)
     new = 0
     t0 = time.perf_counter()
     with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from sim.trial import TrialBlock, pose_dim, scene_note
+from sim.trial import POSE_COLUMNS, TrialBlock, pose_dim, scene_note
 
 __all__ = [
     "SUMMARY_SCHEMA",
@@ -170,8 +170,16 @@ class SummaryAccumulator:
     now and then, the exact model's curvature allows up to ``gamma_certified``),
     ``outside_noise_model`` (trials whose injected reading errors exceeded eps) and
     ``violations_outside_noise_model``, ``unbounded`` (too few readings to bound the
-    pose), ``inconsistent``, and ratio statistics of error / Gamma; ``max_bound_ratio``
-    is the largest error over the bound held to.
+    pose), ``inconsistent`` (readings no pose explains, among trials that read at least
+    as many probes as the pose has coordinates: fewer fix no pose, and the estimator
+    calls them inconsistent for that alone), and ratio statistics of error / Gamma;
+    ``max_bound_ratio`` is the largest error over the bound held to.
+
+    Parameters
+    ----------
+    probes : int, optional
+        The plan's probe count, which tells the trials that read too few probes (``missing``
+        is of them); without it every trial the estimator flags counts as inconsistent.
 
     Examples
     --------
@@ -195,9 +203,20 @@ class SummaryAccumulator:
     (1, 0, 1.2)
     >>> round(st["max_bound_ratio"], 4), round(st["median_ratio"], 3)  # within 1e-4 relative
     (1.0909, 1.05)
+
+    Of a 5-probe plan's trials, one read two probes (unbounded, and not inconsistent for
+    that) and one read four that no pose explains:
+
+    >>> few = block([np.nan, 0.2], [np.inf, 1.1], [False, False])
+    >>> few["missing"][:], few["consistent"][:] = [3, 1], False
+    >>> acc = SummaryAccumulator(probes=5)
+    >>> acc.add(few)
+    >>> acc.stats()["unbounded"], acc.stats()["inconsistent"]
+    (1, 1)
     """
 
-    def __init__(self) -> None:
+    def __init__(self, probes: int | None = None) -> None:
+        self.probes = probes
         self.trials = 0
         self.violations = 0
         self.violations_raw = 0
@@ -216,7 +235,11 @@ class SummaryAccumulator:
         self.trials += len(block)
         self.violations += int(block["violation"].sum())
         self.violations_raw += int((block["error"] > block["gamma"]).sum())
-        self.inconsistent += int((~block["consistent"]).sum())
+        flagged = ~block["consistent"]
+        if self.probes is not None:
+            # Too few readings fix no pose: unbounded (counted below), not inconsistent.
+            flagged &= self.probes - block["missing"] >= len(POSE_COLUMNS[block.dim])
+        self.inconsistent += int(flagged.sum())
         outside = block["outside_noise"]
         self.outside_noise += int(outside.sum())
         self.outside_noise_violations += int((outside & block["violation"]).sum())
@@ -280,7 +303,29 @@ class SummaryAccumulator:
             "dim": pose_dim(strategy),
             "mesh_note": scene_note(strategy),
             "quantile_relative_error": self._ratios.relative_error,
+            "ratio_note": self.ratio_note(),
         }
+
+    def ratio_note(self) -> str | None:
+        """Why the ratio statistics (``max_ratio``, ``median_ratio``, ``p99_ratio``,
+        ``max_bound_ratio``, a certified plan's ``max_certified_ratio``) are null; None
+        when they have values.
+
+        Examples
+        --------
+        >>> SummaryAccumulator().ratio_note()
+        'no trial: no ratio exists'
+        """
+        if not self.trials:
+            return "no trial: no ratio exists"
+        if self.unbounded == self.trials:
+            return (
+                f"all {self.trials} trials unbounded: each read too few probes (or probes "
+                "leaving a direction free) to bound the pose, so none was checked"
+            )
+        if not self._ratios.count:
+            return "no trial has a finite error over Gamma (no estimate, or Gamma infinite)"
+        return None
 
 
 def _finite(x: float) -> float | None:
@@ -310,7 +355,7 @@ def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: flo
     >>> sorted(k for k in written if written[k] != again.get(k))
     ['pose', 'trials_per_s']
     """
-    acc = SummaryAccumulator()
+    acc = SummaryAccumulator(probes=strategy.count)
     if rows:
         acc.add(TrialBlock({k: [r[k] for r in rows] for k in rows[0]}))
     out = acc.summary(strategy, seed, noise, mode, rate)

@@ -4,9 +4,10 @@ Spatial plans (a mesh file or ``mesh:NAME``, or ``--plan`` of a ``"dim": 3`` fil
 the same campaign in 6-DOF (:mod:`sim.mesh_scene`); the part may be left out with
 ``--plan``, since the plan holds it.
 
-Exit codes: 0 every trial within the certified bound; 1 a trial broke it; 2 bad input;
+Exit codes: 0 every trial within the certified bound (trials that read too few probes
+to bound the pose are counted apart, as ``unbounded``); 1 a trial broke it; 2 bad input;
 3 the plan has no finite certificate (the run still happens and reports errors
-against Gamma).
+against Gamma); 4 no trial was checked: every one was unbounded.
 """
 
 from __future__ import annotations
@@ -190,12 +191,14 @@ _TABLE_KEYS = (
     "violations",
     "outside_noise_model",
     "inconsistent",
+    "unbounded",
     "max_ratio",
     "max_certified_ratio",
     "max_bound_ratio",
     "median_ratio",
     "p99_ratio",
     "trials_per_s",
+    "ratio_note",
 )
 
 
@@ -203,7 +206,8 @@ def summary_table(summary: dict) -> str:
     """The validation summary as aligned ``key  value`` lines (keys it has).
 
     Floats are shown to 4 significant digits and None as ``none``; ``max_bound_ratio``
-    is left out of a certified plan's table (it is then ``max_certified_ratio``).
+    is left out of a certified plan's table (it is then ``max_certified_ratio``), and
+    ``ratio_note`` where the ratios have values.
 
     Examples
     --------
@@ -224,14 +228,26 @@ def summary_table(summary: dict) -> str:
     for k in _TABLE_KEYS:
         if k not in summary or (k == "max_bound_ratio" and summary.get("certified")):
             continue
+        if k == "ratio_note" and summary[k] is None:
+            continue
         v = summary[k]
         text = "none" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
         lines.append(f"{k:>20}  {text}")
     return "\n".join(lines)
 
 
+#: The exit code of a campaign none of whose trials could be checked (all unbounded).
+EXIT_UNCHECKED = 4
+
+
 def exit_code(summary: dict) -> int:
-    """0 all within the certified bound, 1 a violation, 3 no finite certificate.
+    """0 all within the certified bound, 1 a violation, 3 no finite certificate, 4 no
+    trial checked.
+
+    A trial that read fewer probes than the pose has coordinates is held to no bound
+    (``unbounded``): the others' verdict stands (0 or 1), but a campaign of such trials
+    alone checked nothing and is no pass (:data:`EXIT_UNCHECKED`). A plan without a
+    certificate says so first (3), whatever its trials read.
 
     Examples
     --------
@@ -241,11 +257,16 @@ def exit_code(summary: dict) -> int:
     (1, 1)
     >>> exit_code({"violations": 0, "certified": False})  # held to Gamma, and no violation
     3
+    >>> ok = {"violations": 0, "certified": True, "trials": 200}
+    >>> exit_code({**ok, "unbounded": 199}), exit_code({**ok, "unbounded": 200})
+    (0, 4)
     """
     if summary["violations"]:
         return 1
     if summary.get("certified") is False:
         return 3
+    if summary.get("trials") and summary.get("unbounded") == summary["trials"]:
+        return EXIT_UNCHECKED
     return 0
 
 
