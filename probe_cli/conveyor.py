@@ -4,12 +4,19 @@ The part rides a belt at DEG degrees (in the part's nominal frame) past beams fi
 across it; each beam is one element of the cover with its entry, exit and inner
 crossings as readings (:mod:`planner.conveyor`). Timing options set eps for every
 reading (:data:`planner.conveyor_beams.EPS_FORMULA`); a bare ``--eps`` still works.
+
+``validate --conveyor`` runs :func:`sim.conveyor.validate_conveyor`, whose only noise is
+the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and ``--json``
+(and the plan's options), and refuses by name every other option given
+(:data:`VALIDATE_APPLIES`), so that none is dropped without a word.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+from pathlib import Path
 
 from planner.conveyor import ConveyorPlan, plan_conveyor
 from planner.conveyor_beams import EPS_FORMULA
@@ -29,7 +36,43 @@ __all__ = [
     "run_plan",
     "run_validate",
     "run_compare",
+    "given_options",
+    "VALIDATE_APPLIES",
 ]
+
+#: The conveyor options that shape a layout (``--speed``, ...): set by ``--plan`` when given.
+CONVEYOR_DESTS = (
+    "speed",
+    "scan_rate",
+    "jitter",
+    "encoder",
+    "zone",
+    "min_spacing",
+    "beam_cost",
+    "array",
+    "pitch",
+    "speed_tolerance",
+    "readings",
+)
+#: What ``validate --conveyor`` applies beside the plan: every other option given is refused.
+VALIDATE_APPLIES = ("conveyor", "plan", "trials", "seed", "bias", "out", "json")
+#: The plan options :func:`plan_from_args` passes to the conveyor planner.
+_PLANNED = ("units", "sigma", "eps", "norm", "tolerance", "target_gamma", "method", "time_limit")
+# Why an option given to validate --conveyor is refused (others: the generic reason).
+_WHY_NOT = {
+    "noise": "its reading errors are the scan timing: --speed, --scan-rate, --jitter, --encoder",
+    "dropout": "every scan is read; lost readings are not simulated",
+    "pose": "its true poses are uniform in the sigma-ball",
+    "mode": "each beam is sampled by the scans, neither swept nor binary",
+    "workers": "its passes run in one process",
+    "executor": "its passes run in one process",
+    "dask_address": "its passes run in one process",
+    "slivers": "a belt carries planar parts, not meshes",
+    "directions": "the beams cross the belt; their direction is --conveyor's",
+    "interior": "the beams cross the belt; their readings are the part's crossings",
+    "max_probes": "a layout is planned to --tolerance or --target-gamma",
+    "dofs": "a layout bounds every pose coordinate",
+}
 
 
 def _zone(text: str) -> tuple[float, float]:
@@ -59,6 +102,8 @@ def add_conveyor_options(p: argparse.ArgumentParser) -> None:
     (20.0, 200.0, None, [(-10.0, 10.0)], 'all')
     >>> p.parse_args([]).conveyor is None  # no --conveyor: a probe plan
     True
+    >>> given_options(ns)  # what the command line gave, in its order
+    ('conveyor', 'speed', 'zone')
     """
     g = p.add_argument_group("conveyor layouts (with --conveyor DEG)")
     g.add_argument(
@@ -87,6 +132,77 @@ def add_conveyor_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--readings", default="all", choices=["all", "entry"], help="crossings used per beam"
     )
+    _record_given(p)
+
+
+def _record_given(p: argparse.ArgumentParser) -> None:
+    """Make every option of ``p`` so far note its dest in ``_given`` when it is given.
+
+    A value equal to the default cannot tell ``--noise uniform`` from no ``--noise``, and
+    validate's options keep their defaults for the probe campaign; argparse calls an
+    action only for an option on the command line, so the action is where to see it.
+    """
+    p.set_defaults(_given=())
+    for action in p._actions:
+        if action.option_strings and not isinstance(action, argparse._HelpAction):
+            action.__class__ = _recording(type(action))
+
+
+# One recording subclass per action class: argparse's isinstance checks still hold, and
+# a parser built twice (plan, validate, compare each add these options) reuses it.
+_RECORDING: dict[type, type] = {}
+
+
+def _recording(cls: type) -> type:
+    if getattr(cls, "_records_given", False):
+        return cls
+    if cls not in _RECORDING:
+
+        def __call__(self, parser, namespace, values, option_string=None):
+            cls.__call__(self, parser, namespace, values, option_string)
+            before = getattr(namespace, "_given", ())
+            if self.dest not in before:
+                namespace._given = (*before, self.dest)
+
+        _RECORDING[cls] = type(cls.__name__, (cls,), {"__call__": __call__, "_records_given": True})
+    return _RECORDING[cls]
+
+
+def given_options(args: argparse.Namespace) -> tuple[str, ...]:
+    """The dests of the options given on the command line, in their order.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed by a parser with :func:`add_conveyor_options` (which notes them).
+
+    Returns
+    -------
+    tuple of str
+        Empty for a namespace made otherwise.
+
+    Examples
+    --------
+    >>> from probe_cli.main import build_parser
+    >>> args = build_parser().parse_args(
+    ...     ["validate", "star", "--conveyor", "20", "--noise", "uniform", "--trials", "9"])
+    >>> given_options(args)  # --noise uniform is the default value, and given
+    ('conveyor', 'noise', 'trials')
+    """
+    return tuple(getattr(args, "_given", ()))
+
+
+def _check_validate_options(args: argparse.Namespace) -> None:
+    """Refuse, by name, the first option given that ``validate --conveyor`` would drop."""
+    stored = bool(args.plan)
+    for dest in given_options(args):
+        flag = "--" + dest.replace("_", "-")
+        if dest in VALIDATE_APPLIES or (not stored and dest in _PLANNED + CONVEYOR_DESTS):
+            continue
+        if stored and dest in options.PLAN_DESTS + CONVEYOR_DESTS:
+            raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
+        why = _WHY_NOT.get(dest, "it takes the conveyor's own settings")
+        raise CliError(f"{flag} does not apply to --conveyor validation ({why})")
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> ConveyorPlan:
@@ -261,6 +377,9 @@ def run_plan(args: argparse.Namespace) -> int:
 def run_validate(args: argparse.Namespace) -> int:
     """``probe validate PART --conveyor DEG``: quantised pybullet passes, held to the bound.
 
+    Options the passes do not apply are refused by name first (:data:`VALIDATE_APPLIES`);
+    the results go to ``--out`` (``plan.json``, ``summary.json``) and ``--json``.
+
     Parameters
     ----------
     args : argparse.Namespace
@@ -270,6 +389,14 @@ def run_validate(args: argparse.Namespace) -> int:
     -------
     int
         0 every trial within the certified bound, 1 a violation, 3 no certificate.
+
+    Raises
+    ------
+    CliError
+        An option given that the conveyor validation does not apply, a plan option or
+        conveyor option beside ``--plan``, a PART or ``--conveyor DEG`` that is not the
+        stored plan's, a bias beyond the part's radius, or an ``--out`` holding a probe
+        campaign.
 
     Examples
     --------
@@ -285,25 +412,115 @@ def run_validate(args: argparse.Namespace) -> int:
     ...     path = pathlib.Path(tmp, "belt.json")
     ...     _ = path.write_text(conveyor_plan_to_json(plan))
     ...     args = build_parser().parse_args(
-    ...         ["validate", "--plan", str(path), "--conveyor", "20", "--trials", "5"])
+    ...         ["validate", "--plan", str(path), "--conveyor", "20", "--trials", "5",
+    ...          "--out", str(pathlib.Path(tmp, "v"))])
     ...     rc = run_validate(args)
-    >>> rows = dict(line.split(None, 1) for line in text.getvalue().splitlines()[-10:])
-    >>> rc, rows["trials"], rows["violations"], rows["certified"]
-    (0, '5', '0', 'True')
+    ...     written = sorted(p.name for p in pathlib.Path(tmp, "v").iterdir())
+    >>> lines = text.getvalue().splitlines()
+    >>> rows = dict(line.split(None, 1) for line in lines[-15:-2])
+    >>> rc, rows["trials"], rows["violations"], rows["certified"], written
+    (0, '5', '0', 'True', ['plan.json', 'summary.json'])
+    >>> print(lines[-2])  # doctest: +ELLIPSIS
+    held to bound 0.2... mm: the certificate at eps_used 0.11... mm = the plan's eps 0.1 mm + ...
+
+    An option the passes would drop is refused before anything runs:
+
+    >>> run_validate(build_parser().parse_args(
+    ...     ["validate", "rectangle", "--conveyor", "20", "--noise", "none"]))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --noise does not apply to --conveyor validation (its reading \
+errors are the scan timing: --speed, --scan-rate, --jitter, --encoder)
     """
     from sim.conveyor import validate_conveyor
+    from sim.records import write_atomic
 
-    plan = load_conveyor_plan(args.plan) if args.plan else plan_from_args(args)
-    result = validate_conveyor(plan, args.trials, args.seed)
+    _check_validate_options(args)
+    if args.plan:
+        plan = load_conveyor_plan(args.plan)
+        _check_stored(plan, args)
+    else:
+        plan = plan_from_args(args)
+    bias = _bias(args, plan.part)
+    out_dir = _out_dir(args.out)
+    result = validate_conveyor(plan, args.trials, args.seed, bias=bias)
     summary = result.to_dict()
+    summary["eps"] = plan.eps
+    summary["ray_slack"] = result.eps_used - plan.eps
     out = report_stream(args.json)
     print(table(plan), file=out)
     for k, v in summary.items():
         print(f"{k:>20}  {'none' if v is None else v}", file=out)
-    write_text(json.dumps(summary, indent=1, allow_nan=False), args.json)
+    print(_bound_line(plan, result), file=out)
+    text = json.dumps(summary, indent=1, allow_nan=False)
+    write_atomic(out_dir / "plan.json", conveyor_plan_to_json(plan) + "\n")
+    write_atomic(out_dir / "summary.json", text + "\n")
+    print(f"wrote {out_dir}/plan.json and summary.json", file=out)
+    write_text(text, args.json)
     if result.violations:
         return 1
     return 0 if result.certified else 3
+
+
+def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
+    """Refuse a PART or a ``--conveyor DEG`` other than the stored plan's (else dropped)."""
+    turn = (args.conveyor - plan.direction_deg + 180.0) % 360.0 - 180.0
+    if abs(turn) > 1e-9:
+        raise CliError(
+            f"--conveyor {args.conveyor:g} is not the plan file's belt "
+            f"({plan.direction_deg:g} deg): give its direction, or plan afresh"
+        )
+    if args.part is None:
+        return
+    if is_mesh(args.part):
+        raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
+    part = Part.resolve(args.part, plan.part.units)
+    a, b = plan.part.vertices, part.vertices
+    if a.shape != b.shape or abs(a - b).max() > 1e-9 * plan.part.radius:
+        raise CliError(
+            f"the plan was made for part {plan.part.name!r} ({plan.part.n_edges} edges), "
+            f"not for {part.name!r} ({part.n_edges} edges)"
+        )
+
+
+def _bias(args: argparse.Namespace, part: Part) -> float:
+    bias = args.bias
+    if hasattr(bias, "in_units"):  # a length with its unit (``--bias 1mil``)
+        bias = bias.in_units(part.units)
+    # As probe validate refuses it: a bias beyond the radius moves readings off the part.
+    if abs(bias) > part.radius:
+        raise CliError(
+            f"--bias {bias:g} is larger than the part's radius ({part.radius:.4g} {part.units})"
+        )
+    return float(bias)
+
+
+def _out_dir(path: str) -> Path:
+    """``--out``, made before the passes run so that a bad one costs nothing."""
+    out = Path(path)
+    if (out / "trials.csv").exists():
+        # Its plan.json and summary.json belong to that campaign (and its resume).
+        raise CliError(f"--out {out} holds a probe campaign (trials.csv): use another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"--out {out}: cannot make the directory ({exc.strerror})") from None
+    return out
+
+
+def _bound_line(plan: ConveyorPlan, result) -> str:
+    """Which bound the passes were held to, and why it is not the plan's ``certified``."""
+    u = plan.part.units
+    eps = (
+        f"eps_used {result.eps_used:.6g} {u} = the plan's eps {plan.eps:.6g} {u} + "
+        f"Bullet's ray slack {result.eps_used - plan.eps:.3g} {u}"
+    )
+    if not math.isfinite(result.bound):
+        return f"no finite bound at {eps}: errors are reported with no bound to hold them to"
+    return (
+        f"held to bound {result.bound:.6g} {u}: the certificate at {eps} "
+        f"(the plan's 'certified' is at its eps)"
+    )
 
 
 def run_compare(args: argparse.Namespace) -> int:

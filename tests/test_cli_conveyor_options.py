@@ -1,0 +1,118 @@
+"""`probe validate --conveyor`: every option is applied or refused by name, none dropped.
+
+The conveyor passes (sim.conveyor) have no noise model, beam mode, pose mode or
+executor of their own: those options were parsed and then ignored (found by review:
+``--bias 5 --noise none`` gave the same numbers to the last digit and exit 0).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from probe_cli import main
+
+BELT = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.startswith("probe: error: ") and err.count("\n") == 1, err
+    return err
+
+
+@pytest.mark.parametrize(
+    "extra, flag",
+    [
+        (["--noise", "none"], "--noise"),
+        (["--noise", "uniform"], "--noise"),  # the default value, given: still not applied
+        (["--dropout", "0.5"], "--dropout"),
+        (["--mode", "binary"], "--mode"),
+        (["--pose", "settle"], "--pose"),
+        (["--workers", "2"], "--workers"),
+        (["--executor", "dask"], "--executor"),
+        (["--slivers", "keep"], "--slivers"),
+        (["--directions", "axis"], "--directions"),
+        (["--interior", "1"], "--interior"),
+        (["--max-probes", "3"], "--max-probes"),
+        (["--dofs", "xy"], "--dofs"),
+    ],
+)
+def test_an_option_the_passes_do_not_apply_is_refused_by_name(extra, flag, tmp_path, capsys):
+    out = tmp_path / "v"
+    argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--out", str(out), *extra]
+    assert main(argv) == 2
+    err = _one_line_error(capsys)
+    assert f"{flag} does not apply to --conveyor validation" in err
+    assert not out.exists()  # refused before anything ran or was written
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    path = tmp_path_factory.mktemp("belt") / "tslot.json"
+    assert main(["plan", "t-slot", *BELT, "--json", str(path)]) == 0
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--sigma", "1"], "--sigma cannot be combined with --plan"),
+        (["--speed", "100"], "--speed cannot be combined with --plan"),
+        (["--jitter", "0"], "--jitter cannot be combined with --plan"),
+        (["--readings", "all"], "--readings cannot be combined with --plan"),
+        (["--conveyor", "30"], "--conveyor 30 is not the plan file's belt (20 deg)"),
+        (["--bias", "1", "--pose", "settle"], "--pose does not apply to --conveyor validation"),
+        (["star"], "the plan was made for part 't-slot'"),
+    ],
+)
+def test_a_stored_plan_refuses_what_it_would_drop(stored, extra, message, tmp_path, capsys):
+    argv = ["validate", "--plan", stored, "--conveyor", "20", "--trials", "3"]
+    assert main([*argv, "--out", str(tmp_path / "v"), *extra]) == 2
+    assert message in _one_line_error(capsys)
+
+
+def test_the_stored_plan_validates_at_its_own_belt(stored, tmp_path, capsys):
+    argv = ["validate", "t-slot", "--plan", stored, "--conveyor", "380", "--trials", "5"]
+    assert main([*argv, "--out", str(tmp_path / "v")]) == 0  # 380 deg is the plan's 20
+
+
+def test_plain_validate_writes_out_and_says_which_bound_it_held(tmp_path, capsys):
+    out = tmp_path / "v"
+    argv = ["validate", "l-bracket", *BELT, "--trials", "20", "--seed", "3", "--out", str(out)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert json.loads((out / "plan.json").read_text())["schema"] == "probe-plan-conveyor/1"
+    assert summary["trials"] == 20 and summary["violations"] == 0 and summary["bias"] == 0
+    assert summary["eps_used"] == pytest.approx(summary["eps"] + summary["ray_slack"])
+    assert summary["eps"] == pytest.approx(0.1) and summary["ray_slack"] > 0
+    held = [line for line in text.splitlines() if line.startswith("held to bound")]
+    assert len(held) == 1
+    assert f"{summary['bound']:.6g} mm" in held[0] and "Bullet's ray slack" in held[0]
+    assert "the plan's eps 0.1 mm" in held[0]
+
+
+def test_a_bias_is_injected_into_the_readings_and_breaks_the_verdict(tmp_path, capsys):
+    argv = ["validate", "l-bracket", *BELT, "--trials", "20", "--bias", "5"]
+    assert main([*argv, "--out", str(tmp_path / "v"), "--json", str(tmp_path / "s.json")]) == 1
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["bias"] == 5 and summary["violations"] == 20
+    assert summary["max_reading_error"] > 4.9
+
+
+def test_a_bias_beyond_the_radius_is_refused(tmp_path, capsys):
+    argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--bias", "-100"]
+    assert main([*argv, "--out", str(tmp_path / "v")]) == 2
+    assert "--bias -100 is larger than the part's radius" in _one_line_error(capsys)
+
+
+def test_an_out_holding_a_probe_campaign_is_refused(tmp_path, capsys):
+    out = tmp_path / "v"
+    out.mkdir()
+    (out / "trials.csv").write_text("trial\n0\n")
+    argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--out", str(out)]
+    assert main(argv) == 2
+    assert "holds a probe campaign (trials.csv)" in _one_line_error(capsys)
+    assert sorted(p.name for p in out.iterdir()) == ["trials.csv"]
