@@ -17,6 +17,7 @@ The pieces: :mod:`sim.executors` (where trials run), :mod:`sim.records` (the CSV
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -42,7 +43,9 @@ __all__ = [
     "read_trials",
     "plot_campaign",
     "chunk_size",
+    "trial_cost",
     "MIN_CHUNK",
+    "CHUNK_SECONDS",
     "SUMMARY_SCHEMA",
     "EXECUTORS",
 ]
@@ -51,9 +54,36 @@ __all__ = [
 _CHUNKS_PER_WORKER = 4
 #: Chunks are not cut below this many trials while every worker still gets one.
 MIN_CHUNK = 512
+#: About how long a chunk of a slow mode takes: rows reach the disk, and an interrupted
+#: campaign keeps them, every second or so.
+CHUNK_SECONDS = 1.0
+#: Seconds a trial costs, at most, measured on the built-ins (star, triangle; 5 probes, one
+#: core of the development machine): the binary search per probe read (1.3 ms; swept is
+#: 0.03 ms), and dropping and settling a part (32-94 ms planar, 100 ms on the slower parts).
+_BINARY_S_PER_PROBE = 1.3e-3
+_SETTLE_S = 0.1
 
 
-def chunk_size(probes: int, todo: int, workers: int, batches: int = 1) -> int:
+def trial_cost(mode: str, pose: str, probes: int) -> float | None:
+    """Seconds one trial takes, about (high rather than low), in the slow modes; None in
+    swept mode with uniform poses, whose chunks ray batches size (:func:`chunk_size`).
+
+    Examples
+    --------
+    >>> trial_cost("swept", "uniform", 5) is None
+    True
+    >>> round(trial_cost("binary", "uniform", 10), 4), trial_cost("swept", "settle", 5)
+    (0.013, 0.1)
+    """
+    cost = (_BINARY_S_PER_PROBE * probes if mode == "binary" else 0.0) + (
+        _SETTLE_S if pose == "settle" else 0.0
+    )
+    return cost or None
+
+
+def chunk_size(
+    probes: int, todo: int, workers: int, batches: int = 1, seconds_per_trial: float | None = None
+) -> int:
     """Trials per task: at most ``batches`` ray batches, in whole rounds of the workers.
 
     Each chunk pays a fixed cost (the ray batch call, the estimator's iterations: a few
@@ -67,6 +97,11 @@ def chunk_size(probes: int, todo: int, workers: int, batches: int = 1) -> int:
     client and scheduler milliseconds of CPU that two workers on two cores would
     otherwise have.
 
+    Where a trial is slow (``seconds_per_trial``, :func:`trial_cost`: binary search,
+    settled poses, at 10-100 ms a trial where swept ones take 0.1 ms), no chunk takes
+    more than about :data:`CHUNK_SECONDS`: a 512-trial chunk of settled poses ran for a
+    minute, wrote nothing until then, and an interrupted campaign kept nothing.
+
     Examples
     --------
     >>> chunk_size(10, 30_000, 1), chunk_size(10, 20_000, 2), chunk_size(10, 3000, 1)
@@ -75,8 +110,12 @@ def chunk_size(probes: int, todo: int, workers: int, batches: int = 1) -> int:
     (1000, 100, 2)
     >>> chunk_size(10, 20_000, 2, batches=8), chunk_size(10, 10**6, 2, batches=8)
     (2500, 12821)
+    >>> chunk_size(5, 1000, 2, seconds_per_trial=0.1), chunk_size(5, 4, 1, seconds_per_trial=0.1)
+    (10, 4)
     """
     most = max(1, batches * (MAX_RAYS_PER_BATCH // max(1, probes)))
+    if seconds_per_trial:
+        most = min(most, max(1, math.floor(CHUNK_SECONDS / seconds_per_trial)))
     workers = max(1, workers)
     if workers == 1:
         return max(1, math.ceil(todo / max(1, math.ceil(todo / most))))
@@ -208,15 +247,18 @@ def run_campaign(
             with open_executor(executor, workers, address, init) as run:
                 # A scheduler of its own (--dask-address) has as many workers as it has.
                 n = getattr(run, "workers", workers)
-                size = chunk or chunk_size(strategy.count, todo, n, batches)
+                cost = trial_cost(mode, pose, strategy.count)
+                size = chunk or chunk_size(strategy.count, todo, n, batches, cost)
                 # Index arrays, not lists: Dask walks a list argument element by element
                 # (20,000 calls on 20,000 trials, ~0.1 s of client CPU); an array is one piece.
                 chunks = log.todo_chunks(size)
-                for done in run(seed, chunks):
-                    log.append(done)
-                    acc.add(done.block)
-                    new += len(done.block)
-                    bar.update(len(done.block))
+                # Closed on the way out, so an interrupt cancels the chunks not started.
+                with contextlib.closing(run(seed, chunks)) as results:
+                    for done in results:
+                        log.append(done)
+                        acc.add(done.block)
+                        new += len(done.block)
+                        bar.update(len(done.block))
         finally:
             bar.close()
     elapsed = time.perf_counter() - t0

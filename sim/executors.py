@@ -277,14 +277,21 @@ def watch_parent(parent: int) -> None:
 
 
 def _ordered(submit: Callable, tasks: Iterable, window: int) -> Iterator:
-    """Results of ``submit(task).result()`` in task order, at most ``window`` in flight."""
+    """Results of ``submit(task).result()`` in task order, at most ``window`` in flight.
+
+    Closed early (an interrupted campaign), it cancels the tasks not yet started.
+    """
     pending: deque = deque()
-    for task in tasks:
-        pending.append(submit(task))
-        if len(pending) >= window:
+    try:
+        for task in tasks:
+            pending.append(submit(task))
+            if len(pending) >= window:
+                yield pending.popleft().result()
+        while pending:
             yield pending.popleft().result()
-    while pending:
-        yield pending.popleft().result()
+    finally:
+        for future in pending:
+            future.cancel()
 
 
 Runner = Callable[[int, Iterable], Iterator[Chunk]]
@@ -353,8 +360,34 @@ def _local(workers: int, init: WorkerInit) -> Iterator[Runner]:
         yield lambda seed, chunks: _ordered(
             lambda c: pool.submit(run_chunk, init, seed, c), chunks, workers * _WINDOW_PER_WORKER
         )
-    finally:
-        pool.shutdown(cancel_futures=True)
+    except BaseException:
+        _abandon(pool)
+        raise
+    pool.shutdown(cancel_futures=True)
+
+
+#: Seconds given a terminated worker to exit before the parent moves on.
+_TERMINATE_WAIT_S = 2.0
+
+
+def _abandon(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool at once: pending chunks cancelled, running ones killed.
+
+    ``shutdown`` waits for the chunks already running, which in slow modes (settled
+    poses, binary search) took 10-30 s after Ctrl-C; their rows would be lost anyway,
+    since the campaign stops writing when it is interrupted.
+    """
+    # The pool's own processes (a private attribute: shutdown has no "kill" option),
+    # taken before shutdown forgets them.
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    deadline = time.monotonic() + _TERMINATE_WAIT_S
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(max(0.0, deadline - time.monotonic()))
 
 
 def local_cluster(workers: int):
