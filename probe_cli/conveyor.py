@@ -8,7 +8,9 @@ reading (:data:`planner.conveyor_beams.EPS_FORMULA`); a bare ``--eps`` still wor
 ``validate --conveyor`` runs :func:`sim.conveyor.validate_conveyor`, whose only noise is
 the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and ``--json``
 (and the plan's options), and refuses by name every other option given
-(:data:`VALIDATE_APPLIES`), so that none is dropped without a word.
+(:data:`VALIDATE_APPLIES`), so that none is dropped without a word; ``plan`` and
+``compare`` with ``--conveyor`` likewise refuse what they do not apply (``--dxf``,
+``--max-probes``, ``--k``, ...).
 """
 
 from __future__ import annotations
@@ -54,10 +56,14 @@ CONVEYOR_DESTS = (
     "speed_tolerance",
     "readings",
 )
-#: What ``validate --conveyor`` applies beside the plan: every other option given is refused.
-VALIDATE_APPLIES = ("conveyor", "plan", "trials", "seed", "bias", "out", "json")
 #: The plan options :func:`plan_from_args` passes to the conveyor planner.
 _PLANNED = ("units", "sigma", "eps", "norm", "tolerance", "target_gamma", "method", "time_limit")
+#: What ``validate --conveyor`` applies beside the plan's options (with ``--plan``: the
+#: plan file's): every other option given is refused by name.
+VALIDATE_APPLIES = ("conveyor", "plan", "trials", "seed", "bias", "out", "json")
+# What plan --conveyor and compare --conveyor apply (the rest is refused likewise).
+_PLAN_APPLIES = ("conveyor", "json", "plot", *_PLANNED, *CONVEYOR_DESTS)
+_COMPARE_APPLIES = ("conveyor", "json", "seed", *_PLANNED, *CONVEYOR_DESTS)
 # Why an option given to validate --conveyor is refused (others: the generic reason).
 _WHY_NOT = {
     "noise": "its reading errors are the scan timing: --speed, --scan-rate, --jitter, --encoder",
@@ -72,6 +78,10 @@ _WHY_NOT = {
     "interior": "the beams cross the belt; their readings are the part's crossings",
     "max_probes": "a layout is planned to --tolerance or --target-gamma",
     "dofs": "a layout bounds every pose coordinate",
+    "dxf": "a layout is written by --json and drawn by --plot",
+    "seed": "the layout planner takes no seed",
+    "k": "the layouts are compared at the plan's beam count",
+    "plot": "the comparison is a table; --json writes its rows",
 }
 
 
@@ -192,17 +202,17 @@ def given_options(args: argparse.Namespace) -> tuple[str, ...]:
     return tuple(getattr(args, "_given", ()))
 
 
-def _check_validate_options(args: argparse.Namespace) -> None:
-    """Refuse, by name, the first option given that ``validate --conveyor`` would drop."""
-    stored = bool(args.plan)
+def _refuse_dropped(args: argparse.Namespace, applies: tuple[str, ...], what: str) -> None:
+    """Refuse, by name, the first option given that is not in ``applies`` (else dropped)."""
+    stored = bool(getattr(args, "plan", None))
     for dest in given_options(args):
-        flag = "--" + dest.replace("_", "-")
-        if dest in VALIDATE_APPLIES or (not stored and dest in _PLANNED + CONVEYOR_DESTS):
+        if dest in applies:
             continue
+        flag = "--" + dest.replace("_", "-")
         if stored and dest in options.PLAN_DESTS + CONVEYOR_DESTS:
             raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
         why = _WHY_NOT.get(dest, "it takes the conveyor's own settings")
-        raise CliError(f"{flag} does not apply to --conveyor validation ({why})")
+        raise CliError(f"{flag} does not apply to {what} ({why})")
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> ConveyorPlan:
@@ -348,6 +358,11 @@ def run_plan(args: argparse.Namespace) -> int:
     int
         0.
 
+    Raises
+    ------
+    CliError
+        An option given that a layout does not take (``--dxf``, ``--max-probes``, ...).
+
     Examples
     --------
     >>> import json, pathlib, tempfile
@@ -364,6 +379,7 @@ def run_plan(args: argparse.Namespace) -> int:
     >>> rc, data["schema"], len(data["beams"]), data["conveyor"]["speed"]
     (0, 'probe-plan-conveyor/1', 2, 200.0)
     """
+    _refuse_dropped(args, _PLAN_APPLIES, "--conveyor plans")
     plan = plan_from_args(args)
     out = report_stream(args.json)
     print(table(plan), file=out)
@@ -435,7 +451,8 @@ errors are the scan timing: --speed, --scan-rate, --jitter, --encoder)
     from sim.conveyor import validate_conveyor
     from sim.records import write_atomic
 
-    _check_validate_options(args)
+    applies = VALIDATE_APPLIES if args.plan else VALIDATE_APPLIES + _PLANNED + CONVEYOR_DESTS
+    _refuse_dropped(args, applies, "--conveyor validation")
     if args.plan:
         plan = load_conveyor_plan(args.plan)
         _check_stored(plan, args)
@@ -536,6 +553,11 @@ def run_compare(args: argparse.Namespace) -> int:
     int
         0 (a Markdown table on stdout, JSON rows where ``--json`` says).
 
+    Raises
+    ------
+    CliError
+        An option given that the comparison does not apply (``--k``, ``--plot``, ...).
+
     Examples
     --------
     >>> import contextlib, io
@@ -552,6 +574,7 @@ def run_compare(args: argparse.Namespace) -> int:
     >>> [line.split(" | ")[0] for line in lines[2:]]
     ['| planner', '| uniform', '| uniform-same-pitch', '| skew', '| random']
     """
+    _refuse_dropped(args, _COMPARE_APPLIES, "--conveyor comparisons")
     plan = plan_from_args(args)
     rows = compare_conveyor(plan, seed=args.seed)
     out = report_stream(args.json)

@@ -116,3 +116,33 @@ def test_an_out_holding_a_probe_campaign_is_refused(tmp_path, capsys):
     assert main(argv) == 2
     assert "holds a probe campaign (trials.csv)" in _one_line_error(capsys)
     assert sorted(p.name for p in out.iterdir()) == ["trials.csv"]
+
+
+@pytest.mark.parametrize(
+    "command, extra, flag",
+    [
+        ("plan", ["--dxf", "belt.dxf"], "--dxf"),
+        ("plan", ["--max-probes", "1"], "--max-probes"),
+        ("plan", ["--seed", "3"], "--seed"),
+        ("plan", ["--interior", "2"], "--interior"),
+        ("compare", ["--k", "3,4"], "--k"),
+        ("compare", ["--plot", "k.png"], "--plot"),
+        ("compare", ["--dofs", "x,y"], "--dofs"),
+    ],
+)
+def test_plan_and_compare_refuse_what_a_layout_does_not_take(
+    command, extra, flag, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    assert main([command, "l-bracket", *BELT, *extra]) == 2
+    what = "plans" if command == "plan" else "comparisons"
+    assert f"{flag} does not apply to --conveyor {what}" in _one_line_error(capsys)
+    assert not list(tmp_path.iterdir())  # no drawing, no plot
+
+
+def test_plan_and_compare_still_take_their_own_options(tmp_path, capsys):
+    plot = tmp_path / "belt.png"
+    argv = ["plan", "l-bracket", *BELT, "--method", "greedy", "--tolerance", "0.2"]
+    assert main([*argv, "--time-limit", "5", "--plot", str(plot)]) == 0
+    assert plot.exists()
+    assert main(["compare", "l-bracket", *BELT, "--seed", "2", "--tolerance", "0.2"]) == 0
