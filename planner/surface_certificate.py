@@ -151,9 +151,11 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     # The offset of triangle j's nominal gradient at c from the probe's g_0.
     g_j = _gradient(mesh, c_pt[ci], ell[ci], nj)
     g_0 = _gradient(mesh, c_pt[ci], ell[ci], n0[ci])
-    diff = np.abs(g_j - g_0)
+    with np.errstate(invalid="ignore"):  # inf - inf: an edge-on triangle (see _gradient)
+        offset = np.where(np.isfinite(g_j) & np.isfinite(g_0), g_j - g_0, np.inf)
+    diff = np.abs(offset)
     pair_c = (diff + drift_c) * _WIDEN
-    pair_n = (np.linalg.norm(g_j - g_0, axis=1) + drift_n) * _WIDEN
+    pair_n = (np.linalg.norm(offset, axis=1) + drift_n) * _WIDEN
     pair_c[~ok] = np.inf
     pair_n[~ok] = np.inf
     np.maximum.at(comps, ci, pair_c)
@@ -167,4 +169,11 @@ def _gradient(mesh, contacts, directions, normals) -> np.ndarray:
     """``(n, (p x n) / R) / (n . l)`` (as :func:`planner.spatial_probes.spatial_gradients`)."""
     p = contacts - mesh.centroid
     nl = np.einsum("ij,ij->i", normals, directions)
-    return np.hstack([normals, np.cross(p, normals) / mesh.radius]) / nl[:, None]
+    g = np.hstack([normals, np.cross(p, normals) / mesh.radius])
+    # A triangle edge-on to the beam (its plane along it) has no finite gradient: its
+    # pair's drift is infinite, and the certificate does not close (found by review: a
+    # plan file read at a larger sigma reached such triangles with numpy's warnings).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = g / nl[:, None]
+    out[~np.isfinite(out).all(axis=1)] = np.inf
+    return out
