@@ -60,7 +60,8 @@ def rederive(out: Path, trials: int) -> dict:
         "max_error_over_certified": float(err.max() / bound),
         "max_error_over_gamma": float(err.max() / s.gamma),
         "largest_gap_to_csv_error": float(np.abs(err - b["error"]).max()),
-        "inconsistent": int((~b["consistent"]).sum()),
+        # As the summary counts them: rows that read too few probes are unbounded only.
+        "inconsistent": int((~b["consistent"] & (s.count - b["missing"] >= 6)).sum()),
     }
 
 
