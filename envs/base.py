@@ -19,6 +19,10 @@ from planner.part import Part
 __all__ = ["ProbeEnvBase"]
 
 
+#: The most candidates an episode's observation may hold (a float32 row of features each).
+MAX_CANDIDATES = 100_000
+
+
 class ProbeEnvBase(gym.Env):
     """Arguments, checks, episode state and rendering metadata of the probe environments.
 
@@ -91,7 +95,9 @@ class ProbeEnvBase(gym.Env):
     ):
         check_render_mode(render_mode, self.metadata["render_modes"])
         dof = self.kind.pose_dim
-        self.max_candidates = check_int("max_candidates", max_candidates, dof)
+        # Observations hold every candidate's features: 10**9 of them asked numpy for
+        # terabytes (found by review: a raw MemoryError).
+        self.max_candidates = check_int("max_candidates", max_candidates, dof, MAX_CANDIDATES)
         self.budget = check_int("budget", budget, dof)
         self.sigma = check_real("sigma", sigma, 0.0)
         # Below 1e-9 sigma, Gamma underflows the pose scale: the rewards lose their meaning.

@@ -86,8 +86,9 @@ def check_real(
     return x
 
 
-def check_int(name: str, value: object, low: int) -> int:
-    """``value`` as an int, at least ``low`` (numpy integers accepted, booleans not).
+def check_int(name: str, value: object, low: int, high: int | None = None) -> int:
+    """``value`` as an int, at least ``low`` and at most ``high`` (numpy integers
+    accepted, booleans not).
 
     Parameters
     ----------
@@ -95,6 +96,7 @@ def check_int(name: str, value: object, low: int) -> int:
         The argument's name, for the message.
     value : object
     low : int
+    high : int, optional
 
     Returns
     -------
@@ -103,7 +105,7 @@ def check_int(name: str, value: object, low: int) -> int:
     Raises
     ------
     EnvArgumentError
-        Not an integer, or below ``low``.
+        Not an integer, or outside ``[low, high]``.
 
     Examples
     --------
@@ -113,11 +115,16 @@ def check_int(name: str, value: object, low: int) -> int:
     Traceback (most recent call last):
     ...
     envs.errors.EnvArgumentError: max_steps must be an integer >= 1, got 8.0
+    >>> check_int("max_candidates", 10**9, low=3, high=100_000)
+    Traceback (most recent call last):
+    ...
+    envs.errors.EnvArgumentError: max_candidates must be an integer in [3, 100000], got 1000000000
     """
+    want = f">= {low}" if high is None else f"in [{low}, {high}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise EnvArgumentError(f"{name} must be an integer >= {low}, got {value!r}")
-    if int(value) < low:
-        raise EnvArgumentError(f"{name} must be an integer >= {low}, got {value!r}")
+        raise EnvArgumentError(f"{name} must be an integer {want}, got {value!r}")
+    if int(value) < low or (high is not None and int(value) > high):
+        raise EnvArgumentError(f"{name} must be an integer {want}, got {value!r}")
     return int(value)
 
 

@@ -377,6 +377,7 @@ def test_integer_actions_of_any_kind_are_accepted(cls, action):
         ({"max_candidates": 2}, "max_candidates"),
         ({"max_candidates": 3.5}, "max_candidates"),
         ({"max_candidates": True}, "max_candidates"),
+        ({"max_candidates": 10**9}, "max_candidates"),  # was numpy's MemoryError
         ({"budget": 0}, "budget"),
         ({"parts": "t-slot"}, "parts"),
         ({"parts": []}, "parts"),
