@@ -54,7 +54,8 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     units : str, optional
         The unit the part should be in. A file that declares units (a JSON or GeoJSON
         ``units``, a DXF header) is converted into it; one that does not is read as
-        being in it. Without it, undeclared JSON, GeoJSON and WKT are millimetres.
+        being in it. Without it, undeclared JSON, GeoJSON and WKT are millimetres, and
+        the part's notes say so (as a mesh's do).
 
     Raises
     ------
@@ -74,6 +75,11 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     >>> q = load(f, units="mm")  # declared inches, converted
     >>> q.units, round(q.area, 2)
     ('mm', 322.58)
+    >>> _ = f.write_text('{"vertices": [[0, 0], [1, 0], [0, 1]]}')  # no units
+    >>> load(f).notes
+    ['the file gives no units: millimetres assumed']
+    >>> load(f, units="in").notes  # --units says what they are
+    []
     >>> load(d / "missing.wkt")
     Traceback (most recent call last):
     ...
@@ -106,13 +112,13 @@ def load(path: str | Path, chord_tolerance: float | None = None, units: str | No
     except (OSError, UnicodeDecodeError) as exc:
         raise PartError(f"{show_path(path)}: cannot read ({one_line(exc)})") from None
     try:
-        part = _from_text(text, suffix, path.stem, units or "mm")
+        part = _from_text(text, suffix, path.stem, units)
         return part if units is None else part.converted(units)
     except PartError as exc:
         raise PartError(f"{show_path(path)}: {exc}") from None
 
 
-def _from_text(text: str, suffix: str, name: str, units: str = "mm") -> Part:
+def _from_text(text: str, suffix: str, name: str, units: str | None = None) -> Part:
     if suffix == ".wkt":
         return _from_wkt(text, name, units)
     try:
@@ -128,11 +134,21 @@ def _from_text(text: str, suffix: str, name: str, units: str = "mm") -> Part:
     if not isinstance(data, dict) or "vertices" not in data:
         got = type(data).__name__ if not isinstance(data, dict) else "an object without them"
         raise PartError(f'expected {{"name", "units", "vertices"}} or GeoJSON, got {got}')
-    return Part(
-        data["vertices"],
-        name=_label(data, "name", name),
-        units=_label(data, "units", units),
-    )
+    unit, notes = _units(data, units)
+    return Part(data["vertices"], name=_label(data, "name", name), units=unit, notes=notes)
+
+
+def _units(props: dict, units: str | None) -> tuple[str, list[str]]:
+    """The part's unit and, when it is a guess, the note that says so.
+
+    A file without units is read in ``--units`` when given (the user said so: nothing
+    to note), else in millimetres, noted as an STL's are: a part drawn in inches would
+    otherwise be planned 25.4 times too small without a word.
+    """
+    declared = props.get("units")
+    if declared is not None or units is not None:
+        return _label(props, "units", units or "mm"), []
+    return "mm", ["the file gives no units: millimetres assumed"]
 
 
 def _label(props: dict, key: str, default: str) -> str:
@@ -204,7 +220,7 @@ def _feature(feature: object, where: str) -> tuple[object, dict]:
     return feature["geometry"], props
 
 
-def _from_geojson(data: dict, name: str, units: str = "mm") -> Part:
+def _from_geojson(data: dict, name: str, units: str | None = None) -> Part:
     kind = data.get("type")
     if kind == "FeatureCollection":
         feats = data.get("features")
@@ -231,7 +247,7 @@ def _from_geojson(data: dict, name: str, units: str = "mm") -> Part:
     return _from_polygons(polys, name, units=units)
 
 
-def _from_wkt(text: str, name: str, units: str = "mm") -> Part:
+def _from_wkt(text: str, name: str, units: str | None = None) -> Part:
     try:
         # NaN coordinates make shapely warn; they are reported below, as one line.
         with np.errstate(all="ignore"):
@@ -259,7 +275,7 @@ def _from_polygons(
     polys: list[tuple[list[np.ndarray], dict]],
     name: str,
     notes: list[str] | None = None,
-    units: str = "mm",
+    units: str | None = None,
 ) -> Part:
     """The part from the largest non-empty polygon; coordinates are already checked."""
     notes = list(notes or [])
@@ -271,12 +287,8 @@ def _from_polygons(
     rings, props = max(polys, key=lambda rp: abs(signed_area(rp[0][0])))
     if len(rings) > 1:
         notes.append(f"{len(rings) - 1} hole(s) ignored: a probe from outside never meets a hole")
-    return Part(
-        rings[0],
-        name=_label(props, "name", name),
-        units=_label(props, "units", units),
-        notes=notes,
-    )
+    unit, unit_notes = _units(props, units)
+    return Part(rings[0], name=_label(props, "name", name), units=unit, notes=unit_notes + notes)
 
 
 def chain_loops(pieces: list[np.ndarray], tolerance: float | None = None) -> list[np.ndarray]:
