@@ -289,7 +289,30 @@ def finish_gamma(probes: list, fields: dict) -> float:
     0.05
     """
     G = np.array([p.gradient for p in probes])[:, list(fields["dofs"])]
-    return gamma(G, fields["eps"], fields["norm"])
+    g = gamma(G, fields["eps"], fields["norm"])
+    _check_claims(fields, len(probes), g)
+    return g
+
+
+def _check_claims(fields: dict, count: int, g: float) -> None:
+    """Refuse stored claims the probes contradict (found by review: a lower bound of 99
+    on a 4-probe plan, and Gamma_all below the plan's Gamma, both loaded and were copied
+    into validate's plan.json). Gamma itself is always re-derived, never read."""
+    lower = fields.get("lower_bound")
+    if lower is not None:
+        if isinstance(lower, bool) or not isinstance(lower, int | float) or lower != int(lower):
+            raise PlanError(f"plan: lower_bound must be a whole number or null, got {lower!r}")
+        if not 0 <= lower <= count:
+            raise PlanError(
+                f"plan: lower_bound {lower:g} is not between 0 and the plan's {count} probes"
+            )
+        fields["lower_bound"] = int(lower)
+    g_all = fields.get("gamma_all", math.inf)
+    # Gamma of every candidate is at most Gamma of any subset (more halfspaces, smaller S).
+    if math.isfinite(g_all) and math.isfinite(g) and g_all > g * (1.0 + 1e-9):
+        raise PlanError(f"plan: gamma_all {g_all:.6g} is above the probes' Gamma {g:.6g}")
+    if not g_all > 0:
+        raise PlanError(f"plan: gamma_all must be positive, got {g_all!r}")
 
 
 def read_plan_file(path: str | Path) -> str:

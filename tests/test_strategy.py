@@ -195,3 +195,20 @@ def test_planned_probes_pass_the_reading_check_at_their_sigma_and_below(name, no
     for sigma in (0.5, 0.2, 1e-6):
         assert invalid_probes(s.part, s.probes, sigma, norm) == [], sigma
     assert Strategy.from_json(s.to_json()).count == s.count
+
+
+def test_stored_claims_the_probes_contradict_are_refused():
+    """Found by review: lower_bound 99 on a 4-probe plan loaded and was copied into
+    validate's plan.json. Gamma_all can never exceed the probes' Gamma (more halfspaces)."""
+    s = plan(Part.builtin("l-bracket"), sigma=0.5, eps=0.025)
+    data = json.loads(s.to_json())
+    for field, value, words in [
+        ("lower_bound", 99, "lower_bound 99 is not between 0 and the plan's 4 probes"),
+        ("lower_bound", 2.5, "lower_bound must be a whole number"),
+        ("lower_bound", True, "lower_bound must be a whole number"),
+        ("gamma_all", 10 * s.gamma, "is above the probes' Gamma"),
+    ]:
+        with pytest.raises(PlanError, match=re.escape(words)):
+            Strategy.from_json({**data, field: value})
+    back = Strategy.from_json({**data, "lower_bound": 3.0})
+    assert back.lower_bound == 3 and isinstance(back.lower_bound, int)
