@@ -253,6 +253,13 @@ def load_plan(source: str | Path | dict):
         source = read_plan_file(source)
     try:
         data = parse_plan_text(source)
+        if data.get("schema") == "probe-plan-conveyor/1":
+            belt = (data.get("conveyor") or {}).get("direction_deg")
+            angle = f" {belt:g}" if isinstance(belt, int | float) else " DEG"
+            raise PlanError(
+                f"plan: a conveyor layout (schema probe-plan-conveyor/1): read it with "
+                f"planner.conveyor_io, or give --conveyor{angle} on the command line"
+            )
         dim = data.get("dim", 2)
         if isinstance(dim, bool) or dim not in (2, 3):
             raise PlanError(f"plan: dim must be 2 (planar) or 3 (spatial), got {dim!r}")

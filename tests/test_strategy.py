@@ -212,3 +212,15 @@ def test_stored_claims_the_probes_contradict_are_refused():
             Strategy.from_json({**data, field: value})
     back = Strategy.from_json({**data, "lower_bound": 3.0})
     assert back.lower_bound == 3 and isinstance(back.lower_bound, int)
+
+
+def test_a_conveyor_layout_given_as_a_plan_says_what_it_is():
+    # Found by review: "expected schema 'probe-plan/1' or 'probe-plan/2'" for the tool's
+    # own conveyor output.
+    from planner.conveyor import plan_conveyor
+    from planner.conveyor_io import conveyor_plan_to_json
+    from planner.strategy import load_plan
+
+    layout = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
+    with pytest.raises(PlanError, match="a conveyor layout .* give --conveyor 30 on the"):
+        load_plan(conveyor_plan_to_json(layout))
