@@ -65,7 +65,11 @@ PARTS = {
     "diff_pinion": ("differential pinion", "differential/diff_pinion.stl", {}),
     "diff_leftshaft": ("differential left shaft", "differential/diff_leftshaft.stl", {}),
     "diff_rightshaft": ("differential right shaft", "differential/diff_rightshaft.stl", {}),
-    "plate": ("microtaur plate (`--units m`)", "quadruped/microtaur/plate.stl", {"units": "m"}),
+    "plate": (
+        "microtaur plate (metres, planned in mm)",
+        "quadruped/microtaur/plate.stl",
+        {"units": "m"},
+    ),
     "fr12_h101": ("microtaur fr12_h101", "quadruped/microtaur/fr12_h101.stl", {"units": "m"}),
     "fr12_h103_lowres": (
         "microtaur fr12_h103_lowres",
