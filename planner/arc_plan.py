@@ -68,6 +68,14 @@ def plan_certified(part, sigma, eps, plan_fn=None, **options):
         requested sigma and the one planned for; else the plan at the requested sigma,
         uncertified, as :func:`planner.plan` made it.
 
+    Raises
+    ------
+    PlanError
+        When no plan exists at the requested sigma itself (its PlanError, unchanged):
+        the search steps down only from a plan that fails to certify, so a sigma that
+        leaves no probeable edge is the caller's to lower (found by review: the
+        cycloidal disc at 0.5 mm in the inf-norm plans and certifies at 0.1 mm).
+
     Examples
     --------
     The search, with a planner whose certificate (as if the part curved tightly)
