@@ -9,7 +9,7 @@ from typing import TextIO
 from planner.strategy import Strategy
 from probe_cli.errors import CliError
 
-__all__ = ["write_text", "report_stream", "plan_table"]
+__all__ = ["write_text", "report_stream", "plan_table", "plan_notes", "note_lines"]
 
 
 def report_stream(json_dest: str | None) -> TextIO:
@@ -92,14 +92,71 @@ def _over(s: Strategy) -> str:
     return " over " + ", ".join(("x", "y", "theta")[d] for d in s.dofs)
 
 
-def plan_table(s: Strategy) -> str:
-    """The summary table ``probe plan`` prints.
+def plan_notes(s) -> list[str]:
+    """The notes of a plan (planar or spatial) a text report prints.
+
+    All of them (what reading the part ignored or assumed, how the solver ran) but the
+    certificate's own when the report's ``certified`` row already says it.
+
+    Parameters
+    ----------
+    s : Strategy or SpatialStrategy
+
+    Returns
+    -------
+    list of str
 
     Examples
     --------
     >>> from planner import Part, plan
-    >>> print(plan_table(plan(Part.builtin("rectangle"))).splitlines()[0])
+    >>> s = plan(Part([[0, 0], [10, 0], [10, 10], [5, 5], [0, 10]]), method="greedy")
+    >>> s.notes[-1].startswith("certified"), plan_notes(s) == s.notes[:-1]
+    (True, True)
+    """
+    shown = s.certified or getattr(s, "dim", 2) == 2  # the planar table prints either note
+    return [str(n) for n in s.notes if not (shown and n == s.certificate.note)]
+
+
+def note_lines(notes) -> list[str]:
+    """One ``note  TEXT`` line per note, for the end of a text report.
+
+    Parameters
+    ----------
+    notes : iterable of str
+
+    Returns
+    -------
+    list of str
+        Empty without notes; else a blank line (the report's tables end there), then
+        the notes.
+
+    Examples
+    --------
+    >>> note_lines(["1 hole(s) ignored"])
+    ['', 'note  1 hole(s) ignored']
+    >>> note_lines([])
+    []
+    """
+    lines = [f"note  {n}" for n in notes]
+    return ["", *lines] if lines else []
+
+
+def plan_table(s: Strategy) -> str:
+    """The summary table ``probe plan`` prints, then the plan's notes (:func:`plan_notes`).
+
+    The notes come after the probe table, so the table keeps its fixed format; they say
+    what a plan cannot show, above all what reading the part lost or assumed (holes and
+    other loops ignored, units assumed, a fallback reader).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> text = plan_table(plan(Part.builtin("rectangle"), method="greedy"))
+    >>> print(text.splitlines()[0])
             part  rectangle (4 edges, R = 23.58 mm)
+    >>> p = Part.resolve("triangle").converted("in")
+    >>> print(plan_table(plan(p, 0.02, 0.001, method="greedy")).splitlines()[-1])
+    note  converted from mm to in (x 0.03937007874)
     """
     units = s.part.units
     lb = "-" if s.lower_bound is None else str(s.lower_bound)
@@ -133,4 +190,4 @@ def plan_table(s: Strategy) -> str:
             f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start):>22} {_pt(p.direction):>18} "
             f"{_pt(p.contact):>22}"
         )
-    return "\n".join(lines)
+    return "\n".join(lines + note_lines(plan_notes(s)))

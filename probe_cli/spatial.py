@@ -16,7 +16,7 @@ from planner.spatial_dofs import dof_spec
 from planner.spatial_plan import SpatialStrategy, plan_mesh
 from probe_cli import options
 from probe_cli.errors import CliError
-from probe_cli.output import report_stream, write_text
+from probe_cli.output import note_lines, plan_notes, report_stream, write_text
 
 __all__ = [
     "MESH_SUFFIXES",
@@ -193,7 +193,10 @@ def table(s: SpatialStrategy) -> str:
     Returns
     -------
     str
-        One row per result, then one row per probe (facet, start, direction).
+        One row per result, one row per probe (facet, start, direction), then the
+        plan's notes (:func:`probe_cli.output.plan_notes`): what reading the mesh
+        assumed (no units in the file: millimetres) or changed, which facets hold no
+        candidate.
 
     Examples
     --------
@@ -206,8 +209,10 @@ def table(s: SpatialStrategy) -> str:
           probes  12 of 12 candidates
            Gamma  0.0949404 mm (6-DOF)
        Gamma_all  0.0949404 mm
-    >>> len(lines) == 10 + s.count
+    >>> len(lines) == 10 + s.count + 1 + len(plan_notes(s))
     True
+    >>> lines[-1]
+    'note  every usable facet holds a candidate'
     """
     u = s.part.units
     cert = f"{s.gamma_certified:.6g} {u}" if s.certified else "none"
@@ -226,7 +231,7 @@ def table(s: SpatialStrategy) -> str:
     lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
     for i, p in enumerate(s.probes):
         lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start):>28} {_pt(p.direction):>24}")
-    return "\n".join(lines)
+    return "\n".join(lines + note_lines(plan_notes(s)))
 
 
 def run_plan(args: argparse.Namespace, s: SpatialStrategy | None = None) -> int:
