@@ -23,7 +23,7 @@ from planner.strategy import parse_dofs
 from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_stored_plan, stored_plan
 from probe_cli.errors import CliError
-from probe_cli.output import report_stream, write_text
+from probe_cli.output import note_lines, report_stream, write_text
 
 __all__ = ["register", "run", "DEFAULT_KS"]
 
@@ -91,7 +91,7 @@ def _add_plan_row(c: Comparison, s) -> None:
         c.ks = sorted([*c.ks, s.count])
 
 
-def _from_plan(args: argparse.Namespace, s) -> Comparison:
+def _from_plan(args: argparse.Namespace, s) -> tuple[Comparison, list[str]]:
     ks = args.k or sorted({*DEFAULT_KS[getattr(s, "dim", 2)], s.count})
     if getattr(s, "dim", 2) == 3:
         cands = spatial_candidates(s.part, s.sigma, s.norm)
@@ -99,16 +99,19 @@ def _from_plan(args: argparse.Namespace, s) -> Comparison:
         cands = candidates(s.part, s.sigma, s.norm, dofs=s.dofs)
     c = compare(cands, s.eps, ks, s.norm, args.tolerance, args.seed, args.time_limit, dofs=s.dofs)
     _add_plan_row(c, s)
-    return c
+    # The file's notes (how its part was read, how it was planned) but its certificate's:
+    # the comparison is on Gamma alone.
+    return c, [str(n) for n in s.notes if n != s.certificate.note]
 
 
-def _from_part(args: argparse.Namespace) -> Comparison:
+def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
     if spatial.is_mesh(args.part):
         mesh = spatial.load_mesh(args)
         options.resolve_lengths(args, mesh.units)
         dofs = parse_spatial_dofs(args.dofs)
         cands = spatial_candidates(mesh, args.sigma, args.norm, directions=args.directions)
         ks = args.k or DEFAULT_KS[3]
+        notes = list(mesh.notes)
     else:
         part = Part.resolve(args.part, getattr(args, "units", None))
         options.resolve_lengths(args, part.units)
@@ -117,14 +120,20 @@ def _from_part(args: argparse.Namespace) -> Comparison:
             part, args.sigma, args.norm, directions=args.directions, interior=args.interior
         )
         ks = args.k or DEFAULT_KS[2]
+        notes = list(part.notes)
     ks = [k for k in ks if k >= len(dofs)] if args.k is None else ks
-    return compare(
+    c = compare(
         cands, args.eps, ks, args.norm, args.tolerance, args.seed, args.time_limit, dofs=dofs
     )
+    return c, notes
 
 
 def run(args: argparse.Namespace) -> int:
     """Compare on the part's candidates, print the markdown tables, write JSON and plot.
+
+    After the tables, one ``note  TEXT`` line per note of the part (or of the plan
+    file): what reading it ignored or assumed, which a comparison cannot show. The
+    JSON holds them as ``notes``.
 
     Parameters
     ----------
@@ -164,10 +173,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--dofs cannot be combined with --plan: the plan file sets it")
     # The count target and the exact solver's time are the comparison's own.
     s = stored_plan(args, allowed=("tolerance", "time_limit"))
-    c = _from_part(args) if s is None else _from_plan(args, s)
+    c, notes = _from_part(args) if s is None else _from_plan(args, s)
     out = report_stream(args.json)
-    print(markdown(c), file=out)
-    write_text(json.dumps(c.to_dict(), indent=1), args.json)
+    print("\n".join([markdown(c), *note_lines(notes)]), file=out)
+    # The part's notes ride along: a comparison JSON said nothing of what was ignored.
+    write_text(json.dumps({**c.to_dict(), "notes": notes}, indent=1), args.json)
     if args.plot:
         plot_comparison(c, args.plot)
         print(f"plot written to {args.plot}", file=out)
