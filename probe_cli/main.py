@@ -1,24 +1,45 @@
 """Build the ``probe`` parser from the subcommand modules, and run it.
 
 Exit codes: 0 success; 1 a validation broke the certified bound; 2 bad input;
-3 validation ran but the plan has no finite certificate; 130 interrupted.
+3 validation ran but the plan has no finite certificate; 4 validation ran but no trial
+was checked (every trial was unbounded: it read too few probes to fix the pose);
+130 interrupted (Ctrl-C, at any moment: one line ``probe: interrupted``, no traceback).
+
+This module imports only the standard library at import time: the subcommands (numpy,
+scipy, shapely, pybullet: about two seconds) are imported by :func:`main`, inside its
+handling of Ctrl-C, so an interrupt while they load is reported like any other.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
-from probe_cli.commands import COMMANDS
 from probe_cli.errors import CliError
 
-__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_VIOLATION", "EXIT_USAGE", "EXIT_UNCERTIFIED"]
+__all__ = [
+    "main",
+    "build_parser",
+    "EXIT_OK",
+    "EXIT_VIOLATION",
+    "EXIT_USAGE",
+    "EXIT_UNCERTIFIED",
+    "EXIT_UNCHECKED",
+    "EXIT_INTERRUPTED",
+]
 
 EXIT_OK = 0
 EXIT_VIOLATION = 1
 EXIT_USAGE = 2
 EXIT_UNCERTIFIED = 3
+#: No trial was checked: every trial was unbounded (``probe_cli.commands.validate``
+#: returns it as its own ``EXIT_UNCHECKED``; a test holds the two equal).
+EXIT_UNCHECKED = 4
 EXIT_INTERRUPTED = 130
 
 
@@ -37,6 +58,10 @@ def build_parser() -> argparse.ArgumentParser:
     >>> sorted(build_parser()._subparsers._group_actions[0].choices)
     ['compare', 'demo', 'parts', 'plan', 'validate']
     """
+    # Imported here, not at the top: the subcommands' imports take seconds, and must run
+    # inside main's handling of Ctrl-C (a traceback otherwise, review F-I1).
+    from probe_cli.commands import COMMANDS
+
     parser = _Parser(prog="probe", description="Near-optimal line-probing strategies.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS:
@@ -56,7 +81,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         :data:`EXIT_OK`, :data:`EXIT_VIOLATION`, :data:`EXIT_USAGE`,
-        :data:`EXIT_UNCERTIFIED`, or 130 when interrupted.
+        :data:`EXIT_UNCERTIFIED`, :data:`EXIT_UNCHECKED`, or :data:`EXIT_INTERRUPTED`
+        (130, after one line ``probe: interrupted`` on stderr).
+
+    Notes
+    -----
+    Run as the program (``argv`` omitted, in the main thread), a Ctrl-C after the
+    command has finished or been interrupted, while the interpreter exits, ends the
+    process at once with 130 instead of a traceback from its exit handlers.
 
     Examples
     --------
@@ -75,20 +107,49 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> print(err.getvalue().strip())
     probe: error: argument --sigma: expected a positive length, got '-1'
     """
+    program = argv is None and threading.current_thread() is threading.main_thread()
+    interrupted = False
     try:
-        args = build_parser().parse_args(_attach_negative_ranges(argv))
-        return int(args.func(args) or 0)
-    except BrokenPipeError:
-        # The reader went away (``probe parts | head``): stop quietly, as Unix tools do.
-        sys.stderr.close()
-        return EXIT_OK
-    except (CliError, ValueError, OSError) as exc:
-        # ValueError covers the library's input errors (PartError, PlanError, SimError).
-        print(f"probe: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
+        try:
+            args = build_parser().parse_args(_attach_negative_ranges(argv))
+            return int(args.func(args) or 0)
+        except BrokenPipeError:
+            # The reader went away (``probe parts | head``): stop quietly, as Unix tools do.
+            sys.stderr.close()
+            return EXIT_OK
+        except (CliError, ValueError, OSError) as exc:
+            # ValueError covers the library's input errors (PartError, PlanError, SimError).
+            print(f"probe: error: {_one_line(exc)}", file=sys.stderr)
+            return EXIT_USAGE
     except KeyboardInterrupt:
+        # Outside the handlers above, so a Ctrl-C while one of them prints is caught too.
+        interrupted = True
         print("probe: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if program:
+            _exit_on_interrupt(announced=interrupted)
+
+
+def _exit_on_interrupt(announced: bool) -> None:
+    """From now on, Ctrl-C ends the process at once with 130, without a traceback.
+
+    Once :func:`main` is done, nothing is left to clean up but the interpreter's own exit
+    (thread joins, ``atexit`` handlers of multiprocessing and Dask), where a
+    KeyboardInterrupt would print "Exception ignored" tracebacks. Only for the program
+    itself: a caller of ``main()`` in process keeps its own SIGINT handling.
+    """
+    message = b"" if announced else b"probe: interrupted\n"
+
+    def end(signum, frame):
+        with contextlib.suppress(Exception):  # a write it cut may refuse a nested flush
+            sys.stdout.flush()
+        with contextlib.suppress(OSError):
+            os.write(2, message)
+        os._exit(EXIT_INTERRUPTED)
+
+    with contextlib.suppress(ValueError, OSError):
+        signal.signal(signal.SIGINT, end)
 
 
 #: Options whose value is a range LO:HI, where LO may be negative.
