@@ -27,3 +27,11 @@ def pytest_report_header(config):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def rectangle():
+    """The rectangle planned at sigma 0.3, eps 0.025: the campaigns' small test plan."""
+    from planner import Part, plan
+
+    return plan(Part.builtin("rectangle"), 0.3, 0.025)

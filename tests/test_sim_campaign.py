@@ -15,7 +15,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planner import Part, plan
 from sim.beams import NoiseModel
 from sim.campaign import read_trials, run_campaign
 from sim.errors import SimError
@@ -24,11 +23,6 @@ from sim.trial import CSV_FIELDS
 
 TRIALS = 40
 CHUNK = 6
-
-
-@pytest.fixture(scope="module")
-def rectangle():
-    return plan(Part.builtin("rectangle"), 0.3, 0.025)
 
 
 @pytest.fixture(scope="module")

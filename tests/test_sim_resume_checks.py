@@ -8,7 +8,6 @@ import shutil
 import numpy as np
 import pytest
 
-from planner import Part, plan
 from probe_cli.commands.validate import exit_code, summary_table
 from probe_cli.main import main
 from sim.beams import NoiseModel
@@ -17,11 +16,6 @@ from sim.errors import SimError
 from sim.trial import CSV_FIELDS
 
 TRIALS = 30
-
-
-@pytest.fixture(scope="module")
-def rectangle():
-    return plan(Part.builtin("rectangle"), 0.3, 0.025)
 
 
 @pytest.fixture(scope="module")
