@@ -95,8 +95,10 @@ def _over(s: Strategy) -> str:
 def plan_notes(s) -> list[str]:
     """The notes of a plan (planar or spatial) a text report prints.
 
-    All of them (what reading the part ignored or assumed, how the solver ran) but the
-    certificate's own when the report's ``certified`` row already says it.
+    What reading the part ignored or assumed, and how the solver ran, but not the
+    certificate's own when the report's ``certified`` row already says it, nor
+    ``auto``'s per-method bookkeeping ("auto: bg gave cost 3 in 0.0037 s": in the JSON,
+    noise in a report).
 
     Parameters
     ----------
@@ -112,9 +114,17 @@ def plan_notes(s) -> list[str]:
     >>> s = plan(Part([[0, 0], [10, 0], [10, 10], [5, 5], [0, 10]]), method="greedy")
     >>> s.notes[-1].startswith("certified"), plan_notes(s) == s.notes[:-1]
     (True, True)
+    >>> any(n.startswith("auto: ") for n in plan(Part.builtin("t-slot")).notes)
+    True
+    >>> plan_notes(plan(Part.builtin("t-slot")))
+    []
     """
     shown = s.certified or getattr(s, "dim", 2) == 2  # the planar table prints either note
-    return [str(n) for n in s.notes if not (shown and n == s.certificate.note)]
+    return [
+        str(n)
+        for n in s.notes
+        if not (shown and n == s.certificate.note) and not str(n).startswith("auto: ")
+    ]
 
 
 def note_lines(notes) -> list[str]:
