@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.certificate import certify_probes
-from planner.conveyor_beams import EPS_FORMULA, check_timing, scan_step, timing_eps
+from planner.conveyor_beams import EPS_FORMULA, belt_axes, resolvable_timing, scan_step
 from planner.conveyor_cover import solve_with_conflicts
 from planner.conveyor_layout import LayoutCandidates, conflict_cliques, layout_candidates
 from planner.cover import METHODS, CoverProblem
@@ -312,20 +312,29 @@ def plan_conveyor(
     frac = None if speed_tolerance is None else float(speed_tolerance)
     if frac is not None and not (math.isfinite(frac) and 0 < frac < 1):
         raise PlanError(f"speed_tolerance must be a fraction in (0, 1), got {speed_tolerance!r}")
+    belt_axes(direction_deg)  # a direction out of range is refused before any arithmetic
     step = 0.0
     if speed is not None or scan_rate is not None:
         if speed is None or scan_rate is None:
             raise PlanError("give both speed and scan_rate (or neither, with eps)")
-        check_timing(speed, scan_rate, jitter, encoder)
-        v_max = speed * (1.0 + (frac or 0.0))
-        step = scan_step(v_max, scan_rate, jitter)
+        # Range first, naming the timing inputs (1e308 leaked numpy's overflow warnings).
+        timed = resolvable_timing(
+            speed, scan_rate, jitter, encoder, part.radius, part.units, frac, eps is None
+        )
+        step = scan_step(speed * (1.0 + (frac or 0.0)), scan_rate, jitter)
         if eps is None:
-            eps = timing_eps(v_max, scan_rate, jitter, encoder)
+            eps = timed
     if eps is None:
         raise PlanError("give eps, or the timing (speed and scan_rate) that sets it")
     eps = float(eps)
     if not (math.isfinite(eps) and eps > 0):
         raise PlanError(f"eps must be a positive number, got {eps}")
+    if eps > part.radius:
+        # A reading error beyond the part's size places nothing (and overflows the hulls).
+        raise PlanError(
+            f"eps {eps:g} {part.units} is more than the part's radius ({part.radius:.4g} "
+            f"{part.units})"
+        )
     eps = resolvable_eps(eps, part.radius, part.units)
     sigma = resolvable_sigma(sigma, part.radius, part.units)
     if not (math.isfinite(min_spacing) and min_spacing >= 0):

@@ -88,6 +88,7 @@ import numpy as np
 from planner.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
 from planner.part import Part
+from planner.plan_base import EPS_FLOOR
 from planner.probes import Probe, gradients
 
 __all__ = [
@@ -97,6 +98,8 @@ __all__ = [
     "timing_eps",
     "scan_step",
     "check_timing",
+    "resolvable_timing",
+    "MAX_DEGREES",
     "crossings",
     "beam_readings",
     "crossing_reach",
@@ -109,6 +112,11 @@ EPS_FORMULA = "speed / (2 scan_rate) + speed * jitter + 1 / (2 encoder)"
 # Safety margin on the validity tests, relative (floating point only).
 _MARGIN = 1e-6
 
+#: Largest belt direction accepted, in degrees either way: beyond it the angle's float
+#: spacing grows past 1e-10 degree, and above about 1e16 no digit of it is left after
+#: the reduction modulo a turn (1e308 was accepted as some direction or other).
+MAX_DEGREES = 1e6
+
 
 def belt_axes(direction_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """The belt direction b and the lateral axis a (b turned a quarter counter-clockwise).
@@ -120,8 +128,11 @@ def belt_axes(direction_deg: float) -> tuple[np.ndarray, np.ndarray]:
     ([0.0, 1.0], [-1.0, 0.0])
     """
     deg = float(direction_deg)
-    if not math.isfinite(deg):
-        raise PlanError(f"belt direction must be a finite angle in degrees, got {direction_deg}")
+    if not (math.isfinite(deg) and abs(deg) <= MAX_DEGREES):
+        raise PlanError(
+            f"belt direction must be a finite angle within +-{MAX_DEGREES:g} degrees, "
+            f"got {direction_deg}"
+        )
     rad = math.radians(deg)
     b = np.array([math.cos(rad), math.sin(rad)])
     return b, np.array([-b[1], b[0]])
@@ -188,7 +199,8 @@ def timing_eps(
     """
     check_timing(speed, scan_rate, jitter, encoder)
     quantum = 0.5 / encoder if encoder else 0.0
-    return speed / (2.0 * scan_rate) + speed * jitter + quantum
+    # speed / scan_rate first: 2 scan_rate overflowed to inf at 1e308 and eps became 0.
+    return 0.5 * (speed / scan_rate) + speed * jitter + quantum
 
 
 def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
@@ -213,6 +225,101 @@ def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
     (0.2, 0.24)
     """
     return speed / scan_rate + 2.0 * speed * jitter
+
+
+def resolvable_timing(
+    speed: float,
+    scan_rate: float,
+    jitter: float,
+    encoder: float | None,
+    radius: float,
+    units: str = "",
+    speed_tolerance: float | None = None,
+    sets_eps: bool = True,
+    names: dict | None = None,
+) -> float | None:
+    """The eps the timing sets, once it and the scan step are known to fit the part.
+
+    Checked before any arithmetic on the part (found by review: a speed of 1e308 leaked
+    numpy's overflow warnings and was blamed on the belt angle, a scan rate of 1e308 gave
+    "eps must be a positive number, got 0.0"):
+
+    - the eps the timing sets (when it sets eps) must be resolvable, at least
+      :data:`planner.plan_base.EPS_FLOOR` times R, and at most R: a reading that
+      coarse cannot place the part at all;
+    - the scan step (:func:`scan_step`) must be below the part's diameter 2R: a beam's
+      entry and exit are at most 2R apart along the belt, so a longer step leaves no
+      beam valid.
+
+    Parameters
+    ----------
+    speed, scan_rate, jitter, encoder
+        As for :func:`timing_eps` (checked by :func:`check_timing`).
+    radius : float
+        The part radius R.
+    units : str, optional
+        For the messages.
+    speed_tolerance : float, optional
+        An unknown speed's fraction: the timing is that of the largest speed.
+    sets_eps : bool
+        False when eps is given: only the scan step is checked.
+    names : dict, optional
+        How the messages name the inputs (``{"speed": "--speed", ...}``).
+
+    Returns
+    -------
+    float or None
+        The timing's eps (None when ``sets_eps`` is False).
+
+    Raises
+    ------
+    PlanError
+        Naming the timing inputs that set the value out of range.
+
+    Examples
+    --------
+    >>> resolvable_timing(200.0, 1000.0, 0.0, None, 23.58, "mm")
+    0.1
+    >>> resolvable_timing(1e308, 1000.0, 0.0, None, 23.58, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: speed 1e+308 and scan_rate 1000 set eps 5e+304 mm, more than \
+the part's radius (23.58 mm)
+    >>> resolvable_timing(200.0, 1e308, 0.0, None, 23.58, "mm", names={"speed": "--speed"})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: --speed 200 and scan_rate 1e+308 set eps 1e-306 mm, below what \
+readings resolve (1e-12 of the part radius R = 23.58 mm)
+    """
+    check_timing(speed, scan_rate, jitter, encoder)
+    name = {k: k for k in ("speed", "scan_rate", "jitter", "encoder")} | dict(names or {})
+    unit = f" {units}" if units else ""
+    v = speed * (1.0 + (speed_tolerance or 0.0))
+    given = [f"{name['speed']} {speed:g}", f"{name['scan_rate']} {scan_rate:g}"]
+    if jitter:
+        given.append(f"{name['jitter']} {jitter:g}")
+    if encoder is not None:
+        given.append(f"{name['encoder']} {encoder:g}")
+    who = ", ".join(given[:-1]) + " and " + given[-1]
+    eps = None
+    if sets_eps:
+        eps = timing_eps(v, scan_rate, jitter, encoder)
+        if not eps <= radius:  # inf included
+            raise PlanError(
+                f"{who} set eps {eps:g}{unit}, more than the part's radius ({radius:.4g}{unit})"
+            )
+        if eps < EPS_FLOOR * radius:
+            raise PlanError(
+                f"{who} set eps {eps:g}{unit}, below what readings resolve "
+                f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
+            )
+    step = scan_step(v, scan_rate, jitter)
+    if not step < 2.0 * radius:
+        raise PlanError(
+            f"{who} set a scan step of {step:g}{unit}, more than the part's diameter "
+            f"({2 * radius:.4g}{unit}): no beam's entry and exit are a scan apart"
+        )
+    return eps
 
 
 def lateral_extent(part: Part, lateral: np.ndarray) -> tuple[float, float]:

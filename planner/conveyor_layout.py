@@ -41,7 +41,14 @@ from planner.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
 from planner.part import Part
 
-__all__ = ["LayoutCandidates", "layout_candidates", "conflict_cliques", "parse_zones", "READINGS"]
+__all__ = [
+    "LayoutCandidates",
+    "layout_candidates",
+    "conflict_cliques",
+    "parse_zones",
+    "check_grid",
+    "READINGS",
+]
 
 #: Which readings a beam contributes: every crossing, or its leading-edge entry only.
 READINGS = ("all", "entry")
@@ -249,6 +256,8 @@ def layout_candidates(
     if not (math.isfinite(resolution) and resolution > 0):
         raise PlanError(f"resolution must be a positive length, got {resolution!r}")
     h = motion_bound(sigma, parse_norm(norm))
+    if array is not None:
+        check_grid(n_beams, float(pitch), extent, h, resolution, units=part.units)
     cache: dict[float, BeamReadings] = {}
 
     def beam(o: float) -> BeamReadings:
@@ -263,6 +272,10 @@ def layout_candidates(
             math.ceil(lo / resolution - 1e-9),
             math.floor((hi - length) / resolution + 1e-9),
         )
+        # Only starts where some beam comes within h of the part can be valid: the rest
+        # of a wide zone is skipped, not walked (--zone=-1e11:1e11 stepped 1e12 offsets).
+        first = max(first, math.floor((extent[0] - h - length) / resolution) - 1)
+        last = min(last, math.ceil((extent[1] + h) / resolution) + 1)
         starts = [k * resolution for k in range(first, last + 1)]
         if array is None:
             starts = sorted(set(starts) | set(_gap_midpoints(part, a, lo, hi, h, starts)))
@@ -303,6 +316,79 @@ def layout_candidates(
         zone_list,
         float(resolution),
     )
+
+
+def check_grid(
+    array: int,
+    pitch: float,
+    extent: tuple[float, float],
+    h: float,
+    resolution: float | None = None,
+    names: dict | None = None,
+    units: str = "",
+) -> None:
+    """Refuse a light grid far wider than the part, or finer than the candidate lattice.
+
+    At most ``floor((width + 2 h) / pitch) + 1`` beams of a grid can cross the part at
+    once (width: its lateral extent; h: how far a point moves over the sigma-ball); a
+    grid of more than twice that many is refused, for its other beams never cross the
+    part at any placement worth a candidate. A pitch finer than the lattice step puts
+    more beams across the part than candidate offsets. Both are refused before any
+    beam is computed (found by review: ``--array 100000 --pitch 1`` ran for minutes).
+
+    Parameters
+    ----------
+    array : int
+        Beams per grid.
+    pitch : float
+    extent : (float, float)
+        The part's lateral extent (:func:`planner.conveyor_beams.lateral_extent`).
+    h : float
+        The sigma-ball's motion bound.
+    resolution : float, optional
+        Lattice step of the candidate offsets (default: :func:`layout_candidates`'s).
+    names : dict, optional
+        How the messages name ``array`` and ``pitch`` (``{"array": "--array", ...}``).
+    units : str, optional
+        For the messages.
+
+    Raises
+    ------
+    PlanError
+
+    Examples
+    --------
+    >>> check_grid(8, 2.0, (0.0, 25.0), 0.4, 0.125)  # 13 beams can cross: fine
+    >>> check_grid(100000, 1.0, (0.0, 25.0), 0.4, 0.125)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: array 100000 at pitch 1 spans 99999, more than twice the part's \
+width across the belt (25): at most 26 of its beams cross the part at once; use 52 or fewer
+    >>> check_grid(8, 0.01, (0.0, 25.0), 0.4, 0.125, names={"pitch": "--pitch"})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: --pitch 0.01 is finer than the candidate offsets' step (0.125, \
+1/200 of the part's width across the belt by default)
+    """
+    name = {"array": "array", "pitch": "pitch"} | dict(names or {})
+    unit = f" {units}" if units else ""
+    width = extent[1] - extent[0]
+    if resolution is None:
+        resolution = width / _DEFAULT_OFFSETS
+    if pitch < resolution:
+        raise PlanError(
+            f"{name['pitch']} {pitch:g}{unit} is finer than the candidate offsets' step "
+            f"({resolution:g}{unit}, 1/{_DEFAULT_OFFSETS} of the part's width across the belt by "
+            "default)"
+        )
+    crossing = math.floor((width + 2.0 * h) / pitch) + 1
+    if array > 2 * crossing:
+        raise PlanError(
+            f"{name['array']} {array} at {name['pitch']} {pitch:g} spans "
+            f"{(array - 1) * pitch:g}{unit}, more than twice the part's width across the belt "
+            f"({width:.4g}{unit}): at most {crossing} of its beams cross the part at once; "
+            f"use {2 * crossing} or fewer"
+        )
 
 
 def _gap_midpoints(part: Part, lateral, lo: float, hi: float, h: float, lattice) -> list:
