@@ -10,7 +10,10 @@ the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and 
 (and the plan's options), and refuses by name every other option given
 (:data:`VALIDATE_APPLIES`), so that none is dropped without a word; ``plan`` and
 ``compare`` with ``--conveyor`` likewise refuse what they do not apply (``--dxf``,
-``--max-probes``, ``--k``, ...).
+``--max-probes``, ``--k``, ...), and without ``--conveyor`` every conveyor option is
+refused by name (a probe plan takes none). Timing and grids are range-checked, naming
+the options, before any arithmetic (:func:`planner.conveyor_beams.resolvable_timing`,
+:func:`planner.conveyor_layout.check_grid`).
 """
 
 from __future__ import annotations
@@ -21,10 +24,18 @@ import math
 from pathlib import Path
 
 from planner.conveyor import ConveyorPlan, plan_conveyor
-from planner.conveyor_beams import EPS_FORMULA
+from planner.conveyor_beams import (
+    EPS_FORMULA,
+    MAX_DEGREES,
+    belt_axes,
+    lateral_extent,
+    resolvable_timing,
+)
 from planner.conveyor_compare import compare_conveyor, comparison_markdown
 from planner.conveyor_io import conveyor_plan_to_json, load_conveyor_plan
+from planner.conveyor_layout import check_grid
 from planner.conveyor_plot import plot_conveyor
+from planner.displacement import motion_bound, parse_norm
 from planner.part import Part
 from probe_cli import options
 from probe_cli.errors import CliError
@@ -85,6 +96,27 @@ _WHY_NOT = {
 }
 
 
+# The timing inputs as the command line names them, for the planner's range messages.
+_TIMING_FLAGS = {
+    "speed": "--speed",
+    "scan_rate": "--scan-rate",
+    "jitter": "--jitter",
+    "encoder": "--encoder",
+}
+
+_GRID_FLAGS = {"array": "--array", "pitch": "--pitch"}
+
+
+def _direction(text: str) -> float:
+    deg = options.finite_float(text)
+    # Beyond this the angle's digits are lost to its reduction modulo a turn (1e308 ran).
+    if abs(deg) > MAX_DEGREES:
+        raise argparse.ArgumentTypeError(
+            f"expected an angle within +-{MAX_DEGREES:g} degrees, got {text!r}"
+        )
+    return deg
+
+
 def _zone(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in text.split(":"))
@@ -114,11 +146,19 @@ def add_conveyor_options(p: argparse.ArgumentParser) -> None:
     True
     >>> given_options(ns)  # what the command line gave, in its order
     ('conveyor', 'speed', 'zone')
+
+    Without ``--conveyor`` they are refused by name (a probe plan would drop them):
+
+    >>> from probe_cli.main import build_parser
+    >>> build_parser().parse_args(["plan", "l-bracket", "--array", "8"])
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --array needs --conveyor DEG
     """
     g = p.add_argument_group("conveyor layouts (with --conveyor DEG)")
     g.add_argument(
         "--conveyor",
-        type=options.finite_float,
+        type=_direction,
         metavar="DEG",
         help="plan fixed beams across a belt running at DEG degrees in the part's frame",
     )
@@ -143,6 +183,37 @@ def add_conveyor_options(p: argparse.ArgumentParser) -> None:
         "--readings", default="all", choices=["all", "entry"], help="crossings used per beam"
     )
     _record_given(p)
+    _refuse_without_conveyor(p)
+
+
+def _refuse_without_conveyor(p: argparse.ArgumentParser) -> None:
+    """Make ``p`` refuse, once parsed, a conveyor option given without ``--conveyor``.
+
+    Without ``--conveyor`` the command makes a probe plan, which takes none of them:
+    ``--speed 200`` or ``--array 8`` was silently dropped (found by review). The check
+    is on the parsed options, not in an action: ``--conveyor`` may come after them.
+    """
+    cls = type(p)
+    if getattr(cls, "_needs_conveyor", False):
+        return
+    if cls not in _NEEDS_CONVEYOR:
+
+        def parse_known_args(self, args=None, namespace=None):
+            ns, rest = cls.parse_known_args(self, args, namespace)
+            if getattr(ns, "conveyor", None) is None:
+                for dest in given_options(ns):
+                    if dest in CONVEYOR_DESTS:
+                        self.error(f"--{dest.replace('_', '-')} needs --conveyor DEG")
+            return ns, rest
+
+        _NEEDS_CONVEYOR[cls] = type(
+            cls.__name__, (cls,), {"parse_known_args": parse_known_args, "_needs_conveyor": True}
+        )
+    p.__class__ = _NEEDS_CONVEYOR[cls]
+
+
+# One checking subclass per parser class, as for the recording actions below.
+_NEEDS_CONVEYOR: dict[type, type] = {}
 
 
 def _record_given(p: argparse.ArgumentParser) -> None:
@@ -236,6 +307,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     ------
     CliError
         ``--array`` without ``--pitch`` (or the reverse), or a mesh part.
+    planner.errors.PlanError
+        Timing or a grid out of range for the part, naming the options (a speed whose
+        eps is more than the part's radius, a grid far wider than the part, ...).
 
     Examples
     --------
@@ -263,6 +337,17 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     eps = None if timed and (args.eps is None or args.eps is eps_default) else args.eps
     args.eps = eps
     options.resolve_lengths(args, part.units)
+    if timed:
+        # The planner checks the same, naming its parameters: here the options are named.
+        resolvable_timing(
+            args.speed, args.scan_rate, args.jitter, args.encoder, part.radius, part.units,
+            args.speed_tolerance, args.eps is None, names=_TIMING_FLAGS,
+        )  # fmt: skip
+    if args.array is not None:
+        # As the planner will, before any beam is computed, naming the options.
+        extent = lateral_extent(part, belt_axes(args.conveyor)[1])
+        h = motion_bound(args.sigma, parse_norm(args.norm))
+        check_grid(args.array, args.pitch, extent, h, names=_GRID_FLAGS, units=part.units)
     return plan_conveyor(
         part,
         args.conveyor,
