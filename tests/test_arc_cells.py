@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -9,6 +11,8 @@ from hypothesis import strategies as st
 from planner.arc_cells import ArcCellProbes
 from planner.arc_model import ArcReadingModel
 from planner.part import Part
+
+CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"
 
 
 def _reading(p, s, ell, q, r, centroid, R):
@@ -124,7 +128,7 @@ def test_hypothesis_random_arcs(cx, cy, r, offset, angle, w, rho, seed):
 def test_cycloid_plan_cells():
     from planner import plan
 
-    part = Part.from_file("/work/shared/data/cad2d/125_cycloidal.DXF")
+    part = Part.from_file(CYCLOID)
     sigma, eps = 0.5 / 25.4, 0.025 / 25.4
     s = plan(part, sigma, eps)
     feats = [part.boundary[p.feature] for p in s.probes]

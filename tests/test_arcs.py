@@ -265,7 +265,8 @@ def test_motion_bound_is_what_validity_uses():
 # -- simulation meshes the arcs ------------------------------------------------------
 @pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
 def test_pybullet_reads_the_arcs_within_eps_over_20(name):
-    pytest.importorskip("pybullet")
+    import pybullet  # noqa: F401  (declared: never skipped)
+
     from sim.scene import Scene
 
     # A coarse polygon (chords sag 0.02): the mesh must refine it, or readings err ~0.02.
@@ -306,7 +307,8 @@ def test_reading_model_of_an_arc_plan_is_the_arc_model():
 
 @pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
 def test_curved_parts_validate_without_violations(name, tmp_path):
-    pytest.importorskip("pybullet")
+    import pybullet  # noqa: F401  (declared: never skipped)
+
     from sim.campaign import run_campaign
 
     s = plan(_part(name), sigma=0.3, eps=0.025, tolerance=1e-6)

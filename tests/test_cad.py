@@ -425,7 +425,8 @@ def test_cycloidal_certified_plan_names_the_largest_sigma_and_validates(tmp_path
     # The certificate is a bound the trivial one (the ball's diameter) does not give.
     assert s.gamma <= s.gamma_certified < 2 * s.sigma
     # And it holds in pybullet.
-    pytest.importorskip("pybullet")
+    import pybullet  # noqa: F401  (declared: never skipped)
+
     from sim.campaign import run_campaign
 
     summary = run_campaign(s, 1000, tmp_path / "run", 0, workers=1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,6 +34,8 @@ from planner.displacement import gamma, norm_values
 from planner.estimate import ReadingModel
 from planner.interval import Interval
 from planner.raycast import sample_ball
+
+CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 
@@ -393,7 +396,7 @@ def test_coupled_bound_with_per_cell_arc_rows_survives_the_adversary():
     from planner.arc_model import PlanModel
     from planner.certificate_coupled import coupled_gamma_of
 
-    part = Part.from_file("/work/shared/data/cad2d/125_cycloidal.DXF")
+    part = Part.from_file(CYCLOID)
     s = plan(part, sigma=0.5 / 25.4 / 4, eps=0.025 / 25.4)
     g = coupled_gamma_of(s)
     assert s.gamma <= g < 2 * s.sigma

@@ -10,11 +10,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
-
 from probe_cli import main
 
-CAD = Path("/work/shared/data/cad2d")
+CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
 NO_UNITS = "note  the file gives no units: millimetres assumed"
 TWO_SQUARES = "MULTIPOLYGON (((0 0, 10 0, 10 10, 0 10, 0 0)), ((20 0, 25 0, 25 5, 20 5, 20 0)))"
 # A tetrahedron as ASCII STL: the format has no units at all.
@@ -60,7 +58,6 @@ def _run(argv, capsys) -> str:
     return capsys.readouterr().out
 
 
-@pytest.mark.skipif(not (CAD / "sliding-base.dxf").exists(), reason="shared CAD data absent")
 def test_plan_of_a_drawing_says_which_loops_it_ignored(capsys):
     # sliding-base.dxf holds four plates; the plan probes one of them.
     out = _run(["plan", str(CAD / "sliding-base.dxf"), "--method", "greedy"], capsys)
@@ -137,3 +134,11 @@ def test_stored_plan_reports_the_notes_of_its_file(tmp_path, capsys):
     assert "note  2 polygons in the file; the largest is the part" in notes
     # The certified row says the certificate; its note is not repeated.
     assert not any(n.startswith("note  certified") for n in notes)
+
+
+def test_validate_of_a_drawing_says_which_loops_it_ignored(tmp_path, capsys):
+    argv = ["validate", str(CAD / "sliding-base.dxf"), "--method", "greedy", "--trials", "20"]
+    out = _run([*argv, "--out", str(tmp_path / "v")], capsys)
+    notes = _notes(out)
+    assert "note  7 other closed loop(s) outside the outline ignored" in notes
+    assert not any(n.startswith("note  auto: ") for n in notes)

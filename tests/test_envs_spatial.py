@@ -394,7 +394,8 @@ def test_active_observations_stay_in_the_space(kwargs, actions, seed):
 
 
 def test_a_pybullet_data_part_by_its_path_plans_to_its_target():
-    pybullet_data = pytest.importorskip("pybullet_data")
+    import pybullet_data
+
     path = Path(pybullet_data.getDataPath()) / "differential" / "diff_carrier.stl"
     env = SpatialProbePlacementEnv(parts=[str(path)], sigma=0.5)  # millimetres
     rows = evaluate(env, PlannerGreedyPolicy("greedy"), episodes=2, seed=0)

@@ -203,7 +203,8 @@ def test_summary_json_is_the_returned_summary(full_run):
 
 
 def test_dask_executor_gives_the_same_rows_in_the_same_order(rectangle, full_run, tmp_path):
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (declared in [test])
+
     full, _ = full_run
     run_campaign(
         rectangle, TRIALS, tmp_path, seed=7, workers=2, progress=False, chunk=7, executor="dask"
@@ -229,7 +230,8 @@ def test_validate_cli_writes_outputs_and_rejects_bad_input(tmp_path, capsys):
 
 
 def test_unreachable_dask_address_is_one_line_exit_2(tmp_path, capsys):
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (declared in [test])
+
     from probe_cli.main import main
 
     argv = ["validate", "rectangle", "--trials", "5", "--executor", "dask"]
@@ -308,9 +310,10 @@ def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_pa
     """A scheduler started apart (as ``dask scheduler`` / ``dask worker`` would), then
     ``probe validate --executor dask --dask-address`` from a shell: the same rows as a
     local run, in trial order, and the cluster is left running for its owner."""
-    distributed = pytest.importorskip("distributed")
     import subprocess
     import sys
+
+    import distributed
 
     plan_path = tmp_path / "plan.json"
     rectangle.save(plan_path)
@@ -409,8 +412,8 @@ def test_chunks_are_equal_and_full_for_one_worker_and_balanced_for_several():
 
 
 def test_clusters_started_here_run_with_the_campaign_configuration():
-    distributed = pytest.importorskip("distributed")
     import dask
+    import distributed
 
     from sim.executors import DASK_CONFIG, local_cluster
 
@@ -427,9 +430,10 @@ _MMAP = "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_"
 def test_a_cluster_started_beside_another_prints_no_port_warning():
     """Dask's scheduler takes port 8787 for its HTTP routes unless told otherwise, and a
     second cluster on the host (two campaigns at once) warned that it was in use."""
-    pytest.importorskip("distributed")
     import socket
     import warnings
+
+    import distributed  # noqa: F401  (declared in [test])
 
     from sim.executors import local_cluster
 

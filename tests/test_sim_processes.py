@@ -62,7 +62,7 @@ def _wait_for_rows(csv_path: Path, proc: subprocess.Popen, rows: int, timeout: f
 @pytest.mark.parametrize("executor", ["local", "dask"])
 def test_workers_end_when_the_campaign_is_killed(tmp_path, executor):
     if executor == "dask":
-        pytest.importorskip("distributed")
+        import distributed  # noqa: F401  (declared in [test])
     script = textwrap.dedent(
         f"""
         from planner import Part, plan

@@ -232,7 +232,7 @@ def test_campaign_columns_summary_and_resume(block, tmp_path):
 @pytest.mark.parametrize("executor", ["local", pytest.param("dask", marks=pytest.mark.slow)])
 def test_rows_do_not_depend_on_workers_or_executor(block, tmp_path, executor):
     if executor == "dask":
-        pytest.importorskip("distributed")
+        import distributed  # noqa: F401  (declared in [test])
     one = run_campaign(block, 24, tmp_path / "one", seed=1, progress=False, chunk=8)
     two = run_campaign(
         block, 24, tmp_path / "two", seed=1, progress=False, chunk=8, workers=2, executor=executor

@@ -23,7 +23,7 @@ from planner.strategy import Strategy, load_plan
 from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_plan_options, add_stored_plan, plan_from_args
 from probe_cli.errors import CliError
-from probe_cli.output import report_stream, write_text
+from probe_cli.output import note_lines, plan_notes, report_stream, write_text
 from sim.beams import MODES, NOISE_KINDS, NoiseModel
 from sim.defaults import EXECUTORS, POSE_MODES
 
@@ -366,5 +366,8 @@ def run(args: argparse.Namespace) -> int:
     dest = report_stream(args.json)
     print(summary_table(summary), file=dest)
     print(f"wrote {out}/plan.json, trials.csv, summary.json and plots", file=dest)
+    # What reading the part ignored or assumed (as plan's report says it).
+    for line in note_lines(plan_notes(s)):
+        print(line, file=dest)
     write_text(json.dumps(summary, indent=1, allow_nan=False), args.json)
     return exit_code(summary)
