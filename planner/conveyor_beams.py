@@ -224,7 +224,8 @@ def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
     >>> scan_step(200.0, 1000.0), round(scan_step(200.0, 1000.0, jitter=1e-4), 12)
     (0.2, 0.24)
     """
-    return speed / scan_rate + 2.0 * speed * jitter
+    # 2 (speed jitter), not (2 speed) jitter: 2 * 1e308 overflowed, and inf * 0 is nan.
+    return speed / scan_rate + 2.0 * (speed * jitter)
 
 
 def resolvable_timing(

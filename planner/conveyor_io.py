@@ -27,10 +27,11 @@ import numpy as np
 
 from planner.certificate import certify_probes
 from planner.conveyor import SCHEMA, ConveyorPlan, layout_gamma
-from planner.conveyor_beams import beam_readings, check_timing, scan_step
+from planner.conveyor_beams import beam_readings, resolvable_timing, scan_step
 from planner.displacement import parse_norm
 from planner.errors import PartError, PlanError
 from planner.part import Part
+from planner.plan_base import resolvable_eps, resolvable_sigma
 
 __all__ = [
     "conveyor_plan_to_json",
@@ -153,10 +154,20 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
         raise PlanError(f"plan: missing or malformed field ({exc})") from None
     if len(part.vertices) != len(pd["vertices"]):
         raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
+    # As plan_conveyor refuses them, before any arithmetic: a hand-edited eps of 1e308 or
+    # 1e-320 leaked numpy's divide warnings from the hull.
+    eps = resolvable_eps(eps, part.radius, part.units)
+    sigma = resolvable_sigma(sigma, part.radius, part.units)
+    if eps > part.radius:
+        raise PlanError(
+            f"plan: eps {eps:g} {part.units} is more than the part's radius "
+            f"({part.radius:.4g} {part.units})"
+        )
     step = 0.0
     if timing["speed"] is not None:
-        check_timing(timing["speed"], timing["scan_rate"], timing["jitter"] or 0.0,
-                     timing["encoder"])  # fmt: skip
+        resolvable_timing(timing["speed"], timing["scan_rate"], timing["jitter"] or 0.0,
+                          timing["encoder"], part.radius, part.units,
+                          timing["speed_tolerance"], sets_eps=False)  # fmt: skip
         v = timing["speed"] * (1.0 + (timing["speed_tolerance"] or 0.0))
         step = scan_step(v, timing["scan_rate"], timing["jitter"] or 0.0)
     probes, kinds, speed, beams = [], [], [], []

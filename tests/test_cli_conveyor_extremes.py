@@ -110,3 +110,34 @@ def test_wide_zone_is_cut_to_the_part():
     near = layout_candidates(part, 30.0, 0.3, zones=[(-100.0, 100.0)], resolution=1.0)
     far = layout_candidates(part, 30.0, 0.3, zones=[(-1e11, 1e11)], resolution=1.0)
     assert [o.tolist() for o in far.offsets] == [o.tolist() for o in near.offsets]
+
+
+@pytest.mark.parametrize(
+    "where, key, value, match",
+    [
+        (None, "eps", 1e308, "eps 1e\\+308 mm is more than the part's radius"),
+        (None, "eps", 1e-320, "below what readings resolve"),
+        (None, "sigma", 1e-300, "below what poses resolve"),
+        (
+            "conveyor",
+            "speed",
+            1e308,
+            r"speed 1e\+308 and scan_rate 1000 set a scan step of 1e\+305",
+        ),
+        ("conveyor", "direction_deg", 1e308, "belt direction must be a finite angle within"),
+    ],
+)
+def test_stored_plan_out_of_range_is_refused_without_warnings(where, key, value, match):
+    # A hand-edited plan file: eps 1e308 or 1e-320 leaked numpy's divide warnings, a
+    # speed of 1e308 and a sigma of 1e-300 were accepted.
+    import json
+
+    from planner.conveyor_io import conveyor_plan_from_json, conveyor_plan_to_json
+
+    plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    data = json.loads(conveyor_plan_to_json(plan))
+    (data if where is None else data[where])[key] = value
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(PlanError, match=match):
+            conveyor_plan_from_json(data)
