@@ -51,12 +51,19 @@ def _short(value: object, limit: int = 40) -> str:
 def signed_area(v: np.ndarray) -> float:
     """Shoelace area of an (N, 2) outline: positive when counter-clockwise.
 
+    Computed relative to the first vertex: in absolute coordinates the products grow
+    with the distance from the origin and cancel, so a 10 x 5 outline at 1e8 read 48 and
+    at 1e9 "no area"; the differences of nearby coordinates are exact.
+
     Examples
     --------
     >>> signed_area(np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]))
     1.0
+    >>> signed_area(np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 5.0], [0.0, 5.0]]) + 1e9)
+    50.0
     """
-    x, y = v[:, 0], v[:, 1]
+    d = v - v[:1]  # v[:1], not v[0]: an empty array stays empty (area 0)
+    x, y = d[:, 0], d[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
