@@ -11,8 +11,12 @@ transforms, nested blocks, scaling, rotation and mirroring included (ezdxf's
 Pieces are joined into loops where their ends meet within a tolerance relative to the
 drawing's size (:data:`JOIN_TOLERANCE` of its bounding-box diagonal, stated in a note),
 by a graph of end clusters (scipy's KD-tree, networkx's Eulerian circuits) rather than
-by hand-written chaining. The largest loop is the part; loops inside it are holes
-(reported: a probe from outside never meets them); other loops are reported too.
+by hand-written chaining. An entity drawn twice (the same geometry either direction,
+within the join tolerance: common in CAD exports) is dropped first, with a note, since
+its copy would make every end it touches a branch. The largest loop is the part; loops
+inside it are holes (reported: a probe from outside never meets them); other loops are
+reported too. A drawing that does not close is refused naming what is wrong: the gap
+between the nearest unjoined ends, or where three or more ends meet.
 
 Units come from ``$INSUNITS`` (every code mapped, :data:`planner.units.INSUNITS`),
 then ``$MEASUREMENT``; a drawing that declares neither needs ``units``.
@@ -39,6 +43,8 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from planner.errors import PartError
@@ -309,6 +315,27 @@ def _check(control: np.ndarray, where: str, tol: float) -> None:
         )
 
 
+def _end_clusters(pieces: list[np.ndarray], tolerance: float) -> np.ndarray:
+    """The cluster of each end (piece ``i`` has ends ``2 i`` and ``2 i + 1``).
+
+    Pairs within ``tolerance`` by a KD-tree; clusters are their connected components.
+    """
+    ends = np.vstack([[p[0], p[-1]] for p in pieces])
+    # Coincident ends first become one point: an entity copied n times would otherwise
+    # give n^2 pairs (20,000 copies of a LINE: 8e8 pairs, out of memory).
+    points, inverse = np.unique(ends, axis=0, return_inverse=True)
+    pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
+    links = coo_matrix(
+        (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points))
+    )
+    _, label = connected_components(links, directed=False)
+    label = label[inverse.ravel()]
+    # Numbered in order of each cluster's first end, as before: the numbers pick where
+    # a loop starts, so the vertex order of a part (its edge numbers in a plan) is kept.
+    _, first = np.unique(label, return_index=True)
+    return np.argsort(np.argsort(first))[label]
+
+
 def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndarray], int]:
     """Join polyline pieces whose ends meet within ``tolerance`` into closed loops.
 
@@ -338,14 +365,7 @@ def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndar
     >>> len(loops), len(loops[0]), dangling
     (1, 4, 0)
     """
-    ends = np.vstack([[p[0], p[-1]] for p in pieces])
-    pairs = cKDTree(ends).query_pairs(tolerance, output_type="ndarray")
-    links = nx.Graph()
-    links.add_nodes_from(range(len(ends)))
-    links.add_edges_from(pairs.tolist())
-    cluster = np.empty(len(ends), dtype=int)
-    for c, members in enumerate(nx.connected_components(links)):
-        cluster[list(members)] = c
+    cluster = _end_clusters(pieces, tolerance)
     graph = nx.MultiGraph()
     for i in range(len(pieces)):
         graph.add_edge(int(cluster[2 * i]), int(cluster[2 * i + 1]), key=i)
@@ -369,13 +389,118 @@ def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndar
     return loops, dangling
 
 
-def _nearest_open_ends(pieces: list[np.ndarray], tolerance: float) -> float:
-    """The smallest distance between two ends that were not joined (for the message)."""
+def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, int]:
+    """The pieces without those drawn again (either direction, within ``tolerance``).
+
+    CAD exports often hold an entity twice (AutoCAD has OVERKILL for it); the copy adds
+    no geometry but gives its ends a third and fourth neighbour, so the loop joining
+    would see a branch and refuse the outline. Two pieces are the same when their ends
+    are in the same clusters (or both are closed) and each lies within ``tolerance`` of
+    the other everywhere, not only at the vertices (a bowtie has a square's vertices).
+    The first of each group of copies is kept; returns the pieces and how many were
+    dropped.
+    """
+    if len(pieces) < 2:
+        return pieces, 0
+    # Copies have bounding boxes within the tolerance of each other: a cheap first cut.
+    # Equal boxes are grouped before the KD-tree counts neighbours, so n copies of one
+    # entity cost n tests, not n^2 (20,000 copied squares took 85 s that way).
+    boxes = np.array([np.concatenate([p.min(axis=0), p.max(axis=0)]) for p in pieces])
+    unique, inverse, counts = np.unique(boxes, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    tree = cKDTree(unique)
+    near = tree.query_ball_point(unique, tolerance, p=np.inf, return_length=True)
+    crowded = np.flatnonzero((counts[inverse] > 1) | (near[inverse] > 1))
+    if not crowded.size:
+        return pieces, 0
+    order = np.argsort(inverse, kind="stable")
+    members = np.split(order, np.cumsum(counts)[:-1])  # the pieces of each unique box
+    ends = _end_clusters(pieces, tolerance).reshape(-1, 2)
+    dropped: set[int] = set()
+    for i in crowded.tolist():
+        if i in dropped:
+            continue  # its copies were compared with the piece it copies: n copies, n tests
+        boxes_near = tree.query_ball_point(unique[inverse[i]], tolerance, p=np.inf)
+        partners = np.concatenate([members[k] for k in boxes_near]).tolist()
+        closed = ends[i, 0] == ends[i, 1]
+        line = None
+        for j in partners:
+            if j <= i or j in dropped:
+                continue
+            # Open pieces: the same two end clusters, either way round. Closed pieces may
+            # start anywhere on their loop, so their ends say nothing.
+            if closed != (ends[j, 0] == ends[j, 1]):
+                continue
+            if not closed and sorted(ends[i]) != sorted(ends[j]):
+                continue
+            a, b = pieces[i], pieces[j]
+            if a.shape == b.shape and (np.array_equal(a, b) or np.array_equal(a, b[::-1])):
+                dropped.add(j)  # the usual copy, point for point: no geometry needed
+                continue
+            line = shapely.LineString(a) if line is None else line
+            other = shapely.LineString(b)
+            # Vertex-to-line distances first (never above the true ones: a sound
+            # rejection), then the buffers, exact along the edges too.
+            if shapely.hausdorff_distance(line, other) > tolerance:
+                continue
+            if line.buffer(tolerance).covers(other) and other.buffer(tolerance).covers(line):
+                dropped.add(j)
+    return [p for k, p in enumerate(pieces) if k not in dropped], len(dropped)
+
+
+def _why_no_loop(pieces: list[np.ndarray], tolerance: float, units: str) -> str:
+    """What keeps the pieces from closing, for the message: gaps, then branches."""
+    cluster = _end_clusters(pieces, tolerance)
     ends = np.vstack([[p[0], p[-1]] for p in pieces])
-    dist, _ = cKDTree(ends).query(ends, k=min(len(ends), 3))
-    d = np.atleast_2d(dist)[:, 1:]
-    d = d[d > tolerance]
-    return float(d.min()) if d.size else math.inf
+    degree = np.bincount(cluster)  # a closed piece puts both its ends in one cluster
+    why = []
+    lone = np.flatnonzero(degree[cluster] == 1)
+    if lone.size:
+        # The gap to close is between two ends that meet nothing; with one such end (the
+        # rest branch), the nearest end of another cluster (its own holds only itself).
+        among = ends[lone] if lone.size > 1 else ends
+        dist, idx = cKDTree(among).query(ends[lone], k=2)
+        k = int(np.argmin(dist[:, 1]))
+        gap, other = float(dist[k, 1]), among[idx[k, 1]]
+        why.append(
+            f"{_count(lone.size, 'end')} meet{'s' if lone.size == 1 else ''} no other end, "
+            f"the nearest unjoined ends {gap:.3g} {units} apart: {_point(ends[lone[k]])} "
+            f"and {_point(other)}"
+        )
+    branch = np.flatnonzero(degree > 2)
+    if branch.size:
+        c = int(branch[np.argmax(degree[branch])])
+        at = ends[int(np.flatnonzero(cluster == c)[0])]
+        lead = "" if lone.size else "every end meets another, but "
+        more = f" ({_count(branch.size, 'such point')})" if branch.size > 1 else ""
+        why.append(
+            f"{lead}{int(degree[c])} ends meet at {_point(at)}{more}: a branch, or a piece "
+            "drawn over part of another"
+        )
+    if not why:  # every end meets exactly one other: the loops are too short
+        why.append("the pieces close only into loops of fewer than 3 points")
+    return "; ".join(why)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _point(p: np.ndarray) -> str:
+    return f"({p[0]:.6g}, {p[1]:.6g})"
+
+
+def _loop_area(loop: np.ndarray) -> float:
+    """The area a loop encloses, also when it crosses itself (its signed area may cancel).
+
+    A bowtie's two lobes cancel in the signed area: counted as degenerate, the outline
+    was refused as "no closed loop encloses any area" instead of by its crossing.
+    """
+    area = abs(signed_area(loop))
+    polygon = shapely.Polygon(loop - loop[0])  # relative: exact for far-off drawings
+    if polygon.is_valid:
+        return area
+    return float(shapely.make_valid(polygon).area)
 
 
 def outline_from_pieces(
@@ -405,7 +530,8 @@ def outline_from_pieces(
     Raises
     ------
     PartError
-        No closed loop (naming the nearest unjoined ends), or none enclosing area.
+        No closed loop (naming the nearest gap between unjoined ends, or where three
+        or more ends meet), or none enclosing area; the outline crossing itself.
 
     Examples
     --------
@@ -422,19 +548,23 @@ def outline_from_pieces(
     allpts = np.vstack(pieces)
     size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0
     join = JOIN_TOLERANCE * size
+    pieces, copies = _drop_duplicates(pieces, join)
+    copied = f"{copies} duplicate entit{'y' if copies == 1 else 'ies'} dropped"
     loops, dangling = join_loops(pieces, join)
     if not loops:
-        gap = _nearest_open_ends(pieces, join)
+        also = f" ({copied})" if copies else ""
         raise PartError(
-            f"no closed loop: {len(pieces)} pieces do not join end to end into an outline "
-            f"(nearest unjoined ends {gap:.3g} {units} apart; joined within {join:.3g} {units})"
+            f"no closed loop: {len(pieces)} pieces{also} do not join end to end into an "
+            f"outline ({_why_no_loop(pieces, join, units)}; joined within {join:.3g} {units})"
         )
-    # Zero-area loops (a polyline drawn back over itself) bound nothing.
-    flat = [lp for lp in loops if abs(signed_area(lp)) <= (join * size) or len(lp) < 3]
-    loops = [lp for lp in loops if abs(signed_area(lp)) > (join * size) and len(lp) >= 3]
+    # Zero-area loops (a polyline drawn back over itself) bound nothing; a loop that
+    # crosses itself does bound area and is refused by name if it is the outline.
+    areas = [_loop_area(lp) for lp in loops]
+    flat = [a for a in areas if a <= join * size]
+    loops = [lp for lp, a in zip(loops, areas, strict=True) if a > join * size]
+    areas = [a for a in areas if a > join * size]
     if not loops:
         raise PartError(f"no closed loop encloses any area ({len(flat)} degenerate loop(s))")
-    areas = [abs(signed_area(lp)) for lp in loops]
     best = int(np.argmax(areas))
     outer = shapely.Polygon(loops[best])
     inside = [
@@ -449,6 +579,8 @@ def outline_from_pieces(
         f"loops joined where ends meet within {join:.3g} {units} "
         f"({JOIN_TOLERANCE:g} of the drawing's size)",
     ]
+    if copies:
+        notes.append(f"{copied}: the same geometry drawn again, either direction")
     if inside:
         notes.append(f"{len(inside)} hole(s) ignored: a probe from outside never meets a hole")
     if others:
