@@ -44,6 +44,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -409,18 +410,88 @@ def local_cluster(workers: int):
     False
     """
     import dask
-    from distributed import LocalCluster
+    from distributed import LocalCluster, SpecCluster
 
-    with dask.config.set(DASK_CONFIG):
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,  # no dashboard (its periodic work would cost workers)
-            # The scheduler's small HTTP server (health, metrics) still starts: on a port
-            # of its own, or a second cluster on this host warns that 8787 is taken.
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-        )
+    # Every SpecCluster registers itself here first thing in its constructor (distributed's
+    # atexit hook closes what is left in it).
+    clusters, children = set(SpecCluster._instances), _children()
+    try:
+        with dask.config.set(DASK_CONFIG):
+            return LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,  # no dashboard (its periodic work would cost workers)
+                # The scheduler's small HTTP server (health, metrics) still starts: on a port
+                # of its own, or a second cluster on this host warns that 8787 is taken.
+                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            )
+    except BaseException as exc:
+        # Ctrl-C (or a failure) mid start-up: the constructor never returned, so nobody
+        # holds the half-started cluster; left alone, its workers ran on and distributed's
+        # atexit hook printed a 28-line AssertionError (review F-D1). The constructor's
+        # frames hold it too: cleared (the traceback keeps its lines), so that it and its
+        # failed start-up tasks are collected while logging is off.
+        traceback.clear_frames(exc.__traceback__)
+        _close_quietly(list(set(SpecCluster._instances) - clusters), children)
+        raise
+
+
+def _children() -> set:
+    """This process's live multiprocessing children (Dask's nanny starts its workers so)."""
+    import multiprocessing
+
+    return set(multiprocessing.active_children())
+
+
+#: Seconds a cluster torn down after an interrupt is given to close before its workers
+#: are killed (a clean close of two workers takes ~1 s; Dask's own wait is 4 s per nanny).
+_QUIET_CLOSE_S = 3.0
+
+
+def _close_quietly(doomed: list, children: set) -> None:
+    """Tear down after an interrupt or a failed start: quick, silent, no process left.
+
+    ``doomed`` lists the clients and clusters to close, in order; it is emptied, so that
+    once closed they are collected here, while logging is still off (the caller keeps no
+    other reference). Logging is off meanwhile: a half-started cluster logs heartbeat
+    failures, nanny warnings and "Task exception was never retrieved" as it goes, none
+    of it news to someone who pressed Ctrl-C. Errors of the close itself are swallowed
+    (it is cleanup of something already given up), and every process started since
+    ``children`` was taken is killed and reaped, so none outlives the command, not even
+    as a zombie.
+    """
+    import gc
+    import logging
+
+    previous = logging.root.manager.disable
+    logging.disable(logging.CRITICAL)
+    try:
+        for thing in doomed:
+            with contextlib.suppress(Exception):
+                # The loop's tasks that failed as the start-up was cut short say so when
+                # collected, which may be after logging is back on: not on this loop.
+                thing.loop.asyncio_loop.set_exception_handler(_ignore_loop_errors)
+            with contextlib.suppress(Exception):
+                thing.close(timeout=_QUIET_CLOSE_S)
+            # Closed or not, distributed's atexit hook is not to try again (and print).
+            if hasattr(thing, "shutdown_on_close"):
+                thing.shutdown_on_close = False
+        thing = None
+        doomed.clear()
+        for proc in _children() - children:
+            with contextlib.suppress(Exception):
+                proc.kill()
+        for proc in _children() - children:
+            with contextlib.suppress(Exception):
+                proc.join(_TERMINATE_WAIT_S)
+        gc.collect()  # failed tasks of the stopped loop report themselves when collected
+    finally:
+        logging.disable(previous)
+
+
+def _ignore_loop_errors(loop, context) -> None:
+    """An asyncio exception handler that reports nothing (a loop being given up)."""
 
 
 def _refused(address: str) -> None:
@@ -456,22 +527,21 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
         raise SimError(
             "the dask executor needs dask.distributed: pip install 'probe-testbed[dask]'"
         ) from None
-    cluster = None
+    cluster = client = None
+    children = _children()
     try:
-        if address:
-            _refused(address)
-            client = Client(address, timeout="5s")
-        else:
-            cluster = local_cluster(workers)
-            with dask.config.set(DASK_CONFIG):
-                client = Client(cluster)
-            # Our workers are our children: they end with us (a no-op for remote ones).
-            client.run(watch_parent, os.getpid())
-    except (OSError, TimeoutError) as exc:
-        if cluster is not None:
-            cluster.close()
-        raise SimError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-    try:
+        try:
+            if address:
+                _refused(address)
+                client = Client(address, timeout="5s")
+            else:
+                cluster = local_cluster(workers)
+                with dask.config.set(DASK_CONFIG):
+                    client = Client(cluster)
+                # Our workers are our children: they end with us (a no-op for remote ones).
+                client.run(watch_parent, os.getpid())
+        except (OSError, TimeoutError) as exc:
+            raise SimError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         # Every thread of every worker (scheduler_info lists only the first few workers).
         n = max(1, sum(client.nthreads().values()))
         init_f = client.scatter(init, broadcast=True)
@@ -488,7 +558,15 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
 
         run.workers = n  # what the scheduler has, whatever --workers said
         yield run
-    finally:
+    except BaseException:
+        # Interrupted (or failed) anywhere, start-up included: close without Dask's
+        # tracebacks and log lines, and leave no worker process behind.
+        doomed = [x for x in (client, cluster) if x is not None]
+        client = cluster = None
+        _close_quietly(doomed, children)
+        raise
+    try:
         client.close()
+    finally:
         if cluster is not None:
             cluster.close()
