@@ -3,7 +3,8 @@
 Exit codes: 0 success; 1 a validation broke the certified bound; 2 bad input;
 3 validation ran but the plan has no finite certificate; 4 validation ran but no trial
 was checked (every trial was unbounded: it read too few probes to fix the pose);
-130 interrupted (Ctrl-C, at any moment: one line ``probe: interrupted``, no traceback).
+130 interrupted (Ctrl-C at any moment, once the interpreter itself has started, ~50 ms:
+one line ``probe: interrupted``, no traceback).
 
 This module imports only the standard library at import time: the subcommands (numpy,
 scipy, shapely, pybullet: about two seconds) are imported by :func:`main`, inside its
@@ -13,6 +14,7 @@ handling of Ctrl-C, so an interrupt while they load is reported like any other.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import os
 import signal
@@ -86,7 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Notes
     -----
-    Run as the program (``argv`` omitted, in the main thread), a Ctrl-C after the
+    While it runs, in the main thread, a Ctrl-C is noted as well as raised, so that the
+    error it may turn into on its way up (in a C extension's import, say) is reported as
+    the interrupt it is. Run as the program (``argv`` omitted), a Ctrl-C after the
     command has finished or been interrupted, while the interpreter exits, ends the
     process at once with 130 instead of a traceback from its exit handlers.
 
@@ -108,7 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe: error: argument --sigma: expected a positive length, got '-1'
     """
     program = argv is None and threading.current_thread() is threading.main_thread()
-    interrupted = False
+    interrupts: list[int] = []
+    previous = _catch_interrupts(interrupts)
     try:
         try:
             args = build_parser().parse_args(_attach_negative_ranges(argv))
@@ -118,17 +123,70 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stderr.close()
             return EXIT_OK
         except (CliError, ValueError, OSError) as exc:
+            if interrupts:
+                raise  # an interrupt some library turned into another error: see below
             # ValueError covers the library's input errors (PartError, PlanError, SimError).
             print(f"probe: error: {_one_line(exc)}", file=sys.stderr)
             return EXIT_USAGE
-    except KeyboardInterrupt:
+    except BaseException as exc:
         # Outside the handlers above, so a Ctrl-C while one of them prints is caught too.
-        interrupted = True
+        # Any error after a Ctrl-C is its doing: one that lands in a C extension's import
+        # comes out as that import's error (numpy: "ImportError: PyCapsule_Import could
+        # not import module datetime"), not as KeyboardInterrupt.
+        if not (interrupts or isinstance(exc, KeyboardInterrupt)):
+            raise
+        interrupts.append(signal.SIGINT)
         print("probe: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        if program:
-            _exit_on_interrupt(announced=interrupted)
+        if previous is not None and program:
+            _exit_on_interrupt(announced=bool(interrupts))
+            if interrupts:
+                _exit_interrupted()
+        elif previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _exit_interrupted() -> None:
+    """End the program now with :data:`EXIT_INTERRUPTED`, as a normal exit would end it.
+
+    After some interrupts main catches, the interpreter still ends the process by SIGINT
+    (status -2), whatever ``sys.exit`` said: 4 of 10 interrupts 0.5 s into ``probe
+    parts`` ended so, after "probe: interrupted" (it keeps a note of a KeyboardInterrupt
+    that went unhandled in code run from C, such as an extension's import). Hence the
+    exit done here: other threads joined and exit handlers run as at a normal exit,
+    standard streams flushed, then ``os._exit``.
+    """
+    main_thread = threading.current_thread()
+    for thread in threading.enumerate():
+        if thread is not main_thread and not thread.daemon:
+            thread.join()
+    with contextlib.suppress(Exception):
+        atexit._run_exitfuncs()  # what the interpreter's own exit would run now
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(EXIT_INTERRUPTED)
+
+
+def _catch_interrupts(seen: list[int]):
+    """Note every SIGINT in ``seen`` (still raising KeyboardInterrupt); the old handler.
+
+    None, and nothing set, outside the main thread (only it may set signal handlers) or
+    when SIGINT is not Python's to handle (ignored, as in a background job).
+    """
+
+    def note(signum, frame):
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous in (signal.SIG_IGN, signal.SIG_DFL, None):
+        return None
+    signal.signal(signal.SIGINT, note)
+    return previous
 
 
 def _exit_on_interrupt(announced: bool) -> None:
