@@ -20,6 +20,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Sequence
 
 from probe_cli.errors import CliError
@@ -147,6 +148,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGINT, previous)
 
 
+#: Seconds an interrupted program waits for its other (non-daemon) threads to end.
+_THREAD_WAIT_S = 5.0
+
+
 def _exit_interrupted() -> None:
     """End the program now with :data:`EXIT_INTERRUPTED`, as a normal exit would end it.
 
@@ -155,12 +160,15 @@ def _exit_interrupted() -> None:
     parts`` ended so, after "probe: interrupted" (it keeps a note of a KeyboardInterrupt
     that went unhandled in code run from C, such as an extension's import). Hence the
     exit done here: other threads joined and exit handlers run as at a normal exit,
-    standard streams flushed, then ``os._exit``.
+    standard streams flushed, then ``os._exit``. A thread still busy after
+    :data:`_THREAD_WAIT_S` is left (the command's own cleanup is done: it ran in the
+    ``finally`` blocks the interrupt went through).
     """
     main_thread = threading.current_thread()
+    deadline = time.monotonic() + _THREAD_WAIT_S
     for thread in threading.enumerate():
         if thread is not main_thread and not thread.daemon:
-            thread.join()
+            thread.join(max(0.0, deadline - time.monotonic()))
     with contextlib.suppress(Exception):
         atexit._run_exitfuncs()  # what the interpreter's own exit would run now
     for stream in (sys.stdout, sys.stderr):

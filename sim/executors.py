@@ -449,7 +449,7 @@ def _children() -> set:
 _QUIET_CLOSE_S = 3.0
 
 
-def _close_quietly(doomed: list, children: set) -> None:
+def _close_quietly(doomed: list, children: set, mute_workers: bool = False) -> None:
     """Tear down after an interrupt or a failed start: quick, silent, no process left.
 
     ``doomed`` lists the clients and clusters to close, in order; it is emptied, so that
@@ -459,7 +459,8 @@ def _close_quietly(doomed: list, children: set) -> None:
     of it news to someone who pressed Ctrl-C. Errors of the close itself are swallowed
     (it is cleanup of something already given up), and every process started since
     ``children`` was taken is killed and reaped, so none outlives the command, not even
-    as a zombie.
+    as a zombie. With ``mute_workers``, the clients' workers turn their logging off first
+    (closed while running a chunk, each logged a CancelledError warning).
     """
     import gc
     import logging
@@ -467,6 +468,10 @@ def _close_quietly(doomed: list, children: set) -> None:
     previous = logging.root.manager.disable
     logging.disable(logging.CRITICAL)
     try:
+        for thing in doomed if mute_workers else ():
+            if hasattr(thing, "run"):  # a Client; the timeout goes to its sync, not to run
+                with contextlib.suppress(Exception):
+                    thing.run(_mute_logging, on_error="ignore", callback_timeout=1.0)
         for thing in doomed:
             with contextlib.suppress(Exception):
                 # The loop's tasks that failed as the start-up was cut short say so when
@@ -488,6 +493,13 @@ def _close_quietly(doomed: list, children: set) -> None:
         gc.collect()  # failed tasks of the stopped loop report themselves when collected
     finally:
         logging.disable(previous)
+
+
+def _mute_logging() -> None:
+    """Turn this process's logging off (a worker about to be closed)."""
+    import logging
+
+    logging.disable(logging.CRITICAL)
 
 
 def _ignore_loop_errors(loop, context) -> None:
@@ -562,8 +574,9 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
         # Interrupted (or failed) anywhere, start-up included: close without Dask's
         # tracebacks and log lines, and leave no worker process behind.
         doomed = [x for x in (client, cluster) if x is not None]
+        ours = cluster is not None  # workers to silence too: ours, about to be closed
         client = cluster = None
-        _close_quietly(doomed, children)
+        _close_quietly(doomed, children, mute_workers=ours)
         raise
     try:
         client.close()
