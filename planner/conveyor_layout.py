@@ -55,6 +55,8 @@ READINGS = ("all", "entry")
 
 #: Default lattice: this many candidate offsets across the part's lateral extent.
 _DEFAULT_OFFSETS = 200
+# Least and largest beam cost (see _zone_costs).
+_COST_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +169,13 @@ def _zone_costs(beam_cost, n_zones: int) -> np.ndarray:
     )
     if costs.shape != (n_zones,) or not (np.isfinite(costs).all() and (costs > 0).all()):
         raise PlanError(f"beam_cost must be a positive number or one per zone ({n_zones})")
+    # Costs are relative; beyond this range the cover's sums and ratios over- and
+    # underflowed (1e308 and 1e-308 leaked numpy's warnings).
+    if not ((costs >= _COST_RANGE[0]) & (costs <= _COST_RANGE[1])).all():
+        raise PlanError(
+            f"beam_cost must lie between {_COST_RANGE[0]:g} and {_COST_RANGE[1]:g} (costs are "
+            f"relative: scale them), got {', '.join(f'{c:g}' for c in costs)}"
+        )
     return np.array(costs, float)
 
 
@@ -234,7 +243,7 @@ def layout_candidates(
     >>> layout_candidates(part, 30.0, 0.3, zones=[(100, 200)])
     Traceback (most recent call last):
     ...
-    planner.errors.PlanError: no valid beam in the zones for belt direction 30 deg ...
+    planner.errors.PlanError: no zone reaches the part: across a belt at 30 deg it spans ...
     """
     if readings not in READINGS:
         raise PlanError(f"readings must be one of {', '.join(READINGS)}, got {readings!r}")
@@ -267,6 +276,7 @@ def layout_candidates(
         return cache[key]
 
     probes, kinds, speed, groups, offsets, ignored, per_beam, costs, spans = ([] for _ in range(9))
+    walked = False
     for zi, (lo, hi) in enumerate(zone_list):
         first, last = (
             math.ceil(lo / resolution - 1e-9),
@@ -277,6 +287,7 @@ def layout_candidates(
         first = max(first, math.floor((extent[0] - h - length) / resolution) - 1)
         last = min(last, math.ceil((extent[1] + h) / resolution) + 1)
         starts = [k * resolution for k in range(first, last + 1)]
+        walked = walked or bool(starts)
         if array is None:
             starts = sorted(set(starts) | set(_gap_midpoints(part, a, lo, hi, h, starts)))
         for o0 in starts:
@@ -298,6 +309,11 @@ def layout_candidates(
             per_beam.append(rows)
             costs.append(costs_by_zone[zi])
             spans.append((o0, o0 + length))
+    if not walked:
+        raise PlanError(
+            f"no zone reaches the part: across a belt at {float(direction_deg):g} deg it spans "
+            f"offsets {extent[0]:.6g} to {extent[1]:.6g}"
+        )
     if not groups:
         raise PlanError(
             f"no valid beam in the zones for belt direction {float(direction_deg):g} deg "
@@ -380,6 +396,14 @@ width across the belt (25): at most 26 of its beams cross the part at once; use 
             f"{name['pitch']} {pitch:g}{unit} is finer than the candidate offsets' step "
             f"({resolution:g}{unit}, 1/{_DEFAULT_OFFSETS} of the part's width across the belt by "
             "default)"
+        )
+    if pitch > width + 2.0 * h:
+        # One beam at a time crosses the part: single beams are the same layout, and the
+        # grid's span walked a lattice of 1e300 / step offsets (--pitch 1e300 hung).
+        raise PlanError(
+            f"{name['pitch']} {pitch:g}{unit} is wider than the part across the belt "
+            f"({width + 2.0 * h:.4g}{unit} with its motion): no two of the grid's beams cross "
+            "it at once; plan single beams instead"
         )
     crossing = math.floor((width + 2.0 * h) / pitch) + 1
     if array > 2 * crossing:

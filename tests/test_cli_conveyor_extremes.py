@@ -141,3 +141,21 @@ def test_stored_plan_out_of_range_is_refused_without_warnings(where, key, value,
         warnings.simplefilter("error")
         with pytest.raises(PlanError, match=match):
             conveyor_plan_from_json(data)
+
+
+def test_grid_pitch_wider_than_the_part_is_refused(capsys, recwarn):
+    # One beam at a time crosses the part; the grid's 1e300 span was walked step by step.
+    argv = ["plan", "l-bracket", *BELT, "--array", "2", "--pitch", "1e300"]
+    _refused(capsys, recwarn, argv, "--pitch 1e+300", "wider than the part", "single beams")
+
+
+@pytest.mark.parametrize("cost", ["1e308", "1e-308"])
+def test_beam_cost_out_of_range_is_refused(capsys, recwarn, cost):
+    argv = ["plan", "l-bracket", *BELT, "--beam-cost", cost]
+    _refused(capsys, recwarn, argv, "beam_cost must lie between")
+
+
+def test_zone_off_the_part_says_so(capsys, recwarn):
+    # It blamed the vertices ("every candidate offset passes too near a vertex").
+    argv = ["plan", "l-bracket", *BELT, "--zone=100:200"]
+    _refused(capsys, recwarn, argv, "no zone reaches the part", "-13.6808 to 28.1908")
