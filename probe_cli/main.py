@@ -118,6 +118,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             args = build_parser().parse_args(_attach_negative_ranges(argv))
+            from probe_cli.output import check_outputs_spare_inputs  # imports the planner
+
+            check_outputs_spare_inputs(args)  # never write over the part or plan read
             return int(args.func(args) or 0)
         except BrokenPipeError:
             # The reader went away (``probe parts | head``): stop quietly, as Unix tools do.

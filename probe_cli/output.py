@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -9,7 +10,14 @@ from typing import TextIO
 from planner.strategy import Strategy
 from probe_cli.errors import CliError
 
-__all__ = ["write_text", "report_stream", "plan_table", "plan_notes", "note_lines"]
+__all__ = [
+    "write_text",
+    "report_stream",
+    "plan_table",
+    "plan_notes",
+    "note_lines",
+    "check_outputs_spare_inputs",
+]
 
 
 def report_stream(json_dest: str | None) -> TextIO:
@@ -80,6 +88,62 @@ def write_text(text: str, dest: str | None) -> None:
         path.write_text(text + "\n", encoding="utf-8")
     except OSError as exc:
         raise CliError(f"cannot write {dest}: {exc.strerror}") from None
+
+
+#: Options naming a file a command writes, and those naming a file it reads.
+_OUTPUTS = ("json", "dxf", "plot")
+_INPUTS = ("part", "plan")
+
+
+def check_outputs_spare_inputs(args) -> None:
+    """Refuse an output file that is one of the command's input files.
+
+    ``probe plan part.json --json part.json`` replaced the part with its plan, and
+    ``--dxf`` onto the drawing replaced the drawing (found by review; a data loss with
+    exit 0). Paths are compared as files (:func:`os.path.samefile`), so another
+    spelling of the same file is caught too.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line; options it lacks are skipped.
+
+    Raises
+    ------
+    CliError
+        One line naming the option and the input it would overwrite.
+
+    Examples
+    --------
+    >>> import argparse, os, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     part = os.path.join(tmp, "sq.json")
+    ...     _ = open(part, "w").write("{}")
+    ...     check_outputs_spare_inputs(argparse.Namespace(part=part, json="-"))
+    ...     again = os.path.join(tmp, ".", "sq.json")
+    ...     check_outputs_spare_inputs(argparse.Namespace(part=part, json=again))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --json .../sq.json is the part file itself: it would be overwritten
+    """
+    inputs = []
+    for name in _INPUTS:
+        value = getattr(args, name, None)
+        if isinstance(value, str) and os.path.isfile(value):
+            inputs.append((name, value))
+    for option in _OUTPUTS:
+        dest = getattr(args, option, None)
+        if not isinstance(dest, str) or dest == "-" or not os.path.exists(dest):
+            continue
+        for name, value in inputs:
+            try:
+                same = os.path.samefile(dest, value)
+            except OSError:
+                continue
+            if same:
+                raise CliError(
+                    f"--{option} {dest} is the {name} file itself: it would be overwritten"
+                )
 
 
 def _pt(v) -> str:

@@ -220,3 +220,18 @@ def test_refusals_name_the_problem(argv, expected, tmp_path, capsys, recwarn):
     err = capsys.readouterr().err
     assert err.startswith("probe: error: ") and err.count("\n") == 1 and expected in err
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_an_output_that_is_the_input_file_is_refused_and_the_input_kept(tmp_path, capsys):
+    """Found by review: ``--json part.json`` replaced the part with its plan, and
+    ``--dxf`` onto the drawing replaced the drawing, with exit 0."""
+    part = tmp_path / "sq.json"
+    text = '{"name": "sq", "units": "mm", "vertices": [[0, 0], [10, 0], [10, 10], [0, 10]]}'
+    part.write_text(text)
+    other_spelling = str(tmp_path / "." / "sq.json")
+    for option, dest in [("--json", str(part)), ("--json", other_spelling), ("--dxf", str(part))]:
+        assert main(["plan", str(part), option, dest]) == 2
+        err = capsys.readouterr().err
+        assert "is the part file itself: it would be overwritten" in err and err.count("\n") == 1
+        assert part.read_text() == text
+    assert main(["plan", str(part), "--json", str(tmp_path / "plan.json")]) == 0
