@@ -243,7 +243,7 @@ def layout_candidates(
     >>> layout_candidates(part, 30.0, 0.3, zones=[(100, 200)])
     Traceback (most recent call last):
     ...
-    planner.errors.PlanError: no zone reaches the part: across a belt at 30 deg it spans ...
+    planner.errors.PlanError: no valid beam in the zones: none reaches the part, which across ...
     """
     if readings not in READINGS:
         raise PlanError(f"readings must be one of {', '.join(READINGS)}, got {readings!r}")
@@ -311,8 +311,8 @@ def layout_candidates(
             spans.append((o0, o0 + length))
     if not walked:
         raise PlanError(
-            f"no zone reaches the part: across a belt at {float(direction_deg):g} deg it spans "
-            f"offsets {extent[0]:.6g} to {extent[1]:.6g}"
+            f"no valid beam in the zones: none reaches the part, which across a belt at "
+            f"{float(direction_deg):g} deg spans offsets {extent[0]:.6g} to {extent[1]:.6g}"
         )
     if not groups:
         raise PlanError(

@@ -158,4 +158,4 @@ def test_beam_cost_out_of_range_is_refused(capsys, recwarn, cost):
 def test_zone_off_the_part_says_so(capsys, recwarn):
     # It blamed the vertices ("every candidate offset passes too near a vertex").
     argv = ["plan", "l-bracket", *BELT, "--zone=100:200"]
-    _refused(capsys, recwarn, argv, "no zone reaches the part", "-13.6808 to 28.1908")
+    _refused(capsys, recwarn, argv, "none reaches the part", "-13.6808 to 28.1908")
