@@ -660,7 +660,7 @@ def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
     Raises
     ------
     PlanError
-        ``eps`` below :data:`EPS_FLOOR` times R.
+        ``eps`` below :data:`EPS_FLOOR` times R, or not below R.
 
     Examples
     --------
@@ -671,6 +671,14 @@ def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
     ...
     planner.errors.PlanError: eps=9.99989e-321 mm is below what readings resolve (1e-12 ...
     """
+    if not eps < radius:
+        # Beyond R a reading says nothing of the pose (found by review: --eps 1e308 was
+        # refused as "target Gamma must be a positive number, got inf").
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"eps={eps:g}{unit} is not below the part radius R = {radius:g}{unit}: "
+            "readings that loose say nothing of the pose"
+        )
     return _above_floor("eps", "readings", eps, radius, units)
 
 

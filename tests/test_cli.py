@@ -207,6 +207,8 @@ NAN_STL = (
         (["plan", "triangle", "--sigma", "1e-150"], "sigma=1e-150 mm is below what poses"),
         (["plan", "triangle", "--sigma", "1e-200"], "sigma=1e-200 mm is below what poses"),
         (["plan", "mesh:tetrahedron", "--sigma", "1e-200"], "below what poses resolve"),
+        # Found by review: "target Gamma must be a positive number, got inf".
+        (["plan", "l-bracket", "--eps", "1e308"], "eps=1e+308 mm is not below the part radius"),
     ],
 )
 def test_refusals_name_the_problem(argv, expected, tmp_path, capsys, recwarn):
