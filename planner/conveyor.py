@@ -329,12 +329,8 @@ def plan_conveyor(
     eps = float(eps)
     if not (math.isfinite(eps) and eps > 0):
         raise PlanError(f"eps must be a positive number, got {eps}")
-    if eps > part.radius:
-        # A reading error beyond the part's size places nothing (and overflows the hulls).
-        raise PlanError(
-            f"eps {eps:g} {part.units} is more than the part's radius ({part.radius:.4g} "
-            f"{part.units})"
-        )
+    # Not below R: a reading error beyond the part's size places nothing (and overflows
+    # the hulls); below 1e-12 R: readings do not resolve it.
     eps = resolvable_eps(eps, part.radius, part.units)
     sigma = resolvable_sigma(sigma, part.radius, part.units)
     if not (math.isfinite(min_spacing) and min_spacing >= 0):

@@ -156,13 +156,11 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
         raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
     # As plan_conveyor refuses them, before any arithmetic: a hand-edited eps of 1e308 or
     # 1e-320 leaked numpy's divide warnings from the hull.
-    eps = resolvable_eps(eps, part.radius, part.units)
-    sigma = resolvable_sigma(sigma, part.radius, part.units)
-    if eps > part.radius:
-        raise PlanError(
-            f"plan: eps {eps:g} {part.units} is more than the part's radius "
-            f"({part.radius:.4g} {part.units})"
-        )
+    try:  # eps below 1e-12 R or not below R, sigma below 1e-12 R
+        eps = resolvable_eps(eps, part.radius, part.units)
+        sigma = resolvable_sigma(sigma, part.radius, part.units)
+    except PlanError as exc:
+        raise PlanError(f"plan: {exc}") from None
     step = 0.0
     if timing["speed"] is not None:
         resolvable_timing(timing["speed"], timing["scan_rate"], timing["jitter"] or 0.0,

@@ -99,7 +99,7 @@ def test_planner_names_the_timing_without_warnings():
             plan_conveyor(part, 20.0, 0.3, speed=1e308, scan_rate=1000.0)
         with pytest.raises(PlanError, match="belt direction must be a finite angle within"):
             plan_conveyor(part, 1e308, 0.3, speed=200.0, scan_rate=1000.0)
-        with pytest.raises(PlanError, match="eps 1e\\+308 mm is more than the part's radius"):
+        with pytest.raises(PlanError, match="eps=1e\\+308 mm is not below the part radius"):
             plan_conveyor(part, 20.0, 0.3, eps=1e308)
 
 
@@ -115,7 +115,7 @@ def test_wide_zone_is_cut_to_the_part():
 @pytest.mark.parametrize(
     "where, key, value, match",
     [
-        (None, "eps", 1e308, "eps 1e\\+308 mm is more than the part's radius"),
+        (None, "eps", 1e308, "eps=1e\\+308 mm is not below the part radius"),
         (None, "eps", 1e-320, "below what readings resolve"),
         (None, "sigma", 1e-300, "below what poses resolve"),
         (
