@@ -63,9 +63,10 @@ def _interrupt(proc: subprocess.Popen) -> str:
 
 
 def test_the_exit_codes_of_main_are_those_the_commands_return():
-    from probe_cli.commands import validate
+    from probe_cli.commands.validate import exit_code
 
-    assert EXIT_UNCHECKED == validate.EXIT_UNCHECKED == 4
+    unbounded = {"violations": 0, "certified": True, "trials": 5, "unbounded": 5}
+    assert exit_code(unbounded) == EXIT_UNCHECKED == 4
     assert EXIT_INTERRUPTED == 130
 
 

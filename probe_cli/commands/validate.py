@@ -236,17 +236,13 @@ def summary_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-#: The exit code of a campaign none of whose trials could be checked (all unbounded).
-EXIT_UNCHECKED = 4
-
-
 def exit_code(summary: dict) -> int:
     """0 all within the certified bound, 1 a violation, 3 no finite certificate, 4 no
     trial checked.
 
     A trial that read fewer probes than the pose has coordinates is held to no bound
     (``unbounded``): the others' verdict stands (0 or 1), but a campaign of such trials
-    alone checked nothing and is no pass (:data:`EXIT_UNCHECKED`). A plan without a
+    alone checked nothing and is no pass (:data:`probe_cli.main.EXIT_UNCHECKED`). A plan without a
     certificate says so first (3), whatever its trials read.
 
     Examples
@@ -261,13 +257,15 @@ def exit_code(summary: dict) -> int:
     >>> exit_code({**ok, "unbounded": 199}), exit_code({**ok, "unbounded": 200})
     (0, 4)
     """
+    from probe_cli.main import EXIT_OK, EXIT_UNCERTIFIED, EXIT_UNCHECKED, EXIT_VIOLATION
+
     if summary["violations"]:
-        return 1
+        return EXIT_VIOLATION
     if summary.get("certified") is False:
-        return 3
+        return EXIT_UNCERTIFIED
     if summary.get("trials") and summary.get("unbounded") == summary["trials"]:
         return EXIT_UNCHECKED
-    return 0
+    return EXIT_OK
 
 
 #: Most worker processes one machine is asked for, per core.
