@@ -27,6 +27,7 @@ from probe_cli.errors import CliError
 
 __all__ = [
     "main",
+    "raise_if_interrupted",
     "build_parser",
     "EXIT_OK",
     "EXIT_VIOLATION",
@@ -113,7 +114,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe: error: argument --sigma: expected a positive length, got '-1'
     """
     program = argv is None and threading.current_thread() is threading.main_thread()
-    interrupts: list[int] = []
+    if program:
+        # multiprocessing's resource tracker (a process of its own, started with these
+        # options) cleans up what a Ctrl-C left, and says so on our stderr: that is the
+        # interrupt's doing, and "probe: interrupted" says it.
+        sys.warnoptions.append("ignore:resource_tracker:UserWarning")
+    interrupts = _INTERRUPTS
+    interrupts.clear()
     previous = _catch_interrupts(interrupts)
     try:
         try:
@@ -121,6 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             from probe_cli.output import check_outputs_spare_inputs  # imports the planner
 
             check_outputs_spare_inputs(args)  # never write over the part or plan read
+            raise_if_interrupted()
             return int(args.func(args) or 0)
         except BrokenPipeError:
             # The reader went away (``probe parts | head``): stop quietly, as Unix tools do.
@@ -180,6 +188,30 @@ def _exit_interrupted() -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
+#: The SIGINTs :func:`main` has seen while it runs.
+_INTERRUPTS: list[int] = []
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C came while :func:`main` runs and was swallowed.
+
+    A Ctrl-C that lands inside a C extension's import can come out as an ImportError,
+    which a library's ``try: import x / except ImportError`` then ignores: the command
+    went on (found in testing: a million-trial campaign started after the interrupt).
+    Called after the heavy imports, before long work starts.
+
+    Examples
+    --------
+    >>> raise_if_interrupted()  # no interrupt seen
+    """
+    if _INTERRUPTS:
+        raise KeyboardInterrupt
+
+
+def _quiet(unraisable) -> None:
+    """An unraisable-exception hook that says nothing (after an interrupt)."""
+
+
 def _catch_interrupts(seen: list[int]):
     """Note every SIGINT in ``seen`` (still raising KeyboardInterrupt); the old handler.
 
@@ -189,6 +221,10 @@ def _catch_interrupts(seen: list[int]):
 
     def note(signum, frame):
         seen.append(signum)
+        # Objects the interrupt leaves half-built still run their __del__ and report
+        # what they lack ("Exception ignored in: BulletClient.__del__ ..."): the
+        # interrupt is the one thing to say.
+        sys.unraisablehook = _quiet
         raise KeyboardInterrupt
 
     if threading.current_thread() is not threading.main_thread():

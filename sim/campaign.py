@@ -279,6 +279,12 @@ class _NoBar:
 def _progress(total: int, enabled: bool):
     if not enabled or total == 0:
         return _NoBar()
+    import threading
+
     from tqdm import tqdm
 
+    # tqdm's default lock is a multiprocessing one, which starts a resource tracker
+    # process: Ctrl-C at the wrong moment left it warning of a leaked semaphore. Only
+    # this process draws the bar, so a thread lock is enough.
+    tqdm.set_lock(threading.RLock())
     return tqdm(total=total, unit="trial", desc="trials", leave=False)

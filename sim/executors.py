@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import logging
 import os
 import signal
 import sys
@@ -96,6 +97,9 @@ DASK_CONFIG = {
     # are glibc's own adaptive ceilings; a variable already in the environment wins.
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 1 << 25,
     "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 1 << 24,
+    # Workers log warnings and worse, not Dask's INFO chatter ("Received 'close-stream'
+    # ... closing" on a campaign's stderr after Ctrl-C).
+    "distributed.nanny.pre-spawn-environ.DASK_LOGGING__DISTRIBUTED": "warning",
 }
 
 
@@ -541,6 +545,9 @@ def _dask(workers: int, address: str | None, init: WorkerInit) -> Iterator[Runne
         ) from None
     cluster = client = None
     children = _children()
+    # The scheduler of a LocalCluster, its nannies and the client live here: errors only
+    # (a torn-down campaign's workers otherwise log "exit status was already read").
+    logging.getLogger("distributed").setLevel(logging.ERROR)
     try:
         try:
             if address:

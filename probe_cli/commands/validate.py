@@ -162,8 +162,10 @@ def validate(
     >>> sorted(p.name for p in out.glob("*.json")), (out / "plan.png").exists()
     (['campaign.json', 'plan.json', 'summary.json'], True)
     """
+    from probe_cli.main import raise_if_interrupted
     from sim.campaign import plot_campaign, read_trials, run_campaign
 
+    raise_if_interrupted()  # one that the imports above swallowed: see there
     summary = run_campaign(
         s,
         trials,
