@@ -18,7 +18,7 @@ a few hundred curved-surface candidates can take a minute, the cutting planes a 
 
 The pybullet_data meshes are read from the installed package (slivers kept; microtaur
 meshes are in metres and are converted to mm). Writes ``runs/bench/spatial.json``.
-Usage: python scripts/bench_spatial.py [--method greedy] [--quick] [--cut-hull] [--only A,B]
+Usage: python scripts/bench_spatial.py [--method auto] [--quick] [--cut-hull] [--only A,B]
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def load(kind: str, name: str, units: str | None) -> Mesh:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--method", default="greedy")
+    ap.add_argument("--method", default="auto", help="the cover (default: what probe plan runs)")
     ap.add_argument("--sigma", type=float, default=0.5)
     ap.add_argument("--eps", type=float, default=0.025)
     ap.add_argument("--quick", action="store_true", help="skip the largest meshes")
