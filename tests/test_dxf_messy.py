@@ -200,7 +200,10 @@ def test_any_shuffled_polygon_with_copied_edges_loads_with_the_copies_counted(se
     rng = np.random.default_rng(seed)
     # A star-shaped polygon (distinct vertices at sorted angles) as one piece per edge.
     ang = np.sort(rng.uniform(0, 2 * np.pi, n))
-    if np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi])).min() < 1e-2:
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    # Simple only if every gap is below a half turn: an edge across a wider one passes
+    # the origin's far side and can cross another (seed 447, n 5 did).
+    if gaps.min() < 1e-2 or gaps.max() > 0.9 * np.pi:
         return
     poly = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(5, 10, n)[:, None]
     pieces = [np.array([poly[k], poly[(k + 1) % n]]) for k in range(n)]
