@@ -1,27 +1,32 @@
 # Two entry points for a fresh machine: `make demo` and `make test`.
 PYTHON ?= python3
-VENV := .venv
+VENV ?= .venv
+# Tested versions of every dependency: installs reproduce (`make lock` refreshes the file;
+# `make test-latest` runs the suite against the newest releases in a venv of its own).
+CONSTRAINTS ?= requirements/lock.txt
 # pytest-xdist processes: one per logical core (`make test TEST_WORKERS=0` runs in-process).
 TEST_WORKERS ?= logical
 BIN := $(VENV)/bin
+PIP_CONSTRAINTS := $(if $(CONSTRAINTS),-c $(CONSTRAINTS))
 
-.PHONY: demo test test-fast lint bench clean
+.PHONY: demo test test-fast test-latest lint bench lock clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-# A stamp per extras set, so the install reruns when pyproject.toml changes.
-$(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e .
+# A stamp per extras set, so the install reruns when pyproject.toml or the lock changes.
+$(VENV)/.installed: pyproject.toml $(CONSTRAINTS) | $(BIN)/python
+	$(BIN)/pip install --quiet $(PIP_CONSTRAINTS) -e .
 	touch $@
 
-$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e '.[test,dev]'
+$(VENV)/.installed-test: pyproject.toml $(CONSTRAINTS) | $(BIN)/python
+	$(BIN)/pip install --quiet $(PIP_CONSTRAINTS) -e '.[test,dev]'
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
 	$(BIN)/probe demo --out runs/demo
+	@echo "Run the command line as $(BIN)/probe (or 'source $(BIN)/activate', then 'probe --help')."
 
 test: $(VENV)/.installed-test
 	$(BIN)/ruff check .
@@ -33,6 +38,21 @@ test-fast: $(VENV)/.installed-test
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not slow"
 
+# The suite against today's newest releases, unconstrained, in a venv of its own.
+test-latest:
+	$(MAKE) test VENV=.venv-latest CONSTRAINTS=
+
+# Re-resolve the newest releases in a scratch venv and record them as the tested set.
+lock:
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/pip install --quiet --upgrade pip
+	.venv-lock/bin/pip install --quiet -e '.[test,dev]'
+	@mkdir -p requirements
+	( echo "# Tested versions (make lock); make demo, make test and CI install with pip -c this file."; \
+	  .venv-lock/bin/pip freeze --exclude-editable | grep -v '^pip==' ) > $(CONSTRAINTS)
+	rm -rf .venv-lock
+
 bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_sim.py
@@ -42,4 +62,4 @@ bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/thesis_claims.py
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) .venv-latest runs .pytest_cache

@@ -45,7 +45,9 @@ from planner.defaults import DEFAULT_NORM
 from planner.displacement import gamma, norm_values, rank, vertices
 from planner.errors import PlanError
 from planner.peers_design import (  # re-exported: the peers' names stay here
+    _TIE,
     _crit_logdet,
+    _first_best,
     _info,
     _with_each,
     a_optimal,
@@ -154,7 +156,7 @@ def max_min_order(
         base = _info(G, chosen)
         logdets = _crit_logdet(_with_each(base, G[rest]))
         if not chosen or rank(G[chosen]) < d - 1:
-            pick = int(rest[int(np.argmax(logdets))])
+            pick = int(rest[_first_best(logdets)])
         else:
             pick = _max_min_step(G, chosen, rest, logdets, eps, norm)
         chosen.append(pick)
@@ -234,9 +236,19 @@ def best_addition(
             break
         j = int(rest[i])
         key = (gamma(G[[*chosen, j]], eps, norm), float(second[i]), j)
-        if key < best_key:
+        if _before(key, best_key):
             best_key, pick = key, j
     return pick, best_key[0]
+
+
+def _before(key: tuple, best: tuple) -> bool:
+    """Whether ``key`` (Gamma, tiebreak, index) beats ``best``: values within ``_TIE`` of
+    each other are tied, so rounding never decides between equal candidates."""
+    for a, b in zip(key, best, strict=True):
+        if math.isinf(a) or math.isinf(b) or abs(a - b) > _TIE * max(1.0, abs(b)):
+            if a != b:
+                return a < b
+    return False
 
 
 def swap_polish(

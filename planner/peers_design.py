@@ -57,6 +57,18 @@ def _with_each(base: np.ndarray, Gj: np.ndarray) -> np.ndarray:
     return base[None] + Gj[:, :, None] * Gj[:, None, :]
 
 
+# Candidates that score within this relative margin of the best count as tied: the
+# lowest index wins, so symmetric parts (a triangle's six candidates score in pairs)
+# choose the same probes whatever the BLAS rounds last.
+_TIE = 1e-9
+
+
+def _first_best(values: np.ndarray) -> int:
+    """Index of the first value within ``_TIE`` (relative) of the largest."""
+    top = float(np.max(values))
+    return int(np.flatnonzero(values >= top - _TIE * max(1.0, abs(top)))[0])
+
+
 def _greedy_then_swaps(G: np.ndarray, k: int, crit: Callable, swaps: int = 50) -> np.ndarray:
     """Greedy maximization of ``crit`` to k elements, then best-improvement swaps.
 
@@ -70,7 +82,7 @@ def _greedy_then_swaps(G: np.ndarray, k: int, crit: Callable, swaps: int = 50) -
     free = np.ones(n, bool)
     for _ in range(min(k, n)):
         rest = np.flatnonzero(free)
-        j = int(rest[int(np.argmax(crit(_with_each(base, G[rest]))))])
+        j = int(rest[_first_best(crit(_with_each(base, G[rest])))])
         chosen.append(j)
         free[j] = False
         base = base + np.outer(G[j], G[j])
@@ -92,8 +104,9 @@ def _swap_refine(G: np.ndarray, chosen: list[int], crit: Callable, swaps: int) -
                 break
             without = _info(G, chosen) - np.outer(G[chosen[pos]], G[chosen[pos]])
             values = crit(_with_each(without, G[rest]))
-            i = int(np.argmax(values))
-            if values[i] > best + 1e-12 * max(1.0, abs(best)):
+            i = _first_best(values)
+            # A swap must beat the tie margin, or equal designs would swap forever.
+            if values[i] > best + _TIE * max(1.0, abs(best)):
                 chosen[pos], best, improved = int(rest[i]), float(values[i]), True
         if not improved:
             break
@@ -152,8 +165,8 @@ def a_optimal(G: np.ndarray, k: int) -> np.ndarray:
     >>> from planner import Part
     >>> from planner.probes import candidates
     >>> G = candidates(Part.builtin("triangle"), 0.5).gradients
-    >>> a_optimal(G, 3).tolist()
-    [0, 2, 4]
+    >>> a_optimal(G, 3).tolist()  # the triangle's candidates tie in pairs: lowest index wins
+    [1, 3, 5]
     """
     return _greedy_then_swaps(np.asarray(G, float), k, _crit_neg_trace_inv)
 
