@@ -10,11 +10,11 @@ from gymnasium import spaces
 from envs.base import ProbeEnvBase
 from envs.episode import DEFAULT_ENV_SIGMA, FEATURE_BOUND, LOG_GAMMA_CAP, Episode, log_gamma
 from envs.rendering import render_frame
-from planner.arc_model import PlanModel
+from planner.core.displacement import gamma
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
-from planner.displacement import gamma
-from planner.estimate import Estimate, ReadingModel, estimate_batch
-from planner.raycast import sample_ball
+from planner.estimation.estimate import Estimate, ReadingModel, estimate_batch
+from planner.planar.arc_model import PlanModel
+from planner.planar.raycast import sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel
 from sim.scene import Scene
@@ -57,7 +57,7 @@ class ActiveProbingEnv(ProbeEnvBase):
     pose error of the final estimate (of the nominal pose if fewer than 3 readings).
     A padded or repeated candidate earns ``invalid_penalty`` and changes nothing.
     The estimate is the exact reading model's: the arc model for probes on arcs
-    (``planner.arc_model.PlanModel``), the line model otherwise.
+    (``planner.planar.arc_model.PlanModel``), the line model otherwise.
 
     ## Starting State
     No reading taken; the true pose hidden (``info["true_pose"]`` reveals it).

@@ -14,7 +14,7 @@ import gymnasium as gym
 from envs.checks import check_action, check_int, check_real, check_render_mode
 from envs.episode import PLANAR, Episode, EpisodeKind, draw_episode
 from envs.errors import EnvArgumentError, ResetNeeded
-from planner.part import Part
+from planner.planar.part import Part
 
 __all__ = ["ProbeEnvBase"]
 

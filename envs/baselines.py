@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from envs.conveyor_episode import ConveyorEpisode
-from planner.conveyor_cover import solve_with_conflicts
+from planner.conveyor.cover import solve_with_conflicts
+from planner.core.displacement import gamma
 from planner.cover import solve
-from planner.displacement import gamma
 
 __all__ = [
     "MaskedRandomPolicy",
@@ -155,8 +155,8 @@ class ConveyorGreedyPolicy(PlannerGreedyPolicy):
     """The planner's conveyor cover for the episode's target, taken in greedy order.
 
     At reset it plans the cover of the episode's candidate beams as
-    :func:`planner.conveyor.plan_conveyor` does
-    (:func:`planner.conveyor_cover.solve_with_conflicts`, method ``auto``, with the
+    :func:`planner.conveyor.plan.plan_conveyor` does
+    (:func:`planner.conveyor.cover.solve_with_conflicts`, method ``auto``, with the
     episode's spacing cliques) and keeps it in ``cover``; each step takes the unchosen
     cover beam that lowers Gamma of the chosen readings most. It is
     :class:`PlannerGreedyPolicy` under the conveyor's name.

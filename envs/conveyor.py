@@ -1,6 +1,6 @@
 """ConveyorPlacement: choose conveyor break-beam offsets one at a time (issue 11).
 
-The candidates are :func:`planner.conveyor_layout.layout_candidates` elements: one
+The candidates are :func:`planner.conveyor.layout.layout_candidates` elements: one
 vertical beam across the belt at a lateral offset, bringing every valid entry and exit
 reading it takes as the part rides past (a group, chosen all or none).
 """
@@ -24,10 +24,10 @@ from envs.conveyor_episode import (
 )
 from envs.episode import DEFAULT_ENV_SIGMA, FEATURE_BOUND, LOG_GAMMA_CAP, log_gamma
 from envs.errors import EnvArgumentError
-from planner.conveyor_beams import belt_axes, scan_step, timing_eps
+from planner.conveyor.beams import belt_axes, scan_step, timing_eps
+from planner.core.displacement import gamma
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
-from planner.displacement import gamma
-from planner.part import Part
+from planner.planar.part import Part
 
 __all__ = ["ConveyorPlacementEnv"]
 
@@ -38,7 +38,7 @@ class ConveyorPlacementEnv(ProbeEnvBase):
     ## Description
     Each episode draws a part (as ProbePlacement does) and a belt direction (fixed by
     ``direction_deg``, or uniform in [0, 360) degrees), and the candidate beams: vertical
-    beams across the belt on a lattice of lateral offsets (``planner.conveyor_layout``;
+    beams across the belt on a lattice of lateral offsets (``planner.conveyor.layout``;
     the lattice step is the part's lateral extent over ``max_candidates``), each valid
     over the sigma-ball and bringing all its entry and exit readings as one group. The
     agent adds one beam per step. The episode succeeds when Gamma of the chosen beams'
@@ -78,7 +78,7 @@ class ConveyorPlacementEnv(ProbeEnvBase):
     ``parts``, ``direction_deg=None`` (a finite angle, or None to draw one per episode),
     ``max_candidates=64``, ``sigma=0.3``, ``eps=None`` (0.025, or from the timing),
     ``speed=None`` and ``scan_rate=None`` (both or neither: eps is then
-    ``planner.conveyor_beams.timing_eps`` and crossings closer than a scan step make a
+    ``planner.conveyor.beams.timing_eps`` and crossings closer than a scan step make a
     beam invalid), ``tolerance=0.1``, ``beam_cost=0.05``, ``min_spacing=0.0``,
     ``budget=12``, ``invalid_penalty=-1.0``, ``render_mode``. Out-of-range arguments
     raise ``EnvArgumentError`` (a ``ValueError``). ``reset(options={"part": ...})``
@@ -295,7 +295,7 @@ def _render(part: Part, direction_deg: float, offsets, chosen, title: str) -> np
     from matplotlib.figure import Figure
 
     from envs.rendering import FRAME_SIZE
-    from planner.plotting import draw_part
+    from planner.planar.plot import draw_part
 
     w, h = FRAME_SIZE
     fig = Figure(figsize=(w / 100, h / 100), dpi=100)

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from envs.episode import FEATURE_BOUND, _resolve
-from planner.conveyor_beams import belt_axes, lateral_extent
-from planner.conveyor_layout import LayoutCandidates, conflict_cliques, layout_candidates
+from planner.conveyor.beams import belt_axes, lateral_extent
+from planner.conveyor.layout import LayoutCandidates, conflict_cliques, layout_candidates
 from planner.cover import CoverProblem
 from planner.errors import PartError, PlanError
-from planner.part import Part
+from planner.planar.part import Part
 
 __all__ = ["ConveyorEpisode", "draw_conveyor_episode", "BEAM_FEATURES"]
 
@@ -143,7 +143,7 @@ def draw_conveyor_episode(
 
     Examples
     --------
-    >>> from planner.part import Part
+    >>> from planner.planar.part import Part
     >>> rng = np.random.default_rng(0)
     >>> ep = draw_conveyor_episode(rng, [Part.builtin("rectangle")], 16, 0.3, 0.025, 0.1)
     >>> ep.n <= 16, len(ep.readings_of(range(ep.n))) == len(ep.problem.G)

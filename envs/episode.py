@@ -19,8 +19,8 @@ import numpy as np
 from envs.checks import check_int, check_real, check_render_mode
 from planner.cover import CoverProblem
 from planner.errors import PartError, PlanError
-from planner.part import Part
-from planner.probes import Candidates, candidates
+from planner.planar.part import Part
+from planner.planar.probes import Candidates, candidates
 
 __all__ = [
     "Episode",
@@ -226,7 +226,7 @@ class EpisodeKind:
         return np.array([1.0] * t + [float(radius)] * self.rotation_dims)
 
 
-#: Planar polygons (``planner.part.Part``) and their candidates (``planner.probes``).
+#: Planar polygons (``planner.planar.part.Part``) and their candidates (``planner.planar.probes``).
 PLANAR = EpisodeKind(
     name="planar",
     pose_dim=3,

@@ -17,8 +17,8 @@ from envs.episode import (
     log_gamma,
 )
 from envs.rendering import render_frame
+from planner.core.displacement import gamma
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
-from planner.displacement import gamma
 
 __all__ = ["ProbePlacementEnv"]
 
@@ -31,7 +31,7 @@ class ProbePlacementEnv(ProbeEnvBase):
 
     ## Description
     Each episode draws a part (built-ins, seeded random polygons, or the user's parts)
-    and its valid candidate probes (planner.probes), padded to ``max_candidates``. The
+    and its valid candidate probes (planner.planar.probes), padded to ``max_candidates``. The
     agent adds one candidate per step. Gamma(S) of the chosen probes is the worst-case
     pose error they allow; the episode succeeds when it reaches
     ``(1 + tolerance) * Gamma_all``, the all-candidate optimum relaxed by the tolerance.

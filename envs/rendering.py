@@ -33,8 +33,8 @@ def render_frame(part, cands, candidate_index, chosen, title: str, readings=None
 
     Examples
     --------
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> part = Part.builtin("triangle")
     >>> cands = candidates(part, 0.3)
     >>> frame = render_frame(part, cands, np.arange(len(cands)), [0], "one probe")
@@ -48,7 +48,7 @@ def render_frame(part, cands, candidate_index, chosen, title: str, readings=None
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
         raise ImportError("rendering needs matplotlib: pip install matplotlib") from exc
-    from planner.plotting import draw_part
+    from planner.planar.plot import draw_part
 
     w, h = FRAME_SIZE
     fig = Figure(figsize=(w / 100, h / 100), dpi=100)
@@ -100,8 +100,8 @@ def render_spatial_frame(
 
     Examples
     --------
-    >>> from planner.mesh import Mesh
-    >>> from planner.spatial_probes import spatial_candidates
+    >>> from planner.spatial.mesh import Mesh
+    >>> from planner.spatial.probes import spatial_candidates
     >>> mesh = Mesh.builtin("tetrahedron")
     >>> cands = spatial_candidates(mesh, 0.3)
     >>> frame = render_spatial_frame(mesh, cands, np.arange(len(cands)), [0], "one probe")

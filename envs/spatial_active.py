@@ -12,7 +12,7 @@ from envs.errors import EnvArgumentError
 from envs.rendering import render_spatial_frame
 from envs.spatial_episode import SPATIAL, certified_gamma_of, sample_spatial_ball
 from planner.defaults import DEFAULT_EPS
-from planner.mesh_reading import MeshReadingModel
+from planner.spatial.reading_model import MeshReadingModel
 from sim.defaults import beam_travel
 from sim.mesh_scene import MeshScene
 from sim.spatial_beams import SpatialBeams
@@ -34,11 +34,11 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
     plus noise uniform within eps: by default (``beams="pybullet"``, as the planar env
     does) a ray test in a headless pybullet scene holding the mesh as a static concave
     body (``sim.mesh_scene``, ``sim.spatial_beams``); with ``beams="exact"`` the exact
-    first hit of the ray with the displaced mesh (``planner.mesh_reading``: the ray
+    first hit of the ray with the displaced mesh (``planner.spatial.reading_model``: the ray
     moved into the part's frame, Moller-Trumbore on every triangle it can reach; no
     physics client). The two agree to ~1e-14 of the part's size. The stop action ends
     the episode; the pose is estimated from the readings on the exact model
-    (``planner.estimate.estimate_batch``: least squares, then a pose of the sigma-ball
+    (``planner.estimation.estimate.estimate_batch``: least squares, then a pose of the sigma-ball
     explaining every reading within eps, with the consistency flag).
 
     ## Action Space

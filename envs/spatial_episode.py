@@ -1,9 +1,9 @@
 """Spatial episodes: a mesh part, its 6-DOF candidate probes, and how a spec names a mesh.
 
 The spatial environments run the planar ones' code with this :data:`SPATIAL`
-:class:`envs.episode.EpisodeKind`: parts are :class:`planner.mesh.Mesh` objects (the
-built-ins of :mod:`planner.mesh_shapes`, ``mesh:NAME``, or mesh files), candidates come
-from :func:`planner.spatial_probes.spatial_candidates`, and a pose displacement is
+:class:`envs.episode.EpisodeKind`: parts are :class:`planner.spatial.mesh.Mesh` objects (the
+built-ins of :mod:`planner.spatial.shapes`, ``mesh:NAME``, or mesh files), candidates come
+from :func:`planner.spatial.probes.spatial_candidates`, and a pose displacement is
 ``(x, y, z, rx, ry, rz)`` (a rotation vector about the volume centroid, then a
 translation), weighted ``w = (x, y, z, R r)``.
 
@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from envs.episode import EpisodeKind
-from planner.certificate import certified_gamma
+from planner.certificate.bound import certified_gamma
+from planner.certificate.spatial import spatial_drift
 from planner.errors import PartError
-from planner.mesh import MESH_SUFFIXES, Mesh
-from planner.mesh_shapes import names
-from planner.spatial_certificate import spatial_drift
-from planner.spatial_probes import SpatialCandidates, spatial_candidates
+from planner.spatial.mesh import MESH_SUFFIXES, Mesh
+from planner.spatial.probes import SpatialCandidates, spatial_candidates
+from planner.spatial.shapes import names
 
 __all__ = [
     "SPATIAL",
@@ -109,8 +109,8 @@ def sample_spatial_ball(
 def certified_gamma_of(episode, chosen, eps: float, sigma: float) -> float:
     """The finite-sigma certificate (2-norm) of an episode's chosen candidates.
 
-    :func:`planner.spatial_certificate.spatial_drift` bounds how far each chosen probe's
-    gradient moves over the 6-D sigma-ball, and :func:`planner.certificate.certified_gamma`
+    :func:`planner.certificate.spatial.spatial_drift` bounds how far each chosen probe's
+    gradient moves over the 6-D sigma-ball, and :func:`planner.certificate.bound.certified_gamma`
     turns it into a bound on the pose error of any pose explaining the exact readings
     within eps (``inf`` where the proof does not close, or below six probes).
 
@@ -151,7 +151,7 @@ def _draw(spec, rng: np.random.Generator) -> Mesh:
     return spec
 
 
-#: Meshes and their 6-DOF candidates (``planner.spatial_probes``).
+#: Meshes and their 6-DOF candidates (``planner.spatial.probes``).
 SPATIAL = EpisodeKind(
     name="spatial",
     pose_dim=6,

@@ -20,17 +20,17 @@ class SpatialProbePlacementEnv(ProbePlacementEnv):
 
     ## Description
     ProbePlacement in space: each episode draws a mesh (the built-ins of
-    ``planner.mesh_shapes``, mesh files, or the user's ``Mesh`` objects) and its valid
-    candidate probes (``planner.spatial_probes.spatial_candidates``: a beam that meets
+    ``planner.spatial.shapes``, mesh files, or the user's ``Mesh`` objects) and its valid
+    candidate probes (``planner.spatial.probes.spatial_candidates``: a beam that meets
     its target facet in every pose of the 6-D sigma-ball), padded to
     ``max_candidates`` (a seeded subset if there are more). A pose displacement is
     ``(x, y, z, rx, ry, rz)``, weighted ``w = (x, y, z, R r)``; each probe's reading
     changes by ``g . w`` with a 6-D gradient g. The agent adds one candidate per step;
-    Gamma(S) of the chosen probes (``planner.displacement.gamma`` in 6-D) is the
+    Gamma(S) of the chosen probes (``planner.core.displacement.gamma`` in 6-D) is the
     worst-case pose error they allow. The episode succeeds when Gamma reaches
     ``(1 + tolerance) * Gamma_all``; the planner's cover (``envs.baselines``) is the
     reference count, and ``certified_gamma()`` gives the finite-sigma certificate of
-    the probes chosen (``planner.spatial_certificate``).
+    the probes chosen (``planner.certificate.spatial``).
 
     ## Action Space
     ``Discrete(max_candidates)``: the index of a candidate. Padded and already chosen
@@ -117,7 +117,7 @@ class SpatialProbePlacementEnv(ProbePlacementEnv):
         """The finite-sigma certificate of the probes chosen (``inf`` if it does not close).
 
         The bound on the pose error for the exact readings over the 6-D sigma-ball
-        (:mod:`planner.spatial_certificate`): at least Gamma, a few percent above it
+        (:mod:`planner.certificate.spatial`): at least Gamma, a few percent above it
         where the part is large against sigma.
         """
         if self.episode is None:

@@ -14,9 +14,9 @@ True
 """
 
 from planner.errors import PartError, PlanError
-from planner.part import Part, builtin_names
-from planner.probes import Candidates, Probe, candidates
-from planner.strategy import Strategy, plan
+from planner.planar.part import Part, builtin_names
+from planner.planar.probes import Candidates, Probe, candidates
+from planner.planar.strategy import Strategy, plan
 
 __all__ = [
     "Part",

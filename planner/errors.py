@@ -18,12 +18,12 @@ __all__ = ["PartError", "PlanError"]
 class PartError(ValueError):
     """A part outline that cannot be used, with a message naming the problem and where.
 
-    Raised by :class:`planner.part.Part`, the loaders and the built-in shapes; being a
+    Raised by :class:`planner.planar.part.Part`, the loaders and the built-in shapes; being a
     ``ValueError``, the command line prints it as one line and exits with code 2.
 
     Examples
     --------
-    >>> from planner.part import Part
+    >>> from planner.planar.part import Part
     >>> try:
     ...     Part([[0, 0], [1, 0]])
     ... except PartError as exc:
@@ -37,8 +37,8 @@ class PlanError(ValueError):
 
     Examples
     --------
-    >>> from planner.part import Part
-    >>> from planner.strategy import plan
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.strategy import plan
     >>> try:
     ...     plan(Part.resolve("triangle"), sigma=-1.0)
     ... except PlanError as exc:

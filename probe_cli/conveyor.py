@@ -2,8 +2,8 @@
 
 The part rides a belt at DEG degrees (in the part's nominal frame) past beams fixed
 across it; each beam is one element of the cover with its entry, exit and inner
-crossings as readings (:mod:`planner.conveyor`). Timing options set eps for every
-reading (:data:`planner.conveyor_beams.EPS_FORMULA`); a bare ``--eps`` still works.
+crossings as readings (:mod:`planner.conveyor.plan`). Timing options set eps for every
+reading (:data:`planner.conveyor.beams.EPS_FORMULA`); a bare ``--eps`` still works.
 
 ``validate --conveyor`` runs :func:`sim.conveyor.validate_conveyor`, whose only noise is
 the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and ``--json``
@@ -12,8 +12,8 @@ the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and 
 ``compare`` with ``--conveyor`` likewise refuse what they do not apply (``--dxf``,
 ``--max-probes``, ``--k``, ...), and without ``--conveyor`` every conveyor option is
 refused by name (a probe plan takes none). Timing and grids are range-checked, naming
-the options, before any arithmetic (:func:`planner.conveyor_beams.resolvable_timing`,
-:func:`planner.conveyor_layout.check_grid`).
+the options, before any arithmetic (:func:`planner.conveyor.beams.resolvable_timing`,
+:func:`planner.conveyor.layout.check_grid`).
 """
 
 from __future__ import annotations
@@ -23,20 +23,20 @@ import json
 import math
 from pathlib import Path
 
-from planner.conveyor import ConveyorPlan, plan_conveyor
-from planner.conveyor_beams import (
+from planner.conveyor.beams import (
     EPS_FORMULA,
     MAX_DEGREES,
     belt_axes,
     lateral_extent,
     resolvable_timing,
 )
-from planner.conveyor_compare import compare_conveyor, comparison_markdown
-from planner.conveyor_io import conveyor_plan_to_json, load_conveyor_plan
-from planner.conveyor_layout import check_grid
-from planner.conveyor_plot import plot_conveyor
-from planner.displacement import motion_bound, parse_norm
-from planner.part import Part
+from planner.conveyor.compare import compare_conveyor, comparison_markdown
+from planner.conveyor.io import conveyor_plan_to_json, load_conveyor_plan
+from planner.conveyor.layout import check_grid
+from planner.conveyor.plan import ConveyorPlan, plan_conveyor
+from planner.conveyor.plot import plot_conveyor
+from planner.core.displacement import motion_bound, parse_norm
+from planner.planar.part import Part
 from probe_cli import options
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
@@ -505,7 +505,7 @@ def run_validate(args: argparse.Namespace) -> int:
 
     >>> import contextlib, io, pathlib, tempfile
     >>> from planner import Part
-    >>> from planner.conveyor_io import conveyor_plan_to_json
+    >>> from planner.conveyor.io import conveyor_plan_to_json
     >>> from probe_cli.main import build_parser
     >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> text = io.StringIO()

@@ -10,6 +10,8 @@ import argparse
 import math
 from collections.abc import Callable
 
+from planner.core.displacement import NORMS
+from planner.core.units import Length, parse_length
 from planner.cover import METHODS
 from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.defaults import (
@@ -20,8 +22,6 @@ from planner.defaults import (
     DEFAULT_TIME_LIMIT,
     DEFAULT_TOLERANCE,
 )
-from planner.displacement import NORMS
-from planner.units import Length, parse_length
 
 __all__ = [
     "positive_float",
@@ -174,7 +174,7 @@ positive_length.__doc__ = """A length > 0 with an optional unit (an argparse ``t
 
     Returns
     -------
-    planner.units.Length
+    planner.core.units.Length
         The value and its unit (None for a bare number: the part's units), converted
         by :func:`resolve_lengths` once the part's units are known.
 
@@ -202,7 +202,7 @@ nonnegative_length.__doc__ = """A length >= 0 with an optional unit (an argparse
 
     Returns
     -------
-    planner.units.Length
+    planner.core.units.Length
 
     Raises
     ------
@@ -222,7 +222,7 @@ finite_length.__doc__ = """Any finite length, unit optional (an argparse ``type`
 
     Returns
     -------
-    planner.units.Length
+    planner.core.units.Length
 
     Raises
     ------
@@ -244,7 +244,7 @@ LENGTH_DESTS = ("sigma", "eps", "target_gamma")
 def resolve_lengths(
     args: argparse.Namespace, units: str, dests: tuple[str, ...] = LENGTH_DESTS
 ) -> None:
-    """Replace each :class:`~planner.units.Length` option by its value in ``units``.
+    """Replace each :class:`~planner.core.units.Length` option by its value in ``units``.
 
     Examples
     --------
@@ -405,7 +405,7 @@ def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
 
     Examples
     --------
-    Lengths stay :class:`~planner.units.Length` until the part's units are known:
+    Lengths stay :class:`~planner.core.units.Length` until the part's units are known:
 
     >>> p = argparse.ArgumentParser()
     >>> add_uncertainty(p)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from planner.strategy import Strategy
+from planner.planar.strategy import Strategy
 from probe_cli.errors import CliError
 
 __all__ = [

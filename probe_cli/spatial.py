@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from planner.mesh import Mesh
-from planner.part import Part
-from planner.spatial_dofs import dof_spec
-from planner.spatial_plan import SpatialStrategy, plan_mesh
+from planner.planar.part import Part
+from planner.spatial.dofs import dof_spec
+from planner.spatial.mesh import Mesh
+from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli import options
 from probe_cli.errors import CliError
 from probe_cli.output import note_lines, plan_notes, report_stream, write_text
@@ -54,7 +54,7 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
 
     Returns
     -------
-    planner.mesh.Mesh
+    planner.spatial.mesh.Mesh
         Converted into ``--units`` when given (a built-in is in mm).
 
     Raises
@@ -200,7 +200,7 @@ def table(s: SpatialStrategy) -> str:
 
     Examples
     --------
-    >>> from planner.mesh import Mesh
+    >>> from planner.spatial.mesh import Mesh
     >>> s = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
     >>> lines = table(s).splitlines()
     >>> for line in lines[:4]:

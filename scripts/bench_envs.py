@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, write_json  # noqa: E402
 
 import envs  # noqa: E402,F401
-from planner.mesh import Mesh  # noqa: E402
+from planner.spatial.mesh import Mesh  # noqa: E402
 
 
 def _rate(env, steps: int) -> tuple[float, int, float]:

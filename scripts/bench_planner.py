@@ -45,9 +45,9 @@ from _common import print_table, timed, write_json  # noqa: E402
 
 from planner import plan  # noqa: E402
 from planner.cover import CoverProblem, bronnimann_goodrich, exact, solve  # noqa: E402
-from planner.mesh import Mesh  # noqa: E402
-from planner.part import Part  # noqa: E402
-from planner.probes import candidates  # noqa: E402
+from planner.planar.part import Part  # noqa: E402
+from planner.planar.probes import candidates  # noqa: E402
+from planner.spatial.mesh import Mesh  # noqa: E402
 
 
 def wavy(n: int) -> Part:
@@ -161,7 +161,7 @@ def _cpu_and_wall(fn, *args):
 def _spatial_row(name: str, units: str) -> dict:
     import pybullet_data
 
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.probes import spatial_candidates
 
     mesh = Mesh.from_file(Path(pybullet_data.getDataPath()) / name, units=units, slivers="keep")
     mesh = mesh.converted("mm") if units == "m" else mesh

@@ -44,10 +44,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
 
-from planner.displacement import gamma  # noqa: E402
-from planner.part import Part  # noqa: E402
-from planner.probes import candidates  # noqa: E402
-from planner.strategy import Strategy  # noqa: E402
+from planner.core.displacement import gamma  # noqa: E402
+from planner.planar.part import Part  # noqa: E402
+from planner.planar.probes import candidates  # noqa: E402
+from planner.planar.strategy import Strategy  # noqa: E402
 from sim.beams import Beams, NoiseModel  # noqa: E402
 from sim.executors import trial_rngs  # noqa: E402
 from sim.scene import Scene  # noqa: E402
@@ -240,8 +240,8 @@ def spatial_bench_strategy():
     """
     import pybullet_data
 
-    from planner.mesh import Mesh
-    from planner.spatial_plan import plan_mesh
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
 
     path = Path(pybullet_data.getDataPath()) / SPATIAL_PART
     mesh = Mesh.from_file(path, units="m")
@@ -293,7 +293,7 @@ def spatial_section(work: Path, trials: int, plan: str | None = None) -> dict:
     if plan:
         import pybullet_data
 
-        from planner.spatial_plan import SpatialStrategy
+        from planner.spatial.strategy import SpatialStrategy
 
         s = SpatialStrategy.load(plan)
         part = Path(pybullet_data.getDataPath()) / SPATIAL_PART

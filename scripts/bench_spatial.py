@@ -1,14 +1,14 @@
 """Spatial planning speed (issue 13): meshes of 10^2 .. 10^5 faces, stage by stage.
 
 For each mesh: load, facets, candidates (facet and curved-patch probes), the pool (above
-20,000 candidates: the extreme lever arms per beam class, planner.spatial_pool), the
+20,000 candidates: the extreme lever arms per beam class, planner.spatial.pool), the
 hull (Gamma of all candidates), the cover and the certificate, timed separately (wall
 seconds), with the process CPU time of load and plan (the honest number on a shared
 machine), the count, Gamma and the certified bound. Goals (issue 13): 10^4 facets in
 < 10 s, 10^5 in < 2 min, printed beside the total of every part of 10^4 facets or more.
 
 The issue's three speed parts are ``pins-45x45`` (a pin-fin heat sink,
-:func:`planner.mesh_shapes.pin_plate`: 2025 square pins, 10,131 planar facets),
+:func:`planner.spatial.shapes.pin_plate`: 2025 square pins, 10,131 planar facets),
 ``pins-142x142`` (20,164 pins, 100,826 facets, 484,000 triangles) and the differential's
 ring gear (57,640 triangles): ``--only pins-45x45,pins-142x142,diff_ring``.
 
@@ -35,9 +35,9 @@ import pybullet_data  # noqa: E402
 from _common import print_table, write_json  # noqa: E402
 
 from planner.errors import PlanError  # noqa: E402
-from planner.mesh import Mesh  # noqa: E402
-from planner.mesh_shapes import pin_plate  # noqa: E402
-from planner.spatial_plan import plan_mesh  # noqa: E402
+from planner.spatial.mesh import Mesh  # noqa: E402
+from planner.spatial.shapes import pin_plate  # noqa: E402
+from planner.spatial.strategy import plan_mesh  # noqa: E402
 
 MESHES = [
     ("builtin", "block-pocket", None),

@@ -1,11 +1,16 @@
-"""Render the README's Measured tables from the benchmark JSON (``make bench`` output).
+"""Render the Measured tables of docs/benchmarks.md from the benchmark JSON (``make bench``).
 
 Reads ``runs/bench/planner.json`` (and ``planner_scaling.json``), ``sim.json``,
-``thesis_claims.json`` and ``spatial.json`` where present, and prints Markdown on
-stdout, so the README's numbers are regenerated, never typed. A missing file is named
-in one line and skipped; keys a file lacks print as "-".
+``thesis_claims.json`` and, where present, ``spatial.json``, ``planner_spatial.json``
+and ``meshes.json``, and writes the tables into ``docs/benchmarks.md`` between the
+lines ``<!-- bench_table:begin ... -->`` and ``<!-- bench_table:end -->``, so the
+numbers there are regenerated, never typed; the page's text outside the markers is
+kept as it is. The page is not touched (exit 2, one line) when its markers are
+missing or one of the three main JSON files is; ``--stdout`` prints the Markdown
+instead (there a missing file is named in one line and skipped). Keys a file lacks
+print as "-".
 
-Usage: python scripts/bench_table.py [--dir runs/bench]
+Usage: python scripts/bench_table.py [--dir runs/bench] [--doc docs/benchmarks.md] [--stdout]
 """
 
 from __future__ import annotations
@@ -16,7 +21,14 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["render", "main"]
+__all__ = ["render", "replace_block", "main"]
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "benchmarks.md"
+BEGIN = "<!-- bench_table:begin"
+END = "<!-- bench_table:end -->"
+#: The files the tables need; without one of them the page would lose real numbers.
+REQUIRED = ("planner.json", "thesis_claims.json", "sim.json")
 
 
 def _num(v, digits: int = 3) -> str:
@@ -370,11 +382,47 @@ def render(folder: str | Path = "runs/bench") -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def replace_block(text: str, block: str) -> str:
+    """``text`` with the lines between its bench_table markers replaced by ``block``.
+
+    The marker lines themselves are kept; a ValueError names what is missing.
+    """
+    lines = text.splitlines(keepends=True)
+    begin = [i for i, line in enumerate(lines) if line.lstrip().startswith(BEGIN)]
+    end = [i for i, line in enumerate(lines) if line.strip() == END]
+    if len(begin) != 1 or len(end) != 1 or end[0] < begin[0]:
+        raise ValueError(f"needs one line starting {BEGIN!r} and, after it, one line {END!r}")
+    body = "\n" + block.rstrip() + "\n\n"
+    return "".join(lines[: begin[0] + 1]) + body + "".join(lines[end[0] :])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", default="runs/bench", help="folder of the benchmark JSON")
+    ap.add_argument("--doc", default=str(DOC), help="the page to write the tables into")
+    ap.add_argument("--stdout", action="store_true", help="print the tables, write no page")
     args = ap.parse_args(argv)
-    sys.stdout.write(render(args.dir))
+    if args.stdout:
+        sys.stdout.write(render(args.dir))
+        return 0
+    missing = [n for n in REQUIRED if not (Path(args.dir) / n).exists()]
+    if missing:
+        print(
+            f"bench_table: {', '.join(missing)} not in {args.dir} (run make bench first, "
+            f"or --stdout to see what there is); {args.doc} left as it was",
+            file=sys.stderr,
+        )
+        return 2
+    doc = Path(args.doc)
+    try:
+        text = replace_block(doc.read_text(), render(args.dir))
+    except (OSError, ValueError) as e:
+        print(f"bench_table: {doc}: {e}", file=sys.stderr)
+        return 2
+    tmp = doc.with_name(doc.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(doc)  # all or nothing: an interrupted write leaves the old page
+    print(f"bench_table: tables written into {doc}")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Compare the planner with 3-2-1, D/E/A-optimal, Joshi-Boyd, max-min and random probes.
 
-Runs planner.compare over the built-in parts and seeded random parts of 20-200 edges,
+Runs planner.peers.compare over the built-in parts and seeded random parts of 20-200 edges,
 prints each part's markdown table and an aggregate, checks that the planner's fixed-k
 Gamma is no worse than the best peer and within 1% of the exact optimum wherever exact
 finished, and writes JSON, a markdown report (``compare.md``) and a plot per part into
@@ -32,11 +32,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
 
-from planner.compare import compare, markdown, plot_comparison  # noqa: E402
 from planner.defaults import DEFAULT_TOLERANCE  # noqa: E402
-from planner.part import Part  # noqa: E402
-from planner.peers import PEERS  # noqa: E402
-from planner.probes import candidates  # noqa: E402
+from planner.peers.compare import compare, markdown, plot_comparison  # noqa: E402
+from planner.peers.select import PEERS  # noqa: E402
+from planner.planar.part import Part  # noqa: E402
+from planner.planar.probes import candidates  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 PYBULLET = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
@@ -62,8 +62,8 @@ def _safe(name: str) -> str:
 
 def spatial_meshes(only: list[str] | None, builtins: bool = True):
     """(name, loader) of the built-in meshes and the pybullet_data ones (loaded in mm)."""
-    from planner.mesh import Mesh
-    from planner.mesh_shapes import names
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.shapes import names
 
     def pybullet(path, units, slivers):
         mesh = Mesh.from_file(PYBULLET / path, units=units, slivers=slivers)
@@ -259,7 +259,7 @@ def main(argv=None) -> int:
         t0, c0 = time.perf_counter(), time.process_time()
         part = load()
         if args.spatial:
-            from planner.spatial_probes import spatial_candidates
+            from planner.spatial.probes import spatial_candidates
 
             cands = spatial_candidates(part, sigma)
         else:

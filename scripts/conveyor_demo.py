@@ -21,9 +21,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
 
-from planner.conveyor import plan_conveyor  # noqa: E402
-from planner.conveyor_compare import compare_conveyor, offsets_gamma  # noqa: E402
-from planner.part import Part  # noqa: E402
+from planner.conveyor.compare import compare_conveyor, offsets_gamma  # noqa: E402
+from planner.conveyor.plan import plan_conveyor  # noqa: E402
+from planner.planar.part import Part  # noqa: E402
 from sim.conveyor import validate_conveyor  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]

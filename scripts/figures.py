@@ -16,12 +16,12 @@ import sys
 from pathlib import Path
 
 from planner.errors import PartError, PlanError
-from planner.part import Part
-from planner.plot_polytope import plot_polytope
-from planner.plot_regions import plot_edge_regions, plot_translation_regions
-from planner.plotting import plot_candidates
-from planner.probes import candidates
-from planner.strategy import load_plan, plan
+from planner.planar.part import Part
+from planner.planar.plot import plot_candidates
+from planner.planar.plot_polytope import plot_polytope
+from planner.planar.plot_regions import plot_edge_regions, plot_translation_regions
+from planner.planar.probes import candidates
+from planner.planar.strategy import load_plan, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 CARRIER = ROOT / ".venv/lib/python3.11/site-packages/pybullet_data/differential/diff_carrier.stl"
@@ -29,8 +29,8 @@ CARRIER = ROOT / ".venv/lib/python3.11/site-packages/pybullet_data/differential/
 
 def spatial_plan_figure(mesh_path: Path, png: Path, sigma: float, eps: float, s=None) -> None:
     """Plan the mesh (millimetres, slivers kept) unless a plan is given, and draw it."""
-    from planner.mesh import Mesh
-    from planner.spatial_plan import plan_mesh
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
 
     if s is None:
         s = plan_mesh(Mesh.from_file(mesh_path, slivers="keep"), sigma, eps, method="greedy")

@@ -11,7 +11,7 @@ own ray caster (``trimesh.ray.ray_triangle.ray_triangle_id``, the narrow phase o
 installed), not the planner's ray code. A check fails ("off target") when the ray
 misses, when its first hit leaves the probe's facet (or its smooth patch, for a patch
 probe), or when its reading differs from the plan's reading model
-(:class:`planner.mesh_reading.MeshReadingModel`) by more than 1e-9 R.
+(:class:`planner.spatial.reading_model.MeshReadingModel`) by more than 1e-9 R.
 
 A part that cannot be loaded or planned is one row with its one-line ``error`` (the run
 goes on; exit 1 at the end).
@@ -38,10 +38,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from planner.errors import PlanError  # noqa: E402
-from planner.mesh import Mesh  # noqa: E402
-from planner.mesh_reading import MeshReadingModel  # noqa: E402
-from planner.spatial_dofs import dof_spec  # noqa: E402
-from planner.spatial_plan import plan_mesh  # noqa: E402
+from planner.spatial.dofs import dof_spec  # noqa: E402
+from planner.spatial.mesh import Mesh  # noqa: E402
+from planner.spatial.reading_model import MeshReadingModel  # noqa: E402
+from planner.spatial.strategy import plan_mesh  # noqa: E402
 from scripts._common import write_json  # noqa: E402
 
 __all__ = ["PARTS", "sample_ball", "check_probes", "plan_part", "main"]

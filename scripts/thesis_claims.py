@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import print_table, write_json  # noqa: E402
 
 from planner.cover import CoverProblem, bronnimann_goodrich, exact, greedy  # noqa: E402
-from planner.part import Part  # noqa: E402
-from planner.probes import candidates  # noqa: E402
+from planner.planar.part import Part  # noqa: E402
+from planner.planar.probes import candidates  # noqa: E402
 
 
 def run_part(n: int, seed: int, time_limit: float) -> dict:

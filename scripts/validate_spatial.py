@@ -26,8 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from planner.displacement import norm_values  # noqa: E402
-from planner.spatial_plan import SpatialStrategy  # noqa: E402
+from planner.core.displacement import norm_values  # noqa: E402
+from planner.spatial.strategy import SpatialStrategy  # noqa: E402
 from probe_cli import main as probe  # noqa: E402
 from sim.records import read_block  # noqa: E402
 from sim.trial import POSE_COLUMNS  # noqa: E402

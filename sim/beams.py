@@ -58,7 +58,7 @@ class NoiseModel:
         Gaussian noise has standard deviation eps / 2, truncated at +-eps.
     kind : {"uniform", "gaussian", "none", "adversarial"}
         ``adversarial`` adds nothing here: the trial runner chooses the readings
-        together with the estimate (:func:`planner.adversary.adversary`).
+        together with the estimate (:func:`planner.estimation.adversary.adversary`).
     bias : float
         A constant offset added to every reading (it can push errors past eps).
     dropout : float
@@ -181,7 +181,7 @@ class Beams:
     review: 20.36 for an exact 25.20 mm on the t-slot, the hit 2.1e-4 mm outside the
     outline), and a ray that starts inside the part reports the wall it leaves
     through, not a miss. Rays of your own near corners or from inside: use the exact
-    model (:class:`planner.estimate.ReadingModel`) to check them.
+    model (:class:`planner.estimation.estimate.ReadingModel`) to check them.
 
     Examples
     --------

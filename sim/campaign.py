@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.estimate import ESTIMATORS
-from planner.strategy import Strategy
+from planner.estimation.estimate import ESTIMATORS
+from planner.planar.strategy import Strategy
 from sim.beams import MODES, NoiseModel
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError

@@ -7,17 +7,17 @@ moves the part along the belt direction b past the plan's beams, sampled by scan
 :mod:`sim.beams`, the part stays at its nominal pose and each ray is moved by the
 inverse pose (a rigid motion keeps what a ray hits).
 
-Timing, as :mod:`planner.conveyor_beams` states it: scan j is triggered at
+Timing, as :mod:`planner.conveyor.beams` states it: scan j is triggered at
 ``t_j = (j + phase) / f`` and stamped with the belt position ``v t_j`` (with an
 encoder, ``floor(v t_j encoder) / encoder``); its beams are sampled at ``t_j + e_j``,
 ``e_j`` uniform in ``[-jitter, jitter]``. An event is reported at the first scan that
 shows the new state, centred by ``- v / (2 f)`` (``+ 1 / (2 encoder)``). Entries become
 readings ``p + b . start`` and exits ``-p - b . start`` (the records' conventions).
 
-The estimate is the planner's (:func:`planner.estimate.estimate_batch` on the exact
+The estimate is the planner's (:func:`planner.estimation.estimate.estimate_batch` on the exact
 reading model, which intersects each record's line with its edge's line: entries,
 exits and inner crossings alike), and every error is checked against the finite-sigma
-certificate of the readings (:func:`planner.certificate.certify_probes`) at
+certificate of the readings (:func:`planner.certificate.bound.certify_probes`) at
 ``eps + ray_slack``: Bullet's ray-triangle test (``btTriangleRaycastCallback``) accepts
 a hit when ``(v_i - p) x (v_j - p) . N >= -1e-4 |N|^2`` for each triangle edge, N the
 unnormalised normal, i.e. up to ``1e-4 (2 A / L)`` outside an edge of length L of a
@@ -33,7 +33,7 @@ that one can see the verdict fail.
 Examples
 --------
 >>> from planner import Part
->>> from planner.conveyor import plan_conveyor
+>>> from planner.conveyor.plan import plan_conveyor
 >>> p = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
 >>> v = validate_conveyor(p, trials=20, seed=1)
 >>> v.violations, v.trials, bool(v.max_ratio < 1.0)
@@ -47,13 +47,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.certificate import certify_probes
-from planner.conveyor import ConveyorPlan
-from planner.conveyor_beams import belt_axes
-from planner.displacement import motion_bound, norm_values
-from planner.estimate import estimate_batch
-from planner.raycast import sample_ball
-from planner.reading_model import ReadingModel, weighted
+from planner.certificate.bound import certify_probes
+from planner.conveyor.beams import belt_axes
+from planner.conveyor.plan import ConveyorPlan
+from planner.core.displacement import motion_bound, norm_values
+from planner.core.pose import weighted
+from planner.estimation.estimate import estimate_batch
+from planner.planar.raycast import sample_ball
+from planner.planar.reading_model import ReadingModel
 from sim.errors import SimError
 from sim.scene import Scene, prism_mesh
 
@@ -99,7 +100,7 @@ class ConveyorValidation:
     Examples
     --------
     >>> from planner import Part
-    >>> from planner.conveyor import plan_conveyor
+    >>> from planner.conveyor.plan import plan_conveyor
     >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> v = validate_conveyor(plan, trials=5, seed=1)
     >>> v.certified, v.errors.shape, bool(v.max_reading_error <= v.eps_used)
@@ -199,8 +200,8 @@ def scan_readings(
 
     >>> import numpy as np
     >>> from planner import Part
-    >>> from planner.conveyor import plan_conveyor
-    >>> from planner.reading_model import ReadingModel
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> from planner.planar.reading_model import ReadingModel
     >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> P = plan.probes
     >>> model = ReadingModel(plan.part, [q.start for q in P], [q.direction for q in P],
@@ -302,7 +303,7 @@ def validate_conveyor(
     Examples
     --------
     >>> from planner import Part
-    >>> from planner.conveyor import plan_conveyor
+    >>> from planner.conveyor.plan import plan_conveyor
     >>> part = Part.builtin("rectangle")
     >>> plan = plan_conveyor(part, 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> v = validate_conveyor(plan, trials=10, seed=2, surface=True)

@@ -11,7 +11,7 @@ Examples
 
 from __future__ import annotations
 
-from planner.units import mm_per_unit
+from planner.core.units import mm_per_unit
 
 __all__ = [
     "THICKNESS_FACTOR",
@@ -42,7 +42,7 @@ def gravity(units: str) -> float:
     Parameters
     ----------
     units : str
-        The part's length unit (any name :func:`planner.units.mm_per_unit` knows).
+        The part's length unit (any name :func:`planner.core.units.mm_per_unit` knows).
 
     Raises
     ------

@@ -175,10 +175,10 @@ def plan_from_json(text: str):
     import json
 
     if json.loads(text).get("dim") == 3:
-        from planner.spatial_plan import SpatialStrategy
+        from planner.spatial.strategy import SpatialStrategy
 
         return SpatialStrategy.from_json(text)
-    from planner.strategy import Strategy
+    from planner.planar.strategy import Strategy
 
     return Strategy.from_json(text)
 

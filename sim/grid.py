@@ -27,8 +27,8 @@ import itertools
 import json
 from pathlib import Path
 
-from planner.part import Part
-from planner.strategy import plan
+from planner.planar.part import Part
+from planner.planar.strategy import plan
 from sim.beams import MODES, NOISE_KINDS, NoiseModel
 from sim.campaign import run_campaign
 from sim.defaults import EXECUTORS, POSE_MODES

@@ -5,7 +5,7 @@
 becomes its convex hull, which would read pockets and re-entrant faces as solid. The
 body's frame is the volume centroid, so a displacement ``(x, y, z, rx, ry, rz)`` rotates
 about the centroid by the rotation vector, then translates, exactly as
-:meth:`planner.mesh.Mesh.transformed` does.
+:meth:`planner.spatial.mesh.Mesh.transformed` does.
 
 Kept zero-area slivers (``slivers="keep"``) are left out of the pybullet mesh: they add
 no surface, and a triangle without a normal is not something to hand a ray test.
@@ -16,7 +16,7 @@ plane under it would break that beam first. Settled poses come from
 
 Examples
 --------
->>> from planner.mesh import Mesh
+>>> from planner.spatial.mesh import Mesh
 >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
 ...     scene.set_pose([0.1, 0.0, 0.0, 0.0, 0.0, 0.02])
 ...     scene.pose().round(12).tolist()
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from planner.mesh import Mesh
+from planner.spatial.mesh import Mesh
 from sim.scene import BulletWorld
 
 __all__ = ["MeshScene", "scene_mesh"]
@@ -57,7 +57,7 @@ class MeshScene(BulletWorld):
 
     Parameters
     ----------
-    mesh : planner.mesh.Mesh
+    mesh : planner.spatial.mesh.Mesh
     gui : bool
         Open a window (needs a display); DIRECT mode otherwise.
 
@@ -73,7 +73,7 @@ class MeshScene(BulletWorld):
     part by 1 mm moves the entry by 1 mm:
 
     >>> import numpy as np
-    >>> from planner.mesh import Mesh
+    >>> from planner.spatial.mesh import Mesh
     >>> from sim.spatial_beams import SpatialBeams
     >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
     >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
@@ -111,7 +111,7 @@ class MeshScene(BulletWorld):
 
         Examples
         --------
-        >>> from planner.mesh import Mesh
+        >>> from planner.spatial.mesh import Mesh
         >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
         ...     scene.set_pose([0.0, 0.0, 0.1])
         Traceback (most recent call last):

@@ -159,7 +159,7 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     ...     [(p.name, p.stat().st_size > 0) for p in paths]
     [('ratio_hist.png', True)]
     """
-    from planner.plot_polytope import plot_errors_in_polytope
+    from planner.planar.plot_polytope import plot_errors_in_polytope
 
     out = Path(out_dir)
     n = int(summary["trials"])

@@ -30,7 +30,7 @@ import sys
 import numpy as np
 import shapely
 
-from planner.part import Part
+from planner.planar.part import Part
 from sim.defaults import ARC_MESH_SAGITTA
 from sim.defaults import thickness as default_thickness
 

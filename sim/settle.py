@@ -21,8 +21,8 @@ import math
 import numpy as np
 import shapely
 
-from planner.displacement import norm_values
-from planner.part import Part
+from planner.core.displacement import norm_values
+from planner.planar.part import Part
 from sim.defaults import gravity
 
 __all__ = ["convex_pieces", "Settler"]

@@ -16,7 +16,7 @@ first hits, so the readings are those of the part moved instead.
 
 Examples
 --------
->>> from planner.mesh import Mesh
+>>> from planner.spatial.mesh import Mesh
 >>> from sim.mesh_scene import MeshScene
 >>> mesh = Mesh.builtin("tetrahedron")
 >>> c = mesh.centroid
@@ -56,8 +56,8 @@ class SpatialBeams:
     planner predicts; a mode other than ``swept`` is refused:
 
     >>> import numpy as np
-    >>> from planner.mesh import Mesh
-    >>> from planner.spatial_plan import plan_mesh
+    >>> from planner.spatial.mesh import Mesh
+    >>> from planner.spatial.strategy import plan_mesh
     >>> from sim.mesh_scene import MeshScene
     >>> strategy = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
     >>> beams = SpatialBeams.of(strategy)
@@ -110,7 +110,7 @@ class SpatialBeams:
         the centroid's vertical unchanged:
 
         >>> import math
-        >>> from planner.mesh import Mesh
+        >>> from planner.spatial.mesh import Mesh
         >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
         >>> poses = [[0, 0, 1.0, 0, 0, 0], [0, 0, 0, 0, 0, math.pi / 2]]
         >>> moved = beam.in_part_frame(Mesh.builtin("tetrahedron"), poses)
@@ -146,7 +146,7 @@ class SpatialBeams:
 
         Examples
         --------
-        >>> from planner.mesh import Mesh
+        >>> from planner.spatial.mesh import Mesh
         >>> from sim.mesh_scene import MeshScene
         >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
         >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:

@@ -29,7 +29,7 @@ mesh is in (0.04, the size of a part in metres).
 Examples
 --------
 >>> import numpy as np
->>> from planner.mesh import Mesh
+>>> from planner.spatial.mesh import Mesh
 >>> with MeshSettler(Mesh.builtin("tetrahedron")) as st:
 ...     o = st.settled_pose(np.random.default_rng(0), sigma=0.5)
 >>> o.shape, bool(np.linalg.norm(o[:3]) <= 0.5)
@@ -43,8 +43,8 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from planner.displacement import norm_values
-from planner.mesh import Mesh
+from planner.core.displacement import norm_values
+from planner.spatial.mesh import Mesh
 from sim.defaults import gravity
 from sim.errors import SimError
 from sim.scene import BulletWorld
@@ -62,7 +62,7 @@ class MeshSettler(BulletWorld):
 
     Parameters
     ----------
-    mesh : planner.mesh.Mesh
+    mesh : planner.spatial.mesh.Mesh
     height : float, optional
         Feeder drop height above the resting pose; default ``DROP_HEIGHT_FACTOR * R``.
     friction : float
@@ -74,7 +74,7 @@ class MeshSettler(BulletWorld):
     pose; the 6-D pose metric weights the rotation vector by R:
 
     >>> import numpy as np
-    >>> from planner.mesh import Mesh
+    >>> from planner.spatial.mesh import Mesh
     >>> mesh = Mesh.builtin("tetrahedron")
     >>> with MeshSettler(mesh) as settler:
     ...     pose = settler.settled_pose(np.random.default_rng(1), sigma=0.5)

@@ -67,7 +67,7 @@ class PerSubset:
 
     >>> import numpy as np
     >>> from planner import Part, plan
-    >>> from planner.displacement import gamma
+    >>> from planner.core.displacement import gamma
     >>> strategy = plan(Part.builtin("triangle"), 0.5, 0.025, max_probes=3, method="greedy")
     >>> G = strategy.gradients
     >>> gamma_of = PerSubset(lambda sets: np.array([gamma(G[m], 0.025) for m in sets]))

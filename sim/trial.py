@@ -11,7 +11,7 @@ it. Before this, both were taken at each trial's estimate, which re-enumerated S
 trial for a number that differs from the nominal one only at first order in the pose
 (a few percent at most on the built-ins) and that no verdict used.
 
-Spatial plans (:class:`planner.spatial_plan.SpatialStrategy`, ``dim == 3``) run through
+Spatial plans (:class:`planner.spatial.strategy.SpatialStrategy`, ``dim == 3``) run through
 the same runner: a :class:`sim.mesh_scene.MeshScene`, :class:`sim.spatial_beams.SpatialBeams`,
 6-D poses ``(x, y, z, rx, ry, rz)`` (rotation vectors in radians about the volume
 centroid, weighted by R in the metric) and the rows of :data:`SPATIAL_CSV_FIELDS`.
@@ -43,11 +43,11 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from planner.adversary import adversary
-from planner.certificate import certified_for_subsets, certified_gamma
-from planner.displacement import gamma, norm_values, parse_norm
-from planner.estimate import ReadingModel, estimate_batch
-from planner.raycast import sample_ball
+from planner.certificate.bound import certified_for_subsets, certified_gamma
+from planner.core.displacement import gamma, norm_values, parse_norm
+from planner.estimation.adversary import adversary
+from planner.estimation.estimate import ReadingModel, estimate_batch
+from planner.planar.raycast import sample_ball
 from sim.beams import MODES, Beams, NoiseModel
 from sim.defaults import POSE_MODES, thickness
 from sim.errors import SimError
@@ -294,7 +294,7 @@ def bound_check(
     """Which trials break the certified bound, and the bound each one was held to.
 
     The bound is the finite-sigma certificate of the probes each trial read
-    (:func:`planner.certificate.certified_for_subsets`): it holds for the exact
+    (:func:`planner.certificate.bound.certified_for_subsets`): it holds for the exact
     readings, so any excess is a violation, whatever its cause (readings outside the
     noise model, a bad plan, a bug). It never switches itself off: where no
     certificate closes, trials are held to Gamma of the probes read, and the campaign
@@ -404,7 +404,7 @@ def held_to(strategy, sets: np.ndarray) -> np.ndarray:
 
 
 def _spatial_certified(s, sets: np.ndarray) -> np.ndarray:
-    """:func:`planner.certificate.certified_for_subsets` for a spatial plan (d = 6).
+    """:func:`planner.certificate.bound.certified_for_subsets` for a spatial plan (d = 6).
 
     The same proof, on the plan's gradients and the drift of the probes read (the
     planar function asks for ``dof_gradients``, which spatial plans do not have).
@@ -572,7 +572,7 @@ class TrialRunner:
             self.model = ReadingModel.of(strategy)
             self._weights = np.array([1.0, 1.0, R])
         else:
-            from planner.mesh_reading import MeshReadingModel
+            from planner.spatial.reading_model import MeshReadingModel
             from sim.mesh_scene import MeshScene
             from sim.spatial_beams import SpatialBeams
 

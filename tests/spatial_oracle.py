@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.mesh import rotation_matrix
+from planner.spatial.mesh import rotation_matrix
 
 __all__ = ["first_hits", "sample_ball", "displaced_vertices"]
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from planner import Part, plan
-from planner.adversary import adversary
-from planner.chebyshev import ball_norms
 from planner.errors import PlanError
-from planner.estimate import ReadingModel, estimate_many, weighted
-from planner.raycast import sample_ball
+from planner.estimation.adversary import adversary
+from planner.estimation.chebyshev import ball_norms
+from planner.estimation.estimate import ReadingModel, estimate_many, weighted
+from planner.planar.raycast import sample_ball
 
 BUILTINS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12")
 

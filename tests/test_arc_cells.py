@@ -1,4 +1,4 @@
-"""ArcCellProbes: per-cell arc rows and their rigorous drift (planner/arc_cells.py)."""
+"""ArcCellProbes: per-cell arc rows and their rigorous drift (planner/certificate/arc_cells.py)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.arc_cells import ArcCellProbes
-from planner.arc_model import ArcReadingModel
-from planner.part import Part
+from planner.certificate.arc_cells import ArcCellProbes
+from planner.planar.arc_model import ArcReadingModel
+from planner.planar.part import Part
 
 CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"
 

@@ -12,11 +12,11 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
-from planner.arc_certificate import arc_gradient_drift, arc_nominal_gradients
-from planner.arc_model import ArcReadingModel, PlanModel
-from planner.displacement import motion_bound
+from planner.certificate.arc_drift import arc_gradient_drift, arc_nominal_gradients
+from planner.core.displacement import motion_bound
 from planner.errors import PlanError
-from planner.strategy import Strategy
+from planner.planar.arc_model import ArcReadingModel, PlanModel
+from planner.planar.strategy import Strategy
 
 SAG = 1e-7  # chord sagitta of the test outlines: far below eps
 
@@ -297,7 +297,7 @@ def test_pybullet_reads_the_arcs_within_eps_over_20(name):
 
 # -- validation in pybullet ----------------------------------------------------------
 def test_reading_model_of_an_arc_plan_is_the_arc_model():
-    from planner.reading_model import ReadingModel
+    from planner.planar.reading_model import ReadingModel
 
     s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
     m = ReadingModel.of(s)
@@ -320,8 +320,8 @@ def test_curved_parts_validate_without_violations(name, tmp_path):
 
 # -- the model off the circle, the estimator's bound, certified plans -----------------------
 def test_arc_model_is_finite_everywhere_and_exact_inside_extend():
-    from planner.arc_model import EXTEND
-    from planner.arc_probes import ray_arc_hit
+    from planner.planar.arc_model import EXTEND
+    from planner.planar.arc_probes import ray_arc_hit
 
     disc = Part(_arc((0, 0), 10.0, 0, 2 * math.pi, sag=1e-6), curves=1e-5)
     m = ArcReadingModel(disc, [[-30.0, 0.0]], [[1.0, 0.0]], [0])
@@ -342,7 +342,7 @@ def test_arc_model_is_finite_everywhere_and_exact_inside_extend():
 
 @pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
 def test_arc_hessian_bound_covers_finite_differences(name):
-    from planner.linearization import _arc_kappa
+    from planner.core.linearization import _arc_kappa
 
     s = plan(_part(name), sigma=0.3, eps=0.025, tolerance=1e-6)
     m = PlanModel.of(s).arcs
@@ -373,8 +373,8 @@ def test_arc_hessian_bound_covers_finite_differences(name):
 
 
 def test_linearization_factor_of_an_arc_plan():
-    from planner.linearization import linearization_factor
-    from planner.reading_model import ReadingModel
+    from planner.core.linearization import linearization_factor
+    from planner.planar.reading_model import ReadingModel
 
     s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
     m = ReadingModel.of(s)
@@ -387,7 +387,7 @@ def test_linearization_factor_of_an_arc_plan():
 
 
 def test_plan_certified_keeps_a_plan_that_certifies():
-    from planner.arc_plan import plan_certified
+    from planner.certificate.closing import plan_certified
 
     part = _part("rounded-rectangle")
     s = plan_certified(part, 0.3, 0.025, tolerance=1e-6)

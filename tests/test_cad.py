@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
-from planner.dxf import join_loops
+from planner.core.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
 from planner.errors import PartError, PlanError
-from planner.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
+from planner.io.dxf import join_loops
 
 CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
 # CI lays shared/ beside the clone: a missing drawing is a failure, not a skip (a check
@@ -402,7 +402,7 @@ def test_parse_length_round_trips_every_unit(value, unit, space):
 
 # -- the cycloidal disc certifies, at the largest sigma that allows it ----------------------
 def _cycloid_certified():
-    from planner.arc_plan import plan_certified
+    from planner.certificate.closing import plan_certified
 
     p = Part.from_file(CAD / "125_cycloidal.DXF")
     return p, plan_certified(p, Length(0.5, "mm"), Length(0.025, "mm"))
@@ -439,8 +439,8 @@ def test_cycloidal_noisy_readings_at_the_default_sigma_are_consistent():
     # At 0.5 mm the lobes' contacts slide ~24 degrees: Gauss-Newton iterates can leave
     # the circles; the arc model stays finite there, so the estimator still finds a pose
     # that explains readings the true pose explains.
-    from planner.estimate import estimate_batch
-    from planner.reading_model import ReadingModel
+    from planner.estimation.estimate import estimate_batch
+    from planner.planar.reading_model import ReadingModel
 
     p = Part.from_file(CAD / "125_cycloidal.DXF")
     s = plan(p, Length(0.5, "mm"), Length(0.025, "mm"))

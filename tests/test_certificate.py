@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 from planner import Part, plan
-from planner.certificate import (
+from planner.certificate.bound import (
     Drift,
     certified_for_subsets,
     certified_gamma,
@@ -28,12 +28,12 @@ from planner.certificate import (
     gradient_drift,
     largest_closing_sigma,
 )
-from planner.certificate_coupled import LineProbes
-from planner.certificate_polytope import _vertex_bounds
-from planner.displacement import gamma, norm_values
-from planner.estimate import ReadingModel
-from planner.interval import Interval
-from planner.raycast import sample_ball
+from planner.certificate.coupled import LineProbes
+from planner.certificate.polytope import _vertex_bounds
+from planner.core.displacement import gamma, norm_values
+from planner.core.interval import Interval
+from planner.estimation.estimate import ReadingModel
+from planner.planar.raycast import sample_ball
 
 CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"
 
@@ -206,7 +206,7 @@ def test_an_edge_that_can_turn_edge_on_has_infinite_drift():
 
 
 def test_too_large_sigma_says_so_and_suggests_one_that_closes(monkeypatch):
-    import planner.certificate as certificate
+    import planner.certificate.bound as certificate
 
     small = Part(Part.builtin("rectangle").vertices * 0.15, name="small")  # R = 3.5 mm
     # The coupled midpoint bound closes here (1.39 Gamma), the per-probe one does not.
@@ -254,7 +254,7 @@ def test_lost_readings_certify_the_probes_left():
     assert got[2] == math.inf
 
 
-# -- the coupled midpoint bound (planner/certificate_coupled.py) ---------------------
+# -- the coupled midpoint bound (planner/certificate/coupled.py) ---------------------
 
 
 def _lines(s) -> LineProbes:
@@ -391,10 +391,10 @@ def test_where_the_exact_model_itself_exceeds_ten_percent_the_bound_follows_it()
 
 
 def test_coupled_bound_with_per_cell_arc_rows_survives_the_adversary():
-    # The cycloid's lobes (planner/arc_cells.py): at a quarter of the default sigma the
+    # The cycloid's lobes (planner/certificate/arc_cells.py): at a quarter of the default sigma the
     # coupled bound with per-cell arc rows closes; no pose pair found beats it.
-    from planner.arc_model import PlanModel
-    from planner.certificate_coupled import coupled_gamma_of
+    from planner.certificate.coupled import coupled_gamma_of
+    from planner.planar.arc_model import PlanModel
 
     part = Part.from_file(CYCLOID)
     s = plan(part, sigma=0.5 / 25.4 / 4, eps=0.025 / 25.4)

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from planner.conveyor_beams import timing_eps
+from planner.conveyor.beams import timing_eps
 from probe_cli import main
 
 BELT = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]

@@ -12,8 +12,8 @@ import warnings
 import pytest
 
 from planner import Part
-from planner.conveyor import plan_conveyor
-from planner.conveyor_layout import layout_candidates
+from planner.conveyor.layout import layout_candidates
+from planner.conveyor.plan import plan_conveyor
 from planner.errors import PlanError
 from probe_cli.main import main
 
@@ -132,7 +132,7 @@ def test_stored_plan_out_of_range_is_refused_without_warnings(where, key, value,
     # speed of 1e308 and a sigma of 1e-300 were accepted.
     import json
 
-    from planner.conveyor_io import conveyor_plan_from_json, conveyor_plan_to_json
+    from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
 
     plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     data = json.loads(conveyor_plan_to_json(plan))

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from planner.mesh import Mesh
+from planner.spatial.mesh import Mesh
 from probe_cli import main
 
 
@@ -90,7 +90,7 @@ def test_bad_plan_files_are_one_line_exit_2(tmp_path, capsys):
 def test_an_unobservable_spin_exits_2_naming_it_and_dofs_plans(monkeypatch, tmp_path, capsys):
     from test_spatial_plan import _spinning_candidates
 
-    import planner.spatial_plan as sp
+    import planner.spatial.strategy as sp
 
     cands = _spinning_candidates(Mesh.builtin("stepped-shaft"))
     monkeypatch.setattr(sp, "spatial_candidates", lambda *a, **k: cands)
@@ -129,7 +129,7 @@ def test_compare_takes_units_as_plan_does(tmp_path, capsys):
     """A metre mesh compares in its own units: bare lengths in metres, unit lengths
     converted; its Gamma_all is the millimetre part's over 1000."""
     from planner.cover import CoverProblem
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.probes import spatial_candidates
 
     tet = Mesh.builtin("tetrahedron")
     tm = tet.trimesh.copy()

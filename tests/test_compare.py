@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.compare import compare, markdown, plot_comparison
+from planner.core.displacement import gamma
 from planner.cover import CoverProblem, best_with_k
-from planner.displacement import gamma
 from planner.errors import PlanError
-from planner.part import Part
-from planner.peers import (
+from planner.peers.compare import compare, markdown, plot_comparison
+from planner.peers.select import (
     PEERS,
     a_optimal,
     d_optimal,
@@ -21,7 +20,8 @@ from planner.peers import (
     random_subsets,
     three_two_one,
 )
-from planner.probes import candidates
+from planner.planar.part import Part
+from planner.planar.probes import candidates
 
 
 @pytest.fixture(scope="module", params=["l-bracket", "star", "random:60:4"])
@@ -132,14 +132,14 @@ def test_design_peers_work_in_higher_dimensions():
 # -- 6-D peers (meshes) ----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def pocket():
-    from planner.mesh import Mesh
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.probes import spatial_candidates
 
     return spatial_candidates(Mesh.builtin("block-pocket"), 0.5)
 
 
 def test_spatial_three_two_one_uses_three_independent_datums(pocket):
-    from planner.peers import three_two_one_spatial
+    from planner.peers.select import three_two_one_spatial
 
     idx = three_two_one_spatial(pocket, 6)
     facets, counts = np.unique(pocket.facets[idx], return_counts=True)
@@ -155,7 +155,7 @@ def test_spatial_three_two_one_uses_three_independent_datums(pocket):
 
 
 def test_best_addition_matches_brute_force():
-    from planner.peers import best_addition
+    from planner.peers.select import best_addition
 
     rng = np.random.default_rng(3)
     for trial in range(6):
@@ -178,13 +178,13 @@ def test_batched_design_greedy_matches_one_at_a_time(pocket):
             for j in rest
         ]
         chosen.append(rest[int(np.argmax(scores))])
-    from planner.peers_design import _crit_logdet, _greedy_then_swaps
+    from planner.peers.design import _crit_logdet, _greedy_then_swaps
 
     assert _greedy_then_swaps(G, 8, _crit_logdet, swaps=0).tolist() == sorted(chosen)
 
 
 def test_max_min_is_a_prefix_order(pocket):
-    from planner.peers import max_min_order
+    from planner.peers.select import max_min_order
 
     order = max_min_order(pocket.gradients, 9, 0.025)
     assert max_min_order(pocket.gradients, 7, 0.025) == order[:7]

@@ -14,20 +14,20 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from planner import Part
-from planner.conveyor import layout_gamma, plan_conveyor
-from planner.conveyor_beams import (
+from planner.conveyor.beams import (
     beam_readings,
     belt_axes,
     lateral_extent,
     scan_step,
     timing_eps,
 )
-from planner.conveyor_compare import compare_conveyor, offsets_gamma
-from planner.conveyor_layout import conflict_cliques, layout_candidates
-from planner.displacement import gamma, motion_bound, norm_values
+from planner.conveyor.compare import compare_conveyor, offsets_gamma
+from planner.conveyor.layout import conflict_cliques, layout_candidates
+from planner.conveyor.plan import layout_gamma, plan_conveyor
+from planner.core.displacement import gamma, motion_bound, norm_values
 from planner.errors import PlanError
-from planner.raycast import sample_ball
-from planner.reading_model import ReadingModel
+from planner.planar.raycast import sample_ball
+from planner.planar.reading_model import ReadingModel
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 SPEED, RATE = 200.0, 1000.0
@@ -319,7 +319,7 @@ def test_bad_input_is_one_line(kwargs, match):
 
 
 def test_plans_round_trip_through_json_and_tampering_is_refused():
-    from planner.conveyor_io import conveyor_plan_from_json, conveyor_plan_to_json
+    from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
 
     kw = dict(speed=SPEED, scan_rate=RATE)
     for plan in (
@@ -351,7 +351,7 @@ def test_plans_round_trip_through_json_and_tampering_is_refused():
 
 
 def test_layout_picture_is_written(tmp_path):
-    from planner.conveyor_plot import plot_conveyor
+    from planner.conveyor.plot import plot_conveyor
 
     plan = plan_conveyor(Part.builtin("star"), DEG, 0.3, speed=SPEED, scan_rate=RATE,
                          array=4, pitch=3.0)  # fmt: skip

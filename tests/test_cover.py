@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from planner.core.displacement import gamma
 from planner.cover import CoverProblem, best_with_k, bronnimann_goodrich, exact, greedy, solve
-from planner.displacement import gamma
 from planner.errors import PlanError
-from planner.part import Part
-from planner.probes import candidates
+from planner.planar.part import Part
+from planner.planar.probes import candidates
 
 PARTS = [
     "triangle",
@@ -336,9 +336,9 @@ def test_fixed_k_claims_optimal_only_with_a_proof():
     # Found by review: on the block-pocket's 6-D candidates, best_with_k(k=6) returned
     # bg's result flagged optimal with a "bracket" [0.144616, 0.144625], while the
     # A-optimal pick of 6 probes reaches 0.1407.
-    from planner.mesh import Mesh
-    from planner.peers import a_optimal
-    from planner.spatial_probes import spatial_candidates
+    from planner.peers.select import a_optimal
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.probes import spatial_candidates
 
     c = spatial_candidates(Mesh.builtin("block-pocket"), 0.5, "2")
     p = CoverProblem(c.gradients, 0.025, "2")

@@ -14,12 +14,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from planner.core.displacement import gamma, norm_values
 from planner.cover import CoverProblem, bronnimann_goodrich, greedy, solve
 from planner.cover.separate import WALK_MIN_DIM, find_missed, missed_by_walk, walk
-from planner.displacement import gamma, norm_values
 from planner.errors import PlanError
-from planner.part import Part
-from planner.probes import candidates
+from planner.planar.part import Part
+from planner.planar.probes import candidates
 
 NORMS = ["1", "2", "inf"]
 
@@ -154,8 +154,8 @@ def test_6d_rank_deficient_candidates_are_refused_in_one_line():
 
 
 def test_6d_bg_certifies_few_nets_by_hull_and_is_reproducible(monkeypatch):
-    from planner.mesh import Mesh
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.probes import spatial_candidates
 
     c = spatial_candidates(Mesh.builtin("block-pocket"), 0.5, "2")
     p = CoverProblem(c.gradients, 0.025, "2")

@@ -9,9 +9,9 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
-from planner.displacement import gamma, gamma_dual, rank, vertices, witness
-from planner.part import Part
-from planner.probes import candidates
+from planner.core.displacement import gamma, gamma_dual, rank, vertices, witness
+from planner.planar.part import Part
+from planner.planar.probes import candidates
 
 
 def _random_G(rng, k):

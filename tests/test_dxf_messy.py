@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import Part
-from planner.dxf import load_dxf, outline_from_pieces
 from planner.errors import PartError
-from planner.outline import signed_area
+from planner.io.dxf import load_dxf, outline_from_pieces
+from planner.planar.outline import signed_area
 
 RECT = [(0, 0), (10, 0), (10, 5), (0, 5)]
 

@@ -18,10 +18,10 @@ from envs.active import ActiveProbingEnv
 from envs.baselines import MaskedRandomPolicy, PlannerGreedyPolicy, evaluate
 from envs.errors import EnvArgumentError, ResetNeeded
 from envs.placement import ProbePlacementEnv
-from planner.certificate import certify_probes
+from planner.certificate.bound import certify_probes
 from planner.cover import solve
 from planner.errors import PartError, PlanError
-from planner.estimate import ReadingModel, pose_error
+from planner.estimation.estimate import ReadingModel, pose_error
 
 SMALL = {"parts": ["l-bracket", "star", "random"]}
 
@@ -407,7 +407,7 @@ def test_chosen_is_a_copy_that_policies_can_read():
 
 def test_active_probing_t_slot_large_sigma_estimates_without_crashing():
     # Found by masked random actions (default_rng(0)) at seed 22: the estimator's exact
-    # Chebyshev fit raised "argmin of an empty sequence" (fixed in planner.chebyshev).
+    # Chebyshev fit raised "argmin of an empty sequence" (fixed in planner.estimation.chebyshev).
     env = gym.make(envs.ENV_IDS[1], parts=["t-slot"], sigma=2, eps=0.25)
     u = env.unwrapped
     obs, info = env.reset(seed=22)
@@ -430,8 +430,8 @@ def _slot(length=30.0, r=8.0, sag=0.02) -> np.ndarray:
 
 
 def test_active_probing_estimates_arc_probes_on_the_arc_model():
-    from planner.arc_model import PlanModel
-    from planner.part import Part
+    from planner.planar.arc_model import PlanModel
+    from planner.planar.part import Part
 
     part = Part(_slot(), name="slot", curves=0.05)
     assert part.has_arcs

@@ -25,9 +25,9 @@ from envs.conveyor import ConveyorPlacementEnv
 from envs.conveyor_episode import BEAM_FEATURES, READINGS_SCALE
 from envs.episode import LOG_GAMMA_CAP, log_gamma
 from envs.errors import EnvArgumentError, ResetNeeded
-from planner.conveyor import plan_conveyor
-from planner.conveyor_beams import beam_readings, belt_axes, lateral_extent, timing_eps
-from planner.displacement import gamma_dual
+from planner.conveyor.beams import beam_readings, belt_axes, lateral_extent, timing_eps
+from planner.conveyor.plan import plan_conveyor
+from planner.core.displacement import gamma_dual
 from planner.errors import PlanError
 
 ENV_ID = "ProbeTestbed/ConveyorPlacement-v0"

@@ -24,7 +24,7 @@ from envs.spatial_episode import SPATIAL_FEATURES, resolve_mesh, sample_spatial_
 from envs.spatial_placement import SpatialProbePlacementEnv
 from planner.cover import solve
 from planner.errors import PartError, PlanError
-from planner.mesh import Mesh
+from planner.spatial.mesh import Mesh
 
 PLACEMENT = "ProbeTestbed/SpatialProbePlacement-v0"
 ACTIVE = "ProbeTestbed/SpatialActiveProbing-v0"

@@ -12,10 +12,11 @@ from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
 from planner import Part, plan
-from planner.chebyshev import ball_norms, minimax_in_ball
-from planner.displacement import gamma
+from planner.core.displacement import gamma
+from planner.core.gamma_batch import batch_gamma
 from planner.errors import PlanError
-from planner.estimate import (
+from planner.estimation.chebyshev import ball_norms, minimax_in_ball
+from planner.estimation.estimate import (
     ReadingModel,
     estimate,
     estimate_batch,
@@ -23,8 +24,7 @@ from planner.estimate import (
     pose_error,
     weighted,
 )
-from planner.gamma_batch import batch_gamma
-from planner.raycast import sample_ball
+from planner.planar.raycast import sample_ball
 
 
 @pytest.fixture(scope="module")
@@ -297,7 +297,7 @@ def test_the_bound_is_tight_at_the_witness(strategies):
 
 
 def test_chebyshev_fit_with_three_readings_is_exact():
-    from planner.estimate import _chebyshev_vertices
+    from planner.estimation.estimate import _chebyshev_vertices
 
     J = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0.2, 1]])
     b = np.array([0.1, -0.2, 0.05])
@@ -310,7 +310,7 @@ def test_chebyshev_fit_with_three_readings_is_exact():
 
 def test_the_batch_columns_are_the_rows(strategies):
     """estimate_batch's columns are estimate_many's rows; without Gamma the rest is equal."""
-    from planner.estimate import estimate_batch
+    from planner.estimation.estimate import estimate_batch
 
     s = strategies["star"]
     model = ReadingModel.of(s)
@@ -339,8 +339,8 @@ def test_the_batch_columns_are_the_rows(strategies):
 def test_lawson_settles_most_rows_and_reports_its_poses_exactly(strategies, norm):
     """Lawson's poses lie in the ball, their F is the exact worst residual, and it
     settles most rows the least squares fit leaves above eps (the truth explains them)."""
-    from planner.chebyshev import lawson_in_ball, worst_residuals
-    from planner.estimate import _gauss_newton
+    from planner.estimation.chebyshev import lawson_in_ball, worst_residuals
+    from planner.estimation.estimate import _gauss_newton
 
     s = strategies["star"]
     model = ReadingModel.of(s)
@@ -364,8 +364,8 @@ def test_lawson_settles_most_rows_and_reports_its_poses_exactly(strategies, norm
 def test_readings_explained_on_the_balls_surface_are_consistent(norm):
     # Found by review: the batched fit stays strictly inside the ball, so poses on its
     # surface (the 1- and inf-balls' faces and corners) were called inconsistent.
-    from planner.estimate import estimate_batch
-    from planner.raycast import sample_ball
+    from planner.estimation.estimate import estimate_batch
+    from planner.planar.raycast import sample_ball
 
     s = plan(Part.builtin("star"), norm=norm)
     m = ReadingModel.of(s)
@@ -502,8 +502,8 @@ def test_polish_reports_only_poses_of_the_ball():
     """Started outside the ball, the exact LP pulls back onto it: its values are worst
     residuals at poses of the ball (the lsq and nonlinear verdicts took a value at a
     pose outside it, calling readings consistent that no pose of the ball explains)."""
-    from planner.chebyshev import worst_residuals
-    from planner.chebyshev_polish import polish_in_ball
+    from planner.estimation.chebyshev import worst_residuals
+    from planner.estimation.polish import polish_in_ball
 
     s = plan(Part.builtin("rectangle"), 0.3, 0.025, norm="1")
     m = ReadingModel.of(s)

@@ -12,11 +12,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner import loaders
 from planner.errors import PartError
-from planner.outline import MAX_COORDINATE
-from planner.part import Part
-from planner.part import PartError as PartErrorFromPart
+from planner.io import loaders
+from planner.planar.outline import MAX_COORDINATE
+from planner.planar.part import Part
+from planner.planar.part import PartError as PartErrorFromPart
 
 SQUARE = [[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]
 POLY = {"type": "Polygon", "coordinates": [SQUARE]}

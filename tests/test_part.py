@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from planner import shapes
-from planner.part import Part, PartError, builtin_names
-from planner.shapes import FIXED
+from planner.planar import shapes
+from planner.planar.part import Part, PartError, builtin_names
+from planner.planar.shapes import FIXED
 
 
 @pytest.mark.parametrize(
@@ -259,7 +259,7 @@ def test_shape_builders_check_their_arguments(call, message):
 )
 def test_first_hit_rejects_bad_arrays_without_warnings(args, message):
     from planner.errors import PlanError
-    from planner.raycast import first_hit
+    from planner.planar.raycast import first_hit
 
     with pytest.raises((PartError, PlanError), match=message):
         first_hit(*(np.asarray(a, float) for a in args))
@@ -271,7 +271,7 @@ def test_first_hit_rejects_bad_arrays_without_warnings(args, message):
 )
 def test_sample_ball_rejects_bad_parameters(n, sigma, radius, message):
     from planner.errors import PlanError
-    from planner.raycast import sample_ball
+    from planner.planar.raycast import sample_ball
 
     with pytest.raises(PlanError, match=message):
         sample_ball(np.random.default_rng(0), n, sigma, radius)
@@ -339,7 +339,7 @@ def test_fine_vertices_leave_off_circle_vertices_out_of_the_arcs():
     ],
 )
 def test_bad_boundary_features_are_one_line_errors(boundary, fragment):
-    from planner.features import feature_from_dict
+    from planner.planar.features import feature_from_dict
 
     with pytest.raises(PartError, match=fragment):
         [feature_from_dict(f) for f in boundary]

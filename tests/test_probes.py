@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from planner.displacement import motion_bound
+from planner.core.displacement import motion_bound
 from planner.errors import PlanError
-from planner.part import Part
-from planner.probes import candidates, parse_directions
-from planner.raycast import first_hit, sample_ball
+from planner.planar.part import Part
+from planner.planar.probes import candidates, parse_directions
+from planner.planar.raycast import first_hit, sample_ball
 
 
 def test_motion_bounds_per_norm():

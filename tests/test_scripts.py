@@ -41,6 +41,48 @@ def test_monte_carlo_script_runs_a_small_grid(tmp_path):
     assert r.returncode == 2 and "not valid YAML" in r.stderr
 
 
+def test_bench_table_writes_between_the_markers_of_its_page(tmp_path):
+    import json
+
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    sim = {"part": "star", "probes": 3, "ratio": 0.4, "goal_ratio": 0.25}
+    for name, data in (("planner.json", {}), ("thesis_claims.json", {}), ("sim.json", sim)):
+        (bench / name).write_text(json.dumps(data))
+    doc = tmp_path / "benchmarks.md"
+    head = "# Benchmarks\n\nSettings.\n\n<!-- bench_table:begin (generated) -->\n"
+    tail = "<!-- bench_table:end -->\n\nNotes kept.\n"
+    doc.write_text(head + "old numbers\n" + tail)
+    r = _run("scripts/bench_table.py", "--dir", str(bench), "--doc", str(doc))
+    assert r.returncode == 0, r.stderr
+    text = doc.read_text()
+    # The block is replaced, the text around it kept, and again the same on a rerun.
+    assert text.startswith(head) and text.endswith(tail) and "old numbers" not in text
+    assert "Simulation (`scripts/bench_sim.py`, star, 3 probes):" in text
+    assert "| `probe validate` over the bare pybullet cycle | 0.4 | >= 0.25 |" in text
+    assert _run("scripts/bench_table.py", "--dir", str(bench), "--doc", str(doc)).returncode == 0
+    assert doc.read_text() == text
+    # --stdout writes no page; a missing main file or marker leaves the page as it was.
+    r = _run("scripts/bench_table.py", "--dir", str(bench), "--doc", str(doc), "--stdout")
+    assert r.returncode == 0 and "| 0.4 | >= 0.25 |" in r.stdout and doc.read_text() == text
+    (bench / "sim.json").unlink()
+    r = _run("scripts/bench_table.py", "--dir", str(bench), "--doc", str(doc))
+    assert r.returncode == 2 and "sim.json" in r.stderr and r.stderr.count("\n") == 1
+    assert doc.read_text() == text
+    (bench / "sim.json").write_text(json.dumps(sim))
+    doc.write_text("# no markers\n")
+    r = _run("scripts/bench_table.py", "--dir", str(bench), "--doc", str(doc))
+    assert r.returncode == 2 and "bench_table:begin" in r.stderr and r.stderr.count("\n") == 1
+    assert doc.read_text() == "# no markers\n"
+
+
+def test_bench_table_page_has_its_markers():
+    # The repository's page holds exactly one block for the script to rewrite.
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
+    assert text.count("<!-- bench_table:begin") == 1 and text.count("<!-- bench_table:end -->") == 1
+    assert text.index("<!-- bench_table:begin") < text.index("<!-- bench_table:end -->")
+
+
 def test_plan_meshes_script_checks_every_probe_and_renders(tmp_path):
     import json
 
@@ -55,7 +97,7 @@ def test_plan_meshes_script_checks_every_probe_and_renders(tmp_path):
     assert row["gamma_all"] <= row["gamma"]
     assert row["faces"] > 0 and row["candidates"] >= row["probes"] >= 6
     assert f"| mesh:l-bracket | {row['faces']:,} |" in r.stdout
-    table = _run("scripts/bench_table.py", "--dir", str(tmp_path))
+    table = _run("scripts/bench_table.py", "--dir", str(tmp_path), "--stdout")
     assert table.returncode == 0 and "| mesh:l-bracket |" in table.stdout
     bad = _run("scripts/plan_meshes.py", "--only", "nosuch", "--out", str(out))
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nosuch" in bad.stderr
@@ -65,8 +107,8 @@ def test_plan_meshes_script_checks_every_probe_and_renders(tmp_path):
 
     import numpy as np
 
-    from planner.mesh import Mesh
-    from planner.spatial_plan import plan_mesh
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
 
     spec = importlib.util.spec_from_file_location("plan_meshes", ROOT / "scripts/plan_meshes.py")
     script = importlib.util.module_from_spec(spec)

@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
-from planner.displacement import gamma
-from planner.estimate import ReadingModel, estimate, linearization_factor, pose_error
-from planner.raycast import sample_ball
+from planner.core.displacement import gamma
+from planner.estimation.estimate import ReadingModel, estimate, linearization_factor, pose_error
+from planner.planar.raycast import sample_ball
 from sim.beams import NoiseModel
 from sim.campaign import read_trials, run_campaign
 from sim.errors import SimError
@@ -201,7 +201,7 @@ def test_settled_poses_from_a_feeder_drop_keep_the_bound(strategies, tmp_path):
 
 
 def test_chebyshev_fit_with_three_readings_is_exact():
-    from planner.estimate import _chebyshev_vertices
+    from planner.estimation.estimate import _chebyshev_vertices
 
     J = np.array([[1.0, 0, 0], [0, 1, 0], [0.3, 0.2, 1]])
     b = np.array([0.1, -0.2, 0.05])

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
-from planner.mesh import Mesh
-from planner.mesh_shapes import pin_plate
+from planner.spatial.mesh import Mesh
+from planner.spatial.shapes import pin_plate
 
 DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
 REF = Path(__file__).resolve().parent / "data" / "spatial_candidates_ref"
@@ -53,7 +53,7 @@ FAST = [k for k in CASES if k != "diff_pinion"]
 
 
 def _candidates(key: str):
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.probes import spatial_candidates
 
     make, sigma, norm, directions = CASES[key]
     return spatial_candidates(make(), sigma, norm, directions=directions)
@@ -96,8 +96,8 @@ def test_pinion_candidates_are_those_of_the_code_before_the_speedup():
 
 
 def test_big_facet_paths_keep_the_facets_and_stay_valid(monkeypatch):
-    import planner.facet_corners as corners_mod
-    import planner.facets as facets_mod
+    import planner.spatial.facet_corners as corners_mod
+    import planner.spatial.facets as facets_mod
 
     monkeypatch.setattr(facets_mod, "RING_ABOVE", 2)
     monkeypatch.setattr(corners_mod, "BIG_RING", 0)
@@ -153,8 +153,8 @@ def _gamma_inf_lp(G: np.ndarray, eps: float) -> float:
 
 
 def test_class_hull_pool_keeps_gamma_all():
-    from planner.spatial_pool import class_hull_pool
-    from planner.spatial_probes import spatial_candidates
+    from planner.spatial.pool import class_hull_pool
+    from planner.spatial.probes import spatial_candidates
 
     c = spatial_candidates(pin_plate(6, 5), 0.5)
     keep = class_hull_pool(c)

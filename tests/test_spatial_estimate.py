@@ -19,11 +19,11 @@ from hypothesis import strategies as st
 from spatial_oracle import sample_ball
 from trimesh.ray.ray_triangle import ray_triangle_id
 
-from planner.estimate import estimate_batch
-from planner.mesh import Mesh, rotation_matrix
-from planner.mesh_reading import MeshReadingModel, left_jacobians, rotation_matrices
-from planner.spatial_plan import SpatialStrategy, plan_mesh
-from planner.spatial_probes import spatial_candidates
+from planner.estimation.estimate import estimate_batch
+from planner.spatial.mesh import Mesh, rotation_matrix
+from planner.spatial.probes import spatial_candidates
+from planner.spatial.reading_model import MeshReadingModel, left_jacobians, rotation_matrices
+from planner.spatial.strategy import SpatialStrategy, plan_mesh
 
 DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
 BUILTINS = ["block-pocket", "l-bracket", "tetrahedron", "stepped-shaft"]
@@ -326,7 +326,7 @@ def d_optimal_plan(mesh: Mesh, sigma: float, eps: float, count: int) -> SpatialS
         j = int(np.argmax(gain))
         chosen.append(j)
         A = A + np.outer(G[j], G[j])
-    from planner.displacement import gamma
+    from planner.core.displacement import gamma
 
     return SpatialStrategy(
         part=mesh,
@@ -352,8 +352,8 @@ def carrier_plan(carrier):
 
 
 def errors_of(s, poses, truth):
-    from planner.chebyshev import ball_norms
-    from planner.reading_model import weighted
+    from planner.core.pose import weighted
+    from planner.estimation.chebyshev import ball_norms
 
     return ball_norms(weighted(poses - truth, s.part.radius), s.norm)
 
@@ -362,8 +362,8 @@ def check_estimates(s, b, truth, readings, bound=True, rows=None):
     """Consistent rows: in the ball, explaining every reading within eps by trimesh's
     own ray casting (``rows``, default the first 8 consistent ones: trimesh is slow),
     and (``bound``: readings within eps of the truth's) within the certified bound."""
-    from planner.chebyshev import ball_norms
-    from planner.reading_model import weighted
+    from planner.core.pose import weighted
+    from planner.estimation.chebyshev import ball_norms
 
     assert b.poses.shape == truth.shape and b.dim == 6
     inside = ball_norms(weighted(b.poses, s.part.radius), s.norm)
@@ -503,7 +503,7 @@ def test_a_search_started_where_rays_miss_comes_back(norm_plans):
     """In the ball of R a start can sit where read rays miss the part (an infinite
     worst residual): the trust-region fit used to stay there (inf - inf, a warning, a
     wrong "inconsistent"); it now starts from the nominal pose and finds the truth."""
-    from planner.chebyshev import minimax_in_ball
+    from planner.estimation.chebyshev import minimax_in_ball
 
     s = norm_plans["l-bracket", "2"]
     m = MeshReadingModel.of(s)

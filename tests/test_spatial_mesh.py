@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from planner.errors import PartError
-from planner.facets import NORMAL_ATOL
-from planner.mesh import Mesh, rotation_matrix
-from planner.mesh_shapes import box_grid, make, names
+from planner.spatial.facets import NORMAL_ATOL
+from planner.spatial.mesh import Mesh, rotation_matrix
+from planner.spatial.shapes import box_grid, make, names
 
 DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
 
@@ -204,8 +204,8 @@ def test_facet_tolerances(angle, merged):
 
 
 def test_patches_join_neighbours_within_the_patch_angle_only():
-    from planner.mesh_shapes import revolved
-    from planner.surface_patches import PATCH_ANGLE
+    from planner.spatial.patches import PATCH_ANGLE
+    from planner.spatial.shapes import revolved
 
     # A 16-sided shaft's panels turn 22.5 degrees (< 25): each cylinder is one patch, and
     # the 90-degree edges to the caps and the step separate them.

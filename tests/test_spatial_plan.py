@@ -12,14 +12,14 @@ import pytest
 from scipy.optimize import linprog
 from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
-from planner.certificate import certified_gamma
+from planner.certificate.bound import certified_gamma
+from planner.certificate.spatial import spatial_drift
+from planner.core.displacement import gamma, gamma_dual, vertices, witness
 from planner.cover import CoverProblem, best_with_k, solve
-from planner.displacement import gamma, gamma_dual, vertices, witness
 from planner.errors import PlanError
-from planner.mesh import Mesh
-from planner.spatial_certificate import spatial_drift
-from planner.spatial_plan import SCHEMA_V2, SpatialStrategy, plan_mesh
-from planner.spatial_probes import spatial_candidates
+from planner.spatial.mesh import Mesh
+from planner.spatial.probes import spatial_candidates
+from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_mesh
 
 DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
 EPS = 0.025
@@ -145,8 +145,8 @@ def test_plan_mesh_fields_and_json_round_trip(tmp_path):
 
 
 def test_large_plans_cover_the_class_hull_pool_with_the_whole_sets_gamma_all(monkeypatch):
-    import planner.spatial_plan as spatial_plan_mod
-    from planner.mesh_shapes import pin_plate
+    import planner.spatial.strategy as spatial_plan_mod
+    from planner.spatial.shapes import pin_plate
 
     mesh = pin_plate(3, 3)
     whole = plan_mesh(mesh, sigma=0.5, eps=EPS, method="greedy")
@@ -250,7 +250,7 @@ def test_pybullet_meshes_plan_with_finite_gamma(path, units):
     starts = np.array([p.start for p in s.probes])
     dirs = np.array([p.direction for p in s.probes])
     target = np.array([p.facet for p in s.probes])
-    # A probe on a curved patch may hit any triangle of its patch (planner.surface_probes).
+    # A probe on a curved patch may hit any triangle of its patch (planner.spatial.surface_probes).
     patch = np.array([getattr(p, "patch", -1) for p in s.probes])
     on_patch = patch >= 0
     for w in sample_ball(np.random.default_rng(8), 40, 0.5):
@@ -293,7 +293,7 @@ def test_plot_writes_a_png_with_every_beam(tmp_path):
 # -- one Strategy family: load_plan, dofs ------------------------------------------------
 def test_load_plan_dispatches_on_dim(tmp_path):
     from planner import Part, plan
-    from planner.strategy import Strategy, load_plan
+    from planner.planar.strategy import Strategy, load_plan
 
     s3 = plan_mesh(Mesh.builtin("tetrahedron"), sigma=0.5, eps=EPS, method="greedy")
     s2 = plan(Part.builtin("rectangle"), sigma=0.5, eps=EPS, method="greedy")
@@ -315,7 +315,7 @@ def test_load_plan_dispatches_on_dim(tmp_path):
 def _spinning_candidates(mesh, sigma=0.5):
     """Probes on a cylinder about the mesh's z axis (radial normals) and on its end caps:
     no probe can see a spin about the axis (p x n has no z part anywhere)."""
-    from planner.spatial_probes import SpatialCandidates, spatial_gradients
+    from planner.spatial.probes import SpatialCandidates, spatial_gradients
 
     c = mesh.centroid
     ang = np.deg2rad([0, 50, 130, 200, 260, 320])
@@ -337,7 +337,7 @@ def _spinning_candidates(mesh, sigma=0.5):
 
 
 def test_an_unobservable_spin_is_named_and_dofs_plan_the_rest(monkeypatch):
-    import planner.spatial_plan as sp
+    import planner.spatial.strategy as sp
 
     mesh = Mesh.builtin("stepped-shaft")
     cands = _spinning_candidates(mesh)
@@ -360,7 +360,7 @@ def test_an_unobservable_spin_is_named_and_dofs_plan_the_rest(monkeypatch):
 
 
 def test_unobservable_motions_span_the_null_space():
-    from planner.spatial_dofs import describe_motion, unobservable_motions
+    from planner.spatial.dofs import describe_motion, unobservable_motions
 
     rng = np.random.default_rng(5)
     for m in (1, 2, 3):

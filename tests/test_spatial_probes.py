@@ -13,16 +13,16 @@ from hypothesis import strategies as st
 from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
 from planner.errors import PartError, PlanError
-from planner.mesh import Mesh
-from planner.mesh_shapes import box_grid, names
-from planner.part import Part
-from planner.probes import gradients as planar_gradients
-from planner.spatial_probes import (
+from planner.planar.part import Part
+from planner.planar.probes import gradients as planar_gradients
+from planner.spatial.mesh import Mesh
+from planner.spatial.probes import (
     max_rotation,
     parse_spatial_directions,
     spatial_candidates,
     spatial_motion_bound,
 )
+from planner.spatial.shapes import box_grid, names
 
 DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
 
@@ -289,11 +289,11 @@ def _subset(cands, idx):
     )
 
 
-# -- curved patches (planner.surface_probes / surface_certificate) ------------------------
+# -- curved patches (planner.spatial.surface_probes / surface_certificate) ------------------------
 
 
 def _cylinder(radius=10.0, height=30.0, sections=96):
-    from planner.mesh_shapes import revolved
+    from planner.spatial.shapes import revolved
 
     return revolved([[0, 0], [radius, 0], [radius, height], [0, height]], sections, "cyl")
 
@@ -325,7 +325,7 @@ def test_faceted_cylinder_rotation_about_its_axis_is_only_what_the_facets_give()
 def test_patch_readings_obey_the_mean_value_drift_bound():
     """Between any two poses of the ball, the exact reading changes by gbar . dw with
     |gbar - g0| <= delta (the certificate's claim), checked by exact ray casting."""
-    from planner.spatial_certificate import spatial_drift
+    from planner.certificate.spatial import spatial_drift
 
     mesh = _cylinder(sections=64)
     sigma = 0.5
@@ -349,7 +349,7 @@ def test_patch_readings_obey_the_mean_value_drift_bound():
 
 
 def test_too_curved_patch_is_named_in_the_skipped_reasons():
-    from planner.mesh_shapes import revolved
+    from planner.spatial.shapes import revolved
 
     # A neck of radius 0.8 between two discs: at sigma 0.5 its normal turns too fast.
     profile = [[0, 0], [10, 0], [10, 10], [0.8, 10], [0.8, 14], [10, 14], [10, 24], [0, 24]]

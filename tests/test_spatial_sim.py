@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from spatial_oracle import first_hits
 
-from planner.displacement import norm_values
-from planner.mesh import Mesh
-from planner.spatial_plan import SpatialStrategy, plan_mesh
+from planner.core.displacement import norm_values
+from planner.spatial.mesh import Mesh
+from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli import main
 from sim.beams import NoiseModel
 from sim.campaign import run_campaign

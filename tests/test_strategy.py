@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from planner import Part, PlanError, Strategy, plan
-from planner.displacement import gamma
+from planner.core.displacement import gamma
 
 
 def _moved(part: Part, angle: float, shift, scale: float = 1.0) -> Part:
@@ -157,7 +157,7 @@ def test_reads_probe_plan_1(tmp_path):
 
 
 def test_load_plan_reads_planar_files_and_the_witness_follows_the_dofs(tmp_path):
-    from planner.strategy import load_plan
+    from planner.planar.strategy import load_plan
 
     s = plan(Part.builtin("l-bracket"), sigma=0.3, eps=0.025, dofs="xy", method="exact")
     path = tmp_path / "p.json"
@@ -189,7 +189,7 @@ def test_a_plan_file_with_a_raised_sigma_is_refused_not_certified():
 @pytest.mark.parametrize("name", ["rectangle", "l-bracket", "t-slot", "star", "gear:12"])
 @pytest.mark.parametrize("norm", ["1", "2", "inf"])
 def test_planned_probes_pass_the_reading_check_at_their_sigma_and_below(name, norm):
-    from planner.probe_validity import invalid_probes
+    from planner.planar.validity import invalid_probes
 
     s = plan(Part.resolve(name), sigma=0.5, eps=0.025, norm=norm, directions="axis")
     for sigma in (0.5, 0.2, 1e-6):
@@ -217,9 +217,9 @@ def test_stored_claims_the_probes_contradict_are_refused():
 def test_a_conveyor_layout_given_as_a_plan_says_what_it_is():
     # Found by review: "expected schema 'probe-plan/1' or 'probe-plan/2'" for the tool's
     # own conveyor output.
-    from planner.conveyor import plan_conveyor
-    from planner.conveyor_io import conveyor_plan_to_json
-    from planner.strategy import load_plan
+    from planner.conveyor.io import conveyor_plan_to_json
+    from planner.conveyor.plan import plan_conveyor
+    from planner.planar.strategy import load_plan
 
     layout = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
     with pytest.raises(PlanError, match="a conveyor layout .* give --conveyor 30 on the"):

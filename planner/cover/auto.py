@@ -87,8 +87,8 @@ def solve(
     optimal. ``auto`` keeps the best of its runs (3 probes) and exact proves it:
 
     >>> from planner.cover import CoverProblem
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> g = solve(p, target, method="greedy")

@@ -67,8 +67,8 @@ def exact(
     triples certify, so which one the MILP returns is the solver's choice:
 
     >>> from planner.cover import CoverProblem
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> r = exact(p, target)
@@ -185,8 +185,8 @@ def best_heuristic(
     On the t-slot bg's 3 probes beat greedy's 4:
 
     >>> from planner.cover import CoverProblem
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> r = best_heuristic(p, target)

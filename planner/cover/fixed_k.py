@@ -73,8 +73,8 @@ def best_with_k(
     about 1.43 times worse.
 
     >>> from planner.cover import CoverProblem
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("rectangle"), 0.5).gradients, eps=0.025)
     >>> r = best_with_k(p, 3, method="exact")
     >>> r.count, round(r.gamma, 4), round(p.gamma_all, 4), r.optimal

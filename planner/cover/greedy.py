@@ -96,8 +96,8 @@ def greedy(
     (:func:`planner.cover.exact.exact`):
 
     >>> from planner.cover import CoverProblem
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> r = greedy(p, target)

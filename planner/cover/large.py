@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from planner.displacement import norm_values, vertices
+from planner.core.displacement import norm_values, vertices
 
 __all__ = ["Cut", "cut_gamma", "top_per_direction", "LARGE_ABOVE", "LARGE_ABOVE_6D", "is_large"]
 
@@ -142,7 +142,7 @@ def cut_gamma(G: np.ndarray, eps: float, norm: str) -> Cut:
     Examples
     --------
     >>> import numpy as np
-    >>> from planner.displacement import gamma
+    >>> from planner.core.displacement import gamma
     >>> G = np.random.default_rng(0).normal(size=(5000, 3))
     >>> cut = cut_gamma(G, 0.01, "2")
     >>> bool(abs(cut.gamma / gamma(G, 0.01, "2") - 1) < 1e-9), len(cut.core) < 200

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.core.displacement import norm_values, parse_norm, vertices
 from planner.cover.large import Cut, cut_gamma, is_large
-from planner.displacement import norm_values, parse_norm, vertices
 from planner.errors import PlanError
 
 __all__ = [
@@ -386,8 +386,8 @@ class CoverResult:
     Every method returns one (:func:`planner.cover.solve`); on the t-slot's candidates:
 
     >>> from planner.cover import solve
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> r = solve(p, 1.1 * p.gamma_all, method="exact")
     >>> r.method, r.count, r.cost, float(r.lower_bound), r.optimal

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.displacement import norm_values
+from planner.core.displacement import norm_values
 
 __all__ = ["WALK_MIN_DIM", "find_missed", "missed_by_walk", "walk"]
 

@@ -58,8 +58,8 @@ def prune(
     (:func:`smallest_subcover`, :func:`planner.cover.exact.exact`):
 
     >>> import numpy as np
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> kept = prune(p, np.arange(p.n_elements), 1.1 * p.gamma_all)
     >>> p.n_elements, kept.tolist(), bool(p.gamma(kept) <= 1.1 * p.gamma_all)
@@ -118,8 +118,8 @@ def smallest_subcover(
     Greedy's 4 t-slot probes with one of the optimal triples among 7: the triple is
     found. No 3 of greedy's own 4 certify, so those come back unchanged.
 
-    >>> from planner.part import Part
-    >>> from planner.probes import candidates
+    >>> from planner.planar.part import Part
+    >>> from planner.planar.probes import candidates
     >>> p = CoverProblem(candidates(Part.builtin("t-slot"), 0.5).gradients, eps=0.025)
     >>> target = 1.1 * p.gamma_all
     >>> smallest_subcover(p, [0, 2, 21, 23, 18, 27, 51], target).tolist()

@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from planner.compare import Comparison, compare, markdown, plot_comparison
 from planner.defaults import DEFAULT_TOLERANCE
-from planner.part import Part
-from planner.probes import candidates
-from planner.spatial_dofs import parse_spatial_dofs
-from planner.spatial_probes import spatial_candidates
-from planner.strategy import parse_dofs
+from planner.peers.compare import Comparison, compare, markdown, plot_comparison
+from planner.planar.part import Part
+from planner.planar.probes import candidates
+from planner.planar.strategy import parse_dofs
+from planner.spatial.dofs import parse_spatial_dofs
+from planner.spatial.probes import spatial_candidates
 from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_stored_plan, stored_plan
 from probe_cli.errors import CliError

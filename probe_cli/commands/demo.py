@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from planner.part import Part
-from planner.strategy import plan
+from planner.planar.part import Part
+from planner.planar.strategy import plan
 from probe_cli import options
 from probe_cli.commands.validate import exit_code, summary_table, validate
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from planner.part import Part, builtin_names
+from planner.planar.part import Part, builtin_names
 
 __all__ = ["register", "run"]
 

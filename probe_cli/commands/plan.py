@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import argparse
 
-from planner.part import Part
-from planner.strategy import Strategy, load_plan
-from planner.strategy import plan as plan_strategy
+from planner.planar.part import Part
+from planner.planar.strategy import Strategy, load_plan
+from planner.planar.strategy import plan as plan_strategy
 from probe_cli import conveyor, options, spatial
 from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
@@ -285,7 +285,7 @@ def run(args: argparse.Namespace) -> int:
         s.plot(args.plot)
         print(f"plot written to {args.plot}", file=out)
     if args.dxf:
-        from planner.dxf_out import write_plan_dxf
+        from planner.io.dxf_out import write_plan_dxf
 
         write_plan_dxf(s, args.dxf)
         print(f"drawing written to {args.dxf}", file=out)

@@ -18,8 +18,8 @@ import os
 import sys
 from pathlib import Path
 
-from planner.part import Part
-from planner.strategy import Strategy, load_plan
+from planner.planar.part import Part
+from planner.planar.strategy import Strategy, load_plan
 from probe_cli import conveyor, options, spatial
 from probe_cli.commands.plan import add_plan_options, add_stored_plan, plan_from_args
 from probe_cli.errors import CliError
@@ -114,7 +114,7 @@ def _strategy(args: argparse.Namespace):
 
 def _check_mesh_matches(s, args: argparse.Namespace) -> None:
     """Refuse a spatial plan made for another mesh than PART."""
-    from planner.mesh import Mesh
+    from planner.spatial.mesh import Mesh
 
     if args.part.startswith("mesh:"):
         mesh = Mesh.builtin(args.part[len("mesh:") :])

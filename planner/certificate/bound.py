@@ -1,0 +1,617 @@
+"""The finite-sigma certificate: a bound on the pose error that holds for the exact model.
+
+Gamma(S) is first order: it bounds the error of the linearized readings. This module
+bounds the error of the exact readings, for every pose in the sigma-ball.
+
+The claim
+---------
+Let B be the sigma-ball of weighted displacements ``w = (x, y, R theta)``,
+``||w||_m <= sigma``, and let the probes be valid over B (each one's first break lies
+on its target edge for every pose in B, as :mod:`planner.planar.probes` guarantees). For any
+true pose ``o_t`` in B, any readings ``r`` with ``|r_k - h_k(o_t)| <= eps``, and any
+pose ``o_e`` in B with ``|r_k - h_k(o_e)| <= eps`` for every probe k,
+
+    ||w_e - w_t||_m <= gamma_certified.
+
+Proof
+-----
+1. *Mean value form.* Each exact reading ``h_k`` is smooth on B (validity keeps the
+   edge facing the beam, so its denominator ``n_theta . l`` never vanishes). B is
+   convex, so the segment from ``w_t`` to ``w_e`` lies in B, and with ``d = w_e - w_t``
+   the mean value theorem gives ``h_k(o_e) - h_k(o_t) = gbar_k . d`` with ``gbar_k``
+   the weighted gradient at a point of that segment. Both poses explain ``r`` within
+   eps, so ``|gbar_k . d| <= 2 eps``.
+2. *How far gradients move.* With ``g_k`` the gradient at the nominal pose (the one
+   the planner used) and ``delta_k = sup_{w in B} ||grad h_k(w) - g_k||_2``
+   (:func:`gradient_drift`), ``|g_k . d| <= 2 eps + delta_k ||d||_2``.
+3. *A polytope that shrinks to S.* So d lies in
+   ``P(rho) = {d : |g_k . d| <= 2 eps + delta_k rho}`` for ``rho = ||d||_2``. P grows
+   with rho; let ``F(rho) = max_{d in P(rho)} ||d||_2``: then ``rho <= F(rho)``.
+4. *Iterating from above.* Both poses lie in B, so ``rho <= rho_0``, the 2-norm
+   diameter of B. If ``rho <= rho_j`` then ``rho <= F(rho) <= F(rho_j) =: rho_{j+1}``
+   (F is non-decreasing): every iterate bounds rho. The iterates decrease to a fixed
+   point near ``||.||_2``-Gamma when the gradients move little (the contraction rate
+   is about ``Gamma delta / (2 eps)``). Finally ``d in P(rho_J)``, so
+   ``||d||_m <= max_{v in vertices P(rho_J)} ||v||_m =: gamma_certified``.
+
+A third proven bound couples the probes (:mod:`planner.certificate.coupled`): all
+share one segment, so every line probe's gradient is taken at the segment's midpoint,
+with a second-order remainder, over cells of midpoints (a branch and bound), and the
+ball itself bounds d given the midpoint. It is tried where the per-probe bound stands
+above ``1 + COUPLED_ABOVE`` Gamma or does not close, and ``gamma_certified`` is the
+smallest of the bounds. :func:`certify_probes` and the lost-reading subsets of
+:func:`certified_for_subsets` use the per-probe bounds only (cheaper; still proven).
+
+The certificate closes when the iteration contracts and ends below the m-diameter
+``2 sigma`` of B (the trivial bound); otherwise there is none (``inf``) and
+:func:`largest_closing_sigma` says which sigma would close for the same probes.
+
+The drift bound
+---------------
+At a pose (t, theta) the weighted gradient of a probe (start s, unit direction l) on
+an edge of outward normal n is ``(n_theta, -(J n) . b / R) / D`` with
+``n_theta = Rot(theta) n``, ``D = n_theta . l``, J the quarter turn and b the contact
+in the part's frame relative to the centroid. For fixed theta, ``(J n) . b`` is affine
+in t with slope ``beta``, ``||beta||_2 = 1 / |D|`` and ``beta . l = 0`` (sliding along
+the beam moves no contact). So the supremum over the t-slice of B at theta is bounded
+by the translation part's deviation and the rotation part's deviation plus
+``T(theta) ||beta||_* / (R |D|)``, T the slice's size in the norm dual to ``||beta||_*``.
+The theta range ``|R theta| <= sigma`` is cut into cells, and every cell's value is
+enclosed by interval arithmetic (:mod:`planner.core.interval`), rounding included.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025)
+>>> c = certify(s)
+>>> c.certified and 1.0 <= c.gamma_certified / s.gamma < 1.1
+True
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import HalfspaceIntersection, QhullError
+
+from planner.core.displacement import norm_values, parse_norm, vertices
+from planner.core.interval import Interval
+from planner.errors import PlanError
+
+__all__ = [
+    "Certificate",
+    "Drift",
+    "gradient_drift",
+    "certified_gamma",
+    "certify",
+    "largest_closing_sigma",
+    "certified_for_subsets",
+    "certify_probes",
+    "DRIFT_CELLS",
+    "COUPLED_ABOVE",
+    "COUPLED_ENOUGH",
+    "rho_bound",
+]
+
+#: Cells the rotation range is cut into for the interval enclosures.
+DRIFT_CELLS = 64
+#: The coupled bound (:mod:`planner.certificate.coupled`) is tried when the per-probe
+#: bound stands more than this fraction above Gamma (or does not close); inf: never.
+COUPLED_ABOVE = 0.05
+#: ... and refines its cells until they stand within this fraction of Gamma (or its
+#: budget ends).
+COUPLED_ENOUGH = 0.03
+# Iterations of the top-down fixed point (it contracts geometrically when it closes).
+_MAX_ITERATIONS = 200
+_RTOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Drift:
+    """How far reading gradients move over the sigma-ball, bounded two ways.
+
+    Attributes
+    ----------
+    components : numpy.ndarray, shape (k, d)
+        ``E_kj >= sup_{w in B} |d_j h_k(w) - g_kj|`` per weighted coordinate j.
+    norm : numpy.ndarray, shape (k,)
+        ``delta_k >= sup_{w in B} ||grad h_k(w) - g_k||_2``.
+
+    Examples
+    --------
+    No drift leaves Gamma itself; a small drift widens the bound a little; a drift
+    as large as the gradients leaves no bound at all:
+
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0]])
+    >>> def uniform(e):
+    ...     return Drift(np.full((4, 3), e), np.full(4, e * math.sqrt(3)))
+    >>> [round(certified_gamma(G, uniform(e), 0.5, 10.0, "inf"), 4) for e in (0.0, 0.05, 5.0)]
+    [1.0, 1.1765, inf]
+    >>> uniform(0.05).subset([True, False, True, False]).components.shape
+    (2, 3)
+    """
+
+    components: np.ndarray
+    norm: np.ndarray
+
+    def subset(self, mask) -> Drift:
+        """The drift of the probes selected by ``mask``."""
+        return Drift(self.components[mask], self.norm[mask])
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A finite-sigma bound on the pose error, or the reason there is none.
+
+    Attributes
+    ----------
+    gamma_certified : float
+        Bound on ``||w_e - w_t||_m`` for the exact model (``inf`` when it does not close).
+    certified : bool
+        True when the bound closed below the trivial ``2 sigma``.
+    drift : Drift
+        Per probe, bounds on how far its weighted gradient moves over the sigma-ball.
+    note : str
+        One line saying how it closed, or why not.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> c = s.certificate  # certify(s), computed when the plan is made
+    >>> c.certified, round(c.gamma_certified, 4), round(s.gamma, 4)
+    (True, 0.0722, 0.0707)
+    >>> c.drift.components.shape, np.round(c.drift.norm, 4).tolist()
+    ((4, 3), [0.0285, 0.033, 0.033, 0.0285])
+    >>> c.note
+    'certified: pose error <= 0.0722435 mm ... (1.0217 Gamma, per-probe drift bound)'
+    """
+
+    gamma_certified: float
+    certified: bool
+    drift: Drift
+    note: str
+
+
+def _slice_size(sigma: float, R: float, theta: Interval, norm: str) -> np.ndarray:
+    """Largest translation size in the t-slice of B over each theta cell."""
+    closest = np.where(
+        (theta.lo <= 0) & (theta.hi >= 0), 0.0, np.minimum(abs(theta.lo), abs(theta.hi))
+    )
+    rot = R * closest
+    if norm == "2":
+        return np.sqrt(np.maximum(sigma * sigma - rot * rot, 0.0))
+    if norm == "1":
+        return np.maximum(sigma - rot, 0.0)
+    return np.full_like(rot, sigma)
+
+
+def gradient_drift(
+    starts,
+    directions,
+    points,
+    normals,
+    centroid,
+    radius: float,
+    sigma: float,
+    norm: str = "2",
+    cells: int = DRIFT_CELLS,
+) -> np.ndarray:
+    """Bounds on how far each probe's weighted gradient moves over the sigma-ball.
+
+    Parameters
+    ----------
+    starts, directions : array_like, shape (k, 2)
+        Probe starts and unit travel directions.
+    points, normals : array_like, shape (k, 2)
+        A point of each target edge's line and its outward unit normal, at the nominal pose.
+    centroid : array_like, shape (2,)
+    radius : float
+        The part radius R (rotation weight).
+    sigma : float
+    norm : {"1", "2", "inf"}
+    cells : int
+        Cells of the rotation range (more: tighter, slower).
+
+    Returns
+    -------
+    Drift
+        ``inf`` for a probe whose edge could turn edge-on to the beam inside the ball.
+
+    Examples
+    --------
+    >>> d = gradient_drift([[0, -50.0]], [[0, 1.0]], [[0, -10.0]], [[0, -1.0]], [0, 0], 10.0, 0.1)
+    >>> 0.0 < float(d.norm[0]) < 0.05 and bool((d.components[0] <= d.norm[0] + 1e-15).all())
+    True
+    """
+    norm = parse_norm(norm)
+    s = np.asarray(starts, float).reshape(-1, 2) - np.asarray(centroid, float)
+    ell = np.asarray(directions, float).reshape(-1, 2)
+    a = np.asarray(points, float).reshape(-1, 2) - np.asarray(centroid, float)
+    n = np.asarray(normals, float).reshape(-1, 2)
+    m = np.stack([-n[:, 1], n[:, 0]], axis=1)  # J n, the quarter-turned normal
+    R = float(radius)
+    # Scalars of the nominal frame, one per probe: shape (k, 1) against cells (1, C).
+    nl, ml = _dot(n, ell), _dot(m, ell)
+    ns, ms = _dot(n, s), _dot(m, s)
+    na = _dot(n, a)
+    K0 = ms + ml / nl * (na - ns)  # (J n) . b at the nominal contact
+    edges = np.linspace(-sigma / R, sigma / R, cells + 1)
+    theta = Interval(edges[None, :-1], edges[None, 1:])
+    if not (edges[-1] < math.pi / 2):
+        return Drift(np.full((len(s), 3), np.inf), np.full(len(s), np.inf))
+    C, S = theta.cos(), theta.sin()
+    D = C * nl + S * ml  # n_theta . l
+    facing = (D.lo > 0) | (D.hi < 0)
+    out = np.full((len(s), 4), np.inf)  # the three components and the 2-norm
+    ok = facing.all(axis=1)
+    if not ok.any():
+        return Drift(out[:, :3], out[:, 3])
+    keep = np.flatnonzero(ok)
+
+    def sel(v):
+        return v[keep] if np.ndim(v) else v
+
+    C1 = Interval(
+        np.broadcast_to(C.lo, (len(keep), cells)), np.broadcast_to(C.hi, (len(keep), cells))
+    )
+    S1 = Interval(
+        np.broadcast_to(S.lo, (len(keep), cells)), np.broadcast_to(S.hi, (len(keep), cells))
+    )
+    nl, ml, ns, ms, na, K0 = (sel(v) for v in (nl, ml, ns, ms, na, K0))
+    D = C1 * nl + S1 * ml
+    mtl = C1 * ml - S1 * nl  # m_theta . l
+    K = (C1 * ms - S1 * ns) + mtl / D * (na - C1 * ns - S1 * ms)
+    # Translation part n_theta / D - n / D0 = (C/D - 1/D0) n + (S/D) m.
+    along_n, along_m = C1 / D - 1.0 / nl, S1 / D
+    trans2 = along_n.square() + along_m.square()
+    nk0, mk0 = n[keep][:, None, :], m[keep][:, None, :]
+    tx = along_n * nk0[..., 0] + along_m * mk0[..., 0]
+    ty = along_n * nk0[..., 1] + along_m * mk0[..., 1]
+    rot = (K / D - K0 / nl).abs()
+    # beta = ((m_theta . l) n_theta - D m_theta) / D, in world coordinates.
+    nk, mk = n[keep][:, None, :], m[keep][:, None, :]
+    bx = mtl * (C1 * nk[..., 0] + S1 * mk[..., 0]) - D * (C1 * mk[..., 0] - S1 * nk[..., 0])
+    by = mtl * (C1 * nk[..., 1] + S1 * mk[..., 1]) - D * (C1 * mk[..., 1] - S1 * nk[..., 1])
+    absD = D.abs()
+    if norm == "2":
+        beta = absD.reciprocal()  # ||beta||_2 = 1 / |D| exactly
+    elif norm == "inf":  # the t-slice is a box: the dual norm is the 1-norm
+        beta = (bx.abs() + by.abs()) / absD / absD
+    else:  # the t-slice is a diamond: the dual norm is the inf-norm
+        beta = Interval(np.zeros_like(bx.lo), np.maximum(bx.abs().hi, by.abs().hi)) / absD / absD
+    T = _slice_size(sigma, R, theta, norm)
+    rot_total = rot + beta * T / absD if norm == "2" else rot + beta * T
+    bound = (trans2 + (rot_total / R).square()).sqrt()
+    out[keep, 0] = tx.abs().hi.max(axis=1)
+    out[keep, 1] = ty.abs().hi.max(axis=1)
+    out[keep, 2] = (rot_total / R).hi.max(axis=1)
+    out[keep, 3] = bound.hi.max(axis=1)
+    return Drift(out[:, :3], out[:, 3])
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", u, v)[:, None]
+
+
+def _diameter_2(sigma: float, norm: str, dim: int) -> float:
+    """2-norm diameter of the m-ball of radius sigma in ``dim`` dimensions."""
+    return 2.0 * sigma * (math.sqrt(dim) if norm == "inf" else 1.0)
+
+
+def certified_gamma(
+    G: np.ndarray, drift: Drift, eps: float, sigma: float, norm: str = "2"
+) -> float:
+    """``gamma_certified`` of the proof: the smaller of its two bounds (both proven).
+
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+        Weighted gradients at the nominal pose.
+    drift : Drift
+        :func:`gradient_drift` of the same probes.
+    eps, sigma : float
+    norm : {"1", "2", "inf"}
+
+    Returns
+    -------
+    float
+        ``inf`` when neither bound closes below the trivial ``2 sigma``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> none = Drift(np.zeros((3, 3)), np.zeros(3))
+    >>> round(certified_gamma(np.eye(3), none, eps=0.5, sigma=10.0, norm="inf"), 12)
+    1.0
+    """
+    norm = parse_norm(norm)
+    G = np.asarray(G, float)
+    if G.ndim != 2 or len(G) == 0:
+        return math.inf
+    if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
+        return math.inf
+    best = min(
+        _orthant_bound(G, drift.components, eps, sigma, norm),
+        _fixed_point_bound(G, drift.norm, eps, sigma, norm),
+    )
+    return best if best < 2.0 * sigma else math.inf
+
+
+def rho_bound(G: np.ndarray, drift: Drift, eps: float, sigma: float, norm: str = "2") -> float:
+    """A proven bound on ``||w_e - w_t||_2`` (the 2-norm of the two bounds; ``inf`` if none).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> none = Drift(np.zeros((3, 3)), np.zeros(3))
+    >>> round(rho_bound(np.eye(3), none, eps=0.5, sigma=10.0), 12)  # sqrt(3), S's corner
+    1.732050807569
+    """
+    norm = parse_norm(norm)
+    G = np.asarray(G, float)
+    if G.ndim != 2 or len(G) == 0:
+        return math.inf
+    if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
+        return math.inf
+    best = min(
+        _orthant_bound(G, drift.components, eps, sigma, "2"),
+        _fixed_point_bound(G, drift.norm, eps, sigma, norm, measure="2"),
+    )
+    return best if best < _diameter_2(sigma, norm, G.shape[1]) else math.inf
+
+
+def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
+    """Steps 2-3 with ``|(gbar_k - g_k) . d| <= sum_j E_kj |d_j|``, solved exactly.
+
+    Inside an orthant (signs of d fixed) the right-hand side is linear in d, so the
+    set of d it allows is a polytope; the bound is the largest m-norm of a vertex over
+    the orthants (half of them, by the symmetry d -> -d), within ``|d_j| <= 2 sigma``.
+    """
+    k, dim = G.shape
+    best = 0.0
+    for tail in itertools.product((1.0, -1.0), repeat=dim - 1):
+        sign = np.array((1.0, *tail))
+        A = np.vstack([G - E * sign, -G - E * sign, -np.diag(sign), np.diag(sign)])
+        b = np.concatenate([np.full(2 * k, 2.0 * eps), np.zeros(dim), np.full(dim, 2.0 * sigma)])
+        # A point strictly inside this orthant's polytope, near the origin.
+        tiny = 1e-3 * eps / (1.0 + np.abs(A).sum(axis=1).max())
+        try:
+            v = HalfspaceIntersection(np.hstack([A, -b[:, None]]), sign * tiny).intersections
+        except (QhullError, ValueError):
+            return math.inf
+        best = max(best, float(norm_values(v, norm).max()))
+    return best
+
+
+def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str, measure=None) -> float:
+    """Steps 2-4 with ``|(gbar_k - g_k) . d| <= delta_k ||d||_2``: the top-down iteration.
+
+    The ball is the ``norm`` ball; the bound is in the ``measure`` norm (default ``norm``).
+    """
+    rho = _diameter_2(sigma, norm, G.shape[1])
+    for _ in range(_MAX_ITERATIONS):
+        v = _vertices(G, eps, delta, rho)
+        if v is None:
+            return math.inf
+        new = float(np.linalg.norm(v, axis=1).max())
+        if new >= rho:  # no contraction: the iteration proves nothing below rho
+            break
+        converged = new > rho * (1.0 - _RTOL)
+        rho = new
+        if converged:
+            break
+    v = _vertices(G, eps, delta, rho)
+    out = norm if measure is None else measure
+    return float(norm_values(v, out).max()) if v is not None else math.inf
+
+
+def _vertices(G: np.ndarray, eps: float, delta: np.ndarray, rho: float):
+    """Vertices of ``P(rho) = {d : |g_k . d| <= 2 eps + delta_k rho}``."""
+    # Scale each row to a common right-hand side 2 eps: the same polytope.
+    scale = (2.0 * eps) / (2.0 * eps + delta * rho)
+    return vertices(G * scale[:, None], eps)
+
+
+def certify_probes(
+    part, starts, directions, edges, eps: float, sigma: float, norm: str = "2"
+) -> float:
+    """The per-probe ``gamma_certified`` of probes valid over the sigma-ball (``inf`` if none).
+
+    The coupled bound of :func:`certify` is not tried here: this is the cheaper of the
+    two, for callers that certify many probe sets (conveyor layouts).
+
+    Parameters
+    ----------
+    part : Part
+    starts, directions : array_like, shape (k, 2)
+    edges : array_like of int, shape (k,)
+        Target edge of each probe.
+    eps, sigma : float
+    norm : {"1", "2", "inf"}
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("star"))
+    >>> g = certify_probes(s.part, [p.start for p in s.probes], [p.direction for p in s.probes],
+    ...                    [p.edge for p in s.probes], s.eps, s.sigma)
+    >>> bool(abs(g - s.gamma_certified) < 1e-12 * g)
+    True
+    """
+    from planner.planar.probes import gradients  # probes imports displacement, not this module
+
+    starts = np.asarray(starts, float).reshape(-1, 2)
+    directions = np.asarray(directions, float).reshape(-1, 2)
+    edges = np.asarray(edges, int).ravel()
+    n = part.normals[edges]
+    a = part.vertices[edges]
+    # Contacts on each edge's line at the nominal pose, for the nominal gradients.
+    lam = np.einsum("ij,ij->i", n, a - starts) / np.einsum("ij,ij->i", n, directions)
+    G = gradients(part, starts + lam[:, None] * directions, directions, n)
+    drift = gradient_drift(starts, directions, a, n, part.centroid, part.radius, sigma, norm)
+    return certified_gamma(G, drift, eps, sigma, norm)
+
+
+def certify(strategy, sigma: float | None = None) -> Certificate:
+    """The certificate of a planar :class:`planner.Strategy` (at its sigma by default).
+
+    Parameters
+    ----------
+    strategy : Strategy
+    sigma : float, optional
+        Certify for this ball instead (at most the plan's sigma: validity was proven
+        for the plan's ball only).
+
+    Returns
+    -------
+    Certificate
+        Its note names the bound that closed, or why none did and the largest sigma
+        (:func:`largest_closing_sigma`) at which one does.
+
+    Raises
+    ------
+    PlanError
+        ``sigma`` above the plan's.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> round(certify(s).gamma_certified, 4), round(certify(s, sigma=0.25).gamma_certified, 4)
+    (0.0722, 0.0715)
+    >>> certify(s, sigma=1.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: cannot certify sigma 1 above the plan's 0.5
+    """
+    from planner.certificate.arc_drift import uncertified_reason  # it imports this module
+
+    s = strategy
+    sig = s.sigma if sigma is None else float(sigma)
+    if sig > s.sigma * (1 + 1e-12):
+        raise PlanError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
+    part = s.part
+    drift = _drift(s, sig)
+    g, how = _combined(s, sig, drift)
+    units = part.units
+    if math.isfinite(g):
+        note = (
+            f"certified: pose error <= {g:.6g} {units} for the exact model over the "
+            f"sigma-ball ({g / s.gamma:.4f} Gamma, {how})"
+        )
+        return Certificate(g, True, drift, note)
+    best = largest_closing_sigma(s)
+    hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
+    why = uncertified_reason(s, sig)
+    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {why}{hint}"
+    return Certificate(math.inf, False, drift, note)
+
+
+def _drift(strategy, sigma: float) -> Drift:
+    """Per probe, by its feature's kind: lines here, arcs in
+    :mod:`planner.certificate.arc_drift`."""
+    from planner.certificate.arc_drift import probe_drift  # it imports this module
+
+    drift = probe_drift(strategy.part, strategy.probes, sigma, strategy.norm)
+    dofs = list(getattr(strategy, "dofs", (0, 1, 2)))
+    if len(dofs) == 3:
+        return drift
+    # The planned coordinates only (the others are taken as known): their own 2-norm.
+    comps = drift.components[:, dofs]
+    return Drift(comps, np.minimum(drift.norm, np.sqrt((comps * comps).sum(axis=1))))
+
+
+def largest_closing_sigma(strategy, steps: int = 30) -> float:
+    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none.
+
+    Parameters
+    ----------
+    strategy : Strategy
+    steps : int
+        Bisection steps on ``[0, sigma]``: the answer is within ``sigma / 2**steps``
+        below the true threshold (it is the bracket's lower end, so it does close).
+
+    Examples
+    --------
+    The rectangle's plan certifies at its own sigma, so the bisection only ever moves
+    up, ending ``sigma / 2**steps`` short of it:
+
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
+    >>> largest_closing_sigma(s, steps=6), 0.5 * (1 - 2**-6)
+    (0.4921875, 0.4921875)
+    """
+    lo, hi = 0.0, strategy.sigma
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if mid <= 0:
+            break
+        if _closes(strategy, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _closes(strategy, sigma: float) -> bool:
+    # The coupled bound only decreases as it refines: stopping below 2 sigma agrees with
+    # what certify() decides.
+    drift = _drift(strategy, sigma)
+    return math.isfinite(_combined(strategy, sigma, drift, until=2.0 * sigma)[0])
+
+
+def _combined(strategy, sigma: float, drift: Drift, until: float | None = None):
+    """The smaller of the per-probe bound and the coupled one, and which one it was."""
+    from planner.certificate.coupled import coupled_gamma_of  # it imports this module
+
+    s = strategy
+    g = certified_gamma(s.dof_gradients, drift, s.eps, sigma, s.norm)
+    # The coupled bound costs a branch and bound: only where the first leaves room.
+    if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
+        c = coupled_gamma_of(s, sigma, drift, until=until, enough=s.gamma * (1.0 + COUPLED_ENOUGH))
+        if c < min(g, 2.0 * sigma):
+            return c, "coupled midpoint bound"
+    return g, "per-probe drift bound"
+
+
+def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
+    """``gamma_certified`` of the probes each trial actually read (lost readings drop out).
+
+    Parameters
+    ----------
+    strategy : Strategy
+    used : array_like of bool, shape (B, k)
+        Per trial, which of the strategy's probes were read.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        ``inf`` where the subset leaves a direction unconstrained or does not certify.
+        The full set has the plan's ``gamma_certified``; a strict subset the per-probe
+        bound (the coupled one per subset would cost a branch and bound each).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("rectangle"))
+    >>> full = np.ones((1, s.count), bool)
+    >>> bool(certified_for_subsets(s, full)[0] == s.gamma_certified)
+    True
+    """
+    used = np.asarray(used, bool).reshape(-1, strategy.count)
+    drift = strategy.certificate.drift
+    G = strategy.dof_gradients
+    out = np.empty(len(used))
+    masks, inverse = np.unique(used, axis=0, return_inverse=True)
+    for j, mask in enumerate(masks):
+        if mask.all():
+            value = strategy.gamma_certified
+        else:
+            sub = drift.subset(mask)
+            value = certified_gamma(G[mask], sub, strategy.eps, strategy.sigma, strategy.norm)
+        out[inverse.ravel() == j] = value
+    return out

@@ -1,0 +1,533 @@
+"""Conveyor break-beams as line probes: crossings, readings, validity and timing (issue 11).
+
+The part rides a belt in direction ``b = (cos DEG, sin DEG)`` of its nominal frame past
+vertical through-beams fixed across the belt. A beam sits at lateral offset ``o``
+along ``a = (-sin DEG, cos DEG)``, measured from the origin of the part file's frame.
+The belt position X is zero when the nominal part sits over the beam row (so the
+beam's trace in the part's frame at belt position X is the point ``o a - X b``): in
+the part's frame each beam is a line probe travelling along ``-b``.
+
+Readings
+--------
+A beam reports every belt position at which it breaks or unbreaks. Each crossing k of
+the beam's line with the part's boundary is one reading, recorded as a line probe:
+
+- an *entry* (the beam enters the part, ``n . b > 0``): start ``o a + T b`` ahead of
+  the part, direction ``-b``, reading ``r = T + X`` (the distance travelled against
+  the belt);
+- an *exit* (``n . b < 0``): start ``o a + T' b`` behind the part, direction ``+b``
+  (the exit travels with the belt), reading ``r = -X - T'``: the distance from behind
+  the part to where the beam leaves it.
+
+Both are ``r = (d_contact)`` along their own direction, so the usual gradient
+``g = (n_x, n_y, (p_perp . n) / R) / (n . l)`` holds with l the record's own direction:
+for an exit ``l = +b``, the opposite convention to the beam's travel. Moving the part
+forward by d along the belt brings every event d earlier in belt position: an entry
+reading shrinks by d and an exit reading grows by d (``g . (b, 0)`` is -1 and +1). The
+derivation: the crossing point x of a fixed line with the edge moved rigidly by a small
+``(t, theta)`` shifts along l by ``n . (t + theta p_perp) / (n . l)``, the edge's motion
+along its normal divided by the line's rate across it; rotating the normal itself only
+tilts the edge about x, a second-order change. The reading model of
+:class:`planner.planar.reading_model.ReadingModel` (a ray meeting the edge's *line*) holds for
+exits and inner crossings alike.
+
+Validity
+--------
+Every part point moves by at most ``h = motion_bound(sigma, norm)`` over the sigma-ball.
+A beam is valid when, for every pose of the ball, it crosses the same edges in the
+same order, and each crossing is seen by a scan:
+
+1. every vertex lies farther than h from the beam's line (``|a . v - o| > h``). Then a
+   crossed edge keeps its endpoints on opposite sides of the line (it crosses exactly
+   once, never edge-on), and an edge with both endpoints on one side never crosses it:
+   the crossed edges are fixed. Two crossings cannot swap order along the line without
+   meeting, and boundary points meet only at shared vertices, which stay off the line;
+   this is rule 2 of :mod:`planner.planar.probes` (contact ``h / |n . l|`` from both ends)
+   applied to every crossing at once, and rules 3 and 4 hold because every crossing
+   is a reading, not an obstruction;
+2. a crossing on an edge with ``c = |n . b|`` moves along the line by at most
+   ``h (1 + sqrt(1 - c^2) / c)`` (the approach reach of :mod:`planner.planar.probes`); two
+   consecutive crossings stay more than one scan step apart,
+   ``speed / scan_rate + 2 speed jitter``, so at least one scan lands between them and
+   no state change is missed.
+
+Timing
+------
+Scan j is triggered at ``t_j`` and stamped with the belt position ``v t_j`` (or the
+encoder count latched at ``t_j``, floored to ``1 / encoder``); its beams are sampled at
+``t_j + e_j``, ``|e_j| <= jitter``. An event at belt position X is reported at the first
+scan that shows the new state, centred: ``p = stamp_j - v / (2 f) (+ 1 / (2 encoder))``.
+That scan's sample lies at or after X and the previous one before it, so
+``v t_j`` lies in ``[X - v J, X + v / f + v J)`` and
+
+    eps = speed / (2 scan_rate) + speed jitter + 1 / (2 encoder).
+
+Stamps of the first blocked scan, uncentred, would need the full step ``speed /
+scan_rate`` (plus the same jitter and a full encoder count); the centred stamps are what
+:mod:`sim.conveyor` reports. The bound needs ``jitter < 1 / (2 scan_rate)`` so scans
+stay in order.
+
+Examples
+--------
+>>> from planner.planar.part import Part
+>>> part = Part.builtin("rectangle")
+>>> timing_eps(200.0, 1000.0)
+0.1
+>>> beam = beam_readings(part, 5.0, 30.0, sigma=0.3)
+>>> beam.kinds, beam.valid
+(('entry', 'exit'), True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.core.displacement import motion_bound, parse_norm
+from planner.errors import PlanError
+from planner.planar.part import Part
+from planner.planar.probes import Probe, gradients
+from planner.plans.checks import EPS_FLOOR
+
+__all__ = [
+    "EPS_FORMULA",
+    "BeamReadings",
+    "belt_axes",
+    "timing_eps",
+    "scan_step",
+    "check_timing",
+    "resolvable_timing",
+    "MAX_DEGREES",
+    "crossings",
+    "beam_readings",
+    "crossing_reach",
+    "lateral_extent",
+]
+
+#: The reading error bound of a conveyor beam, as stated in the module docstring.
+EPS_FORMULA = "speed / (2 scan_rate) + speed * jitter + 1 / (2 encoder)"
+
+# Safety margin on the validity tests, relative (floating point only).
+_MARGIN = 1e-6
+
+#: Largest belt direction accepted, in degrees either way: beyond it the angle's float
+#: spacing grows past 1e-10 degree, and above about 1e16 no digit of it is left after
+#: the reduction modulo a turn (1e308 was accepted as some direction or other).
+MAX_DEGREES = 1e6
+
+
+def belt_axes(direction_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The belt direction b and the lateral axis a (b turned a quarter counter-clockwise).
+
+    Examples
+    --------
+    >>> b, a = belt_axes(90.0)
+    >>> b.round(12).tolist(), a.round(12).tolist()
+    ([0.0, 1.0], [-1.0, 0.0])
+    """
+    deg = float(direction_deg)
+    if not (math.isfinite(deg) and abs(deg) <= MAX_DEGREES):
+        raise PlanError(
+            f"belt direction must be a finite angle within +-{MAX_DEGREES:g} degrees, "
+            f"got {direction_deg}"
+        )
+    rad = math.radians(deg)
+    b = np.array([math.cos(rad), math.sin(rad)])
+    return b, np.array([-b[1], b[0]])
+
+
+def check_timing(
+    speed: float, scan_rate: float, jitter: float = 0.0, encoder: float | None = None
+) -> None:
+    """Raise :class:`PlanError` naming the first timing input that is out of range.
+
+    Parameters
+    ----------
+    speed, scan_rate, jitter, encoder
+        As for :func:`timing_eps`; the jitter must stay below half a scan period so
+        that scans stay in order.
+
+    Examples
+    --------
+    >>> check_timing(200.0, 1000.0, jitter=1e-4, encoder=100.0)  # fine: returns None
+    >>> check_timing(200.0, 1000.0, jitter=0.001)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: jitter 0.001 s must stay below half a scan period (0.0005 s)
+    >>> check_timing(-1.0, 1000.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: speed must be a positive number, got -1.0
+    """
+    for name, value in (("speed", speed), ("scan_rate", scan_rate)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise PlanError(f"{name} must be a positive number, got {value!r}")
+    if not (isinstance(jitter, int | float) and math.isfinite(jitter) and jitter >= 0):
+        raise PlanError(f"jitter must be a non-negative number of seconds, got {jitter!r}")
+    if jitter >= 0.5 / scan_rate:
+        raise PlanError(
+            f"jitter {jitter:g} s must stay below half a scan period ({0.5 / scan_rate:g} s)"
+        )
+    if encoder is not None and not (
+        isinstance(encoder, int | float) and math.isfinite(encoder) and encoder > 0
+    ):
+        raise PlanError(f"encoder must be a positive number of counts per unit, got {encoder!r}")
+
+
+def timing_eps(
+    speed: float, scan_rate: float, jitter: float = 0.0, encoder: float | None = None
+) -> float:
+    """Reading error bound of centred scan stamps: :data:`EPS_FORMULA`.
+
+    Parameters
+    ----------
+    speed : float
+        Belt speed (part units per second); with an unknown speed, its largest value.
+    scan_rate : float
+        Scans per second.
+    jitter : float
+        Bound on the delay between a scan's stamp and its beams' sampling (seconds).
+    encoder : float, optional
+        Encoder counts per part unit; None when positions come from the clock.
+
+    Examples
+    --------
+    >>> timing_eps(200.0, 1000.0, jitter=1e-4, encoder=100.0)
+    0.125
+    """
+    check_timing(speed, scan_rate, jitter, encoder)
+    quantum = 0.5 / encoder if encoder else 0.0
+    # speed / scan_rate first: 2 scan_rate overflowed to inf at 1e308 and eps became 0.
+    return 0.5 * (speed / scan_rate) + speed * jitter + quantum
+
+
+def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
+    """Largest belt travel between two samples: ``speed / scan_rate + 2 speed jitter``.
+
+    Consecutive crossings of one beam must stay farther apart than this along the belt,
+    or a scan could miss a state change (validity rule 2 of the module docstring).
+
+    Parameters
+    ----------
+    speed : float
+        Belt speed (part units per second); with an unknown speed, its largest value.
+    scan_rate : float
+        Scans per second.
+    jitter : float
+        Bound on the sampling delay (seconds): two samples can be ``2 jitter`` farther
+        apart than a scan period.
+
+    Examples
+    --------
+    >>> scan_step(200.0, 1000.0), round(scan_step(200.0, 1000.0, jitter=1e-4), 12)
+    (0.2, 0.24)
+    """
+    # 2 (speed jitter), not (2 speed) jitter: 2 * 1e308 overflowed, and inf * 0 is nan.
+    return speed / scan_rate + 2.0 * (speed * jitter)
+
+
+def resolvable_timing(
+    speed: float,
+    scan_rate: float,
+    jitter: float,
+    encoder: float | None,
+    radius: float,
+    units: str = "",
+    speed_tolerance: float | None = None,
+    sets_eps: bool = True,
+    names: dict | None = None,
+) -> float | None:
+    """The eps the timing sets, once it and the scan step are known to fit the part.
+
+    Checked before any arithmetic on the part (found by review: a speed of 1e308 leaked
+    numpy's overflow warnings and was blamed on the belt angle, a scan rate of 1e308 gave
+    "eps must be a positive number, got 0.0"):
+
+    - the eps the timing sets (when it sets eps) must be resolvable, at least
+      :data:`planner.plans.checks.EPS_FLOOR` times R, and at most R: a reading that
+      coarse cannot place the part at all;
+    - the scan step (:func:`scan_step`) must be below the part's diameter 2R: a beam's
+      entry and exit are at most 2R apart along the belt, so a longer step leaves no
+      beam valid.
+
+    Parameters
+    ----------
+    speed, scan_rate, jitter, encoder
+        As for :func:`timing_eps` (checked by :func:`check_timing`).
+    radius : float
+        The part radius R.
+    units : str, optional
+        For the messages.
+    speed_tolerance : float, optional
+        An unknown speed's fraction: the timing is that of the largest speed.
+    sets_eps : bool
+        False when eps is given: only the scan step is checked.
+    names : dict, optional
+        How the messages name the inputs (``{"speed": "--speed", ...}``).
+
+    Returns
+    -------
+    float or None
+        The timing's eps (None when ``sets_eps`` is False).
+
+    Raises
+    ------
+    PlanError
+        Naming the timing inputs that set the value out of range.
+
+    Examples
+    --------
+    >>> resolvable_timing(200.0, 1000.0, 0.0, None, 23.58, "mm")
+    0.1
+    >>> resolvable_timing(1e308, 1000.0, 0.0, None, 23.58, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: speed 1e+308 and scan_rate 1000 set eps 5e+304 mm, more than \
+the part's radius (23.58 mm)
+    >>> resolvable_timing(200.0, 1e308, 0.0, None, 23.58, "mm", names={"speed": "--speed"})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: --speed 200 and scan_rate 1e+308 set eps 1e-306 mm, below what \
+readings resolve (1e-12 of the part radius R = 23.58 mm)
+    """
+    check_timing(speed, scan_rate, jitter, encoder)
+    name = {k: k for k in ("speed", "scan_rate", "jitter", "encoder")} | dict(names or {})
+    unit = f" {units}" if units else ""
+    v = speed * (1.0 + (speed_tolerance or 0.0))
+    given = [f"{name['speed']} {speed:g}", f"{name['scan_rate']} {scan_rate:g}"]
+    if jitter:
+        given.append(f"{name['jitter']} {jitter:g}")
+    if encoder is not None:
+        given.append(f"{name['encoder']} {encoder:g}")
+    who = ", ".join(given[:-1]) + " and " + given[-1]
+    eps = None
+    if sets_eps:
+        eps = timing_eps(v, scan_rate, jitter, encoder)
+        if not eps <= radius:  # inf included
+            raise PlanError(
+                f"{who} set eps {eps:g}{unit}, more than the part's radius ({radius:.4g}{unit})"
+            )
+        if eps < EPS_FLOOR * radius:
+            raise PlanError(
+                f"{who} set eps {eps:g}{unit}, below what readings resolve "
+                f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
+            )
+    step = scan_step(v, scan_rate, jitter)
+    if not step < 2.0 * radius:
+        raise PlanError(
+            f"{who} set a scan step of {step:g}{unit}, more than the part's diameter "
+            f"({2 * radius:.4g}{unit}): no beam's entry and exit are a scan apart"
+        )
+    return eps
+
+
+def lateral_extent(part: Part, lateral: np.ndarray) -> tuple[float, float]:
+    """Smallest and largest lateral offset of the part's vertices.
+
+    Parameters
+    ----------
+    part : Part
+    lateral : numpy.ndarray, shape (2,)
+        The lateral axis a (:func:`belt_axes`).
+
+    Examples
+    --------
+    The 40 x 25 rectangle on a belt along x spans offsets 0 to 25 (its height):
+
+    >>> b, a = belt_axes(0.0)
+    >>> lateral_extent(Part.builtin("rectangle"), a)
+    (0.0, 25.0)
+    """
+    s = part.vertices @ lateral
+    return float(s.min()), float(s.max())
+
+
+def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
+    """Crossings of the beam line ``{offset a + t b}`` with the boundary, in travel order.
+
+    Parameters
+    ----------
+    part : Part
+    offset : float
+        Lateral offset of the beam along ``lateral``.
+    belt, lateral : numpy.ndarray, shape (2,)
+        The belt direction b and the lateral axis a (:func:`belt_axes`).
+
+    Returns
+    -------
+    edges : numpy.ndarray of int
+        Crossed edge per crossing, first met first (largest ``b . x`` first).
+    points : numpy.ndarray, shape (m, 2)
+        Nominal crossing points.
+    clearance : float
+        Smallest distance of a vertex from the line (rule 1 of the validity test).
+
+    Examples
+    --------
+    A beam at y = 10 across the rectangle on a belt along +x meets the right edge (1)
+    first, then the left edge (3):
+
+    >>> b, a = belt_axes(0.0)
+    >>> edges, points, clearance = crossings(Part.builtin("rectangle"), 10.0, b, a)
+    >>> edges.tolist(), points.tolist(), clearance
+    ([1, 3], [[40.0, 10.0], [0.0, 10.0]], 10.0)
+    """
+    v = part.vertices
+    s = v @ lateral - float(offset)
+    s_next = np.roll(s, -1)
+    crossed = np.flatnonzero(s * s_next < 0)
+    p, q = v[crossed], v[(crossed + 1) % len(v)]
+    frac = s[crossed] / (s[crossed] - s_next[crossed])
+    pts = p + frac[:, None] * (q - p)
+    order = np.argsort(-(pts @ belt), kind="stable")
+    return crossed[order], pts[order], float(np.abs(s).min())
+
+
+def crossing_reach(part: Part, edges: np.ndarray, belt: np.ndarray, h: float) -> np.ndarray:
+    """How far each crossing can move along the beam over the ball: ``h (1 + slant)``.
+
+    Parameters
+    ----------
+    part : Part
+    edges : numpy.ndarray of int
+        The crossed edges.
+    belt : numpy.ndarray, shape (2,)
+        The belt direction b.
+    h : float
+        Largest motion of a part point over the ball.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``h (1 + sqrt(1 - c^2) / c)``, ``c = |n . b|``: an edge square to the belt
+        moves its crossing by h, a slanted one farther.
+
+    Examples
+    --------
+    >>> part = Part.builtin("rectangle")
+    >>> b, _ = belt_axes(0.0)
+    >>> crossing_reach(part, np.array([1, 3]), b, 0.5).tolist()  # square edges: h
+    [0.5, 0.5]
+    >>> b, _ = belt_axes(30.0)
+    >>> np.round(crossing_reach(part, np.array([2, 3]), b, 0.5), 4).tolist()
+    [1.366, 0.7887]
+    """
+    c = np.abs(part.normals[edges] @ belt)
+    return h * (1.0 + np.sqrt(np.clip(1.0 - c * c, 0.0, None)) / c)
+
+
+@dataclass(frozen=True, eq=False)
+class BeamReadings:
+    """One beam's readings (entry, exit and inner crossings) as line probes.
+
+    Attributes
+    ----------
+    offset : float
+        Lateral offset of the beam (along a, from the part file's origin).
+    probes : tuple of Probe
+        One record per crossing, in the order the beam meets them.
+    kinds : tuple of str
+        "entry" or "exit" per record.
+    valid : bool
+        True when every reading is valid over the sigma-ball (module docstring).
+    reason : str
+        Why not, when invalid ("" otherwise).
+    speed_gradient : numpy.ndarray, shape (m,)
+        d reading / d delta for a relative belt-speed error delta with clock stamps
+        (``b . x`` for an entry, ``-b . x`` for an exit; module :mod:`planner.conveyor.plan`).
+
+    Examples
+    --------
+    A beam at y = 10 across the rectangle on a belt along +x: the entry (right edge)
+    shrinks and the exit (left edge) grows as the part moves forward (gradient x
+    components -1 and +1):
+
+    >>> beam = beam_readings(Part.builtin("rectangle"), 10.0, 0.0, sigma=0.3)
+    >>> beam.valid, beam.kinds, beam.reason
+    (True, ('entry', 'exit'), '')
+    >>> [(np.round(p.gradient, 4) + 0.0).tolist() for p in beam.probes]
+    [[-1.0, 0.0, -0.106], [1.0, 0.0, 0.106]]
+    >>> (beam.speed_gradient + 0.0).tolist()
+    [40.0, 0.0]
+    """
+
+    offset: float
+    probes: tuple
+    kinds: tuple
+    valid: bool
+    reason: str
+    speed_gradient: np.ndarray
+
+
+def beam_readings(
+    part: Part,
+    offset: float,
+    direction_deg: float,
+    sigma: float,
+    norm: str = "2",
+    step: float = 0.0,
+) -> BeamReadings:
+    """The readings of the beam at ``offset`` and whether they are valid over the ball.
+
+    Parameters
+    ----------
+    part : Part
+    offset : float
+        Lateral offset (part units).
+    direction_deg : float
+        Belt direction in the part's nominal frame.
+    sigma : float
+        Pose uncertainty (weighted m-norm ball).
+    norm : {"1", "2", "inf"}
+    step : float
+        Scan step :func:`scan_step`: consecutive crossings must stay farther apart.
+
+    Returns
+    -------
+    BeamReadings
+        Invalid ones say why in ``reason``.
+
+    Examples
+    --------
+    >>> part = Part.builtin("rectangle")
+    >>> beam_readings(part, 0.2, 0.0, sigma=0.3).reason  # h = 0.3 sqrt(2)
+    'passes 0.2 from a vertex (needs more than 0.424)'
+    >>> beam_readings(part, 30.0, 0.0, sigma=0.3).reason
+    'misses the part'
+    >>> beam_readings(part, 5.0, 30.0, sigma=0.3, step=40.0).reason
+    'two crossings can come 36.6 apart (scan step 40)'
+    """
+    b, a = belt_axes(direction_deg)
+    h = motion_bound(sigma, parse_norm(norm)) * (1.0 + _MARGIN) + 1e-12 * part.radius
+    edges, pts, clearance = crossings(part, offset, b, a)
+    along = part.vertices @ b
+    standoff = 2.0 * h + 0.05 * part.radius  # starts clear the part in every pose
+    ahead, behind = float(along.max()) + standoff, float(along.min()) - standoff
+    normals = part.normals[edges]
+    is_entry = normals @ b > 0
+    dirs = np.where(is_entry[:, None], -b, b)
+    base = float(offset) * a
+    starts = np.where(is_entry[:, None], base + ahead * b, base + behind * b)
+    grads = gradients(part, pts, dirs, normals) if len(edges) else np.zeros((0, 3))
+    probes = tuple(
+        Probe(starts[k], dirs[k], int(edges[k]), pts[k], normals[k], grads[k])
+        for k in range(len(edges))
+    )
+    kinds = tuple("entry" if e else "exit" for e in is_entry)
+    proj = pts @ b
+    speed_grad = np.where(is_entry, proj, -proj)
+    reason = ""
+    if not len(edges):
+        reason = "misses the part"
+    elif clearance <= h:
+        reason = f"passes {clearance:.3g} from a vertex (needs more than {h:.3g})"
+    else:
+        reach = crossing_reach(part, edges, b, h)
+        gaps = -np.diff(proj) - reach[:-1] - reach[1:]
+        if len(gaps) and gaps.min() <= step * (1.0 + _MARGIN):
+            reason = (
+                f"two crossings can come {max(gaps.min(), 0.0):.3g} apart (scan step {step:.3g})"
+            )
+    return BeamReadings(float(offset), probes, kinds, not reason, reason, speed_grad)

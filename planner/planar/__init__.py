@@ -1,0 +1,3 @@
+"""Planar parts (polygons with arcs): outlines, candidate probes, reading models, plans."""
+
+__all__: list[str] = []

@@ -1,0 +1,519 @@
+"""Polygonal parts: geometry, and the entry points to loaders and built-in shapes.
+
+A :class:`Part` is a simple polygon given in the user's frame at the nominal pose.
+Everything downstream (probes, displacement space, simulation) uses the conventions
+fixed here: vertices are stored counter-clockwise, the frame's origin for rotations
+is the area centroid, and the radius R (largest vertex distance from the centroid)
+weights rotations in the pose metric. Input checks live in :mod:`planner.planar.outline`;
+every bad input ends as a one-line :class:`~planner.errors.PartError`.
+
+Examples
+--------
+>>> from planner.planar.part import Part
+>>> part = Part([[0, 0], [40, 0], [40, 25], [0, 25]], name="plate")
+>>> part.area, part.centroid.tolist()
+(1000.0, [20.0, 12.5])
+>>> round(part.radius, 3)
+23.585
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import shapely
+
+from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
+from planner.errors import PartError
+from planner.planar.features import Arc, Feature, Line, fit_features, line_features
+from planner.planar.outline import MAX_COORDINATE, clean_outline, signed_area
+
+# PartError is defined in planner.errors; it stays importable from here.
+__all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
+
+#: Largest sagitta (millimetres, converted to the drawing's unit) allowed when arcs and
+#: circles are polygonized.
+DXF_CHORD_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """A simple polygonal part at its nominal pose.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (N, 2)
+        Outline in the user's frame at the nominal pose, either orientation. A closing
+        repeat of the first vertex, consecutive duplicates and collinear vertices are
+        merged; clockwise input is reoriented. Each of these is recorded in ``notes``.
+    name : str
+        A label carried into plans and reports.
+    units : str
+        Length unit of the coordinates (``sigma``, ``eps`` and Gamma share it).
+    notes : sequence of str, optional
+        Notes from a loader (for example "holes ignored"); cleaning notes are appended.
+    curves : float, optional
+        Fit circular arcs to smooth chains of edges within this distance
+        (:func:`planner.planar.features.fit_features`); default: every edge is a line.
+    boundary : sequence of Line and Arc, optional
+        The exact boundary features, in order (from a probe-plan/2 file); each polygon
+        edge is assigned to the feature nearest its midpoint.
+
+    Raises
+    ------
+    PartError
+        Fewer than 3 distinct vertices; values that are not numbers (strings and
+        booleans included), not finite, or beyond :data:`MAX_COORDINATE`; a
+        self-intersection (naming the repeated vertex, or the two edges and the
+        crossing point), checked before zero area. See :mod:`planner.planar.outline`.
+
+    Examples
+    --------
+    >>> p = Part([[0, 0], [0, 10], [10, 10], [10, 0]])
+    >>> p.notes
+    ['vertices were clockwise; reoriented to counter-clockwise']
+    >>> p.vertices[0].tolist(), p.normals[0].tolist()
+    ([10.0, 0.0], [1.0, 0.0])
+    """
+
+    vertices: np.ndarray
+    name: str = "part"
+    units: str = "mm"
+    notes: list[str] = field(default_factory=list)
+
+    def __init__(
+        self,
+        vertices: object,
+        name: str = "part",
+        units: str = "mm",
+        notes: Sequence[str] = (),
+        curves: float | None = None,
+        boundary: Sequence[Feature] | None = None,
+    ) -> None:
+        v, cleaning = clean_outline(vertices)
+        all_notes = [*notes, *cleaning]
+        v.setflags(write=False)
+        if boundary is not None:
+            feats, owner = list(boundary), _nearest_feature(v, list(boundary))
+        elif curves is not None:
+            feats, owner = fit_features(v, float(curves))
+            arcs = sum(f.kind == "arc" for f in feats)
+            if arcs:
+                all_notes.append(
+                    f"{arcs} circular arc(s) fitted within {float(curves):.3g} {units}; "
+                    f"{len(feats) - arcs} line(s)"
+                )
+        else:
+            feats, owner = line_features(v)
+        owner.setflags(write=False)
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "units", str(units))
+        object.__setattr__(self, "notes", all_notes)
+        object.__setattr__(self, "_boundary", tuple(feats))
+        object.__setattr__(self, "_owner", owner)
+        object.__setattr__(self, "_cache", {})
+
+    # -- boundary features ------------------------------------------------------------
+    @property
+    def boundary(self) -> tuple[Feature, ...]:
+        """The exact boundary: lines and circular arcs in order (:mod:`planner.planar.features`).
+
+        Examples
+        --------
+        >>> [f.kind for f in Part([[0, 0], [1, 0], [0, 1]]).boundary]
+        ['line', 'line', 'line']
+        """
+        return self._boundary  # type: ignore[attr-defined]
+
+    @property
+    def edge_feature(self) -> np.ndarray:
+        """The boundary feature each polygon edge belongs to, shape (N,)."""
+        return self._owner  # type: ignore[attr-defined]
+
+    @property
+    def has_arcs(self) -> bool:
+        """True when some boundary feature is a circular arc."""
+        return any(f.kind == "arc" for f in self.boundary)
+
+    @property
+    def line_edges(self) -> np.ndarray:
+        """Indices of the polygon edges that are exact (line features), shape (M,)."""
+        kinds = np.array([f.kind == "line" for f in self.boundary], bool)
+        return np.flatnonzero(kinds[self.edge_feature])
+
+    def fine_vertices(self, sagitta: float) -> np.ndarray:
+        """The outline with every arc resampled on its circle, chords sagging <= ``sagitta``.
+
+        What a simulation should mesh so that its beams read the exact boundary: a
+        fitted arc's own polygon vertices lie up to the fit tolerance off its circle,
+        which is a large fraction of eps on a drawing flattened to chords. So inside an
+        arc only points of the circle are used; a junction vertex between two features
+        is kept (lines stay exact), joined to each arc by a radial step onto its circle
+        (at the arc's end angle, outside the open arc that carries probes). Without
+        arcs this is :attr:`vertices`.
+
+        Examples
+        --------
+        >>> t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        >>> disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+        >>> fine = disc.fine_vertices(1e-4)
+        >>> len(fine) > 200, bool(np.allclose(np.hypot(*fine.T), 10))
+        (True, True)
+        """
+        if not self.has_arcs:
+            return self.vertices
+        out: list[np.ndarray] = []
+        v, n, owner = self.vertices, self.n_edges, self.edge_feature
+        for e in range(n):
+            f = self.boundary[owner[e]]
+            junction = owner[e - 1] != owner[e]
+            if f.kind != "arc":
+                out.append(v[e][None])
+                continue
+            c = np.asarray(f.center)
+            a0 = math.atan2(*(v[e] - c)[::-1])
+            a1 = math.atan2(*(v[(e + 1) % n] - c)[::-1])
+            if junction:
+                out.append(v[e][None])  # the corner shared with the previous feature
+            # The circle from this vertex's angle (its radial projection) to the next's.
+            turn = (a1 - a0) % (2 * math.pi)
+            if not f.convex:  # a concave arc is traversed clockwise
+                turn -= 2 * math.pi
+            if not junction or abs(math.hypot(*(v[e] - c)) - f.radius) > 1e-12 * self.radius:
+                out.append(f.point(a0)[None])
+            step = 2.0 * math.acos(max(-1.0, 1.0 - sagitta / f.radius))
+            k = math.ceil(abs(turn) / max(step, 1e-9))
+            if k > 1:
+                out.append(f.point(a0 + turn * np.arange(1, k) / k))
+            if owner[(e + 1) % n] != owner[e]:
+                # The arc's last point on its circle, then the junction vertex (next edge).
+                b = f.point(a0 + turn)
+                if np.hypot(*(b - v[(e + 1) % n])) > 1e-12 * self.radius:
+                    out.append(b[None])
+        return np.vstack(out)
+
+    @property
+    def boundary_slack(self) -> float:
+        """Largest distance between the polygon and the exact boundary (0 without arcs)."""
+
+        def compute() -> float:
+            worst = 0.0
+            for k, f in enumerate(self.boundary):
+                if f.kind != "arc":
+                    continue
+                edges = np.flatnonzero(self.edge_feature == k)
+                a, b = self.vertices[edges], self.vertices[(edges + 1) % self.n_edges]
+                c = np.asarray(f.center)
+                dev = np.abs(np.hypot(*(a - c).T) - f.radius).max()
+                half = np.hypot(*(b - a).T) / 2.0
+                sag = f.radius - np.sqrt(np.maximum(f.radius**2 - half**2, 0.0))
+                worst = max(worst, float(dev + sag.max()))
+            return worst
+
+        return self._cached("slack", compute)
+
+    # -- geometry ---------------------------------------------------------------------
+    def _cached(self, key: str, fn):
+        cache = self._cache  # type: ignore[attr-defined]
+        if key not in cache:
+            value = fn()
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            cache[key] = value
+        return cache[key]
+
+    @property
+    def n_edges(self) -> int:
+        """Number of edges (equal to the number of stored vertices)."""
+        return len(self.vertices)
+
+    @property
+    def area(self) -> float:
+        """Enclosed area (positive)."""
+        return self._cached("area", lambda: signed_area(self.vertices))
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Area centroid: the origin of rotations in every pose displacement."""
+
+        def compute() -> np.ndarray:
+            v = self.vertices
+            # Shift first so the shoelace sums stay well conditioned far from the origin.
+            ref = v.mean(axis=0)
+            x, y = (v - ref).T
+            xn, yn = np.roll(x, -1), np.roll(y, -1)
+            cross = x * yn - xn * y
+            a = cross.sum() / 2.0
+            cx = ((x + xn) * cross).sum() / (6.0 * a)
+            cy = ((y + yn) * cross).sum() / (6.0 * a)
+            return ref + np.array([cx, cy])
+
+        return self._cached("centroid", compute)
+
+    @property
+    def radius(self) -> float:
+        """R: the largest distance from the centroid to a vertex (weights rotations)."""
+        return self._cached(
+            "radius", lambda: float(np.linalg.norm(self.vertices - self.centroid, axis=1).max())
+        )
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Edges as an (N, 2, 2) array; edge i runs from vertex i to vertex i + 1."""
+        return self._cached(
+            "edges", lambda: np.stack([self.vertices, np.roll(self.vertices, -1, axis=0)], 1)
+        )
+
+    @property
+    def edge_lengths(self) -> np.ndarray:
+        """Length of each edge."""
+        return self._cached(
+            "lengths", lambda: np.linalg.norm(self.edges[:, 1] - self.edges[:, 0], axis=1)
+        )
+
+    @property
+    def tangents(self) -> np.ndarray:
+        """Unit direction of each edge (from vertex i to vertex i + 1)."""
+        return self._cached(
+            "tangents",
+            lambda: (self.edges[:, 1] - self.edges[:, 0]) / self.edge_lengths[:, None],
+        )
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Outward unit normal of each edge (the tangent turned clockwise, as CCW).
+
+        Examples
+        --------
+        >>> Part([[0, 0], [2, 0], [0, 2]]).normals.round(6).tolist()
+        [[0.0, -1.0], [0.707107, 0.707107], [-1.0, 0.0]]
+        """
+        # Adding 0.0 turns the -0.0 of an axis-aligned edge into 0.0 (prints the same).
+        return self._cached(
+            "normals", lambda: np.stack([self.tangents[:, 1], -self.tangents[:, 0]], 1) + 0.0
+        )
+
+    @property
+    def is_convex(self) -> bool:
+        """True when no interior angle exceeds 180 degrees."""
+
+        def compute() -> bool:
+            t = self.tangents
+            tn = np.roll(t, -1, axis=0)
+            return bool((t[:, 0] * tn[:, 1] - t[:, 1] * tn[:, 0] >= 0).all())
+
+        return self._cached("convex", compute)
+
+    @property
+    def polygon(self) -> shapely.Polygon:
+        """The outline as a prepared shapely polygon."""
+
+        def compute() -> shapely.Polygon:
+            poly = shapely.Polygon(self.vertices)
+            shapely.prepare(poly)
+            return poly
+
+        return self._cached("polygon", compute)
+
+    @property
+    def edge_tree(self) -> shapely.STRtree:
+        """An STR-tree over the edges as line strings (indices are edge numbers)."""
+        return self._cached("tree", lambda: shapely.STRtree(shapely.linestrings(self.edges)))
+
+    def transformed(self, displacement: Sequence[float]) -> np.ndarray:
+        """Vertices after a pose displacement (x, y, theta) about the centroid.
+
+        Parameters
+        ----------
+        displacement : sequence of 3 floats
+            Translation (x, y) in the part's units and rotation theta in radians,
+            applied as: rotate about the centroid, then translate.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+        """
+        x, y, th = (float(d) for d in displacement)
+        c, s = math.cos(th), math.sin(th)
+        rel = self.vertices - self.centroid
+        rot = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]])
+        return rot + self.centroid + np.array([x, y])
+
+    def to_dict(self) -> dict:
+        """The ``part`` object of the ``probe-plan/1`` JSON schema."""
+        return {
+            "name": self.name,
+            "units": self.units,
+            "vertices": self.vertices.tolist(),
+            "boundary": [f.to_dict() for f in self.boundary],
+            "centroid": self.centroid.tolist(),
+            "radius": self.radius,
+        }
+
+    def converted(self, units: str) -> Part:
+        """The same part with its coordinates expressed in ``units``.
+
+        Raises
+        ------
+        PartError
+            This part's unit or ``units`` is not a known length unit.
+
+        Examples
+        --------
+        >>> p = Part([[0, 0], [25.4, 0], [0, 50.8]], units="mm").converted("in")
+        >>> p.units, p.vertices.tolist()
+        ('in', [[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+        """
+        from planner.core.units import canonical_unit, convert
+
+        if canonical_unit(self.units) is None:
+            raise PartError(
+                f"{self.name}: its units {self.units!r:.40} are not a known length unit, "
+                "so it cannot be converted"
+            )
+        target = canonical_unit(units)
+        if target is None:
+            raise PartError(f"unknown length unit {units!r:.40}")
+        if target == canonical_unit(self.units):
+            return self
+        factor = convert(1.0, self.units, target)
+        note = f"converted from {self.units} to {target} (x {factor:.10g})"
+        feats = [_scaled(f, factor) for f in self.boundary]
+        return Part(self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats)
+
+    def __repr__(self) -> str:
+        return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
+
+    # -- constructors -----------------------------------------------------------------
+    @classmethod
+    def from_file(
+        cls,
+        path: str | Path,
+        chord_tolerance: float | None = None,
+        units: str | None = None,
+    ) -> Part:
+        """Load a part by file suffix.
+
+        Parameters
+        ----------
+        path : str or Path
+            ``.json`` (``{"name", "units", "vertices"}`` or GeoJSON), ``.geojson``,
+            ``.wkt``, ``.dxf`` or ``.svg``.
+        chord_tolerance : float, optional
+            For DXF: the largest distance between an arc and its polygonization, in the
+            drawing's units (default :data:`DXF_CHORD_TOLERANCE` mm converted).
+        units : str, optional
+            The unit the part should be in: a file that declares its units is
+            converted into it; one that does not is read as being in it.
+
+        Raises
+        ------
+        PartError
+            Missing or unreadable file, unknown suffix, or no usable outline in it.
+        """
+        from planner.io import loaders
+
+        return loaders.load(Path(path), chord_tolerance, units)
+
+    @classmethod
+    def builtin(cls, name: str) -> Part:
+        """A built-in part by name; see :func:`builtin_names`.
+
+        Examples
+        --------
+        >>> Part.builtin("gear:12").n_edges
+        48
+        >>> Part.builtin("random:50:7").n_edges
+        50
+        """
+        from planner.planar import shapes
+
+        return shapes.make(name)
+
+    @classmethod
+    def resolve(cls, spec: str, units: str | None = None) -> Part:
+        """A part from a command-line spec: an existing file path, else a built-in name.
+
+        Parameters
+        ----------
+        spec : str
+            A path (anything with a part-file suffix, a ``/``, or that exists), or a
+            built-in name such as ``triangle``, ``gear:N`` or ``random:N:SEED``.
+        units : str, optional
+            Convert the part into this unit (built-ins are in millimetres); for a file
+            without declared units, the unit its numbers are in.
+
+        Raises
+        ------
+        PartError
+            An unreadable or invalid file, or a malformed or unknown built-in name.
+
+        Examples
+        --------
+        >>> Part.resolve("gear:x")
+        Traceback (most recent call last):
+        ...
+        planner.errors.PartError: built-in 'gear:x': N must be a decimal integer, got 'x'
+        """
+        if not isinstance(spec, str):
+            raise PartError(f"a part spec must be a string, got {type(spec).__name__}")
+        path = Path(spec)
+        try:
+            exists = path.exists()
+        except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
+            exists = False
+        if path.suffix and (exists or "/" in spec or path.suffix.lower() in PART_SUFFIXES):
+            return cls.from_file(path, units=units)
+        part = cls.builtin(spec)
+        return part if units is None else part.converted(units)
+
+
+def _scaled(f: Feature, factor: float) -> Feature:
+    if f.kind == "line":
+        return Line(
+            (f.start[0] * factor, f.start[1] * factor), (f.end[0] * factor, f.end[1] * factor)
+        )
+    c = (f.center[0] * factor, f.center[1] * factor)
+    return Arc(c, f.radius * factor, f.start_angle, f.end_angle, f.convex)
+
+
+def _nearest_feature(v: np.ndarray, feats: list[Feature]) -> np.ndarray:
+    """The feature nearest each edge's midpoint (a plan file's boundary onto its polygon)."""
+    if not feats:
+        raise PartError("the boundary has no features")
+    mid = (v + np.roll(v, -1, axis=0)) / 2.0
+    dist = np.empty((len(mid), len(feats)))
+    for k, f in enumerate(feats):
+        if f.kind == "line":
+            a, b = np.asarray(f.start), np.asarray(f.end)
+            ab = b - a
+            t = np.clip((mid - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+            dist[:, k] = np.hypot(*(mid - a - t[:, None] * ab).T)
+        else:
+            rel = mid - np.asarray(f.center)
+            on = f.contains_angle(np.arctan2(rel[:, 1], rel[:, 0]))
+            radial = np.abs(np.hypot(*rel.T) - f.radius)
+            ends = np.minimum(
+                np.hypot(*(mid - f.point(f.start_angle)).T),
+                np.hypot(*(mid - f.point(f.end_angle)).T),
+            )
+            dist[:, k] = np.where(on, radial, ends)
+    return np.argmin(dist, axis=1)
+
+
+def builtin_names() -> list[str]:
+    """Names accepted by :meth:`Part.builtin` (``gear:N`` and ``random:N:SEED`` as patterns).
+
+    Examples
+    --------
+    >>> builtin_names()[:2]
+    ['triangle', 'rectangle']
+    """
+    from planner.planar import shapes
+
+    return shapes.names()

@@ -1,0 +1,168 @@
+"""The base of every plan: probes, their Gamma, the certificate's accessors, JSON files.
+
+A plan is a set of probes with weighted gradients of dimension ``d`` (3 for planar
+poses ``(x, y, R theta)``, 6 for spatial ``(x, y, z, R rx, R ry, R rz)``), planned for
+the coordinates ``dofs`` (all of them unless ``--dofs`` said otherwise). Everything
+here depends only on that: the certificate's accessors, the witness, the JSON text,
+reading and writing files.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025)
+>>> isinstance(s, PlanBase), s.count, s.to_dict()["schema"]
+(True, 4, 'probe-plan/2')
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from planner.core.displacement import Witness, witness
+from planner.errors import PlanError
+from planner.plans.schema import json_float, read_plan_file
+
+__all__ = ["PlanBase"]
+
+
+@dataclass
+class PlanBase:
+    """The fields, accessors, witness and file I/O of planar and spatial strategies.
+
+    A subclass adds its own fields (with defaults) and ``dofs``, sets the class
+    constants ``GRADIENT_DIM``, ``ROTATIONS`` and ``DOF_NAMES``, defines
+    ``from_json``, and may add keys to the JSON with ``_dict_head`` (after the schema)
+    and ``_dict_tail`` (before ``elapsed_s``). See :class:`planner.Strategy` for the
+    meaning of each field.
+
+    Examples
+    --------
+    A planar plan is a PlanBase with 3-D gradients:
+
+    >>> import tempfile
+    >>> from planner import Part, plan
+    >>> s = plan(Part.resolve("triangle"))
+    >>> isinstance(s, PlanBase), s.GRADIENT_DIM, s.count, s.gradients.shape
+    (True, 3, 5, (5, 3))
+    >>> np.round(s.nominal_readings(), 4).tolist()
+    [1.4142, 1.4142, 1.4142, 1.4142, 1.4142]
+    >>> w = s.witness()  # the vertex of S where Gamma is attained
+    >>> bool(abs(w.gamma - s.gamma) <= 1e-9 * s.gamma)
+    True
+    >>> f = Path(tempfile.mkdtemp()) / "triangle.json"
+    >>> s.save(f)
+    >>> type(s).load(f).count, s.to_dict()["schema"]
+    (5, 'probe-plan/2')
+    """
+
+    part: object
+    sigma: float
+    eps: float
+    norm: str
+    target: dict
+    method: str
+    seed: int | None
+    n_candidates: int
+    probes: list
+    gamma: float
+    gamma_all: float
+    lower_bound: int | None
+    elapsed_s: float
+    candidates: object | None = field(default=None, repr=False)
+    notes: list[str] = field(default_factory=list)
+    certificate: object | None = field(default=None, repr=False)
+
+    GRADIENT_DIM: ClassVar[int] = 3
+    ROTATIONS: ClassVar[tuple[int, ...]] = (2,)
+    DOF_NAMES: ClassVar[tuple[str, ...]] = ("x", "y", "theta")
+    SCHEMA: ClassVar[str] = "probe-plan/2"
+
+    @property
+    def gamma_certified(self) -> float:
+        """The finite-sigma bound on the pose error (``inf`` when it does not close)."""
+        return self.certificate.gamma_certified
+
+    @property
+    def certified(self) -> bool:
+        """True when the finite-sigma certificate closed."""
+        return self.certificate.certified
+
+    @property
+    def count(self) -> int:
+        """Number of probes."""
+        return len(self.probes)
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """The chosen probes' weighted gradients, shape (count, d)."""
+        return np.array([p.gradient for p in self.probes]).reshape(-1, self.GRADIENT_DIM)
+
+    @property
+    def dof_gradients(self) -> np.ndarray:
+        """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
+        return self.gradients[:, list(self.dofs)]
+
+    def witness(self) -> Witness:
+        """The adversarial vertex of S (planned coordinates) and readings explained by it
+        and by the nominal pose."""
+        # Rotation columns are counted within the planned coordinates, so a plan that
+        # drops a coordinate still unweights the right ones.
+        rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
+        return witness(self.dof_gradients, self.eps, self.part.radius, self.norm, rot)
+
+    def nominal_readings(self) -> np.ndarray:
+        """Each probe's reading at the nominal pose."""
+        return np.array([p.nominal_reading for p in self.probes])
+
+    def _dict_head(self) -> dict:
+        return {}
+
+    def _dict_tail(self) -> dict:
+        return {}
+
+    def to_dict(self) -> dict:
+        """The ``probe-plan/2`` object (see the module of each subclass for its keys)."""
+        return {
+            "schema": self.SCHEMA,
+            **self._dict_head(),
+            "sigma": self.sigma,
+            "eps": self.eps,
+            "norm": self.norm,
+            "dofs": [self.DOF_NAMES[d] for d in self.dofs],
+            "target": dict(self.target),
+            "method": self.method,
+            "seed": self.seed,
+            "candidates": self.n_candidates,
+            "probes": [p.to_dict() for p in self.probes],
+            "gamma": json_float(self.gamma),
+            "gamma_all": json_float(self.gamma_all),
+            "gamma_certified": json_float(self.gamma_certified),
+            "certified": self.certified,
+            "certificate_note": self.certificate.note,
+            "lower_bound": self.lower_bound,
+            **self._dict_tail(),
+            "elapsed_s": self.elapsed_s,
+            "notes": list(self.notes),
+        }
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """Serialize as ``probe-plan/2`` JSON text (strict: no NaN or infinity)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def save(self, path: str | Path) -> None:
+        """Write ``to_json()`` to a file."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path):
+        """Read a plan file of this class (errors name the file)."""
+        text = read_plan_file(path)
+        try:
+            return cls.from_json(text)
+        except PlanError as exc:
+            raise PlanError(f"{path}: {exc}") from None

@@ -1,0 +1,189 @@
+"""Range checks every plan applies to its inputs before any arithmetic."""
+
+from __future__ import annotations
+
+import math
+
+from planner.defaults import DEFAULT_TOLERANCE
+from planner.errors import PlanError
+
+__all__ = ["positive", "check_targets", "EPS_FLOOR", "resolvable_eps", "resolvable_sigma"]
+
+
+def positive(name: str, value) -> float:
+    """``value`` as a positive finite float, or a PlanError naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` accepts (a number, a numeric string).
+
+    Examples
+    --------
+    >>> positive("eps", 2), positive("sigma", "0.5")
+    (2.0, 0.5)
+    >>> positive("sigma", "half")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma must be a number, got 'half'
+    >>> positive("eps", float("inf"))
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps must be positive, got inf
+    """
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise PlanError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise PlanError(f"{name} must be positive, got {value:g}")
+    return value
+
+
+def check_targets(tolerance, target_gamma, max_probes) -> tuple:
+    """The one target of a plan, checked: ``(tolerance, target_gamma, max_probes)``.
+
+    The default tolerance (0.1) applies when none is given.
+
+    Parameters
+    ----------
+    tolerance : float or None
+        Relative target: ``Gamma <= (1 + tolerance) Gamma_all``, at least 0.
+    target_gamma : float or None
+        Absolute target on Gamma, positive.
+    max_probes : int or None
+        Best Gamma with at most this many probes, a positive integer.
+
+    Raises
+    ------
+    PlanError
+        More than one target, or one out of range.
+
+    Examples
+    --------
+    >>> check_targets(None, None, None), check_targets(None, 0.07, None)
+    ((0.1, None, None), (None, 0.07, None))
+    >>> check_targets(0.1, None, 3)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: give at most one of tolerance, target_gamma and max_probes
+    >>> check_targets(None, None, 2.5)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: max_probes must be a positive integer, got 2.5
+    """
+    chosen = [t for t in (tolerance, target_gamma, max_probes) if t is not None]
+    if len(chosen) > 1:
+        raise PlanError("give at most one of tolerance, target_gamma and max_probes")
+    if not chosen:
+        tolerance = DEFAULT_TOLERANCE
+    if tolerance is not None:
+        tolerance = float(tolerance)
+        if not (math.isfinite(tolerance) and tolerance >= 0):
+            raise PlanError(f"tolerance must be >= 0, got {tolerance:g}")
+    if target_gamma is not None:
+        target_gamma = positive("target_gamma", target_gamma)
+    if max_probes is not None:
+        if isinstance(max_probes, bool) or int(max_probes) != max_probes or max_probes < 1:
+            raise PlanError(f"max_probes must be a positive integer, got {max_probes}")
+        max_probes = int(max_probes)
+    return tolerance, target_gamma, max_probes
+
+
+#: The smallest eps, as a fraction of the part radius, that readings can resolve: a
+#: reading of a length about R carries rounding of ~1e-16 R, and below ~1e-300 Gamma
+#: itself underflows to 0 (found by review: ``--eps 1e-320`` was refused as "target
+#: Gamma must be a positive number").
+EPS_FLOOR = 1e-12
+
+
+def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
+    """``eps`` back when readings of a part of this radius can resolve it.
+
+    Parameters
+    ----------
+    eps : float
+        The reading error bound (already checked positive).
+    radius : float
+        The part radius R, in the same units.
+    units : str, optional
+        For the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    PlanError
+        ``eps`` below :data:`EPS_FLOOR` times R, or not below R.
+
+    Examples
+    --------
+    >>> resolvable_eps(0.025, 30.0)
+    0.025
+    >>> resolvable_eps(1e-320, 30.0, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps=9.99989e-321 mm is below what readings resolve (1e-12 ...
+    """
+    if not eps < radius:
+        # Beyond R a reading says nothing of the pose (found by review: --eps 1e308 was
+        # refused as "target Gamma must be a positive number, got inf").
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"eps={eps:g}{unit} is not below the part radius R = {radius:g}{unit}: "
+            "readings that loose say nothing of the pose"
+        )
+    return _above_floor("eps", "readings", eps, radius, units)
+
+
+def resolvable_sigma(sigma: float, radius: float, units: str = "") -> float:
+    """``sigma`` back when poses of a part of this radius can resolve it.
+
+    Below :data:`EPS_FLOOR` times R a displacement is lost in the rounding of the
+    part's own coordinates, and the certificate's arithmetic over- and underflows
+    (found by review: ``--sigma 1e-150`` printed numpy's overflow warnings, and at
+    ``1e-200`` an underflowed bound of 5e-324 was called certified).
+
+    Parameters
+    ----------
+    sigma : float
+        The pose uncertainty (already checked positive).
+    radius : float
+        The part radius R, in the same units.
+    units : str, optional
+        For the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    PlanError
+        ``sigma`` below :data:`EPS_FLOOR` times R.
+
+    Examples
+    --------
+    >>> resolvable_sigma(0.5, 30.0)
+    0.5
+    >>> resolvable_sigma(1e-150, 30.0, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma=1e-150 mm is below what poses resolve (1e-12 of ...
+    """
+    return _above_floor("sigma", "poses", sigma, radius, units)
+
+
+def _above_floor(name: str, what: str, value: float, radius: float, units: str) -> float:
+    """``value`` back unless it is below :data:`EPS_FLOOR` times R (then a PlanError)."""
+    if value < EPS_FLOOR * radius:
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"{name}={value:g}{unit} is below what {what} resolve "
+            f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
+        )
+    return value

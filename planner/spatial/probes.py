@@ -1,0 +1,606 @@
+"""Candidate line probes on meshes and their 6-D reading gradients.
+
+A displacement is ``(x, y, z, rx, ry, rz)``: rotation by the rotation vector r about
+the volume centroid, then translation; weighted, ``w = (x, y, z, R r)``. A probe starts
+at s and travels along the unit direction l; its reading is the distance to the first
+hit. At a contact p (relative to the centroid) on a facet of outward normal n, a
+displaced plane ``n' . x = n . p + n' . t`` (``n' = Q n``) meets the beam at the
+distance ``lambda = (n . p + n' . (t - s)) / (n' . l)``; differentiating at the nominal
+pose (``d n' = delta x n`` for a small rotation delta) gives the weighted gradient
+
+    g = (n, (p x n) / R) / (n . l),    reading change ~ g . w.
+
+For a planar part (n, p in the xy-plane, rotation about z) the last entry is
+``(p_x n_y - p_y n_x) / R = (p_perp . n) / R``: the planar formula of
+:mod:`planner.planar.probes`, with the same sign (n . l < 0, so pushing the part toward the
+beam shortens the reading).
+
+Validity
+--------
+Let ``theta_max`` bound the rotation angle over the sigma-ball B (``sigma / R`` for the
+1- and 2-norms, ``sqrt(3) sigma / R`` for the inf-norm) and ``h`` the motion of any part
+point (:func:`spatial_motion_bound`). A rotation by at most theta_max changes the angle
+between a normal and the plane perpendicular to l by at most theta_max. A candidate is
+kept only if, for every pose in B, its first hit lies on its target facet F:
+
+1. *F faces the beam*: ``c = -n . l > sin(theta_max)``, so every displaced normal has
+   ``-n' . l >= c_min = sin(asin(c) - theta_max) > 0``.
+2. *The tube crosses F*: the disk D of radius ``u = h / c_min`` about the contact, in
+   F's plane, lies inside F (at least u from F's boundary). The displaced disk T(D) has
+   its centre within h of the beam, and its projection along l is an ellipse of minor
+   semi-axis ``u |n' . l| >= h`` about that centre, so the beam meets T(D), part of
+   T(F), at a point q with ``|q - c| <= h + u``. On a tessellated curved region every
+   triangle is its own facet, so the whole tube must stay on one triangle.
+3. *The corridor is clear*: no triangle outside F that could face the beam
+   (``n_j . l < sin(theta_max)``) comes within h of the corridor, the segment from the
+   start to ``c + (h + u) l``; kept slivers count as facing. Every triangle moves by at
+   most h, so none of them touches the corridor in any pose.
+4. *The start is outside*: the start lies at ``t0 = 2 max(h + u, h / c)`` before the
+   contact (farther than h from F's plane), farther than h from every other triangle,
+   and no triangle outside F meets the segment from it to the contact. The point just
+   before the contact is outside (F faces the beam), so the start is too, and no pose
+   moves the part over it. (Back-facing triangles are exempt from rule 3 only: a
+   probe into a slot must not start inside the slot's far wall.)
+
+Then the first hit is on T(F): the ray starts outside T(part) (rule 4); its first
+contact x with the closed surface is preceded by outside points, so some face whose
+closure holds x has ``n' . l <= 0`` (if every incident face had ``n' . l > 0``, then
+-l would point into the inner side of each, and into the solid's local cone at x,
+whether x is inside a face, on an edge or at a vertex, so the points just before x
+would be inside). Such faces outside F stay off the corridor (rule 3), and the
+corridor reaches q (rule 2); every point of F's plane gives the same reading, so the
+reading is the distance to T(F)'s plane.
+
+Candidates sit as near as rule 2 allows to each corner of each facet (thesis 4.2):
+on a bisector for single triangles, on the inner offset of the facet polygon otherwise.
+
+Curved regions. A one-triangle facet of a curved patch (:mod:`planner.spatial.patches`),
+and any facet too small or blocked, gets no corner probes; its patch gets probes whose
+whole tube stays on the patch facing the beam, at triangle centroids thinned to a few
+per grid cell (:mod:`planner.spatial.surface_probes`, with their own validity proof; their
+``patches`` entry is the patch, -1 for facet probes). Their reading follows the plane of
+whichever triangle is hit, and the certificate bounds the drift over all of them.
+
+Examples
+--------
+>>> from planner.spatial.mesh import Mesh
+>>> c = spatial_candidates(Mesh.builtin("tetrahedron"), sigma=0.5)
+>>> len(c), c.gradients.shape
+(12, (12, 6))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from trimesh.triangles import closest_point
+
+from planner.core.displacement import parse_norm, rank
+from planner.errors import PlanError
+from planner.spatial.facet_corners import polygon_corner_contacts, triangle_corner_contacts
+from planner.spatial.patches import faces_near, mesh_spheres
+from planner.spatial.patches import pairs_near as _pairs_near
+from planner.spatial.segment_distance import segment_triangle_distance
+from planner.spatial.surface_probes import patch_candidates
+
+__all__ = [
+    "SpatialProbe",
+    "SpatialCandidates",
+    "spatial_candidates",
+    "spatial_gradients",
+    "spatial_motion_bound",
+    "max_rotation",
+    "parse_spatial_directions",
+    "AXIS_DIRECTIONS_3D",
+]
+
+AXIS_DIRECTIONS_3D = np.vstack([np.eye(3), -np.eye(3)])
+
+# Placements keep this relative margin beyond the proven radius, so rounding cannot
+# put a contact exactly on the limit of rule 2.
+_MARGIN = 1e-6
+
+
+def spatial_motion_bound(sigma: float, norm: str) -> float:
+    """Largest motion of any part point over the 6-D sigma-ball of the weighted m-norm.
+
+    A point at distance rho <= R from the centroid moves by at most
+    ``|t| + rho |r| <= |t| + R |r|`` (the chord ``2 rho sin(|r|/2) <= rho |r|``).
+    Over ``||(t, R r)||_m <= sigma``: m = 1 gives ``sigma``; m = 2 gives ``sqrt(2) sigma``
+    (Cauchy-Schwarz on ``(|t|, R|r|)``); m = inf gives ``2 sqrt(3) sigma``
+    (``|t|, R|r| <= sqrt(3) sigma``).
+
+    Examples
+    --------
+    >>> round(spatial_motion_bound(1.0, "inf"), 12)
+    3.464101615138
+    """
+    factor = {"1": 1.0, "2": math.sqrt(2.0), "inf": 2.0 * math.sqrt(3.0)}[parse_norm(norm)]
+    return factor * float(sigma)
+
+
+def max_rotation(sigma: float, radius: float, norm: str) -> float:
+    """Largest rotation angle ``|r|`` over the sigma-ball (radians).
+
+    Examples
+    --------
+    >>> round(max_rotation(0.5, 10.0, "inf"), 6)   # sqrt(3) sigma / R
+    0.086603
+    """
+    factor = math.sqrt(3.0) if parse_norm(norm) == "inf" else 1.0
+    return factor * float(sigma) / float(radius)
+
+
+def spatial_gradients(
+    centroid: np.ndarray,
+    radius: float,
+    contacts: np.ndarray,
+    directions: np.ndarray,
+    normals: np.ndarray,
+) -> np.ndarray:
+    """Weighted reading gradients ``(n, (p x n) / R) / (n . l)``, shape (k, 6).
+
+    Examples
+    --------
+    >>> g = spatial_gradients(np.zeros(3), 10.0, [[0, 0, 5.0]], [[0, 0, -1.0]], [[0, 0, 1.0]])
+    >>> (g + 0.0).tolist()   # a beam down onto a top face reads z only, with a minus sign
+    [[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]
+    """
+    p = np.asarray(contacts, float).reshape(-1, 3) - np.asarray(centroid, float)
+    n = np.asarray(normals, float).reshape(-1, 3)
+    nl = np.einsum("ij,ij->i", n, np.asarray(directions, float).reshape(-1, 3))
+    return np.hstack([n, np.cross(p, n) / float(radius)]) / nl[:, None]
+
+
+def parse_spatial_directions(spec) -> np.ndarray | None:
+    """Allowed travel directions: None (each facet's inward normal) or a (d, 3) array.
+
+    Parameters
+    ----------
+    spec : None, "normal", "axis" (the six axis directions), or an array of vectors.
+
+    Raises
+    ------
+    ValueError
+        Anything else, a zero vector, or non-finite numbers.
+
+    Examples
+    --------
+    >>> parse_spatial_directions("axis").shape, parse_spatial_directions(None)
+    ((6, 3), None)
+    >>> parse_spatial_directions([0, 0, 2]).tolist()
+    [[0.0, 0.0, 1.0]]
+    """
+    if spec is None:
+        return None
+    if isinstance(spec, str):
+        text = spec.strip().lower()
+        if text in ("normal", "normals", ""):
+            return None
+        if text == "axis":
+            return AXIS_DIRECTIONS_3D.copy()
+        raise ValueError(f"directions must be 'normal', 'axis' or (d, 3) vectors, got {spec!r}")
+    arr = np.asarray(spec, float)
+    if arr.ndim == 1 and arr.size == 3:
+        arr = arr[None]
+    if arr.ndim != 2 or arr.shape[1] != 3 or not len(arr) or not np.isfinite(arr).all():
+        raise ValueError("directions: expected a (d, 3) array of finite vectors")
+    lengths = np.linalg.norm(arr, axis=1)
+    if (lengths == 0).any():
+        raise ValueError("directions: a zero direction vector")
+    return arr / lengths[:, None]
+
+
+@dataclass(frozen=True, eq=False)
+class SpatialProbe:
+    """One line probe in space (fields as in ``probe-plan/2``).
+
+    Attributes
+    ----------
+    start, direction, contact, normal : numpy.ndarray, shape (3,)
+    facet : int
+        Target facet (:class:`planner.spatial.facets.Facets`).
+    face : int
+        The triangle holding the nominal contact.
+    gradient : numpy.ndarray, shape (6,)
+    patch : int
+        The smooth patch (:mod:`planner.spatial.patches`) of a probe whose tube spans
+        several triangles of it (:mod:`planner.spatial.surface_probes`); -1 for a probe whose
+        tube stays on its planar facet.
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> p = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)[0]
+    >>> p.facet, round(p.nominal_reading, 6), sorted(p.to_dict())
+    (0, 2.828553, ['contact', 'direction', 'face', 'facet', 'gradient', 'normal', 'start'])
+    """
+
+    start: np.ndarray
+    direction: np.ndarray
+    facet: int
+    face: int
+    contact: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray
+    patch: int = -1
+
+    @property
+    def nominal_reading(self) -> float:
+        """Distance from start to contact."""
+        return float(np.linalg.norm(self.contact - self.start))
+
+    def to_dict(self) -> dict:
+        """The probe as a ``probe-plan/2`` object (``patch`` only for patch probes)."""
+        out = {
+            "start": self.start.tolist(),
+            "direction": self.direction.tolist(),
+            "facet": int(self.facet),
+            "face": int(self.face),
+            "contact": self.contact.tolist(),
+            "normal": self.normal.tolist(),
+            "gradient": self.gradient.tolist(),
+        }
+        if self.patch >= 0:
+            out["patch"] = int(self.patch)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class SpatialCandidates:
+    """Valid candidate probes of a mesh, as parallel arrays.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    sigma : float
+    norm : str
+    starts, directions, contacts, normals : numpy.ndarray, shape (k, 3)
+    facets, faces : numpy.ndarray of int, shape (k,)
+    gradients : numpy.ndarray, shape (k, 6)
+    skipped : dict
+        Facet index -> one-line reason it holds no candidate (facets reached by patch
+        probes are not listed).
+    patches : numpy.ndarray of int, shape (k,)
+        Patch of each patch probe, -1 for facet probes (:attr:`SpatialProbe.patch`).
+    patch_skipped : dict
+        Patch index -> one-line reason it holds no patch probe (patches tried only).
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> c = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)
+    >>> len(c), c.skipped_summary()
+    (88, 'every usable facet holds a candidate')
+    """
+
+    mesh: object
+    sigma: float
+    norm: str
+    starts: np.ndarray
+    directions: np.ndarray
+    facets: np.ndarray
+    faces: np.ndarray
+    contacts: np.ndarray
+    normals: np.ndarray
+    gradients: np.ndarray
+    skipped: dict = field(default_factory=dict)
+    patches: np.ndarray | None = None
+    patch_skipped: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.patches is None:
+            object.__setattr__(self, "patches", np.full(len(self.facets), -1, np.int64))
+
+    def __len__(self) -> int:
+        return len(self.facets)
+
+    def __getitem__(self, i: int) -> SpatialProbe:
+        return SpatialProbe(
+            self.starts[i].copy(),
+            self.directions[i].copy(),
+            int(self.facets[i]),
+            int(self.faces[i]),
+            self.contacts[i].copy(),
+            self.normals[i].copy(),
+            self.gradients[i].copy(),
+            int(self.patches[i]),
+        )
+
+    def probes(self, indices=None) -> list[SpatialProbe]:
+        """Probe objects for the given indices (all when None)."""
+        idx = range(len(self)) if indices is None else indices
+        return [self[int(i)] for i in idx]
+
+    def skipped_summary(self) -> str:
+        """One line: how many facets hold no candidate, and why (by reason)."""
+        tail = ""
+        if self.patch_skipped:
+            tail = f"; {len(self.patch_skipped)} curved patches hold no probe"
+        if (self.patches >= 0).any():
+            n = len(np.unique(self.patches[self.patches >= 0]))
+            tail = f"; {n} curved patches hold probes{tail}"
+        if not self.skipped:
+            return "every usable facet holds a candidate" + tail
+        reasons: dict[str, int] = {}
+        for text in self.skipped.values():
+            key = text.split(":", 1)[0]
+            reasons[key] = reasons.get(key, 0) + 1
+        parts = ", ".join(f"{n} {k}" for k, n in sorted(reasons.items(), key=lambda kv: -kv[1]))
+        n = len(self.skipped)
+        return f"{n} of {len(self.mesh.facets)} facets hold no candidate: {parts}{tail}"
+
+
+def _face_of(facets, facet: np.ndarray, contacts: np.ndarray, spheres) -> np.ndarray:
+    """The member triangle of each contact's facet that it is deepest inside."""
+    out = np.array([facets.members[int(k)][0] for k in facet], np.int64)
+    multi = np.flatnonzero(facets.sizes[facet] > 1)
+    if not multi.size:
+        return out
+    centers, radii = spheres
+    ci, tj = _pairs_near(centers, radii, contacts[multi], np.zeros(len(multi)), 0.0)
+    same = facets.face_facet[tj] == facet[multi][ci]
+    ci, tj = ci[same], tj[same]
+    depth = _min_barycentric(facets.mesh.triangles[tj], contacts[multi][ci])
+    # Highest depth per candidate: sort by (candidate, -depth), keep each first row.
+    order = np.lexsort((-depth, ci))
+    ci, tj = ci[order], tj[order]
+    first = np.flatnonzero(np.concatenate([[True], ci[1:] != ci[:-1]]))
+    out[multi[ci[first]]] = tj[first]
+    return out
+
+
+def _min_barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Smallest barycentric coordinate of each point in its triangle's plane (>= 0 inside)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.einsum("ij,ij->i", n, n)
+    la = np.einsum("ij,ij->i", np.cross(c - b, p - b), n) / nn
+    lb = np.einsum("ij,ij->i", np.cross(a - c, p - c), n) / nn
+    return np.minimum(np.minimum(la, lb), 1.0 - la - lb)
+
+
+def _blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th):
+    """Rules 3 and 4: True where a triangle outside the target facet breaks them.
+
+    A triangle that could face the beam must stay farther than h from the corridor
+    ``[start, end]``; any other must stay farther than h from the start and must not
+    meet the segment ``[start, contact]`` (so the start is outside the part). Both
+    conditions can fail only for a triangle within h of the corridor, so the search is
+    :func:`planner.spatial.patches.faces_near` (every pair at exact distance <= h, its
+    culling steps exact lower bounds), then the back-facing pairs are measured again.
+    """
+    tri = mesh.triangles
+
+    def other_facet(ci, tj):
+        return facets.face_facet[tj] != target[ci]
+
+    ci, tj = faces_near(mesh, starts, ends, h, select=other_facet)
+    out = np.zeros(len(starts), bool)
+    facing = np.einsum("ij,ij->i", mesh.face_normals[tj], dirs[ci]) < sin_th + 1e-12
+    facing |= mesh.degenerate[tj]
+    # A facing triangle within h of the corridor breaks rule 3.
+    out[ci[facing]] = True
+    ci, tj = ci[~facing], tj[~facing]
+    # A back-facing one matters only near the start or across [start, contact]: a start
+    # more than h from its plane with the contact on the same side rules out both.
+    n, a = mesh.face_normals[tj], tri[tj, 0]
+    d0 = np.einsum("ij,ij->i", n, starts[ci] - a)
+    dc = np.einsum("ij,ij->i", n, contacts[ci] - a)
+    far = (np.abs(d0) > h) & (np.sign(d0) == np.sign(dc)) & (dc != 0)
+    ci, tj = ci[~far], tj[~far]
+    if len(ci):
+        seg = np.stack([starts[ci], contacts[ci]], axis=1)
+        dist = segment_triangle_distance(seg, tri[tj])
+        near_start = np.full(len(ci), np.inf)
+        back = (dist > 1e-12 * mesh.radius) & (dist <= h)
+        if back.any():
+            q = starts[ci[back]]
+            near_start[back] = np.linalg.norm(closest_point(tri[tj[back]], q) - q, axis=1)
+        hit = (dist <= 1e-12 * mesh.radius) | (near_start <= h)
+        out[ci[hit]] = True
+    return out
+
+
+def spatial_candidates(
+    mesh,
+    sigma: float,
+    norm: str = "2",
+    directions=None,
+    patches: bool = True,
+) -> SpatialCandidates:
+    """Valid candidate probes near the corners of every facet (module docstring).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    sigma : float
+        Radius of the 6-D ball of weighted displacements, in the mesh's units.
+    norm : {"1", "2", "inf"}
+    directions : optional
+        None or "normal" (each facet's inward normal), "axis", or (d, 3) vectors.
+    patches : bool
+        Also place probes on smooth curved patches where the facets are too small
+        (:mod:`planner.spatial.surface_probes`); False for facet probes only.
+
+    Raises
+    ------
+    PlanError
+        Bad sigma, rotations too large, or candidates that cannot constrain 6 DOF.
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> c = spatial_candidates(Mesh.builtin("tetrahedron"), sigma=0.5)
+    >>> len(c), c.gradients.shape
+    (12, (12, 6))
+    """
+    sigma = float(sigma)
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise PlanError(f"sigma must be a positive number, got {sigma}")
+    norm = parse_norm(norm)
+    R = mesh.radius
+    theta = max_rotation(sigma, R, norm)
+    if theta >= math.pi / 4:
+        raise PlanError(
+            f"sigma={sigma:g} allows rotations of {math.degrees(theta):.3g} degrees: "
+            "far too large for pose refinement"
+        )
+    h = spatial_motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R
+    sin_th = math.sin(theta)
+    allowed = parse_spatial_directions(directions)
+    facets = mesh.facets
+    skipped: dict[int, str] = {}
+    usable = np.flatnonzero(facets.usable)
+    for k in np.flatnonzero(~facets.usable):
+        skipped[int(k)] = "sliver: zero area"
+    fn = facets.normals
+    curved = np.zeros(0, np.int64)
+    pre = None
+    if patches:
+        # One-triangle facets of a curved patch (its triangles are not coplanar) get
+        # patch probes only: thinned per grid cell, they replace three corner probes on
+        # each of thousands of tiny triangles.
+        fp = mesh.patches.face_patch
+        first = np.array([m[0] for m in facets.members], np.int64)
+        pf_pairs = np.unique(np.stack([fp, facets.face_facet]), axis=1)
+        n_facets_of = np.bincount(pf_pairs[0][pf_pairs[0] >= 0], minlength=len(mesh.patches))
+        single_facet = facets.sizes[usable] == 1
+        in_curved = (fp[first[usable]] >= 0) & (n_facets_of[np.maximum(fp[first[usable]], 0)] > 1)
+        curved = usable[single_facet & in_curved]
+        # Only where the patch holds a patch probe: elsewhere (thin brackets, tight
+        # curvature) the corner probes of the facet rule stay.
+        pre = patch_candidates(mesh, first[curved], theta, h, allowed)
+        curved = curved[np.isin(fp[first[curved]], pre["patches"])]
+        for k in curved:
+            skipped[int(k)] = (
+                f"curved: facet {k} is one triangle of curved patch {fp[first[k]]} "
+                "(it takes patch probes only)"
+            )
+        usable = np.setdiff1d(usable, curved)
+    if allowed is None:
+        pair_facet, pair_dir = usable, -fn[usable]
+    else:
+        dots = fn[usable] @ allowed.T
+        pf, pd = np.nonzero(dots < -sin_th - 1e-12)
+        pair_facet, pair_dir = usable[pf], allowed[pd]
+        for k in np.setdiff1d(usable, pair_facet):
+            skipped[int(k)] = "no direction: no allowed direction faces it in every pose"
+    c = -np.einsum("ij,ij->i", fn[pair_facet], pair_dir)
+    keep = c > sin_th + 1e-12
+    pair_facet, pair_dir, c = pair_facet[keep], pair_dir[keep], c[keep]
+    c_min = np.sin(np.arcsin(np.clip(c, -1.0, 1.0)) - theta)
+    u = h / c_min * (1.0 + _MARGIN)
+    # Rule 2: contacts near each corner with their disk inside the facet.
+    single = facets.sizes[pair_facet] == 1
+    tri = mesh.triangles
+    cand_pair, cand_contact = [], []
+    if single.any():
+        si = np.flatnonzero(single)
+        faces = np.array([facets.members[k][0] for k in pair_facet[si]], np.int64)
+        pts, fits = triangle_corner_contacts(tri[faces], u[si])
+        cand_pair.append(np.repeat(si[fits], 3))
+        cand_contact.append(pts[fits].reshape(-1, 3))
+    multi = np.flatnonzero(~single)
+    owner, pts = polygon_corner_contacts(facets, pair_facet[multi], u[multi])
+    cand_pair.append(multi[owner])
+    cand_contact.append(pts)
+    pidx = np.concatenate(cand_pair) if cand_pair else np.zeros(0, np.int64)
+    contacts = np.concatenate(cand_contact) if cand_contact else np.zeros((0, 3))
+    fitted = set(np.unique(pair_facet[pidx]).tolist())
+    for i in np.setdiff1d(np.arange(len(pair_facet)), pidx):
+        k = int(pair_facet[i])
+        if k not in fitted and k not in skipped:
+            skipped[k] = (
+                f"too small: facet {k} has no point {u[i]:.3g} {mesh.units} from its edges "
+                "(the sigma-tube does not fit)"
+            )
+    for k in np.setdiff1d(usable, pair_facet):
+        skipped.setdefault(int(k), "edge-on: it does not face its beam in every pose")
+    dirs = pair_dir[pidx]
+    up = u[pidx]
+    reach = h + up
+    t0 = 2.0 * np.maximum(reach, h / c[pidx])
+    starts = contacts - t0[:, None] * dirs
+    ends = contacts + (reach * (1.0 + _MARGIN))[:, None] * dirs
+    target = pair_facet[pidx]
+    spheres = mesh_spheres(mesh)
+    ok = np.ones(len(pidx), bool)
+    if len(pidx):
+        ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th)
+    for k in np.setdiff1d(np.array(sorted(fitted), np.int64), target[ok]):
+        skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
+    starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]
+    order = np.lexsort((contacts[:, 2], contacts[:, 1], contacts[:, 0], target))
+    starts, dirs, target, contacts = starts[order], dirs[order], target[order], contacts[order]
+    faces = _face_of(facets, target, contacts, spheres)
+    patch = np.full(len(target), -1, np.int64)
+    patch_skipped: dict[int, str] = {}
+    if patches:
+        extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed, pre)
+        for k in np.unique(facets.face_facet[extra["members"]]):
+            skipped.pop(int(k), None)
+        starts = np.vstack([starts, extra["starts"]])
+        dirs = np.vstack([dirs, extra["directions"]])
+        contacts = np.vstack([contacts, extra["contacts"]])
+        target = np.concatenate([target, facets.face_facet[extra["faces"]]])
+        faces = np.concatenate([faces, extra["faces"]])
+        patch = np.concatenate([patch, extra["patches"]])
+    normals = fn[target]
+    grads = spatial_gradients(mesh.centroid, R, contacts, dirs, normals)
+    if rank(grads) < 6:
+        n_patch = len(np.unique(patch[patch >= 0]))
+        raise PlanError(
+            f"sigma={sigma:g}: the {len(np.unique(target[patch < 0]))} facets and {n_patch} "
+            "curved patches with valid probes cannot constrain all 6 degrees of freedom "
+            f"({len(skipped)} of {len(facets)} facets skipped)"
+        )
+    return SpatialCandidates(
+        mesh,
+        sigma,
+        norm,
+        starts,
+        dirs,
+        target,
+        faces,
+        contacts,
+        normals,
+        grads,
+        {k: skipped[k] for k in sorted(skipped)},
+        patch,
+        {k: patch_skipped[k] for k in sorted(patch_skipped)},
+    )
+
+
+def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed, pre=None):
+    """Patch probes on the triangles of facets too small (or blocked) for a facet probe.
+
+    Returns the probes (:func:`planner.spatial.surface_probes.patch_candidates`, with those of
+    ``pre`` on the curved facets, plus ``members``: the triangles of every patch that
+    holds one) and, per patch tried in vain, the reason.
+    """
+    facets, patches = mesh.facets, mesh.patches
+    small = [k for k, why in skipped.items() if why.startswith(("too small", "blocked"))]
+    faces = np.concatenate([facets.members[k] for k in small]) if small else np.zeros(0, int)
+    faces = faces[patches.sizes[patches.face_patch[faces]] >= 2] if len(faces) else faces
+    out = patch_candidates(mesh, faces, theta, h, allowed)
+    if pre is not None:
+        for key in ("starts", "directions", "contacts"):
+            out[key] = np.vstack([pre[key], out[key]])
+        for key in ("faces", "patches", "tried"):
+            out[key] = np.concatenate([pre[key], out[key]])
+        out["tried"] = np.unique(out["tried"])
+    held = np.unique(out["patches"])
+    out["members"] = (
+        np.concatenate([patches.members[p] for p in held]) if len(held) else np.zeros(0, int)
+    )
+    reasons = {}
+    sizes = patches.sizes
+    for p in np.setdiff1d(out["tried"], held):
+        reasons[int(p)] = (
+            f"too curved or small: patch {p} ({sizes[p]} triangles) has no point whose "
+            "sigma-tube stays on it, facing the beam"
+        )
+    return out, reasons
