@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json  # noqa: E402
@@ -39,7 +40,7 @@ from planner.planar.part import Part  # noqa: E402
 from planner.planar.probes import candidates  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
-PYBULLET = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+PYBULLET = Path(pybullet_data.getDataPath())
 #: The pybullet_data meshes compared with --spatial, smallest first: (path, units, slivers).
 MESHES = [
     ("quadruped/microtaur/fr12_h101.stl", "m", "reject"),

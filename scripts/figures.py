@@ -15,6 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import pybullet_data
+
 from planner.errors import PartError, PlanError
 from planner.planar.part import Part
 from planner.planar.plot import plot_candidates
@@ -24,7 +26,7 @@ from planner.planar.probes import candidates
 from planner.planar.strategy import load_plan, plan
 
 ROOT = Path(__file__).resolve().parents[1]
-CARRIER = ROOT / ".venv/lib/python3.11/site-packages/pybullet_data/differential/diff_carrier.stl"
+CARRIER = Path(pybullet_data.getDataPath()) / "differential" / "diff_carrier.stl"
 
 
 def spatial_plan_figure(mesh_path: Path, png: Path, sigma: float, eps: float, s=None) -> None:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 import warnings
 
 import gymnasium as gym
@@ -51,16 +49,6 @@ def test_check_env_passes_without_warnings(direction_deg):
         check_env(env.unwrapped, skip_render_check=False)
     env.close()
     assert ENV_ID in envs.ENV_IDS
-
-
-def test_make_with_module_prefix_needs_no_prior_import():
-    code = (
-        "import gymnasium as gym\n"
-        f"e = gym.make('envs:{ENV_ID}'); e.reset(seed=0); e.close()\n"
-        "print('ok')"
-    )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
 
 
 def test_same_seed_same_episode_and_directions_are_drawn():

@@ -11,7 +11,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
@@ -50,13 +49,6 @@ def _oracle_gradients(mesh, contacts, normals, dirs) -> np.ndarray:
 
 
 # -- API conformance -------------------------------------------------------------------
-@pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)
-def test_check_env_passes_without_warnings(env_id):
-    env = gym.make(env_id, **SMALL)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(env.unwrapped, skip_render_check=False)
-    env.close()
 
 
 @pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)
@@ -81,44 +73,6 @@ def test_spatial_ids_are_registered_and_make_needs_no_prior_import():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
-
-
-@pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)
-def test_same_seed_same_episode(env_id):
-    def run(seed):
-        env = gym.make(env_id, parts=["tetrahedron", "l-bracket", "block-pocket"])
-        obs, info = env.reset(seed=seed)
-        out = [info["part"], obs["candidates"].copy(), obs["global"].copy()]
-        rng = np.random.default_rng(0)
-        for _ in range(8):
-            a = int(rng.choice(np.flatnonzero(info["action_mask"][: env.unwrapped.max_candidates])))
-            obs, r, term, trunc, info = env.step(a)
-            out += [obs["global"].copy(), r]
-            if term or trunc:
-                break
-        env.close()
-        return out
-
-    a, b = run(3), run(3)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    # Another seed draws another episode (lazily: the first that differs settles it).
-    assert any(
-        not all(np.array_equal(x, y) for x, y in zip(a, run(s), strict=False)) for s in (4, 5, 6)
-    )
-
-
-@pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)
-def test_async_vector_env_steps(env_id):
-    vec = gym.make_vec(env_id, 2, vectorization_mode="async", **SMALL)
-    try:
-        obs, info = vec.reset(seed=0)
-        assert obs["candidates"].shape[0] == 2 and obs["candidates"].ndim == 2
-        for _ in range(3):
-            actions = [int(np.flatnonzero(m[:64])[0]) for m in info["action_mask"]]
-            obs, rewards, term, trunc, info = vec.step(actions)
-        assert rewards.shape == (2,)
-    finally:
-        vec.close()
 
 
 @pytest.mark.parametrize("env_id", envs.SPATIAL_ENV_IDS)

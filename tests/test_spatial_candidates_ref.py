@@ -19,13 +19,14 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
 from planner.spatial.mesh import Mesh
 from planner.spatial.shapes import pin_plate
 
-DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+DATA = Path(pybullet_data.getDataPath())
 REF = Path(__file__).resolve().parent / "data" / "spatial_candidates_ref"
 
 

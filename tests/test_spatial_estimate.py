@@ -13,6 +13,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -25,7 +26,7 @@ from planner.spatial.probes import spatial_candidates
 from planner.spatial.reading_model import MeshReadingModel, left_jacobians, rotation_matrices
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 
-DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+DATA = Path(pybullet_data.getDataPath())
 BUILTINS = ["block-pocket", "l-bracket", "tetrahedron", "stepped-shaft"]
 SIGMA, EPS = 0.5, 0.025
 # Float64 rounding of a ray parameter: a few ulps of the lengths involved.

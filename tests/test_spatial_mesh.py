@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 
 from planner.errors import PartError
@@ -13,7 +14,7 @@ from planner.spatial.facets import NORMAL_ATOL
 from planner.spatial.mesh import Mesh, rotation_matrix
 from planner.spatial.shapes import box_grid, make, names
 
-DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+DATA = Path(pybullet_data.getDataPath())
 
 
 def cube(size=10.0):

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 from scipy.optimize import linprog
 from spatial_oracle import displaced_vertices, first_hits, sample_ball
@@ -21,7 +22,7 @@ from planner.spatial.mesh import Mesh
 from planner.spatial.probes import spatial_candidates
 from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_mesh
 
-DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+DATA = Path(pybullet_data.getDataPath())
 EPS = 0.025
 
 

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -24,7 +25,7 @@ from planner.spatial.probes import (
 )
 from planner.spatial.shapes import box_grid, names
 
-DATA = Path(__file__).resolve().parents[1] / ".venv/lib/python3.11/site-packages/pybullet_data"
+DATA = Path(pybullet_data.getDataPath())
 
 
 def assert_valid(cands, poses, norm_tol=1e-9):
