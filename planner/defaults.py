@@ -20,6 +20,8 @@ __all__ = [
     "DEFAULT_METHOD",
     "DEFAULT_TIME_LIMIT",
     "PART_SUFFIXES",
+    "ALL_PART_SUFFIXES",
+    "DXF_CHORD_TOLERANCE",
 ]
 
 #: Pose uncertainty: the radius of the weighted-norm ball of displacements (mm).
@@ -37,6 +39,10 @@ DEFAULT_TIME_LIMIT = 30.0
 #: File suffixes a part can be read from (lower case, with the dot).
 PART_SUFFIXES = (".json", ".geojson", ".wkt", ".dxf")
 
-#: Every file suffix a part can be read from: :data:`PART_SUFFIXES` and SVG drawings.
+#: Every file suffix a part can be read from: :data:`PART_SUFFIXES` and SVG drawings (the
+#: readers are registered by suffix in :mod:`planner.io.registry`; tests/test_loaders.py
+#: checks that it reads exactly these).
 ALL_PART_SUFFIXES = (*PART_SUFFIXES, ".svg")
-__all__ += ["ALL_PART_SUFFIXES"]
+#: Largest sagitta (millimetres, converted to the drawing's unit) allowed when arcs and
+#: circles of a DXF or SVG drawing are polygonized.
+DXF_CHORD_TOLERANCE = 0.01

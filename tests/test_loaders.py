@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.errors import PartError
-from planner.io import loaders
+from planner.io import loaders, registry
 from planner.planar.outline import MAX_COORDINATE
 from planner.planar.part import Part
 from planner.planar.part import PartError as PartErrorFromPart
@@ -357,3 +357,44 @@ def test_hypothesis_junk_text_is_a_part_or_a_part_error(junk_dir, text, suffix):
     path = junk_dir / f"t{suffix}"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
     _loads_or_part_error(path)
+
+
+# -- one registry of readers by suffix --------------------------------------------------
+def test_the_registry_reads_exactly_the_advertised_suffixes():
+    from planner.defaults import ALL_PART_SUFFIXES
+    from planner.spatial.mesh import MESH_SUFFIXES
+
+    # The CLI's help and Part.resolve use these tuples: each must match what is read.
+    assert registry.PART_SUFFIXES == ALL_PART_SUFFIXES
+    assert registry.MESH_SUFFIXES == MESH_SUFFIXES
+    assert set(registry.FORMATS) == {*ALL_PART_SUFFIXES, *MESH_SUFFIXES}
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".glb"])
+def test_a_mesh_file_given_as_a_planar_part_says_what_it_is(tmp_path, suffix):
+    path = tmp_path / f"bracket{suffix}"
+    path.write_bytes(b"")
+    message = _raise_one_line(lambda: Part.from_file(path))
+    assert "unknown part file type" in message
+    assert f"{suffix} is a mesh file" in message
+    assert ", ".join(registry.PART_SUFFIXES) in message  # lists what a part is read from
+
+
+@pytest.mark.parametrize("suffix", [".dxf", ".json"])
+def test_a_drawing_given_as_a_mesh_says_what_it_is(tmp_path, suffix):
+    from planner.spatial.mesh import Mesh
+
+    path = tmp_path / f"plate{suffix}"
+    path.write_text("{}")
+    message = _raise_one_line(lambda: Mesh.from_file(path))
+    assert "not a mesh file" in message and f"{suffix} is a part file" in message
+
+
+def test_a_reader_refusal_and_a_bad_outline_both_name_the_file(tmp_path):
+    bowtie = tmp_path / "bowtie.json"
+    bowtie.write_text(json.dumps({"vertices": [[0, 0], [2, 2], [2, 0], [0, 2]]}))
+    # The crossing is found when the part is built, after the reader returned.
+    assert _raise_one_line(lambda: Part.from_file(bowtie)).startswith(f"{bowtie}: self-inter")
+    broken = tmp_path / "broken.wkt"
+    broken.write_text("POLYGON ((0 0, 1")
+    assert _raise_one_line(lambda: loaders.load(broken)).startswith(f"{broken}: not valid WKT")

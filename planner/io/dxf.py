@@ -1,25 +1,8 @@
-"""Read a part's outline from a DXF drawing as CAD programs export it.
+"""DXF drawings as parts: :func:`load_dxf`, and :func:`outline_from_pieces` for pieces.
 
-The reading is tolerant, in this order: ezdxf in recover mode (which repairs most
-structural damage); when even that refuses the file, trimesh's reader
-(``trimesh.load_path``), which accepts drawings ezdxf rejects, such as an LWPOLYLINE
-without its subclass marker. Block references (INSERT) are expanded with their
-transforms, nested blocks, scaling, rotation and mirroring included (ezdxf's
-``virtual_entities``). LINE, ARC, CIRCLE, ELLIPSE, SPLINE, LWPOLYLINE and POLYLINE
-(with bulges) are flattened within a chord tolerance.
-
-Pieces are joined into loops where their ends meet within a tolerance relative to the
-drawing's size (:data:`JOIN_TOLERANCE` of its bounding-box diagonal, stated in a note),
-by a graph of end clusters (scipy's KD-tree, networkx's Eulerian circuits) rather than
-by hand-written chaining. An entity drawn twice (the same geometry either direction,
-within the join tolerance: common in CAD exports) is dropped first, with a note, since
-its copy would make every end it touches a branch. The largest loop is the part; loops
-inside it are holes (reported: a probe from outside never meets them); other loops are
-reported too. A drawing that does not close is refused naming what is wrong: the gap
-between the nearest unjoined ends, or where three or more ends meet.
-
-Units come from ``$INSUNITS`` (every code mapped, :data:`planner.core.units.INSUNITS`),
-then ``$MEASUREMENT``; a drawing that declares neither needs ``units``.
+The reading itself (tolerant readers, block references, loops joined within a
+tolerance, units from the header) is :mod:`planner.io.dxf_reader`, which returns a plain
+outline and sits below :class:`~planner.planar.part.Part`; this module builds the part.
 
 Examples
 --------
@@ -35,47 +18,32 @@ Examples
 
 from __future__ import annotations
 
-import math
-import numbers
-import warnings
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
-import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-from planner.core.units import canonical_unit, convert, dxf_units
 from planner.errors import PartError
-from planner.messages import one_line, show_path
-from planner.planar.outline import MAX_COORDINATE, as_vertex_array, signed_area
-from planner.planar.part import DXF_CHORD_TOLERANCE, Part
+from planner.io.dxf_reader import DXF_KINDS, JOIN_TOLERANCE, drawing_from_pieces, join_loops
+from planner.messages import show_path
+from planner.planar.part import Part
 
 __all__ = ["load_dxf", "join_loops", "outline_from_pieces", "JOIN_TOLERANCE", "DXF_KINDS"]
 
-#: Ends closer than this fraction of the drawing's bounding-box diagonal are joined.
-JOIN_TOLERANCE = 1e-5
-#: The entity types that can carry an outline.
-DXF_KINDS = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLINE")
-#: Largest extent / chord tolerance of one entity: a full circle then flattens to about
-#: pi sqrt(1e10 / 2) ~ 2e5 chords, not to a hang.
-_MAX_DXF_SPAN = 1e10
-#: Deepest block nesting followed (a block that inserts itself would never end).
-_MAX_DEPTH = 16
 
-
-def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None = None) -> Part:
+def load_dxf(
+    path: str | Path, chord_tolerance: float | None = None, units: str | None = None
+) -> Part:
     """Load the outline of a DXF drawing (model space, block references expanded).
+
+    :meth:`Part.from_file <planner.planar.part.Part.from_file>` for a ``.dxf`` path.
 
     Parameters
     ----------
-    path : Path
+    path : str or Path
         The drawing.
     chord_tolerance : float, optional
         Largest distance between an arc (or bulge, circle, spline) and its chords, in
-        the drawing's units; default :data:`~planner.planar.part.DXF_CHORD_TOLERANCE` mm.
+        the drawing's units; default :data:`~planner.defaults.DXF_CHORD_TOLERANCE` mm.
     units : str, optional
         The unit the part should be in: the drawing is converted from its declared
         units into it, or, when it declares none, read as being in it.
@@ -83,8 +51,9 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
     Raises
     ------
     PartError
-        One line naming the file and the problem: unreadable by both readers, no
-        units, a bad chord tolerance, out-of-range coordinates, no closed loop.
+        One line naming the file and the problem: not a ``.dxf`` path, unreadable by
+        both readers, no units, a bad chord tolerance, out-of-range coordinates, no
+        closed loop.
 
     Examples
     --------
@@ -104,403 +73,10 @@ def load_dxf(path: Path, chord_tolerance: float | None = None, units: str | None
     >>> round(load_dxf(d / "plate.dxf", units="in").area, 4)
     0.93
     """
-    show = show_path(path)
-    try:
-        doc = _read_ezdxf(path)
-        if doc is not None:
-            declared = dxf_units(doc.header.get("$INSUNITS", 0), doc.header.get("$MEASUREMENT"))
-            file_units = _units(declared, units)
-            tol = _tolerance(chord_tolerance, file_units)
-            pieces = _ezdxf_pieces(doc, tol)
-            reader = "ezdxf (recover mode)"
-        else:
-            path2d, reason = _read_trimesh(path)
-            if path2d is None:
-                raise PartError(f"not a readable DXF file ({reason})")
-            file_units = _units(canonical_unit(path2d.units or ""), units)
-            tol = _tolerance(chord_tolerance, file_units)
-            pieces = _trimesh_pieces(path2d, tol)
-            reader = "trimesh (ezdxf refused the file)"
-        if not pieces:
-            raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
-        part = outline_from_pieces(pieces, path.stem, file_units, tol, reader)
-    except PartError as exc:
-        raise PartError(f"{show}: {exc}") from None
-    if units is not None and canonical_unit(units) != canonical_unit(file_units):
-        part = part.converted(units)
-    return part
-
-
-def _units(declared: str | None, requested: str | None) -> str:
-    """The unit of the drawing's numbers: declared, else the requested one."""
-    if requested is not None and canonical_unit(requested) is None:
-        raise PartError(f"unknown length unit {requested!r:.40}")
-    if declared is not None:
-        return declared
-    if requested is None:
-        raise PartError(
-            "the drawing declares no units ($INSUNITS 0 and no $MEASUREMENT): give --units"
-        )
-    return canonical_unit(requested)  # type: ignore[return-value]
-
-
-def _tolerance(value: object, file_units: str) -> float:
-    if value is None:
-        return convert(DXF_CHORD_TOLERANCE, "mm", file_units)
-    if not isinstance(value, numbers.Real) or isinstance(value, bool):
-        raise PartError(f"chord tolerance must be a number, got {type(value).__name__}")
-    tol = float(value)
-    if not (math.isfinite(tol) and 0 < tol <= MAX_COORDINATE):
-        raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
-    return tol
-
-
-def _read_ezdxf(path: Path):
-    """The document in ezdxf's recover mode, or None when it refuses the file."""
-    import ezdxf
-    from ezdxf import recover
-
-    try:
-        doc, _auditor = recover.readfile(str(path))
-    except OSError as exc:
-        raise PartError(f"cannot read ({one_line(exc, 120)})") from None
-    except (ezdxf.DXFError, UnicodeDecodeError, ValueError, TypeError, IndexError, KeyError):
-        return None
-    return doc
-
-
-def _read_trimesh(path: Path):
-    """trimesh's Path2D of the drawing, or (None, the reason it failed)."""
-    import trimesh
-
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            loaded = trimesh.load_path(str(path))
-    except Exception as exc:  # noqa: BLE001 - any failure of the fallback reader is "unreadable"
-        return None, one_line(exc, 120) or type(exc).__name__
-    if not hasattr(loaded, "entities") or not len(loaded.entities):
-        return None, "no entities"
-    return loaded, ""
-
-
-def _entities(container, depth: int = 0):
-    """Outline primitives of a layout or block in world coordinates.
-
-    INSERTs are expanded with their transforms and polylines into their LINE and ARC
-    pieces (bulges become true arcs), so every curve is sampled on itself below.
-    """
-    for entity in container:
-        kind = entity.dxftype()
-        if kind in ("INSERT", "LWPOLYLINE", "POLYLINE"):
-            if depth >= _MAX_DEPTH:
-                raise PartError(f"blocks nested more than {_MAX_DEPTH} deep (a self-insert?)")
-            try:
-                virtual = list(entity.virtual_entities())
-            except Exception:  # noqa: BLE001 - a broken reference or polyline draws nothing
-                continue
-            pieces = _entities(virtual, depth + 1)
-            if kind == "INSERT":
-                yield from pieces
-            else:  # a polyline stays one piece: its vertices in order
-                yield from _polyline(entity, list(pieces))
-        elif kind in DXF_KINDS:
-            yield entity
-
-
-def _polyline(entity, pieces: list):
-    """The pieces of a polyline, marked as one chain (a tuple) so they stay in order."""
-    yield ("chain", entity, pieces)
-
-
-def _points(entity, tol: float) -> np.ndarray:
-    """Points along one primitive, on the curve itself (sagitta at most ``tol``)."""
-    kind = entity.dxftype()
-    if kind == "LINE":
-        pts = [entity.dxf.start, entity.dxf.end]
-    elif kind in ("ARC", "CIRCLE"):
-        pts = list(entity.flattening(tol))
-    else:  # ELLIPSE, SPLINE
-        pts = list(entity.flattening(tol))
-    return np.array([(p[0], p[1]) for p in pts], dtype=float)
-
-
-def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
-    import ezdxf
-
-    pieces = []
-    for item in _entities(doc.modelspace()):
-        parts = item[2] if isinstance(item, tuple) else [item]
-        chain = []
-        for entity in parts:
-            if isinstance(entity, tuple):
-                continue
-            where = f"{entity.dxftype()} {entity.dxf.get('handle', '?')}"
-            try:
-                control = _control(entity)
-            except (TypeError, ValueError, AttributeError, IndexError, ezdxf.DXFError):
-                continue
-            _check(control, where, tol)  # a PartError here is the user's to see
-            try:
-                pts = _points(entity, tol)
-            except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
-                continue  # a degenerate entity (zero radius, bad spline) draws nothing
-            if len(pts) >= 2 and np.isfinite(pts).all():
-                chain.append(pts)
-        if isinstance(item, tuple):
-            if chain:  # consecutive pieces of one polyline share their ends
-                pieces.append(np.vstack([chain[0]] + [c[1:] for c in chain[1:]]))
-        else:
-            pieces += chain
-    return pieces
-
-
-def _control(entity) -> np.ndarray:
-    """Defining points of a primitive (checked for range before any flattening)."""
-    kind = entity.dxftype()
-    d = entity.dxf
-    if kind == "LINE":
-        pts = [d.start, d.end]
-    elif kind in ("ARC", "CIRCLE"):
-        c, r = d.center, d.radius
-        pts = [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]
-    elif kind == "ELLIPSE":
-        c, m = d.center, d.major_axis
-        pts = [(c[0] - m[0], c[1] - m[1]), (c[0] + m[0], c[1] + m[1])]
-    else:
-        pts = list(entity.control_points) or list(entity.fit_points)
-    return np.array([(p[0], p[1]) for p in pts], dtype=float)
-
-
-def _trimesh_pieces(path2d, tol: float) -> list[np.ndarray]:
-    vertices = np.asarray(path2d.vertices, dtype=float)[:, :2]
-    _check(vertices, "the drawing", tol)
-    pieces = []
-    for entity in path2d.entities:
-        try:
-            if type(entity).__name__ == "Arc":
-                pts = _arc_points(entity.center(path2d.vertices), entity.closed, tol)
-            else:
-                pts = np.asarray(entity.discrete(path2d.vertices, scale=path2d.scale), float)
-        except (ValueError, ArithmeticError, IndexError):
-            continue
-        pts = pts[:, :2]
-        if len(pts) >= 2 and np.isfinite(pts).all():
-            pieces.append(pts)
-    return pieces
-
-
-def _arc_points(info, closed: bool, tol: float) -> np.ndarray:
-    """Points on a trimesh arc, sagitta at most ``tol``."""
-    r = float(info.radius)
-    a0, a1 = (float(a) for a in info.angles)
-    span = 2 * math.pi if closed else float(info.span)
-    if not closed and (a1 - a0) % (2 * math.pi) > span + 1e-9:
-        a0, a1 = a1, a0  # trimesh gives the pair in the arc's sense
-    step = 2 * math.acos(max(-1.0, 1 - tol / r)) if r > tol else math.pi / 2
-    n = max(2, math.ceil(span / max(step, 1e-6)) + 1)
-    t = a0 + np.linspace(0, span, n)
-    return np.column_stack([np.cos(t), np.sin(t)]) * r + np.asarray(info.center, float)[:2]
-
-
-def _check(control: np.ndarray, where: str, tol: float) -> None:
-    try:
-        as_vertex_array(control)  # finite and in range before flattening does arithmetic
-    except PartError as exc:
-        raise PartError(f"{where}: {exc}") from None
-    if float(np.ptp(control, axis=0).max()) > _MAX_DXF_SPAN * tol:
-        raise PartError(
-            f"{where} spans more than {_MAX_DXF_SPAN:g} chord tolerances ({tol:g}): "
-            "raise the tolerance"
-        )
-
-
-def _end_clusters(pieces: list[np.ndarray], tolerance: float) -> np.ndarray:
-    """The cluster of each end (piece ``i`` has ends ``2 i`` and ``2 i + 1``).
-
-    Pairs within ``tolerance`` by a KD-tree; clusters are their connected components.
-    """
-    ends = np.vstack([[p[0], p[-1]] for p in pieces])
-    # Coincident ends first become one point: an entity copied n times would otherwise
-    # give n^2 pairs (20,000 copies of a LINE: 8e8 pairs, out of memory).
-    points, inverse = np.unique(ends, axis=0, return_inverse=True)
-    pairs = cKDTree(points).query_pairs(tolerance, output_type="ndarray")
-    links = coo_matrix(
-        (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points))
-    )
-    _, label = connected_components(links, directed=False)
-    label = label[inverse.ravel()]
-    # Numbered in order of each cluster's first end, as before: the numbers pick where
-    # a loop starts, so the vertex order of a part (its edge numbers in a plan) is kept.
-    _, first = np.unique(label, return_index=True)
-    return np.argsort(np.argsort(first))[label]
-
-
-def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndarray], int]:
-    """Join polyline pieces whose ends meet within ``tolerance`` into closed loops.
-
-    Ends are clustered (pairs within ``tolerance`` by a KD-tree, clusters as connected
-    components); pieces are edges of a multigraph on the clusters, and each component
-    whose every node has degree 2 is one loop, ordered by its Eulerian circuit.
-
-    Parameters
-    ----------
-    pieces : list of (k, 2) arrays
-        Polylines in any order and direction.
-    tolerance : float
-        Ends closer than this are the same point.
-
-    Returns
-    -------
-    loops : list of (m, 2) arrays
-        Each loop's vertices without the closing repeat.
-    dangling : int
-        How many pieces belong to no loop (open chains, branches).
-
-    Examples
-    --------
-    >>> sq = [np.array([[0.0, 0], [1, 0]]), np.array([[0.0, 1], [1, 1]]),
-    ...       np.array([[1.0, 1], [1, 0]]), np.array([[0.0, 0], [0, 1]])]
-    >>> loops, dangling = join_loops(sq, 1e-9)
-    >>> len(loops), len(loops[0]), dangling
-    (1, 4, 0)
-    """
-    cluster = _end_clusters(pieces, tolerance)
-    graph = nx.MultiGraph()
-    for i in range(len(pieces)):
-        graph.add_edge(int(cluster[2 * i]), int(cluster[2 * i + 1]), key=i)
-    loops, dangling = [], 0
-    for nodes in nx.connected_components(graph):
-        sub = graph.subgraph(nodes)
-        if any(d != 2 for _, d in sub.degree()):
-            dangling += sub.number_of_edges()
-            continue
-        chain = []
-        for u, _v, i in nx.eulerian_circuit(sub, keys=True):
-            p = pieces[i]
-            forward = cluster[2 * i] == u
-            seg = p if forward else p[::-1]
-            chain.append(seg[:-1])  # the next piece starts where this one ends
-        loop = np.vstack(chain)
-        if len(loop) >= 3:
-            loops.append(loop)
-        else:
-            dangling += sub.number_of_edges()
-    return loops, dangling
-
-
-def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, int]:
-    """The pieces without those drawn again (either direction, within ``tolerance``).
-
-    CAD exports often hold an entity twice (AutoCAD has OVERKILL for it); the copy adds
-    no geometry but gives its ends a third and fourth neighbour, so the loop joining
-    would see a branch and refuse the outline. Two pieces are the same when their ends
-    are in the same clusters (or both are closed) and each lies within ``tolerance`` of
-    the other everywhere, not only at the vertices (a bowtie has a square's vertices).
-    The first of each group of copies is kept; returns the pieces and how many were
-    dropped.
-    """
-    if len(pieces) < 2:
-        return pieces, 0
-    # Copies have bounding boxes within the tolerance of each other: a cheap first cut.
-    # Equal boxes are grouped before the KD-tree counts neighbours, so n copies of one
-    # entity cost n tests, not n^2 (20,000 copied squares took 85 s that way).
-    boxes = np.array([np.concatenate([p.min(axis=0), p.max(axis=0)]) for p in pieces])
-    unique, inverse, counts = np.unique(boxes, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
-    tree = cKDTree(unique)
-    near = tree.query_ball_point(unique, tolerance, p=np.inf, return_length=True)
-    crowded = np.flatnonzero((counts[inverse] > 1) | (near[inverse] > 1))
-    if not crowded.size:
-        return pieces, 0
-    order = np.argsort(inverse, kind="stable")
-    members = np.split(order, np.cumsum(counts)[:-1])  # the pieces of each unique box
-    ends = _end_clusters(pieces, tolerance).reshape(-1, 2)
-    dropped: set[int] = set()
-    for i in crowded.tolist():
-        if i in dropped:
-            continue  # its copies were compared with the piece it copies: n copies, n tests
-        boxes_near = tree.query_ball_point(unique[inverse[i]], tolerance, p=np.inf)
-        partners = np.concatenate([members[k] for k in boxes_near]).tolist()
-        closed = ends[i, 0] == ends[i, 1]
-        line = None
-        for j in partners:
-            if j <= i or j in dropped:
-                continue
-            # Open pieces: the same two end clusters, either way round. Closed pieces may
-            # start anywhere on their loop, so their ends say nothing.
-            if closed != (ends[j, 0] == ends[j, 1]):
-                continue
-            if not closed and sorted(ends[i]) != sorted(ends[j]):
-                continue
-            a, b = pieces[i], pieces[j]
-            if a.shape == b.shape and (np.array_equal(a, b) or np.array_equal(a, b[::-1])):
-                dropped.add(j)  # the usual copy, point for point: no geometry needed
-                continue
-            line = shapely.LineString(a) if line is None else line
-            other = shapely.LineString(b)
-            # Vertex-to-line distances first (never above the true ones: a sound
-            # rejection), then the buffers, exact along the edges too.
-            if shapely.hausdorff_distance(line, other) > tolerance:
-                continue
-            if line.buffer(tolerance).covers(other) and other.buffer(tolerance).covers(line):
-                dropped.add(j)
-    return [p for k, p in enumerate(pieces) if k not in dropped], len(dropped)
-
-
-def _why_no_loop(pieces: list[np.ndarray], tolerance: float, units: str) -> str:
-    """What keeps the pieces from closing, for the message: gaps, then branches."""
-    cluster = _end_clusters(pieces, tolerance)
-    ends = np.vstack([[p[0], p[-1]] for p in pieces])
-    degree = np.bincount(cluster)  # a closed piece puts both its ends in one cluster
-    why = []
-    lone = np.flatnonzero(degree[cluster] == 1)
-    if lone.size:
-        # The gap to close is between two ends that meet nothing; with one such end (the
-        # rest branch), the nearest end of another cluster (its own holds only itself).
-        among = ends[lone] if lone.size > 1 else ends
-        dist, idx = cKDTree(among).query(ends[lone], k=2)
-        k = int(np.argmin(dist[:, 1]))
-        gap, other = float(dist[k, 1]), among[idx[k, 1]]
-        why.append(
-            f"{_count(lone.size, 'end')} meet{'s' if lone.size == 1 else ''} no other end, "
-            f"the nearest unjoined ends {gap:.3g} {units} apart: {_point(ends[lone[k]])} "
-            f"and {_point(other)}"
-        )
-    branch = np.flatnonzero(degree > 2)
-    if branch.size:
-        c = int(branch[np.argmax(degree[branch])])
-        at = ends[int(np.flatnonzero(cluster == c)[0])]
-        lead = "" if lone.size else "every end meets another, but "
-        more = f" ({_count(branch.size, 'such point')})" if branch.size > 1 else ""
-        why.append(
-            f"{lead}{int(degree[c])} ends meet at {_point(at)}{more}: a branch, or a piece "
-            "drawn over part of another"
-        )
-    if not why:  # every end meets exactly one other: the loops are too short
-        why.append("the pieces close only into loops of fewer than 3 points")
-    return "; ".join(why)
-
-
-def _count(n: int, noun: str) -> str:
-    return f"{n} {noun}" + ("" if n == 1 else "s")
-
-
-def _point(p: np.ndarray) -> str:
-    return f"({p[0]:.6g}, {p[1]:.6g})"
-
-
-def _loop_area(loop: np.ndarray) -> float:
-    """The area a loop encloses, also when it crosses itself (its signed area may cancel).
-
-    A bowtie's two lobes cancel in the signed area: counted as degenerate, the outline
-    was refused as "no closed loop encloses any area" instead of by its crossing.
-    """
-    area = abs(signed_area(loop))
-    polygon = shapely.Polygon(loop - loop[0])  # relative: exact for far-off drawings
-    if polygon.is_valid:
-        return area
-    return float(shapely.make_valid(polygon).area)
+    path = Path(path)
+    if path.suffix.lower() != ".dxf":
+        raise PartError(f"{show_path(path)}: not a DXF file (expected a .dxf suffix)")
+    return Part.from_file(path, chord_tolerance, units)
 
 
 def outline_from_pieces(
@@ -508,30 +84,13 @@ def outline_from_pieces(
 ) -> Part:
     """The part from drawing pieces: loops joined, the largest the outline, holes noted.
 
-    Also used for SVG (:mod:`planner.io.svg`). ``tol`` is the chord tolerance the pieces
-    were sampled with; smooth chains within it become arc features.
-
-    Parameters
-    ----------
-    pieces : list of (k, 2) arrays
-        Sampled polylines in any order and direction.
-    name, units : str
-        The part's name and the unit of the coordinates.
-    tol : float
-        The chord tolerance the pieces were sampled with (in ``units``).
-    reader : str
-        Which reader produced the pieces, for the notes.
-
-    Returns
-    -------
-    Part
-        The largest loop, its notes saying how it was read and what was ignored.
+    :func:`planner.io.dxf_reader.drawing_from_pieces`, as a part (the parameters are
+    its own).
 
     Raises
     ------
     PartError
-        No closed loop (naming the nearest gap between unjoined ends, or where three
-        or more ends meet), or none enclosing area; the outline crossing itself.
+        No closed loop, none enclosing area, or the outline crossing itself.
 
     Examples
     --------
@@ -540,54 +99,5 @@ def outline_from_pieces(
     >>> p = outline_from_pieces(pieces, "square", "mm", 0.01, "hand")
     >>> p.area, p.notes[0]
     (4.0, 'read by hand; units mm')
-    >>> outline_from_pieces(pieces[:2], "open", "mm", 0.01, "hand")
-    Traceback (most recent call last):
-    ...
-    planner.errors.PartError: no closed loop: 2 pieces do not join end to end ...
     """
-    allpts = np.vstack(pieces)
-    size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0
-    join = JOIN_TOLERANCE * size
-    pieces, copies = _drop_duplicates(pieces, join)
-    copied = f"{copies} duplicate entit{'y' if copies == 1 else 'ies'} dropped"
-    loops, dangling = join_loops(pieces, join)
-    if not loops:
-        also = f" ({copied})" if copies else ""
-        raise PartError(
-            f"no closed loop: {len(pieces)} pieces{also} do not join end to end into an "
-            f"outline ({_why_no_loop(pieces, join, units)}; joined within {join:.3g} {units})"
-        )
-    # Zero-area loops (a polyline drawn back over itself) bound nothing; a loop that
-    # crosses itself does bound area and is refused by name if it is the outline.
-    areas = [_loop_area(lp) for lp in loops]
-    flat = [a for a in areas if a <= join * size]
-    loops = [lp for lp, a in zip(loops, areas, strict=True) if a > join * size]
-    areas = [a for a in areas if a > join * size]
-    if not loops:
-        raise PartError(f"no closed loop encloses any area ({len(flat)} degenerate loop(s))")
-    best = int(np.argmax(areas))
-    outer = shapely.Polygon(loops[best])
-    inside = [
-        k
-        for k, lp in enumerate(loops)
-        if k != best and outer.is_valid and outer.contains(shapely.Point(lp[0]))
-    ]
-    others = len(loops) - 1 - len(inside)
-    notes = [
-        f"read by {reader}; units {units}",
-        f"curves flattened to a chord tolerance of {tol:.3g} {units}",
-        f"loops joined where ends meet within {join:.3g} {units} "
-        f"({JOIN_TOLERANCE:g} of the drawing's size)",
-    ]
-    if copies:
-        notes.append(f"{copied}: the same geometry drawn again, either direction")
-    if inside:
-        notes.append(f"{len(inside)} hole(s) ignored: a probe from outside never meets a hole")
-    if others:
-        notes.append(f"{others} other closed loop(s) outside the outline ignored")
-    if flat:
-        notes.append(f"{len(flat)} degenerate loop(s) enclosing no area ignored")
-    if dangling:
-        notes.append(f"{dangling} piece(s) in no closed loop ignored")
-    # Smooth chains (flattened arcs, splines, chords of a curve) become arc features.
-    return Part(loops[best], name=name, units=units, notes=notes, curves=tol)
+    return Part.from_drawing(drawing_from_pieces(pieces, name, units, tol, reader))

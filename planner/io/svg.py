@@ -3,7 +3,7 @@
 svgelements parses the document and applies every transform (groups, ``viewBox``);
 each shape (path, rect, circle, ellipse, polygon) is sampled on its own segments
 within a chord tolerance, and the pieces are joined into loops exactly as DXF pieces
-are (:func:`planner.io.dxf.join_loops`, holes reported, arcs fitted as features).
+are (:func:`planner.io.dxf_reader.join_loops`, holes reported, arcs fitted as features).
 
 Units: svgelements gives CSS pixels (96 per inch). A document whose ``width`` carries
 a physical unit (``100mm``, ``4in``, ``pt``, ``pc``, ``cm``) is read in millimetres; one
@@ -18,9 +18,9 @@ Examples
 ...        'viewBox="0 0 60 30"><rect x="10" y="5" width="40" height="20"/></svg>')
 >>> path = pathlib.Path(tempfile.mkdtemp()) / "plate.svg"
 >>> _ = path.write_text(doc)
->>> part = load_svg(path)
->>> part.units, round(part.area, 9)
-('mm', 800.0)
+>>> drawing = read_svg(path)
+>>> drawing.units, len(drawing.vertices)
+('mm', 4)
 """
 
 from __future__ import annotations
@@ -33,11 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from planner.core.units import canonical_unit, convert
+from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import PartError
-from planner.io.dxf import outline_from_pieces
-from planner.planar.part import DXF_CHORD_TOLERANCE, Part
+from planner.io.dxf_reader import drawing_from_pieces
+from planner.io.records import Drawing
 
-__all__ = ["load_svg", "SVG_SUFFIX"]
+__all__ = ["read_svg", "SVG_SUFFIX"]
 
 #: The file suffix read here.
 SVG_SUFFIX = ".svg"
@@ -61,23 +62,23 @@ def _physical_size(path: Path) -> str | None:
     return None
 
 
-def load_svg(path: Path, chord_tolerance: float | None = None, units: str | None = None) -> Part:
-    """Load the outline of an SVG drawing.
+def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None = None) -> Drawing:
+    """The outline of an SVG drawing.
 
     Parameters
     ----------
     path : Path
-    chord_tolerance : float, optional
-        Largest sagitta of the sampled curves, in the part's units (default 0.01 mm).
     units : str, optional
-        The unit the part should be in (a physically sized drawing is converted); for a
-        drawing without a physical size, the unit of its user coordinates.
+        For a drawing without a physical size, the unit of its user coordinates (a
+        physically sized drawing is read in millimetres; the caller converts).
+    chord_tolerance : float, optional
+        Largest sagitta of the sampled curves, in the drawing's units (default 0.01 mm).
 
     Raises
     ------
     PartError
-        One line naming the file: unreadable, no physical size and no ``units``, no shapes,
-        or no closed loop.
+        Without the file name (the registry adds it): unreadable, no physical size and no
+        ``units``, no shapes, or no closed loop.
 
     Examples
     --------
@@ -87,85 +88,82 @@ def load_svg(path: Path, chord_tolerance: float | None = None, units: str | None
     >>> f = Path(tempfile.mkdtemp()) / "plate.svg"
     >>> _ = f.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="40mm" height="20mm" '
     ...                  'viewBox="0 0 40 20"><rect width="40" height="20"/></svg>')
-    >>> p = load_svg(f)
-    >>> p.units, round(p.area, 6), p.n_edges
-    ('mm', 800.0, 4)
-    >>> p.notes[-1]
+    >>> d = read_svg(f)
+    >>> d.units, d.vertices.shape
+    ('mm', (4, 2))
+    >>> d.notes[-1]
     "SVG's y-down frame mirrored to y-up"
     """
     from svgelements import SVG, Close, Move, Shape
     from svgelements import Path as SvgPath
 
-    show = str(path)
-    try:
-        if units is not None and canonical_unit(units) is None:
-            raise PartError(f"unknown length unit {units!r:.40}")
-        sized = _physical_size(path)
-        if sized:
-            from svgelements import Length
+    sized = _physical_size(path)
+    if sized:
+        from svgelements import Length
 
-            # Millimetres per pixel as svgelements converts this unit (it rounds mm/in).
-            file_units = "mm"
-            scale = _MM_PER[sized] / float(Length(f"1{sized}").value(ppi=96.0))
-        elif units is None:
-            raise PartError(
-                "the SVG declares no physical size (width/height in mm, cm, in, pt or pc): "
-                "give --units for its user units"
-            )
-        else:
-            file_units, scale = canonical_unit(units), 1.0
-        tol = (
-            convert(DXF_CHORD_TOLERANCE, "mm", file_units)
-            if chord_tolerance is None
-            else float(chord_tolerance)
+        # Millimetres per pixel as svgelements converts this unit (it rounds mm/in).
+        file_units = "mm"
+        scale = _MM_PER[sized] / float(Length(f"1{sized}").value(ppi=96.0))
+    elif units is None:
+        raise PartError(
+            "the SVG declares no physical size (width/height in mm, cm, in, pt or pc): "
+            "give --units for its user units"
         )
-        if not (math.isfinite(tol) and tol > 0):
-            raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
+    else:
+        file_units, scale = canonical_unit(units), 1.0
+    tol = (
+        convert(DXF_CHORD_TOLERANCE, "mm", file_units)
+        if chord_tolerance is None
+        else float(chord_tolerance)
+    )
+    if not (math.isfinite(tol) and tol > 0):
+        raise PartError(f"chord tolerance must be a positive finite number, got {tol:g}")
+    try:
+        doc = SVG.parse(str(path), reify=True)
+    except Exception as exc:  # noqa: BLE001 - svgelements raises many kinds on bad input
+        raise PartError(f"not a readable SVG file ({type(exc).__name__})") from None
+    if not sized:
+        # Without a physical size, user units are what the viewBox maps to pixels.
+        vb = getattr(doc, "viewbox", None)
+        w = getattr(doc, "width", None)
+        if vb is not None and w and getattr(vb, "width", None):
+            scale = float(vb.width) / float(w)
+    pieces: list[np.ndarray] = []
+    for element in doc.elements():
+        if not isinstance(element, Shape):
+            continue
         try:
-            doc = SVG.parse(str(path), reify=True)
-        except Exception as exc:  # noqa: BLE001 - svgelements raises many kinds on bad input
-            raise PartError(f"not a readable SVG file ({type(exc).__name__})") from None
-        if not sized:
-            # Without a physical size, user units are what the viewBox maps to pixels.
-            vb = getattr(doc, "viewbox", None)
-            w = getattr(doc, "width", None)
-            if vb is not None and w and getattr(vb, "width", None):
-                scale = float(vb.width) / float(w)
-        pieces: list[np.ndarray] = []
-        for element in doc.elements():
-            if not isinstance(element, Shape):
-                continue
-            try:
-                segs = list(SvgPath(element))
-            except Exception:  # noqa: BLE001 - a degenerate shape draws nothing
-                continue
-            current: list[np.ndarray] = []
-            for seg in segs:
-                if isinstance(seg, Move):
-                    if current:
-                        pieces.append(np.vstack(current))
-                    current = []
-                    continue
-                pts = _sample(seg, tol / scale)
-                if pts is None:
-                    continue
-                current.append(pts if not current else pts[1:])
-                if isinstance(seg, Close):
+            segs = list(SvgPath(element))
+        except Exception:  # noqa: BLE001 - a degenerate shape draws nothing
+            continue
+        current: list[np.ndarray] = []
+        for seg in segs:
+            if isinstance(seg, Move):
+                if current:
                     pieces.append(np.vstack(current))
-                    current = []
-            if current:
+                current = []
+                continue
+            pts = _sample(seg, tol / scale)
+            if pts is None:
+                continue
+            current.append(pts if not current else pts[1:])
+            if isinstance(seg, Close):
                 pieces.append(np.vstack(current))
-        pieces = [p * np.array([scale, -scale]) for p in pieces if len(p) >= 2]
-        pieces = [p for p in pieces if np.isfinite(p).all()]
-        if not pieces:
-            raise PartError("no path, rect, circle, ellipse or polygon with an outline")
-        part = outline_from_pieces(pieces, path.stem, file_units, tol, "svgelements")
-        part.notes.append("SVG's y-down frame mirrored to y-up")
-    except PartError as exc:
-        raise PartError(f"{show}: {exc}") from None
-    if units is not None and canonical_unit(units) != file_units:
-        part = part.converted(units)
-    return part
+                current = []
+        if current:
+            pieces.append(np.vstack(current))
+    pieces = [p * np.array([scale, -scale]) for p in pieces if len(p) >= 2]
+    pieces = [p for p in pieces if np.isfinite(p).all()]
+    if not pieces:
+        raise PartError("no path, rect, circle, ellipse or polygon with an outline")
+    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, "svgelements")
+    return Drawing(
+        drawing.vertices,
+        drawing.name,
+        drawing.units,
+        (*drawing.notes, "SVG's y-down frame mirrored to y-up"),
+        drawing.curves,
+    )
 
 
 def _sample(seg, tol: float) -> np.ndarray | None:

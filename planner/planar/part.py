@@ -1,4 +1,4 @@
-"""Polygonal parts: geometry, and the entry points to loaders and built-in shapes.
+"""Polygonal parts: geometry, and their constructors from files and built-in shapes.
 
 A :class:`Part` is a simple polygon given in the user's frame at the nominal pose.
 Everything downstream (probes, displacement space, simulation) uses the conventions
@@ -6,6 +6,10 @@ fixed here: vertices are stored counter-clockwise, the frame's origin for rotati
 is the area centroid, and the radius R (largest vertex distance from the centroid)
 weights rotations in the pose metric. Input checks live in :mod:`planner.planar.outline`;
 every bad input ends as a one-line :class:`~planner.errors.PartError`.
+
+Files are read by suffix through :mod:`planner.io.registry` (whose readers return plain
+outlines, never parts) and built-ins come as vertex arrays from
+:mod:`planner.planar.shapes`: both sit below this module.
 
 Examples
 --------
@@ -27,17 +31,19 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
+from planner.core.units import canonical_unit, convert
+from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import PartError
+from planner.io import registry
+from planner.io.records import Drawing
+from planner.messages import show_path
+from planner.planar import shapes
 from planner.planar.features import Arc, Feature, Line, fit_features, line_features
 from planner.planar.outline import MAX_COORDINATE, clean_outline, signed_area
 
-# PartError is defined in planner.errors; it stays importable from here.
+# PartError is defined in planner.errors and DXF_CHORD_TOLERANCE in planner.defaults;
+# both stay importable from here.
 __all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
-
-#: Largest sagitta (millimetres, converted to the drawing's unit) allowed when arcs and
-#: circles are polygonized.
-DXF_CHORD_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -369,8 +375,6 @@ class Part:
         >>> p.units, p.vertices.tolist()
         ('in', [[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
         """
-        from planner.core.units import canonical_unit, convert
-
         if canonical_unit(self.units) is None:
             raise PartError(
                 f"{self.name}: its units {self.units!r:.40} are not a known length unit, "
@@ -397,7 +401,7 @@ class Part:
         chord_tolerance: float | None = None,
         units: str | None = None,
     ) -> Part:
-        """Load a part by file suffix.
+        """Load a part by file suffix (the readers of :mod:`planner.io.registry`).
 
         Parameters
         ----------
@@ -405,20 +409,57 @@ class Part:
             ``.json`` (``{"name", "units", "vertices"}`` or GeoJSON), ``.geojson``,
             ``.wkt``, ``.dxf`` or ``.svg``.
         chord_tolerance : float, optional
-            For DXF: the largest distance between an arc and its polygonization, in the
-            drawing's units (default :data:`DXF_CHORD_TOLERANCE` mm converted).
+            For DXF and SVG: the largest distance between an arc and its polygonization,
+            in the drawing's units (default :data:`DXF_CHORD_TOLERANCE` mm converted).
         units : str, optional
             The unit the part should be in: a file that declares its units is
-            converted into it; one that does not is read as being in it.
+            converted into it; one that does not is read as being in it. Without it,
+            undeclared JSON, GeoJSON and WKT are millimetres, and the notes say so.
 
         Raises
         ------
         PartError
-            Missing or unreadable file, unknown suffix, or no usable outline in it.
-        """
-        from planner.io import loaders
+            One line naming the file and the problem: missing or unreadable file,
+            unknown suffix, malformed content, or no usable outline in it.
 
-        return loaders.load(Path(path), chord_tolerance, units)
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> f = pathlib.Path(tempfile.mkdtemp()) / "wedge.json"
+        >>> _ = f.write_text('{"units": "in", "vertices": [[0, 0], [1, 0], [0, 1]]}')
+        >>> p = Part.from_file(f, units="mm")  # declared inches, converted
+        >>> p.name, p.units, round(p.area, 2)
+        ('wedge', 'mm', 322.58)
+        >>> Part.from_file(f.with_suffix(".stl"))  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        planner.errors.PartError: .../wedge.stl: not a part file (unknown part file type ...)
+        """
+        drawing = registry.read(path, "part", units=units, chord_tolerance=chord_tolerance)
+        try:
+            part = cls.from_drawing(drawing)
+            return part if units is None else part.converted(units)
+        except PartError as exc:  # the outline itself (a crossing, no area): name the file
+            raise PartError(f"{show_path(Path(path))}: {exc}") from None
+
+    @classmethod
+    def from_drawing(cls, drawing: Drawing) -> Part:
+        """The part of an outline a reader returned (:class:`planner.io.records.Drawing`).
+
+        Examples
+        --------
+        >>> d = Drawing(np.array([[0.0, 0], [3, 0], [0, 4]]), "tri", "mm", ("read by hand",))
+        >>> p = Part.from_drawing(d)
+        >>> p.name, p.area, p.notes
+        ('tri', 6.0, ['read by hand'])
+        """
+        return cls(
+            drawing.vertices,
+            name=drawing.name,
+            units=drawing.units,
+            notes=drawing.notes,
+            curves=drawing.curves,
+        )
 
     @classmethod
     def builtin(cls, name: str) -> Part:
@@ -431,9 +472,8 @@ class Part:
         >>> Part.builtin("random:50:7").n_edges
         50
         """
-        from planner.planar import shapes
-
-        return shapes.make(name)
+        vertices, label = shapes.outline(name)
+        return cls(vertices, name=label)
 
     @classmethod
     def resolve(cls, spec: str, units: str | None = None) -> Part:
@@ -467,7 +507,7 @@ class Part:
             exists = path.exists()
         except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
             exists = False
-        if path.suffix and (exists or "/" in spec or path.suffix.lower() in PART_SUFFIXES):
+        if path.suffix and (exists or "/" in spec or path.suffix.lower() in registry.PART_SUFFIXES):
             return cls.from_file(path, units=units)
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
@@ -514,6 +554,4 @@ def builtin_names() -> list[str]:
     >>> builtin_names()[:2]
     ['triangle', 'rectangle']
     """
-    from planner.planar import shapes
-
     return shapes.names()

@@ -7,13 +7,15 @@ Fixed shapes: ``triangle`` (the thesis's running example), ``rectangle``, ``l-br
 (a radial polygon) or not (the radial polygon twisted into a spiral); without the last
 field the seed picks either kind. Both families reach 10^5 edges for benchmarks.
 
+Shapes are vertex arrays and names; :meth:`planner.planar.part.Part.builtin` makes the
+part (this module sits below it).
+
 Examples
 --------
->>> from planner.planar.shapes import make
->>> make("t-slot").is_convex
-False
->>> make("random:200:3:twist").n_edges
-200
+>>> from planner.planar.shapes import outline
+>>> vertices, name = outline("random:200:3:twist")
+>>> vertices.shape, name
+((200, 2), 'random:200:3:twist')
 """
 
 from __future__ import annotations
@@ -25,10 +27,10 @@ import re
 import numpy as np
 
 from planner.errors import PartError
-from planner.planar.part import Part
+from planner.planar.outline import clean_outline
 
 __all__ = [
-    "make",
+    "outline",
     "names",
     "gear",
     "random_polygon",
@@ -120,8 +122,8 @@ def gear(teeth: int, module: float = 2.0) -> np.ndarray:
     return np.column_stack([(r * np.cos(base)).ravel(), (r * np.sin(base)).ravel()])
 
 
-def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 25.0) -> Part:
-    """A seeded simple polygon with ``n`` edges and mean radius ``radius`` (mm).
+def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 25.0) -> np.ndarray:
+    """The vertices of a seeded simple polygon with ``n`` edges and mean radius ``radius`` (mm).
 
     Parameters
     ----------
@@ -135,6 +137,10 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
     radius : float
         Mean distance of the vertices from the origin.
 
+    Returns
+    -------
+    numpy.ndarray, shape (n, 2)
+
     Raises
     ------
     PartError
@@ -143,9 +149,16 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
 
     Examples
     --------
-    >>> random_polygon(12, 0, "star").n_edges
-    12
+    >>> random_polygon(12, 0, "star").shape
+    (12, 2)
     """
+    return _random_polygon(n, seed, kind, radius)[0]
+
+
+def _random_polygon(
+    n: int, seed: int, kind: str | None, radius: float = 25.0
+) -> tuple[np.ndarray, str]:
+    """The vertices and the kind (the seed's pick when ``kind`` is None)."""
     _check_int(n, "random polygon edges N", 3, MAX_RANDOM_EDGES)
     _check_int(seed, "random polygon SEED", 0, MAX_SEED)
     _check_length(radius, "random polygon radius")
@@ -164,20 +177,20 @@ def random_polygon(n: int, seed: int, kind: str | None = None, radius: float = 2
     # Jitter shrinks like 1/n so that large polygons stay outlines, not radial zigzags.
     radii = radius * (1.0 + 0.25 * low + 0.35 * rng.uniform(-1.0, 1.0, n) * min(1.0, 20.0 / n))
     radii = np.clip(radii, 0.3 * radius, None)
-    name = f"random:{n}:{seed}:{kind}"
+    star = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
     if kind == "star":
-        pts = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
-        return Part(pts, name=name)
+        return star, kind
     twist = rng.uniform(1.0, 2.0)
     for _ in range(12):
         rel = (radii - radii.min()) / max(np.ptp(radii), 1e-12)
         a = angles + twist * rel
         pts = np.column_stack([radii * np.cos(a), radii * np.sin(a)])
         try:
-            return Part(pts, name=name)
+            clean_outline(pts)  # the part's own checks: is the twisted outline simple?
+            return pts, kind
         except PartError:
             twist *= 0.7  # a twisted chord crossed a neighbour: twist less
-    return Part(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)]), name=name)
+    return star, kind
 
 
 def names() -> list[str]:
@@ -187,15 +200,15 @@ def names() -> list[str]:
     -------
     list of str
         The fixed shapes of :data:`FIXED` in order, then ``"gear:N"`` and
-        ``"random:N:SEED[:star|:twist]"``; each is a valid ``make`` argument once the
-        pattern's fields are filled in.
+        ``"random:N:SEED[:star|:twist]"``; each is a valid :func:`outline` argument once
+        the pattern's fields are filled in.
 
     Examples
     --------
     >>> names()  # doctest: +NORMALIZE_WHITESPACE
     ['triangle', 'rectangle', 'l-bracket', 't-slot', 'star',
      'gear:N', 'random:N:SEED[:star|:twist]']
-    >>> make(names()[0]).n_edges
+    >>> len(outline(names()[0])[0])
     3
     """
     return [*FIXED, "gear:N", "random:N:SEED[:star|:twist]"]
@@ -231,13 +244,19 @@ def _int_field(text: str, what: str, spec: str) -> int:
     return int(digits)
 
 
-def make(spec: str) -> Part:
-    """Build a built-in part from its name.
+def outline(spec: str) -> tuple[np.ndarray, str]:
+    """The vertices and name of a built-in part.
 
     Parameters
     ----------
     spec : str
         A fixed name, ``gear:N`` or ``random:N:SEED[:star|:twist]`` (case-insensitive).
+
+    Returns
+    -------
+    vertices : numpy.ndarray, shape (N, 2)
+    name : str
+        The canonical name (lower case; a random polygon's kind filled in).
 
     Raises
     ------
@@ -246,9 +265,10 @@ def make(spec: str) -> Part:
 
     Examples
     --------
-    >>> make("gear:12").n_edges
-    48
-    >>> make("random:5")
+    >>> vertices, name = outline("Gear:12")
+    >>> vertices.shape, name
+    ((48, 2), 'gear:12')
+    >>> outline("random:5")
     Traceback (most recent call last):
     ...
     planner.errors.PartError: built-in 'random:5': expected random:N:SEED[:star|:twist]
@@ -257,20 +277,21 @@ def make(spec: str) -> Part:
         raise PartError(f"a built-in part name must be a string, got {type(spec).__name__}")
     key = spec.strip().lower()
     if key in FIXED:
-        return Part(FIXED[key], name=key)
+        return FIXED[key], key
     head, *rest = key.split(":")
     try:
         if head == "gear":
             if len(rest) != 1:
                 raise PartError("expected gear:N")
             n = _int_field(rest[0], "N", spec)
-            return Part(gear(n), name=f"gear:{n}")
+            return gear(n), f"gear:{n}"
         if head == "random":
             if len(rest) not in (2, 3):
                 raise PartError("expected random:N:SEED[:star|:twist]")
             n = _int_field(rest[0], "N", spec)
             seed = _int_field(rest[1], "SEED", spec)
-            return random_polygon(n, seed, rest[2] if len(rest) == 3 else None)
+            pts, kind = _random_polygon(n, seed, rest[2] if len(rest) == 3 else None)
+            return pts, f"random:{n}:{seed}:{kind}"
     except PartError as exc:
         msg = str(exc)
         raise PartError(

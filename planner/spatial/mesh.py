@@ -7,9 +7,10 @@ note). A mesh that fails any check raises a one-line :class:`PartError` naming t
 problem. The origin of rotations is the volume centroid and the radius R is the largest
 vertex distance from it, as for planar parts.
 
-Files (STL, OBJ, PLY, OFF, GLB) are read through trimesh; units come from the ``units``
-argument, else from the file, else millimetres (with a note). Built-ins are in
-:mod:`planner.spatial.shapes`.
+Files (STL, OBJ, PLY, OFF, GLB) are read through trimesh, by suffix in
+:mod:`planner.io.registry`; units come from the ``units`` argument, else from the file,
+else millimetres (with a note). Built-ins are the solids of :mod:`planner.spatial.solids`
+(as arrays; :mod:`planner.spatial.shapes` builds meshes from them).
 
 Examples
 --------
@@ -32,13 +33,17 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from planner.core.units import canonical_unit
 from planner.errors import PartError
+from planner.io import registry
+from planner.io.meshes import MESH_SUFFIXES
+from planner.spatial import solids
+from planner.spatial.facets import Facets
+from planner.spatial.patches import SurfacePatches
 
 __all__ = ["Mesh", "rotation_matrix", "MESH_SUFFIXES", "DEGENERATE_RTOL", "SLIVER_POLICIES"]
 
-#: File suffixes a mesh part can be read from (lower case, with the dot).
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
+# MESH_SUFFIXES (the suffixes a mesh is read from) is defined with the mesh reader in
+# planner.io.meshes; it stays importable from here.
 #: A face is degenerate when its height (twice its area over its longest edge) is below
 #: this fraction of R: its vertices are collinear within float noise, so it has no normal.
 DEGENERATE_RTOL = 1e-9
@@ -224,8 +229,6 @@ class Mesh:
     def facets(self):
         """The planar facets (:class:`planner.spatial.facets.Facets`), computed once."""
         if "facets" not in self._cache:
-            from planner.spatial.facets import Facets  # facets imports this module
-
             self._cache["facets"] = Facets.of(self)
         return self._cache["facets"]
 
@@ -233,8 +236,6 @@ class Mesh:
     def patches(self):
         """The smooth surface patches (:class:`planner.spatial.patches.SurfacePatches`)."""
         if "patches" not in self._cache:
-            from planner.spatial.patches import SurfacePatches
-
             self._cache["patches"] = SurfacePatches.of(self)
         return self._cache["patches"]
 
@@ -292,58 +293,58 @@ class Mesh:
         """Read a mesh file (STL, OBJ, PLY, OFF, GLB) through trimesh.
 
         Duplicate vertices are merged (STL stores each triangle's corners apart); nothing
-        else is repaired, so a broken file is refused with the reason.
+        else is repaired, so a broken file is refused with the reason
+        (:func:`planner.io.meshes.read_mesh`).
 
         Raises
         ------
         PartError
             An unreadable file, an unknown suffix, or a mesh that fails a check.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> f = pathlib.Path(tempfile.mkdtemp()) / "box.stl"
+        >>> _ = trimesh.creation.box((10, 20, 30)).export(f)
+        >>> m = Mesh.from_file(f)
+        >>> m.name, m.n_faces, round(m.volume), m.notes
+        ('box', 12, 6000, ['the file gives no units: millimetres assumed'])
+        >>> Mesh.from_file(f.with_suffix(".dxf"))  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        planner.errors.PartError: .../box.dxf: not a mesh file (unknown mesh file type '.dxf'; ...)
         """
         path = Path(path)
-        suffix = path.suffix.lower()
-        if suffix not in MESH_SUFFIXES:
-            raise PartError(f"{path}: not a mesh file (expected one of {', '.join(MESH_SUFFIXES)})")
-        if not path.is_file():
-            raise PartError(f"{path}: no such file")
-        if units is not None and canonical_unit(units) is None:
-            raise PartError(f"unknown length unit {units!r:.40}")  # as for planar parts
-        if suffix == ".stl":
-            problem = _stl_problem(path)
-            if problem:
-                raise PartError(f"{path}: {problem}")
-        try:
-            tm = trimesh.load(str(path), force="mesh", process=False)
-        except ModuleNotFoundError:
-            # trimesh reaches for an optional text decoder when a file parses as nothing
-            # (found by review: "No module named 'charset_normalizer'" sent users to pip).
-            raise PartError(f"{path}: not a readable {suffix[1:].upper()} file") from None
-        except Exception as exc:  # trimesh raises many types for malformed files
-            raise PartError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
-        if not isinstance(tm, trimesh.Trimesh) or len(tm.faces) == 0:
-            raise PartError(f"{path}: the file holds no triangles")
-        if not np.isfinite(np.asarray(tm.vertices, float)).all():
-            # Before merging: trimesh's vertex grouping casts NaN to int with a warning.
-            raise PartError(f"{path}: a vertex coordinate is not a finite number")
-        tm.merge_vertices()
-        file_units = getattr(tm, "units", None)
+        data = registry.read(path, "mesh", units=units)
         out = cls(
-            np.asarray(tm.vertices, float),
-            np.asarray(tm.faces, np.int64),
+            data.vertices,
+            data.faces,
             name=name or path.stem,
-            units=units or file_units or "mm",
+            units=units or data.units or "mm",
             source=str(path),
             slivers=slivers,
         )
-        if units is None and file_units is None:
+        if units is None and data.units is None:
             out.notes.append("the file gives no units: millimetres assumed")
         return out
 
     @classmethod
     def builtin(cls, name: str) -> Mesh:
-        """A built-in spatial part (see :func:`planner.spatial.shapes.names`)."""
-        from planner.spatial.shapes import make  # mesh_shapes imports this module
+        """A built-in spatial part (see :func:`planner.spatial.solids.names`).
 
-        return make(name)
+        Raises
+        ------
+        PartError
+            An unknown name.
+
+        Examples
+        --------
+        >>> m = Mesh.builtin("Tetrahedron")
+        >>> m.name, m.n_faces, m.source
+        ('tetrahedron', 4, 'builtin')
+        """
+        vertices, faces, key = solids.solid(name)
+        return cls(vertices, faces, name=key, source="builtin")
 
 
 def rotation_matrix(r: Sequence[float]) -> np.ndarray:
@@ -372,27 +373,3 @@ def _array(data, dtype, cols: int, where: str) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != cols or not np.issubdtype(arr.dtype, np.number):
         raise PartError(f"{where}: expected an (n, {cols}) array of numbers, got {arr.shape}")
     return arr
-
-
-def _stl_problem(path: Path) -> str | None:
-    """Why ``path`` is no STL trimesh can read, or None (binary of the right size, or text).
-
-    A binary STL is an 80-byte header, a triangle count n and 50 bytes a triangle: its
-    size is 84 + 50 n exactly. A text STL starts with "solid" (some binary headers do
-    too: the size decides first).
-    """
-    size = path.stat().st_size
-    with path.open("rb") as f:
-        head = f.read(84)
-    if len(head) == 84:
-        n = int.from_bytes(head[80:84], "little")
-        if size == 84 + 50 * n:
-            return None
-    if head.lstrip()[:5].lower() == b"solid":
-        return None
-    if len(head) < 84:
-        return f"not an STL file ({size} bytes, shorter than a binary STL's 84-byte header)"
-    return (
-        f"not a valid binary STL: its header counts {n} triangles ({84 + 50 * n} bytes), "
-        f"the file has {size} bytes (truncated, or not an STL)"
-    )

@@ -6,7 +6,9 @@
 and ``tetrahedron`` (the corner of a 20 mm cube).
 
 Rectilinear parts come from :func:`box_grid`, which any test or caller can use to
-build a union of grid cells (thin ribs, plates) with exactly coplanar faces.
+build a union of grid cells (thin ribs, plates) with exactly coplanar faces. The
+geometry is :mod:`planner.spatial.solids` (arrays, below the mesh class); this module
+returns meshes.
 
 Examples
 --------
@@ -23,9 +25,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import trimesh
 
 from planner.errors import PartError
+from planner.spatial import solids
 from planner.spatial.mesh import Mesh
 
 __all__ = ["make", "names", "box_grid", "revolved", "pin_plate"]
@@ -52,37 +54,8 @@ def box_grid(
     >>> box_grid([0, 2], [0, 3], [0, 4], np.ones((1, 1, 1), bool)).volume
     24.0
     """
-    axes = [np.asarray(a, float) for a in (xs, ys, zs)]
-    occ = np.asarray(occupied, bool)
-    shape = tuple(len(a) - 1 for a in axes)
-    if occ.shape != shape or any((np.diff(a) <= 0).any() for a in axes):
-        raise PartError(f"box_grid: need increasing planes and an occupancy array of {shape}")
-    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    dims = tuple(len(a) for a in axes)
-    padded = np.pad(occ, 1)
-    quads = []
-    for a in range(3):
-        b, c = (a + 1) % 3, (a + 2) % 3
-        for side in (1, -1):
-            step = [0, 0, 0]
-            step[a] = side
-            nb = np.roll(padded, -side, axis=a)[1:-1, 1:-1, 1:-1]
-            cells = np.argwhere(occ & ~nb)
-            base = cells.copy()
-            if side == 1:
-                base[:, a] += 1
-            corner = []
-            for db, dc in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                q = base.copy()
-                q[:, b] += db
-                q[:, c] += dc
-                corner.append(np.ravel_multi_index(q.T, dims))
-            quad = np.stack(corner, axis=1)
-            quads.append(quad if side == 1 else quad[:, ::-1])
-    quads = np.concatenate(quads)
-    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
-    used, inverse = np.unique(faces, return_inverse=True)
-    return Mesh(nodes[used], inverse.reshape(-1, 3), name=name, source="builtin")
+    vertices, faces = solids.grid_arrays(xs, ys, zs, occupied)
+    return Mesh(vertices, faces, name=name, source="builtin")
 
 
 def pin_plate(
@@ -134,39 +107,8 @@ def revolved(profile: Sequence[Sequence[float]], sections: int, name: str) -> Me
     >>> round(revolved([[0, 0], [10, 0], [10, 5], [0, 5]], 64, "disc").volume, 1)  # a 64-gon disc
     1568.3
     """
-    tm = trimesh.creation.revolve(np.asarray(profile, float), sections=int(sections))
-    return Mesh(tm.vertices, tm.faces, name=name, source="builtin")
-
-
-def _block_pocket() -> Mesh:
-    occ = np.ones((3, 3, 2), bool)
-    occ[1, 1, 1] = False
-    return box_grid([0, 15, 45, 60], [0, 10, 30, 40], [0, 10, 20], occ, "block-pocket")
-
-
-def _l_bracket() -> Mesh:
-    occ = np.ones((2, 2, 1), bool)
-    occ[1, 1, 0] = False
-    return box_grid([0, 10, 40], [0, 10, 30], [0, 20], occ, "l-bracket")
-
-
-def _stepped_shaft() -> Mesh:
-    profile = [[0, 0], [10, 0], [10, 20], [6, 20], [6, 45], [0, 45]]
-    return revolved(profile, 16, "stepped-shaft")
-
-
-def _tetrahedron() -> Mesh:
-    v = np.array([[0, 0, 0], [20, 0, 0], [0, 20, 0], [0, 0, 20]], float)
-    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
-    return Mesh(v, f, name="tetrahedron", source="builtin")
-
-
-_BUILDERS = {
-    "block-pocket": _block_pocket,
-    "l-bracket": _l_bracket,
-    "stepped-shaft": _stepped_shaft,
-    "tetrahedron": _tetrahedron,
-}
+    vertices, faces = solids.revolved_arrays(profile, sections)
+    return Mesh(vertices, faces, name=name, source="builtin")
 
 
 def names() -> list[str]:
@@ -177,11 +119,11 @@ def names() -> list[str]:
     >>> "block-pocket" in names()
     True
     """
-    return list(_BUILDERS)
+    return solids.names()
 
 
 def make(name: str) -> Mesh:
-    """Build a spatial part by name.
+    """Build a spatial part by name (:meth:`Mesh.builtin`).
 
     Raises
     ------
@@ -193,7 +135,4 @@ def make(name: str) -> Mesh:
     >>> make("tetrahedron").n_faces
     4
     """
-    key = str(name).strip().lower()
-    if key not in _BUILDERS:
-        raise PartError(f"unknown spatial part {name!r}; built-ins: {', '.join(_BUILDERS)}")
-    return _BUILDERS[key]()
+    return Mesh.builtin(name)

@@ -1,0 +1,76 @@
+"""What a file reader returns: plain arrays and labels, not a part.
+
+Readers (:mod:`planner.io.registry`) sit below :class:`planner.planar.part.Part` and
+:class:`planner.spatial.mesh.Mesh`: they parse and check a file and hand back one of these
+records; the part classes build themselves from it. So the dependency points one way
+(part -> reader), and every file format is reached through one suffix registry.
+
+Examples
+--------
+>>> import numpy as np
+>>> d = Drawing(np.array([[0.0, 0], [1, 0], [0, 1]]), "wedge", "mm")
+>>> d.name, d.units, d.notes, d.curves
+('wedge', 'mm', (), None)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Drawing", "MeshData"]
+
+
+@dataclass(frozen=True)
+class Drawing:
+    """A planar outline read from a file, before it becomes a :class:`~planner.planar.part.Part`.
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray, shape (N, 2)
+        The outline, coordinates already checked (finite, in range); the part cleans it.
+    name, units : str
+        The part's name and the unit the coordinates are in.
+    notes : tuple of str
+        How the file was read and what was ignored.
+    curves : float, optional
+        Fit circular arcs within this distance (curves sampled to a chord tolerance).
+
+    Examples
+    --------
+    >>> from planner.planar.part import Part
+    >>> d = Drawing(np.array([[0.0, 0], [2, 0], [2, 1], [0, 1]]), "plate", "in", ("noted",))
+    >>> p = Part.from_drawing(d)
+    >>> p.name, p.units, p.area, p.notes
+    ('plate', 'in', 2.0, ['noted'])
+    """
+
+    vertices: np.ndarray
+    name: str
+    units: str
+    notes: tuple[str, ...] = ()
+    curves: float | None = None
+
+
+@dataclass(frozen=True)
+class MeshData:
+    """A triangle mesh read from a file, before it becomes a :class:`~planner.spatial.mesh.Mesh`.
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray, shape (V, 3)
+    faces : numpy.ndarray of int, shape (F, 3)
+    units : str or None
+        The unit the file declares, or None when it declares none.
+
+    Examples
+    --------
+    >>> m = MeshData(np.zeros((4, 3)), np.array([[0, 1, 2]]), None)
+    >>> m.units is None, m.faces.shape
+    (True, (1, 3))
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    units: str | None = None
