@@ -12,7 +12,7 @@ Examples
 
 from __future__ import annotations
 
-__all__ = ["PartError", "PlanError"]
+__all__ = ["PartError", "PlanError", "PlanKindError"]
 
 
 class PartError(ValueError):
@@ -45,3 +45,32 @@ class PlanError(ValueError):
     ...     print(type(exc).__name__, isinstance(exc, ValueError))
     PlanError True
     """
+
+
+class PlanKindError(PlanError):
+    """A plan file of a kind the caller does not take (a conveyor layout where a static
+    plan is read, say). Its fields say what the file is, so the caller can say how to
+    read it in its own words.
+
+    Attributes
+    ----------
+    kind : str
+        The file's kind of plan (``"planar"``, ``"spatial"``, ``"conveyor"``).
+    schema : str
+        The file's schema.
+    expected : tuple of str
+        The kinds the caller takes.
+    details : dict
+        What else the caller may need to phrase the advice (a conveyor's belt angle).
+
+    Examples
+    --------
+    >>> e = PlanKindError("conveyor", "probe-plan-conveyor/1", ("planar",), {"direction_deg": 20})
+    >>> str(e), e.details["direction_deg"]
+    ('plan: a conveyor plan (schema probe-plan-conveyor/1), not planar', 20)
+    """
+
+    def __init__(self, kind: str, schema: str, expected: tuple, details: dict | None = None):
+        self.kind, self.schema, self.expected = kind, schema, tuple(expected)
+        self.details = dict(details or {})
+        super().__init__(f"plan: a {kind} plan (schema {schema}), not {' or '.join(self.expected)}")

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 
 from planner.planar.part import Part
-from planner.planar.strategy import Strategy, load_plan
+from planner.planar.strategy import Strategy
 from planner.planar.strategy import plan as plan_strategy
 from probe_cli import conveyor, options, spatial
 from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
+from probe_cli.plans import read_probe_plan
 
 __all__ = [
     "register",
@@ -177,7 +178,7 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
         if dest not in allowed and getattr(args, dest, default) != default:
             flag = "--" + dest.replace("_", "-")
             raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
-    s = load_plan(args.plan)
+    s = read_probe_plan(args.plan)
     if args.part is not None:
         spatial.check_plan_matches(s, args.part)
     return s

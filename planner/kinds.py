@@ -1,0 +1,200 @@
+"""The kinds of part the planner knows, and what differs between them, said once.
+
+A :class:`Kind` carries what differs between planar parts (polygons with arcs), meshes
+and conveyor layouts of a planar part: its pose space (coordinates, rotations), its
+plan class and the plan files it reads. Code that works on any plan asks the plan's
+kind (:func:`kind_of`, :func:`plan_kind`) instead of testing dimensions or types.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
+>>> kind_of(s).name, kind_of(s).pose.coordinates
+('planar', ('x', 'y', 'theta'))
+>>> [k.name for k in KINDS]
+['planar', 'spatial', 'conveyor']
+>>> type(load_plan(s.to_json())).__name__
+'Strategy'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from planner.conveyor.io import SCHEMA as CONVEYOR_SCHEMA
+from planner.conveyor.io import conveyor_plan_from_json
+from planner.conveyor.plan import ConveyorPlan
+from planner.core.pose import PLANAR_POSE, SPATIAL_POSE, PoseSpace
+from planner.errors import PlanError, PlanKindError
+from planner.planar.part import Part
+from planner.planar.strategy import Strategy
+from planner.plans.schema import parse_plan_text, read_plan_file
+from planner.spatial.mesh import Mesh
+from planner.spatial.strategy import SpatialStrategy
+
+__all__ = ["Kind", "KINDS", "PLANAR", "SPATIAL", "CONVEYOR", "kind_of", "plan_kind", "load_plan"]
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What one kind of part's plans are: pose space, classes and plan files.
+
+    Parameters
+    ----------
+    name : str
+        ``"planar"``, ``"spatial"`` or ``"conveyor"``.
+    pose : PoseSpace
+        The coordinates of the pose its plans bound.
+    part_type : type
+        The class of its parts (a conveyor's part is a planar :class:`Part`).
+    plan_type : type
+        The class of its plans.
+    schemas : tuple of str
+        The plan-file schemas it reads (the first is the one it writes).
+    file_dim : int
+        The ``"dim"`` its plan files carry (2 when a file has none: the first planar
+        files had none).
+    from_dict : callable
+        ``dict -> plan``: read and check a parsed plan file.
+
+    Examples
+    --------
+    >>> SPATIAL.pose.dim, SPATIAL.schemas[0], SPATIAL.file_dim
+    (6, 'probe-plan/2', 3)
+    """
+
+    name: str
+    pose: PoseSpace
+    part_type: type
+    plan_type: type
+    schemas: tuple[str, ...]
+    file_dim: int
+    from_dict: Callable[[dict], object]
+
+    def reads(self, data: dict) -> bool:
+        """Whether a parsed plan file is one of this kind's.
+
+        Examples
+        --------
+        >>> PLANAR.reads({"schema": "probe-plan/1"}), SPATIAL.reads({"schema": "probe-plan/1"})
+        (True, False)
+        """
+        return data.get("schema") in self.schemas and data.get("dim", 2) == self.file_dim
+
+
+PLANAR = Kind(
+    "planar", PLANAR_POSE, Part, Strategy, ("probe-plan/2", "probe-plan/1"), 2, Strategy.from_json
+)
+SPATIAL = Kind(
+    "spatial", SPATIAL_POSE, Mesh, SpatialStrategy, ("probe-plan/2",), 3, SpatialStrategy.from_json
+)
+CONVEYOR = Kind(
+    "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2, conveyor_plan_from_json
+)
+#: Every kind, in the order a part or plan is matched against them.
+KINDS: tuple[Kind, ...] = (PLANAR, SPATIAL, CONVEYOR)
+
+
+def kind_of(obj) -> Kind:
+    """The kind of a plan (by its class) or of a part (a planar part is planar).
+
+    Examples
+    --------
+    >>> kind_of(Mesh.builtin("tetrahedron")).name
+    'spatial'
+    >>> kind_of(3.0)
+    Traceback (most recent call last):
+    ...
+    TypeError: not a part or plan of a known kind: float
+    """
+    for kind in KINDS:
+        if isinstance(obj, kind.plan_type):
+            return kind
+    for kind in KINDS:  # a planar part is planar, though conveyor layouts take one too
+        if isinstance(obj, kind.part_type):
+            return kind
+    raise TypeError(f"not a part or plan of a known kind: {type(obj).__name__}")
+
+
+def plan_kind(data: dict) -> Kind:
+    """The kind of a parsed plan file, by its ``schema`` and ``dim``.
+
+    Raises
+    ------
+    PlanError
+        The schema or dim of no kind.
+
+    Examples
+    --------
+    >>> plan_kind({"schema": "probe-plan-conveyor/1"}).name
+    'conveyor'
+    >>> plan_kind({"schema": "probe-plan/2", "dim": 4})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: plan: dim must be 2 (planar) or 3 (spatial), got 4
+    """
+    for kind in KINDS:
+        if kind.reads(data):
+            return kind
+    dim = data.get("dim", 2)
+    if data.get("schema") in {s for k in KINDS for s in k.schemas}:
+        known = " or ".join(
+            f"{k.file_dim} ({k.name})" for k in KINDS if data.get("schema") in k.schemas
+        )
+        raise PlanError(f"plan: dim must be {known}, got {dim!r}")
+    known = ", ".join(sorted({s for k in KINDS for s in k.schemas}))
+    raise PlanError(f"plan: expected schema {known}, got {data.get('schema')!r:.60}")
+
+
+def load_plan(source: str | Path | dict, kinds: Sequence[Kind] = KINDS):
+    """Read a plan of any kind: a file path, JSON text or a parsed dict.
+
+    Parameters
+    ----------
+    source : str, Path or dict
+        A path to a plan file, the JSON text itself (anything starting with ``{``), or
+        the parsed object.
+    kinds : sequence of Kind
+        The kinds the caller takes; a plan of another raises :class:`PlanKindError`.
+
+    Raises
+    ------
+    PlanError
+        One line: the file cannot be read, is not a plan, or does not check (naming
+        the file when ``source`` is a path).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
+    >>> load_plan(s.to_dict()).count
+    4
+    >>> load_plan(s.to_dict(), kinds=[SPATIAL])
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanKindError: plan: a planar plan (schema probe-plan/2), not spatial
+    """
+    where = None
+    if isinstance(source, Path) or (
+        isinstance(source, str) and not source.lstrip().startswith("{")
+    ):
+        where = str(source)
+        source = read_plan_file(source)
+    try:
+        data = parse_plan_text(source)
+        kind = plan_kind(data)
+        if kind not in kinds:
+            details = {
+                k: v for k, v in (data.get("conveyor") or {}).items() if k == "direction_deg"
+            }
+            raise PlanKindError(kind.name, data["schema"], tuple(k.name for k in kinds), details)
+        return kind.from_dict(data)
+    except PlanError as exc:
+        if where is None:
+            raise
+        if isinstance(exc, PlanKindError):  # keep its fields for the caller's advice
+            exc.args = (f"{where}: {exc}",)
+            raise
+        raise PlanError(f"{where}: {exc}") from None
