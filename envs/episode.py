@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from envs.checks import check_int, check_real, check_render_mode
+from planner.core.pose import PLANAR_POSE, PoseSpace
 from planner.cover import CoverProblem
 from planner.errors import PartError, PlanError
 from planner.planar.part import Part
@@ -171,10 +172,9 @@ class EpisodeKind:
     Attributes
     ----------
     name : str
-    pose_dim : int
-        Coordinates of a pose displacement: 3 ``(x, y, theta)`` or 6 ``(x, y, z, r)``.
-    rotation_dims : int
-        How many of them (the last ones) are rotations, weighted by the part radius R.
+    pose : planner.core.pose.PoseSpace
+        The planner's pose space of this kind of part: its coordinates, and which are
+        rotations (weighted by the part radius R).
     n_features : int
         Per-candidate features: the geometry columns, then selected, then valid.
     default_parts : tuple
@@ -200,14 +200,18 @@ class EpisodeKind:
     """
 
     name: str
-    pose_dim: int
-    rotation_dims: int
+    pose: PoseSpace
     n_features: int
     default_parts: tuple
     resolve_spec: Callable
     draw_part: Callable
     candidates: Callable
     geometry: Callable
+
+    @property
+    def pose_dim(self) -> int:
+        """Coordinates of a pose displacement: 3 ``(x, y, theta)`` or 6 ``(x, y, z, r)``."""
+        return self.pose.dim
 
     @property
     def selected_column(self) -> int:
@@ -222,15 +226,13 @@ class EpisodeKind:
         >>> PLANAR.weights(2.0).tolist()
         [1.0, 1.0, 2.0]
         """
-        t = self.pose_dim - self.rotation_dims
-        return np.array([1.0] * t + [float(radius)] * self.rotation_dims)
+        return self.pose.scale(float(radius))
 
 
 #: Planar polygons (``planner.planar.part.Part``) and their candidates (``planner.planar.probes``).
 PLANAR = EpisodeKind(
     name="planar",
-    pose_dim=3,
-    rotation_dims=1,
+    pose=PLANAR_POSE,
     n_features=FEATURES,
     default_parts=DEFAULT_PARTS,
     resolve_spec=_planar_spec,

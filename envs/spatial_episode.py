@@ -26,6 +26,7 @@ import numpy as np
 from envs.episode import EpisodeKind
 from planner.certificate.bound import certified_gamma
 from planner.certificate.spatial import spatial_drift
+from planner.core.pose import SPATIAL_POSE
 from planner.errors import PartError
 from planner.spatial.mesh import MESH_SUFFIXES, Mesh
 from planner.spatial.probes import SpatialCandidates, spatial_candidates
@@ -154,8 +155,7 @@ def _draw(spec, rng: np.random.Generator) -> Mesh:
 #: Meshes and their 6-DOF candidates (``planner.spatial.probes``).
 SPATIAL = EpisodeKind(
     name="spatial",
-    pose_dim=6,
-    rotation_dims=3,
+    pose=SPATIAL_POSE,
     n_features=SPATIAL_FEATURES,
     default_parts=DEFAULT_SPATIAL_PARTS,
     resolve_spec=resolve_mesh,

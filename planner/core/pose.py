@@ -1,10 +1,117 @@
-"""Pose coordinates and the pose metric: rotations weighted by the part radius R."""
+"""Pose coordinates and the pose metric: rotations weighted by the part radius R.
+
+What differs between kinds of part in their poses is said once, by a :class:`PoseSpace`:
+the coordinate names and which of them are rotations. A displacement rotates the part
+about its centroid, then translates it; the metric weights each rotation coordinate by
+R, so every weighted coordinate is a length (thesis section 4.1).
+
+Examples
+--------
+>>> PLANAR_POSE.coordinates, SPATIAL_POSE.rotation_names
+(('x', 'y', 'theta'), ('rx', 'ry', 'rz'))
+>>> weighted(np.array([1.0, 2.0, 0.5]), 4.0).tolist()
+[1.0, 2.0, 2.0]
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["rotation_axes", "pose_scale", "weighted", "unweighted"]
+__all__ = [
+    "PoseSpace",
+    "PLANAR_POSE",
+    "SPATIAL_POSE",
+    "pose_space",
+    "rotation_axes",
+    "pose_scale",
+    "weighted",
+    "unweighted",
+]
+
+
+@dataclass(frozen=True)
+class PoseSpace:
+    """The coordinates of one kind of part's pose displacement.
+
+    Parameters
+    ----------
+    name : str
+        The kind of pose (``"planar"``, ``"spatial"``).
+    coordinates : tuple of str
+        Names of the coordinates, in order (the CSV columns and JSON keys use them).
+    rotation_names : tuple of str
+        The coordinates that are rotations (radians, weighted by R in the metric); a
+        contiguous run of ``coordinates``.
+
+    Examples
+    --------
+    >>> s = PoseSpace("planar", ("x", "y", "theta"), ("theta",))
+    >>> s.dim, s.rotations, s.scale(2.0).tolist()
+    (3, slice(2, 3, None), [1.0, 1.0, 2.0])
+    >>> PoseSpace("bad", ("x", "a", "y", "b"), ("a", "b"))
+    Traceback (most recent call last):
+    ...
+    ValueError: rotations ('a', 'b') must be a contiguous run of ('x', 'a', 'y', 'b')
+    """
+
+    name: str
+    coordinates: tuple[str, ...]
+    rotation_names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        idx = [self.coordinates.index(n) for n in self.rotation_names]
+        if idx and idx != list(range(idx[0], idx[0] + len(idx))):
+            raise ValueError(
+                f"rotations {self.rotation_names} must be a contiguous run of {self.coordinates}"
+            )
+
+    @property
+    def dim(self) -> int:
+        """How many coordinates a pose has."""
+        return len(self.coordinates)
+
+    @property
+    def rotations(self) -> slice:
+        """The rotation coordinates as a slice of a pose vector."""
+        if not self.rotation_names:
+            return slice(self.dim, self.dim)
+        first = self.coordinates.index(self.rotation_names[0])
+        return slice(first, first + len(self.rotation_names))
+
+    def scale(self, radius: float) -> np.ndarray:
+        """Per-coordinate weights of the pose metric: 1 for translations, R for rotations."""
+        out = np.ones(self.dim)
+        out[self.rotations] = radius
+        return out
+
+
+#: Planar parts: translate in the plane, turn about the area centroid.
+PLANAR_POSE = PoseSpace("planar", ("x", "y", "theta"), ("theta",))
+#: Spatial parts: translate, and turn by a rotation vector about the volume centroid.
+SPATIAL_POSE = PoseSpace("spatial", ("x", "y", "z", "rx", "ry", "rz"), ("rx", "ry", "rz"))
+# A pose vector's length names its space: the one fact arrays carry about their kind.
+_BY_DIM = {s.dim: s for s in (PLANAR_POSE, SPATIAL_POSE)}
+
+
+def pose_space(dim: int) -> PoseSpace:
+    """The pose space whose poses have ``dim`` coordinates.
+
+    Examples
+    --------
+    >>> pose_space(6).name
+    'spatial'
+    >>> pose_space(4)
+    Traceback (most recent call last):
+    ...
+    ValueError: poses have 3 (planar) or 6 (spatial) coordinates, got 4
+    """
+    try:
+        return _BY_DIM[int(dim)]
+    except KeyError:
+        known = " or ".join(f"{s.dim} ({s.name})" for s in _BY_DIM.values())
+        raise ValueError(f"poses have {known} coordinates, got {dim}") from None
 
 
 def rotation_axes(dim: int) -> slice:
@@ -16,11 +123,7 @@ def rotation_axes(dim: int) -> slice:
     >>> rotation_axes(3), rotation_axes(6)
     (slice(2, 3, None), slice(3, 6, None))
     """
-    if dim == 3:
-        return slice(2, 3)
-    if dim == 6:
-        return slice(3, 6)
-    raise ValueError(f"poses have 3 (planar) or 6 (spatial) coordinates, got {dim}")
+    return pose_space(dim).rotations
 
 
 def pose_scale(dim: int, radius: float) -> np.ndarray:
@@ -31,9 +134,7 @@ def pose_scale(dim: int, radius: float) -> np.ndarray:
     >>> pose_scale(6, 2.0).tolist()
     [1.0, 1.0, 1.0, 2.0, 2.0, 2.0]
     """
-    out = np.ones(dim)
-    out[rotation_axes(dim)] = radius
-    return out
+    return pose_space(dim).scale(radius)
 
 
 def weighted(o: np.ndarray, radius: float) -> np.ndarray:
