@@ -225,7 +225,7 @@ def test_bg_out_of_time_returns_greedys_certified_cover():
 
 
 def test_restricted_problem_keeps_gradients_groups_and_costs():
-    from planner.cover.problem import restrict
+    from planner.cover.subsets import restrict
 
     c = candidates(Part.builtin("rectangle"), 0.5)
     groups = [np.flatnonzero(c.edges == e) for e in range(4)]

@@ -10,12 +10,12 @@ import numpy as np
 from planner.cover.auto import EXACT_LIMIT, METHODS, solve
 from planner.cover.exact import _solve_rows
 from planner.cover.problem import (
-    _SLACK,
     CoverProblem,
     CoverResult,
     _result,
     _seed_directions,
 )
+from planner.cover.separate import _SLACK
 from planner.defaults import DEFAULT_METHOD, DEFAULT_TIME_LIMIT
 from planner.errors import PlanError
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.core.displacement import norm_values, parse_norm, vertices
 from planner.cover.large import Cut, cut_gamma, is_large
+from planner.cover.separate import _SLACK
 from planner.errors import PlanError
 
 __all__ = [
@@ -23,9 +24,6 @@ __all__ = [
     "hit_columns",
     "hit_rows",
 ]
-
-# Relative slack when comparing Gamma against its target (floating-point hulls).
-_SLACK = 1e-9
 
 
 class CoverProblem:
@@ -477,13 +475,3 @@ def _seed_directions(problem: CoverProblem, limit: int = 256) -> np.ndarray:
     top = np.argsort(-norms, kind="stable")[: 2 * limit]
     dirs = np.vstack([v[top] / norms[top, None], axes])
     return _drop_antipodes(dirs)[:limit]
-
-
-def __getattr__(name: str):
-    # prune, smallest_subcover and restrict moved to planner.cover.subsets (this module
-    # passed 600 lines); they stay importable from here.
-    if name in ("prune", "smallest_subcover", "restrict"):
-        from planner.cover import subsets
-
-        return getattr(subsets, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -36,6 +36,12 @@ __all__ = ["WALK_MIN_DIM", "find_missed", "missed_by_walk", "walk"]
 #: the walk, and the hull's farthest vertex keeps every planar cover as it was.
 WALK_MIN_DIM = 5
 
+# Relative slack when comparing Gamma against its target (floating-point hulls): the
+# hull's acceptance in planner.cover.problem, which the walk's finds must clear. It lives
+# in this module, which imports nothing of planner.cover, and problem imports it from
+# here (it lived in problem, and this module's lazy imports of it closed a cycle).
+_SLACK = 1e-9
+
 # Pivots per walk at most (measured: 2-15 on the pybullet_data meshes' nets).
 _MAX_PIVOTS = 64
 # A row counts as tight within this relative distance of the slab's face.
@@ -188,8 +194,6 @@ def missed_by_walk(
     >>> missed_by_walk(G, 1.0, "2", 1.8, np.eye(3)).shape   # sqrt(3) < 1.8: none
     (0, 3)
     """
-    from planner.cover.problem import _SLACK
-
     d = G.shape[1]
     limit = target * (1.0 + _SLACK) * (1.0 + _MARGIN)
     found: list[np.ndarray] = []
@@ -258,8 +262,6 @@ def find_missed(
     >>> find_missed(p, np.arange(6), 2.5)[0].shape  # sqrt(6) < 2.5: certified by hull
     (0, 6)
     """
-    from planner.cover.problem import _SLACK
-
     d = problem.dim
     elements = np.asarray(elements, int)
     rows = problem.G[problem.probes_of(elements)]
