@@ -46,7 +46,8 @@ import numpy as np
 from planner.certificate.bound import certified_for_subsets, certified_gamma
 from planner.core.displacement import gamma, norm_values, parse_norm
 from planner.estimation.adversary import adversary
-from planner.estimation.estimate import ReadingModel, estimate_batch
+from planner.estimation.estimate import estimate_batch
+from planner.planar.arc_model import reading_model_of
 from planner.planar.raycast import sample_ball
 from sim.beams import MODES, Beams, NoiseModel
 from sim.defaults import POSE_MODES, thickness
@@ -569,7 +570,7 @@ class TrialRunner:
         if self.dim == 2:
             self.scene = Scene(strategy.part) if engine == "pybullet" else None
             self.beams = Beams.of(strategy)
-            self.model = ReadingModel.of(strategy)
+            self.model = reading_model_of(strategy)
             self._weights = np.array([1.0, 1.0, R])
         else:
             from planner.spatial.reading_model import MeshReadingModel

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -15,8 +14,10 @@ from planner import Part, plan
 from planner.certificate.arc_drift import arc_gradient_drift, arc_nominal_gradients
 from planner.core.displacement import motion_bound
 from planner.errors import PlanError
-from planner.planar.arc_model import ArcReadingModel, PlanModel
+from planner.planar.arc_model import ArcReadingModel, PlanModel, reading_model_of
 from planner.planar.strategy import Strategy
+from planner.testing import check_plan
+from planner.testing import first_hit_on_polygon as _first_hit_on_polygon
 
 SAG = 1e-7  # chord sagitta of the test outlines: far below eps
 
@@ -104,14 +105,6 @@ def test_arc_gear_has_convex_tips_and_concave_roots():
 
 
 # -- exact reading model -------------------------------------------------------------
-def _first_hit_on_polygon(vertices: np.ndarray, start, direction, span: float) -> float:
-    """Independent oracle: shapely's intersection of the ray with the outline."""
-    ray = shapely.LineString([start, np.asarray(start) + span * np.asarray(direction)])
-    hit = ray.intersection(shapely.Polygon(vertices).exterior)
-    pts = np.array([g.coords[0] for g in getattr(hit, "geoms", [hit])] if not hit.is_empty else [])
-    return float(np.min(np.hypot(*(pts - start).T))) if len(pts) else math.nan
-
-
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_arc_reading_model_matches_ray_casting_over_the_ball(name):
     part = _part(name)
@@ -242,6 +235,7 @@ def test_certificate_holds_under_brute_force(name):
 
 def test_plan_2_round_trip_keeps_arcs(tmp_path):
     s = plan(_part("slot"), sigma=0.3, eps=0.025)
+    check_plan(s)  # every planner.testing check, exact circles in its oracle
     path = tmp_path / "slot.json"
     s.save(path)
     back = Strategy.load(path)
@@ -300,9 +294,12 @@ def test_reading_model_of_an_arc_plan_is_the_arc_model():
     from planner.planar.reading_model import ReadingModel
 
     s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     assert isinstance(m, PlanModel)
     assert_allclose(m.readings(np.zeros(3)), s.nominal_readings(), atol=1e-9)
+    # The line model alone would read the arcs' chords: it refuses rather than mislead.
+    with pytest.raises(ValueError, match="reading_model_of"):
+        ReadingModel.of(s)
 
 
 @pytest.mark.parametrize("name", ["rounded-rectangle", "arc-gear"])
@@ -374,10 +371,9 @@ def test_arc_hessian_bound_covers_finite_differences(name):
 
 def test_linearization_factor_of_an_arc_plan():
     from planner.core.linearization import linearization_factor
-    from planner.planar.reading_model import ReadingModel
 
     s = plan(_part("rounded-rectangle"), sigma=0.3, eps=0.025, tolerance=1e-6)
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     assert isinstance(m, PlanModel) and len(m.arc_idx)
     f = linearization_factor(m, np.zeros(3), s.gamma, s.eps, s.norm, s.sigma + s.gamma)
     assert 1.0 <= f < 1.5

@@ -440,11 +440,11 @@ def test_cycloidal_noisy_readings_at_the_default_sigma_are_consistent():
     # the circles; the arc model stays finite there, so the estimator still finds a pose
     # that explains readings the true pose explains.
     from planner.estimation.estimate import estimate_batch
-    from planner.planar.reading_model import ReadingModel
+    from planner.planar.arc_model import reading_model_of
 
     p = Part.from_file(CAD / "125_cycloidal.DXF")
     s = plan(p, Length(0.5, "mm"), Length(0.025, "mm"))
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     rng = np.random.default_rng(0)
     # Poses of the ball with large negative rotations, where the estimator had failed.
     o = np.array([[0.0038, -0.01055, -0.01364], [0.00121, -0.00598, -0.01798]])

@@ -19,7 +19,8 @@ sigma-ball (:mod:`planner.planar.arc_probes` requires the slide ``h_c <= EXTEND 
 
 :class:`ArcReadingModel` has the interface of :class:`planner.planar.reading_model.ReadingModel`
 (``readings(o)`` and ``jacobian(o)`` for o of shape (3,) or (B, 3)); :class:`PlanModel`
-combines both for a plan with line and arc probes, in the plan's probe order.
+combines both for a plan with line and arc probes, in the plan's probe order, and
+:func:`reading_model_of` picks the model a planar plan needs.
 
 Examples
 --------
@@ -39,8 +40,9 @@ from __future__ import annotations
 import numpy as np
 
 from planner.planar.part import Part
+from planner.planar.reading_model import ReadingModel, targets_arcs
 
-__all__ = ["ArcReadingModel", "PlanModel", "EXTEND"]
+__all__ = ["ArcReadingModel", "PlanModel", "EXTEND", "reading_model_of"]
 
 #: Fraction of the radius beyond which a beam's offset from the center is continued by
 #: the tangent (the model stays finite off the circle; exact inside).
@@ -177,8 +179,6 @@ class PlanModel:
     dim = 3
 
     def __init__(self, part: Part, starts, directions, edges, features) -> None:
-        from planner.planar.reading_model import ReadingModel
-
         self.part = part
         self.starts = np.asarray(starts, float).reshape(-1, 2)
         self.dirs = np.asarray(directions, float).reshape(-1, 2)
@@ -240,3 +240,27 @@ class PlanModel:
         J = self.jacobian(o)
         J[..., 2] /= self.part.radius
         return J
+
+
+def reading_model_of(strategy) -> ReadingModel | PlanModel:
+    """The exact reading model of a planar plan's probes, in the plan's probe order.
+
+    A :class:`PlanModel` when some probe targets a circular arc (the first hit on the
+    arc, not on its chord's line), else the line model
+    :class:`planner.planar.reading_model.ReadingModel`; both have one interface.
+
+    Parameters
+    ----------
+    strategy : planner.Strategy
+
+    Examples
+    --------
+    >>> from planner import plan
+    >>> type(reading_model_of(plan(Part.builtin("rectangle")))).__name__
+    'ReadingModel'
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> type(reading_model_of(plan(half_disc, 0.5, 0.025))).__name__
+    'PlanModel'
+    """
+    return PlanModel.of(strategy) if targets_arcs(strategy) else ReadingModel.of(strategy)

@@ -24,7 +24,26 @@ import numpy as np
 
 from planner.planar.part import Part
 
-__all__ = ["ReadingModel"]
+__all__ = ["ReadingModel", "targets_arcs"]
+
+
+def targets_arcs(strategy) -> bool:
+    """True when some probe of a planar plan targets a circular arc of its part.
+
+    A probe's ``feature`` names its target; -1 means the feature of its edge.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> targets_arcs(plan(Part.builtin("rectangle")))
+    False
+    """
+    part = strategy.part
+    if not part.has_arcs:
+        return False
+    P = strategy.probes
+    feats = [p.feature if p.feature >= 0 else int(part.edge_feature[p.edge]) for p in P]
+    return any(part.boundary[k].kind == "arc" for k in feats)
 
 
 class ReadingModel:
@@ -73,20 +92,30 @@ class ReadingModel:
 
     @classmethod
     def of(cls, strategy) -> ReadingModel:
-        """The model of a :class:`planner.Strategy`'s probes.
+        """The model of a :class:`planner.Strategy` whose probes all target lines.
 
-        When a probe targets a circular arc, this is a
-        :class:`planner.planar.arc_model.PlanModel` (same interface): the exact first hit on
-        the arc, not on its chord's line.
+        A plan with arc probes needs the exact first hit on the arc, not on its chord's
+        line: :func:`planner.planar.arc_model.reading_model_of` gives the right model
+        of any planar plan.
+
+        Raises
+        ------
+        ValueError
+            A probe targets a circular arc.
+
+        Examples
+        --------
+        >>> from planner import Part, plan
+        >>> s = plan(Part.builtin("rectangle"))
+        >>> len(ReadingModel.of(s)) == s.count
+        True
         """
+        if targets_arcs(strategy):
+            raise ValueError(
+                "ReadingModel.of: the plan has probes on circular arcs; use "
+                "planner.planar.arc_model.reading_model_of(plan)"
+            )
         P = strategy.probes
-        part = strategy.part
-        if part.has_arcs:
-            feats = [p.feature if p.feature >= 0 else int(part.edge_feature[p.edge]) for p in P]
-            if any(part.boundary[k].kind == "arc" for k in feats):
-                from planner.planar.arc_model import PlanModel  # it builds on this module
-
-                return PlanModel.of(strategy)
         return cls(
             strategy.part,
             [p.start for p in P],
