@@ -12,7 +12,7 @@ Examples
 
 from __future__ import annotations
 
-__all__ = ["PartError", "PlanError", "PlanKindError"]
+__all__ = ["PartError", "PlanError", "PlanKindError", "UnobservableError"]
 
 
 class PartError(ValueError):
@@ -74,3 +74,41 @@ class PlanKindError(PlanError):
         self.kind, self.schema, self.expected = kind, schema, tuple(expected)
         self.details = dict(details or {})
         super().__init__(f"plan: a {kind} plan (schema {schema}), not {' or '.join(self.expected)}")
+
+
+class UnobservableError(PlanError):
+    """Motions of the part that no probe can observe, and the coordinates left to plan.
+
+    The advice names the planners' parameter (``dofs='x,y'``); a caller with other
+    words for it (the command line's ``--dofs x,y``) spells it with :meth:`phrased`.
+
+    Attributes
+    ----------
+    motions : tuple of str
+        Each unobserved motion, described in the part's frame.
+    observable : tuple of str
+        Names of the pose coordinates a plan could still bound (the planners'
+        ``dofs``), empty when none is left.
+
+    Examples
+    --------
+    >>> e = UnobservableError(("rotation about the centroid",), ("x", "y"))
+    >>> str(e)
+    "rotation about the centroid is not observable by any probe; plan the other coordinates \
+with dofs='x,y'"
+    >>> e.phrased(lambda name, value: f"--{name} {value}").split("; ")[1]
+    'plan the other coordinates with --dofs x,y'
+    """
+
+    def __init__(self, motions: tuple, observable: tuple):
+        self.motions, self.observable = tuple(motions), tuple(observable)
+        super().__init__(self.phrased(lambda name, value: f"{name}={value!r}"))
+
+    def phrased(self, spell) -> str:
+        """The message, with ``spell(parameter, value)`` naming the way out."""
+        names = list(self.motions)
+        what = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        text = f"{what} {'is' if len(names) == 1 else 'are'} not observable by any probe"
+        if self.observable:
+            text += f"; plan the other coordinates with {spell('dofs', ','.join(self.observable))}"
+        return text

@@ -1,10 +1,10 @@
 """Build the ``probe`` parser from the subcommand modules, and run it.
 
-Exit codes: 0 success; 1 a validation broke the certified bound; 2 bad input;
-3 validation ran but the plan has no finite certificate; 4 validation ran but no trial
-was checked (every trial was unbounded: it read too few probes to fix the pose);
-130 interrupted (Ctrl-C at any moment, once the interpreter itself has started, ~50 ms:
-one line ``probe: interrupted``, no traceback).
+Exit codes (:mod:`probe_cli.errors` defines them): 0 success; 1 a validation broke the
+certified bound; 2 bad input; 3 validation ran but the plan has no finite certificate;
+4 validation ran but no trial was checked (every trial was unbounded: it read too few
+probes to fix the pose); 130 interrupted (Ctrl-C at any moment, once the interpreter
+itself has started, ~50 ms: one line ``probe: interrupted``, no traceback).
 
 This module imports only the standard library at import time: the subcommands (numpy,
 scipy, shapely, pybullet: about two seconds) are imported by :func:`main`, inside its
@@ -23,7 +23,16 @@ import threading
 import time
 from collections.abc import Sequence
 
-from probe_cli.errors import CliError
+# The exit codes are the error policy's (probe_cli.errors); main re-exports them.
+from probe_cli.errors import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_UNCERTIFIED,
+    EXIT_UNCHECKED,
+    EXIT_USAGE,
+    EXIT_VIOLATION,
+    CliError,
+)
 
 __all__ = [
     "main",
@@ -36,15 +45,6 @@ __all__ = [
     "EXIT_UNCHECKED",
     "EXIT_INTERRUPTED",
 ]
-
-EXIT_OK = 0
-EXIT_VIOLATION = 1
-EXIT_USAGE = 2
-EXIT_UNCERTIFIED = 3
-#: No trial was checked: every trial was unbounded (``probe_cli.commands.validate``
-#: returns it as its own ``EXIT_UNCHECKED``; a test holds the two equal).
-EXIT_UNCHECKED = 4
-EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -276,5 +276,12 @@ def _attach_negative_ranges(argv: Sequence[str] | None) -> list[str]:
 
 
 def _one_line(exc: BaseException) -> str:
-    text = str(exc) or type(exc).__name__
+    # A library error that names a parameter to change is spelt with this CLI's flag.
+    phrased = getattr(exc, "phrased", None)
+    text = phrased(_flag) if callable(phrased) else str(exc) or type(exc).__name__
     return " ".join(text.split())
+
+
+def _flag(parameter: str, value: str) -> str:
+    """A library parameter and value as this command line's option: ``--dofs x,y``."""
+    return f"--{parameter.replace('_', '-')} {value}"

@@ -53,7 +53,8 @@ import numpy as np
 import shapely
 
 from planner.core.displacement import motion_bound, parse_norm, rank
-from planner.errors import PlanError
+from planner.core.pose import PLANAR_POSE
+from planner.errors import PlanError, UnobservableError
 from planner.planar.arc_probes import arc_candidates
 from planner.planar.part import Part
 
@@ -570,11 +571,10 @@ def candidates(
     dofs = list(dofs)
     null = _null_motion(grads[:, dofs], dofs) if len(grads) >= len(dofs) else None
     if null is not None and _boundary_invariant(part, null):
-        motion = _name_motion(null)
-        raise PlanError(
-            f"the boundary leaves {motion} unconstrained: no probe can observe it; "
-            "plan the other DOFs with --dofs (e.g. --dofs xy)"
-        )
+        # The rest is what a plan can still bound: drop the coordinate the motion moves most.
+        moved = int(np.argmax(np.abs(null)))
+        kept = tuple(PLANAR_POSE.coordinates[d] for d in dofs if d != moved)
+        raise UnobservableError((f"{_name_motion(null)} (the boundary slides along itself)",), kept)
     if rank(grads[:, dofs]) < len(dofs):
         with_probe = int(np.unique(feats).size)
         detail = "" if with_probe == edges_long_enough else f" ({with_probe} with a clear approach)"

@@ -3,9 +3,9 @@ r"""Which of the six spatial pose coordinates a plan is for, and the motions no 
 A spatial displacement is ``(x, y, z, rx, ry, rz)`` (a rotation vector about the volume
 centroid, then a translation); the gradients' columns are ``(x, y, z, R rx, R ry, R
 rz)``. Where the candidates leave a motion unobservable (an axisymmetric shaft modelled
-with its exact surface: rotation about its axis), :func:`unobservable_message` names
-that motion as a screw (axis, point, pitch) in the part's frame and suggests the
-``--dofs`` that plan the other coordinates, and the plan then covers the gradients'
+with its exact surface: rotation about its axis), :func:`unobservable_error` names
+that motion as a screw (axis, point, pitch) in the part's frame and the coordinates
+a plan can still bound, and the plan then covers the gradients'
 kept columns (the cover code is generic in their number).
 
 Examples
@@ -15,9 +15,9 @@ Examples
 >>> import numpy as np
 >>> G = np.array([[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0],
 ...               [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0]], float)
->>> print(*unobservable_message(G, np.zeros(3), 2.0).split("; "), sep="\n")
+>>> print(*str(unobservable_error(G, np.zeros(3), 2.0)).split("; "), sep="\n")
 rotation about the axis (0, 0, 1) through the centroid is not observable by any probe
-plan the other coordinates with --dofs x,y,z,rx,ry
+plan the other coordinates with dofs='x,y,z,rx,ry'
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ import numpy as np
 import scipy.linalg
 
 from planner.core.displacement import rank
-from planner.errors import PlanError
+from planner.core.pose import SPATIAL_POSE
+from planner.errors import PlanError, UnobservableError
 
 __all__ = [
     "SPATIAL_DOF_NAMES",
@@ -37,7 +38,7 @@ __all__ = [
     "dof_spec",
     "unobservable_motions",
     "describe_motion",
-    "unobservable_message",
+    "unobservable_error",
 ]
 
 #: Names of the spatial pose coordinates, as ``--dofs`` and the plan JSON spell them.
@@ -182,17 +183,17 @@ def describe_motion(w: np.ndarray, centroid: np.ndarray, radius: float) -> str:
     return text
 
 
-def unobservable_message(
+def unobservable_error(
     G: np.ndarray,
     centroid: np.ndarray,
     radius: float,
     dofs: Sequence[int] = (0, 1, 2, 3, 4, 5),
-) -> str | None:
-    """One line naming what G (k, 6) cannot observe and the ``--dofs`` to plan instead;
-    None when every motion is observed.
+) -> UnobservableError | None:
+    """What G (k, 6) cannot observe and the coordinates left to plan, as an
+    :class:`planner.errors.UnobservableError`; None when every motion is observed.
 
     Only motions of the coordinates ``dofs`` count (the others are taken as known), and
-    the suggested ``--dofs`` is a subset of them.
+    the coordinates left are a subset of them.
 
     Parameters
     ----------
@@ -211,11 +212,11 @@ def unobservable_message(
     the rotations alone has nothing left to suggest:
 
     >>> G = np.eye(6)[:3]
-    >>> unobservable_message(G, np.zeros(3), 2.0).split("; ")[1]
-    'plan the other coordinates with --dofs x,y,z'
-    >>> unobservable_message(G, np.zeros(3), 2.0, dofs=(3, 4, 5)).endswith("by any probe")
+    >>> unobservable_error(G, np.zeros(3), 2.0).observable
+    ('x', 'y', 'z')
+    >>> str(unobservable_error(G, np.zeros(3), 2.0, dofs=(3, 4, 5))).endswith("by any probe")
     True
-    >>> print(unobservable_message(np.eye(6)[:5], np.zeros(3), 2.0, dofs=(0, 1, 2, 3, 4)))
+    >>> print(unobservable_error(np.eye(6)[:5], np.zeros(3), 2.0, dofs=(0, 1, 2, 3, 4)))
     None
     """
     G = np.asarray(G, float).reshape(-1, 6)
@@ -223,13 +224,6 @@ def unobservable_message(
     motions, dropped = unobservable_motions(np.vstack([G, np.eye(6)[known]]))
     if not dropped:
         return None
-    names = [describe_motion(w, np.asarray(centroid, float), radius) for w in motions]
-    what = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
-    verb = "is" if len(names) == 1 else "are"
-    kept = [d for d in dofs if d not in dropped]
-    if not kept:
-        return f"{what} {verb} not observable by any probe"
-    return (
-        f"{what} {verb} not observable by any probe; plan the other coordinates with "
-        f"--dofs {dof_spec(kept)}"
-    )
+    names = tuple(describe_motion(w, np.asarray(centroid, float), radius) for w in motions)
+    kept = tuple(SPATIAL_POSE.coordinates[d] for d in dofs if d not in dropped)
+    return UnobservableError(names, kept)

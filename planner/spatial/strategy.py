@@ -55,7 +55,7 @@ from planner.spatial.dofs import (
     SPATIAL_DOF_NAMES,
     dof_spec,
     parse_spatial_dofs,
-    unobservable_message,
+    unobservable_error,
 )
 from planner.spatial.mesh import Mesh
 from planner.spatial.pool import POOL_ABOVE, class_hull_pool
@@ -322,7 +322,7 @@ def plan_mesh(
     t_cands = time.perf_counter()
     G_all = cands.gradients[:, list(dof_idx)]
     if rank(G_all) < len(dof_idx):
-        raise PlanError(unobservable_message(cands.gradients, part.centroid, part.radius, dof_idx))
+        raise unobservable_error(cands.gradients, part.centroid, part.radius, dof_idx)
     # Large parts cover the pool of extreme lever arms per beam class (Gamma_all is the
     # whole set's: planner.spatial.pool); groups and costs index every candidate.
     pool = np.arange(len(cands))
