@@ -1,0 +1,552 @@
+"""Named checks of a plan of any kind, each one property, and :func:`check_plan` of them all.
+
+In the style of gymnasium's ``utils/env_checker.py``: every ``check_*`` function tests
+one property of a plan and raises ``AssertionError`` whose message starts with the
+check's name and names the probe that fails; :func:`check_plan` runs them in order.
+Each accepts a plan object (planar, spatial or conveyor) or a plan dict read from a
+file (the part then comes from the file itself), and re-derives what it checks with
+the oracles of :mod:`planner.testing.oracles`, not with the code that made the plan.
+
+Examples
+--------
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+>>> check_plan(s)
+>>> d = s.to_dict()
+>>> d["probes"][0]["start"] = [-100.0, -100.0]  # moved off the part
+>>> check_plan(d)
+Traceback (most recent call last):
+...
+AssertionError: check_probes_valid: probe 0 (feature 0) misses the part at the nominal pose
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from planner.certificate.bound import gradient_drift
+from planner.conveyor.beams import belt_axes
+from planner.core.displacement import gamma as primal_gamma
+from planner.errors import PartError, PlanError
+from planner.planar.arc_model import PlanModel
+from planner.planar.reading_model import ReadingModel
+from planner.spatial.reading_model import MeshReadingModel
+from planner.testing.oracles import (
+    ball_extremes,
+    beam_crossings,
+    displaced_vertices,
+    dual_gamma,
+    feature_hits,
+    first_hits,
+    sample_ball,
+)
+from planner.testing.plans import PlanView, load_any, plan_view
+
+__all__ = [
+    "check_probes_valid",
+    "check_contacts_and_gradients",
+    "check_gamma_primal_dual",
+    "check_json_round_trip",
+    "check_drift_bound",
+    "check_plan",
+]
+
+#: Samples of the sigma-ball (besides its extreme poses) a check casts every probe at.
+SAMPLES = 48
+# Readings of the oracle and of the plan's model agree to rounding: both are exact.
+_READING_RTOL = 1e-8
+# Stored contacts agree with the oracle's hit within this many part radii (the loaders'
+# own tolerance).
+_CONTACT_RTOL = 1e-6
+# Central differences with steps of this many R (weighted): rounding and truncation both
+# stay below 1e-9 relative, far under the tolerance.
+_FD_STEP = 1e-6
+_FD_TOL = 1e-6
+
+
+# -- targets and casting ----------------------------------------------------------------
+def _int(p: dict, key: str, default: int = -1) -> int:
+    value = p.get(key, default)
+    return int(value) if isinstance(value, int | float) and not isinstance(value, bool) else -2
+
+
+def _target(v: PlanView, i: int) -> int:
+    """Probe i's own target: feature (planar), facet or patch (spatial), edge (conveyor)."""
+    p = v.probes[i]
+    if v.kind == "spatial":
+        patch = _int(p, "patch")
+        return patch if patch >= 0 else _int(p, "facet")
+    if v.kind == "conveyor":
+        return _int(p, "edge")
+    feature = _int(p, "feature")
+    if feature >= 0:
+        return feature
+    edge = _int(p, "edge")
+    return int(v.part.edge_feature[edge]) if 0 <= edge < v.part.n_edges else -2
+
+
+def _target_name(v: PlanView, i: int) -> str:
+    p = v.probes[i]
+    if v.kind == "spatial":
+        return f"patch {_target(v, i)}" if _int(p, "patch") >= 0 else f"facet {_target(v, i)}"
+    if v.kind == "conveyor":
+        return f"edge {_target(v, i)}, {p.get('kind')}"
+    return f"feature {_target(v, i)}"
+
+
+def _rays(v: PlanView, check: str) -> tuple[np.ndarray, np.ndarray]:
+    n = 3 if v.kind == "spatial" else 2
+    try:
+        S, L = v.vectors("start"), v.vectors("direction")
+        assert S.shape == (len(v.probes), n) and L.shape == S.shape
+    except (KeyError, TypeError, ValueError, AssertionError):
+        raise AssertionError(f"{check}: a probe's start or direction is not {n} numbers") from None
+    length = np.linalg.norm(L, axis=1)
+    bad = np.flatnonzero(~(length > 0))
+    if len(bad):
+        raise AssertionError(f"{check}: probe {bad[0]} has no direction")
+    return S, L / length[:, None]
+
+
+def _cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
+    """The oracle at one weighted pose: per probe (reading, what it hit, on target?)."""
+    o = v.unweighted(w)
+    k = len(S)
+    if v.kind == "planar":
+        t, hit = feature_hits(v.part, o, S, L)
+        return t, hit, np.array([hit[i] == _target(v, i) for i in range(k)])
+    if v.kind == "spatial":
+        t, face = first_hits(displaced_vertices(v.part, w), v.part.faces, S, L)
+        ok = np.zeros(k, bool)
+        hit = face.copy()
+        for i in range(k):
+            if face[i] < 0:
+                continue
+            if _int(v.probes[i], "patch") >= 0:
+                hit[i] = v.part.patches.face_patch[face[i]]
+            else:
+                hit[i] = v.part.facets.face_facet[face[i]]
+            ok[i] = hit[i] == _target(v, i)
+        return t, hit, ok
+    # Conveyor: the j-th crossing of the record's beam line with the moved polygon.
+    belt, _ = belt_axes(float(v.data["conveyor"]["direction_deg"]))
+    moved = v.part.transformed(o)
+    t, hit, ok = np.full(k, np.inf), np.full(k, -1), np.zeros(k, bool)
+    for i in range(k):
+        dist, edges, entry = beam_crossings(moved, S[i], L[i], belt)
+        j = v.beam_position(i)
+        if j < len(edges):
+            t[i], hit[i] = dist[j], edges[j]
+            is_entry = v.probes[i].get("kind") == "entry"
+            ok[i] = edges[j] == _target(v, i) and bool(entry[j]) == is_entry
+    return t, hit, ok
+
+
+def _model(v: PlanView, S: np.ndarray, L: np.ndarray):
+    """The plan's own exact reading model of the stored probes."""
+    if v.kind == "spatial":
+        return MeshReadingModel(v.part, S, L, sigma=v.sigma, norm=v.norm)
+    edges = np.array([_int(p, "edge") for p in v.probes])
+    if v.kind == "planar" and v.part.has_arcs:
+        feats = np.array([_target(v, i) for i in range(len(S))])
+        if any(v.part.boundary[f].kind == "arc" for f in feats):
+            return PlanModel(v.part, S, L, edges, feats)
+    return ReadingModel(v.part, S, L, edges)
+
+
+def _functionals(v: PlanView, L: np.ndarray) -> np.ndarray:
+    """Per probe, the linear pose functionals whose extremes are its worst poses: its
+    reading (the gradient) and the slide of its contact across the beam."""
+    R = v.part.radius
+    out = []
+    try:
+        G, C = v.vectors("gradient"), v.vectors("contact") - v.part.centroid
+    except (KeyError, TypeError, ValueError):
+        return np.zeros((0, v.dim))
+    for g, p, beam in zip(G, C, L, strict=True):
+        if len(g) == v.dim:
+            out.append(g)
+        if v.kind == "spatial":
+            basis = np.linalg.svd(beam[None])[2][1:]  # two unit vectors across the beam
+            out.extend(np.concatenate([u, np.cross(p, u) / R]) for u in basis)
+        else:
+            u = np.array([-beam[1], beam[0]])
+            out.append([u[0], u[1], (u[1] * p[0] - u[0] * p[1]) / R])
+    return np.array(out, float).reshape(-1, v.dim)
+
+
+def _poses(v: PlanView, L: np.ndarray, samples: int, seed: int) -> np.ndarray:
+    """Weighted poses: nominal, the ball's extremes, each probe's worst, then samples."""
+    rng = np.random.default_rng(seed)
+    return np.vstack(
+        [
+            np.zeros((1, v.dim)),
+            ball_extremes(v.sigma, v.norm, v.dim, _functionals(v, L)),
+            sample_ball(rng, samples, v.sigma, v.norm, v.dim),
+        ]
+    )
+
+
+def _where(w: np.ndarray) -> str:
+    if not np.any(w):
+        return "at the nominal pose"
+    return f"at the weighted pose {np.round(w, 6).tolist()}"
+
+
+# -- the checks -------------------------------------------------------------------------
+def check_probes_valid(plan, samples: int = SAMPLES, seed: int = 0) -> None:
+    """Every probe's first hit is on its own target over the sigma-ball, reading as the
+    plan's reading model says.
+
+    Poses: the nominal one, the ball's vertices and largest rotations, each probe's
+    worst poses (its reading and its contact's slide across the beam at their extremes)
+    and ``samples`` random ones (half on the ball's surface). At each, every probe's ray
+    is cast exactly against the displaced part (:mod:`planner.testing.oracles`).
+
+    Parameters
+    ----------
+    plan : plan object or dict
+    samples : int
+        Random poses besides the extreme ones.
+    seed : int
+
+    Raises
+    ------
+    AssertionError
+        Naming the check, the probe, what it hit instead (or that it missed) and where.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> d = plan(Part.builtin("rectangle"), 0.3, 0.025).to_dict()
+    >>> check_probes_valid(d)
+    >>> P = d["probes"]
+    >>> j = next(j for j, p in enumerate(P) if p["feature"] != P[0]["feature"])
+    >>> P[0]["start"], P[0]["direction"] = P[j]["start"], P[j]["direction"]  # j's beam
+    >>> check_probes_valid(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_probes_valid: probe 0 (feature 0) first hits feature ... nominal pose
+    """
+    name = "check_probes_valid"
+    v = plan_view(plan)
+    S, L = _rays(v, name)
+    W = _poses(v, L, samples, seed)
+    cast = [_cast(v, w, S, L) for w in W]
+    for w, (t, hit, ok) in zip(W, cast, strict=True):
+        bad = np.flatnonzero(~ok)
+        if len(bad):
+            i = int(bad[0])
+            what = "misses the part" if not math.isfinite(t[i]) else f"first hits {hit[i]}"
+            if math.isfinite(t[i]):
+                kind = {"planar": "feature", "spatial": "facet", "conveyor": "edge"}[v.kind]
+                if v.kind == "spatial" and _int(v.probes[i], "patch") >= 0:
+                    kind = "patch"
+                what = f"first hits {kind} {hit[i]}"
+                if v.kind == "conveyor" and hit[i] == _target(v, i):
+                    what = f"crosses its edge the other way (not as {v.probes[i]['kind']})"
+            raise AssertionError(f"{name}: probe {i} ({_target_name(v, i)}) {what} {_where(w)}")
+    try:
+        model = _model(v, S, L).readings(v.unweighted(W))
+    except (IndexError, ValueError) as exc:
+        raise AssertionError(f"{name}: the plan's reading model cannot be built ({exc})") from None
+    tol = _READING_RTOL * v.part.radius
+    for b, (t, _, _) in enumerate(cast):
+        off = np.abs(model[b] - t)
+        bad = np.flatnonzero(~(off <= tol))
+        if len(bad):
+            i = int(bad[0])
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(v, i)}) reads {t[i]:.12g} by ray casting "
+                f"but {model[b, i]:.12g} by the plan's reading model {_where(W[b])}"
+            )
+
+
+def check_contacts_and_gradients(plan, step: float = _FD_STEP) -> None:
+    """Each probe's stored contact is where its ray meets the part, and its stored
+    gradient the central difference of the oracle's reading.
+
+    Parameters
+    ----------
+    plan : plan object or dict
+    step : float
+        Finite-difference step, in part radii (weighted coordinates).
+
+    Raises
+    ------
+    AssertionError
+        Naming the check, the probe and the stored and re-derived values.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> d = plan(Part.builtin("rectangle"), 0.3, 0.025).to_dict()
+    >>> check_contacts_and_gradients(d)
+    >>> d["probes"][2]["gradient"][2] += 1e-3
+    >>> check_contacts_and_gradients(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_contacts_and_gradients: probe 2 (feature 1) stores gradient [...] but ...
+    """
+    name = "check_contacts_and_gradients"
+    v = plan_view(plan)
+    S, L = _rays(v, name)
+    R = v.part.radius
+    t0, hit, ok = _cast(v, np.zeros(v.dim), S, L)
+    for i in range(len(S)):
+        p = v.probes[i]
+        if not ok[i]:
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(v, i)}) does not reach its target at the "
+                "nominal pose"
+            )
+        contact = S[i] + t0[i] * L[i]
+        stored = np.asarray(p.get("contact", []), float)
+        if stored.shape != contact.shape or not np.linalg.norm(stored - contact) <= (
+            _CONTACT_RTOL * R
+        ):
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(v, i)}) stores contact "
+                f"{np.round(stored, 9).tolist()} but its ray meets the part at "
+                f"{np.round(contact, 9).tolist()}"
+            )
+    h = step * R
+    fd = np.zeros((len(S), v.dim))
+    for j in range(v.dim):
+        e = np.zeros(v.dim)
+        e[j] = h
+        fd[:, j] = (_cast(v, e, S, L)[0] - _cast(v, -e, S, L)[0]) / (2 * h)
+    for i in range(len(S)):
+        g = np.asarray(v.probes[i].get("gradient", []), float)
+        if g.shape != fd[i].shape or not np.abs(g - fd[i]).max() <= _FD_TOL * (
+            1 + np.abs(fd[i]).max()
+        ):
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(v, i)}) stores gradient "
+                f"{np.round(g, 9).tolist()} but finite differences give "
+                f"{np.round(fd[i], 9).tolist()}"
+            )
+
+
+def check_gamma_primal_dual(plan) -> None:
+    """Gamma from the vertices of S equals Gamma from the dual (the gauge of conv(+-g)
+    by linear programs), and both equal the plan's stored Gamma.
+
+    The primal is :func:`planner.core.displacement.gamma` on the stored gradients of the
+    planned coordinates; the dual is :func:`planner.testing.oracles.dual_gamma`. A
+    conveyor plan with an unknown belt speed stores a 4-D Gamma, so only primal and dual
+    of the pose are compared there.
+
+    Raises
+    ------
+    AssertionError
+        Naming the check and the three values.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> d = plan(Part.builtin("rectangle"), 0.3, 0.025, norm="inf").to_dict()
+    >>> check_gamma_primal_dual(d)
+    >>> d["gamma"] *= 0.9
+    >>> check_gamma_primal_dual(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_gamma_primal_dual: the plan stores Gamma 0.055... but its probes give ...
+    """
+    name = "check_gamma_primal_dual"
+    v = plan_view(plan)
+    try:
+        G = v.vectors("gradient")[:, list(v.dofs)]
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise AssertionError(f"{name}: a probe's gradient is not {v.dim} numbers") from None
+    primal = primal_gamma(G, v.eps, v.norm)
+    dual = dual_gamma(G, v.eps, v.norm)
+    both = f"(primal {primal:.12g}, dual {dual:.12g})"
+    if math.isinf(primal) != math.isinf(dual) or (
+        math.isfinite(primal) and not abs(primal - dual) <= 1e-7 * primal
+    ):
+        raise AssertionError(f"{name}: Gamma by vertex enumeration and by the dual differ {both}")
+    conv = v.data.get("conveyor") or {}
+    if v.kind == "conveyor" and conv.get("speed_tolerance") is not None and not conv.get("encoder"):
+        return
+    stored = v.stored_gamma
+    if math.isinf(stored) != math.isinf(primal) or (
+        math.isfinite(primal) and not abs(stored - primal) <= 1e-9 * primal
+    ):
+        raise AssertionError(
+            f"{name}: the plan stores Gamma {stored:.12g} but its probes give {primal:.12g} {both}"
+        )
+
+
+def _same_probes(name: str, v: PlanView, back: PlanView) -> None:
+    if len(back.probes) != len(v.probes):
+        raise AssertionError(f"{name}: {len(v.probes)} probes became {len(back.probes)}")
+    keys = ("facet", "face") if v.kind == "spatial" else ("edge",)
+    R = v.part.radius
+    for i, (p, q) in enumerate(zip(v.probes, back.probes, strict=True)):
+        if v.kind == "planar" and p.get("feature", -1) >= 0:  # -1: a probe-plan/1 file's
+            keys = ("edge", "feature")
+        for key in keys:
+            if p.get(key) != q.get(key):
+                raise AssertionError(
+                    f"{name}: probe {i}'s {key} {p.get(key)!r} came back as {q.get(key)!r}"
+                )
+        for key in ("start", "direction", "contact", "gradient"):
+            a, b = np.asarray(p[key], float), np.asarray(q[key], float)
+            # Positions to 1e-9 R, unit directions and gradients to 1e-9 of their size.
+            scale = R if key in ("start", "contact") else max(1.0, float(np.abs(a).max()))
+            if a.shape != b.shape or not np.abs(a - b).max() <= 1e-9 * scale:
+                raise AssertionError(
+                    f"{name}: probe {i}'s {key} {np.round(a, 12).tolist()} came back as "
+                    f"{np.round(b, 12).tolist()}"
+                )
+
+
+def check_json_round_trip(plan) -> None:
+    """The plan written as JSON and read back by its kind's loader has the same probes
+    (targets, starts, directions, contacts, gradients) and the same Gamma.
+
+    A plan dict is read by the loader first (which re-derives and re-checks every
+    probe), then written and read again.
+
+    Raises
+    ------
+    AssertionError
+        Naming the check and the first field that differs, or the loader's refusal.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> d = plan(Part.builtin("rectangle"), 0.3, 0.025).to_dict()
+    >>> check_json_round_trip(d)
+    >>> d["probes"][1]["contact"][0] += 0.01
+    >>> check_json_round_trip(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_json_round_trip: the loader refuses the plan (plan: probe 1 does not ...)
+    """
+    name = "check_json_round_trip"
+    v = plan_view(plan)
+    try:
+        first = v.obj if v.obj is not None else load_any(v.data, v.kind)
+        text = json.dumps(first.to_dict(), allow_nan=False)
+        back = load_any(text, v.kind)
+    except (PlanError, PartError) as exc:
+        raise AssertionError(f"{name}: the loader refuses the plan ({exc})") from None
+    except ValueError as exc:  # json.dumps of NaN or infinity
+        raise AssertionError(f"{name}: the plan is not strict JSON ({exc})") from None
+    b = plan_view(back.to_dict())
+    _same_probes(name, v, b)
+    g0, g1 = v.stored_gamma, b.stored_gamma
+    if math.isinf(g0) != math.isinf(g1) or (math.isfinite(g0) and not abs(g0 - g1) <= 1e-9 * g0):
+        raise AssertionError(f"{name}: Gamma {g0:.12g} came back as {g1:.12g}")
+
+
+def _drift_of(v: PlanView, obj):
+    if v.kind != "conveyor":
+        return obj.certificate.drift
+    edges = np.array([p.edge for p in obj.probes])
+    S = np.array([p.start for p in obj.probes])
+    L = np.array([p.direction for p in obj.probes])
+    part = obj.part
+    return gradient_drift(
+        S, L, part.vertices[edges], part.normals[edges], part.centroid, part.radius,
+        obj.sigma, obj.norm,
+    )  # fmt: skip
+
+
+def check_drift_bound(plan, samples: int = SAMPLES, seed: int = 0) -> None:
+    """At sampled poses of the sigma-ball, each probe's gradient (the exact model's
+    weighted Jacobian) stays within the certificate's drift bound of the nominal one,
+    in the 2-norm and per coordinate.
+
+    The drift is the plan's certificate's (a conveyor plan's is recomputed, as its
+    certificate is: it is not stored); a plan dict is read by its loader first.
+
+    Raises
+    ------
+    AssertionError
+        Naming the check, the probe, the drift found and the bound.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> check_drift_bound(plan(Part.builtin("rectangle"), 0.3, 0.025))
+    """
+    name = "check_drift_bound"
+    v = plan_view(plan)
+    try:
+        obj = v.obj if v.obj is not None else load_any(v.data, v.kind)
+    except (PlanError, PartError) as exc:
+        raise AssertionError(f"{name}: the loader refuses the plan ({exc})") from None
+    o = plan_view(obj)  # the loader's re-derived probes
+    S, L = _rays(o, name)
+    drift = _drift_of(o, obj)
+    G = o.vectors("gradient")
+    W = _poses(o, L, samples, seed)
+    J = _model(o, S, L).weighted_jacobian(o.unweighted(W))
+    dev = J - G[None]
+    if drift.components.shape[1] != dev.shape[2]:
+        dev = dev[..., list(o.dofs)]
+    length = np.linalg.norm(dev, axis=2)
+    slack = 1e-12 * (1 + np.abs(G).max())
+    for i in range(len(S)):
+        b = int(np.argmax(length[:, i]))
+        if not length[b, i] <= drift.norm[i] * (1 + 1e-9) + slack:
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(o, i)})'s gradient moves by "
+                f"{length[b, i]:.9g} {_where(W[b])}, above its drift bound {drift.norm[i]:.9g}"
+            )
+        per = np.abs(dev[:, i]).max(axis=0)
+        over = np.flatnonzero(~(per <= drift.components[i] * (1 + 1e-9) + slack))
+        if len(over):
+            j = int(over[0])
+            raise AssertionError(
+                f"{name}: probe {i} ({_target_name(o, i)})'s gradient coordinate {j} moves by "
+                f"{per[j]:.9g}, above its drift bound {drift.components[i, j]:.9g}"
+            )
+
+
+def check_plan(plan, samples: int = SAMPLES, seed: int = 0) -> None:
+    """Run every check on a plan of any kind; the first that fails raises.
+
+    In order: :func:`check_probes_valid`, :func:`check_contacts_and_gradients`,
+    :func:`check_gamma_primal_dual`, :func:`check_json_round_trip`,
+    :func:`check_drift_bound`.
+
+    Parameters
+    ----------
+    plan : Strategy, SpatialStrategy, ConveyorPlan or dict
+        A plan object, or a plan dict read from a file (``probe-plan/1``,
+        ``probe-plan/2``, ``probe-plan-conveyor/1``).
+    samples : int
+        Random poses of the sigma-ball for the sampling checks (besides its extremes).
+    seed : int
+
+    Raises
+    ------
+    AssertionError
+        Its message starts with the failing check's name and names the probe.
+
+    Examples
+    --------
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> from planner.planar.part import Part
+    >>> p = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
+    >>> check_plan(p)
+    >>> d = p.to_dict()
+    >>> d["probes"][3]["start"][1] += 100.0  # the beam's line moved off the part
+    >>> check_plan(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_probes_valid: probe 3 (edge ..., exit) misses the part at the nominal pose
+    """
+    v = plan_view(plan)
+    check_probes_valid(v, samples, seed)
+    check_contacts_and_gradients(v)
+    check_gamma_primal_dual(v)
+    check_json_round_trip(v)
+    check_drift_bound(v, samples, seed)

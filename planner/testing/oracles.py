@@ -1,0 +1,483 @@
+"""Independent oracles: exact ray casting, pose sampling, Gamma by duality, worst pairs.
+
+Nothing here uses the planner's validity, reading-model or gradient code: rays are cast
+from scratch against the displaced part (line segments and exact circles for planar
+boundaries, every triangle of a mesh in float64, the moving polygon for conveyor beams),
+and Gamma is computed from the dual side (the gauge of conv(+-g) by linear programs),
+so a check built on these does not share a bug with what it checks.
+
+Examples
+--------
+>>> import numpy as np
+>>> from planner.planar.part import Part
+>>> square = Part([[0.0, 0], [2, 0], [2, 2], [0, 2]])
+>>> t, feature = feature_hits(square, [0.0, 0.0, 0.0], [[1.0, 5.0]], [[0.0, -1.0]])
+>>> float(t[0]), int(feature[0])
+(3.0, 2)
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import shapely
+from scipy.optimize import linprog, minimize
+from scipy.spatial import ConvexHull, QhullError
+
+from planner.core.displacement import norm_values, parse_norm
+from planner.planar.raycast import sample_ball as _sample_planar_ball
+from planner.spatial.mesh import rotation_matrix
+
+__all__ = [
+    "displaced_vertices",
+    "first_hits",
+    "sample_ball",
+    "ball_extremes",
+    "feature_hits",
+    "beam_crossings",
+    "first_hit_on_polygon",
+    "gamma_oracle",
+    "dual_gamma",
+    "worst_pair",
+]
+
+
+# -- meshes -----------------------------------------------------------------------------
+def displaced_vertices(mesh, w: np.ndarray) -> np.ndarray:
+    """Vertices of ``mesh`` at the weighted displacement ``w = (x, y, z, R r)``.
+
+    Rotation by the rotation vector r about the volume centroid, then translation.
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> tet = Mesh.builtin("tetrahedron")
+    >>> v = displaced_vertices(tet, [1.0, 0, 0, 0, 0, 0])
+    >>> bool(np.allclose(v - tet.vertices, [1.0, 0, 0]))
+    True
+    """
+    w = np.asarray(w, float)
+    d = np.concatenate([w[:3], w[3:] / mesh.radius])
+    Q = rotation_matrix(d[3:])
+    c = mesh.centroid
+    return (mesh.vertices - c) @ Q.T + c + d[:3]
+
+
+def first_hits(vertices, faces, starts, dirs):
+    """First hit of each ray on a triangle mesh (Moller-Trumbore over every triangle).
+
+    Returns
+    -------
+    dist : numpy.ndarray, shape (k,)
+        Distance along each ray, ``inf`` for a miss.
+    face : numpy.ndarray of int, shape (k,)
+        The triangle hit, -1 for a miss.
+
+    Examples
+    --------
+    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> dist, face = first_hits(v, np.array([[0, 1, 2]]), [[0.2, 0.2, 3.0], [5, 5, 3]],
+    ...                         [[0, 0, -1.0], [0, 0, -1]])
+    >>> dist.tolist(), face.tolist()
+    ([3.0, inf], [0, -1])
+    """
+    tri = np.asarray(vertices, float)[np.asarray(faces, int)]
+    a = tri[:, 0]
+    e1, e2 = tri[:, 1] - a, tri[:, 2] - a
+    starts, dirs = np.asarray(starts, float), np.asarray(dirs, float)
+    dist = np.full(len(starts), np.inf)
+    face = np.full(len(starts), -1)
+    for i, (s, d) in enumerate(zip(starts, dirs, strict=True)):
+        p = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-300
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tv = s - a
+        u = np.einsum("ij,ij->i", tv, p) * inv
+        q = np.cross(tv, e1)
+        v = (q @ d) * inv
+        t = np.einsum("ij,ij->i", e2, q) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+        if hit.any():
+            j = np.flatnonzero(hit)[np.argmin(t[hit])]
+            dist[i], face[i] = t[j], j
+    return dist, face
+
+
+# -- poses ------------------------------------------------------------------------------
+def sample_ball(rng, count: int, sigma: float, norm: str = "2", dim: int = 6) -> np.ndarray:
+    """Weighted displacements in the sigma-ball of the m-norm: half on its boundary.
+
+    Examples
+    --------
+    >>> w = sample_ball(np.random.default_rng(0), 4, 0.5, "inf", dim=3)
+    >>> w.shape, float(np.abs(w[0]).max()), bool((np.abs(w) <= 0.5 + 1e-12).all())
+    ((4, 3), 0.5, True)
+    """
+    if norm == "2":
+        x = rng.normal(size=(count, dim))
+        x /= np.linalg.norm(x, axis=1)[:, None]
+    elif norm == "inf":
+        x = rng.uniform(-1, 1, size=(count, dim))
+        x /= np.abs(x).max(axis=1)[:, None]
+    else:
+        x = rng.laplace(size=(count, dim))
+        x /= np.abs(x).sum(axis=1)[:, None]
+    radius = np.where(np.arange(count) % 2 == 0, 1.0, rng.uniform(0, 1, count) ** (1 / dim))
+    return sigma * x * radius[:, None]
+
+
+def _argmax_on_ball(c: np.ndarray, sigma: float, norm: str) -> np.ndarray:
+    """The point of the m-norm sigma-ball where ``c . w`` is largest (rows of c)."""
+    c = np.atleast_2d(np.asarray(c, float))
+    if norm == "2":
+        n = np.linalg.norm(c, axis=1, keepdims=True)
+        return sigma * c / np.where(n > 0, n, 1.0)
+    if norm == "inf":
+        return sigma * np.where(c >= 0, 1.0, -1.0)
+    out = np.zeros_like(c)
+    j = np.abs(c).argmax(axis=1)
+    out[np.arange(len(c)), j] = sigma * np.where(c[np.arange(len(c)), j] >= 0, 1.0, -1.0)
+    return out
+
+
+def ball_extremes(sigma: float, norm: str, dim: int, functionals=None) -> np.ndarray:
+    """Extreme weighted poses of the sigma-ball: its vertices, the largest pure
+    rotations, and the maximizers of each given linear functional (both signs).
+
+    For the 1- and inf-norms the ball's vertices are its extreme points (``+-sigma e_i``
+    and the ``2^d`` corners); for the 2-norm the axis points and the normalized corners
+    stand for them. A probe's worst poses are where its reading, or the slide of its
+    contact along the feature, is largest: pass those functionals.
+
+    Examples
+    --------
+    >>> w = ball_extremes(0.5, "inf", 3)
+    >>> len(w), float(np.abs(w).max())
+    (14, 0.5)
+    >>> ball_extremes(1.0, "2", 3, functionals=[[3.0, 4.0, 0.0]])[-2:].tolist()
+    [[0.6, 0.8, 0.0], [-0.6, -0.8, 0.0]]
+    """
+    norm = parse_norm(norm)
+    axes = np.vstack([np.eye(dim), -np.eye(dim)]) * sigma
+    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * dim, indexing="ij")).reshape(dim, -1).T
+    if norm == "1":
+        rows = [axes]
+    else:
+        scale = 1.0 if norm == "inf" else 1.0 / math.sqrt(dim)
+        rows = [axes, sigma * scale * corners]
+    if functionals is not None and len(functionals):
+        c = np.asarray(functionals, float).reshape(-1, dim)
+        rows.append(_argmax_on_ball(np.vstack([c, -c]), sigma, norm))
+        # Interleave +c and -c so each functional's pair is adjacent.
+        both = rows.pop()
+        k = len(c)
+        rows.append(np.stack([both[:k], both[k:]], axis=1).reshape(-1, dim))
+    return np.vstack(rows)
+
+
+# -- planar parts -----------------------------------------------------------------------
+def feature_hits(part, displacement, starts, directions):
+    """First hit of each ray on the exact boundary of a planar part at a pose.
+
+    Every boundary feature (:attr:`planner.planar.part.Part.boundary`) is moved rigidly
+    (rotation by theta about the centroid, then translation) and intersected exactly:
+    a line feature as its segment, an arc as its circle restricted to its angles.
+
+    Parameters
+    ----------
+    part : Part
+    displacement : sequence of 3 floats
+        ``(x, y, theta)``, theta in radians.
+    starts, directions : array_like, shape (k, 2)
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (k,)
+        Distance along each ray (``inf`` for a miss).
+    feature : numpy.ndarray of int, shape (k,)
+        The boundary feature hit first (-1 for a miss).
+
+    Examples
+    --------
+    A half disc of radius 10 (an arc and its diameter) read from above and from below,
+    then moved up by 0.5: the arc's reading shrinks by 0.5, the diameter's grows by 0.5:
+
+    >>> from planner.planar.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> [f.kind for f in half_disc.boundary]
+    ['arc', 'line']
+    >>> rays = [[0.0, 20.0], [6.0, -5.0]], [[0.0, -1.0], [0.0, 1.0]]
+    >>> d, f = feature_hits(half_disc, [0.0, 0.5, 0.0], *rays)
+    >>> np.round(d, 9).tolist(), f.tolist()
+    ([9.5, 5.5], [0, 1])
+    """
+    x, y, th = (float(v) for v in displacement)
+    c, s = math.cos(th), math.sin(th)
+    rot = np.array([[c, -s], [s, c]])
+    cen = np.asarray(part.centroid, float)
+    shift = np.array([x, y])
+    S = np.atleast_2d(np.asarray(starts, float))
+    L = np.atleast_2d(np.asarray(directions, float))
+    best_t = np.full(len(S), np.inf)
+    best_f = np.full(len(S), -1)
+
+    def move(p):
+        return (np.asarray(p, float) - cen) @ rot.T + cen + shift
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, f in enumerate(part.boundary):
+            if f.kind == "line":
+                a, b = move(f.start), move(f.end)
+                e = b - a
+                denom = L[:, 0] * e[1] - L[:, 1] * e[0]
+                w = a - S
+                t = (w[:, 0] * e[1] - w[:, 1] * e[0]) / denom
+                u = (w[:, 0] * L[:, 1] - w[:, 1] * L[:, 0]) / denom
+                t = np.where((denom != 0) & (t > 0) & (u >= 0) & (u <= 1), t, np.inf)
+            else:
+                rel = S - move(f.center)
+                bq = np.einsum("ij,ij->i", rel, L)
+                disc = bq * bq - (np.einsum("ij,ij->i", rel, rel) - f.radius**2)
+                root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+                t = np.full(len(S), np.inf)
+                for sign in (1.0, -1.0):  # the far root first, so the near one wins
+                    tr = -bq + sign * root
+                    p = rel + tr[:, None] * L
+                    on = f.contains_angle(np.arctan2(p[:, 1], p[:, 0]) - th)
+                    t = np.where((disc >= 0) & (tr > 0) & on, np.minimum(t, tr), t)
+            better = t < best_t
+            best_t = np.where(better, t, best_t)
+            best_f = np.where(better, k, best_f)
+    return best_t, best_f
+
+
+def beam_crossings(vertices, start, direction, belt):
+    """Crossings of a beam's whole line with a polygon, in the order the beam meets them.
+
+    The conveyor oracle: the beam is the line through ``start`` along ``direction``,
+    the part moves along ``belt``, so it meets first the crossing with the largest
+    ``belt . x``. A crossing is an entry where the polygon's outward normal has
+    ``n . belt > 0``.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Each crossing's signed distance from ``start`` along ``direction``.
+    edges : numpy.ndarray of int
+        The edge crossed (from vertex i to i + 1).
+    entry : numpy.ndarray of bool
+
+    Examples
+    --------
+    A beam at y = 1 across the 4 x 2 rectangle on a belt along +x meets the right edge
+    (entry), then the left edge (exit):
+
+    >>> box = np.array([[0.0, 0], [4, 0], [4, 2], [0, 2]])
+    >>> t, edges, entry = beam_crossings(box, [10.0, 1.0], [-1.0, 0.0], [1.0, 0.0])
+    >>> t.tolist(), edges.tolist(), entry.tolist()
+    ([6.0, 10.0], [1, 3], [True, False])
+    """
+    v = np.asarray(vertices, float)
+    s, d, b = (np.asarray(q, float) for q in (start, direction, belt))
+    lateral = np.array([-d[1], d[0]])
+    side = (v - s) @ lateral
+    nxt = np.roll(side, -1)
+    crossed = np.flatnonzero(side * nxt < 0)
+    p, q = v[crossed], v[(crossed + 1) % len(v)]
+    frac = side[crossed] / (side[crossed] - nxt[crossed])
+    pts = p + frac[:, None] * (q - p)
+    order = np.argsort(-(pts @ b), kind="stable")
+    e = q - p
+    normal = np.column_stack([e[:, 1], -e[:, 0]])  # outward for a CCW polygon
+    return (pts[order] - s) @ d, crossed[order], (normal[order] @ b) > 0
+
+
+def first_hit_on_polygon(vertices: np.ndarray, start, direction, span: float) -> float:
+    """Distance to the first crossing of a ray with a polygon's outline, by shapely.
+
+    NaN when the ray (a segment of length ``span``) meets no edge.
+
+    Examples
+    --------
+    >>> square = np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]])
+    >>> first_hit_on_polygon(square, [1.0, 5.0], [0.0, -1.0], 10.0)
+    3.0
+    """
+    ray = shapely.LineString([start, np.asarray(start) + span * np.asarray(direction)])
+    hit = ray.intersection(shapely.Polygon(vertices).exterior)
+    pts = np.array([g.coords[0] for g in getattr(hit, "geoms", [hit])] if not hit.is_empty else [])
+    return float(np.min(np.hypot(*(pts - start).T))) if len(pts) else math.nan
+
+
+# -- Gamma ------------------------------------------------------------------------------
+def gamma_oracle(G: np.ndarray, eps: float) -> float:
+    """Gamma (2-norm) as 2 eps over the inradius of conv(+-g), from qhull's facets.
+
+    An independent route to Gamma: the polytope S = {|g_k . w| <= 2 eps} is the polar
+    of conv(+-g_k / (2 eps)), so its farthest point lies at 1 / (nearest facet distance).
+
+    Examples
+    --------
+    >>> round(gamma_oracle(np.eye(3), 0.5), 6)  # the octahedron's inradius is 1/sqrt(3)
+    1.732051
+    """
+    hull = ConvexHull(np.vstack([G, -G]))
+    offsets = -hull.equations[:, -1]  # facet planes a . x = b with unit a
+    return 2.0 * eps / float(offsets.min())
+
+
+def _gauge(G: np.ndarray, u: np.ndarray) -> float:
+    """Gauge of conv(+-g) at u: ``min ||mu||_1`` with ``G^T mu = u`` (HiGHS)."""
+    k = len(G)
+    res = linprog(
+        np.ones(2 * k),
+        A_eq=np.hstack([G.T, -G.T]),
+        b_eq=u,
+        bounds=(0, None),
+        method="highs",
+    )
+    if res.status != 0:
+        return math.inf
+    return float(res.fun)
+
+
+def dual_gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
+    """Gamma(S) from the dual side: ``2 eps max gauge(u)`` over the dual norm's unit ball.
+
+    The support function of S = {|G w| <= 2 eps} is ``2 eps`` times the gauge of
+    P = conv(+-g), a linear program for each u; Gamma, the largest m-norm on S, is its
+    largest value over the unit ball of the dual norm, attained at an extreme point.
+    For the inf-norm those are ``+-e_i``, for the 1-norm the ``2^d`` corners; for the
+    2-norm it is ``2 eps`` over P's inradius, and the inradius is the LP's boundary
+    distance along the normals of the nearest facets qhull finds (the nearest boundary
+    point of a convex set is the foot of its nearest facet).
+
+    Examples
+    --------
+    >>> G = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0.6, 0.8, 0], [0.6, -0.8, 0]])
+    >>> [round(dual_gamma(G, 0.5, m), 6) for m in ("1", "2", "inf")]
+    [2.5, 1.5, 1.0]
+    >>> dual_gamma(G[:2], 0.5)
+    inf
+    """
+    norm = parse_norm(norm)
+    G = np.atleast_2d(np.asarray(G, float))
+    d = G.shape[1]
+    if np.linalg.matrix_rank(G) < d:
+        return math.inf
+    if norm == "inf":
+        dirs = np.eye(d)
+    elif norm == "1":
+        corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * (d - 1), indexing="ij"))
+        dirs = np.hstack([np.ones((2 ** (d - 1), 1)), corners.reshape(d - 1, -1).T])
+    else:
+        pts = np.vstack([G, -G])
+        try:
+            eq = ConvexHull(pts).equations
+        except QhullError:
+            eq = ConvexHull(pts, qhull_options="QJ").equations
+        near = np.argsort(-eq[:, -1])[:8]
+        radius = min(1.0 / _gauge(G, a) for a in eq[near, :-1])
+        return 2.0 * float(eps) / radius if radius > 0 else math.inf
+    # Gauges are symmetric (P = -P), so half the extreme points suffice.
+    return 2.0 * float(eps) * max(_gauge(G, u) for u in dirs)
+
+
+# -- the certificate --------------------------------------------------------------------
+def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
+    """Largest ``||w_e - w_t||_m`` over poses in the ball explaining common readings.
+
+    A brute-force search (SLSQP from many starts, toward the witness and at random) on a
+    planar exact reading model, the oracle a finite-sigma certificate must stay above.
+
+    Parameters
+    ----------
+    model : ReadingModel or PlanModel
+        Exact readings of the probes at displacements ``(x, y, theta)``.
+    gradients : numpy.ndarray, shape (k, 3)
+        Nominal weighted gradients (for the witness direction).
+    sigma, eps, R : float
+    norm : {"1", "2", "inf"}
+    rng : numpy.random.Generator
+    signs : numpy.ndarray, optional
+        Readings at ``h(o_t) + signs eps`` (worst corners) instead of any within eps.
+    starts : int
+        Number of SLSQP starts.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.estimation.estimate import ReadingModel
+    >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+    >>> w = worst_pair(ReadingModel.of(s), s.gradients, s.sigma, s.eps, s.part.radius,
+    ...                "2", np.random.default_rng(0), starts=4)
+    >>> bool(0.5 * s.gamma < w <= s.gamma_certified)
+    True
+    """
+    k = len(model)
+    scale = np.array([1.0, 1.0, R])
+
+    def unpack(z):
+        return z[:3], z[3:]
+
+    def in_ball(o):
+        return (
+            sigma - float(norm_values((o * scale)[None], norm)[0])
+            if norm != "2"
+            else (sigma**2 - float(((o * scale) ** 2).sum()))
+        )
+
+    cons = [
+        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
+        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
+    ]
+    if signs is None:
+        # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda z: 2 * eps - np.abs(model.readings(z[3:]) - model.readings(z[:3])),
+            }
+        )
+    else:
+        # Readings at the worst corners: r = h(o_t) + signs eps; o_e must explain them.
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda z: (
+                    eps - np.abs(model.readings(z[3:]) - model.readings(z[:3]) - signs * eps)
+                ),
+            }
+        )
+    w_star = np.linalg.lstsq(gradients, 2 * eps * np.sign(rng.normal(size=k)), rcond=None)[0]
+    best = 0.0
+    for i in range(starts):
+        o_t = _sample_planar_ball(rng, 1, sigma, R, norm)[0] * 0.5
+        direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
+        z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
+
+        def objective(z):
+            d = (z[3:] - z[:3]) * scale
+            if norm == "2":
+                return -float(d @ d)
+            return -(float(norm_values(d[None], norm)[0]) ** 2)
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = minimize(
+                objective,
+                z0,
+                constraints=cons,
+                method="SLSQP",
+                options={"maxiter": 300, "ftol": 1e-15},
+            )
+        z = res.x
+        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
+        if feasible:
+            d = (z[3:] - z[:3]) * scale
+            best = max(best, float(norm_values(d[None], norm)[0]))
+    return best
