@@ -10,14 +10,12 @@ random parts and random sign patterns of worst-case readings.
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.optimize import minimize
 
 from planner import Part, plan
 from planner.certificate.bound import (
@@ -30,10 +28,11 @@ from planner.certificate.bound import (
 )
 from planner.certificate.coupled import LineProbes
 from planner.certificate.polytope import _vertex_bounds
-from planner.core.displacement import gamma, norm_values
+from planner.core.displacement import gamma
 from planner.core.interval import Interval
 from planner.estimation.estimate import ReadingModel
 from planner.planar.raycast import sample_ball
+from planner.testing import worst_pair as _worst_pair
 
 CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"
 
@@ -68,73 +67,6 @@ def test_drift_bound_holds_and_is_tight_against_sampling(name, norm):
     per_axis = np.abs(deviation).max(0)
     assert (per_axis <= c.drift.components * (1 + 1e-12)).all()
     assert (per_axis.max(1) >= 0.9 * c.drift.components.max(1)).all()
-
-
-def _worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
-    """Largest ||w_e - w_t||_m over poses in the ball explaining common readings."""
-    k = len(model)
-    scale = np.array([1.0, 1.0, R])
-
-    def unpack(z):
-        return z[:3], z[3:]
-
-    def in_ball(o):
-        return (
-            sigma - float(norm_values((o * scale)[None], norm)[0])
-            if norm != "2"
-            else (sigma**2 - float(((o * scale) ** 2).sum()))
-        )
-
-    cons = [
-        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
-        {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
-    ]
-    if signs is None:
-        # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda z: 2 * eps - np.abs(model.readings(z[3:]) - model.readings(z[:3])),
-            }
-        )
-    else:
-        # Readings at the worst corners: r = h(o_t) + signs eps; o_e must explain them.
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda z: (
-                    eps - np.abs(model.readings(z[3:]) - model.readings(z[:3]) - signs * eps)
-                ),
-            }
-        )
-    w_star = np.linalg.lstsq(gradients, 2 * eps * np.sign(rng.normal(size=k)), rcond=None)[0]
-    best = 0.0
-    for i in range(starts):
-        o_t = sample_ball(rng, 1, sigma, R, norm)[0] * 0.5
-        direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
-        z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
-
-        def objective(z):
-            d = (z[3:] - z[:3]) * scale
-            if norm == "2":
-                return -float(d @ d)
-            return -(float(norm_values(d[None], norm)[0]) ** 2)
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = minimize(
-                objective,
-                z0,
-                constraints=cons,
-                method="SLSQP",
-                options={"maxiter": 300, "ftol": 1e-15},
-            )
-        z = res.x
-        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
-        if feasible:
-            d = (z[3:] - z[:3]) * scale
-            best = max(best, float(norm_values(d[None], norm)[0]))
-    return best
 
 
 @pytest.mark.parametrize("name", BUILTINS)

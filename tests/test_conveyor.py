@@ -28,6 +28,7 @@ from planner.core.displacement import gamma, motion_bound, norm_values
 from planner.errors import PlanError
 from planner.planar.raycast import sample_ball
 from planner.planar.reading_model import ReadingModel
+from planner.testing import check_plan
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 SPEED, RATE = 200.0, 1000.0
@@ -328,6 +329,7 @@ def test_plans_round_trip_through_json_and_tampering_is_refused():
         plan_conveyor(Part.builtin("l-bracket"), DEG, 0.3, readings="entry", **kw),
         plan_conveyor(Part.builtin("l-bracket"), DEG, 0.3, speed_tolerance=0.02, **kw),
     ):
+        check_plan(plan)  # every planner.testing check, on grids and unknown speeds too
         back = conveyor_plan_from_json(conveyor_plan_to_json(plan))
         assert back.count == plan.count and back.kinds == plan.kinds
         assert back.gamma == pytest.approx(plan.gamma, rel=1e-12)

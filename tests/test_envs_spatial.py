@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
-from scipy.spatial import ConvexHull
 
 import envs
 from envs.baselines import MaskedRandomPolicy, PlannerGreedyPolicy, evaluate
@@ -24,21 +23,11 @@ from envs.spatial_placement import SpatialProbePlacementEnv
 from planner.cover import solve
 from planner.errors import PartError, PlanError
 from planner.spatial.mesh import Mesh
+from planner.testing import gamma_oracle as _gamma_oracle
 
 PLACEMENT = "ProbeTestbed/SpatialProbePlacement-v0"
 ACTIVE = "ProbeTestbed/SpatialActiveProbing-v0"
 SMALL = {"parts": ["tetrahedron", "l-bracket"]}
-
-
-def _gamma_oracle(G: np.ndarray, eps: float) -> float:
-    """Gamma (2-norm) as 2 eps over the inradius of conv(+-g), from qhull's facets.
-
-    An independent route to Gamma: the polytope S = {|g_k . w| <= 2 eps} is the polar
-    of conv(+-g_k / (2 eps)), so its farthest point lies at 1 / (nearest facet distance).
-    """
-    hull = ConvexHull(np.vstack([G, -G]))
-    offsets = -hull.equations[:, -1]  # facet planes a . x = b with unit a
-    return 2.0 * eps / float(offsets.min())
 
 
 def _oracle_gradients(mesh, contacts, normals, dirs) -> np.ndarray:
@@ -258,7 +247,7 @@ def test_placement_observations_stay_in_the_space(kwargs, tolerance, actions, se
 # -- active probing ------------------------------------------------------------------------
 @pytest.mark.parametrize("beams", ["pybullet", "exact"])
 def test_active_readings_are_exact_ray_casts_at_the_hidden_pose_within_eps(beams):
-    from spatial_oracle import displaced_vertices, first_hits
+    from planner.testing import displaced_vertices, first_hits
 
     env = SpatialActiveProbingEnv(parts=["block-pocket", "l-bracket"], budget=10, beams=beams)
     for seed in range(3):

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pybullet_data
 import pytest
-from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
 from planner.spatial.mesh import Mesh
 from planner.spatial.shapes import pin_plate
+from planner.testing import displaced_vertices, first_hits, sample_ball
 
 DATA = Path(pybullet_data.getDataPath())
 REF = Path(__file__).resolve().parent / "data" / "spatial_candidates_ref"

@@ -17,7 +17,6 @@ import pybullet_data
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from spatial_oracle import sample_ball
 from trimesh.ray.ray_triangle import ray_triangle_id
 
 from planner.estimation.estimate import estimate_batch
@@ -25,6 +24,7 @@ from planner.spatial.mesh import Mesh, rotation_matrix
 from planner.spatial.probes import spatial_candidates
 from planner.spatial.reading_model import MeshReadingModel, left_jacobians, rotation_matrices
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
+from planner.testing import sample_ball
 
 DATA = Path(pybullet_data.getDataPath())
 BUILTINS = ["block-pocket", "l-bracket", "tetrahedron", "stepped-shaft"]

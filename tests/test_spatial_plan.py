@@ -11,7 +11,6 @@ import numpy as np
 import pybullet_data
 import pytest
 from scipy.optimize import linprog
-from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
 from planner.certificate.bound import certified_gamma
 from planner.certificate.spatial import spatial_drift
@@ -21,6 +20,7 @@ from planner.errors import PlanError
 from planner.spatial.mesh import Mesh
 from planner.spatial.probes import spatial_candidates
 from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_mesh
+from planner.testing import check_plan, displaced_vertices, first_hits, sample_ball
 
 DATA = Path(pybullet_data.getDataPath())
 EPS = 0.025
@@ -116,6 +116,7 @@ def test_fixed_k_groups_and_costs_in_6d(pocket):
 
 def test_plan_mesh_fields_and_json_round_trip(tmp_path):
     s = plan_mesh(Mesh.builtin("l-bracket"), sigma=0.5, eps=EPS, method="greedy")
+    check_plan(s)  # every planner.testing check, every triangle in its oracle
     assert s.count == len(s.probes) and s.gradients.shape == (s.count, 6)
     assert s.gamma_all <= s.gamma <= 1.1 * s.gamma_all * (1 + 1e-9)
     assert s.certified and s.gamma <= s.gamma_certified < 2 * s.sigma

@@ -11,7 +11,6 @@ import pybullet_data
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from spatial_oracle import displaced_vertices, first_hits, sample_ball
 
 from planner.errors import PartError, PlanError
 from planner.planar.part import Part
@@ -24,6 +23,7 @@ from planner.spatial.probes import (
     spatial_motion_bound,
 )
 from planner.spatial.shapes import box_grid, names
+from planner.testing import displaced_vertices, first_hits, sample_ball
 
 DATA = Path(pybullet_data.getDataPath())
 

@@ -1,7 +1,7 @@
 """Spatial plans in pybullet (issue 14): readings, trials, campaigns, the command line.
 
 Readings are checked against exact ray casting of the displaced mesh
-(:func:`tests.spatial_oracle.first_hits`, Moller-Trumbore over every triangle), which
+(:func:`planner.testing.first_hits`, Moller-Trumbore over every triangle), which
 shares no code with the scene, the beams or the planner's reading model.
 """
 
@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from spatial_oracle import first_hits
 
 from planner.core.displacement import norm_values
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
+from planner.testing import first_hits
 from probe_cli import main
 from sim.beams import NoiseModel
 from sim.campaign import run_campaign

@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 
 from planner import Part, PlanError, Strategy, plan
 from planner.core.displacement import gamma
+from planner.testing import check_plan
 
 
 def _moved(part: Part, angle: float, shift, scale: float = 1.0) -> Part:
@@ -56,6 +57,7 @@ def test_gamma_is_recomputable_from_the_json():
 
 def test_json_contract_and_round_trip(tmp_path):
     s = plan(Part.builtin("l-bracket"), seed=3)
+    check_plan(s.to_dict())  # every planner.testing check, on the plan as a file has it
     data = s.to_dict()
     for key in [
         "schema",
