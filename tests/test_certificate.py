@@ -22,11 +22,10 @@ from planner.certificate.bound import (
     Drift,
     certified_for_subsets,
     certified_gamma,
-    certify,
     gradient_drift,
-    largest_closing_sigma,
 )
 from planner.certificate.coupled import LineProbes
+from planner.certificate.dispatch import certify, largest_closing_sigma
 from planner.certificate.polytope import _vertex_bounds
 from planner.core.displacement import gamma
 from planner.core.interval import Interval
@@ -138,7 +137,7 @@ def test_an_edge_that_can_turn_edge_on_has_infinite_drift():
 
 
 def test_too_large_sigma_says_so_and_suggests_one_that_closes(monkeypatch):
-    import planner.certificate.bound as certificate
+    import planner.certificate.dispatch as certificate
 
     small = Part(Part.builtin("rectangle").vertices * 0.15, name="small")  # R = 3.5 mm
     # The coupled midpoint bound closes here (1.39 Gamma), the per-probe one does not.

@@ -1,4 +1,4 @@
-"""Gradient drift of probes on circular arcs, and the per-feature dispatch of the certificate.
+"""Gradient drift of probes on circular arcs, and of a planar plan's probes by feature kind.
 
 :func:`arc_gradient_drift` has the contract of
 :func:`planner.certificate.bound.gradient_drift` (a :class:`~planner.certificate.bound.Drift`
@@ -45,7 +45,7 @@ from planner.certificate.bound import DRIFT_CELLS, Drift, _slice_size, gradient_
 from planner.core.displacement import parse_norm
 from planner.core.interval import Interval
 
-__all__ = ["arc_gradient_drift", "arc_nominal_gradients", "probe_drift", "uncertified_reason"]
+__all__ = ["arc_gradient_drift", "arc_nominal_gradients", "probe_drift"]
 
 # Relative widening of the monotone tan(alpha) enclosure: covers its float rounding.
 _WIDEN = 1e-13
@@ -272,55 +272,3 @@ def probe_drift(part, probes, sigma: float, norm: str) -> Drift:
 def _feature(part, probe):
     index = probe.feature if probe.feature >= 0 else int(part.edge_feature[probe.edge])
     return part.boundary[index]
-
-
-def uncertified_reason(strategy, sigma: float | None = None) -> str:
-    """Why a certificate may not close: readings no sharper than the ball, arcs that
-    curve a lot, or a part too small for the ball.
-
-    The text completes the note of an uncertified plan ("no finite-sigma certificate
-    at sigma ...: <reason>"). A bound must end below the sigma-ball's diameter 2 sigma
-    (the ball alone bounds the error by that), so where first-order Gamma is not below
-    it the readings cannot help at this eps, whatever the part (found by review: the
-    triangle at sigma 0.02, eps 0.025 was said to be too small). Otherwise it names the
-    smallest radius among the plan's arc probes, or the part's size.
-
-    Parameters
-    ----------
-    strategy : Strategy
-    sigma : float, optional
-        The ball's radius (default the plan's).
-
-    Examples
-    --------
-    >>> from planner import Part, plan
-    >>> uncertified_reason(plan(Part.resolve("rectangle")))
-    'the part is too small for it'
-    >>> uncertified_reason(plan(Part.resolve("triangle"), 0.02, 0.025))[:50]
-    'Gamma 0.0671 mm is not below the ball diameter 2 s'
-    >>> from planner.planar.part import Part
-    >>> t = np.linspace(0, np.pi, 33)
-    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
-    >>> arc = half_disc.boundary[0]  # radius 10 about the origin; centroid (0, 4.24)
-    >>> uncertified_reason(plan(half_disc, 0.5, 0.025))
-    'its arc probes (radius down to 10 mm) turn their normals too much over the sigma-ball for it'
-    """
-    part = strategy.part
-    sigma = strategy.sigma if sigma is None else float(sigma)
-    if not strategy.gamma < 2.0 * sigma:
-        return (
-            f"Gamma {strategy.gamma:.3g} {part.units} is not below the ball diameter "
-            f"2 sigma = {2.0 * sigma:.3g} {part.units}, which bounds the error without "
-            "probes (eps is too large for this sigma)"
-        )
-    radii = [
-        part.boundary[p.feature].radius
-        for p in strategy.probes
-        if p.feature >= 0 and part.boundary[p.feature].kind == "arc"
-    ]
-    if radii:
-        return (
-            f"its arc probes (radius down to {min(radii):.3g} {part.units}) turn their "
-            "normals too much over the sigma-ball for it"
-        )
-    return "the part is too small for it"

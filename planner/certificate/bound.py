@@ -37,14 +37,24 @@ Proof
 A third proven bound couples the probes (:mod:`planner.certificate.coupled`): all
 share one segment, so every line probe's gradient is taken at the segment's midpoint,
 with a second-order remainder, over cells of midpoints (a branch and bound), and the
-ball itself bounds d given the midpoint. It is tried where the per-probe bound stands
-above ``1 + COUPLED_ABOVE`` Gamma or does not close, and ``gamma_certified`` is the
-smallest of the bounds. :func:`certify_probes` and the lost-reading subsets of
-:func:`certified_for_subsets` use the per-probe bounds only (cheaper; still proven).
+ball itself bounds d given the midpoint. :func:`planner.certificate.dispatch.certify`
+tries it where the per-probe bound stands above ``1 + COUPLED_ABOVE`` Gamma or does not
+close, and ``gamma_certified`` is the smallest of the bounds. :func:`certify_probes`
+and the lost-reading subsets of :func:`certified_for_subsets` use the per-probe bounds
+only (cheaper; still proven).
 
 The certificate closes when the iteration contracts and ends below the m-diameter
 ``2 sigma`` of B (the trivial bound); otherwise there is none (``inf``) and
-:func:`largest_closing_sigma` says which sigma would close for the same probes.
+:func:`planner.certificate.dispatch.largest_closing_sigma` says which sigma would close
+for the same probes.
+
+Layers
+------
+This module holds what every kind of plan shares: :class:`Drift`, the polytope bounds
+(:func:`certified_gamma`, generic in the dimension) and the line probes' drift. The
+drift of other features sits above it (arcs: :mod:`planner.certificate.arc_drift`;
+spatial facets and patches: :mod:`planner.certificate.spatial`), and the entry point
+that picks them per plan kind above those (:mod:`planner.certificate.dispatch`).
 
 The drift bound
 ---------------
@@ -63,8 +73,8 @@ Examples
 --------
 >>> from planner import Part, plan
 >>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025)
->>> c = certify(s)
->>> c.certified and 1.0 <= c.gamma_certified / s.gamma < 1.1
+>>> g = certified_gamma(s.gradients, s.certificate.drift, s.eps, s.sigma, s.norm)
+>>> 1.0 <= g / s.gamma < 1.1
 True
 """
 
@@ -79,31 +89,21 @@ from scipy.spatial import HalfspaceIntersection, QhullError
 
 from planner.core.displacement import norm_values, parse_norm, vertices
 from planner.core.interval import Interval
-from planner.errors import PlanError
+from planner.planar.probes import gradients
 
 __all__ = [
     "Certificate",
     "Drift",
     "gradient_drift",
     "certified_gamma",
-    "certify",
-    "largest_closing_sigma",
     "certified_for_subsets",
     "certify_probes",
     "DRIFT_CELLS",
-    "COUPLED_ABOVE",
-    "COUPLED_ENOUGH",
     "rho_bound",
 ]
 
 #: Cells the rotation range is cut into for the interval enclosures.
 DRIFT_CELLS = 64
-#: The coupled bound (:mod:`planner.certificate.coupled`) is tried when the per-probe
-#: bound stands more than this fraction above Gamma (or does not close); inf: never.
-COUPLED_ABOVE = 0.05
-#: ... and refines its cells until they stand within this fraction of Gamma (or its
-#: budget ends).
-COUPLED_ENOUGH = 0.03
 # Iterations of the top-down fixed point (it contracts geometrically when it closes).
 _MAX_ITERATIONS = 200
 _RTOL = 1e-10
@@ -132,6 +132,14 @@ class Drift:
     [1.0, 1.1765, inf]
     >>> uniform(0.05).subset([True, False, True, False]).components.shape
     (2, 3)
+
+    Planning x and y only (theta known), the drift keeps those columns and their own
+    2-norm:
+
+    >>> d = uniform(0.05)
+    >>> xy = d.of_dofs([0, 1])
+    >>> xy.components.shape, round(float(xy.norm[0]), 4), d.of_dofs([0, 1, 2]) is d
+    ((4, 2), 0.0707, True)
     """
 
     components: np.ndarray
@@ -140,6 +148,18 @@ class Drift:
     def subset(self, mask) -> Drift:
         """The drift of the probes selected by ``mask``."""
         return Drift(self.components[mask], self.norm[mask])
+
+    def of_dofs(self, dofs) -> Drift:
+        """The drift of the planned coordinates ``dofs`` only (the others taken as known).
+
+        With every coordinate it is this drift; with fewer, the kept columns and the
+        smaller of the whole 2-norm bound and theirs (both bound the kept part).
+        """
+        dofs = list(dofs)
+        if len(dofs) == self.components.shape[1]:
+            return self
+        comps = self.components[:, dofs]
+        return Drift(comps, np.minimum(self.norm, np.sqrt((comps * comps).sum(axis=1))))
 
 
 @dataclass(frozen=True)
@@ -161,7 +181,7 @@ class Certificate:
     --------
     >>> from planner import Part, plan
     >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
-    >>> c = s.certificate  # certify(s), computed when the plan is made
+    >>> c = s.certificate  # dispatch.certify(s), computed when the plan is made
     >>> c.certified, round(c.gamma_certified, 4), round(s.gamma, 4)
     (True, 0.0722, 0.0707)
     >>> c.drift.components.shape, np.round(c.drift.norm, 4).tolist()
@@ -421,8 +441,9 @@ def certify_probes(
 ) -> float:
     """The per-probe ``gamma_certified`` of probes valid over the sigma-ball (``inf`` if none).
 
-    The coupled bound of :func:`certify` is not tried here: this is the cheaper of the
-    two, for callers that certify many probe sets (conveyor layouts).
+    The coupled bound of :func:`planner.certificate.dispatch.certify` is not tried here:
+    this is the cheaper of the two, for callers that certify many probe sets (conveyor
+    layouts).
 
     Parameters
     ----------
@@ -442,8 +463,6 @@ def certify_probes(
     >>> bool(abs(g - s.gamma_certified) < 1e-12 * g)
     True
     """
-    from planner.planar.probes import gradients  # probes imports displacement, not this module
-
     starts = np.asarray(starts, float).reshape(-1, 2)
     directions = np.asarray(directions, float).reshape(-1, 2)
     edges = np.asarray(edges, int).ravel()
@@ -454,128 +473,6 @@ def certify_probes(
     G = gradients(part, starts + lam[:, None] * directions, directions, n)
     drift = gradient_drift(starts, directions, a, n, part.centroid, part.radius, sigma, norm)
     return certified_gamma(G, drift, eps, sigma, norm)
-
-
-def certify(strategy, sigma: float | None = None) -> Certificate:
-    """The certificate of a planar :class:`planner.Strategy` (at its sigma by default).
-
-    Parameters
-    ----------
-    strategy : Strategy
-    sigma : float, optional
-        Certify for this ball instead (at most the plan's sigma: validity was proven
-        for the plan's ball only).
-
-    Returns
-    -------
-    Certificate
-        Its note names the bound that closed, or why none did and the largest sigma
-        (:func:`largest_closing_sigma`) at which one does.
-
-    Raises
-    ------
-    PlanError
-        ``sigma`` above the plan's.
-
-    Examples
-    --------
-    >>> from planner import Part, plan
-    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
-    >>> round(certify(s).gamma_certified, 4), round(certify(s, sigma=0.25).gamma_certified, 4)
-    (0.0722, 0.0715)
-    >>> certify(s, sigma=1.0)
-    Traceback (most recent call last):
-    ...
-    planner.errors.PlanError: cannot certify sigma 1 above the plan's 0.5
-    """
-    from planner.certificate.arc_drift import uncertified_reason  # it imports this module
-
-    s = strategy
-    sig = s.sigma if sigma is None else float(sigma)
-    if sig > s.sigma * (1 + 1e-12):
-        raise PlanError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
-    part = s.part
-    drift = _drift(s, sig)
-    g, how = _combined(s, sig, drift)
-    units = part.units
-    if math.isfinite(g):
-        note = (
-            f"certified: pose error <= {g:.6g} {units} for the exact model over the "
-            f"sigma-ball ({g / s.gamma:.4f} Gamma, {how})"
-        )
-        return Certificate(g, True, drift, note)
-    best = largest_closing_sigma(s)
-    hint = f"; it closes for sigma <= {best:.3g} {units}" if best > 0 else ""
-    why = uncertified_reason(s, sig)
-    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {why}{hint}"
-    return Certificate(math.inf, False, drift, note)
-
-
-def _drift(strategy, sigma: float) -> Drift:
-    """Per probe, by its feature's kind: lines here, arcs in
-    :mod:`planner.certificate.arc_drift`."""
-    from planner.certificate.arc_drift import probe_drift  # it imports this module
-
-    drift = probe_drift(strategy.part, strategy.probes, sigma, strategy.norm)
-    dofs = list(getattr(strategy, "dofs", (0, 1, 2)))
-    if len(dofs) == 3:
-        return drift
-    # The planned coordinates only (the others are taken as known): their own 2-norm.
-    comps = drift.components[:, dofs]
-    return Drift(comps, np.minimum(drift.norm, np.sqrt((comps * comps).sum(axis=1))))
-
-
-def largest_closing_sigma(strategy, steps: int = 30) -> float:
-    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none.
-
-    Parameters
-    ----------
-    strategy : Strategy
-    steps : int
-        Bisection steps on ``[0, sigma]``: the answer is within ``sigma / 2**steps``
-        below the true threshold (it is the bracket's lower end, so it does close).
-
-    Examples
-    --------
-    The rectangle's plan certifies at its own sigma, so the bisection only ever moves
-    up, ending ``sigma / 2**steps`` short of it:
-
-    >>> from planner import Part, plan
-    >>> s = plan(Part.resolve("rectangle"), 0.5, 0.025, method="exact")
-    >>> largest_closing_sigma(s, steps=6), 0.5 * (1 - 2**-6)
-    (0.4921875, 0.4921875)
-    """
-    lo, hi = 0.0, strategy.sigma
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        if mid <= 0:
-            break
-        if _closes(strategy, mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def _closes(strategy, sigma: float) -> bool:
-    # The coupled bound only decreases as it refines: stopping below 2 sigma agrees with
-    # what certify() decides.
-    drift = _drift(strategy, sigma)
-    return math.isfinite(_combined(strategy, sigma, drift, until=2.0 * sigma)[0])
-
-
-def _combined(strategy, sigma: float, drift: Drift, until: float | None = None):
-    """The smaller of the per-probe bound and the coupled one, and which one it was."""
-    from planner.certificate.coupled import coupled_gamma_of  # it imports this module
-
-    s = strategy
-    g = certified_gamma(s.dof_gradients, drift, s.eps, sigma, s.norm)
-    # The coupled bound costs a branch and bound: only where the first leaves room.
-    if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
-        c = coupled_gamma_of(s, sigma, drift, until=until, enough=s.gamma * (1.0 + COUPLED_ENOUGH))
-        if c < min(g, 2.0 * sigma):
-            return c, "coupled midpoint bound"
-    return g, "per-probe drift bound"
 
 
 def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:

@@ -35,6 +35,7 @@ import math
 
 from planner.core.units import convert
 from planner.errors import PlanError
+from planner.planar.strategy import plan
 
 __all__ = ["plan_certified", "SIGMA_SHRINK", "SIGMA_BISECTIONS"]
 
@@ -97,7 +98,7 @@ def plan_certified(part, sigma, eps, plan_fn=None, **options):
     'no sigma-valid plan certifies at sigma 0.5 mm; the largest sigma found that does is 0.4472 mm'
     """
     if plan_fn is None:
-        from planner.planar.strategy import plan as plan_fn  # the planner imports this layer
+        plan_fn = plan
 
     first = plan_fn(part, sigma, eps, **options)
     if first.certified:

@@ -78,6 +78,9 @@ import math
 
 import numpy as np
 
+from planner.certificate.arc_cells import ArcCellProbes
+from planner.certificate.arc_drift import _feature, probe_drift
+from planner.certificate.bound import rho_bound
 from planner.certificate.polytope import _ball_rows, _bounds_with, _widen
 from planner.core.displacement import norm_values, parse_norm
 from planner.core.interval import Interval
@@ -460,9 +463,6 @@ def coupled_gamma_of(
     >>> round(coupled_gamma_of(s, sigma=0.01), 6)  # no better than the ball's diameter
     0.02
     """
-    from planner.certificate.arc_cells import ArcCellProbes
-    from planner.certificate.arc_drift import _feature, probe_drift  # they import certificate
-
     s = strategy
     if tuple(getattr(s, "dofs", (0, 1, 2))) != (0, 1, 2):
         return math.inf
@@ -474,8 +474,6 @@ def coupled_gamma_of(
     idx = np.arange(len(probes)) if mask is None else np.flatnonzero(np.asarray(mask, bool))
     if not np.isfinite(drift.norm[idx]).all():
         return math.inf
-    from planner.certificate.bound import rho_bound
-
     rho = rho_bound(G[idx], drift.subset(idx), s.eps, sig, s.norm)
     line = [i for i in idx if _feature(s.part, probes[i]).kind == "line"]
     other = [i for i in idx if _feature(s.part, probes[i]).kind == "arc"]

@@ -4,7 +4,8 @@ The claim and its proof are those of :mod:`planner.certificate.bound` with weigh
 displacements ``w = (x, y, z, R r)`` in the 6-D sigma-ball B: the mean value theorem on
 each exact reading, a bound ``delta_k`` (and per-coordinate bounds ``E_kj``) on how far
 probe k's weighted gradient moves over B, and :func:`planner.certificate.bound.certified_gamma`
-(generic in the dimension) iterated down from B's diameter. Only the drift bound is new.
+(generic in the dimension) iterated down from B's diameter. Only the drift bound is new;
+:func:`planner.certificate.dispatch.certify` is the entry point for spatial plans too.
 
 The drift bound
 ---------------
@@ -55,12 +56,12 @@ import math
 
 import numpy as np
 
-from planner.certificate.bound import Certificate, Drift, certified_gamma
+from planner.certificate.bound import Drift
 from planner.certificate.surface import tube_drift_rows
 from planner.core.displacement import parse_norm
-from planner.spatial.probes import max_rotation, spatial_gradients, spatial_motion_bound
+from planner.spatial.probes import max_rotation, spatial_motion_bound
 
-__all__ = ["spatial_drift", "certify_spatial", "largest_closing_sigma_spatial"]
+__all__ = ["spatial_drift"]
 
 _WIDEN = 1.0 + 1e-9
 
@@ -120,76 +121,3 @@ def spatial_drift(mesh, starts, directions, contacts, normals, sigma: float, nor
     components[rows] = comps[rows]
     total[rows] = tot[rows]
     return Drift(components.reshape(k, 6), total)
-
-
-def _gamma(strategy, sigma: float) -> tuple[float, Drift]:
-    P = strategy.probes
-    args = [np.array([getattr(q, f) for q in P]) for f in ("start", "direction", "contact")]
-    normals = np.array([q.normal for q in P])
-    drift = spatial_drift(strategy.part, *args, normals, sigma, strategy.norm)
-    G = spatial_gradients(strategy.part.centroid, strategy.part.radius, args[2], args[1], normals)
-    return certified_gamma(G, drift, strategy.eps, sigma, strategy.norm), drift
-
-
-def largest_closing_sigma_spatial(strategy, steps: int = 30) -> float:
-    """The largest sigma (at most the plan's) at which the same probes certify; 0 if none.
-
-    Examples
-    --------
-    >>> from planner.spatial.mesh import Mesh
-    >>> from planner.spatial.strategy import plan_mesh
-    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
-    >>> largest_closing_sigma_spatial(s, steps=8)   # it closes at the plan's sigma: 0.5 (1 - 2^-8)
-    0.498046875
-    """
-    lo, hi = 0.0, strategy.sigma
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        if math.isfinite(_gamma(strategy, mid)[0]):
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def certify_spatial(strategy, sigma: float | None = None) -> Certificate:
-    """The certificate of a :class:`planner.spatial.strategy.SpatialStrategy`.
-
-    Parameters
-    ----------
-    strategy : SpatialStrategy
-    sigma : float, optional
-        Certify for a smaller ball (validity was proven for the plan's ball only).
-
-    Examples
-    --------
-    >>> from planner.spatial.mesh import Mesh
-    >>> from planner.spatial.strategy import plan_mesh
-    >>> s = plan_mesh(Mesh.builtin("block-pocket"), sigma=0.5, eps=0.025, method="greedy")
-    >>> c = certify_spatial(s)
-    >>> c.certified, c.gamma_certified == s.gamma_certified, c.gamma_certified >= s.gamma
-    (True, True, True)
-    """
-    sig = strategy.sigma if sigma is None else float(sigma)
-    if sig > strategy.sigma * (1 + 1e-12):
-        raise ValueError(f"cannot certify sigma {sig:g} above the plan's {strategy.sigma:g}")
-    g, drift = _gamma(strategy, sig)
-    units = strategy.part.units
-    if math.isfinite(g):
-        note = (
-            f"certified: pose error <= {g:.6g} {units} for the exact model over the "
-            f"6-D sigma-ball ({g / strategy.gamma:.4f} Gamma)"
-        )
-        return Certificate(g, True, drift, note)
-    best = largest_closing_sigma_spatial(strategy)
-    if best > 0:
-        why = f"the part is too small; it closes for sigma <= {best:.3g} {units}"
-    else:
-        # No smaller ball helps: the bound must end below the ball's diameter 2 sigma,
-        # and shrinking sigma shrinks that faster than it shrinks the gradients' drift.
-        why = (
-            f"no sigma up to {sig:g} closes (Gamma {strategy.gamma:.3g} {units} is not small "
-            "against the ball, or the probes' gradients drift too far over it)"
-        )
-    note = f"no finite-sigma certificate at sigma {sig:g} {units}: {why}"
-    return Certificate(math.inf, False, drift, note)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.certificate.bound import certify
+from planner.certificate.dispatch import certify
 from planner.core.displacement import gamma, motion_bound, parse_norm
 from planner.core.units import Length
 from planner.defaults import (

@@ -29,15 +29,13 @@ True
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from planner.certificate.bound import Certificate, Drift, certified_gamma
-from planner.certificate.spatial import certify_spatial, spatial_drift
+from planner.certificate.dispatch import certify
 from planner.core.displacement import gamma, parse_norm, rank
 from planner.defaults import (
     DEFAULT_EPS,
@@ -53,7 +51,6 @@ from planner.plans.run import run_cover
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
 from planner.spatial.dofs import (
     SPATIAL_DOF_NAMES,
-    dof_spec,
     parse_spatial_dofs,
     unobservable_error,
 )
@@ -114,7 +111,7 @@ class SpatialStrategy(PlanBase):
     def __post_init__(self) -> None:
         if self.certificate is None:
             t0 = time.perf_counter()
-            self.certificate = certify_spatial(self) if len(self.dofs) == 6 else _certify_dofs(self)
+            self.certificate = certify(self)
             self.timings["certificate"] = time.perf_counter() - t0
 
     dim = 3
@@ -228,30 +225,6 @@ def _checked_probe(mesh: Mesh, i: int, data: dict) -> SpatialProbe:
         )
     g = spatial_gradients(mesh.centroid, mesh.radius, contact[None], direction[None], n[None])[0]
     return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g)
-
-
-def _certify_dofs(strategy: SpatialStrategy) -> Certificate:
-    """The certificate over the planned coordinates only (the others taken as known, as
-    for planar ``--dofs``): the 6-D drift bounds restricted to the kept columns."""
-    dofs = list(strategy.dofs)
-    P = strategy.probes
-    starts, dirs, contacts, normals = (
-        np.array([getattr(q, f) for q in P]) for f in ("start", "direction", "contact", "normal")
-    )
-    sigma, norm = strategy.sigma, strategy.norm
-    full = spatial_drift(strategy.part, starts, dirs, contacts, normals, sigma, norm)
-    comps = full.components[:, dofs]
-    drift = Drift(comps, np.minimum(full.norm, np.sqrt((comps * comps).sum(axis=1))))
-    g = certified_gamma(strategy.dof_gradients, drift, strategy.eps, sigma, norm)
-    units, names = strategy.part.units, dof_spec(strategy.dofs)
-    if math.isfinite(g):
-        note = (
-            f"certified: pose error in {names} <= {g:.6g} {units} for the exact model over "
-            f"the sigma-ball ({g / strategy.gamma:.4f} Gamma), the other coordinates known"
-        )
-        return Certificate(g, True, drift, note)
-    note = f"no finite-sigma certificate for {names} at sigma {strategy.sigma:g} {units}"
-    return Certificate(math.inf, False, drift, note)
 
 
 def plan_mesh(
