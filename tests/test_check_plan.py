@@ -21,7 +21,10 @@ from planner.conveyor.plan import plan_conveyor
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import plan_mesh
 from planner.testing import (
+    check_contacts_and_gradients,
     check_drift_bound,
+    check_gamma_primal_dual,
+    check_json_round_trip,
     check_plan,
     check_probes_valid,
     dual_gamma,
@@ -160,3 +163,29 @@ def test_dual_gamma_agrees_with_the_qhull_oracle_and_the_vertices(kind, norm, re
     assert dual_gamma(G, s.eps, norm) == pytest.approx(gamma(G, s.eps, norm), rel=1e-7)
     if norm == "2":
         assert dual_gamma(G, s.eps) == pytest.approx(gamma_oracle(G, s.eps), rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def curved():
+    import pybullet_data
+
+    path = Path(pybullet_data.getDataPath()) / "differential" / "diff_leftshaft.stl"
+    return plan_mesh(Mesh.from_file(path, slivers="keep"), sigma=0.5, eps=0.025, method="greedy")
+
+
+def test_a_curved_mesh_plans_patch_probes_that_pass_every_check_but_the_round_trip(curved):
+    assert any(p.patch >= 0 for p in curved.probes)
+    check_probes_valid(curved)  # a patch probe may hit any triangle of its patch
+    check_contacts_and_gradients(curved)
+    check_gamma_primal_dual(curved)
+    check_drift_bound(curved)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="SpatialStrategy.from_json rebuilds every probe with patch -1 (planner/spatial/"
+    "strategy.py _checked_probe), so a curved mesh's patch probes come back as facet probes",
+)
+def test_a_curved_mesh_plan_keeps_its_patch_probes_through_json(curved):
+    check_json_round_trip(curved)

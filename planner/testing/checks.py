@@ -384,15 +384,16 @@ def check_gamma_primal_dual(plan) -> None:
 def _same_probes(name: str, v: PlanView, back: PlanView) -> None:
     if len(back.probes) != len(v.probes):
         raise AssertionError(f"{name}: {len(v.probes)} probes became {len(back.probes)}")
-    keys = ("facet", "face") if v.kind == "spatial" else ("edge",)
+    # A patch probe reads any triangle of its patch: losing the patch changes its target.
+    keys = ("facet", "face", "patch") if v.kind == "spatial" else ("edge",)
     R = v.part.radius
     for i, (p, q) in enumerate(zip(v.probes, back.probes, strict=True)):
-        if v.kind == "planar" and p.get("feature", -1) >= 0:  # -1: a probe-plan/1 file's
-            keys = ("edge", "feature")
-        for key in keys:
-            if p.get(key) != q.get(key):
+        # A probe-plan/1 file's probes have feature -1: the loader names their feature.
+        own = ("feature",) if v.kind == "planar" and p.get("feature", -1) >= 0 else ()
+        for key in keys + own:
+            if p.get(key, -1) != q.get(key, -1):  # -1: no patch (the key is left out)
                 raise AssertionError(
-                    f"{name}: probe {i}'s {key} {p.get(key)!r} came back as {q.get(key)!r}"
+                    f"{name}: probe {i}'s {key} {p.get(key, -1)!r} came back as {q.get(key, -1)!r}"
                 )
         for key in ("start", "direction", "contact", "gradient"):
             a, b = np.asarray(p[key], float), np.asarray(q[key], float)
