@@ -12,7 +12,14 @@ Examples
 
 from __future__ import annotations
 
-__all__ = ["PartError", "PlanError", "PlanKindError", "UnobservableError"]
+__all__ = [
+    "PartError",
+    "PlanError",
+    "PlanKindError",
+    "ParameterAdvice",
+    "MissingUnitsError",
+    "UnobservableError",
+]
 
 
 class PartError(ValueError):
@@ -76,11 +83,62 @@ class PlanKindError(PlanError):
         super().__init__(f"plan: a {kind} plan (schema {schema}), not {' or '.join(self.expected)}")
 
 
-class UnobservableError(PlanError):
-    """Motions of the part that no probe can observe, and the coordinates left to plan.
+class ParameterAdvice(Exception):
+    """Mixin of errors whose way out is another value of a named parameter.
 
-    The advice names the planners' parameter (``dofs='x,y'``); a caller with other
-    words for it (the command line's ``--dofs x,y``) spells it with :meth:`phrased`.
+    The message names the library's parameter (``units='mm'``); a caller with other
+    words for it (the command line's ``--units mm``) spells it with :meth:`phrased`.
+
+    Examples
+    --------
+    >>> e = MissingUnitsError("the drawing declares no units")
+    >>> str(e)
+    'the drawing declares no units: give units=UNIT (the unit its numbers are in)'
+    >>> e.phrased(lambda name, value: f"--{name} {value}")
+    'the drawing declares no units: give --units UNIT (the unit its numbers are in)'
+    >>> str(e.located("p.dxf")).split(":")[:2]
+    ['p.dxf', ' the drawing declares no units']
+    """
+
+    reason: str
+    parameter: str | None
+    value: str
+    advice: str
+
+    def _advise(self, reason: str, parameter: str | None, value: str, advice: str) -> str:
+        self.reason, self.parameter, self.value, self.advice = reason, parameter, value, advice
+        return self.phrased(lambda name, v: f"{name}={v}" if v.isupper() else f"{name}={v!r}")
+
+    def located(self, where: str):
+        """The same error, its message led by ``where`` (a file name), fields kept."""
+        self.reason = f"{where}: {self.reason}"
+        self.args = (f"{where}: {self}",)
+        return self
+
+    def phrased(self, spell) -> str:
+        """The message, with ``spell(parameter, value)`` naming the way out."""
+        if self.parameter is None:
+            return self.reason
+        return f"{self.reason}{self.advice.format(spell(self.parameter, self.value))}"
+
+
+class MissingUnitsError(ParameterAdvice, PartError):
+    """A part file whose numbers carry no unit: the caller must say which.
+
+    Examples
+    --------
+    >>> isinstance(MissingUnitsError("no units"), PartError), MissingUnitsError("x").parameter
+    (True, 'units')
+    """
+
+    def __init__(self, reason: str):
+        super().__init__(
+            self._advise(reason, "units", "UNIT", ": give {} (the unit its numbers are in)")
+        )
+
+
+class UnobservableError(ParameterAdvice, PlanError):
+    """Motions of the part that no probe can observe, and the coordinates left to plan.
 
     Attributes
     ----------
@@ -102,13 +160,9 @@ with dofs='x,y'"
 
     def __init__(self, motions: tuple, observable: tuple):
         self.motions, self.observable = tuple(motions), tuple(observable)
-        super().__init__(self.phrased(lambda name, value: f"{name}={value!r}"))
-
-    def phrased(self, spell) -> str:
-        """The message, with ``spell(parameter, value)`` naming the way out."""
         names = list(self.motions)
         what = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
-        text = f"{what} {'is' if len(names) == 1 else 'are'} not observable by any probe"
-        if self.observable:
-            text += f"; plan the other coordinates with {spell('dofs', ','.join(self.observable))}"
-        return text
+        reason = f"{what} {'is' if len(names) == 1 else 'are'} not observable by any probe"
+        parameter = "dofs" if self.observable else None
+        advice = "; plan the other coordinates with {}"
+        super().__init__(self._advise(reason, parameter, ",".join(self.observable), advice))

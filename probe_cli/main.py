@@ -284,4 +284,4 @@ def _one_line(exc: BaseException) -> str:
 
 def _flag(parameter: str, value: str) -> str:
     """A library parameter and value as this command line's option: ``--dofs x,y``."""
-    return f"--{parameter.replace('_', '-')} {value}"
+    return f"--{parameter.replace('_', '-')} {value}".rstrip()

@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 
 from planner import Part, plan
 from planner.core.units import INSUNITS, MM_PER_UNIT, Length, convert, dxf_units, parse_length
-from planner.errors import PartError, PlanError
+from planner.errors import MissingUnitsError, PartError, UnobservableError
 from planner.io.dxf import join_loops
 
 CAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d"
@@ -160,9 +160,22 @@ def test_unitless_drawing_without_measurement_asks_for_units(tmp_path):
     _plate(doc.modelspace())
     del doc.header["$MEASUREMENT"]
     path = _save(doc, tmp_path / "p.dxf")
-    with pytest.raises(PartError, match="declares no units.*--units"):
+    with pytest.raises(MissingUnitsError, match="declares no units.*give units=UNIT"):
         Part.from_file(path)
     assert Part.from_file(path, units="in").units == "in"
+
+
+def test_the_command_line_asks_for_units_with_its_flag(tmp_path, capsys):
+    from probe_cli import main
+
+    doc = ezdxf.new(units=0)
+    _plate(doc.modelspace())
+    del doc.header["$MEASUREMENT"]
+    path = _save(doc, tmp_path / "p.dxf")
+    assert main(["plan", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.endswith("give --units UNIT (the unit its numbers are in)\n"), err
+    assert str(path) in err and err.count("\n") == 1
 
 
 # -- blocks and gaps ------------------------------------------------------------------
@@ -234,8 +247,9 @@ def test_a_circle_is_one_arc_not_a_polygon(tmp_path):
 
 def test_disc_rotation_is_said_not_invented(tmp_path):
     p = Part.from_file(_disc(tmp_path))
-    with pytest.raises(PlanError, match=r"leaves rotation \(theta\) unconstrained.*--dofs"):
+    with pytest.raises(UnobservableError, match=r"rotation \(theta\) .* not observable") as e:
         plan(p)
+    assert e.value.observable == ("x", "y")
     s = plan(p, dofs="xy")
     assert s.dofs == (0, 1) and s.dof_gradients.shape[1] == 2
     # Radial probes on a disc: translation only, Gamma near the axis-pair value.
@@ -249,7 +263,7 @@ def test_dofs_in_the_command_line(tmp_path, capsys):
     path = _disc(tmp_path)
     assert main(["plan", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "--dofs" in err and err.count("\n") == 1
+    assert "plan the other coordinates with --dofs x,y" in err and err.count("\n") == 1
     assert main(["plan", str(path), "--dofs", "xy", "--json", "-"]) == 0
     out = capsys.readouterr().out
     import json
@@ -292,7 +306,7 @@ def test_svg_bezier_outline_and_holes(tmp_path):
 
 def test_svg_without_physical_size_needs_units(tmp_path):
     path = _svg(tmp_path, '<rect x="0" y="0" width="30" height="20"/>', size="")
-    with pytest.raises(PartError, match="no physical size.*--units"):
+    with pytest.raises(MissingUnitsError, match="no physical size.*give units=UNIT"):
         Part.from_file(path)
     p = Part.from_file(path, units="in")
     assert p.units == "in" and p.area == pytest.approx(600, rel=1e-9)

@@ -237,3 +237,15 @@ def test_an_output_that_is_the_input_file_is_refused_and_the_input_kept(tmp_path
         assert "is the part file itself: it would be overwritten" in err and err.count("\n") == 1
         assert part.read_text() == text
     assert main(["plan", str(part), "--json", str(tmp_path / "plan.json")]) == 0
+
+
+def test_a_conveyor_layout_given_to_plan_names_the_flag_that_reads_it(tmp_path, capsys):
+    stored = tmp_path / "belt.json"
+    assert main(["plan", "rectangle", "--conveyor", "30", "--json", str(stored)]) == 0
+    capsys.readouterr()
+    assert main(["plan", "--plan", str(stored)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"probe: error: {stored}: a conveyor layout (schema probe-plan-conveyor/1): "
+        "give --conveyor 30 to read it"
+    ]

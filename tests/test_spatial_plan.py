@@ -16,7 +16,7 @@ from planner.certificate.bound import certified_gamma
 from planner.certificate.spatial import spatial_drift
 from planner.core.displacement import gamma, gamma_dual, vertices, witness
 from planner.cover import CoverProblem, best_with_k, solve
-from planner.errors import PlanError
+from planner.errors import PlanError, UnobservableError
 from planner.spatial.mesh import Mesh
 from planner.spatial.probes import spatial_candidates
 from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_mesh
@@ -344,11 +344,11 @@ def test_an_unobservable_spin_is_named_and_dofs_plan_the_rest(monkeypatch):
     mesh = Mesh.builtin("stepped-shaft")
     cands = _spinning_candidates(mesh)
     monkeypatch.setattr(sp, "spatial_candidates", lambda *a, **k: cands)
-    with pytest.raises(PlanError) as info:
+    with pytest.raises(UnobservableError) as info:
         plan_mesh(mesh, sigma=0.5, eps=EPS)
     assert str(info.value) == (
         "rotation about the axis (0, 0, 1) through the centroid is not observable by any "
-        "probe; plan the other coordinates with --dofs x,y,z,rx,ry"
+        "probe; plan the other coordinates with dofs='x,y,z,rx,ry'"
     )
     s = plan_mesh(mesh, sigma=0.5, eps=EPS, norm="inf", dofs="x,y,z,rx,ry", method="exact")
     assert s.dofs == (0, 1, 2, 3, 4) and s.to_dict()["dofs"] == ["x", "y", "z", "rx", "ry"]

@@ -218,11 +218,17 @@ def test_stored_claims_the_probes_contradict_are_refused():
 
 def test_a_conveyor_layout_given_as_a_plan_says_what_it_is():
     # Found by review: "expected schema 'probe-plan/1' or 'probe-plan/2'" for the tool's
-    # own conveyor output.
+    # own conveyor output. The library says what the file is in fields; the CLI phrases
+    # the advice with its flag (probe_cli.plans).
     from planner.conveyor.io import conveyor_plan_to_json
-    from planner.conveyor.plan import plan_conveyor
-    from planner.planar.strategy import load_plan
+    from planner.conveyor.plan import ConveyorPlan, plan_conveyor
+    from planner.errors import PlanKindError
+    from planner.kinds import PLANAR, SPATIAL, load_plan
 
     layout = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
-    with pytest.raises(PlanError, match="a conveyor layout .* give --conveyor 30 on the"):
-        load_plan(conveyor_plan_to_json(layout))
+    with pytest.raises(PlanKindError, match="a conveyor plan .* not planar or spatial") as e:
+        load_plan(conveyor_plan_to_json(layout), kinds=(PLANAR, SPATIAL))
+    assert e.value.kind == "conveyor" and e.value.details == {"direction_deg": 30.0}
+    assert "--" not in str(e.value)
+    back = load_plan(conveyor_plan_to_json(layout))  # every kind by default
+    assert isinstance(back, ConveyorPlan) and back.count == layout.count

@@ -238,7 +238,7 @@ class Length(float):
         if canonical_unit(units) is None:
             raise PartError(
                 f"the part's units {units!r:.40} are not a known length unit: "
-                f"give {float(self):g} without a unit, or load the part with --units"
+                f"give {float(self):g} without a unit, or load the part in a known unit"
             )
         return convert(float(self), self.unit, units)
 

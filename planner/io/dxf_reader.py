@@ -53,7 +53,7 @@ from scipy.spatial import cKDTree
 
 from planner.core.units import canonical_unit, convert, dxf_units
 from planner.defaults import DXF_CHORD_TOLERANCE
-from planner.errors import PartError
+from planner.errors import MissingUnitsError, PartError
 from planner.io.records import Drawing
 from planner.messages import one_line
 from planner.planar.outline import MAX_COORDINATE, as_vertex_array, signed_area
@@ -132,9 +132,7 @@ def _units(declared: str | None, requested: str | None) -> str:
     if declared is not None:
         return declared
     if requested is None:
-        raise PartError(
-            "the drawing declares no units ($INSUNITS 0 and no $MEASUREMENT): give --units"
-        )
+        raise MissingUnitsError("the drawing declares no units ($INSUNITS 0 and no $MEASUREMENT)")
     return canonical_unit(requested)  # type: ignore[return-value]
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planner.core.units import canonical_unit
-from planner.errors import PartError
+from planner.errors import ParameterAdvice, PartError
 from planner.io.dxf_reader import read_dxf
 from planner.io.meshes import MESH_SUFFIXES as _MESH
 from planner.io.meshes import read_mesh
@@ -150,5 +150,7 @@ def read(
         raise PartError(f"{show}: unknown length unit {units!r:.40}")
     try:
         return fmt.reader(path, units=units, chord_tolerance=chord_tolerance)
+    except ParameterAdvice as exc:  # keep its fields: the caller phrases the advice
+        raise exc.located(show) from None
     except PartError as exc:
         raise PartError(f"{show}: {exc}") from None

@@ -34,7 +34,7 @@ import numpy as np
 
 from planner.core.units import canonical_unit, convert
 from planner.defaults import DXF_CHORD_TOLERANCE
-from planner.errors import PartError
+from planner.errors import MissingUnitsError, PartError
 from planner.io.dxf_reader import drawing_from_pieces
 from planner.io.records import Drawing
 
@@ -105,9 +105,8 @@ def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None
         file_units = "mm"
         scale = _MM_PER[sized] / float(Length(f"1{sized}").value(ppi=96.0))
     elif units is None:
-        raise PartError(
-            "the SVG declares no physical size (width/height in mm, cm, in, pt or pc): "
-            "give --units for its user units"
+        raise MissingUnitsError(
+            "the SVG declares no physical size (width/height in mm, cm, in, pt or pc)"
         )
     else:
         file_units, scale = canonical_unit(units), 1.0
