@@ -13,6 +13,11 @@ longer earlier run left beyond them stay in ``trials.csv`` but are not counted.
 
 The pieces: :mod:`sim.executors` (where trials run), :mod:`sim.records` (the CSV),
 :mod:`sim.summary` (the summary), :mod:`sim.plots` (the figures).
+
+A campaign runs probe plans (planar and spatial) and other worlds through the same
+pieces: a conveyor layout is a :class:`sim.conveyor.ConveyorWorld`, whose trial
+function is :class:`sim.conveyor.ConveyorRunner` and whose verdict on a row
+(:meth:`~sim.conveyor.ConveyorWorld.trial_flags`) is what resumed rows are held to.
 """
 
 from __future__ import annotations
@@ -125,7 +130,9 @@ def chunk_size(
     return max(1, min(most, size))
 
 
-def _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed) -> None:
+def _check_args(
+    trials, workers, chunk, executor, mode, estimator, pose, seed, modes=MODES, poses=POSE_MODES
+) -> None:
     def positive_int(name, v):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise SimError(f"{name} must be a positive integer, got {v!r}")
@@ -138,9 +145,9 @@ def _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed) -
         raise SimError(f"seed must be a non-negative integer, got {seed!r}")
     for name, value, allowed in [
         ("executor", executor, EXECUTORS),
-        ("mode", mode, MODES),
+        ("mode", mode, modes),
         ("estimator", estimator, ESTIMATORS),
-        ("pose", pose, POSE_MODES),
+        ("pose", pose, poses),
     ]:
         if value not in allowed:
             raise SimError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
@@ -152,7 +159,7 @@ def run_campaign(
     out_dir: str | Path,
     seed: int = 0,
     noise: NoiseModel | None = None,
-    mode: str = "swept",
+    mode: str | None = None,
     estimator: str = "consistent",
     workers: int = 1,
     progress: bool = True,
@@ -166,6 +173,12 @@ def run_campaign(
     Parameters
     ----------
     strategy : Strategy
+        A planar or spatial plan, or another world the campaign runs the same way: an
+        object that also has ``world`` (its name, in ``campaign.json``), ``modes`` and
+        ``poses`` (what it runs), ``rays_per_trial`` (what sizes chunks),
+        ``trial_flags(block)`` (its verdict on a row, which resumed rows are held to),
+        ``summary_extras(acc, noise)`` and ``runner(noise, estimator)``
+        (:class:`sim.conveyor.ConveyorWorld`).
     trials : int
     out_dir : str or Path
     seed : int
@@ -173,7 +186,8 @@ def run_campaign(
         ``SeedSequence(seed).spawn(n)[i]``.
     noise : NoiseModel, optional
         Default: uniform in [-eps, eps].
-    mode : {"swept", "binary"}
+    mode : {"swept", "binary"}, optional
+        Default: the world's first (``swept`` for a probe plan, ``scan`` for a conveyor).
     estimator : str
     workers : int
         Processes (local pool, or the Dask LocalCluster's workers).
@@ -220,7 +234,13 @@ def run_campaign(
     ...
     sim.errors.SimError: ... holds trials with other seed: use another --out
     """
-    _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed)
+    modes = getattr(strategy, "modes", MODES)
+    mode = modes[0] if mode is None else mode
+    poses = getattr(strategy, "poses", POSE_MODES)
+    _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed, modes, poses)
+    world = getattr(strategy, "world", None)
+    # A probe plan's rays are its probes; another world says how many a trial casts.
+    rays = getattr(strategy, "rays_per_trial", strategy.count)
     seed, trials = int(seed), int(trials)
     noise = noise or NoiseModel(strategy.eps)
     out = Path(out_dir)
@@ -238,17 +258,20 @@ def run_campaign(
     acc = SummaryAccumulator(probes=strategy.count)
     new = 0
     t0 = time.perf_counter()
-    with TrialLog(out / "trials.csv", trials, fields_for(pose_dim(strategy)), acc.add) as log:
+    flags = getattr(strategy, "trial_flags", None)
+    fields = fields_for(pose_dim(strategy))
+    with TrialLog(out / "trials.csv", trials, fields, acc.add, flags) as log:
         todo = log.remaining()
         batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
-        init = WorkerInit(plan_json, tuple(sorted(noise.settings().items())), mode, estimator, pose)
+        noise_items = tuple(sorted(noise.settings().items()))
+        init = WorkerInit(plan_json, noise_items, mode, estimator, pose, world or "probe")
         bar = _progress(todo, progress)
         try:
             with open_executor(executor, workers, address, init) as run:
                 # A scheduler of its own (--dask-address) has as many workers as it has.
                 n = getattr(run, "workers", workers)
                 cost = trial_cost(mode, pose, strategy.count)
-                size = chunk or chunk_size(strategy.count, todo, n, batches, cost)
+                size = chunk or chunk_size(rays, todo, n, batches, cost)
                 # Index arrays, not lists: Dask walks a list argument element by element
                 # (20,000 calls on 20,000 trials, ~0.1 s of client CPU); an array is one piece.
                 chunks = log.todo_chunks(size)

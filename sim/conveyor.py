@@ -30,6 +30,22 @@ explains, counts as a violation too. A ``bias`` is added to every reading after 
 scans (a fault injected on purpose, as ``--bias`` in :class:`sim.beams.NoiseModel`), so
 that one can see the verdict fail.
 
+The campaign runs it as its other worlds (:func:`sim.campaign.run_campaign`): a
+:class:`ConveyorWorld` is the plan as the campaign sees it (its JSON, its bound, its
+verdict per row, its summary keys) and a :class:`ConveyorRunner` its trial function,
+one per worker. Trial i draws its true pose, then its scan phase, then its jitter from
+its own stream (child i of ``SeedSequence(seed)``), so its row does not depend on the
+workers, the executor or the chunks. Its row has the campaign's columns
+(:data:`sim.trial.CSV_FIELDS`): ``gamma`` is Gamma of the readings at ``eps_used``,
+``gamma_certified`` the bound, ``model_gap`` the largest |reading - exact reading|,
+``outside_noise`` a reading error above ``eps_used``, ``missing`` every reading of a
+trial whose beams saw other crossings than the plan's, and ``violation`` an error above
+the bound (within 1e-9 relative) or an inconsistent or mismatched trial
+(:meth:`ConveyorWorld.trial_flags`). With ``noise="adversarial"`` the readings are
+the thesis's adversary's (:func:`planner.estimation.adversary.adversary`): within
+``eps_used`` of the exact readings, the worst a scan timing the bound allows could
+give, with the estimate as far from the truth as S lets it be.
+
 Examples
 --------
 >>> from planner import Part
@@ -43,28 +59,47 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
 from planner.certificate.bound import certify_probes
 from planner.conveyor.beams import belt_axes
+from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
 from planner.conveyor.plan import ConveyorPlan
-from planner.core.displacement import motion_bound, norm_values
+from planner.core.displacement import gamma, motion_bound, norm_values, witness
 from planner.core.pose import weighted
+from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
 from planner.planar.raycast import sample_ball
 from planner.planar.reading_model import ReadingModel
+from sim.beams import NoiseModel
 from sim.errors import SimError
 from sim.scene import Scene, prism_mesh
+from sim.seeding import spawned_generators
+from sim.trial import POSE_COLUMNS, TrialBlock, fields_for, uniform_poses
 
 __all__ = [
     "ConveyorValidation",
+    "ConveyorWorld",
+    "ConveyorRunner",
     "validate_conveyor",
     "scan_readings",
     "ray_slack",
     "RAY_SLACK_FACTOR",
+    "WORLD",
+    "NOISE_KINDS",
+    "BOUND_RTOL",
 ]
+
+#: The campaign's name for this world (``campaign.json``, ``summary.json``).
+WORLD = "conveyor"
+#: The noise kinds a conveyor campaign runs: the scans as read, or the adversary's.
+NOISE_KINDS = ("uniform", "adversarial")
+#: An error within this relative excess of the bound is not a violation (rounding).
+BOUND_RTOL = 1e-9
 
 #: Bullet's relative edge tolerance, with a margin (module docstring).
 RAY_SLACK_FACTOR = 1.05e-4
@@ -175,10 +210,42 @@ def _timing(plan: ConveyorPlan) -> tuple[float, float, float, float | None]:
     return float(t["speed"]), float(t["scan_rate"]), float(t.get("jitter") or 0.0), t.get("encoder")
 
 
+def _scans(plan: ConveyorPlan) -> np.ndarray:
+    """The scan numbers j of a pass: from the beam row ahead of the part to behind it."""
+    speed, rate, _, _ = _timing(plan)
+    part = plan.part
+    b, _ = belt_axes(plan.direction_deg)
+    along = part.vertices @ b
+    h = motion_bound(plan.sigma, plan.norm)
+    margin = 2.0 * h + 2.0 * speed / rate + 0.01 * part.radius
+    # X runs from the beam row ahead of the part to behind it (trace o a - X b).
+    j0 = math.floor((-(along.max() + margin)) * rate / speed)
+    j1 = math.ceil((-(along.min() - margin)) * rate / speed)
+    return np.arange(j0, j1 + 1)
+
+
+def _draw_timing(rng, trials: int, scans: int, jitter: float) -> tuple[np.ndarray, np.ndarray]:
+    """Scan phases (B,) and jitters (B, S): from one generator for all trials, or from
+    each trial's own (a sequence of B generators: a campaign's per-trial streams)."""
+    if isinstance(rng, np.random.Generator):
+        phase = rng.random(trials)
+        e = rng.uniform(-jitter, jitter, size=(trials, scans)) if jitter > 0 else None
+    else:
+        if len(rng) != trials:
+            raise SimError(f"{len(rng)} generators for {trials} poses")
+        phase = np.array([g.random() for g in rng])
+        e = np.array([g.uniform(-jitter, jitter, scans) for g in rng]) if jitter > 0 else None
+    return phase, np.zeros((trials, scans)) if e is None else e.reshape(trials, scans)
+
+
 def scan_readings(
-    plan: ConveyorPlan, scene: Scene, poses: np.ndarray, rng: np.random.Generator
+    plan: ConveyorPlan, scene: Scene, poses: np.ndarray, rng
 ) -> tuple[np.ndarray, np.ndarray]:
     """Quantised readings of the plan's beams for each true pose.
+
+    ``rng`` is one generator, which draws every pose's scan phase and then every jitter,
+    or one generator per pose (a campaign's per-trial streams), each drawing its pose's
+    phase and then its jitters.
 
     Returns
     -------
@@ -220,16 +287,9 @@ def scan_readings(
     b, a = belt_axes(plan.direction_deg)
     poses = np.atleast_2d(np.asarray(poses, float))
     B, nb = len(poses), len(plan.beams)
-    along = part.vertices @ b
-    h = motion_bound(plan.sigma, plan.norm)
-    margin = 2.0 * h + 2.0 * speed / rate + 0.01 * part.radius
-    # X runs from the beam row ahead of the part to behind it (trace o a - X b).
-    j0 = math.floor((-(along.max() + margin)) * rate / speed)
-    j1 = math.ceil((-(along.min() - margin)) * rate / speed)
-    scans = np.arange(j0, j1 + 1)
-    phase = rng.random(B)
+    scans = _scans(plan)
+    phase, e = _draw_timing(rng, B, len(scans), jitter)
     t = (scans[None, :] + phase[:, None]) / rate  # (B, S) stamps' times
-    e = rng.uniform(-jitter, jitter, size=t.shape) if jitter > 0 else np.zeros(t.shape)
     x_act = speed * (t + e)
     stamp = speed * t
     if encoder:
@@ -268,14 +328,337 @@ def scan_readings(
     return out, matched
 
 
+class ConveyorWorld:
+    """A conveyor plan as :func:`sim.campaign.run_campaign` runs it: a campaign's world.
+
+    What the campaign asks of a plan, for a conveyor: its JSON (``plan.json``, and
+    what each worker rebuilds it from), its readings and pose, the bound each trial is
+    held to (the certificate at ``eps_used``), its verdict on a row
+    (:meth:`trial_flags`), its runner (:meth:`runner`) and its summary keys
+    (:meth:`summary_extras`). The plan is the JSON's, read back, in the parent as in
+    every worker, so that all compute the same numbers to the bit.
+
+    Parameters
+    ----------
+    plan : ConveyorPlan
+        Made with ``speed`` and ``scan_rate`` (and a known speed).
+
+    Attributes
+    ----------
+    plan : ConveyorPlan
+    eps_used, ray_slack, bound : float
+        The plan's eps plus the slack; Bullet's ray slack along the beams; the
+        certificate at ``eps_used`` (``inf`` if it does not close).
+    eps, gamma, gamma_certified : float
+        ``eps_used``; Gamma of the readings at it; ``bound``.
+    model : ReadingModel
+    rays_per_trial : int
+        Scans per pass times beams (what sizes the campaign's chunks).
+
+    Raises
+    ------
+    SimError
+        A plan without timing, or with an unknown belt speed.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> w = ConveyorWorld(plan)
+    >>> w.world, w.count, w.dim, bool(w.eps_used > plan.eps), bool(w.bound >= w.gamma)
+    ('conveyor', 4, 2, True, True)
+    >>> ConveyorWorld.from_json(w.to_json()).bound == w.bound, w.rays_per_trial > w.count
+    (True, True)
+    """
+
+    world = WORLD
+    dim = 2
+    #: The campaign's beam modes (the beams are sampled by scans) and pose modes.
+    modes = ("scan",)
+    poses = ("uniform",)
+
+    def __init__(self, plan: ConveyorPlan) -> None:
+        _timing(plan)
+        self._json = conveyor_plan_to_json(plan)
+        plan = self.plan = conveyor_plan_from_json(self._json)
+        part = plan.part
+        with Scene(part, table=False) as scene:
+            fuzz = ray_slack(part, scene.thickness)
+        P = plan.probes
+        slope = min(abs(float(p.normal @ p.direction)) for p in P)
+        self.eps_used = plan.eps + fuzz / slope
+        self.ray_slack = self.eps_used - plan.eps
+        self.model = ReadingModel(
+            part, [p.start for p in P], [p.direction for p in P], [p.edge for p in P]
+        )
+        m = self.model
+        self.bound = certify_probes(
+            part, m.starts, m.dirs, m.edges, self.eps_used, plan.sigma, plan.norm
+        )
+        self.gradients = plan.gradients
+        self.gamma = float(gamma(self.gradients, self.eps_used, plan.norm))
+        self.rays_per_trial = len(_scans(plan)) * len(plan.beams)
+
+    @classmethod
+    def from_json(cls, text: str) -> ConveyorWorld:
+        """The world of a ``probe-plan-conveyor/1`` text (:meth:`to_json`)."""
+        return cls(conveyor_plan_from_json(text))
+
+    def to_json(self) -> str:
+        """The plan's ``probe-plan-conveyor/1`` JSON."""
+        return self._json
+
+    @property
+    def part(self):
+        """The plan's part."""
+        return self.plan.part
+
+    @property
+    def sigma(self) -> float:
+        """The plan's sigma."""
+        return self.plan.sigma
+
+    @property
+    def norm(self) -> str:
+        """The plan's norm."""
+        return self.plan.norm
+
+    @property
+    def eps(self) -> float:
+        """The eps every reading is held to: ``eps_used``."""
+        return self.eps_used
+
+    @property
+    def count(self) -> int:
+        """Readings per trial (every crossing of every beam)."""
+        return len(self.plan.probes)
+
+    @property
+    def gamma_certified(self) -> float:
+        """The bound every trial is held to."""
+        return self.bound
+
+    @property
+    def certified(self) -> bool:
+        """True when the bound closed."""
+        return math.isfinite(self.bound)
+
+    @property
+    def certificate(self) -> SimpleNamespace:
+        """What the summary says of the certificate (its ``note``)."""
+        note = None if self.certified else "no finite certificate at eps_used"
+        return SimpleNamespace(note=note)
+
+    def witness(self):
+        """The vertex of S at ``eps_used`` that attains Gamma (drawn in the error plot)."""
+        return witness(self.gradients, self.eps_used, self.part.radius, self.norm)
+
+    def runner(self, noise: NoiseModel, estimator: str = "consistent") -> ConveyorRunner:
+        """A runner of this world's trials (it owns a pybullet scene: close it)."""
+        return ConveyorRunner(self, noise, estimator)
+
+    def noise(self, kind: str = "uniform", bias: float = 0.0) -> NoiseModel:
+        """The campaign's noise settings: ``kind`` and ``bias`` at ``eps_used``."""
+        return NoiseModel(self.eps_used, kind, float(bias))
+
+    @staticmethod
+    def trial_flags(block: TrialBlock) -> tuple[np.ndarray, np.ndarray]:
+        """The ``ratio`` and ``violation`` columns a block's own numbers imply.
+
+        ``ratio`` is ``error / gamma``; a violation is an error above the bound (within
+        :data:`BOUND_RTOL`), a NaN error, or a trial that is not ``consistent`` (no pose
+        explains its readings, or its beams saw other crossings): the conveyor's
+        verdict, which a resumed campaign holds the rows on disk to.
+
+        Examples
+        --------
+        >>> from sim.trial import CSV_FIELDS
+        >>> cols = {k: np.zeros(3) for k in CSV_FIELDS}
+        >>> cols.update(error=[0.5, 0.5, 2.0], gamma=[1.0] * 3, gamma_certified=[1.1] * 3)
+        >>> cols.update(consistent=[True, False, True])
+        >>> ratio, bad = ConveyorWorld.trial_flags(TrialBlock(cols))
+        >>> ratio.tolist(), bad.tolist()
+        ([0.5, 0.5, 2.0], [False, True, True])
+        """
+        error, bound = block["error"], block["gamma_certified"]
+        g = block["gamma"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.isfinite(g) & (g > 0), error / g, np.nan)
+            over = np.isfinite(bound) & ~(error <= bound * (1.0 + BOUND_RTOL))
+        return ratio, over | ~block["consistent"]
+
+    def summary_extras(self, acc, noise: NoiseModel) -> dict:
+        """The conveyor's keys of ``summary.json``, beside ``probe-validate/1``'s."""
+
+        def num(x):
+            return float(x) if x is not None and math.isfinite(x) else None
+
+        held = "gamma_certified" if self.certified else "none (no finite certificate)"
+        return {
+            "world": WORLD,
+            "held_to": held,
+            "bound": num(self.bound),
+            "eps": self.plan.eps,
+            "eps_used": self.eps_used,
+            "ray_slack": self.ray_slack,
+            "bias": noise.bias,
+            "mismatched": acc.incomplete,
+            "max_error": num(acc.max_error),
+            "max_reading_error": acc.stats()["max_model_gap"],
+        }
+
+    def plot(self, path) -> None:
+        """Draw the layout (``plan.png``)."""
+        from planner.conveyor.plot import plot_conveyor
+
+        plot_conveyor(self.plan, path)
+
+
+class ConveyorRunner:
+    """Runs trials of one :class:`ConveyorWorld` in one pybullet scene (one per worker).
+
+    Parameters
+    ----------
+    world : ConveyorWorld
+    noise : NoiseModel
+        ``kind`` uniform (the readings as scanned, plus ``bias``) or adversarial.
+    estimator : str
+
+    Raises
+    ------
+    SimError
+        Another noise kind, or a dropout (every scan is read).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> world = ConveyorWorld(plan)
+    >>> runner = world.runner(world.noise())
+    >>> block = runner.run_block([0, 1], spawned_generators(0, [0, 1]))
+    >>> block["trial"].tolist(), block["violation"].tolist(), block["missing"].tolist()
+    ([0, 1], [False, False], [0, 0])
+    >>> bool((block["model_gap"] <= world.eps_used).all())
+    True
+    >>> runner.close()
+    >>> world.runner(NoiseModel(0.1, "gaussian"))
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: conveyor noise must be one of uniform, adversarial, got 'gaussian'
+    """
+
+    def __init__(self, world: ConveyorWorld, noise: NoiseModel, estimator: str = "consistent"):
+        if noise.kind not in NOISE_KINDS:
+            raise SimError(
+                f"conveyor noise must be one of {', '.join(NOISE_KINDS)}, got {noise.kind!r}"
+            )
+        if noise.dropout:
+            raise SimError("conveyor trials read every scan: no dropout")
+        self.world = self.strategy = world
+        self.noise = noise
+        self.estimator = estimator
+        self.fields = fields_for(world.dim)
+        self.names = POSE_COLUMNS[world.dim]
+        self.scene = Scene(world.part, table=False)
+        self._witness = None
+
+    @property
+    def rays_per_trial(self) -> int:
+        """Rays one trial casts (the campaign's chunks are a ray batch of them)."""
+        return self.world.rays_per_trial
+
+    def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        """True poses (B, 3), uniform in the sigma-ball, one from each stream."""
+        w = self.world
+        return uniform_poses(rngs, w.sigma, w.part.radius, w.norm, w.dim)
+
+    def run_block(
+        self, indices: Sequence[int], rngs: Sequence[np.random.Generator], poses=None
+    ) -> TrialBlock:
+        """Run trials ``indices``, trial b on ``rngs[b]``: its pose (unless ``poses``
+        gives them), then its scan phase and jitters. The scans of the block go to
+        pybullet in ray batches of at most ``_TRIALS_PER_GROUP`` trials."""
+        w, plan = self.world, self.world.plan
+        rngs = list(rngs)
+        truths = self.draw_poses(rngs) if poses is None else np.asarray(poses, float)
+        truths = truths.reshape(-1, len(self.names))
+        B, k = len(truths), w.count
+        readings = np.full((B, k), np.nan)
+        matched = np.zeros(B, bool)
+        for lo in range(0, B, _TRIALS_PER_GROUP):
+            hi = min(lo + _TRIALS_PER_GROUP, B)
+            readings[lo:hi], matched[lo:hi] = scan_readings(
+                plan, self.scene, truths[lo:hi], rngs[lo:hi]
+            )
+        exact = w.model.readings(truths)
+        est = np.full((B, len(self.names)), np.nan)
+        consistent = np.zeros(B, bool)  # a mismatched trial has no estimate
+        if self.noise.kind == "adversarial":
+            readings[matched], est[matched], consistent[matched] = self._adversary(
+                truths[matched], exact[matched]
+            )
+        else:
+            # After the scans, so the draws (and every unbiased number) stay the seed's.
+            readings = readings + self.noise.bias
+            if matched.any():
+                e = estimate_batch(
+                    w.model, readings[matched], w.eps_used, w.norm, self.estimator,
+                    sigma=w.sigma, gamma=False,
+                )  # fmt: skip
+                est[matched], consistent[matched] = e.poses, e.consistent
+        gaps = np.where(matched, np.abs(readings - exact).max(axis=1, initial=0.0), np.nan)
+        errors = norm_values(weighted(est - truths, w.part.radius), w.norm)
+        cols = {"trial": np.asarray(indices, np.int64)}
+        cols.update({f"{c}_true": truths[:, i] for i, c in enumerate(self.names)})
+        cols.update({f"{c}_est": est[:, i] for i, c in enumerate(self.names)})
+        cols.update(
+            error=errors,
+            gamma=np.full(B, w.gamma),
+            ratio=np.zeros(B),
+            consistent=consistent,
+            gamma_certified=np.full(B, w.bound),
+            outside_noise=np.nan_to_num(gaps, nan=0.0) > w.eps_used,
+            violation=np.zeros(B, bool),
+            missing=np.where(matched, 0, k),
+            model_gap=gaps,
+        )
+        block = TrialBlock(cols, self.fields)
+        block.columns["ratio"], block.columns["violation"] = w.trial_flags(block)
+        return block
+
+    def _adversary(self, truths: np.ndarray, exact: np.ndarray):
+        """Readings within ``eps_used`` of the exact ones, and the estimate that explains
+        them as far from the truth as S allows (the thesis's adversary)."""
+        w = self.world
+        if not len(truths):
+            return exact, np.zeros((0, 3)), np.zeros(0, bool)
+        if self._witness is None:
+            try:
+                self._witness = w.witness().weighted
+            except ValueError:
+                msg = "adversarial noise needs a bounded S: this layout has none"
+                raise SimError(msg) from None
+        noisy, est = adversary(w.model, truths, exact, w.eps_used, w.sigma, w.norm, self._witness)
+        residual = np.abs(w.model.readings(est) - noisy).max(axis=1)
+        return noisy, est, residual <= w.eps_used * (1.0 + BOUND_RTOL)
+
+    def close(self) -> None:
+        """Disconnect the scene; calling it again is harmless."""
+        self.scene.close()
+
+
 def validate_conveyor(
     plan: ConveyorPlan,
     trials: int = 2000,
     seed: int = 0,
     surface: bool = False,
     bias: float = 0.0,
+    noise: str = "uniform",
 ) -> ConveyorValidation:
-    """Run ``trials`` conveyor passes in pybullet and hold every error to the certificate.
+    """Run ``trials`` conveyor passes in pybullet, in memory, and hold every error to the
+    certificate (the campaign's trials: :class:`ConveyorRunner` on trial i's own stream).
 
     Parameters
     ----------
@@ -283,12 +666,15 @@ def validate_conveyor(
         Made with ``speed`` and ``scan_rate`` (and a known speed).
     trials : int
     seed : int
-        Seeds the poses, phases and jitter (results depend on nothing else).
+        Seeds the poses, phases and jitter (results depend on nothing else): trial i
+        draws from child i of ``SeedSequence(seed)``, as in a campaign.
     surface : bool
         Draw true poses on the sigma-ball's surface (the hardest poses).
     bias : float
         Added to every reading after the scans, in the part's units (a fault to inject:
         beyond the slack left under the bound it breaks the verdict).
+    noise : {"uniform", "adversarial"}
+        The readings as scanned, or the adversary's within ``eps_used``.
 
     Returns
     -------
@@ -328,52 +714,32 @@ def validate_conveyor(
         raise SimError(f"trials must be a positive integer, got {trials!r}")
     if isinstance(bias, bool) or not isinstance(bias, (int, float)) or not math.isfinite(bias):
         raise SimError(f"bias must be a finite number, got {bias!r}")
-    _timing(plan)
-    part = plan.part
-    rng = np.random.default_rng(seed)
-    poses = sample_ball(rng, trials, plan.sigma, part.radius, plan.norm, surface=surface)
-    with Scene(part, table=False) as scene:
-        fuzz = ray_slack(part, scene.thickness)
-    P = plan.probes
-    slope = min(abs(float(p.normal @ p.direction)) for p in P)
-    eps = plan.eps + fuzz / slope
-    model = ReadingModel(part, [p.start for p in P], [p.direction for p in P], [p.edge for p in P])
-    bound = certify_probes(part, model.starts, model.dirs, model.edges, eps, plan.sigma, plan.norm)
-    readings = np.full((trials, len(P)), np.nan)
-    matched = np.zeros(trials, bool)
-    with Scene(part, table=False) as scene:
-        for lo in range(0, trials, _TRIALS_PER_GROUP):
-            hi = min(lo + _TRIALS_PER_GROUP, trials)
-            readings[lo:hi], matched[lo:hi] = scan_readings(plan, scene, poses[lo:hi], rng)
-    # After the scans, so the draws (and every unbiased number) stay those of the seed.
-    readings = readings + float(bias)
-    exact = model.readings(poses)
-    reading_err = np.abs(readings - exact)[matched]
-    errors = np.full(trials, np.nan)
-    bad = ~matched  # a trial is one violation whatever the causes
-    inconsistent = 0
-    if matched.any():
-        est = estimate_batch(
-            model, readings[matched], eps, plan.norm, sigma=plan.sigma, gamma=False
-        )
-        d = weighted(est.poses - poses[matched], part.radius)
-        errors[matched] = norm_values(d, plan.norm)
-        inconsistent = int((~est.consistent).sum())
-        bad[np.flatnonzero(matched)[~est.consistent]] = True
-    with np.errstate(invalid="ignore"):
-        bad |= errors > bound * (1.0 + 1e-9)  # NaN rows are already counted as mismatched
+    world = ConveyorWorld(plan)
+    runner = world.runner(world.noise(noise, bias))
+    try:
+        rngs = spawned_generators(seed, range(trials))
+        poses = None
+        if surface:
+            R = world.part.radius
+            poses = [sample_ball(g, 1, world.sigma, R, world.norm, surface=True)[0] for g in rngs]
+        block = runner.run_block(np.arange(trials), rngs, poses)
+    finally:
+        runner.close()
+    errors = block["error"]
     finite = errors[np.isfinite(errors)]
-    mismatched = int((~matched).sum())
+    bound = world.bound
     ratio = float(finite.max() / bound) if finite.size and math.isfinite(bound) else math.inf
+    gaps = block["model_gap"][np.isfinite(block["model_gap"])]
+    mismatched = block["missing"] > 0
     return ConveyorValidation(
         trials,
-        int(bad.sum()),
+        int(block["violation"].sum()),
         bound,
-        eps,
+        world.eps_used,
         errors,
         ratio,
-        float(reading_err.max()) if reading_err.size else math.nan,
-        mismatched,
-        inconsistent,
+        float(gaps.max()) if gaps.size else math.nan,
+        int(mismatched.sum()),
+        int((~block["consistent"] & ~mismatched).sum()),
         float(bias),
     )

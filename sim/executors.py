@@ -115,6 +115,9 @@ class WorkerInit:
         The :class:`NoiseModel` fields.
     mode, estimator, pose : str
         As for :class:`sim.trial.TrialRunner`.
+    world : str
+        ``probe`` (a planar or spatial plan) or ``conveyor`` (``plan_json`` is then a
+        conveyor plan, and the runner a :class:`sim.conveyor.ConveyorRunner`).
 
     Examples
     --------
@@ -135,6 +138,7 @@ class WorkerInit:
     mode: str = "swept"
     estimator: str = "consistent"
     pose: str = "uniform"
+    world: str = "probe"
 
     @classmethod
     def of(
@@ -152,6 +156,11 @@ class WorkerInit:
 
     def build(self) -> TrialRunner:
         """A fresh runner (it owns a pybullet scene: close it)."""
+        if self.world == "conveyor":
+            from sim.conveyor import ConveyorWorld
+
+            world = ConveyorWorld.from_json(self.plan_json)
+            return world.runner(NoiseModel(**dict(self.noise)), self.estimator)
         return TrialRunner(
             plan_from_json(self.plan_json),
             NoiseModel(**dict(self.noise)),
@@ -208,7 +217,8 @@ def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
 
 def _chunk(runner: TrialRunner, seed: int, indices) -> Chunk:
     indices = np.asarray(indices, np.int64)
-    most = max(1, MAX_RAYS_PER_BATCH // max(1, runner.strategy.count))
+    rays = getattr(runner, "rays_per_trial", runner.strategy.count)  # a conveyor's scans
+    most = max(1, MAX_RAYS_PER_BATCH // max(1, rays))
     # A task of several ray batches (Dask's) runs them one block each: the same work per
     # trial as a task of one, rows identical (every trial draws from its own stream).
     blocks = [

@@ -202,10 +202,11 @@ def _complete_size(f) -> int:
     return 0
 
 
-def _disagreement(block: TrialBlock) -> tuple[int, str] | None:
+def _disagreement(block: TrialBlock, flags: Callable = derived_flags) -> tuple[int, str] | None:
     """The first row whose ``violation`` or ``ratio`` is not what its own error, gamma
-    and gamma_certified give (:func:`sim.trial.derived_flags`), and what disagrees."""
-    ratio, violation = derived_flags(block)
+    and gamma_certified give (``flags``: :func:`sim.trial.derived_flags`, or a world's
+    own verdict), and what disagrees."""
+    ratio, violation = flags(block)
     # Exact in practice (floats are written by repr and read back bit for bit); the
     # tolerance only spares a division rounded another way.
     bad_ratio = ~np.isclose(block["ratio"], ratio, rtol=1e-12, atol=0.0, equal_nan=True)
@@ -220,7 +221,11 @@ def _disagreement(block: TrialBlock) -> tuple[int, str] | None:
 
 
 def _blocks(
-    path: Path, limit: int | None, expected: list[str] | None = None, verify: bool = False
+    path: Path,
+    limit: int | None,
+    expected: list[str] | None = None,
+    verify: bool = False,
+    flags: Callable = derived_flags,
 ) -> Iterator[TrialBlock]:
     """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order.
 
@@ -246,7 +251,7 @@ def _blocks(
             line_no += len(lines)
             t = block["trial"]
             keep = (t >= 0) & (t < (limit if limit is not None else np.inf))
-            found = _disagreement(block.take(keep)) if verify else None
+            found = _disagreement(block.take(keep), flags) if verify else None
             if found is not None:
                 i, what = found
                 line = line_no - len(lines) + int(np.flatnonzero(keep)[i])
@@ -422,6 +427,10 @@ class TrialLog:
         other columns is refused.
     on_scan : callable, optional
         Takes each block of rows found on disk; :attr:`scanned` is then empty.
+    flags : callable, optional
+        The ``ratio`` and ``violation`` a block's numbers imply, which the rows on disk
+        are held to: :func:`sim.trial.derived_flags`, or a world's verdict (a conveyor's
+        counts an inconsistent trial too: :meth:`sim.conveyor.ConveyorWorld.trial_flags`).
 
     Raises
     ------
@@ -467,6 +476,7 @@ class TrialLog:
         trials: int,
         fields: list[str] = CSV_FIELDS,
         on_scan: Callable[[TrialBlock], None] | None = None,
+        flags: Callable | None = None,
     ) -> None:
         self.path = Path(path)
         self.trials = int(trials)
@@ -484,7 +494,8 @@ class TrialLog:
                 self._f.write(header_for(self.fields).encode())
                 self._f.flush()
             # Rows on disk are counted, not re-run: their verdicts must be their numbers'.
-            for block in _blocks(self.path, self.trials, self.fields, verify=True):
+            verdict = flags or derived_flags
+            for block in _blocks(self.path, self.trials, self.fields, True, verdict):
                 idx = block["trial"]
                 first = ~self.done[idx] & _first_of(idx)
                 self.done[idx[first]] = True
@@ -580,13 +591,22 @@ def campaign_settings(strategy, noise, seed: int, mode: str, estimator: str, pos
     >>> sorted(c), c["noise"]["kind"], c["noise"]["eps"] == s.eps
     (['estimator', 'mode', 'noise', 'pose', 'seed'], 'uniform', True)
     """
-    return {
+    settings = {
         "seed": seed,
         "noise": noise.settings(),
         "mode": mode,
         "estimator": estimator,
         "pose": pose,
     }
+    # Only another world is named: campaign.json of probe campaigns stays as it was.
+    world = getattr(strategy, "world", _PROBE_WORLD)
+    if world != _PROBE_WORLD:
+        settings["world"] = world
+    return settings
+
+
+#: The world of a campaign whose ``campaign.json`` names none: a probe plan's.
+_PROBE_WORLD = "probe"
 
 
 #: How each setting is named in a refusal.
@@ -597,7 +617,11 @@ def _differences(old_plan: dict, new_plan: dict, old: dict, new: dict) -> list[s
     diff = [k for k in ("sigma", "eps", "norm") if old_plan.get(k) != new_plan[k]]
     if old_plan.get("probes") != new_plan["probes"]:
         diff.append("probes")
+    if old.get("world", _PROBE_WORLD) != new.get("world", _PROBE_WORLD):
+        diff.append("world")
     for key, value in new.items():
+        if key == "world":
+            continue
         if key == "noise":
             was = old.get("noise") or {}
             diff += [_NOISE_NAMES[k] for k in value if was.get(k) != value[k]]
@@ -612,8 +636,8 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
     Raises
     ------
     SimError
-        One line naming every differing setting (probes, sigma, eps, norm, seed, noise,
-        noise eps, bias, dropout, mode, estimator, pose).
+        One line naming every differing setting (probes, sigma, eps, norm, world, seed,
+        noise, noise eps, bias, dropout, mode, estimator, pose).
 
     Examples
     --------

@@ -225,6 +225,10 @@ class SummaryAccumulator:
         self.outside_noise_violations = 0
         self.unbounded = 0
         self._ratios = QuantileSketch()
+        #: Trials that missed a reading, and the largest finite error (a world's summary
+        #: keys: the conveyor's ``mismatched`` and ``max_error``).
+        self.incomplete = 0
+        self.max_error = -math.inf
         self._max_certified_ratio = -math.inf
         self._max_gap = -math.inf
 
@@ -246,6 +250,10 @@ class SummaryAccumulator:
         bound = block["gamma_certified"]
         finite = np.isfinite(bound)
         self.unbounded += int((~finite).sum())
+        self.incomplete += int((block["missing"] > 0).sum())
+        err = block["error"][np.isfinite(block["error"])]
+        if err.size:
+            self.max_error = max(self.max_error, float(err.max()))
         ratio = block["ratio"]
         self._ratios.add(ratio[np.isfinite(ratio)])
         if finite.any():
@@ -282,7 +290,7 @@ class SummaryAccumulator:
         # Against the certificate when there is one; against Gamma (and said so) if not.
         bound_ratio = st.pop("max_bound_ratio")
         st["max_certified_ratio"] = bound_ratio if strategy.certified else None
-        return {
+        out = {
             "schema": SUMMARY_SCHEMA,
             "engine": "pybullet",
             "part": strategy.part.name,
@@ -305,6 +313,11 @@ class SummaryAccumulator:
             "quantile_relative_error": self._ratios.relative_error,
             "ratio_note": self.ratio_note(),
         }
+        # A world other than the probe campaign's (a conveyor) adds, or restates, its keys.
+        extras = getattr(strategy, "summary_extras", None)
+        if extras is not None:
+            out.update(extras(self, noise))
+        return out
 
     def ratio_note(self) -> str | None:
         """Why the ratio statistics (``max_ratio``, ``median_ratio``, ``p99_ratio``,
