@@ -5,9 +5,14 @@ across it; each beam is one element of the cover with its entry, exit and inner
 crossings as readings (:mod:`planner.conveyor.plan`). Timing options set eps for every
 reading (:data:`planner.conveyor.beams.EPS_FORMULA`); a bare ``--eps`` still works.
 
-``validate --conveyor`` runs :func:`sim.conveyor.validate_conveyor`, whose only noise is
-the scan timing: it applies ``--trials``, ``--seed``, ``--bias``, ``--out`` and ``--json``
-(and the plan's options), and refuses by name every other option given
+``validate --conveyor`` runs the shared campaign (:func:`sim.campaign.run_campaign` on a
+:class:`sim.conveyor.ConveyorWorld`): ``trials.csv``, ``summary.json``
+(``probe-validate/1``), ``campaign.json`` and plots in ``--out``, resumed after an
+interruption, on ``--workers`` or ``--executor dask``. Its noise is the scan timing
+(``--noise uniform``, the default, reads the scans; ``adversarial`` plays the worst
+timing the bound allows); it applies ``--trials``, ``--seed``, ``--bias``, ``--noise``,
+``--workers``, ``--executor``, ``--dask-address``, ``--out`` and ``--json`` (and the
+plan's options), and refuses by name every other option given
 (:data:`VALIDATE_APPLIES`), so that none is dropped without a word; ``plan`` and
 ``compare`` with ``--conveyor`` likewise refuse what they do not apply (``--dxf``,
 ``--max-probes``, ``--k``, ...), and without ``--conveyor`` every conveyor option is
@@ -71,19 +76,27 @@ CONVEYOR_DESTS = (
 _PLANNED = ("units", "sigma", "eps", "norm", "tolerance", "target_gamma", "method", "time_limit")
 #: What ``validate --conveyor`` applies beside the plan's options (with ``--plan``: the
 #: plan file's): every other option given is refused by name.
-VALIDATE_APPLIES = ("conveyor", "plan", "trials", "seed", "bias", "out", "json")
+VALIDATE_APPLIES = (
+    "conveyor",
+    "plan",
+    "trials",
+    "seed",
+    "bias",
+    "noise",
+    "workers",
+    "executor",
+    "dask_address",
+    "out",
+    "json",
+)
 # What plan --conveyor and compare --conveyor apply (the rest is refused likewise).
 _PLAN_APPLIES = ("conveyor", "json", "plot", *_PLANNED, *CONVEYOR_DESTS)
 _COMPARE_APPLIES = ("conveyor", "json", "seed", *_PLANNED, *CONVEYOR_DESTS)
 # Why an option given to validate --conveyor is refused (others: the generic reason).
 _WHY_NOT = {
-    "noise": "its reading errors are the scan timing: --speed, --scan-rate, --jitter, --encoder",
     "dropout": "every scan is read; lost readings are not simulated",
     "pose": "its true poses are uniform in the sigma-ball",
     "mode": "each beam is sampled by the scans, neither swept nor binary",
-    "workers": "its passes run in one process",
-    "executor": "its passes run in one process",
-    "dask_address": "its passes run in one process",
     "slivers": "a belt carries planar parts, not meshes",
     "directions": "the beams cross the belt; their direction is --conveyor's",
     "interior": "the beams cross the belt; their readings are the part's crossings",
@@ -479,7 +492,10 @@ def run_validate(args: argparse.Namespace) -> int:
     """``probe validate PART --conveyor DEG``: quantised pybullet passes, held to the bound.
 
     Options the passes do not apply are refused by name first (:data:`VALIDATE_APPLIES`);
-    the results go to ``--out`` (``plan.json``, ``summary.json``) and ``--json``.
+    then the campaign runs as every validation does
+    (:func:`probe_cli.commands.validate.validate`), into ``--out``: ``plan.json``,
+    ``campaign.json``, ``trials.csv``, ``summary.json`` and plots; an interrupted run
+    started again with the same command runs only the trials missing.
 
     Parameters
     ----------
@@ -494,10 +510,12 @@ def run_validate(args: argparse.Namespace) -> int:
     Raises
     ------
     CliError
-        An option given that the conveyor validation does not apply, a plan option or
-        conveyor option beside ``--plan``, a PART or ``--conveyor DEG`` that is not the
-        stored plan's, a bias beyond the part's radius, or an ``--out`` holding a probe
-        campaign.
+        An option given that the conveyor validation does not apply (a ``--noise``
+        other than uniform or adversarial, a bias beside adversarial noise), a plan
+        option or conveyor option beside ``--plan``, a PART or ``--conveyor DEG`` that
+        is not the stored plan's, or a bias beyond the part's radius.
+    sim.errors.SimError
+        An ``--out`` holding trials of another plan, world or settings.
 
     Examples
     --------
@@ -518,10 +536,12 @@ def run_validate(args: argparse.Namespace) -> int:
     ...     rc = run_validate(args)
     ...     written = sorted(p.name for p in pathlib.Path(tmp, "v").iterdir())
     >>> lines = text.getvalue().splitlines()
-    >>> rows = dict(line.split(None, 1) for line in lines[-15:-2])
-    >>> rc, rows["trials"], rows["violations"], rows["certified"], written
-    (0, '5', '0', 'True', ['plan.json', 'summary.json'])
-    >>> print(lines[-2])  # doctest: +ELLIPSIS
+    >>> rows = dict(line.split(None, 1) for line in lines if line[:1] == " " and "  " in line)
+    >>> rc, rows["trials"], rows["violations"], rows["mismatched"], written[:4]
+    (0, '5', '0', '0', ['campaign.json', 'error_in_s.png', 'plan.json', 'plan.png'])
+    >>> written[4:]
+    ['ratio_hist.png', 'summary.json', 'trials.csv']
+    >>> print([line for line in lines if line.startswith("held")][0])  # doctest: +ELLIPSIS
     held to bound 0.2... mm: the certificate at eps_used 0.11... mm = the plan's eps 0.1 mm + ...
 
     An option the passes would drop is refused before anything runs:
@@ -530,38 +550,60 @@ def run_validate(args: argparse.Namespace) -> int:
     ...     ["validate", "rectangle", "--conveyor", "20", "--noise", "none"]))
     Traceback (most recent call last):
     ...
-    probe_cli.errors.CliError: --noise does not apply to --conveyor validation (its reading \
-errors are the scan timing: --speed, --scan-rate, --jitter, --encoder)
+    probe_cli.errors.CliError: --noise none does not apply to --conveyor validation (its \
+reading errors are the scan timing: uniform reads the scans, adversarial the worst timing \
+the bound allows)
     """
-    from sim.conveyor import validate_conveyor
-    from sim.records import write_atomic
+    from probe_cli.commands.validate import exit_code, summary_table, validate
+    from sim.conveyor import NOISE_KINDS, ConveyorWorld
 
     applies = VALIDATE_APPLIES if args.plan else VALIDATE_APPLIES + _PLANNED + CONVEYOR_DESTS
     _refuse_dropped(args, applies, "--conveyor validation")
+    if args.noise not in NOISE_KINDS:
+        raise CliError(
+            f"--noise {args.noise} does not apply to --conveyor validation (its reading "
+            "errors are the scan timing: uniform reads the scans, adversarial the worst "
+            "timing the bound allows)"
+        )
+    if args.noise == "adversarial" and "bias" in given_options(args):
+        raise CliError("--noise adversarial takes no --bias: it is the worst case")
     if args.plan:
         plan = load_conveyor_plan(args.plan)
         _check_stored(plan, args)
     else:
         plan = plan_from_args(args)
     bias = _bias(args, plan.part)
-    out_dir = _out_dir(args.out)
-    result = validate_conveyor(plan, args.trials, args.seed, bias=bias)
-    summary = result.to_dict()
-    summary["eps"] = plan.eps
-    summary["ray_slack"] = result.eps_used - plan.eps
+    world = ConveyorWorld(plan)
+    out_dir = Path(args.out)
+    summary = validate(
+        world, out_dir, args.trials, args.seed, args.noise, bias, mode=world.modes[0],
+        workers=args.workers, executor=args.executor, address=args.dask_address,
+    )  # fmt: skip
     out = report_stream(args.json)
-    print(table(plan), file=out)
-    for k, v in summary.items():
-        print(f"{k:>20}  {'none' if v is None else v}", file=out)
-    print(_bound_line(plan, result), file=out)
-    text = json.dumps(summary, indent=1, allow_nan=False)
-    write_atomic(out_dir / "plan.json", conveyor_plan_to_json(plan) + "\n")
-    write_atomic(out_dir / "summary.json", text + "\n")
-    print(f"wrote {out_dir}/plan.json and summary.json", file=out)
-    write_text(text, args.json)
-    if result.violations:
-        return 1
-    return 0 if result.certified else 3
+    print(table(world.plan), file=out)
+    print(summary_table(summary), file=out)
+    for k in _SUMMARY_KEYS:
+        v = summary[k]
+        text = "none" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
+        print(f"{k:>20}  {text}", file=out)
+    print(_bound_line(world.plan, world), file=out)
+    print(f"wrote {out_dir}/plan.json, trials.csv, summary.json and plots", file=out)
+    write_text(json.dumps(summary, indent=1, allow_nan=False), args.json)
+    return exit_code(summary)
+
+
+# The conveyor's summary keys printed beside the shared table's.
+_SUMMARY_KEYS = (
+    "mismatched",
+    "max_error",
+    "max_reading_error",
+    "bound",
+    "eps",
+    "eps_used",
+    "ray_slack",
+    "bias",
+    "noise",
+)
 
 
 def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
@@ -595,19 +637,6 @@ def _bias(args: argparse.Namespace, part: Part) -> float:
             f"--bias {bias:g} is larger than the part's radius ({part.radius:.4g} {part.units})"
         )
     return float(bias)
-
-
-def _out_dir(path: str) -> Path:
-    """``--out``, made before the passes run so that a bad one costs nothing."""
-    out = Path(path)
-    if (out / "trials.csv").exists():
-        # Its plan.json and summary.json belong to that campaign (and its resume).
-        raise CliError(f"--out {out} holds a probe campaign (trials.csv): use another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CliError(f"--out {out}: cannot make the directory ({exc.strerror})") from None
-    return out
 
 
 def _bound_line(plan: ConveyorPlan, result) -> str:

@@ -1,8 +1,10 @@
 """`probe validate --conveyor`: every option is applied or refused by name, none dropped.
 
-The conveyor passes (sim.conveyor) have no noise model, beam mode, pose mode or
-executor of their own: those options were parsed and then ignored (found by review:
-``--bias 5 --noise none`` gave the same numbers to the last digit and exit 0).
+The conveyor passes (sim.conveyor) have no beam mode, pose mode or dropout of their own:
+those options were parsed and then ignored (found by review: ``--bias 5 --noise none``
+gave the same numbers to the last digit and exit 0). Their noise is the scan timing
+(``--noise uniform``, or ``adversarial``), and they run through the shared campaign, so
+``--workers`` and ``--executor`` apply.
 """
 
 from __future__ import annotations
@@ -25,13 +27,11 @@ def _one_line_error(capsys) -> str:
 @pytest.mark.parametrize(
     "extra, flag",
     [
-        (["--noise", "none"], "--noise"),
-        (["--noise", "uniform"], "--noise"),  # the default value, given: still not applied
+        (["--noise", "none"], "--noise none"),
+        (["--noise", "gaussian"], "--noise gaussian"),
         (["--dropout", "0.5"], "--dropout"),
         (["--mode", "binary"], "--mode"),
         (["--pose", "settle"], "--pose"),
-        (["--workers", "2"], "--workers"),
-        (["--executor", "dask"], "--executor"),
         (["--slivers", "keep"], "--slivers"),
         (["--directions", "axis"], "--directions"),
         (["--interior", "1"], "--interior"),
@@ -110,12 +110,21 @@ def test_a_bias_beyond_the_radius_is_refused(tmp_path, capsys):
 
 def test_an_out_holding_a_probe_campaign_is_refused(tmp_path, capsys):
     out = tmp_path / "v"
-    out.mkdir()
-    (out / "trials.csv").write_text("trial\n0\n")
+    assert main(["validate", "l-bracket", "--trials", "3", "--out", str(out)]) == 0
+    rows = (out / "trials.csv").read_text()
+    capsys.readouterr()
     argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--out", str(out)]
     assert main(argv) == 2
-    assert "holds a probe campaign (trials.csv)" in _one_line_error(capsys)
-    assert sorted(p.name for p in out.iterdir()) == ["trials.csv"]
+    err = _one_line_error(capsys)
+    assert "holds trials with other" in err and "world" in err and "use another --out" in err
+    assert (out / "trials.csv").read_text() == rows  # the probe campaign's rows untouched
+
+
+def test_an_adversarial_bias_is_refused(tmp_path, capsys):
+    argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--noise", "adversarial"]
+    assert main([*argv, "--bias", "0.1", "--out", str(tmp_path / "v")]) == 2
+    assert "--noise adversarial takes no --bias" in _one_line_error(capsys)
+    assert not (tmp_path / "v").exists()
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,8 @@
 
 Spatial plans (a mesh file or ``mesh:NAME``, or ``--plan`` of a ``"dim": 3`` file) run
 the same campaign in 6-DOF (:mod:`sim.mesh_scene`); the part may be left out with
-``--plan``, since the plan holds it.
+``--plan``, since the plan holds it. Conveyor layouts (``--conveyor DEG``) run it too,
+on their scans (:func:`probe_cli.conveyor.run_validate`).
 
 Exit codes: 0 every trial within the certified bound (trials that read too few probes
 to bound the pose are counted apart, as ``unbounded``); 1 a trial broke it; 2 bad input;
@@ -145,8 +146,9 @@ def validate(
     executor: str = "local",
     address: str | None = None,
 ) -> dict:
-    """Run the campaign for ``s`` (planar or spatial) into ``out``, draw its plots; returns
-    the summary.
+    """Run the campaign for ``s`` (planar or spatial, or a conveyor's
+    :class:`sim.conveyor.ConveyorWorld`, with ``mode="scan"``) into ``out``, draw its
+    plots; returns the summary.
 
     Examples
     --------
