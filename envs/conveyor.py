@@ -24,6 +24,7 @@ from envs.conveyor_episode import (
 )
 from envs.episode import DEFAULT_ENV_SIGMA, FEATURE_BOUND, LOG_GAMMA_CAP, log_gamma
 from envs.errors import EnvArgumentError
+from envs.rendering import FRAME_SIZE
 from planner.conveyor.beams import belt_axes, scan_step, timing_eps
 from planner.core.displacement import gamma
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
@@ -294,7 +295,6 @@ def _render(part: Part, direction_deg: float, offsets, chosen, title: str) -> np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from envs.rendering import FRAME_SIZE
     from planner.planar.plot import draw_part
 
     w, h = FRAME_SIZE

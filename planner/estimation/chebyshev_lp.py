@@ -20,6 +20,7 @@ Examples
 from __future__ import annotations
 
 import itertools
+from itertools import combinations, product
 
 import numpy as np
 
@@ -224,7 +225,6 @@ def _chebyshev_vertices(J: np.ndarray, b: np.ndarray) -> np.ndarray:
     squares (exact when J has full rank); when no 4-row vertex is regular (J of rank
     below 3), the least squares solution is returned instead of failing.
     """
-    from itertools import combinations, product
 
     J = np.asarray(J, float)
     b = np.asarray(b, float)

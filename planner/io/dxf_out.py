@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import ezdxf
+
 from planner.core.units import INSUNITS, canonical_unit
 from planner.errors import PlanError
 
@@ -63,7 +65,6 @@ def write_plan_dxf(strategy, path: str | Path) -> None:
     ...
     planner.errors.PlanError: cannot write /nonexistent/dir/x.dxf: No such file or directory
     """
-    import ezdxf
 
     part = strategy.part
     unit = canonical_unit(part.units)

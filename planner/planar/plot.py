@@ -25,6 +25,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
 
 __all__ = [
     "plot_strategy",
@@ -48,8 +51,6 @@ def new_figure(figsize: tuple[float, float] = (7.0, 6.0)):
     >>> fig.get_size_inches().tolist(), type(fig.canvas).__name__
     ([4.0, 3.0], 'FigureCanvasAgg')
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, dpi=DPI)
     FigureCanvasAgg(fig)  # attaches itself as fig.canvas: savefig works headless
@@ -79,7 +80,6 @@ def draw_part(ax, vertices: np.ndarray, **kw) -> None:
     >>> len(ax.patches)
     1
     """
-    from matplotlib.patches import Polygon
 
     style = {"facecolor": "#d9dee6", "edgecolor": "#33404f", "linewidth": 1.2, "zorder": 1}
     style.update(kw)
@@ -103,7 +103,6 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
     >>> plot_strategy(s, ax=ax) is fig
     True
     """
-    from matplotlib.patches import Polygon
 
     if ax is None:
         fig, ax = new_axes()

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+from itertools import combinations
 from pathlib import Path
 
+import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3d projection)
 import numpy as np
+from matplotlib.patches import Polygon
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from scipy.spatial import ConvexHull, QhullError
 
+from planner.core.displacement import vertices
+from planner.errors import PlanError
 from planner.planar.plot import new_figure
 
 __all__ = ["plot_polytope", "plot_errors_in_polytope"]
@@ -22,11 +29,6 @@ def plot_polytope(strategy, path=None):
     >>> [ax.name for ax in fig.axes]
     ['3d', '3d']
     """
-    import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3d projection)
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-    from scipy.spatial import ConvexHull
-
-    from planner.core.displacement import vertices
 
     G = strategy.gradients
     V = vertices(G, strategy.eps)
@@ -90,7 +92,6 @@ def _coordinate_pairs(d: int) -> list[tuple[int, int]]:
     In 6-D the blocks are the translations and the weighted rotations, so the panels
     show the pairs that share units and meaning rather than 15 mixed ones.
     """
-    from itertools import combinations
 
     if d <= 4:
         return list(combinations(range(d), 2))
@@ -141,11 +142,6 @@ def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, wi
     ...
     planner.errors.PlanError: errors must have shape (n, 3) (weighted displacements), got (50, 2)
     """
-    from matplotlib.patches import Polygon
-    from scipy.spatial import ConvexHull, QhullError
-
-    from planner.core.displacement import vertices
-    from planner.errors import PlanError
 
     G = np.asarray(strategy.gradients, float)
     d = G.shape[1]

@@ -11,7 +11,10 @@ Examples
 from __future__ import annotations
 
 import numpy as np
+import shapely
+from matplotlib.patches import Polygon
 
+from planner.core.displacement import motion_bound
 from planner.planar.plot import draw_part, new_figure
 
 __all__ = ["plot_edge_regions", "plot_translation_regions"]
@@ -19,7 +22,6 @@ __all__ = ["plot_edge_regions", "plot_translation_regions"]
 
 def _slab_region(coeffs: np.ndarray, bound: float, box: float) -> np.ndarray:
     """Polygon {z in R^2 : |c_k . z| <= bound for all k}, clipped to a square of side 2 box."""
-    import shapely
 
     region = shapely.box(-box, -box, box, box)
     for c in coeffs:
@@ -51,7 +53,6 @@ def plot_edge_regions(part, edge: int, sigma: float, eps: float, path=None, norm
     >>> len(fig.axes)
     3
     """
-    from planner.core.displacement import motion_bound
 
     a, b = part.edges[edge]
     t = part.tangents[edge]
@@ -71,7 +72,6 @@ def plot_edge_regions(part, edge: int, sigma: float, eps: float, path=None, norm
             rel = p - part.centroid
             coeffs.append([1.0, (-rel[1] * n[0] + rel[0] * n[1]) / part.radius])
         poly = _slab_region(np.array(coeffs), 2 * eps, box)
-        from matplotlib.patches import Polygon
 
         ax.add_patch(Polygon(poly, closed=True, facecolor="#9fc5e8", edgecolor="#30638e"))
         ax.set_xlim(-box, box)
@@ -104,7 +104,6 @@ def plot_translation_regions(part, probes, drop: int, eps: float, path=None):
     >>> len(fig.axes)
     2
     """
-    from matplotlib.patches import Polygon
 
     coeffs = np.array([p.normal / abs(float(p.normal @ p.direction)) for p in probes])
     box = 6 * eps

@@ -16,6 +16,7 @@ import numbers
 
 import numpy as np
 
+from planner.core.displacement import norm_values, parse_norm
 from planner.errors import PartError, PlanError
 
 __all__ = ["first_hit", "sample_ball"]
@@ -141,7 +142,6 @@ def sample_ball(
         raise PlanError(f"sigma must be a non-negative finite number, got {sigma!r}")
     if not (isinstance(radius, numbers.Real) and math.isfinite(radius) and radius > 0):
         raise PlanError(f"radius must be a positive finite number, got {radius!r}")
-    from planner.core.displacement import norm_values, parse_norm
 
     norm = parse_norm(norm)
     if norm == "2":

@@ -10,6 +10,7 @@ import numpy as np
 
 from planner.core.displacement import gamma
 from planner.cover import CoverProblem, best_with_k, solve
+from planner.peers.select import a_optimal, best_addition, d_optimal, max_min, swap_polish
 
 __all__ = ["fixed_k", "CoverRun", "run_cover"]
 
@@ -57,13 +58,6 @@ def fixed_k(
     >>> len(r.probes), round(r.gamma, 4)
     (3, 0.1011)
     """
-    from planner.peers.select import (  # peers imports the planar candidates
-        a_optimal,
-        best_addition,
-        d_optimal,
-        max_min,
-        swap_polish,
-    )
 
     result = best_with_k(problem, k, method, seed, time_limit)
     # The swaps run even after a claimed optimum: they cost little, and a claim they

@@ -21,6 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from planner.planar.plot import new_figure
 
@@ -60,7 +61,6 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
     >>> title[0].startswith(f"tetrahedron: {s.count} probes, Gamma"), title[1]
     (True, 'sigma 0.5, eps 0.025, 2-norm, 4 facets')
     """
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     mesh = strategy.part
     fig = new_figure((7.5, 6.5))
