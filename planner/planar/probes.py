@@ -467,6 +467,41 @@ def candidates(
     ...
     planner.errors.PlanError: sigma=30 leaves 0 of 4 edges long enough for a probe: ...
     """
+    sigma, norm, h, theta_max = _check_inputs(part, sigma, norm, interior, steps)
+    sin_th = math.sin(theta_max)
+    allowed = parse_directions(directions)
+    pairs = _edge_pairs(part, h, sin_th, allowed)
+    found = _end_candidates(part, pairs, h, sin_th, steps)
+    if interior:
+        found.append(_interior_candidates(part, pairs, h, sin_th, interior))
+    c = _ordered(part, pairs, found, h)
+    edges_long_enough = pairs.edges_long_enough
+    if part.has_arcs:
+        arcs = arc_candidates(part, h, theta_max, allowed, interior)
+        c = {key: np.concatenate([c[key], arcs[key]]) for key in c}
+        edges_long_enough += int(arcs["arcs_long_enough"])
+    edges, dirs, feats = c["edges"], c["directions"], c["features"]
+    grads = gradients(part, c["contacts"], dirs, c["normals"]) if len(edges) else np.zeros((0, 3))
+    _check_constrained(part, sigma, grads, feats, list(dofs), edges_long_enough)
+    return Candidates(
+        part,
+        sigma,
+        norm,
+        c["starts"],
+        dirs,
+        edges,
+        c["contacts"],
+        c["normals"],
+        grads,
+        c["interior"],
+        edges_long_enough,
+        feats,
+    )
+
+
+# -- the stages of candidates() ---------------------------------------------------------
+def _check_inputs(part: Part, sigma, norm, interior: int, steps: int):
+    """Range checks; the motion bound h of a contact over the ball, and the largest turn."""
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):
         raise PlanError(f"sigma must be a positive number, got {sigma}")
@@ -481,10 +516,27 @@ def candidates(
             f"sigma={sigma:g} allows rotations of {math.degrees(theta_max):.3g} degrees: "
             "far too large for pose refinement"
         )
-    sin_th = math.sin(theta_max)
-    allowed = parse_directions(directions)
-    n_edges = part.n_edges
-    normals, tangents, lengths = part.normals, part.tangents, part.edge_lengths
+    return sigma, norm, h, theta_max
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """(edge, direction) pairs that may carry a probe, with the edge's clear span."""
+
+    edge: np.ndarray
+    direction: np.ndarray
+    u_min: np.ndarray  # the nearest a contact may sit to either end
+    length: np.ndarray
+    edges_long_enough: int
+
+    def contact_at(self, part: Part, pairs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        e = self.edge[pairs]
+        return part.vertices[e] + u[:, None] * part.tangents[e]
+
+
+def _edge_pairs(part: Part, h: float, sin_th: float, allowed) -> _Pairs:
+    """Pair every exact edge with the directions that face it robustly over the ball."""
+    normals, lengths = part.normals, part.edge_lengths
     # Only exact edges carry line probes: an arc's chords are not its boundary.
     exact = part.line_edges
     if allowed is None:
@@ -500,75 +552,68 @@ def candidates(
     # Place strictly outside the tested strip, so rounding cannot put a contact on its edge.
     u_min = h * (1.0 + 1e-6) / c
     L = lengths[pair_edge]
-    long_enough = L > 2.0 * u_min
-    pair_edge, pair_dir, u_min, L = (
-        pair_edge[long_enough],
-        pair_dir[long_enough],
-        u_min[long_enough],
-        L[long_enough],
-    )
-    edges_long_enough = int(np.unique(pair_edge).size)
+    ok = L > 2.0 * u_min
+    return _Pairs(pair_edge[ok], pair_dir[ok], u_min[ok], L[ok], int(np.unique(pair_edge[ok]).size))
 
-    def contact_at(pairs: np.ndarray, u: np.ndarray) -> np.ndarray:
-        e = pair_edge[pairs]
-        return part.vertices[e] + u[:, None] * tangents[e]
 
-    found_idx, found_u, found_interior = [], [], []
-    # End candidates: from each end, step inward until the approach is clear.
+def _end_candidates(part: Part, pairs: _Pairs, h: float, sin_th: float, steps: int) -> list:
+    """From each end of each pair's edge, step inward until the approach is clear."""
+    found = []
     for end in (0, 1):
-        pending = np.arange(len(pair_edge))
+        pending = np.arange(len(pairs.edge))
         for k in range(steps):
             if not pending.size:
                 break
             frac = k / steps
-            u_end = u_min[pending] + frac * (L[pending] / 2.0 - u_min[pending])
-            u = u_end if end == 0 else L[pending] - u_end
-            ok = _validity(
-                part, contact_at(pending, u), pair_dir[pending], pair_edge[pending], h, sin_th
-            )
-            found_idx.append(pending[ok])
-            found_u.append(u[ok])
-            found_interior.append(np.zeros(int(ok.sum()), bool))
+            u_min, L = pairs.u_min[pending], pairs.length[pending]
+            u_end = u_min + frac * (L / 2.0 - u_min)
+            u = u_end if end == 0 else L - u_end
+            contacts = pairs.contact_at(part, pending, u)
+            ok = _validity(part, contacts, pairs.direction[pending], pairs.edge[pending], h, sin_th)
+            found.append((pending[ok], u[ok], np.zeros(int(ok.sum()), bool)))
             pending = pending[~ok]
             if part.is_convex and part.boundary_slack == 0:
                 # Rules 3 and 4 cannot fail on a convex polygon: no need to step. With
                 # arcs they can: the clearance grows by the slack, past the end offset.
                 break
-    if interior:
-        j = np.arange(1, interior + 1) / (interior + 1)
-        pidx = np.repeat(np.arange(len(pair_edge)), interior)
-        u = np.repeat(u_min, interior) + np.tile(j, len(pair_edge)) * np.repeat(
-            L - 2 * u_min, interior
-        )
-        ok = _validity(part, contact_at(pidx, u), pair_dir[pidx], pair_edge[pidx], h, sin_th)
-        found_idx.append(pidx[ok])
-        found_u.append(u[ok])
-        found_interior.append(np.ones(int(ok.sum()), bool))
+    return found
 
-    idx = np.concatenate(found_idx) if found_idx else np.zeros(0, int)
-    u = np.concatenate(found_u) if found_u else np.zeros(0)
-    interior_mask = np.concatenate(found_interior) if found_interior else np.zeros(0, bool)
-    # Order by edge, then position along it, so plans read naturally and are stable.
-    order = np.lexsort((u, pair_edge[idx]))
+
+def _interior_candidates(part: Part, pairs: _Pairs, h: float, sin_th: float, interior: int):
+    """``interior`` evenly spaced candidates between each pair's two end positions."""
+    j = np.arange(1, interior + 1) / (interior + 1)
+    n = len(pairs.edge)
+    pidx = np.repeat(np.arange(n), interior)
+    u = np.repeat(pairs.u_min, interior) + np.tile(j, n) * np.repeat(
+        pairs.length - 2 * pairs.u_min, interior
+    )
+    contacts = pairs.contact_at(part, pidx, u)
+    ok = _validity(part, contacts, pairs.direction[pidx], pairs.edge[pidx], h, sin_th)
+    return pidx[ok], u[ok], np.ones(int(ok.sum()), bool)
+
+
+def _ordered(part: Part, pairs: _Pairs, found: list, h: float) -> dict:
+    """The line candidates by edge, then position along it (plans read naturally, stably)."""
+    idx = np.concatenate([f[0] for f in found]) if found else np.zeros(0, int)
+    u = np.concatenate([f[1] for f in found]) if found else np.zeros(0)
+    interior_mask = np.concatenate([f[2] for f in found]) if found else np.zeros(0, bool)
+    order = np.lexsort((u, pairs.edge[idx]))
     idx, u, interior_mask = idx[order], u[order], interior_mask[order]
-    edges = pair_edge[idx]
-    dirs = pair_dir[idx]
-    contacts = contact_at(idx, u)
-    starts = _approach(part, contacts, dirs, edges, h + part.boundary_slack)[0]
-    cand_normals = normals[edges]
-    feats = part.edge_feature[edges]
-    if part.has_arcs:
-        arcs = arc_candidates(part, h, theta_max, allowed, interior)
-        starts = np.vstack([starts, arcs["starts"]])
-        dirs = np.vstack([dirs, arcs["directions"]])
-        contacts = np.vstack([contacts, arcs["contacts"]])
-        cand_normals = np.vstack([cand_normals, arcs["normals"]])
-        edges = np.concatenate([edges, arcs["edges"]])
-        feats = np.concatenate([feats, arcs["features"]])
-        interior_mask = np.concatenate([interior_mask, arcs["interior"]])
-        edges_long_enough += int(arcs["arcs_long_enough"])
-    grads = gradients(part, contacts, dirs, cand_normals) if len(edges) else np.zeros((0, 3))
-    dofs = list(dofs)
+    edges, dirs = pairs.edge[idx], pairs.direction[idx]
+    contacts = pairs.contact_at(part, idx, u)
+    return {
+        "starts": _approach(part, contacts, dirs, edges, h + part.boundary_slack)[0],
+        "directions": dirs,
+        "contacts": contacts,
+        "normals": part.normals[edges],
+        "edges": edges,
+        "features": part.edge_feature[edges],
+        "interior": interior_mask,
+    }
+
+
+def _check_constrained(part: Part, sigma: float, grads, feats, dofs: list, long_enough: int):
+    """Refuse candidates that cannot constrain ``dofs``, naming an unobservable motion."""
     null = _null_motion(grads[:, dofs], dofs) if len(grads) >= len(dofs) else None
     if null is not None and _boundary_invariant(part, null):
         # The rest is what a plan can still bound: drop the coordinate the motion moves most.
@@ -577,23 +622,10 @@ def candidates(
         raise UnobservableError((f"{_name_motion(null)} (the boundary slides along itself)",), kept)
     if rank(grads[:, dofs]) < len(dofs):
         with_probe = int(np.unique(feats).size)
-        detail = "" if with_probe == edges_long_enough else f" ({with_probe} with a clear approach)"
-        what = f"{len(part.boundary)} edges and arcs" if part.has_arcs else f"{n_edges} edges"
+        detail = "" if with_probe == long_enough else f" ({with_probe} with a clear approach)"
+        n = len(part.boundary) if part.has_arcs else part.n_edges
+        what = f"{n} edges and arcs" if part.has_arcs else f"{n} edges"
         raise PlanError(
-            f"sigma={sigma:g} leaves {edges_long_enough} of {what} long enough for a "
+            f"sigma={sigma:g} leaves {long_enough} of {what} long enough for a "
             f"probe{detail}: the pose cannot be constrained"
         )
-    return Candidates(
-        part,
-        sigma,
-        norm,
-        starts,
-        dirs,
-        edges,
-        contacts,
-        cand_normals,
-        grads,
-        interior_mask,
-        edges_long_enough,
-        feats,
-    )
