@@ -2,31 +2,10 @@
 
 :func:`arc_gradient_drift` has the contract of
 :func:`planner.certificate.bound.gradient_drift` (a :class:`~planner.certificate.bound.Drift`
-bounding, over the sigma-ball, how far each probe's weighted gradient moves), derived
-for a ray meeting a circle.
+bounding how far each probe's weighted gradient moves over the sigma-ball), for a ray
+meeting a circle; :func:`probe_drift` picks the rule by each probe's feature.
 
-Derivation
-----------
-Work relative to the centroid. A probe starts at s, travels along unit l; let
-``l_perp = J l`` (J the quarter turn). Its target is a circle of radius r whose center
-is q at the nominal pose, ``Rot(theta) q + t`` at pose (t, theta). With
-``w = Rot(theta) q + t - s`` the beam meets the circle first at distance
-``h = w . l - sqrt(r^2 - P^2)``, ``P = w . l_perp`` (the beam's offset from the
-center), where the outward normal is ``n = -cos(alpha) l - sin(alpha) l_perp``,
-``sin(alpha) = P / r``: the contact slides along the arc as P changes and the normal
-turns with it (curvature 1/r). Differentiating,
-
-    d h / d t = l + tan(alpha) l_perp = n / (n . l),
-    d h / d (R theta) = (J Rot(theta) q) . (l + tan(alpha) l_perp) / R,
-
-the line formula with the normal at the contact. Over the t-slice of the ball at
-rotation theta, ``|t . l_perp| <= ||t||_2 <= T2(theta)``, so P lies in
-``P0 + (Rot(theta) q - q) . l_perp + [-T2, T2]``; tan(alpha) increases with P, so it is
-enclosed by its values at the ends (widened by a few ulps). The theta range is cut into
-cells and everything else is enclosed by interval arithmetic (:mod:`planner.core.interval`).
-The deviation from the nominal gradient g0 is then bounded per component
-(translation: ``|tan(alpha) - tan(alpha0)| |l_perp|``, rotation: ``|rot - g0_3|``) and in
-the 2-norm. A probe whose offset could reach the radius (``|P| >= r``) gets ``inf``.
+Derivation: docs/theory/arcs.md#theory-arc-drift
 
 Examples
 --------
@@ -68,8 +47,8 @@ def arc_nominal_gradients(starts, directions, centers, radii, centroid, radius: 
     Returns
     -------
     numpy.ndarray, shape (k, 3)
-        ``(l + tan(alpha0) l_perp, (J q) . (l + tan(alpha0) l_perp) / R)`` (module
-        docstring), q the center relative to the centroid.
+        ``(l + tan(alpha0) l_perp, (J q) . (l + tan(alpha0) l_perp) / R)``, q the center
+        relative to the centroid (docs/theory/arcs.md#theory-arc-drift).
 
     Examples
     --------
@@ -88,8 +67,10 @@ def arc_nominal_gradients(starts, directions, centers, radii, centroid, radius: 
     r = np.asarray(radii, float).ravel()
     lp = np.stack([-ell[:, 1], ell[:, 0]], axis=1)
     P0 = np.einsum("ij,ij->i", q - s, lp)
+    # sin(alpha0) = P0 / r: tan(alpha0) = P0 / sqrt(r^2 - P0^2) (theory-arc-drift).
     tan0 = P0 / np.sqrt(np.maximum(r * r - P0 * P0, 0.0))
     v = np.stack([-q[:, 1], q[:, 0]], axis=1)  # J q
+    # d h / d t = l + tan(alpha) l_perp = n / (n . l): the line formula at the contact.
     along = ell + tan0[:, None] * lp
     return np.column_stack([along, np.einsum("ij,ij->i", v, along) / radius])
 
@@ -152,6 +133,7 @@ def arc_gradient_drift(
     R = float(radius)
     out = np.full((k, 4), np.inf)
     edges = np.linspace(-sigma / R, sigma / R, cells + 1)
+    # The interval cos and sin need |theta| <= pi/2: beyond, no bound.
     if not (edges[-1] < math.pi / 2) or k == 0:
         return Drift(out[:, :3], out[:, 3])
     theta = Interval(edges[None, :-1], edges[None, 1:])
@@ -175,10 +157,12 @@ def arc_gradient_drift(
     # P = P0 + (Rot(theta) q - q) . l_perp + [-T2, T2]
     P = rotated_dot(q, lp) - Interval.point((q * lp).sum(1)[:, None]) + P0
     P = Interval(P.lo - T2, P.hi + T2)
+    # |P| < r with a margin: else the beam may miss or graze the circle (inf).
     inside = (np.maximum(np.abs(P.lo), np.abs(P.hi)) < r * (1.0 - 1e-12)).all(axis=1)
     if not inside.any():
         return Drift(out[:, :3], out[:, 3])
     with np.errstate(invalid="ignore", divide="ignore"):
+        # tan(alpha) increases with P: its values at P's ends enclose it.
         f_lo = P.lo / np.sqrt(np.maximum(r * r - P.lo * P.lo, 0.0))
         f_hi = P.hi / np.sqrt(np.maximum(r * r - P.hi * P.hi, 0.0))
     tiny = np.finfo(float).tiny
@@ -186,7 +170,9 @@ def arc_gradient_drift(
     v = np.stack([-q[:, 1], q[:, 0]], axis=1)  # J q: Rot(theta) J q = J Rot(theta) q
     A = rotated_dot(v, ell)
     B = rotated_dot(v, lp)
+    # d h / d (R theta) = (J Rot q) . (l + tan l_perp) / R, less the nominal entry.
     rot = (A + tan * B) * (1.0 / R) - Interval.point(g0[:, 2:3])
+    # The translation part deviates by (tan - tan0) l_perp.
     dtan = (tan - Interval.point(tan0)).abs()
     bound = (dtan.square() + rot.square()).sqrt()
     comp_x = (dtan * np.abs(lp[:, 0:1])).hi.max(axis=1)

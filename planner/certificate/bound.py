@@ -1,73 +1,16 @@
 """The finite-sigma certificate: a bound on the pose error that holds for the exact model.
 
-Gamma(S) is first order: it bounds the error of the linearized readings. This module
-bounds the error of the exact readings, for every pose in the sigma-ball.
+Gamma(S) bounds the error of the linearized readings; ``gamma_certified`` bounds that of
+the exact readings for every pose in the sigma-ball (mean value theorem, interval bounds
+on how far each gradient moves, a polytope iterated down from the ball's diameter). This
+module holds what every plan kind shares: :class:`Drift`, the polytope bounds
+(:func:`certified_gamma`, generic in the dimension) and the line probes' drift
+(:func:`gradient_drift`). Other features' drift sits above it (:mod:`.arc_drift`,
+:mod:`.spatial`), as do the coupled bound (:mod:`.coupled`) and the entry point per plan
+kind (:mod:`planner.certificate.dispatch`).
 
-The claim
----------
-Let B be the sigma-ball of weighted displacements ``w = (x, y, R theta)``,
-``||w||_m <= sigma``, and let the probes be valid over B (each one's first break lies
-on its target edge for every pose in B, as :mod:`planner.planar.probes` guarantees). For any
-true pose ``o_t`` in B, any readings ``r`` with ``|r_k - h_k(o_t)| <= eps``, and any
-pose ``o_e`` in B with ``|r_k - h_k(o_e)| <= eps`` for every probe k,
-
-    ||w_e - w_t||_m <= gamma_certified.
-
-Proof
------
-1. *Mean value form.* Each exact reading ``h_k`` is smooth on B (validity keeps the
-   edge facing the beam, so its denominator ``n_theta . l`` never vanishes). B is
-   convex, so the segment from ``w_t`` to ``w_e`` lies in B, and with ``d = w_e - w_t``
-   the mean value theorem gives ``h_k(o_e) - h_k(o_t) = gbar_k . d`` with ``gbar_k``
-   the weighted gradient at a point of that segment. Both poses explain ``r`` within
-   eps, so ``|gbar_k . d| <= 2 eps``.
-2. *How far gradients move.* With ``g_k`` the gradient at the nominal pose (the one
-   the planner used) and ``delta_k = sup_{w in B} ||grad h_k(w) - g_k||_2``
-   (:func:`gradient_drift`), ``|g_k . d| <= 2 eps + delta_k ||d||_2``.
-3. *A polytope that shrinks to S.* So d lies in
-   ``P(rho) = {d : |g_k . d| <= 2 eps + delta_k rho}`` for ``rho = ||d||_2``. P grows
-   with rho; let ``F(rho) = max_{d in P(rho)} ||d||_2``: then ``rho <= F(rho)``.
-4. *Iterating from above.* Both poses lie in B, so ``rho <= rho_0``, the 2-norm
-   diameter of B. If ``rho <= rho_j`` then ``rho <= F(rho) <= F(rho_j) =: rho_{j+1}``
-   (F is non-decreasing): every iterate bounds rho. The iterates decrease to a fixed
-   point near ``||.||_2``-Gamma when the gradients move little (the contraction rate
-   is about ``Gamma delta / (2 eps)``). Finally ``d in P(rho_J)``, so
-   ``||d||_m <= max_{v in vertices P(rho_J)} ||v||_m =: gamma_certified``.
-
-A third proven bound couples the probes (:mod:`planner.certificate.coupled`): all
-share one segment, so every line probe's gradient is taken at the segment's midpoint,
-with a second-order remainder, over cells of midpoints (a branch and bound), and the
-ball itself bounds d given the midpoint. :func:`planner.certificate.dispatch.certify`
-tries it where the per-probe bound stands above ``1 + COUPLED_ABOVE`` Gamma or does not
-close, and ``gamma_certified`` is the smallest of the bounds. :func:`certify_probes`
-and the lost-reading subsets of :func:`certified_for_subsets` use the per-probe bounds
-only (cheaper; still proven).
-
-The certificate closes when the iteration contracts and ends below the m-diameter
-``2 sigma`` of B (the trivial bound); otherwise there is none (``inf``) and
-:func:`planner.certificate.dispatch.largest_closing_sigma` says which sigma would close
-for the same probes.
-
-Layers
-------
-This module holds what every kind of plan shares: :class:`Drift`, the polytope bounds
-(:func:`certified_gamma`, generic in the dimension) and the line probes' drift. The
-drift of other features sits above it (arcs: :mod:`planner.certificate.arc_drift`;
-spatial facets and patches: :mod:`planner.certificate.spatial`), and the entry point
-that picks them per plan kind above those (:mod:`planner.certificate.dispatch`).
-
-The drift bound
----------------
-At a pose (t, theta) the weighted gradient of a probe (start s, unit direction l) on
-an edge of outward normal n is ``(n_theta, -(J n) . b / R) / D`` with
-``n_theta = Rot(theta) n``, ``D = n_theta . l``, J the quarter turn and b the contact
-in the part's frame relative to the centroid. For fixed theta, ``(J n) . b`` is affine
-in t with slope ``beta``, ``||beta||_2 = 1 / |D|`` and ``beta . l = 0`` (sliding along
-the beam moves no contact). So the supremum over the t-slice of B at theta is bounded
-by the translation part's deviation and the rotation part's deviation plus
-``T(theta) ||beta||_* / (R |D|)``, T the slice's size in the norm dual to ``||beta||_*``.
-The theta range ``|R theta| <= sigma`` is cut into cells, and every cell's value is
-enclosed by interval arithmetic (:mod:`planner.core.interval`), rounding included.
+Derivation (claim, steps 1-4, orthant bound): docs/theory/certificate.md#theory-finite-sigma
+Drift bound: docs/theory/certificate.md#theory-finite-sigma-drift
 
 Examples
 --------
@@ -106,6 +49,7 @@ __all__ = [
 DRIFT_CELLS = 64
 # Iterations of the top-down fixed point (it contracts geometrically when it closes).
 _MAX_ITERATIONS = 200
+# Converged when an iterate changes by less than this (each iterate is a bound: safe).
 _RTOL = 1e-10
 
 
@@ -159,6 +103,7 @@ class Drift:
         if len(dofs) == self.components.shape[1]:
             return self
         comps = self.components[:, dofs]
+        # Both bound the kept columns' drift: the whole 2-norm bound and their own.
         return Drift(comps, np.minimum(self.norm, np.sqrt((comps * comps).sum(axis=1))))
 
 
@@ -198,6 +143,7 @@ class Certificate:
 
 def _slice_size(sigma: float, R: float, theta: Interval, norm: str) -> np.ndarray:
     """Largest translation size in the t-slice of B over each theta cell."""
+    # The cell's theta nearest 0 has the largest t-slice (theory-finite-sigma-drift).
     closest = np.where(
         (theta.lo <= 0) & (theta.hi >= 0), 0.0, np.minimum(abs(theta.lo), abs(theta.hi))
     )
@@ -261,10 +207,12 @@ def gradient_drift(
     K0 = ms + ml / nl * (na - ns)  # (J n) . b at the nominal contact
     edges = np.linspace(-sigma / R, sigma / R, cells + 1)
     theta = Interval(edges[None, :-1], edges[None, 1:])
+    # The interval cos and sin need |theta| <= pi/2: beyond, no bound.
     if not (edges[-1] < math.pi / 2):
         return Drift(np.full((len(s), 3), np.inf), np.full(len(s), np.inf))
     C, S = theta.cos(), theta.sin()
     D = C * nl + S * ml  # n_theta . l
+    # D must exclude 0: an edge turned edge-on breaks step 1's smoothness (inf).
     facing = (D.lo > 0) | (D.hi < 0)
     out = np.full((len(s), 4), np.inf)  # the three components and the 2-norm
     ok = facing.all(axis=1)
@@ -291,6 +239,7 @@ def gradient_drift(
     nk0, mk0 = n[keep][:, None, :], m[keep][:, None, :]
     tx = along_n * nk0[..., 0] + along_m * mk0[..., 0]
     ty = along_n * nk0[..., 1] + along_m * mk0[..., 1]
+    # Rotation part's deviation at t = 0; the slope term over the t-slice is added below.
     rot = (K / D - K0 / nl).abs()
     # beta = ((m_theta . l) n_theta - D m_theta) / D, in world coordinates.
     nk, mk = n[keep][:, None, :], m[keep][:, None, :]
@@ -304,7 +253,9 @@ def gradient_drift(
     else:  # the t-slice is a diamond: the dual norm is the inf-norm
         beta = Interval(np.zeros_like(bx.lo), np.maximum(bx.abs().hi, by.abs().hi)) / absD / absD
     T = _slice_size(sigma, R, theta, norm)
+    # Both are T ||beta||_* / |D|: the 2-norm's beta is 1/|D|, the others' hold 1/D^2.
     rot_total = rot + beta * T / absD if norm == "2" else rot + beta * T
+    # delta_k: the 2-norm of the translation and weighted rotation deviations.
     bound = (trans2 + (rot_total / R).square()).sqrt()
     out[keep, 0] = tx.abs().hi.max(axis=1)
     out[keep, 1] = ty.abs().hi.max(axis=1)
@@ -319,6 +270,7 @@ def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _diameter_2(sigma: float, norm: str, dim: int) -> float:
     """2-norm diameter of the m-ball of radius sigma in ``dim`` dimensions."""
+    # The inf-ball's 2-norm diameter is its diagonal.
     return 2.0 * sigma * (math.sqrt(dim) if norm == "inf" else 1.0)
 
 
@@ -352,12 +304,15 @@ def certified_gamma(
     G = np.asarray(G, float)
     if G.ndim != 2 or len(G) == 0:
         return math.inf
+    # An unbounded drift (an edge that can turn edge-on) leaves no bound.
     if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
         return math.inf
+    # Both bounds are proven (docs/theory/certificate.md#theory-finite-sigma): keep the smaller.
     best = min(
         _orthant_bound(G, drift.components, eps, sigma, norm),
         _fixed_point_bound(G, drift.norm, eps, sigma, norm),
     )
+    # Not below the ball's m-diameter 2 sigma: no better than the trivial bound.
     return best if best < 2.0 * sigma else math.inf
 
 
@@ -378,6 +333,7 @@ def rho_bound(G: np.ndarray, drift: Drift, eps: float, sigma: float, norm: str =
     if not (np.isfinite(drift.norm).all() and np.isfinite(drift.components).all()):
         return math.inf
     best = min(
+        # Both measured in the 2-norm: the rho the coupled bound starts from.
         _orthant_bound(G, drift.components, eps, sigma, "2"),
         _fixed_point_bound(G, drift.norm, eps, sigma, norm, measure="2"),
     )
@@ -393,8 +349,10 @@ def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
     """
     k, dim = G.shape
     best = 0.0
+    # First sign +1 only: d and -d give the same bound, so half the orthants suffice.
     for tail in itertools.product((1.0, -1.0), repeat=dim - 1):
         sign = np.array((1.0, *tail))
+        # |g_k . d| <= 2 eps + E_k . |d| as two rows, d in the orthant, |d_j| <= 2 sigma.
         A = np.vstack([G - E * sign, -G - E * sign, -np.diag(sign), np.diag(sign)])
         b = np.concatenate([np.full(2 * k, 2.0 * eps), np.zeros(dim), np.full(dim, 2.0 * sigma)])
         # A point strictly inside this orthant's polytope, near the origin.
@@ -402,6 +360,7 @@ def _orthant_bound(G, E, eps: float, sigma: float, norm: str) -> float:
         try:
             v = HalfspaceIntersection(np.hstack([A, -b[:, None]]), sign * tiny).intersections
         except (QhullError, ValueError):
+            # Qhull refused the orthant: no bound from this one (the iteration's still holds).
             return math.inf
         best = max(best, float(norm_values(v, norm).max()))
     return best
@@ -412,18 +371,21 @@ def _fixed_point_bound(G, delta, eps: float, sigma: float, norm: str, measure=No
 
     The ball is the ``norm`` ball; the bound is in the ``measure`` norm (default ``norm``).
     """
+    # Step 4 of docs/theory/certificate.md#theory-finite-sigma: start from B's 2-norm diameter.
     rho = _diameter_2(sigma, norm, G.shape[1])
     for _ in range(_MAX_ITERATIONS):
         v = _vertices(G, eps, delta, rho)
-        if v is None:
+        if v is None:  # P(rho) unbounded: the probes leave a direction free
             return math.inf
         new = float(np.linalg.norm(v, axis=1).max())
         if new >= rho:  # no contraction: the iteration proves nothing below rho
             break
+        # Every iterate bounds rho (step 4), so stopping once it settles is sound.
         converged = new > rho * (1.0 - _RTOL)
         rho = new
         if converged:
             break
+    # Step 4's end: d lies in P(rho_J), whose vertices bound ||d|| in the measure norm.
     v = _vertices(G, eps, delta, rho)
     out = norm if measure is None else measure
     return float(norm_values(v, out).max()) if v is not None else math.inf
@@ -503,8 +465,10 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     drift = strategy.certificate.drift
     G = strategy.dof_gradients
     out = np.empty(len(used))
+    # One certificate per distinct subset of read probes, not per trial.
     masks, inverse = np.unique(used, axis=0, return_inverse=True)
     for j, mask in enumerate(masks):
+        # The full set keeps the plan's bound (coupled included); subsets the per-probe one.
         if mask.all():
             value = strategy.gamma_certified
         else:

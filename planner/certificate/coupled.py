@@ -1,66 +1,12 @@
 """The coupled finite-sigma bound: every probe's gradient taken at one common midpoint.
 
-:mod:`planner.certificate.bound` bounds each probe's gradient drift at its own worst point of
-the sigma-ball, although the true pose and the estimate share one segment for all
-probes. This module couples them: it takes every line probe's gradient at the
-segment's midpoint ``m``, with a second-order remainder in the segment's length, and
-cuts the set of possible midpoints into cells (a branch and bound over the ball).
+The per-probe bound (:mod:`planner.certificate.bound`) takes each probe's drift at its
+own worst point of the ball, although both poses share one segment. Here every line
+probe's gradient is taken at the segment's midpoint with a second-order remainder, over
+cells of midpoints refined by a branch and bound, and the ball itself bounds d given the
+midpoint; arc probes join with per-cell rows (:mod:`planner.certificate.arc_cells`).
 
-The claim
----------
-Under the hypotheses of :mod:`planner.certificate.bound` (probes valid over the ball B, both
-poses in B explaining the readings within eps), with ``rho`` any proven bound on
-``||w_e - w_t||_2`` (the diameter of B will do), ``||w_e - w_t||_m <= coupled_gamma``.
-
-Proof
------
-1. *Exact form of a line reading.* Relative to the centroid, a beam from s along unit l
-   meets the line ``{p : n . (p - a) = 0}`` of the part moved by (t, theta) at
-   ``h(t, theta) = f(theta) + u(theta) . t`` with ``D = n_theta . l``,
-   ``u = n_theta / D`` and ``f = (n . a - n_theta . s) / D``: affine in t. Validity
-   keeps D away from 0 on the theta range of B (checked below by interval arithmetic).
-2. *Midpoint identity.* For poses (t1, th1), (t2, th2) with midpoint (tm, thm),
-   ``dt = t2 - t1``, ``dth = th2 - th1``, exactly
-   ``h2 - h1 = [F(th2) - F(th1)] + ubar . dt`` with ``F = f + u . tm`` and
-   ``ubar = (u(th1) + u(th2)) / 2`` (expand ``u2 . t2 - u1 . t1``).
-3. *Taylor at the midpoint.* ``F(thm + dth/2) - F(thm - dth/2) = F'(thm) dth + dth^3/24
-   F'''(xi)`` and ``ubar = u(thm) + dth^2/8 u''(xi')`` (Lagrange remainders, xi, xi'
-   in the segment's theta range, per component). With ``g(m) = (u(thm), F'(thm)/R)``
-   the weighted gradient at the midpoint and ``d = (dt, R dth)``,
-   ``|g(m) . d| <= 2 eps + |dth|^3/24 sup|F'''| + dth^2/8 sum_j sup|u''_j| |dt_j|``.
-   With ``|d_3| <= rho_3 = min(rho, 2 sigma)`` this is at most ``2 eps + e_r . |d|``,
-   ``e_r = rho_3^2 / (8 R^2) (sup|u''_x|, sup|u''_y|, sup|F'''| / (3 R))``.
-4. *Closed forms.* With ``m = J n``, ``D' = m_theta . l`` and the constant vector
-   ``kappa = (n . l) m - (m . l) n``: ``u' = kappa / D^2``, ``u'' = -2 kappa D' / D^3``,
-   ``F' = (-(n . a) D' + kappa . (tm - s)) / D^2``,
-   ``F'' = ((n . a)(D^2 + 2 D'^2) - 2 kappa . (tm - s) D') / D^3`` and
-   ``F''' = (-(n . a) D' (5 D^2 + 6 D'^2) + 2 kappa . (tm - s)(D^2 + 3 D'^2)) / D^4``
-   (a ratio of two sinusoids has derivative constant / D^2).
-5. *Cells of midpoints.* The midpoint lies in B (convex). Cut the box ``[-sigma, sigma]^3``
-   of weighted coordinates into cells, keep those meeting B. Over a cell Q (center q,
-   half-widths h), by the mean value theorem ``g(m) in g(q) +- E_Q`` with
-   ``E_Q = |dg/dth| h_th + |dg/dt| h_t`` enclosed over Q by interval arithmetic
-   (:mod:`planner.core.interval`, outward rounded; g(q) itself enclosed the same way).
-   Arc probes get their own per-cell rows (:class:`planner.certificate.arc_cells.ArcCellProbes`):
-   the gradient at the cell's center, and the bound on how far the gradient moves over
-   the cell dilated by ``rho / 2`` (where every segment with midpoint in the cell
-   lies), which bounds their mean gradient; where the whole-ball drift from the
-   nominal gradient is smaller, that row and drift are used instead (both hold). Rows
-   given as ``fixed_rows`` keep a whole-ball drift, for every cell.
-6. *A polytope per cell.* So for pairs whose midpoint lies in Q,
-   ``|c_k . d| <= 2 eps + delta_k rho`` with ``c_k`` the center and
-   ``delta_k = ||E_Qk + e_rk||_2``: d lies in that polytope, whose vertices (every
-   triple of planes, kept when feasible within a relative 1e-9, which only adds points)
-   bound ``||d||``. The largest over the cells is a bound (every midpoint lies in some
-   cell); in 2-norm it is a new rho, and the pass repeats. Cells whose bound stands
-   above the rest are split in eight (a branch and bound) within a budget; a child
-   keeps the smaller of its bound and its parent's (both hold for its midpoints).
-7. *The ball given the midpoint.* Both ``m +- d/2`` lie in B. In the 2-norm,
-   ``|m|^2 +- m . d + |d|^2/4 <= sigma^2`` gives ``||d||_2 <= 2 sqrt(sigma^2 - |m|^2)``
-   and ``|q . d| <= sigma^2 - |m|^2 + |q - m|_2 rho``; for the polytope balls, every
-   facet normal tau gives ``|tau . d| <= 2 (sigma - |tau . m|)``, with the least
-   ``|m|`` or ``|tau . m|`` over the cell. These rows join the cell's polytope
-   (:mod:`planner.certificate.polytope`).
+Derivation (claim, proof steps 1-7): docs/theory/certificate.md#theory-coupled
 
 Examples
 --------
@@ -89,11 +35,11 @@ __all__ = ["LineProbes", "coupled_gamma", "coupled_gamma_of", "COUPLED_CELLS"]
 
 #: Most cells the branch and bound may evaluate (its time budget, deterministic).
 COUPLED_CELLS = 8000
-# Initial cells per axis, split factor is 2 per axis; how much above the best cell
-# center's Gamma a cell may stand before it is split.
+# Initial cells per axis (a split halves every axis).
 _START = 4
+# A cell is split while its bound stands more than this fraction above Gamma at the worst
+# cells' centres (a search heuristic, never in the bound; see theory-coupled).
 _SPLIT_ABOVE = 0.005
-# Cells whose bound is within this fraction of Gamma are not split further.
 
 
 class LineProbes:
@@ -141,8 +87,10 @@ class LineProbes:
         self.nl = col(np.einsum("ij,ij->i", n, ell))
         self.ml = col(np.einsum("ij,ij->i", m, ell))
         self.na = col(np.einsum("ij,ij->i", n, a))
+        # Step 4's constant kappa = (n . l) m - (m . l) n (theory-coupled).
         kappa = self.nl * m - self.ml * n
         self.kx, self.ky = col(kappa[:, 0]), col(kappa[:, 1])
+        # kappa . s, so that kappa . (tm - s) is affine in the cell's translation tm.
         self.ks = col(np.einsum("ij,ij->i", kappa, s))
 
     def __len__(self) -> int:
@@ -161,6 +109,7 @@ class LineProbes:
         gx = (C * n[:, 0:1] + S * m[:, 0:1]) / D
         gy = (C * n[:, 1:2] + S * m[:, 1:2]) / D
         kq = tx * self.kx + ty * self.ky - self.ks
+        # F'(thm) / R of step 4: (kappa . (tm - s) - (n . a) D') / D^2.
         g3 = (kq - Dp * self.na) / D.square() * (1.0 / self.R)
         return gx, gy, g3
 
@@ -169,10 +118,13 @@ class LineProbes:
         C, S, D, Dp = self._trig(theta)
         D2 = D.square()
         kq = tx * self.kx + ty * self.ky - self.ks
+        # d g3 / d theta = F'' / R (step 4).
         d3 = (self.na * (D2 + 2.0 * Dp.square()) - 2.0 * kq * Dp) / (D2 * D) * (1.0 / self.R)
+        # |d u / d theta| = |kappa| / D^2 per coordinate, times the cell's half-width.
         ex = (Interval.point(np.abs(self.kx)) / D2 * hth).hi
         ey = (Interval.point(np.abs(self.ky)) / D2 * hth).hi
         lin = Interval.point(np.abs(self.kx)) * hx + Interval.point(np.abs(self.ky)) * hy
+        # The rotation entry moves with theta (F'') and with tm (kappa / D^2).
         e3 = (d3.abs() * hth + lin / D2 * (1.0 / self.R)).hi
         return np.stack([ex, ey, e3], axis=-1)
 
@@ -184,6 +136,7 @@ class LineProbes:
         kq = tx * self.kx + ty * self.ky - self.ks
         ux = (Interval.point(2.0 * np.abs(self.kx)) * Dp.abs() / D3.abs()).hi
         uy = (Interval.point(2.0 * np.abs(self.ky)) * Dp.abs() / D3.abs()).hi
+        # F''' of step 4; / (3 R) makes it the third entry of e_r (step 3).
         f3 = (-1.0 * self.na) * Dp * (5.0 * D2 + 6.0 * Dp2) + 2.0 * kq * (D2 + 3.0 * Dp2)
         f3 = (f3.abs() / D2.square()).hi / (3.0 * self.R)
         return np.stack([ux, uy, f3], axis=-1)
@@ -242,13 +195,17 @@ class _Problem:
         rows, drift = [], []
         facing = np.ones(N, bool)
         if len(L):
+            # theta = (R theta) / R, widened outward: the division rounds.
             th = Interval(_widen(lo[None, :, 2] / R, False), _widen(hi[None, :, 2] / R, True))
             tx, ty = (
                 Interval(lo[None, :, 0], hi[None, :, 0]),
                 Interval(lo[None, :, 1], hi[None, :, 1]),
             )
+            # Step 3: |d_3| <= rho_3 = min(rho, 2 sigma) (the ball's theta extent).
             rho3 = min(rho, 2.0 * sigma)
+            # Step 3: the segment's theta lies within the midpoint's +- rho_3 / (2 R).
             half = rho3 / (2.0 * R) * (1.0 + 1e-15)
+            # Capped at the ball's own theta range, |theta| <= sigma / R.
             top = _widen(np.full(N, sigma / R), True)[None]
             ext = Interval(np.maximum(th.lo - half, -top), np.minimum(th.hi + half, top))
             facing = L.facing(th) & L.facing(ext)
@@ -260,8 +217,10 @@ class _Problem:
                 pick = lambda v: Interval(v.lo[:, ok], v.hi[:, ok])  # noqa: E731
                 tho, txo, tyo, exto = pick(th), pick(tx), pick(ty), pick(ext)
                 mid = 0.5 * (lo[ok] + hi[ok])
+                # Half-widths rounded up (they scale the bound of step 5).
                 w = 0.5 * (hi[ok] - lo[ok]) * (1.0 + 1e-15)
                 thc = mid[None, :, 2] / R
+                # Step 5: g(q) enclosed like the rest; its centre is the row, its radius joins E_Q.
                 center = L.gradient(
                     Interval(_widen(thc, False), _widen(thc, True)),
                     Interval.point(mid[None, :, 0]),
@@ -271,10 +230,12 @@ class _Problem:
                 rad = np.stack([0.5 * (g.hi - g.lo) for g in center], axis=-1)
                 hth = _widen(w[None, :, 2] / R, True)
                 rad = rad + L.cell_radius(tho, txo, tyo, hth, w[None, :, 0], w[None, :, 1])
+                # Step 3's e_r, its sups over the segment's theta range (ext), factor rounded up.
                 rem = L.remainder(exto, txo, tyo) * (rho3 * rho3 / (8.0 * R * R) * (1.0 + 1e-14))
                 c[:, ok] = cen
                 e[:, ok] = rad + rem
             rows.append(np.transpose(c, (1, 0, 2)))
+            # Step 6: delta_k = ||E_Q + e_r||_2, rounded up.
             delta = np.sqrt((e * e).sum(axis=-1)) * (1.0 + 1e-15)
             drift.append(delta.T)
         if self.arcs is not None:  # a second family of per-cell rows
@@ -303,7 +264,9 @@ class _Problem:
             # Only centers inside the ball are midpoints.
             bm[good] = np.where(norm_values(mid, self.norm) <= sigma, at, 0.0)
             return bm, bm
+        # Step 7: the ball given the midpoint (rows, and for the 2-ball a cap on |d|_2).
         ball, cap = _ball_rows(lo[good], hi[good], sigma, rho, self.norm)
+        # Step 6's polytope with the common right-hand side 2 eps (as bound._vertices).
         scale = (2.0 * eps) / (2.0 * eps + delta[good] * rho)
         bm[good], b2[good] = _bounds_with(A[good] * scale[..., None], ball, rho, eps, self.norm)
         if cap is not None:  # the 2-ball: also |d|_2 <= cap
@@ -326,7 +289,7 @@ def coupled_gamma(
     arcs=None,
     arc_ball=None,
 ) -> tuple[float, float]:
-    """The coupled bound of the module's proof, and its 2-norm companion.
+    """The coupled bound (docs/theory/certificate.md#theory-coupled) and its 2-norm companion.
 
     Parameters
     ----------
@@ -382,10 +345,13 @@ def coupled_gamma(
         lines, fixed_rows, fixed_drift, float(eps), float(sigma), norm, arcs, arc_ball
     )
     k = len(lines) + len(problem.fixed) + (0 if problem.arcs is None else len(problem.arcs))
+    # Under 3 rows nothing is bounded in 3-D; over 40, step 6's triples cost too much.
     if k < 3 or k > 40:
         return math.inf, math.inf
+    # B's 2-norm diameter (the inf-ball's is its diagonal): rho may start there.
     diameter = 2.0 * sigma * (math.sqrt(3.0) if norm == "inf" else 1.0)
     rho = diameter if rho is None or not math.isfinite(rho) else min(float(rho), diameter)
+    # Cells per batch: bounds the memory of step 6's vertex enumeration.
     chunk = max(1, 2_000_000 // (4 * math.comb(k + 4, 3) * (k + 4)))
     lo, hi = _grid(sigma, _START)
     keep = _in_ball(lo, hi, sigma, norm)
@@ -404,7 +370,9 @@ def coupled_gamma(
         top = np.argsort(-bm, kind="stable")[: max(8, len(bm) // 8)]
         gc = problem.evaluate(lo[top], hi[top], rho, chunk, centers=True)[0]
         level = max(level, float(gc[np.isfinite(gc)].max(initial=0.0)))
+        # Split only cells above what splitting could reach, and above the caller's need.
         split = bm > max(level * (1.0 + _SPLIT_ABOVE), enough)
+        # Each split evaluates 8 children.
         room = (budget - used) // 8
         if until is not None and (max(max(done_m), float(bm.max())) < until or level >= until):
             split[:] = False  # below ``until`` already, or never (a center reaches it)
@@ -420,6 +388,7 @@ def coupled_gamma(
         parent_m, parent_2 = np.repeat(bm[split], 8), np.repeat(b2[split], 8)
         keep = _in_ball(lo, hi, sigma, norm)
         lo, hi, parent_m, parent_2 = lo[keep], hi[keep], parent_m[keep], parent_2[keep]
+    # Both bound ||d||_2: the finished cells' largest and the running rho.
     return max(done_m), min(max(done_2), rho)
 
 
@@ -464,6 +433,7 @@ def coupled_gamma_of(
     0.02
     """
     s = strategy
+    # The cells are 3-D: plans of fewer coordinates are not covered.
     if tuple(getattr(s, "dofs", (0, 1, 2))) != (0, 1, 2):
         return math.inf
     sig = s.sigma if sigma is None else float(sigma)
@@ -474,6 +444,7 @@ def coupled_gamma_of(
     idx = np.arange(len(probes)) if mask is None else np.flatnonzero(np.asarray(mask, bool))
     if not np.isfinite(drift.norm[idx]).all():
         return math.inf
+    # Start from the per-probe rho (proven, and tighter than B's diameter).
     rho = rho_bound(G[idx], drift.subset(idx), s.eps, sig, s.norm)
     line = [i for i in idx if _feature(s.part, probes[i]).kind == "line"]
     other = [i for i in idx if _feature(s.part, probes[i]).kind == "arc"]

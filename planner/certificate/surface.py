@@ -1,36 +1,12 @@
 """Drift bounds for probes whose tube can reach several triangles (curved patches).
 
-The finite-sigma certificate (:mod:`planner.certificate.bound`, in six dimensions
-:mod:`planner.certificate.spatial`) needs, per probe, bounds ``E`` and ``delta`` on how
-far the mean-value gradient of its exact reading can be from the nominal gradient
-``g_0``, for any two poses in the sigma-ball B. A probe on a curved patch
-(:mod:`planner.spatial.surface_probes`) reads a continuous, piecewise linear function of the
-pose: along the segment between two poses the reading is continuous and, off finitely
-many breaks, follows the plane of the triangle hit, so its mean-value gradient is an
-average, hence in the convex hull, of the gradients ``g_j(w)`` of the triangles j it
-hits, each at its own contact and pose. A bound that holds for every ``g_j(w)`` holds
-for the hull.
+A probe on a curved patch (:mod:`planner.spatial.surface_probes`) reads a continuous,
+piecewise linear function of the pose, so its mean-value gradient lies in the hull of
+the gradients of the triangles it can hit; :func:`tube_drift_rows` bounds the drift of
+each of those triangles (the 6-D drift of :mod:`planner.certificate.spatial`) and keeps
+the largest, for the probes whose tube leaves their facet's plane.
 
-Which triangles can be hit. In every pose the hit y lies on the probe's corridor
-``[s, e]`` (``e = c + (h + h / D_min) l``, beyond both the facet rule's and the patch
-rule's ends), and the part-frame point ``b = T^-1(y)`` moves by at most h, so it lies on
-a triangle within h of the corridor that can face the beam (``n_j . l < sin theta``).
-These are the triangles H of the probe, found exactly (:func:`planner.spatial.patches.
-faces_near`).
-
-The bound per triangle. With ``c_j = -n_j . l > sin theta`` (else no bound: inf), b on
-the plane of j and within h of the nominal beam line through the nominal contact c:
-writing ``b = c + t l + q`` with ``q`` normal to l and ``|q| <= h``, the plane gives
-``|t| <= (|delta_j| + h sqrt(1 - c_j^2)) / c_j`` with ``delta_j`` the distance of c
-from j's plane, so ``|b - c| <= e_j = sqrt(t^2 + h^2)``. The drift of
-:mod:`planner.certificate.spatial` with the normal n_j, the reference point c and
-``e_b = e_j`` bounds ``|g_j(w) - G(c, n_j)|``, where ``G(c, n)`` is the gradient formula
-at contact c with normal n; adding ``|G(c, n_j) - G(c, n_0)|`` (per coordinate, and in
-the 2-norm by the triangle inequality) bounds ``|g_j(w) - g_0|``. The row of the probe
-is the largest over H, widened by a relative 1e-9.
-
-Probes whose triangles H all lie in the plane of their nominal facet keep the planar
-bound of :func:`planner.certificate.spatial.spatial_drift`.
+Derivation: docs/theory/spatial.md#theory-surface-drift
 
 Examples
 --------
@@ -59,6 +35,7 @@ from planner.spatial.patches import faces_near
 
 __all__ = ["tube_drift_rows"]
 
+# Relative widening of each row: far above the rounding of these few operations.
 _WIDEN = 1.0 + 1e-9
 # The certificate's corridor ends this much (relative) beyond the candidates' ends.
 _REACH_WIDEN = 1.0 + 1e-5
@@ -100,6 +77,7 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     norm = parse_norm(norm)
     R = mesh.radius
     theta = max_rotation(sigma, R, norm)
+    # h a little larger: a margin against rounding (theory-surface-drift).
     h = spatial_motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R
     s = np.asarray(starts, float).reshape(-1, 3)
     ell = np.asarray(directions, float).reshape(-1, 3)
@@ -112,14 +90,17 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     if not k:
         return rows, comps, total
     c0 = np.abs(np.einsum("ij,ij->i", n0, ell))
+    # D_min of the probe's own facet; nan where it could turn edge-on (no bound then).
     ang0 = np.arcsin(np.clip(c0, 0.0, 1.0)) - theta
     d0 = np.where(ang0 > 0, np.sin(np.maximum(ang0, 1e-300)), np.nan)
+    # e = c + (h + h / D_min) l, beyond both validity rules' ends: every hit is on [s, e].
     reach = (h + h / d0) * _REACH_WIDEN
     ends = c_pt + np.where(np.isfinite(reach), reach, 0.0)[:, None] * ell
     sin_th = math.sin(theta)
     fn = mesh.face_normals
 
     def can_face(ci, tj):
+        # Triangles that can face the beam in some pose (kept slivers count): H.
         return (np.einsum("ij,ij->i", fn[tj], ell[ci]) < sin_th + 1e-12) | mesh.degenerate[tj]
 
     ci, tj = faces_near(mesh, s, ends, h, select=can_face)
@@ -127,6 +108,7 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     a = mesh.triangles[tj, 0]
     delta = np.abs(np.einsum("ij,ij->i", nj, c_pt[ci] - a))
     chord = np.linalg.norm(nj - n0[ci], axis=1)
+    # Off the facet's plane beyond float noise: only those probes need the tube bound.
     off_plane = (chord > _NORMAL_TOL) | (delta > _OFFSET_RTOL * R) | mesh.degenerate[tj]
     rows[ci[off_plane]] = True
     rows |= ~np.isfinite(reach)
@@ -134,15 +116,19 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     ci, tj, nj, delta = ci[keep], tj[keep], nj[keep], delta[keep]
     cj = -np.einsum("ij,ij->i", nj, ell[ci])
     ang = np.arcsin(np.clip(cj, 0.0, 1.0)) - theta
+    # A triangle that may turn edge-on (or a sliver) has no finite gradient: inf.
     ok = (ang > 0) & ~mesh.degenerate[tj]
     d_min = np.where(ok, np.sin(np.where(ok, ang, 1.0)), 1.0)
     cj_safe = np.where(ok, cj, 1.0)
+    # The 6-D drift's alpha and beta (docs/theory/spatial.md#theory-surface-drift).
     alpha = 2.0 * math.sin(theta / 2.0)
     beta = 0.5 * theta * math.sqrt(1.0 + theta * theta / 9.0) + alpha
+    # |b - c| <= e_j: the hit's part-frame point on j's plane, near the beam line.
     t_par = (delta + h * np.sqrt(np.maximum(0.0, 1.0 - cj_safe**2))) / cj_safe
     e_b = np.sqrt(t_par**2 + h * h)
     p = c_pt[ci] - mesh.centroid
     pxn = np.linalg.norm(np.cross(p, nj), axis=1)
+    # The 6-D drift with n_j, c_j for |D_0| and e_b = e_j (theory-surface-drift).
     trans = alpha / d_min[:, None] + np.abs(nj) * (alpha / (d_min * cj_safe))[:, None]
     trans_norm = alpha / d_min + alpha / (d_min * cj_safe)
     rot = (beta * (pxn + e_b) + e_b + pxn * alpha / cj_safe) / (R * d_min)
@@ -154,10 +140,12 @@ def tube_drift_rows(mesh, starts, directions, contacts, normals, sigma: float, n
     with np.errstate(invalid="ignore"):  # inf - inf: an edge-on triangle (see _gradient)
         offset = np.where(np.isfinite(g_j) & np.isfinite(g_0), g_j - g_0, np.inf)
     diff = np.abs(offset)
+    # |g_j(w) - g_0| <= |G(c, n_j) - g_0| + drift: the triangle inequality, widened.
     pair_c = (diff + drift_c) * _WIDEN
     pair_n = (np.linalg.norm(offset, axis=1) + drift_n) * _WIDEN
     pair_c[~ok] = np.inf
     pair_n[~ok] = np.inf
+    # The probe's row is the largest over its triangles H (the hull holds its gradient).
     np.maximum.at(comps, ci, pair_c)
     np.maximum.at(total, ci, pair_n)
     comps[~np.isfinite(reach)] = np.inf

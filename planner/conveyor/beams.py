@@ -1,71 +1,15 @@
 """Conveyor break-beams as line probes: crossings, readings, validity and timing (issue 11).
 
-The part rides a belt in direction ``b = (cos DEG, sin DEG)`` of its nominal frame past
-vertical through-beams fixed across the belt. A beam sits at lateral offset ``o``
-along ``a = (-sin DEG, cos DEG)``, measured from the origin of the part file's frame.
-The belt position X is zero when the nominal part sits over the beam row (so the
-beam's trace in the part's frame at belt position X is the point ``o a - X b``): in
-the part's frame each beam is a line probe travelling along ``-b``.
+The part rides a belt past beams fixed across it; in the part's frame a beam is a line
+probe against the belt, and every crossing of its line with the boundary is one reading
+(an entry, or an exit recorded travelling with the belt). A beam is valid when its
+crossings cannot change over the sigma-ball and a scan sees each; eps comes from the
+scan timing (:data:`EPS_FORMULA`).
 
-Readings
---------
-A beam reports every belt position at which it breaks or unbreaks. Each crossing k of
-the beam's line with the part's boundary is one reading, recorded as a line probe:
-
-- an *entry* (the beam enters the part, ``n . b > 0``): start ``o a + T b`` ahead of
-  the part, direction ``-b``, reading ``r = T + X`` (the distance travelled against
-  the belt);
-- an *exit* (``n . b < 0``): start ``o a + T' b`` behind the part, direction ``+b``
-  (the exit travels with the belt), reading ``r = -X - T'``: the distance from behind
-  the part to where the beam leaves it.
-
-Both are ``r = (d_contact)`` along their own direction, so the usual gradient
-``g = (n_x, n_y, (p_perp . n) / R) / (n . l)`` holds with l the record's own direction:
-for an exit ``l = +b``, the opposite convention to the beam's travel. Moving the part
-forward by d along the belt brings every event d earlier in belt position: an entry
-reading shrinks by d and an exit reading grows by d (``g . (b, 0)`` is -1 and +1). The
-derivation: the crossing point x of a fixed line with the edge moved rigidly by a small
-``(t, theta)`` shifts along l by ``n . (t + theta p_perp) / (n . l)``, the edge's motion
-along its normal divided by the line's rate across it; rotating the normal itself only
-tilts the edge about x, a second-order change. The reading model of
-:class:`planner.planar.reading_model.ReadingModel` (a ray meeting the edge's *line*) holds for
-exits and inner crossings alike.
-
-Validity
---------
-Every part point moves by at most ``h = motion_bound(sigma, norm)`` over the sigma-ball.
-A beam is valid when, for every pose of the ball, it crosses the same edges in the
-same order, and each crossing is seen by a scan:
-
-1. every vertex lies farther than h from the beam's line (``|a . v - o| > h``). Then a
-   crossed edge keeps its endpoints on opposite sides of the line (it crosses exactly
-   once, never edge-on), and an edge with both endpoints on one side never crosses it:
-   the crossed edges are fixed. Two crossings cannot swap order along the line without
-   meeting, and boundary points meet only at shared vertices, which stay off the line;
-   this is rule 2 of :mod:`planner.planar.probes` (contact ``h / |n . l|`` from both ends)
-   applied to every crossing at once, and rules 3 and 4 hold because every crossing
-   is a reading, not an obstruction;
-2. a crossing on an edge with ``c = |n . b|`` moves along the line by at most
-   ``h (1 + sqrt(1 - c^2) / c)`` (the approach reach of :mod:`planner.planar.probes`); two
-   consecutive crossings stay more than one scan step apart,
-   ``speed / scan_rate + 2 speed jitter``, so at least one scan lands between them and
-   no state change is missed.
-
-Timing
-------
-Scan j is triggered at ``t_j`` and stamped with the belt position ``v t_j`` (or the
-encoder count latched at ``t_j``, floored to ``1 / encoder``); its beams are sampled at
-``t_j + e_j``, ``|e_j| <= jitter``. An event at belt position X is reported at the first
-scan that shows the new state, centred: ``p = stamp_j - v / (2 f) (+ 1 / (2 encoder))``.
-That scan's sample lies at or after X and the previous one before it, so
-``v t_j`` lies in ``[X - v J, X + v / f + v J)`` and
-
-    eps = speed / (2 scan_rate) + speed jitter + 1 / (2 encoder).
-
-Stamps of the first blocked scan, uncentred, would need the full step ``speed /
-scan_rate`` (plus the same jitter and a full encoder count); the centred stamps are what
-:mod:`sim.conveyor` reports. The bound needs ``jitter < 1 / (2 scan_rate)`` so scans
-stay in order.
+Model: docs/theory/conveyor.md#theory-conveyor-model
+Readings: docs/theory/conveyor.md#theory-conveyor-readings
+Validity: docs/theory/conveyor.md#theory-conveyor-validity
+Timing: docs/theory/conveyor.md#theory-conveyor-timing
 
 Examples
 --------
@@ -106,7 +50,7 @@ __all__ = [
     "lateral_extent",
 ]
 
-#: The reading error bound of a conveyor beam, as stated in the module docstring.
+#: The reading error bound of a conveyor beam: docs/theory/conveyor.md#theory-conveyor-timing.
 EPS_FORMULA = "speed / (2 scan_rate) + speed * jitter + 1 / (2 encoder)"
 
 # Safety margin on the validity tests, relative (floating point only).
@@ -166,6 +110,7 @@ def check_timing(
             raise PlanError(f"{name} must be a positive number, got {value!r}")
     if not (isinstance(jitter, int | float) and math.isfinite(jitter) and jitter >= 0):
         raise PlanError(f"jitter must be a non-negative number of seconds, got {jitter!r}")
+    # Scans stay in order only below half a period (theory-conveyor-timing).
     if jitter >= 0.5 / scan_rate:
         raise PlanError(
             f"jitter {jitter:g} s must stay below half a scan period ({0.5 / scan_rate:g} s)"
@@ -198,6 +143,7 @@ def timing_eps(
     0.125
     """
     check_timing(speed, scan_rate, jitter, encoder)
+    # Centred encoder stamps err by half a count at most (theory-conveyor-timing).
     quantum = 0.5 / encoder if encoder else 0.0
     # speed / scan_rate first: 2 scan_rate overflowed to inf at 1e308 and eps became 0.
     return 0.5 * (speed / scan_rate) + speed * jitter + quantum
@@ -207,7 +153,8 @@ def scan_step(speed: float, scan_rate: float, jitter: float = 0.0) -> float:
     """Largest belt travel between two samples: ``speed / scan_rate + 2 speed jitter``.
 
     Consecutive crossings of one beam must stay farther apart than this along the belt,
-    or a scan could miss a state change (validity rule 2 of the module docstring).
+    or a scan could miss a state change (rule 2 of
+    docs/theory/conveyor.md#theory-conveyor-validity).
 
     Parameters
     ----------
@@ -295,6 +242,7 @@ readings resolve (1e-12 of the part radius R = 23.58 mm)
     check_timing(speed, scan_rate, jitter, encoder)
     name = {k: k for k in ("speed", "scan_rate", "jitter", "encoder")} | dict(names or {})
     unit = f" {units}" if units else ""
+    # An unknown speed: the timing is that of the largest one (theory-conveyor-timing).
     v = speed * (1.0 + (speed_tolerance or 0.0))
     given = [f"{name['speed']} {speed:g}", f"{name['scan_rate']} {scan_rate:g}"]
     if jitter:
@@ -315,6 +263,7 @@ readings resolve (1e-12 of the part radius R = 23.58 mm)
                 f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
             )
     step = scan_step(v, scan_rate, jitter)
+    # Entry and exit are at most 2R apart along the belt: a longer step fails rule 2.
     if not step < 2.0 * radius:
         raise PlanError(
             f"{who} set a scan step of {step:g}{unit}, more than the part's diameter "
@@ -377,10 +326,12 @@ def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
     v = part.vertices
     s = v @ lateral - float(offset)
     s_next = np.roll(s, -1)
+    # Strict sign changes: a vertex on the line fails the clearance test (rule 1).
     crossed = np.flatnonzero(s * s_next < 0)
     p, q = v[crossed], v[(crossed + 1) % len(v)]
     frac = s[crossed] / (s[crossed] - s_next[crossed])
     pts = p + frac[:, None] * (q - p)
+    # The belt carries the part along +b: its largest b . x meets the beam first.
     order = np.argsort(-(pts @ belt), kind="stable")
     return crossed[order], pts[order], float(np.abs(s).min())
 
@@ -415,6 +366,7 @@ def crossing_reach(part: Part, edges: np.ndarray, belt: np.ndarray, h: float) ->
     [1.366, 0.7887]
     """
     c = np.abs(part.normals[edges] @ belt)
+    # clip: 1 - c^2 rounds below 0 for an edge square to the belt.
     return h * (1.0 + np.sqrt(np.clip(1.0 - c * c, 0.0, None)) / c)
 
 
@@ -431,7 +383,8 @@ class BeamReadings:
     kinds : tuple of str
         "entry" or "exit" per record.
     valid : bool
-        True when every reading is valid over the sigma-ball (module docstring).
+        True when every reading is valid over the sigma-ball
+        (docs/theory/conveyor.md#theory-conveyor-validity).
     reason : str
         Why not, when invalid ("" otherwise).
     speed_gradient : numpy.ndarray, shape (m,)
@@ -500,12 +453,14 @@ def beam_readings(
     'two crossings can come 36.6 apart (scan step 40)'
     """
     b, a = belt_axes(direction_deg)
+    # h a little larger: a margin against rounding (theory-conveyor-validity).
     h = motion_bound(sigma, parse_norm(norm)) * (1.0 + _MARGIN) + 1e-12 * part.radius
     edges, pts, clearance = crossings(part, offset, b, a)
     along = part.vertices @ b
     standoff = 2.0 * h + 0.05 * part.radius  # starts clear the part in every pose
     ahead, behind = float(along.max()) + standoff, float(along.min()) - standoff
     normals = part.normals[edges]
+    # Entries face the belt's direction (theory-conveyor-readings); exits travel along +b.
     is_entry = normals @ b > 0
     dirs = np.where(is_entry[:, None], -b, b)
     base = float(offset) * a
@@ -521,10 +476,12 @@ def beam_readings(
     reason = ""
     if not len(edges):
         reason = "misses the part"
+    # Rule 1 of docs/theory/conveyor.md#theory-conveyor-validity: vertices farther than h.
     elif clearance <= h:
         reason = f"passes {clearance:.3g} from a vertex (needs more than {h:.3g})"
     else:
         reach = crossing_reach(part, edges, b, h)
+        # Rule 2: consecutive crossings, each moved toward the other by its reach.
         gaps = -np.diff(proj) - reach[:-1] - reach[1:]
         if len(gaps) and gaps.min() <= step * (1.0 + _MARGIN):
             reason = (

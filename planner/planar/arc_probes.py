@@ -1,27 +1,10 @@
 """Candidate probes on circular-arc features, and the exact first hit of a ray on an arc.
 
-A probe on a convex arc (center c, radius r, the part inside the circle) travels
-radially, toward the center: contact ``p = c + r u(phi)``, outward normal ``u(phi)``,
-direction ``l = -u(phi)``. Its weighted gradient is the line formula with the normal
-at the contact (the reading's first-order change is that of the tangent line).
+A probe on a convex arc travels radially toward the center; its weighted gradient is
+the line formula with the normal at the contact. Candidates sit near both ends of each
+arc (stepped inward when blocked), valid over the sigma-ball by rules 1-4.
 
-Validity over the sigma-ball (every part point moves at most h, every feature turns at
-most ``theta_max``), conservative like :mod:`planner.planar.probes`:
-
-1. ``h < r`` and ``sin(m) <= EXTEND`` (:data:`planner.planar.arc_model.EXTEND`), with
-   ``m = asin(h / r) + theta_max``: a part point the displaced beam meets moved by at
-   most h, so in the part's frame it lies within h of the nominal beam line, the radial
-   line through the center; on the circle's near side such points lie within
-   ``asin(h / r)`` of ``phi`` (``m`` adds the rotation, conservatively). In the circle's
-   own frame the hit is then within m of the beam, so its offset from the center stays
-   below ``EXTEND r``, where the reading model is exact;
-2. the arc covers ``[phi - m, phi + m]``: the first hit on the circle is on the arc,
-   which faces the beam there (``n . l <= -sqrt(1 - (h / r)^2)``);
-3. the start lies outside the part, farther than ``h + slack`` from every edge
-   (``slack = Part.boundary_slack``: the polygon is within it of the arcs);
-4. no edge of another feature that could face the beam comes within ``h + slack`` of
-   the corridor from the start to the deepest possible hit,
-   ``p + (h + r - sqrt(r^2 - h^2)) l``.
+Validity (rules 1-4) and placement: docs/theory/arcs.md#theory-arc-probes
 
 Examples
 --------
@@ -63,6 +46,7 @@ def arc_margin(radius: float, h: float, theta_max: float) -> float:
     if not h < radius:
         return math.inf
     m = math.asin(h / radius) + theta_max
+    # Rule 1 (docs/theory/arcs.md#theory-arc-probes): the reading model is exact there.
     return m if m < math.pi / 2 and math.sin(m) <= EXTEND else math.inf
 
 
@@ -85,9 +69,11 @@ def ray_arc_hit(start, direction, center, radius: float):
 
 
 def _approach(contacts, dirs, radii, h: float, slack: float):
+    # The deepest hit beyond the contact (rule 4): h + r - sqrt(r^2 - h^2).
     reach = h + radii - np.sqrt(np.maximum(radii * radii - h * h, 0.0))
     t0 = 2.0 * (reach + h + slack)
     starts = contacts - t0[:, None] * dirs
+    # The corridor's end a relative 1e-6 beyond: a margin against rounding.
     ends = contacts + (reach * (1.0 + 1e-6))[:, None] * dirs
     return starts, ends
 
@@ -95,11 +81,13 @@ def _approach(contacts, dirs, radii, h: float, slack: float):
 def _valid(
     part: Part, contacts, dirs, feats, radii, h: float, sin_th: float, starts=None
 ) -> np.ndarray:
-    """Rules 3 and 4 of the module docstring (``starts``: the candidates' own by default)."""
+    """Rules 3 and 4 of docs/theory/arcs.md#theory-arc-probes (``starts``: candidates' own)."""
     slack = part.boundary_slack
+    # Rules 3-4: h, plus how far the polygon can lie from the arcs.
     clear = h + slack
     standard, ends = _approach(contacts, dirs, radii, h, slack)
     starts = standard if starts is None else starts
+    # Rule 3: the start is outside the part and clear of every edge.
     ok = ~shapely.contains_xy(part.polygon, starts[:, 0], starts[:, 1])
     tree = part.edge_tree
     pi, _ = tree.query(shapely.points(starts), predicate="dwithin", distance=clear)
@@ -107,6 +95,7 @@ def _valid(
     corridors = shapely.linestrings(np.stack([starts, ends], axis=1))
     ci, cj = tree.query(corridors, predicate="dwithin", distance=clear)
     other = part.edge_feature[cj] != feats[ci]
+    # Rule 4: edges that could face the beam once turned by theta_max (1e-12: rounding).
     facing = np.einsum("ij,ij->i", part.normals[cj], dirs[ci]) < sin_th + 1e-12
     ok[ci[other & facing]] = False
     return ok
@@ -162,7 +151,9 @@ def arc_candidates(
     for k, f in enumerate(part.boundary):
         if f.kind != "arc" or not f.convex:
             continue
+        # m widened: contacts placed exactly m from an end keep rule 2 despite rounding.
         m = arc_margin(f.radius, h, theta_max) * (1.0 + 1e-6) + 1e-12
+        # Rule 2 at both ends needs the arc to span more than 2 m.
         if not f.span > 2.0 * m:
             continue
         wide += 1

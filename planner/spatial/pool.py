@@ -1,24 +1,12 @@
 """The candidates a large spatial cover needs: per beam class, the extreme lever arms.
 
-Probes that travel along the same direction l into facets of the same outward normal n
-(the faces of a pin grid, the parallel walls of a heat sink) have the weighted gradients
+Probes of one beam class (same direction l, same facet normal n) differ only through
+``p x n``, so a probe whose ``p x n`` is inside its class's hull adds nothing to
+``conv(+-G)``: :func:`class_hull_pool` keeps the hull vertices, and Gamma_all of the
+pool is that of every candidate. Plans of more than :data:`POOL_ABOVE` candidates cover
+the pool (the principled limit, stated in the plan's notes).
 
-    g = (n, (p x n) / R) / (n . l),
-
-which differ only through ``p x n``: a point of the plane perpendicular to n, linear in
-the contact p. If a probe's ``p x n`` is a convex combination ``sum_j lambda_j (p_j x n)``
-of others of its class (``lambda_j >= 0``, summing to 1), its gradient is the same
-combination of theirs, so it lies in ``conv(+-G)`` of the others: dropping it leaves
-``conv(+-G)``, S and Gamma of the whole set unchanged. :func:`class_hull_pool` keeps, per
-class (n and l equal as floats), only the vertices of the 2-D convex hull of the
-``p x n``; Gamma_all of the pool is Gamma_all of every candidate (up to qhull's
-rounding: a point within about 1e-13 of the hull's boundary may be dropped).
-
-A cover chosen from the pool is a cover of the whole set with the same Gamma (Gamma and
-the certificate use only the chosen gradients). The pool is not proven to reach every
-count the whole set reaches: a cover may in principle use an interior probe, so this is
-the principled limit for large parts (:data:`POOL_ABOVE`), stated in the plan's notes
-with the number of candidates left out.
+Derivation and its caveats: docs/theory/spatial.md#theory-spatial-pool
 
 Examples
 --------
@@ -52,7 +40,7 @@ def class_hull_pool(cands) -> np.ndarray:
     -------
     numpy.ndarray of int
         Every candidate of a class of at most 3, and the vertices of the 2-D hull of
-        ``p x n`` in larger classes (module docstring).
+        ``p x n`` in larger classes (docs/theory/spatial.md#theory-spatial-pool).
 
     Examples
     --------
@@ -70,9 +58,11 @@ def class_hull_pool(cands) -> np.ndarray:
     # is far slower on half a million rows).
     order = np.lexsort(key.T[::-1])
     splits = np.flatnonzero((key[order][1:] != key[order][:-1]).any(axis=1)) + 1
+    # p x n: the only part of the gradient that differs within a class (theory-spatial-pool).
     arm = np.cross(cands.contacts - cands.mesh.centroid, cands.normals)
     keep = []
     for members in np.split(order, splits):
+        # Small classes are kept whole (keeping more never changes Gamma_all).
         if len(members) <= 3:
             keep.append(members)
             continue
@@ -82,6 +72,7 @@ def class_hull_pool(cands) -> np.ndarray:
 
 def _hull_vertices(arm: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Vertices of the convex hull of points of the plane perpendicular to ``normal``."""
+    # A basis of the plane normal to n, from the axis least aligned with n.
     helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
     u = np.cross(normal, helper)
     u /= np.linalg.norm(u)
@@ -94,6 +85,7 @@ def _hull_vertices(arm: np.ndarray, normal: np.ndarray) -> np.ndarray:
         centred = xy - xy.mean(axis=0)
         _, sv, vt = np.linalg.svd(centred, full_matrices=False)
         t = centred @ vt[0]
+        # Collinear to rounding: the line's two ends span every point of the class.
         if len(sv) < 2 or sv[-1] <= 1e-12 * max(sv[0], 1e-300):
             return np.unique([int(np.argmin(t)), int(np.argmax(t))])
         return np.arange(len(xy))

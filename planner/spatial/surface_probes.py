@@ -1,36 +1,13 @@
 """Probes on curved, tessellated surfaces: the whole sigma-tube on one smooth patch.
 
-Where a facet is too small for the sigma-tube (a gear tooth's flank, a shaft's
-cylinder), :func:`planner.spatial.probes.spatial_candidates` falls back to these. A
-probe starts at s, travels along l, and meets the triangle f of patch P
-(:mod:`planner.spatial.patches`) at its centroid c. Write theta for the largest
-rotation over the sigma-ball B, h for the largest motion of a part point, and, with
-``c_f = -n_f . l``, ``reach = h + h / sin(asin(c_f) - theta)``; the corridor is the
-segment from ``s = c - (2 h / c_f) l`` to ``e = c + reach l``. The probe is
-kept only if
+Where a facet is too small for the sigma-tube (a gear tooth's flank, a shaft's cylinder),
+:func:`planner.spatial.probes.spatial_candidates` falls back to these: probes at
+triangle centroids whose whole corridor stays on one smooth patch
+(:mod:`planner.spatial.patches`) facing the beam, so that the first hit is on the patch
+in every pose and the reading is continuous and piecewise linear in the pose. Their
+certificate rows are in :mod:`planner.certificate.surface`.
 
-1. every triangle within h of the corridor is a triangle of P that faces the beam in
-   every pose, ``-n_j . l > sin(theta)`` (no sliver, no other patch, no crease);
-2. the start s and the end e are farther than h from every triangle.
-
-Then, for every pose in B, the beam's first hit is on a displaced triangle of P, the
-reading is continuous and piecewise linear in the pose, and the hit triangle's
-gradient is its reading's gradient. Proof. Every surface point on the corridor lies on
-a displaced triangle whose nominal position is within h of the corridor (a part point
-moves by at most h): by rule 1 it faces the beam, as do all the triangles around that
-point. So the surface crosses the corridor there from outside to inside: inside a
-triangle, across an edge (two facing triangles of consistent winding project to
-opposite sides of the edge), or at a vertex (an embedded star of facing triangles
-projects once around it: a star wound twice would hold two sheets whose height
-difference changes sign, so they meet). Nominally the corridor crosses f at c, inside
-f; every crossing enters the part, so no crossing precedes or follows c: s is outside
-and e is inside. Neither comes within h of the surface (rule 2), so in every pose s is
-outside and e inside, and the corridor, whose every crossing enters, crosses the
-displaced surface exactly once: the first hit, on a displaced facing triangle of P.
-A transversal crossing moves continuously with the pose, so the reading is
-continuous, and it follows the hit triangle's plane while the hit is inside it.
-
-The finite-sigma certificate for these probes is in :mod:`planner.certificate.surface`.
+Rules 1-2, their proof and the placement: docs/theory/spatial.md#theory-surface-probes
 
 Examples
 --------
@@ -59,7 +36,9 @@ _TRIES = 2
 
 
 def patch_corridors(contacts, directions, normals, theta: float, h: float):
-    """Starts and corridor ends ``(s, e)`` of patch probes (module docstring).
+    """Starts and corridor ends ``(s, e)`` of patch probes.
+
+    Derivation: docs/theory/spatial.md#theory-surface-probes
 
     Parameters
     ----------
@@ -75,9 +54,11 @@ def patch_corridors(contacts, directions, normals, theta: float, h: float):
     ([[0.0, 0.0, 2.0]], [[0.0, 0.0, -2.000001]])
     """
     c = -np.einsum("ij,ij->i", normals, directions)
+    # D_min: how squarely f faces the beam in the worst pose (theory-surface-probes).
     c_min = np.sin(np.arcsin(np.clip(c, 0.0, 1.0)) - theta)
     with np.errstate(divide="ignore"):
         reach = h + h / np.where(c_min > 0, c_min, 0.0) * (1.0 + _MARGIN)
+    # 2 h / c_f back along l puts s 2 h off f's plane; rule 2 checks every triangle.
     t0 = 2.0 * h / np.maximum(c, 1e-300)
     return contacts - t0[:, None] * directions, contacts + reach[:, None] * directions
 
@@ -121,6 +102,7 @@ def patch_candidates(
     (True, True)
     """
     faces = np.asarray(faces, np.int64).reshape(-1)
+    # Kept slivers hold no contact: rule 1 counts them offending on any corridor.
     faces = faces[~mesh.degenerate[faces]]
     patch = mesh.patches.face_patch
     normals = mesh.face_normals
@@ -129,6 +111,7 @@ def patch_candidates(
         pf, pd = faces, -normals[faces]
     else:
         dots = normals[faces] @ allowed.T
+        # Rule 1 for f itself: it faces the beam in every pose (1e-12: rounding).
         i, j = np.nonzero(dots < -sin_th - 1e-12)
         pf, pd = faces[i], allowed[j]
     keep = -np.einsum("ij,ij->i", normals[pf], pd) > sin_th + 1e-12
@@ -168,7 +151,7 @@ def patch_candidates(
 
 
 def _valid(mesh, faces, dirs, contacts, theta: float, h: float) -> np.ndarray:
-    """Rules 1 and 2 of the module docstring, vectorized over placements."""
+    """Rules 1 and 2 (docs/theory/spatial.md#theory-surface-probes), over placements."""
     normals = mesh.face_normals
     patch = mesh.patches.face_patch
     sin_th = math.sin(theta)
@@ -183,6 +166,7 @@ def _valid(mesh, faces, dirs, contacts, theta: float, h: float) -> np.ndarray:
     bad = np.zeros(len(faces), bool)
     ci, _ = faces_near(mesh, starts, ends, h, select=offending)
     bad[ci] = True
+    # Rule 2: the start and the end farther than h from every triangle.
     for point in (starts, ends):
         ci, _ = faces_near(mesh, point, point, h)
         bad[ci] = True
