@@ -14,7 +14,7 @@ from planner.core.displacement import gamma
 from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
 from planner.estimation.estimate import Estimate, ReadingModel, estimate_batch
 from planner.planar.arc_model import PlanModel
-from planner.planar.raycast import sample_ball
+from planner.raycast import sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel
 from sim.scene import Scene

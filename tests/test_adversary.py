@@ -10,7 +10,7 @@ from planner.errors import PlanError
 from planner.estimation.adversary import adversary
 from planner.estimation.chebyshev import ball_norms
 from planner.estimation.estimate import ReadingModel, estimate_many, weighted
-from planner.planar.raycast import sample_ball
+from planner.raycast import sample_ball
 
 BUILTINS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12")
 

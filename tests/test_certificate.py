@@ -30,7 +30,7 @@ from planner.certificate.polytope import _vertex_bounds
 from planner.core.displacement import gamma
 from planner.core.interval import Interval
 from planner.estimation.estimate import ReadingModel
-from planner.planar.raycast import sample_ball
+from planner.raycast import sample_ball
 from planner.testing import worst_pair as _worst_pair
 
 CYCLOID = Path(__file__).resolve().parents[2] / "shared" / "data" / "cad2d" / "125_cycloidal.DXF"

@@ -26,8 +26,8 @@ from planner.conveyor.layout import conflict_cliques, layout_candidates
 from planner.conveyor.plan import layout_gamma, plan_conveyor
 from planner.core.displacement import gamma, motion_bound, norm_values
 from planner.errors import PlanError
-from planner.planar.raycast import sample_ball
 from planner.planar.reading_model import ReadingModel
+from planner.raycast import sample_ball
 from planner.testing import check_plan
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]

@@ -13,8 +13,8 @@ import pytest
 
 from planner import Part
 from planner.conveyor.plan import plan_conveyor
-from planner.planar.raycast import sample_ball
 from planner.planar.reading_model import ReadingModel
+from planner.raycast import sample_ball
 from sim.conveyor import ray_slack, scan_readings, validate_conveyor
 from sim.errors import SimError
 from sim.scene import Scene

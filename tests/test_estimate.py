@@ -24,7 +24,7 @@ from planner.estimation.estimate import (
     pose_error,
     weighted,
 )
-from planner.planar.raycast import sample_ball
+from planner.raycast import sample_ball
 
 
 @pytest.fixture(scope="module")
@@ -365,7 +365,7 @@ def test_readings_explained_on_the_balls_surface_are_consistent(norm):
     # Found by review: the batched fit stays strictly inside the ball, so poses on its
     # surface (the 1- and inf-balls' faces and corners) were called inconsistent.
     from planner.estimation.estimate import estimate_batch
-    from planner.planar.raycast import sample_ball
+    from planner.raycast import sample_ball
 
     s = plan(Part.builtin("star"), norm=norm)
     m = ReadingModel.of(s)

@@ -259,7 +259,7 @@ def test_shape_builders_check_their_arguments(call, message):
 )
 def test_first_hit_rejects_bad_arrays_without_warnings(args, message):
     from planner.errors import PlanError
-    from planner.planar.raycast import first_hit
+    from planner.raycast import first_hit
 
     with pytest.raises((PartError, PlanError), match=message):
         first_hit(*(np.asarray(a, float) for a in args))
@@ -271,7 +271,7 @@ def test_first_hit_rejects_bad_arrays_without_warnings(args, message):
 )
 def test_sample_ball_rejects_bad_parameters(n, sigma, radius, message):
     from planner.errors import PlanError
-    from planner.planar.raycast import sample_ball
+    from planner.raycast import sample_ball
 
     with pytest.raises(PlanError, match=message):
         sample_ball(np.random.default_rng(0), n, sigma, radius)

@@ -12,7 +12,7 @@ from planner.core.displacement import motion_bound
 from planner.errors import PlanError
 from planner.planar.part import Part
 from planner.planar.probes import candidates, parse_directions
-from planner.planar.raycast import first_hit, sample_ball
+from planner.raycast import first_hit, sample_ball
 
 
 def test_motion_bounds_per_norm():

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 
 from planner import Part, plan
 from planner.estimation.estimate import ReadingModel
-from planner.planar.raycast import first_hit, sample_ball
+from planner.raycast import first_hit, sample_ball
 from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel, thickness
 from sim.errors import SimError

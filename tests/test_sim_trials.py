@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose
 from planner import Part, plan
 from planner.core.displacement import gamma
 from planner.estimation.estimate import ReadingModel, estimate, linearization_factor, pose_error
-from planner.planar.raycast import sample_ball
+from planner.raycast import sample_ball
 from sim.beams import NoiseModel
 from sim.campaign import read_trials, run_campaign
 from sim.errors import SimError

@@ -1,10 +1,12 @@
 """Independent oracles: exact ray casting, pose sampling, Gamma by duality, worst pairs.
 
 Nothing here uses the planner's validity, reading-model or gradient code: rays are cast
-from scratch against the displaced part (line segments and exact circles for planar
-boundaries, every triangle of a mesh in float64, the moving polygon for conveyor beams),
-and Gamma is computed from the dual side (the gauge of conv(+-g) by linear programs),
-so a check built on these does not share a bug with what it checks.
+against the displaced part by the exact backends of :mod:`planner.raycast`, which the
+planner's reading models do not use (line segments and exact circles for planar
+boundaries, every triangle of a mesh in float64), or here from scratch (the moving
+polygon for conveyor beams, a polygon's outline by shapely); Gamma is computed from the
+dual side (the gauge of conv(+-g) by linear programs), so a check built on these does
+not share a bug with what it checks.
 
 Examples
 --------
@@ -27,7 +29,8 @@ from scipy.optimize import linprog, minimize
 from scipy.spatial import ConvexHull, QhullError
 
 from planner.core.displacement import norm_values, parse_norm
-from planner.planar.raycast import sample_ball as _sample_planar_ball
+from planner.raycast import PolygonCaster, TriangleCaster
+from planner.raycast import sample_ball as _sample_planar_ball
 from planner.spatial.mesh import rotation_matrix
 
 __all__ = [
@@ -68,6 +71,8 @@ def displaced_vertices(mesh, w: np.ndarray) -> np.ndarray:
 def first_hits(vertices, faces, starts, dirs):
     """First hit of each ray on a triangle mesh (Moller-Trumbore over every triangle).
 
+    The exact triangle backend, :class:`planner.raycast.TriangleCaster`.
+
     Returns
     -------
     dist : numpy.ndarray, shape (k,)
@@ -83,27 +88,8 @@ def first_hits(vertices, faces, starts, dirs):
     >>> dist.tolist(), face.tolist()
     ([3.0, inf], [0, -1])
     """
-    tri = np.asarray(vertices, float)[np.asarray(faces, int)]
-    a = tri[:, 0]
-    e1, e2 = tri[:, 1] - a, tri[:, 2] - a
-    starts, dirs = np.asarray(starts, float), np.asarray(dirs, float)
-    dist = np.full(len(starts), np.inf)
-    face = np.full(len(starts), -1)
-    for i, (s, d) in enumerate(zip(starts, dirs, strict=True)):
-        p = np.cross(d, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        ok = np.abs(det) > 1e-300
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        tv = s - a
-        u = np.einsum("ij,ij->i", tv, p) * inv
-        q = np.cross(tv, e1)
-        v = (q @ d) * inv
-        t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
-        if hit.any():
-            j = np.flatnonzero(hit)[np.argmin(t[hit])]
-            dist[i], face[i] = t[j], j
-    return dist, face
+    hits = TriangleCaster(vertices, faces).cast(starts, dirs)
+    return hits.distance, hits.feature
 
 
 # -- poses ------------------------------------------------------------------------------
@@ -184,7 +170,8 @@ def feature_hits(part, displacement, starts, directions):
 
     Every boundary feature (:attr:`planner.planar.part.Part.boundary`) is moved rigidly
     (rotation by theta about the centroid, then translation) and intersected exactly:
-    a line feature as its segment, an arc as its circle restricted to its angles.
+    a line feature as its segment, an arc as its circle restricted to its angles (the
+    exact polygon backend, :class:`planner.raycast.PolygonCaster`).
 
     Parameters
     ----------
@@ -215,44 +202,8 @@ def feature_hits(part, displacement, starts, directions):
     >>> np.round(d, 9).tolist(), f.tolist()
     ([9.5, 5.5], [0, 1])
     """
-    x, y, th = (float(v) for v in displacement)
-    c, s = math.cos(th), math.sin(th)
-    rot = np.array([[c, -s], [s, c]])
-    cen = np.asarray(part.centroid, float)
-    shift = np.array([x, y])
-    S = np.atleast_2d(np.asarray(starts, float))
-    L = np.atleast_2d(np.asarray(directions, float))
-    best_t = np.full(len(S), np.inf)
-    best_f = np.full(len(S), -1)
-
-    def move(p):
-        return (np.asarray(p, float) - cen) @ rot.T + cen + shift
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for k, f in enumerate(part.boundary):
-            if f.kind == "line":
-                a, b = move(f.start), move(f.end)
-                e = b - a
-                denom = L[:, 0] * e[1] - L[:, 1] * e[0]
-                w = a - S
-                t = (w[:, 0] * e[1] - w[:, 1] * e[0]) / denom
-                u = (w[:, 0] * L[:, 1] - w[:, 1] * L[:, 0]) / denom
-                t = np.where((denom != 0) & (t > 0) & (u >= 0) & (u <= 1), t, np.inf)
-            else:
-                rel = S - move(f.center)
-                bq = np.einsum("ij,ij->i", rel, L)
-                disc = bq * bq - (np.einsum("ij,ij->i", rel, rel) - f.radius**2)
-                root = np.sqrt(np.where(disc >= 0, disc, np.nan))
-                t = np.full(len(S), np.inf)
-                for sign in (1.0, -1.0):  # the far root first, so the near one wins
-                    tr = -bq + sign * root
-                    p = rel + tr[:, None] * L
-                    on = f.contains_angle(np.arctan2(p[:, 1], p[:, 0]) - th)
-                    t = np.where((disc >= 0) & (tr > 0) & on, np.minimum(t, tr), t)
-            better = t < best_t
-            best_t = np.where(better, t, best_t)
-            best_f = np.where(better, k, best_f)
-    return best_t, best_f
+    hits = PolygonCaster(part, displacement).cast(starts, directions)
+    return hits.distance, hits.feature
 
 
 def beam_crossings(vertices, start, direction, belt):
