@@ -39,6 +39,7 @@ import numpy as np
 
 from sim.defaults import beam_travel
 from sim.errors import SimError
+from sim.raycast_pybullet import BulletCaster
 from sim.scene import MAX_RAYS_PER_BATCH, Scene
 
 __all__ = ["Beams", "NoiseModel", "NOISE_KINDS", "MODES"]
@@ -356,11 +357,9 @@ class Beams:
         [30.0, 10.0, nan]
         """
         z = np.full((len(self), 1), scene.thickness / 2.0)
-        froms = np.hstack([self.starts, z])
-        tos = np.hstack([self.starts + self.dirs * self.travel[:, None], z])
-        frac, ids = scene.ray_test(froms, tos)
-        frac[ids != scene.part_id] = np.nan
-        return frac * self.travel
+        flat = np.zeros((len(self), 1))
+        origins, dirs = np.hstack([self.starts, z]), np.hstack([self.dirs, flat])
+        return BulletCaster(scene).cast(origins, dirs, self.travel).readings
 
     def read_crossings(self, scene: Scene, max_changes: int = 256) -> list[np.ndarray]:
         """Every state change along each beam's whole travel: a scanning array's readings.
@@ -404,11 +403,11 @@ class Beams:
                     np.full(live.size, z),
                 ]
             )
-            frac, ids = scene.ray_test(froms, tos)
-            hit = (ids == scene.part_id) & (left > 0)
+            dist = BulletCaster(scene).cast_segments(froms, tos, left).distance
+            hit = np.isfinite(dist) & (left > 0)
             for j in np.flatnonzero(hit):
-                out[live[j]].append(offset[live[j]] + frac[j] * left[j])
-            offset[live[hit]] += frac[hit] * left[hit] + step
+                out[live[j]].append(offset[live[j]] + dist[j])
+            offset[live[hit]] += dist[hit] + step
             live = live[hit]
         return [np.array(v) for v in out]
 
@@ -418,8 +417,7 @@ class Beams:
         low = scene.thickness * 0.5
         froms = np.column_stack([pts, np.full(len(pts), top)])
         tos = np.column_stack([pts, np.full(len(pts), low)])
-        _, ids = scene.ray_test(froms, tos)
-        return ids == scene.part_id
+        return BulletCaster(scene).cast_segments(froms, tos).hit
 
     def read_binary(self, scene: Scene, step: float, resolution: float) -> np.ndarray:
         """``binary`` readings: vertical beams sampled every ``step``, then bisected.

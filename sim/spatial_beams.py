@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from sim.defaults import beam_travel
 from sim.errors import SimError
+from sim.raycast_pybullet import BulletCaster
 
 __all__ = ["SpatialBeams", "SPATIAL_MODES"]
 
@@ -133,11 +134,7 @@ class SpatialBeams:
             raise SimError(
                 f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept"
             )
-        froms = self.starts
-        tos = self.starts + self.dirs * self.travel[:, None]
-        frac, ids = scene.ray_test(froms, tos)
-        frac[ids != scene.part_id] = np.nan
-        return frac * self.travel
+        return BulletCaster(scene).cast(self.starts, self.dirs, self.travel).readings
 
     def read_many(self, scene, poses, mode: str = "swept") -> np.ndarray:
         """Noise-free readings (B, k) with the part at each of B poses (6-D displacements).
@@ -181,10 +178,10 @@ class SpatialBeams:
             left = self.travel[live] - offset[live]
             froms = self.starts[live] + self.dirs[live] * offset[live, None]
             tos = self.starts[live] + self.dirs[live] * self.travel[live, None]
-            frac, ids = scene.ray_test(froms, tos)
-            hit = (ids == scene.part_id) & (left > 0)
+            dist = BulletCaster(scene).cast_segments(froms, tos, left).distance
+            hit = np.isfinite(dist) & (left > 0)
             for j in np.flatnonzero(hit):
-                out[live[j]].append(offset[live[j]] + frac[j] * left[j])
-            offset[live[hit]] += frac[hit] * left[hit] + step
+                out[live[j]].append(offset[live[j]] + dist[j])
+            offset[live[hit]] += dist[hit] + step
             live = live[hit]
         return [np.array(v) for v in out]
