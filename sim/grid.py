@@ -27,6 +27,8 @@ import itertools
 import json
 from pathlib import Path
 
+import yaml
+
 from planner.planar.part import Part
 from planner.planar.strategy import plan
 from sim.beams import MODES, NOISE_KINDS, NoiseModel
@@ -91,8 +93,6 @@ def load_config(source: str | Path | dict) -> dict:
     if isinstance(source, dict):
         data = dict(source)
     else:
-        import yaml
-
         path = Path(source)
         try:
             data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}

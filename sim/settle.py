@@ -24,6 +24,7 @@ import shapely
 from planner.core.displacement import norm_values
 from planner.planar.part import Part
 from sim.defaults import gravity
+from sim.scene import _quiet_stdout, import_pybullet
 
 __all__ = ["convex_pieces", "Settler"]
 
@@ -116,8 +117,6 @@ class Settler:
     def __init__(
         self, part: Part, thickness: float, height: float | None = None, friction: float = 0.5
     ):
-        from sim.scene import _quiet_stdout, import_pybullet
-
         pybullet, bullet_client = import_pybullet()
 
         self.part = part
