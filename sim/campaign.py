@@ -25,10 +25,12 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from planner.estimation.estimate import ESTIMATORS
 from planner.planar.strategy import Strategy
@@ -38,9 +40,10 @@ from sim.errors import SimError
 from sim.executors import DASK_BATCHES_PER_TASK, WorkerInit, open_executor
 from sim.plots import plot_campaign
 from sim.records import TrialLog, campaign_settings, check_resume, read_trials, write_atomic
+from sim.rows import trial_fields
 from sim.scene import MAX_RAYS_PER_BATCH
 from sim.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
-from sim.trial import fields_for, pose_dim
+from sim.worlds import world_for
 
 __all__ = [
     "run_campaign",
@@ -239,6 +242,7 @@ def run_campaign(
     poses = getattr(strategy, "poses", POSE_MODES)
     _check_args(trials, workers, chunk, executor, mode, estimator, pose, seed, modes, poses)
     world = getattr(strategy, "world", None)
+    kind_world = world_for(strategy)
     # A probe plan's rays are its probes; another world says how many a trial casts.
     rays = getattr(strategy, "rays_per_trial", strategy.count)
     seed, trials = int(seed), int(trials)
@@ -253,13 +257,12 @@ def run_campaign(
     plan_json = strategy.to_json()  # once: ~20 ms on a 100-edge part, per campaign
     write_atomic(out / "plan.json", plan_json + "\n")
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
-    if pose_dim(strategy) == 3 and mode != "swept":
-        raise SimError(f"mode {mode!r} is for planar parts; a spatial probe is one ray: use swept")
+    kind_world.check_mode(mode)
     acc = SummaryAccumulator(probes=strategy.count)
     new = 0
     t0 = time.perf_counter()
     flags = getattr(strategy, "trial_flags", None)
-    fields = fields_for(pose_dim(strategy))
+    fields = trial_fields(kind_world.kind.pose)
     with TrialLog(out / "trials.csv", trials, fields, acc.add, flags) as log:
         todo = log.remaining()
         batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
@@ -302,10 +305,6 @@ class _NoBar:
 def _progress(total: int, enabled: bool):
     if not enabled or total == 0:
         return _NoBar()
-    import threading
-
-    from tqdm import tqdm
-
     # tqdm's default lock is a multiprocessing one, which starts a resource tracker
     # process: Ctrl-C at the wrong moment left it warning of a leaked semaphore. Only
     # this process draws the bar, so a thread lock is enough.

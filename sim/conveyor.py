@@ -36,7 +36,8 @@ verdict per row, its summary keys) and a :class:`ConveyorRunner` its trial funct
 one per worker. Trial i draws its true pose, then its scan phase, then its jitter from
 its own stream (child i of ``SeedSequence(seed)``), so its row does not depend on the
 workers, the executor or the chunks. Its row has the campaign's columns
-(:data:`sim.trial.CSV_FIELDS`): ``gamma`` is Gamma of the readings at ``eps_used``,
+(:func:`sim.rows.trial_fields` of its kind's pose space, the planar one): ``gamma`` is
+Gamma of the readings at ``eps_used``,
 ``gamma_certified`` the bound, ``model_gap`` the largest |reading - exact reading|,
 ``outside_noise`` a reading error above ``eps_used``, ``missing`` every reading of a
 trial whose beams saw other crossings than the plan's, and ``violation`` an error above
@@ -73,13 +74,14 @@ from planner.core.displacement import gamma, motion_bound, norm_values, witness
 from planner.core.pose import weighted
 from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
+from planner.kinds import CONVEYOR
 from planner.planar.reading_model import ReadingModel
 from planner.raycast import sample_ball
 from sim.beams import NoiseModel
 from sim.errors import SimError
+from sim.rows import TrialBlock, trial_fields, uniform_poses
 from sim.scene import Scene, prism_mesh
 from sim.seeding import spawned_generators
-from sim.trial import POSE_COLUMNS, TrialBlock, fields_for, uniform_poses
 
 __all__ = [
     "ConveyorValidation",
@@ -366,14 +368,15 @@ class ConveyorWorld:
     >>> from planner.conveyor.plan import plan_conveyor
     >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> w = ConveyorWorld(plan)
-    >>> w.world, w.count, w.dim, bool(w.eps_used > plan.eps), bool(w.bound >= w.gamma)
-    ('conveyor', 4, 2, True, True)
+    >>> w.world, w.count, w.kind.name, bool(w.eps_used > plan.eps), bool(w.bound >= w.gamma)
+    ('conveyor', 4, 'conveyor', True, True)
     >>> ConveyorWorld.from_json(w.to_json()).bound == w.bound, w.rays_per_trial > w.count
     (True, True)
     """
 
     world = WORLD
-    dim = 2
+    #: The plan's kind (its pose space, and its world: :func:`sim.worlds.world_for`).
+    kind = CONVEYOR
     #: The campaign's beam modes (the beams are sampled by scans) and pose modes.
     modes = ("scan",)
     poses = ("uniform",)
@@ -559,8 +562,8 @@ class ConveyorRunner:
         self.world = self.strategy = world
         self.noise = noise
         self.estimator = estimator
-        self.fields = fields_for(world.dim)
-        self.names = POSE_COLUMNS[world.dim]
+        self.fields = trial_fields(world.kind.pose)
+        self.names = world.kind.pose.coordinates
         self.scene = Scene(world.part, table=False)
         self._witness = None
 
@@ -572,7 +575,7 @@ class ConveyorRunner:
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """True poses (B, 3), uniform in the sigma-ball, one from each stream."""
         w = self.world
-        return uniform_poses(rngs, w.sigma, w.part.radius, w.norm, w.dim)
+        return uniform_poses(rngs, w.sigma, w.part.radius, w.norm, w.kind.pose)
 
     def run_block(
         self, indices: Sequence[int], rngs: Sequence[np.random.Generator], poses=None

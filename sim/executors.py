@@ -39,9 +39,12 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import gc
 import logging
+import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -50,16 +53,20 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from urllib.parse import urlsplit
 
 import numpy as np
 
+from planner.kinds import load_plan
 from sim.beams import NoiseModel
 from sim.defaults import EXECUTORS
 from sim.errors import SimError
 from sim.records import Chunk, format_rows
+from sim.rows import TrialBlock
 from sim.scene import MAX_RAYS_PER_BATCH
 from sim.seeding import spawned_generators
-from sim.trial import TrialBlock, TrialRunner
+from sim.trial import TrialRunner
+from sim.worlds import world_for
 
 __all__ = [
     "WorkerInit",
@@ -116,8 +123,9 @@ class WorkerInit:
     mode, estimator, pose : str
         As for :class:`sim.trial.TrialRunner`.
     world : str
-        ``probe`` (a planar or spatial plan) or ``conveyor`` (``plan_json`` is then a
-        conveyor plan, and the runner a :class:`sim.conveyor.ConveyorRunner`).
+        The campaign's world, as ``campaign.json`` names it: ``probe`` (a planar or
+        spatial plan) or ``conveyor`` (a conveyor plan). The runner is the plan's
+        world's (:func:`sim.worlds.world_for`), read from ``plan_json``.
 
     Examples
     --------
@@ -155,23 +163,21 @@ class WorkerInit:
         )
 
     def build(self) -> TrialRunner:
-        """A fresh runner (it owns a pybullet scene: close it)."""
-        if self.world == "conveyor":
-            from sim.conveyor import ConveyorWorld
+        """A fresh runner (it owns a pybullet scene: close it).
 
-            world = ConveyorWorld.from_json(self.plan_json)
-            return world.runner(NoiseModel(**dict(self.noise)), self.estimator)
-        return TrialRunner(
-            plan_from_json(self.plan_json),
-            NoiseModel(**dict(self.noise)),
-            self.mode,
-            self.estimator,
-            pose=self.pose,
-        )
+        The runner of the plan's world when it has its own trial function (a
+        conveyor's), the probe plans' :class:`sim.trial.TrialRunner` otherwise.
+        """
+        plan = plan_from_json(self.plan_json)
+        noise = NoiseModel(**dict(self.noise))
+        own = world_for(plan).runner
+        if own is not None:
+            return own(plan, noise, self.mode, self.estimator, self.pose)
+        return TrialRunner(plan, noise, self.mode, self.estimator, pose=self.pose)
 
 
 def plan_from_json(text: str):
-    """A planar :class:`planner.Strategy` or a spatial plan, by the JSON's ``"dim"``.
+    """The plan of a plan file's JSON text, of any kind (:func:`planner.kinds.load_plan`).
 
     Examples
     --------
@@ -181,15 +187,7 @@ def plan_from_json(text: str):
     >>> type(back).__name__, back.count == s.count, bool(np.isclose(back.gamma, s.gamma))
     ('Strategy', True, True)
     """
-    import json
-
-    if json.loads(text).get("dim") == 3:
-        from planner.spatial.strategy import SpatialStrategy
-
-        return SpatialStrategy.from_json(text)
-    from planner.planar.strategy import Strategy
-
-    return Strategy.from_json(text)
+    return load_plan(text)
 
 
 # The per-process worker cache: one runner per init, built on a worker's first chunk.
@@ -453,8 +451,6 @@ def local_cluster(workers: int):
 
 def _children() -> set:
     """This process's live multiprocessing children (Dask's nanny starts its workers so)."""
-    import multiprocessing
-
     return set(multiprocessing.active_children())
 
 
@@ -476,9 +472,6 @@ def _close_quietly(doomed: list, children: set, mute_workers: bool = False) -> N
     as a zombie. With ``mute_workers``, the clients' workers turn their logging off first
     (closed while running a chunk, each logged a CancelledError warning).
     """
-    import gc
-    import logging
-
     previous = logging.root.manager.disable
     logging.disable(logging.CRITICAL)
     try:
@@ -511,8 +504,6 @@ def _close_quietly(doomed: list, children: set, mute_workers: bool = False) -> N
 
 def _mute_logging() -> None:
     """Turn this process's logging off (a worker about to be closed)."""
-    import logging
-
     logging.disable(logging.CRITICAL)
 
 
@@ -526,9 +517,6 @@ def _refused(address: str) -> None:
     Dask's client retries a refused connection until its timeout (5 s); a plain connect
     says so in a millisecond. Other addresses (tls://, a bare host) are left to Dask.
     """
-    import socket
-    from urllib.parse import urlsplit
-
     if not address.startswith("tcp://"):
         return
     try:

@@ -38,17 +38,18 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.core.pose import PLANAR_POSE, PoseSpace
 from sim.errors import SimError
-from sim.trial import (
+from sim.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
     INT_FIELDS,
-    SPATIAL_CSV_FIELDS,
+    POSES,
     TrialBlock,
     derived_flags,
-    fields_for,
-    pose_dim,
+    trial_fields,
 )
+from sim.worlds import world_for
 
 __all__ = [
     "Chunk",
@@ -83,8 +84,9 @@ def header_for(fields: list[str]) -> str:
     return ",".join(fields) + LINE_END
 
 
-#: The layouts a ``trials.csv`` may have, by header: planar and spatial plans.
-_LAYOUTS = {header_for(f).rstrip("\r\n"): f for f in (CSV_FIELDS, SPATIAL_CSV_FIELDS)}
+#: The layouts a ``trials.csv`` may have, by header: one per pose space of a kind.
+_LAYOUTS = {header_for(trial_fields(p)).rstrip("\r\n"): trial_fields(p) for p in POSES}
+_LAYOUT_POSES = {header_for(trial_fields(p)).rstrip("\r\n"): p for p in POSES}
 #: Rows parsed per batch while scanning a file (bounds the scan's memory).
 _SCAN_BATCH = 4096
 #: Trials looked at per step when listing those still to run (8 bytes each, at most).
@@ -293,16 +295,16 @@ def read_block(path: str | Path, limit: int | None = None) -> TrialBlock:
         return TrialBlock.empty()
     blocks = list(_blocks(path, limit))
     if not blocks:
-        return TrialBlock.empty(dim=_file_dim(path))
+        return TrialBlock.empty(_file_pose(path))
     f = blocks[0].fields
     return TrialBlock({k: np.concatenate([b[k] for b in blocks]) for k in f}, f)
 
 
-def _file_dim(path: Path) -> int:
-    """2 or 3 by the header of a ``trials.csv`` (2 when it has none yet)."""
+def _file_pose(path: Path) -> PoseSpace:
+    """The pose space of a ``trials.csv`` by its header (planar when it has none yet)."""
     with path.open("rb") as fh:
         line = fh.readline().decode("utf-8", "replace").rstrip("\r\n")
-    return 3 if _LAYOUTS.get(line) == SPATIAL_CSV_FIELDS else 2
+    return _LAYOUT_POSES.get(line, PLANAR_POSE)
 
 
 def read_trials(path: str | Path, limit: int | None = None) -> TrialRows:
@@ -423,7 +425,8 @@ class TrialLog:
     path : Path
     trials : int
     fields : list of str
-        The columns (:data:`sim.trial.CSV_FIELDS`, or the spatial ones); a file with
+        The columns (:func:`sim.rows.trial_fields` of the plan's pose space; by default
+        the planar ones, :data:`sim.rows.CSV_FIELDS`); a file with
         other columns is refused.
     on_scan : callable, optional
         Takes each block of rows found on disk; :attr:`scanned` is then empty.
@@ -659,7 +662,7 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
     sim.errors.SimError: ... holds trials with other seed, mode: use another --out
     """
     csv_path = out / "trials.csv"
-    header = header_for(fields_for(pose_dim(strategy)))
+    header = header_for(trial_fields(world_for(strategy).kind.pose))
     if not csv_path.exists() or csv_path.stat().st_size <= len(header):
         return
     plan_path, settings_path = out / "plan.json", out / "campaign.json"

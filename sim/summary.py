@@ -26,7 +26,8 @@ import math
 
 import numpy as np
 
-from sim.trial import POSE_COLUMNS, TrialBlock, pose_dim, scene_note
+from sim.rows import TrialBlock
+from sim.worlds import world_for
 
 __all__ = [
     "SUMMARY_SCHEMA",
@@ -242,7 +243,7 @@ class SummaryAccumulator:
         flagged = ~block["consistent"]
         if self.probes is not None:
             # Too few readings fix no pose: unbounded (counted below), not inconsistent.
-            flagged &= self.probes - block["missing"] >= len(POSE_COLUMNS[block.dim])
+            flagged &= self.probes - block["missing"] >= block.pose.dim
         self.inconsistent += int(flagged.sum())
         outside = block["outside_noise"]
         self.outside_noise += int(outside.sum())
@@ -287,6 +288,7 @@ class SummaryAccumulator:
     ) -> dict:
         """The ``probe-validate/1`` summary (keys in their historical order)."""
         st = self.stats()
+        world = world_for(strategy)
         # Against the certificate when there is one; against Gamma (and said so) if not.
         bound_ratio = st.pop("max_bound_ratio")
         st["max_certified_ratio"] = bound_ratio if strategy.certified else None
@@ -308,8 +310,9 @@ class SummaryAccumulator:
             "mode": mode,
             "max_model_gap": st["max_model_gap"],
             "pose": pose,
-            "dim": pose_dim(strategy),
-            "mesh_note": scene_note(strategy),
+            # The dimension of the part, as its plan file says it (2 planar, 3 spatial).
+            "dim": world.kind.file_dim,
+            "mesh_note": world.note(strategy.part),
             "quantile_relative_error": self._ratios.relative_error,
             "ratio_note": self.ratio_note(),
         }

@@ -23,12 +23,13 @@ import pytest
 
 from planner import Part
 from planner.conveyor.plan import plan_conveyor
+from planner.kinds import CONVEYOR
 from probe_cli import main
 from sim.campaign import run_campaign
 from sim.conveyor import ConveyorWorld, validate_conveyor
 from sim.errors import SimError
 from sim.records import read_block
-from sim.trial import CSV_FIELDS, POSE_COLUMNS
+from sim.trial import CSV_FIELDS
 
 ROOT = Path(__file__).resolve().parent.parent
 BELT = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]
@@ -53,7 +54,7 @@ def test_the_cli_writes_the_campaign_files_with_the_pose_columns(tmp_path, capsy
     assert {"plan.png", "error_in_s.png"} <= names
     header = (out / "trials.csv").read_text().splitlines()[0].split(",")
     assert header == CSV_FIELDS
-    assert [f"{c}_true" for c in POSE_COLUMNS[2]] == header[1:4]
+    assert [f"{c}_true" for c in CONVEYOR.pose.coordinates] == header[1:4]
     summary = json.loads((out / "summary.json").read_text())
     settings = json.loads((out / "campaign.json").read_text())
     assert summary["schema"] == "probe-validate/1" and summary["world"] == "conveyor"

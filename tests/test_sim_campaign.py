@@ -288,7 +288,7 @@ def test_rows_parsed_by_columns_are_the_rows_parsed_one_by_one(full_run, tmp_pat
         assert np.array_equal(fast[k], slow[k], equal_nan=fast[k].dtype.kind == "f"), k
     assert np.isnan(fast["x_est"][3]) and fast["y_est"][3] == -np.inf
     rows = read_trials(path)
-    plain = [dataclasses.asdict(r) for r in slow.records()]
+    plain = [r.row() for r in slow.records()]
     assert len(rows) == len(plain) and list(rows)[5] == plain[5] and rows[-1] == plain[-1]
     assert all(type(rows[0][k]) is type(plain[0][k]) for k in CSV_FIELDS)
     assert rows[5:9] == plain[5:9]

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from planner.core.displacement import norm_values
+from planner.core.pose import SPATIAL_POSE
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from planner.testing import first_hits
@@ -25,10 +26,13 @@ from sim.campaign import run_campaign
 from sim.executors import trial_rngs
 from sim.mesh_scene import MeshScene
 from sim.records import read_block
+from sim.rows import trial_fields
 from sim.spatial_beams import SpatialBeams
-from sim.trial import SPATIAL_CSV_FIELDS, TrialRunner, uniform_poses
+from sim.trial import TrialRunner, uniform_poses
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The columns of a spatial plan's trials.csv.
+SPATIAL_FIELDS = trial_fields(SPATIAL_POSE)
 #: The columns issue 14 asks for, first and in this order.
 ISSUE_COLUMNS = (
     "trial, x_true, y_true, z_true, rx_true, ry_true, rz_true, x_est, y_est, z_est, "
@@ -67,7 +71,7 @@ def test_pybullet_reads_what_exact_ray_casting_reads(block, norm):
     # The plan is valid over its 2-norm ball, which holds the inf-ball of radius
     # sigma / sqrt(6) and the 1-ball of radius sigma.
     radius = block.sigma / np.sqrt(6) if norm == "inf" else block.sigma
-    poses = uniform_poses(rngs, radius, block.part.radius, norm, dim=3)
+    poses = uniform_poses(rngs, radius, block.part.radius, norm, SPATIAL_POSE)
     with MeshScene(block.part) as scene:
         got = beams.read_many(scene, poses)
     want = _oracle(block.part, beams, poses)
@@ -77,7 +81,9 @@ def test_pybullet_reads_what_exact_ray_casting_reads(block, norm):
 
 def test_moving_the_beams_reads_what_moving_the_part_reads(block):
     beams = SpatialBeams.of(block)
-    poses = uniform_poses(trial_rngs(1, range(5)), block.sigma, block.part.radius, dim=3)
+    poses = uniform_poses(
+        trial_rngs(1, range(5)), block.sigma, block.part.radius, pose=SPATIAL_POSE
+    )
     with MeshScene(block.part) as scene:
         batched = beams.read_many(scene, poses)
         one_by_one = []
@@ -118,7 +124,7 @@ def test_crossings_enter_and_leave_where_the_oracle_does(block):
 @pytest.mark.parametrize("norm", ["1", "2", "inf"])
 def test_uniform_poses_fill_the_6d_ball(norm):
     R, sigma, n = 12.0, 0.5, 4000
-    w = uniform_poses(trial_rngs(0, range(n)), sigma, R, norm, dim=3) * [1, 1, 1, R, R, R]
+    w = uniform_poses(trial_rngs(0, range(n)), sigma, R, norm, SPATIAL_POSE) * [1, 1, 1, R, R, R]
     size = norm_values(w, norm)
     assert size.max() <= sigma * (1 + 1e-12)
     # Uniform in a 6-D ball: the fraction within half the radius is 2^-6 in every norm.
@@ -133,7 +139,7 @@ def test_trials_hold_the_certified_bound_and_rederive_their_errors(block):
         b = runner.run_block(list(range(64)), trial_rngs(0, range(64)))
     finally:
         runner.close()
-    assert b.fields == SPATIAL_CSV_FIELDS and len(b) == 64
+    assert b.fields == SPATIAL_FIELDS and len(b) == 64
     true = np.stack([b[f"{k}_true"] for k in ("x", "y", "z", "rx", "ry", "rz")], axis=1)
     est = np.stack([b[f"{k}_est"] for k in ("x", "y", "z", "rx", "ry", "rz")], axis=1)
     errors = norm_values((est - true) * _weights(block.part), block.norm)
@@ -210,7 +216,7 @@ def test_campaign_columns_summary_and_resume(block, tmp_path):
     out = tmp_path / "run"
     s = run_campaign(block, 40, out, seed=3, progress=False, chunk=16)
     header = (out / "trials.csv").read_text().splitlines()[0].split(",")
-    assert header[: len(ISSUE_COLUMNS)] == ISSUE_COLUMNS and header == SPATIAL_CSV_FIELDS
+    assert header[: len(ISSUE_COLUMNS)] == ISSUE_COLUMNS and header == SPATIAL_FIELDS
     assert s["dim"] == 3 and s["trials"] == 40 and s["violations"] == 0
     assert "triangles" in s["mesh_note"]
     summary = json.loads((out / "summary.json").read_text())
@@ -223,7 +229,7 @@ def test_campaign_columns_summary_and_resume(block, tmp_path):
     again = run_campaign(block, 40, out, seed=3, progress=False, chunk=16)
     assert again["violations"] == s["violations"] and again["max_ratio"] == s["max_ratio"]
     resumed = read_block(out / "trials.csv")
-    for k in SPATIAL_CSV_FIELDS:
+    for k in SPATIAL_FIELDS:
         assert np.array_equal(resumed[k], whole[k], equal_nan=True), k
     with pytest.raises(ValueError, match="seed"):
         run_campaign(block, 40, out, seed=4, progress=False)
@@ -239,7 +245,7 @@ def test_rows_do_not_depend_on_workers_or_executor(block, tmp_path, executor):
     )
     assert one["violations"] == two["violations"] == 0
     a, b = read_block(tmp_path / "one" / "trials.csv"), read_block(tmp_path / "two" / "trials.csv")
-    for k in SPATIAL_CSV_FIELDS:
+    for k in SPATIAL_FIELDS:
         assert np.array_equal(a[k], b[k], equal_nan=True), k
 
 
