@@ -1,38 +1,13 @@
-"""Candidate line probes and their reading gradients (thesis sections 4.2 and 4.3).
+"""Candidate line probes of planar parts and their reading gradients (thesis 4.2, 4.3).
 
-A probe starts at a point and travels along a unit direction l; its reading is the
-distance travelled until the beam first breaks on the part. Near the nominal pose the
-reading changes by ``g . w`` for a weighted displacement ``w = (x, y, R theta)``, with
+A probe starts outside the part and travels along a unit direction; its reading is the
+distance to the first break. Candidates sit near both ends of every edge (stepped inward
+when another edge blocks them; arcs get radial probes), valid for every pose in the
+sigma-ball, with their weighted gradients ``g`` (reading change ~ ``g . w``).
 
-    g = (n_x, n_y, (p_perp . n) / R) / (n . l),
-
-n the target edge's outward normal, p the nominal contact point relative to the
-centroid and ``p_perp = (-p_y, p_x)``.
-
-Validity
---------
-A probe is valid only if, for every pose in the sigma-ball, its first break lies on
-its target edge. Every part point moves by at most ``h = motion_bound(sigma, norm)``
-and every edge turns by at most ``theta_max = sigma / R``. The test below is exact and
-conservative (a probe that passes is valid for every pose):
-
-1. the target edge faces the beam in every pose: ``n . l < -sin(theta_max)``;
-2. the edge crosses the beam's strip of half-width h: the contact lies at least
-   ``h / |n . l|`` from both endpoints along the edge, so the displaced endpoints stay
-   on opposite sides of the beam line;
-3. the start lies outside the part, farther than h from every edge, in every pose;
-4. no other edge that could face the beam (``n_j . l < sin(theta_max)``) comes within
-   h of the approach corridor, the beam segment from the start to the farthest point
-   where the displaced target edge can cross it. A first break is an entry into the
-   part, and an entry happens only through an edge facing the beam.
-
-Candidates are placed as near as possible to each end of each edge (thesis 4.2); on
-non-convex parts a contact blocked by another edge steps inward along its edge.
-
-On a part with arc features (:attr:`Part.boundary`), only the exact edges (line
-features) carry line probes, the clearances of rules 3 and 4 grow by
-``Part.boundary_slack`` (arcs bulge out of their chords by at most that), and the
-convex arcs carry radial probes near both ends (:mod:`planner.planar.arc_probes`).
+Gradient: docs/theory/concepts.md#theory-probe-gradient
+Validity and placement: docs/theory/concepts.md#theory-planar-validity
+Arc probes: docs/theory/arcs.md#theory-arc-probes
 
 Examples
 --------
@@ -57,6 +32,7 @@ from planner.core.pose import PLANAR_POSE
 from planner.errors import PlanError, UnobservableError
 from planner.planar.arc_probes import arc_candidates
 from planner.planar.part import Part
+from planner.plans.candidates import CandidateSet
 
 __all__ = ["Probe", "Candidates", "candidates", "gradients", "parse_directions", "AXIS_DIRECTIONS"]
 
@@ -188,7 +164,7 @@ def gradients(
     -------
     numpy.ndarray, shape (k, 3)
         Row k: the first-order change of probe k's reading per weighted displacement
-        ``(x, y, R theta)`` (module docstring).
+        ``(x, y, R theta)`` (docs/theory/concepts.md#theory-probe-gradient).
 
     Examples
     --------
@@ -271,17 +247,17 @@ def parse_directions(spec: str | Sequence[float] | np.ndarray | None) -> np.ndar
 
 
 @dataclass(frozen=True, eq=False)
-class Candidates:
+class Candidates(CandidateSet):
     """The valid candidate probes of a part, as parallel arrays.
+
+    The fields of :class:`~planner.plans.candidates.CandidateSet` (part, sigma, norm;
+    starts, directions, contacts, normals of shape (k, 2); gradients (k, 3) over
+    :data:`~planner.core.pose.PLANAR_POSE`), and:
 
     Attributes
     ----------
-    part : Part
-    sigma : float
-    norm : str
-    starts, directions, contacts, normals : numpy.ndarray, shape (k, 2)
     edges : numpy.ndarray of int, shape (k,)
-    gradients : numpy.ndarray, shape (k, 3)
+        Target edge of each candidate (from vertex ``edge`` to ``edge + 1``).
     interior : numpy.ndarray of bool, shape (k,)
         True for the optional edge-interior candidates.
     edges_long_enough : int
@@ -294,31 +270,23 @@ class Candidates:
     >>> c = candidates(Part.builtin("rectangle"), sigma=0.5)
     >>> len(c), c.edges.tolist(), c.edges_long_enough
     (8, [0, 0, 1, 1, 2, 2, 3, 3], 4)
-    >>> c.gradients.shape, [p.edge for p in c.probes([0, 7])]
-    ((8, 3), [0, 3])
+    >>> c.gradients.shape, [p.edge for p in c.probes([0, 7])], c.pose.coordinates
+    ((8, 3), [0, 3], ('x', 'y', 'theta'))
     >>> np.round(c.nominal_readings[:2], 4).tolist()
     [1.4142, 1.4142]
     """
 
-    part: Part
-    sigma: float
-    norm: str
-    starts: np.ndarray
-    directions: np.ndarray
+    pose = PLANAR_POSE
+
     edges: np.ndarray
-    contacts: np.ndarray
-    normals: np.ndarray
-    gradients: np.ndarray
     interior: np.ndarray
     edges_long_enough: int
     features: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.features is None:
             object.__setattr__(self, "features", self.part.edge_feature[self.edges])
-
-    def __len__(self) -> int:
-        return len(self.edges)
 
     def __getitem__(self, i: int) -> Probe:
         return Probe(
@@ -335,11 +303,6 @@ class Candidates:
         """Probe objects for the given indices (all when None)."""
         idx = range(len(self)) if indices is None else indices
         return [self[int(i)] for i in idx]
-
-    @property
-    def nominal_readings(self) -> np.ndarray:
-        """Distance from each start to its contact."""
-        return np.linalg.norm(self.contacts - self.starts, axis=1)
 
 
 def _approach(part: Part, contacts: np.ndarray, dirs: np.ndarray, edges: np.ndarray, h: float):
@@ -364,7 +327,7 @@ def _validity(
     sin_th: float,
     starts: np.ndarray | None = None,
 ):
-    """Exact conservative validity test (module docstring, rules 3 and 4).
+    """Exact conservative validity test (rules 3 and 4 of theory-planar-validity).
 
     Returns the valid mask. Clearances grow by ``Part.boundary_slack``: arcs bulge out
     of their chords by at most that. ``starts`` default to the candidates' own (a
@@ -489,13 +452,13 @@ def candidates(
         norm,
         c["starts"],
         dirs,
-        edges,
         c["contacts"],
         c["normals"],
         grads,
-        c["interior"],
-        edges_long_enough,
-        feats,
+        edges=edges,
+        interior=c["interior"],
+        edges_long_enough=edges_long_enough,
+        features=feats,
     )
 
 

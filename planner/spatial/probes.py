@@ -1,65 +1,15 @@
 """Candidate line probes on meshes and their 6-D reading gradients.
 
-A displacement is ``(x, y, z, rx, ry, rz)``: rotation by the rotation vector r about
-the volume centroid, then translation; weighted, ``w = (x, y, z, R r)``. A probe starts
-at s and travels along the unit direction l; its reading is the distance to the first
-hit. At a contact p (relative to the centroid) on a facet of outward normal n, a
-displaced plane ``n' . x = n . p + n' . t`` (``n' = Q n``) meets the beam at the
-distance ``lambda = (n . p + n' . (t - s)) / (n' . l)``; differentiating at the nominal
-pose (``d n' = delta x n`` for a small rotation delta) gives the weighted gradient
+A probe starts outside the mesh and travels along a unit direction; its reading is the
+distance to the first hit. Candidates sit near the corners of every facet, valid for
+every pose in the sigma-ball; where facets are too small (curved, tessellated regions)
+smooth patches carry probes instead. Each has its weighted gradient
+``g = (n, (p x n) / R) / (n . l)`` (reading change ~ ``g . w``, ``w = (x, y, z, R r)``).
 
-    g = (n, (p x n) / R) / (n . l),    reading change ~ g . w.
-
-For a planar part (n, p in the xy-plane, rotation about z) the last entry is
-``(p_x n_y - p_y n_x) / R = (p_perp . n) / R``: the planar formula of
-:mod:`planner.planar.probes`, with the same sign (n . l < 0, so pushing the part toward the
-beam shortens the reading).
-
-Validity
---------
-Let ``theta_max`` bound the rotation angle over the sigma-ball B (``sigma / R`` for the
-1- and 2-norms, ``sqrt(3) sigma / R`` for the inf-norm) and ``h`` the motion of any part
-point (:func:`spatial_motion_bound`). A rotation by at most theta_max changes the angle
-between a normal and the plane perpendicular to l by at most theta_max. A candidate is
-kept only if, for every pose in B, its first hit lies on its target facet F:
-
-1. *F faces the beam*: ``c = -n . l > sin(theta_max)``, so every displaced normal has
-   ``-n' . l >= c_min = sin(asin(c) - theta_max) > 0``.
-2. *The tube crosses F*: the disk D of radius ``u = h / c_min`` about the contact, in
-   F's plane, lies inside F (at least u from F's boundary). The displaced disk T(D) has
-   its centre within h of the beam, and its projection along l is an ellipse of minor
-   semi-axis ``u |n' . l| >= h`` about that centre, so the beam meets T(D), part of
-   T(F), at a point q with ``|q - c| <= h + u``. On a tessellated curved region every
-   triangle is its own facet, so the whole tube must stay on one triangle.
-3. *The corridor is clear*: no triangle outside F that could face the beam
-   (``n_j . l < sin(theta_max)``) comes within h of the corridor, the segment from the
-   start to ``c + (h + u) l``; kept slivers count as facing. Every triangle moves by at
-   most h, so none of them touches the corridor in any pose.
-4. *The start is outside*: the start lies at ``t0 = 2 max(h + u, h / c)`` before the
-   contact (farther than h from F's plane), farther than h from every other triangle,
-   and no triangle outside F meets the segment from it to the contact. The point just
-   before the contact is outside (F faces the beam), so the start is too, and no pose
-   moves the part over it. (Back-facing triangles are exempt from rule 3 only: a
-   probe into a slot must not start inside the slot's far wall.)
-
-Then the first hit is on T(F): the ray starts outside T(part) (rule 4); its first
-contact x with the closed surface is preceded by outside points, so some face whose
-closure holds x has ``n' . l <= 0`` (if every incident face had ``n' . l > 0``, then
--l would point into the inner side of each, and into the solid's local cone at x,
-whether x is inside a face, on an edge or at a vertex, so the points just before x
-would be inside). Such faces outside F stay off the corridor (rule 3), and the
-corridor reaches q (rule 2); every point of F's plane gives the same reading, so the
-reading is the distance to T(F)'s plane.
-
-Candidates sit as near as rule 2 allows to each corner of each facet (thesis 4.2):
-on a bisector for single triangles, on the inner offset of the facet polygon otherwise.
-
-Curved regions. A one-triangle facet of a curved patch (:mod:`planner.spatial.patches`),
-and any facet too small or blocked, gets no corner probes; its patch gets probes whose
-whole tube stays on the patch facing the beam, at triangle centroids thinned to a few
-per grid cell (:mod:`planner.spatial.surface_probes`, with their own validity proof; their
-``patches`` entry is the patch, -1 for facet probes). Their reading follows the plane of
-whichever triangle is hit, and the certificate bounds the drift over all of them.
+Gradient: docs/theory/spatial.md#theory-spatial-gradient
+Validity (rules 1-4, the first hit on the target): docs/theory/spatial.md#theory-spatial-validity
+Placement: docs/theory/spatial.md#theory-spatial-candidates
+Curved regions: docs/theory/spatial.md#theory-spatial-curved
 
 Examples
 --------
@@ -72,13 +22,15 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from trimesh.triangles import closest_point
 
 from planner.core.displacement import parse_norm, rank
+from planner.core.pose import SPATIAL_POSE
 from planner.errors import PlanError
+from planner.plans.candidates import CandidateSet
 from planner.spatial.facet_corners import polygon_corner_contacts, triangle_corner_contacts
 from planner.spatial.patches import faces_near, mesh_spheres
 from planner.spatial.patches import pairs_near as _pairs_near
@@ -248,18 +200,18 @@ class SpatialProbe:
         return out
 
 
-@dataclass(frozen=True, eq=False)
-class SpatialCandidates:
+@dataclass(frozen=True, eq=False, init=False)
+class SpatialCandidates(CandidateSet):
     """Valid candidate probes of a mesh, as parallel arrays.
+
+    The fields of :class:`~planner.plans.candidates.CandidateSet` (``part``, also named
+    ``mesh`` here; sigma, norm; starts, directions, contacts, normals of shape (k, 3);
+    gradients (k, 6) over :data:`~planner.core.pose.SPATIAL_POSE`), and:
 
     Attributes
     ----------
-    mesh : Mesh
-    sigma : float
-    norm : str
-    starts, directions, contacts, normals : numpy.ndarray, shape (k, 3)
     facets, faces : numpy.ndarray of int, shape (k,)
-    gradients : numpy.ndarray, shape (k, 6)
+        Target facet and the triangle holding the nominal contact.
     skipped : dict
         Facet index -> one-line reason it holds no candidate (facets reached by patch
         probes are not listed).
@@ -268,34 +220,67 @@ class SpatialCandidates:
     patch_skipped : dict
         Patch index -> one-line reason it holds no patch probe (patches tried only).
 
+    The constructor takes ``(part, sigma, norm, starts, directions, facets, faces,
+    contacts, normals, gradients, skipped, patches, patch_skipped)``, in that order.
+
     Examples
     --------
     >>> from planner.spatial.mesh import Mesh
     >>> c = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)
-    >>> len(c), c.skipped_summary()
-    (88, 'every usable facet holds a candidate')
+    >>> len(c), c.skipped_summary(), c.pose.dim
+    (88, 'every usable facet holds a candidate', 6)
     """
 
-    mesh: object
-    sigma: float
-    norm: str
-    starts: np.ndarray
-    directions: np.ndarray
+    pose = SPATIAL_POSE
+
     facets: np.ndarray
     faces: np.ndarray
-    contacts: np.ndarray
-    normals: np.ndarray
-    gradients: np.ndarray
-    skipped: dict = field(default_factory=dict)
-    patches: np.ndarray | None = None
-    patch_skipped: dict = field(default_factory=dict)
+    skipped: dict
+    patches: np.ndarray
+    patch_skipped: dict
 
-    def __post_init__(self) -> None:
-        if self.patches is None:
-            object.__setattr__(self, "patches", np.full(len(self.facets), -1, np.int64))
+    def __init__(
+        self,
+        part,
+        sigma: float,
+        norm: str,
+        starts: np.ndarray,
+        directions: np.ndarray,
+        facets: np.ndarray,
+        faces: np.ndarray,
+        contacts: np.ndarray,
+        normals: np.ndarray,
+        gradients: np.ndarray,
+        skipped: dict | None = None,
+        patches: np.ndarray | None = None,
+        patch_skipped: dict | None = None,
+    ) -> None:
+        # Written out to keep the positional order this class had before it shared
+        # CandidateSet's fields (a generated one puts those first); the names are the
+        # fields', so dataclasses.replace works.
+        values = {
+            "part": part,
+            "sigma": sigma,
+            "norm": norm,
+            "starts": starts,
+            "directions": directions,
+            "contacts": contacts,
+            "normals": normals,
+            "gradients": gradients,
+            "facets": facets,
+            "faces": faces,
+            "skipped": {} if skipped is None else skipped,
+            "patches": np.full(len(facets), -1, np.int64) if patches is None else patches,
+            "patch_skipped": {} if patch_skipped is None else patch_skipped,
+        }
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+        self.__post_init__()
 
-    def __len__(self) -> int:
-        return len(self.facets)
+    @property
+    def mesh(self):
+        """The mesh (:attr:`part`)."""
+        return self.part
 
     def __getitem__(self, i: int) -> SpatialProbe:
         return SpatialProbe(
@@ -411,7 +396,7 @@ def spatial_candidates(
     directions=None,
     patches: bool = True,
 ) -> SpatialCandidates:
-    """Valid candidate probes near the corners of every facet (module docstring).
+    """Valid candidate probes near the corners of every facet (theory-spatial-candidates).
 
     Parameters
     ----------
@@ -437,6 +422,46 @@ def spatial_candidates(
     >>> len(c), c.gradients.shape
     (12, (12, 6))
     """
+    sigma, norm, h, theta = _check_inputs(mesh, sigma, norm)
+    sin_th = math.sin(theta)
+    allowed = parse_spatial_directions(directions)
+    facets = mesh.facets
+    skipped: dict[int, str] = {}
+    usable = np.flatnonzero(facets.usable)
+    for k in np.flatnonzero(~facets.usable):
+        skipped[int(k)] = "sliver: zero area"
+    pre = None
+    if patches:
+        usable, pre = _curved_facets(mesh, usable, theta, h, allowed, skipped)
+    pairs = _facet_pairs(mesh, usable, allowed, theta, h, sin_th, skipped)
+    pidx, contacts = _corner_contacts(mesh, pairs, usable, skipped)
+    found = _clear_approach(mesh, pairs, pidx, contacts, h, sin_th, skipped)
+    if patches:
+        found = _with_patch_probes(mesh, found, skipped, theta, h, allowed, pre)
+    target, patch = found["facets"], found["patches"]
+    normals = facets.normals[target]
+    grads = spatial_gradients(mesh.centroid, mesh.radius, found["contacts"], found["dirs"], normals)
+    _check_constrained(sigma, grads, target, patch, len(skipped), len(facets))
+    return SpatialCandidates(
+        mesh,
+        sigma,
+        norm,
+        found["starts"],
+        found["dirs"],
+        target,
+        found["faces"],
+        found["contacts"],
+        normals,
+        grads,
+        {k: skipped[k] for k in sorted(skipped)},
+        patch,
+        {k: found["patch_skipped"][k] for k in sorted(found["patch_skipped"])},
+    )
+
+
+# -- the stages of spatial_candidates() -------------------------------------------------
+def _check_inputs(mesh, sigma, norm):
+    """Range checks; the motion bound h of a part point over the ball, the largest turn."""
     sigma = float(sigma)
     if not (math.isfinite(sigma) and sigma > 0):
         raise PlanError(f"sigma must be a positive number, got {sigma}")
@@ -449,37 +474,49 @@ def spatial_candidates(
             "far too large for pose refinement"
         )
     h = spatial_motion_bound(sigma, norm) * (1.0 + 1e-9) + 1e-12 * R
-    sin_th = math.sin(theta)
-    allowed = parse_spatial_directions(directions)
+    return sigma, norm, h, theta
+
+
+def _curved_facets(mesh, usable: np.ndarray, theta: float, h: float, allowed, skipped: dict):
+    """Take the one-triangle facets of curved patches that hold patch probes off ``usable``.
+
+    Thinned per grid cell, patch probes replace three corner probes on each of thousands
+    of tiny triangles. Returns the facets left and those patch probes.
+    """
     facets = mesh.facets
-    skipped: dict[int, str] = {}
-    usable = np.flatnonzero(facets.usable)
-    for k in np.flatnonzero(~facets.usable):
-        skipped[int(k)] = "sliver: zero area"
-    fn = facets.normals
-    curved = np.zeros(0, np.int64)
-    pre = None
-    if patches:
-        # One-triangle facets of a curved patch (its triangles are not coplanar) get
-        # patch probes only: thinned per grid cell, they replace three corner probes on
-        # each of thousands of tiny triangles.
-        fp = mesh.patches.face_patch
-        first = np.array([m[0] for m in facets.members], np.int64)
-        pf_pairs = np.unique(np.stack([fp, facets.face_facet]), axis=1)
-        n_facets_of = np.bincount(pf_pairs[0][pf_pairs[0] >= 0], minlength=len(mesh.patches))
-        single_facet = facets.sizes[usable] == 1
-        in_curved = (fp[first[usable]] >= 0) & (n_facets_of[np.maximum(fp[first[usable]], 0)] > 1)
-        curved = usable[single_facet & in_curved]
-        # Only where the patch holds a patch probe: elsewhere (thin brackets, tight
-        # curvature) the corner probes of the facet rule stay.
-        pre = patch_candidates(mesh, first[curved], theta, h, allowed)
-        curved = curved[np.isin(fp[first[curved]], pre["patches"])]
-        for k in curved:
-            skipped[int(k)] = (
-                f"curved: facet {k} is one triangle of curved patch {fp[first[k]]} "
-                "(it takes patch probes only)"
-            )
-        usable = np.setdiff1d(usable, curved)
+    fp = mesh.patches.face_patch
+    first = np.array([m[0] for m in facets.members], np.int64)
+    pf_pairs = np.unique(np.stack([fp, facets.face_facet]), axis=1)
+    n_facets_of = np.bincount(pf_pairs[0][pf_pairs[0] >= 0], minlength=len(mesh.patches))
+    single_facet = facets.sizes[usable] == 1
+    # A curved patch's triangles are not coplanar: it spans more than one facet.
+    in_curved = (fp[first[usable]] >= 0) & (n_facets_of[np.maximum(fp[first[usable]], 0)] > 1)
+    curved = usable[single_facet & in_curved]
+    # Only where the patch holds a patch probe: elsewhere (thin brackets, tight
+    # curvature) the corner probes of the facet rule stay.
+    pre = patch_candidates(mesh, first[curved], theta, h, allowed)
+    curved = curved[np.isin(fp[first[curved]], pre["patches"])]
+    for k in curved:
+        skipped[int(k)] = (
+            f"curved: facet {k} is one triangle of curved patch {fp[first[k]]} "
+            "(it takes patch probes only)"
+        )
+    return np.setdiff1d(usable, curved), pre
+
+
+@dataclass(frozen=True)
+class _Pairs:
+    """(facet, direction) pairs that face robustly, with rule 2's radius and |n . l|."""
+
+    facet: np.ndarray
+    direction: np.ndarray
+    c: np.ndarray  # -n . l
+    u: np.ndarray  # radius of the disk that must fit inside the facet
+
+
+def _facet_pairs(mesh, usable, allowed, theta: float, h: float, sin_th: float, skipped):
+    """Pair every usable facet with the directions that face it in every pose (rule 1)."""
+    fn = mesh.facets.normals
     if allowed is None:
         pair_facet, pair_dir = usable, -fn[usable]
     else:
@@ -492,86 +529,105 @@ def spatial_candidates(
     keep = c > sin_th + 1e-12
     pair_facet, pair_dir, c = pair_facet[keep], pair_dir[keep], c[keep]
     c_min = np.sin(np.arcsin(np.clip(c, -1.0, 1.0)) - theta)
-    u = h / c_min * (1.0 + _MARGIN)
-    # Rule 2: contacts near each corner with their disk inside the facet.
-    single = facets.sizes[pair_facet] == 1
-    tri = mesh.triangles
+    return _Pairs(pair_facet, pair_dir, c, h / c_min * (1.0 + _MARGIN))
+
+
+def _corner_contacts(mesh, pairs: _Pairs, usable: np.ndarray, skipped: dict):
+    """Rule 2: contacts near each corner with their disk inside the facet.
+
+    Returns the pair of each contact and the contacts; facets where no disk fits (or
+    that no pair kept) are given their reason in ``skipped``.
+    """
+    facets, tri = mesh.facets, mesh.triangles
+    single = facets.sizes[pairs.facet] == 1
     cand_pair, cand_contact = [], []
     if single.any():
         si = np.flatnonzero(single)
-        faces = np.array([facets.members[k][0] for k in pair_facet[si]], np.int64)
-        pts, fits = triangle_corner_contacts(tri[faces], u[si])
+        faces = np.array([facets.members[k][0] for k in pairs.facet[si]], np.int64)
+        pts, fits = triangle_corner_contacts(tri[faces], pairs.u[si])
         cand_pair.append(np.repeat(si[fits], 3))
         cand_contact.append(pts[fits].reshape(-1, 3))
     multi = np.flatnonzero(~single)
-    owner, pts = polygon_corner_contacts(facets, pair_facet[multi], u[multi])
+    owner, pts = polygon_corner_contacts(facets, pairs.facet[multi], pairs.u[multi])
     cand_pair.append(multi[owner])
     cand_contact.append(pts)
     pidx = np.concatenate(cand_pair) if cand_pair else np.zeros(0, np.int64)
     contacts = np.concatenate(cand_contact) if cand_contact else np.zeros((0, 3))
-    fitted = set(np.unique(pair_facet[pidx]).tolist())
-    for i in np.setdiff1d(np.arange(len(pair_facet)), pidx):
-        k = int(pair_facet[i])
+    fitted = set(np.unique(pairs.facet[pidx]).tolist())
+    for i in np.setdiff1d(np.arange(len(pairs.facet)), pidx):
+        k = int(pairs.facet[i])
         if k not in fitted and k not in skipped:
             skipped[k] = (
-                f"too small: facet {k} has no point {u[i]:.3g} {mesh.units} from its edges "
-                "(the sigma-tube does not fit)"
+                f"too small: facet {k} has no point {pairs.u[i]:.3g} {mesh.units} from its "
+                "edges (the sigma-tube does not fit)"
             )
-    for k in np.setdiff1d(usable, pair_facet):
+    for k in np.setdiff1d(usable, pairs.facet):
         skipped.setdefault(int(k), "edge-on: it does not face its beam in every pose")
-    dirs = pair_dir[pidx]
-    up = u[pidx]
-    reach = h + up
-    t0 = 2.0 * np.maximum(reach, h / c[pidx])
+    return pidx, contacts
+
+
+def _clear_approach(mesh, pairs: _Pairs, pidx, contacts, h: float, sin_th: float, skipped):
+    """Rules 3 and 4: start each probe, keep those with a clear corridor, in order.
+
+    Returns the kept probes (starts, dirs, facets, contacts, faces) sorted by facet,
+    then contact, facets left without a probe marked blocked in ``skipped``.
+    """
+    facets = mesh.facets
+    dirs = pairs.direction[pidx]
+    reach = h + pairs.u[pidx]
+    t0 = 2.0 * np.maximum(reach, h / pairs.c[pidx])
     starts = contacts - t0[:, None] * dirs
     ends = contacts + (reach * (1.0 + _MARGIN))[:, None] * dirs
-    target = pair_facet[pidx]
+    target = pairs.facet[pidx]
     spheres = mesh_spheres(mesh)
     ok = np.ones(len(pidx), bool)
     if len(pidx):
         ok = ~_blocked(mesh, facets, starts, contacts, ends, dirs, target, h, sin_th)
-    for k in np.setdiff1d(np.array(sorted(fitted), np.int64), target[ok]):
+    for k in np.setdiff1d(np.unique(target), target[ok]):
         skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
     starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]
     order = np.lexsort((contacts[:, 2], contacts[:, 1], contacts[:, 0], target))
     starts, dirs, target, contacts = starts[order], dirs[order], target[order], contacts[order]
-    faces = _face_of(facets, target, contacts, spheres)
-    patch = np.full(len(target), -1, np.int64)
-    patch_skipped: dict[int, str] = {}
-    if patches:
-        extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed, pre)
-        for k in np.unique(facets.face_facet[extra["members"]]):
-            skipped.pop(int(k), None)
-        starts = np.vstack([starts, extra["starts"]])
-        dirs = np.vstack([dirs, extra["directions"]])
-        contacts = np.vstack([contacts, extra["contacts"]])
-        target = np.concatenate([target, facets.face_facet[extra["faces"]]])
-        faces = np.concatenate([faces, extra["faces"]])
-        patch = np.concatenate([patch, extra["patches"]])
-    normals = fn[target]
-    grads = spatial_gradients(mesh.centroid, R, contacts, dirs, normals)
-    if rank(grads) < 6:
+    return {
+        "starts": starts,
+        "dirs": dirs,
+        "facets": target,
+        "contacts": contacts,
+        "faces": _face_of(facets, target, contacts, spheres),
+        "patches": np.full(len(target), -1, np.int64),
+        "patch_skipped": {},
+    }
+
+
+def _with_patch_probes(mesh, found: dict, skipped: dict, theta: float, h: float, allowed, pre):
+    """Append the patch probes (those of the curved facets and the fallback ones).
+
+    Facets whose triangles a patch probe covers leave ``skipped``.
+    """
+    face_facet = mesh.facets.face_facet
+    extra, patch_skipped = _patch_fallback(mesh, skipped, theta, h, allowed, pre)
+    for k in np.unique(face_facet[extra["members"]]):
+        skipped.pop(int(k), None)
+    return {
+        "starts": np.vstack([found["starts"], extra["starts"]]),
+        "dirs": np.vstack([found["dirs"], extra["directions"]]),
+        "facets": np.concatenate([found["facets"], face_facet[extra["faces"]]]),
+        "contacts": np.vstack([found["contacts"], extra["contacts"]]),
+        "faces": np.concatenate([found["faces"], extra["faces"]]),
+        "patches": np.concatenate([found["patches"], extra["patches"]]),
+        "patch_skipped": patch_skipped,
+    }
+
+
+def _check_constrained(sigma: float, grads, target, patch, n_skipped: int, n_facets: int):
+    """Refuse candidates whose gradients cannot constrain every pose coordinate."""
+    if rank(grads) < SpatialCandidates.pose.dim:
         n_patch = len(np.unique(patch[patch >= 0]))
         raise PlanError(
             f"sigma={sigma:g}: the {len(np.unique(target[patch < 0]))} facets and {n_patch} "
             "curved patches with valid probes cannot constrain all 6 degrees of freedom "
-            f"({len(skipped)} of {len(facets)} facets skipped)"
+            f"({n_skipped} of {n_facets} facets skipped)"
         )
-    return SpatialCandidates(
-        mesh,
-        sigma,
-        norm,
-        starts,
-        dirs,
-        target,
-        faces,
-        contacts,
-        normals,
-        grads,
-        {k: skipped[k] for k in sorted(skipped)},
-        patch,
-        {k: patch_skipped[k] for k in sorted(patch_skipped)},
-    )
 
 
 def _patch_fallback(mesh, skipped: dict, theta: float, h: float, allowed, pre=None):
