@@ -38,8 +38,11 @@ import numpy as np
 
 from planner.conveyor.beams import BeamReadings, beam_readings, belt_axes, lateral_extent
 from planner.core.displacement import motion_bound, parse_norm
+from planner.core.pose import PLANAR_POSE
 from planner.errors import PlanError
 from planner.planar.part import Part
+from planner.planar.probes import Probe
+from planner.plans.candidates import CandidateSet
 
 __all__ = [
     "LayoutCandidates",
@@ -60,13 +63,17 @@ _COST_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True, eq=False)
-class LayoutCandidates:
+class LayoutCandidates(CandidateSet):
     """Cover elements of a conveyor layout and their readings.
+
+    The fields of :class:`~planner.plans.candidates.CandidateSet`, one row per reading
+    (``part``, sigma, norm; starts, directions, contacts, normals of shape (n, 2);
+    gradients (n, 3) over :data:`~planner.core.pose.PLANAR_POSE`), and:
 
     Attributes
     ----------
     probes : list of Probe
-        Every reading of every element, element by element.
+        Every reading of every element, element by element (``lc[i]`` is ``probes[i]``).
     kinds : list of str
         "entry" or "exit" per reading.
     speed_gradients : numpy.ndarray, shape (n,)
@@ -92,11 +99,13 @@ class LayoutCandidates:
 
     >>> from planner.planar.part import Part
     >>> lc = layout_candidates(Part.builtin("rectangle"), 30.0, sigma=0.3, resolution=1.0)
-    >>> lc.n_elements, len(lc.probes), lc.gradients.shape
-    (38, 76, (76, 3))
+    >>> lc.n_elements, len(lc.probes), lc.gradients.shape, len(lc)
+    (38, 76, (76, 3), 76)
     >>> lc.offsets[0].tolist(), lc.groups[0].tolist(), lc.kinds[:2], lc.spans[0].tolist()
     ([-19.0], [0, 1], ['entry', 'exit'], [-19.0, -19.0])
     """
+
+    pose = PLANAR_POSE
 
     probes: list
     kinds: list
@@ -115,10 +124,8 @@ class LayoutCandidates:
         """Number of candidate elements."""
         return len(self.groups)
 
-    @property
-    def gradients(self) -> np.ndarray:
-        """Weighted pose gradients of every reading, shape (n, 3)."""
-        return np.array([p.gradient for p in self.probes]).reshape(-1, 3)
+    def __getitem__(self, i: int) -> Probe:
+        return self.probes[i]
 
 
 def parse_zones(zones, extent: tuple[float, float]) -> list[tuple[float, float]]:
@@ -245,9 +252,61 @@ def layout_candidates(
     ...
     planner.errors.PlanError: no valid beam in the zones: none reaches the part, which across ...
     """
+    lay, costs_by_zone = _check_inputs(
+        part, direction_deg, sigma, norm, zones, resolution, array, pitch, beam_cost, readings
+    )
+    beam = _beam_cache(part, direction_deg, sigma, norm, step)
+    found = _Elements(readings)
+    walked = False
+    for zi, (lo, hi) in enumerate(lay.zones):
+        starts = lay.lattice(lo, hi)
+        walked = walked or bool(starts)
+        if lay.singles:
+            gaps = _gap_midpoints(part, lay.lateral, lo, hi, lay.h, starts)
+            starts = sorted(set(starts) | set(gaps))
+        for o0 in starts:
+            beams = [beam(o0 + i * lay.pitch) for i in range(lay.n_beams)]
+            found.add(beams, lay.singles, costs_by_zone[zi], (o0, o0 + lay.length))
+    _check_found(lay, walked, found, direction_deg, sigma)
+    return found.candidates(part, float(sigma), parse_norm(norm), lay)
+
+
+# -- the stages of layout_candidates() --------------------------------------------------
+@dataclass(frozen=True)
+class _Lattice:
+    """The checked layout options: where the lattice of element starts runs."""
+
+    lateral: np.ndarray  # the belt's lateral axis a
+    extent: tuple[float, float]  # the part's lateral extent along a
+    singles: bool  # single beams (else light grids)
+    n_beams: int
+    pitch: float  # 0 for single beams
+    length: float  # an element's span: (n_beams - 1) pitch
+    zones: list
+    resolution: float
+    h: float  # how far a part point moves over the sigma-ball
+
+    def lattice(self, lo: float, hi: float) -> list:
+        """Lattice offsets of element starts in the zone [lo, hi] that may be valid."""
+        step, length, (e0, e1) = self.resolution, self.length, self.extent
+        first, last = math.ceil(lo / step - 1e-9), math.floor((hi - length) / step + 1e-9)
+        # Only starts where some beam comes within h of the part can be valid: the rest
+        # of a wide zone is skipped, not walked (--zone=-1e11:1e11 stepped 1e12 offsets).
+        first = max(first, math.floor((e0 - self.h - length) / step) - 1)
+        last = min(last, math.ceil((e1 + self.h) / step) + 1)
+        return [k * step for k in range(first, last + 1)]
+
+
+def _check_inputs(
+    part: Part, direction_deg, sigma, norm, zones, resolution, array, pitch, beam_cost, readings
+):
+    """Range checks of the options (readings, array, pitch, zones, costs, resolution, grid).
+
+    Returns the lattice and the element cost of each zone.
+    """
     if readings not in READINGS:
         raise PlanError(f"readings must be one of {', '.join(READINGS)}, got {readings!r}")
-    b, a = belt_axes(direction_deg)
+    _, a = belt_axes(direction_deg)
     extent = lateral_extent(part, a)
     n_beams = 1
     if array is not None:
@@ -267,6 +326,13 @@ def layout_candidates(
     h = motion_bound(sigma, parse_norm(norm))
     if array is not None:
         check_grid(n_beams, float(pitch), extent, h, resolution, units=part.units)
+    singles = array is None
+    lay = _Lattice(a, extent, singles, n_beams, pitch or 0.0, length, zone_list, resolution, h)
+    return lay, costs_by_zone
+
+
+def _beam_cache(part: Part, direction_deg, sigma, norm, step):
+    """``beam(offset)``: that beam's readings, each offset computed once (grids overlap)."""
     cache: dict[float, BeamReadings] = {}
 
     def beam(o: float) -> BeamReadings:
@@ -275,63 +341,81 @@ def layout_candidates(
             cache[key] = beam_readings(part, o, direction_deg, sigma, norm, step)
         return cache[key]
 
-    probes, kinds, speed, groups, offsets, ignored, per_beam, costs, spans = ([] for _ in range(9))
-    walked = False
-    for zi, (lo, hi) in enumerate(zone_list):
-        first, last = (
-            math.ceil(lo / resolution - 1e-9),
-            math.floor((hi - length) / resolution + 1e-9),
+    return beam
+
+
+class _Elements:
+    """The elements found so far and their readings, in the order of their offsets."""
+
+    def __init__(self, readings: str) -> None:
+        self.readings = readings
+        self.probes, self.kinds, self.speed = [], [], []
+        self.groups, self.offsets, self.ignored, self.per_beam = [], [], [], []
+        self.costs, self.spans = [], []
+
+    def add(self, beams: list, singles: bool, cost: float, span: tuple) -> None:
+        """One element of these beams, unless none is valid (or a single beam is not)."""
+        used = [bm for bm in beams if bm.valid]
+        if not used or (singles and not beams[0].valid):
+            return
+        idx, rows = [], []
+        for bm in used:
+            take = 1 if self.readings == "entry" else len(bm.probes)
+            rows.append(list(range(len(self.probes), len(self.probes) + take)))
+            idx.extend(rows[-1])
+            self.probes.extend(bm.probes[:take])
+            self.kinds.extend(bm.kinds[:take])
+            self.speed.extend(bm.speed_gradient[:take].tolist())
+        self.groups.append(np.array(idx, int))
+        self.offsets.append(np.array([bm.offset for bm in beams]))
+        self.ignored.append(np.array([bm.offset for bm in beams if not bm.valid]))
+        self.per_beam.append(rows)
+        self.costs.append(cost)
+        self.spans.append(span)
+
+    def candidates(self, part: Part, sigma: float, norm: str, lay: _Lattice) -> LayoutCandidates:
+        """The candidate set: every reading's probe as the shared arrays, and the elements."""
+
+        def rows(name: str) -> np.ndarray:
+            width = lay.lateral.size if name != "gradient" else LayoutCandidates.pose.dim
+            return np.array([getattr(p, name) for p in self.probes]).reshape(-1, width)
+
+        return LayoutCandidates(
+            part,
+            sigma,
+            norm,
+            rows("start"),
+            rows("direction"),
+            rows("contact"),
+            rows("normal"),
+            rows("gradient"),
+            probes=self.probes,
+            kinds=self.kinds,
+            speed_gradients=np.array(self.speed, float),
+            groups=self.groups,
+            offsets=self.offsets,
+            ignored=self.ignored,
+            beam_readings=self.per_beam,
+            costs=np.array(self.costs, float),
+            spans=np.array(self.spans, float).reshape(-1, 2),
+            zones=lay.zones,
+            resolution=float(lay.resolution),
         )
-        # Only starts where some beam comes within h of the part can be valid: the rest
-        # of a wide zone is skipped, not walked (--zone=-1e11:1e11 stepped 1e12 offsets).
-        first = max(first, math.floor((extent[0] - h - length) / resolution) - 1)
-        last = min(last, math.ceil((extent[1] + h) / resolution) + 1)
-        starts = [k * resolution for k in range(first, last + 1)]
-        walked = walked or bool(starts)
-        if array is None:
-            starts = sorted(set(starts) | set(_gap_midpoints(part, a, lo, hi, h, starts)))
-        for o0 in starts:
-            beams = [beam(o0 + i * (pitch or 0.0)) for i in range(n_beams)]
-            used = [bm for bm in beams if bm.valid]
-            if not used or (array is None and not beams[0].valid):
-                continue
-            idx, rows = [], []
-            for bm in used:
-                take = 1 if readings == "entry" else len(bm.probes)
-                rows.append(list(range(len(probes), len(probes) + take)))
-                idx.extend(rows[-1])
-                probes.extend(bm.probes[:take])
-                kinds.extend(bm.kinds[:take])
-                speed.extend(bm.speed_gradient[:take].tolist())
-            groups.append(np.array(idx, int))
-            offsets.append(np.array([bm.offset for bm in beams]))
-            ignored.append(np.array([bm.offset for bm in beams if not bm.valid]))
-            per_beam.append(rows)
-            costs.append(costs_by_zone[zi])
-            spans.append((o0, o0 + length))
+
+
+def _check_found(lay: _Lattice, walked: bool, found: _Elements, direction_deg, sigma) -> None:
+    """Refuse zones the lattice never reached, or where no candidate was valid."""
     if not walked:
         raise PlanError(
             f"no valid beam in the zones: none reaches the part, which across a belt at "
-            f"{float(direction_deg):g} deg spans offsets {extent[0]:.6g} to {extent[1]:.6g}"
+            f"{float(direction_deg):g} deg spans offsets {lay.extent[0]:.6g} to "
+            f"{lay.extent[1]:.6g}"
         )
-    if not groups:
+    if not found.groups:
         raise PlanError(
             f"no valid beam in the zones for belt direction {float(direction_deg):g} deg "
             f"at sigma {sigma:g}: every candidate offset passes too near a vertex"
         )
-    return LayoutCandidates(
-        probes,
-        kinds,
-        np.array(speed, float),
-        groups,
-        offsets,
-        ignored,
-        per_beam,
-        np.array(costs, float),
-        np.array(spans, float).reshape(-1, 2),
-        zone_list,
-        float(resolution),
-    )
 
 
 def check_grid(
