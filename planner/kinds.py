@@ -23,8 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from planner.conveyor.io import SCHEMA as CONVEYOR_SCHEMA
-from planner.conveyor.io import conveyor_plan_from_json
+from planner.conveyor.plan import SCHEMA as CONVEYOR_SCHEMA
 from planner.conveyor.plan import ConveyorPlan
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE, PoseSpace
 from planner.errors import PlanError, PlanKindError
@@ -91,7 +90,7 @@ SPATIAL = Kind(
     "spatial", SPATIAL_POSE, Mesh, SpatialStrategy, ("probe-plan/2",), 3, SpatialStrategy.from_json
 )
 CONVEYOR = Kind(
-    "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2, conveyor_plan_from_json
+    "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2, ConveyorPlan.from_json
 )
 #: Every kind, in the order a part or plan is matched against them.
 KINDS: tuple[Kind, ...] = (PLANAR, SPATIAL, CONVEYOR)

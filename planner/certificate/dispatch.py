@@ -37,6 +37,7 @@ import numpy as np
 from planner.certificate.arc_drift import probe_drift
 from planner.certificate.bound import Certificate, Drift, certified_gamma
 from planner.certificate.coupled import coupled_gamma_of
+from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.errors import PlanError
 from planner.spatial.dofs import dof_spec
 
@@ -166,10 +167,11 @@ def largest_closing_sigma(strategy, steps: int = 30) -> float:
 
 
 def _kind(strategy) -> _Kind:
-    dim = getattr(strategy, "GRADIENT_DIM", 3)
-    if dim not in _KINDS:
-        raise PlanError(f"no finite-sigma certificate for plans of {dim}-D gradients")
-    return _KINDS[dim]
+    # By the plan's pose space (planner.plans.base.Plan.POSE), not by its dimension.
+    pose = getattr(strategy, "POSE", PLANAR_POSE)
+    if pose.name not in _KINDS:
+        raise PlanError(f"no finite-sigma certificate for {pose.name} plans")
+    return _KINDS[pose.name]
 
 
 # -- planar plans ---------------------------------------------------------------------
@@ -307,6 +309,6 @@ def _spatial_uncertified(s, sigma: float, closing) -> str:
 
 
 _KINDS = {
-    3: _Kind(_planar_bound, _planar_certified, _planar_uncertified),
-    6: _Kind(_spatial_bound, _spatial_certified, _spatial_uncertified),
+    PLANAR_POSE.name: _Kind(_planar_bound, _planar_certified, _planar_uncertified),
+    SPATIAL_POSE.name: _Kind(_spatial_bound, _spatial_certified, _spatial_uncertified),
 }

@@ -20,18 +20,10 @@ True
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
-
-from planner.certificate.bound import certify_probes
-from planner.conveyor.beams import beam_readings, resolvable_timing, scan_step
-from planner.conveyor.plan import SCHEMA, ConveyorPlan, layout_gamma
-from planner.core.displacement import parse_norm
-from planner.errors import PartError, PlanError
-from planner.planar.part import Part
-from planner.plans.checks import resolvable_eps, resolvable_sigma
+from planner.conveyor.plan import ConveyorPlan
+from planner.errors import PlanError
 
 __all__ = [
     "conveyor_plan_to_json",
@@ -88,15 +80,6 @@ def save_conveyor_plan(plan: ConveyorPlan, path: str | Path) -> None:
     Path(path).write_text(conveyor_plan_to_json(plan) + "\n", encoding="utf-8")
 
 
-def _number(data: dict, key: str, positive: bool = True) -> float:
-    value = data.get(key)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise PlanError(f"plan: {key} must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise PlanError(f"plan: {key} must be positive, got {value!r}")
-    return float(value)
-
-
 def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
     """Rebuild and re-check a conveyor plan from its JSON text or parsed object.
 
@@ -129,86 +112,7 @@ def conveyor_plan_from_json(data: str | dict) -> ConveyorPlan:
     ...
     planner.errors.PlanError: plan: expected schema 'probe-plan-conveyor/1'
     """
-    if isinstance(data, str):
-        try:
-            data = json.loads(data)
-        except json.JSONDecodeError as exc:
-            raise PlanError(f"plan: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
-        raise PlanError(f"plan: expected schema {SCHEMA!r}")
-    try:
-        pd, conv = data["part"], data["conveyor"]
-        part = Part(pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"))
-        sigma, eps = _number(data, "sigma"), _number(data, "eps")
-        norm = parse_norm(data["norm"])
-        deg = _number(conv, "direction_deg", positive=False)
-        timing = {k: conv.get(k) for k in ("speed", "scan_rate", "jitter", "encoder")}
-        timing["speed_tolerance"] = conv.get("speed_tolerance")
-        stored = data["probes"]
-        beams_in = data["beams"]
-        if not isinstance(beams_in, list) or not beams_in or not isinstance(stored, list):
-            raise PlanError("beams and probes must be non-empty lists")
-    except (KeyError, TypeError, ValueError) as exc:
-        if isinstance(exc, PartError | PlanError):
-            raise PlanError(f"plan: {exc}".replace("plan: plan: ", "plan: ")) from None
-        raise PlanError(f"plan: missing or malformed field ({exc})") from None
-    if len(part.vertices) != len(pd["vertices"]):
-        raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
-    # As plan_conveyor refuses them, before any arithmetic: a hand-edited eps of 1e308 or
-    # 1e-320 leaked numpy's divide warnings from the hull.
-    try:  # eps below 1e-12 R or not below R, sigma below 1e-12 R
-        eps = resolvable_eps(eps, part.radius, part.units)
-        sigma = resolvable_sigma(sigma, part.radius, part.units)
-    except PlanError as exc:
-        raise PlanError(f"plan: {exc}") from None
-    step = 0.0
-    if timing["speed"] is not None:
-        resolvable_timing(timing["speed"], timing["scan_rate"], timing["jitter"] or 0.0,
-                          timing["encoder"], part.radius, part.units,
-                          timing["speed_tolerance"], sets_eps=False)  # fmt: skip
-        v = timing["speed"] * (1.0 + (timing["speed_tolerance"] or 0.0))
-        step = scan_step(v, timing["scan_rate"], timing["jitter"] or 0.0)
-    probes, kinds, speed, beams = [], [], [], []
-    for i, b in enumerate(beams_in):
-        try:
-            offset = _number(b, "offset", positive=False)
-            idx = [int(k) for k in b["readings"]]
-            recs = [stored[k] for k in idx]
-        except (KeyError, TypeError, ValueError, IndexError):
-            raise PlanError(f"plan: beam {i} is malformed") from None
-        bm = beam_readings(part, offset, deg, sigma, norm, step)
-        if not bm.valid:
-            raise PlanError(f"plan: beam {i} at offset {offset:g} is not valid: {bm.reason}")
-        n = len(recs)
-        same = 0 < n <= len(bm.probes) and all(
-            isinstance(r, dict) and r.get("edge") == p.edge and r.get("kind") == k
-            for r, p, k in zip(recs, bm.probes, bm.kinds, strict=False)
-        )
-        if not same:
-            raise PlanError(f"plan: beam {i}'s stored readings do not match the part's crossings")
-        beams.append({"offset": offset, "readings": list(range(len(probes), len(probes) + n))})
-        probes.extend(bm.probes[:n])
-        kinds.extend(bm.kinds[:n])
-        speed.extend(bm.speed_gradient[:n].tolist())
-    G = np.array([p.gradient for p in probes]).reshape(-1, 3)
-    unknown = timing["speed_tolerance"] is not None and not timing["encoder"]
-    if unknown:
-        gamma, cert = _number(data, "gamma"), None  # the 4-D Gamma is stored, not re-derived
-    else:
-        gamma = layout_gamma(G, eps, norm)
-        cert = certify_probes(
-            part, [p.start for p in probes], [p.direction for p in probes],
-            [p.edge for p in probes], eps, sigma, norm,
-        )  # fmt: skip
-    arrays = [dict(a) for a in data.get("arrays", []) if isinstance(a, dict)]
-    return ConveyorPlan(
-        part, deg, sigma, eps, norm, timing, probes, kinds, beams, arrays, gamma,
-        float(data.get("gamma_all") or math.inf), float(data.get("target_gamma") or gamma),
-        float(data.get("cost") or len(beams)), str(data.get("method", "")),
-        data.get("lower_bound"), cert, int(data.get("n_candidates") or 0),
-        float(data.get("elapsed_s") or 0.0), np.array(speed),
-        [str(n) for n in data.get("notes", [])], data.get("resolution"),
-    )  # fmt: skip
+    return ConveyorPlan.from_json(data)
 
 
 def load_conveyor_plan(path: str | Path) -> ConveyorPlan:

@@ -24,18 +24,80 @@ from typing import ClassVar
 import numpy as np
 
 from planner.core.displacement import Witness, witness
+from planner.core.pose import PLANAR_POSE, PoseSpace
 from planner.errors import PlanError
 from planner.plans.schema import json_float, read_plan_file
 
-__all__ = ["PlanBase"]
+__all__ = ["Plan", "PlanBase"]
+
+
+class Plan:
+    """The root of every plan, whatever its kind: probes with weighted gradients over
+    the kind's pose space, and the plan's file.
+
+    A subclass sets ``POSE`` (its :class:`planner.core.pose.PoseSpace`; the class
+    constants ``GRADIENT_DIM``, ``ROTATIONS`` and ``DOF_NAMES`` follow from it), holds
+    ``probes`` (each with ``gradient`` and ``nominal_reading``), and defines
+    ``to_dict`` and ``from_json``. Probe plans (planar, spatial) are :class:`PlanBase`;
+    conveyor layouts (:class:`planner.conveyor.plan.ConveyorPlan`) are plans too.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> layout = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
+    >>> isinstance(layout, Plan), layout.DOF_NAMES, layout.gradients.shape[1]
+    (True, ('x', 'y', 'theta'), 3)
+    """
+
+    POSE: ClassVar[PoseSpace] = PLANAR_POSE
+    GRADIENT_DIM: ClassVar[int] = PLANAR_POSE.dim
+    ROTATIONS: ClassVar[tuple[int, ...]] = (2,)
+    DOF_NAMES: ClassVar[tuple[str, ...]] = PLANAR_POSE.coordinates
+    probes: list
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        # One source for the pose: the constants older code reads follow POSE.
+        cls.GRADIENT_DIM = cls.POSE.dim
+        cls.ROTATIONS = tuple(range(cls.POSE.dim))[cls.POSE.rotations]
+        cls.DOF_NAMES = cls.POSE.coordinates
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """The probes' weighted gradients, shape (number of readings, pose dim)."""
+        return np.array([p.gradient for p in self.probes]).reshape(-1, self.GRADIENT_DIM)
+
+    def nominal_readings(self) -> np.ndarray:
+        """Each probe's reading at the nominal pose."""
+        return np.array([p.nominal_reading for p in self.probes])
+
+    def to_dict(self) -> dict:
+        raise NotImplementedError
+
+    def to_json(self, indent: int | None = 1) -> str:
+        """Serialize as JSON text (strict: no NaN or infinity)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def save(self, path: str | Path) -> None:
+        """Write ``to_json()`` to a file."""
+        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | Path):
+        """Read a plan file of this class (errors name the file)."""
+        text = read_plan_file(path)
+        try:
+            return cls.from_json(text)
+        except PlanError as exc:
+            raise PlanError(f"{path}: {exc}") from None
 
 
 @dataclass
-class PlanBase:
+class PlanBase(Plan):
     """The fields, accessors, witness and file I/O of planar and spatial strategies.
 
-    A subclass adds its own fields (with defaults) and ``dofs``, sets the class
-    constants ``GRADIENT_DIM``, ``ROTATIONS`` and ``DOF_NAMES``, defines
+    A subclass adds its own fields (with defaults) and ``dofs``, sets ``POSE``, defines
     ``from_json``, and may add keys to the JSON with ``_dict_head`` (after the schema)
     and ``_dict_tail`` (before ``elapsed_s``). See :class:`planner.Strategy` for the
     meaning of each field.
@@ -77,9 +139,6 @@ class PlanBase:
     notes: list[str] = field(default_factory=list)
     certificate: object | None = field(default=None, repr=False)
 
-    GRADIENT_DIM: ClassVar[int] = 3
-    ROTATIONS: ClassVar[tuple[int, ...]] = (2,)
-    DOF_NAMES: ClassVar[tuple[str, ...]] = ("x", "y", "theta")
     SCHEMA: ClassVar[str] = "probe-plan/2"
 
     @property
@@ -98,11 +157,6 @@ class PlanBase:
         return len(self.probes)
 
     @property
-    def gradients(self) -> np.ndarray:
-        """The chosen probes' weighted gradients, shape (count, d)."""
-        return np.array([p.gradient for p in self.probes]).reshape(-1, self.GRADIENT_DIM)
-
-    @property
     def dof_gradients(self) -> np.ndarray:
         """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
         return self.gradients[:, list(self.dofs)]
@@ -114,10 +168,6 @@ class PlanBase:
         # drops a coordinate still unweights the right ones.
         rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
         return witness(self.dof_gradients, self.eps, self.part.radius, self.norm, rot)
-
-    def nominal_readings(self) -> np.ndarray:
-        """Each probe's reading at the nominal pose."""
-        return np.array([p.nominal_reading for p in self.probes])
 
     def _dict_head(self) -> dict:
         return {}
@@ -149,20 +199,3 @@ class PlanBase:
             "elapsed_s": self.elapsed_s,
             "notes": list(self.notes),
         }
-
-    def to_json(self, indent: int | None = 1) -> str:
-        """Serialize as ``probe-plan/2`` JSON text (strict: no NaN or infinity)."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
-
-    def save(self, path: str | Path) -> None:
-        """Write ``to_json()`` to a file."""
-        Path(path).write_text(self.to_json() + "\n", encoding="utf-8")
-
-    @classmethod
-    def load(cls, path: str | Path):
-        """Read a plan file of this class (errors name the file)."""
-        text = read_plan_file(path)
-        try:
-            return cls.from_json(text)
-        except PlanError as exc:
-            raise PlanError(f"{path}: {exc}") from None

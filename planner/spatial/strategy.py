@@ -37,6 +37,7 @@ import numpy as np
 
 from planner.certificate.dispatch import certify
 from planner.core.displacement import gamma, parse_norm, rank
+from planner.core.pose import SPATIAL_POSE
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
@@ -50,7 +51,6 @@ from planner.plans.checks import check_targets, positive, resolvable_eps, resolv
 from planner.plans.run import run_cover
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
 from planner.spatial.dofs import (
-    SPATIAL_DOF_NAMES,
     parse_spatial_dofs,
     unobservable_error,
 )
@@ -115,9 +115,7 @@ class SpatialStrategy(PlanBase):
             self.timings["certificate"] = time.perf_counter() - t0
 
     dim = 3
-    GRADIENT_DIM = 6
-    ROTATIONS = (3, 4, 5)
-    DOF_NAMES = SPATIAL_DOF_NAMES
+    POSE = SPATIAL_POSE
 
     @property
     def strip_half_width(self) -> float:
