@@ -44,7 +44,6 @@ import numbers
 import warnings
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 import shapely
 from scipy.sparse import coo_matrix
@@ -357,6 +356,8 @@ def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndar
     >>> len(loops), len(loops[0]), dangling
     (1, 4, 0)
     """
+    import networkx as nx  # a third of a second at import: only drawings need it
+
     cluster = _end_clusters(pieces, tolerance)
     graph = nx.MultiGraph()
     for i in range(len(pieces)):
