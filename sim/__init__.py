@@ -1,3 +1,39 @@
-"""probe-testbed simulation: pybullet scenes, break-beam sensors, trials and campaigns."""
+"""probe-testbed simulation: pybullet worlds that read a plan's beams, and the campaigns
+that check its certified bound over many seeded trials.
 
-__all__: list[str] = []
+The names below are the public API; the modules hold the rest: the physics worlds
+(``sim.scene``, ``sim.mesh_scene``, ``sim.beams``, ``sim.spatial_beams``,
+``sim.settle``, ``sim.conveyor``, picked per kind of plan by ``sim.worlds``) and the
+campaign machinery (``sim.campaign``, ``sim.executors``, ``sim.records``,
+``sim.rows``, ``sim.summary``). Importing ``sim`` does not start pybullet.
+
+Examples
+--------
+>>> import tempfile
+>>> from planner import Part, plan
+>>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="bg")
+>>> summary = run_campaign(s, 20, tempfile.mkdtemp(), seed=1, progress=False)
+>>> summary["trials"], summary["violations"], world_for(s).kind.name
+(20, 0, 'planar')
+"""
+
+from sim.beams import Beams, NoiseModel
+from sim.campaign import read_trials, run_campaign, summarize
+from sim.conveyor import ConveyorWorld, validate_conveyor
+from sim.rows import TrialRecord
+from sim.scene import Scene
+from sim.worlds import World, world_for
+
+__all__ = [
+    "run_campaign",
+    "summarize",
+    "read_trials",
+    "Scene",
+    "Beams",
+    "NoiseModel",
+    "TrialRecord",
+    "World",
+    "world_for",
+    "ConveyorWorld",
+    "validate_conveyor",
+]

@@ -7,9 +7,11 @@ at least one doctest line; ``--doctest-modules`` (in ``addopts``) then runs them
 
 from __future__ import annotations
 
+import doctest
 import importlib
 import inspect
 import pkgutil
+import re
 
 import pytest
 
@@ -52,3 +54,26 @@ def test_every_public_name_has_an_example(module):
         if len(section) != 2 or ">>> " not in section[1]:
             lacking.append(name)
     assert not lacking, f"{module.__name__}: no Examples section with a doctest: {lacking}"
+
+
+# -- the package-level API: what users import first ---------------------------------------
+API = [
+    (pkg, name)
+    for pkg in ("planner", "sim", "envs")
+    for name in importlib.import_module(pkg).__all__
+    if inspect.isfunction(getattr(importlib.import_module(pkg), name))
+    or inspect.isclass(getattr(importlib.import_module(pkg), name))
+]
+_ONLY_FLAGS = re.compile(r"[\s(),\[\]]*((True|False)[\s(),\[\]]*)+")
+
+
+def test_the_package_level_api_is_not_empty():
+    assert {pkg for pkg, _ in API} == {"planner", "sim", "envs"}
+
+
+@pytest.mark.parametrize(("pkg", "name"), API, ids=lambda x: str(x))
+def test_package_level_examples_show_values_not_only_flags(pkg, name):
+    # An example whose every answer is True/False shows a reader nothing of the result.
+    doc = inspect.getdoc(getattr(importlib.import_module(pkg), name)) or ""
+    answers = [e.want.strip() for e in doctest.DocTestParser().get_examples(doc)]
+    assert any(a and not _ONLY_FLAGS.fullmatch(a) for a in answers), f"{pkg}.{name}"
