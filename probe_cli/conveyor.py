@@ -10,14 +10,12 @@ reading (:data:`planner.conveyor.beams.EPS_FORMULA`); a bare ``--eps`` still wor
 (``probe-validate/1``), ``campaign.json`` and plots in ``--out``, resumed after an
 interruption, on ``--workers`` or ``--executor dask``. Its noise is the scan timing
 (``--noise uniform``, the default, reads the scans; ``adversarial`` plays the worst
-timing the bound allows); it applies ``--trials``, ``--seed``, ``--bias``, ``--noise``,
-``--workers``, ``--executor``, ``--dask-address``, ``--out`` and ``--json`` (and the
-plan's options), and refuses by name every other option given
-(:data:`VALIDATE_APPLIES`), so that none is dropped without a word; ``plan`` and
-``compare`` with ``--conveyor`` likewise refuse what they do not apply (``--dxf``,
-``--max-probes``, ``--k``, ...), and without ``--conveyor`` every conveyor option is
-refused by name (a probe plan takes none). Timing and grids are range-checked, naming
-the options, before any arithmetic (:func:`planner.conveyor.beams.resolvable_timing`,
+timing the bound allows). A conveyor layout has a parser of its own for each command
+(:mod:`probe_cli.parsing`), made of the options it applies: any other (``--dxf``,
+``--max-probes``, ``--k``, ``--pose``, ...) is refused by argparse, and without
+``--conveyor`` the conveyor options are not in the parser at all. Timing and grids are
+range-checked, naming the options, before any arithmetic
+(:func:`planner.conveyor.beams.resolvable_timing`,
 :func:`planner.conveyor.layout.check_grid`).
 """
 
@@ -28,86 +26,30 @@ import json
 import math
 from pathlib import Path
 
-from planner.conveyor.beams import (
-    EPS_FORMULA,
-    MAX_DEGREES,
-    belt_axes,
-    lateral_extent,
-    resolvable_timing,
-)
+import probe_cli.options as options
+from planner.conveyor.beams import EPS_FORMULA, belt_axes, lateral_extent, resolvable_timing
 from planner.conveyor.compare import compare_conveyor, comparison_markdown
 from planner.conveyor.io import conveyor_plan_to_json, load_conveyor_plan
 from planner.conveyor.layout import check_grid
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.conveyor.plot import plot_conveyor
 from planner.core.displacement import motion_bound, parse_norm
+from planner.kinds import SPATIAL
 from planner.planar.part import Part
-from probe_cli import options
+from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
-from probe_cli.spatial import is_mesh
+from probe_cli.parsing import part_kind, refuse_beside_plan
+from sim.conveyor import ConveyorWorld
 
 __all__ = [
-    "add_conveyor_options",
+    "add_layout_options",
     "plan_from_args",
     "table",
     "run_plan",
     "run_validate",
     "run_compare",
-    "given_options",
-    "VALIDATE_APPLIES",
 ]
-
-#: The conveyor options that shape a layout (``--speed``, ...): set by ``--plan`` when given.
-CONVEYOR_DESTS = (
-    "speed",
-    "scan_rate",
-    "jitter",
-    "encoder",
-    "zone",
-    "min_spacing",
-    "beam_cost",
-    "array",
-    "pitch",
-    "speed_tolerance",
-    "readings",
-)
-#: The plan options :func:`plan_from_args` passes to the conveyor planner.
-_PLANNED = ("units", "sigma", "eps", "norm", "tolerance", "target_gamma", "method", "time_limit")
-#: What ``validate --conveyor`` applies beside the plan's options (with ``--plan``: the
-#: plan file's): every other option given is refused by name.
-VALIDATE_APPLIES = (
-    "conveyor",
-    "plan",
-    "trials",
-    "seed",
-    "bias",
-    "noise",
-    "workers",
-    "executor",
-    "dask_address",
-    "out",
-    "json",
-)
-# What plan --conveyor and compare --conveyor apply (the rest is refused likewise).
-_PLAN_APPLIES = ("conveyor", "json", "plot", *_PLANNED, *CONVEYOR_DESTS)
-_COMPARE_APPLIES = ("conveyor", "json", "seed", *_PLANNED, *CONVEYOR_DESTS)
-# Why an option given to validate --conveyor is refused (others: the generic reason).
-_WHY_NOT = {
-    "dropout": "every scan is read; lost readings are not simulated",
-    "pose": "its true poses are uniform in the sigma-ball",
-    "mode": "each beam is sampled by the scans, neither swept nor binary",
-    "slivers": "a belt carries planar parts, not meshes",
-    "directions": "the beams cross the belt; their direction is --conveyor's",
-    "interior": "the beams cross the belt; their readings are the part's crossings",
-    "max_probes": "a layout is planned to --tolerance or --target-gamma",
-    "dofs": "a layout bounds every pose coordinate",
-    "dxf": "a layout is written by --json and drawn by --plot",
-    "seed": "the layout planner takes no seed",
-    "k": "the layouts are compared at the plan's beam count",
-    "plot": "the comparison is a table; --json writes its rows",
-}
-
 
 # The timing inputs as the command line names them, for the planner's range messages.
 _TIMING_FLAGS = {
@@ -120,183 +62,32 @@ _TIMING_FLAGS = {
 _GRID_FLAGS = {"array": "--array", "pitch": "--pitch"}
 
 
-def _direction(text: str) -> float:
-    deg = options.finite_float(text)
-    # Beyond this the angle's digits are lost to its reduction modulo a turn (1e308 ran).
-    if abs(deg) > MAX_DEGREES:
-        raise argparse.ArgumentTypeError(
-            f"expected an angle within +-{MAX_DEGREES:g} degrees, got {text!r}"
-        )
-    return deg
-
-
-def _zone(text: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in text.split(":"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected LO:HI, got {text!r}") from None
-    if not (lo < hi) or not all(abs(v) < 1e12 for v in (lo, hi)):
-        raise argparse.ArgumentTypeError(f"expected finite LO < HI, got {text!r}")
-    return lo, hi
-
-
-def add_conveyor_options(p: argparse.ArgumentParser) -> None:
-    """The conveyor options (inactive unless ``--conveyor`` is given).
+def add_layout_options(p: argparse.ArgumentParser, stored: bool = False) -> None:
+    """Every option that shapes a layout: PART, its units, sigma and eps, the target, the
+    cover's solver and the belt (``plan`` and ``validate`` with ``--conveyor``).
 
     Parameters
     ----------
     p : argparse.ArgumentParser
-        The subcommand's parser (``plan``, ``validate`` and ``compare`` take them).
+    stored : bool
+        The command has ``--plan`` too (``validate``): PART is optional.
 
     Examples
     --------
-    >>> p = argparse.ArgumentParser()
-    >>> add_conveyor_options(p)
-    >>> ns = p.parse_args(["--conveyor", "20", "--speed", "200", "--zone=-10:10"])
-    >>> ns.conveyor, ns.speed, ns.scan_rate, ns.zone, ns.readings
-    (20.0, 200.0, None, [(-10.0, 10.0)], 'all')
-    >>> p.parse_args([]).conveyor is None  # no --conveyor: a probe plan
-    True
-    >>> given_options(ns)  # what the command line gave, in its order
-    ('conveyor', 'speed', 'zone')
-
-    Without ``--conveyor`` they are refused by name (a probe plan would drop them):
-
-    >>> from probe_cli.main import build_parser
-    >>> build_parser().parse_args(["plan", "l-bracket", "--array", "8"])
-    Traceback (most recent call last):
-    ...
-    probe_cli.errors.CliError: --array needs --conveyor DEG
+    >>> p = argparse.ArgumentParser(exit_on_error=False)
+    >>> add_layout_options(p)
+    >>> ns = p.parse_args(["star", "--conveyor", "20", "--tolerance", "0.2"])
+    >>> ns.part, ns.conveyor, ns.tolerance, ns.method, ns.jitter
+    ('star', 20.0, 0.2, 'auto', 0.0)
+    >>> p.parse_known_args(["star", "--conveyor", "20", "--max-probes", "3"])[1]
+    ['--max-probes', '3']
     """
-    g = p.add_argument_group("conveyor layouts (with --conveyor DEG)")
-    g.add_argument(
-        "--conveyor",
-        type=_direction,
-        metavar="DEG",
-        help="plan fixed beams across a belt running at DEG degrees in the part's frame",
-    )
-    g.add_argument("--speed", type=options.positive_float, help="belt speed, part units per s")
-    g.add_argument("--scan-rate", type=options.positive_float, help="beam scans per second (Hz)")
-    g.add_argument("--jitter", type=options.nonnegative_float, default=0.0, help="stamp jitter, s")
-    g.add_argument("--encoder", type=options.positive_float, help="encoder counts per part unit")
-    g.add_argument(
-        "--zone", type=_zone, action="append", metavar="LO:HI", help="mounting range (repeatable)"
-    )
-    g.add_argument("--min-spacing", type=options.nonnegative_float, default=0.0)
-    g.add_argument("--beam-cost", type=options.positive_float, default=1.0)
-    g.add_argument("--array", type=options.positive_int, metavar="N", help="light grids of N beams")
-    g.add_argument("--pitch", type=options.positive_float, help="beam pitch of a light grid")
-    g.add_argument(
-        "--speed-tolerance",
-        type=options.positive_float,
-        metavar="FRAC",
-        help="the belt speed is known within FRAC: it becomes a fourth unknown",
-    )
-    g.add_argument(
-        "--readings", default="all", choices=["all", "entry"], help="crossings used per beam"
-    )
-    _record_given(p)
-    _refuse_without_conveyor(p)
-
-
-def _refuse_without_conveyor(p: argparse.ArgumentParser) -> None:
-    """Make ``p`` refuse, once parsed, a conveyor option given without ``--conveyor``.
-
-    Without ``--conveyor`` the command makes a probe plan, which takes none of them:
-    ``--speed 200`` or ``--array 8`` was silently dropped (found by review). The check
-    is on the parsed options, not in an action: ``--conveyor`` may come after them.
-    """
-    cls = type(p)
-    if getattr(cls, "_needs_conveyor", False):
-        return
-    if cls not in _NEEDS_CONVEYOR:
-
-        def parse_known_args(self, args=None, namespace=None):
-            ns, rest = cls.parse_known_args(self, args, namespace)
-            if getattr(ns, "conveyor", None) is None:
-                for dest in given_options(ns):
-                    if dest in CONVEYOR_DESTS:
-                        self.error(f"--{dest.replace('_', '-')} needs --conveyor DEG")
-            return ns, rest
-
-        _NEEDS_CONVEYOR[cls] = type(
-            cls.__name__, (cls,), {"parse_known_args": parse_known_args, "_needs_conveyor": True}
-        )
-    p.__class__ = _NEEDS_CONVEYOR[cls]
-
-
-# One checking subclass per parser class, as for the recording actions below.
-_NEEDS_CONVEYOR: dict[type, type] = {}
-
-
-def _record_given(p: argparse.ArgumentParser) -> None:
-    """Make every option of ``p`` so far note its dest in ``_given`` when it is given.
-
-    A value equal to the default cannot tell ``--noise uniform`` from no ``--noise``, and
-    validate's options keep their defaults for the probe campaign; argparse calls an
-    action only for an option on the command line, so the action is where to see it.
-    """
-    p.set_defaults(_given=())
-    for action in p._actions:
-        if action.option_strings and not isinstance(action, argparse._HelpAction):
-            action.__class__ = _recording(type(action))
-
-
-# One recording subclass per action class: argparse's isinstance checks still hold, and
-# a parser built twice (plan, validate, compare each add these options) reuses it.
-_RECORDING: dict[type, type] = {}
-
-
-def _recording(cls: type) -> type:
-    if getattr(cls, "_records_given", False):
-        return cls
-    if cls not in _RECORDING:
-
-        def __call__(self, parser, namespace, values, option_string=None):
-            cls.__call__(self, parser, namespace, values, option_string)
-            before = getattr(namespace, "_given", ())
-            if self.dest not in before:
-                namespace._given = (*before, self.dest)
-
-        _RECORDING[cls] = type(cls.__name__, (cls,), {"__call__": __call__, "_records_given": True})
-    return _RECORDING[cls]
-
-
-def given_options(args: argparse.Namespace) -> tuple[str, ...]:
-    """The dests of the options given on the command line, in their order.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed by a parser with :func:`add_conveyor_options` (which notes them).
-
-    Returns
-    -------
-    tuple of str
-        Empty for a namespace made otherwise.
-
-    Examples
-    --------
-    >>> from probe_cli.main import build_parser
-    >>> args = build_parser().parse_args(
-    ...     ["validate", "star", "--conveyor", "20", "--noise", "uniform", "--trials", "9"])
-    >>> given_options(args)  # --noise uniform is the default value, and given
-    ('conveyor', 'noise', 'trials')
-    """
-    return tuple(getattr(args, "_given", ()))
-
-
-def _refuse_dropped(args: argparse.Namespace, applies: tuple[str, ...], what: str) -> None:
-    """Refuse, by name, the first option given that is not in ``applies`` (else dropped)."""
-    stored = bool(getattr(args, "plan", None))
-    for dest in given_options(args):
-        if dest in applies:
-            continue
-        flag = "--" + dest.replace("_", "-")
-        if stored and dest in options.PLAN_DESTS + CONVEYOR_DESTS:
-            raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
-        why = _WHY_NOT.get(dest, "it takes the conveyor's own settings")
-        raise CliError(f"{flag} does not apply to {what} ({why})")
+    options.add_part(p, stored)
+    options.add_units(p)
+    options.add_uncertainty(p)
+    options.add_target(p, max_probes=False)
+    options.add_solver(p, method=True, seed=False)
+    options.add_conveyor_options(p)
 
 
 def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> ConveyorPlan:
@@ -326,8 +117,7 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
 
     Examples
     --------
-    >>> from probe_cli.main import build_parser
-    >>> parse = build_parser().parse_args
+    >>> from probe_cli.main import parse_args as parse
     >>> args = parse(["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3",
     ...               "--speed", "200", "--scan-rate", "1000"])
     >>> plan = plan_from_args(args)
@@ -341,14 +131,13 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     if (args.array is None) != (args.pitch is None):
         raise CliError("--array and --pitch go together")
     if part is None:
-        if args.part is not None and is_mesh(args.part):
+        if args.part is not None and part_kind(args.part) is SPATIAL:
             # A belt carries a planar section past planar beams (it said "unknown part").
             raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
         part = Part.resolve(args.part, getattr(args, "units", None))
-    eps_default = getattr(args, "_eps_default", None)
     timed = args.speed is not None and args.scan_rate is not None
-    eps = None if timed and (args.eps is None or args.eps is eps_default) else args.eps
-    args.eps = eps
+    if timed and "eps" not in getattr(args, "given", ()):
+        args.eps = None  # the timing sets it
     options.resolve_lengths(args, part.units)
     if timed:
         # The planner checks the same, naming its parameters: here the options are named.
@@ -456,18 +245,13 @@ def run_plan(args: argparse.Namespace) -> int:
     int
         0.
 
-    Raises
-    ------
-    CliError
-        An option given that a layout does not take (``--dxf``, ``--max-probes``, ...).
-
     Examples
     --------
     >>> import json, pathlib, tempfile
-    >>> from probe_cli.main import build_parser
+    >>> from probe_cli.main import parse_args
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     out = pathlib.Path(tmp, "belt.json")
-    ...     args = build_parser().parse_args(
+    ...     args = parse_args(
     ...         ["plan", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--speed", "200",
     ...          "--scan-rate", "1000", "--json", str(out)])
     ...     rc = run_plan(args)
@@ -477,7 +261,6 @@ def run_plan(args: argparse.Namespace) -> int:
     >>> rc, data["schema"], len(data["beams"]), data["conveyor"]["speed"]
     (0, 'probe-plan-conveyor/1', 2, 200.0)
     """
-    _refuse_dropped(args, _PLAN_APPLIES, "--conveyor plans")
     plan = plan_from_args(args)
     out = report_stream(args.json)
     print(table(plan), file=out)
@@ -491,9 +274,8 @@ def run_plan(args: argparse.Namespace) -> int:
 def run_validate(args: argparse.Namespace) -> int:
     """``probe validate PART --conveyor DEG``: quantised pybullet passes, held to the bound.
 
-    Options the passes do not apply are refused by name first (:data:`VALIDATE_APPLIES`);
-    then the campaign runs as every validation does
-    (:func:`probe_cli.commands.validate.validate`), into ``--out``: ``plan.json``,
+    The campaign runs as every validation does (:func:`probe_cli.campaign.validate`),
+    into ``--out``: ``plan.json``,
     ``campaign.json``, ``trials.csv``, ``summary.json`` and plots; an interrupted run
     started again with the same command runs only the trials missing.
 
@@ -510,10 +292,9 @@ def run_validate(args: argparse.Namespace) -> int:
     Raises
     ------
     CliError
-        An option given that the conveyor validation does not apply (a ``--noise``
-        other than uniform or adversarial, a bias beside adversarial noise), a plan
-        option or conveyor option beside ``--plan``, a PART or ``--conveyor DEG`` that
-        is not the stored plan's, or a bias beyond the part's radius.
+        A bias beside adversarial noise, a plan option or conveyor option beside
+        ``--plan``, a PART or ``--conveyor DEG`` that is not the stored plan's, or a
+        bias beyond the part's radius.
     sim.errors.SimError
         An ``--out`` holding trials of another plan, world or settings.
 
@@ -524,13 +305,13 @@ def run_validate(args: argparse.Namespace) -> int:
     >>> import contextlib, io, pathlib, tempfile
     >>> from planner import Part
     >>> from planner.conveyor.io import conveyor_plan_to_json
-    >>> from probe_cli.main import build_parser
+    >>> from probe_cli.main import parse_args
     >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
     >>> text = io.StringIO()
     >>> with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(text):
     ...     path = pathlib.Path(tmp, "belt.json")
     ...     _ = path.write_text(conveyor_plan_to_json(plan))
-    ...     args = build_parser().parse_args(
+    ...     args = parse_args(
     ...         ["validate", "--plan", str(path), "--conveyor", "20", "--trials", "5",
     ...          "--out", str(pathlib.Path(tmp, "v"))])
     ...     rc = run_validate(args)
@@ -544,30 +325,22 @@ def run_validate(args: argparse.Namespace) -> int:
     >>> print([line for line in lines if line.startswith("held")][0])  # doctest: +ELLIPSIS
     held to bound 0.2... mm: the certificate at eps_used 0.11... mm = the plan's eps 0.1 mm + ...
 
-    An option the passes would drop is refused before anything runs:
+    An option given beside ``--plan`` that the plan file sets is refused before
+    anything runs:
 
-    >>> run_validate(build_parser().parse_args(
-    ...     ["validate", "rectangle", "--conveyor", "20", "--noise", "none"]))
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp, "belt.json")
+    ...     _ = path.write_text(conveyor_plan_to_json(plan))
+    ...     run_validate(parse_args(
+    ...         ["validate", "--plan", str(path), "--conveyor", "20", "--speed", "100"]))
     Traceback (most recent call last):
     ...
-    probe_cli.errors.CliError: --noise none does not apply to --conveyor validation (its \
-reading errors are the scan timing: uniform reads the scans, adversarial the worst timing \
-the bound allows)
+    probe_cli.errors.CliError: --speed cannot be combined with --plan: the plan file sets it
     """
-    from probe_cli.commands.validate import exit_code, summary_table, validate
-    from sim.conveyor import NOISE_KINDS, ConveyorWorld
-
-    applies = VALIDATE_APPLIES if args.plan else VALIDATE_APPLIES + _PLANNED + CONVEYOR_DESTS
-    _refuse_dropped(args, applies, "--conveyor validation")
-    if args.noise not in NOISE_KINDS:
-        raise CliError(
-            f"--noise {args.noise} does not apply to --conveyor validation (its reading "
-            "errors are the scan timing: uniform reads the scans, adversarial the worst "
-            "timing the bound allows)"
-        )
-    if args.noise == "adversarial" and "bias" in given_options(args):
+    if args.noise == "adversarial" and "bias" in args.given:
         raise CliError("--noise adversarial takes no --bias: it is the worst case")
     if args.plan:
+        refuse_beside_plan(args, options.PLAN_DESTS + options.CONVEYOR_DESTS)
         plan = load_conveyor_plan(args.plan)
         _check_stored(plan, args)
     else:
@@ -616,7 +389,7 @@ def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
         )
     if args.part is None:
         return
-    if is_mesh(args.part):
+    if part_kind(args.part) is SPATIAL:
         raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
     part = Part.resolve(args.part, plan.part.units)
     a, b = plan.part.vertices, part.vertices
@@ -667,16 +440,11 @@ def run_compare(args: argparse.Namespace) -> int:
     int
         0 (a Markdown table on stdout, JSON rows where ``--json`` says).
 
-    Raises
-    ------
-    CliError
-        An option given that the comparison does not apply (``--k``, ``--plot``, ...).
-
     Examples
     --------
     >>> import contextlib, io
-    >>> from probe_cli.main import build_parser
-    >>> args = build_parser().parse_args(
+    >>> from probe_cli.main import parse_args
+    >>> args = parse_args(
     ...     ["compare", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--speed", "200",
     ...      "--scan-rate", "1000"])
     >>> text = io.StringIO()
@@ -688,7 +456,6 @@ def run_compare(args: argparse.Namespace) -> int:
     >>> [line.split(" | ")[0] for line in lines[2:]]
     ['| planner', '| uniform', '| uniform-same-pitch', '| skew', '| random']
     """
-    _refuse_dropped(args, _COMPARE_APPLIES, "--conveyor comparisons")
     plan = plan_from_args(args)
     rows = compare_conveyor(plan, seed=args.seed)
     out = report_stream(args.json)

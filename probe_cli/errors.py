@@ -3,7 +3,9 @@
 Exit codes: 0 success; 1 a validation broke the certified bound; 2 bad input (a usage
 mistake, or any library input error: one line, no traceback); 3 validation ran but the
 plan has no finite certificate; 4 validation ran but no trial was checked; 130
-interrupted.
+interrupted. The interrupts :func:`probe_cli.main.main` has seen are kept here too
+(:func:`raise_if_interrupted`), so that a command can ask without importing the main
+module that imports it.
 
 Examples
 --------
@@ -21,6 +23,7 @@ __all__ = [
     "EXIT_UNCERTIFIED",
     "EXIT_UNCHECKED",
     "EXIT_INTERRUPTED",
+    "raise_if_interrupted",
 ]
 
 EXIT_OK = 0
@@ -40,3 +43,24 @@ class CliError(Exception):
     >>> str(CliError("--trials must be at least 1, got 0"))
     '--trials must be at least 1, got 0'
     """
+
+
+#: The SIGINTs :func:`probe_cli.main.main` has seen while it runs (its handler appends).
+INTERRUPTS: list[int] = []
+
+
+def raise_if_interrupted() -> None:
+    """Raise KeyboardInterrupt if Ctrl-C came while :func:`probe_cli.main.main` runs and
+    was swallowed.
+
+    A Ctrl-C that lands inside a C extension's import can come out as an ImportError,
+    which a library's ``try: import x / except ImportError`` then ignores: the command
+    went on (found in testing: a million-trial campaign started after the interrupt).
+    Called after the heavy imports, before long work starts.
+
+    Examples
+    --------
+    >>> raise_if_interrupted()  # no interrupt seen
+    """
+    if INTERRUPTS:
+        raise KeyboardInterrupt

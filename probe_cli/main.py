@@ -31,13 +31,16 @@ from probe_cli.errors import (
     EXIT_UNCHECKED,
     EXIT_USAGE,
     EXIT_VIOLATION,
+    INTERRUPTS,
     CliError,
+    raise_if_interrupted,
 )
 
 __all__ = [
     "main",
     "raise_if_interrupted",
     "build_parser",
+    "parse_args",
     "EXIT_OK",
     "EXIT_VIOLATION",
     "EXIT_USAGE",
@@ -47,15 +50,12 @@ __all__ = [
 ]
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argparse parser whose errors are one line (no usage dump) and exit code 2."""
-
-    def error(self, message: str):
-        raise CliError(message)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    """The ``probe`` argument parser with every subcommand.
+    """The ``probe`` parser of the first pass: every subcommand, with every kind's options.
+
+    What ``probe --help`` and ``probe plan --help`` print; :func:`parse_args` parses with
+    it first, then with the parser of the kind of part it found
+    (:mod:`probe_cli.parsing`).
 
     Examples
     --------
@@ -65,12 +65,24 @@ def build_parser() -> argparse.ArgumentParser:
     # Imported here, not at the top: the subcommands' imports take seconds, and must run
     # inside main's handling of Ctrl-C (a traceback otherwise, review F-I1).
     from probe_cli.commands import COMMANDS
+    from probe_cli.parsing import build_parser as build
 
-    parser = _Parser(prog="probe", description="Near-optimal line-probing strategies.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for command in COMMANDS:
-        command.register(sub)
-    return parser
+    return build(COMMANDS)
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """Parse a ``probe`` command line (without the program name) with its kind's parser.
+
+    Examples
+    --------
+    >>> args = parse_args(["plan", "l-bracket", "--conveyor", "20", "--speed", "200"])
+    >>> args.kind.name, args.speed, args.given
+    ('conveyor', 200.0, ('conveyor', 'speed'))
+    """
+    from probe_cli.commands import COMMANDS  # as in build_parser
+    from probe_cli.parsing import parse_args as parse
+
+    return parse(_attach_negative_ranges(argv), COMMANDS)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,12 +131,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # options) cleans up what a Ctrl-C left, and says so on our stderr: that is the
         # interrupt's doing, and "probe: interrupted" says it.
         sys.warnoptions.append("ignore:resource_tracker:UserWarning")
-    interrupts = _INTERRUPTS
+    interrupts = INTERRUPTS
     interrupts.clear()
     previous = _catch_interrupts(interrupts)
     try:
         try:
-            args = build_parser().parse_args(_attach_negative_ranges(argv))
+            args = parse_args(sys.argv[1:] if argv is None else argv)
             from probe_cli.output import check_outputs_spare_inputs  # imports the planner
 
             check_outputs_spare_inputs(args)  # never write over the part or plan read
@@ -188,26 +200,6 @@ def _exit_interrupted() -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
-#: The SIGINTs :func:`main` has seen while it runs.
-_INTERRUPTS: list[int] = []
-
-
-def raise_if_interrupted() -> None:
-    """Raise KeyboardInterrupt if Ctrl-C came while :func:`main` runs and was swallowed.
-
-    A Ctrl-C that lands inside a C extension's import can come out as an ImportError,
-    which a library's ``try: import x / except ImportError`` then ignores: the command
-    went on (found in testing: a million-trial campaign started after the interrupt).
-    Called after the heavy imports, before long work starts.
-
-    Examples
-    --------
-    >>> raise_if_interrupted()  # no interrupt seen
-    """
-    if _INTERRUPTS:
-        raise KeyboardInterrupt
-
-
 def _quiet(unraisable) -> None:
     """An unraisable-exception hook that says nothing (after an interrupt)."""
 
@@ -261,11 +253,11 @@ def _exit_on_interrupt(announced: bool) -> None:
 RANGE_OPTIONS = ("--zone",)
 
 
-def _attach_negative_ranges(argv: Sequence[str] | None) -> list[str]:
+def _attach_negative_ranges(argv: Sequence[str]) -> list[str]:
     """``--zone -10:10`` as ``--zone=-10:10``: argparse takes a value that starts with a
     dash and is not a plain number for an option, so a range left of the belt's centre
     line was refused ("expected one argument")."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = list(argv)
     out: list[str] = []
     for token in argv:
         if out and out[-1] in RANGE_OPTIONS and token.startswith("-") and ":" in token:

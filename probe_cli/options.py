@@ -1,7 +1,10 @@
-"""Argument types and the option groups several subcommands share.
+"""Argument types and the option groups the subcommands' parsers are built from.
 
 Every number is checked for finiteness and range while parsing, so no NaN, inf or
-negative value reaches the arithmetic (and no numpy warning reaches the user).
+negative value reaches the arithmetic (and no numpy warning reaches the user). Each
+kind of part has a parser of its own (:mod:`probe_cli.parsing`), made of the groups
+here that apply to it: an option a kind does not take is not in its parser, and
+argparse refuses it.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import argparse
 import math
 from collections.abc import Callable
 
+from planner.conveyor.beams import MAX_DEGREES
 from planner.core.displacement import NORMS
 from planner.core.units import Length, parse_length
 from planner.cover import METHODS
@@ -39,12 +43,17 @@ __all__ = [
     "resolve_lengths",
     "LENGTH_DESTS",
     "add_part",
+    "add_plan_file",
     "add_uncertainty",
     "add_units",
     "add_candidates",
     "add_target",
     "add_solver",
+    "add_dofs",
+    "add_slivers",
+    "add_conveyor_options",
     "PLAN_DESTS",
+    "CONVEYOR_DESTS",
 ]
 
 
@@ -352,13 +361,16 @@ def int_list(text: str) -> list[int]:
     return values
 
 
-def add_part(p: argparse.ArgumentParser) -> None:
+def add_part(p: argparse.ArgumentParser, stored: bool = False) -> None:
     """The positional PART: a file or a built-in name.
 
     Parameters
     ----------
     p : argparse.ArgumentParser
         The subcommand's parser.
+    stored : bool
+        The parser has ``--plan`` (:func:`add_plan_file`): PART is optional beside it,
+        since the plan file holds its part.
 
     Examples
     --------
@@ -366,10 +378,29 @@ def add_part(p: argparse.ArgumentParser) -> None:
     >>> add_part(p)
     >>> p.parse_args(["t-slot"]).part
     't-slot'
+    >>> q = argparse.ArgumentParser()
+    >>> add_part(q, stored=True)
+    >>> q.parse_args([]).part is None
+    True
     """
-    p.add_argument(
-        "part", help=f"a part file ({' '.join(PART_SUFFIXES)}) or a built-in name (probe parts)"
-    )
+    text = f"a part file ({' '.join(PART_SUFFIXES)}) or a built-in name (probe parts)"
+    if stored:
+        p.add_argument("part", nargs="?", help=text + "; optional with --plan (the plan holds it)")
+    else:
+        p.add_argument("part", help=text)
+
+
+def add_plan_file(p: argparse.ArgumentParser, help: str) -> None:
+    """``--plan FILE``: a stored plan instead of planning (PART then optional).
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_plan_file(p, "read this plan")
+    >>> p.parse_args(["--plan", "tslot.json"]).plan
+    'tslot.json'
+    """
+    p.add_argument("--plan", metavar="PLAN.json", help=help)
 
 
 def add_units(p: argparse.ArgumentParser) -> None:
@@ -393,15 +424,16 @@ def add_units(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
-    """``--sigma``, ``--eps`` and ``--norm`` (defaults None when ``defaults`` is False).
+def add_uncertainty(p: argparse.ArgumentParser) -> None:
+    """``--sigma``, ``--eps`` and ``--norm``, at the planner's defaults.
+
+    Whether one was given, rather than left at its default, is the parsed namespace's
+    ``given`` (:func:`probe_cli.parsing.parse_args`): a timed conveyor takes eps from
+    its timing unless ``--eps`` is given.
 
     Parameters
     ----------
     p : argparse.ArgumentParser
-    defaults : bool
-        Give the planner's defaults (0.5 mm, 0.025 mm, norm 2); without them an option
-        left out stays None (``validate --plan`` takes the plan's own values).
 
     Examples
     --------
@@ -415,41 +447,37 @@ def add_uncertainty(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     >>> resolve_lengths(ns, "mm")
     >>> round(ns.sigma, 6), ns.eps
     (0.508, 0.025)
-    >>> q = argparse.ArgumentParser()
-    >>> add_uncertainty(q, defaults=False)
-    >>> vars(q.parse_args([]))
-    {'sigma': None, 'eps': None, 'norm': None}
     """
     p.add_argument(
         "--sigma",
         type=positive_length,
-        default=Length(DEFAULT_SIGMA, "mm") if defaults else None,
+        default=Length(DEFAULT_SIGMA, "mm"),
         help=f"pose uncertainty, e.g. 0.5mm or 0.02in; bare numbers in the part's units "
         f"(default {DEFAULT_SIGMA} mm, converted)",
     )
     p.add_argument(
         "--eps",
         type=positive_length,
-        default=Length(DEFAULT_EPS, "mm") if defaults else None,
+        default=Length(DEFAULT_EPS, "mm"),
         help=f"reading error bound, e.g. 1mil; bare numbers in the part's units "
         f"(default {DEFAULT_EPS} mm, converted)",
     )
     p.add_argument(
         "--norm",
-        default=DEFAULT_NORM if defaults else None,
+        default=DEFAULT_NORM,
         choices=list(NORMS),
         help=f"weighted pose metric (default {DEFAULT_NORM})",
     )
 
 
-def add_candidates(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+def add_candidates(p: argparse.ArgumentParser, interior: bool = True) -> None:
     """``--directions`` and ``--interior``: which candidate probes exist.
 
     Parameters
     ----------
     p : argparse.ArgumentParser
-    defaults : bool
-        Give the defaults (``normal``, 0); else an option left out stays None.
+    interior : bool
+        Add ``--interior`` (candidates along planar edges: a mesh has none).
 
     Examples
     --------
@@ -459,22 +487,27 @@ def add_candidates(p: argparse.ArgumentParser, defaults: bool = True) -> None:
     {'directions': '0,90', 'interior': 2}
     >>> vars(p.parse_args([]))
     {'directions': 'normal', 'interior': 0}
+    >>> q = argparse.ArgumentParser(exit_on_error=False)
+    >>> add_candidates(q, interior=False)
+    >>> q.parse_known_args(["--interior", "2"])[1]  # not an option of this parser
+    ['--interior', '2']
     """
     p.add_argument(
         "--directions",
-        default="normal" if defaults else None,
+        default="normal",
         help="travel directions: normal, axis, or DEG,DEG,... (default normal)",
     )
-    p.add_argument(
-        "--interior",
-        type=nonnegative_int,
-        default=0 if defaults else None,
-        help="extra interior candidates per edge (default 0)",
-    )
+    if interior:
+        p.add_argument(
+            "--interior",
+            type=nonnegative_int,
+            default=0,
+            help="extra interior candidates per edge (default 0)",
+        )
 
 
-def add_target(p: argparse.ArgumentParser) -> None:
-    """The three mutually exclusive targets of a plan.
+def add_target(p: argparse.ArgumentParser, max_probes: bool = True) -> None:
+    """The mutually exclusive targets of a plan.
 
     ``--tolerance``, ``--target-gamma`` (a length) and ``--max-probes``; none given
     means the planner's default tolerance.
@@ -482,6 +515,8 @@ def add_target(p: argparse.ArgumentParser) -> None:
     Parameters
     ----------
     p : argparse.ArgumentParser
+    max_probes : bool
+        Add ``--max-probes`` (a conveyor layout is planned to a target, not a count).
 
     Examples
     --------
@@ -504,19 +539,22 @@ def add_target(p: argparse.ArgumentParser) -> None:
     target.add_argument(
         "--target-gamma", type=positive_length, help="absolute target on Gamma (a length)"
     )
-    target.add_argument("--max-probes", type=positive_int, help="best Gamma with at most K probes")
+    if max_probes:
+        target.add_argument(
+            "--max-probes", type=positive_int, help="best Gamma with at most K probes"
+        )
 
 
-def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool = True) -> None:
-    """``--method`` (optional), ``--seed`` and ``--time-limit``.
+def add_solver(p: argparse.ArgumentParser, method: bool = True, seed: bool = True) -> None:
+    """``--method``, ``--seed`` and ``--time-limit``.
 
     Parameters
     ----------
     p : argparse.ArgumentParser
     method : bool
         Add ``--method`` (``probe compare`` runs every method and has none).
-    defaults : bool
-        Give the defaults; else ``--method`` and ``--time-limit`` left out stay None.
+    seed : bool
+        Add ``--seed`` (the conveyor layout planner takes none).
 
     Examples
     --------
@@ -532,16 +570,117 @@ def add_solver(p: argparse.ArgumentParser, method: bool = True, defaults: bool =
     if method:
         p.add_argument(
             "--method",
-            default=DEFAULT_METHOD if defaults else None,
+            default=DEFAULT_METHOD,
             choices=list(METHODS),
             help=f"cover method (default {DEFAULT_METHOD})",
         )
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="random seed (default 0)")
+    if seed:
+        p.add_argument("--seed", type=nonnegative_int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--time-limit",
         type=positive_float,
-        default=DEFAULT_TIME_LIMIT if defaults else None,
+        default=DEFAULT_TIME_LIMIT,
         help=f"seconds for the exact MILP (default {DEFAULT_TIME_LIMIT:g})",
+    )
+
+
+def add_dofs(p: argparse.ArgumentParser, help: str) -> None:
+    """``--dofs``: plan (or compare) over some pose coordinates only.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_dofs(p, "these coordinates only")
+    >>> p.parse_args(["--dofs", "x,y"]).dofs
+    'x,y'
+    """
+    p.add_argument("--dofs", help=help)
+
+
+def add_slivers(p: argparse.ArgumentParser) -> None:
+    """``--slivers``: keep a mesh's zero-area faces that close its surface.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_slivers(p)
+    >>> p.parse_args([]).slivers, p.parse_args(["--slivers", "keep"]).slivers
+    ('reject', 'keep')
+    """
+    p.add_argument(
+        "--slivers",
+        default="reject",
+        choices=["reject", "keep"],
+        help="keep zero-area faces that close the surface (never probed)",
+    )
+
+
+def _direction(text: str) -> float:
+    deg = finite_float(text)
+    # Beyond this the angle's digits are lost to its reduction modulo a turn (1e308 ran).
+    if abs(deg) > MAX_DEGREES:
+        raise argparse.ArgumentTypeError(
+            f"expected an angle within +-{MAX_DEGREES:g} degrees, got {text!r}"
+        )
+    return deg
+
+
+def _zone(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO:HI, got {text!r}") from None
+    if not (lo < hi) or not all(abs(v) < 1e12 for v in (lo, hi)):
+        raise argparse.ArgumentTypeError(f"expected finite LO < HI, got {text!r}")
+    return lo, hi
+
+
+def add_conveyor_options(p: argparse.ArgumentParser) -> None:
+    """``--conveyor DEG`` and the options of a belt and its beams (a conveyor's parser).
+
+    Only the conveyor parsers have them, so without ``--conveyor`` argparse refuses
+    ``--speed`` and the rest (a probe plan would have dropped them).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The conveyor parser of ``plan``, ``validate`` or ``compare``.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_conveyor_options(p)
+    >>> ns = p.parse_args(["--conveyor", "20", "--speed", "200", "--zone=-10:10"])
+    >>> ns.conveyor, ns.speed, ns.scan_rate, ns.zone, ns.readings
+    (20.0, 200.0, None, [(-10.0, 10.0)], 'all')
+    """
+    g = p.add_argument_group("the belt and its beams")
+    g.add_argument(
+        "--conveyor",
+        type=_direction,
+        required=True,
+        metavar="DEG",
+        help="plan fixed beams across a belt running at DEG degrees in the part's frame",
+    )
+    g.add_argument("--speed", type=positive_float, help="belt speed, part units per s")
+    g.add_argument("--scan-rate", type=positive_float, help="beam scans per second (Hz)")
+    g.add_argument("--jitter", type=nonnegative_float, default=0.0, help="stamp jitter, s")
+    g.add_argument("--encoder", type=positive_float, help="encoder counts per part unit")
+    g.add_argument(
+        "--zone", type=_zone, action="append", metavar="LO:HI", help="mounting range (repeatable)"
+    )
+    g.add_argument("--min-spacing", type=nonnegative_float, default=0.0)
+    g.add_argument("--beam-cost", type=positive_float, default=1.0)
+    g.add_argument("--array", type=positive_int, metavar="N", help="light grids of N beams")
+    g.add_argument("--pitch", type=positive_float, help="beam pitch of a light grid")
+    g.add_argument(
+        "--speed-tolerance",
+        type=positive_float,
+        metavar="FRAC",
+        help="the belt speed is known within FRAC: it becomes a fourth unknown",
+    )
+    g.add_argument(
+        "--readings", default="all", choices=["all", "entry"], help="crossings used per beam"
     )
 
 
@@ -559,4 +698,18 @@ PLAN_DESTS = (
     "method",
     "time_limit",
     "dofs",
+)
+#: The conveyor options that shape a layout (``--speed``, ...): set by ``--plan`` when given.
+CONVEYOR_DESTS = (
+    "speed",
+    "scan_rate",
+    "jitter",
+    "encoder",
+    "zone",
+    "min_spacing",
+    "beam_cost",
+    "array",
+    "pitch",
+    "speed_tolerance",
+    "readings",
 )

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
+from planner.kinds import PLANAR, kind_of
 from planner.planar.strategy import Strategy
 from probe_cli.errors import CliError
 
@@ -183,7 +184,7 @@ def plan_notes(s) -> list[str]:
     >>> plan_notes(plan(Part.builtin("t-slot")))
     []
     """
-    shown = s.certified or getattr(s, "dim", 2) == 2  # the planar table prints either note
+    shown = s.certified or kind_of(s) is PLANAR  # the planar table prints either note
     return [
         str(n)
         for n in s.notes

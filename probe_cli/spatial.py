@@ -8,39 +8,24 @@ surface leaves a motion unobservable; the error names it and suggests the flag).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
+import probe_cli.options as options
+from planner.kinds import SPATIAL, kind_of
 from planner.planar.part import Part
 from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
-from probe_cli import options
 from probe_cli.errors import CliError
 from probe_cli.output import note_lines, plan_notes, report_stream, write_text
+from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
-    "MESH_SUFFIXES",
-    "is_mesh",
     "load_mesh",
     "check_plan_matches",
     "plan_from_args",
     "table",
     "run_plan",
 ]
-
-#: File suffixes planned as spatial meshes.
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".off", ".glb")
-
-
-def is_mesh(spec: str) -> bool:
-    """True when ``spec`` names a mesh file (by its suffix) or ``mesh:NAME``.
-
-    Examples
-    --------
-    >>> is_mesh("bracket.STL"), is_mesh("mesh:tetrahedron"), is_mesh("star")
-    (True, True, False)
-    """
-    return spec.startswith("mesh:") or Path(spec).suffix.lower() in MESH_SUFFIXES
 
 
 def load_mesh(args: argparse.Namespace) -> Mesh:
@@ -71,8 +56,8 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
     >>> inches.units, round(inches.radius * 25.4, 4)
     ('in', 16.5831)
     """
-    if args.part.startswith("mesh:"):
-        mesh = Mesh.builtin(args.part[len("mesh:") :])
+    if args.part.startswith(MESH_PREFIX):
+        mesh = Mesh.builtin(args.part[len(MESH_PREFIX) :])
         units = getattr(args, "units", None)
         # As for planar parts, --units converts a built-in (found by review: ignored).
         return mesh if units is None or units == mesh.units else mesh.converted(units)
@@ -115,15 +100,15 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
     ...
     probe_cli.errors.CliError: the plan is planar, but mesh:tetrahedron is a mesh
     """
-    if getattr(s, "dim", 2) == 3:
-        if not is_mesh(spec):
+    if kind_of(s) is SPATIAL:
+        if part_kind(spec) is not SPATIAL:
             raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
-        if spec.startswith("mesh:"):
-            mesh = Mesh.builtin(spec[len("mesh:") :])
+        if spec.startswith(MESH_PREFIX):
+            mesh = Mesh.builtin(spec[len(MESH_PREFIX) :])
         else:
             mesh = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
         s.check_matches(mesh)
-    elif is_mesh(spec):
+    elif part_kind(spec) is SPATIAL:
         raise CliError(f"the plan is planar, but {spec} is a mesh")
     else:
         s.check_matches(Part.resolve(spec, units))
@@ -141,26 +126,20 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     -------
     SpatialStrategy
 
-    Raises
-    ------
-    CliError
-        ``--interior``, which only planar parts have.
-
     Examples
     --------
-    >>> from probe_cli.main import build_parser
-    >>> parse = build_parser().parse_args
-    >>> s = plan_from_args(parse(["plan", "mesh:tetrahedron", "--method", "greedy"]))
+    >>> from probe_cli.main import parse_args
+    >>> s = plan_from_args(parse_args(["plan", "mesh:tetrahedron", "--method", "greedy"]))
     >>> s.count, s.part.name, len(s.dofs)
     (12, 'tetrahedron', 6)
-    >>> plan_from_args(parse(["plan", "mesh:tetrahedron", "--interior", "2"]))
+
+    A mesh's candidates sit at facet corners: its parser has no ``--interior``.
+
+    >>> plan_from_args(parse_args(["plan", "mesh:tetrahedron", "--interior", "2"]))
     Traceback (most recent call last):
     ...
-    probe_cli.errors.CliError: --interior adds candidates along planar edges; meshes have none
+    probe_cli.errors.CliError: unrecognized arguments: --interior 2 (--interior is for planar parts)
     """
-    if getattr(args, "interior", 0):
-        # Planar option: a mesh's candidates sit at facet corners (it was silently ignored).
-        raise CliError("--interior adds candidates along planar edges; meshes have none")
     mesh = load_mesh(args)
     options.resolve_lengths(args, mesh.units)
     return plan_mesh(
@@ -250,18 +229,13 @@ def run_plan(args: argparse.Namespace, s: SpatialStrategy | None = None) -> int:
     int
         0.
 
-    Raises
-    ------
-    CliError
-        ``--dxf``, which only planar plans have.
-
     Examples
     --------
     >>> import json, pathlib, tempfile
-    >>> from probe_cli.main import build_parser
+    >>> from probe_cli.main import parse_args
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     out = pathlib.Path(tmp, "tet.json")
-    ...     args = build_parser().parse_args(
+    ...     args = parse_args(
     ...         ["plan", "mesh:tetrahedron", "--method", "greedy", "--json", str(out)])
     ...     rc = run_plan(args)
     ...     data = json.loads(out.read_text())
@@ -270,8 +244,6 @@ def run_plan(args: argparse.Namespace, s: SpatialStrategy | None = None) -> int:
     >>> rc, data["schema"], data["dim"], len(data["probes"])
     (0, 'probe-plan/2', 3, 12)
     """
-    if getattr(args, "dxf", None):
-        raise CliError("--dxf writes planar plans; a mesh plan has no drawing")
     if s is None:
         s = plan_from_args(args)
     out = report_stream(args.json)

@@ -3,6 +3,8 @@
 Each case is refused in one line naming the option, with exit code 2 and no numpy warning:
 before, the options were dropped without --conveyor (an ordinary probe plan, exit 0), and
 the extremes ran for minutes, leaked overflow warnings or blamed an option not given.
+Without --conveyor the conveyor options are not in the parser: argparse refuses them,
+and the note says they need --conveyor.
 """
 
 from __future__ import annotations
@@ -45,12 +47,13 @@ def _refused(capsys, recwarn, argv, *names):
 )
 def test_conveyor_option_needs_conveyor(capsys, recwarn, command, option):
     line = _refused(capsys, recwarn, [command, "l-bracket", *option], option[0])
-    assert line.endswith(f"{option[0]} needs --conveyor DEG")
+    assert f"unrecognized arguments: {' '.join(option)} " in line
+    assert line.endswith(f"({option[0]} is for conveyor layouts, with --conveyor DEG)")
 
 
 def test_first_conveyor_option_is_named(capsys, recwarn):
     argv = ["plan", "l-bracket", "--speed", "200", "--scan-rate", "5", "--zone", "0:1"]
-    assert _refused(capsys, recwarn, argv, "--speed needs --conveyor")
+    assert _refused(capsys, recwarn, argv, "(--speed is for conveyor layouts, with --conveyor")
 
 
 def test_conveyor_given_after_its_options_is_accepted(capsys):

@@ -4,7 +4,8 @@ The conveyor passes (sim.conveyor) have no beam mode, pose mode or dropout of th
 those options were parsed and then ignored (found by review: ``--bias 5 --noise none``
 gave the same numbers to the last digit and exit 0). Their noise is the scan timing
 (``--noise uniform``, or ``adversarial``), and they run through the shared campaign, so
-``--workers`` and ``--executor`` apply.
+``--workers`` and ``--executor`` apply. The conveyor's parser has only the options it
+applies, so argparse refuses the rest ("unrecognized arguments", "invalid choice").
 """
 
 from __future__ import annotations
@@ -25,26 +26,25 @@ def _one_line_error(capsys) -> str:
 
 
 @pytest.mark.parametrize(
-    "extra, flag",
+    "extra, message",
     [
-        (["--noise", "none"], "--noise none"),
-        (["--noise", "gaussian"], "--noise gaussian"),
-        (["--dropout", "0.5"], "--dropout"),
-        (["--mode", "binary"], "--mode"),
-        (["--pose", "settle"], "--pose"),
-        (["--slivers", "keep"], "--slivers"),
-        (["--directions", "axis"], "--directions"),
-        (["--interior", "1"], "--interior"),
-        (["--max-probes", "3"], "--max-probes"),
-        (["--dofs", "xy"], "--dofs"),
+        (["--noise", "none"], "argument --noise: invalid choice: 'none'"),
+        (["--noise", "gaussian"], "argument --noise: invalid choice: 'gaussian'"),
+        (["--dropout", "0.5"], "unrecognized arguments: --dropout 0.5"),
+        (["--mode", "binary"], "unrecognized arguments: --mode binary"),
+        (["--pose", "settle"], "unrecognized arguments: --pose settle"),
+        (["--slivers", "keep"], "unrecognized arguments: --slivers keep"),
+        (["--directions", "axis"], "unrecognized arguments: --directions axis"),
+        (["--interior", "1"], "unrecognized arguments: --interior 1"),
+        (["--max-probes", "3"], "unrecognized arguments: --max-probes 3"),
+        (["--dofs", "xy"], "unrecognized arguments: --dofs xy"),
     ],
 )
-def test_an_option_the_passes_do_not_apply_is_refused_by_name(extra, flag, tmp_path, capsys):
+def test_an_option_the_passes_do_not_apply_is_refused_by_name(extra, message, tmp_path, capsys):
     out = tmp_path / "v"
     argv = ["validate", "l-bracket", *BELT, "--trials", "3", "--out", str(out), *extra]
     assert main(argv) == 2
-    err = _one_line_error(capsys)
-    assert f"{flag} does not apply to --conveyor validation" in err
+    assert message in _one_line_error(capsys)
     assert not out.exists()  # refused before anything ran or was written
 
 
@@ -63,7 +63,7 @@ def stored(tmp_path_factory):
         (["--jitter", "0"], "--jitter cannot be combined with --plan"),
         (["--readings", "all"], "--readings cannot be combined with --plan"),
         (["--conveyor", "30"], "--conveyor 30 is not the plan file's belt (20 deg)"),
-        (["--bias", "1", "--pose", "settle"], "--pose does not apply to --conveyor validation"),
+        (["--bias", "1", "--pose", "settle"], "unrecognized arguments: --pose"),
         (["star"], "the plan was made for part 't-slot'"),
     ],
 )
@@ -144,8 +144,9 @@ def test_plan_and_compare_refuse_what_a_layout_does_not_take(
 ):
     monkeypatch.chdir(tmp_path)
     assert main([command, "l-bracket", *BELT, *extra]) == 2
-    what = "plans" if command == "plan" else "comparisons"
-    assert f"{flag} does not apply to --conveyor {what}" in _one_line_error(capsys)
+    err = _one_line_error(capsys)
+    # argparse refuses it, and the note names the kinds of part that take it.
+    assert f"unrecognized arguments: {' '.join(extra)} ({flag} is for planar parts" in err
     assert not list(tmp_path.iterdir())  # no drawing, no plot
 
 

@@ -1,6 +1,8 @@
-"""The subcommands, one module each, registered statically in this order.
+"""The subcommands, one module each, listed statically in this order.
 
-Each module has ``register(subparsers)``, which adds its parser and sets ``func``.
+Each module has ``NAME``, ``HELP``, ``DESCRIPTION``, ``KINDS`` (the kinds of part it has
+a parser for: :data:`planner.kinds.KINDS`, or ``(None,)`` for one parser), ``build(kind)``
+(that kind's parser) and ``run(args)``; :mod:`probe_cli.parsing` puts them together.
 """
 
 from __future__ import annotations

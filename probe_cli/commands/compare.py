@@ -13,43 +13,46 @@ from __future__ import annotations
 import argparse
 import json
 
+import probe_cli.conveyor as conveyor
+import probe_cli.options as options
+import probe_cli.spatial as spatial
 from planner.defaults import DEFAULT_TOLERANCE
+from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL, Kind, kind_of
 from planner.peers.compare import Comparison, compare, markdown, plot_comparison
 from planner.planar.part import Part
 from planner.planar.probes import candidates
 from planner.planar.strategy import parse_dofs
 from planner.spatial.dofs import parse_spatial_dofs
 from planner.spatial.probes import spatial_candidates
-from probe_cli import conveyor, options, spatial
-from probe_cli.commands.plan import add_stored_plan, stored_plan
-from probe_cli.errors import CliError
+from probe_cli.commands.plan import stored_plan
 from probe_cli.output import note_lines, report_stream, write_text
+from probe_cli.parsing import new_parser
 
-__all__ = ["register", "run", "DEFAULT_KS"]
+__all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run", "DEFAULT_KS"]
+
+NAME = "compare"
+HELP = "compare the planner with the usual alternatives"
+DESCRIPTION = "Compare the planner with the usual alternatives, at fixed probe counts."
 
 #: Probe counts compared by default, planar and spatial (at least the 3 or 6 DOF).
-DEFAULT_KS = {2: [3, 4, 6, 8], 3: [6, 8, 10, 12]}
+DEFAULT_KS = {PLANAR.name: [3, 4, 6, 8], SPATIAL.name: [6, 8, 10, 12]}
 
 
-def register(sub) -> None:
-    """Add ``compare`` to the subcommands (only the options it uses).
-
-    Parameters
-    ----------
-    sub : argparse subparsers action
-        What :meth:`argparse.ArgumentParser.add_subparsers` returned.
+def build(kind: Kind) -> argparse.ArgumentParser:
+    """The ``compare`` parser of one kind of part (only the options it uses).
 
     Examples
     --------
-    >>> import argparse
-    >>> parser = argparse.ArgumentParser(prog="probe")
-    >>> register(parser.add_subparsers())
-    >>> args = parser.parse_args(["compare", "triangle", "--k", "3,4"])
-    >>> args.part, args.k, args.func is run
-    ('triangle', [3, 4], True)
+    >>> args = build(PLANAR).parse_args(["triangle", "--k", "3,4"])
+    >>> args.part, args.k, args.interior
+    ('triangle', [3, 4], 0)
+    >>> build(CONVEYOR).parse_args(["triangle", "--conveyor", "20", "--k", "3,4"])
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: unrecognized arguments: --k 3,4
     """
-    p = sub.add_parser("compare", help="compare the planner with the usual alternatives")
-    options.add_part(p)
+    p = new_parser(NAME, kind, DESCRIPTION)
+    options.add_part(p, stored=kind is not CONVEYOR)
     options.add_units(p)  # as plan: metre meshes, undeclared drawings, converted built-ins
     options.add_uncertainty(p)
     p.add_argument(
@@ -59,27 +62,28 @@ def register(sub) -> None:
         help=f"count the probes each method needs to reach (1+T) Gamma_all "
         f"(default {DEFAULT_TOLERANCE})",
     )
-    options.add_candidates(p)
+    if kind is not CONVEYOR:
+        options.add_candidates(p, interior=kind is PLANAR)
     options.add_solver(p, method=False)
+    if kind is CONVEYOR:
+        # The layouts are compared at the plan's beam count, in a table (--json: its rows).
+        options.add_conveyor_options(p)
+        p.add_argument("--json", metavar="PATH|-", help="write the rows JSON (- for stdout)")
+        return p
     p.add_argument(
         "--k",
         type=options.int_list,
         help="probe counts, e.g. 3,4,6,8 (default 3,4,6,8; 6,8,10,12 for meshes)",
     )
-    p.add_argument(
-        "--dofs", help="compare over these pose coordinates only (x,y or x,y,z,rx,ry, ...)"
-    )
-    p.add_argument(
-        "--slivers",
-        default="reject",
-        choices=["reject", "keep"],
-        help="meshes: keep zero-area faces that close the surface (never probed)",
-    )
+    options.add_dofs(p, "compare over these pose coordinates only (x,y or x,y,z,rx,ry, ...)")
+    if kind is SPATIAL:
+        options.add_slivers(p)
     p.add_argument("--json", metavar="PATH|-", help="write the comparison JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="plot Gamma against k per method")
-    conveyor.add_conveyor_options(p)
-    add_stored_plan(p, "compare this plan file (planar or spatial) with the peers on its part")
-    p.set_defaults(func=run, _eps_default=p.get_default("eps"))
+    options.add_plan_file(
+        p, "compare this plan file (planar or spatial) with the peers on its part"
+    )
+    return p
 
 
 def _add_plan_row(c: Comparison, s) -> None:
@@ -92,8 +96,9 @@ def _add_plan_row(c: Comparison, s) -> None:
 
 
 def _from_plan(args: argparse.Namespace, s) -> tuple[Comparison, list[str]]:
-    ks = args.k or sorted({*DEFAULT_KS[getattr(s, "dim", 2)], s.count})
-    if getattr(s, "dim", 2) == 3:
+    kind = kind_of(s)
+    ks = args.k or sorted({*DEFAULT_KS[kind.name], s.count})
+    if kind is SPATIAL:
         cands = spatial_candidates(s.part, s.sigma, s.norm)
     else:
         cands = candidates(s.part, s.sigma, s.norm, dofs=s.dofs)
@@ -105,12 +110,12 @@ def _from_plan(args: argparse.Namespace, s) -> tuple[Comparison, list[str]]:
 
 
 def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
-    if spatial.is_mesh(args.part):
+    if args.kind is SPATIAL:
         mesh = spatial.load_mesh(args)
         options.resolve_lengths(args, mesh.units)
         dofs = parse_spatial_dofs(args.dofs)
         cands = spatial_candidates(mesh, args.sigma, args.norm, directions=args.directions)
-        ks = args.k or DEFAULT_KS[3]
+        ks = args.k or DEFAULT_KS[SPATIAL.name]
         notes = list(mesh.notes)
     else:
         part = Part.resolve(args.part, getattr(args, "units", None))
@@ -119,7 +124,7 @@ def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
         cands = candidates(
             part, args.sigma, args.norm, directions=args.directions, interior=args.interior
         )
-        ks = args.k or DEFAULT_KS[2]
+        ks = args.k or DEFAULT_KS[PLANAR.name]
         notes = list(part.notes)
     ks = [k for k in ks if k >= len(dofs)] if args.k is None else ks
     c = compare(
@@ -138,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        As :func:`register`'s parser made them.
+        From :func:`probe_cli.main.parse_args`.
 
     Returns
     -------
@@ -148,29 +153,25 @@ def run(args: argparse.Namespace) -> int:
     Raises
     ------
     CliError
-        For options that contradict each other (``--plan`` with ``--dofs`` or a
-        conveyor).
+        Options beside ``--plan`` that the plan file sets (``--dofs``, ``--sigma``, ...).
 
     Examples
     --------
     The full run takes about a second even on a triangle (the planner's fixed-k
     search), so here only the arguments it refuses:
 
-    >>> import argparse
-    >>> parser = argparse.ArgumentParser(prog="probe")
-    >>> register(parser.add_subparsers())
-    >>> run(parser.parse_args(["compare", "--plan", "p.json", "--dofs", "x,y"]))
+    >>> import pathlib, tempfile
+    >>> from planner import Part, plan
+    >>> from probe_cli.main import parse_args
+    >>> path = pathlib.Path(tempfile.mkdtemp(), "tri.json")
+    >>> plan(Part.builtin("triangle"), method="greedy").save(path)
+    >>> run(parse_args(["compare", "--plan", str(path), "--dofs", "x,y"]))
     Traceback (most recent call last):
     ...
     probe_cli.errors.CliError: --dofs cannot be combined with --plan: the plan file sets it
     """
-    if args.conveyor is not None:
-        if args.plan:
-            raise CliError("--plan reads probe plans; a conveyor layout is compared afresh")
-        args.k = args.k or DEFAULT_KS[2]
+    if args.kind is CONVEYOR:
         return conveyor.run_compare(args)
-    if args.plan and args.dofs:
-        raise CliError("--dofs cannot be combined with --plan: the plan file sets it")
     # The count target and the exact solver's time are the comparison's own.
     s = stored_plan(args, allowed=("tolerance", "time_limit"))
     c, notes = _from_part(args) if s is None else _from_plan(args, s)

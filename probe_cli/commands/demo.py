@@ -5,35 +5,35 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import probe_cli.options as options
 from planner.planar.part import Part
 from planner.planar.strategy import plan
-from probe_cli import options
-from probe_cli.commands.validate import exit_code, summary_table, validate
+from probe_cli.campaign import exit_code, summary_table, validate
+from probe_cli.parsing import new_parser
 
-__all__ = ["register", "run"]
+__all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run"]
+
+NAME = "demo"
+HELP = "plan and validate a built-in part (what make demo runs)"
+DESCRIPTION = "Plan a built-in part at the defaults and validate it (what make demo runs)."
+#: One parser: the demo takes no part of another kind.
+KINDS = (None,)
 
 
-def register(sub) -> None:
-    """Add ``demo`` to the subcommands.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        What ``ArgumentParser.add_subparsers`` returned.
+def build(kind: None = None) -> argparse.ArgumentParser:
+    """The ``demo`` parser.
 
     Examples
     --------
-    >>> parser = argparse.ArgumentParser(prog="probe")
-    >>> register(parser.add_subparsers(dest="command"))
-    >>> args = parser.parse_args(["demo"])
-    >>> args.part, args.trials, args.out, args.func is run
-    ('l-bracket', 1000, 'runs/demo', True)
+    >>> args = build().parse_args([])
+    >>> args.part, args.trials, args.out
+    ('l-bracket', 1000, 'runs/demo')
     """
-    p = sub.add_parser("demo", help="plan and validate a built-in part (what make demo runs)")
+    p = new_parser(NAME, kind, DESCRIPTION)
     p.add_argument("--part", default="l-bracket")
     p.add_argument("--trials", type=options.positive_int, default=1000)
     p.add_argument("--out", default="runs/demo")
-    p.set_defaults(func=run)
+    return p
 
 
 def run(args: argparse.Namespace) -> int:

@@ -5,28 +5,28 @@ from __future__ import annotations
 import argparse
 
 from planner.planar.part import Part, builtin_names
+from probe_cli.parsing import new_parser
 
-__all__ = ["register", "run"]
+__all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run"]
+
+NAME = "parts"
+HELP = "list the built-in parts"
+DESCRIPTION = "List the built-in parts."
+#: One parser: no options.
+KINDS = (None,)
 
 
-def register(sub) -> None:
-    """Add ``parts`` to the subcommands.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        What ``ArgumentParser.add_subparsers`` returned.
+def build(kind: None = None) -> argparse.ArgumentParser:
+    """The ``parts`` parser (no options).
 
     Examples
     --------
-    >>> parser = argparse.ArgumentParser(prog="probe")
-    >>> register(parser.add_subparsers(dest="command"))
-    >>> args = parser.parse_args(["parts"])
-    >>> args.command, args.func is run
-    ('parts', True)
+    >>> build().parse_args(["--sigma", "1"])
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: unrecognized arguments: --sigma 1
     """
-    p = sub.add_parser("parts", help="list the built-in parts")
-    p.set_defaults(func=run)
+    return new_parser(NAME, kind, DESCRIPTION)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -2,126 +2,113 @@
 
 ``probe plan --plan FILE`` reads a stored plan instead (planar or spatial, by its
 ``"dim"``), checks it against its part (and against PART when given), and prints and
-writes it as if it had just been planned.
+writes it as if it had just been planned. Each kind of part has its parser
+(:func:`build`): ``--dxf`` and ``--interior`` are a planar part's, ``--slivers`` a
+mesh's, the belt and its timing a conveyor layout's.
 """
 
 from __future__ import annotations
 
 import argparse
 
+import probe_cli.conveyor as conveyor
+import probe_cli.options as options
+import probe_cli.spatial as spatial
+from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL, Kind, kind_of
 from planner.planar.part import Part
 from planner.planar.strategy import Strategy
 from planner.planar.strategy import plan as plan_strategy
-from probe_cli import conveyor, options, spatial
 from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
+from probe_cli.parsing import new_parser, refuse_beside_plan
 from probe_cli.plans import read_probe_plan
 
 __all__ = [
-    "register",
+    "NAME",
+    "HELP",
+    "DESCRIPTION",
+    "KINDS",
+    "build",
     "add_plan_options",
-    "add_stored_plan",
     "stored_plan",
     "plan_from_args",
     "run",
 ]
 
+NAME = "plan"
+HELP = "compute a probing strategy"
+DESCRIPTION = "Compute a probing strategy (or report a stored one, --plan)."
 
-def add_plan_options(p: argparse.ArgumentParser, defaults: bool = True) -> None:
-    """Every option that shapes a plan (shared with ``validate``).
+
+def add_plan_options(p: argparse.ArgumentParser, kind: Kind, stored: bool = False) -> None:
+    """Every option that shapes a plan of a planar part or a mesh (shared with ``validate``).
 
     Parameters
     ----------
     p : argparse.ArgumentParser
-    defaults : bool
-        Give the planner's defaults; without them an option left out stays None
-        (``validate --plan`` then knows what was given).
+    kind : Kind
+        :data:`planner.kinds.PLANAR` (with ``--interior``) or
+        :data:`planner.kinds.SPATIAL` (with ``--slivers``).
+    stored : bool
+        The command has ``--plan`` too: PART is optional.
 
     Examples
     --------
     >>> p = argparse.ArgumentParser()
-    >>> add_plan_options(p)
+    >>> add_plan_options(p, PLANAR)
     >>> ns = p.parse_args(["star", "--max-probes", "4", "--dofs", "xy"])
-    >>> ns.part, ns.max_probes, ns.dofs, ns.method, ns.sigma
-    ('star', 4, 'xy', 'auto', Length(0.5, 'mm'))
+    >>> ns.part, ns.max_probes, ns.dofs, ns.method, ns.sigma, ns.interior
+    ('star', 4, 'xy', 'auto', Length(0.5, 'mm'), 0)
+    >>> q = argparse.ArgumentParser()
+    >>> add_plan_options(q, SPATIAL)
+    >>> q.parse_args(["mesh:tetrahedron", "--slivers", "keep"]).slivers
+    'keep'
     """
-    options.add_part(p)
+    options.add_part(p, stored)
     options.add_units(p)
-    options.add_uncertainty(p, defaults)
+    options.add_uncertainty(p)
     options.add_target(p)
-    options.add_candidates(p, defaults)
-    options.add_solver(p, method=True, defaults=defaults)
-    p.add_argument(
-        "--dofs",
-        help="plan for these pose coordinates only: xy, x,theta, ... for planar parts, "
+    options.add_candidates(p, interior=kind is PLANAR)
+    options.add_solver(p, method=True)
+    options.add_dofs(
+        p,
+        "plan for these pose coordinates only: xy, x,theta, ... for planar parts, "
         "x,y,z,rx,ry, ... for meshes (default all); for parts whose boundary leaves a motion "
         "unobservable, such as a disc's rotation",
     )
+    if kind is SPATIAL:
+        options.add_slivers(p)
 
 
-def register(sub) -> None:
-    """Add ``plan`` to the subcommands.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        What ``ArgumentParser.add_subparsers`` returned.
+def build(kind: Kind) -> argparse.ArgumentParser:
+    """The ``plan`` parser of one kind of part.
 
     Examples
     --------
-    >>> parser = argparse.ArgumentParser(prog="probe")
-    >>> register(parser.add_subparsers(dest="command"))
-    >>> args = parser.parse_args(["plan", "t-slot", "--json", "-"])
-    >>> args.part, args.json, args.conveyor, args.plan, args.func is run
-    ('t-slot', '-', None, None, True)
+    >>> args = build(PLANAR).parse_args(["t-slot", "--json", "-"])
+    >>> args.part, args.json, args.plan, args.dxf
+    ('t-slot', '-', None, None)
+    >>> build(SPATIAL).parse_args(["mesh:tetrahedron", "--dxf", "t.dxf"])
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: unrecognized arguments: --dxf t.dxf
     """
-    p = sub.add_parser("plan", help="compute a probing strategy")
-    add_plan_options(p)
+    p = new_parser(NAME, kind, DESCRIPTION)
+    if kind is CONVEYOR:
+        conveyor.add_layout_options(p)
+    else:
+        add_plan_options(p, kind, stored=True)
     p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="draw the strategy")
-    p.add_argument(
-        "--dxf",
-        metavar="OUT.dxf",
-        help="write the plan as a drawing: outline, a layer per beam, contacts as points",
-    )
-    p.add_argument(
-        "--slivers",
-        default="reject",
-        choices=["reject", "keep"],
-        help="meshes: keep zero-area faces that close the surface (never probed)",
-    )
-    conveyor.add_conveyor_options(p)
-    add_stored_plan(p, "report this plan file (planar or spatial) instead of planning")
-    p.set_defaults(func=run, _eps_default=p.get_default("eps"))
-
-
-def add_stored_plan(p: argparse.ArgumentParser, help: str) -> None:
-    """``--plan FILE``, with PART optional beside it (the plan file holds the part).
-
-    Parameters
-    ----------
-    p : argparse.ArgumentParser
-        A parser that already has the plan options (:func:`add_plan_options`).
-    help : str
-        The help text of ``--plan``.
-
-    Examples
-    --------
-    >>> p = argparse.ArgumentParser()
-    >>> add_plan_options(p)
-    >>> add_stored_plan(p, "read this plan")
-    >>> ns = p.parse_args(["--plan", "tslot.json"])
-    >>> ns.part, ns.plan, ns._plan_defaults["method"]
-    (None, 'tslot.json', 'auto')
-    """
-    p.add_argument("--plan", metavar="PLAN.json", help=help)
-    for action in p._actions:  # argparse has no public way to relax a shared positional
-        if action.dest == "part":
-            action.nargs = "?"
-            action.default = None
-            action.help += "; optional with --plan (the plan holds it)"
-    # What "not given" means for each plan-shaping option of this command.
-    p.set_defaults(_plan_defaults={d: p.get_default(d) for d in options.PLAN_DESTS})
+    if kind is PLANAR:
+        p.add_argument(
+            "--dxf",
+            metavar="OUT.dxf",
+            help="write the plan as a drawing: outline, a layer per beam, contacts as points",
+        )
+    if kind is not CONVEYOR:
+        options.add_plan_file(p, "report this plan file (planar or spatial) instead of planning")
+    return p
 
 
 def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
@@ -131,7 +118,7 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by a parser with :func:`add_stored_plan`.
+        From :func:`probe_cli.main.parse_args` (its ``stored`` is the plan, when read).
     allowed : tuple of str
         Plan-shaping options that may be given beside ``--plan``.
 
@@ -150,22 +137,21 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
     --------
     >>> import pathlib, tempfile
     >>> from planner import Part, plan
-    >>> from probe_cli.main import build_parser
-    >>> parse = build_parser().parse_args
-    >>> stored_plan(parse(["plan", "star"])) is None  # plan it afresh
+    >>> from probe_cli.main import parse_args
+    >>> stored_plan(parse_args(["plan", "star"])) is None  # plan it afresh
     True
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = str(pathlib.Path(tmp, "tri.json"))
     ...     plan(Part.builtin("triangle"), method="greedy").save(path)
-    ...     s = stored_plan(parse(["plan", "triangle", "--plan", path]))
+    ...     s = stored_plan(parse_args(["plan", "triangle", "--plan", path]))
     ...     try:
-    ...         stored_plan(parse(["plan", "--plan", path, "--sigma", "1"]))
+    ...         stored_plan(parse_args(["plan", "--plan", path, "--sigma", "1"]))
     ...     except CliError as exc:
     ...         print(exc)
     --sigma cannot be combined with --plan: the plan file sets it
     >>> type(s).__name__, s.part.name, s.count
     ('Strategy', 'triangle', 5)
-    >>> stored_plan(parse(["plan"]))
+    >>> stored_plan(parse_args(["plan"]))
     Traceback (most recent call last):
     ...
     probe_cli.errors.CliError: give a PART to plan, or --plan FILE
@@ -174,11 +160,10 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
         if args.part is None:
             raise CliError("give a PART to plan, or --plan FILE")
         return None
-    for dest, default in args._plan_defaults.items():
-        if dest not in allowed and getattr(args, dest, default) != default:
-            flag = "--" + dest.replace("_", "-")
-            raise CliError(f"{flag} cannot be combined with --plan: the plan file sets it")
-    s = read_probe_plan(args.plan)
+    refuse_beside_plan(args, options.PLAN_DESTS, allowed)
+    s = getattr(args, "stored", None)
+    if s is None:
+        s = read_probe_plan(args.plan)
     if args.part is not None:
         spatial.check_plan_matches(s, args.part)
     return s
@@ -207,8 +192,8 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
     The triangle converted into inches, planned at sigma 20 mil (the eps default,
     0.025 mm, is converted too):
 
-    >>> from probe_cli.main import build_parser
-    >>> args = build_parser().parse_args(
+    >>> from probe_cli.main import parse_args
+    >>> args = parse_args(
     ...     ["plan", "triangle", "--units", "in", "--sigma", "20mil", "--method", "greedy"])
     >>> s = plan_from_args(args)
     >>> s.part.units, round(s.sigma, 6), round(s.eps * 25.4, 6), s.count
@@ -238,7 +223,7 @@ def run(args: argparse.Namespace) -> int:
     """Plan, print the table, write what was asked for.
 
     A mesh PART (or a spatial ``--plan``) goes to :func:`probe_cli.spatial.run_plan`,
-    ``--conveyor`` to :func:`probe_cli.conveyor.run_plan`.
+    a conveyor layout (``--conveyor``) to :func:`probe_cli.conveyor.run_plan`.
 
     Parameters
     ----------
@@ -253,15 +238,15 @@ def run(args: argparse.Namespace) -> int:
     Raises
     ------
     CliError
-        ``--plan`` with ``--conveyor``, or options beside ``--plan`` that it sets.
+        Options beside ``--plan`` that it sets.
 
     Examples
     --------
     >>> import json, pathlib, tempfile
-    >>> from probe_cli.main import build_parser
+    >>> from probe_cli.main import parse_args
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     out = pathlib.Path(tmp, "rect.json")
-    ...     args = build_parser().parse_args(
+    ...     args = parse_args(
     ...         ["plan", "rectangle", "--method", "greedy", "--json", str(out)])
     ...     rc = run(args)
     ...     data = json.loads(out.read_text())
@@ -270,12 +255,10 @@ def run(args: argparse.Namespace) -> int:
     >>> rc, data["schema"], len(data["probes"]), data["certified"]
     (0, 'probe-plan/2', 4, True)
     """
-    if args.conveyor is not None:
-        if args.plan:
-            raise CliError("--plan reads probe plans; a conveyor layout is planned again")
+    if args.kind is CONVEYOR:
         return conveyor.run_plan(args)
     s = stored_plan(args)
-    if getattr(s, "dim", 2) == 3 or (s is None and spatial.is_mesh(args.part)):
+    if (args.kind if s is None else kind_of(s)) is SPATIAL:
         return spatial.run_plan(args, s)
     if s is None:
         s = plan_from_args(args)
