@@ -15,6 +15,13 @@ Examples
 ['planar', 'spatial', 'conveyor']
 >>> type(load_plan(s.to_json())).__name__
 'Strategy'
+>>> len(PLANAR.candidates(Part.builtin("rectangle"), 0.5)), len(CONVEYOR.candidates(
+...     Part.builtin("rectangle"), 0.3, direction_deg=30.0))
+(8, 368)
+>>> import numpy as np
+>>> layout = CONVEYOR.planner(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
+>>> CONVEYOR.reading_model(layout).readings(np.zeros(3)).round(3).tolist()
+[12.359, 30.163, 3.341, 3.11]
 """
 
 from __future__ import annotations
@@ -23,15 +30,21 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from planner.conveyor.layout import layout_candidates
 from planner.conveyor.plan import SCHEMA as CONVEYOR_SCHEMA
-from planner.conveyor.plan import ConveyorPlan
+from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE, PoseSpace
 from planner.errors import PlanError, PlanKindError
+from planner.planar.arc_model import reading_model_of
 from planner.planar.part import Part
-from planner.planar.strategy import Strategy
+from planner.planar.probes import candidates
+from planner.planar.reading_model import ReadingModel
+from planner.planar.strategy import Strategy, plan
 from planner.plans.schema import parse_plan_text, read_plan_file
 from planner.spatial.mesh import Mesh
-from planner.spatial.strategy import SpatialStrategy
+from planner.spatial.probes import spatial_candidates
+from planner.spatial.reading_model import MeshReadingModel
+from planner.spatial.strategy import SpatialStrategy, plan_mesh
 
 __all__ = ["Kind", "KINDS", "PLANAR", "SPATIAL", "CONVEYOR", "kind_of", "plan_kind", "load_plan"]
 
@@ -57,6 +70,14 @@ class Kind:
         files had none).
     from_dict : callable
         ``dict -> plan``: read and check a parsed plan file.
+    candidates : callable
+        ``(part, sigma, norm, **options) -> CandidateSet``: the valid candidate probes
+        (a conveyor's options name its belt: ``direction_deg``).
+    planner : callable
+        ``(part, **options) -> plan``: plan end to end.
+    reading_model : callable
+        ``plan -> model``: the exact readings of the plan's probes as a function of the
+        pose (``model.readings(o)``, ``model.jacobian(o)``).
 
     Examples
     --------
@@ -71,6 +92,9 @@ class Kind:
     schemas: tuple[str, ...]
     file_dim: int
     from_dict: Callable[[dict], object]
+    candidates: Callable
+    planner: Callable
+    reading_model: Callable
 
     def reads(self, data: dict) -> bool:
         """Whether a parsed plan file is one of this kind's.
@@ -83,15 +107,47 @@ class Kind:
         return data.get("schema") in self.schemas and data.get("dim", 2) == self.file_dim
 
 
+def _layout_candidates(part, sigma, norm="2", *, direction_deg, **options):
+    return layout_candidates(part, direction_deg, sigma, norm, **options)
+
+
 PLANAR = Kind(
-    "planar", PLANAR_POSE, Part, Strategy, ("probe-plan/2", "probe-plan/1"), 2, Strategy.from_json
+    "planar",
+    PLANAR_POSE,
+    Part,
+    Strategy,
+    ("probe-plan/2", "probe-plan/1"),
+    2,
+    Strategy.from_json,
+    candidates,
+    plan,
+    reading_model_of,
 )
 SPATIAL = Kind(
-    "spatial", SPATIAL_POSE, Mesh, SpatialStrategy, ("probe-plan/2",), 3, SpatialStrategy.from_json
+    "spatial",
+    SPATIAL_POSE,
+    Mesh,
+    SpatialStrategy,
+    ("probe-plan/2",),
+    3,
+    SpatialStrategy.from_json,
+    spatial_candidates,
+    plan_mesh,
+    MeshReadingModel.of,
 )
+
+
+def _beam_model(layout) -> ReadingModel:
+    # Conveyor beams are planned on the chord polygon: each reading meets an edge's line.
+    P = layout.probes
+    return ReadingModel(layout.part, [p.start for p in P], [p.direction for p in P],
+                        [p.edge for p in P])  # fmt: skip
+
+
 CONVEYOR = Kind(
-    "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2, ConveyorPlan.from_json
-)
+    "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2,
+    ConveyorPlan.from_json, _layout_candidates, plan_conveyor, _beam_model,
+)  # fmt: skip
 #: Every kind, in the order a part or plan is matched against them.
 KINDS: tuple[Kind, ...] = (PLANAR, SPATIAL, CONVEYOR)
 

@@ -75,7 +75,6 @@ from planner.core.pose import weighted
 from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
 from planner.kinds import CONVEYOR
-from planner.planar.reading_model import ReadingModel
 from planner.raycast import sample_ball
 from sim.beams import NoiseModel
 from sim.errors import SimError
@@ -392,9 +391,7 @@ class ConveyorWorld:
         slope = min(abs(float(p.normal @ p.direction)) for p in P)
         self.eps_used = plan.eps + fuzz / slope
         self.ray_slack = self.eps_used - plan.eps
-        self.model = ReadingModel(
-            part, [p.start for p in P], [p.direction for p in P], [p.edge for p in P]
-        )
+        self.model = CONVEYOR.reading_model(plan)
         m = self.model
         self.bound = certify_probes(
             part, m.starts, m.dirs, m.edges, self.eps_used, plan.sigma, plan.norm

@@ -38,7 +38,6 @@ import numpy as np
 
 from planner.certificate.bound import certified_for_subsets, certified_gamma
 from planner.kinds import CONVEYOR, PLANAR, SPATIAL, Kind, kind_of
-from planner.planar.arc_model import reading_model_of
 from sim.beams import MODES, Beams
 from sim.conveyor import ConveyorWorld
 from sim.defaults import thickness
@@ -62,8 +61,6 @@ class World:
     beams : callable or None
         ``plan -> beams``: the plan's probes as rays in that scene (None: the world's
         own trial function casts them).
-    model : callable or None
-        ``plan -> reading model``: the exact numpy readings.
     settler : callable or None
         ``(part, scene or None) -> settler``: drops the part and settles it (None: the
         world draws no settled poses).
@@ -95,13 +92,18 @@ class World:
     kind: Kind
     scene: Callable
     beams: Callable | None
-    model: Callable | None
     settler: Callable | None
     note: Callable[[object], str]
     subset_bound: Callable | None
     modes: tuple[str, ...]
     mode_advice: str = "mode must be one of {modes}, got {mode!r}"
     runner: Callable | None = None
+
+    @property
+    def model(self) -> Callable:
+        """``plan -> reading model``: the exact numpy readings, the planner's own
+        (:attr:`planner.kinds.Kind.reading_model`)."""
+        return self.kind.reading_model
 
     def check_mode(self, mode: str) -> None:
         """Refuse a beam mode this world does not run, in one line."""
@@ -119,12 +121,6 @@ def _mesh_scene(mesh):
     from sim.mesh_scene import MeshScene
 
     return MeshScene(mesh)
-
-
-def _mesh_model(plan):
-    from planner.spatial.reading_model import MeshReadingModel
-
-    return MeshReadingModel.of(plan)
 
 
 def _mesh_settler(mesh, scene):
@@ -172,16 +168,16 @@ def _conveyor_runner(plan, noise, mode, estimator, pose):
 #: The world of each kind.
 WORLDS: dict[Kind, World] = {
     PLANAR: World(
-        PLANAR, Scene, Beams.of, reading_model_of, _planar_settler, prism_note,
+        PLANAR, Scene, Beams.of, _planar_settler, prism_note,
         certified_for_subsets, MODES,
     ),
     SPATIAL: World(
-        SPATIAL, _mesh_scene, SpatialBeams.of, _mesh_model, _mesh_settler, _mesh_note,
+        SPATIAL, _mesh_scene, SpatialBeams.of, _mesh_settler, _mesh_note,
         _mesh_subset_bound, ("swept",),
         "mode {mode!r} is for planar parts; a spatial probe is one ray: use swept",
     ),
     CONVEYOR: World(
-        CONVEYOR, _belt_scene, None, None, None, prism_note, None, ConveyorWorld.modes,
+        CONVEYOR, _belt_scene, None, None, prism_note, None, ConveyorWorld.modes,
         runner=_conveyor_runner,
     ),
 }  # fmt: skip

@@ -40,6 +40,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -190,6 +191,12 @@ class ConveyorPlan(Plan):
     def certified(self) -> bool:
         """True when the finite-sigma certificate closed (never with an unknown speed)."""
         return self.gamma_certified is not None and math.isfinite(self.gamma_certified)
+
+    def plot(self, path: str | Path | None = None, ax=None):
+        """Draw the layout (:func:`planner.conveyor.plot.plot_conveyor`); see there."""
+        from planner.conveyor.plot import plot_conveyor  # matplotlib: only when drawing
+
+        return plot_conveyor(self, path, ax)
 
     @classmethod
     def from_json(cls, data: str | dict) -> ConveyorPlan:

@@ -21,12 +21,15 @@ Examples
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planner.conveyor.beams import belt_axes
-from planner.conveyor.plan import ConveyorPlan
 from planner.planar.plot import draw_part, new_axes
+
+if TYPE_CHECKING:  # the plan's module draws with this one: no runtime import back
+    from planner.conveyor.plan import ConveyorPlan
 
 __all__ = ["plot_conveyor"]
 

@@ -75,6 +75,10 @@ class Plan:
     def to_dict(self) -> dict:
         raise NotImplementedError
 
+    def plot(self, path: str | Path | None = None):
+        """Draw the plan (each kind its own picture); a PNG at ``path``."""
+        raise NotImplementedError
+
     def to_json(self, indent: int | None = 1) -> str:
         """Serialize as JSON text (strict: no NaN or infinity)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
