@@ -122,3 +122,140 @@ def test_probe_and_python_m_behave_the_same():
     for r in runs:
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert len({r.stderr for r in runs}) == 1
+
+
+# -- the module graph: no cycles, and function-level imports only where they defer weight --
+PACKAGES = ("planner", "sim", "envs", "probe_cli")
+#: Dependencies that cost start-up time or are optional, so deferring their import into the
+#: function that needs them is worth a function-level import (matplotlib alone ~0.4 s).
+HEAVY = {
+    "matplotlib",
+    "pybullet",
+    "pybullet_data",
+    "trimesh",
+    "ezdxf",
+    "svgelements",
+    "dask",
+    "distributed",
+    "OCP",
+    "gymnasium",
+    "mpl_toolkits",
+    "networkx",
+    "pybullet_utils",
+}
+
+
+def _module_name(path: Path, root: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _import_graph(root: Path, packages=PACKAGES):
+    """Every import of the packages' modules: ``(importer, target, at_function_level)``.
+
+    A target is the longest prefix of the imported name that is one of the packages'
+    modules (``from planner.cover import solve`` -> ``planner.cover``), else the
+    third-party top-level name. Imports under ``if TYPE_CHECKING:`` never run and are
+    skipped; everything else counts, at any depth.
+    """
+    paths = {
+        _module_name(p, root): p for pkg in packages for p in sorted((root / pkg).rglob("*.py"))
+    }
+    edges: list[tuple[str, str, bool]] = []
+    for mod, path in paths.items():
+        tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+        for name, lazy in _imports(tree, mod, path.name == "__init__.py", False):
+            target = name
+            while target and target not in paths:
+                target = target.rpartition(".")[0]
+            target = target or name.split(".")[0]
+            if target != mod:
+                edges.append((mod, target, lazy))
+    return set(paths), edges
+
+
+def _imports(node, mod: str, is_pkg: bool, in_function: bool):
+    """(imported name, inside a function) for every import statement below ``node``."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+            continue
+        deeper = in_function or isinstance(
+            child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)
+        )
+        if isinstance(child, ast.Import):
+            yield from ((a.name, deeper) for a in child.names)
+        elif isinstance(child, ast.ImportFrom):
+            base = child.module or ""
+            if child.level:
+                here = mod.split(".") if is_pkg else mod.split(".")[:-1]
+                here = here[: len(here) - child.level + 1]
+                base = ".".join(here + ([child.module] if child.module else []))
+            # ``from pkg import sub`` imports the submodule when there is one.
+            yield from ((f"{base}.{a.name}", deeper) for a in child.names)
+        yield from _imports(child, mod, is_pkg, deeper)
+
+
+def _cycles(modules: set[str], edges) -> list[list[str]]:
+    import networkx as nx
+
+    graph = nx.DiGraph()
+    graph.add_nodes_from(modules)
+    graph.add_edges_from((a, b) for a, b, _ in edges if b in modules)
+    return sorted(sorted(c) for c in nx.strongly_connected_components(graph) if len(c) > 1)
+
+
+def _heavy_modules(modules: set[str], edges) -> set[str]:
+    """Modules whose import (at module level, transitively) loads a HEAVY dependency."""
+    heavy = set()
+    top = [(a, b) for a, b, lazy in edges if not lazy]
+    changed = True
+    while changed:
+        changed = False
+        for a, b in top:
+            if a not in heavy and (b in heavy or b.split(".")[0] in HEAVY):
+                heavy.add(a)
+                changed = True
+    return heavy
+
+
+def test_no_import_cycles_counting_imports_inside_functions():
+    modules, edges = _import_graph(ROOT)
+    assert len(modules) > 100 and len(edges) > 300, "the graph is too small to be the project's"
+    assert _cycles(modules, edges) == []
+
+
+def test_function_level_imports_only_defer_heavy_dependencies():
+    modules, edges = _import_graph(ROOT)
+    heavy = _heavy_modules(modules, edges)
+    light = sorted(
+        f"{a} -> {b}"
+        for a, b, lazy in edges
+        if lazy
+        and b not in heavy
+        and b.split(".")[0] not in HEAVY
+        # The command line imports its subcommands inside main's interrupt handling, so a
+        # Ctrl-C during the ~1 s of imports is one line and exit 130 (test_cli_interrupt).
+        and not (a == "probe_cli.main" and b.startswith("probe_cli."))
+    )
+    assert light == []
+
+
+def test_the_graph_checks_can_fail(tmp_path):
+    # A cycle closed by a function-level import, and a lazy import of a light module.
+    pkg = tmp_path / "fakepkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from fakepkg.sub import b\n")
+    (pkg / "sub" / "b.py").write_text(
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from fakepkg import c\n"
+        "def f():\n    from ..a import x\n    import matplotlib\n    return x\n"
+    )
+    (pkg / "c.py").write_text("import numpy\ndef g():\n    from fakepkg.sub import b\n")
+    modules, edges = _import_graph(tmp_path, ("fakepkg",))
+    assert _cycles(modules, edges) == [["fakepkg.a", "fakepkg.sub.b"]]
+    assert ("fakepkg.sub.b", "fakepkg.c", False) not in edges  # TYPE_CHECKING never runs
+    assert ("fakepkg.sub.b", "matplotlib", True) in edges
+    assert _heavy_modules(modules, edges) == set()  # matplotlib is imported only lazily
+    assert ("fakepkg.c", "fakepkg.sub.b", True) in edges
