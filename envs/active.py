@@ -15,9 +15,9 @@ from planner.defaults import DEFAULT_EPS, DEFAULT_TOLERANCE
 from planner.estimation.estimate import Estimate, ReadingModel, estimate_batch
 from planner.planar.arc_model import PlanModel
 from planner.raycast import sample_ball
-from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel
-from sim.scene import Scene
+from sim.physics.beams import Beams, NoiseModel
+from sim.physics.scene import Scene
 
 __all__ = ["ActiveProbingEnv"]
 

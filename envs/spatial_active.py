@@ -14,8 +14,8 @@ from envs.spatial_episode import SPATIAL, certified_gamma_of, sample_spatial_bal
 from planner.defaults import DEFAULT_EPS
 from planner.spatial.reading_model import MeshReadingModel
 from sim.defaults import beam_travel
-from sim.mesh_scene import MeshScene
-from sim.spatial_beams import SpatialBeams
+from sim.physics.mesh_scene import MeshScene
+from sim.physics.spatial_beams import SpatialBeams
 
 __all__ = ["SpatialActiveProbingEnv", "BEAM_SOURCES"]
 
@@ -30,16 +30,17 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
     ActiveProbing in space. Each episode draws a mesh and its valid candidate probes
     (as SpatialProbePlacement does) and a hidden true displacement
     ``(x, y, z, rx, ry, rz)`` uniform in the 6-D weighted sigma-ball
-    ``||(x, y, z, R r)||_2 <= sigma``. Each action reads one candidate's beam there,
-    plus noise uniform within eps: by default (``beams="pybullet"``, as the planar env
-    does) a ray test in a headless pybullet scene holding the mesh as a static concave
-    body (``sim.mesh_scene``, ``sim.spatial_beams``); with ``beams="exact"`` the exact
-    first hit of the ray with the displaced mesh (``planner.spatial.reading_model``: the ray
-    moved into the part's frame, Moller-Trumbore on every triangle it can reach; no
-    physics client). The two agree to ~1e-14 of the part's size. The stop action ends
-    the episode; the pose is estimated from the readings on the exact model
-    (``planner.estimation.estimate.estimate_batch``: least squares, then a pose of the sigma-ball
-    explaining every reading within eps, with the consistency flag).
+    ``||(x, y, z, R r)||_2 <= sigma``. Each action reads one candidate's beam there, plus
+    noise uniform within eps: by default (``beams="pybullet"``, as the planar env does)
+    a ray test in a headless pybullet scene holding the mesh as a static concave body
+    (``sim.physics.mesh_scene``, ``sim.physics.spatial_beams``); with ``beams="exact"``
+    the exact first hit of the ray with the displaced mesh
+    (``planner.spatial.reading_model``: the ray moved into the part's frame,
+    Moller-Trumbore on every triangle it can reach; no physics client). The two agree to
+    ~1e-14 of the part's size. The stop action ends the episode; the pose is estimated
+    from the readings on the exact model
+    (``planner.estimation.estimate.estimate_batch``: least squares, then a pose of the
+    sigma-ball explaining every reading within eps, with the consistency flag).
 
     ## Action Space
     ``Discrete(max_candidates + 1)``: read candidate ``a``, or stop (``stop_action``,

@@ -1,7 +1,7 @@
 """The validation campaign every kind of plan runs, its summary table and exit code.
 
 Shared by ``probe validate`` (planar, spatial and conveyor plans alike) and ``probe
-demo``: :func:`validate` runs :func:`sim.campaign.run_campaign` into a directory and
+demo``: :func:`validate` runs :func:`sim.campaigns.campaign.run_campaign` into a directory and
 draws its plots, :func:`exit_code` turns the summary into the exit code
 (:mod:`probe_cli.errors`).
 """
@@ -18,8 +18,8 @@ from probe_cli.errors import (
     EXIT_VIOLATION,
     raise_if_interrupted,
 )
-from sim.beams import NoiseModel
-from sim.campaign import plot_campaign, read_trials, run_campaign
+from sim.campaigns.campaign import plot_campaign, read_trials, run_campaign
+from sim.physics.beams import NoiseModel
 
 __all__ = ["validate", "summary_table", "exit_code"]
 
@@ -39,7 +39,7 @@ def validate(
     address: str | None = None,
 ) -> dict:
     """Run the campaign for ``s`` (planar or spatial, or a conveyor's
-    :class:`sim.conveyor.ConveyorWorld`, with ``mode="scan"``) into ``out``, draw its
+    :class:`sim.physics.conveyor.ConveyorWorld`, with ``mode="scan"``) into ``out``, draw its
     plots; returns the summary.
 
     Examples

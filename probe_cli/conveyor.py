@@ -5,8 +5,8 @@ across it; each beam is one element of the cover with its entry, exit and inner
 crossings as readings (:mod:`planner.conveyor.plan`). Timing options set eps for every
 reading (:data:`planner.conveyor.beams.EPS_FORMULA`); a bare ``--eps`` still works.
 
-``validate --conveyor`` runs the shared campaign (:func:`sim.campaign.run_campaign` on a
-:class:`sim.conveyor.ConveyorWorld`): ``trials.csv``, ``summary.json``
+``validate --conveyor`` runs the shared campaign (:func:`sim.campaigns.campaign.run_campaign` on a
+:class:`sim.physics.conveyor.ConveyorWorld`): ``trials.csv``, ``summary.json``
 (``probe-validate/1``), ``campaign.json`` and plots in ``--out``, resumed after an
 interruption, on ``--workers`` or ``--executor dask``. Its noise is the scan timing
 (``--noise uniform``, the default, reads the scans; ``adversarial`` plays the worst
@@ -40,7 +40,7 @@ from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
 from probe_cli.parsing import part_kind, refuse_beside_plan
-from sim.conveyor import ConveyorWorld
+from sim.physics.conveyor import ConveyorWorld
 
 __all__ = [
     "add_layout_options",

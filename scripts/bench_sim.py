@@ -48,10 +48,10 @@ from planner.core.displacement import gamma  # noqa: E402
 from planner.planar.part import Part  # noqa: E402
 from planner.planar.probes import candidates  # noqa: E402
 from planner.planar.strategy import Strategy  # noqa: E402
-from sim.beams import Beams, NoiseModel  # noqa: E402
-from sim.executors import trial_rngs  # noqa: E402
-from sim.scene import Scene  # noqa: E402
-from sim.trial import TrialRunner  # noqa: E402
+from sim.campaigns.executors import trial_rngs  # noqa: E402
+from sim.campaigns.trial import TrialRunner  # noqa: E402
+from sim.physics.beams import Beams, NoiseModel  # noqa: E402
+from sim.physics.scene import Scene  # noqa: E402
 
 PART = "random:100:1:star"
 PROBES = 10
@@ -141,7 +141,7 @@ _SMALL_REPEATS = 30
 def _timed_campaign(s: Strategy, trials: int, work: Path, **kwargs) -> tuple[float, float]:
     """(wall, CPU) seconds of one fresh in-process campaign (CPU: this process's, all
     threads; with one worker every trial runs here, pybullet included)."""
-    from sim.campaign import run_campaign
+    from sim.campaigns.campaign import run_campaign
 
     out = work / f"campaign-{trials}-{kwargs.get('workers', 1)}"
     shutil.rmtree(out, ignore_errors=True)
@@ -267,8 +267,8 @@ def spatial_bare_cycle_rate(s, cycles: int) -> float:
     """6-DOF pose resets + one ray batch of the strategy's beams on the mesh, per second."""
     from scipy.spatial.transform import Rotation
 
-    from sim.mesh_scene import MeshScene
-    from sim.spatial_beams import SpatialBeams
+    from sim.physics.mesh_scene import MeshScene
+    from sim.physics.spatial_beams import SpatialBeams
 
     beams = SpatialBeams.of(s)
     froms = np.ascontiguousarray(beams.starts)
@@ -407,7 +407,7 @@ def dask_rates(s: Strategy, trials: int, work: Path, rounds: int = DASK_ROUNDS) 
         order alternating between rounds) and on the local pool of two: the load a shared
         machine puts on us drifts over a minute, and interleaving gives each worker count
         the same drift. Each worker count gets, each round, the ``LocalCluster`` that
-        ``--executor dask`` starts (:func:`sim.executors.local_cluster`, its configuration
+        ``--executor dask`` starts (:func:`sim.campaigns.executors.local_cluster`, its configuration
         included), started first and reached through its address (as ``--dask-address``
         does), so cluster start-up is not timed; a warm-up campaign builds every worker's
         runner. Each round's short and long campaigns difference away what is left (the
@@ -427,8 +427,8 @@ def dask_rates(s: Strategy, trials: int, work: Path, rounds: int = DASK_ROUNDS) 
     """
     from distributed import Client
 
-    from sim.executors import local_cluster
-    from sim.records import read_block
+    from sim.campaigns.executors import local_cluster
+    from sim.campaigns.records import read_block
 
     short = max(1, trials // 5)
 

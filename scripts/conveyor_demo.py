@@ -24,7 +24,7 @@ from _common import write_json  # noqa: E402
 from planner.conveyor.compare import compare_conveyor, offsets_gamma  # noqa: E402
 from planner.conveyor.plan import plan_conveyor  # noqa: E402
 from planner.planar.part import Part  # noqa: E402
-from sim.conveyor import validate_conveyor  # noqa: E402
+from sim.physics.conveyor import validate_conveyor  # noqa: E402
 
 BUILTINS = ["triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12"]
 

@@ -1,4 +1,4 @@
-"""Run a YAML-configured multi-part Monte Carlo campaign (see sim/grid.py for the keys).
+"""Run a YAML-configured multi-part Monte Carlo campaign (see sim/campaigns/grid.py for the keys).
 
 Usage: python scripts/monte_carlo.py CONFIG.yaml [--quiet]
 Prints one summary row per campaign; exit code 1 if any trial broke the bound, 2 on a
@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from planner.errors import PartError, PlanError
-from sim.grid import run_grid
+from sim.campaigns.grid import run_grid
 
 
 def main(argv=None) -> int:

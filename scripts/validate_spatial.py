@@ -29,8 +29,8 @@ sys.path.insert(0, str(ROOT))
 from planner.core.displacement import norm_values  # noqa: E402
 from planner.spatial.strategy import SpatialStrategy  # noqa: E402
 from probe_cli import main as probe  # noqa: E402
-from sim.records import read_block  # noqa: E402
-from sim.trial import POSE_COLUMNS  # noqa: E402
+from sim.campaigns.records import read_block  # noqa: E402
+from sim.campaigns.trial import POSE_COLUMNS  # noqa: E402
 
 #: name -> (path under pybullet_data, extra `probe validate` options)
 PARTS = {

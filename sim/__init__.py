@@ -2,10 +2,12 @@
 that check its certified bound over many seeded trials.
 
 The names below are the public API; the modules hold the rest: the physics worlds
-(``sim.scene``, ``sim.mesh_scene``, ``sim.beams``, ``sim.spatial_beams``,
-``sim.settle``, ``sim.conveyor``, picked per kind of plan by ``sim.worlds``) and the
-campaign machinery (``sim.campaign``, ``sim.executors``, ``sim.records``,
-``sim.rows``, ``sim.summary``). Importing ``sim`` does not start pybullet.
+(``sim.physics.scene``, ``sim.physics.mesh_scene``, ``sim.physics.beams``,
+``sim.physics.spatial_beams``, ``sim.physics.settle``, ``sim.physics.conveyor``, picked
+per kind of plan by ``sim.worlds``) and the campaign machinery
+(``sim.campaigns.campaign``, ``sim.campaigns.executors``, ``sim.campaigns.records``,
+``sim.campaigns.rows``, ``sim.campaigns.summary``). Importing ``sim`` does not start
+pybullet.
 
 Examples
 --------
@@ -17,11 +19,11 @@ Examples
 (20, 0, 'planar')
 """
 
-from sim.beams import Beams, NoiseModel
-from sim.campaign import read_trials, run_campaign, summarize
-from sim.conveyor import ConveyorWorld, validate_conveyor
-from sim.rows import TrialRecord
-from sim.scene import Scene
+from sim.campaigns.campaign import read_trials, run_campaign, summarize
+from sim.campaigns.rows import TrialRecord
+from sim.physics.beams import Beams, NoiseModel
+from sim.physics.conveyor import ConveyorWorld, validate_conveyor
+from sim.physics.scene import Scene
 from sim.worlds import World, world_for
 
 __all__ = [

@@ -8,12 +8,13 @@ function of its own (a conveyor's), that function. :func:`world_for` looks it up
 plan's kind, so the trial runner, the campaign and the workers ask the world instead of
 testing dimensions:
 
-- planar parts: :class:`sim.scene.Scene`, :class:`sim.beams.Beams`,
-  :class:`sim.settle.Settler`;
-- meshes: :class:`sim.mesh_scene.MeshScene`, :class:`sim.spatial_beams.SpatialBeams`,
-  :class:`sim.spatial_settle.MeshSettler` (one ray per probe: swept mode only);
-- conveyor layouts: a table-less :class:`sim.scene.Scene` scanned by
-  :class:`sim.conveyor.ConveyorRunner` (:class:`sim.conveyor.ConveyorWorld`).
+- planar parts: :class:`sim.physics.scene.Scene`, :class:`sim.physics.beams.Beams`,
+  :class:`sim.physics.settle.Settler`;
+- meshes: :class:`sim.physics.mesh_scene.MeshScene`,
+  :class:`sim.physics.spatial_beams.SpatialBeams`,
+  :class:`sim.physics.spatial_settle.MeshSettler` (one ray per probe: swept mode only);
+- conveyor layouts: a table-less :class:`sim.physics.scene.Scene` scanned by
+  :class:`sim.physics.conveyor.ConveyorRunner` (:class:`sim.physics.conveyor.ConveyorWorld`).
 
 The mesh modules import pybullet's and trimesh's weight at their top, so they are
 imported when a mesh world builds something, not with this module.
@@ -38,13 +39,13 @@ import numpy as np
 
 from planner.certificate.bound import certified_for_subsets, certified_gamma
 from planner.kinds import CONVEYOR, PLANAR, SPATIAL, Kind, kind_of
-from sim.beams import MODES, Beams
-from sim.conveyor import ConveyorWorld
 from sim.defaults import thickness
 from sim.errors import SimError
-from sim.scene import Scene, prism_note
-from sim.settle import Settler
-from sim.spatial_beams import SpatialBeams
+from sim.physics.beams import MODES, Beams
+from sim.physics.conveyor import ConveyorWorld
+from sim.physics.scene import Scene, prism_note
+from sim.physics.settle import Settler
+from sim.physics.spatial_beams import SpatialBeams
 
 __all__ = ["World", "WORLDS", "world_for"]
 
@@ -69,14 +70,14 @@ class World:
         without building it.
     subset_bound : callable or None
         ``(plan, sets) -> bounds``: the finite-sigma certificate of each set of probes
-        read (:func:`sim.trial.held_to` of a certified plan).
+        read (:func:`sim.campaigns.trial.held_to` of a certified plan).
     modes : tuple of str
         The beam modes it runs.
     mode_advice : str
         What a refused mode is told (``{mode}`` is the mode).
     runner : callable or None
         ``(plan, noise, mode, estimator, pose) -> runner``: a trial function of its
-        own; None for the probe worlds, whose trials :class:`sim.trial.TrialRunner`
+        own; None for the probe worlds, whose trials :class:`sim.campaigns.trial.TrialRunner`
         runs.
 
     Examples
@@ -118,19 +119,19 @@ def _planar_settler(part, scene) -> Settler:
 
 
 def _mesh_scene(mesh):
-    from sim.mesh_scene import MeshScene
+    from sim.physics.mesh_scene import MeshScene
 
     return MeshScene(mesh)
 
 
 def _mesh_settler(mesh, scene):
-    from sim.spatial_settle import MeshSettler
+    from sim.physics.spatial_settle import MeshSettler
 
     return MeshSettler(mesh)
 
 
 def _mesh_note(mesh) -> str:
-    from sim.mesh_scene import scene_mesh
+    from sim.physics.mesh_scene import scene_mesh
 
     return scene_mesh(mesh)[2]
 

@@ -9,7 +9,8 @@ from planner import Part, plan
 from planner.errors import PlanError
 from planner.estimation.adversary import adversary
 from planner.estimation.chebyshev import ball_norms
-from planner.estimation.estimate import ReadingModel, estimate_many, weighted
+from planner.estimation.estimate import estimate_many, weighted
+from planner.planar.arc_model import reading_model_of
 from planner.raycast import sample_ball
 
 BUILTINS = ("triangle", "rectangle", "l-bracket", "t-slot", "star", "gear:12")
@@ -22,7 +23,7 @@ def in_ball(poses, sigma, radius, norm):
 @pytest.mark.parametrize("name", BUILTINS)
 def test_the_adversary_reaches_gamma_and_keeps_every_constraint(name):
     s = plan(Part.builtin(name))
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(2)
     # Random truths where the witness fits inside the ball on both sides, and the nominal.
     o = np.vstack([np.zeros(3), sample_ball(rng, 100, s.sigma - s.gamma, s.part.radius, s.norm)])
@@ -41,7 +42,7 @@ def test_the_adversary_reaches_gamma_and_keeps_every_constraint(name):
 
 def test_the_adversary_rejects_readings_the_truth_does_not_explain():
     s = plan(Part.builtin("rectangle"), 0.3, 0.025)
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     r0 = model.readings(np.zeros(3)) + 2 * s.eps
     with pytest.raises(PlanError, match="exceed eps"):
         adversary(model, np.zeros(3), r0, s.eps, s.sigma, s.norm, s.witness().weighted)

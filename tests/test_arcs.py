@@ -261,7 +261,7 @@ def test_motion_bound_is_what_validity_uses():
 def test_pybullet_reads_the_arcs_within_eps_over_20(name):
     import pybullet  # noqa: F401  (declared: never skipped)
 
-    from sim.scene import Scene
+    from sim.physics.scene import Scene
 
     # A coarse polygon (chords sag 0.02): the mesh must refine it, or readings err ~0.02.
     part = Part(SHAPES[name](sag=0.02), name=name, curves=0.05)
@@ -306,7 +306,7 @@ def test_reading_model_of_an_arc_plan_is_the_arc_model():
 def test_curved_parts_validate_without_violations(name, tmp_path):
     import pybullet  # noqa: F401  (declared: never skipped)
 
-    from sim.campaign import run_campaign
+    from sim.campaigns.campaign import run_campaign
 
     s = plan(_part(name), sigma=0.3, eps=0.025, tolerance=1e-6)
     assert s.certified and any(s.part.boundary[p.feature].kind == "arc" for p in s.probes)

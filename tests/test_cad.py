@@ -441,7 +441,7 @@ def test_cycloidal_certified_plan_names_the_largest_sigma_and_validates(tmp_path
     # And it holds in pybullet.
     import pybullet  # noqa: F401  (declared: never skipped)
 
-    from sim.campaign import run_campaign
+    from sim.campaigns.campaign import run_campaign
 
     summary = run_campaign(s, 1000, tmp_path / "run", 0, workers=1)
     assert summary["violations"] == 0 and summary["inconsistent"] == 0

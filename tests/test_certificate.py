@@ -30,6 +30,7 @@ from planner.certificate.polytope import _vertex_bounds
 from planner.core.displacement import gamma
 from planner.core.interval import Interval
 from planner.estimation.estimate import ReadingModel
+from planner.planar.arc_model import reading_model_of
 from planner.raycast import sample_ball
 from planner.testing import worst_pair as _worst_pair
 
@@ -49,7 +50,7 @@ def _weighted_jacobian(model: ReadingModel, poses: np.ndarray) -> np.ndarray:
 def test_drift_bound_holds_and_is_tight_against_sampling(name, norm):
     s = plan(Part.resolve(name), norm=norm)
     c = certify(s)
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(7)
     R = s.part.radius
     poses = np.vstack(
@@ -74,7 +75,7 @@ def test_certificate_closes_within_ten_percent_and_no_pair_breaks_it(name):
     c = certify(s)
     assert c.certified and s.gamma <= c.gamma_certified <= 1.10 * s.gamma
     worst = _worst_pair(
-        ReadingModel.of(s),
+        reading_model_of(s),
         s.gradients,
         s.sigma,
         s.eps,
@@ -110,7 +111,7 @@ def test_property_search_finds_no_pair_beyond_the_certificate(n, seed, radius, n
     rng = np.random.default_rng(sign_seed)
     signs = rng.choice([-1.0, 1.0], size=s.count)
     worst = _worst_pair(
-        ReadingModel.of(s), s.gradients, s.sigma, s.eps, s.part.radius, norm, rng, signs, 6
+        reading_model_of(s), s.gradients, s.sigma, s.eps, s.part.radius, norm, rng, signs, 6
     )
     assert worst <= c.gamma_certified, (worst, c.gamma_certified)
 
@@ -212,7 +213,7 @@ def _point(x) -> Interval:
 @pytest.mark.parametrize("name", ["t-slot", "random:80:5:twist"])
 def test_midpoint_gradient_and_remainder_bound_the_exact_reading_differences(name):
     s = plan(_scaled(name, 12.0))
-    L, model, R = _lines(s), ReadingModel.of(s), s.part.radius
+    L, model, R = _lines(s), reading_model_of(s), s.part.radius
     rng = np.random.default_rng(1)
     w_t = sample_ball(rng, 3000, s.sigma, R, "2")
     w_e = sample_ball(rng, 3000, s.sigma, R, "2")
@@ -239,7 +240,7 @@ def test_midpoint_gradient_and_remainder_bound_the_exact_reading_differences(nam
 
 def test_cell_enclosures_hold_the_sampled_gradients():
     s = plan(_scaled("random:147:2306:twist", 14.7))
-    L, model, R = _lines(s), ReadingModel.of(s), s.part.radius
+    L, model, R = _lines(s), reading_model_of(s), s.part.radius
     rng = np.random.default_rng(2)
     lo = np.array([0.1, -0.2, -0.3]) * s.sigma
     hi = lo + 0.25 * s.sigma
@@ -275,7 +276,7 @@ def test_the_worst_small_part_certifies_within_ten_percent_and_no_pair_breaks_it
     assert s.certified and s.gamma_certified <= 1.10 * s.gamma, s.gamma_certified / s.gamma
     rng = np.random.default_rng(5)
     worst = _worst_pair(
-        ReadingModel.of(s), s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16
+        reading_model_of(s), s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16
     )
     assert 1.0 * s.gamma <= worst <= s.gamma_certified
 
@@ -301,7 +302,7 @@ def test_property_search_at_small_radius_never_beats_the_coupled_bound(
         return
     rng = np.random.default_rng(sign_seed)
     signs = rng.choice([-1.0, 1.0], size=s.count)
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     for pattern in (None, signs):
         worst = _worst_pair(
             model, s.gradients, s.sigma, s.eps, s.part.radius, norm, rng, pattern, 6
@@ -316,7 +317,7 @@ def test_where_the_exact_model_itself_exceeds_ten_percent_the_bound_follows_it()
     # can be within 10%. The coupled bound stays within 3% of what the search finds.
     s = plan(_scaled("random:155:9616", 10.0), method="bg")
     rng = np.random.default_rng(0)
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     worst = _worst_pair(model, s.gradients, s.sigma, s.eps, s.part.radius, "2", rng, None, 16)
     assert 1.10 * s.gamma < worst <= s.gamma_certified <= 1.03 * worst
 

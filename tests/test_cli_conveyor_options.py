@@ -1,6 +1,6 @@
 """`probe validate --conveyor`: every option is applied or refused by name, none dropped.
 
-The conveyor passes (sim.conveyor) have no beam mode, pose mode or dropout of their own:
+The conveyor passes (sim.physics.conveyor) have no beam mode, pose mode or dropout of their own:
 those options were parsed and then ignored (found by review: ``--bias 5 --noise none``
 gave the same numbers to the last digit and exit 0). Their noise is the scan timing
 (``--noise uniform``, or ``adversarial``), and they run through the shared campaign, so

@@ -1,8 +1,8 @@
 """Conveyor validation through the shared campaign: trials.csv, resume, workers, Dask.
 
 ``probe validate PART --conveyor DEG`` ran in memory with a summary of its own (no
-rows, no resume, one process). It now runs :func:`sim.campaign.run_campaign` on a
-:class:`sim.conveyor.ConveyorWorld`: these tests hold its rows to what the campaign
+rows, no resume, one process). It now runs :func:`sim.campaigns.campaign.run_campaign` on a
+:class:`sim.physics.conveyor.ConveyorWorld`: these tests hold its rows to what the campaign
 promises every world (rows independent of workers, executor and chunks; a run killed
 and started again ends with the rows of an uninterrupted one) and its verdict to the
 conveyor's own (an inconsistent trial is a violation, on disk as in memory).
@@ -25,11 +25,11 @@ from planner import Part
 from planner.conveyor.plan import plan_conveyor
 from planner.kinds import CONVEYOR
 from probe_cli import main
-from sim.campaign import run_campaign
-from sim.conveyor import ConveyorWorld, validate_conveyor
+from sim.campaigns.campaign import run_campaign
+from sim.campaigns.records import read_block
+from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
-from sim.records import read_block
-from sim.trial import CSV_FIELDS
+from sim.physics.conveyor import ConveyorWorld, validate_conveyor
 
 ROOT = Path(__file__).resolve().parent.parent
 BELT = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]

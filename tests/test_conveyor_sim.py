@@ -15,9 +15,9 @@ from planner import Part
 from planner.conveyor.plan import plan_conveyor
 from planner.planar.reading_model import ReadingModel
 from planner.raycast import sample_ball
-from sim.conveyor import ray_slack, scan_readings, validate_conveyor
 from sim.errors import SimError
-from sim.scene import Scene
+from sim.physics.conveyor import ray_slack, scan_readings, validate_conveyor
+from sim.physics.scene import Scene
 
 SPEED, RATE, DEG = 200.0, 1000.0, 20.0
 

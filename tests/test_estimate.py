@@ -24,6 +24,7 @@ from planner.estimation.estimate import (
     pose_error,
     weighted,
 )
+from planner.planar.arc_model import reading_model_of
 from planner.raycast import sample_ball
 
 
@@ -55,7 +56,7 @@ def in_ball(poses, sigma, radius, norm):
 @given(s=st.floats(0.9999, 1.0))
 def test_readings_the_nominal_pose_explains_are_consistent(star_inf, s):
     st_ = star_inf
-    model = ReadingModel.of(st_)
+    model = reading_model_of(st_)
     offsets = s * st_.eps * np.array([1.0, 1.0, 1.0, -1.0])
     assert st_.count == 4
     r = model.readings(np.zeros(3)) + offsets
@@ -70,7 +71,7 @@ def test_readings_the_nominal_pose_explains_are_consistent(star_inf, s):
 def test_the_trust_region_fit_decreases_from_any_start(star_inf):
     """Started away from the optimum the iteration descends to it instead of cycling."""
     st_ = star_inf
-    model = ReadingModel.of(st_)
+    model = reading_model_of(st_)
     r = model.readings(np.zeros(3)) + st_.eps * np.array([1.0, 1.0, 1.0, -1.0])
     rng = np.random.default_rng(3)
     starts = sample_ball(rng, 20, st_.sigma, st_.part.radius, "inf")
@@ -120,7 +121,7 @@ def test_env_seed_22_readings_are_estimated_not_crashed(method):
 @pytest.mark.parametrize("norm", ["1", "2"])  # at sigma 2 the inf-ball leaves no probe
 def test_wide_prior_estimates_stay_in_the_ball(norm):
     s = plan(Part.builtin("t-slot"), sigma=2.0, eps=0.25, norm=norm)
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(7)
     o = sample_ball(rng, 400, s.sigma, s.part.radius, norm)
     R = model.readings(o) + rng.uniform(-s.eps, s.eps, (400, s.count))
@@ -137,7 +138,7 @@ def test_wide_prior_estimates_stay_in_the_ball(norm):
 
 def test_readings_no_pose_of_the_ball_explains_are_inconsistent(strategies):
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     bumped = np.array([3 * s.sigma, -2 * s.sigma, 0.0])
     est = estimate(model, model.readings(bumped), s.eps, sigma=s.sigma)
     assert not est.consistent and est.chebyshev > s.eps
@@ -149,7 +150,7 @@ def test_minimax_value_is_no_worse_than_an_exact_theta_grid(strategies, norm):
     """Independent oracle: at a fixed theta the readings are affine in (x, y), so the
     Chebyshev fit on each slice of the ball is an exact LP (HiGHS)."""
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     R_ = s.part.radius
     rng = np.random.default_rng(11)
     truth = np.array([1.6 * s.sigma, -0.5 * s.sigma, 0.4 * s.sigma / R_])  # outside the ball
@@ -191,7 +192,7 @@ _WHOLE: dict = {}
 )
 def test_results_do_not_depend_on_the_batch(strategies, cuts, norm, method):
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(5)
     o = sample_ball(rng, 36, 1.2 * s.sigma, s.part.radius, norm)  # some outside: inconsistent
     R = model.readings(o) + rng.uniform(-2 * s.eps, 2 * s.eps, (36, s.count))
@@ -244,7 +245,7 @@ def test_batched_gamma_matches_the_hull(seed, k, norm):
 
 def test_bad_inputs_are_plan_errors(strategies):
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     r = model.readings(np.zeros(3))
     with pytest.raises(PlanError, match="estimator must be one of"):
         estimate(model, r, s.eps, method="magic")
@@ -258,7 +259,7 @@ def test_bad_inputs_are_plan_errors(strategies):
 
 def test_missing_readings_are_nan_and_estimated_around(strategies, rng):
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     o = sample_ball(rng, 1, s.sigma, s.part.radius)[0]
     r = model.readings(o) + rng.uniform(-s.eps, s.eps, s.count)
     r[0] = np.nan
@@ -271,7 +272,7 @@ def test_missing_readings_are_nan_and_estimated_around(strategies, rng):
 @pytest.mark.parametrize("method", ["minimax", "lsq", "nonlinear", "consistent"])
 def test_estimators_recover_noise_free_poses(strategies, method, rng):
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     for o in sample_ball(rng, 5, s.sigma, s.part.radius):
         est = estimate(model, model.readings(o), s.eps, method=method, sigma=s.sigma)
         assert est.consistent
@@ -283,7 +284,7 @@ def test_estimators_recover_noise_free_poses(strategies, method, rng):
 def test_the_bound_is_tight_at_the_witness(strategies):
     """Readings that nominal and the witness both explain: an estimate Gamma away is valid."""
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     w = s.witness()
     nominal = model.readings(np.zeros(3))
     readings = nominal + w.reading_offsets
@@ -313,7 +314,7 @@ def test_the_batch_columns_are_the_rows(strategies):
     from planner.estimation.estimate import estimate_batch
 
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(11)
     o = sample_ball(rng, 30, 1.2 * s.sigma, s.part.radius)
     R = model.readings(o) + rng.uniform(-1.5 * s.eps, 1.5 * s.eps, (30, s.count))
@@ -343,7 +344,7 @@ def test_lawson_settles_most_rows_and_reports_its_poses_exactly(strategies, norm
     from planner.estimation.estimate import _gauss_newton
 
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     rng = np.random.default_rng(4)
     o = sample_ball(rng, 3000, s.sigma, s.part.radius, norm)
     R = model.readings(o) + rng.uniform(-s.eps, s.eps, (3000, s.count))
@@ -368,7 +369,7 @@ def test_readings_explained_on_the_balls_surface_are_consistent(norm):
     from planner.raycast import sample_ball
 
     s = plan(Part.builtin("star"), norm=norm)
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     rng = np.random.default_rng(11)
     truths = sample_ball(rng, 300, s.sigma, s.part.radius, norm, surface=True)
     R = m.readings(truths) + rng.uniform(-0.999, 0.999, (300, s.count)) * s.eps
@@ -393,7 +394,7 @@ def test_readings_explained_on_the_balls_surface_are_consistent(norm):
     if norm in reviewed:
         # The review's readings belong to the bg plan (auto may pick other probes).
         s = plan(Part.builtin("star"), norm=norm, method="bg")
-        m = ReadingModel.of(s)
+        m = reading_model_of(s)
         assert len(reviewed[norm][1]) == s.count
         r = np.array(reviewed[norm][1])[None]
         for method in ("consistent", "minimax"):
@@ -439,7 +440,7 @@ def test_true_readings_are_consistent_in_the_ball_and_any_wider_one(
     """Readings within eps of the truth's, the truth in the plan's ball: the truth
     explains them in that ball, in one twice as wide and in the ball of R (sigma=None)."""
     s = _plan_of(spec, norm)
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     assert (type(m).__name__ == "PlanModel") == (spec == "rounded")  # arcs are exercised
     rng = np.random.default_rng(seed)
     truth = sample_ball(rng, 40, s.sigma, s.part.radius, norm)
@@ -462,7 +463,7 @@ def test_huge_infinite_and_missing_readings_raise_no_warning_and_get_the_right_v
     strategies, value, method
 ):
     s = strategies["star"]
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     rng = np.random.default_rng(8)
     truth = sample_ball(rng, 2, s.sigma, s.part.radius)
     R = m.readings(truth) + rng.uniform(-0.9, 0.9, (2, s.count)) * s.eps
@@ -487,7 +488,7 @@ def test_a_blind_beam_is_evidence_not_a_gap(strategies):
     """+inf (the beam saw nothing) where every pose of the ball has it meet the part:
     inconsistent; the same reading missing (NaN) is estimated around."""
     s = strategies["l-bracket"]
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     R = m.readings(np.zeros((1, 3)))
     R[0, 2] = np.inf
     b = estimate_batch(m, R, s.eps, sigma=s.sigma)
@@ -506,7 +507,7 @@ def test_polish_reports_only_poses_of_the_ball():
     from planner.estimation.polish import polish_in_ball
 
     s = plan(Part.builtin("rectangle"), 0.3, 0.025, norm="1")
-    m = ReadingModel.of(s)
+    m = reading_model_of(s)
     rng = np.random.default_rng(1)
     truth = sample_ball(rng, 40, 1.3 * s.sigma, s.part.radius, "1")
     R = m.readings(truth) + rng.uniform(-0.5, 0.5, (40, s.count)) * s.eps

@@ -97,7 +97,7 @@ def test_the_source_check_sees_lazy_imports(tmp_path, monkeypatch):
     # The checker itself must be able to fail: a function-level import is caught.
     pkg = tmp_path / "fakepkg"
     pkg.mkdir()
-    (pkg / "__init__.py").write_text("def f():\n    import sim.scene\n    return sim\n")
+    (pkg / "__init__.py").write_text("def f():\n    import sim.physics.scene\n    return sim\n")
     (pkg / "dyn.py").write_text(
         "from importlib import import_module\n"
         "def f():\n    return import_module('envs.active'), __import__('probe_cli')\n"

@@ -1,4 +1,4 @@
-"""The ray-casting backends held to each other (planner.raycast, sim.raycast_pybullet).
+"""The ray-casting backends held to each other (planner.raycast, sim.physics.raycast).
 
 Each backend is exact in its own terms, so where two of them cast against the same
 surface they must agree: the polygon backend and the triangles of the part extruded to
@@ -17,9 +17,9 @@ import trimesh
 from planner import Part
 from planner.raycast import PolygonCaster, RayCaster, TriangleCaster, first_hit
 from planner.spatial.mesh import Mesh
-from sim.mesh_scene import MeshScene
-from sim.raycast_pybullet import BulletCaster
-from sim.scene import MAX_RAYS_PER_BATCH
+from sim.physics.mesh_scene import MeshScene
+from sim.physics.raycast import BulletCaster
+from sim.physics.scene import MAX_RAYS_PER_BATCH
 
 POLYGONS = ["l-bracket", "t-slot", "star", "random:14:3"]
 PLANAR_POSES = [(0.0, 0.0, 0.0), (0.7, -0.4, 0.3)]

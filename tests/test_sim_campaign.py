@@ -15,11 +15,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sim.beams import NoiseModel
-from sim.campaign import read_trials, run_campaign
+from sim.campaigns.campaign import read_trials, run_campaign
+from sim.campaigns.records import HEADER
+from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
-from sim.records import HEADER
-from sim.trial import CSV_FIELDS
+from sim.physics.beams import NoiseModel
 
 TRIALS = 40
 CHUNK = 6
@@ -242,7 +242,7 @@ def test_unreachable_dask_address_is_one_line_exit_2(tmp_path, capsys):
 
 
 def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
-    from sim.grid import load_config, run_grid
+    from sim.campaigns.grid import load_config, run_grid
 
     cfg = {
         "out": str(tmp_path),
@@ -272,7 +272,7 @@ def test_grid_runs_every_cell_and_rejects_bad_configs(tmp_path):
 def test_rows_parsed_by_columns_are_the_rows_parsed_one_by_one(full_run, tmp_path):
     """The numpy column parse gives what the line-by-line one does, NaN and inf included,
     and the rows compare equal to plain dicts of Python values."""
-    from sim.records import _parse_slowly, read_block
+    from sim.campaigns.records import _parse_slowly, read_block
 
     full, _ = full_run
     lines = (full / "trials.csv").read_bytes().decode().split("\r\n")[1:-1]
@@ -295,7 +295,7 @@ def test_rows_parsed_by_columns_are_the_rows_parsed_one_by_one(full_run, tmp_pat
 
 
 def test_the_error_scatter_keeps_the_worst_trials_and_is_bounded():
-    from sim.plots import scatter_subset
+    from sim.campaigns.plots import scatter_subset
 
     rng = np.random.default_rng(0)
     ratio = rng.random(50_000)
@@ -330,7 +330,7 @@ def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_pa
         with distributed.Client(cluster.scheduler_address, timeout="10s") as client:
             assert len(client.scheduler_info()["workers"]) == 2  # still up after the run
         # Chunks are cut for the cluster's workers, not for --workers (1 by default).
-        from sim.executors import WorkerInit, open_executor
+        from sim.campaigns.executors import WorkerInit, open_executor
 
         init = WorkerInit.of(rectangle, NoiseModel(rectangle.eps))
         with open_executor("dask", 1, cluster.scheduler_address, init) as run:
@@ -344,7 +344,7 @@ def test_dask_address_runs_on_a_users_cluster_like_a_local_run(rectangle, tmp_pa
 
 def test_the_streamed_scatter_picks_what_the_whole_campaign_would():
     """Block by block, the plot keeps exactly scatter_subset's trials of the whole run."""
-    from sim.plots import _PLOT_COLUMNS, _Picked, scatter_subset
+    from sim.campaigns.plots import _PLOT_COLUMNS, _Picked, scatter_subset
 
     rng = np.random.default_rng(1)
     n, most = 30_000, 1000
@@ -362,8 +362,8 @@ def test_the_streamed_scatter_picks_what_the_whole_campaign_would():
 
 
 def test_campaign_plots_stream_the_file(rectangle, full_run, tmp_path):
-    from sim.plots import plot_campaign
-    from sim.records import TrialRows
+    from sim.campaigns.plots import plot_campaign
+    from sim.campaigns.records import TrialRows
 
     full, summary = full_run
     rows = read_trials(full / "trials.csv")
@@ -381,8 +381,8 @@ def test_a_task_of_several_ray_batches_gives_the_rows_of_one_batch_each(
     rectangle, full_run, monkeypatch
 ):
     """Dask tasks span several ray batches, run one block each: the same rows."""
-    import sim.executors as ex
-    from sim.records import format_rows
+    import sim.campaigns.executors as ex
+    from sim.campaigns.records import format_rows
 
     full, _ = full_run
     # Batches of 4 trials: 40 trials are 10 blocks inside one task.
@@ -398,8 +398,8 @@ def test_a_task_of_several_ray_batches_gives_the_rows_of_one_batch_each(
 
 
 def test_chunks_are_equal_and_full_for_one_worker_and_balanced_for_several():
-    from sim.campaign import MIN_CHUNK, chunk_size
-    from sim.scene import MAX_RAYS_PER_BATCH
+    from sim.campaigns.campaign import MIN_CHUNK, chunk_size
+    from sim.physics.scene import MAX_RAYS_PER_BATCH
 
     for probes, todo in [(10, 1000), (10, 2000), (3, 10**5), (40, 7777), (10, 1)]:
         most = MAX_RAYS_PER_BATCH // probes
@@ -415,7 +415,7 @@ def test_clusters_started_here_run_with_the_campaign_configuration():
     import dask
     import distributed
 
-    from sim.executors import DASK_CONFIG, local_cluster
+    from sim.campaigns.executors import DASK_CONFIG, local_cluster
 
     with local_cluster(1) as cluster, distributed.Client(cluster) as client:
         seen = client.run(lambda: {k: dask.config.get(k) for k in DASK_CONFIG})
@@ -435,7 +435,7 @@ def test_a_cluster_started_beside_another_prints_no_port_warning():
 
     import distributed  # noqa: F401  (declared in [test])
 
-    from sim.executors import local_cluster
+    from sim.campaigns.executors import local_cluster
 
     with socket.socket() as taken:
         try:  # 8787 taken, by us or by whatever holds it already
@@ -454,7 +454,7 @@ def test_a_refused_dask_address_fails_at_once():
     import socket
     import time
 
-    from sim.executors import _refused
+    from sim.campaigns.executors import _refused
 
     with socket.socket() as s:  # a port just freed: nothing listens there
         s.bind(("127.0.0.1", 0))

@@ -13,7 +13,7 @@ import pytest
 
 from planner import Part, plan
 from planner.planar.strategy import load_plan
-from sim.campaign import CHUNK_SECONDS, chunk_size, run_campaign, trial_cost
+from sim.campaigns.campaign import CHUNK_SECONDS, chunk_size, run_campaign, trial_cost
 
 ROOT = Path(__file__).resolve().parent.parent
 

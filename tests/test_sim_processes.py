@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.records import read_trials
+from sim.campaigns.records import read_trials
 
 pytestmark = pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table")
 
@@ -66,7 +66,7 @@ def test_workers_end_when_the_campaign_is_killed(tmp_path, executor):
     script = textwrap.dedent(
         f"""
         from planner import Part, plan
-        from sim.campaign import run_campaign
+        from sim.campaigns.campaign import run_campaign
         s = plan(Part.builtin("rectangle"), 0.3, 0.025)
         run_campaign(s, 10**6, {str(tmp_path)!r}, workers=2, chunk=20, progress=False,
                      executor={executor!r})
@@ -91,7 +91,7 @@ def test_workers_end_when_the_campaign_is_killed(tmp_path, executor):
 
 def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
     from planner.planar.strategy import load_plan
-    from sim.campaign import run_campaign
+    from sim.campaigns.campaign import run_campaign
 
     trials = 10_000  # four chunks of the star's 5 probes: the kill lands between them
     argv = [sys.executable, "-m", "probe_cli", "validate", "star", "--trials", str(trials)]

@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import sim.records as records
-from sim.records import TrialLog
+import sim.campaigns.records as records
+from sim.campaigns.records import TrialLog
 
 
 @settings(max_examples=40, deadline=None)
@@ -50,7 +50,7 @@ SPATIAL_HEADER = (
 
 def test_every_kinds_columns_are_the_headers_files_already_have():
     from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL
-    from sim.rows import trial_fields
+    from sim.campaigns.rows import trial_fields
 
     want = {PLANAR: PLANAR_HEADER, SPATIAL: SPATIAL_HEADER, CONVEYOR: PLANAR_HEADER}
     assert set(KINDS) == set(want)  # a new kind needs its header held here too
@@ -61,7 +61,7 @@ def test_every_kinds_columns_are_the_headers_files_already_have():
 
 def test_one_record_type_reads_back_each_layout(tmp_path):
     from planner.kinds import SPATIAL
-    from sim.rows import TrialBlock, TrialRecord
+    from sim.campaigns.rows import TrialBlock, TrialRecord
 
     got = {}
     for name, block in [

@@ -10,10 +10,10 @@ import pytest
 
 from probe_cli.commands.validate import exit_code, summary_table
 from probe_cli.main import main
-from sim.beams import NoiseModel
-from sim.campaign import run_campaign
+from sim.campaigns.campaign import run_campaign
+from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
-from sim.trial import CSV_FIELDS
+from sim.physics.beams import NoiseModel
 
 TRIALS = 30
 

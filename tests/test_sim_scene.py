@@ -8,12 +8,12 @@ import shapely
 from numpy.testing import assert_allclose
 
 from planner import Part, plan
-from planner.estimation.estimate import ReadingModel
+from planner.planar.arc_model import reading_model_of
 from planner.raycast import first_hit, sample_ball
-from sim.beams import Beams, NoiseModel
 from sim.defaults import beam_travel, thickness
 from sim.errors import SimError
-from sim.scene import MAX_RAYS_PER_BATCH, Scene
+from sim.physics.beams import Beams, NoiseModel
+from sim.physics.scene import MAX_RAYS_PER_BATCH, Scene
 
 PARTS = ("rectangle", "l-bracket", "t-slot", "star")
 
@@ -26,7 +26,7 @@ def strategies():
 @pytest.mark.parametrize("name", PARTS)
 def test_pybullet_readings_match_the_exact_model(strategies, name, rng):
     s = strategies[name]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     beams = Beams.of(s)
     with Scene(s.part) as scene:
         for o in sample_ball(rng, 40, s.sigma, s.part.radius):
@@ -58,7 +58,7 @@ def test_rays_moved_into_the_part_frame_read_what_moving_the_part_reads(strategi
 
 def test_binary_beams_agree_within_bullet_edge_tolerance(strategies, rng):
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     beams = Beams.of(s)
     poses = sample_ball(rng, 10, s.sigma, s.part.radius)
     with Scene(s.part) as scene:

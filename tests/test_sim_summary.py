@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sim.summary import QUANTILE_RELATIVE_ERROR, QuantileSketch, SummaryAccumulator
-from sim.trial import CSV_FIELDS, TrialBlock
+from sim.campaigns.summary import QUANTILE_RELATIVE_ERROR, QuantileSketch, SummaryAccumulator
+from sim.campaigns.trial import CSV_FIELDS, TrialBlock
 
 A = QUANTILE_RELATIVE_ERROR
 #: The stated bound, plus float rounding of the bin keys (~1e-16 relative per key).

@@ -11,13 +11,14 @@ from numpy.testing import assert_allclose
 
 from planner import Part, plan
 from planner.core.displacement import gamma
-from planner.estimation.estimate import ReadingModel, estimate, linearization_factor, pose_error
+from planner.estimation.estimate import estimate, linearization_factor, pose_error
+from planner.planar.arc_model import reading_model_of
 from planner.raycast import sample_ball
-from sim.beams import NoiseModel
-from sim.campaign import read_trials, run_campaign
+from sim.campaigns.campaign import read_trials, run_campaign
+from sim.campaigns.executors import trial_rngs
+from sim.campaigns.trial import TrialBlock, TrialRunner
 from sim.errors import SimError
-from sim.executors import trial_rngs
-from sim.trial import TrialBlock, TrialRunner
+from sim.physics.beams import NoiseModel
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,7 @@ def strategies():
 
 def test_missing_readings_are_nan_and_estimated_around(strategies, rng):
     s = strategies["star"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     o = sample_ball(rng, 1, s.sigma, s.part.radius)[0]
     r = model.readings(o) + rng.uniform(-s.eps, s.eps, s.count)
     r[0] = np.nan
@@ -41,7 +42,7 @@ def test_missing_readings_are_nan_and_estimated_around(strategies, rng):
 @pytest.mark.parametrize("method", ["minimax", "nonlinear"])
 def test_exact_estimators_recover_noise_free_poses(strategies, method, rng):
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     for o in sample_ball(rng, 5, s.sigma, s.part.radius):
         est = estimate(model, model.readings(o), s.eps, method=method)
         assert pose_error(est.pose, o, s.part.radius) < 1e-8 * s.gamma
@@ -51,7 +52,7 @@ def test_linearized_lsq_errs_only_by_the_models_second_order(strategies, rng):
     """One linear least-squares step from nominal: its error is pinv(G) times what the
     exact readings depart from the linear model, a small fraction of Gamma."""
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     R = s.part.radius
     G0 = model.weighted_jacobian(np.zeros(3))
     for o in sample_ball(rng, 20, s.sigma, R):
@@ -67,7 +68,7 @@ def test_the_bound_is_tight_at_the_witness(strategies):
     """Readings that nominal and the witness both explain: an estimate Gamma away is valid,
     and the estimator's answer is within the bound from either truth."""
     s = strategies["l-bracket"]
-    model = ReadingModel.of(s)
+    model = reading_model_of(s)
     R = s.part.radius
     w = s.witness()
     nominal = model.readings(np.zeros(3))
@@ -175,7 +176,7 @@ def test_runner_rejects_unknown_settings(strategies):
 
 
 def test_settled_poses_from_a_feeder_drop_keep_the_bound(strategies, tmp_path):
-    from sim.settle import Settler, convex_pieces
+    from sim.physics.settle import Settler, convex_pieces
 
     s = strategies["l-bracket"]
     pieces = convex_pieces(s.part)
@@ -210,7 +211,7 @@ def test_chebyshev_fit_with_three_readings_is_exact():
 
 @pytest.mark.parametrize("norm", ["1", "2", "inf"])
 def test_batched_pose_draws_are_sample_balls_draws(norm):
-    from sim.trial import uniform_poses
+    from sim.campaigns.trial import uniform_poses
 
     batched = uniform_poses(trial_rngs(3, range(200)), 0.3, 17.0, norm)
     one_by_one = [sample_ball(g, 1, 0.3, 17.0, norm)[0] for g in trial_rngs(3, range(200))]
@@ -260,7 +261,7 @@ def test_gamma_column_is_gamma_of_the_probes_read_at_nominal(strategies, rng):
 )
 def test_batched_seeding_is_numpys_seed_sequence(seed, indices):
     """States hashed for a whole chunk are SeedSequence's, and so are the streams."""
-    from sim.seeding import spawned_states
+    from sim.campaigns.seeding import spawned_states
 
     ours = trial_rngs(seed, indices)
     for i, g in zip(indices, ours, strict=True):

@@ -21,14 +21,14 @@ from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from planner.testing import first_hits
 from probe_cli import main
-from sim.beams import NoiseModel
-from sim.campaign import run_campaign
-from sim.executors import trial_rngs
-from sim.mesh_scene import MeshScene
-from sim.records import read_block
-from sim.rows import trial_fields
-from sim.spatial_beams import SpatialBeams
-from sim.trial import TrialRunner, uniform_poses
+from sim.campaigns.campaign import run_campaign
+from sim.campaigns.executors import trial_rngs
+from sim.campaigns.records import read_block
+from sim.campaigns.rows import trial_fields
+from sim.campaigns.trial import TrialRunner, uniform_poses
+from sim.physics.beams import NoiseModel
+from sim.physics.mesh_scene import MeshScene
+from sim.physics.spatial_beams import SpatialBeams
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The columns of a spatial plan's trials.csv.
@@ -203,7 +203,7 @@ def test_settled_poses_rest_on_the_face_the_plan_was_made_on(block):
 def test_settle_refuses_a_part_that_does_not_rest_at_its_nominal_pose():
     import trimesh
 
-    from sim.spatial_settle import MeshSettler
+    from sim.physics.spatial_settle import MeshSettler
 
     box = trimesh.creation.box([10.0, 10.0, 40.0])
     box.apply_transform(trimesh.transformations.rotation_matrix(0.6, [1, 0, 0]))

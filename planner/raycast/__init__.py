@@ -2,7 +2,7 @@
 
 :class:`RayCaster` is the protocol; the exact backends are :class:`PolygonCaster` (a
 planar part's segments and arcs at a pose, and :func:`first_hit` for a bare polygon)
-and :class:`TriangleCaster` (a mesh's triangles at a pose); ``sim.raycast_pybullet``
+and :class:`TriangleCaster` (a mesh's triangles at a pose); ``sim.physics.raycast``
 adds pybullet's ``rayTestBatch``. :func:`sample_ball` draws the poses rays are cast at.
 
 Examples

@@ -5,7 +5,7 @@ first thing it meets (``inf`` for a miss) and which feature, facet or body that 
 The backends differ only in what they cast against: the exact segments and arcs of a
 planar part (:class:`planner.raycast.polygon.PolygonCaster`), the exact triangles of a
 mesh (:class:`planner.raycast.triangles.TriangleCaster`), or a pybullet scene
-(``sim.raycast_pybullet.BulletCaster``, in the simulation layer), the way trimesh puts
+(``sim.physics.raycast.BulletCaster``, in the simulation layer), the way trimesh puts
 embree and its own intersector behind one ``RayMeshIntersector``.
 
 Examples

@@ -1,7 +1,7 @@
 """``probe validate``: plan (or load a plan), then prove it in pybullet Monte Carlo trials.
 
 Spatial plans (a mesh file or ``mesh:NAME``, or ``--plan`` of a ``"dim": 3`` file) run
-the same campaign in 6-DOF (:mod:`sim.mesh_scene`); the part may be left out with
+the same campaign in 6-DOF (:mod:`sim.physics.mesh_scene`); the part may be left out with
 ``--plan``, since the plan holds it. Conveyor layouts (``--conveyor DEG``) run it too,
 on their scans (:func:`probe_cli.conveyor.run_validate`). Each kind of part has its
 parser (:func:`build`): a conveyor's takes its belt and timing, and of the trial
@@ -30,9 +30,9 @@ from probe_cli.commands.plan import add_plan_options, plan_from_args, stored_pla
 from probe_cli.errors import CliError
 from probe_cli.output import note_lines, plan_notes, report_stream, write_text
 from probe_cli.parsing import new_parser
-from sim.beams import MODES, NOISE_KINDS
-from sim.conveyor import NOISE_KINDS as SCAN_NOISE_KINDS
 from sim.defaults import EXECUTORS, POSE_MODES
+from sim.physics.beams import MODES, NOISE_KINDS
+from sim.physics.conveyor import NOISE_KINDS as SCAN_NOISE_KINDS
 
 __all__ = [
     "NAME",
@@ -80,7 +80,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
     p.add_argument(
         "--dask-address",
         help="Dask scheduler address (default: a LocalCluster, run with "
-        "sim.executors.DASK_CONFIG, the settings to give your own workers too)",
+        "sim.campaigns.executors.DASK_CONFIG, the settings to give your own workers too)",
     )
     p.add_argument("--out", default="runs/validate", help="output directory")
     p.add_argument("--json", metavar="PATH|-", help="also write summary.json here (- for stdout)")
@@ -92,7 +92,7 @@ def add_trial_options(p: argparse.ArgumentParser, kind: Kind) -> None:
 
     A conveyor's scans are all read, its poses uniform and its beams sampled by scans:
     its parser has no ``--dropout``, ``--pose`` or ``--mode``, and its noise is the scan
-    timing (:data:`sim.conveyor.NOISE_KINDS`). Its ``--seed`` is the trials' own (the
+    timing (:data:`sim.physics.conveyor.NOISE_KINDS`). Its ``--seed`` is the trials' own (the
     layout planner takes none).
 
     Examples

@@ -1,6 +1,6 @@
 """Settled true poses for spatial parts: the mesh dropped onto a table by pybullet.
 
-The planar ``settle`` (:mod:`sim.settle`) drops the extruded part from a feeder with a
+The planar ``settle`` (:mod:`sim.physics.settle`) drops the extruded part from a feeder with a
 random horizontal push and spin, lets it come to rest on the table, and keeps the
 settled pose when it lies in the sigma-ball (redrawing otherwise). This is the same
 experiment in 6-DOF, and what it means for a plan made at the nominal pose is:
@@ -47,7 +47,7 @@ from planner.core.displacement import norm_values
 from planner.spatial.mesh import Mesh
 from sim.defaults import gravity
 from sim.errors import SimError
-from sim.scene import BulletWorld
+from sim.physics.scene import BulletWorld
 
 __all__ = ["MeshSettler", "DROP_HEIGHT_FACTOR", "MARGIN_FACTOR"]
 
@@ -129,7 +129,7 @@ class MeshSettler(BulletWorld):
     ) -> np.ndarray:
         """A settled pose inside the 6-D sigma-ball (poses outside are redrawn).
 
-        The push and spin scale with sigma as in :meth:`sim.settle.Settler.settled_pose`.
+        The push and spin scale with sigma as in :meth:`sim.physics.settle.Settler.settled_pose`.
 
         Raises
         ------

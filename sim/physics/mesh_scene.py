@@ -12,7 +12,7 @@ no surface, and a triangle without a normal is not something to hand a ray test.
 
 There is no table in this scene: a spatial probe may come from below the part, and a
 plane under it would break that beam first. Settled poses come from
-:mod:`sim.spatial_settle`, which has its own table.
+:mod:`sim.physics.spatial_settle`, which has its own table.
 
 Examples
 --------
@@ -29,7 +29,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from planner.spatial.mesh import Mesh
-from sim.scene import BulletWorld
+from sim.physics.scene import BulletWorld
 
 __all__ = ["MeshScene", "scene_mesh"]
 
@@ -74,7 +74,7 @@ class MeshScene(BulletWorld):
 
     >>> import numpy as np
     >>> from planner.spatial.mesh import Mesh
-    >>> from sim.spatial_beams import SpatialBeams
+    >>> from sim.physics.spatial_beams import SpatialBeams
     >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
     >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
     ...     crossings = beam.read_crossings(scene)[0]

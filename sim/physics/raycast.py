@@ -2,8 +2,8 @@
 
 :class:`BulletCaster` answers the same ``cast(origins, directions, reach) -> RayHits``
 as the exact backends. pybullet casts finite segments, so every ray needs a finite
-reach; its batches go through :meth:`sim.scene.BulletWorld.ray_test`, which keeps each
-``rayTestBatch`` at :data:`sim.scene.MAX_RAYS_PER_BATCH` (16383) rays: a batch of
+reach; its batches go through :meth:`sim.physics.scene.BulletWorld.ray_test`, which keeps each
+``rayTestBatch`` at :data:`sim.physics.scene.MAX_RAYS_PER_BATCH` (16383) rays: a batch of
 exactly 16384 silently returns nothing. Only the scene's part counts as a hit: a ray
 whose first hit is another body (the table) is a miss, as for a break-beam.
 
@@ -14,7 +14,7 @@ leaves through, and the feature reported is the body (pybullet names no triangle
 Examples
 --------
 >>> from planner.spatial.mesh import Mesh
->>> from sim.mesh_scene import MeshScene
+>>> from sim.physics.mesh_scene import MeshScene
 >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
 ...     hits = BulletCaster(scene, reach=100.0).cast([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]])
 ...     on_part = bool(hits.feature[0] == scene.part_id)
@@ -35,7 +35,7 @@ __all__ = ["BulletCaster"]
 
 
 class BulletCaster:
-    """Rays cast in a pybullet world (:class:`sim.scene.BulletWorld`) as it stands.
+    """Rays cast in a pybullet world (:class:`sim.physics.scene.BulletWorld`) as it stands.
 
     Parameters
     ----------
@@ -52,7 +52,7 @@ class BulletCaster:
     mid-thickness meets the part 10 mm on:
 
     >>> from planner import Part
-    >>> from sim.scene import Scene
+    >>> from sim.physics.scene import Scene
     >>> with Scene(Part.builtin("rectangle")) as scene:
     ...     z = scene.thickness / 2
     ...     hits = BulletCaster(scene, reach=60.0).cast(
@@ -83,7 +83,7 @@ class BulletCaster:
         Examples
         --------
         >>> from planner.spatial.mesh import Mesh
-        >>> from sim.mesh_scene import MeshScene
+        >>> from sim.physics.mesh_scene import MeshScene
         >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
         ...     BulletCaster(scene).cast([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]])
         Traceback (most recent call last):
@@ -107,7 +107,7 @@ class BulletCaster:
         Examples
         --------
         >>> from planner.spatial.mesh import Mesh
-        >>> from sim.mesh_scene import MeshScene
+        >>> from sim.physics.mesh_scene import MeshScene
         >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
         ...     hits = BulletCaster(scene).cast_segments([[5.0, 5.0, -50.0]], [[5.0, 5.0, 50.0]])
         >>> hits.distance.round(9).tolist()

@@ -4,7 +4,7 @@ Every executor maps :func:`run_chunk` over chunks of trial indices and yields th
 results *in chunk order* (so rows reach ``trials.csv`` in trial order), keeping only a
 bounded window of chunks in flight, so memory does not grow with the campaign.
 
-Worker processes build their :class:`sim.trial.TrialRunner` (a pybullet scene) once
+Worker processes build their :class:`sim.campaigns.trial.TrialRunner` (a pybullet scene) once
 and keep it in a per-process cache keyed by the :class:`WorkerInit`; that cache is the
 one piece of module state, and it lives only in worker processes (the in-process
 executor builds its own runner and closes it).
@@ -27,7 +27,7 @@ themselves for ``dask worker``).
 Examples
 --------
 >>> from planner import Part, plan
->>> from sim.beams import NoiseModel
+>>> from sim.physics.beams import NoiseModel
 >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
 >>> init = WorkerInit.of(s, NoiseModel(s.eps))
 >>> with open_executor("local", 1, None, init) as run:
@@ -58,14 +58,14 @@ from urllib.parse import urlsplit
 import numpy as np
 
 from planner.kinds import load_plan
-from sim.beams import NoiseModel
+from sim.campaigns.records import Chunk, format_rows
+from sim.campaigns.rows import TrialBlock
+from sim.campaigns.seeding import spawned_generators
+from sim.campaigns.trial import TrialRunner
 from sim.defaults import EXECUTORS
 from sim.errors import SimError
-from sim.records import Chunk, format_rows
-from sim.rows import TrialBlock
-from sim.scene import MAX_RAYS_PER_BATCH
-from sim.seeding import spawned_generators
-from sim.trial import TrialRunner
+from sim.physics.beams import NoiseModel
+from sim.physics.scene import MAX_RAYS_PER_BATCH
 from sim.worlds import world_for
 
 __all__ = [
@@ -121,7 +121,7 @@ class WorkerInit:
     noise : tuple of (str, value) pairs
         The :class:`NoiseModel` fields.
     mode, estimator, pose : str
-        As for :class:`sim.trial.TrialRunner`.
+        As for :class:`sim.campaigns.trial.TrialRunner`.
     world : str
         The campaign's world, as ``campaign.json`` names it: ``probe`` (a planar or
         spatial plan) or ``conveyor`` (a conveyor plan). The runner is the plan's
@@ -130,7 +130,7 @@ class WorkerInit:
     Examples
     --------
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
+    >>> from sim.physics.beams import NoiseModel
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> init = WorkerInit.of(s, NoiseModel(s.eps))
     >>> init == WorkerInit.of(s, NoiseModel(s.eps)), init.mode, dict(init.noise)["kind"]
@@ -166,7 +166,7 @@ class WorkerInit:
         """A fresh runner (it owns a pybullet scene: close it).
 
         The runner of the plan's world when it has its own trial function (a
-        conveyor's), the probe plans' :class:`sim.trial.TrialRunner` otherwise.
+        conveyor's), the probe plans' :class:`sim.campaigns.trial.TrialRunner` otherwise.
         """
         plan = plan_from_json(self.plan_json)
         noise = NoiseModel(**dict(self.noise))
@@ -199,7 +199,7 @@ def trial_rngs(seed: int, indices: Iterable[int]) -> list[np.random.Generator]:
 
     ``SeedSequence(seed, spawn_key=(i,))`` is exactly ``SeedSequence(seed).spawn(n)[i]``
     for any n > i, without spawning the i children before it; the states of a whole
-    chunk are hashed at once (:func:`sim.seeding.spawned_generators`, the same streams).
+    chunk are hashed at once (:func:`sim.campaigns.seeding.spawned_generators`, the same streams).
 
     Examples
     --------
@@ -237,7 +237,7 @@ def run_chunk(init: WorkerInit, seed: int, indices) -> Chunk:
     rows depend only on the seed and the trial indices, not on how they are chunked:
 
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
+    >>> from sim.physics.beams import NoiseModel
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> init = WorkerInit.of(s, NoiseModel(s.eps))
     >>> whole = run_chunk(init, 0, [0, 1, 2])
@@ -335,7 +335,7 @@ def open_executor(
     One local worker runs the chunks in this process, in order:
 
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
+    >>> from sim.physics.beams import NoiseModel
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> init = WorkerInit.of(s, NoiseModel(s.eps))
     >>> with open_executor("local", 1, None, init) as run:

@@ -60,7 +60,7 @@ _HIST_BINS = 60
 
 def _column_blocks(rows) -> Iterator[dict[str, np.ndarray]]:
     """The plotted columns of trial rows, block by block: streamed from a file's
-    :class:`sim.records.TrialRows`, whole from a block, gathered from a list of dicts."""
+    :class:`sim.campaigns.records.TrialRows`, whole from a block, gathered from a list of dicts."""
     # Spatial rows have no theta: the histogram needs the trial and ratio columns only.
     if hasattr(rows, "blocks"):
         for b in rows.blocks():
@@ -131,7 +131,7 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     Parameters
     ----------
     rows : sequence of dict, or TrialRows
-        Trial rows (:func:`sim.records.read_trials` streams its file).
+        Trial rows (:func:`sim.campaigns.records.read_trials` streams its file).
     summary : dict
         The campaign summary: ``trials``, ``max_ratio``, ``gamma``,
         ``gamma_certified``, ``part`` and ``violations`` are read.

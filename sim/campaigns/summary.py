@@ -10,7 +10,7 @@ about 2.4e11 of the largest (smaller ones share the lowest bin), the largest rat
 Examples
 --------
 >>> import numpy as np
->>> from sim.trial import CSV_FIELDS, TrialBlock
+>>> from sim.campaigns.trial import CSV_FIELDS, TrialBlock
 >>> cols = {k: np.zeros(2) for k in CSV_FIELDS}
 >>> cols.update(ratio=[0.25, 0.5], consistent=[True, True], gamma=[1.0, 1.0])
 >>> cols.update(gamma_certified=[1.1, 1.1], outside_noise=[False, False], violation=[0, 0])
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from sim.rows import TrialBlock
+from sim.campaigns.rows import TrialBlock
 from sim.worlds import world_for
 
 __all__ = [
@@ -187,7 +187,7 @@ class SummaryAccumulator:
     Two blocks of trials (a campaign's chunks, in any grouping): one trial errs past
     its bound and one had a reading pushed outside the noise model:
 
-    >>> from sim.trial import CSV_FIELDS
+    >>> from sim.campaigns.trial import CSV_FIELDS
     >>> def block(errors, bounds, outside):
     ...     cols = {k: np.zeros(len(errors)) for k in CSV_FIELDS}
     ...     cols.update(error=errors, gamma=[1.0] * len(errors), ratio=errors)
@@ -360,8 +360,8 @@ def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: flo
     >>> import tempfile
     >>> from pathlib import Path
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
-    >>> from sim.campaign import read_trials, run_campaign
+    >>> from sim.physics.beams import NoiseModel
+    >>> from sim.campaigns.campaign import read_trials, run_campaign
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> out = Path(tempfile.mkdtemp())
     >>> written = run_campaign(s, 5, out, seed=3, progress=False)

@@ -9,8 +9,9 @@ now said once (:func:`trial_fields`) instead of once per kind. A :class:`TrialBl
 holds trials as columns, a :class:`TrialRecord` one of them; true poses are drawn by
 :func:`uniform_poses` in the same pose space.
 
-This module sits below the trial runners (:mod:`sim.trial`, :mod:`sim.conveyor`) and
-the files (:mod:`sim.records`), and knows no scene.
+This module sits below the trial runners (:mod:`sim.campaigns.trial`,
+:mod:`sim.physics.conveyor`) and the files (:mod:`sim.campaigns.records`), and knows no
+scene.
 
 Examples
 --------
@@ -278,10 +279,10 @@ def _ratios(errors: np.ndarray, gammas: np.ndarray) -> np.ndarray:
 def derived_flags(block: TrialBlock) -> tuple[np.ndarray, np.ndarray]:
     """The ``ratio`` and ``violation`` columns that a block's own numbers imply.
 
-    What a fresh trial writes (:meth:`sim.trial.TrialRunner.run_block`): ``ratio`` is
+    What a fresh trial writes (:meth:`sim.campaigns.trial.TrialRunner.run_block`): ``ratio`` is
     ``error / gamma`` (NaN where ``gamma`` is infinite or zero) and ``violation`` is an
     error above a finite ``gamma_certified`` (a NaN error included). A resumed campaign
-    checks the rows on disk against them (:class:`sim.records.TrialLog`), so an edited
+    checks the rows on disk against them (:class:`sim.campaigns.records.TrialLog`), so an edited
     or damaged row cannot pass its stored flags off as a verdict.
 
     Examples

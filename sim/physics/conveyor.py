@@ -3,8 +3,8 @@
 Each trial draws a true pose in the sigma-ball, a scan phase and per-scan jitter, and
 moves the part along the belt direction b past the plan's beams, sampled by scans at
 ``scan_rate``: one vertical ray per beam per scan, every scan of a batch of trials in
-``rayTestBatch`` calls of at most :data:`sim.scene.MAX_RAYS_PER_BATCH` rays. As in
-:mod:`sim.beams`, the part stays at its nominal pose and each ray is moved by the
+``rayTestBatch`` calls of at most :data:`sim.physics.scene.MAX_RAYS_PER_BATCH` rays. As in
+:mod:`sim.physics.beams`, the part stays at its nominal pose and each ray is moved by the
 inverse pose (a rigid motion keeps what a ray hits).
 
 Timing, as :mod:`planner.conveyor.beams` states it: scan j is triggered at
@@ -27,16 +27,16 @@ a reading crossing its edge at ``|n . l|`` moves along the beam by that over ``|
 so the slack is divided by the smallest ``|n . l|`` of the plan's readings.
 A trial whose beams do not report the plan's crossings, or whose readings no pose
 explains, counts as a violation too. A ``bias`` is added to every reading after the
-scans (a fault injected on purpose, as ``--bias`` in :class:`sim.beams.NoiseModel`), so
+scans (a fault injected on purpose, as ``--bias`` in :class:`sim.physics.beams.NoiseModel`), so
 that one can see the verdict fail.
 
-The campaign runs it as its other worlds (:func:`sim.campaign.run_campaign`): a
+The campaign runs it as its other worlds (:func:`sim.campaigns.campaign.run_campaign`): a
 :class:`ConveyorWorld` is the plan as the campaign sees it (its JSON, its bound, its
 verdict per row, its summary keys) and a :class:`ConveyorRunner` its trial function,
 one per worker. Trial i draws its true pose, then its scan phase, then its jitter from
 its own stream (child i of ``SeedSequence(seed)``), so its row does not depend on the
 workers, the executor or the chunks. Its row has the campaign's columns
-(:func:`sim.rows.trial_fields` of its kind's pose space, the planar one): ``gamma`` is
+(:func:`sim.campaigns.rows.trial_fields` of its kind's pose space, the planar one): ``gamma`` is
 Gamma of the readings at ``eps_used``,
 ``gamma_certified`` the bound, ``model_gap`` the largest |reading - exact reading|,
 ``outside_noise`` a reading error above ``eps_used``, ``missing`` every reading of a
@@ -76,11 +76,11 @@ from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
 from planner.kinds import CONVEYOR
 from planner.raycast import sample_ball
-from sim.beams import NoiseModel
+from sim.campaigns.rows import TrialBlock, trial_fields, uniform_poses
+from sim.campaigns.seeding import spawned_generators
 from sim.errors import SimError
-from sim.rows import TrialBlock, trial_fields, uniform_poses
-from sim.scene import Scene, prism_mesh
-from sim.seeding import spawned_generators
+from sim.physics.beams import NoiseModel
+from sim.physics.scene import Scene, prism_mesh
 
 __all__ = [
     "ConveyorValidation",
@@ -330,7 +330,7 @@ def scan_readings(
 
 
 class ConveyorWorld:
-    """A conveyor plan as :func:`sim.campaign.run_campaign` runs it: a campaign's world.
+    """A conveyor plan as :func:`sim.campaigns.campaign.run_campaign` runs it: a campaign's world.
 
     What the campaign asks of a plan, for a conveyor: its JSON (``plan.json``, and
     what each worker rebuilds it from), its readings and pose, the bound each trial is
@@ -473,7 +473,7 @@ class ConveyorWorld:
 
         Examples
         --------
-        >>> from sim.trial import CSV_FIELDS
+        >>> from sim.campaigns.trial import CSV_FIELDS
         >>> cols = {k: np.zeros(3) for k in CSV_FIELDS}
         >>> cols.update(error=[0.5, 0.5, 2.0], gamma=[1.0] * 3, gamma_certified=[1.1] * 3)
         >>> cols.update(consistent=[True, False, True])

@@ -1,4 +1,4 @@
-"""Line probes of a spatial plan read in a :class:`sim.mesh_scene.MeshScene`.
+"""Line probes of a spatial plan read in a :class:`sim.physics.mesh_scene.MeshScene`.
 
 A spatial probe is a start point and a unit direction; its reading is the distance the
 beam travels until it first meets the part, a single ray test (the ``swept`` mode of the
@@ -17,7 +17,7 @@ first hits, so the readings are those of the part moved instead.
 Examples
 --------
 >>> from planner.spatial.mesh import Mesh
->>> from sim.mesh_scene import MeshScene
+>>> from sim.physics.mesh_scene import MeshScene
 >>> mesh = Mesh.builtin("tetrahedron")
 >>> c = mesh.centroid
 >>> b = SpatialBeams([c + [0.0, 0.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from sim.defaults import beam_travel
 from sim.errors import SimError
-from sim.raycast_pybullet import BulletCaster
+from sim.physics.raycast import BulletCaster
 
 __all__ = ["SpatialBeams", "SPATIAL_MODES"]
 
@@ -59,7 +59,7 @@ class SpatialBeams:
     >>> import numpy as np
     >>> from planner.spatial.mesh import Mesh
     >>> from planner.spatial.strategy import plan_mesh
-    >>> from sim.mesh_scene import MeshScene
+    >>> from sim.physics.mesh_scene import MeshScene
     >>> strategy = plan_mesh(Mesh.builtin("tetrahedron"), method="greedy")
     >>> beams = SpatialBeams.of(strategy)
     >>> predicted = [p.nominal_reading for p in strategy.probes]
@@ -144,7 +144,7 @@ class SpatialBeams:
         Examples
         --------
         >>> from planner.spatial.mesh import Mesh
-        >>> from sim.mesh_scene import MeshScene
+        >>> from sim.physics.mesh_scene import MeshScene
         >>> beam = SpatialBeams([[5.0, 5.0, -50.0]], [[0.0, 0.0, 1.0]], 100.0)
         >>> with MeshScene(Mesh.builtin("tetrahedron")) as scene:
         ...     r = beam.read_many(scene, [[0.0] * 6, [0, 0, 1.0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0]])

@@ -2,7 +2,7 @@
 
 Trial i draws from child i of ``np.random.SeedSequence(seed)``, so results do not depend
 on the number of workers, the executor or how trials are chunked. Rows are appended to
-``trials.csv`` in trial order as chunks finish (:mod:`sim.records`); a campaign
+``trials.csv`` in trial order as chunks finish (:mod:`sim.campaigns.records`); a campaign
 interrupted and started again with the same arguments runs only the trials missing on
 disk (a row torn by the interruption included) and ends with the same results as an
 uninterrupted one. A directory holding trials of another plan or other settings is
@@ -11,13 +11,14 @@ refused.
 The summary covers exactly the trials asked for, ``0 .. trials - 1``: rows that a
 longer earlier run left beyond them stay in ``trials.csv`` but are not counted.
 
-The pieces: :mod:`sim.executors` (where trials run), :mod:`sim.records` (the CSV),
-:mod:`sim.summary` (the summary), :mod:`sim.plots` (the figures).
+The pieces: :mod:`sim.campaigns.executors` (where trials run),
+:mod:`sim.campaigns.records` (the CSV), :mod:`sim.campaigns.summary` (the summary),
+:mod:`sim.campaigns.plots` (the figures).
 
 A campaign runs probe plans (planar and spatial) and other worlds through the same
-pieces: a conveyor layout is a :class:`sim.conveyor.ConveyorWorld`, whose trial
-function is :class:`sim.conveyor.ConveyorRunner` and whose verdict on a row
-(:meth:`~sim.conveyor.ConveyorWorld.trial_flags`) is what resumed rows are held to.
+pieces: a conveyor layout is a :class:`sim.physics.conveyor.ConveyorWorld`, whose trial
+function is :class:`sim.physics.conveyor.ConveyorRunner` and whose verdict on a row
+(:meth:`~sim.physics.conveyor.ConveyorWorld.trial_flags`) is what resumed rows are held to.
 """
 
 from __future__ import annotations
@@ -34,15 +35,21 @@ from tqdm import tqdm
 
 from planner.estimation.estimate import ESTIMATORS
 from planner.planar.strategy import Strategy
-from sim.beams import MODES, NoiseModel
+from sim.campaigns.executors import DASK_BATCHES_PER_TASK, WorkerInit, open_executor
+from sim.campaigns.plots import plot_campaign
+from sim.campaigns.records import (
+    TrialLog,
+    campaign_settings,
+    check_resume,
+    read_trials,
+    write_atomic,
+)
+from sim.campaigns.rows import trial_fields
+from sim.campaigns.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
-from sim.executors import DASK_BATCHES_PER_TASK, WorkerInit, open_executor
-from sim.plots import plot_campaign
-from sim.records import TrialLog, campaign_settings, check_resume, read_trials, write_atomic
-from sim.rows import trial_fields
-from sim.scene import MAX_RAYS_PER_BATCH
-from sim.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
+from sim.physics.beams import MODES, NoiseModel
+from sim.physics.scene import MAX_RAYS_PER_BATCH
 from sim.worlds import world_for
 
 __all__ = [
@@ -101,7 +108,7 @@ def chunk_size(
     long one's do. Several workers get at least a few chunks each, for balance, in a
     multiple of the workers, so none waits on the others' last chunk; but no chunk is
     cut below :data:`MIN_CHUNK` trials unless a worker would then sit idle. Dask tasks
-    take several batches (:data:`sim.executors.DASK_BATCHES_PER_TASK`): each costs its
+    take several batches (:data:`sim.campaigns.executors.DASK_BATCHES_PER_TASK`): each costs its
     client and scheduler milliseconds of CPU that two workers on two cores would
     otherwise have.
 
@@ -181,7 +188,7 @@ def run_campaign(
         ``poses`` (what it runs), ``rays_per_trial`` (what sizes chunks),
         ``trial_flags(block)`` (its verdict on a row, which resumed rows are held to),
         ``summary_extras(acc, noise)`` and ``runner(noise, estimator)``
-        (:class:`sim.conveyor.ConveyorWorld`).
+        (:class:`sim.physics.conveyor.ConveyorWorld`).
     trials : int
     out_dir : str or Path
     seed : int
@@ -202,7 +209,7 @@ def run_campaign(
     address : str, optional
         A Dask scheduler address; without it the Dask executor starts a LocalCluster.
     pose : {"uniform", "settle"}
-        How true poses are drawn (see :class:`sim.trial.TrialRunner`).
+        How true poses are drawn (see :class:`sim.campaigns.trial.TrialRunner`).
 
     Returns
     -------

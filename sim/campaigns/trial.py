@@ -13,10 +13,10 @@ trial for a number that differs from the nominal one only at first order in the 
 
 Every kind of plan runs through the same runner: what differs is the plan's world
 (:func:`sim.worlds.world_for`: its scene, beams, reading model and settler) and its
-pose space (the kind's coordinates: the pose columns of its rows, :mod:`sim.rows`, and
+pose space (the kind's coordinates: the pose columns of its rows, :mod:`sim.campaigns.rows`, and
 the weights of the metric). A spatial plan
 (:class:`planner.spatial.strategy.SpatialStrategy`) runs in a
-:class:`sim.mesh_scene.MeshScene` with 6-D poses ``(x, y, z, rx, ry, rz)`` (rotation
+:class:`sim.physics.mesh_scene.MeshScene` with 6-D poses ``(x, y, z, rx, ry, rz)`` (rotation
 vectors in radians about the volume centroid, weighted by R in the metric).
 
 Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
@@ -28,7 +28,7 @@ Examples
 --------
 >>> import numpy as np
 >>> from planner import Part, plan
->>> from sim.beams import NoiseModel
+>>> from sim.physics.beams import NoiseModel
 >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
 >>> runner = TrialRunner(s, NoiseModel(s.eps))
 >>> rngs = [np.random.default_rng(np.random.SeedSequence(0, spawn_key=(i,))) for i in range(3)]
@@ -49,10 +49,7 @@ from planner.core.displacement import gamma, norm_values
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
-from sim.beams import MODES, NoiseModel
-from sim.defaults import POSE_MODES
-from sim.errors import SimError
-from sim.rows import (
+from sim.campaigns.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
     INT_FIELDS,
@@ -64,7 +61,10 @@ from sim.rows import (
     trial_fields,
     uniform_poses,
 )
-from sim.subsets import PerSubset, distinct_sets
+from sim.campaigns.subsets import PerSubset, distinct_sets
+from sim.defaults import POSE_MODES
+from sim.errors import SimError
+from sim.physics.beams import MODES, NoiseModel
 from sim.worlds import world_for
 
 __all__ = [
@@ -209,7 +209,7 @@ class TrialRunner:
         reading model (no scene; the baseline the simulation is checked against).
     pose : {"uniform", "settle"}
         True poses uniform in the sigma-ball, or dropped by a feeder and settled by
-        pybullet (:mod:`sim.settle`), redrawn until inside the ball.
+        pybullet (:mod:`sim.physics.settle`), redrawn until inside the ball.
 
     Raises
     ------

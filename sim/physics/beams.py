@@ -39,8 +39,8 @@ import numpy as np
 
 from sim.defaults import beam_travel
 from sim.errors import SimError
-from sim.raycast_pybullet import BulletCaster
-from sim.scene import MAX_RAYS_PER_BATCH, Scene
+from sim.physics.raycast import BulletCaster
+from sim.physics.scene import MAX_RAYS_PER_BATCH, Scene
 
 __all__ = ["Beams", "NoiseModel", "NOISE_KINDS", "MODES"]
 

@@ -31,12 +31,12 @@ import yaml
 
 from planner.planar.part import Part
 from planner.planar.strategy import plan
-from sim.beams import MODES, NOISE_KINDS, NoiseModel
-from sim.campaign import run_campaign
+from sim.campaigns.campaign import run_campaign
+from sim.campaigns.plots import plot_grid as _plot_grid
+from sim.campaigns.records import read_block
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
-from sim.plots import plot_grid as _plot_grid
-from sim.records import read_block
+from sim.physics.beams import MODES, NOISE_KINDS, NoiseModel
 
 __all__ = ["load_config", "run_grid", "plot_grid", "DEFAULTS"]
 

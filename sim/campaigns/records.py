@@ -12,7 +12,7 @@ Examples
 --------
 >>> import tempfile
 >>> from pathlib import Path
->>> from sim.trial import TrialBlock
+>>> from sim.campaigns.trial import TrialBlock
 >>> path = Path(tempfile.mkdtemp()) / "trials.csv"
 >>> with TrialLog(path, trials=3) as log:
 ...     log.todo().tolist()
@@ -39,8 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.core.pose import PLANAR_POSE, PoseSpace
-from sim.errors import SimError
-from sim.rows import (
+from sim.campaigns.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
     INT_FIELDS,
@@ -49,6 +48,7 @@ from sim.rows import (
     derived_flags,
     trial_fields,
 )
+from sim.errors import SimError
 from sim.worlds import world_for
 
 __all__ = [
@@ -99,7 +99,7 @@ _FSYNC_INTERVAL_S = 10.0
 class Chunk:
     """A chunk of finished trials: its columns and the same rows as ``trials.csv`` text.
 
-    What a worker sends back (:func:`sim.executors.run_chunk`): the parent appends
+    What a worker sends back (:func:`sim.campaigns.executors.run_chunk`): the parent appends
     ``text`` to the file and counts ``block`` into the summary, formatting nothing.
 
     Examples
@@ -206,7 +206,7 @@ def _complete_size(f) -> int:
 
 def _disagreement(block: TrialBlock, flags: Callable = derived_flags) -> tuple[int, str] | None:
     """The first row whose ``violation`` or ``ratio`` is not what its own error, gamma
-    and gamma_certified give (``flags``: :func:`sim.trial.derived_flags`, or a world's
+    and gamma_certified give (``flags``: :func:`sim.campaigns.trial.derived_flags`, or a world's
     own verdict), and what disagrees."""
     ratio, violation = flags(block)
     # Exact in practice (floats are written by repr and read back bit for bit); the
@@ -340,7 +340,7 @@ class TrialRows(Sequence):
     """Trials as a read-only sequence of ``{column: value}`` dicts.
 
     A list of dicts costs about a kilobyte per trial. These rows are either a
-    :class:`sim.trial.TrialBlock` in memory (16 numbers a trial) or a ``trials.csv``
+    :class:`sim.campaigns.trial.TrialBlock` in memory (16 numbers a trial) or a ``trials.csv``
     read on use: :meth:`blocks` and iteration stream it in blocks of a few thousand
     rows (memory flat in the trial count); ``len`` and indexing load it once, as
     columns. A dict is built when a row is asked for, and the rows compare equal to a
@@ -356,7 +356,7 @@ class TrialRows(Sequence):
     Examples
     --------
     >>> import numpy as np
-    >>> from sim.trial import CSV_FIELDS, TrialBlock
+    >>> from sim.campaigns.trial import CSV_FIELDS, TrialBlock
     >>> rows = TrialRows(TrialBlock({k: np.arange(2) for k in CSV_FIELDS}))
     >>> len(rows), rows[1]["trial"], rows[-1]["consistent"], [r["error"] for r in rows]
     (2, 1, True, [0.0, 1.0])
@@ -425,15 +425,15 @@ class TrialLog:
     path : Path
     trials : int
     fields : list of str
-        The columns (:func:`sim.rows.trial_fields` of the plan's pose space; by default
-        the planar ones, :data:`sim.rows.CSV_FIELDS`); a file with
+        The columns (:func:`sim.campaigns.rows.trial_fields` of the plan's pose space; by default
+        the planar ones, :data:`sim.campaigns.rows.CSV_FIELDS`); a file with
         other columns is refused.
     on_scan : callable, optional
         Takes each block of rows found on disk; :attr:`scanned` is then empty.
     flags : callable, optional
         The ``ratio`` and ``violation`` a block's numbers imply, which the rows on disk
-        are held to: :func:`sim.trial.derived_flags`, or a world's verdict (a conveyor's
-        counts an inconsistent trial too: :meth:`sim.conveyor.ConveyorWorld.trial_flags`).
+        are held to: :func:`sim.campaigns.trial.derived_flags`, or a world's verdict (a conveyor's
+        counts an inconsistent trial too: :meth:`sim.physics.conveyor.ConveyorWorld.trial_flags`).
 
     Raises
     ------
@@ -588,7 +588,7 @@ def campaign_settings(strategy, noise, seed: int, mode: str, estimator: str, pos
     Examples
     --------
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
+    >>> from sim.physics.beams import NoiseModel
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> c = campaign_settings(s, NoiseModel(s.eps), 0, "swept", "consistent", "uniform")
     >>> sorted(c), c["noise"]["kind"], c["noise"]["eps"] == s.eps
@@ -649,8 +649,8 @@ def check_resume(out: Path, strategy, settings: dict) -> None:
 
     >>> import tempfile
     >>> from planner import Part, plan
-    >>> from sim.beams import NoiseModel
-    >>> from sim.campaign import run_campaign
+    >>> from sim.physics.beams import NoiseModel
+    >>> from sim.campaigns.campaign import run_campaign
     >>> s = plan(Part.resolve("triangle"), 0.3, 0.025)
     >>> out = Path(tempfile.mkdtemp())
     >>> _ = run_campaign(s, 3, out, seed=0, progress=False)

@@ -1,6 +1,6 @@
 """True poses from physics: the part dropped onto the table by a feeder and let settle.
 
-The beams need the exact concave mesh of :class:`sim.scene.Scene`, but a static mesh
+The beams need the exact concave mesh of :class:`sim.physics.scene.Scene`, but a static mesh
 cannot move; dynamics need convex pieces. So a second, dynamic world holds a convex
 decomposition of the same prism (triangles of the outline merged while they stay
 convex, Hertel-Mehlhorn), is dropped from a feeder height with a random horizontal push
@@ -24,7 +24,7 @@ import shapely
 from planner.core.displacement import norm_values
 from planner.planar.part import Part
 from sim.defaults import gravity
-from sim.scene import _quiet_stdout, import_pybullet
+from sim.physics.scene import _quiet_stdout, import_pybullet
 
 __all__ = ["convex_pieces", "Settler"]
 
