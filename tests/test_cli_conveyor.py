@@ -36,6 +36,14 @@ def test_validate_a_saved_conveyor_plan(tmp_path, capsys):
     assert main(["plan", "t-slot", *BELT, "--json", str(plan)]) == 0
     argv = ["validate", "t-slot", "--conveyor", "20", "--plan", str(plan), "--trials", "200"]
     assert main([*argv, "--out", str(tmp_path / "v")]) == 0
+    # The campaign ran the saved layout, not a fresh plan, and checked every trial.
+    saved, used = (json.loads(f.read_text()) for f in (plan, tmp_path / "v" / "plan.json"))
+    assert used["beams"] == saved["beams"] and used["probes"] == saved["probes"]
+    summary = json.loads((tmp_path / "v" / "summary.json").read_text())
+    assert summary["schema"] == "probe-validate/1" and summary["trials"] == 200
+    assert summary["violations"] == 0 and summary["certified"]
+    rows = (tmp_path / "v" / "trials.csv").read_text().splitlines()
+    assert len(rows) == 201 and rows[0].startswith("trial,")
 
 
 def test_compare_puts_the_plan_beside_uniform_skew_and_random(capsys):

@@ -22,9 +22,28 @@ def test_plan_a_builtin_mesh_writes_a_dim_3_plan(tmp_path, capsys):
 
 def test_plan_a_mesh_file_in_other_units(tmp_path, capsys):
     stl = tmp_path / "block.stl"
-    Mesh.builtin("block-pocket").trimesh.export(stl)
-    assert main(["plan", str(stl), "--units", "mm", "--sigma", "0.02in", "--method", "bg"]) == 0
-    assert "probes" in capsys.readouterr().out
+    block = Mesh.builtin("block-pocket")
+    block.trimesh.export(stl)
+    argv = ["plan", str(stl), "--units", "mm", "--sigma", "0.02in", "--method", "bg"]
+    assert main([*argv, "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["part"]["units"] == "mm" and data["sigma"] == pytest.approx(0.508)
+    # The same block drawn in inches: its numbers are read as inches and the millimetre
+    # defaults converted into them. (Which probes it takes still depends on the unit a
+    # mesh is drawn in, by about 1% in Gamma here: the open unit-invariance issue.)
+    inches = tmp_path / "block_in.stl"
+    scaled = block.trimesh.copy()
+    scaled.apply_scale(1 / 25.4)
+    scaled.export(inches)
+    argv = ["plan", str(inches), "--units", "in", "--sigma", "0.508mm", "--method", "bg"]
+    assert main([*argv, "--json", "-"]) == 0
+    d_in = json.loads(capsys.readouterr().out)
+    assert d_in["part"]["units"] == "in" and d_in["sigma"] == pytest.approx(0.02)
+    assert d_in["eps"] == pytest.approx(0.025 / 25.4)
+    radius_mm = max(np.linalg.norm(np.array(p["start"])) for p in data["probes"])
+    radius_in = max(np.linalg.norm(np.array(p["start"])) for p in d_in["probes"])
+    assert radius_in == pytest.approx(radius_mm / 25.4, rel=0.05)  # starts in inches
+    assert 0 < d_in["gamma"] < d_in["sigma"] and d_in["certified"]
 
 
 def test_bad_mesh_input_is_one_line_exit_2(tmp_path, capsys):
