@@ -18,12 +18,13 @@ from pathlib import Path
 import pybullet_data
 
 from planner.errors import PartError, PlanError
+from planner.kinds import load_plan
 from planner.planar.part import Part
 from planner.planar.plot import plot_candidates
 from planner.planar.plot_polytope import plot_polytope
 from planner.planar.plot_regions import plot_edge_regions, plot_translation_regions
 from planner.planar.probes import candidates
-from planner.planar.strategy import load_plan, plan
+from planner.planar.strategy import plan
 
 ROOT = Path(__file__).resolve().parents[1]
 CARRIER = Path(pybullet_data.getDataPath()) / "differential" / "diff_carrier.stl"

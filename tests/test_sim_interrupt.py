@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from planner import Part, plan
-from planner.planar.strategy import load_plan
+from planner.kinds import load_plan
 from sim.campaigns.campaign import CHUNK_SECONDS, chunk_size, run_campaign, trial_cost
 
 ROOT = Path(__file__).resolve().parent.parent

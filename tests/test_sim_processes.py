@@ -90,7 +90,7 @@ def test_workers_end_when_the_campaign_is_killed(tmp_path, executor):
 
 
 def test_a_killed_validate_resumes_to_the_uninterrupted_results(tmp_path):
-    from planner.planar.strategy import load_plan
+    from planner.kinds import load_plan
     from sim.campaigns.campaign import run_campaign
 
     trials = 10_000  # four chunks of the star's 5 probes: the kill lands between them

@@ -295,7 +295,8 @@ def test_plot_writes_a_png_with_every_beam(tmp_path):
 # -- one Strategy family: load_plan, dofs ------------------------------------------------
 def test_load_plan_dispatches_on_dim(tmp_path):
     from planner import Part, plan
-    from planner.planar.strategy import Strategy, load_plan
+    from planner.kinds import load_plan
+    from planner.planar.strategy import Strategy
 
     s3 = plan_mesh(Mesh.builtin("tetrahedron"), sigma=0.5, eps=EPS, method="greedy")
     s2 = plan(Part.builtin("rectangle"), sigma=0.5, eps=EPS, method="greedy")

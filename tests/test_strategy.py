@@ -159,7 +159,7 @@ def test_reads_probe_plan_1(tmp_path):
 
 
 def test_load_plan_reads_planar_files_and_the_witness_follows_the_dofs(tmp_path):
-    from planner.planar.strategy import load_plan
+    from planner.kinds import load_plan
 
     s = plan(Part.builtin("l-bracket"), sigma=0.3, eps=0.025, dofs="xy", method="exact")
     path = tmp_path / "p.json"

@@ -46,13 +46,11 @@ from planner.plans.schema import (
     finish_gamma,
     malformed_fields,
     parse_plan_text,
-    read_plan_file,
 )
 
 __all__ = [
     "Strategy",
     "plan",
-    "load_plan",
     "parse_dofs",
     "DOF_NAMES",
     "SCHEMA",
@@ -152,7 +150,10 @@ class Strategy(PlanBase):
         """
         data = parse_plan_text(data)
         if data.get("dim", 2) != 2:
-            raise PlanError(f"plan: a dim-{data.get('dim')} plan is not planar (use load_plan)")
+            dim = data.get("dim")
+            raise PlanError(
+                f"plan: a dim-{dim} plan is not planar (planner.kinds.load_plan reads it)"
+            )
         if data.get("schema") not in READABLE_SCHEMAS:
             raise PlanError(f"plan: expected schema {' or '.join(map(repr, READABLE_SCHEMAS))}")
         if not isinstance(data.get("part"), dict):
@@ -213,62 +214,6 @@ class Strategy(PlanBase):
         from planner.planar.plot import plot_strategy
 
         return plot_strategy(self, path, ax)
-
-
-def load_plan(source: str | Path | dict):
-    """Read any plan: a :class:`Strategy` or a spatial one, by the file's ``"dim"``.
-
-    Parameters
-    ----------
-    source : str, Path or dict
-        A path to a plan file, the JSON text itself (anything starting with ``{``), or
-        the parsed object. ``"dim": 3`` gives a
-        :class:`planner.spatial.strategy.SpatialStrategy`; no ``dim`` (every planar file,
-        ``probe-plan/1`` included) or ``"dim": 2`` a :class:`Strategy`.
-
-    Raises
-    ------
-    PlanError
-        One line: the file cannot be read, is not a plan, or does not check.
-
-    Examples
-    --------
-    >>> from planner import Part
-    >>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
-    >>> type(load_plan(s.to_json())).__name__, load_plan(s.to_dict()).count
-    ('Strategy', 4)
-    >>> load_plan('{"schema": "probe-plan/2", "dim": 4}')
-    Traceback (most recent call last):
-    ...
-    planner.errors.PlanError: plan: dim must be 2 (planar) or 3 (spatial), got 4
-    """
-    where = None
-    if isinstance(source, Path) or (
-        isinstance(source, str) and not source.lstrip().startswith("{")
-    ):
-        where = str(source)
-        source = read_plan_file(source)
-    try:
-        data = parse_plan_text(source)
-        if data.get("schema") == "probe-plan-conveyor/1":
-            belt = (data.get("conveyor") or {}).get("direction_deg")
-            angle = f" {belt:g}" if isinstance(belt, int | float) else " DEG"
-            raise PlanError(
-                f"plan: a conveyor layout (schema probe-plan-conveyor/1): read it with "
-                f"planner.conveyor.io, or give --conveyor{angle} on the command line"
-            )
-        dim = data.get("dim", 2)
-        if isinstance(dim, bool) or dim not in (2, 3):
-            raise PlanError(f"plan: dim must be 2 (planar) or 3 (spatial), got {dim!r}")
-        if dim == 3:
-            from planner.spatial.strategy import SpatialStrategy  # it imports this module
-
-            return SpatialStrategy.from_json(data)
-        return Strategy.from_json(data)
-    except PlanError as exc:
-        if where is None:
-            raise
-        raise PlanError(f"{where}: {exc}") from None
 
 
 def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
