@@ -137,9 +137,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         try:
             args = parse_args(sys.argv[1:] if argv is None else argv)
-            from probe_cli.output import check_outputs_spare_inputs  # imports the planner
+            from probe_cli.output import (  # imports the planner
+                check_output_paths,
+                check_outputs_spare_inputs,
+            )
 
             check_outputs_spare_inputs(args)  # never write over the part or plan read
+            check_output_paths(args)  # every output writable before any work
             raise_if_interrupted()
             return int(args.func(args) or 0)
         except BrokenPipeError:

@@ -18,6 +18,7 @@ __all__ = [
     "plan_notes",
     "note_lines",
     "check_outputs_spare_inputs",
+    "check_output_paths",
 ]
 
 
@@ -94,6 +95,59 @@ def write_text(text: str, dest: str | None) -> None:
 #: Options naming a file a command writes, and those naming a file it reads.
 _OUTPUTS = ("json", "dxf", "plot")
 _INPUTS = ("part", "plan")
+
+
+def check_output_paths(args) -> None:
+    """Check every output path before any work, and name the file a plot really gets.
+
+    A missing folder was reported only after the whole plan had run, a directory given
+    as ``--plot`` was written beside it as ``DIR.png``, and ``--plot noext`` wrote
+    ``noext.png`` while saying ``noext`` (found by a new user's review). A plot path
+    without a suffix gets ``.png`` here, so what is said is what is written.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line; options it lacks are skipped. ``args.plot`` may be
+        rewritten to the file the plot will be.
+
+    Raises
+    ------
+    CliError
+        One line: the option names a directory, or a file in a folder that does not
+        exist; ``--out`` names a file.
+
+    Examples
+    --------
+    >>> import argparse, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> args = argparse.Namespace(plot=d + "/noext", json="-")
+    >>> check_output_paths(args)
+    >>> args.plot.endswith("/noext.png")
+    True
+    >>> check_output_paths(argparse.Namespace(plot=d))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --plot ... is a directory: give a file name
+    >>> check_output_paths(argparse.Namespace(json=d + "/no/such/p.json"))
+    Traceback (most recent call last):
+    ...
+    probe_cli.errors.CliError: --json .../no/such/p.json: there is no folder .../no/such
+    """
+    for option in _OUTPUTS:
+        dest = getattr(args, option, None)
+        if not isinstance(dest, str) or dest == "-":
+            continue
+        path = Path(dest)
+        if path.is_dir():
+            raise CliError(f"--{option} {dest} is a directory: give a file name")
+        if not path.parent.is_dir():
+            raise CliError(f"--{option} {dest}: there is no folder {path.parent}")
+        if option == "plot" and not path.suffix:
+            args.plot = str(path.with_suffix(".png"))  # what matplotlib writes
+    out = getattr(args, "out", None)
+    if isinstance(out, str) and Path(out).exists() and not Path(out).is_dir():
+        raise CliError(f"--out {out} is a file: give a folder for the run's files")
 
 
 def check_outputs_spare_inputs(args) -> None:

@@ -249,3 +249,22 @@ def test_a_conveyor_layout_given_to_plan_names_the_flag_that_reads_it(tmp_path, 
         f"probe: error: {stored}: a conveyor layout (schema probe-plan-conveyor/1): "
         "give --conveyor 30 to read it"
     ]
+
+
+def test_output_paths_are_checked_before_any_work_and_the_plot_path_said_is_written(
+    tmp_path, capsys
+):
+    assert main(["plan", "triangle", "--plot", str(tmp_path / "noext")]) == 0
+    assert f"plot written to {tmp_path / 'noext.png'}" in capsys.readouterr().out
+    assert (tmp_path / "noext.png").is_file() and not (tmp_path / "noext").exists()
+    for argv, says in (
+        (["--plot", str(tmp_path)], "is a directory: give a file name"),
+        (["--json", str(tmp_path / "no" / "p.json")], "there is no folder"),
+        (["--dxf", str(tmp_path / "no" / "p.dxf")], "there is no folder"),
+    ):
+        assert main(["plan", "random:3000:1", *argv]) == 2  # refused before planning
+        err = capsys.readouterr().err
+        assert says in err and err.count("\n") == 1, err
+    (tmp_path / "file").write_text("")
+    assert main(["validate", "triangle", "--trials", "3", "--out", str(tmp_path / "file")]) == 2
+    assert "is a file: give a folder" in capsys.readouterr().err
