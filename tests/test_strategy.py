@@ -232,3 +232,17 @@ def test_a_conveyor_layout_given_as_a_plan_says_what_it_is():
     assert "--" not in str(e.value)
     back = load_plan(conveyor_plan_to_json(layout))  # every kind by default
     assert isinstance(back, ConveyorPlan) and back.count == layout.count
+
+
+@pytest.mark.parametrize("kind", ["planar", "mesh", "conveyor"])
+def test_eps_not_below_sigma_is_refused_by_every_planner(kind):
+    # Readings known only within the prior's own spread cannot narrow the pose.
+    from planner import Mesh, plan_conveyor, plan_mesh
+
+    run = {
+        "planar": lambda: plan(Part.builtin("l-bracket"), sigma=0.2, eps=0.2),
+        "mesh": lambda: plan_mesh(Mesh.builtin("l-bracket"), sigma=0.2, eps=0.3),
+        "conveyor": lambda: plan_conveyor(Part.builtin("l-bracket"), 20.0, 0.2, eps=0.2),
+    }[kind]
+    with pytest.raises(PlanError, match=r"eps=0\.[23] mm is not below sigma=0\.2 mm"):
+        run()

@@ -60,7 +60,7 @@ from planner.defaults import DEFAULT_NORM, DEFAULT_TIME_LIMIT, DEFAULT_TOLERANCE
 from planner.errors import PartError, PlanError
 from planner.planar.part import Part
 from planner.plans.base import Plan
-from planner.plans.checks import resolvable_eps, resolvable_sigma
+from planner.plans.checks import informative_eps, resolvable_eps, resolvable_sigma
 
 __all__ = ["ConveyorPlan", "plan_conveyor", "layout_gamma", "SCHEMA"]
 
@@ -354,6 +354,7 @@ def plan_conveyor(
     # the hulls); below 1e-12 R: readings do not resolve it.
     eps = resolvable_eps(eps, part.radius, part.units)
     sigma = resolvable_sigma(sigma, part.radius, part.units)
+    eps = informative_eps(eps, sigma, part.units)
     if not (math.isfinite(min_spacing) and min_spacing >= 0):
         raise PlanError(f"min_spacing must be a non-negative length, got {min_spacing!r}")
     if method not in METHODS:

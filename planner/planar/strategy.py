@@ -39,7 +39,13 @@ from planner.planar.part import Part
 from planner.planar.probes import Probe, candidates, gradients
 from planner.planar.validity import invalid_probes
 from planner.plans.base import PlanBase
-from planner.plans.checks import check_targets, positive, resolvable_eps, resolvable_sigma
+from planner.plans.checks import (
+    check_targets,
+    informative_eps,
+    positive,
+    resolvable_eps,
+    resolvable_sigma,
+)
 from planner.plans.run import run_cover
 from planner.plans.schema import (
     common_fields,
@@ -399,6 +405,7 @@ def plan(
         raise PlanError("costs apply to the tolerance and target_gamma targets, not max_probes")
     eps = resolvable_eps(eps, part.radius, part.units)
     sigma = resolvable_sigma(sigma, part.radius, part.units)
+    eps = informative_eps(eps, sigma, part.units)
     dof_idx = parse_dofs(dofs)
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]

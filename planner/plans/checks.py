@@ -7,7 +7,14 @@ import math
 from planner.defaults import DEFAULT_TOLERANCE
 from planner.errors import PlanError
 
-__all__ = ["positive", "check_targets", "EPS_FLOOR", "resolvable_eps", "resolvable_sigma"]
+__all__ = [
+    "positive",
+    "check_targets",
+    "EPS_FLOOR",
+    "resolvable_eps",
+    "informative_eps",
+    "resolvable_sigma",
+]
 
 
 def positive(name: str, value) -> float:
@@ -138,6 +145,36 @@ def resolvable_eps(eps: float, radius: float, units: str = "") -> float:
             "readings that loose say nothing of the pose"
         )
     return _above_floor("eps", "readings", eps, radius, units)
+
+
+def informative_eps(eps: float, sigma: float, units: str = "") -> float:
+    """``eps`` back when it is below ``sigma``: readings that tell more than the prior.
+
+    A reading known only within the prior's own uncertainty cannot narrow the pose
+    (found by a new user's review: such plans ran and reported a Gamma above sigma).
+
+    Raises
+    ------
+    PlanError
+        ``eps`` not below ``sigma``.
+
+    Examples
+    --------
+    >>> informative_eps(0.025, 0.5)
+    0.025
+    >>> informative_eps(0.5, 0.5, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps=0.5 mm is not below sigma=0.5 mm: readings that loose \
+know less of the pose than the prior does
+    """
+    if not eps < sigma:
+        unit = f" {units}" if units else ""
+        raise PlanError(
+            f"eps={eps:g}{unit} is not below sigma={sigma:g}{unit}: readings that loose "
+            "know less of the pose than the prior does"
+        )
+    return eps
 
 
 def resolvable_sigma(sigma: float, radius: float, units: str = "") -> float:

@@ -47,7 +47,13 @@ from planner.defaults import (
 )
 from planner.errors import PlanError
 from planner.plans.base import PlanBase
-from planner.plans.checks import check_targets, positive, resolvable_eps, resolvable_sigma
+from planner.plans.checks import (
+    check_targets,
+    informative_eps,
+    positive,
+    resolvable_eps,
+    resolvable_sigma,
+)
 from planner.plans.run import run_cover
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
 from planner.spatial.dofs import (
@@ -282,6 +288,7 @@ def plan_mesh(
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
     eps = resolvable_eps(eps, part.radius, part.units)
     sigma = resolvable_sigma(sigma, part.radius, part.units)
+    eps = informative_eps(eps, sigma, part.units)
     time_limit = positive("time_limit", time_limit)
     norm = parse_norm(norm)
     targets = check_targets(tolerance, target_gamma, max_probes)
