@@ -206,9 +206,9 @@ def _pt(v) -> str:
 
 
 def _over(s: Strategy) -> str:
-    if len(s.dofs) == 3:
+    if len(s.dofs) == s.POSE.dim:  # every coordinate planned: nothing to say
         return ""
-    return " over " + ", ".join(("x", "y", "theta")[d] for d in s.dofs)
+    return " over " + ", ".join(s.DOF_NAMES[d] for d in s.dofs)
 
 
 def plan_notes(s) -> list[str]:

@@ -195,7 +195,7 @@ def table(s: SpatialStrategy) -> str:
     """
     u = s.part.units
     cert = f"{s.gamma_certified:.6g} {u}" if s.certified else "none"
-    over = "6-DOF" if len(s.dofs) == 6 else "over " + dof_spec(s.dofs)
+    over = f"{s.POSE.dim}-DOF" if len(s.dofs) == s.POSE.dim else "over " + dof_spec(s.dofs)
     rows = [
         ("part", f"{s.part.name} (R = {s.part.radius:.4g} {u})"),
         ("probes", f"{s.count} of {s.n_candidates} candidates"),

@@ -169,11 +169,12 @@ def test_no_bound_closes_when_gamma_nears_the_ball_and_no_sigma_is_suggested():
 
 def test_readings_no_sharper_than_the_ball_say_so_not_that_the_part_is_small():
     # Found by review: the triangle (R = 30.6 mm) at sigma 0.02, eps 0.025 was "too
-    # small"; Gamma 0.067 mm is above the ball's diameter 0.04, which bounds the error.
-    s = plan(Part.resolve("triangle"), sigma=0.02, eps=0.025)
+    # small"; Gamma 0.067 mm is above the ball's diameter, which bounds the error. (eps
+    # must now be below sigma: at 0.03 the diameter 0.06 is still below Gamma.)
+    s = plan(Part.resolve("triangle"), sigma=0.03, eps=0.025)
     assert s.gamma >= 2 * s.sigma and not s.certified
     note = s.certificate.note
-    assert "not below the ball diameter 2 sigma = 0.04 mm" in note and "small" not in note
+    assert "not below the ball diameter 2 sigma = 0.06 mm" in note and "small" not in note
 
 
 def test_lost_readings_certify_the_probes_left():

@@ -227,7 +227,7 @@ def uncertified_reason(strategy, sigma: float | None = None) -> str:
     >>> from planner import Part, plan
     >>> uncertified_reason(plan(Part.resolve("rectangle")))
     'the part is too small for it'
-    >>> uncertified_reason(plan(Part.resolve("triangle"), 0.02, 0.025))[:50]
+    >>> uncertified_reason(plan(Part.resolve("triangle"), 0.03, 0.025))[:50]
     'Gamma 0.0671 mm is not below the ball diameter 2 s'
     >>> t = np.linspace(0, np.pi, 33)
     >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
@@ -270,7 +270,7 @@ def _spatial_bound(s, sigma: float, until: float | None):
         for f in ("start", "direction", "contact", "normal")
     )
     drift = spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
-    if len(s.dofs) == 6:
+    if len(s.dofs) == s.POSE.dim:
         # The gradients re-derived from the contacts the drift was bounded at.
         G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)
     else:
@@ -280,7 +280,7 @@ def _spatial_bound(s, sigma: float, until: float | None):
 
 def _spatial_certified(s, g: float, how: str) -> str:
     units = s.part.units
-    if len(s.dofs) == 6:
+    if len(s.dofs) == s.POSE.dim:
         return (
             f"certified: pose error <= {g:.6g} {units} for the exact model over the "
             f"6-D sigma-ball ({g / s.gamma:.4f} Gamma)"

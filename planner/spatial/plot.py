@@ -106,8 +106,9 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
     ax.set_zlabel(f"z ({u})")
     cert = strategy.gamma_certified
     cert_text = f"{cert:.3g}" if np.isfinite(cert) else "none"
-    dofs = getattr(strategy, "dofs", tuple(range(6)))
-    over = "" if len(dofs) == 6 else " over " + ",".join(strategy.DOF_NAMES[d] for d in dofs)
+    dofs = strategy.dofs
+    names = ",".join(strategy.DOF_NAMES[d] for d in dofs)
+    over = "" if len(dofs) == strategy.POSE.dim else f" over {names}"
     ax.set_title(
         f"{mesh.name}: {strategy.count} probes, Gamma{over} {strategy.gamma:.3g} {u} "
         f"(all {strategy.gamma_all:.3g}), certified {cert_text}\n"
