@@ -87,4 +87,5 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(__all__)
+    # The module's own attributes too (__file__, loaded subpackages), and the lazy names.
+    return sorted(set(globals()) | set(__all__))

@@ -32,7 +32,6 @@ from planner.conveyor.compare import compare_conveyor, comparison_markdown
 from planner.conveyor.io import conveyor_plan_to_json, load_conveyor_plan
 from planner.conveyor.layout import check_grid
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
-from planner.conveyor.plot import plot_conveyor
 from planner.core.displacement import motion_bound, parse_norm
 from planner.kinds import SPATIAL
 from planner.planar.part import Part
@@ -266,6 +265,8 @@ def run_plan(args: argparse.Namespace) -> int:
     print(table(plan), file=out)
     write_text(conveyor_plan_to_json(plan), args.json)
     if args.plot:
+        from planner.conveyor.plot import plot_conveyor  # matplotlib: only when drawing
+
         plot_conveyor(plan, args.plot)
         print(f"plot written to {args.plot}", file=out)
     return 0

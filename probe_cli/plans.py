@@ -27,13 +27,16 @@ def read_probe_plan(path: str | Path):
     Traceback (most recent call last):
     ...
     probe_cli.errors.CliError: .../belt.json: a conveyor layout (schema probe-plan-conveyor/1): \
-give --conveyor 30 to read it
+only 'probe validate --conveyor 30 --plan .../belt.json' reads a stored layout
     """
     try:
         return load_plan(Path(path), kinds=(PLANAR, SPATIAL))
     except PlanKindError as exc:
         belt = exc.details.get("direction_deg")
         angle = f"{belt:g}" if isinstance(belt, int | float) else "DEG"
+        # Only validate reads a stored layout (plan and compare plan one afresh), so the
+        # advice names that command whichever one was run (found by review).
         raise CliError(
-            f"{path}: a conveyor layout (schema {exc.schema}): give --conveyor {angle} to read it"
+            f"{path}: a conveyor layout (schema {exc.schema}): only "
+            f"'probe validate --conveyor {angle} --plan {path}' reads a stored layout"
         ) from None

@@ -189,3 +189,32 @@ def test_a_curved_mesh_plans_patch_probes_that_pass_every_check_but_the_round_tr
 )
 def test_a_curved_mesh_plan_keeps_its_patch_probes_through_json(curved):
     check_json_round_trip(curved)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(
+    ("field", "value", "says"),
+    [
+        ("gamma_certified", 0.001, "claims gamma_certified 0.001"),
+        ("gamma_certified", -1.0, "claims gamma_certified -1.0"),
+        ("certified", False, "claims certified False"),
+        ("lower_bound", 200, "lower.bound 200 is not"),
+    ],
+)
+def test_a_forged_claim_in_the_file_is_refused(kind, field, value, says, request):
+    # Found by review: the loaders re-derive these, so nothing showed a forged file.
+    d = copy.deepcopy(request.getfixturevalue(kind).to_dict())
+    d[field] = value
+    # A loader that refuses the claim itself (the planar lower bound) fails the round trip.
+    check = "(check_stored_claims|check_json_round_trip)"
+    with pytest.raises(AssertionError, match=f"{check}: .*{says}"):
+        check_plan(d, samples=4)
+
+
+@pytest.mark.parametrize("kind", ["planar", "mesh", "conveyor"])
+@pytest.mark.parametrize(("field", "value"), [("sigma", math.inf), ("norm", "7")])
+def test_fields_no_check_can_read_fail_as_check_plan(kind, field, value, request):
+    d = copy.deepcopy(request.getfixturevalue(kind).to_dict())
+    d[field] = value
+    with pytest.raises(AssertionError, match="^check_plan: the plan's fields cannot be checked"):
+        check_plan(d, samples=4)

@@ -241,14 +241,18 @@ def test_an_output_that_is_the_input_file_is_refused_and_the_input_kept(tmp_path
 
 def test_a_conveyor_layout_given_to_plan_names_the_flag_that_reads_it(tmp_path, capsys):
     stored = tmp_path / "belt.json"
-    assert main(["plan", "rectangle", "--conveyor", "30", "--json", str(stored)]) == 0
+    belt = ["--conveyor", "30", "--speed", "200", "--scan-rate", "1000"]
+    assert main(["plan", "rectangle", *belt, "--json", str(stored)]) == 0
     capsys.readouterr()
     assert main(["plan", "--plan", str(stored)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
         f"probe: error: {stored}: a conveyor layout (schema probe-plan-conveyor/1): "
-        "give --conveyor 30 to read it"
+        f"only 'probe validate --conveyor 30 --plan {stored}' reads a stored layout"
     ]
+    # The advice works: validate reads the stored layout.
+    argv = ["validate", "--conveyor", "30", "--plan", str(stored), "--trials", "20"]
+    assert main([*argv, "--out", str(tmp_path / "v")]) == 0
 
 
 def test_output_paths_are_checked_before_any_work_and_the_plot_path_said_is_written(

@@ -174,11 +174,24 @@ def _import_graph(root: Path, packages=PACKAGES):
     return set(paths), edges
 
 
+def _is_type_checking(test) -> bool:
+    """``if TYPE_CHECKING:`` or ``if typing.TYPE_CHECKING:`` exactly (not its negation)."""
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
 def _imports(node, mod: str, is_pkg: bool, in_function: bool):
     """(imported name, inside a function) for every import statement below ``node``."""
     for child in ast.iter_child_nodes(node):
-        if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+        if isinstance(child, ast.If) and _is_type_checking(child.test):
+            # Only the body never runs; its else branch does (found by review).
+            for branch in child.orelse:
+                yield from _imports(ast.Module([branch], []), mod, is_pkg, in_function)
             continue
+        if isinstance(child, ast.Call) and _call_name(child) in _DYNAMIC_IMPORTS:
+            if child.args and isinstance(child.args[0], ast.Constant):
+                yield str(child.args[0].value), in_function  # importlib / __import__
         deeper = in_function or isinstance(
             child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)
         )
@@ -253,8 +266,22 @@ def test_the_graph_checks_can_fail(tmp_path):
         "def f():\n    from ..a import x\n    import matplotlib\n    return x\n"
     )
     (pkg / "c.py").write_text("import numpy\ndef g():\n    from fakepkg.sub import b\n")
+    # Cycles the review hid from an earlier version: importlib with a constant name,
+    # __import__, the else branch of TYPE_CHECKING, and its negation.
+    (pkg / "d.py").write_text(
+        "import importlib\ndef f():\n    importlib.import_module('fakepkg.e')\n"
+    )
+    (pkg / "e.py").write_text("def f():\n    __import__('fakepkg.d')\n")
+    (pkg / "g.py").write_text(
+        "import typing\nif typing.TYPE_CHECKING:\n    pass\nelse:\n    from fakepkg import h\n"
+    )
+    (pkg / "h.py").write_text("import typing\nif not typing.TYPE_CHECKING:\n    import fakepkg.g\n")
     modules, edges = _import_graph(tmp_path, ("fakepkg",))
-    assert _cycles(modules, edges) == [["fakepkg.a", "fakepkg.sub.b"]]
+    assert _cycles(modules, edges) == [
+        ["fakepkg.a", "fakepkg.sub.b"],
+        ["fakepkg.d", "fakepkg.e"],
+        ["fakepkg.g", "fakepkg.h"],
+    ]
     assert ("fakepkg.sub.b", "fakepkg.c", False) not in edges  # TYPE_CHECKING never runs
     assert ("fakepkg.sub.b", "matplotlib", True) in edges
     assert _heavy_modules(modules, edges) == set()  # matplotlib is imported only lazily

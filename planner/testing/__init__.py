@@ -21,6 +21,7 @@ from planner.testing.checks import (
     check_json_round_trip,
     check_plan,
     check_probes_valid,
+    check_stored_claims,
 )
 from planner.testing.oracles import (
     ball_extremes,
@@ -39,6 +40,7 @@ from planner.testing.plans import PlanView, load_any, plan_view
 __all__ = [
     "check_plan",
     "check_probes_valid",
+    "check_stored_claims",
     "check_contacts_and_gradients",
     "check_gamma_primal_dual",
     "check_json_round_trip",

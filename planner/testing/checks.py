@@ -51,6 +51,7 @@ __all__ = [
     "check_gamma_primal_dual",
     "check_json_round_trip",
     "check_drift_bound",
+    "check_stored_claims",
     "check_plan",
 ]
 
@@ -446,6 +447,58 @@ def check_json_round_trip(plan) -> None:
         raise AssertionError(f"{name}: Gamma {g0:.12g} came back as {g1:.12g}")
 
 
+def check_stored_claims(plan) -> None:
+    """What the plan file claims of itself agrees with what its probes give: the
+    certified bound and flag (re-derived by the kind's loader), Gamma_all no larger than
+    the probes' Gamma, and a lower bound no larger than the count.
+
+    A loader recomputes the certificate and so never shows a forged one; a file read by
+    anything else would (found by review: ``gamma_certified`` set to 0.001 passed).
+
+    Raises
+    ------
+    AssertionError
+        Naming the check and the claim that does not hold.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> d = plan(Part.builtin("rectangle"), 0.3, 0.025).to_dict()
+    >>> check_stored_claims(d)
+    >>> d["gamma_certified"] = 0.001
+    >>> check_stored_claims(d)
+    Traceback (most recent call last):
+    ...
+    AssertionError: check_stored_claims: the file claims gamma_certified 0.001, its probes give ...
+    """
+    name = "check_stored_claims"
+    v = plan_view(plan)
+    d = v.data
+    try:
+        obj = v.obj if v.obj is not None else load_any(d, v.kind)
+    except (PlanError, PartError) as exc:
+        raise AssertionError(f"{name}: the loader refuses the plan ({exc})") from None
+    derived = obj.gamma_certified
+    derived = math.inf if derived is None else float(derived)
+    claimed = d.get("gamma_certified")
+    claimed = math.inf if claimed is None else claimed
+    if not isinstance(claimed, int | float) or (
+        math.isinf(claimed) != math.isinf(derived)
+        or (math.isfinite(derived) and not abs(claimed - derived) <= 1e-9 * derived)
+    ):
+        raise AssertionError(
+            f"{name}: the file claims gamma_certified {claimed!r}, its probes give {derived:.12g}"
+        )
+    if "certified" in d and bool(d["certified"]) != math.isfinite(derived):
+        raise AssertionError(f"{name}: the file claims certified {d['certified']!r}")
+    g_all, g = d.get("gamma_all"), v.stored_gamma
+    if g_all is not None and not (isinstance(g_all, int | float) and g_all <= g * (1 + 1e-9)):
+        raise AssertionError(f"{name}: gamma_all {g_all!r} is above the probes' Gamma {g:.12g}")
+    bound, count = d.get("lower_bound"), len(d.get("beams") or v.probes)
+    if bound is not None and not (isinstance(bound, int | float) and 0 <= bound <= count):
+        raise AssertionError(f"{name}: lower bound {bound!r} is not within 0..{count}")
+
+
 def _drift_of(v: PlanView, obj):
     if v.kind != "conveyor":
         return obj.certificate.drift
@@ -516,7 +569,8 @@ def check_plan(plan, samples: int = SAMPLES, seed: int = 0) -> None:
 
     In order: :func:`check_probes_valid`, :func:`check_contacts_and_gradients`,
     :func:`check_gamma_primal_dual`, :func:`check_json_round_trip`,
-    :func:`check_drift_bound`.
+    :func:`check_stored_claims`, :func:`check_drift_bound`. A plan whose fields cannot
+    be read at all (a sigma of infinity, an unknown norm) fails as ``check_plan``.
 
     Parameters
     ----------
@@ -545,9 +599,18 @@ def check_plan(plan, samples: int = SAMPLES, seed: int = 0) -> None:
     ...
     AssertionError: check_probes_valid: probe 3 (edge ..., exit) misses the part at the nominal pose
     """
-    v = plan_view(plan)
-    check_probes_valid(v, samples, seed)
-    check_contacts_and_gradients(v)
-    check_gamma_primal_dual(v)
+    try:
+        v = plan_view(plan)
+        for field in ("sigma", "eps"):
+            value = getattr(v, field)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{field} must be a positive finite number, got {value!r}")
+        check_probes_valid(v, samples, seed)
+        check_contacts_and_gradients(v)
+        check_gamma_primal_dual(v)
+    except (PlanError, PartError, ValueError, OverflowError) as exc:
+        # Fields no check can read (found by review: sigma inf gave 'math domain error').
+        raise AssertionError(f"check_plan: the plan's fields cannot be checked ({exc})") from None
     check_json_round_trip(v)
+    check_stored_claims(v)
     check_drift_bound(v, samples, seed)
