@@ -494,9 +494,14 @@ def check_stored_claims(plan) -> None:
     g_all, g = d.get("gamma_all"), v.stored_gamma
     if g_all is not None and not (isinstance(g_all, int | float) and g_all <= g * (1 + 1e-9)):
         raise AssertionError(f"{name}: gamma_all {g_all!r} is above the probes' Gamma {g:.12g}")
-    bound, count = d.get("lower_bound"), len(d.get("beams") or v.probes)
-    if bound is not None and not (isinstance(bound, int | float) and 0 <= bound <= count):
-        raise AssertionError(f"{name}: lower bound {bound!r} is not within 0..{count}")
+    # A conveyor's bound is on the layout's cost (beams weighted by their costs, from an
+    # LP relaxation: a rounding above it is no claim); a probe plan's is on its count.
+    bound = d.get("lower_bound")
+    most = float(d["cost"]) if "cost" in d else float(len(v.probes))
+    if bound is not None and not (
+        isinstance(bound, int | float) and 0 <= bound <= most * (1 + 1e-6)
+    ):
+        raise AssertionError(f"{name}: lower bound {bound!r} is not within 0..{most:g}")
 
 
 def _drift_of(v: PlanView, obj):
