@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.conveyor.io import conveyor_plan_from_json
+from planner.core.pose import PoseSpace
+from planner.kinds import KINDS
 from planner.planar.features import feature_from_dict
 from planner.planar.part import Part
 from planner.planar.strategy import Strategy, parse_dofs
@@ -74,14 +76,19 @@ class PlanView:
     _cache: dict = field(default_factory=dict, repr=False)
 
     @property
+    def pose(self) -> PoseSpace:
+        """The pose space of the plan's kind."""
+        return next(k.pose for k in KINDS if k.name == self.kind)
+
+    @property
     def dim(self) -> int:
         """Pose dimension: 6 for meshes, 3 otherwise."""
-        return 6 if self.kind == "spatial" else 3
+        return self.pose.dim
 
     @property
     def rotations(self) -> tuple:
         """The rotation coordinates (weighted by R)."""
-        return (3, 4, 5) if self.kind == "spatial" else (2,)
+        return tuple(range(self.pose.dim))[self.pose.rotations]
 
     def vectors(self, key: str) -> np.ndarray:
         """Every probe's ``key`` (start, direction, contact, gradient) as rows."""
