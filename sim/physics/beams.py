@@ -385,31 +385,12 @@ class Beams:
         ...     [np.round(c, 9).tolist() for c in beams.read_crossings(scene)]
         [[10.0, 35.0], [30.0]]
         """
-        z = scene.thickness / 2.0
+        # The beams run in the plane at the prism's mid-height.
+        z = np.full(len(self), scene.thickness / 2.0)
+        starts = np.column_stack([self.starts, z])
+        dirs = np.column_stack([self.dirs, np.zeros(len(self))])
         step = 1e-7 * scene.part.radius  # past the wall just hit, far below any eps
-        out: list[list[float]] = [[] for _ in range(len(self))]
-        offset = np.zeros(len(self))
-        live = np.arange(len(self))
-        for _ in range(max_changes):
-            if not live.size:
-                break
-            left = self.travel[live] - offset[live]
-            froms = np.column_stack(
-                [self.starts[live] + self.dirs[live] * offset[live, None], np.full(live.size, z)]
-            )
-            tos = np.column_stack(
-                [
-                    self.starts[live] + self.dirs[live] * self.travel[live, None],
-                    np.full(live.size, z),
-                ]
-            )
-            dist = BulletCaster(scene).cast_segments(froms, tos, left).distance
-            hit = np.isfinite(dist) & (left > 0)
-            for j in np.flatnonzero(hit):
-                out[live[j]].append(offset[live[j]] + dist[j])
-            offset[live[hit]] += dist[hit] + step
-            live = live[hit]
-        return [np.array(v) for v in out]
+        return BulletCaster(scene).crossings(starts, dirs, self.travel, step, max_changes)
 
     def _broken(self, scene: Scene, pts: np.ndarray) -> np.ndarray:
         """Whether vertical beams at 2-D points ``pts`` are broken by the part."""

@@ -121,3 +121,40 @@ class BulletCaster:
         on = ids == self.body
         dist = np.where(on, frac * np.asarray(lengths, float), np.inf)
         return RayHits(dist, np.where(on, ids, -1))
+
+    def crossings(self, starts, dirs, travel, step: float, max_changes: int = 256):
+        """Every change of state along each beam: the distances of its walls, ascending.
+
+        Each beam ``start + t dir`` (n, 3), ``0 <= t <= travel``, is cast again from just
+        past (``step``) each wall it meets, until it meets none or ``max_changes`` is
+        reached (planar and spatial beams both walk their crossings this way).
+
+        Examples
+        --------
+        >>> from planner.spatial.mesh import Mesh
+        >>> from sim.physics.mesh_scene import MeshScene
+        >>> with MeshScene(Mesh.builtin("l-bracket")) as scene:
+        ...     walls = BulletCaster(scene).crossings([[-50.0, 5.0, 5.0]], [[1.0, 0, 0]],
+        ...                                           [200.0], 1e-6)
+        >>> [np.round(w, 6).tolist() for w in walls]
+        [[50.0, 90.0]]
+        """
+        starts = np.asarray(starts, float).reshape(-1, 3)
+        dirs = np.asarray(dirs, float).reshape(-1, 3)
+        travel = np.asarray(travel, float).ravel()
+        out: list[list[float]] = [[] for _ in range(len(starts))]
+        offset = np.zeros(len(starts))
+        live = np.arange(len(starts))
+        for _ in range(max_changes):
+            if not live.size:
+                break
+            left = travel[live] - offset[live]
+            froms = starts[live] + dirs[live] * offset[live, None]
+            tos = starts[live] + dirs[live] * travel[live, None]
+            dist = self.cast_segments(froms, tos, left).distance
+            hit = np.isfinite(dist) & (left > 0)
+            for j in np.flatnonzero(hit):
+                out[live[j]].append(offset[live[j]] + dist[j])
+            offset[live[hit]] += dist[hit] + step
+            live = live[hit]
+        return [np.array(v) for v in out]

@@ -169,19 +169,4 @@ class SpatialBeams:
             Per beam, the distances of its state changes from the start, ascending.
         """
         step = 1e-7 * scene.mesh.radius  # past the wall just hit, far below any eps
-        out: list[list[float]] = [[] for _ in range(len(self))]
-        offset = np.zeros(len(self))
-        live = np.arange(len(self))
-        for _ in range(max_changes):
-            if not live.size:
-                break
-            left = self.travel[live] - offset[live]
-            froms = self.starts[live] + self.dirs[live] * offset[live, None]
-            tos = self.starts[live] + self.dirs[live] * self.travel[live, None]
-            dist = BulletCaster(scene).cast_segments(froms, tos, left).distance
-            hit = np.isfinite(dist) & (left > 0)
-            for j in np.flatnonzero(hit):
-                out[live[j]].append(offset[live[j]] + dist[j])
-            offset[live[hit]] += dist[hit] + step
-            live = live[hit]
-        return [np.array(v) for v in out]
+        return BulletCaster(scene).crossings(self.starts, self.dirs, self.travel, step, max_changes)
