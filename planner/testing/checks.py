@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -74,32 +76,130 @@ def _int(p: dict, key: str, default: int = -1) -> int:
     return int(value) if isinstance(value, int | float) and not isinstance(value, bool) else -2
 
 
-def _target(v: PlanView, i: int) -> int:
-    """Probe i's own target: feature (planar), facet or patch (spatial), edge (conveyor)."""
-    p = v.probes[i]
-    if v.kind == "spatial":
-        patch = _int(p, "patch")
-        return patch if patch >= 0 else _int(p, "facet")
-    if v.kind == "conveyor":
-        return _int(p, "edge")
-    feature = _int(p, "feature")
+# Each kind's oracle: what a probe targets, how the exact geometry is cast at a pose, the
+# plan's own model, and the slides across a beam, behind one table (_ORACLES), as
+# trimesh keeps its ray intersectors behind one interface.
+def _planar_target(v: PlanView, i: int) -> int:
+    feature = _int(v.probes[i], "feature")
     if feature >= 0:
         return feature
-    edge = _int(p, "edge")
+    edge = _int(v.probes[i], "edge")
     return int(v.part.edge_feature[edge]) if 0 <= edge < v.part.n_edges else -2
 
 
-def _target_name(v: PlanView, i: int) -> str:
-    p = v.probes[i]
-    if v.kind == "spatial":
-        return f"patch {_target(v, i)}" if _int(p, "patch") >= 0 else f"facet {_target(v, i)}"
-    if v.kind == "conveyor":
-        return f"edge {_target(v, i)}, {p.get('kind')}"
+def _spatial_target(v: PlanView, i: int) -> int:
+    patch = _int(v.probes[i], "patch")
+    return patch if patch >= 0 else _int(v.probes[i], "facet")
+
+
+def _conveyor_target(v: PlanView, i: int) -> int:
+    return _int(v.probes[i], "edge")
+
+
+def _planar_name(v: PlanView, i: int) -> str:
     return f"feature {_target(v, i)}"
 
 
+def _spatial_name(v: PlanView, i: int) -> str:
+    return f"{'patch' if _int(v.probes[i], 'patch') >= 0 else 'facet'} {_target(v, i)}"
+
+
+def _conveyor_name(v: PlanView, i: int) -> str:
+    return f"edge {_target(v, i)}, {v.probes[i].get('kind')}"
+
+
+def _planar_cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
+    t, hit = feature_hits(v.part, v.unweighted(w), S, L)
+    return t, hit, np.array([hit[i] == _target(v, i) for i in range(len(S))])
+
+
+def _spatial_cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
+    t, face = first_hits(displaced_vertices(v.part, w), v.part.faces, S, L)
+    ok = np.zeros(len(S), bool)
+    hit = face.copy()
+    for i in range(len(S)):
+        if face[i] < 0:
+            continue
+        if _int(v.probes[i], "patch") >= 0:
+            hit[i] = v.part.patches.face_patch[face[i]]
+        else:
+            hit[i] = v.part.facets.face_facet[face[i]]
+        ok[i] = hit[i] == _target(v, i)
+    return t, hit, ok
+
+
+def _conveyor_cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
+    # The j-th crossing of the record's beam line with the moved polygon.
+    belt, _ = belt_axes(float(v.data["conveyor"]["direction_deg"]))
+    moved = v.part.transformed(v.unweighted(w))
+    k = len(S)
+    t, hit, ok = np.full(k, np.inf), np.full(k, -1), np.zeros(k, bool)
+    for i in range(k):
+        dist, edges, entry = beam_crossings(moved, S[i], L[i], belt)
+        j = v.beam_position(i)
+        if j < len(edges):
+            t[i], hit[i] = dist[j], edges[j]
+            is_entry = v.probes[i].get("kind") == "entry"
+            ok[i] = edges[j] == _target(v, i) and bool(entry[j]) == is_entry
+    return t, hit, ok
+
+
+def _planar_model(v: PlanView, S: np.ndarray, L: np.ndarray):
+    edges = np.array([_int(p, "edge") for p in v.probes])
+    if v.part.has_arcs:
+        feats = np.array([_target(v, i) for i in range(len(S))])
+        if any(v.part.boundary[f].kind == "arc" for f in feats):
+            return PlanModel(v.part, S, L, edges, feats)
+    return ReadingModel(v.part, S, L, edges)
+
+
+def _spatial_model(v: PlanView, S: np.ndarray, L: np.ndarray):
+    return MeshReadingModel(v.part, S, L, sigma=v.sigma, norm=v.norm)
+
+
+def _beam_model(v: PlanView, S: np.ndarray, L: np.ndarray):
+    return ReadingModel(v.part, S, L, np.array([_int(p, "edge") for p in v.probes]))
+
+
+def _across_plane(p: np.ndarray, beam: np.ndarray, R: float) -> list:
+    u = np.array([-beam[1], beam[0]])
+    return [[u[0], u[1], (u[1] * p[0] - u[0] * p[1]) / R]]
+
+
+def _across_space(p: np.ndarray, beam: np.ndarray, R: float) -> list:
+    basis = np.linalg.svd(beam[None])[2][1:]  # two unit vectors across the beam
+    return [np.concatenate([u, np.cross(p, u) / R]) for u in basis]
+
+
+@dataclass(frozen=True)
+class _Oracle:
+    target: Callable  # (view, i) -> the probe's own feature, facet/patch or edge
+    name: Callable  # (view, i) -> how a message names that target
+    cast: Callable  # (view, w, S, L) -> readings, what was hit, on target
+    model: Callable  # (view, S, L) -> the plan's own exact reading model
+    across: Callable  # (contact, beam, R) -> pose functionals of a slide across the beam
+
+
+_ORACLES = {
+    "planar": _Oracle(_planar_target, _planar_name, _planar_cast, _planar_model, _across_plane),
+    "spatial": _Oracle(_spatial_target, _spatial_name, _spatial_cast, _spatial_model,
+                       _across_space),
+    "conveyor": _Oracle(_conveyor_target, _conveyor_name, _conveyor_cast, _beam_model,
+                        _across_plane),
+}  # fmt: skip
+
+
+def _target(v: PlanView, i: int) -> int:
+    """Probe i's own target: feature (planar), facet or patch (spatial), edge (conveyor)."""
+    return _ORACLES[v.kind].target(v, i)
+
+
+def _target_name(v: PlanView, i: int) -> str:
+    return _ORACLES[v.kind].name(v, i)
+
+
 def _rays(v: PlanView, check: str) -> tuple[np.ndarray, np.ndarray]:
-    n = 3 if v.kind == "spatial" else 2
+    n = v.pose.dim - len(v.pose.rotation_names)  # a point's coordinates: 2 or 3
     try:
         S, L = v.vectors("start"), v.vectors("direction")
         assert S.shape == (len(v.probes), n) and L.shape == S.shape
@@ -114,48 +214,12 @@ def _rays(v: PlanView, check: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
     """The oracle at one weighted pose: per probe (reading, what it hit, on target?)."""
-    o = v.unweighted(w)
-    k = len(S)
-    if v.kind == "planar":
-        t, hit = feature_hits(v.part, o, S, L)
-        return t, hit, np.array([hit[i] == _target(v, i) for i in range(k)])
-    if v.kind == "spatial":
-        t, face = first_hits(displaced_vertices(v.part, w), v.part.faces, S, L)
-        ok = np.zeros(k, bool)
-        hit = face.copy()
-        for i in range(k):
-            if face[i] < 0:
-                continue
-            if _int(v.probes[i], "patch") >= 0:
-                hit[i] = v.part.patches.face_patch[face[i]]
-            else:
-                hit[i] = v.part.facets.face_facet[face[i]]
-            ok[i] = hit[i] == _target(v, i)
-        return t, hit, ok
-    # Conveyor: the j-th crossing of the record's beam line with the moved polygon.
-    belt, _ = belt_axes(float(v.data["conveyor"]["direction_deg"]))
-    moved = v.part.transformed(o)
-    t, hit, ok = np.full(k, np.inf), np.full(k, -1), np.zeros(k, bool)
-    for i in range(k):
-        dist, edges, entry = beam_crossings(moved, S[i], L[i], belt)
-        j = v.beam_position(i)
-        if j < len(edges):
-            t[i], hit[i] = dist[j], edges[j]
-            is_entry = v.probes[i].get("kind") == "entry"
-            ok[i] = edges[j] == _target(v, i) and bool(entry[j]) == is_entry
-    return t, hit, ok
+    return _ORACLES[v.kind].cast(v, w, S, L)
 
 
 def _model(v: PlanView, S: np.ndarray, L: np.ndarray):
     """The plan's own exact reading model of the stored probes."""
-    if v.kind == "spatial":
-        return MeshReadingModel(v.part, S, L, sigma=v.sigma, norm=v.norm)
-    edges = np.array([_int(p, "edge") for p in v.probes])
-    if v.kind == "planar" and v.part.has_arcs:
-        feats = np.array([_target(v, i) for i in range(len(S))])
-        if any(v.part.boundary[f].kind == "arc" for f in feats):
-            return PlanModel(v.part, S, L, edges, feats)
-    return ReadingModel(v.part, S, L, edges)
+    return _ORACLES[v.kind].model(v, S, L)
 
 
 def _functionals(v: PlanView, L: np.ndarray) -> np.ndarray:
@@ -170,12 +234,7 @@ def _functionals(v: PlanView, L: np.ndarray) -> np.ndarray:
     for g, p, beam in zip(G, C, L, strict=True):
         if len(g) == v.dim:
             out.append(g)
-        if v.kind == "spatial":
-            basis = np.linalg.svd(beam[None])[2][1:]  # two unit vectors across the beam
-            out.extend(np.concatenate([u, np.cross(p, u) / R]) for u in basis)
-        else:
-            u = np.array([-beam[1], beam[0]])
-            out.append([u[0], u[1], (u[1] * p[0] - u[0] * p[1]) / R])
+        out.extend(_ORACLES[v.kind].across(p, beam, R))
     return np.array(out, float).reshape(-1, v.dim)
 
 
