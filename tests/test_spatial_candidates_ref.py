@@ -2,15 +2,16 @@
 
 ``tests/data/spatial_candidates_ref`` holds, per case below, the candidates that
 ``spatial_candidates`` returned at commit 4418a89 (before the culling, vectorized
-corners and ring-built facets): starts, directions, contacts, facets, faces, patches
-(``.npz``) and the skipped reasons (``.json``). To regenerate them, run
-``_write_reference`` with that commit's ``planner`` first on the path.
+corners and ring-built facets), regenerated once since, when a reflex corner's
+candidate became the middle of its offset arc (every point of that arc is nearest to
+the corner: the old code took whichever rounding picked, which moved with the unit the
+part was drawn in): starts, directions, contacts, facets, faces, patches (``.npz``) and
+the skipped reasons (``.json``). ``_write_reference`` regenerates them.
 
 The culling steps only drop triangles proven farther than h from a corridor, so the
 sets must be the same, element for element. The paths for big facets (rings instead of
-unions, STR trees instead of whole-polygon distances) may pick another of several
-equidistant nearest offset points at a reflex corner; forced on, they must keep the
-same facets and stay valid by exact ray casting.
+unions, STR trees instead of whole-polygon distances) must give the same points too
+(no tie is left to break), and stay valid by exact ray casting.
 """
 
 from __future__ import annotations
@@ -104,12 +105,9 @@ def test_big_facet_paths_keep_the_facets_and_stay_valid(monkeypatch):
     monkeypatch.setattr(corners_mod, "BIG_RING", 0)
     c = _candidates("pins-6")
     ref = np.load(REF / "pins-6.npz")
-    assert set(c.facets.tolist()) == set(ref["facets"].tolist())
-    # Per facet, as many corners hold a candidate (ties move a point, never drop one).
-    assert np.array_equal(
-        np.bincount(c.facets, minlength=len(c.mesh.facets)),
-        np.bincount(ref["facets"], minlength=len(c.mesh.facets)),
-    )
+    assert np.array_equal(c.facets, ref["facets"])
+    # The same points up to the rounding of another path (STR trees, rings).
+    assert np.abs(c.contacts - ref["contacts"]).max() <= 1e-9 * c.mesh.radius
     mesh = c.mesh
     sub = np.random.default_rng(20).choice(len(c), 200, replace=False)
     for w in sample_ball(np.random.default_rng(21), 8, 0.5):

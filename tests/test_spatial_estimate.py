@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from trimesh.ray.ray_triangle import ray_triangle_id
 
 from planner.estimation.estimate import estimate_batch
+from planner.spatial.facets import STORED_RTOL
 from planner.spatial.mesh import Mesh, rotation_matrix
 from planner.spatial.probes import spatial_candidates
 from planner.spatial.reading_model import MeshReadingModel, left_jacobians, rotation_matrices
@@ -48,13 +49,14 @@ class _AllTriangles:
 
 def trimesh_readings(mesh: Mesh, pose: np.ndarray, starts, dirs) -> np.ndarray:
     """First-hit distances of the rays on the mesh displaced by ``pose`` (NaN: a miss)."""
-    tri = mesh.transformed(pose)[mesh.faces]
+    # The carrier's sliver triangles (slivers="keep") have zero area: no ray meets one
+    # (they lie on the edges of real triangles), but trimesh's barycentric coordinates
+    # divide by their area (triangles.py) and, though mostly inf/NaN and rejected, once
+    # passed: a hit 2.3 mm along a beam on a sliver 21 mm away. Leave them out.
+    tri = mesh.transformed(pose)[mesh.faces[~mesh.degenerate]]
     c = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(c, axis=1)
     normals = np.where(length[:, None] > 0, c / np.where(length > 0, length, 1)[:, None], 0)
-    # The carrier's sliver triangles (slivers="keep") have zero area: trimesh's
-    # barycentric coordinates divide by it (triangles.py) and come out inf/NaN, which
-    # its own hit test then rejects. The warnings say nothing about the model under test.
     with np.errstate(divide="ignore", invalid="ignore"):
         _, ray, loc = ray_triangle_id(tri, starts, dirs, normals, tree=_AllTriangles(tri))
     out = np.full(len(starts), np.inf)
@@ -181,9 +183,11 @@ def test_readings_match_trimesh_on_the_carrier(carrier):
             m.readings(np.zeros(6))
             - np.linalg.norm(cands.contacts[pick] - cands.starts[pick], axis=1)
         ).max()
-        # Patch probes' contacts come from their triangle's plane (float32 STL vertices,
-        # normals within NORMAL_ATOL): measured up to 8e-10 R off the Moller-Trumbore hit.
-        <= 1e-8 * mesh.radius
+        # Contacts come from their facet's plane, readings from the triangle hit: the
+        # facets merge triangles within float32 storage noise (STORED_RTOL of the largest
+        # coordinate), seen along the beam at incidence above 1/4 (measured: 1.9e-6 mm,
+        # one float32 step at 40 mm; the certificate's drift rows bound it).
+        <= 4 * STORED_RTOL * np.abs(mesh.vertices).max()
     )
     # Facet normals are averages over coplanar triangles (within NORMAL_ATOL), the
     # model's are the hit triangle's own.

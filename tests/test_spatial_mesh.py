@@ -185,14 +185,15 @@ def test_facets_merge_only_coplanar_neighbours():
 
 
 @pytest.mark.parametrize(
-    "angle,merged", [(1e-10, True), (1e-8, False), (0.5 * NORMAL_ATOL, False), (1e-4, False)]
+    "angle,merged", [(1e-10, True), (1e-8, True), (2 * NORMAL_ATOL, False), (1e-4, False)]
 )
 def test_facet_tolerances(angle, merged):
     # The cube's top square is two triangles on a diagonal hinge: lift the corner off
     # the hinge so one half tilts by `angle` (its distance to the hinge is 10 / sqrt 2).
-    # The far corner then leaves the other half's plane by 7.07 angle: past the offset
-    # tolerance 1e-9 R = 8.7e-9 for angle 1e-8, even though that angle is within
-    # NORMAL_ATOL (both tests must pass to merge).
+    # The far corner then leaves the other half's plane by 7.07 angle. The noise floor
+    # is float32 storage: STORED_RTOL of the largest coordinate (10 here), 4.8e-6, so
+    # angle 1e-8 (7e-8 off) merges and 2e-6 (1.4e-5 off, though within NORMAL_ATOL
+    # plus the tilt that noise allows) does not: both tests must pass to merge.
     c = cube(10.0)
     tops = np.flatnonzero(c.face_normals[:, 2] > 0.9)
     hinge = set(c.faces[tops[0]]) & set(c.faces[tops[1]])
@@ -216,3 +217,40 @@ def test_patches_join_neighbours_within_the_patch_angle_only():
     # 12 sides turn 30 degrees: every side panel (2 triangles) is a patch of its own.
     p12 = revolved([[0, 0], [10, 0], [10, 20], [0, 20]], 12, "prism12").patches
     assert sorted(p12.sizes.tolist()) == [2] * 12 + [12, 12]
+
+
+def _scaled_stl(tmp_path, path, factor, name):
+    import trimesh
+
+    tm = trimesh.load(path)
+    tm.apply_scale(factor)
+    out = tmp_path / f"{name}.stl"
+    tm.export(out)  # binary STL: float32 vertices, rounded afresh in each unit
+    return out
+
+
+@pytest.mark.parametrize("name", ["toe_brake", "fr12_h101"])
+def test_facets_and_candidates_do_not_depend_on_the_unit(tmp_path, name):
+    # The same real mesh written to STL in mm, in and m: float32 rounds it differently
+    # in each, and neither the facets nor the candidate probes may notice.
+    from scipy.spatial import cKDTree
+
+    from planner.spatial.probes import spatial_candidates
+
+    src = Path(pybullet_data.getDataPath()) / "quadruped" / "microtaur" / f"{name}.stl"
+    per_mm = {"mm": 1.0, "in": 1 / 25.4, "m": 1e-3}
+    got = {}
+    for unit, f in per_mm.items():
+        mesh = Mesh.from_file(_scaled_stl(tmp_path, src, 1000.0 * f, f"{name}_{unit}"), units=unit)
+        cands = spatial_candidates(mesh, 0.5 * f)
+        got[unit] = (mesh.facets.face_facet, cands.contacts / f, cands.directions, mesh.radius / f)
+    facets, contacts, dirs, radius = got["mm"]
+    for unit in ("in", "m"):
+        assert np.array_equal(got[unit][0], facets), unit
+        assert got[unit][1].shape == contacts.shape, unit
+        # The same set, up to the rounding of the file (float32: 6e-8 relative) and of
+        # the maths; the order of contacts that tie in x may differ.
+        gap, match = cKDTree(got[unit][1]).query(contacts)
+        assert np.array_equal(np.sort(match), np.arange(len(contacts))), unit
+        assert gap.max() <= 1e-6 * radius, unit
+        assert np.abs(got[unit][2][match] - dirs).max() <= 1e-5, unit

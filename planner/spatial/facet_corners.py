@@ -24,12 +24,17 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
-__all__ = ["triangle_corner_contacts", "polygon_corner_contacts", "BIG_RING"]
+__all__ = ["triangle_corner_contacts", "polygon_corner_contacts", "BIG_RING", "SAME_POINT_RTOL"]
 
 #: Above this many boundary corners a facet's nearest points and distances go through
 #: an STR tree of its edges (the plain calls are linear in the corners per corner).
 BIG_RING = 2000
+#: Contact points of one facet closer than this (fraction of R) are one candidate.
+SAME_POINT_RTOL = 1e-7
 
 
 def triangle_corner_contacts(tri: np.ndarray, u: np.ndarray):
@@ -112,7 +117,8 @@ def polygon_corner_contacts(facets, ks: np.ndarray, us: np.ndarray):
     # check every point exactly against the boundary.
     inner = shapely.buffer(polys, -us * 1.02, quad_segs=8)
     boundary = shapely.boundary(polys)
-    corners, owner = shapely.get_coordinates(boundary, return_index=True)
+    scale = float(facets.mesh.radius)
+    corners, owner, inward, reflex = _corners(polys)
     n_corners = np.bincount(owner, minlength=len(ks))
     empty = shapely.is_empty(inner)
     small = ~empty & (n_corners <= BIG_RING)
@@ -124,14 +130,17 @@ def polygon_corner_contacts(facets, ks: np.ndarray, us: np.ndarray):
     for i in np.flatnonzero(~empty & ~small):
         rows = np.flatnonzero(owner == i)
         near[rows] = _nearest_on(inner[i], corners[rows])
+    # Every point of the offset's arc around a reflex corner is nearest to it (a tie that
+    # rounding breaks differently in each unit): take the arc's middle, on the bisector.
+    arc = reflex & ~np.isnan(near[:, 0])
+    near[arc] = corners[arc] + (1.02 * us[owner[arc]])[:, None] * inward[arc]
     keep = ~np.isnan(near[:, 0])
-    owner, near = owner[keep], np.round(near[keep], 12)
+    owner, near = owner[keep], near[keep]
     # One point per facet and position (neighbouring corners can share one), in the
-    # order of np.unique's rows (facet, then x, then y) without its slow row sort.
+    # order (facet, then x, then y).
     order = np.lexsort((near[:, 1], near[:, 0], owner))
     owner, near = owner[order], near[order]
-    new = np.ones(len(owner), bool)
-    new[1:] = (owner[1:] != owner[:-1]) | (near[1:] != near[:-1]).any(axis=1)
+    new = _first_of_clusters(owner, near, SAME_POINT_RTOL * scale)
     owner, near = owner[new], near[new]
     ok = _far_from(boundary, owner, near, us[owner])
     ok &= _inside(polys, owner, near)
@@ -196,3 +205,60 @@ def _far_from(boundary: np.ndarray, owner: np.ndarray, pts: np.ndarray, u: np.nd
         bad[qi[d < u[rows][qi]]] = True
         ok[rows] = ~bad
     return ok
+
+
+def _first_of_clusters(owner: np.ndarray, pts: np.ndarray, tol: float) -> np.ndarray:
+    """Mask of the first point of each cluster of one facet's points within ``tol``.
+
+    A tolerance of the part's size, not exact equality: the corners of a facet stored
+    in float32 (STL) meet the inner offset at points that differ by rounding, and which
+    ones coincide must not depend on the unit the part is drawn in.
+    """
+    keep = np.ones(len(owner), bool)
+    if len(owner) < 2:
+        return keep
+    # Facets apart by far more than tol in a third coordinate: pairs stay within one.
+    spread = float(np.ptp(pts, axis=0).max()) + 1.0
+    lifted = np.column_stack([pts, owner * (4.0 * spread + 4.0 * tol)])
+    pairs = cKDTree(lifted).query_pairs(tol, output_type="ndarray")
+    if not len(pairs):
+        return keep
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(owner),) * 2)
+    labels = connected_components(graph, directed=False)[1]
+    first = np.full(labels.max() + 1, len(owner))
+    np.minimum.at(first, labels, np.arange(len(owner)))
+    keep[:] = False
+    keep[first] = True
+    return keep
+
+
+def _corners(polys: np.ndarray):
+    """The corners of each polygon's rings, with their owner, inward bisector and whether
+    the polygon's angle there exceeds 180 degrees (a reflex corner)."""
+    rings, owner = shapely.get_rings(polys, return_index=True)
+    hole = np.ones(len(rings), bool)
+    hole[np.unique(owner, return_index=True)[1]] = False  # each polygon's first ring
+    left_inside = shapely.is_ccw(rings) != hole
+    coords, ring = shapely.get_coordinates(rings, return_index=True)
+    # Drop each ring's closing point; neighbours wrap within the ring.
+    last = np.r_[ring[1:] != ring[:-1], True]
+    coords, ring = coords[~last], ring[~last]
+    start = np.flatnonzero(np.r_[True, ring[1:] != ring[:-1]])
+    size = np.diff(np.r_[start, len(ring)])
+    pos = np.arange(len(ring)) - np.repeat(start, size)
+    base = np.repeat(start, size)
+    prev = coords[base + (pos - 1) % np.repeat(size, size)]
+    nxt = coords[base + (pos + 1) % np.repeat(size, size)]
+    t_in = _unit(coords - prev)
+    t_out = _unit(nxt - coords)
+    sign = np.where(left_inside[ring], 1.0, -1.0)[:, None]
+    # Inward normals of the two edges (left of travel when the inside is on the left).
+    n_in = sign * np.column_stack([-t_in[:, 1], t_in[:, 0]])
+    n_out = sign * np.column_stack([-t_out[:, 1], t_out[:, 0]])
+    inward = _unit(n_in + n_out)
+    turn = sign[:, 0] * (t_in[:, 0] * t_out[:, 1] - t_in[:, 1] * t_out[:, 0])
+    return coords, owner[ring], inward, turn < -1e-9
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)

@@ -1,11 +1,17 @@
 """Planar facets of a mesh: neighbouring triangles merged only where truly coplanar.
 
 Two triangles that share an edge join one facet when their normals agree within
-:data:`NORMAL_ATOL` radians and each one's far vertex lies within :data:`OFFSET_RTOL` R of
-the other's plane: float noise, nothing more. A tessellated curved region is therefore
-left as single-triangle facets, and a probe there must keep its whole sigma-tube on one
-triangle (:mod:`planner.spatial.probes`). Kept zero-area slivers are facets of their own
-that no probe targets.
+:data:`NORMAL_ATOL` radians and each one's far vertex lies within the other's plane up to
+float noise: :data:`OFFSET_RTOL` R, or the rounding of coordinates stored in single
+precision (:data:`STORED_RTOL` of the largest coordinate: STL files hold float32), if
+larger. The noise floor follows the numbers in the file, so the same part drawn in mm, in
+or m gives the same facets. A facet whose triangles together leave its plane by more
+than that (a fine tessellation of a curve, chained hinge by hinge) is split back to the
+strict float64 test. A tessellated curved region is therefore left as single-triangle
+facets, and a probe there must keep its whole sigma-tube on one triangle
+(:mod:`planner.spatial.probes`); what merged triangles leave of the plane is bounded in
+the certificate (:mod:`planner.certificate.surface`). Kept zero-area slivers are facets
+of their own that no probe targets.
 
 Examples
 --------
@@ -27,12 +33,15 @@ import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Facets", "NORMAL_ATOL", "OFFSET_RTOL", "RING_ABOVE"]
+__all__ = ["Facets", "NORMAL_ATOL", "OFFSET_RTOL", "STORED_RTOL", "RING_ABOVE"]
 
 #: Largest angle (radians) between the normals of two triangles merged into one facet.
 NORMAL_ATOL = 1e-6
 #: Largest distance (fraction of R) of a triangle's far vertex from its neighbour's plane.
 OFFSET_RTOL = 1e-9
+#: The same, as a fraction of the largest coordinate: a few roundings of float32 storage
+#: (2**-24 each), the precision binary STL files keep their vertices in.
+STORED_RTOL = 8 * 2.0**-24
 #: Facets of more triangles than this are built from their boundary rings, not a union.
 RING_ABOVE = 1000
 
@@ -99,16 +108,28 @@ class Facets:
         far = np.asarray(tm.face_adjacency_unshared, np.int64).reshape(-1, 2)
         a, b = pairs[:, 0], pairs[:, 1]
         ok = ~mesh.degenerate[a] & ~mesh.degenerate[b]
-        # The angle between unit normals from the chord |n_a - n_b| = 2 sin(angle / 2).
-        chord = np.linalg.norm(normals[a] - normals[b], axis=1)
-        ok &= chord < 2.0 * np.sin(NORMAL_ATOL / 2.0)
         v = mesh.vertices
-        tol = OFFSET_RTOL * mesh.radius
+        strict = OFFSET_RTOL * mesh.radius
+        tol = max(strict, STORED_RTOL * float(np.abs(v).max(initial=0.0)))
         # Far vertex of b from a's plane, and of a from b's plane.
-        ok &= np.abs(np.einsum("ij,ij->i", normals[a], v[far[:, 1]] - tri[a, 0])) <= tol
-        ok &= np.abs(np.einsum("ij,ij->i", normals[b], v[far[:, 0]] - tri[b, 0])) <= tol
-        graph = coo_matrix((np.ones(int(ok.sum())), (a[ok], b[ok])), shape=(F, F))
-        n_facets, labels = connected_components(graph, directed=False)
+        off = np.maximum(
+            np.abs(np.einsum("ij,ij->i", normals[a], v[far[:, 1]] - tri[a, 0])),
+            np.abs(np.einsum("ij,ij->i", normals[b], v[far[:, 0]] - tri[b, 0])),
+        )
+        # The angle between unit normals from the chord |n_a - n_b| = 2 sin(angle / 2); a
+        # far vertex d from the hinge moved by the noise floor tilts a normal by tol / d.
+        chord = np.linalg.norm(normals[a] - normals[b], axis=1)
+        hinge = _hinge_distance(v, tm.faces, far, a, b)
+        turn = NORMAL_ATOL + 2.0 * (tol - strict) / np.maximum(hinge, 1e-300)
+        loose = ok & (chord < 2.0 * np.sin(np.minimum(turn, np.pi) / 2.0)) & (off <= tol)
+        labels = _components(F, a, b, loose)
+        if tol > strict:
+            # Flat within the noise floor as a whole, or split back to the strict test.
+            areas_f = np.asarray(tm.area_faces, float)
+            flat = _flatness(v, tm.faces, labels, normals, areas_f) <= tol
+            tight = ok & (chord < 2.0 * np.sin(NORMAL_ATOL / 2.0)) & (off <= strict)
+            labels = _components(F, a, b, np.where(flat[labels[a]], loose, tight))
+        n_facets = int(labels.max(initial=-1)) + 1
         # Number facets in order of their first triangle, so they are stable.
         first = np.full(n_facets, F)
         np.minimum.at(first, labels, np.arange(F))
@@ -134,7 +155,10 @@ class Facets:
         with ``basis[0] x basis[1] = n`` (computed once, for every facet at once)."""
         if "frames" not in self._cache:
             n = self.normals
-            helper = np.eye(3)[np.argmin(np.abs(n), axis=1)]
+            # The axis most across n, ties (to 6 digits) to the first: rounding noise in
+            # a normal such as (1e-8, -1, 3e-8) must not turn the frame (and with it
+            # where the buffered outlines' arc points fall) from one unit to another.
+            helper = np.eye(3)[np.argmin(np.round(np.abs(n), 6), axis=1)]
             u = np.cross(n, helper)
             length = np.linalg.norm(u, axis=1)
             # Slivers have a zero normal: any basis (no probe targets them).
@@ -261,3 +285,42 @@ class Facets:
         xyz = self.mesh.vertices[ring] - origins[ks][:, None]
         uv = np.einsum("qij,qkj->qik", xyz, bases[ks])
         return shapely.polygons(uv)
+
+
+def _components(n: int, a: np.ndarray, b: np.ndarray, join: np.ndarray) -> np.ndarray:
+    """Connected-component label of each of ``n`` triangles over the joined hinges."""
+    graph = coo_matrix((np.ones(int(join.sum())), (a[join], b[join])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def _hinge_distance(v, faces, far, a, b) -> np.ndarray:
+    """The smaller distance of the two far vertices of each hinge from its shared edge."""
+    fa, fb = np.asarray(faces)[a], np.asarray(faces)[b]
+    shared = (fa[:, :, None] == fb[:, None, :]).any(axis=2)
+    # The two vertices of a that b shares too: the hinge's ends.
+    ends = np.where(shared, fa, -1)
+    ends = np.sort(ends, axis=1)[:, 1:]
+    p, q = v[ends[:, 0]], v[ends[:, 1]]
+    e = q - p
+    e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-300)
+    out = []
+    for k in (0, 1):
+        w = v[far[:, k]] - p
+        out.append(np.linalg.norm(w - np.einsum("ij,ij->i", w, e)[:, None] * e, axis=1))
+    return np.minimum(out[0], out[1])
+
+
+def _flatness(v, faces, labels: np.ndarray, normals: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """How far each facet's vertices leave the plane of its largest triangle (the plane
+    the facet is modelled by: its normal is the least disturbed by rounding)."""
+    n = int(labels.max(initial=-1)) + 1
+    order = np.lexsort((-areas, labels))
+    starts = np.flatnonzero(np.r_[True, np.diff(labels[order]) != 0])
+    ref = np.empty(n, np.int64)
+    ref[labels[order[starts]]] = order[starts]
+    tri = v[np.asarray(faces)]
+    r = ref[labels]
+    dev = np.abs(np.einsum("ij,ikj->ik", normals[r], tri - tri[r][:, :1, :])).max(axis=1)
+    worst = np.zeros(n)
+    np.maximum.at(worst, labels, dev)
+    return worst
