@@ -31,6 +31,7 @@ from planner.errors import (
     PlanKindError,
     UnobservableError,
 )
+from planner.estimation.locate import Located, locate
 from planner.planar.part import Part, builtin_names
 from planner.planar.probes import Candidates, Probe, candidates
 from planner.planar.strategy import Strategy, plan
@@ -64,6 +65,8 @@ __all__ = [
     "largest_closing_sigma",
     "kind_of",
     "load_plan",
+    "locate",
+    "Located",
 ]
 
 # Names whose modules import trimesh (about half a second) load when first used, so

@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     Examples
     --------
     >>> sorted(build_parser()._subparsers._group_actions[0].choices)
-    ['compare', 'demo', 'parts', 'plan', 'validate']
+    ['compare', 'demo', 'locate', 'parts', 'plan', 'validate']
     """
     # Imported here, not at the top: the subcommands' imports take seconds, and must run
     # inside main's handling of Ctrl-C (a traceback otherwise, review F-I1).

@@ -221,7 +221,7 @@ def build_parser(commands: Sequence[ModuleType]) -> argparse.ArgumentParser:
     >>> from probe_cli.commands import COMMANDS
     >>> parser = build_parser(COMMANDS)
     >>> sorted(parser._subparsers._group_actions[0].choices)
-    ['compare', 'demo', 'parts', 'plan', 'validate']
+    ['compare', 'demo', 'locate', 'parts', 'plan', 'validate']
     """
     parser = OneLineParser(prog="probe", description="Near-optimal line-probing strategies.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)

@@ -7,9 +7,9 @@ a parser for: :data:`planner.kinds.KINDS`, or ``(None,)`` for one parser), ``bui
 
 from __future__ import annotations
 
-from probe_cli.commands import compare, demo, parts, plan, validate
+from probe_cli.commands import compare, demo, locate, parts, plan, validate
 
 __all__ = ["COMMANDS"]
 
 #: Subcommand modules in the order ``probe --help`` lists them.
-COMMANDS = (plan, parts, compare, validate, demo)
+COMMANDS = (plan, parts, compare, validate, locate, demo)
