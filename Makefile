@@ -57,6 +57,7 @@ bench: $(VENV)/.installed-test
 	$(BIN)/python scripts/bench_planner.py
 	$(BIN)/python scripts/bench_sim.py
 	$(BIN)/python scripts/bench_spatial.py
+	$(BIN)/python scripts/bench_locate.py
 	$(BIN)/python scripts/plan_meshes.py
 	$(BIN)/python scripts/bench_envs.py --out runs/bench/envs.json
 	$(BIN)/python scripts/thesis_claims.py
