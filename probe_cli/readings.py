@@ -148,10 +148,15 @@ def _raise_bad_cell(path, body: str, names: list[str]) -> None:
             continue
         row += 1
         cells = line.split(",")
-        if len(cells) != len(names):
+        if len(cells) < len(names):
             raise CliError(
-                f"{path}: row {row} (line {line_no}) has {len(cells)} cells for "
-                f"{len(names)} columns"
+                f"{path}: row {row} (line {line_no}): column {names[len(cells)]} is missing "
+                f"({len(cells)} cells for {len(names)} columns)"
+            )
+        if len(cells) > len(names):
+            raise CliError(
+                f"{path}: row {row} (line {line_no}): a cell past the last column "
+                f"{names[-1]} ({len(cells)} cells for {len(names)} columns)"
             )
         for name, cell in zip(names, cells, strict=True):
             value = cell.strip()

@@ -276,14 +276,16 @@ def subset_bounds(plan, sets: np.ndarray, dim: int) -> np.ndarray:
     out = np.full(len(sets), math.inf)
     full = plan.gamma_certified if plan.certified else None
     drift = getattr(getattr(plan, "certificate", None), "drift", None)
-    G = getattr(plan, "dof_gradients", None)
-    G = plan.gradients if G is None else G
+    G = None
     for j, mask in enumerate(sets):
         if full is None or mask.sum() < dim:
             continue
         if mask.all():
             out[j] = full
         elif drift is not None:
+            if G is None:  # the planned coordinates' gradients, as the certificate's
+                G = getattr(plan, "dof_gradients", None)
+                G = plan.gradients if G is None else G
             out[j] = certified_gamma(G[mask], drift.subset(mask), plan.eps, plan.sigma, plan.norm)
         else:
             P = [p for p, m in zip(plan.probes, mask, strict=True) if m]
