@@ -62,9 +62,7 @@ def plans() -> dict:
     that pybullet can scan it)."""
     return {
         "l-bracket (lines)": plan(Part.builtin("l-bracket"), sigma=0.5, eps=0.025),
-        "rounded rectangle (arcs)": plan(
-            rounded_rectangle(), sigma=0.3, eps=0.025, tolerance=1e-6
-        ),
+        "rounded rectangle (arcs)": plan(rounded_rectangle(), sigma=0.3, eps=0.025, tolerance=1e-6),
         "conveyor rectangle 30 deg": plan_conveyor(
             Part.builtin("rectangle"), 30.0, sigma=0.3, speed=200.0, scan_rate=1000.0
         ),
