@@ -1,8 +1,8 @@
 """Render the Measured tables of docs/benchmarks.md from the benchmark JSON (``make bench``).
 
 Reads ``runs/bench/planner.json`` (and ``planner_scaling.json``), ``sim.json``,
-``thesis_claims.json`` and, where present, ``spatial.json``, ``planner_spatial.json``
-and ``meshes.json``, and writes the tables into ``docs/benchmarks.md`` between the
+``thesis_claims.json`` and, where present, ``spatial.json``, ``planner_spatial.json``,
+``meshes.json`` and ``locate.json``, and writes the tables into ``docs/benchmarks.md`` between the
 lines ``<!-- bench_table:begin ... -->`` and ``<!-- bench_table:end -->``, so the
 numbers there are regenerated, never typed; the page's text outside the markers is
 kept as it is. The page is not touched (exit 2, one line) when its markers are
@@ -373,11 +373,41 @@ def _meshes(folder: Path, lines: list[str]) -> None:
     lines.append("")
 
 
+def _locate(folder: Path, lines: list[str]) -> None:
+    path = folder / "locate.json"
+    if not path.exists():
+        return  # optional: scripts/bench_locate.py
+    data = json.loads(path.read_text())
+    rows = data.get("results") or []
+    if not rows:
+        return
+    load = (data.get("machine") or {}).get("load_average") or [None]
+    goal = data.get("goal_sets_per_s")
+    lines.append(
+        "`probe locate` through the command line, CSV in and out, start-up included, beside "
+        "pybullet simulating the same plan's trials, measured in one run "
+        f"(`scripts/bench_locate.py`; load average {_num(load[0])}):"
+    )
+    lines.append("")
+    rendered = [
+        [r.get("plan"), r.get("probes"), r.get("rows"), r.get("sets_per_s_cpu"),
+         r.get("sets_per_s_wall"), r.get("sets_per_s_marginal"), r.get("sim_sets_per_s"),
+         r.get("locate_over_sim")]
+        for r in rows
+    ]  # fmt: skip
+    lines += _table(
+        ["plan", "probes", "rows", f"sets/s, CPU (goal >= {_num(goal)})", "sets/s, wall",
+         "sets/s past start-up", "pybullet trials/s", "locate / pybullet"],
+        rendered,
+    )  # fmt: skip
+    lines.append("")
+
+
 def render(folder: str | Path = "runs/bench") -> str:
     """The Markdown of every table, from the JSON files in ``folder``."""
     folder = Path(folder)
     lines: list[str] = []
-    for section in (_planner, _thesis, _sim, _spatial, _spatial_cover, _meshes):
+    for section in (_planner, _thesis, _sim, _spatial, _spatial_cover, _meshes, _locate):
         section(folder, lines)
     return "\n".join(lines).rstrip() + "\n"
 
