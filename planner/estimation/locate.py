@@ -184,13 +184,13 @@ class _Folding:
         best = np.argmin(rot, axis=0)
         return imgs[best, np.arange(imgs.shape[1])]
 
-    def distances(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(P, Q): the weighted distance of each pose of ``a`` to each of ``b``, modulo
-        the symmetry."""
+    def pairwise(self, a: np.ndarray) -> np.ndarray:
+        """(C, K, K): the weighted distance between every two of each row's K poses
+        (``a``: (C, K, dim)), modulo the symmetry."""
         _, diff = _SYMMETRY[self.space.name]
         w = self.space.scale(self.radius)
-        imgs = self.images(b)  # (n, Q, dim)
-        d = diff(a[None, :, None, :] - imgs[:, None, :, :]) * w
+        imgs = self.images(a)  # (n, C, K, dim)
+        d = diff(a[None, :, :, None, :] - imgs[:, :, None, :, :]) * w
         return norm_values(d, self.norm).min(axis=0)
 
 
@@ -239,7 +239,7 @@ def distinct_sets(used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return used[first], inverse.reshape(-1)
 
 
-def subset_bounds(plan, sets: np.ndarray, dim: int) -> np.ndarray:
+def subset_bounds(plan, sets: np.ndarray, dim: int, sigma: float | None = None) -> np.ndarray:
     """The finite-sigma certificate of each set of a plan's probes read.
 
     The full set has the plan's ``gamma_certified``; a strict subset the per-probe bound
@@ -255,6 +255,9 @@ def subset_bounds(plan, sets: np.ndarray, dim: int) -> np.ndarray:
     sets : (M, k) bool array
     dim : int
         Pose coordinates: fewer probes read bound nothing.
+    sigma : float, optional
+        The ball the certificate holds in (default: the plan's ``sigma``; a plan with a
+        prior gives its ``sigma_local``).
 
     Returns
     -------
@@ -273,6 +276,7 @@ def subset_bounds(plan, sets: np.ndarray, dim: int) -> np.ndarray:
     (True, True, inf)
     """
     sets = np.asarray(sets, bool).reshape(-1, len(plan.probes))
+    sigma = plan.sigma if sigma is None else float(sigma)
     out = np.full(len(sets), math.inf)
     full = plan.gamma_certified if plan.certified else None
     drift = getattr(getattr(plan, "certificate", None), "drift", None)
@@ -286,12 +290,12 @@ def subset_bounds(plan, sets: np.ndarray, dim: int) -> np.ndarray:
             if G is None:  # the planned coordinates' gradients, as the certificate's
                 G = getattr(plan, "dof_gradients", None)
                 G = plan.gradients if G is None else G
-            out[j] = certified_gamma(G[mask], drift.subset(mask), plan.eps, plan.sigma, plan.norm)
+            out[j] = certified_gamma(G[mask], drift.subset(mask), plan.eps, sigma, plan.norm)
         else:
             P = [p for p, m in zip(plan.probes, mask, strict=True) if m]
             out[j] = certify_probes(
                 plan.part, [p.start for p in P], [p.direction for p in P],
-                [p.edge for p in P], plan.eps, plan.sigma, plan.norm,
+                [p.edge for p in P], plan.eps, sigma, plan.norm,
             )  # fmt: skip
     return out
 
@@ -338,17 +342,51 @@ def _solve(model, R, eps, norm, method, sigma, seeds, space):
     return rows, poses, ok, worst
 
 
-def _clusters(points: np.ndarray, folding: _Folding, radius: float) -> np.ndarray:
-    """Single-linkage cluster labels of poses within ``radius`` modulo the symmetry."""
-    k = len(points)
-    label = np.arange(k)
-    near = folding.distances(points, points) <= radius
-    for _ in range(k):  # propagate the smallest label along links until stable
-        new = np.where(near, label[None, :], k).min(axis=1)
-        if (new == label).all():
-            break
-        label = new
-    return label
+# Rows of solutions clustered at once: at most this many pose pairs per block.
+_PAIRS_PER_BLOCK = 1 << 20
+
+
+def _hypotheses(rows, sols, ok, worst, B: int, radius: np.ndarray, folding: _Folding):
+    """Per row: the pose reported, whether any solution is consistent, and how many
+    clusters the consistent ones form (single linkage within ``radius`` of the row,
+    modulo the symmetry), vectorized over rows padded to the most seeds of a row."""
+    dim = sols.shape[1]
+    starts = np.searchsorted(rows, np.arange(B + 1))
+    K = int(np.diff(starts).max(initial=0))
+    poses = np.zeros((B, dim))
+    consistent = np.zeros(B, bool)
+    hypotheses = np.zeros(B, np.int64)
+    if K == 0:
+        return poses, consistent, hypotheses
+    slot = np.arange(len(rows)) - starts[rows]
+    pad = np.zeros((B, K, dim))
+    good = np.zeros((B, K), bool)
+    score = np.full((B, K), np.inf)
+    pad[rows, slot] = sols
+    good[rows, slot] = ok
+    # Consistent solutions first, then the closest fit: the pose a row reports.
+    score[rows, slot] = np.where(ok, worst, np.inf)
+    fallback = np.full((B, K), np.inf)
+    fallback[rows, slot] = np.where(np.isnan(worst), np.inf, worst)
+    best = np.where(good.any(axis=1), np.argmin(score, axis=1), np.argmin(fallback, axis=1))
+    poses = pad[np.arange(B), best]  # a row without seeds keeps the zero pose
+    consistent = good.any(axis=1)
+    step = max(1, _PAIRS_PER_BLOCK // (K * K * folding.n))
+    for lo in range(0, B, step):
+        hi = min(B, lo + step)
+        g = good[lo:hi]
+        near = folding.pairwise(pad[lo:hi]) <= radius[lo:hi, None, None]
+        near &= g[:, :, None] & g[:, None, :]
+        label = np.where(g, np.arange(K)[None, :], K)
+        for _ in range(K):  # the smallest label spreads along links until stable
+            new = np.where(near, label[:, None, :], K).min(axis=2)
+            new = np.where(g, np.minimum(new, label), K)
+            if (new == label).all():
+                break
+            label = new
+        roots = g & (label == np.arange(K)[None, :])
+        hypotheses[lo:hi] = roots.sum(axis=1)
+    return poses, consistent, hypotheses
 
 
 def locate(plan, readings, method: str = "consistent") -> Located:
@@ -422,7 +460,7 @@ def locate(plan, readings, method: str = "consistent") -> Located:
 
     # Once per distinct set of probes read (the common case: one set, every probe).
     sets, inverse = distinct_sets(np.isfinite(R))
-    bound = subset_bounds(plan, sets, space.dim)[inverse] if B else np.zeros(0)
+    bound = subset_bounds(plan, sets, space.dim, sigma)[inverse] if B else np.zeros(0)
     names = np.full(B, None, object)
 
     seeds = _seeds(plan, R, space.dim)
@@ -434,23 +472,8 @@ def locate(plan, readings, method: str = "consistent") -> Located:
 
     rows, sols, ok, worst = _solve(model, R, plan.eps, plan.norm, method, sigma, seeds, space)
     sols = folding.canonical(sols)
-    poses = np.zeros((B, space.dim))
-    consistent = np.zeros(B, bool)
-    hypotheses = np.zeros(B, np.int64)
-    starts = np.searchsorted(rows, np.arange(B + 1))
-    for i in range(B):
-        own = np.arange(starts[i], starts[i + 1])
-        if own.size == 0:
-            continue
-        good = own[ok[own]]
-        if good.size == 0:
-            poses[i] = sols[own[np.argmin(worst[own])]]
-            continue
-        # Two estimates of one pose lie within twice its bound of each other.
-        radius_i = 2.0 * (bound[i] if math.isfinite(bound[i]) else sigma)
-        labels = _clusters(sols[good], folding, radius_i)
-        consistent[i] = True
-        hypotheses[i] = np.unique(labels).size
-        poses[i] = sols[good[np.argmin(worst[good])]]
+    # Two estimates of one pose lie within twice its bound of each other.
+    radius = 2.0 * np.where(np.isfinite(bound), bound, sigma)
+    poses, consistent, hypotheses = _hypotheses(rows, sols, ok, worst, B, radius, folding)
     identified = consistent & (hypotheses == 1)
     return Located(poses, bound, consistent, identified, hypotheses, names, space.coordinates)
