@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import planner.kinds as kinds
 from planner import Mesh, Part, locate, plan, plan_conveyor, plan_mesh
@@ -391,3 +393,88 @@ def test_cli_interrupted_writes_nothing(tmp_path, capsys, monkeypatch, lbracket)
     )
     assert code == 130 and stdout == "" and "interrupted" in err
     assert not out.exists() and not list(tmp_path.glob("*.tmp"))
+
+
+def _brute_clusters(points, radius, R, n):
+    """Connected components of poses within radius, turns by 2 pi / n folded (a union-find)."""
+    parent = list(range(len(points)))
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for i in range(len(points)):
+        for j in range(i):
+            best = math.inf
+            for k in range(n):
+                d = points[i] - points[j]
+                turn = d[2] - 2 * math.pi * k / n
+                turn = (turn + math.pi) % (2 * math.pi) - math.pi
+                best = min(best, math.hypot(d[0], d[1], R * turn))
+            if best <= radius:
+                parent[find(i)] = find(j)
+    return len({find(i) for i in range(len(points))})
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.integers(0, 4), min_size=1, max_size=6),
+    st.integers(1, 4),
+    st.integers(0, 2**31),
+)
+def test_hypotheses_match_a_brute_force_union_find(counts, n, seed):
+    from planner.estimation.locate import _Folding, _hypotheses
+
+    rng = np.random.default_rng(seed)
+    R, radius = 5.0, 0.5
+    rows = np.repeat(np.arange(len(counts)), counts)
+    # Poses near a few centres (so that some link and some do not), angles anywhere.
+    centres = rng.uniform(-1, 1, (3, 3)) * [1.0, 1.0, math.pi]
+    sols = centres[rng.integers(0, 3, len(rows))] + rng.normal(0, 0.15, (len(rows), 3))
+    ok = rng.random(len(rows)) < 0.8
+    worst = rng.random(len(rows))
+    folding = _Folding(PLANAR_POSE, n, R, "2")
+    radii = np.full(len(counts), radius)
+    poses, consistent, hyp = _hypotheses(rows, sols, ok, worst, len(counts), radii, folding)
+    for i in range(len(counts)):
+        mine = np.flatnonzero((rows == i) & ok)
+        assert hyp[i] == (_brute_clusters(sols[mine], radius, R, n) if mine.size else 0)
+        assert consistent[i] == bool(mine.size)
+        if mine.size:  # the best-fitting consistent solution is reported
+            np.testing.assert_array_equal(poses[i], sols[mine[np.argmin(worst[mine])]])
+
+
+def test_bench_table_renders_the_locate_benchmark(tmp_path):
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("bench_table", root / "scripts/bench_table.py")
+    table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(table)
+    row = {"plan": "l-bracket (lines)", "probes": 4, "rows": 1000, "sets_per_s_cpu": 25000.0,
+           "sets_per_s_wall": 9000.0, "sets_per_s_marginal": 60000.0, "sim_sets_per_s": 4000.0,
+           "locate_over_sim": 6.25}  # fmt: skip
+    (tmp_path / "locate.json").write_text(json.dumps({"goal_sets_per_s": 20000, "results": [row]}))
+    text = table.render(tmp_path)
+    assert "`probe locate` through the command line" in text
+    assert "| l-bracket (lines) | 4 | 1,000 | 25,000 | 9,000 | 60,000 | 4,000 | 6.25 |" in text
+
+
+def test_a_spatial_symmetry_folds_turns_about_the_vertical():
+    from scipy.spatial.transform import Rotation
+
+    from planner.core.pose import SPATIAL_POSE
+    from planner.estimation.locate import _Folding
+
+    f = _Folding(SPATIAL_POSE, 4, 10.0, "2")
+    pose = np.array([0.1, -0.2, 0.05, 0.01, -0.02, 0.03])
+    turned = pose.copy()  # the same pose, the part turned a quarter about its vertical axis
+    quarter = Rotation.from_rotvec([0, 0, math.pi / 2])
+    turned[3:] = (Rotation.from_rotvec(pose[3:]) * quarter).as_rotvec()
+    d = f.pairwise(np.array([[pose, turned]]))[0]
+    assert d[0, 1] < 1e-9 and d[1, 0] < 1e-9
+    np.testing.assert_allclose(f.canonical(np.array([turned]))[0], pose, atol=1e-12)
+    assert _Folding(SPATIAL_POSE, 1, 10.0, "2").pairwise(np.array([[pose, turned]]))[0, 0, 1] > 10
