@@ -31,6 +31,7 @@ from planner.testing import (
     first_hits,
     sample_ball,
 )
+from probe_cli.errors import INTERRUPTS
 from probe_cli.main import main
 
 RNG_SEED = 21
@@ -317,6 +318,22 @@ def test_cli_round_trip_matches_the_library(tmp_path, capsys, lbracket):
     assert not list(tmp_path.glob("*.tmp"))
 
 
+def test_cli_in_chunks_writes_what_one_batch_writes(tmp_path, capsys, monkeypatch, lbracket):
+    import probe_cli.commands.locate as command
+
+    s = lbracket
+    s.save(tmp_path / "plan.json")
+    rng = np.random.default_rng(RNG_SEED + 3)
+    R = planar_readings(s, true_poses(s, 7, rng, 3))
+    R[2, 0] = np.nan
+    R[5, 1] += 1.0
+    _write_readings(tmp_path / "r.csv", R)
+    args = ["locate", str(tmp_path / "plan.json"), str(tmp_path / "r.csv")]
+    whole = _run(args, capsys)
+    monkeypatch.setattr(command, "CHUNK_ROWS", 3)
+    assert _run(args, capsys) == whole and whole[0] == 1
+
+
 def test_cli_prints_a_table_on_a_terminal(tmp_path, capsys, monkeypatch, lbracket):
     lbracket.save(tmp_path / "plan.json")
     _write_readings(tmp_path / "r.csv", planar_readings(lbracket, np.zeros((2, 3))))
@@ -388,9 +405,13 @@ def test_cli_interrupted_writes_nothing(tmp_path, capsys, monkeypatch, lbracket)
 
     monkeypatch.setattr(command, "locate", interrupted)
     out = tmp_path / "out.csv"
-    code, stdout, err = _run(
-        ["locate", str(tmp_path / "plan.json"), str(tmp_path / "r.csv"), "--out", str(out)], capsys
-    )
+    try:
+        code, stdout, err = _run(
+            ["locate", str(tmp_path / "plan.json"), str(tmp_path / "r.csv"), "--out", str(out)],
+            capsys,
+        )
+    finally:
+        INTERRUPTS.clear()  # main keeps the interrupts it saw; the next in-process run must not
     assert code == 130 and stdout == "" and "interrupted" in err
     assert not out.exists() and not list(tmp_path.glob("*.tmp"))
 

@@ -115,6 +115,24 @@ class Located:
     def __len__(self) -> int:
         return len(self.poses)
 
+    @classmethod
+    def concatenate(cls, results: list[Located]) -> Located:
+        """The rows of several results, in order (one result per chunk of readings).
+
+        Examples
+        --------
+        >>> one = Located(np.zeros((1, 3)), np.ones(1), np.ones(1, bool), np.ones(1, bool),
+        ...               np.ones(1, int), np.full(1, None, object))
+        >>> both = Located.concatenate([one, one])
+        >>> len(both), both.hypotheses.tolist()
+        (2, [1, 1])
+        """
+        if not results:
+            raise ValueError("no results to concatenate")
+        fields = ("poses", "bound", "consistent", "identified", "hypotheses", "part")
+        joined = {f: np.concatenate([getattr(r, f) for r in results]) for f in fields}
+        return cls(**joined, coordinates=results[0].coordinates)
+
     def columns(self) -> dict[str, np.ndarray]:
         """The result as named columns, in the order ``probe locate`` writes them."""
         out = {name: self.poses[:, i] for i, name in enumerate(self.coordinates)}

@@ -23,7 +23,9 @@ import os
 import sys
 from pathlib import Path
 
-from planner.estimation.locate import locate
+from tqdm import tqdm
+
+from planner.estimation.locate import Located, locate
 from planner.kinds import load_plan
 from probe_cli.errors import EXIT_OK, EXIT_VIOLATION, CliError, raise_if_interrupted
 from probe_cli.parsing import new_parser
@@ -42,6 +44,8 @@ DESCRIPTION = (
 )
 #: One parser: the plan file says its kind.
 KINDS = (None,)
+#: Rows located at once: memory stays bounded, and a bar shows progress on a terminal.
+CHUNK_ROWS = 50_000
 
 
 def build(kind: None = None) -> argparse.ArgumentParser:
@@ -100,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         _check_out(out, (args.plan, args.readings))
     R = read_readings(args.readings, len(plan.probes))
     raise_if_interrupted()
-    found = locate(plan, R)
+    found = _locate_in_chunks(plan, R)
     parts = getattr(plan, "parts", None) is not None
     if out is None and sys.stdout.isatty():
         sys.stdout.write(located_table(found, parts) + "\n")
@@ -112,6 +116,19 @@ def run(args: argparse.Namespace) -> int:
         else:
             _write_atomic(Path(out), text)
     return EXIT_OK if bool(found.identified.all()) else EXIT_VIOLATION
+
+
+def _locate_in_chunks(plan, R) -> Located:
+    """:func:`planner.locate` chunk by chunk (a row's result does not depend on its chunk),
+    with a bar on stderr when it is a terminal and there is more than one chunk."""
+    chunks = range(0, len(R), CHUNK_ROWS)
+    show = len(chunks) > 1 and sys.stderr.isatty()
+    with tqdm(total=len(R), unit="row", desc="locate", leave=False, disable=not show) as bar:
+        found = []
+        for lo in chunks:
+            found.append(locate(plan, R[lo : lo + CHUNK_ROWS]))
+            bar.update(len(found[-1]))
+    return Located.concatenate(found)
 
 
 def _check_out(out: str, inputs) -> None:
