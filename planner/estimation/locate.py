@@ -490,7 +490,8 @@ def locate(plan, readings, method: str = "consistent") -> Located:
 
     rows, sols, ok, worst = _solve(model, R, plan.eps, plan.norm, method, sigma, seeds, space)
     sols = folding.canonical(sols)
-    # Two estimates of one pose lie within twice its bound of each other.
+    # Two estimates of one pose lie within twice its bound of each other
+    # (docs/theory/certificate.md#theory-locate-clusters).
     radius = 2.0 * np.where(np.isfinite(bound), bound, sigma)
     poses, consistent, hypotheses = _hypotheses(rows, sols, ok, worst, B, radius, folding)
     identified = consistent & (hypotheses == 1)
