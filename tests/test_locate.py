@@ -338,10 +338,13 @@ def test_cli_prints_a_table_on_a_terminal(tmp_path, capsys, monkeypatch, lbracke
     lbracket.save(tmp_path / "plan.json")
     _write_readings(tmp_path / "r.csv", planar_readings(lbracket, np.zeros((2, 3))))
     monkeypatch.setattr("sys.stdout.isatty", lambda: True)
-    code, out, _ = _run(["locate", str(tmp_path / "plan.json"), str(tmp_path / "r.csv")], capsys)
+    args = ["locate", str(tmp_path / "plan.json"), str(tmp_path / "r.csv")]
+    code, out, _ = _run(args, capsys)
     lines = out.splitlines()
     assert code == 0 and lines[0].split()[:4] == ["row", "x", "y", "theta"]
     assert len(lines) == 3 and lines[1].split()[-3:] == ["yes", "yes", "1"]
+    code, out, _ = _run([*args, "--out", "-"], capsys)  # the CSV, even on a terminal
+    assert code == 0 and out.splitlines()[0] == "x,y,theta,bound,consistent,identified,hypotheses"
 
 
 def test_cli_exit_code_one_on_an_inconsistent_row(tmp_path, capsys, lbracket):

@@ -65,7 +65,7 @@ def build(kind: None = None) -> argparse.ArgumentParser:
         "--out",
         dest="out_csv",
         metavar="OUT.csv",
-        help="write the CSV here (default: stdout, or a table on a terminal)",
+        help="write the CSV here; - for stdout (default: stdout, or a table on a terminal)",
     )
     return p
 
@@ -100,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
     """
     plan = load_plan(Path(args.plan))
     out = args.out_csv
-    if out is not None:
+    to_stdout = out in (None, "-")
+    if not to_stdout:
         _check_out(out, (args.plan, args.readings))
     R = read_readings(args.readings, len(plan.probes))
     raise_if_interrupted()
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(located_table(found, parts) + "\n")
     else:
         text = located_csv(found, parts)
-        if out is None:
+        if to_stdout:
             sys.stdout.write(text)
             sys.stdout.flush()
         else:
