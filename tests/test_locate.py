@@ -502,3 +502,42 @@ def test_a_spatial_symmetry_folds_turns_about_the_vertical():
     assert d[0, 1] < 1e-9 and d[1, 0] < 1e-9
     np.testing.assert_allclose(f.canonical(np.array([turned]))[0], pose, atol=1e-12)
     assert _Folding(SPATIAL_POSE, 1, 10.0, "2").pairwise(np.array([[pose, turned]]))[0, 0, 1] > 10
+
+
+_CELLS = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, width=64).map(repr),
+    st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", " 1.5 ", "1e-3"]),
+    st.sampled_from(["abc", "1_0", "--1", "1.2.3", "0x10"]),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.lists(_CELLS, min_size=3, max_size=3), min_size=1, max_size=6))
+def test_readings_files_parse_as_a_cell_by_cell_reader_would(tmp_path_factory, rows):
+    from probe_cli.errors import CliError
+    from probe_cli.readings import read_readings
+
+    path = tmp_path_factory.mktemp("csv") / "r.csv"
+    path.write_text("r0,r1,r2\n" + "\n".join(",".join(r) for r in rows) + "\n")
+    # The reference: Python's float per cell, an empty cell missing, text refused.
+    bad = None
+    for i, row in enumerate(rows):
+        for name, cell in zip(["r0", "r1", "r2"], row, strict=True):
+            c = cell.strip()
+            if c and ("_" in c or not _floats(c)):
+                bad = bad or (i + 1, name)
+    if bad:
+        with pytest.raises(CliError) as err:
+            read_readings(path, 3)
+        assert f"row {bad[0]}, column {bad[1]} " in str(err.value)
+        return
+    want = [[float(c) if c.strip() else math.nan for c in row] for row in rows]
+    np.testing.assert_array_equal(read_readings(path, 3), np.array(want))
+
+
+def _floats(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
