@@ -541,3 +541,16 @@ def _floats(text: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def test_the_bound_of_a_row_is_the_bound_validate_holds_its_trials_to(lbracket):
+    from sim.campaigns.trial import held_to
+
+    mesh = plan_mesh(Mesh.builtin("tetrahedron"), 0.5, 0.025, method="greedy")
+    for s in (lbracket, mesh):
+        sets = np.ones((4, s.count), bool)
+        sets[1, 0] = False
+        sets[2, :2] = False
+        sets[3, 1:] = False
+        np.testing.assert_array_equal(subset_bounds(s, sets, kinds.kind_of(s).pose.dim),
+                                      held_to(s, sets))  # fmt: skip
