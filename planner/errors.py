@@ -19,6 +19,7 @@ __all__ = [
     "ParameterAdvice",
     "MissingUnitsError",
     "UnobservableError",
+    "AssumedUnitsError",
 ]
 
 
@@ -166,3 +167,37 @@ with dofs='x,y'"
         parameter = "dofs" if self.observable else None
         advice = "; plan the other coordinates with {}"
         super().__init__(self._advise(reason, parameter, ",".join(self.observable), advice))
+
+
+class AssumedUnitsError(ParameterAdvice, PlanError):
+    """A plan refused for a part whose file gave no units, where the unit assumed makes
+    the part implausibly small or large: the refusal says how big it is and which unit
+    would fit (:func:`planner.core.units.likely_unit`).
+
+    Examples
+    --------
+    >>> e = AssumedUnitsError("sigma=0.5 allows rotations of 901 degrees", 0.041, "mm", "m", 41.0)
+    >>> e.phrased(lambda name, value: f"--{name} {value}")  # doctest: +NORMALIZE_WHITESPACE
+    'sigma=0.5 allows rotations of 901 degrees; the part is 0.041 mm across if its numbers
+    are mm (the file gives no units): if they are m (41 mm across), give --units m'
+    >>> isinstance(e, PlanError), e.parameter, e.value
+    (True, 'units', 'm')
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        size: float,
+        assumed: str,
+        likely: str | None = None,
+        likely_mm: float | None = None,
+    ):
+        what = (
+            f"{reason}; the part is {size:.3g} {assumed} across if its numbers are "
+            f"{assumed} (the file gives no units)"
+        )
+        if likely is None:
+            super().__init__(self._advise(what, None, "", ""))
+        else:
+            advice = f": if they are {likely} ({likely_mm:.3g} mm across), give {{}}"
+            super().__init__(self._advise(what, "units", likely, advice))

@@ -29,8 +29,9 @@ def test_plan_a_mesh_file_in_other_units(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["part"]["units"] == "mm" and data["sigma"] == pytest.approx(0.508)
     # The same block drawn in inches: its numbers are read as inches and the millimetre
-    # defaults converted into them. (Which probes it takes still depends on the unit a
-    # mesh is drawn in, by about 1% in Gamma here: the open unit-invariance issue.)
+    # defaults converted into them. The same candidates, up to scale; which of them the
+    # cover takes can still turn on near-ties that float32 rounds afresh in each unit
+    # (this symmetric block: 9 probes in mm, 8 in inches with bg).
     inches = tmp_path / "block_in.stl"
     scaled = block.trimesh.copy()
     scaled.apply_scale(1 / 25.4)
@@ -44,6 +45,7 @@ def test_plan_a_mesh_file_in_other_units(tmp_path, capsys):
     radius_in = max(np.linalg.norm(np.array(p["start"])) for p in d_in["probes"])
     assert radius_in == pytest.approx(radius_mm / 25.4, rel=0.05)  # starts in inches
     assert 0 < d_in["gamma"] < d_in["sigma"] and d_in["certified"]
+    assert d_in["candidates"] == data["candidates"]
 
 
 def test_bad_mesh_input_is_one_line_exit_2(tmp_path, capsys):
@@ -177,3 +179,34 @@ def test_units_convert_a_builtin_mesh_or_fail_in_one_line(capsys):
     assert main(["plan", "mesh:tetrahedron", "--units", "furlong"]) == 2
     err = capsys.readouterr().err
     assert "unknown units 'furlong'" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "scale,unit,size",
+    [(1e-3, "m", "0.04 mm across"), (1 / 25.4, "in", "1.57 mm across")],
+)
+def test_a_mesh_without_units_too_small_in_mm_is_refused_with_its_size_and_units(
+    tmp_path, capsys, scale, unit, size
+):
+    # A 40 x 30 x 20 mm block written in metres or inches: the STL says nothing about
+    # units, so it reads as a 0.04 (or 1.57) mm part, and the refusal must say so.
+    import trimesh
+
+    path = tmp_path / "block.stl"
+    trimesh.creation.box((40 * scale, 30 * scale, 20 * scale)).export(path)
+    assert main(["plan", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert size in err and "(the file gives no units)" in err
+    assert err.endswith(f"give --units {unit}")
+    # And with the unit given, it plans.
+    assert main(["plan", str(path), "--units", unit]) == 0
+
+
+def test_a_plausible_mesh_refused_for_another_reason_gets_no_units_advice(tmp_path, capsys):
+    import trimesh
+
+    path = tmp_path / "block.stl"
+    trimesh.creation.box((40, 30, 20)).export(path)
+    assert main(["plan", str(path), "--max-probes", "2"]) == 2
+    assert "--units" not in capsys.readouterr().err

@@ -28,6 +28,8 @@ from planner.errors import PartError
 __all__ = [
     "MM_PER_UNIT",
     "INSUNITS",
+    "GUESSED_UNITS",
+    "likely_unit",
     "canonical_unit",
     "mm_per_unit",
     "convert",
@@ -189,6 +191,36 @@ def mm_per_unit(name: str) -> float:
         known = ", ".join(list(MM_PER_UNIT)[:12])
         raise PartError(f"unknown length unit {name!r:.40} (known: {known}, ...)")
     return MM_PER_UNIT[unit]
+
+
+#: Units a file without any may have been drawn in, for :func:`likely_unit`.
+GUESSED_UNITS = ("mm", "cm", "m", "in", "um")
+
+
+def likely_unit(size: float, assumed: str) -> str | None:
+    """The unit, other than ``assumed``, that makes a part ``size`` across (in ``assumed``
+    units) a size parts usually have: nearest 50 mm on a log scale, between 2 mm and 2 m.
+
+    For a file that gives no units, whose numbers were read in ``assumed``: which unit
+    to suggest when the part is implausibly small or large in it. None when no other
+    unit gives a plausible size.
+
+    Examples
+    --------
+    >>> likely_unit(0.041, "mm"), likely_unit(1.6, "mm"), likely_unit(5000.0, "mm")
+    ('m', 'in', 'um')
+    >>> likely_unit(1e-9, "mm") is None
+    True
+    """
+    size_mm = float(size) * mm_per_unit(assumed)
+    best, score = None, math.inf
+    for unit in GUESSED_UNITS:
+        if unit == canonical_unit(assumed):
+            continue
+        mm = size_mm / mm_per_unit(assumed) * mm_per_unit(unit)
+        if 2.0 <= mm <= 2000.0 and abs(math.log(mm / 50.0)) < score:
+            best, score = unit, abs(math.log(mm / 50.0))
+    return best
 
 
 def convert(value: float, from_unit: str, to_unit: str) -> float:

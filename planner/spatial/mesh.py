@@ -97,6 +97,8 @@ class Mesh:
     ) -> None:
         self.name, self.units, self.source = str(name), str(units), str(source)
         self.notes: list[str] = []
+        #: True when the file gave no units and its numbers were read as ``units``.
+        self.units_assumed = False
         if slivers not in SLIVER_POLICIES:
             raise PartError(f"slivers must be one of {SLIVER_POLICIES}, got {slivers!r}")
         v = _array(vertices, float, 3, self._where("vertices"))
@@ -326,6 +328,7 @@ class Mesh:
         )
         if units is None and data.units is None:
             out.notes.append("the file gives no units: millimetres assumed")
+            out.units_assumed = True
         return out
 
     @classmethod

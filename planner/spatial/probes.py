@@ -586,7 +586,10 @@ def _clear_approach(mesh, pairs: _Pairs, pidx, contacts, h: float, sin_th: float
     for k in np.setdiff1d(np.unique(target), target[ok]):
         skipped[int(k)] = f"blocked: another face comes within the tube of every probe of {k}"
     starts, dirs, target, contacts = starts[ok], dirs[ok], target[ok], contacts[ok]
-    order = np.lexsort((contacts[:, 2], contacts[:, 1], contacts[:, 0], target))
+    # Contacts to 9 digits of R: coordinates that tie must not be ordered by rounding
+    # (the same part drawn in another unit would list its candidates in another order).
+    key = np.round(contacts / mesh.radius, 9)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0], target))
     starts, dirs, target, contacts = starts[order], dirs[order], target[order], contacts[order]
     return {
         "starts": starts,

@@ -38,6 +38,7 @@ import numpy as np
 from planner.certificate.dispatch import certify
 from planner.core.displacement import gamma, parse_norm, rank
 from planner.core.pose import SPATIAL_POSE
+from planner.core.units import convert, likely_unit
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
@@ -45,7 +46,7 @@ from planner.defaults import (
     DEFAULT_SIGMA,
     DEFAULT_TIME_LIMIT,
 )
-from planner.errors import PlanError
+from planner.errors import AssumedUnitsError, ParameterAdvice, PlanError
 from planner.plans.base import PlanBase
 from planner.plans.checks import (
     check_targets,
@@ -286,17 +287,17 @@ def plan_mesh(
     """
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
-    eps = resolvable_eps(eps, part.radius, part.units)
-    sigma = resolvable_sigma(sigma, part.radius, part.units)
-    eps = informative_eps(eps, sigma, part.units)
     time_limit = positive("time_limit", time_limit)
     norm = parse_norm(norm)
     targets = check_targets(tolerance, target_gamma, max_probes)
     dof_idx = parse_spatial_dofs(dofs)
     try:
+        eps = resolvable_eps(eps, part.radius, part.units)
+        sigma = resolvable_sigma(sigma, part.radius, part.units)
+        eps = informative_eps(eps, sigma, part.units)
         cands = spatial_candidates(part, sigma, norm, directions=directions)
     except ValueError as exc:
-        raise PlanError(str(exc)) from None
+        raise _with_size(exc, part, sigma) from None
     t_cands = time.perf_counter()
     G_all = cands.gradients[:, list(dof_idx)]
     if rank(G_all) < len(dof_idx):
@@ -347,3 +348,23 @@ def plan_mesh(
     out.elapsed_s = time.perf_counter() - t0
     out.notes.append(out.certificate.note)
     return out
+
+
+#: A part whose radius is below this many sigma is implausible in its assumed unit.
+IMPLAUSIBLE_RADII = 10.0
+
+
+def _with_size(exc: ValueError, part: Mesh, sigma: float) -> PlanError:
+    """The refusal, and when the file gave no units and the part is small or large
+    beside sigma or for a part, how big it is and which ``units`` would fit (5 of 9 real
+    meshes were refused with messages about facets or rotations, never about units)."""
+    plain = exc if isinstance(exc, PlanError) else PlanError(str(exc))
+    if not part.units_assumed or isinstance(exc, ParameterAdvice):
+        return plain
+    size = float(np.ptp(part.vertices, axis=0).max())
+    size_mm = convert(size, part.units, "mm")
+    if part.radius >= IMPLAUSIBLE_RADII * sigma and 2.0 <= size_mm <= 2000.0:
+        return plain  # a plausible size: the refusal is not about units
+    unit = likely_unit(size, part.units)
+    mm = convert(size, unit, "mm") if unit is not None else None
+    return AssumedUnitsError(str(exc), size, part.units, unit, mm)
