@@ -78,6 +78,7 @@ def validate(
 _TABLE_KEYS = (
     "part",
     "probes",
+    "held_note",
     "gamma",
     "gamma_certified",
     "trials",

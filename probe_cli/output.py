@@ -16,6 +16,7 @@ __all__ = [
     "report_stream",
     "plan_table",
     "plan_notes",
+    "held_row",
     "note_lines",
     "check_outputs_spare_inputs",
     "check_output_paths",
@@ -211,6 +212,29 @@ def _over(s: Strategy) -> str:
     return " over " + ", ".join(s.DOF_NAMES[d] for d in s.dofs)
 
 
+def held_row(s) -> list[tuple[str, str]]:
+    """The ``held`` row of a ``--dofs`` plan's table (none for a plan of every coordinate):
+    which coordinates the bound does not estimate, and how it holds them.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> held_row(plan(Part.builtin("l-bracket"), dofs="xy"))
+    [('held', 'theta: assumed known (the bound is for theta at nominal)')]
+    >>> held_row(plan(Part.builtin("l-bracket")))
+    []
+    """
+    held = tuple(getattr(s, "held", ()))
+    if not held:
+        return []
+    names = ", ".join(s.DOF_NAMES[j] for j in held)
+    if s.held_as == "unobservable":
+        return [
+            ("held", f"{names}: not observable (no reading moves with it; bound holds for any)")
+        ]
+    return [("held", f"{names}: assumed known (the bound is for {names} at nominal)")]
+
+
 def plan_notes(s) -> list[str]:
     """The notes of a plan (planar or spatial) a text report prints.
 
@@ -301,6 +325,7 @@ def plan_table(s: Strategy) -> str:
         rows.append(("certified", f"{s.gamma_certified:.6g} {units} ({ratio:.4f} Gamma)"))
     else:
         rows.append(("certified", s.certificate.note))
+    rows += held_row(s)
     rows += [
         ("count", str(s.count)),
         ("lower bound", lb),

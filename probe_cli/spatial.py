@@ -16,7 +16,7 @@ from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli.errors import CliError
-from probe_cli.output import note_lines, plan_notes, report_stream, write_text
+from probe_cli.output import held_row, note_lines, plan_notes, report_stream, write_text
 from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
@@ -202,6 +202,7 @@ def table(s: SpatialStrategy) -> str:
         ("Gamma", f"{s.gamma:.6g} {u} ({over})"),
         ("Gamma_all", f"{s.gamma_all:.6g} {u}"),
         ("certified", cert),
+        *held_row(s),
         ("lower bound", "-" if s.lower_bound is None else str(s.lower_bound)),
         ("method", s.method),
         ("time", f"{s.elapsed_s:.3f} s"),

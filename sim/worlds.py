@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.certificate.bound import certified_for_subsets, certified_gamma
+from planner.certificate.bound import certified_for_subsets, subset_gamma
 from planner.kinds import CONVEYOR, PLANAR, SPATIAL, Kind, kind_of
 from sim.defaults import thickness
 from sim.errors import SimError
@@ -139,11 +139,13 @@ def _mesh_note(mesh) -> str:
 def _mesh_subset_bound(s, sets: np.ndarray) -> np.ndarray:
     """:func:`planner.certificate.bound.certified_for_subsets` for a spatial plan.
 
-    The same proof, on the plan's gradients and the drift of the probes read (the
-    planar function asks for ``dof_gradients``, which spatial plans do not have).
+    The same proof, on the plan's gradients of the planned coordinates, the drift of
+    the probes read and, for held unobservable coordinates, their slack.
     """
     sets = np.asarray(sets, bool).reshape(-1, s.count)
-    d = SPATIAL.pose.dim  # fewer readings than pose coordinates bound nothing
+    G = s.dof_gradients
+    d = G.shape[1]  # fewer readings than planned coordinates bound nothing
+    drift, slack = s.certificate.drift, s.certificate.held_slack
     out = np.empty(len(sets))
     for j, mask in enumerate(sets):
         if mask.all():
@@ -151,8 +153,7 @@ def _mesh_subset_bound(s, sets: np.ndarray) -> np.ndarray:
         elif mask.sum() < d:
             out[j] = np.inf
         else:
-            sub = s.certificate.drift.subset(mask)
-            out[j] = certified_gamma(s.gradients[mask], sub, s.eps, s.sigma, s.norm)
+            out[j] = subset_gamma(G, drift, slack, mask, s.eps, s.sigma, s.norm)
     return out
 
 

@@ -173,20 +173,6 @@ def test_bad_lengths_are_one_line_exit_2(argv, fragment, capsys):
     assert fragment in err and "\n" not in err
 
 
-@pytest.mark.parametrize(
-    "part, dofs", [("rectangle", "x,y"), ("mesh:stepped-shaft", "x,y,z,rx,ry")]
-)
-def test_validate_refuses_a_dofs_plan_before_running(part, dofs, tmp_path, capsys):
-    # Found by review: the trials moved and estimated every coordinate while the bound
-    # covered the kept ones (false violations, or exit 2 after trials were written).
-    out = tmp_path / "v"
-    argv = ["validate", part, "--dofs", dofs, "--method", "greedy", "--trials", "3"]
-    assert main([*argv, "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "--dofs plan cannot be validated" in err and err.count("\n") == 1
-    assert not out.exists()
-
-
 NAN_STL = (
     "solid x\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
     "endloop\nendfacet\nendsolid x\n"

@@ -41,6 +41,8 @@ __all__ = [
     "certified_gamma",
     "certified_for_subsets",
     "certify_probes",
+    "subset_gamma",
+    "with_slack",
     "DRIFT_CELLS",
     "rho_bound",
 ]
@@ -121,6 +123,14 @@ class Certificate:
         Per probe, bounds on how far its weighted gradient moves over the sigma-ball.
     note : str
         One line saying how it closed, or why not.
+    held_as : str or None
+        How a plan of fewer coordinates (``--dofs``) holds the others:
+        ``"unobservable"`` (the bound covers them moving over the ball) or ``"known"``
+        (the bound assumes them at their nominal value); None when every coordinate is
+        planned (:mod:`planner.certificate.held`).
+    held_slack : numpy.ndarray or None
+        Per probe, what an unobservable plan adds to eps for the held coordinates
+        moving (:func:`planner.certificate.held.held_slack`); None otherwise.
 
     Examples
     --------
@@ -139,6 +149,8 @@ class Certificate:
     certified: bool
     drift: Drift
     note: str
+    held_as: str | None = None
+    held_slack: np.ndarray | None = None
 
 
 def _slice_size(sigma: float, R: float, theta: Interval, norm: str) -> np.ndarray:
@@ -437,6 +449,48 @@ def certify_probes(
     return certified_gamma(G, drift, eps, sigma, norm)
 
 
+def with_slack(G: np.ndarray, drift: Drift, eps: float, slack) -> tuple[np.ndarray, Drift]:
+    """Gradients and drift scaled so that the bound at ``eps`` is the bound with each
+    probe's eps raised by ``slack`` (``|g . d| <= 2 (eps + s) + E |d|`` divided by
+    ``(eps + s) / eps``: the same polytope).
+
+    Examples
+    --------
+    >>> G = np.array([[1.0, 0], [0, 2.0]])
+    >>> Gs, ds = with_slack(G, Drift(np.ones((2, 2)), np.ones(2)), 0.5, [0.0, 0.5])
+    >>> Gs.tolist(), ds.norm.tolist()
+    ([[1.0, 0.0], [0.0, 1.0]], [1.0, 0.5])
+    """
+    if slack is None:
+        return np.asarray(G, float), drift
+    s = np.asarray(slack, float)
+    if not s.any():
+        return np.asarray(G, float), drift
+    f = float(eps) / (float(eps) + s)
+    comps = np.asarray(drift.components, float) * f[:, None]
+    return np.asarray(G, float) * f[:, None], Drift(comps, np.asarray(drift.norm, float) * f)
+
+
+def subset_gamma(G, drift: Drift, slack, mask, eps: float, sigma: float, norm: str) -> float:
+    """The per-probe bound of the probes ``mask`` selects, each probe's eps raised by its
+    ``slack`` (a plan's held coordinates moving, :mod:`planner.certificate.held`; None:
+    none).
+
+    Examples
+    --------
+    >>> none = Drift(np.zeros((3, 3)), np.zeros(3))
+    >>> round(subset_gamma(np.eye(3), none, None, [True] * 3, 0.5, 10.0, "inf"), 12)
+    1.0
+    >>> round(subset_gamma(np.eye(3), none, [0.5, 0, 0], [True] * 3, 0.5, 10.0, "inf"), 12)
+    2.0
+    """
+    mask = np.asarray(mask, bool)
+    G, drift = np.asarray(G, float)[mask], drift.subset(mask)
+    if slack is not None:
+        G, drift = with_slack(G, drift, eps, np.asarray(slack, float)[mask])
+    return certified_gamma(G, drift, eps, sigma, norm)
+
+
 def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     """``gamma_certified`` of the probes each trial actually read (lost readings drop out).
 
@@ -464,6 +518,7 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     used = np.asarray(used, bool).reshape(-1, strategy.count)
     drift = strategy.certificate.drift
     G = strategy.dof_gradients
+    slack = strategy.certificate.held_slack
     out = np.empty(len(used))
     # One certificate per distinct subset of read probes, not per trial.
     masks, inverse = np.unique(used, axis=0, return_inverse=True)
@@ -472,7 +527,6 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
         if mask.all():
             value = strategy.gamma_certified
         else:
-            sub = drift.subset(mask)
-            value = certified_gamma(G[mask], sub, strategy.eps, strategy.sigma, strategy.norm)
+            value = subset_gamma(G, drift, slack, mask, strategy.eps, strategy.sigma, strategy.norm)
         out[inverse.ravel() == j] = value
     return out

@@ -11,8 +11,11 @@ are tried:
 - spatial plans (dimension 6): the facet and patch drift of
   :func:`planner.certificate.spatial.spatial_drift` and the per-probe bound.
 
-A plan of fewer coordinates (``--dofs``) is certified over those only (the others taken
-as known): the drift keeps their columns (:meth:`planner.certificate.bound.Drift.of_dofs`).
+A plan of fewer coordinates (``--dofs``) is certified over those only: the drift keeps
+their columns (:meth:`planner.certificate.bound.Drift.of_dofs`), and the others are held
+as :mod:`planner.certificate.held` says: unobservable ones (no gradient moves with them)
+free over the ball, each probe's eps raised by what they can move its reading; observable
+ones known, which the note says, with what the bound would be were they free.
 
 This module sits above every drift module and imports them; none imports it (the
 planners do, to certify what they planned).
@@ -35,8 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.certificate.arc_drift import probe_drift
-from planner.certificate.bound import Certificate, Drift, certified_gamma
+from planner.certificate.bound import Certificate, Drift, certified_gamma, with_slack
 from planner.certificate.coupled import coupled_gamma_of
+from planner.certificate.held import held_as, held_of, held_slack
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.errors import PlanError
 from planner.spatial.dofs import dof_spec
@@ -62,15 +66,17 @@ class _Kind:
     """What differs between plan kinds; :func:`certify` and the bisection do the rest.
 
     ``bound(strategy, sigma, until)`` returns the proven bound at ``sigma`` (``inf``
-    when none closes), the drift it used and which bound closed (``until``: a bound
-    that only decreases as it refines may stop below it). ``certified_note(strategy,
+    when none closes), the drift it used, which bound closed (``until``: a bound
+    that only decreases as it refines may stop below it) and the held coordinates'
+    slack per probe (None unless some unobservable ones are held). ``certified_note(strategy,
     g, how)`` and ``uncertified_note(strategy, sigma, closing)`` word the certificate;
     ``closing()`` runs :func:`largest_closing_sigma`, only for the notes that name it.
     """
 
-    bound: Callable[..., tuple[float, Drift, str]]
+    bound: Callable[..., tuple[float, Drift, str, np.ndarray | None]]
     certified_note: Callable[..., str]
     uncertified_note: Callable[..., str]
+    drift: Callable[..., Drift]
 
 
 def certify(strategy, sigma: float | None = None) -> Certificate:
@@ -119,11 +125,53 @@ def certify(strategy, sigma: float | None = None) -> Certificate:
     sig = s.sigma if sigma is None else float(sigma)
     if sig > s.sigma * (1 + 1e-12):
         raise PlanError(f"cannot certify sigma {sig:g} above the plan's {s.sigma:g}")
-    g, drift, how = kind.bound(s, sig, None)
+    g, drift, how, slack = kind.bound(s, sig, None)
+    held = held_as(s.gradients, _dofs(s))
     if math.isfinite(g):
-        return Certificate(g, True, drift, kind.certified_note(s, g, how))
+        note = kind.certified_note(s, g, how) + _held_words(s, held, sig)
+        return Certificate(g, True, drift, note, held, slack)
     note = kind.uncertified_note(s, sig, lambda: largest_closing_sigma(s))
-    return Certificate(math.inf, False, drift, note)
+    return Certificate(math.inf, False, drift, note + _held_words(s, held, sig), held, slack)
+
+
+def _dofs(s) -> tuple[int, ...]:
+    return tuple(getattr(s, "dofs", range(s.POSE.dim)))
+
+
+def _planned(s, G_full: np.ndarray, full: Drift, sigma: float):
+    """The gradients and drift of the planned coordinates, and the slack of the held
+    ones (None unless they are unobservable, :mod:`planner.certificate.held`)."""
+    dofs = _dofs(s)
+    G, drift = G_full[:, list(dofs)], full.of_dofs(dofs)
+    if held_as(G_full, dofs) != "unobservable":
+        return G, drift, None
+    return G, drift, held_slack(G_full, full, dofs, sigma, s.norm)
+
+
+def _held_words(s, held: str | None, sigma: float) -> str:
+    """What the note says of the coordinates a plan holds ('' when it plans every one)."""
+    if held is None:
+        return ""
+    names = ", ".join(s.POSE.coordinates[j] for j in held_of(_dofs(s), s.POSE.dim))
+    if held == "unobservable":
+        return (
+            f"; {names} not observed (no reading moves with it): the bound holds with "
+            "it anywhere in the sigma-ball"
+        )
+    # Observable but not planned: the bound assumes it known; say what freeing it costs.
+    g = _free_bound(s, sigma)
+    free = f"{g:.6g} {s.part.units}" if math.isfinite(g) else "no bound closes"
+    return f"; {names} assumed known (at its nominal value): were it free over the ball, {free}"
+
+
+def _free_bound(s, sigma: float) -> float:
+    """The bound over the planned coordinates with the held ones free over the ball."""
+    dofs = _dofs(s)
+    full = _KINDS[s.POSE.name].drift(s, sigma)
+    G_full = s.gradients
+    slack = held_slack(G_full, full, dofs, sigma, s.norm)
+    G, drift = with_slack(G_full[:, list(dofs)], full.of_dofs(dofs), s.eps, slack)
+    return certified_gamma(G, drift, s.eps, sigma, s.norm)
 
 
 def largest_closing_sigma(strategy, steps: int = 30) -> float:
@@ -179,20 +227,27 @@ def _kind(strategy) -> _Kind:
 
 def _planar_bound(s, sigma: float, until: float | None):
     """The smaller of the per-probe bound and the coupled one, and which one it was."""
-    drift = probe_drift(s.part, s.probes, sigma, s.norm).of_dofs(getattr(s, "dofs", (0, 1, 2)))
-    g = certified_gamma(s.dof_gradients, drift, s.eps, sigma, s.norm)
-    # The coupled bound costs a branch and bound: only where the first leaves room.
+    G, drift, slack = _planned(s, s.gradients, _planar_drift(s, sigma), sigma)
+    g = certified_gamma(*with_slack(G, drift, s.eps, slack), s.eps, sigma, s.norm)
+    # The coupled bound costs a branch and bound: only where the first leaves room (it
+    # covers plans of every coordinate only, so it sees no held slack).
     if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
         c = coupled_gamma_of(s, sigma, drift, until=until, enough=s.gamma * (1.0 + COUPLED_ENOUGH))
         if c < min(g, 2.0 * sigma):
-            return c, drift, "coupled midpoint bound"
-    return g, drift, "per-probe drift bound"
+            return c, drift, "coupled midpoint bound", slack
+    return g, drift, "per-probe drift bound", slack
+
+
+def _planar_drift(s, sigma: float) -> Drift:
+    """Every probe's drift over every coordinate (lines and arcs)."""
+    return probe_drift(s.part, s.probes, sigma, s.norm)
 
 
 def _planar_certified(s, g: float, how: str) -> str:
+    over = "" if len(_dofs(s)) == s.POSE.dim else f" in {', '.join(s.DOF_NAMES[d] for d in s.dofs)}"
     return (
-        f"certified: pose error <= {g:.6g} {s.part.units} for the exact model over the "
-        f"sigma-ball ({g / s.gamma:.4f} Gamma, {how})"
+        f"certified: pose error{over} <= {g:.6g} {s.part.units} for the exact model over "
+        f"the sigma-ball ({g / s.gamma:.4f} Gamma, {how})"
     )
 
 
@@ -262,20 +317,34 @@ def uncertified_reason(strategy, sigma: float | None = None) -> str:
 def _spatial_bound(s, sigma: float, until: float | None):
     """The per-probe bound of a spatial plan (``until`` unused: it does not refine)."""
     # Imported here: planning a planar part need not load the mesh stack (trimesh).
-    from planner.certificate.spatial import spatial_drift
     from planner.spatial.probes import spatial_gradients
+
+    drift = _spatial_drift(s, sigma)
+    if len(s.dofs) == s.POSE.dim:
+        # The gradients re-derived from the contacts the drift was bounded at.
+        contacts, dirs, normals = (
+            np.array([getattr(q, f) for q in s.probes]) for f in ("contact", "direction", "normal")
+        )
+        G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)
+        return certified_gamma(G, drift, s.eps, sigma, s.norm), drift, "", None
+    G, drift, slack = _planned(s, s.gradients, drift, sigma)
+    return (
+        certified_gamma(*with_slack(G, drift, s.eps, slack), s.eps, sigma, s.norm),
+        drift,
+        "",
+        slack,
+    )
+
+
+def _spatial_drift(s, sigma: float) -> Drift:
+    """Every probe's drift over every coordinate (facets and patches)."""
+    from planner.certificate.spatial import spatial_drift
 
     starts, dirs, contacts, normals = (
         np.array([getattr(q, f) for q in s.probes])
         for f in ("start", "direction", "contact", "normal")
     )
-    drift = spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
-    if len(s.dofs) == s.POSE.dim:
-        # The gradients re-derived from the contacts the drift was bounded at.
-        G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)
-    else:
-        G, drift = s.dof_gradients, drift.of_dofs(s.dofs)
-    return certified_gamma(G, drift, s.eps, sigma, s.norm), drift, ""
+    return spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
 
 
 def _spatial_certified(s, g: float, how: str) -> str:
@@ -287,7 +356,7 @@ def _spatial_certified(s, g: float, how: str) -> str:
         )
     return (
         f"certified: pose error in {dof_spec(s.dofs)} <= {g:.6g} {units} for the exact model "
-        f"over the sigma-ball ({g / s.gamma:.4f} Gamma), the other coordinates known"
+        f"over the sigma-ball ({g / s.gamma:.4f} Gamma)"
     )
 
 
@@ -309,6 +378,8 @@ def _spatial_uncertified(s, sigma: float, closing) -> str:
 
 
 _KINDS = {
-    PLANAR_POSE.name: _Kind(_planar_bound, _planar_certified, _planar_uncertified),
-    SPATIAL_POSE.name: _Kind(_spatial_bound, _spatial_certified, _spatial_uncertified),
+    PLANAR_POSE.name: _Kind(_planar_bound, _planar_certified, _planar_uncertified, _planar_drift),
+    SPATIAL_POSE.name: _Kind(
+        _spatial_bound, _spatial_certified, _spatial_uncertified, _spatial_drift
+    ),
 }

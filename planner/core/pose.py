@@ -86,6 +86,39 @@ class PoseSpace:
         out[self.rotations] = radius
         return out
 
+    def subspace(self, dofs) -> PoseSpace:
+        """The pose space of the coordinates ``dofs`` alone (a plan of fewer degrees of
+        freedom): their names, in order, and which of them are rotations.
+
+        Examples
+        --------
+        >>> sub = SPATIAL_POSE.subspace((0, 1, 2, 3, 5))
+        >>> sub.name, sub.coordinates, sub.rotations
+        ('spatial[x,y,z,rx,rz]', ('x', 'y', 'z', 'rx', 'rz'), slice(3, 5, None))
+        >>> PLANAR_POSE.subspace((0, 1, 2)) is PLANAR_POSE
+        True
+        """
+        dofs = tuple(int(d) for d in dofs)
+        if dofs == tuple(range(self.dim)):
+            return self
+        names = tuple(self.coordinates[d] for d in dofs)
+        rotations = tuple(n for n in names if n in self.rotation_names)
+        return PoseSpace(f"{self.name}[{','.join(names)}]", names, rotations)
+
+    def embed(self, sub: np.ndarray, dofs) -> np.ndarray:
+        """Poses (..., len(dofs)) of the coordinates ``dofs`` as poses of this space,
+        the other coordinates at nominal (0).
+
+        Examples
+        --------
+        >>> PLANAR_POSE.embed(np.array([[1.0, 2.0]]), (0, 1)).tolist()
+        [[1.0, 2.0, 0.0]]
+        """
+        sub = np.asarray(sub, float)
+        out = np.zeros(sub.shape[:-1] + (self.dim,))
+        out[..., list(dofs)] = sub
+        return out
+
 
 #: Planar parts: translate in the plane, turn about the area centroid.
 PLANAR_POSE = PoseSpace("planar", ("x", "y", "theta"), ("theta",))

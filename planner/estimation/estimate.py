@@ -240,10 +240,13 @@ def estimate_batch(
     if not (math.isfinite(eps) and eps > 0 and math.isfinite(ball) and ball > 0):
         raise PlanError(f"eps and sigma must be positive and finite, got {eps} and {sigma}")
     n = model_dim(model)
+    # Coordinates the model holds at nominal (planner.estimation.held): not fitted, so
+    # a row needs readings for the others only.
+    held = list(getattr(model, "held", ()))
     used = np.isfinite(R)
     kinds = screen_readings(model, R, eps, ball, norm)
     fit = kinds.fit  # the finite readings within reach (all of them, in the usual case)
-    enough = used.sum(axis=1) >= n
+    enough = used.sum(axis=1) >= n - len(held)
     tol = eps * (1.0 + rtol) + 1e-12 * rad
     B = len(R)
     cheb = np.full(B, np.nan)
@@ -278,6 +281,9 @@ def estimate_batch(
     cheb[kinds.out_of_reach] = math.inf
     consistent &= ~kinds.out_of_reach
     poses[~enough] = 0.0
+    # Where a fit moved a held coordinate (no reading sees it), back to nominal: the
+    # same readings, a pose no farther out in the ball.
+    poses[:, held] = 0.0
     h = model.readings(poses)
     blind = kinds.blind & enough[:, None]
     if blind.any():

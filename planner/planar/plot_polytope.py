@@ -112,7 +112,8 @@ def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, wi
     ----------
     strategy : Strategy
     errors : array_like, shape (n, d)
-        Weighted displacements, estimate minus truth: (x, y, R theta) for planar poses.
+        Weighted displacements, estimate minus truth: (x, y, R theta) for planar poses
+        (of the planned coordinates only, for a ``--dofs`` plan).
         Rows with NaN (trials without an estimate) are left out and counted.
     path : str or Path, optional
         Write a PNG there.
@@ -144,6 +145,10 @@ def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, wi
     """
 
     G = np.asarray(strategy.gradients, float)
+    # A plan of fewer coordinates (--dofs): S and the errors are over those.
+    dofs = list(getattr(strategy, "dofs", range(G.shape[1])))
+    full_names = _AXIS_NAMES.get(G.shape[1], tuple(f"w{i}" for i in range(G.shape[1])))
+    G = G[:, dofs]
     d = G.shape[1]
     E = np.asarray(errors, float)
     if E.ndim != 2 or E.shape[1] != d:
@@ -155,7 +160,7 @@ def plot_errors_in_polytope(strategy, errors, path: str | Path | None = None, wi
     if w.shape != (d,):
         raise PlanError(f"witness must have shape ({d},), got {w.shape}")
     V = vertices(G, strategy.eps)
-    names = _AXIS_NAMES.get(d, tuple(f"w{i}" for i in range(d)))
+    names = tuple(full_names[j] for j in dofs)
     pairs = _coordinate_pairs(d)
     cols = min(len(pairs), 3)
     rows = -(-len(pairs) // cols)

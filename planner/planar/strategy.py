@@ -190,7 +190,8 @@ class Strategy(PlanBase):
                 f"plan: probe {i}{more} is not valid at the file's sigma "
                 f"{fields['sigma']:g} {part.units}: {why}; plan again at that sigma"
             )
-        return cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        out = cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        return out.check_held_claim(data)
 
     def check_matches(self, part: Part, rtol: float = 1e-9) -> None:
         """Raise PlanError unless ``part`` is the outline this plan was made for."""

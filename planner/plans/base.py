@@ -173,6 +173,45 @@ class PlanBase(Plan):
         rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
         return witness(self.dof_gradients, self.eps, self.part.radius, self.norm, rot)
 
+    @property
+    def held(self) -> tuple[int, ...]:
+        """The pose coordinates this plan does not plan (empty unless ``--dofs``)."""
+        return tuple(j for j in range(self.POSE.dim) if j not in self.dofs)
+
+    @property
+    def held_as(self) -> str | None:
+        """How the held coordinates are held: ``"unobservable"`` (no reading moves with
+        them; the bound covers them anywhere in the ball) or ``"known"`` (the bound
+        assumes their nominal value); None when every coordinate is planned
+        (:mod:`planner.certificate.held`)."""
+        return self.certificate.held_as
+
+    def _held_dict(self) -> dict:
+        # Only plans of fewer coordinates have the key: plans of all keep their bytes.
+        if not self.held:
+            return {}
+        return {"held": {"coordinates": [self.DOF_NAMES[j] for j in self.held], "as": self.held_as}}
+
+    def check_held_claim(self, data: dict):
+        """This plan, unless the file's ``"held"`` says otherwise than its probes do.
+
+        How held coordinates are held is re-derived from the probes, never read from a
+        file; a file without the key (written before it existed) is read as is.
+
+        Raises
+        ------
+        PlanError
+            The file's ``held`` names other coordinates, or another way of holding them.
+        """
+        claim = data.get("held")
+        if claim is None:
+            return self
+        mine = self._held_dict().get("held")
+        if claim != mine:
+            said = "nothing" if mine is None else f"{', '.join(mine['coordinates'])} {mine['as']}"
+            raise PlanError(f"plan: held {claim!r} is not what its probes give ({said})")
+        return self
+
     def _dict_head(self) -> dict:
         return {}
 
@@ -188,6 +227,7 @@ class PlanBase(Plan):
             "eps": self.eps,
             "norm": self.norm,
             "dofs": [self.DOF_NAMES[d] for d in self.dofs],
+            **self._held_dict(),
             "target": dict(self.target),
             "method": self.method,
             "seed": self.seed,

@@ -339,7 +339,9 @@ def dual_gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
 
 
 # -- the certificate --------------------------------------------------------------------
-def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
+def worst_pair(
+    model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12, dofs=None, nominal=()
+):
     """Largest ``||w_e - w_t||_m`` over poses in the ball explaining common readings.
 
     A brute-force search (SLSQP from many starts, toward the witness and at random) on a
@@ -358,6 +360,11 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         Readings at ``h(o_t) + signs eps`` (worst corners) instead of any within eps.
     starts : int
         Number of SLSQP starts.
+    dofs : sequence of int, optional
+        Measure ``w_e - w_t`` over these coordinates only (a ``--dofs`` plan's); all by
+        default. The others still move, within the ball, unless held by ``nominal``.
+    nominal : sequence of int
+        Coordinates held at nominal (0) in both poses (a plan's known ones).
 
     Examples
     --------
@@ -371,6 +378,8 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
     """
     k = len(model)
     scale = np.array([1.0, 1.0, R])
+    measured = list(range(3) if dofs is None else dofs)
+    fixed = [j for j in nominal] + [3 + j for j in nominal]
 
     def unpack(z):
         return z[:3], z[3:]
@@ -386,6 +395,8 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
     ]
+    if fixed:
+        cons.append({"type": "eq", "fun": lambda z: z[fixed]})
     if signs is None:
         # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
         cons.append(
@@ -410,9 +421,10 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         o_t = _sample_planar_ball(rng, 1, sigma, R, norm)[0] * 0.5
         direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
         z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
+        z0[fixed] = 0.0
 
         def objective(z):
-            d = (z[3:] - z[:3]) * scale
+            d = ((z[3:] - z[:3]) * scale)[measured]
             if norm == "2":
                 return -float(d @ d)
             return -(float(norm_values(d[None], norm)[0]) ** 2)
@@ -427,8 +439,13 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
                 options={"maxiter": 300, "ftol": 1e-15},
             )
         z = res.x
-        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
+        z[fixed] = 0.0  # exactly: SLSQP meets equalities to its tolerance
+        feasible = all(
+            np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1))
+            for c in cons
+            if c["type"] == "ineq"
+        )
         if feasible:
-            d = (z[3:] - z[:3]) * scale
+            d = ((z[3:] - z[:3]) * scale)[measured]
             best = max(best, float(norm_values(d[None], norm)[0]))
     return best

@@ -24,7 +24,7 @@ from pathlib import Path
 import probe_cli.conveyor as conveyor
 import probe_cli.options as options
 import probe_cli.spatial as spatial
-from planner.kinds import CONVEYOR, KINDS, SPATIAL, Kind, kind_of
+from planner.kinds import CONVEYOR, KINDS, SPATIAL, Kind
 from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.commands.plan import add_plan_options, plan_from_args, stored_plan
 from probe_cli.errors import CliError
@@ -161,20 +161,6 @@ def _check_bias(args: argparse.Namespace, s) -> None:
         )
 
 
-def _check_dofs(s) -> None:
-    # The estimator fits every pose coordinate and the trials move every one, while a
-    # --dofs plan bounds only the coordinates it kept: refuse rather than give a verdict
-    # that mixes the two (found by review: exit 2 after writing trials, or false
-    # violations made of the unobserved spin).
-    full = tuple(range(len(s.gradients[0]))) if len(s.probes) else ()
-    dofs = tuple(getattr(s, "dofs", full))
-    if len(dofs) < kind_of(s).pose.dim:
-        raise CliError(
-            "validate: a --dofs plan cannot be validated yet (the simulation moves and "
-            "estimates every pose coordinate); validate a plan of all of them"
-        )
-
-
 def run(args: argparse.Namespace) -> int:
     """``probe validate``: plan or load, run, print the summary, write JSON.
 
@@ -211,7 +197,6 @@ def run(args: argparse.Namespace) -> int:
     if args.kind is CONVEYOR:
         return conveyor.run_validate(args)
     s = _strategy(args)
-    _check_dofs(s)
     _check_bias(args, s)
     out = Path(args.out)
     summary = validate(

@@ -45,7 +45,7 @@ from sim.campaigns.records import (
     write_atomic,
 )
 from sim.campaigns.rows import trial_fields
-from sim.campaigns.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
+from sim.campaigns.summary import SUMMARY_SCHEMA, SummaryAccumulator, planned_count, summarize
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
 from sim.physics.beams import MODES, NoiseModel
@@ -265,7 +265,7 @@ def run_campaign(
     write_atomic(out / "plan.json", plan_json + "\n")
     write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
     kind_world.check_mode(mode)
-    acc = SummaryAccumulator(probes=strategy.count)
+    acc = SummaryAccumulator(probes=strategy.count, coordinates=planned_count(strategy))
     new = 0
     t0 = time.perf_counter()
     flags = getattr(strategy, "trial_flags", None)

@@ -190,12 +190,13 @@ def plot_campaign(rows, summary: dict, out_dir: str | Path, strategy=None) -> li
     ax.set_title(f"{summary['part']}: {n} trials, {summary['violations']} violations", fontsize=9)
     ax.legend(fontsize=8)
     fig.savefig(paths[0], bbox_inches="tight")
-    if scatter and seen:
+    dofs = list(getattr(strategy, "dofs", range(3)))
+    if scatter and seen and len(dofs) >= 2:  # one planned coordinate: no plane to draw
         cols = picked.columns()
         R = strategy.part.radius
         est = np.stack([cols[f"{k}_est"] for k in ("x", "y", "theta")], axis=1)
         true = np.stack([cols[f"{k}_true"] for k in ("x", "y", "theta")], axis=1)
-        errors = (est.astype(float) - true) * np.array([1.0, 1.0, R])
+        errors = ((est.astype(float) - true) * np.array([1.0, 1.0, R]))[:, dofs]
         paths.append(out / "error_in_s.png")
         plot_errors_in_polytope(strategy, errors, paths[-1], witness=strategy.witness())
     return paths

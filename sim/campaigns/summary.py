@@ -35,6 +35,8 @@ __all__ = [
     "QuantileSketch",
     "SummaryAccumulator",
     "summarize",
+    "planned_count",
+    "held_summary",
 ]
 
 SUMMARY_SCHEMA = "probe-validate/1"
@@ -181,6 +183,9 @@ class SummaryAccumulator:
     probes : int, optional
         The plan's probe count, which tells the trials that read too few probes (``missing``
         is of them); without it every trial the estimator flags counts as inconsistent.
+    coordinates : int, optional
+        How many pose coordinates the plan bounds (fewer than the pose has for a
+        ``--dofs`` plan: as many readings fix them); all of the rows' by default.
 
     Examples
     --------
@@ -216,8 +221,9 @@ class SummaryAccumulator:
     (1, 1)
     """
 
-    def __init__(self, probes: int | None = None) -> None:
+    def __init__(self, probes: int | None = None, coordinates: int | None = None) -> None:
         self.probes = probes
+        self.coordinates = coordinates
         self.trials = 0
         self.violations = 0
         self.violations_raw = 0
@@ -243,7 +249,8 @@ class SummaryAccumulator:
         flagged = ~block["consistent"]
         if self.probes is not None:
             # Too few readings fix no pose: unbounded (counted below), not inconsistent.
-            flagged &= self.probes - block["missing"] >= block.pose.dim
+            need = block.pose.dim if self.coordinates is None else self.coordinates
+            flagged &= self.probes - block["missing"] >= need
         self.inconsistent += int(flagged.sum())
         outside = block["outside_noise"]
         self.outside_noise += int(outside.sum())
@@ -315,6 +322,7 @@ class SummaryAccumulator:
             "mesh_note": world.note(strategy.part),
             "quantile_relative_error": self._ratios.relative_error,
             "ratio_note": self.ratio_note(),
+            **held_summary(strategy),
         }
         # A world other than the probe campaign's (a conveyor) adds, or restates, its keys.
         extras = getattr(strategy, "summary_extras", None)
@@ -344,6 +352,59 @@ class SummaryAccumulator:
         return None
 
 
+def planned_count(strategy) -> int | None:
+    """How many pose coordinates a plan bounds (None: every one of its pose's).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> planned_count(plan(Part.resolve("triangle"), 0.3, 0.025, dofs="xy"))
+    2
+    """
+    dofs = getattr(strategy, "dofs", None)
+    return None if dofs is None else len(dofs)
+
+
+def held_summary(strategy) -> dict:
+    """What a summary says of the coordinates a ``--dofs`` plan did not observe: none
+    for a plan of every coordinate (its summary keeps its keys).
+
+    ``dofs`` are the coordinates the errors and the bound are over; ``held`` the others,
+    ``as`` "unobservable" (no reading moves with them: they moved freely in the trials
+    and the estimator held them at nominal) or "known" (the trials held them at
+    nominal, as the bound assumes), and a ``note`` in words.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> held_summary(plan(Part.resolve("triangle"), 0.3, 0.025))
+    {}
+    >>> h = held_summary(plan(Part.resolve("triangle"), 0.3, 0.025, dofs="xy"))
+    >>> h["dofs"], h["held"]
+    (['x', 'y'], {'coordinates': ['theta'], 'as': 'known'})
+    >>> h["held_note"]
+    'theta not estimated: assumed known (held at nominal in the trials); errors over x, y'
+    """
+    held = tuple(getattr(strategy, "held", ()))
+    if not held:
+        return {}
+    names = strategy.DOF_NAMES
+    planned = [names[d] for d in strategy.dofs]
+    which = ", ".join(names[j] for j in held)
+    if strategy.held_as == "unobservable":
+        how = (
+            "not observed (no reading moves with it: free in the trials, held at "
+            "nominal by the estimator)"
+        )
+    else:
+        how = "not estimated: assumed known (held at nominal in the trials)"
+    return {
+        "dofs": planned,
+        "held": {"coordinates": [names[j] for j in held], "as": strategy.held_as},
+        "held_note": f"{which} {how}; errors over {', '.join(planned)}",
+    }
+
+
 def _finite(x: float) -> float | None:
     """``x``, or None where it is not a finite number (summary.json is strict JSON)."""
     return float(x) if math.isfinite(x) else None
@@ -371,7 +432,7 @@ def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: flo
     >>> sorted(k for k in written if written[k] != again.get(k))
     ['pose', 'trials_per_s']
     """
-    acc = SummaryAccumulator(probes=strategy.count)
+    acc = SummaryAccumulator(probes=strategy.count, coordinates=planned_count(strategy))
     if rows:
         acc.add(TrialBlock({k: [r[k] for r in rows] for k in rows[0]}))
     out = acc.summary(strategy, seed, noise, mode, rate)

@@ -19,6 +19,12 @@ the weights of the metric). A spatial plan
 :class:`sim.physics.mesh_scene.MeshScene` with 6-D poses ``(x, y, z, rx, ry, rz)`` (rotation
 vectors in radians about the volume centroid, weighted by R in the metric).
 
+A plan of fewer coordinates (``--dofs``) is scored on those: the estimator holds the
+others at nominal (:class:`planner.estimation.held.HeldModel`) and the error leaves them
+out. Its held coordinates move as its certificate allows
+(:attr:`planner.plans.base.PlanBase.held_as`): unobservable ones anywhere in the ball,
+known ones not at all (true poses uniform in the ball of the planned coordinates).
+
 Trials run in blocks (:meth:`TrialRunner.run_block`): each trial draws its pose and
 then its noise from its own generator, the beams of every trial in the block go to
 pybullet in one ray batch, and estimation is batched; the result is a
@@ -49,6 +55,7 @@ from planner.core.displacement import gamma, norm_values
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
+from planner.estimation.held import held_model
 from sim.campaigns.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
@@ -189,10 +196,23 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     (True, inf)
     """
     s = strategy
-    n = world_for(s).kind.pose.dim  # fewer readings than pose coordinates bound nothing
-    return np.array(
-        [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float
-    )
+    G, n = planned_gradients(s)  # fewer readings than planned coordinates bound nothing
+    return np.array([gamma(G[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float)
+
+
+def planned_gradients(strategy) -> tuple[np.ndarray, int]:
+    """The gradients' columns of the coordinates a plan bounds, and how many there are.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> G, n = planned_gradients(plan(Part.resolve("triangle"), 0.3, 0.025, dofs="xy"))
+    >>> G.shape[1], n
+    (2, 2)
+    """
+    G = strategy.gradients
+    dofs = list(getattr(strategy, "dofs", range(G.shape[1])))
+    return G[:, dofs], len(dofs)
 
 
 class TrialRunner:
@@ -259,10 +279,21 @@ class TrialRunner:
         self.space = world.kind.pose
         self.fields = trial_fields(self.space)
         self.names = self.space.coordinates
+        #: What the plan does not plan (``--dofs``), and how it holds it.
+        self.held = tuple(getattr(strategy, "held", ()))
+        self.held_as = getattr(strategy, "held_as", None)
+        if self.held_as == "known" and pose != "uniform":
+            raise SimError(
+                f"pose {pose!r} moves every coordinate, and this plan assumes "
+                f"{', '.join(self.names[j] for j in self.held)} known: use pose uniform"
+            )
         self.scene = world.scene(strategy.part) if engine == "pybullet" else None
         self.beams = world.beams(strategy)
         self.model = world.model(strategy)
+        # The estimator fits the planned coordinates; the error is over them alone.
+        self._fit_model = held_model(self.model, self.held)
         self._weights = self.space.scale(strategy.part.radius)
+        self._weights[list(self.held)] = 0.0
         self._settler = None
         # Per set of probes read, computed once: Gamma at nominal, and the bound.
         self._gammas = PerSubset(functools.partial(nominal_gammas, strategy))
@@ -271,6 +302,11 @@ class TrialRunner:
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """True poses (B, n), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
         s = self.strategy
+        if self.held_as == "known":
+            # Known coordinates stay nominal: uniform in the planned coordinates' ball.
+            sub = self.space.subspace(s.dofs)
+            planned = uniform_poses(rngs, s.sigma, s.part.radius, s.norm, sub)
+            return self.space.embed(planned, s.dofs)
         if self.pose_mode == "uniform":
             return uniform_poses(rngs, s.sigma, s.part.radius, s.norm, self.space)
         return np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, len(self.names))
@@ -279,7 +315,7 @@ class TrialRunner:
         """A true pose: uniform in the sigma-ball, or settled by physics inside it."""
         s = self.strategy
         if self.pose_mode == "uniform":
-            return uniform_poses([rng], s.sigma, s.part.radius, s.norm, self.space)[0]
+            return self.draw_poses([rng])[0]
         if self._settler is None:
             self._settler = self._world.settler(s.part, self.scene)
         return self._settler.settled_pose(rng, s.sigma, s.norm)
@@ -320,7 +356,7 @@ class TrialRunner:
             used = np.ones(noisy.shape, bool)
         else:
             est = estimate_batch(
-                self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma, gamma=False
+                self._fit_model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma, gamma=False
             )
             est_poses, used, consistent = est.poses, est.used, est.consistent
             gammas = self.nominal_gammas(used)
@@ -370,9 +406,11 @@ class TrialRunner:
         """The thesis's adversary: readings within eps of pybullet's, and the estimate
         that explains them within eps as far from the truth as S allows."""
         s = self.strategy
-        w = s.witness().weighted
-        noisy, est = adversary(self.model, truths, clean, s.eps, s.sigma, s.norm, w)
-        residual = np.abs(self.model.readings(est) - noisy).max(axis=1)
+        # The witness is over the planned coordinates: a motion of the held ones is none.
+        w = self.space.embed(s.witness().weighted, getattr(s, "dofs", range(self.space.dim)))
+        model = self._fit_model
+        noisy, est = adversary(model, truths, clean, s.eps, s.sigma, s.norm, w)
+        residual = np.abs(model.readings(est) - noisy).max(axis=1)
         return noisy, est, residual <= s.eps * (1.0 + 1e-9)
 
     def close(self) -> None:
