@@ -72,6 +72,12 @@ def held_of(dofs: Sequence[int], dim: int) -> tuple[int, ...]:
 def held_as(G: np.ndarray, dofs: Sequence[int]) -> str | None:
     """How a plan with weighted gradients G (k, d) over ``dofs`` holds the others:
     ``"unobservable"`` (no gradient moves with them), ``"known"``, or None (none held).
+
+    Examples
+    --------
+    >>> G = np.array([[1.0, 0, 1e-17], [0, 1.0, 0], [-0.6, -0.8, 0]])
+    >>> held_as(G, (0, 1)), held_as(G + [[0, 0, 0.1]] * 3, (0, 1)), held_as(G, (0, 1, 2))
+    ('unobservable', 'known', None)
     """
     G = np.asarray(G, float)
     held = held_of(dofs, G.shape[1])
@@ -109,6 +115,15 @@ def held_slack(
     -------
     numpy.ndarray, shape (k,)
         Zeros when nothing is held.
+
+    Examples
+    --------
+    One probe sees the held rotation (0.2) and drifts in it by 0.1 over the ball:
+
+    >>> G = np.array([[1.0, 0, 0.2], [0, 1.0, 0]])
+    >>> E = Drift(np.array([[0.0, 0, 0.1], [0, 0, 0]]), np.array([0.1, 0.0]))
+    >>> np.round(held_slack(G, E, (0, 1), 0.5, "2"), 12).tolist()
+    [0.15, 0.0]
     """
     G = np.asarray(G, float)
     held = list(held_of(dofs, G.shape[1]))

@@ -62,6 +62,15 @@ class HeldModel:
         everything else is read through to it.
     held : sequence of int
         The coordinates to hold (none: the model's own readings).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.kinds import reading_model_of
+    >>> s = plan(Part.builtin("l-bracket"), dofs="xy")
+    >>> m = HeldModel(reading_model_of(s), s.held)
+    >>> len(m), m.held, m.weighted_jacobian(np.zeros((1, 3)))[0, :, 2].tolist()
+    (2, (2,), [0.0, 0.0])
     """
 
     def __init__(self, model, held: Sequence[int]):
