@@ -80,6 +80,17 @@ def test_an_unobservable_rotation_is_covered_anywhere_in_the_ball(tmp_path):
     assert bounds[0] == s.gamma_certified and bounds[1] >= s.gamma_certified
 
 
+def test_a_held_coordinate_unseen_to_first_order_is_paid_for_by_its_drift():
+    # t-slot over y, theta: both probes travel along y, so x moves no reading to first
+    # order, but the rotation turns their edges and x then does: the slack (0.7 eps
+    # here) pays for x anywhere in the ball, and a pair search with x free stays within.
+    s = plan(Part.builtin("t-slot"), dofs="y,theta")
+    assert s.held == (0,) and s.held_as == "unobservable"
+    assert np.abs(s.gradients[:, 0]).max() == 0.0 and s.certificate.held_slack.min() > 0.1 * s.eps
+    free = _pairs(s)
+    assert free <= s.gamma_certified <= 2 * free  # the slack costs, but not without end
+
+
 def test_held_is_rederived_on_load_and_a_forged_one_refused(tmp_path):
     s = plan(Part.builtin("l-bracket"), dofs="xy")
     d = s.to_dict()

@@ -379,7 +379,14 @@ def worst_pair(
     k = len(model)
     scale = np.array([1.0, 1.0, R])
     measured = list(range(3) if dofs is None else dofs)
-    fixed = [j for j in nominal] + [3 + j for j in nominal]
+    fixed = {j for j in nominal} | {3 + j for j in nominal}
+    # The search moves the other coordinates of both poses; held ones stay exactly 0.
+    free = [j for j in range(6) if j not in fixed]
+
+    def full(y):
+        z = np.zeros(6)
+        z[free] = y
+        return z
 
     def unpack(z):
         return z[:3], z[3:]
@@ -395,8 +402,6 @@ def worst_pair(
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
     ]
-    if fixed:
-        cons.append({"type": "eq", "fun": lambda z: z[fixed]})
     if signs is None:
         # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
         cons.append(
@@ -421,9 +426,9 @@ def worst_pair(
         o_t = _sample_planar_ball(rng, 1, sigma, R, norm)[0] * 0.5
         direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
         z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
-        z0[fixed] = 0.0
 
-        def objective(z):
+        def objective(y):
+            z = full(y)
             d = ((z[3:] - z[:3]) * scale)[measured]
             if norm == "2":
                 return -float(d @ d)
@@ -433,18 +438,15 @@ def worst_pair(
             warnings.simplefilter("ignore")
             res = minimize(
                 objective,
-                z0,
-                constraints=cons,
+                z0[free],
+                constraints=[
+                    {"type": "ineq", "fun": lambda y, f=c["fun"]: f(full(y))} for c in cons
+                ],
                 method="SLSQP",
                 options={"maxiter": 300, "ftol": 1e-15},
             )
-        z = res.x
-        z[fixed] = 0.0  # exactly: SLSQP meets equalities to its tolerance
-        feasible = all(
-            np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1))
-            for c in cons
-            if c["type"] == "ineq"
-        )
+        z = full(res.x)
+        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
         if feasible:
             d = ((z[3:] - z[:3]) * scale)[measured]
             best = max(best, float(norm_values(d[None], norm)[0]))

@@ -88,6 +88,8 @@ __all__ = [
     "bound_check",
     "derived_flags",
     "held_to",
+    "error_weights",
+    "planned_gradients",
     "nominal_gammas",
     "uniform_poses",
 ]
@@ -200,6 +202,24 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     return np.array([gamma(G[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float)
 
 
+def error_weights(strategy, space) -> np.ndarray:
+    """Weights of a trial's error ``||(o_est - o_true) * weights||_m``: the pose metric's
+    (1 for translations, R for rotations), 0 on coordinates the plan holds (``--dofs``):
+    the error is over the planned coordinates. Re-derive a row's error with these.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.kinds import PLANAR
+    >>> s = plan(Part.resolve("triangle"), 0.3, 0.025, dofs="xy")
+    >>> error_weights(s, PLANAR.pose).tolist()
+    [1.0, 1.0, 0.0]
+    """
+    w = space.scale(strategy.part.radius)
+    w[list(getattr(strategy, "held", ()))] = 0.0
+    return w
+
+
 def planned_gradients(strategy) -> tuple[np.ndarray, int]:
     """The gradients' columns of the coordinates a plan bounds, and how many there are.
 
@@ -292,8 +312,7 @@ class TrialRunner:
         self.model = world.model(strategy)
         # The estimator fits the planned coordinates; the error is over them alone.
         self._fit_model = held_model(self.model, self.held)
-        self._weights = self.space.scale(strategy.part.radius)
-        self._weights[list(self.held)] = 0.0
+        self._weights = error_weights(strategy, self.space)
         self._settler = None
         # Per set of probes read, computed once: Gamma at nominal, and the bound.
         self._gammas = PerSubset(functools.partial(nominal_gammas, strategy))
