@@ -17,6 +17,8 @@ from pathlib import Path
 import ezdxf
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from planner import Part, plan
 from planner.certificate.bound import certified_for_subsets
@@ -171,3 +173,24 @@ def test_a_mesh_plan_over_xyz_validates(tmp_path, capsys):
     assert summary["held"] == {"coordinates": ["rx", "ry", "rz"], "as": "known"}
     rows = _rows(out)
     assert all(float(r[f"{c}_true"]) == 0.0 for r in rows for c in ("rx", "ry", "rz"))
+
+
+@pytest.mark.slow
+@settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    n=st.integers(6, 60),
+    seed=st.integers(0, 10_000),
+    dofs=st.sampled_from(["xy", "x,theta", "y,theta"]),
+    norm=st.sampled_from(["1", "2", "inf"]),
+)
+def test_property_no_pair_beats_what_a_dofs_plan_claims(n, seed, dofs, norm):
+    try:
+        s = plan(Part.resolve(f"random:{n}:{seed}"), norm=norm, dofs=dofs, method="bg")
+    except (PlanError, ValueError):
+        return  # no valid probes, or the kept coordinates unobservable: nothing claimed
+    if not s.certified:
+        return
+    # Known: the held coordinate nominal in both poses; unobservable: free in the ball.
+    nominal = s.held if s.held_as == "known" else ()
+    worst = _pairs(s, starts=6, nominal=nominal)
+    assert worst <= s.gamma_certified, (s.held_as, worst, s.gamma_certified)

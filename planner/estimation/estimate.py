@@ -310,7 +310,8 @@ def estimate_batch(
         gammas = batch_gamma(model.weighted_jacobian(poses), used & enough[:, None], eps, norm)
     else:
         gammas = np.where(enough, np.nan, np.inf)
-    return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb, n)
+    fitted = n - len(held) if held else None
+    return EstimateBatch(poses, residuals, worst, gammas, consistent, used, method, cheb, n, fitted)
 
 
 def _fit_in_ball(model, R, fit, todo, starts, eps, ball, norm, method, tol):

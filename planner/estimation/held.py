@@ -28,6 +28,12 @@ by a pose that does not turn.
 ([[0.1, -0.05, 0.0]], [True])
 >>> bool((held.readings(np.array([[0.1, -0.05, 0.3]])) == R).all())
 True
+
+Two readings fix x and y: each row is an estimate of them.
+
+>>> e = b.rows()[0]
+>>> e.consistent, np.round(e.pose, 9).tolist()
+(True, [0.1, -0.05, 0.0])
 """
 
 from __future__ import annotations

@@ -86,6 +86,9 @@ class EstimateBatch:
     chebyshev : numpy.ndarray, shape (B,)
     dim : int
         Pose coordinates: 3 (planar) or 6 (spatial).
+    fitted : int, optional
+        How many of them were fitted (fewer where the model holds some at nominal:
+        :class:`planner.estimation.held.HeldModel`); ``dim`` by default.
 
     Examples
     --------
@@ -109,6 +112,7 @@ class EstimateBatch:
     method: str
     chebyshev: np.ndarray
     dim: int = 3
+    fitted: int | None = None
 
     def __len__(self) -> int:
         return len(self.poses)
@@ -117,7 +121,7 @@ class EstimateBatch:
         """One :class:`Estimate` per row (rows of fewer than ``dim`` readings at the zero
         pose)."""
         k = self.used.shape[1]
-        enough = self.used.sum(axis=1) >= self.dim
+        enough = self.used.sum(axis=1) >= (self.dim if self.fitted is None else self.fitted)
         out = []
         for b_ in range(len(self)):
             u = self.used[b_]
