@@ -33,8 +33,11 @@ from planner.conveyor.io import conveyor_plan_to_json, load_conveyor_plan
 from planner.conveyor.layout import check_grid
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.displacement import motion_bound, parse_norm
+from planner.errors import PlanError
 from planner.kinds import SPATIAL
+from planner.planar.matching import check_same_part
 from planner.planar.part import Part
+from planner.plans.schema import STORED_NOTE
 from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.errors import CliError
 from probe_cli.output import report_stream, write_text
@@ -393,12 +396,14 @@ def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
     if part_kind(args.part) is SPATIAL:
         raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
     part = Part.resolve(args.part, plan.part.units)
-    a, b = plan.part.vertices, part.vertices
-    if a.shape != b.shape or abs(a - b).max() > 1e-9 * plan.part.radius:
-        raise CliError(
-            f"the plan was made for part {plan.part.name!r} ({plan.part.n_edges} edges), "
-            f"not for {part.name!r} ({part.n_edges} edges)"
-        )
+    # The part as well as the belt: its polygon, and its lines and arcs where the layout
+    # holds them (a layout planned on the chord polygon has lines only: its model is
+    # the polygon, and the part's arcs are not what it was proven on).
+    try:
+        check_same_part(plan.part, part, plan.eps, features=plan.part.has_arcs or not part.has_arcs)
+    except PlanError as exc:
+        raise CliError(str(exc)) from None
+    plan.notes = [*part.notes, *(n for n in plan.notes if not n.startswith(STORED_NOTE))]
 
 
 def _bias(args: argparse.Namespace, part: Part) -> float:

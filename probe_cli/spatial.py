@@ -12,6 +12,7 @@ import argparse
 import probe_cli.options as options
 from planner.kinds import SPATIAL, kind_of
 from planner.planar.part import Part
+from planner.plans.schema import STORED_NOTE
 from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
@@ -84,7 +85,8 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
     CliError
         A spatial plan with a planar part, or the reverse.
     PlanError
-        A plan made for another part of the same kind.
+        A plan made for another part of the same kind, or one whose boundary features
+        (lines, arcs) differ from the part's (:func:`planner.planar.matching.check_same_part`).
 
     Examples
     --------
@@ -104,14 +106,16 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
         if part_kind(spec) is not SPATIAL:
             raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
         if spec.startswith(MESH_PREFIX):
-            mesh = Mesh.builtin(spec[len(MESH_PREFIX) :])
+            part = Mesh.builtin(spec[len(MESH_PREFIX) :])
         else:
-            mesh = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
-        s.check_matches(mesh)
+            part = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
     elif part_kind(spec) is SPATIAL:
         raise CliError(f"the plan is planar, but {spec} is a mesh")
     else:
-        s.check_matches(Part.resolve(spec, units))
+        part = Part.resolve(spec, units)
+    s.check_matches(part)
+    # The part was read again: its notes are the tool's own, and replace the file's.
+    s.notes = [*part.notes, *(n for n in s.notes if not n.startswith(STORED_NOTE))]
 
 
 def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:

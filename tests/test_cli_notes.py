@@ -131,7 +131,12 @@ def test_stored_plan_reports_the_notes_of_its_file(tmp_path, capsys):
     plan = tmp_path / "plan.json"
     _run(["plan", str(path), "--method", "greedy", "--json", str(plan)], capsys)
     notes = _notes(_run(["plan", "--plan", str(plan)], capsys))
-    assert "note  2 polygons in the file; the largest is the part" in notes
+    # Said as the file's (nothing re-read the part), never as the tool's own.
+    assert "note  plan file says: 2 polygons in the file; the largest is the part" in notes
+    # With the part beside the plan it is read again: its own notes replace the file's.
+    again = _notes(_run(["plan", str(path), "--plan", str(plan)], capsys))
+    assert "note  2 polygons in the file; the largest is the part" in again
+    assert not any("plan file says" in n for n in again)
     # The certified row says the certificate; its note is not repeated.
     assert not any(n.startswith("note  certified") for n in notes)
 

@@ -91,7 +91,9 @@ def test_json_contract_and_round_trip(tmp_path):
     path = tmp_path / "plan.json"
     s.save(path)
     back = Strategy.load(path)
-    assert back.to_dict() == {**data}
+    # Every field round-trips but the notes: those are re-derived (the certificate's),
+    # never copied from the file; the solver's per-method runs are not re-derivable.
+    assert back.to_dict() == {**data, "notes": [s.certificate.note]}
     assert back.count == s.count
 
 

@@ -60,7 +60,8 @@ from planner.defaults import DEFAULT_NORM, DEFAULT_TIME_LIMIT, DEFAULT_TOLERANCE
 from planner.errors import PartError, PlanError
 from planner.planar.part import Part
 from planner.plans.base import Plan
-from planner.plans.checks import informative_eps, resolvable_eps, resolvable_sigma
+from planner.plans.checks import informative_eps, positive, resolvable_eps, resolvable_sigma
+from planner.plans.schema import json_count, json_number, json_text, stored_notes
 
 __all__ = ["ConveyorPlan", "plan_conveyor", "layout_gamma", "SCHEMA"]
 
@@ -424,7 +425,6 @@ def _assemble(
                 }
             )
     G = np.array([p.gradient for p in probes]).reshape(-1, 3)
-    notes = []
     if unknown_speed:
         c = _SPEED_WEIGHT * sigma / timing["speed_tolerance"]
         G4 = np.column_stack([G, np.array(speed) / c])
@@ -432,15 +432,13 @@ def _assemble(
         prior[0, 3] = eps / (c * timing["speed_tolerance"])
         gamma = layout_gamma(np.vstack([G4, prior]), eps, norm)
         cert = None
-        notes.append("unknown belt speed: the finite-sigma certificate covers a known speed")
     else:
         gamma = layout_gamma(G, eps, norm)
         cert = certify_probes(
             part, [p.start for p in probes], [p.direction for p in probes],
             [p.edge for p in probes], eps, sigma, norm,
         )  # fmt: skip
-        if not math.isfinite(cert):
-            notes.append(f"no finite-sigma certificate at sigma {sigma:g}")
+    notes = _derived_notes(unknown_speed, cert, sigma)
     return ConveyorPlan(
         part, float(direction_deg), sigma, eps, norm, timing, probes, kinds, beams, arrays,
         gamma, gamma_all, float(target), float(sum(lc.costs[e] for e in elements)),
@@ -450,6 +448,38 @@ def _assemble(
 
 
 # -- reading a stored layout back (probe-plan-conveyor/1) ----------------------------
+def _derived_notes(unknown_speed: bool, cert: float | None, sigma: float) -> list[str]:
+    """What the certificate of a layout says of itself (planned or read back alike)."""
+    if unknown_speed:
+        return ["unknown belt speed: the finite-sigma certificate covers a known speed"]
+    if not math.isfinite(cert):
+        return [f"no finite-sigma certificate at sigma {sigma:g}"]
+    return []
+
+
+def _stored_fields(data: dict) -> dict:
+    """The layout's bookkeeping fields, type-checked as every plan's are
+    (:mod:`planner.plans.schema`): never copied blindly into a report."""
+    opt = data.get
+    lower = opt("lower_bound")
+    n_cand = json_count("n_candidates", opt("n_candidates") or 0)
+    return {
+        "method": json_text("method", opt("method")) if opt("method") is not None else "",
+        "gamma_all": math.inf if opt("gamma_all") is None else positive(
+            "gamma_all", json_number("gamma_all", opt("gamma_all"))),
+        "target_gamma": None if opt("target_gamma") is None else positive(
+            "target_gamma", json_number("target_gamma", opt("target_gamma"))),
+        "cost": None if opt("cost") is None else positive(
+            "cost", json_number("cost", opt("cost"))),
+        "lower_bound": None if lower is None else json_number("lower_bound", lower, least=0.0),
+        "n_candidates": n_cand,
+        "elapsed_s": json_number("elapsed_s", opt("elapsed_s") or 0.0, least=0.0),
+        "resolution": None if opt("resolution") is None else positive(
+            "resolution", json_number("resolution", opt("resolution"))),
+        "notes": stored_notes(data),
+    }  # fmt: skip
+
+
 def _number(data: dict, key: str, positive: bool = True) -> float:
     value = data.get(key)
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -533,11 +563,14 @@ def _from_dict(data: str | dict) -> ConveyorPlan:
             [p.edge for p in probes], eps, sigma, norm,
         )  # fmt: skip
     arrays = [dict(a) for a in data.get("arrays", []) if isinstance(a, dict)]
+    try:
+        f = _stored_fields(data)
+    except PlanError as exc:
+        raise PlanError(f"plan: {exc}") from None
     return ConveyorPlan(
         part, deg, sigma, eps, norm, timing, probes, kinds, beams, arrays, gamma,
-        float(data.get("gamma_all") or math.inf), float(data.get("target_gamma") or gamma),
-        float(data.get("cost") or len(beams)), str(data.get("method", "")),
-        data.get("lower_bound"), cert, int(data.get("n_candidates") or 0),
-        float(data.get("elapsed_s") or 0.0), np.array(speed),
-        [str(n) for n in data.get("notes", [])], data.get("resolution"),
+        f["gamma_all"], gamma if f["target_gamma"] is None else f["target_gamma"],
+        float(len(beams)) if f["cost"] is None else f["cost"], f["method"],
+        f["lower_bound"], cert, f["n_candidates"], f["elapsed_s"], np.array(speed),
+        [*_derived_notes(unknown, cert, sigma), *f["notes"]], f["resolution"],
     )  # fmt: skip

@@ -35,6 +35,7 @@ from planner.defaults import (
 from planner.errors import PlanError
 from planner.planar.arc_probes import ray_arc_hit
 from planner.planar.features import feature_from_dict
+from planner.planar.matching import check_same_part
 from planner.planar.part import Part
 from planner.planar.probes import Probe, candidates, gradients
 from planner.planar.validity import invalid_probes
@@ -190,17 +191,15 @@ class Strategy(PlanBase):
                 f"plan: probe {i}{more} is not valid at the file's sigma "
                 f"{fields['sigma']:g} {part.units}: {why}; plan again at that sigma"
             )
-        return cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        s = cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        s.notes.append(s.certificate.note)  # re-derived; the file's notes are marked its own
+        return s
 
-    def check_matches(self, part: Part, rtol: float = 1e-9) -> None:
-        """Raise PlanError unless ``part`` is the outline this plan was made for."""
-        a, b = self.part.vertices, part.vertices
-        scale = self.part.radius
-        if a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=rtol * scale):
-            raise PlanError(
-                f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges), "
-                f"not for {part.name!r} ({part.n_edges} edges)"
-            )
+    def check_matches(self, part: Part) -> None:
+        """Raise PlanError unless ``part`` is the part this plan was made for: its
+        polygon and every boundary feature (lines, and arcs' centre, radius and angles)
+        within eps/1000 (:func:`planner.planar.matching.check_same_part`)."""
+        check_same_part(self.part, part, self.eps)
 
     # -- plot ------------------------------------------------------------------------
     def plot(self, path: str | Path | None = None, ax=None):

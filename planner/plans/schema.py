@@ -16,6 +16,13 @@ from planner.plans.checks import positive
 
 __all__ = [
     "malformed_fields",
+    "json_number",
+    "json_count",
+    "json_seed",
+    "json_text",
+    "json_target",
+    "stored_notes",
+    "STORED_NOTE",
     "common_fields",
     "finish_gamma",
     "read_plan_file",
@@ -80,23 +87,192 @@ def common_fields(data: dict, parse_dofs: Callable) -> dict:
     >>> abs(finish_gamma(s.probes, fields) - s.gamma) < 1e-12
     True
     """
-    if not isinstance(data["target"], dict):
-        raise PlanError("target must be an object")
     g_all = data.get("gamma_all")
     return {
-        "sigma": positive("sigma", data["sigma"]),
-        "eps": positive("eps", data["eps"]),
-        "norm": parse_norm(data["norm"]),
+        "sigma": positive("sigma", json_number("sigma", data["sigma"])),
+        "eps": positive("eps", json_number("eps", data["eps"])),
+        "norm": parse_norm(json_text("norm", data["norm"])),
         "dofs": parse_dofs(data.get("dofs")),
-        "target": dict(data["target"]),
-        "method": str(data["method"]),
-        "seed": data.get("seed"),
-        "n_candidates": int(data["candidates"]),
+        "target": json_target(data["target"]),
+        "method": json_text("method", data["method"]),
+        "seed": json_seed(data.get("seed")),
+        "n_candidates": json_count("candidates", data["candidates"], least=1),
         "lower_bound": data.get("lower_bound"),
-        "elapsed_s": float(data["elapsed_s"]),
-        "notes": [str(n) for n in data.get("notes", [])],
-        "gamma_all": float(g_all) if g_all is not None else math.inf,
+        "elapsed_s": json_number("elapsed_s", data["elapsed_s"], least=0.0),
+        "notes": stored_notes(data),
+        "gamma_all": math.inf if g_all is None else json_number("gamma_all", g_all),
     }
+
+
+# -- field types: one place for every kind's reader -----------------------------------
+# Found by review: "candidates": -3 was printed as "of -3 candidates", "seed": "abc" and
+# "sigma": "0.5" were accepted (float() and int() take strings and truncate floats).
+
+
+def json_number(name: str, value, least: float | None = None) -> float:
+    """A JSON number field as a finite float (never a string or a boolean).
+
+    Examples
+    --------
+    >>> json_number("sigma", 0.5), json_number("elapsed_s", 0, least=0.0)
+    (0.5, 0.0)
+    >>> json_number("sigma", "0.5")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: sigma must be a number, got '0.5'
+    >>> json_number("elapsed_s", -1.0, least=0.0)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: elapsed_s must be at least 0, got -1
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise PlanError(f"{name} must be a number, got {value!r:.40}")
+    if not math.isfinite(value):
+        raise PlanError(f"{name} must be finite, got {value!r}")
+    if least is not None and value < least:
+        raise PlanError(f"{name} must be at least {least:g}, got {value:g}")
+    return float(value)
+
+
+def json_count(name: str, value, least: int = 0) -> int:
+    """A JSON whole-number field (``3`` or ``3.0``) at least ``least``.
+
+    Examples
+    --------
+    >>> json_count("candidates", 38), json_count("candidates", 38.0)
+    (38, 38)
+    >>> json_count("candidates", -3, least=1)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: candidates must be a whole number of at least 1, got -3
+    >>> json_count("candidates", 2.5)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: candidates must be a whole number of at least 0, got 2.5
+    """
+    ok = not isinstance(value, bool) and isinstance(value, int | float)
+    if not (ok and math.isfinite(value) and value == int(value) and value >= least):
+        raise PlanError(f"{name} must be a whole number of at least {least}, got {value!r:.40}")
+    return int(value)
+
+
+def json_seed(value) -> int | None:
+    """A plan's ``seed``: null or a non-negative whole number.
+
+    Examples
+    --------
+    >>> json_seed(None), json_seed(7)
+    (None, 7)
+    >>> json_seed("abc")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: seed must be null or a whole number of at least 0, got 'abc'
+    """
+    if value is None:
+        return None
+    try:
+        return json_count("seed", value)
+    except PlanError:
+        msg = f"seed must be null or a whole number of at least 0, got {value!r:.40}"
+        raise PlanError(msg) from None
+
+
+def json_text(name: str, value) -> str:
+    """A JSON string field, non-empty.
+
+    Examples
+    --------
+    >>> json_text("method", "bg")
+    'bg'
+    >>> json_text("method", 3)
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: method must be a non-empty string, got 3
+    """
+    if not isinstance(value, str) or not value:
+        raise PlanError(f"{name} must be a non-empty string, got {value!r:.40}")
+    return value
+
+
+#: The keys of a plan's ``target`` and what each holds (null when unused).
+_TARGET_KEYS = {"tolerance": 0.0, "target_gamma": 0.0, "max_probes": 1}  # the least of each
+
+
+def json_target(value) -> dict:
+    """A plan's ``target``: ``tolerance``, ``target_gamma`` and ``max_probes``, each null
+    or a number (``max_probes`` a whole one); no other keys.
+
+    Examples
+    --------
+    >>> json_target({"tolerance": 0.1, "target_gamma": None, "max_probes": None})
+    {'tolerance': 0.1, 'target_gamma': None, 'max_probes': None}
+    >>> json_target({"tolerance": "0.1"})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: target.tolerance must be a number, got '0.1'
+    """
+    if not isinstance(value, dict):
+        raise PlanError("target must be an object")
+    extra = sorted(set(value) - set(_TARGET_KEYS))
+    if extra:
+        raise PlanError(f"target has unknown key {extra[0]!r:.40}")
+    out = {}
+    for key, least in _TARGET_KEYS.items():
+        v = value.get(key)
+        if v is None:
+            out[key] = None
+        elif key == "max_probes":
+            out[key] = json_count(f"target.{key}", v, least=least)
+        else:
+            out[key] = json_number(f"target.{key}", v, least=least)
+    return out
+
+
+#: How a note read from a plan file is shown: as the file's, never as the tool's own.
+STORED_NOTE = "plan file says: "
+
+
+def stored_notes(data: dict) -> list[str]:
+    """The notes of a plan document, marked as the file's.
+
+    Notes are re-derived, not copied (found by review: a stale ``certified ... <=
+    0.078477 mm`` note was printed beside the re-derived 0.0307, and a forged
+    ``"notes"`` list as the tool's own). The file's certificate notes are dropped (the
+    reader re-derives the certificate and adds its note), as is the solver's per-method
+    bookkeeping (``auto: ...``); the rest (how its part was read) are kept, each starting
+    :data:`STORED_NOTE`, until the part is read again beside the plan and its own notes
+    replace them.
+
+    Raises
+    ------
+    PlanError
+        ``notes`` not a list of strings.
+
+    Examples
+    --------
+    >>> stored_notes({"notes": ["2 polygons in the file; the largest is the part",
+    ...                         "certified: pose error <= 0.078477 mm", "auto: bg gave cost 3"]})
+    ['plan file says: 2 polygons in the file; the largest is the part']
+    >>> stored_notes({"notes": "forged"})
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: notes must be a list of strings
+    """
+    notes = data.get("notes", [])
+    if not isinstance(notes, list) or not all(isinstance(n, str) for n in notes):
+        raise PlanError("notes must be a list of strings")
+    cert = data.get("certificate_note")
+    out = []
+    for n in notes:
+        text = n.removeprefix(STORED_NOTE)
+        if n == cert or text.startswith(_NOT_THE_FILES) or ("pose error" in text and "<=" in text):
+            continue  # the certificate's (re-derived) or the solver's bookkeeping
+        out.append(STORED_NOTE + text)
+    return out
+
+
+#: Notes a plan file cannot carry: the certificate's and the solver's per-method runs.
+_NOT_THE_FILES = ("certified", "not certified", "uncertified", "auto: ")
 
 
 def finish_gamma(probes: list, fields: dict) -> float:
@@ -130,6 +306,10 @@ def _check_claims(fields: dict, count: int, g: float) -> None:
     """Refuse stored claims the probes contradict (found by review: a lower bound of 99
     on a 4-probe plan, and Gamma_all below the plan's Gamma, both loaded and were copied
     into validate's plan.json). Gamma itself is always re-derived, never read."""
+    n_cand = fields.get("n_candidates")
+    if n_cand is not None and n_cand < count:
+        # The probes are chosen among the candidates (found by review: -3 was printed).
+        raise PlanError(f"plan: candidates {n_cand} is below the plan's {count} probes")
     lower = fields.get("lower_bound")
     if lower is not None:
         if isinstance(lower, bool) or not isinstance(lower, int | float) or lower != int(lower):

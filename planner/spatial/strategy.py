@@ -164,7 +164,9 @@ class SpatialStrategy(PlanBase):
             fields = common_fields(data, parse_spatial_dofs)
             fields["skipped"] = {int(k): str(v) for k, v in dict(data.get("skipped", {})).items()}
             fields["timings"] = {str(k): float(v) for k, v in dict(data.get("timings", {})).items()}
-        return cls(part=mesh, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        s = cls(part=mesh, probes=probes, gamma=finish_gamma(probes, fields), **fields)
+        s.notes.append(s.certificate.note)  # re-derived; the file's notes are marked its own
+        return s
 
     def check_matches(self, mesh: Mesh, rtol: float = 1e-9) -> None:
         """Raise PlanError unless ``mesh`` is the mesh this plan was made for (same faces,
