@@ -26,6 +26,7 @@ from planner.conveyor.plan import plan_conveyor
 from planner.kinds import CONVEYOR
 from probe_cli import main
 from sim.campaigns.campaign import run_campaign
+from sim.campaigns.integrity import simulate_kill
 from sim.campaigns.records import read_block
 from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
@@ -77,8 +78,7 @@ def test_rows_do_not_depend_on_workers_chunks_or_where_the_run_stopped(world, tm
     # A run stopped after 50 trials, with its last row torn, then asked for all 120.
     cut = tmp_path / "cut"
     run_campaign(world, 50, cut, seed=5, progress=False)
-    with (cut / "trials.csv").open("rb+") as f:
-        f.truncate(f.seek(0, os.SEEK_END) - 9)
+    simulate_kill(cut, (cut / "trials.csv").stat().st_size - 9)
     assert _rows(cut / "trials.csv") == 49  # the torn row is not counted, and runs again
     resumed = run_campaign(world, 120, cut, seed=5, progress=False)
     assert (cut / "trials.csv").read_bytes() == (whole / "trials.csv").read_bytes()

@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sim.campaigns.campaign import read_trials, run_campaign
+from sim.campaigns.integrity import simulate_kill
 from sim.campaigns.records import HEADER
 from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
@@ -42,7 +43,8 @@ def _resume_after_cut(rectangle, full_run, tmp_path, cut: int, workers: int = 1)
     text = (full / "trials.csv").read_bytes()
     out = tmp_path / "cut"
     shutil.copytree(full, out)
-    (out / "trials.csv").write_bytes(text[:cut])
+    simulate_kill(out, cut)  # the file cut there, campaign.json as a kill leaves it
+    assert (out / "trials.csv").read_bytes() == text[:cut]
     again = run_campaign(
         rectangle, TRIALS, out, seed=7, progress=False, chunk=CHUNK, workers=workers
     )
@@ -101,17 +103,16 @@ def test_a_finished_campaign_is_not_run_again(rectangle, full_run, tmp_path):
     assert _without_rate(again) == _without_rate(summary)
 
 
-def test_the_summary_covers_exactly_the_trials_asked_for(rectangle, full_run, tmp_path):
-    full, _ = full_run
+def test_fewer_trials_than_the_rows_on_disk_are_refused(rectangle, full_run, tmp_path):
+    # Issue 23: a summary of 10 trials beside 40 rows on disk contradicted them (a
+    # violation among trials 10-39 vanished from summary.json). Refused instead.
+    full, summary = full_run
     out = tmp_path / "longer"
     shutil.copytree(full, out)
-    fresh = run_campaign(rectangle, 10, tmp_path / "fresh", seed=7, progress=False)
-    fewer = run_campaign(rectangle, 10, out, seed=7, progress=False)
-    assert fewer["trials"] == 10
-    assert _without_rate(fewer) == _without_rate(fresh)
-    # The rows beyond stay on disk, untouched.
+    with pytest.raises(SimError, match=f"holds {TRIALS} trials: a summary of --trials 10"):
+        run_campaign(rectangle, 10, out, seed=7, progress=False)
+    assert json.loads((out / "summary.json").read_text()) == summary  # untouched
     assert len(read_trials(out / "trials.csv")) == TRIALS
-    assert [r["trial"] for r in read_trials(out / "trials.csv", limit=10)] == list(range(10))
 
 
 def test_a_malformed_row_before_the_end_is_refused(rectangle, full_run, tmp_path):
@@ -121,7 +122,7 @@ def test_a_malformed_row_before_the_end_is_refused(rectangle, full_run, tmp_path
     lines = (out / "trials.csv").read_bytes().splitlines(keepends=True)
     lines[5] = b"5,oops\r\n"
     (out / "trials.csv").write_bytes(b"".join(lines))
-    with pytest.raises(SimError, match="line 6"):
+    with pytest.raises(SimError, match="line 6 is not a trials.csv row"):
         run_campaign(rectangle, TRIALS, out, seed=7, progress=False)
     (out / "trials.csv").write_text("a,b,c\r\n")
     with pytest.raises(SimError, match="other columns"):

@@ -11,6 +11,7 @@ import pytest
 from probe_cli.commands.validate import exit_code, summary_table
 from probe_cli.main import main
 from sim.campaigns.campaign import run_campaign
+from sim.campaigns.integrity import simulate_kill
 from sim.campaigns.trial import CSV_FIELDS
 from sim.errors import SimError
 from sim.physics.beams import NoiseModel
@@ -32,14 +33,16 @@ def _edit(full, tmp_path, row: int, column: str, value: str, keep: int):
     fields = lines[1 + row].split(b",")
     fields[CSV_FIELDS.index(column)] = value.encode()
     lines[1 + row] = b",".join(fields)
-    (out / "trials.csv").write_bytes(b"\r\n".join(lines[: 1 + keep]) + b"\r\n")
+    text = b"\r\n".join(lines[: 1 + keep]) + b"\r\n"
+    (out / "trials.csv").write_bytes(text)
+    simulate_kill(out, len(text))  # campaign.json as a run killed there leaves it
     return out
 
 
 @pytest.mark.parametrize(
     "column, value, word",
     [
-        ("error", "9.99", "violation flag disagrees with error/gamma_certified"),
+        ("error", "9.99", "error is not what its pose columns give"),
         ("violation", "True", "violation flag disagrees with error/gamma_certified"),
         ("ratio", "0.001", "ratio disagrees with error/gamma"),
     ],

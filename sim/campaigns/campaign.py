@@ -8,8 +8,11 @@ disk (a row torn by the interruption included) and ends with the same results as
 uninterrupted one. A directory holding trials of another plan or other settings is
 refused.
 
-The summary covers exactly the trials asked for, ``0 .. trials - 1``: rows that a
-longer earlier run left beyond them stay in ``trials.csv`` but are not counted.
+The summary covers exactly the trials asked for, ``0 .. trials - 1``; a directory
+holding more trials than asked for is refused (a summary of fewer would contradict the
+rows on disk). Rows on disk are re-derived from their seeds and chained by a digest in
+``campaign.json`` (:mod:`sim.campaigns.integrity`): an edited, deleted, moved or forged
+row is refused, naming it.
 
 The pieces: :mod:`sim.campaigns.executors` (where trials run),
 :mod:`sim.campaigns.records` (the CSV), :mod:`sim.campaigns.summary` (the summary),
@@ -36,6 +39,7 @@ from tqdm import tqdm
 from planner.estimation.estimate import ESTIMATORS
 from planner.planar.strategy import Strategy
 from sim.campaigns.executors import DASK_BATCHES_PER_TASK, WorkerInit, open_executor
+from sim.campaigns.integrity import RowChecks, read_campaign
 from sim.campaigns.plots import plot_campaign
 from sim.campaigns.records import (
     TrialLog,
@@ -44,7 +48,7 @@ from sim.campaigns.records import (
     read_trials,
     write_atomic,
 )
-from sim.campaigns.rows import trial_fields
+from sim.campaigns.rows import derived_flags, trial_fields
 from sim.campaigns.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
@@ -261,16 +265,27 @@ def run_campaign(
         raise SimError(f"cannot create output directory {out}: {exc.strerror}") from None
     settings = campaign_settings(strategy, noise, seed, mode, estimator, pose)
     check_resume(out, strategy, settings)
+    record = read_campaign(out / "campaign.json")
     plan_json = strategy.to_json()  # once: ~20 ms on a 100-edge part, per campaign
     write_atomic(out / "plan.json", plan_json + "\n")
-    write_atomic(out / "campaign.json", json.dumps(settings, indent=1) + "\n")
     kind_world.check_mode(mode)
     acc = SummaryAccumulator(probes=strategy.count)
     new = 0
     t0 = time.perf_counter()
     flags = getattr(strategy, "trial_flags", None)
-    fields = trial_fields(kind_world.kind.pose)
-    with TrialLog(out / "trials.csv", trials, fields, acc.add, flags) as log:
+    space = kind_world.kind.pose
+    fields = trial_fields(space)
+    # Rows on disk are held to what they re-derive to, and to campaign.json's digest.
+    checks = RowChecks(strategy, space, seed, pose, flags or derived_flags)
+
+    def record_rows(digest) -> None:
+        ledger = {**settings, **digest.ledger()}
+        write_atomic(out / "campaign.json", json.dumps(ledger, indent=1) + "\n")
+
+    with TrialLog(
+        out / "trials.csv", trials, fields, acc.add, flags, checks, record, record_rows
+    ) as log:
+        record_rows(log.digest)
         todo = log.remaining()
         batches = DASK_BATCHES_PER_TASK if executor == "dask" else 1
         noise_items = tuple(sorted(noise.settings().items()))
@@ -297,6 +312,9 @@ def run_campaign(
     elapsed = time.perf_counter() - t0
     rate = new / elapsed if new and elapsed > 0 else None
     summary = acc.summary(strategy, seed, noise, mode, rate, pose)
+    # Rows of a campaign.json without a digest (version 1): re-derived, but a deleted
+    # one cannot be ruled out (sim.campaigns.integrity).
+    summary["unverified_rows"] = log.digest.unverified_rows
     write_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
 

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.core.pose import PLANAR_POSE, PoseSpace
+from sim.campaigns.integrity import RowDigest, verify_prefix
 from sim.campaigns.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
@@ -228,12 +229,14 @@ def _blocks(
     expected: list[str] | None = None,
     verify: bool = False,
     flags: Callable = derived_flags,
+    checks=None,
 ) -> Iterator[TrialBlock]:
     """Blocks of the complete rows of ``path`` with trial < ``limit``, in file order.
 
     The columns are those of the file's header (planar or spatial); ``expected`` refuses
     any other layout. ``verify`` refuses rows whose stored flags disagree with their
-    numbers (:func:`_disagreement`), among those with trial < ``limit``.
+    numbers (:func:`_disagreement`), among those with trial < ``limit``; ``checks`` (a
+    :class:`sim.campaigns.integrity.RowChecks`) holds every row to what it re-derives to.
     """
     with path.open("rb") as f:
         end = _complete_size(f)
@@ -253,7 +256,11 @@ def _blocks(
             line_no += len(lines)
             t = block["trial"]
             keep = (t >= 0) & (t < (limit if limit is not None else np.inf))
-            found = _disagreement(block.take(keep), flags) if verify else None
+            if checks is not None:  # every row, in its place (row k is trial k)
+                keep = np.ones(len(block), bool)
+                found = checks.first_bad(block, line_no - len(lines) - 2)
+            else:
+                found = _disagreement(block.take(keep), flags) if verify else None
             if found is not None:
                 i, what = found
                 line = line_no - len(lines) + int(np.flatnonzero(keep)[i])
@@ -480,8 +487,12 @@ class TrialLog:
         fields: list[str] = CSV_FIELDS,
         on_scan: Callable[[TrialBlock], None] | None = None,
         flags: Callable | None = None,
+        checks=None,
+        record: dict | None = None,
+        on_append: Callable[[RowDigest], None] | None = None,
     ) -> None:
         self.path = Path(path)
+        self._on_append = on_append
         self.trials = int(trials)
         self.fields = list(fields)
         self.done = np.zeros(self.trials, bool)
@@ -496,9 +507,24 @@ class TrialLog:
             if end == 0:
                 self._f.write(header_for(self.fields).encode())
                 self._f.flush()
+                end = self._f.tell()
+            # The rows campaign.json's digest covers (sim.campaigns.integrity); rows
+            # after them were appended by a run killed before it recorded them: cut.
+            self._f.seek(0)
+            header_end = len(self._f.readline())
+            keep, self.digest, problem = verify_prefix(self._f, header_end, end, record, self.path)
+            self._f.truncate(keep)
+            self._f.seek(0, os.SEEK_END)
+            if checks is not None and self.digest.rows > self.trials:
+                raise SimError(
+                    f"{self.path} holds {self.digest.rows} trials: a summary of "
+                    f"--trials {self.trials} would contradict it; ask for "
+                    f"{self.digest.rows} or more, or use another --out"
+                )
             # Rows on disk are counted, not re-run: their verdicts must be their numbers'.
             verdict = flags or derived_flags
-            for block in _blocks(self.path, self.trials, self.fields, True, verdict):
+            scan = _blocks(self.path, self.trials, self.fields, True, verdict, checks)
+            for block in scan:
                 idx = block["trial"]
                 first = ~self.done[idx] & _first_of(idx)
                 self.done[idx[first]] = True
@@ -506,6 +532,8 @@ class TrialLog:
                     kept.append(block.take(first))
                 else:
                     on_scan(block.take(first))
+            if problem is not None:  # rows that each re-derive, yet not the recorded ones
+                raise SimError(problem)
         except BaseException:
             self._f.close()
             raise
@@ -552,10 +580,18 @@ class TrialLog:
 
     def append(self, chunk: Chunk) -> None:
         """Write a chunk's rows and flush them to the OS."""
-        self._f.write(chunk.text.encode())
+        data = chunk.text.encode()
+        self._f.write(data)
         self._f.flush()
         self.done[chunk.block["trial"]] = True
-        if time.monotonic() - self._synced > _FSYNC_INTERVAL_S:
+        self.digest.update(data)
+        if self._on_append is not None:
+            # Rows first, then the digest that covers them (sim.campaigns.integrity): on
+            # disk before campaign.json says so, so no crash leaves fewer rows than it.
+            os.fsync(self._f.fileno())
+            self._synced = time.monotonic()
+            self._on_append(self.digest)
+        elif time.monotonic() - self._synced > _FSYNC_INTERVAL_S:
             os.fsync(self._f.fileno())
             self._synced = time.monotonic()
 
