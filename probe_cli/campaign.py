@@ -126,6 +126,13 @@ def summary_table(summary: dict) -> str:
         v = summary[k]
         text = "none" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
         lines.append(f"{k:>20}  {text}")
+    if summary.get("unverified_rows"):
+        # A campaign.json from before digests (sim.campaigns.integrity): said, not hidden.
+        lines.append(
+            f"{'unverified_rows':>20}  {summary['unverified_rows']} (re-derived from their "
+            "seeds, but written before campaign.json kept a digest: a deleted row cannot "
+            "be ruled out)"
+        )
     return "\n".join(lines)
 
 
