@@ -35,7 +35,7 @@ from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
 from planner.kinds import SPATIAL
-from planner.planar.matching import check_same_part
+from planner.planar.matching import check_same_part, min_incidence
 from planner.planar.part import Part
 from planner.plans.schema import STORED_NOTE
 from probe_cli.campaign import exit_code, summary_table, validate
@@ -400,7 +400,9 @@ def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
     # holds them (a layout planned on the chord polygon has lines only: its model is
     # the polygon, and the part's arcs are not what it was proven on).
     try:
-        check_same_part(plan.part, part, plan.eps, features=plan.part.has_arcs or not part.has_arcs)
+        features = plan.part.has_arcs or not part.has_arcs
+        incidence = min_incidence(plan.probes)
+        check_same_part(plan.part, part, plan.eps, features, incidence)
     except PlanError as exc:
         raise CliError(str(exc)) from None
     plan.notes = [*part.notes, *(n for n in plan.notes if not n.startswith(STORED_NOTE))]

@@ -2,7 +2,8 @@
 
 A plan file carries its part (the polygon and, beside it, the exact lines and arcs the
 certificate was proven on). When the real part is given beside the plan, each feature
-of the plan's boundary must be the part's own within :func:`match_tolerance`: a line's
+of the plan's boundary must be the part's own within :func:`match_tolerance`
+(a thousandth of eps, scaled by the probes' least incidence: no reading moves by more): a line's
 ends, an arc's centre, radius and end points (its angles times its radius), and its
 side (convex or concave). Comparing the chord polygon alone let an arc moved by 1 eps
 in the file pass, and the plan then certified a part that does not exist (found by
@@ -35,14 +36,21 @@ import numpy as np
 from planner.errors import PlanError
 from planner.planar.features import Feature
 
-__all__ = ["MATCH_FRACTION", "match_tolerance", "feature_mismatch", "check_same_part"]
+__all__ = [
+    "MATCH_FRACTION",
+    "match_tolerance",
+    "min_incidence",
+    "feature_mismatch",
+    "check_same_part",
+]
 
-#: A plan's features must match the part's within this fraction of eps. A feature
-#: displaced by ``t`` moves a reading that meets it at incidence ``n.d`` by
-#: ``t / |n.d|``; valid probes meet their feature well inside the cone the certificate
-#: allows, so at ``eps / 1000`` the readings move by a thousandth of their error bound
-#: or little more, and Gamma (linear in eps) by as little. Far above the rounding of
-#: reading one file twice (bit-identical) or of a unit conversion (~1e-15 R).
+#: A plan's features must match the part's within this fraction of eps, times the
+#: smallest incidence ``|n.d|`` of the plan's probes. A feature displaced by ``t``
+#: moves a reading that meets it at incidence ``|n.d|`` by at most ``t / |n.d|`` (to
+#: first order), so at ``t = eps |n.d|_min / 1000`` every reading of the plan moves by
+#: at most a thousandth of its error bound, and Gamma (linear in eps) by as little.
+#: Far above the rounding of reading one file twice (bit-identical) or of a unit
+#: conversion (~1e-15 R).
 MATCH_FRACTION = 1e-3
 
 #: Floor of the tolerance, as a fraction of the part radius R: below it a length is lost
@@ -50,17 +58,42 @@ MATCH_FRACTION = 1e-3
 _ROUNDING = 1e-12
 
 
-def match_tolerance(eps: float, radius: float) -> float:
-    """How far a plan's feature may lie from the part's: ``eps / 1000`` (or 1e-12 R).
+def match_tolerance(eps: float, radius: float, incidence: float = 1.0) -> float:
+    """How far a plan's feature may lie from the part's: ``eps |n.d|_min / 1000`` (or
+    1e-12 R, the rounding floor, where that is larger).
+
+    Parameters
+    ----------
+    eps : float
+        The plan's reading error bound.
+    radius : float
+        The part radius R.
+    incidence : float
+        The smallest ``|n.d|`` of the plan's probes (:func:`min_incidence`).
 
     Examples
     --------
     >>> match_tolerance(0.025, 30.0)
     2.5e-05
+    >>> match_tolerance(0.025, 30.0, incidence=0.5)
+    1.25e-05
     >>> match_tolerance(1e-12, 30.0)
     3e-11
     """
-    return max(MATCH_FRACTION * float(eps), _ROUNDING * float(radius))
+    return max(MATCH_FRACTION * float(eps) * float(incidence), _ROUNDING * float(radius))
+
+
+def min_incidence(probes) -> float:
+    """The smallest ``|n.d|`` of probes with a ``normal`` and a ``direction`` (1 without any).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as P
+    >>> min_incidence([P(normal=np.array([0.0, 1.0]), direction=np.array([0.6, -0.8]))])
+    0.8
+    """
+    values = [abs(float(np.dot(p.normal, p.direction))) for p in probes]
+    return min(values, default=1.0)
 
 
 def _wrap(a: float) -> float:
@@ -132,7 +165,9 @@ def _a(kind: str) -> str:
     return "an arc" if kind == "arc" else "a line"
 
 
-def check_same_part(stored, given, eps: float, features: bool = True) -> None:
+def check_same_part(
+    stored, given, eps: float, features: bool = True, incidence: float = 1.0
+) -> None:
     """Refuse a plan whose part is not ``given``: its polygon and its features.
 
     Parameters
@@ -146,6 +181,8 @@ def check_same_part(stored, given, eps: float, features: bool = True) -> None:
     features : bool
         Compare the lines and arcs too (a plan modelled on the chord polygon, as
         conveyor layouts are, has line features only: its polygon is its model).
+    incidence : float
+        The smallest ``|n.d|`` of the plan's probes (:func:`min_incidence`).
 
     Raises
     ------
@@ -163,7 +200,7 @@ def check_same_part(stored, given, eps: float, features: bool = True) -> None:
     ...
     planner.errors.PlanError: the plan was made for part 'triangle' (3 edges), not for ...
     """
-    tol = match_tolerance(eps, stored.radius)
+    tol = match_tolerance(eps, stored.radius, incidence)
     a, b = stored.vertices, given.vertices
     if a.shape != b.shape or not bool(np.all(np.abs(a - b) <= tol)):
         raise PlanError(
@@ -173,6 +210,6 @@ def check_same_part(stored, given, eps: float, features: bool = True) -> None:
     why = feature_mismatch(stored, given, tol) if features else None
     if why is not None:
         raise PlanError(
-            f"plan: {why} (features must match within {tol:.3g} {stored.units}, "
-            f"eps/{1 / MATCH_FRACTION:g})"
+            f"plan: {why} (features must match within {tol:.3g} {stored.units}: "
+            f"eps/{1 / MATCH_FRACTION:g} times the probes' least incidence {incidence:.3g})"
         )

@@ -35,7 +35,7 @@ from planner.defaults import (
 from planner.errors import PlanError
 from planner.planar.arc_probes import ray_arc_hit
 from planner.planar.features import feature_from_dict
-from planner.planar.matching import check_same_part
+from planner.planar.matching import check_same_part, min_incidence
 from planner.planar.part import Part
 from planner.planar.probes import Probe, candidates, gradients
 from planner.planar.validity import invalid_probes
@@ -198,8 +198,9 @@ class Strategy(PlanBase):
     def check_matches(self, part: Part) -> None:
         """Raise PlanError unless ``part`` is the part this plan was made for: its
         polygon and every boundary feature (lines, and arcs' centre, radius and angles)
-        within eps/1000 (:func:`planner.planar.matching.check_same_part`)."""
-        check_same_part(self.part, part, self.eps)
+        within eps/1000 times the probes' least incidence, so that no reading moves by
+        more than eps/1000 (:func:`planner.planar.matching.check_same_part`)."""
+        check_same_part(self.part, part, self.eps, incidence=min_incidence(self.probes))
 
     # -- plot ------------------------------------------------------------------------
     def plot(self, path: str | Path | None = None, ax=None):
