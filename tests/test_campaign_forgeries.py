@@ -229,3 +229,16 @@ def test_a_version_1_campaign_resumes_with_its_rows_rederived(rectangle, biased,
     _write(out, header, rows)
     with pytest.raises(SimError, match=f"\\(trial {i}\\): error is not what its pose"):
         _resume(rectangle, out)
+
+
+def test_a_raised_bound_is_refused(rectangle, biased, tmp_path):
+    # The error and poses kept, the row's own bound raised above its error: its flags
+    # then agree with its numbers, but a trial that read every probe has the plan's bound.
+    out = _copy(biased, tmp_path)
+    header, rows = _rows(out)
+    i = _violating(out)[0]
+    rows[i] = _set(rows[i], gamma_certified=100.0, violation=b"False")
+    _write(out, header, rows)
+    _forge_digest(out, rows)
+    with pytest.raises(SimError, match=f"\\(trial {i}\\): gamma_certified is not the plan's bound"):
+        _resume(rectangle, out)

@@ -50,6 +50,7 @@ from sim.campaigns.records import (
 )
 from sim.campaigns.rows import derived_flags, trial_fields
 from sim.campaigns.summary import SUMMARY_SCHEMA, SummaryAccumulator, summarize
+from sim.campaigns.trial import held_to
 from sim.defaults import EXECUTORS, POSE_MODES
 from sim.errors import SimError
 from sim.physics.beams import MODES, NoiseModel
@@ -276,7 +277,7 @@ def run_campaign(
     space = kind_world.kind.pose
     fields = trial_fields(space)
     # Rows on disk are held to what they re-derive to, and to campaign.json's digest.
-    checks = RowChecks(strategy, space, seed, pose, flags or derived_flags)
+    checks = RowChecks(strategy, space, seed, pose, flags or derived_flags, _full_bound(strategy))
 
     def record_rows(digest) -> None:
         ledger = {**settings, **digest.ledger()}
@@ -317,6 +318,15 @@ def run_campaign(
     summary["unverified_rows"] = log.digest.unverified_rows
     write_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
+
+
+def _full_bound(strategy) -> float:
+    """The bound a trial that read every probe is held to, as its runner writes it: the
+    plan's certificate of all its probes (:func:`sim.campaigns.trial.held_to`), or a
+    world's own single bound (a conveyor's: every trial is held to it)."""
+    if world_for(strategy).subset_bound is None:
+        return float(strategy.gamma_certified)
+    return float(held_to(strategy, np.ones((1, strategy.count), bool))[0])
 
 
 class _NoBar:

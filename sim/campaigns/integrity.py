@@ -9,6 +9,7 @@ turned a correct exit 1 into exit 0):
   ``SeedSequence(seed)``; poses uniform in the sigma-ball only: a settled pose needs
   the physics run again);
 - its **error** from its own pose columns, ``||(est - true)||_m`` in the weighted metric;
+- its bound, for a trial that read every probe: the plan's (a raised bound is refused);
 - its ``ratio`` and ``violation`` flags from its error and bounds (the world's verdict);
 - its **place**: row k of the file is trial k (rows are appended in trial order);
 - the **digest**: ``campaign.json`` (``probe-campaign/2``) holds the row count and the
@@ -221,9 +222,15 @@ class RowChecks:
         ``"uniform"``: true poses re-derived from the seeds; else only errors and flags.
     flags : callable
         The world's verdict on a block (``ratio``, ``violation``).
+    full_bound : float, optional
+        The bound a trial that read every probe is held to (``gamma_certified`` of the
+        rows with ``missing == 0``; a row that raised its own bound is refused).
     """
 
-    def __init__(self, strategy, space, seed: int, pose: str, flags) -> None:
+    def __init__(
+        self, strategy, space, seed: int, pose: str, flags, full_bound: float | None = None
+    ) -> None:
+        self.full_bound = full_bound
         self.sigma = float(strategy.sigma)
         self.radius = float(strategy.part.radius)
         self.norm = strategy.norm
@@ -256,6 +263,15 @@ class RowChecks:
             error = norm_values((est - true) * self.weights, self.norm)
         bad_error = ~np.isclose(block["error"], error, rtol=1e-12, atol=0.0, equal_nan=True)
         checks.append((bad_error, "error is not what its pose columns give"))
+        if self.full_bound is not None:
+            full = block["missing"] == 0
+            wrong = ~np.isclose(block["gamma_certified"], self.full_bound, rtol=1e-12, atol=0.0)
+            checks.append(
+                (
+                    full & wrong,
+                    "gamma_certified is not the plan's bound for a trial that read every probe",
+                )
+            )
         ratio, violation = self.flags(block)
         checks.append(
             (block["violation"] != violation, "violation flag disagrees with error/gamma_certified")
