@@ -73,6 +73,13 @@ class RowDigest:
 
     ``checkpoints`` are ``[rows, hexdigest]`` after each update (one per appended chunk):
     where a digest stops matching tells which chunk holds the edit.
+
+    Examples
+    --------
+    >>> d = RowDigest()
+    >>> d.update(b"0,0.1\\r\\n1,0.2\\r\\n")
+    >>> d.rows, d.checkpoints[0][0], d.ledger()["schema"]
+    (2, 2, 'probe-campaign/2')
     """
 
     rows: int = 0
@@ -110,6 +117,21 @@ def read_campaign(path: Path) -> dict | None:
     ------
     SimError
         Unreadable, not an object, of an unknown schema, or its row record malformed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path = Path(tempfile.mkdtemp()) / "campaign.json"
+    >>> read_campaign(path) is None
+    True
+    >>> _ = path.write_text('{"seed": 0}')  # version 1: settings only
+    >>> read_campaign(path)
+    {'seed': 0}
+    >>> _ = path.write_text('{"schema": "probe-campaign/2", "rows": -1}')
+    >>> read_campaign(path)
+    Traceback (most recent call last):
+    ...
+    sim.errors.SimError: ...campaign.json: its row record (rows, digest) is malformed: use ...
     """
     if not path.exists():
         return None
@@ -170,6 +192,21 @@ def verify_prefix(
         (fewer rows than recorded, or rows that do not hash to the record: one line
         naming the rows), raised by the caller once the rows themselves were checked (a
         row that re-derives wrongly is named exactly).
+
+    Examples
+    --------
+    Two rows recorded, a third appended before a kill (not recorded: cut):
+
+    >>> import io
+    >>> d = RowDigest()
+    >>> d.update(b"r0\\r\\nr1\\r\\n")
+    >>> f = io.BytesIO(b"h\\r\\nr0\\r\\nr1\\r\\nr2\\r\\n")
+    >>> keep, digest, problem = verify_prefix(f, 3, 15, d.ledger(), Path("trials.csv"))
+    >>> keep, digest.rows, problem
+    (11, 2, None)
+    >>> f = io.BytesIO(b"h\\r\\nr0\\r\\nrX\\r\\n")
+    >>> verify_prefix(f, 3, 11, d.ledger(), Path("trials.csv"))[2]
+    "trials.csv: rows 1-2 (trials 0-1) do not hash to campaign.json's digest: ..."
     """
     versioned = record is not None and record.get("schema") == CAMPAIGN_SCHEMA
     marks = {int(r): str(h) for r, h in record.get("checkpoints", [])} if versioned else {}
@@ -225,6 +262,22 @@ class RowChecks:
     full_bound : float, optional
         The bound a trial that read every probe is held to (``gamma_certified`` of the
         rows with ``missing == 0``; a row that raised its own bound is refused).
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from sim.campaigns.rows import derived_flags
+    >>> from sim.campaigns.trial import TrialRunner
+    >>> from sim.physics.beams import NoiseModel
+    >>> s = plan(Part.builtin("rectangle"), 0.3, 0.025)
+    >>> runner = TrialRunner(s, NoiseModel(s.eps), engine="model")
+    >>> block = runner.run_block([0, 1], spawned_generators(5, [0, 1]))
+    >>> checks = RowChecks(s, runner.space, 5, "uniform", derived_flags, s.gamma_certified)
+    >>> checks.first_bad(block, 0) is None
+    True
+    >>> block["x_true"][1] += 0.001
+    >>> checks.first_bad(block, 0)
+    (1, 'true pose is not the one its seed draws')
     """
 
     def __init__(
