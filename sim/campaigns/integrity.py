@@ -47,9 +47,9 @@ from pathlib import Path
 import numpy as np
 
 from planner.core.displacement import norm_values
-from sim.campaigns.rows import TrialBlock, uniform_poses
+from sim.campaigns.rows import TrialBlock
 from sim.campaigns.seeding import spawned_generators
-from sim.campaigns.trial import error_weights
+from sim.campaigns.trial import error_weights, plan_poses
 from sim.errors import SimError
 
 __all__ = [
@@ -285,6 +285,7 @@ class RowChecks:
         self, strategy, space, seed: int, pose: str, flags, full_bound: float | None = None
     ) -> None:
         self.full_bound = full_bound
+        self.strategy = strategy
         self.sigma = float(strategy.sigma)
         self.radius = float(strategy.part.radius)
         self.norm = strategy.norm
@@ -311,7 +312,7 @@ class RowChecks:
         ]
         if self.uniform:
             rngs = spawned_generators(self.seed, t.tolist())
-            drawn = uniform_poses(rngs, self.sigma, self.radius, self.norm, self.space)
+            drawn = plan_poses(rngs, self.strategy, self.space)
             off = ~np.isclose(true, drawn, rtol=1e-12, atol=1e-12 * self.radius).all(axis=1)
             checks.append((off, "true pose is not the one its seed draws"))
         with np.errstate(invalid="ignore"):

@@ -88,6 +88,7 @@ __all__ = [
     "bound_check",
     "derived_flags",
     "held_to",
+    "plan_poses",
     "error_weights",
     "planned_gradients",
     "nominal_gammas",
@@ -200,6 +201,28 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     s = strategy
     G, n = planned_gradients(s)  # fewer readings than planned coordinates bound nothing
     return np.array([gamma(G[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float)
+
+
+def plan_poses(rngs: Sequence[np.random.Generator], strategy, space) -> np.ndarray:
+    """True poses uniform over what a plan bounds, one per generator (B, n): the sigma-ball
+    of ``space``, or for a plan holding coordinates known (``--dofs``) the ball of the
+    planned ones, the others nominal. Resume re-derives rows' poses with it.
+
+    Examples
+    --------
+    >>> from planner import Part, plan
+    >>> from planner.kinds import PLANAR
+    >>> s = plan(Part.resolve("l-bracket"), 0.3, 0.025, dofs="xy")
+    >>> w = plan_poses([np.random.default_rng(i) for i in range(4)], s, PLANAR.pose)
+    >>> w.shape, bool((w[:, 2] == 0).all())
+    ((4, 3), True)
+    """
+    s = strategy
+    if getattr(s, "held_as", None) == "known":
+        # Known coordinates stay nominal: uniform in the planned coordinates' ball.
+        planned = uniform_poses(rngs, s.sigma, s.part.radius, s.norm, space.subspace(s.dofs))
+        return space.embed(planned, s.dofs)
+    return uniform_poses(rngs, s.sigma, s.part.radius, s.norm, space)
 
 
 def error_weights(strategy, space) -> np.ndarray:
@@ -321,13 +344,8 @@ class TrialRunner:
     def draw_poses(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """True poses (B, n), pose b drawn from ``rngs[b]`` as :meth:`draw_pose` would."""
         s = self.strategy
-        if self.held_as == "known":
-            # Known coordinates stay nominal: uniform in the planned coordinates' ball.
-            sub = self.space.subspace(s.dofs)
-            planned = uniform_poses(rngs, s.sigma, s.part.radius, s.norm, sub)
-            return self.space.embed(planned, s.dofs)
-        if self.pose_mode == "uniform":
-            return uniform_poses(rngs, s.sigma, s.part.radius, s.norm, self.space)
+        if self.held_as == "known" or self.pose_mode == "uniform":
+            return plan_poses(rngs, s, self.space)
         return np.array([self.draw_pose(rng) for rng in rngs], float).reshape(-1, len(self.names))
 
     def draw_pose(self, rng: np.random.Generator) -> np.ndarray:
