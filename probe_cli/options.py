@@ -17,7 +17,6 @@ from planner.conveyor.beams import MAX_DEGREES
 from planner.core.displacement import NORMS
 from planner.core.units import Length, parse_length
 from planner.cover import METHODS
-from planner.defaults import ALL_PART_SUFFIXES as PART_SUFFIXES
 from planner.defaults import (
     DEFAULT_EPS,
     DEFAULT_METHOD,
@@ -383,11 +382,12 @@ def add_part(p: argparse.ArgumentParser, stored: bool = False) -> None:
     >>> q.parse_args([]).part is None
     True
     """
-    text = f"a part file ({' '.join(PART_SUFFIXES)}) or a built-in name (probe parts)"
+    from probe_cli.inputs import part_help  # every input, from the suffix registry
+
     if stored:
-        p.add_argument("part", nargs="?", help=text + "; optional with --plan (the plan holds it)")
+        p.add_argument("part", nargs="?", help=part_help(stored=True))
     else:
-        p.add_argument("part", help=text)
+        p.add_argument("part", help=part_help())
 
 
 def add_plan_file(p: argparse.ArgumentParser, help: str) -> None:

@@ -223,7 +223,14 @@ def build_parser(commands: Sequence[ModuleType]) -> argparse.ArgumentParser:
     >>> sorted(parser._subparsers._group_actions[0].choices)
     ['compare', 'demo', 'parts', 'plan', 'validate']
     """
-    parser = OneLineParser(prog="probe", description="Near-optimal line-probing strategies.")
+    from probe_cli.inputs import inputs_epilog  # every input PART can be
+
+    parser = OneLineParser(
+        prog="probe",
+        description="Near-optimal line-probing strategies.",
+        epilog=inputs_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     for module in commands:
         several = len(module.KINDS) > 1
