@@ -10,11 +10,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import gymnasium as gym
+import numpy as np
 
 from envs.checks import check_action, check_int, check_real, check_render_mode
-from envs.episode import PLANAR, Episode, EpisodeKind, draw_episode
+from envs.episode import PLANAR, Episode, EpisodeKind, _cached_candidates, draw_episode
 from envs.errors import EnvArgumentError, ResetNeeded
+from planner.errors import PartError, PlanError
 from planner.planar.part import Part
+from planner.plans.checks import check_uncertainty
 
 __all__ = ["ProbeEnvBase"]
 
@@ -100,8 +103,7 @@ class ProbeEnvBase(gym.Env):
         self.max_candidates = check_int("max_candidates", max_candidates, dof, MAX_CANDIDATES)
         self.budget = check_int("budget", budget, dof)
         self.sigma = check_real("sigma", sigma, 0.0)
-        # Below 1e-9 sigma, Gamma underflows the pose scale: the rewards lose their meaning.
-        self.eps = check_real("eps", eps, 1e-9 * self.sigma, inclusive=True)
+        self.eps = check_real("eps", eps, 0.0)
         self.probe_cost = check_real("probe_cost", probe_cost, 0.0, inclusive=True)
         self.invalid_penalty = check_real("invalid_penalty", invalid_penalty, high=0.0)
         if isinstance(parts, (str, Part)):
@@ -113,11 +115,43 @@ class ProbeEnvBase(gym.Env):
         self._pool = [self.kind.resolve_spec(p) for p in self.parts]
         # Candidates per part object of the pool (they depend on the part and sigma only).
         self._candidate_cache: dict = {}
+        self._check_uncertainty()
         self.render_mode = render_mode
         self.episode: Episode | None = None
         self._chosen: list[int] = []
         self._steps = 0
         self._running = False
+
+    #: Whether construction plans the pool's candidates to check sigma (the planner's
+    #: own limits, such as the largest turn); a conveyor env lays out beams instead.
+    check_candidates: bool = True
+
+    def _check_uncertainty(self) -> None:
+        """Refuse sigma and eps as ``probe plan`` would, in its one line (a ValueError).
+
+        The planner's range checks (:func:`planner.plans.checks.check_uncertainty`)
+        for every part of the pool (a random polygon by one of its family), then, when
+        no part of the pool admits candidates at this sigma, the planner's reason (a
+        turn too large for pose refinement): found by review, ``eps=1e10`` reset with
+        a Gamma of 2e10, and ``sigma=1e300`` was refused as an eps "below 1e+291".
+        """
+        parts = [self.kind.draw_part(p, np.random.default_rng(0)) for p in self._pool]
+        for part in parts:
+            try:
+                check_uncertainty(self.sigma, self.eps, part.radius, part.units)
+            except PlanError as exc:
+                raise EnvArgumentError(str(exc)) from None
+        if not self.check_candidates:
+            return
+        reasons = []
+        for spec, part in zip(self._pool, parts, strict=True):
+            cache = self._candidate_cache if part is spec else None
+            try:
+                _cached_candidates(self.kind, part, self.sigma, cache)
+                return
+            except (PartError, PlanError) as exc:
+                reasons.append(exc)
+        raise EnvArgumentError(str(reasons[0]))
 
     @property
     def chosen(self) -> list[int]:

@@ -103,6 +103,9 @@ class ConveyorPlacementEnv(ProbeEnvBase):
     envs.errors.EnvArgumentError: give both speed and scan_rate, or neither
     """
 
+    #: The belt's beams are laid out per direction drawn, not planned as candidates.
+    check_candidates = False
+
     def __init__(
         self,
         parts: Sequence | None = None,

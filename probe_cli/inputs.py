@@ -25,13 +25,14 @@ _DRAWINGS = (".dxf", ".svg")
 #: One line per kind of input, in the order a newcomer meets them.
 INPUTS: tuple[str, ...] = (
     "drawings: .dxf (model space, else the layout holding the geometry), .svg",
-    "outlines: " + ", ".join(s for s in PART_SUFFIXES if s not in _DRAWINGS)
+    "outlines: "
+    + ", ".join(s for s in PART_SUFFIXES if s not in _DRAWINGS)
     + " (JSON vertices or GeoJSON, WKT)",
-    "meshes: " + ", ".join(s for s in MESH_SUFFIXES if s not in _STEP)
+    "meshes: "
+    + ", ".join(s for s in MESH_SUFFIXES if s not in _STEP)
     + " (STL, OBJ, PLY, OFF, glTF)",
     STEP_LINE,
-    "built-ins: a planar name (triangle, star, gear:N, ...) or mesh:NAME (probe parts "
-    "lists both)",
+    "built-ins: a planar name (triangle, star, gear:N, ...) or mesh:NAME (probe parts lists both)",
 )
 
 

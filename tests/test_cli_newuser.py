@@ -26,3 +26,31 @@ def test_parts_names_every_input_and_the_mesh_builtins(capsys):
     text = capsys.readouterr().out
     for word in (*INPUT_WORDS, "mesh:block-pocket", "mesh:tetrahedron", ".step"):
         assert word in text, word
+
+
+# -- §5: the envs take the planner's range checks -------------------------------------------
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"eps": 1e10}, "eps=1e+10 mm is not below the part radius"),
+        ({"eps": 1e154}, "eps=1e+154 mm is not below the part radius"),
+        ({"sigma": 0.3, "eps": 0.3}, "eps=0.3 mm is not below sigma=0.3 mm"),
+        ({"sigma": 1e300}, "sigma=1e+300 allows rotations"),
+    ],
+)
+def test_envs_refuse_what_probe_plan_refuses_in_its_words(kwargs, message):
+    import warnings
+
+    from envs.active import ActiveProbingEnv
+    from envs.placement import ProbePlacementEnv
+
+    for cls in (ProbePlacementEnv, ActiveProbingEnv):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no numpy overflow on the way
+            with pytest.raises(ValueError, match="^" + message.replace("+", r"\+")):
+                cls(parts=["triangle", "random"], **kwargs)
+    # The same line as the command line's, from the same function.
+    from planner import Part, plan
+
+    with pytest.raises(ValueError, match="^" + message.replace("+", r"\+")):
+        plan(Part.builtin("triangle"), kwargs.get("sigma", 0.3), kwargs.get("eps", 0.025))

@@ -187,8 +187,9 @@ def test_active_probing_observations_stay_in_the_space(kwargs, actions, seed):
 def test_active_probing_estimates_stay_in_the_prior_and_the_box():
     # eps = 2 gave observations up to 3079: estimates from readings far noisier than
     # sigma wandered outside the sigma-ball. They are now constrained to it (the clip
-    # to the Box stays as a safeguard).
-    env = ActiveProbingEnv(eps=2.0)
+    # to the Box stays as a safeguard). eps is kept below sigma: the envs refuse readings
+    # that know less than the prior, as the planner does.
+    env = ActiveProbingEnv(sigma=2.5, eps=2.0)
     bound = envs.episode.FEATURE_BOUND
     top = 0.0
     for seed in range(5):

@@ -241,7 +241,7 @@ def test_out_of_range_arguments_are_refused_in_one_line(kwargs, name):
     st.sampled_from(["triangle", "star", "t-slot", "random"]),
     st.one_of(st.none(), st.floats(-720.0, 720.0)),
     st.floats(0.05, 0.6),
-    st.floats(1e-3, 3.0),
+    st.floats(1e-3, 0.99),  # eps / sigma: eps not below sigma is refused
     st.floats(0.0, 4.0),
     st.lists(st.integers(0, 200), max_size=15),
     st.integers(0, 2**16),

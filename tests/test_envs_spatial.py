@@ -115,10 +115,10 @@ def test_mesh_files_mesh_prefix_and_mesh_objects_are_parts(tmp_path):
     assert resolve_mesh(str(path)).n_faces == Mesh.builtin("l-bracket").n_faces
 
 
-def test_a_sigma_too_large_for_every_part_is_a_plan_error():
-    env = SpatialProbePlacementEnv(parts=["tetrahedron"], sigma=50.0)
-    with pytest.raises(PlanError, match="no usable part"):
-        env.reset(seed=0)
+def test_a_sigma_too_large_for_every_part_is_refused_when_built():
+    # The planner's own reason, in its one line, as probe plan gives it (issue 24).
+    with pytest.raises(ValueError, match="far too large for pose refinement"):
+        SpatialProbePlacementEnv(parts=["tetrahedron"], sigma=50.0)
 
 
 # -- features, Gamma and the certificate --------------------------------------------------
@@ -205,7 +205,7 @@ def _arguments():
             ),
             "max_candidates": st.integers(6, 70),
             "sigma": st.floats(0.05, 1.5),
-            "eps_ratio": st.floats(1e-3, 10.0),
+            "eps_ratio": st.floats(1e-3, 0.99),  # eps not below sigma is refused
             "probe_cost": st.floats(0.0, 2.0),
             "budget": st.integers(6, 20),
             "invalid_penalty": st.floats(-5.0, 0.0),
@@ -219,7 +219,11 @@ _ACTIONS = st.lists(st.tuples(st.booleans(), st.integers(0, 200)), max_size=24)
 def _check_inside(cls, kwargs, actions, seed):
     kwargs = dict(kwargs)
     kwargs["eps"] = kwargs.pop("eps_ratio") * kwargs["sigma"]
-    env = cls(**kwargs)
+    try:
+        env = cls(**kwargs)
+    except EnvArgumentError as exc:
+        assert "pose refinement" in str(exc) or "candidate" in str(exc), exc
+        reject()  # no listed part admits candidates at this sigma (the planner's reason)
     try:
         try:
             obs, info = env.reset(seed=seed)

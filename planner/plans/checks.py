@@ -14,6 +14,7 @@ __all__ = [
     "resolvable_eps",
     "informative_eps",
     "resolvable_sigma",
+    "check_uncertainty",
 ]
 
 
@@ -224,3 +225,47 @@ def _above_floor(name: str, what: str, value: float, radius: float, units: str) 
             f"({EPS_FLOOR:g} of the part radius R = {radius:g}{unit})"
         )
     return value
+
+
+def check_uncertainty(sigma, eps, radius: float, units: str = "") -> tuple[float, float]:
+    """``(sigma, eps)`` checked as every plan checks them, for a part of radius ``radius``.
+
+    The one range check of the pose uncertainty and the reading error that the planners
+    and the gymnasium environments share (:func:`positive`, :func:`resolvable_eps`,
+    :func:`resolvable_sigma`, :func:`informative_eps`, in that order), so each refuses
+    the same values with the same one-line message.
+
+    Parameters
+    ----------
+    sigma, eps : float
+        The pose uncertainty and the reading error bound, in the part's units.
+    radius : float
+        The part radius R.
+    units : str, optional
+        For the messages.
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    PlanError
+        Either not a positive finite number, eps not below R or not below sigma, or
+        either below what the part's coordinates resolve.
+
+    Examples
+    --------
+    >>> check_uncertainty(0.3, 0.025, 30.0)
+    (0.3, 0.025)
+    >>> check_uncertainty(0.3, 1e10, 30.0, "mm")
+    Traceback (most recent call last):
+    ...
+    planner.errors.PlanError: eps=1e+10 mm is not below the part radius R = 30 mm: readings \
+that loose say nothing of the pose
+    """
+    sigma = positive("sigma", sigma)
+    eps = positive("eps", eps)
+    eps = resolvable_eps(eps, radius, units)
+    sigma = resolvable_sigma(sigma, radius, units)
+    return sigma, informative_eps(eps, sigma, units)
