@@ -54,3 +54,24 @@ def test_envs_refuse_what_probe_plan_refuses_in_its_words(kwargs, message):
 
     with pytest.raises(ValueError, match="^" + message.replace("+", r"\+")):
         plan(Part.builtin("triangle"), kwargs.get("sigma", 0.3), kwargs.get("eps", 0.025))
+
+
+def test_a_plan_in_other_units_names_the_units(tmp_path, capsys):
+    stored = tmp_path / "inch.json"
+    argv = ["plan", "l-bracket", "--units", "in", "--sigma", "0.02", "--eps", "0.001"]
+    assert main([*argv, "--method", "greedy", "--json", str(stored)]) == 0
+    capsys.readouterr()
+    assert main(["plan", "l-bracket", "--plan", str(stored)]) == 2
+    err = capsys.readouterr().err
+    assert "'l-bracket' (6 edges) in in, not for 'l-bracket' (6 edges) in mm" in err
+    assert "the units differ (in, not mm)" in err
+
+
+def test_a_mesh_plan_in_other_units_names_the_units():
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
+
+    mesh = Mesh.builtin("tetrahedron")
+    s = plan_mesh(mesh.converted("in"), sigma=0.01, eps=0.001, method="greedy")
+    with pytest.raises(ValueError, match=r"in in, not for 'tetrahedron' \(4 faces\) in mm"):
+        s.check_matches(mesh)

@@ -197,9 +197,13 @@ class Strategy(PlanBase):
         a, b = self.part.vertices, part.vertices
         scale = self.part.radius
         if a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=rtol * scale):
+            # The same name and edge count in other units read as no difference at all.
+            ua, ub = self.part.units, part.units
+            units = ("", "") if ua == ub else (f" in {ua}", f" in {ub}")
+            why = "" if ua == ub else f": the units differ ({ua}, not {ub})"
             raise PlanError(
-                f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges), "
-                f"not for {part.name!r} ({part.n_edges} edges)"
+                f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges)"
+                f"{units[0]}, not for {part.name!r} ({part.n_edges} edges){units[1]}{why}"
             )
 
     # -- plot ------------------------------------------------------------------------

@@ -174,9 +174,11 @@ class SpatialStrategy(PlanBase):
         same = same and bool((a.faces == b.faces).all())
         same = same and bool(np.abs(a.vertices - b.vertices).max() <= rtol * a.radius)
         if not same:
+            units = ("", "") if a.units == b.units else (f" in {a.units}", f" in {b.units}")
+            why = "" if a.units == b.units else f": the units differ ({a.units}, not {b.units})"
             raise PlanError(
-                f"the plan was made for mesh {a.name!r} ({a.n_faces} faces), "
-                f"not for {b.name!r} ({b.n_faces} faces)"
+                f"the plan was made for mesh {a.name!r} ({a.n_faces} faces){units[0]}, "
+                f"not for {b.name!r} ({b.n_faces} faces){units[1]}{why}"
             )
 
     def plot(self, path: str | Path | None = None):
