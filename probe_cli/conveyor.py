@@ -83,6 +83,7 @@ def add_layout_options(p: argparse.ArgumentParser, stored: bool = False) -> None
     """
     options.add_part(p, stored)
     options.add_units(p)
+    options.add_drawing(p)
     options.add_uncertainty(p)
     options.add_target(p, max_probes=False)
     options.add_solver(p, method=True, seed=False)
@@ -133,7 +134,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
         if args.part is not None and part_kind(args.part) is SPATIAL:
             # A belt carries a planar section past planar beams (it said "unknown part").
             raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
     timed = args.speed is not None and args.scan_rate is not None
     if timed and "eps" not in getattr(args, "given", ()):
         args.eps = None  # the timing sets it
@@ -392,7 +395,7 @@ def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
         return
     if part_kind(args.part) is SPATIAL:
         raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
-    part = Part.resolve(args.part, plan.part.units)
+    part = Part.resolve(args.part, plan.part.units, **options.drawing_options(args))
     a, b = plan.part.vertices, part.vertices
     if a.shape != b.shape or abs(a - b).max() > 1e-9 * plan.part.radius:
         raise CliError(

@@ -42,6 +42,8 @@ __all__ = [
     "resolve_lengths",
     "LENGTH_DESTS",
     "add_part",
+    "add_drawing",
+    "drawing_options",
     "add_plan_file",
     "add_uncertainty",
     "add_units",
@@ -388,6 +390,44 @@ def add_part(p: argparse.ArgumentParser, stored: bool = False) -> None:
         p.add_argument("part", nargs="?", help=part_help(stored=True))
     else:
         p.add_argument("part", help=part_help())
+
+
+def add_drawing(p: argparse.ArgumentParser) -> None:
+    """``--layout NAME`` and ``--loop N``: which layout and outline of a drawing to read.
+
+    Examples
+    --------
+    >>> p = argparse.ArgumentParser()
+    >>> add_drawing(p)
+    >>> ns = p.parse_args(["--layout", "Sheet1", "--loop", "2"])
+    >>> drawing_options(ns)
+    {'layout': 'Sheet1', 'loop': 2}
+    """
+    g = p.add_argument_group("drawings (.dxf, .svg)")
+    g.add_argument(
+        "--layout",
+        metavar="NAME",
+        help="the DXF layout to read (default model space; if that is empty, the paper-space "
+        "layout holding geometry, as SolidWorks prints it)",
+    )
+    g.add_argument(
+        "--loop",
+        type=positive_int,
+        metavar="N",
+        help="which outline of the drawing to take, numbered by area from 1, the largest "
+        "(default); a note names outlines tied for the largest",
+    )
+
+
+def drawing_options(args: argparse.Namespace) -> dict:
+    """The ``layout`` and ``loop`` a command line gives, for ``Part.resolve``.
+
+    Examples
+    --------
+    >>> drawing_options(argparse.Namespace())
+    {'layout': None, 'loop': None}
+    """
+    return {"layout": getattr(args, "layout", None), "loop": getattr(args, "loop", None)}
 
 
 def add_plan_file(p: argparse.ArgumentParser, help: str) -> None:

@@ -265,9 +265,22 @@ def note_lines(notes) -> list[str]:
     ['', 'note  1 hole(s) ignored']
     >>> note_lines([])
     []
+    >>> note_lines(["layouts 'B' hold geometry too: layout=NAME reads another"])[1]
+    "note  layouts 'B' hold geometry too: --layout NAME reads another"
     """
-    lines = [f"note  {n}" for n in notes]
+    lines = [f"note  {_as_flags(n)}" for n in notes]
     return ["", *lines] if lines else []
+
+
+#: Reading options a part's notes name by parameter (``layout=NAME``), as flags here.
+_NOTE_FLAGS = {"layout=NAME": "--layout NAME", "loop=N": "--loop N"}
+
+
+def _as_flags(note: str) -> str:
+    """A note's library parameter spelt as this command line's option."""
+    for parameter, flag in _NOTE_FLAGS.items():
+        note = note.replace(parameter, flag)
+    return note
 
 
 def plan_table(s: Strategy) -> str:

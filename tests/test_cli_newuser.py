@@ -75,3 +75,102 @@ def test_a_mesh_plan_in_other_units_names_the_units():
     s = plan_mesh(mesh.converted("in"), sigma=0.01, eps=0.001, method="greedy")
     with pytest.raises(ValueError, match=r"in in, not for 'tetrahedron' \(4 faces\) in mm"):
         s.check_matches(mesh)
+
+
+# -- §3: real drawings ------------------------------------------------------------------
+def _rect(space, x0, w=30.0, h=20.0):
+    space.add_lwpolyline([(x0, 0), (x0 + w, 0), (x0 + w, h), (x0, h)], close=True)
+
+
+@pytest.fixture
+def drawings(tmp_path):
+    """The drawings a new user brought, built with ezdxf: paper space only, two sheets,
+    two tied views, an empty one (no units either), and a PNG named as each format."""
+    import ezdxf
+
+    out = {}
+    doc = ezdxf.new(units=4)
+    _rect(doc.paperspace("Layout1"), 0.0)  # model space empty, as SolidWorks prints
+    out["paper"] = tmp_path / "paper.dxf"
+    doc.saveas(out["paper"])
+    doc = ezdxf.new(units=4)
+    _rect(doc.paperspace("Layout1"), 0.0)
+    doc.layouts.new("Sheet2").add_lwpolyline([(0, 0), (40, 0), (0, 30)], close=True)
+    out["sheets"] = tmp_path / "sheets.dxf"
+    doc.saveas(out["sheets"])
+    doc = ezdxf.new(units=4)
+    _rect(doc.modelspace(), 50.0)  # listed first: the numbers go by area, then position
+    _rect(doc.modelspace(), 0.0)
+    doc.modelspace().add_circle((65, 10), 3)
+    out["tied"] = tmp_path / "tied.dxf"
+    doc.saveas(out["tied"])
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 0
+    del doc.header["$MEASUREMENT"]
+    out["empty"] = tmp_path / "empty.dxf"
+    doc.saveas(out["empty"])
+    png = b"\x89PNG\r\n\x1a\n" + bytes(range(256)) * 2
+    for suffix in ("dxf", "svg", "json", "wkt", "stl", "obj"):
+        out[f"png.{suffix}"] = tmp_path / f"image.{suffix}"
+        out[f"png.{suffix}"].write_bytes(png)
+    return out
+
+
+def test_paper_space_only_is_read_from_its_layout(drawings, capsys):
+    from planner import Part
+
+    part = Part.from_file(drawings["paper"])
+    assert part.n_edges == 4 and part.area == pytest.approx(600.0)
+    assert "model space is empty: read from paper-space layout 'Layout1'" in part.notes
+    assert main(["plan", str(drawings["paper"]), "--method", "greedy"]) == 0
+    assert "read from paper-space layout 'Layout1'" in capsys.readouterr().out
+
+
+def test_several_layouts_take_the_first_with_geometry_or_the_one_named(drawings, capsys):
+    from planner import Part
+
+    first = Part.from_file(drawings["sheets"])
+    assert first.n_edges == 4
+    assert any("layout 'Sheet2' holds geometry too" in n for n in first.notes)
+    assert Part.from_file(drawings["sheets"], layout="sheet2").n_edges == 3
+    assert main(["plan", str(drawings["sheets"]), "--layout", "Sheet2", "--method", "greedy"]) == 0
+    assert "3 edges" in capsys.readouterr().out
+    assert main(["plan", str(drawings["sheets"]), "--layout", "Sheet9"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no layout 'Sheet9'" in err and "'Sheet2'" in err and "\n" not in err
+
+
+def test_tied_outlines_are_named_and_loop_picks_another(drawings, tmp_path, capsys):
+    from planner import Part, plan
+
+    one = Part.from_file(drawings["tied"])
+    tied = [n for n in one.notes if "tied for the largest" in n]
+    assert tied and "loop 1 at (0, 0)" in tied[0] and "loop 2 at (50, 0)" in tied[0]
+    assert one.vertices[:, 0].min() == pytest.approx(0.0)
+    two = Part.from_file(drawings["tied"], loop=2)
+    assert two.vertices[:, 0].min() == pytest.approx(50.0)
+    assert any("hole" in n for n in two.notes)  # its bore is the second view's
+    # The plot says which outline was taken.
+    fig = plan(two, method="greedy").plot()
+    assert "outline: loop 2 taken" in fig.axes[0].get_title()
+    png = tmp_path / "tied.png"
+    assert main(["plan", str(drawings["tied"]), "--loop", "2", "--plot", str(png)]) == 0
+    assert "--loop N picks another" in capsys.readouterr().out and png.exists()
+    assert main(["plan", str(drawings["tied"]), "--loop", "3"]) == 2
+    assert "the drawing has 2 outlines" in capsys.readouterr().err
+
+
+def test_an_empty_drawing_is_no_geometry_not_a_units_error(drawings, capsys):
+    assert main(["plan", str(drawings["empty"])]) == 2
+    err = capsys.readouterr().err
+    assert "no geometry" in err and "units" not in err
+
+
+@pytest.mark.parametrize(
+    "suffix, name", [("dxf", "a DXF"), ("svg", "an SVG"), ("json", "a JSON"), ("wkt", "a WKT"),
+                     ("stl", "an STL"), ("obj", "an OBJ")],
+)  # fmt: skip
+def test_a_png_named_as_a_part_file_is_refused_in_one_line(drawings, suffix, name, capsys):
+    assert main(["plan", str(drawings[f"png.{suffix}"])]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith(f"image.{suffix}: not {name} file (a PNG image)"), err

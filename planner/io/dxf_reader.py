@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import numbers
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -70,8 +71,18 @@ _MAX_DXF_SPAN = 1e10
 _MAX_DEPTH = 16
 
 
-def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None = None) -> Drawing:
+def read_dxf(
+    path: Path,
+    units: str | None = None,
+    chord_tolerance: float | None = None,
+    layout: str | None = None,
+    loop: int | None = None,
+) -> Drawing:
     """The outline of a DXF drawing (model space, block references expanded).
+
+    A drawing whose model space is empty (SolidWorks prints its views in paper space)
+    is read from the paper-space layout that holds geometry, with a note naming it;
+    ``layout`` names one (``"Model"`` for model space).
 
     Parameters
     ----------
@@ -83,12 +94,19 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
     chord_tolerance : float, optional
         Largest distance between an arc (or bulge, circle, spline) and its chords, in
         the drawing's units; default :data:`~planner.defaults.DXF_CHORD_TOLERANCE` mm.
+    layout : str, optional
+        The layout to read, by name (case-insensitive): default model space, else the
+        first layout in tab order that holds geometry.
+    loop : int, optional
+        Which outline to take, 1 for the largest (the default; see
+        :func:`drawing_from_pieces`).
 
     Raises
     ------
     PartError
         Without the file name (the registry adds it): unreadable by both readers, no
-        units, a bad chord tolerance, out-of-range coordinates, no closed loop.
+        geometry, no units, a bad chord tolerance, out-of-range coordinates, no closed
+        loop, an unknown layout or loop.
 
     Examples
     --------
@@ -105,23 +123,69 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
     ('plate', 'mm', '1 hole(s) ignored: a probe from outside never meets a hole')
     """
     doc = _read_ezdxf(path)
+    where: list[str] = []
     if doc is not None:
+        # Geometry first: an empty drawing is "no geometry", not a question of units.
+        space, where = _layout(doc, layout)
         declared = dxf_units(doc.header.get("$INSUNITS", 0), doc.header.get("$MEASUREMENT"))
         file_units = _units(declared, units)
         tol = _tolerance(chord_tolerance, file_units)
-        pieces = _ezdxf_pieces(doc, tol)
+        pieces = _ezdxf_pieces(space, tol)
         reader = "ezdxf (recover mode)"
     else:
         path2d, reason = _read_trimesh(path)
         if path2d is None:
             raise PartError(f"not a readable DXF file ({reason})")
+        if layout is not None:
+            raise PartError("layout: only a drawing ezdxf reads has its layouts told apart")
         file_units = _units(canonical_unit(path2d.units or ""), units)
         tol = _tolerance(chord_tolerance, file_units)
         pieces = _trimesh_pieces(path2d, tol)
         reader = "trimesh (ezdxf refused the file)"
     if not pieces:
-        raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
-    return drawing_from_pieces(pieces, path.stem, file_units, tol, reader)
+        raise PartError("no geometry: no LINE, ARC, CIRCLE or polyline entities to read")
+    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, reader, loop=loop)
+    return replace(drawing, notes=(*drawing.notes, *where)) if where else drawing
+
+
+#: The entity types worth a layout's reading (the outline's, and blocks holding them).
+_GEOMETRY = (*DXF_KINDS, "INSERT")
+
+
+def _has_geometry(space) -> bool:
+    return any(e.dxftype() in _GEOMETRY for e in space)
+
+
+def _layout(doc, name: str | None):
+    """The layout to read (model space unless it is empty) and the notes saying which.
+
+    Raises PartError for an unknown ``name`` (listing the layouts) and for a drawing
+    whose every layout is empty ("no geometry").
+    """
+    model = doc.modelspace()
+    papers = [doc.paperspace(n) for n in doc.layouts.names_in_taborder() if n != model.name]
+    names = [model.name, *(p.name for p in papers)]
+    if name is not None:
+        by_name = {n.lower(): space for n, space in zip(names, [model, *papers], strict=True)}
+        space = by_name.get(str(name).lower())
+        if space is None:
+            listed = ", ".join(repr(n) for n in names)
+            raise PartError(f"no layout {str(name)!r:.60} in the drawing (layouts: {listed})")
+        return space, [f"read from layout {space.name!r} (layout=NAME)"]
+    if _has_geometry(model):
+        return model, []
+    full = [p for p in papers if _has_geometry(p)]
+    if not full:
+        raise PartError(
+            "no geometry: model space and every layout are empty (no LINE, ARC, CIRCLE "
+            "or polyline entities)"
+        )
+    notes = [f"model space is empty: read from paper-space layout {full[0].name!r}"]
+    if len(full) > 1:
+        others = ", ".join(repr(p.name) for p in full[1:])
+        which = "layout {} holds" if len(full) == 2 else "layouts {} hold"
+        notes.append(f"{which.format(others)} geometry too: layout=NAME reads another")
+    return full[0], notes
 
 
 def _units(declared: str | None, requested: str | None) -> str:
@@ -216,11 +280,11 @@ def _points(entity, tol: float) -> np.ndarray:
     return np.array([(p[0], p[1]) for p in pts], dtype=float)
 
 
-def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
+def _ezdxf_pieces(space, tol: float) -> list[np.ndarray]:
     import ezdxf
 
     pieces = []
-    for item in _entities(doc.modelspace()):
+    for item in _entities(space):
         parts = item[2] if isinstance(item, tuple) else [item]
         chain = []
         for entity in parts:
@@ -496,8 +560,67 @@ def _loop_area(loop: np.ndarray) -> float:
     return float(shapely.make_valid(polygon).area)
 
 
+#: Outlines whose areas differ by less than this fraction are tied for the largest.
+TIE_TOLERANCE = 1e-3
+
+
+def _chosen_outline(loops: list, areas: list, loop: int | None, units: str):
+    """The index of the outline to take, and the notes that say which and why.
+
+    The outlines are the loops inside no other loop, numbered 1, 2, ... by area (largest
+    first; equal areas by their lowest-left point, so the numbers do not depend on the
+    order the file lists its entities).
+    """
+    polygons = [shapely.Polygon(lp) for lp in loops]
+    outside = [
+        k
+        for k, lp in enumerate(loops)
+        if not any(
+            j != k and polygons[j].is_valid and areas[j] > areas[k]
+            and polygons[j].contains(shapely.Point(lp[0]))
+            for j in range(len(loops))
+        )
+    ]  # fmt: skip
+    order = sorted(outside, key=lambda k: (-areas[k], *loops[k].min(axis=0).tolist()))
+    top = areas[order[0]]
+    tied = [k for k in order if areas[k] >= (1 - TIE_TOLERANCE) * top]
+    if loop is None:
+        choice = 1
+    elif isinstance(loop, bool) or not isinstance(loop, numbers.Integral) or loop < 1:
+        raise PartError(f"loop must be a positive integer, got {loop!r:.40}")
+    else:
+        choice = int(loop)
+    if choice > len(order):
+        raise PartError(
+            f"loop {choice} asked for, but the drawing has {_count(len(order), 'outline')}"
+        )
+    best = order[choice - 1]
+
+    def at(k: int) -> str:
+        return f"loop {order.index(k) + 1} at {_point(loops[k].min(axis=0))}"
+
+    notes = []
+    if len(tied) > 1:
+        named = ", ".join(at(k) for k in tied)
+        notes.append(
+            f"{len(tied)} outlines tied for the largest area ({top:.4g} {units}^2): {named}; "
+            f"loop {choice} taken (loop=N picks another)"
+        )
+    elif loop is not None:
+        notes.append(
+            f"outline: loop {choice} of {len(order)} taken ({areas[best]:.4g} {units}^2, "
+            f"lowest-left point {_point(loops[best].min(axis=0))})"
+        )
+    return best, notes
+
+
 def drawing_from_pieces(
-    pieces: list[np.ndarray], name: str, units: str, tol: float, reader: str
+    pieces: list[np.ndarray],
+    name: str,
+    units: str,
+    tol: float,
+    reader: str,
+    loop: int | None = None,
 ) -> Drawing:
     """The outline from drawing pieces: loops joined, the largest the outline, holes noted.
 
@@ -515,6 +638,10 @@ def drawing_from_pieces(
         The chord tolerance the pieces were sampled with (in ``units``).
     reader : str
         Which reader produced the pieces, for the notes.
+    loop : int, optional
+        Which outline to take: the closed loops inside no other, numbered from 1 by
+        area, largest first (ties by their lowest-left point). Default 1; outlines tied
+        for the largest area (a drawing of several equal views) are named in a note.
 
     Returns
     -------
@@ -559,7 +686,7 @@ def drawing_from_pieces(
     areas = [a for a in areas if a > join * size]
     if not loops:
         raise PartError(f"no closed loop encloses any area ({len(flat)} degenerate loop(s))")
-    best = int(np.argmax(areas))
+    best, told = _chosen_outline(loops, areas, loop, units)
     outer = shapely.Polygon(loops[best])
     inside = [
         k
@@ -573,6 +700,7 @@ def drawing_from_pieces(
         f"loops joined where ends meet within {join:.3g} {units} "
         f"({JOIN_TOLERANCE:g} of the drawing's size)",
     ]
+    notes += told
     if copies:
         notes.append(f"{copied}: the same geometry drawn again, either direction")
     if inside:

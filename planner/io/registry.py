@@ -27,6 +27,7 @@ from pathlib import Path
 
 from planner.core.units import canonical_unit
 from planner.errors import ParameterAdvice, PartError
+from planner.io import sniff
 from planner.io.dxf_reader import read_dxf
 from planner.io.meshes import MESH_SUFFIXES as _MESH
 from planner.io.meshes import read_mesh
@@ -65,15 +66,22 @@ class Format:
     suffix: str
     kind: str
     reader: Callable[..., Drawing | MeshData]
+    #: Reading options beyond units and chord tolerance this reader takes (a drawing's
+    #: ``layout``, its ``loop``).
+    options: tuple[str, ...] = ()
+    #: What a message calls a file of this format ("DXF").
+    label: str = ""
 
+
+_LABELS = {".geojson": "GeoJSON"}
 
 #: Suffix -> format, in the order messages list them.
 FORMATS: dict[str, Format] = {
     f.suffix: f
     for f in (
-        *(Format(s, "part", read_text) for s in TEXT_SUFFIXES),
-        Format(".dxf", "part", read_dxf),
-        Format(SVG_SUFFIX, "part", read_svg),
+        *(Format(s, "part", read_text, label=_LABELS.get(s, "")) for s in TEXT_SUFFIXES),
+        Format(".dxf", "part", read_dxf, ("layout", "loop")),
+        Format(SVG_SUFFIX, "part", read_svg, ("loop",)),
         *(Format(s, "mesh", read_mesh) for s in _MESH),
     )
 }
@@ -93,6 +101,7 @@ def read(
     kind: str,
     units: str | None = None,
     chord_tolerance: float | None = None,
+    **options,
 ) -> Drawing | MeshData:
     """Read the file at ``path`` with the reader its suffix names, for a part of ``kind``.
 
@@ -105,6 +114,9 @@ def read(
         Passed to the reader, after checking that it is a known length unit.
     chord_tolerance : float, optional
         Passed to the reader (drawings with curves use it).
+    **options
+        Reading options of some formats, passed on when not None: ``layout`` (DXF)
+        and ``loop`` (DXF and SVG); refused by name for a format that has none.
 
     Raises
     ------
@@ -148,8 +160,18 @@ def read(
         raise PartError(f"{show}: not a regular file")
     if units is not None and canonical_unit(units) is None:
         raise PartError(f"{show}: unknown length unit {units!r:.40}")
+    given = {k: v for k, v in options.items() if v is not None}
+    for option in given:
+        if option not in fmt.options:
+            takers = [s for s, f in FORMATS.items() if option in f.options]
+            raise PartError(f"{show}: {option} applies to {', '.join(takers)} files only")
+    foreign = sniff.foreign_content(path, suffix)
+    if foreign:
+        name = fmt.label or suffix.lstrip(".").upper()
+        article = "an" if name[0] in "AEFHILMNORSX" else "a"  # as the letters are said
+        raise PartError(f"{show}: not {article} {name} file ({foreign})")
     try:
-        return fmt.reader(path, units=units, chord_tolerance=chord_tolerance)
+        return fmt.reader(path, units=units, chord_tolerance=chord_tolerance, **given)
     except ParameterAdvice as exc:  # keep its fields: the caller phrases the advice
         raise exc.located(show) from None
     except PartError as exc:

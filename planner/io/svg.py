@@ -62,7 +62,12 @@ def _physical_size(path: Path) -> str | None:
     return None
 
 
-def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None = None) -> Drawing:
+def read_svg(
+    path: Path,
+    units: str | None = None,
+    chord_tolerance: float | None = None,
+    loop: int | None = None,
+) -> Drawing:
     """The outline of an SVG drawing.
 
     Parameters
@@ -73,6 +78,9 @@ def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None
         physically sized drawing is read in millimetres; the caller converts).
     chord_tolerance : float, optional
         Largest sagitta of the sampled curves, in the drawing's units (default 0.01 mm).
+    loop : int, optional
+        Which outline to take (1, the largest, by default; see
+        :func:`planner.io.dxf_reader.drawing_from_pieces`).
 
     Raises
     ------
@@ -155,7 +163,7 @@ def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None
     pieces = [p for p in pieces if np.isfinite(p).all()]
     if not pieces:
         raise PartError("no path, rect, circle, ellipse or polygon with an outline")
-    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, "svgelements")
+    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, "svgelements", loop=loop)
     return Drawing(
         drawing.vertices,
         drawing.name,

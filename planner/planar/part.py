@@ -400,6 +400,8 @@ class Part:
         path: str | Path,
         chord_tolerance: float | None = None,
         units: str | None = None,
+        layout: str | None = None,
+        loop: int | None = None,
     ) -> Part:
         """Load a part by file suffix (the readers of :mod:`planner.io.registry`).
 
@@ -415,6 +417,12 @@ class Part:
             The unit the part should be in: a file that declares its units is
             converted into it; one that does not is read as being in it. Without it,
             undeclared JSON, GeoJSON and WKT are millimetres, and the notes say so.
+        layout : str, optional
+            For DXF: the layout to read (default model space, else the paper-space
+            layout holding geometry).
+        loop : int, optional
+            For DXF and SVG: which outline to take, numbered by area from 1 (the
+            largest, the default).
 
         Raises
         ------
@@ -435,7 +443,9 @@ class Part:
         ...
         planner.errors.PartError: .../wedge.stl: not a part file (unknown part file type ...)
         """
-        drawing = registry.read(path, "part", units=units, chord_tolerance=chord_tolerance)
+        drawing = registry.read(
+            path, "part", units=units, chord_tolerance=chord_tolerance, layout=layout, loop=loop
+        )
         try:
             part = cls.from_drawing(drawing)
             return part if units is None else part.converted(units)
@@ -476,7 +486,9 @@ class Part:
         return cls(vertices, name=label)
 
     @classmethod
-    def resolve(cls, spec: str, units: str | None = None) -> Part:
+    def resolve(
+        cls, spec: str, units: str | None = None, layout: str | None = None, loop: int | None = None
+    ) -> Part:
         """A part from a command-line spec: an existing file path, else a built-in name.
 
         Parameters
@@ -487,6 +499,8 @@ class Part:
         units : str, optional
             Convert the part into this unit (built-ins are in millimetres); for a file
             without declared units, the unit its numbers are in.
+        layout, loop : optional
+            A drawing's layout and outline (:meth:`from_file`); refused for a built-in.
 
         Raises
         ------
@@ -508,7 +522,10 @@ class Part:
         except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
             exists = False
         if path.suffix and (exists or "/" in spec or path.suffix.lower() in registry.PART_SUFFIXES):
-            return cls.from_file(path, units=units)
+            return cls.from_file(path, units=units, layout=layout, loop=loop)
+        if layout is not None or loop is not None:
+            which = "layout" if layout is not None else "loop"
+            raise PartError(f"{which} applies to drawings (.dxf, .svg), not to built-in {spec!r}")
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
 

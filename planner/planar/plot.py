@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ __all__ = [
     "new_figure",
     "new_axes",
     "draw_part",
+    "outline_taken",
     "DPI",
 ]
 
@@ -84,6 +86,26 @@ def draw_part(ax, vertices: np.ndarray, **kw) -> None:
     style = {"facecolor": "#d9dee6", "edgecolor": "#33404f", "linewidth": 1.2, "zorder": 1}
     style.update(kw)
     ax.add_patch(Polygon(vertices, closed=True, **style))
+
+
+def outline_taken(notes) -> str:
+    """Which of a drawing's outlines the part is, from its reader's notes ('' if only one).
+
+    Examples
+    --------
+    >>> outline_taken(["2 outlines tied for the largest area (600 mm^2): loop 1 at (0, 0), "
+    ...                "loop 2 at (50, 0); loop 2 taken (loop=N picks another)"])
+    'outline: loop 2 taken (2 outlines tied for the largest area)'
+    >>> outline_taken(["read by hand"])
+    ''
+    """
+    for note in notes:
+        found = re.search(r"loop (\d+)( of \d+)? taken", str(note))
+        if found:
+            tied = re.match(r"(\d+ outlines tied for the largest area)", str(note))
+            why = f" ({tied.group(1)})" if tied else ""
+            return f"outline: {found.group(0)}{why}"
+    return ""
 
 
 def plot_strategy(strategy, path: str | Path | None = None, ax=None):
@@ -143,10 +165,11 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
     ax.set_xlabel(f"x ({part.units})")
     ax.set_ylabel(f"y ({part.units})")
     lb = "" if strategy.lower_bound is None else f", optimum >= {strategy.lower_bound}"
+    taken = outline_taken(part.notes)
     ax.set_title(
         f"{part.name}: {strategy.count} of {strategy.n_candidates} probes ({strategy.method}{lb})\n"
         f"Gamma = {strategy.gamma:.4g} {part.units}  (all candidates: {strategy.gamma_all:.4g}); "
-        f"sigma = {strategy.sigma:g}, eps = {strategy.eps:g}",
+        f"sigma = {strategy.sigma:g}, eps = {strategy.eps:g}" + (f"\n{taken}" if taken else ""),
         fontsize=9,
     )
     if path is not None:

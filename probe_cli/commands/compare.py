@@ -54,6 +54,8 @@ def build(kind: Kind) -> argparse.ArgumentParser:
     p = new_parser(NAME, kind, DESCRIPTION)
     options.add_part(p, stored=kind is not CONVEYOR)
     options.add_units(p)  # as plan: metre meshes, undeclared drawings, converted built-ins
+    if kind is not SPATIAL:
+        options.add_drawing(p)
     options.add_uncertainty(p)
     p.add_argument(
         "--tolerance",
@@ -118,7 +120,9 @@ def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
         ks = args.k or DEFAULT_KS[SPATIAL.name]
         notes = list(mesh.notes)
     else:
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
         options.resolve_lengths(args, part.units)
         dofs = parse_dofs(args.dofs)
         cands = candidates(

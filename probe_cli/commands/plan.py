@@ -66,6 +66,8 @@ def add_plan_options(p: argparse.ArgumentParser, kind: Kind, stored: bool = Fals
     """
     options.add_part(p, stored)
     options.add_units(p)
+    if kind is PLANAR:
+        options.add_drawing(p)
     options.add_uncertainty(p)
     options.add_target(p)
     options.add_candidates(p, interior=kind is PLANAR)
@@ -200,7 +202,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
     ('in', 0.02, 0.025, 5)
     """
     if part is None:
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
     options.resolve_lengths(args, part.units)
     return plan_strategy(
         part,
