@@ -95,22 +95,26 @@ _TABLE_KEYS = (
 )
 
 
-def summary_table(summary: dict) -> str:
+#: The summary's lengths (in the part's units); the ratios are pure numbers.
+_LENGTH_KEYS = ("gamma", "gamma_certified")
+
+
+def summary_table(summary: dict, units: str = "") -> str:
     """The validation summary as aligned ``key  value`` lines (keys it has).
 
-    Floats are shown to 4 significant digits and None as ``none``; ``max_bound_ratio``
-    is left out of a certified plan's table (it is then ``max_certified_ratio``), and
-    ``ratio_note`` where the ratios have values.
+    Floats are shown to 4 significant digits and None as ``none``, lengths with
+    ``units``; ``max_bound_ratio`` is left out of a certified plan's table (it is then
+    ``max_certified_ratio``), and ``ratio_note`` where the ratios have values.
 
     Examples
     --------
     >>> summary = {"part": "triangle", "probes": 5, "gamma": 0.0671531, "trials": 100,
     ...            "violations": 0, "max_ratio": 0.29961, "max_certified_ratio": 0.2958,
     ...            "max_bound_ratio": 0.2958, "certified": True, "trials_per_s": None}
-    >>> print(summary_table(summary))
+    >>> print(summary_table(summary, "mm"))
                     part  triangle
                   probes  5
-                   gamma  0.06715
+                   gamma  0.06715 mm
                   trials  100
               violations  0
                max_ratio  0.2996
@@ -125,6 +129,8 @@ def summary_table(summary: dict) -> str:
             continue
         v = summary[k]
         text = "none" if v is None else (f"{v:.4g}" if isinstance(v, float) else str(v))
+        if units and k in _LENGTH_KEYS and v is not None:
+            text += f" {units}"
         lines.append(f"{k:>20}  {text}")
     return "\n".join(lines)
 

@@ -37,7 +37,7 @@ from planner.kinds import SPATIAL
 from planner.planar.part import Part
 from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.errors import CliError
-from probe_cli.output import report_stream, write_text
+from probe_cli.output import method_label, report_stream, strict_json, write_text
 from probe_cli.parsing import part_kind, refuse_beside_plan
 from sim.physics.conveyor import ConveyorWorld
 
@@ -213,12 +213,17 @@ def table(plan: ConveyorPlan) -> str:
             "belt",
             f"{plan.direction_deg:g} deg, {_timing_text(t, u)}",
         ),
-        ("eps", f"{plan.eps:.6g} {u}  ({EPS_FORMULA})"),
+        # Given directly, eps comes from no timing: the formula would say it did.
+        (
+            "eps",
+            f"{plan.eps:.6g} {u}"
+            + ("  (given)" if t.get("speed") is None else f"  ({EPS_FORMULA})"),
+        ),
         ("beams", f"{len(plan.beams)} ({len(plan.probes)} readings), cost {plan.cost:g}"),
         ("Gamma", f"{plan.gamma:.6g} {u}"),
         ("Gamma_all", f"{plan.gamma_all:.6g} {u}"),
         ("certified", cert),
-        ("method", plan.method),
+        ("method", method_label(plan)),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
     lines += ["", f"{'beam':>5} {'offset':>12} {'readings':>9}"]
@@ -229,7 +234,7 @@ def table(plan: ConveyorPlan) -> str:
 
 def _timing_text(t: dict, units: str) -> str:
     if t.get("speed") is None:
-        return "no timing (eps given)"
+        return "eps given"
     return f"speed {t['speed']:g} {units}/s, scan {t['scan_rate']:g} Hz, jitter {t['jitter']:g} s"
 
 
@@ -358,7 +363,7 @@ def run_validate(args: argparse.Namespace) -> int:
     )  # fmt: skip
     out = report_stream(args.json)
     print(table(world.plan), file=out)
-    print(summary_table(summary), file=out)
+    print(summary_table(summary, plan.part.units), file=out)
     for k in _SUMMARY_KEYS:
         v = summary[k]
         text = "none" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
@@ -456,13 +461,14 @@ def run_compare(args: argparse.Namespace) -> int:
     ...     rc = run_compare(args)
     >>> lines = text.getvalue().splitlines()
     >>> rc, lines[0]
-    (0, '| layout | beams | cost | Gamma | reaches target | pitch |')
+    (0, '| layout | beams | cost | Gamma (mm) | reaches target | pitch (mm) |')
     >>> [line.split(" | ")[0] for line in lines[2:]]
     ['| planner', '| uniform', '| uniform-same-pitch', '| skew', '| random']
     """
     plan = plan_from_args(args)
     rows = compare_conveyor(plan, seed=args.seed)
     out = report_stream(args.json)
-    print(comparison_markdown(rows), file=out)
-    write_text(json.dumps(rows, indent=1, allow_nan=False), args.json)
+    print(comparison_markdown(rows, plan.part.units), file=out)
+    # An unbounded layout's Gamma is inf: null in the JSON (strict JSON has no inf).
+    write_text(json.dumps(strict_json(rows), indent=1, allow_nan=False), args.json)
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -17,6 +18,8 @@ __all__ = [
     "plan_table",
     "plan_notes",
     "note_lines",
+    "strict_json",
+    "method_label",
     "check_outputs_spare_inputs",
     "check_output_paths",
 ]
@@ -246,6 +249,45 @@ def plan_notes(s) -> list[str]:
     ]
 
 
+def method_label(s) -> str:
+    """The method a plan's report names: ``auto (bg)`` when auto returned bg's cover.
+
+    ``auto`` runs bg, greedy and (when small enough) exact and keeps the best; the plan
+    records the winner's name. Named alone, ``--method bg`` giving another count looked
+    like a contradiction (issue 24).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> method_label(SimpleNamespace(method="bg", notes=["auto: bg gave cost 3 in 0.04 s"]))
+    'auto (bg)'
+    >>> method_label(SimpleNamespace(method="greedy", notes=[]))
+    'greedy'
+    """
+    ran_auto = any(str(n).startswith("auto: ") for n in getattr(s, "notes", ()) or ())
+    return f"auto ({s.method})" if ran_auto else str(s.method)
+
+
+def strict_json(value):
+    """``value`` with every non-finite float as None: strict JSON (RFC 8259 has no inf).
+
+    An infinite Gamma (a layout or selection that leaves the pose unbounded) is written
+    as ``null``; the tables print it as ``inf``.
+
+    Examples
+    --------
+    >>> strict_json({"gamma": float("inf"), "rows": [1.5, float("nan")], "ok": True})
+    {'gamma': None, 'rows': [1.5, None], 'ok': True}
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def note_lines(notes) -> list[str]:
     """One ``note  TEXT`` line per note, for the end of a text report.
 
@@ -317,7 +359,7 @@ def plan_table(s: Strategy) -> str:
     rows += [
         ("count", str(s.count)),
         ("lower bound", lb),
-        ("method", s.method),
+        ("method", method_label(s)),
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]

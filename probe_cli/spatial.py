@@ -16,7 +16,7 @@ from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli.errors import CliError
-from probe_cli.output import note_lines, plan_notes, report_stream, write_text
+from probe_cli.output import method_label, note_lines, plan_notes, report_stream, write_text
 from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
@@ -203,7 +203,7 @@ def table(s: SpatialStrategy) -> str:
         ("Gamma_all", f"{s.gamma_all:.6g} {u}"),
         ("certified", cert),
         ("lower bound", "-" if s.lower_bound is None else str(s.lower_bound)),
-        ("method", s.method),
+        ("method", method_label(s)),
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]

@@ -174,3 +174,64 @@ def test_a_png_named_as_a_part_file_is_refused_in_one_line(drawings, suffix, nam
     assert main(["plan", str(drawings[f"png.{suffix}"])]) == 2
     err = capsys.readouterr().err.strip()
     assert err.endswith(f"image.{suffix}: not {name} file (a PNG image)"), err
+
+
+# -- §4: what comes out ---------------------------------------------------------------------
+def test_compare_conveyor_json_is_strict_with_an_infinite_gamma(tmp_path, monkeypatch, capsys):
+    import json
+    import math
+
+    import probe_cli.conveyor as conveyor
+
+    real = conveyor.compare_conveyor
+
+    def with_an_unbounded_row(plan, seed=None):
+        rows = real(plan, seed=seed)
+        rows[-1] = {**rows[-1], "gamma": math.inf, "reaches": False}  # too few beams
+        return rows
+
+    monkeypatch.setattr(conveyor, "compare_conveyor", with_an_unbounded_row)
+    out = tmp_path / "rows.json"
+    argv = ["compare", "rectangle", "--conveyor", "20", "--sigma", "0.3", "--eps", "0.02"]
+    assert main([*argv, "--json", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "| Gamma (mm) |" in table and "| inf |" in table
+
+    def refuse(name):
+        raise AssertionError(f"not strict JSON: {name}")
+
+    rows = json.loads(out.read_text(), parse_constant=refuse)
+    assert rows[-1]["gamma"] is None and rows[-1]["reaches"] is False
+    assert all(r["gamma"] > 0 for r in rows[:-1])
+
+
+def test_compare_tables_carry_units(capsys):
+    assert main(["compare", "triangle", "--k", "3", "--sigma", "0.3"]) == 0
+    text = capsys.readouterr().out
+    assert "Gamma_all = " in text and "Gamma (mm), k=3" in text
+    assert [line for line in text.splitlines() if "Gamma_all" in line][0].endswith(" mm")
+
+
+def test_validate_summary_carries_units():
+    from probe_cli.campaign import summary_table
+
+    text = summary_table({"gamma": 0.0672, "gamma_certified": 0.0687, "max_ratio": 0.35}, "in")
+    lines = dict(line.split() for line in text.splitlines() if "ratio" in line)
+    assert "gamma  0.0672 in" in text and "gamma_certified  0.0687 in" in text
+    assert lines == {"max_ratio": "0.35"}  # ratios are pure numbers
+
+
+def test_plan_names_auto_with_the_method_it_returned(capsys):
+    assert main(["plan", "t-slot"]) == 0
+    method = [line.split(None, 1)[1] for line in capsys.readouterr().out.splitlines()
+              if line.strip().startswith("method")]  # fmt: skip
+    assert method and method[0].startswith("auto (") and method[0].endswith(")")
+    assert main(["plan", "t-slot", "--method", "greedy"]) == 0
+    assert "method  greedy" in capsys.readouterr().out
+
+
+def test_a_conveyor_plan_with_eps_says_eps_given_not_no_timing(capsys):
+    assert main(["plan", "l-bracket", "--conveyor", "20", "--eps", "0.02"]) == 0
+    text = capsys.readouterr().out
+    assert "eps given" in text and "no timing" not in text
+    assert "scan_rate" not in text  # the timing formula is not eps's source here

@@ -198,20 +198,21 @@ def compare_conveyor(
     return rows
 
 
-def comparison_markdown(rows: list[dict]) -> str:
-    """The rows of :func:`compare_conveyor` as a markdown table.
+def comparison_markdown(rows: list[dict], units: str = "") -> str:
+    """The rows of :func:`compare_conveyor` as a markdown table (lengths in ``units``).
 
     Examples
     --------
     >>> row = {"method": "planner", "beams": 2, "cost": 2.0, "gamma": 0.21, "reaches": True,
     ...        "pitch": None}
-    >>> print(comparison_markdown([row]))
-    | layout | beams | cost | Gamma | reaches target | pitch |
+    >>> print(comparison_markdown([row], "mm"))
+    | layout | beams | cost | Gamma (mm) | reaches target | pitch (mm) |
     |---|---|---|---|---|---|
     | planner | 2 | 2 | 0.21 | yes | - |
     """
+    u = units or "part units"
     lines = [
-        "| layout | beams | cost | Gamma | reaches target | pitch |",
+        f"| layout | beams | cost | Gamma ({u}) | reaches target | pitch ({u}) |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:

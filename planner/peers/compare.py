@@ -115,6 +115,8 @@ class Comparison:
     selections: dict = field(default_factory=dict)
     count_optimal: bool = False
     count_lower: float | None = None
+    #: The part's length unit: Gamma's (tables say it).
+    units: str = ""
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (schema ``probe-compare/1``)."""
@@ -133,6 +135,7 @@ class Comparison:
             "exact_lower": {str(k): v for k, v in self.exact_lower.items()},
             "count_optimal": self.count_optimal,
             "count_lower": self.count_lower,
+            "units": self.units,
             "selections": {
                 m: {str(k): [int(i) for i in v] for k, v in d.items()}
                 for m, d in self.selections.items()
@@ -214,6 +217,7 @@ def compare(
         problem.gamma_all,
         (1 + tolerance) * problem.gamma_all,
         float(tolerance),
+        units=getattr(part, "units", ""),
     )
     methods = [*PEERS, "planner-bg", "planner", "exact"]
     for m in methods:
@@ -316,29 +320,33 @@ def markdown(c: Comparison) -> str:
 
     Examples
     --------
-    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1)
+    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1,
+    ...                units="mm")
     >>> c.gamma = {"d-optimal": {3: 0.0749}, "exact": {3: 0.0744}}
     >>> c.seconds = {"d-optimal": {3: 0.001}, "exact": {3: 0.002}}
     >>> c.counts, c.exact_finished = {"d-optimal": 6, "exact": 5}, {3: True}
     >>> print(markdown(c))
-    ### triangle: 6 candidates, Gamma_all = 0.0636
+    ### triangle: 6 candidates, Gamma_all = 0.0636 mm
     <BLANKLINE>
-    | method | Gamma, k=3 | time (s) |
+    | method | Gamma (mm), k=3 | time (s) |
     |---|---|---|
     | d-optimal | 0.0749 | 0.001 |
     | exact | 0.0744 | 0.002 |
     <BLANKLINE>
-    Probes needed to reach Gamma <= 0.07 (tolerance 0.1):
+    Probes needed to reach Gamma <= 0.07 mm (tolerance 0.1):
     <BLANKLINE>
     | d-optimal | exact |
     |---|---|
     | 6 | 5 |
     """
     methods = list(c.gamma)
+    u = f" {c.units}" if c.units else ""
     lines = [
-        f"### {c.part}: {c.n_candidates} candidates, Gamma_all = {c.gamma_all:.4g}",
+        f"### {c.part}: {c.n_candidates} candidates, Gamma_all = {c.gamma_all:.4g}{u}",
         "",
-        "| method | " + " | ".join(f"Gamma, k={k}" for k in c.ks) + " | time (s) |",
+        "| method | "
+        + " | ".join(f"Gamma ({c.units or 'part units'}), k={k}" for k in c.ks)
+        + " | time (s) |",
         "|---|" + "---|" * (len(c.ks) + 1),
     ]
     for m in methods:
@@ -349,7 +357,7 @@ def markdown(c: Comparison) -> str:
             cells.append("-" if v is None else f"{v:.4g}{star}")
         t = sum(c.seconds[m].values())
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {t:.3g} |")
-    lines += ["", f"Probes needed to reach Gamma <= {c.target:.4g} (tolerance {c.tolerance:g}):"]
+    lines += ["", f"Probes needed to reach Gamma <= {c.target:.4g}{u} (tolerance {c.tolerance:g}):"]
     lines.append("")
     lines.append("| " + " | ".join(c.counts) + " |")
     lines.append("|" + "---|" * len(c.counts))

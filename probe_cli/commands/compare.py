@@ -25,7 +25,7 @@ from planner.planar.strategy import parse_dofs
 from planner.spatial.dofs import parse_spatial_dofs
 from planner.spatial.probes import spatial_candidates
 from probe_cli.commands.plan import stored_plan
-from probe_cli.output import note_lines, report_stream, write_text
+from probe_cli.output import note_lines, report_stream, strict_json, write_text
 from probe_cli.parsing import new_parser
 
 __all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run", "DEFAULT_KS"]
@@ -182,7 +182,8 @@ def run(args: argparse.Namespace) -> int:
     out = report_stream(args.json)
     print("\n".join([markdown(c), *note_lines(notes)]), file=out)
     # The part's notes ride along: a comparison JSON said nothing of what was ignored.
-    write_text(json.dumps({**c.to_dict(), "notes": notes}, indent=1), args.json)
+    data = strict_json({**c.to_dict(), "notes": notes})  # an unbounded Gamma: null
+    write_text(json.dumps(data, indent=1, allow_nan=False), args.json)
     if args.plot:
         plot_comparison(c, args.plot)
         print(f"plot written to {args.plot}", file=out)

@@ -75,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     units = part.units
     print(
         f"{part.name}: {s.count} of {s.n_candidates} probes, Gamma = {s.gamma:.4g} {units} "
-        f"(all candidates {s.gamma_all:.4g}), method {s.method}"
+        f"(all candidates {s.gamma_all:.4g} {units}), method {s.method}"
     )
-    print(summary_table(summary))
+    print(summary_table(summary, units))
     print(f"plots: {out}/plan.png, {out}/ratio_hist.png, {out}/error_in_s.png")
     return exit_code(summary)

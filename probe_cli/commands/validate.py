@@ -229,7 +229,7 @@ def run(args: argparse.Namespace) -> int:
         args.dask_address,
     )
     dest = report_stream(args.json)
-    print(summary_table(summary), file=dest)
+    print(summary_table(summary, s.part.units), file=dest)
     print(f"wrote {out}/plan.json, trials.csv, summary.json and plots", file=dest)
     # What reading the part ignored or assumed (as plan's report says it).
     for line in note_lines(plan_notes(s)):
