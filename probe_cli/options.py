@@ -25,6 +25,7 @@ from planner.defaults import (
     DEFAULT_TIME_LIMIT,
     DEFAULT_TOLERANCE,
 )
+from probe_cli.inputs import part_help  # every input PART can be, from the suffix registry
 
 __all__ = [
     "positive_float",
@@ -384,8 +385,6 @@ def add_part(p: argparse.ArgumentParser, stored: bool = False) -> None:
     >>> q.parse_args([]).part is None
     True
     """
-    from probe_cli.inputs import part_help  # every input, from the suffix registry
-
     if stored:
         p.add_argument("part", nargs="?", help=part_help(stored=True))
     else:

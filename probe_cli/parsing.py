@@ -38,6 +38,7 @@ from types import ModuleType
 from planner.io.registry import FORMATS
 from planner.kinds import CONVEYOR, PLANAR, SPATIAL, Kind, kind_of
 from probe_cli.errors import CliError
+from probe_cli.inputs import inputs_epilog
 from probe_cli.plans import read_probe_plan
 
 __all__ = [
@@ -204,6 +205,11 @@ def _fill_first_pass(p: argparse.ArgumentParser, parsers: dict) -> None:
             if other.choices != action.choices:
                 some = ", ".join(map(str, other.choices))
                 text = f"{text or ''}; {LABELS[name]}: {some}".lstrip("; ")
+        if action.nargs == 0:  # a flag (--quiet): no value to take
+            groups[key].add_argument(
+                *action.option_strings, dest=action.dest, action="store_true", help=text
+            )
+            continue
         groups[key].add_argument(
             *action.option_strings, dest=action.dest, nargs=action.nargs, metavar=metavar, help=text
         )
@@ -223,8 +229,6 @@ def build_parser(commands: Sequence[ModuleType]) -> argparse.ArgumentParser:
     >>> sorted(parser._subparsers._group_actions[0].choices)
     ['compare', 'demo', 'parts', 'plan', 'validate']
     """
-    from probe_cli.inputs import inputs_epilog  # every input PART can be
-
     parser = OneLineParser(
         prog="probe",
         description="Near-optimal line-probing strategies.",

@@ -235,3 +235,96 @@ def test_a_conveyor_plan_with_eps_says_eps_given_not_no_timing(capsys):
     text = capsys.readouterr().out
     assert "eps given" in text and "no timing" not in text
     assert "scan_rate" not in text  # the timing formula is not eps's source here
+
+
+# -- §2: progress -----------------------------------------------------------------------------
+class _Recorder:
+    def __init__(self):
+        self.events = []
+
+    def start(self, task, total):
+        self.events.append(("start", task, total))
+
+    def step(self, label):
+        self.events.append(label)
+
+    def expect(self, total):
+        self.events.append(("expect", total))
+
+    def finish(self):
+        self.events.append("finish")
+
+
+@pytest.mark.parametrize("part", ["triangle", "mesh:tetrahedron"])
+def test_plans_report_their_stages_to_a_plain_listener(part):
+    from planner.planar.part import Part
+    from planner.planar.strategy import plan
+    from planner.progress import PLAN_STAGES, reporting
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
+
+    r = _Recorder()
+    with reporting(r, "plan", len(PLAN_STAGES)):
+        if part.startswith("mesh:"):
+            plan_mesh(Mesh.builtin(part[5:]), sigma=0.3, eps=0.025, method="greedy")
+        else:
+            plan(Part.builtin(part), 0.3, method="greedy")
+    assert r.events == [("start", "plan", 3), *PLAN_STAGES, "finish"]
+
+
+def test_compare_reports_every_method_and_its_count():
+    from planner.peers.compare import PEERS, compare
+    from planner.planar.part import Part
+    from planner.planar.probes import candidates
+    from planner.progress import reporting
+
+    r = _Recorder()
+    with reporting(r, "compare", None):
+        compare(candidates(Part.builtin("triangle"), 0.3), 0.025, [3, 4])
+    steps = [e for e in r.events if isinstance(e, str) and e != "finish"]
+    expected = ("expect", 2 * (len(PEERS) + 3) + len(PEERS) + 3)
+    assert expected in r.events and len(steps) <= expected[1]
+    assert "exact, k=4" in steps and "bg: count at the target" in steps
+
+
+class _Terminal:
+    """A stderr that says it is a terminal (tqdm then draws), as a user's would."""
+
+    def __init__(self):
+        import io
+
+        self.buffer = io.StringIO()
+
+    def isatty(self):
+        return True
+
+    def write(self, text):
+        return self.buffer.write(text)
+
+    def flush(self):
+        pass
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_the_cli_draws_a_bar_on_a_terminal_unless_quiet(quiet, monkeypatch, capsys):
+    import sys
+    import time
+
+    import probe_cli.progress as progress
+    from planner.peers import compare as peers
+
+    monkeypatch.setattr(progress, "DELAY_S", 0.05)
+    real = peers.fixed_k
+
+    def slow(*args, **kwargs):  # long enough work for the bar to appear
+        time.sleep(0.1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(peers, "fixed_k", slow)
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    argv = ["compare", "triangle", "--k", "3", "--sigma", "0.3"] + (["--quiet"] if quiet else [])
+    assert main(argv) == 0
+    drawn = terminal.buffer.getvalue()
+    assert ("probe compare" in drawn) is not quiet
+    assert "| method |" in capsys.readouterr().out  # the report itself is untouched

@@ -45,6 +45,7 @@ from planner.peers.select import (
     random_subsets,
 )
 from planner.plans.run import fixed_k
+from planner.progress import expect, stage
 
 #: Most candidates Joshi-Boyd runs on (beyond, its row is "-").
 JOSHI_BOYD_MAX = 800
@@ -241,8 +242,11 @@ def compare(
             return np.sort(np.array(order[:k]))
         return peer_select(m, cands, k, eps, norm, G=G)
 
+    # planner.progress: one stage per method and k, then one per method's count.
+    expect("compare", len(ks) * (len(PEERS) + 3) + len(PEERS) + 3)
     for k in ks:
         for m in PEERS:
+            stage("compare", f"{m}, k={k}")
             t0 = time.perf_counter()
             if m == "random":
                 subsets = random_subsets(n, k, random_draws, seed)
@@ -254,10 +258,12 @@ def compare(
                 continue  # its Newton steps solve an n x n system: left out, reported "-"
             record(m, k, select(m, k), time.perf_counter() - t0)
         for m, method in (("planner-bg", "bg"), ("planner", "auto")):
+            stage("compare", f"{m}, k={k}")
             t0 = time.perf_counter()
             # What plan --max-probes k --method M gives; bg alone without the extra starts.
             r = fixed_k(problem, k, method, seed, exact_limit, multistart=m == "planner")
             record(m, k, r.probes, time.perf_counter() - t0)
+        stage("compare", f"exact, k={k}")
         t0 = time.perf_counter()
         if math.comb(n, k) <= ENUMERATE_MAX:  # few subsets: try them all
             subsets = list(itertools.combinations(range(n), k))
@@ -284,6 +290,7 @@ def compare(
         return float(np.median([gamma(G[s], eps, norm) for s in subsets]))
 
     for m in PEERS:
+        stage("compare", f"{m}: count at the target")
         out.counts[m] = None
         if m == "random":
             out.counts[m] = _bisect_count(random_median, d, cap, out.target)
@@ -295,6 +302,7 @@ def compare(
                 out.counts[m] = k
                 break
     for m in ("bg", "greedy", "exact"):
+        stage("compare", f"{m}: count at the target")
         r = solve(problem, out.target, m, seed, exact_limit)
         out.counts[m] = r.count
         if m == "exact":

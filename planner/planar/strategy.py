@@ -53,6 +53,7 @@ from planner.plans.schema import (
     malformed_fields,
     parse_plan_text,
 )
+from planner.progress import stage
 
 __all__ = [
     "Strategy",
@@ -411,8 +412,10 @@ def plan(
     sigma = resolvable_sigma(sigma, part.radius, part.units)
     eps = informative_eps(eps, sigma, part.units)
     dof_idx = parse_dofs(dofs)
+    stage("plan", "candidates")  # planner.progress: a listener's bar, if any
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]
+    stage("plan", "cover")
     run = run_cover(
         G_all,
         eps,
@@ -443,5 +446,6 @@ def plan(
         notes=[*part.notes, *result.notes],
         dofs=dof_idx,
     )
+    stage("plan", "certificate")
     out.notes.append(out.certificate.note)
     return out

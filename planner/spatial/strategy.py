@@ -56,6 +56,7 @@ from planner.plans.checks import (
 )
 from planner.plans.run import run_cover
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
+from planner.progress import stage
 from planner.spatial.dofs import (
     parse_spatial_dofs,
     unobservable_error,
@@ -295,6 +296,7 @@ def plan_mesh(
     norm = parse_norm(norm)
     targets = check_targets(tolerance, target_gamma, max_probes)
     dof_idx = parse_spatial_dofs(dofs)
+    stage("plan", "candidates")  # planner.progress: a listener's bar, if any
     try:
         cands = spatial_candidates(part, sigma, norm, directions=directions)
     except ValueError as exc:
@@ -315,6 +317,7 @@ def plan_mesh(
             "the whole set's)"
         )
     t_pool = time.perf_counter()
+    stage("plan", "cover")
     run = run_cover(G_all[pool], eps, norm, targets, method, seed, time_limit, groups, costs)
     result = run.result
     chosen = pool[np.asarray(result.probes, np.int64)]
@@ -347,5 +350,6 @@ def plan_mesh(
         dofs=dof_idx,
     )
     out.elapsed_s = time.perf_counter() - t0
+    stage("plan", "certificate")
     out.notes.append(out.certificate.note)
     return out

@@ -27,6 +27,7 @@ from planner.spatial.probes import spatial_candidates
 from probe_cli.commands.plan import stored_plan
 from probe_cli.output import note_lines, report_stream, strict_json, write_text
 from probe_cli.parsing import new_parser
+from probe_cli.progress import add_quiet, bar
 
 __all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run", "DEFAULT_KS"]
 
@@ -82,6 +83,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         options.add_slivers(p)
     p.add_argument("--json", metavar="PATH|-", help="write the comparison JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="plot Gamma against k per method")
+    add_quiet(p)
     options.add_plan_file(
         p, "compare this plan file (planar or spatial) with the peers on its part"
     )
@@ -178,7 +180,9 @@ def run(args: argparse.Namespace) -> int:
         return conveyor.run_compare(args)
     # The count target and the exact solver's time are the comparison's own.
     s = stored_plan(args, allowed=("tolerance", "time_limit"))
-    c, notes = _from_part(args) if s is None else _from_plan(args, s)
+    # A bar of the methods run, on stderr (a terminal, past 2 s, not --quiet).
+    with bar(args, "compare", None):
+        c, notes = _from_part(args) if s is None else _from_plan(args, s)
     out = report_stream(args.json)
     print("\n".join([markdown(c), *note_lines(notes)]), file=out)
     # The part's notes ride along: a comparison JSON said nothing of what was ignored.

@@ -18,10 +18,12 @@ from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL, Kind, kind_of
 from planner.planar.part import Part
 from planner.planar.strategy import Strategy
 from planner.planar.strategy import plan as plan_strategy
+from planner.progress import PLAN_STAGES
 from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
 from probe_cli.parsing import new_parser, refuse_beside_plan
 from probe_cli.plans import read_probe_plan
+from probe_cli.progress import add_quiet, bar
 
 __all__ = [
     "NAME",
@@ -102,6 +104,8 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         add_plan_options(p, kind, stored=True)
     p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="draw the strategy")
+    if kind is not CONVEYOR:
+        add_quiet(p)
     if kind is PLANAR:
         p.add_argument(
             "--dxf",
@@ -261,6 +265,12 @@ def run(args: argparse.Namespace) -> int:
     """
     if args.kind is CONVEYOR:
         return conveyor.run_plan(args)
+    # A bar of the plan's stages on stderr (a terminal, past 2 s, not --quiet).
+    with bar(args, "plan", len(PLAN_STAGES)):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     s = stored_plan(args)
     if (args.kind if s is None else kind_of(s)) is SPATIAL:
         return spatial.run_plan(args, s)
