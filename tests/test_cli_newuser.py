@@ -328,3 +328,21 @@ def test_the_cli_draws_a_bar_on_a_terminal_unless_quiet(quiet, monkeypatch, caps
     drawn = terminal.buffer.getvalue()
     assert ("probe compare" in drawn) is not quiet
     assert "| method |" in capsys.readouterr().out  # the report itself is untouched
+
+
+def test_plots_name_their_units_and_method():
+    from planner.conveyor.plan import plan_conveyor
+    from planner.conveyor.plot import plot_conveyor
+    from planner.planar.part import Part
+    from planner.planar.strategy import plan
+
+    part = Part.builtin("t-slot").converted("in")
+    ax = plan(part, 0.02, 0.001).plot().axes[0]
+    title = ax.get_title()
+    assert "sigma = 0.02 in, eps = 0.001 in" in title and "(auto (" in title
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (in)", "y (in)")
+    numbers = [t for t in ax.texts if t.get_text().isdigit()]
+    assert numbers and min(t.get_fontsize() for t in numbers) >= 10
+    belt = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
+    ax = plot_conveyor(belt).axes[0]
+    assert ax.get_xlabel() == "x (mm)" and "sigma 0.3 mm, eps 0.1 mm" in ax.get_title()

@@ -59,7 +59,9 @@ def plot_conveyor(plan: ConveyorPlan, path: str | Path | None = None, ax=None):
     >>> out = Path(tempfile.mkdtemp()) / "belt.png"
     >>> fig = plot_conveyor(p, out)
     >>> out.read_bytes()[1:4], fig.axes[0].get_title()  # a PNG, and what it shows
-    (b'PNG', 'rectangle: 2 beams, Gamma 0.2 mm (eps 0.1, belt 30 deg)')
+    (b'PNG', 'rectangle: 2 beams, Gamma 0.2 mm (sigma 0.3 mm, eps 0.1 mm, belt 30 deg)')
+    >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()
+    ('x (mm)', 'y (mm)')
     >>> len(fig.axes[0].lines)  # two beam traces, the entries and the exits
     4
     """
@@ -100,9 +102,12 @@ def plot_conveyor(plan: ConveyorPlan, path: str | Path | None = None, ax=None):
     ax.autoscale_view()
     ax.set_aspect("equal")
     ax.legend(loc="upper right", fontsize=8)
+    u = part.units
+    ax.set_xlabel(f"x ({u})")
+    ax.set_ylabel(f"y ({u})")
     ax.set_title(
-        f"{part.name}: {plan.count} beams, Gamma {plan.gamma:.3g} {part.units} "
-        f"(eps {plan.eps:.3g}, belt {plan.direction_deg:g} deg)",
+        f"{part.name}: {plan.count} beams, Gamma {plan.gamma:.3g} {u} "
+        f"(sigma {plan.sigma:.3g} {u}, eps {plan.eps:.3g} {u}, belt {plan.direction_deg:g} deg)",
         fontsize=9,
     )
     if path is not None:

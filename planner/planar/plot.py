@@ -151,9 +151,13 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
             arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.6},
             zorder=3,
         )
+        # The number beside the beam's start, on a white ground: legible at full size
+        # over the strips and the outline.
         ax.text(
-            *(p.start - 0.08 * delta), str(i), color=color, fontsize=8, ha="center", va="center"
-        )
+            *(p.start - 0.08 * delta), str(i), color=color, fontsize=10, fontweight="bold",
+            ha="center", va="center", zorder=4,
+            bbox={"boxstyle": "circle,pad=0.15", "fc": "white", "ec": color, "lw": 0.8},
+        )  # fmt: skip
     ax.plot(*part.centroid, "+", color="#33404f", ms=8, zorder=3)
     ax.set_aspect("equal")
     ax.autoscale_view()
@@ -166,10 +170,14 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
     ax.set_ylabel(f"y ({part.units})")
     lb = "" if strategy.lower_bound is None else f", optimum >= {strategy.lower_bound}"
     taken = outline_taken(part.notes)
+    # auto keeps the best of bg, greedy and exact and records the winner's name.
+    ran_auto = any(str(n).startswith("auto: ") for n in strategy.notes)
+    method = f"auto ({strategy.method})" if ran_auto else strategy.method
     ax.set_title(
-        f"{part.name}: {strategy.count} of {strategy.n_candidates} probes ({strategy.method}{lb})\n"
+        f"{part.name}: {strategy.count} of {strategy.n_candidates} probes ({method}{lb})\n"
         f"Gamma = {strategy.gamma:.4g} {part.units}  (all candidates: {strategy.gamma_all:.4g}); "
-        f"sigma = {strategy.sigma:g}, eps = {strategy.eps:g}" + (f"\n{taken}" if taken else ""),
+        f"sigma = {strategy.sigma:g} {part.units}, eps = {strategy.eps:g} {part.units}"
+        + (f"\n{taken}" if taken else ""),
         fontsize=9,
     )
     if path is not None:
@@ -209,9 +217,11 @@ def plot_candidates(candidates, path: str | Path | None = None, ax=None):
     pad = 0.05 * float((hi - lo).max())
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_xlabel(f"x ({part.units})")
+    ax.set_ylabel(f"y ({part.units})")
     ax.set_title(
         f"{part.name}: {len(candidates)} candidate probes near the edge ends "
-        f"(sigma = {candidates.sigma:g})",
+        f"(sigma = {candidates.sigma:g} {part.units})",
         fontsize=9,
     )
     if path is not None:

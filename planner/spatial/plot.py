@@ -59,7 +59,7 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
     b'PNG'
     >>> title = fig.axes[0].get_title().splitlines()
     >>> title[0].startswith(f"tetrahedron: {s.count} probes, Gamma"), title[1]
-    (True, 'sigma 0.5, eps 0.025, 2-norm, 4 facets')
+    (True, 'sigma 0.5 mm, eps 0.025 mm, 2-norm, 4 facets')
     """
 
     mesh = strategy.part
@@ -93,7 +93,7 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
         ax.scatter(*p.contact, color="tab:red", s=22, depthshade=False)
         tip = p.contact + 0.12 * R * p.normal
         ax.plot(*np.stack([p.contact, tip]).T, color="tab:green", linewidth=0.8)
-        ax.text(*tail, str(i), fontsize=7, color="tab:blue")
+        ax.text(*tail, str(i), fontsize=9, fontweight="bold", color="tab:blue")
     pts = np.vstack([mesh.vertices, [p.start for p in strategy.probes], *tails])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2
@@ -112,7 +112,7 @@ def plot_spatial_strategy(strategy, path: str | Path | None = None, max_faces: i
     ax.set_title(
         f"{mesh.name}: {strategy.count} probes, Gamma{over} {strategy.gamma:.3g} {u} "
         f"(all {strategy.gamma_all:.3g}), certified {cert_text}\n"
-        f"sigma {strategy.sigma:g}, eps {strategy.eps:g}, {strategy.norm}-norm, "
+        f"sigma {strategy.sigma:g} {u}, eps {strategy.eps:g} {u}, {strategy.norm}-norm, "
         f"{len(mesh.facets)} facets",
         fontsize=9,
     )
