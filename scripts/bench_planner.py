@@ -90,6 +90,8 @@ def auto_vs_hull(kind: str, n: int, repeat: int) -> dict:
     )
     return {
         "part": part.name,
+        "sigma": sigma,
+        "eps": eps,
         "candidates": len(G),
         "t_hull": t_hull,
         "t_auto": t_auto,
@@ -132,6 +134,10 @@ def default_plans() -> list[dict]:
         rows.append(
             {
                 "part": name,
+                # The settings, for the table: not the CLI's defaults (0.5 mm, 0.025 mm),
+                # at which random:400:2:star leaves too few probeable edges.
+                "sigma": sigma,
+                "eps": sigma / 20,
                 "candidates": s.n_candidates,
                 "count": s.count,
                 "lower_bound": s.lower_bound,

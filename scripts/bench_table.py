@@ -73,14 +73,18 @@ def _planner(folder: Path, lines: list[str]) -> None:
     load = (data.get("machine") or {}).get("load_average")
     busy = f"; load average {load[0]:.1f} on {data['machine'].get('cores')} cores" if load else ""
     lines.append(
-        f"Default `probe plan` cover (`auto`) against one `scipy.spatial.ConvexHull` of its "
-        f"candidates, side by side in one run, best of repeats "
+        f"`probe plan`'s cover (`auto`, the default method) against one "
+        f"`scipy.spatial.ConvexHull` of its candidates, side by side in one run, best of "
+        f"repeats, at sigma about 5% of an edge (at most 0.5) and eps = sigma / 20 (the columns "
+        f"say them; not the command line's default 0.5 mm, 0.025 mm) "
         f"(`scripts/bench_planner.py`, {_num(edges)} edges{busy}):"
     )
     lines.append("")
     rows = [
         [
             r.get("part"),
+            r.get("sigma"),
+            r.get("eps"),
             r.get("candidates"),
             r.get("t_hull"),
             r.get("t_auto"),
@@ -94,6 +98,8 @@ def _planner(folder: Path, lines: list[str]) -> None:
     lines += _table(
         [
             "outline",
+            "sigma",
+            "eps",
             "candidates",
             "hull s",
             "auto s",
@@ -116,11 +122,19 @@ def _planner(folder: Path, lines: list[str]) -> None:
         lines.append("")
     plans = data.get("plans") or []
     if plans:
+        lines.append(
+            "Whole `probe plan` runs (method `auto`) at the sigma and eps of each row, not at "
+            "the command line's defaults (0.5 mm, 0.025 mm: random:400:2:star leaves too few "
+            "probeable edges there):"
+        )
+        lines.append("")
         lines += _table(
-            ["default plan", "candidates", "probes", "lower bound", "seconds (goal <= 2)"],
+            ["plan", "sigma", "eps", "candidates", "probes", "lower bound", "seconds (goal <= 2)"],
             [
                 [
                     p.get("part"),
+                    p.get("sigma"),
+                    p.get("eps"),
                     p.get("candidates"),
                     p.get("count"),
                     p.get("lower_bound"),

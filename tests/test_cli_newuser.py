@@ -346,3 +346,25 @@ def test_plots_name_their_units_and_method():
     belt = plan_conveyor(Part.builtin("rectangle"), 30.0, 0.3, eps=0.1, resolution=1.0)
     ax = plot_conveyor(belt).axes[0]
     assert ax.get_xlabel() == "x (mm)" and "sigma 0.3 mm, eps 0.1 mm" in ax.get_title()
+
+
+def test_bench_tables_say_the_settings_they_were_measured_at():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_table.py"
+    spec = importlib.util.spec_from_file_location("bench_table", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    row = {"part": "random:400:2:star", "sigma": 0.05, "eps": 0.0025, "candidates": 797,
+           "count": 5, "lower_bound": 4, "t_plan": 1.42}  # fmt: skip
+    lines: list[str] = []
+    import json
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "planner.json").write_text(json.dumps({"plans": [row]}))
+        bench._planner(Path(tmp), lines)
+    text = "\n".join(lines)
+    assert "default plan" not in text  # measured at sigma 0.05, not at the defaults
+    assert "| plan | sigma | eps |" in text and "| random:400:2:star | 0.05 | 0.0025 |" in text
