@@ -20,6 +20,7 @@ __all__ = [
     "note_lines",
     "strict_json",
     "method_label",
+    "length_decimals",
     "check_outputs_spare_inputs",
     "check_output_paths",
 ]
@@ -204,8 +205,24 @@ def check_outputs_spare_inputs(args) -> None:
                 )
 
 
-def _pt(v) -> str:
-    return "(" + ", ".join(f"{float(c):.4f}" for c in v) + ")"
+def _pt(v, decimals: int = 4) -> str:
+    return "(" + ", ".join(f"{float(c):.{decimals}f}" for c in v) + ")"
+
+
+def length_decimals(radius: float) -> int:
+    """Decimals that print a length of a part of radius R to about 1e-5 R.
+
+    Fixed decimals printed a metre mesh's probe starts to the millimetre (issue 24);
+    a millimetre part keeps the 4 decimals it always had.
+
+    Examples
+    --------
+    >>> length_decimals(25.0), length_decimals(0.05), length_decimals(2500.0)
+    (4, 7, 2)
+    """
+    if not (math.isfinite(radius) and radius > 0):
+        return 4
+    return max(0, 5 - math.floor(math.log10(radius)))
 
 
 def _over(s: Strategy) -> str:
@@ -367,11 +384,12 @@ def plan_table(s: Strategy) -> str:
     lines.append(
         f"{'#':>3} {'edge':>5} {'feature':>11} {'start':>22} {'direction':>18} {'contact':>22}"
     )
+    places = length_decimals(s.part.radius)  # lengths to ~1e-5 R, in any unit
     for i, p in enumerate(s.probes):
         k = p.feature if p.feature >= 0 else int(s.part.edge_feature[p.edge])
         feat = f"{s.part.boundary[k].kind} {k}"
         lines.append(
-            f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start):>22} {_pt(p.direction):>18} "
-            f"{_pt(p.contact):>22}"
+            f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start, places):>22} {_pt(p.direction):>18} "
+            f"{_pt(p.contact, places):>22}"
         )
     return "\n".join(lines + note_lines(plan_notes(s)))

@@ -16,7 +16,14 @@ from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli.errors import CliError
-from probe_cli.output import method_label, note_lines, plan_notes, report_stream, write_text
+from probe_cli.output import (
+    length_decimals,
+    method_label,
+    note_lines,
+    plan_notes,
+    report_stream,
+    write_text,
+)
 from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
@@ -158,8 +165,8 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     )
 
 
-def _pt(v) -> str:
-    return "(" + ", ".join(f"{float(c):.3f}" for c in v) + ")"
+def _pt(v, decimals: int = 3) -> str:
+    return "(" + ", ".join(f"{float(c):.{decimals}f}" for c in v) + ")"
 
 
 def table(s: SpatialStrategy) -> str:
@@ -208,8 +215,9 @@ def table(s: SpatialStrategy) -> str:
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
     lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
+    places = length_decimals(s.part.radius)  # a metre mesh's starts to ~1e-5 R, not to 1 mm
     for i, p in enumerate(s.probes):
-        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start):>28} {_pt(p.direction):>24}")
+        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start, places):>28} {_pt(p.direction, 4):>24}")
     return "\n".join(lines + note_lines(plan_notes(s)))
 
 

@@ -368,3 +368,17 @@ def test_bench_tables_say_the_settings_they_were_measured_at():
     text = "\n".join(lines)
     assert "default plan" not in text  # measured at sigma 0.05, not at the defaults
     assert "| plan | sigma | eps |" in text and "| random:400:2:star | 0.05 | 0.0025 |" in text
+
+
+def test_probe_starts_print_at_a_precision_relative_to_the_part():
+    import re
+
+    from planner.spatial.mesh import Mesh
+    from planner.spatial.strategy import plan_mesh
+    from probe_cli.spatial import table
+
+    metres = Mesh.builtin("tetrahedron").converted("m")  # R = 0.0166 m
+    s = plan_mesh(metres, sigma=0.0005, eps=0.000025, method="greedy")
+    row = table(s).splitlines()[10]
+    start = re.search(r"\(([^)]*)\)", row).group(1).split(", ")
+    assert all(len(c.split(".")[1]) >= 6 for c in start), row  # 1 mm was 0.001 here
