@@ -150,9 +150,12 @@ def test_tied_outlines_are_named_and_loop_picks_another(drawings, tmp_path, caps
     two = Part.from_file(drawings["tied"], loop=2)
     assert two.vertices[:, 0].min() == pytest.approx(50.0)
     assert any("hole" in n for n in two.notes)  # its bore is the second view's
-    # The plot says which outline was taken.
+    assert len(two.holes) == 1 and two.converted("in").holes[0].max() < 4  # kept, scaled
+    # The plot says which outline was taken, and draws the bore (dashed, white).
     fig = plan(two, method="greedy").plot()
     assert "outline: loop 2 taken" in fig.axes[0].get_title()
+    dashed = [p for p in fig.axes[0].patches if p.get_linestyle() == "--"]
+    assert len(dashed) == 1
     png = tmp_path / "tied.png"
     assert main(["plan", str(drawings["tied"]), "--loop", "2", "--plot", str(png)]) == 0
     assert "--loop N picks another" in capsys.readouterr().out and png.exists()

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planner.conveyor.beams import belt_axes
-from planner.planar.plot import draw_part, new_axes
+from planner.planar.plot import draw_holes, draw_part, new_axes
 
 if TYPE_CHECKING:  # the plan's module draws with this one: no runtime import back
     from planner.conveyor.plan import ConveyorPlan
@@ -72,6 +72,7 @@ def plot_conveyor(plan: ConveyorPlan, path: str | Path | None = None, ax=None):
     part = plan.part
     b, a = belt_axes(plan.direction_deg)
     draw_part(ax, part.vertices, facecolor="0.85", edgecolor="0.2")
+    draw_holes(ax, part)
     along = part.vertices @ b
     lo, hi = along.min() - 0.15 * part.radius, along.max() + 0.15 * part.radius
     for beam in plan.beams:

@@ -712,4 +712,5 @@ def drawing_from_pieces(
     if dangling:
         notes.append(f"{dangling} piece(s) in no closed loop ignored")
     # Smooth chains (flattened arcs, splines, chords of a curve) become arc features.
-    return Drawing(loops[best], name, units, tuple(notes), curves=tol)
+    holes = tuple(loops[k] for k in inside)  # drawn in plots; probes never meet them
+    return Drawing(loops[best], name, units, tuple(notes), curves=tol, holes=holes)

@@ -36,6 +36,9 @@ class Drawing:
         How the file was read and what was ignored.
     curves : float, optional
         Fit circular arcs within this distance (curves sampled to a chord tolerance).
+    holes : tuple of numpy.ndarray, optional
+        Loops inside the outline (a probe from outside never meets them: drawn in plots,
+        not planned on).
 
     Examples
     --------
@@ -51,6 +54,7 @@ class Drawing:
     units: str
     notes: tuple[str, ...] = ()
     curves: float | None = None
+    holes: tuple = ()
 
 
 @dataclass(frozen=True)

@@ -68,6 +68,9 @@ class Part:
     boundary : sequence of Line and Arc, optional
         The exact boundary features, in order (from a probe-plan/2 file); each polygon
         edge is assigned to the feature nearest its midpoint.
+    holes : sequence of (k, 2) arrays, optional
+        Loops inside the outline, as a drawing gave them (``holes`` attribute): drawn
+        in plots only, since a probe from outside never meets them.
 
     Raises
     ------
@@ -99,6 +102,7 @@ class Part:
         notes: Sequence[str] = (),
         curves: float | None = None,
         boundary: Sequence[Feature] | None = None,
+        holes: Sequence | None = None,
     ) -> None:
         v, cleaning = clean_outline(vertices)
         all_notes = [*notes, *cleaning]
@@ -123,6 +127,14 @@ class Part:
         object.__setattr__(self, "_boundary", tuple(feats))
         object.__setattr__(self, "_owner", owner)
         object.__setattr__(self, "_cache", {})
+        kept = []
+        for h in holes or ():
+            h = np.array(h, dtype=float)
+            h.setflags(write=False)
+            kept.append(h)
+        # Loops inside the outline, for pictures only: a probe from outside never meets
+        # them, so nothing is planned on them (and a plan file does not keep them).
+        object.__setattr__(self, "holes", tuple(kept))
 
     # -- boundary features ------------------------------------------------------------
     @property
@@ -388,7 +400,11 @@ class Part:
         factor = convert(1.0, self.units, target)
         note = f"converted from {self.units} to {target} (x {factor:.10g})"
         feats = [_scaled(f, factor) for f in self.boundary]
-        return Part(self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats)
+        holes = [h * factor for h in self.holes]
+        return Part(
+            self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats,
+            holes=holes,
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
@@ -469,6 +485,7 @@ class Part:
             units=drawing.units,
             notes=drawing.notes,
             curves=drawing.curves,
+            holes=drawing.holes,
         )
 
     @classmethod

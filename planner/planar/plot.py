@@ -37,6 +37,7 @@ __all__ = [
     "new_axes",
     "draw_part",
     "outline_taken",
+    "draw_holes",
     "DPI",
 ]
 
@@ -88,6 +89,22 @@ def draw_part(ax, vertices: np.ndarray, **kw) -> None:
     ax.add_patch(Polygon(vertices, closed=True, **style))
 
 
+def draw_holes(ax, part) -> None:
+    """Draw a part's holes (read from its drawing) as white, dashed loops on ``ax``.
+
+    Examples
+    --------
+    >>> from planner.planar.part import Part
+    >>> fig, ax = new_axes()
+    >>> square = [[0, 0], [10, 0], [10, 10], [0, 10]]
+    >>> draw_holes(ax, Part(square, holes=[[[4, 4], [6, 4], [6, 6]]]))
+    >>> len(ax.patches)
+    1
+    """
+    for hole in getattr(part, "holes", ()):
+        draw_part(ax, hole, facecolor="white", linestyle="--", zorder=1.5)
+
+
 def outline_taken(notes) -> str:
     """Which of a drawing's outlines the part is, from its reader's notes ('' if only one).
 
@@ -132,6 +149,7 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
         fig = ax.figure
     part = strategy.part
     draw_part(ax, part.vertices)
+    draw_holes(ax, part)
     h = strategy.strip_half_width
     cands = strategy.candidates
     if cands is not None and len(cands):
