@@ -54,6 +54,21 @@ class Progress(Protocol):
     is running now (``"cover"``); a task may run fewer stages than ``total`` (one
     skipped), and ``finish`` is always called, also when the work raises. ``total`` is
     None when the caller cannot tell; the planner then says it with :func:`expect`.
+
+    Examples
+    --------
+    Any object with these four methods is a listener (a structural protocol):
+
+    >>> class Count:
+    ...     def start(self, task, total): self.n = 0
+    ...     def step(self, label): self.n += 1
+    ...     def expect(self, total): pass
+    ...     def finish(self): pass
+    >>> c = Count()
+    >>> with reporting(c, "plan", 3):
+    ...     stage("plan", "candidates")
+    >>> c.n
+    1
     """
 
     def start(self, task: str, total: int) -> None: ...

@@ -126,7 +126,14 @@ def listener_for(args: argparse.Namespace, stream: TextIO | None = None):
 
 @contextlib.contextmanager
 def bar(args: argparse.Namespace, task: str, total: int | None) -> Iterator[None]:
-    """A bar of ``task``'s stages on stderr for the block (see :func:`listener_for`)."""
+    """A bar of ``task``'s stages on stderr for the block (see :func:`listener_for`).
+
+    Examples
+    --------
+    >>> from planner.progress import stage
+    >>> with bar(argparse.Namespace(quiet=False), "plan", 3):  # stderr no terminal: no bar
+    ...     stage("plan", "cover")
+    """
     with reporting(listener_for(args), task, total):
         yield
 
