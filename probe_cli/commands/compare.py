@@ -72,6 +72,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         # The layouts are compared at the plan's beam count, in a table (--json: its rows).
         options.add_conveyor_options(p)
         p.add_argument("--json", metavar="PATH|-", help="write the rows JSON (- for stdout)")
+        add_quiet(p)
         return p
     p.add_argument(
         "--k",

@@ -104,8 +104,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         add_plan_options(p, kind, stored=True)
     p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="draw the strategy")
-    if kind is not CONVEYOR:
-        add_quiet(p)
+    add_quiet(p)  # a conveyor layout takes it too: one option to silence every plan
     if kind is PLANAR:
         p.add_argument(
             "--dxf",
