@@ -176,12 +176,14 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     )
 
 
-def table(plan: ConveyorPlan) -> str:
+def table(plan: ConveyorPlan, eps_given: bool = True) -> str:
     """The summary table of a conveyor plan.
 
     Parameters
     ----------
     plan : ConveyorPlan
+    eps_given : bool
+        A plan without timing: whether ``--eps`` gave its eps (else it is the default).
 
     Returns
     -------
@@ -211,13 +213,17 @@ def table(plan: ConveyorPlan) -> str:
         ("part", f"{plan.part.name} (R = {plan.part.radius:.4g} {u})"),
         (
             "belt",
-            f"{plan.direction_deg:g} deg, {_timing_text(t, u)}",
+            f"{plan.direction_deg:g} deg, {_timing_text(t, u, eps_given)}",
         ),
         # Given directly, eps comes from no timing: the formula would say it did.
         (
             "eps",
             f"{plan.eps:.6g} {u}"
-            + ("  (given)" if t.get("speed") is None else f"  ({EPS_FORMULA})"),
+            + (
+                f"  ({'given' if eps_given else 'default'})"
+                if t.get("speed") is None
+                else f"  ({EPS_FORMULA})"
+            ),
         ),
         ("beams", f"{len(plan.beams)} ({len(plan.probes)} readings), cost {plan.cost:g}"),
         ("Gamma", f"{plan.gamma:.6g} {u}"),
@@ -232,9 +238,10 @@ def table(plan: ConveyorPlan) -> str:
     return "\n".join(lines)
 
 
-def _timing_text(t: dict, units: str) -> str:
+def _timing_text(t: dict, units: str, eps_given: bool = True) -> str:
     if t.get("speed") is None:
-        return "eps given"
+        # Not "no timing": the eps came from --eps (or is the default), not from a belt.
+        return "eps given" if eps_given else "the default eps (--eps, or --speed and --scan-rate)"
     return f"speed {t['speed']:g} {units}/s, scan {t['scan_rate']:g} Hz, jitter {t['jitter']:g} s"
 
 
@@ -270,7 +277,7 @@ def run_plan(args: argparse.Namespace) -> int:
     """
     plan = plan_from_args(args)
     out = report_stream(args.json)
-    print(table(plan), file=out)
+    print(table(plan, "eps" in getattr(args, "given", ("eps",))), file=out)
     write_text(conveyor_plan_to_json(plan), args.json)
     if args.plot:
         from planner.conveyor.plot import plot_conveyor  # matplotlib: only when drawing

@@ -238,6 +238,9 @@ def test_a_conveyor_plan_with_eps_says_eps_given_not_no_timing(capsys):
     text = capsys.readouterr().out
     assert "eps given" in text and "no timing" not in text
     assert "scan_rate" not in text  # the timing formula is not eps's source here
+    assert main(["plan", "l-bracket", "--conveyor", "20"]) == 0
+    text = capsys.readouterr().out
+    assert "the default eps" in text and "eps given" not in text  # nothing was given
 
 
 # -- §2: progress -----------------------------------------------------------------------------
