@@ -75,7 +75,7 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
     )
 
 
-def check_plan_matches(s, spec: str, units: str | None = None) -> None:
+def check_plan_matches(s, spec: str, units: str | None = None, **drawing) -> None:
     """Refuse a plan (planar or spatial) made for another part than ``spec``.
 
     Parameters
@@ -85,6 +85,9 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
         The PART given beside ``--plan``.
     units : str, optional
         ``--units``: the unit a mesh file is read in (default the plan's).
+    **drawing
+        ``layout`` and ``loop`` of a planar drawing (``--layout``, ``--loop``: which
+        outline of the file PART is).
 
     Raises
     ------
@@ -118,7 +121,7 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
     elif part_kind(spec) is SPATIAL:
         raise CliError(f"the plan is planar, but {spec} is a mesh")
     else:
-        s.check_matches(Part.resolve(spec, units))
+        s.check_matches(Part.resolve(spec, units, **drawing))
 
 
 def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:

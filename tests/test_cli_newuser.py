@@ -388,3 +388,13 @@ def test_probe_starts_print_at_a_precision_relative_to_the_part():
     row = table(s).splitlines()[10]
     start = re.search(r"\(([^)]*)\)", row).group(1).split(", ")
     assert all(len(c.split(".")[1]) >= 6 for c in start), row  # 1 mm was 0.001 here
+
+
+def test_a_plan_of_another_view_says_where_and_loop_matches_it(drawings, tmp_path, capsys):
+    stored = tmp_path / "view2.json"
+    tied = str(drawings["tied"])
+    assert main(["plan", tied, "--loop", "2", "--method", "greedy", "--json", str(stored)]) == 0
+    capsys.readouterr()
+    assert main(["plan", tied, "--plan", str(stored)]) == 2
+    assert "another outline (lowest-left point (50.0, 0.0) in the plan" in capsys.readouterr().err
+    assert main(["plan", tied, "--plan", str(stored), "--loop", "2"]) == 0

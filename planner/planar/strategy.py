@@ -202,6 +202,10 @@ class Strategy(PlanBase):
             ua, ub = self.part.units, part.units
             units = ("", "") if ua == ub else (f" in {ua}", f" in {ub}")
             why = "" if ua == ub else f": the units differ ({ua}, not {ub})"
+            if not why and self.part.name == part.name and a.shape == b.shape:
+                # Same name, same count: say where they differ (another view of a drawing).
+                pa, pb = (tuple(float(f"{c:.6g}") for c in v.min(axis=0)) for v in (a, b))
+                why = f": another outline (lowest-left point {pa} in the plan, {pb} given)"
             raise PlanError(
                 f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges)"
                 f"{units[0]}, not for {part.name!r} ({part.n_edges} edges){units[1]}{why}"

@@ -170,7 +170,7 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
     if s is None:
         s = read_probe_plan(args.plan)
     if args.part is not None:
-        spatial.check_plan_matches(s, args.part)
+        spatial.check_plan_matches(s, args.part, **options.drawing_options(args))
     return s
 
 
