@@ -40,7 +40,7 @@ from planner.planar.part import Part
 from planner.plans.schema import STORED_NOTE
 from probe_cli.campaign import exit_code, summary_table, validate
 from probe_cli.errors import CliError
-from probe_cli.output import report_stream, write_text
+from probe_cli.output import method_label, report_stream, strict_json, write_text
 from probe_cli.parsing import part_kind, refuse_beside_plan
 from sim.physics.conveyor import ConveyorWorld
 
@@ -86,6 +86,7 @@ def add_layout_options(p: argparse.ArgumentParser, stored: bool = False) -> None
     """
     options.add_part(p, stored)
     options.add_units(p)
+    options.add_drawing(p)
     options.add_uncertainty(p)
     options.add_target(p, max_probes=False)
     options.add_solver(p, method=True, seed=False)
@@ -136,7 +137,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
         if args.part is not None and part_kind(args.part) is SPATIAL:
             # A belt carries a planar section past planar beams (it said "unknown part").
             raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
     timed = args.speed is not None and args.scan_rate is not None
     if timed and "eps" not in getattr(args, "given", ()):
         args.eps = None  # the timing sets it
@@ -176,12 +179,14 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Convey
     )
 
 
-def table(plan: ConveyorPlan) -> str:
+def table(plan: ConveyorPlan, eps_given: bool = True) -> str:
     """The summary table of a conveyor plan.
 
     Parameters
     ----------
     plan : ConveyorPlan
+    eps_given : bool
+        A plan without timing: whether ``--eps`` gave its eps (else it is the default).
 
     Returns
     -------
@@ -211,14 +216,23 @@ def table(plan: ConveyorPlan) -> str:
         ("part", f"{plan.part.name} (R = {plan.part.radius:.4g} {u})"),
         (
             "belt",
-            f"{plan.direction_deg:g} deg, {_timing_text(t, u)}",
+            f"{plan.direction_deg:g} deg, {_timing_text(t, u, eps_given)}",
         ),
-        ("eps", f"{plan.eps:.6g} {u}  ({EPS_FORMULA})"),
+        # Given directly, eps comes from no timing: the formula would say it did.
+        (
+            "eps",
+            f"{plan.eps:.6g} {u}"
+            + (
+                f"  ({'given' if eps_given else 'default'})"
+                if t.get("speed") is None
+                else f"  ({EPS_FORMULA})"
+            ),
+        ),
         ("beams", f"{len(plan.beams)} ({len(plan.probes)} readings), cost {plan.cost:g}"),
         ("Gamma", f"{plan.gamma:.6g} {u}"),
         ("Gamma_all", f"{plan.gamma_all:.6g} {u}"),
         ("certified", cert),
-        ("method", plan.method),
+        ("method", method_label(plan)),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
     lines += ["", f"{'beam':>5} {'offset':>12} {'readings':>9}"]
@@ -227,9 +241,10 @@ def table(plan: ConveyorPlan) -> str:
     return "\n".join(lines)
 
 
-def _timing_text(t: dict, units: str) -> str:
+def _timing_text(t: dict, units: str, eps_given: bool = True) -> str:
     if t.get("speed") is None:
-        return "no timing (eps given)"
+        # Not "no timing": the eps came from --eps (or is the default), not from a belt.
+        return "eps given" if eps_given else "the default eps (--eps, or --speed and --scan-rate)"
     return f"speed {t['speed']:g} {units}/s, scan {t['scan_rate']:g} Hz, jitter {t['jitter']:g} s"
 
 
@@ -265,7 +280,7 @@ def run_plan(args: argparse.Namespace) -> int:
     """
     plan = plan_from_args(args)
     out = report_stream(args.json)
-    print(table(plan), file=out)
+    print(table(plan, "eps" in getattr(args, "given", ("eps",))), file=out)
     write_text(conveyor_plan_to_json(plan), args.json)
     if args.plot:
         from planner.conveyor.plot import plot_conveyor  # matplotlib: only when drawing
@@ -358,7 +373,7 @@ def run_validate(args: argparse.Namespace) -> int:
     )  # fmt: skip
     out = report_stream(args.json)
     print(table(world.plan), file=out)
-    print(summary_table(summary), file=out)
+    print(summary_table(summary, plan.part.units), file=out)
     for k in _SUMMARY_KEYS:
         v = summary[k]
         text = "none" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
@@ -395,7 +410,7 @@ def _check_stored(plan: ConveyorPlan, args: argparse.Namespace) -> None:
         return
     if part_kind(args.part) is SPATIAL:
         raise CliError(f"--conveyor plans planar parts; {args.part} is a mesh")
-    part = Part.resolve(args.part, plan.part.units)
+    part = Part.resolve(args.part, plan.part.units, **options.drawing_options(args))
     # The part as well as the belt: its polygon, and its lines and arcs where the layout
     # holds them (a layout planned on the chord polygon has lines only: its model is
     # the polygon, and the part's arcs are not what it was proven on).
@@ -460,13 +475,14 @@ def run_compare(args: argparse.Namespace) -> int:
     ...     rc = run_compare(args)
     >>> lines = text.getvalue().splitlines()
     >>> rc, lines[0]
-    (0, '| layout | beams | cost | Gamma | reaches target | pitch |')
+    (0, '| layout | beams | cost | Gamma (mm) | reaches target | pitch (mm) |')
     >>> [line.split(" | ")[0] for line in lines[2:]]
     ['| planner', '| uniform', '| uniform-same-pitch', '| skew', '| random']
     """
     plan = plan_from_args(args)
     rows = compare_conveyor(plan, seed=args.seed)
     out = report_stream(args.json)
-    print(comparison_markdown(rows), file=out)
-    write_text(json.dumps(rows, indent=1, allow_nan=False), args.json)
+    print(comparison_markdown(rows, plan.part.units), file=out)
+    # An unbounded layout's Gamma is inf: null in the JSON (strict JSON has no inf).
+    write_text(json.dumps(strict_json(rows), indent=1, allow_nan=False), args.json)
     return 0

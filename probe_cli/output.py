@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -18,6 +19,9 @@ __all__ = [
     "plan_notes",
     "held_row",
     "note_lines",
+    "strict_json",
+    "method_label",
+    "length_decimals",
     "check_outputs_spare_inputs",
     "check_output_paths",
 ]
@@ -202,8 +206,24 @@ def check_outputs_spare_inputs(args) -> None:
                 )
 
 
-def _pt(v) -> str:
-    return "(" + ", ".join(f"{float(c):.4f}" for c in v) + ")"
+def _pt(v, decimals: int = 4) -> str:
+    return "(" + ", ".join(f"{float(c):.{decimals}f}" for c in v) + ")"
+
+
+def length_decimals(radius: float) -> int:
+    """Decimals that print a length of a part of radius R to about 1e-5 R.
+
+    Fixed decimals printed a metre mesh's probe starts to the millimetre (issue 24);
+    a millimetre part keeps the 4 decimals it always had.
+
+    Examples
+    --------
+    >>> length_decimals(25.0), length_decimals(0.05), length_decimals(2500.0)
+    (4, 7, 2)
+    """
+    if not (math.isfinite(radius) and radius > 0):
+        return 4
+    return max(0, 5 - math.floor(math.log10(radius)))
 
 
 def _over(s: Strategy) -> str:
@@ -270,6 +290,45 @@ def plan_notes(s) -> list[str]:
     ]
 
 
+def method_label(s) -> str:
+    """The method a plan's report names: ``auto (bg)`` when auto returned bg's cover.
+
+    ``auto`` runs bg, greedy and (when small enough) exact and keeps the best; the plan
+    records the winner's name. Named alone, ``--method bg`` giving another count looked
+    like a contradiction (issue 24).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> method_label(SimpleNamespace(method="bg", notes=["auto: bg gave cost 3 in 0.04 s"]))
+    'auto (bg)'
+    >>> method_label(SimpleNamespace(method="greedy", notes=[]))
+    'greedy'
+    """
+    ran_auto = any(str(n).startswith("auto: ") for n in getattr(s, "notes", ()) or ())
+    return f"auto ({s.method})" if ran_auto else str(s.method)
+
+
+def strict_json(value):
+    """``value`` with every non-finite float as None: strict JSON (RFC 8259 has no inf).
+
+    An infinite Gamma (a layout or selection that leaves the pose unbounded) is written
+    as ``null``; the tables print it as ``inf``.
+
+    Examples
+    --------
+    >>> strict_json({"gamma": float("inf"), "rows": [1.5, float("nan")], "ok": True})
+    {'gamma': None, 'rows': [1.5, None], 'ok': True}
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def note_lines(notes) -> list[str]:
     """One ``note  TEXT`` line per note, for the end of a text report.
 
@@ -289,9 +348,22 @@ def note_lines(notes) -> list[str]:
     ['', 'note  1 hole(s) ignored']
     >>> note_lines([])
     []
+    >>> note_lines(["layouts 'B' hold geometry too: layout=NAME reads another"])[1]
+    "note  layouts 'B' hold geometry too: --layout NAME reads another"
     """
-    lines = [f"note  {n}" for n in notes]
+    lines = [f"note  {_as_flags(n)}" for n in notes]
     return ["", *lines] if lines else []
+
+
+#: Reading options a part's notes name by parameter (``layout=NAME``), as flags here.
+_NOTE_FLAGS = {"layout=NAME": "--layout NAME", "loop=N": "--loop N"}
+
+
+def _as_flags(note: str) -> str:
+    """A note's library parameter spelt as this command line's option."""
+    for parameter, flag in _NOTE_FLAGS.items():
+        note = note.replace(parameter, flag)
+    return note
 
 
 def plan_table(s: Strategy) -> str:
@@ -329,7 +401,7 @@ def plan_table(s: Strategy) -> str:
     rows += [
         ("count", str(s.count)),
         ("lower bound", lb),
-        ("method", s.method),
+        ("method", method_label(s)),
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
@@ -337,11 +409,12 @@ def plan_table(s: Strategy) -> str:
     lines.append(
         f"{'#':>3} {'edge':>5} {'feature':>11} {'start':>22} {'direction':>18} {'contact':>22}"
     )
+    places = length_decimals(s.part.radius)  # lengths to ~1e-5 R, in any unit
     for i, p in enumerate(s.probes):
         k = p.feature if p.feature >= 0 else int(s.part.edge_feature[p.edge])
         feat = f"{s.part.boundary[k].kind} {k}"
         lines.append(
-            f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start):>22} {_pt(p.direction):>18} "
-            f"{_pt(p.contact):>22}"
+            f"{i:>3} {p.edge:>5} {feat:>11} {_pt(p.start, places):>22} {_pt(p.direction):>18} "
+            f"{_pt(p.contact, places):>22}"
         )
     return "\n".join(lines + note_lines(plan_notes(s)))

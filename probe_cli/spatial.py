@@ -17,7 +17,15 @@ from planner.spatial.dofs import dof_spec
 from planner.spatial.mesh import Mesh
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 from probe_cli.errors import CliError
-from probe_cli.output import held_row, note_lines, plan_notes, report_stream, write_text
+from probe_cli.output import (
+    held_row,
+    length_decimals,
+    method_label,
+    note_lines,
+    plan_notes,
+    report_stream,
+    write_text,
+)
 from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
@@ -69,7 +77,7 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
     )
 
 
-def check_plan_matches(s, spec: str, units: str | None = None) -> None:
+def check_plan_matches(s, spec: str, units: str | None = None, **drawing) -> None:
     """Refuse a plan (planar or spatial) made for another part than ``spec``.
 
     Parameters
@@ -79,6 +87,9 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
         The PART given beside ``--plan``.
     units : str, optional
         ``--units``: the unit a mesh file is read in (default the plan's).
+    **drawing
+        ``layout`` and ``loop`` of a planar drawing (``--layout``, ``--loop``: which
+        outline of the file PART is).
 
     Raises
     ------
@@ -112,7 +123,7 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
     elif part_kind(spec) is SPATIAL:
         raise CliError(f"the plan is planar, but {spec} is a mesh")
     else:
-        part = Part.resolve(spec, units)
+        part = Part.resolve(spec, units, **drawing)
     s.check_matches(part)
     # The part was read again: its notes are the tool's own, and replace the file's.
     s.notes = [*part.notes, *(n for n in s.notes if not n.startswith(STORED_NOTE))]
@@ -162,8 +173,8 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     )
 
 
-def _pt(v) -> str:
-    return "(" + ", ".join(f"{float(c):.3f}" for c in v) + ")"
+def _pt(v, decimals: int = 3) -> str:
+    return "(" + ", ".join(f"{float(c):.{decimals}f}" for c in v) + ")"
 
 
 def table(s: SpatialStrategy) -> str:
@@ -208,13 +219,14 @@ def table(s: SpatialStrategy) -> str:
         ("certified", cert),
         *held_row(s),
         ("lower bound", "-" if s.lower_bound is None else str(s.lower_bound)),
-        ("method", s.method),
+        ("method", method_label(s)),
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
     lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
+    places = length_decimals(s.part.radius)  # a metre mesh's starts to ~1e-5 R, not to 1 mm
     for i, p in enumerate(s.probes):
-        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start):>28} {_pt(p.direction):>24}")
+        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start, places):>28} {_pt(p.direction, 4):>24}")
     return "\n".join(lines + note_lines(plan_notes(s)))
 
 

@@ -45,6 +45,7 @@ from planner.peers.select import (
     random_subsets,
 )
 from planner.plans.run import fixed_k
+from planner.progress import expect, stage
 
 #: Most candidates Joshi-Boyd runs on (beyond, its row is "-").
 JOSHI_BOYD_MAX = 800
@@ -115,6 +116,8 @@ class Comparison:
     selections: dict = field(default_factory=dict)
     count_optimal: bool = False
     count_lower: float | None = None
+    #: The part's length unit: Gamma's (tables say it).
+    units: str = ""
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (schema ``probe-compare/1``)."""
@@ -133,6 +136,7 @@ class Comparison:
             "exact_lower": {str(k): v for k, v in self.exact_lower.items()},
             "count_optimal": self.count_optimal,
             "count_lower": self.count_lower,
+            "units": self.units,
             "selections": {
                 m: {str(k): [int(i) for i in v] for k, v in d.items()}
                 for m, d in self.selections.items()
@@ -214,6 +218,7 @@ def compare(
         problem.gamma_all,
         (1 + tolerance) * problem.gamma_all,
         float(tolerance),
+        units=getattr(part, "units", ""),
     )
     methods = [*PEERS, "planner-bg", "planner", "exact"]
     for m in methods:
@@ -237,8 +242,11 @@ def compare(
             return np.sort(np.array(order[:k]))
         return peer_select(m, cands, k, eps, norm, G=G)
 
+    # planner.progress: one stage per method and k, then one per method's count.
+    expect("compare", len(ks) * (len(PEERS) + 3) + len(PEERS) + 3)
     for k in ks:
         for m in PEERS:
+            stage("compare", f"{m}, k={k}")
             t0 = time.perf_counter()
             if m == "random":
                 subsets = random_subsets(n, k, random_draws, seed)
@@ -250,10 +258,12 @@ def compare(
                 continue  # its Newton steps solve an n x n system: left out, reported "-"
             record(m, k, select(m, k), time.perf_counter() - t0)
         for m, method in (("planner-bg", "bg"), ("planner", "auto")):
+            stage("compare", f"{m}, k={k}")
             t0 = time.perf_counter()
             # What plan --max-probes k --method M gives; bg alone without the extra starts.
             r = fixed_k(problem, k, method, seed, exact_limit, multistart=m == "planner")
             record(m, k, r.probes, time.perf_counter() - t0)
+        stage("compare", f"exact, k={k}")
         t0 = time.perf_counter()
         if math.comb(n, k) <= ENUMERATE_MAX:  # few subsets: try them all
             subsets = list(itertools.combinations(range(n), k))
@@ -280,6 +290,7 @@ def compare(
         return float(np.median([gamma(G[s], eps, norm) for s in subsets]))
 
     for m in PEERS:
+        stage("compare", f"{m}: count at the target")
         out.counts[m] = None
         if m == "random":
             out.counts[m] = _bisect_count(random_median, d, cap, out.target)
@@ -291,6 +302,7 @@ def compare(
                 out.counts[m] = k
                 break
     for m in ("bg", "greedy", "exact"):
+        stage("compare", f"{m}: count at the target")
         r = solve(problem, out.target, m, seed, exact_limit)
         out.counts[m] = r.count
         if m == "exact":
@@ -316,29 +328,33 @@ def markdown(c: Comparison) -> str:
 
     Examples
     --------
-    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1)
+    >>> c = Comparison("triangle", 6, [3], gamma_all=0.0636, target=0.07, tolerance=0.1,
+    ...                units="mm")
     >>> c.gamma = {"d-optimal": {3: 0.0749}, "exact": {3: 0.0744}}
     >>> c.seconds = {"d-optimal": {3: 0.001}, "exact": {3: 0.002}}
     >>> c.counts, c.exact_finished = {"d-optimal": 6, "exact": 5}, {3: True}
     >>> print(markdown(c))
-    ### triangle: 6 candidates, Gamma_all = 0.0636
+    ### triangle: 6 candidates, Gamma_all = 0.0636 mm
     <BLANKLINE>
-    | method | Gamma, k=3 | time (s) |
+    | method | Gamma (mm), k=3 | time (s) |
     |---|---|---|
     | d-optimal | 0.0749 | 0.001 |
     | exact | 0.0744 | 0.002 |
     <BLANKLINE>
-    Probes needed to reach Gamma <= 0.07 (tolerance 0.1):
+    Probes needed to reach Gamma <= 0.07 mm (tolerance 0.1):
     <BLANKLINE>
     | d-optimal | exact |
     |---|---|
     | 6 | 5 |
     """
     methods = list(c.gamma)
+    u = f" {c.units}" if c.units else ""
     lines = [
-        f"### {c.part}: {c.n_candidates} candidates, Gamma_all = {c.gamma_all:.4g}",
+        f"### {c.part}: {c.n_candidates} candidates, Gamma_all = {c.gamma_all:.4g}{u}",
         "",
-        "| method | " + " | ".join(f"Gamma, k={k}" for k in c.ks) + " | time (s) |",
+        "| method | "
+        + " | ".join(f"Gamma ({c.units or 'part units'}), k={k}" for k in c.ks)
+        + " | time (s) |",
         "|---|" + "---|" * (len(c.ks) + 1),
     ]
     for m in methods:
@@ -349,7 +365,7 @@ def markdown(c: Comparison) -> str:
             cells.append("-" if v is None else f"{v:.4g}{star}")
         t = sum(c.seconds[m].values())
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {t:.3g} |")
-    lines += ["", f"Probes needed to reach Gamma <= {c.target:.4g} (tolerance {c.tolerance:g}):"]
+    lines += ["", f"Probes needed to reach Gamma <= {c.target:.4g}{u} (tolerance {c.tolerance:g}):"]
     lines.append("")
     lines.append("| " + " | ".join(c.counts) + " |")
     lines.append("|" + "---|" * len(c.counts))

@@ -203,9 +203,17 @@ def check_same_part(
     tol = match_tolerance(eps, stored.radius, incidence)
     a, b = stored.vertices, given.vertices
     if a.shape != b.shape or not bool(np.all(np.abs(a - b) <= tol)):
+        # The same name and edge count in other units read as no difference at all.
+        ua, ub = stored.units, given.units
+        units = ("", "") if ua == ub else (f" in {ua}", f" in {ub}")
+        why = "" if ua == ub else f": the units differ ({ua}, not {ub})"
+        if not why and stored.name == given.name and a.shape == b.shape:
+            # Same name, same count: say where they differ (another view of a drawing).
+            pa, pb = (tuple(float(f"{c:.6g}") for c in v.min(axis=0)) for v in (a, b))
+            why = f": another outline (lowest-left point {pa} in the plan, {pb} given)"
         raise PlanError(
-            f"the plan was made for part {stored.name!r} ({stored.n_edges} edges), "
-            f"not for {given.name!r} ({given.n_edges} edges)"
+            f"the plan was made for part {stored.name!r} ({stored.n_edges} edges)"
+            f"{units[0]}, not for {given.name!r} ({given.n_edges} edges){units[1]}{why}"
         )
     why = feature_mismatch(stored, given, tol) if features else None
     if why is not None:

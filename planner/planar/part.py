@@ -68,6 +68,9 @@ class Part:
     boundary : sequence of Line and Arc, optional
         The exact boundary features, in order (from a probe-plan/2 file); each polygon
         edge is assigned to the feature nearest its midpoint.
+    holes : sequence of (k, 2) arrays, optional
+        Loops inside the outline, as a drawing gave them (``holes`` attribute): drawn
+        in plots only, since a probe from outside never meets them.
 
     Raises
     ------
@@ -99,6 +102,7 @@ class Part:
         notes: Sequence[str] = (),
         curves: float | None = None,
         boundary: Sequence[Feature] | None = None,
+        holes: Sequence | None = None,
     ) -> None:
         v, cleaning = clean_outline(vertices)
         all_notes = [*notes, *cleaning]
@@ -123,6 +127,14 @@ class Part:
         object.__setattr__(self, "_boundary", tuple(feats))
         object.__setattr__(self, "_owner", owner)
         object.__setattr__(self, "_cache", {})
+        kept = []
+        for h in holes or ():
+            h = np.array(h, dtype=float)
+            h.setflags(write=False)
+            kept.append(h)
+        # Loops inside the outline, for pictures only: a probe from outside never meets
+        # them, so nothing is planned on them (and a plan file does not keep them).
+        object.__setattr__(self, "holes", tuple(kept))
 
     # -- boundary features ------------------------------------------------------------
     @property
@@ -388,7 +400,11 @@ class Part:
         factor = convert(1.0, self.units, target)
         note = f"converted from {self.units} to {target} (x {factor:.10g})"
         feats = [_scaled(f, factor) for f in self.boundary]
-        return Part(self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats)
+        holes = [h * factor for h in self.holes]
+        return Part(
+            self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats,
+            holes=holes,
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
@@ -400,6 +416,8 @@ class Part:
         path: str | Path,
         chord_tolerance: float | None = None,
         units: str | None = None,
+        layout: str | None = None,
+        loop: int | None = None,
     ) -> Part:
         """Load a part by file suffix (the readers of :mod:`planner.io.registry`).
 
@@ -415,6 +433,12 @@ class Part:
             The unit the part should be in: a file that declares its units is
             converted into it; one that does not is read as being in it. Without it,
             undeclared JSON, GeoJSON and WKT are millimetres, and the notes say so.
+        layout : str, optional
+            For DXF: the layout to read (default model space, else the paper-space
+            layout holding geometry).
+        loop : int, optional
+            For DXF and SVG: which outline to take, numbered by area from 1 (the
+            largest, the default).
 
         Raises
         ------
@@ -435,7 +459,9 @@ class Part:
         ...
         planner.errors.PartError: .../wedge.stl: not a part file (unknown part file type ...)
         """
-        drawing = registry.read(path, "part", units=units, chord_tolerance=chord_tolerance)
+        drawing = registry.read(
+            path, "part", units=units, chord_tolerance=chord_tolerance, layout=layout, loop=loop
+        )
         try:
             part = cls.from_drawing(drawing)
             return part if units is None else part.converted(units)
@@ -459,6 +485,7 @@ class Part:
             units=drawing.units,
             notes=drawing.notes,
             curves=drawing.curves,
+            holes=drawing.holes,
         )
 
     @classmethod
@@ -476,7 +503,9 @@ class Part:
         return cls(vertices, name=label)
 
     @classmethod
-    def resolve(cls, spec: str, units: str | None = None) -> Part:
+    def resolve(
+        cls, spec: str, units: str | None = None, layout: str | None = None, loop: int | None = None
+    ) -> Part:
         """A part from a command-line spec: an existing file path, else a built-in name.
 
         Parameters
@@ -487,6 +516,8 @@ class Part:
         units : str, optional
             Convert the part into this unit (built-ins are in millimetres); for a file
             without declared units, the unit its numbers are in.
+        layout, loop : optional
+            A drawing's layout and outline (:meth:`from_file`); refused for a built-in.
 
         Raises
         ------
@@ -508,7 +539,10 @@ class Part:
         except (OSError, ValueError):  # a NUL byte, or a name too long for the OS
             exists = False
         if path.suffix and (exists or "/" in spec or path.suffix.lower() in registry.PART_SUFFIXES):
-            return cls.from_file(path, units=units)
+            return cls.from_file(path, units=units, layout=layout, loop=loop)
+        if layout is not None or loop is not None:
+            which = "layout" if layout is not None else "loop"
+            raise PartError(f"{which} applies to drawings (.dxf, .svg), not to built-in {spec!r}")
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
 

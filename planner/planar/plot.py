@@ -22,6 +22,7 @@ Examples
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,8 @@ __all__ = [
     "new_figure",
     "new_axes",
     "draw_part",
+    "outline_taken",
+    "draw_holes",
     "DPI",
 ]
 
@@ -86,6 +89,42 @@ def draw_part(ax, vertices: np.ndarray, **kw) -> None:
     ax.add_patch(Polygon(vertices, closed=True, **style))
 
 
+def draw_holes(ax, part) -> None:
+    """Draw a part's holes (read from its drawing) as white, dashed loops on ``ax``.
+
+    Examples
+    --------
+    >>> from planner.planar.part import Part
+    >>> fig, ax = new_axes()
+    >>> square = [[0, 0], [10, 0], [10, 10], [0, 10]]
+    >>> draw_holes(ax, Part(square, holes=[[[4, 4], [6, 4], [6, 6]]]))
+    >>> len(ax.patches)
+    1
+    """
+    for hole in getattr(part, "holes", ()):
+        draw_part(ax, hole, facecolor="white", linestyle="--", zorder=1.5)
+
+
+def outline_taken(notes) -> str:
+    """Which of a drawing's outlines the part is, from its reader's notes ('' if only one).
+
+    Examples
+    --------
+    >>> outline_taken(["2 outlines tied for the largest area (600 mm^2): loop 1 at (0, 0), "
+    ...                "loop 2 at (50, 0); loop 2 taken (loop=N picks another)"])
+    'outline: loop 2 taken (2 outlines tied for the largest area)'
+    >>> outline_taken(["read by hand"])
+    ''
+    """
+    for note in notes:
+        found = re.search(r"loop (\d+)( of \d+)? taken", str(note))
+        if found:
+            tied = re.match(r"(\d+ outlines tied for the largest area)", str(note))
+            why = f" ({tied.group(1)})" if tied else ""
+            return f"outline: {found.group(0)}{why}"
+    return ""
+
+
 def plot_strategy(strategy, path: str | Path | None = None, ax=None):
     """Draw ``strategy``: part, candidates, chosen probes and strips (see ``Strategy.plot``).
 
@@ -110,6 +149,7 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
         fig = ax.figure
     part = strategy.part
     draw_part(ax, part.vertices)
+    draw_holes(ax, part)
     h = strategy.strip_half_width
     cands = strategy.candidates
     if cands is not None and len(cands):
@@ -129,9 +169,13 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
             arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.6},
             zorder=3,
         )
+        # The number beside the beam's start, on a white ground: legible at full size
+        # over the strips and the outline.
         ax.text(
-            *(p.start - 0.08 * delta), str(i), color=color, fontsize=8, ha="center", va="center"
-        )
+            *(p.start - 0.08 * delta), str(i), color=color, fontsize=10, fontweight="bold",
+            ha="center", va="center", zorder=4,
+            bbox={"boxstyle": "circle,pad=0.15", "fc": "white", "ec": color, "lw": 0.8},
+        )  # fmt: skip
     ax.plot(*part.centroid, "+", color="#33404f", ms=8, zorder=3)
     ax.set_aspect("equal")
     ax.autoscale_view()
@@ -143,10 +187,15 @@ def plot_strategy(strategy, path: str | Path | None = None, ax=None):
     ax.set_xlabel(f"x ({part.units})")
     ax.set_ylabel(f"y ({part.units})")
     lb = "" if strategy.lower_bound is None else f", optimum >= {strategy.lower_bound}"
+    taken = outline_taken(part.notes)
+    # auto keeps the best of bg, greedy and exact and records the winner's name.
+    ran_auto = any(str(n).startswith("auto: ") for n in strategy.notes)
+    method = f"auto ({strategy.method})" if ran_auto else strategy.method
     ax.set_title(
-        f"{part.name}: {strategy.count} of {strategy.n_candidates} probes ({strategy.method}{lb})\n"
+        f"{part.name}: {strategy.count} of {strategy.n_candidates} probes ({method}{lb})\n"
         f"Gamma = {strategy.gamma:.4g} {part.units}  (all candidates: {strategy.gamma_all:.4g}); "
-        f"sigma = {strategy.sigma:g}, eps = {strategy.eps:g}",
+        f"sigma = {strategy.sigma:g} {part.units}, eps = {strategy.eps:g} {part.units}"
+        + (f"\n{taken}" if taken else ""),
         fontsize=9,
     )
     if path is not None:
@@ -186,9 +235,11 @@ def plot_candidates(candidates, path: str | Path | None = None, ax=None):
     pad = 0.05 * float((hi - lo).max())
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_xlabel(f"x ({part.units})")
+    ax.set_ylabel(f"y ({part.units})")
     ax.set_title(
         f"{part.name}: {len(candidates)} candidate probes near the edge ends "
-        f"(sigma = {candidates.sigma:g})",
+        f"(sigma = {candidates.sigma:g} {part.units})",
         fontsize=9,
     )
     if path is not None:

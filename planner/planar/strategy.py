@@ -54,6 +54,7 @@ from planner.plans.schema import (
     malformed_fields,
     parse_plan_text,
 )
+from planner.progress import stage
 
 __all__ = [
     "Strategy",
@@ -407,8 +408,10 @@ def plan(
     sigma = resolvable_sigma(sigma, part.radius, part.units)
     eps = informative_eps(eps, sigma, part.units)
     dof_idx = parse_dofs(dofs)
+    stage("plan", "candidates")  # planner.progress: a listener's bar, if any
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
     G_all = cands.gradients[:, list(dof_idx)]
+    stage("plan", "cover")
     run = run_cover(
         G_all,
         eps,
@@ -439,5 +442,6 @@ def plan(
         notes=[*part.notes, *result.notes],
         dofs=dof_idx,
     )
+    stage("plan", "certificate")
     out.notes.append(out.certificate.note)
     return out

@@ -57,6 +57,7 @@ from planner.plans.checks import (
 )
 from planner.plans.run import run_cover
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
+from planner.progress import stage
 from planner.spatial.dofs import (
     parse_spatial_dofs,
     unobservable_error,
@@ -177,9 +178,11 @@ class SpatialStrategy(PlanBase):
         same = same and bool((a.faces == b.faces).all())
         same = same and bool(np.abs(a.vertices - b.vertices).max() <= rtol * a.radius)
         if not same:
+            units = ("", "") if a.units == b.units else (f" in {a.units}", f" in {b.units}")
+            why = "" if a.units == b.units else f": the units differ ({a.units}, not {b.units})"
             raise PlanError(
-                f"the plan was made for mesh {a.name!r} ({a.n_faces} faces), "
-                f"not for {b.name!r} ({b.n_faces} faces)"
+                f"the plan was made for mesh {a.name!r} ({a.n_faces} faces){units[0]}, "
+                f"not for {b.name!r} ({b.n_faces} faces){units[1]}{why}"
             )
 
     def plot(self, path: str | Path | None = None):
@@ -293,6 +296,7 @@ def plan_mesh(
     norm = parse_norm(norm)
     targets = check_targets(tolerance, target_gamma, max_probes)
     dof_idx = parse_spatial_dofs(dofs)
+    stage("plan", "candidates")  # planner.progress: a listener's bar, if any
     try:
         eps = resolvable_eps(eps, part.radius, part.units)
         sigma = resolvable_sigma(sigma, part.radius, part.units)
@@ -316,6 +320,7 @@ def plan_mesh(
             "the whole set's)"
         )
     t_pool = time.perf_counter()
+    stage("plan", "cover")
     run = run_cover(G_all[pool], eps, norm, targets, method, seed, time_limit, groups, costs)
     result = run.result
     chosen = pool[np.asarray(result.probes, np.int64)]
@@ -348,6 +353,7 @@ def plan_mesh(
         dofs=dof_idx,
     )
     out.elapsed_s = time.perf_counter() - t0
+    stage("plan", "certificate")
     out.notes.append(out.certificate.note)
     return out
 

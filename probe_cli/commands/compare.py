@@ -25,8 +25,9 @@ from planner.planar.strategy import parse_dofs
 from planner.spatial.dofs import parse_spatial_dofs
 from planner.spatial.probes import spatial_candidates
 from probe_cli.commands.plan import stored_plan
-from probe_cli.output import note_lines, report_stream, write_text
+from probe_cli.output import note_lines, report_stream, strict_json, write_text
 from probe_cli.parsing import new_parser
+from probe_cli.progress import add_quiet, bar
 
 __all__ = ["NAME", "HELP", "DESCRIPTION", "KINDS", "build", "run", "DEFAULT_KS"]
 
@@ -54,6 +55,8 @@ def build(kind: Kind) -> argparse.ArgumentParser:
     p = new_parser(NAME, kind, DESCRIPTION)
     options.add_part(p, stored=kind is not CONVEYOR)
     options.add_units(p)  # as plan: metre meshes, undeclared drawings, converted built-ins
+    if kind is not SPATIAL:
+        options.add_drawing(p)
     options.add_uncertainty(p)
     p.add_argument(
         "--tolerance",
@@ -69,6 +72,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         # The layouts are compared at the plan's beam count, in a table (--json: its rows).
         options.add_conveyor_options(p)
         p.add_argument("--json", metavar="PATH|-", help="write the rows JSON (- for stdout)")
+        add_quiet(p)
         return p
     p.add_argument(
         "--k",
@@ -80,6 +84,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         options.add_slivers(p)
     p.add_argument("--json", metavar="PATH|-", help="write the comparison JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="plot Gamma against k per method")
+    add_quiet(p)
     options.add_plan_file(
         p, "compare this plan file (planar or spatial) with the peers on its part"
     )
@@ -118,7 +123,9 @@ def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
         ks = args.k or DEFAULT_KS[SPATIAL.name]
         notes = list(mesh.notes)
     else:
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
         options.resolve_lengths(args, part.units)
         dofs = parse_dofs(args.dofs)
         cands = candidates(
@@ -174,11 +181,14 @@ def run(args: argparse.Namespace) -> int:
         return conveyor.run_compare(args)
     # The count target and the exact solver's time are the comparison's own.
     s = stored_plan(args, allowed=("tolerance", "time_limit"))
-    c, notes = _from_part(args) if s is None else _from_plan(args, s)
+    # A bar of the methods run, on stderr (a terminal, past 2 s, not --quiet).
+    with bar(args, "compare", None):
+        c, notes = _from_part(args) if s is None else _from_plan(args, s)
     out = report_stream(args.json)
     print("\n".join([markdown(c), *note_lines(notes)]), file=out)
     # The part's notes ride along: a comparison JSON said nothing of what was ignored.
-    write_text(json.dumps({**c.to_dict(), "notes": notes}, indent=1), args.json)
+    data = strict_json({**c.to_dict(), "notes": notes})  # an unbounded Gamma: null
+    write_text(json.dumps(data, indent=1, allow_nan=False), args.json)
     if args.plot:
         plot_comparison(c, args.plot)
         print(f"plot written to {args.plot}", file=out)

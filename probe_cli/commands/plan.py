@@ -18,10 +18,12 @@ from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL, Kind, kind_of
 from planner.planar.part import Part
 from planner.planar.strategy import Strategy
 from planner.planar.strategy import plan as plan_strategy
+from planner.progress import PLAN_STAGES
 from probe_cli.errors import CliError
 from probe_cli.output import plan_table, report_stream, write_text
 from probe_cli.parsing import new_parser, refuse_beside_plan
 from probe_cli.plans import read_probe_plan
+from probe_cli.progress import add_quiet, bar
 
 __all__ = [
     "NAME",
@@ -66,6 +68,8 @@ def add_plan_options(p: argparse.ArgumentParser, kind: Kind, stored: bool = Fals
     """
     options.add_part(p, stored)
     options.add_units(p)
+    if kind is PLANAR:
+        options.add_drawing(p)
     options.add_uncertainty(p)
     options.add_target(p)
     options.add_candidates(p, interior=kind is PLANAR)
@@ -100,6 +104,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         add_plan_options(p, kind, stored=True)
     p.add_argument("--json", metavar="PATH|-", help="write the plan JSON (- for stdout)")
     p.add_argument("--plot", metavar="PNG", help="draw the strategy")
+    add_quiet(p)  # a conveyor layout takes it too: one option to silence every plan
     if kind is PLANAR:
         p.add_argument(
             "--dxf",
@@ -165,7 +170,7 @@ def stored_plan(args: argparse.Namespace, allowed: tuple[str, ...] = ()):
     if s is None:
         s = read_probe_plan(args.plan)
     if args.part is not None:
-        spatial.check_plan_matches(s, args.part)
+        spatial.check_plan_matches(s, args.part, **options.drawing_options(args))
     return s
 
 
@@ -200,7 +205,9 @@ def plan_from_args(args: argparse.Namespace, part: Part | None = None) -> Strate
     ('in', 0.02, 0.025, 5)
     """
     if part is None:
-        part = Part.resolve(args.part, getattr(args, "units", None))
+        part = Part.resolve(
+            args.part, getattr(args, "units", None), **options.drawing_options(args)
+        )
     options.resolve_lengths(args, part.units)
     return plan_strategy(
         part,
@@ -257,6 +264,12 @@ def run(args: argparse.Namespace) -> int:
     """
     if args.kind is CONVEYOR:
         return conveyor.run_plan(args)
+    # A bar of the plan's stages on stderr (a terminal, past 2 s, not --quiet).
+    with bar(args, "plan", len(PLAN_STAGES)):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     s = stored_plan(args)
     if (args.kind if s is None else kind_of(s)) is SPATIAL:
         return spatial.run_plan(args, s)
