@@ -269,7 +269,12 @@ def _spatial_bound(s, sigma: float, until: float | None):
         np.array([getattr(q, f) for q in s.probes])
         for f in ("start", "direction", "contact", "normal")
     )
-    drift = spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
+    # A plan on exact faces bounds its own probes' drift (planner.brep: cylinders).
+    own = getattr(s, "probe_drift", None)
+    if own is not None:
+        drift = own(sigma)
+    else:
+        drift = spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
     if len(s.dofs) == s.POSE.dim:
         # The gradients re-derived from the contacts the drift was bounded at.
         G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)

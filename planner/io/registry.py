@@ -14,7 +14,7 @@ Examples
 >>> PART_SUFFIXES
 ('.json', '.geojson', '.wkt', '.dxf', '.svg')
 >>> MESH_SUFFIXES
-('.stl', '.obj', '.ply', '.off', '.glb')
+('.stl', '.obj', '.ply', '.off', '.glb', '.step', '.stp')
 >>> FORMATS[".dxf"].kind, FORMATS[".stl"].kind
 ('part', 'mesh')
 """
@@ -31,6 +31,7 @@ from planner.io.dxf_reader import read_dxf
 from planner.io.meshes import MESH_SUFFIXES as _MESH
 from planner.io.meshes import read_mesh
 from planner.io.records import Drawing, MeshData
+from planner.io.step import STEP_SUFFIXES, read_step
 from planner.io.svg import SVG_SUFFIX, read_svg
 from planner.io.text import TEXT_SUFFIXES, read_text
 from planner.messages import one_line, show_path
@@ -75,6 +76,8 @@ FORMATS: dict[str, Format] = {
         Format(".dxf", "part", read_dxf),
         Format(SVG_SUFFIX, "part", read_svg),
         *(Format(s, "mesh", read_mesh) for s in _MESH),
+        # A STEP solid is a spatial part too: exact faces and their tessellation.
+        *(Format(s, "mesh", read_step) for s in STEP_SUFFIXES),
     )
 }
 
@@ -93,6 +96,7 @@ def read(
     kind: str,
     units: str | None = None,
     chord_tolerance: float | None = None,
+    **options,
 ) -> Drawing | MeshData:
     """Read the file at ``path`` with the reader its suffix names, for a part of ``kind``.
 
@@ -105,6 +109,8 @@ def read(
         Passed to the reader, after checking that it is a known length unit.
     chord_tolerance : float, optional
         Passed to the reader (drawings with curves use it).
+    **options
+        Passed to the reader when given (a STEP file's ``solid`` and ``deflection``).
 
     Raises
     ------
@@ -149,7 +155,8 @@ def read(
     if units is not None and canonical_unit(units) is None:
         raise PartError(f"{show}: unknown length unit {units!r:.40}")
     try:
-        return fmt.reader(path, units=units, chord_tolerance=chord_tolerance)
+        extra = {k: v for k, v in options.items() if v is not None}
+        return fmt.reader(path, units=units, chord_tolerance=chord_tolerance, **extra)
     except ParameterAdvice as exc:  # keep its fields: the caller phrases the advice
         raise exc.located(show) from None
     except PartError as exc:

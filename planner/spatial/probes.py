@@ -395,6 +395,7 @@ def spatial_candidates(
     norm: str = "2",
     directions=None,
     patches: bool = True,
+    check_rank: bool = True,
 ) -> SpatialCandidates:
     """Valid candidate probes near the corners of every facet (theory-spatial-candidates).
 
@@ -409,6 +410,9 @@ def spatial_candidates(
     patches : bool
         Also place probes on smooth curved patches where the facets are too small
         (:mod:`planner.spatial.surface_probes`); False for facet probes only.
+    check_rank : bool
+        Refuse candidates that cannot constrain all six coordinates (False: a caller
+        that adds probes of its own, as :mod:`planner.brep.candidates` does, checks).
 
     Raises
     ------
@@ -441,7 +445,8 @@ def spatial_candidates(
     target, patch = found["facets"], found["patches"]
     normals = facets.normals[target]
     grads = spatial_gradients(mesh.centroid, mesh.radius, found["contacts"], found["dirs"], normals)
-    _check_constrained(sigma, grads, target, patch, len(skipped), len(facets))
+    if check_rank:
+        _check_constrained(sigma, grads, target, patch, len(skipped), len(facets))
     return SpatialCandidates(
         mesh,
         sigma,

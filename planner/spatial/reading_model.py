@@ -151,7 +151,11 @@ class MeshReadingModel:
 
     @classmethod
     def of(cls, strategy) -> MeshReadingModel:
-        """The model of a :class:`planner.spatial.strategy.SpatialStrategy`'s probes."""
+        """The model of a :class:`planner.spatial.strategy.SpatialStrategy`'s probes (a
+        plan on exact faces gives its own: :meth:`planner.brep.strategy.BrepStrategy.exact_model`)."""
+        own = getattr(strategy, "exact_model", None)
+        if own is not None and cls is MeshReadingModel:
+            return own()
         P = strategy.probes
         return cls(
             strategy.part,

@@ -69,7 +69,7 @@ from planner.spatial.probes import (
     spatial_motion_bound,
 )
 
-__all__ = ["SpatialStrategy", "plan_mesh", "SCHEMA_V2"]
+__all__ = ["SpatialStrategy", "plan_mesh", "plan_spatial", "SCHEMA_V2"]
 
 SCHEMA_V2 = "probe-plan/2"
 
@@ -284,6 +284,34 @@ def plan_mesh(
     >>> s.count >= 6, s.certified, sorted(s.timings)
     (True, True, ['candidates', 'certificate', 'cover', 'hull', 'pool'])
     """
+    return plan_spatial(
+        part, sigma, eps, norm, tolerance, target_gamma, max_probes, method, directions,
+        groups, costs, seed, time_limit, dofs,
+    )  # fmt: skip
+
+
+def plan_spatial(
+    part,
+    sigma: float,
+    eps: float,
+    norm: str,
+    tolerance,
+    target_gamma,
+    max_probes,
+    method: str,
+    directions,
+    groups,
+    costs,
+    seed,
+    time_limit: float,
+    dofs,
+    candidates=spatial_candidates,
+    plan_type=None,
+):
+    """:func:`plan_mesh` with the candidates and the plan class given: the one 6-DOF
+    pipeline, for meshes and for the STEP solids of :mod:`planner.brep` (their own
+    candidates on exact faces, their own plan class)."""
+    plan_type = SpatialStrategy if plan_type is None else plan_type
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
     eps = resolvable_eps(eps, part.radius, part.units)
@@ -294,7 +322,7 @@ def plan_mesh(
     targets = check_targets(tolerance, target_gamma, max_probes)
     dof_idx = parse_spatial_dofs(dofs)
     try:
-        cands = spatial_candidates(part, sigma, norm, directions=directions)
+        cands = candidates(part, sigma, norm, directions=directions)
     except ValueError as exc:
         raise PlanError(str(exc)) from None
     t_cands = time.perf_counter()
@@ -317,7 +345,7 @@ def plan_mesh(
     result = run.result
     chosen = pool[np.asarray(result.probes, np.int64)]
     tolerance, target_gamma, max_probes = targets
-    out = SpatialStrategy(
+    out = plan_type(
         part=part,
         sigma=sigma,
         eps=eps,
