@@ -30,6 +30,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from planner.brep.candidates import brep_candidates
+from planner.brep.part import BrepPart
+from planner.brep.strategy import BrepStrategy, plan_brep
 from planner.conveyor.layout import layout_candidates
 from planner.conveyor.plan import SCHEMA as CONVEYOR_SCHEMA
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
@@ -107,6 +110,25 @@ class Kind:
         return data.get("schema") in self.schemas and data.get("dim", 2) == self.file_dim
 
 
+def _spatial_from_dict(data: dict):
+    # A STEP solid's plan is a spatial plan whose part has its faces (planner.brep).
+    part = data.get("part") if isinstance(data, dict) else None
+    if isinstance(part, dict) and "surfaces" in part:
+        return BrepStrategy.from_json(data)
+    return SpatialStrategy.from_json(data)
+
+
+def _plan_spatial_part(part, **options):
+    return (plan_brep if isinstance(part, BrepPart) else plan_mesh)(part, **options)
+
+
+def _spatial_candidates(part, sigma, norm="2", **options):
+    # A STEP solid's candidates are on its exact faces; a mesh's on its facets.
+    return (brep_candidates if isinstance(part, BrepPart) else spatial_candidates)(
+        part, sigma, norm, **options
+    )
+
+
 def _layout_candidates(part, sigma, norm="2", *, direction_deg, **options):
     return layout_candidates(part, direction_deg, sigma, norm, **options)
 
@@ -130,9 +152,9 @@ SPATIAL = Kind(
     SpatialStrategy,
     ("probe-plan/2",),
     3,
-    SpatialStrategy.from_json,
-    spatial_candidates,
-    plan_mesh,
+    _spatial_from_dict,
+    _spatial_candidates,
+    _plan_spatial_part,
     MeshReadingModel.of,
 )
 

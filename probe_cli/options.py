@@ -613,6 +613,13 @@ def add_slivers(p: argparse.ArgumentParser) -> None:
         choices=["reject", "keep"],
         help="keep zero-area faces that close the surface (never probed)",
     )
+    p.add_argument(
+        "--solid",
+        type=int,
+        default=None,
+        metavar="N",
+        help="a STEP file's solid N (0-based; default the largest by volume)",
+    )
 
 
 def _direction(text: str) -> float:

@@ -8,8 +8,12 @@ surface leaves a motion unobservable; the error names it and suggests the flag).
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import probe_cli.options as options
+from planner.brep.part import BrepPart
+from planner.brep.strategy import plan_brep
+from planner.io.step import STEP_SUFFIXES
 from planner.kinds import SPATIAL, kind_of
 from planner.planar.part import Part
 from planner.spatial.dofs import dof_spec
@@ -21,6 +25,7 @@ from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
     "load_mesh",
+    "is_step",
     "check_plan_matches",
     "plan_from_args",
     "table",
@@ -61,11 +66,26 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
         units = getattr(args, "units", None)
         # As for planar parts, --units converts a built-in (found by review: ignored).
         return mesh if units is None or units == mesh.units else mesh.converted(units)
+    if is_step(args.part):
+        return BrepPart.from_file(
+            args.part, units=getattr(args, "units", None), solid=getattr(args, "solid", None)
+        )
     return Mesh.from_file(
         args.part,
         units=getattr(args, "units", None),
         slivers=getattr(args, "slivers", "reject"),
     )
+
+
+def is_step(spec: str) -> bool:
+    """Whether PART names a STEP file (``.step``, ``.stp``).
+
+    Examples
+    --------
+    >>> is_step("bracket.STEP"), is_step("bracket.stl")
+    (True, False)
+    """
+    return Path(spec).suffix.lower() in STEP_SUFFIXES
 
 
 def check_plan_matches(s, spec: str, units: str | None = None) -> None:
@@ -105,6 +125,8 @@ def check_plan_matches(s, spec: str, units: str | None = None) -> None:
             raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
         if spec.startswith(MESH_PREFIX):
             mesh = Mesh.builtin(spec[len(MESH_PREFIX) :])
+        elif is_step(spec):
+            mesh = BrepPart.from_file(spec, units=units or s.part.units)
         else:
             mesh = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
         s.check_matches(mesh)
@@ -142,7 +164,8 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     """
     mesh = load_mesh(args)
     options.resolve_lengths(args, mesh.units)
-    return plan_mesh(
+    planner = plan_brep if isinstance(mesh, BrepPart) else plan_mesh
+    return planner(
         mesh,
         sigma=args.sigma,
         eps=args.eps,

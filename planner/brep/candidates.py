@@ -141,12 +141,12 @@ def _cylinder_probes(part, k: int, h: float, theta: float):
     empty = (np.zeros((0, 3)),) * 4 + (np.zeros(0, np.int64), k)
     if not math.sin(theta) + h / rho < 1.0:
         return empty
-    O, a = S.point[k], S.vector[k]
+    origin, a = S.point[k], S.vector[k]
     x = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
     x /= np.linalg.norm(x)
     y = np.cross(a, x)
     own = np.flatnonzero(part.triangle_surface == k)
-    along = (part.vertices[np.unique(part.faces[own])] - O) @ a
+    along = (part.vertices[np.unique(part.faces[own])] - origin) @ a
     v0, v1 = float(along.min()) + 1.5 * h, float(along.max()) - 1.5 * h
     if not v1 > v0:
         return empty
@@ -155,7 +155,7 @@ def _cylinder_probes(part, k: int, h: float, theta: float):
     uu, vv = np.meshgrid(u, v)
     uu, vv = uu.ravel(), vv.ravel()
     radial = np.cos(uu)[:, None] * x + np.sin(uu)[:, None] * y
-    contacts = O + rho * radial + vv[:, None] * a
+    contacts = origin + rho * radial + vv[:, None] * a
     sign = S.sign[k]
     normals = sign * radial
     dirs = -normals

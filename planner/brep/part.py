@@ -24,7 +24,6 @@ import numpy as np
 
 from planner.brep.surfaces import Surfaces, checked_record
 from planner.errors import PartError, PlanError
-from planner.io.step import read_step
 from planner.spatial.mesh import Mesh
 
 __all__ = ["BrepPart"]

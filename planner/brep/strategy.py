@@ -23,8 +23,13 @@ from planner.brep.part import BrepPart
 from planner.brep.reading_model import BrepReadingModel
 from planner.certificate.bound import Drift
 from planner.certificate.spatial import spatial_drift
-from planner.defaults import DEFAULT_EPS, DEFAULT_METHOD, DEFAULT_NORM, DEFAULT_SIGMA
-from planner.defaults import DEFAULT_TIME_LIMIT
+from planner.defaults import (
+    DEFAULT_EPS,
+    DEFAULT_METHOD,
+    DEFAULT_NORM,
+    DEFAULT_SIGMA,
+    DEFAULT_TIME_LIMIT,
+)
 from planner.errors import PlanError
 from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
 from planner.spatial.dofs import parse_spatial_dofs
@@ -43,7 +48,8 @@ class BrepStrategy(SpatialStrategy):
         (:mod:`planner.brep.drift`) on cylinders."""
         P, S = self.probes, self.part.surfaces
         starts, dirs, contacts, normals = (
-            np.array([getattr(q, f) for q in P]) for f in ("start", "direction", "contact", "normal")
+            np.array([getattr(q, f) for q in P])
+            for f in ("start", "direction", "contact", "normal")
         )
         surf = np.array([q.surface for q in P], np.int64)
         cyl = S.is_cylinder[surf]
@@ -136,21 +142,22 @@ def spin_notes(s: BrepStrategy) -> list[str]:
     surf = np.array([p.surface for p in s.probes])
     out, seen = [], []
     for k in np.flatnonzero(S.is_cylinder):
-        a, O = S.vector[k], S.point[k]
-        if any(abs(abs(a @ b) - 1) < 1e-9 and np.linalg.norm(np.cross(O - q, a)) < 1e-9 * part.radius
+        a, o = S.vector[k], S.point[k]
+        tol = 1e-9 * part.radius
+        if any(abs(abs(a @ b) - 1) < 1e-9 and np.linalg.norm(np.cross(o - q, a)) < tol
                for b, q in seen):  # fmt: skip
             continue
-        seen.append((a, O))
+        seen.append((a, o))
         c = part.centroid
         # A turn about the axis line through O: translation a x (c - O), rotation a.
-        w = np.concatenate([np.cross(a, c - O), part.radius * a])
+        w = np.concatenate([np.cross(a, c - o), part.radius * a])
         w /= np.linalg.norm(w)
         read = np.abs(G @ w) > 1e-9 * np.abs(G).max()
         faces = sorted({int(f) for f in surf[read]})
         if not faces or any(S.is_cylinder[f] for f in faces):
             continue
         axis = ", ".join(f"{x:.4g}" for x in (a + 0.0))
-        point = ", ".join(f"{x:.4g}" for x in (O + ((c - O) @ a) * a + 0.0))
+        point = ", ".join(f"{x:.4g}" for x in (o + ((c - o) @ a) * a + 0.0))
         flats = [f for f in faces if abs(S.vector[f] @ a) < 1e-9]
         what = "the flat" if flats == faces and len(faces) == 1 else "the planes"
         out.append(

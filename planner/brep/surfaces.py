@@ -164,5 +164,7 @@ class Surfaces:
             w = x[cy] - self.point[face[cy]]
             radial = w - np.einsum("ij,ij->i", w, a)[:, None] * a
             length = np.linalg.norm(radial, axis=1)
-            n[cy] = radial / np.where(length > 0, length, 1.0)[:, None] * self.sign[face[cy]][:, None]
+            n[cy] = (
+                radial / np.where(length > 0, length, 1.0)[:, None] * self.sign[face[cy]][:, None]
+            )
         return n

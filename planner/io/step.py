@@ -128,6 +128,7 @@ def read_step(
     """
     _ocp()
     from OCP.BRepGProp import BRepGProp
+    from OCP.collections import Sequence_TCollection_AsciiString as Names
     from OCP.GProp import GProp_GProps
     from OCP.IFSelect import IFSelect_RetDone
     from OCP.Message import Message, Message_Gravity
@@ -135,8 +136,6 @@ def read_step(
     from OCP.TopAbs import TopAbs_SOLID
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
-
-    from OCP.collections import Sequence_TCollection_AsciiString as Names
 
     printers = Message.DefaultMessenger_s().Printers()
     for i in range(1, printers.Length() + 1):  # Open CASCADE prints to stdout otherwise

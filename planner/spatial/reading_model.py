@@ -151,8 +151,8 @@ class MeshReadingModel:
 
     @classmethod
     def of(cls, strategy) -> MeshReadingModel:
-        """The model of a :class:`planner.spatial.strategy.SpatialStrategy`'s probes (a
-        plan on exact faces gives its own: :meth:`planner.brep.strategy.BrepStrategy.exact_model`)."""
+        """The model of a :class:`planner.spatial.strategy.SpatialStrategy`'s probes (a plan
+        on exact faces gives its own: ``BrepStrategy.exact_model``, :mod:`planner.brep`)."""
         own = getattr(strategy, "exact_model", None)
         if own is not None and cls is MeshReadingModel:
             return own()

@@ -1,0 +1,214 @@
+"""STEP solids: reading, exact readings against Open CASCADE, the cylinder drift, refusals."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OCP")
+
+from planner.brep.candidates import brep_candidates  # noqa: E402
+from planner.brep.drift import cylinder_drift  # noqa: E402
+from planner.brep.part import BrepPart  # noqa: E402
+from planner.brep.reading_model import BrepReadingModel  # noqa: E402
+from planner.errors import PartError  # noqa: E402
+from planner.spatial.so3 import rotation_matrices  # noqa: E402
+
+DATA = Path("/work/shared/data/step3d")
+if not DATA.exists():
+    DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "step3d"
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.skipif(not DATA.exists(), reason="step3d data not present")
+
+
+@pytest.fixture(scope="module")
+def bracket():
+    return BrepPart.from_file(DATA / "angle_bracket.step")
+
+
+def _shape(path):
+    from OCP.STEPControl import STEPControl_Reader
+
+    r = STEPControl_Reader()
+    r.ReadFile(str(path))
+    r.TransferRoots()
+    return r.OneShape()
+
+
+def test_reads_faces_units_volume(bracket):
+    kinds = list(bracket.surfaces.kind)
+    assert kinds.count("plane") == 14 and kinds.count("cylinder") == 3
+    radii = sorted(bracket.surfaces.radius[bracket.surfaces.is_cylinder].round(3))
+    assert radii == [3.3, 3.3, 4.2]
+    assert bracket.units == "mm" and "STEP file in mm" in bracket.notes
+    assert bracket.volume == pytest.approx(23016.95, abs=0.01)
+    # The tessellation is watertight and within its deflection of the exact volume.
+    assert abs(bracket._tm.volume - bracket.volume) < 1e-4 * bracket.volume
+    holes = [r["outward"] for r in bracket.surfaces.records if r["kind"] == "cylinder"]
+    assert holes == [False, False, False]
+
+
+def test_exact_readings_match_open_cascade_intersector(bracket):
+    """Readings of valid candidates at poses in the ball against IntCurvesFace_ShapeIntersector."""
+    from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
+    from OCP.IntCurvesFace import IntCurvesFace_ShapeIntersector
+
+    shape = _shape(DATA / "angle_bracket.step")
+    c = brep_candidates(bracket, 0.5)
+    rng = np.random.default_rng(1)
+    cyl = np.flatnonzero(bracket.surfaces.is_cylinder[c.surface])
+    pl = np.flatnonzero(bracket.surfaces.is_plane[c.surface])
+    pick = np.concatenate([rng.choice(cyl, 12, replace=False), rng.choice(pl, 12, replace=False)])
+    model = BrepReadingModel(bracket, c.starts[pick], c.directions[pick], sigma=0.5)
+    poses = rng.normal(size=(4, 6)) * 0.15
+    poses[:, 3:] /= bracket.radius
+    got = model.readings(poses)
+    inter = IntCurvesFace_ShapeIntersector()
+    inter.Load(shape, 1e-9)
+    Q = rotation_matrices(poses[:, 3:])
+    cen = bracket.centroid
+    for b in range(len(poses)):
+        for j, i in enumerate(pick):
+            # The beam in the part's frame (the part moved by the pose).
+            s = Q[b].T @ (c.starts[i] - cen - poses[b, :3]) + cen
+            d = Q[b].T @ c.directions[i]
+            inter.Perform(gp_Lin(gp_Pnt(*s), gp_Dir(*d)), 0.0, 1e6)
+            ts = [inter.WParameter(k) for k in range(1, inter.NbPnt() + 1)]
+            assert got[b, j] == pytest.approx(min(ts), abs=1e-9)
+
+
+def test_cylinder_drift_bounds_gradient_motion(bracket):
+    """The gradient of every cylinder probe at poses in the ball stays within its drift."""
+    c = brep_candidates(bracket, 0.5)
+    cyl = np.flatnonzero(bracket.surfaces.is_cylinder[c.surface])[::7]
+    comps, total = cylinder_drift(
+        bracket.centroid, bracket.radius, c.contacts[cyl], c.directions[cyl], c.normals[cyl],
+        bracket.surfaces.radius[c.surface[cyl]], 0.5, "2",
+    )  # fmt: skip
+    model = BrepReadingModel(bracket, c.starts[cyl], c.directions[cyl], sigma=0.5)
+    rng = np.random.default_rng(2)
+    w = rng.normal(size=(300, 6))
+    w *= 0.5 / np.linalg.norm(w, axis=1, keepdims=True)  # on the sphere: the worst poses
+    o = w.copy()
+    o[:, 3:] /= bracket.radius
+    G = model.weighted_jacobian(o)
+    dev = np.abs(G - c.gradients[cyl][None])
+    assert np.isfinite(total).all()
+    assert (dev <= comps[None] + 1e-12).all()
+    assert (np.linalg.norm(G - c.gradients[cyl][None], axis=2) <= total[None] + 1e-12).all()
+    # ... and the bound is not vacuous: the gradients do move.
+    assert dev.max() > 0.05 * comps.max()
+
+
+@pytest.mark.slow
+def test_dowel_pin_refused_naming_the_axis(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "probe_cli", "plan", str(DATA / "dowel_pin.step")],
+        capture_output=True, text=True, cwd=ROOT, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert "rotation about the axis (0, 0, 1) through the centroid" in r.stderr
+    assert "--dofs x,y,z,rx,ry" in r.stderr
+
+
+def test_without_open_cascade_one_line_naming_the_extra(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_ocp(name, *a, **k):
+        if name == "OCP" or name.startswith("OCP."):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_ocp)
+    with pytest.raises(PartError, match=r"dowel_pin.step: .*pip install 'probe-testbed\[step\]'"):
+        BrepPart.from_file(DATA / "dowel_pin.step")
+
+
+def test_solid_out_of_range_is_one_line():
+    with pytest.raises(PartError, match="solid 3 is not in the file: it holds 1 solid"):
+        BrepPart.from_file(DATA / "dowel_pin.step", solid=3)
+
+
+@pytest.mark.slow
+def test_bracket_plan_certifies_and_round_trips(bracket, tmp_path):
+    from planner.brep.strategy import BrepStrategy, plan_brep
+    from planner.kinds import load_plan
+
+    s = plan_brep(bracket)
+    assert s.certified and np.isfinite(s.gamma_certified)
+    data = json.loads(s.to_json())
+    part = data["part"]
+    assert len(part["surfaces"]) == 17 and part["volume"] == pytest.approx(23016.95, abs=0.01)
+    assert {"kind", "point", "axis", "radius", "outward"} <= set(
+        next(r for r in part["surfaces"] if r["kind"] == "cylinder")
+    )
+    assert all(isinstance(p["surface"], int) for p in data["probes"])
+    back = load_plan(s.to_json())
+    assert isinstance(back, BrepStrategy) and back.gamma_certified == pytest.approx(
+        s.gamma_certified, rel=1e-9
+    )
+    # A forged contact is refused.
+    data["probes"][0]["contact"][0] += 0.01
+    with pytest.raises(Exception, match="stored contact"):
+        load_plan(json.dumps(data))
+
+
+def _inch_box(path: Path) -> None:
+    """A 2 x 1 x 0.5 inch block with a 0.25 inch hole, written by Open CASCADE in inches."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+    from OCP.Interface import Interface_Static
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+
+    box = BRepPrimAPI_MakeBox(50.8, 25.4, 12.7).Shape()  # Open CASCADE works in mm
+    hole = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(12.7, 12.7, -1), gp_Dir(0, 0, 1)), 3.175, 15)
+    solid = BRepAlgoAPI_Cut(box, hole.Shape()).Shape()
+    Interface_Static.SetCVal_s("write.step.unit", "INCH")
+    w = STEPControl_Writer()
+    w.Transfer(solid, STEPControl_AsIs)
+    w.Write(str(path))
+    Interface_Static.SetCVal_s("write.step.unit", "MM")
+
+
+def test_step_in_inches_keeps_its_unit(tmp_path):
+    f = tmp_path / "block_in.step"
+    _inch_box(f)
+    p = BrepPart.from_file(f)
+    assert p.units == "in" and "STEP file in in" in p.notes
+    assert p.volume == pytest.approx(2 * 1 * 0.5 - np.pi * 0.125**2 * 0.5, rel=1e-9)
+    assert sorted(p.surfaces.radius[p.surfaces.is_cylinder]) == pytest.approx([0.125])
+    mm = BrepPart.from_file(f, units="mm")
+    assert mm.volume == pytest.approx(p.volume * 25.4**3, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_step_in_inches_plans_and_validates(tmp_path):
+    f = tmp_path / "block_in.step"
+    _inch_box(f)
+    plan = tmp_path / "plan.json"
+    run = [sys.executable, "-m", "probe_cli"]
+    cmd = [*run, "plan", str(f), "--sigma", "0.02", "--eps", "0.001", "--json", str(plan)]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(plan.read_text())["part"]["units"] == "in"
+    r = subprocess.run([*run, "validate", "--plan", str(plan), str(f), "--trials", "200"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert " violations  0" in r.stdout
+
+
+@pytest.mark.slow
+def test_pybullet_within_eps_over_20_of_the_exact_model(bracket):
+    from planner.brep.strategy import plan_brep
+    from sim.physics.tessellation_gap import GAP_FRACTION, measured_gap
+
+    s = plan_brep(bracket, method="greedy")
+    assert measured_gap(s, 100) <= GAP_FRACTION * s.eps
