@@ -45,7 +45,7 @@ def test_reads_faces_units_volume(bracket):
     assert kinds.count("plane") == 14 and kinds.count("cylinder") == 3
     radii = sorted(bracket.surfaces.radius[bracket.surfaces.is_cylinder].round(3))
     assert radii == [3.3, 3.3, 4.2]
-    assert bracket.units == "mm" and "STEP file in mm" in bracket.notes
+    assert bracket.units == "mm" and "units from the STEP file: mm" in bracket.notes
     assert bracket.volume == pytest.approx(23016.95, abs=0.01)
     # The tessellation is watertight and within its deflection of the exact volume.
     assert abs(bracket._tm.volume - bracket.volume) < 1e-4 * bracket.volume
@@ -171,8 +171,8 @@ def _inch_box(path: Path) -> None:
     box = BRepPrimAPI_MakeBox(50.8, 25.4, 12.7).Shape()  # Open CASCADE works in mm
     hole = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(12.7, 12.7, -1), gp_Dir(0, 0, 1)), 3.175, 15)
     solid = BRepAlgoAPI_Cut(box, hole.Shape()).Shape()
+    w = STEPControl_Writer()  # it resets the unit: set it after
     Interface_Static.SetCVal_s("write.step.unit", "INCH")
-    w = STEPControl_Writer()
     w.Transfer(solid, STEPControl_AsIs)
     w.Write(str(path))
     Interface_Static.SetCVal_s("write.step.unit", "MM")
@@ -182,7 +182,7 @@ def test_step_in_inches_keeps_its_unit(tmp_path):
     f = tmp_path / "block_in.step"
     _inch_box(f)
     p = BrepPart.from_file(f)
-    assert p.units == "in" and "STEP file in in" in p.notes
+    assert p.units == "in" and "units from the STEP file: in" in p.notes
     assert p.volume == pytest.approx(2 * 1 * 0.5 - np.pi * 0.125**2 * 0.5, rel=1e-9)
     assert sorted(p.surfaces.radius[p.surfaces.is_cylinder]) == pytest.approx([0.125])
     mm = BrepPart.from_file(f, units="mm")

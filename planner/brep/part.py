@@ -24,6 +24,7 @@ import numpy as np
 
 from planner.brep.surfaces import Surfaces, checked_record
 from planner.errors import PartError, PlanError
+from planner.io import registry
 from planner.spatial.mesh import Mesh
 
 __all__ = ["BrepPart"]
@@ -118,8 +119,6 @@ class BrepPart(Mesh):
             One line naming the file: no Open CASCADE (naming the extra to install), an
             unreadable file, no solid, an unknown unit.
         """
-        from planner.io import registry
-
         path = Path(path)
         data = registry.read(path, "mesh", units=units, solid=solid, deflection=deflection)
         out = cls(

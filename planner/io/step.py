@@ -27,6 +27,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from planner.core.units import canonical_unit, mm_per_unit
 from planner.errors import PartError
@@ -187,8 +190,8 @@ def read_step(
     scale = 1.0 / mm_per_unit(out_units)  # millimetres -> the part's units
     c = props.CentreOfMass()
     centroid = np.array([c.X(), c.Y(), c.Z()]) * scale
-    notes.append(f"STEP file in {file_units}" + (f", converted to {out_units}" if
-                 out_units != file_units else ""))  # fmt: skip
+    converted = f", converted to {out_units}" if out_units != file_units else ""
+    notes.append(f"units from the STEP file: {file_units}{converted}")
     verts, tris, tri_face, surfaces, defl_mm = _tessellate(body, deflection, scale)
     others = sorted({s["kind"] for s in surfaces} - {"plane", "cylinder"})
     if others:
@@ -264,10 +267,6 @@ def _tessellate(body, deflection: float | None, scale: float):
 
 def _merge(v: np.ndarray, f: np.ndarray, tol: float):
     """Merge the copies of each node that adjacent faces share (within ``tol``)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
     pairs = cKDTree(v).query_pairs(tol, output_type="ndarray")
     n = len(v)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
