@@ -82,27 +82,42 @@ def test_exact_readings_match_open_cascade_intersector(bracket):
             assert got[b, j] == pytest.approx(min(ts), abs=1e-9)
 
 
-def test_cylinder_drift_bounds_gradient_motion(bracket):
+@pytest.mark.parametrize(
+    "name, norm",
+    [
+        ("angle_bracket", "2"),
+        pytest.param("flanged_bushing", "2", marks=pytest.mark.slow),
+        pytest.param("flanged_bushing", "inf", marks=pytest.mark.slow),
+    ],
+)
+def test_cylinder_drift_bounds_gradient_motion(name, norm):
     """The gradient of every cylinder probe at poses in the ball stays within its drift."""
-    c = brep_candidates(bracket, 0.5)
-    cyl = np.flatnonzero(bracket.surfaces.is_cylinder[c.surface])[::7]
+    part = BrepPart.from_file(DATA / f"{name}.step")
+    sigma = 0.5 if norm == "2" else 0.25
+    c = brep_candidates(part, sigma, norm)
+    S = part.surfaces
+    cyl = np.flatnonzero(S.is_cylinder[c.surface])[::5]
+    k = c.surface[cyl]
     comps, total = cylinder_drift(
-        bracket.centroid, bracket.radius, c.contacts[cyl], c.directions[cyl], c.normals[cyl],
-        bracket.surfaces.radius[c.surface[cyl]], 0.5, "2",
+        part.centroid, part.radius, c.contacts[cyl], c.directions[cyl], c.normals[cyl],
+        S.radius[k], sigma, norm, axes=S.vector[k], origins=S.point[k],
     )  # fmt: skip
-    model = BrepReadingModel(bracket, c.starts[cyl], c.directions[cyl], sigma=0.5)
+    model = BrepReadingModel(part, c.starts[cyl], c.directions[cyl], sigma=sigma, norm=norm)
     rng = np.random.default_rng(2)
-    w = rng.normal(size=(300, 6))
-    w *= 0.5 / np.linalg.norm(w, axis=1, keepdims=True)  # on the sphere: the worst poses
+    if norm == "2":
+        w = rng.normal(size=(400, 6))
+        w *= sigma / np.linalg.norm(w, axis=1, keepdims=True)  # on the sphere: the worst poses
+    else:
+        w = rng.choice([-sigma, sigma], size=(400, 6))  # the cube's corners
     o = w.copy()
-    o[:, 3:] /= bracket.radius
+    o[:, 3:] /= part.radius
     G = model.weighted_jacobian(o)
     dev = np.abs(G - c.gradients[cyl][None])
     assert np.isfinite(total).all()
     assert (dev <= comps[None] + 1e-12).all()
     assert (np.linalg.norm(G - c.gradients[cyl][None], axis=2) <= total[None] + 1e-12).all()
-    # ... and the bound is not vacuous: the gradients do move.
-    assert dev.max() > 0.05 * comps.max()
+    # ... and the bound is not vacuous: the gradients do move, by a good part of it.
+    assert (dev.max(axis=0) > 0.2 * comps).any()
 
 
 @pytest.mark.slow

@@ -40,7 +40,28 @@ __all__ = ["cylinder_drift"]
 _WIDEN = 1.0 + 1e-9
 
 
-def cylinder_drift(centroid, R, contacts, directions, normals, radii, sigma, norm, extra=0.0):
+def point_motion(sigma: float, R: float, rho, norm: str) -> np.ndarray:
+    """Largest motion of a point at distance rho from the centroid over the sigma-ball:
+    ``max |t| + rho |r|`` over ``||(t, R r)||_m <= sigma``.
+
+    Examples
+    --------
+    >>> point_motion(1.0, 2.0, np.array([0.0, 2.0]), "2").round(6).tolist()  # 1 and sqrt(2)
+    [1.0, 1.414214]
+    """
+    k = np.asarray(rho, float) / float(R)
+    if norm == "1":
+        f = np.maximum(1.0, k)
+    elif norm == "2":
+        f = np.sqrt(1.0 + k * k)
+    else:
+        f = math.sqrt(3.0) * (1.0 + k)
+    return f * float(sigma)
+
+
+def cylinder_drift(
+    centroid, R, contacts, directions, normals, radii, sigma, norm, axes=None, origins=None
+):
     """Drift rows (components (k, 6), total (k,)) of radial cylinder probes.
 
     Parameters
@@ -51,16 +72,22 @@ def cylinder_drift(centroid, R, contacts, directions, normals, radii, sigma, nor
     radii : array_like, shape (k,)
     sigma : float
     norm : {"1", "2", "inf"}
-    extra : float
-        Added to the motion bound h (the tessellation's deflection, for validity margins).
+    axes, origins : array_like, shape (k, 3), optional
+        The cylinders' axes and axis points: with them, radial probes get the tighter
+        per-component bound of :func:`_radial_rows` (the smaller of the two is kept).
     """
     norm = parse_norm(norm)
     theta = max_rotation(sigma, R, norm)
-    h = spatial_motion_bound(sigma, norm) + float(extra)
     ell = np.asarray(directions, float).reshape(-1, 3)
     n = np.asarray(normals, float).reshape(-1, 3)
     p = np.asarray(contacts, float).reshape(-1, 3) - np.asarray(centroid, float)
     rho = np.asarray(radii, float).reshape(-1)
+    # Every point near the contact moves by at most h (its own distance from the
+    # centroid, plus the reach of the hit, at most R + the margin below).
+    h = np.minimum(
+        spatial_motion_bound(sigma, norm),
+        point_motion(sigma, R, np.minimum(np.linalg.norm(p, axis=1), R), norm),
+    )
     c = np.abs(np.einsum("ij,ij->i", n, ell))
     d = math.sin(theta) + h / rho
     ok = d < 1.0
@@ -78,8 +105,61 @@ def cylinder_drift(centroid, R, contacts, directions, normals, radii, sigma, nor
     trans = (A / d_min)[:, None] + np.abs(n) * (A / (d_min * c))[:, None]
     trans_norm = A / d_min + A / (d_min * c)
     rot = (beta * (m0 + E) + E + m0 * A / c) / (R * d_min)
-    comps = np.hstack([trans, np.repeat(rot[:, None], 3, axis=1)]) * _WIDEN
-    total = np.sqrt(trans_norm**2 + rot**2) * _WIDEN
+    comps = np.hstack([trans, np.repeat(rot[:, None], 3, axis=1)])
+    total = np.sqrt(trans_norm**2 + rot**2)
+    if axes is not None:
+        rc, rt = _radial_rows(p, n, ell, rho, np.asarray(axes, float).reshape(-1, 3),
+                              np.asarray(origins, float).reshape(-1, 3) - centroid, h, theta,
+                              psi, alpha, beta, R)  # fmt: skip
+        comps = np.minimum(comps, rc)
+        total = np.minimum(total, rt)
+    comps = comps * _WIDEN
+    total = total * _WIDEN
+    comps[~ok] = np.inf
+    total[~ok] = np.inf
+    return comps, total
+
+
+def _radial_rows(p, n, ell, rho, a, P, h, theta, psi, alpha, beta, R):
+    """The per-component bound of radial probes (``l = -n_0``): docs in the module.
+
+    In the frame e1 = u_0 (the contact's radial direction), e2 = a x e1, a hit at angle
+    phi (|phi| <= psi) and axial offset z (|z - z_0| <= Z) has ``n_b = s u(phi)``,
+    ``m = s [P x u + z a x u]`` (P the axis point from the centroid), so each component
+    of ``n_b - n_0`` and ``m - m_0`` is a sum of ``(cos phi - 1)``, ``sin phi`` and
+    ``z - z_0`` terms, bounded one by one; ``n_b . l = -cos phi``.
+    """
+    k = len(p)
+    inf = np.full((k, 6), np.inf), np.full(k, np.inf)
+    radial = np.abs(np.abs(np.einsum("ij,ij->i", n, ell)) - 1.0) < 1e-9
+    if not radial.any():
+        return inf
+    s = np.sign(np.einsum("ij,ij->i", n, (p - P) - np.einsum("ij,ij->i", p - P, a)[:, None] * a))
+    e1 = n * s[:, None]
+    e2 = np.cross(a, e1)
+    z0 = np.einsum("ij,ij->i", p - P, a)
+    sin_t, cos_t = math.sin(theta), math.cos(theta)
+    Z = h + sin_t * (rho * psi + h) / cos_t
+    one_c, sin_p = 1.0 - np.cos(psi), np.sin(np.minimum(psi, np.pi / 2))
+    # D = Q n_b . l: |D - D_0| <= alpha + 1 - cos psi, |D| >= D_min.
+    a_d = alpha + one_c
+    d_min = np.maximum(np.cos(psi) - alpha, np.cos(np.minimum(theta + psi, np.pi / 2)))
+    ok = radial & (d_min > 0)
+    d_min = np.where(ok, d_min, 1.0)
+    N = np.abs(e1) * one_c[:, None] + np.abs(e2) * sin_p[:, None]  # |n_b - n_0| per component
+    trans = (alpha + N) / d_min[:, None] + np.abs(n) * (a_d / d_min)[:, None]
+    Pe1, Pe2 = np.cross(P, e1), np.cross(P, e2)
+    M = (
+        np.abs(Pe1 + z0[:, None] * e2) * one_c[:, None]
+        + (np.abs(Pe2 - z0[:, None] * e1) + Z[:, None] * np.abs(e1)) * sin_p[:, None]
+        + Z[:, None] * np.abs(e2)
+    )
+    m0 = np.cross(p, n)
+    m_norm = np.linalg.norm(m0, axis=1) + np.linalg.norm(M, axis=1)
+    rot = (beta * m_norm[:, None] + M + np.abs(m0) * a_d[:, None]) / (R * d_min[:, None])
+    comps = np.hstack([trans, rot])
+    # The 2-norm of the deviation is at most that of its component bounds.
+    total = np.linalg.norm(comps, axis=1)
     comps[~ok] = np.inf
     total[~ok] = np.inf
     return comps, total

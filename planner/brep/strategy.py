@@ -60,8 +60,10 @@ class BrepStrategy(SpatialStrategy):
                               normals[~cyl], sigma, self.norm)  # fmt: skip
             comps[~cyl], total[~cyl] = d.components, d.norm
         if cyl.any():
+            k = surf[cyl]
             c, t = cylinder_drift(self.part.centroid, self.part.radius, contacts[cyl], dirs[cyl],
-                                  normals[cyl], S.radius[surf[cyl]], sigma, self.norm)  # fmt: skip
+                                  normals[cyl], S.radius[k], sigma, self.norm, axes=S.vector[k],
+                                  origins=S.point[k])  # fmt: skip
             comps[cyl], total[cyl] = c, t
         return Drift(comps, total)
 
