@@ -92,6 +92,7 @@ _TABLE_KEYS = (
     "p99_ratio",
     "trials_per_s",
     "ratio_note",
+    "tessellation_note",
 )
 
 

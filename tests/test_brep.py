@@ -221,9 +221,12 @@ def test_step_in_inches_plans_and_validates(tmp_path):
 
 
 @pytest.mark.slow
-def test_pybullet_within_eps_over_20_of_the_exact_model(bracket):
-    from planner.brep.strategy import plan_brep
-    from sim.physics.tessellation_gap import GAP_FRACTION, measured_gap
+def test_pybullet_within_eps_over_20_of_the_exact_model(bracket, tmp_path):
+    """The campaign measures the tessellation's readings against the exact model."""
+    from planner.brep.strategy import TESSELLATION_GAP, plan_brep
+    from sim.campaigns.campaign import run_campaign
 
     s = plan_brep(bracket, method="greedy")
-    assert measured_gap(s, 100) <= GAP_FRACTION * s.eps
+    summary = run_campaign(s, 60, tmp_path, seed=0, progress=False)
+    assert 0 < summary["tessellation_gap"] <= TESSELLATION_GAP * s.eps
+    assert summary["violations"] == 0 and "within" in summary["tessellation_note"]

@@ -36,7 +36,10 @@ from planner.spatial.dofs import parse_spatial_dofs
 from planner.spatial.probes import spatial_gradients
 from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_spatial
 
-__all__ = ["BrepStrategy", "plan_brep", "spin_notes"]
+__all__ = ["BrepStrategy", "plan_brep", "spin_notes", "TESSELLATION_GAP"]
+
+#: The simulation's tessellation must read within this fraction of eps of the exact model.
+TESSELLATION_GAP = 1.0 / 20.0
 
 
 @dataclass
@@ -66,6 +69,22 @@ class BrepStrategy(SpatialStrategy):
                                   origins=S.point[k])  # fmt: skip
             comps[cyl], total[cyl] = c, t
         return Drift(comps, total)
+
+    def summary_extras(self, acc, noise) -> dict:
+        """A validation's keys for a STEP solid: how far the simulation's tessellation read
+        from the exact model (measured over the trials) against eps / 20."""
+        gap = acc.stats()["max_model_gap"]
+        limit = self.eps * TESSELLATION_GAP
+        if gap is None:
+            note = "no reading to compare with the exact model"
+        else:
+            within = "within" if gap <= limit else "NOT within"
+            note = (
+                f"pybullet's tessellation ({self.part.n_faces} triangles) read {within} "
+                f"{gap:.3g} {self.part.units} of the exact model (eps/20 = {limit:.3g})"
+            )
+        return {"tessellation_gap": gap, "tessellation_gap_limit": limit,
+                "tessellation_note": note}  # fmt: skip
 
     def exact_model(self) -> BrepReadingModel:
         """The exact readings of the plan's probes (ray-plane, ray-cylinder)."""
