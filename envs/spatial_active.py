@@ -11,6 +11,8 @@ from envs.episode import DEFAULT_ENV_SIGMA, Episode
 from envs.errors import EnvArgumentError
 from envs.rendering import render_spatial_frame
 from envs.spatial_episode import SPATIAL, certified_gamma_of, sample_spatial_ball
+from planner.brep.part import BrepPart
+from planner.brep.reading_model import BrepReadingModel
 from planner.defaults import DEFAULT_EPS
 from planner.spatial.reading_model import MeshReadingModel
 from sim.defaults import beam_travel
@@ -123,7 +125,9 @@ class SpatialActiveProbingEnv(ActiveProbingEnv):
 
     def _reading_model(self, ep: Episode) -> MeshReadingModel:
         c, idx = ep.cands, ep.index
-        return MeshReadingModel(ep.part, c.starts[idx], c.directions[idx], sigma=self.sigma)
+        # A STEP solid reads its planes and cylinders exactly (planner.brep).
+        model = BrepReadingModel if isinstance(ep.part, BrepPart) else MeshReadingModel
+        return model(ep.part, c.starts[idx], c.directions[idx], sigma=self.sigma)
 
     def _hide_pose(self, ep: Episode) -> np.ndarray:
         pose = sample_spatial_ball(self.np_random, 1, self.sigma, ep.part.radius)[0]

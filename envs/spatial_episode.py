@@ -24,12 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from envs.episode import EpisodeKind
+from planner.brep.part import BrepPart
 from planner.certificate.bound import certified_gamma
 from planner.certificate.spatial import spatial_drift
 from planner.core.pose import SPATIAL_POSE
 from planner.errors import PartError
+from planner.io.step import STEP_SUFFIXES
+from planner.kinds import SPATIAL as SPATIAL_KIND
 from planner.spatial.mesh import MESH_SUFFIXES, Mesh
-from planner.spatial.probes import SpatialCandidates, spatial_candidates
+from planner.spatial.probes import SpatialCandidates
 from planner.spatial.shapes import names
 
 __all__ = [
@@ -79,9 +82,11 @@ def resolve_mesh(spec) -> Mesh:
         return Mesh.builtin(name)
     if Path(text).suffix.lower() in MESH_SUFFIXES:
         return Mesh.from_file(text, slivers="keep")
+    if Path(text).suffix.lower() in STEP_SUFFIXES:
+        return BrepPart.from_file(text)  # its exact faces: planner.brep
     raise PartError(
         f"{text!r} is not a mesh: give a built-in ({', '.join(names())}), mesh:NAME or a "
-        f"mesh file ({', '.join(MESH_SUFFIXES)})"
+        f"mesh file ({', '.join(MESH_SUFFIXES + STEP_SUFFIXES)})"
     )
 
 
@@ -160,6 +165,7 @@ SPATIAL = EpisodeKind(
     default_parts=DEFAULT_SPATIAL_PARTS,
     resolve_spec=resolve_mesh,
     draw_part=_draw,
-    candidates=spatial_candidates,
+    # A STEP solid's candidates are on its exact faces (planner.kinds dispatches).
+    candidates=SPATIAL_KIND.candidates,
     geometry=_geometry,
 )
