@@ -230,3 +230,40 @@ def test_pybullet_within_eps_over_20_of_the_exact_model(bracket, tmp_path):
     summary = run_campaign(s, 60, tmp_path, seed=0, progress=False)
     assert 0 < summary["tessellation_gap"] <= TESSELLATION_GAP * s.eps
     assert summary["violations"] == 0 and "within" in summary["tessellation_note"]
+
+
+def _two_solids(path: Path) -> None:
+    """A 40 x 20 x 10 mm block and a separate 5 mm cube, in one STEP file (an assembly)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox
+    from OCP.gp import gp_Pnt
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+    from OCP.TopoDS import TopoDS_Compound
+
+    small = BRepPrimAPI_MakeBox(gp_Pnt(100, 0, 0), 5, 5, 5).Shape()
+    big = BRepPrimAPI_MakeBox(40, 20, 10).Shape()
+    comp = TopoDS_Compound()
+    b = BRep_Builder()
+    b.MakeCompound(comp)
+    b.Add(comp, small)  # the small one first: the default must still be the big one
+    b.Add(comp, big)
+    w = STEPControl_Writer()
+    w.Transfer(comp, STEPControl_AsIs)
+    w.Write(str(path))
+
+
+def test_assembly_takes_the_largest_solid_and_solid_picks_another(tmp_path):
+    import argparse
+
+    from probe_cli.spatial import load_mesh
+
+    f = tmp_path / "two.step"
+    _two_solids(f)
+    big = BrepPart.from_file(f)
+    assert big.volume == pytest.approx(8000.0, rel=1e-9)
+    assert any("holds 2 solids: planned solid 1, the largest by volume" in n for n in big.notes)
+    small = load_mesh(argparse.Namespace(part=str(f), units=None, solid=0))
+    assert small.volume == pytest.approx(125.0, rel=1e-9)
+    assert small.centroid == pytest.approx([102.5, 2.5, 2.5])
+    with pytest.raises(PartError, match="solid 2 is not in the file: it holds 2 solids"):
+        BrepPart.from_file(f, solid=2)
