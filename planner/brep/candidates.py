@@ -49,7 +49,15 @@ AXIAL = 5
 
 @dataclass(frozen=True, eq=False)
 class BrepProbe(SpatialProbe):
-    """A spatial probe that names the B-rep face it reads (``surface``)."""
+    """A spatial probe that names the B-rep face it reads (``surface``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> z = np.zeros(3)
+    >>> BrepProbe(z, z, 0, 0, z, z, np.zeros(6), surface=4).to_dict()["surface"]
+    4
+    """
 
     surface: int = -1
 
@@ -61,7 +69,13 @@ class BrepProbe(SpatialProbe):
 
 @dataclass(frozen=True, eq=False, init=False)
 class BrepCandidates(SpatialCandidates):
-    """Spatial candidates with the face each reads (``surface``, shape (k,))."""
+    """Spatial candidates with the face each reads (``surface``, shape (k,)).
+
+    Examples
+    --------
+    >>> [f.name for f in BrepCandidates.__dataclass_fields__.values()][-1]
+    'surface'
+    """
 
     surface: np.ndarray = None
 
@@ -82,6 +96,17 @@ def brep_candidates(part, sigma: float, norm: str = "2", directions=None) -> Bre
     directions : optional
         As for meshes; cylinders are probed along their normals only, so other
         directions leave them unprobed.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from planner.brep.part import BrepPart
+    >>> from planner.brep.samples import write_sample
+    >>> p = BrepPart.from_file(write_sample(pathlib.Path(tempfile.mkdtemp()) / "b.step"))
+    >>> c = brep_candidates(p, 0.5)
+    >>> hole = c.surface == 6
+    >>> int(hole.sum()), len(c) > 100, float(np.abs(c.normals[hole][:, 2]).max())  # radial
+    (120, True, 0.0)
     """
     S = part.surfaces
     delta = part.deflection

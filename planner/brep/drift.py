@@ -75,6 +75,16 @@ def cylinder_drift(
     axes, origins : array_like, shape (k, 3), optional
         The cylinders' axes and axis points: with them, radial probes get the tighter
         per-component bound of :func:`_radial_rows` (the smaller of the two is kept).
+
+    Examples
+    --------
+    A radial probe onto a boss of radius 10 (axis z through the centroid), R = 20:
+
+    >>> c, t = cylinder_drift(np.zeros(3), 20.0, [[10.0, 0, 0]], [[-1.0, 0, 0]],
+    ...                       [[1.0, 0, 0]], [10.0], 0.5, "2", axes=[[0, 0, 1.0]],
+    ...                       origins=[[0, 0, 0.0]])
+    >>> c.round(3).tolist()
+    [[0.062, 0.132, 0.025, 0.004, 0.031, 0.001]]
     """
     norm = parse_norm(norm)
     theta = max_rotation(sigma, R, norm)

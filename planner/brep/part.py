@@ -49,6 +49,16 @@ class BrepPart(Mesh):
     name, units, source : str
     file_units : str, optional
         The unit of the file it was read from.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from planner.brep.samples import write_sample
+    >>> p = BrepPart.from_file(write_sample(pathlib.Path(tempfile.mkdtemp()) / "b.step"))
+    >>> p.kinds_summary(), round(p.volume, 3), p.centroid.round(4).tolist(), p.notes
+    ('6 planes, 1 cylinder', 7717.257, [20.2931, 10.0, 5.0], ['units from the STEP file: mm'])
+    >>> p.surfaces.records[6]["radius"], p.surfaces.records[6]["outward"]
+    (3.0, False)
     """
 
     def __init__(

@@ -9,9 +9,6 @@ from the exact normal at the exact hit.
 
 Examples
 --------
->>> import numpy as np
->>> from planner.brep.part import BrepPart
->>> from planner.brep.surfaces import Surfaces
 >>> BrepReadingModel.__mro__[1].__name__
 'MeshReadingModel'
 """
@@ -28,7 +25,23 @@ __all__ = ["BrepReadingModel"]
 
 class BrepReadingModel(MeshReadingModel):
     """Readings of spatial probes on a :class:`~planner.brep.part.BrepPart`, exact on its
-    planes and cylinders (parameters as :class:`MeshReadingModel`)."""
+    planes and cylinders (parameters as :class:`MeshReadingModel`).
+
+    Examples
+    --------
+    A beam along x at the pin (radius 4, axis z): it reads 6 where the tessellation's
+    chord would read a little more; moving the pin by 0.1 along y bends the reading
+    by ``4 - sqrt(16 - 0.01)``:
+
+    >>> import tempfile, pathlib
+    >>> from planner.brep.part import BrepPart
+    >>> from planner.brep.samples import write_sample
+    >>> pin = BrepPart.from_file(write_sample(pathlib.Path(tempfile.mkdtemp()) / "p.step", "pin"))
+    >>> m = BrepReadingModel(pin, [[-10.0, 0.0, 15.0]], [[1.0, 0, 0]])
+    >>> h = m.readings(np.array([[0, 0, 0, 0, 0, 0], [0, 0.1, 0, 0, 0, 0.0]]))[:, 0]
+    >>> round(float(h[0]), 12), round(float(h[1] - h[0]), 12), round(4 - (16 - 0.01) ** 0.5, 12)
+    (6.0, 0.00125, 0.00125)
+    """
 
     def _first_hits(self, o: np.ndarray):
         h, face, Q = super()._first_hits(o)

@@ -36,7 +36,7 @@ from planner.spatial.dofs import parse_spatial_dofs
 from planner.spatial.probes import spatial_gradients
 from planner.spatial.strategy import SCHEMA_V2, SpatialStrategy, plan_spatial
 
-__all__ = ["BrepStrategy", "plan_brep", "spin_notes", "TESSELLATION_GAP"]
+__all__ = ["BrepStrategy", "plan_brep", "spin_notes", "TESSELLATION_GAP", "FEW_FACES"]
 
 #: The simulation's tessellation must read within this fraction of eps of the exact model.
 TESSELLATION_GAP = 1.0 / 20.0
@@ -44,7 +44,13 @@ TESSELLATION_GAP = 1.0 / 20.0
 
 @dataclass
 class BrepStrategy(SpatialStrategy):
-    """A spatial plan on a STEP solid's exact faces (fields as :class:`SpatialStrategy`)."""
+    """A spatial plan on a STEP solid's exact faces (fields as :class:`SpatialStrategy`).
+
+    Examples
+    --------
+    >>> BrepStrategy.__mro__[1].__name__, BrepStrategy.dim
+    ('SpatialStrategy', 3)
+    """
 
     def probe_drift(self, sigma: float) -> Drift:
         """The certificate's drift rows: the facet bound on planes, the cylinder bound
@@ -150,17 +156,36 @@ def _checked_probe(part: BrepPart, i: int, data: dict) -> BrepProbe:
                      surface=int(k))  # fmt: skip
 
 
-def spin_notes(s: BrepStrategy) -> list[str]:
-    """What observes the spin about each cylinder axis, when only some faces do.
+#: A spin seen by at most this many faces of all the candidates is said to be seen only
+#: through them (a shaft's flat); more faces observe it as any prismatic part's do.
+FEW_FACES = 2
 
-    For each distinct cylinder axis, the twist about it (a rotation about the axis
-    line, in weighted pose coordinates) is read by the probes whose gradient has a
-    component along it; when no cylinder probe and only some plane faces see it, the
-    note names them.
+
+def spin_notes(s: BrepStrategy, candidates=None) -> list[str]:
+    """What observes the spin about each cylinder axis, when only a few faces do.
+
+    For each distinct cylinder axis, the twist about it (a rotation about the axis line,
+    in weighted pose coordinates) is read by the probes whose gradient has a component
+    along it. When no cylinder and at most :data:`FEW_FACES` faces among ``candidates``
+    (default the plan's probes) see it, the note names them and the plan's probes that
+    read it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from planner.brep.samples import write_sample
+    >>> part = BrepPart.from_file(write_sample(pathlib.Path(tempfile.mkdtemp()) / "b.step"))
+    >>> s = plan_brep(part, method="greedy")
+    >>> spin_notes(s, s.candidates)  # the four sides see the spin about the hole's axis
+    []
     """
     part, S = s.part, s.part.surfaces
     G = np.array([p.gradient for p in s.probes])
     surf = np.array([p.surface for p in s.probes])
+    if candidates is None:
+        Gc, surf_c = G, surf
+    else:
+        Gc, surf_c = candidates.gradients, candidates.surface
     out, seen = [], []
     for k in np.flatnonzero(S.is_cylinder):
         a, o = S.vector[k], S.point[k]
@@ -170,13 +195,14 @@ def spin_notes(s: BrepStrategy) -> list[str]:
             continue
         seen.append((a, o))
         c = part.centroid
-        # A turn about the axis line through O: translation a x (c - O), rotation a.
+        # A turn about the axis line through o: translation a x (c - o), rotation a.
         w = np.concatenate([np.cross(a, c - o), part.radius * a])
         w /= np.linalg.norm(w)
-        read = np.abs(G @ w) > 1e-9 * np.abs(G).max()
-        faces = sorted({int(f) for f in surf[read]})
-        if not faces or any(S.is_cylinder[f] for f in faces):
+        seen_by = np.abs(Gc @ w) > 1e-9 * np.abs(Gc).max()
+        faces = sorted({int(f) for f in surf_c[seen_by]})
+        if not faces or len(faces) > FEW_FACES or any(S.is_cylinder[f] for f in faces):
             continue
+        read = np.abs(G @ w) > 1e-9 * np.abs(G).max()
         axis = ", ".join(f"{x:.4g}" for x in (a + 0.0))
         point = ", ".join(f"{x:.4g}" for x in (o + ((c - o) @ a) * a + 0.0))
         flats = [f for f in faces if abs(S.vector[f] @ a) < 1e-9]
@@ -212,6 +238,20 @@ def plan_brep(
     PlanError
         As :func:`plan_mesh`; an axisymmetric solid names the axis of the spin no probe
         observes and the ``--dofs`` to plan instead.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from planner.brep.samples import write_sample
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> s = plan_brep(BrepPart.from_file(write_sample(d / "b.step")), method="greedy")
+    >>> s.certified, s.count >= 6, sorted(s.to_dict()["part"])[-4:]
+    (True, True, ['triangle_surface', 'units', 'vertices', 'volume'])
+    >>> plan_brep(BrepPart.from_file(write_sample(d / "p.step", "pin")))
+    Traceback (most recent call last):
+    ...
+    planner.errors.UnobservableError: rotation about the axis (0, 0, 1) through the centroid \
+is not observable by any probe; plan the other coordinates with dofs='x,y,z,rx,ry'
     """
     out = plan_spatial(
         part, sigma, eps, norm, tolerance, target_gamma, max_probes, method, directions,
@@ -225,5 +265,5 @@ def plan_brep(
         f"cylinders, read exactly (tessellated within {part.deflection:.2g} {part.units} "
         "for validity and the simulation)",
     )
-    out.notes.extend(spin_notes(out))
+    out.notes.extend(spin_notes(out, out.candidates))
     return out

@@ -61,20 +61,24 @@ def checked_record(i: int, rec) -> dict:
             return {"kind": kind, "point": point.tolist(),
                     "normal": _unit(rec["normal"], f"surface {i}'s normal").tolist()}  # fmt: skip
         if kind == "cylinder":
-            r = rec["radius"]
-            if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r < np.inf:
-                raise PlanError(f"surface {i}: a cylinder's radius must be a positive number")
-            if not isinstance(rec["outward"], bool):
-                raise PlanError(f"surface {i}: a cylinder's outward must be true or false")
+            r, outward = rec["radius"], rec["outward"]
+    except (KeyError, TypeError, ValueError):
+        raise PlanError(f"surface {i}: a {kind} needs its point and direction fields") from None
+    if kind == "cylinder":
+        if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r < np.inf:
+            raise PlanError(f"surface {i}: a cylinder's radius must be a positive number")
+        if not isinstance(outward, bool):
+            raise PlanError(f"surface {i}: a cylinder's outward must be true or false")
+        try:
             return {
                 "kind": kind,
                 "point": np.asarray(rec["point"], float).reshape(3).tolist(),
                 "axis": _unit(rec["axis"], f"surface {i}'s axis").tolist(),
                 "radius": float(r),
-                "outward": rec["outward"],
+                "outward": outward,
             }
-    except (KeyError, TypeError, ValueError):
-        raise PlanError(f"surface {i}: a {kind} needs its point and direction fields") from None
+        except (KeyError, TypeError, ValueError):
+            raise PlanError(f"surface {i}: a cylinder needs its point and axis") from None
     return {"kind": kind}
 
 
@@ -85,6 +89,15 @@ class Surfaces:
     ----------
     records : list of dict
         One per face (module docstring).
+
+    Examples
+    --------
+    >>> s = Surfaces([{"kind": "cylinder", "point": [0, 0, 0], "axis": [0, 0, 1.0],
+    ...                "radius": 3.0, "outward": False}, {"kind": "bspline"}])
+    >>> len(s), s.is_cylinder.tolist(), s.sign.tolist()   # a hole: material outside
+    (2, [True, False], [-1.0, 1.0])
+    >>> s.ray_parameters([[0, 0, 1.0]], [[1.0, 0, 0]], [0], [3.0]).tolist()  # from the axis
+    [3.0]
     """
 
     def __init__(self, records) -> None:

@@ -82,6 +82,11 @@ class StepData:
     file_units : str
         The file's own length unit.
     notes : tuple of str
+
+    Examples
+    --------
+    >>> [f for f in StepData.__dataclass_fields__][:4]
+    ['vertices', 'faces', 'triangle_surface', 'surfaces']
     """
 
     vertices: np.ndarray
@@ -128,6 +133,14 @@ def read_step(
     ------
     PartError
         No Open CASCADE, an unreadable file, no solid in it, or ``solid`` out of range.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from planner.brep.samples import write_sample
+    >>> d = read_step(write_sample(pathlib.Path(tempfile.mkdtemp()) / "pin.step", "pin"))
+    >>> [s["kind"] for s in d.surfaces], d.units, round(d.volume, 2), d.centroid.round(6).tolist()
+    (['cylinder', 'plane', 'plane'], 'mm', 1507.96, [0.0, 0.0, 15.0])
     """
     _ocp()
     from OCP.BRepGProp import BRepGProp
