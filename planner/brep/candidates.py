@@ -15,6 +15,8 @@ corridor from the start to ``reach`` beyond the contact: then the beam meets onl
 face, inside its trimmed boundary and clear of its edges, and it does meet it when
 ``sin(theta) + h / rho < 1`` (:mod:`planner.brep.drift`).
 
+Validity: docs/theory/brep.md#theory-brep-validity
+
 Examples
 --------
 >>> BrepProbe.__dataclass_fields__["surface"].default

@@ -1,21 +1,11 @@
 """The drift bound of a cylinder probe: how far its gradient moves over the sigma-ball.
 
 The facet drift of :mod:`planner.certificate.spatial` with the normal allowed to turn
-along the cylinder (as an arc's does in 2-D, :mod:`planner.certificate.arc_drift`).
-A radial probe (unit direction l = -n_0 at the contact p, radius rho) of a valid plan
-meets only its own face over the ball. Pulled back into the part's frame the beam passes
-within h of p with a direction within theta of l; in the plane normal to the axis its
-distance from the axis is at most ``d = rho sin(theta) + h`` (< rho: it meets the
-cylinder), so the hit b sits at most ``psi = asin(d / rho) + theta`` around the axis from
-p. Its normal then turns by ``kappa = 2 sin(psi / 2)`` (``|n_b - n_0| <= kappa``), the
-displaced normal ``n' = Q n_b`` by ``A = alpha + kappa``, and ``|b - p| <= e_b =
-h + (rho psi + h) / cos(theta)``. The gradient at b is the tangent plane's (the first
-derivative of a ray-surface distance sees only the tangent plane), so the terms of the
-facet bound hold with alpha -> A in the normal's terms, ``D_min = sin(asin|D_0| - theta -
-psi)`` and ``|m - m_0| <= E = e_b + |p - c| kappa`` for the moment ``m = (b - c) x n_b``:
+along the cylinder (as an arc's does in 2-D, :mod:`planner.certificate.arc_drift`): a
+radial probe's hit stays within an angle psi around the axis and an offset Z along it,
+so each component of the normal's and the moment's change is bounded term by term.
 
-- translation: ``|n'_j / D - n_0j / D_0| <= A / D_min + |n_0j| A / (D_min |D_0|)``;
-- rotation: ``||v - v_0|| <= [beta (|m_0| + E) + E + |m_0| A / |D_0|] / (R D_min)``.
+Derivation: docs/theory/brep.md#theory-cylinder-drift
 
 Examples
 --------

@@ -7,6 +7,8 @@ exact surface (a plane or a cylinder; of a cylinder's two crossings the one near
 tessellation's). A face of another kind keeps the tessellation's reading. Gradients come
 from the exact normal at the exact hit.
 
+Derivation: docs/theory/brep.md#theory-brep-surfaces
+
 Examples
 --------
 >>> BrepReadingModel.__mro__[1].__name__
