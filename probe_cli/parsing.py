@@ -87,7 +87,8 @@ def part_kind(spec: str) -> Kind:
     if spec.startswith(MESH_PREFIX):
         return SPATIAL
     fmt = FORMATS.get(Path(spec).suffix.lower())
-    return SPATIAL if fmt is not None and fmt.kind == "mesh" else PLANAR
+    # A STEP solid is a spatial part too (planner.brep).
+    return SPATIAL if fmt is not None and fmt.kind in ("mesh", "solid") else PLANAR
 
 
 def kind_for(first: argparse.Namespace, kinds: Sequence[Kind | None]):

@@ -367,7 +367,10 @@ def test_the_registry_reads_exactly_the_advertised_suffixes():
     # The CLI's help and Part.resolve use these tuples: each must match what is read.
     assert registry.PART_SUFFIXES == ALL_PART_SUFFIXES
     assert registry.MESH_SUFFIXES == MESH_SUFFIXES
-    assert set(registry.FORMATS) == {*ALL_PART_SUFFIXES, *MESH_SUFFIXES}
+    from planner.io.step import STEP_SUFFIXES
+
+    assert registry.SOLID_SUFFIXES == STEP_SUFFIXES
+    assert set(registry.FORMATS) == {*ALL_PART_SUFFIXES, *MESH_SUFFIXES, *STEP_SUFFIXES}
 
 
 @pytest.mark.parametrize("suffix", [".stl", ".glb"])

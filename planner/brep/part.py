@@ -130,7 +130,7 @@ class BrepPart(Mesh):
             unreadable file, no solid, an unknown unit.
         """
         path = Path(path)
-        data = registry.read(path, "mesh", units=units, solid=solid, deflection=deflection)
+        data = registry.read(path, "solid", units=units, solid=solid, deflection=deflection)
         out = cls(
             data.vertices,
             data.faces,

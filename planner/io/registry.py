@@ -14,7 +14,9 @@ Examples
 >>> PART_SUFFIXES
 ('.json', '.geojson', '.wkt', '.dxf', '.svg')
 >>> MESH_SUFFIXES
-('.stl', '.obj', '.ply', '.off', '.glb', '.step', '.stp')
+('.stl', '.obj', '.ply', '.off', '.glb')
+>>> SOLID_SUFFIXES
+('.step', '.stp')
 >>> FORMATS[".dxf"].kind, FORMATS[".stl"].kind
 ('part', 'mesh')
 """
@@ -36,10 +38,10 @@ from planner.io.svg import SVG_SUFFIX, read_svg
 from planner.io.text import TEXT_SUFFIXES, read_text
 from planner.messages import one_line, show_path
 
-__all__ = ["Format", "FORMATS", "KINDS", "PART_SUFFIXES", "MESH_SUFFIXES", "read"]
+__all__ = ["Format", "FORMATS", "KINDS", "PART_SUFFIXES", "MESH_SUFFIXES", "SOLID_SUFFIXES", "read"]
 
 #: The kinds of part a file can hold, and the noun a message uses for each.
-KINDS = {"part": "part", "mesh": "mesh"}
+KINDS = {"part": "part", "mesh": "mesh", "solid": "STEP solid"}
 
 
 @dataclass(frozen=True)
@@ -50,8 +52,8 @@ class Format:
     ----------
     suffix : str
         Lower case, with the dot.
-    kind : {"part", "mesh"}
-        A planar outline or a triangle mesh.
+    kind : {"part", "mesh", "solid"}
+        A planar outline, a triangle mesh or a STEP solid.
     reader : callable
         ``reader(path, units=None, chord_tolerance=None)`` returning a
         :class:`~planner.io.records.Drawing` or :class:`~planner.io.records.MeshData`,
@@ -77,7 +79,7 @@ FORMATS: dict[str, Format] = {
         Format(SVG_SUFFIX, "part", read_svg),
         *(Format(s, "mesh", read_mesh) for s in _MESH),
         # A STEP solid is a spatial part too: exact faces and their tessellation.
-        *(Format(s, "mesh", read_step) for s in STEP_SUFFIXES),
+        *(Format(s, "solid", read_step) for s in STEP_SUFFIXES),
     )
 }
 
@@ -89,6 +91,8 @@ def _suffixes(kind: str) -> tuple[str, ...]:
 #: The suffixes of planar part files and of mesh files, in the registry's order.
 PART_SUFFIXES = _suffixes("part")
 MESH_SUFFIXES = _suffixes("mesh")
+#: The suffixes of STEP solids (:class:`planner.brep.part.BrepPart`).
+SOLID_SUFFIXES = _suffixes("solid")
 
 
 def read(
@@ -103,7 +107,7 @@ def read(
     Parameters
     ----------
     path : str or Path
-    kind : {"part", "mesh"}
+    kind : {"part", "mesh", "solid"}
         What the caller builds; a suffix of the other kind is refused by name.
     units : str, optional
         Passed to the reader, after checking that it is a known length unit.

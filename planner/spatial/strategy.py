@@ -305,13 +305,15 @@ def plan_spatial(
     seed,
     time_limit: float,
     dofs,
-    candidates=spatial_candidates,
+    candidates=None,
     plan_type=None,
 ):
     """:func:`plan_mesh` with the candidates and the plan class given: the one 6-DOF
     pipeline, for meshes and for the STEP solids of :mod:`planner.brep` (their own
     candidates on exact faces, their own plan class)."""
     plan_type = SpatialStrategy if plan_type is None else plan_type
+    # Looked up when called (not bound as a default), so the mesh's is the module's own.
+    candidates = spatial_candidates if candidates is None else candidates
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
     eps = resolvable_eps(eps, part.radius, part.units)
