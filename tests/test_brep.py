@@ -10,20 +10,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("OCP")
+from planner.brep.candidates import brep_candidates
+from planner.brep.drift import cylinder_drift
+from planner.brep.part import BrepPart
+from planner.brep.reading_model import BrepReadingModel
+from planner.brep.samples import write_sample
+from planner.errors import PartError
+from planner.spatial.so3 import rotation_matrices
 
-from planner.brep.candidates import brep_candidates  # noqa: E402
-from planner.brep.drift import cylinder_drift  # noqa: E402
-from planner.brep.part import BrepPart  # noqa: E402
-from planner.brep.reading_model import BrepReadingModel  # noqa: E402
-from planner.errors import PartError  # noqa: E402
-from planner.spatial.so3 import rotation_matrices  # noqa: E402
-
-DATA = Path("/work/shared/data/step3d")
-if not DATA.exists():
-    DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "step3d"
 ROOT = Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.skipif(not DATA.exists(), reason="step3d data not present")
+# CI lays shared/ beside the clone; a worktree of this machine finds it at /work/shared.
+DATA = ROOT.parent / "shared" / "data" / "step3d"
+if not DATA.is_dir():
+    DATA = Path("/work/shared/data/step3d")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _step_data():
+    # A missing data set fails, as the CAD drawings' do (test_check_plan), never skips.
+    assert DATA.is_dir(), f"the shared STEP parts are missing: expected them in {DATA}"
 
 
 @pytest.fixture(scope="module")
@@ -175,45 +180,27 @@ def test_bracket_plan_certifies_and_round_trips(bracket, tmp_path):
         load_plan(json.dumps(data))
 
 
-def _inch_box(path: Path) -> None:
-    """A 2 x 1 x 0.5 inch block with a 0.25 inch hole, written by Open CASCADE in inches."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
-    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
-    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
-    from OCP.Interface import Interface_Static
-    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
-
-    box = BRepPrimAPI_MakeBox(50.8, 25.4, 12.7).Shape()  # Open CASCADE works in mm
-    hole = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(12.7, 12.7, -1), gp_Dir(0, 0, 1)), 3.175, 15)
-    solid = BRepAlgoAPI_Cut(box, hole.Shape()).Shape()
-    w = STEPControl_Writer()  # it resets the unit: set it after
-    Interface_Static.SetCVal_s("write.step.unit", "INCH")
-    w.Transfer(solid, STEPControl_AsIs)
-    w.Write(str(path))
-    Interface_Static.SetCVal_s("write.step.unit", "MM")
-
-
 def test_step_in_inches_keeps_its_unit(tmp_path):
-    f = tmp_path / "block_in.step"
-    _inch_box(f)
+    f = write_sample(tmp_path / "block_in.step", units="in")
+    assert "INCH" in f.read_text()  # the file itself is in inches
     p = BrepPart.from_file(f)
     assert p.units == "in" and "units from the STEP file: in" in p.notes
-    assert p.volume == pytest.approx(2 * 1 * 0.5 - np.pi * 0.125**2 * 0.5, rel=1e-9)
-    assert sorted(p.surfaces.radius[p.surfaces.is_cylinder]) == pytest.approx([0.125])
+    assert p.volume == pytest.approx((8000 - np.pi * 9 * 10) / 25.4**3, rel=1e-9)
+    assert sorted(p.surfaces.radius[p.surfaces.is_cylinder]) == pytest.approx([3 / 25.4])
     mm = BrepPart.from_file(f, units="mm")
     assert mm.volume == pytest.approx(p.volume * 25.4**3, rel=1e-9)
 
 
 @pytest.mark.slow
 def test_step_in_inches_plans_and_validates(tmp_path):
-    f = tmp_path / "block_in.step"
-    _inch_box(f)
+    f = write_sample(tmp_path / "block_in.step", units="in")
     plan = tmp_path / "plan.json"
     run = [sys.executable, "-m", "probe_cli"]
-    cmd = [*run, "plan", str(f), "--sigma", "0.02", "--eps", "0.001", "--json", str(plan)]
+    cmd = [*run, "plan", str(f), "--json", str(plan)]  # the defaults, converted to inches
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert json.loads(plan.read_text())["part"]["units"] == "in"
+    data = json.loads(plan.read_text())
+    assert data["part"]["units"] == "in" and data["sigma"] == pytest.approx(0.5 / 25.4)
     r = subprocess.run([*run, "validate", "--plan", str(plan), str(f), "--trials", "200"],
                        capture_output=True, text=True, cwd=tmp_path, timeout=600)  # fmt: skip
     assert r.returncode == 0, r.stderr

@@ -23,7 +23,6 @@ from planner.planar.part import Part
 from planner.planar.probes import candidates
 from planner.planar.strategy import parse_dofs
 from planner.spatial.dofs import parse_spatial_dofs
-from planner.spatial.probes import spatial_candidates
 from probe_cli.commands.plan import stored_plan
 from probe_cli.output import note_lines, report_stream, write_text
 from probe_cli.parsing import new_parser
@@ -99,7 +98,7 @@ def _from_plan(args: argparse.Namespace, s) -> tuple[Comparison, list[str]]:
     kind = kind_of(s)
     ks = args.k or sorted({*DEFAULT_KS[kind.name], s.count})
     if kind is SPATIAL:
-        cands = spatial_candidates(s.part, s.sigma, s.norm)
+        cands = SPATIAL.candidates(s.part, s.sigma, s.norm)  # a STEP solid's: exact faces
     else:
         cands = candidates(s.part, s.sigma, s.norm, dofs=s.dofs)
     c = compare(cands, s.eps, ks, s.norm, args.tolerance, args.seed, args.time_limit, dofs=s.dofs)
@@ -114,7 +113,7 @@ def _from_part(args: argparse.Namespace) -> tuple[Comparison, list[str]]:
         mesh = spatial.load_mesh(args)
         options.resolve_lengths(args, mesh.units)
         dofs = parse_spatial_dofs(args.dofs)
-        cands = spatial_candidates(mesh, args.sigma, args.norm, directions=args.directions)
+        cands = SPATIAL.candidates(mesh, args.sigma, args.norm, directions=args.directions)
         ks = args.k or DEFAULT_KS[SPATIAL.name]
         notes = list(mesh.notes)
     else:
