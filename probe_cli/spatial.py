@@ -230,9 +230,14 @@ def table(s: SpatialStrategy) -> str:
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
-    lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
+    # A STEP solid's probes name its B-rep face (and its kind); a mesh's, its facet.
+    brep = isinstance(s.part, BrepPart)
+    lines += ["", f"{'#':>3} {'face' if brep else 'facet':>6} {'start':>28} {'direction':>24}"
+              + ("  surface" if brep else "")]  # fmt: skip
     for i, p in enumerate(s.probes):
-        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start):>28} {_pt(p.direction):>24}")
+        where = p.surface if brep else p.facet
+        row = f"{i:>3} {where:>6} {_pt(p.start):>28} {_pt(p.direction):>24}"
+        lines.append(row + (f"  {s.part.surfaces.kind[p.surface]}" if brep else ""))
     return "\n".join(lines + note_lines(plan_notes(s)))
 
 
