@@ -59,11 +59,19 @@ def test_reads_faces_units_volume(bracket):
 
 
 def test_exact_readings_match_open_cascade_intersector(bracket):
-    """Readings of valid candidates at poses in the ball against IntCurvesFace_ShapeIntersector."""
+    """Valid candidates at poses in the ball, against Open CASCADE's intersector and
+    classifier: the exact reading, the first hit on the probe's face, the start outside."""
+    from OCP.BRepClass3d import BRepClass3d_SolidClassifier
     from OCP.gp import gp_Dir, gp_Lin, gp_Pnt
     from OCP.IntCurvesFace import IntCurvesFace_ShapeIntersector
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_OUT
+    from OCP.TopExp import TopExp_Explorer
 
     shape = _shape(DATA / "angle_bracket.step")
+    faces, ex = [], TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():  # the reader's order: a face's index is its surface record's
+        faces.append(ex.Current())
+        ex.Next()
     c = brep_candidates(bracket, 0.5)
     rng = np.random.default_rng(1)
     cyl = np.flatnonzero(bracket.surfaces.is_cylinder[c.surface])
@@ -85,6 +93,11 @@ def test_exact_readings_match_open_cascade_intersector(bracket):
             inter.Perform(gp_Lin(gp_Pnt(*s), gp_Dir(*d)), 0.0, 1e6)
             ts = [inter.WParameter(k) for k in range(1, inter.NbPnt() + 1)]
             assert got[b, j] == pytest.approx(min(ts), abs=1e-9)
+            # The first hit is on the probe's own face, and the start is outside the solid.
+            first = 1 + int(np.argmin(ts))
+            assert faces[int(c.surface[i])].IsSame(inter.Face(first))
+            inside = BRepClass3d_SolidClassifier(shape, gp_Pnt(*s), 1e-9)
+            assert inside.State() == TopAbs_OUT
 
 
 @pytest.mark.parametrize(

@@ -310,7 +310,26 @@ def plan_spatial(
 ):
     """:func:`plan_mesh` with the candidates and the plan class given: the one 6-DOF
     pipeline, for meshes and for the STEP solids of :mod:`planner.brep` (their own
-    candidates on exact faces, their own plan class)."""
+    candidates on exact faces, their own plan class).
+
+    Parameters
+    ----------
+    part, sigma, eps, norm, tolerance, target_gamma, max_probes, method, directions,
+    groups, costs, seed, time_limit, dofs
+        As for :func:`plan_mesh`, all given.
+    candidates : callable, optional
+        ``(part, sigma, norm, directions=...) -> SpatialCandidates`` (default the mesh's).
+    plan_type : type, optional
+        The plan class built (default :class:`SpatialStrategy`).
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> s = plan_spatial(Mesh.builtin("tetrahedron"), 0.5, 0.025, "2", None, None, None,
+    ...                  "greedy", None, None, None, 0, 10.0, None)
+    >>> type(s).__name__, s.count
+    ('SpatialStrategy', 12)
+    """
     plan_type = SpatialStrategy if plan_type is None else plan_type
     # Looked up when called (not bound as a default), so the mesh's is the module's own.
     candidates = spatial_candidates if candidates is None else candidates
