@@ -8,8 +8,12 @@ surface leaves a motion unobservable; the error names it and suggests the flag).
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import probe_cli.options as options
+from planner.brep.part import BrepPart
+from planner.brep.strategy import plan_brep
+from planner.io.step import STEP_SUFFIXES
 from planner.kinds import SPATIAL, kind_of
 from planner.planar.part import Part
 from planner.plans.schema import STORED_NOTE
@@ -30,6 +34,7 @@ from probe_cli.parsing import MESH_PREFIX, part_kind
 
 __all__ = [
     "load_mesh",
+    "is_step",
     "check_plan_matches",
     "plan_from_args",
     "table",
@@ -70,11 +75,26 @@ def load_mesh(args: argparse.Namespace) -> Mesh:
         units = getattr(args, "units", None)
         # As for planar parts, --units converts a built-in (found by review: ignored).
         return mesh if units is None or units == mesh.units else mesh.converted(units)
+    if is_step(args.part):
+        return BrepPart.from_file(
+            args.part, units=getattr(args, "units", None), solid=getattr(args, "solid", None)
+        )
     return Mesh.from_file(
         args.part,
         units=getattr(args, "units", None),
         slivers=getattr(args, "slivers", "reject"),
     )
+
+
+def is_step(spec: str) -> bool:
+    """Whether PART names a STEP file (``.step``, ``.stp``).
+
+    Examples
+    --------
+    >>> is_step("bracket.STEP"), is_step("bracket.stl")
+    (True, False)
+    """
+    return Path(spec).suffix.lower() in STEP_SUFFIXES
 
 
 def check_plan_matches(s, spec: str, units: str | None = None, **drawing) -> None:
@@ -118,6 +138,8 @@ def check_plan_matches(s, spec: str, units: str | None = None, **drawing) -> Non
             raise CliError(f"the plan is spatial (a mesh), but {spec} is a planar part")
         if spec.startswith(MESH_PREFIX):
             part = Mesh.builtin(spec[len(MESH_PREFIX) :])
+        elif is_step(spec):
+            part = BrepPart.from_file(spec, units=units or s.part.units)
         else:
             part = Mesh.from_file(spec, units=units or s.part.units, slivers="keep")
     elif part_kind(spec) is SPATIAL:
@@ -157,7 +179,8 @@ def plan_from_args(args: argparse.Namespace) -> SpatialStrategy:
     """
     mesh = load_mesh(args)
     options.resolve_lengths(args, mesh.units)
-    return plan_mesh(
+    planner = plan_brep if isinstance(mesh, BrepPart) else plan_mesh
+    return planner(
         mesh,
         sigma=args.sigma,
         eps=args.eps,
@@ -223,10 +246,15 @@ def table(s: SpatialStrategy) -> str:
         ("time", f"{s.elapsed_s:.3f} s"),
     ]
     lines = [f"{k:>12}  {v}" for k, v in rows]
-    lines += ["", f"{'#':>3} {'facet':>6} {'start':>28} {'direction':>24}"]
+    # A STEP solid's probes name its B-rep face (and its kind); a mesh's, its facet.
+    brep = isinstance(s.part, BrepPart)
+    lines += ["", f"{'#':>3} {'face' if brep else 'facet':>6} {'start':>28} {'direction':>24}"
+              + ("  surface" if brep else "")]  # fmt: skip
     places = length_decimals(s.part.radius)  # a metre mesh's starts to ~1e-5 R, not to 1 mm
     for i, p in enumerate(s.probes):
-        lines.append(f"{i:>3} {p.facet:>6} {_pt(p.start, places):>28} {_pt(p.direction, 4):>24}")
+        where = p.surface if brep else p.facet
+        row = f"{i:>3} {where:>6} {_pt(p.start, places):>28} {_pt(p.direction, 4):>24}"
+        lines.append(row + (f"  {s.part.surfaces.kind[p.surface]}" if brep else ""))
     return "\n".join(lines + note_lines(plan_notes(s)))
 
 

@@ -344,6 +344,10 @@ def _spatial_drift(s, sigma: float) -> Drift:
         np.array([getattr(q, f) for q in s.probes])
         for f in ("start", "direction", "contact", "normal")
     )
+    # A plan on exact faces bounds its own probes' drift (planner.brep: cylinders).
+    own = getattr(s, "probe_drift", None)
+    if own is not None:
+        return own(sigma)
     return spatial_drift(s.part, starts, dirs, contacts, normals, sigma, s.norm)
 
 

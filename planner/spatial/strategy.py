@@ -71,7 +71,7 @@ from planner.spatial.probes import (
     spatial_motion_bound,
 )
 
-__all__ = ["SpatialStrategy", "plan_mesh", "SCHEMA_V2"]
+__all__ = ["SpatialStrategy", "plan_mesh", "plan_spatial", "SCHEMA_V2"]
 
 SCHEMA_V2 = "probe-plan/2"
 
@@ -290,6 +290,55 @@ def plan_mesh(
     >>> s.count >= 6, s.certified, sorted(s.timings)
     (True, True, ['candidates', 'certificate', 'cover', 'hull', 'pool'])
     """
+    return plan_spatial(
+        part, sigma, eps, norm, tolerance, target_gamma, max_probes, method, directions,
+        groups, costs, seed, time_limit, dofs,
+    )  # fmt: skip
+
+
+def plan_spatial(
+    part,
+    sigma: float,
+    eps: float,
+    norm: str,
+    tolerance,
+    target_gamma,
+    max_probes,
+    method: str,
+    directions,
+    groups,
+    costs,
+    seed,
+    time_limit: float,
+    dofs,
+    candidates=None,
+    plan_type=None,
+):
+    """:func:`plan_mesh` with the candidates and the plan class given: the one 6-DOF
+    pipeline, for meshes and for the STEP solids of :mod:`planner.brep` (their own
+    candidates on exact faces, their own plan class).
+
+    Parameters
+    ----------
+    part, sigma, eps, norm, tolerance, target_gamma, max_probes, method, directions,
+    groups, costs, seed, time_limit, dofs
+        As for :func:`plan_mesh`, all given.
+    candidates : callable, optional
+        ``(part, sigma, norm, directions=...) -> SpatialCandidates`` (default the mesh's).
+    plan_type : type, optional
+        The plan class built (default :class:`SpatialStrategy`).
+
+    Examples
+    --------
+    >>> from planner.spatial.mesh import Mesh
+    >>> s = plan_spatial(Mesh.builtin("tetrahedron"), 0.5, 0.025, "2", None, None, None,
+    ...                  "greedy", None, None, None, 0, 10.0, None)
+    >>> type(s).__name__, s.count
+    ('SpatialStrategy', 12)
+    """
+    plan_type = SpatialStrategy if plan_type is None else plan_type
+    # Looked up when called (not bound as a default), so the mesh's is the module's own.
+    candidates = spatial_candidates if candidates is None else candidates
     t0 = time.perf_counter()
     sigma, eps = positive("sigma", sigma), positive("eps", eps)
     time_limit = positive("time_limit", time_limit)
@@ -301,7 +350,7 @@ def plan_mesh(
         eps = resolvable_eps(eps, part.radius, part.units)
         sigma = resolvable_sigma(sigma, part.radius, part.units)
         eps = informative_eps(eps, sigma, part.units)
-        cands = spatial_candidates(part, sigma, norm, directions=directions)
+        cands = candidates(part, sigma, norm, directions=directions)
     except ValueError as exc:
         raise _with_size(exc, part, sigma) from None
     t_cands = time.perf_counter()
@@ -325,7 +374,7 @@ def plan_mesh(
     result = run.result
     chosen = pool[np.asarray(result.probes, np.int64)]
     tolerance, target_gamma, max_probes = targets
-    out = SpatialStrategy(
+    out = plan_type(
         part=part,
         sigma=sigma,
         eps=eps,
