@@ -87,7 +87,7 @@ FORMATS: dict[str, Format] = {
         Format(SVG_SUFFIX, "part", read_svg, ("loop",)),
         *(Format(s, "mesh", read_mesh) for s in _MESH),
         # A STEP solid is a spatial part too: exact faces and their tessellation.
-        *(Format(s, "solid", read_step) for s in STEP_SUFFIXES),
+        *(Format(s, "solid", read_step, ("solid", "deflection")) for s in STEP_SUFFIXES),
     )
 }
 
