@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from planner.conveyor.layout import layout_candidates
+from planner.conveyor.model import BeamModel
 from planner.conveyor.plan import SCHEMA as CONVEYOR_SCHEMA
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE, PoseSpace
@@ -38,7 +39,6 @@ from planner.errors import PlanError, PlanKindError
 from planner.planar.arc_model import reading_model_of
 from planner.planar.part import Part
 from planner.planar.probes import candidates
-from planner.planar.reading_model import ReadingModel
 from planner.planar.strategy import Strategy, plan
 from planner.plans.schema import parse_plan_text, read_plan_file
 from planner.spatial.mesh import Mesh
@@ -137,11 +137,9 @@ SPATIAL = Kind(
 )
 
 
-def _beam_model(layout) -> ReadingModel:
-    # Conveyor beams are planned on the chord polygon: each reading meets an edge's line.
-    P = layout.probes
-    return ReadingModel(layout.part, [p.start for p in P], [p.direction for p in P],
-                        [p.edge for p in P])  # fmt: skip
+def _beam_model(layout) -> BeamModel:
+    # Each reading meets its edge's line, or its arc's circle (planner.conveyor.model).
+    return BeamModel.of(layout)
 
 
 CONVEYOR = Kind(

@@ -33,6 +33,7 @@ from planner.core.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
 from planner.planar.part import Part
 from planner.planar.probes import Probe, gradients
+from planner.planar.arc_model import EXTEND
 from planner.plans.checks import EPS_FLOOR
 
 __all__ = [
@@ -45,6 +46,9 @@ __all__ = [
     "resolvable_timing",
     "MAX_DEGREES",
     "crossings",
+    "exact_crossings",
+    "Crossings",
+    "corner_vertices",
     "beam_readings",
     "crossing_reach",
     "lateral_extent",
@@ -296,6 +300,9 @@ def lateral_extent(part: Part, lateral: np.ndarray) -> tuple[float, float]:
 def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
     """Crossings of the beam line ``{offset a + t b}`` with the boundary, in travel order.
 
+    Straight edges are crossed where the line meets them; circular arcs where it meets
+    their circles, on the arc (not on its chords): :func:`exact_crossings`.
+
     Parameters
     ----------
     part : Part
@@ -307,11 +314,13 @@ def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
     Returns
     -------
     edges : numpy.ndarray of int
-        Crossed edge per crossing, first met first (largest ``b . x`` first).
+        Crossed edge per crossing, first met first (largest ``b . x`` first); on an
+        arc, the chord of it nearest the crossing.
     points : numpy.ndarray, shape (m, 2)
         Nominal crossing points.
     clearance : float
-        Smallest distance of a vertex from the line (rule 1 of the validity test).
+        Smallest distance of a corner (a vertex not inside an arc) from the line
+        (rule 1 of the validity test).
 
     Examples
     --------
@@ -323,17 +332,156 @@ def crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray):
     >>> edges.tolist(), points.tolist(), clearance
     ([1, 3], [[40.0, 10.0], [0.0, 10.0]], 10.0)
     """
+    c = exact_crossings(part, offset, belt, lateral)
+    return c.edges, c.points, c.clearance
+
+
+@dataclass(frozen=True, eq=False)
+class Crossings:
+    """Where one beam line crosses the exact boundary (:func:`exact_crossings`).
+
+    Attributes
+    ----------
+    edges, features : numpy.ndarray of int, shape (m,)
+        Per crossing, in travel order (largest ``b . x`` first): the polygon edge (on an
+        arc, its chord nearest the crossing) and the boundary feature.
+    points, normals : numpy.ndarray, shape (m, 2)
+        Nominal crossing points and the boundary's outward unit normals there (on an
+        arc, of its circle).
+    clearance : float
+        Smallest distance of a corner from the line (``inf`` when there is none).
+    arc_offsets : numpy.ndarray, shape (m,)
+        Per crossing on an arc, the circle center's distance from the line (NaN on a
+        straight edge): how near tangent the line meets the circle.
+    arc_gaps : list of (int, float)
+        Arcs the line does not cross, and its distance from each.
+    """
+
+    edges: np.ndarray
+    features: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    clearance: float
+    arc_offsets: np.ndarray
+    arc_gaps: list
+
+
+def corner_vertices(part: Part) -> np.ndarray:
+    """Indices of the vertices that are not inside an arc: the corners a beam must clear.
+
+    A vertex inside an arc is a chord point of the polygon, not of the part (the arc
+    runs on its circle there); every vertex of a polygon without arcs is a corner.
+
+    Examples
+    --------
+    >>> corner_vertices(Part.builtin("rectangle")).tolist()
+    [0, 1, 2, 3]
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> corner_vertices(half_disc).tolist()
+    [0, 32]
+    """
+    owner = part.edge_feature
+    is_arc = np.array([f.kind == "arc" for f in part.boundary], bool)
+    inside = (owner == np.roll(owner, 1)) & is_arc[owner]
+    return np.flatnonzero(~inside)
+
+
+def _arc_lateral_range(arc, lateral: np.ndarray) -> tuple[float, float]:
+    """Smallest and largest ``a . x`` over the arc's points."""
+    c = float(np.asarray(arc.center) @ lateral)
+    alpha = math.atan2(lateral[1], lateral[0])
+    angles = [arc.start_angle, arc.end_angle]
+    for extreme in (alpha, alpha + math.pi):
+        if bool(arc.contains_angle(extreme)):
+            angles.append(extreme)
+    values = c + arc.radius * np.cos(np.array(angles) - alpha)
+    return float(values.min()), float(values.max())
+
+
+def exact_crossings(part: Part, offset: float, belt: np.ndarray, lateral: np.ndarray) -> Crossings:
+    """Crossings of the beam line with the part's exact boundary: edges and arcs on circles.
+
+    Model: docs/theory/conveyor.md#theory-conveyor-arcs
+
+    Examples
+    --------
+    The rectangle's beam at y = 10 on a belt along +x; and a half disc of radius 10
+    crossed at x = 6 on a belt along -y: the line meets the circle at (6, 8), not the
+    chord under it:
+
+    >>> b, a = belt_axes(0.0)
+    >>> c = exact_crossings(Part.builtin("rectangle"), 10.0, b, a)
+    >>> c.edges.tolist(), c.features.tolist(), c.normals.tolist()
+    ([1, 3], [1, 3], [[1.0, 0.0], [-1.0, 0.0]])
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> b, a = belt_axes(90.0)  # a = (-1, 0): offset -6 is x = 6
+    >>> c = exact_crossings(half_disc, -6.0, b, a)
+    >>> c.features.tolist(), np.round(c.points, 9).tolist(), np.round(c.normals, 9).tolist()
+    ([0, 1], [[6.0, 8.0], [6.0, 0.0]], [[0.6, 0.8], [0.0, -1.0]])
+    >>> c.arc_offsets.round(9).tolist()[0], c.clearance
+    (6.0, 4.0)
+    """
     v = part.vertices
+    n = len(v)
+    owner = part.edge_feature
+    feats = part.boundary
+    is_arc = np.array([f.kind == "arc" for f in feats], bool)
     s = v @ lateral - float(offset)
     s_next = np.roll(s, -1)
-    # Strict sign changes: a vertex on the line fails the clearance test (rule 1).
-    crossed = np.flatnonzero(s * s_next < 0)
-    p, q = v[crossed], v[(crossed + 1) % len(v)]
+    corners = corner_vertices(part)
+    clearance = float(np.abs(s[corners]).min()) if len(corners) else math.inf
+    # Straight edges: strict sign changes (a corner on the line fails rule 1).
+    line_edge = ~is_arc[owner]
+    crossed = np.flatnonzero((s * s_next < 0) & line_edge)
+    p, q = v[crossed], v[(crossed + 1) % n]
     frac = s[crossed] / (s[crossed] - s_next[crossed])
-    pts = p + frac[:, None] * (q - p)
+    edges = [*crossed.tolist()]
+    points = [*(p + frac[:, None] * (q - p))]
+    normals = [*part.normals[crossed]]
+    features = [*owner[crossed].tolist()]
+    offsets = [math.nan] * len(crossed)
+    gaps = []
+    o = float(offset)
+    for k in np.flatnonzero(is_arc):
+        arc = feats[k]
+        center = np.asarray(arc.center, float)
+        d = float(center @ lateral) - o  # the center's distance from the line
+        roots = []
+        if abs(d) < arc.radius:
+            half = math.sqrt(arc.radius * arc.radius - d * d)
+            base = o * lateral + float(center @ belt) * belt
+            for sign in (1.0, -1.0):
+                x = base + sign * half * belt
+                phi = math.atan2(x[1] - center[1], x[0] - center[0])
+                if bool(arc.contains_angle(phi)):
+                    roots.append(x)
+        if not roots:
+            lo, hi = _arc_lateral_range(arc, lateral)
+            gaps.append((int(k), max(lo - o, o - hi)))
+            continue
+        own = np.flatnonzero(owner == k)
+        mid = 0.5 * (v[own] + v[(own + 1) % n])
+        for x in roots:
+            out = (x - center) / arc.radius
+            edges.append(int(own[np.argmin(np.hypot(*(mid - x).T))]))
+            points.append(x)
+            normals.append(out if arc.convex else -out)
+            features.append(int(k))
+            offsets.append(d)
+    pts = np.array(points, float).reshape(-1, 2)
     # The belt carries the part along +b: its largest b . x meets the beam first.
     order = np.argsort(-(pts @ belt), kind="stable")
-    return crossed[order], pts[order], float(np.abs(s).min())
+    return Crossings(
+        np.array(edges, int)[order],
+        np.array(features, int)[order],
+        pts[order],
+        np.array(normals, float).reshape(-1, 2)[order],
+        clearance,
+        np.array(offsets, float)[order],
+        gaps,
+    )
 
 
 def crossing_reach(part: Part, edges: np.ndarray, belt: np.ndarray, h: float) -> np.ndarray:
@@ -455,32 +603,49 @@ def beam_readings(
     b, a = belt_axes(direction_deg)
     # h a little larger: a margin against rounding (theory-conveyor-validity).
     h = motion_bound(sigma, parse_norm(norm)) * (1.0 + _MARGIN) + 1e-12 * part.radius
-    edges, pts, clearance = crossings(part, offset, b, a)
+    cross = exact_crossings(part, offset, b, a)
+    edges, pts, clearance = cross.edges, cross.points, cross.clearance
+    slack = part.boundary_slack  # how far the polygon (and a corner's step) lies off the arcs
     along = part.vertices @ b
-    standoff = 2.0 * h + 0.05 * part.radius  # starts clear the part in every pose
+    standoff = 2.0 * h + 0.05 * part.radius + slack  # starts clear the part in every pose
     ahead, behind = float(along.max()) + standoff, float(along.min()) - standoff
-    normals = part.normals[edges]
+    normals = cross.normals
     # Entries face the belt's direction (theory-conveyor-readings); exits travel along +b.
     is_entry = normals @ b > 0
     dirs = np.where(is_entry[:, None], -b, b)
     base = float(offset) * a
     starts = np.where(is_entry[:, None], base + ahead * b, base + behind * b)
     grads = gradients(part, pts, dirs, normals) if len(edges) else np.zeros((0, 3))
+    on_arc = np.isfinite(cross.arc_offsets)
+    feats = np.where(on_arc, cross.features, -1)
     probes = tuple(
-        Probe(starts[k], dirs[k], int(edges[k]), pts[k], normals[k], grads[k])
+        Probe(starts[k], dirs[k], int(edges[k]), pts[k], normals[k], grads[k], int(feats[k]))
         for k in range(len(edges))
     )
     kinds = tuple("entry" if e else "exit" for e in is_entry)
     proj = pts @ b
     speed_grad = np.where(is_entry, proj, -proj)
     reason = ""
+    # Rules of docs/theory/conveyor.md#theory-conveyor-validity and #theory-conveyor-arcs.
+    near_arc = [(k, g) for k, g in cross.arc_gaps if not g > h * (1.0 + slack / part.radius)]
+    h_center, tangent = _arc_motion(part, cross, h)
     if not len(edges):
         reason = "misses the part"
-    # Rule 1 of docs/theory/conveyor.md#theory-conveyor-validity: vertices farther than h.
-    elif clearance <= h:
-        reason = f"passes {clearance:.3g} from a vertex (needs more than {h:.3g})"
+    # Rule 1: corners farther than h (and the arcs' corner steps).
+    elif clearance <= h + slack:
+        reason = f"passes {clearance:.3g} from a vertex (needs more than {h + slack:.3g})"
+    elif near_arc:
+        k, g = near_arc[0]
+        reason = (
+            f"passes {max(g, 0.0):.3g} from arc {k} without crossing it (needs more than {h:.3g})"
+        )
+    elif (tangent >= EXTEND).any():
+        k = int(cross.features[np.argmax(tangent)])
+        reason = f"meets arc {k} too near its tangent for the sigma-ball"
     else:
         reach = crossing_reach(part, edges, b, h)
+        # On an arc: the center's motion over the slope the ball allows there.
+        reach[on_arc] = h_center[on_arc] / np.sqrt(1.0 - tangent[on_arc] ** 2)
         # Rule 2: consecutive crossings, each moved toward the other by its reach.
         gaps = -np.diff(proj) - reach[:-1] - reach[1:]
         if len(gaps) and gaps.min() <= step * (1.0 + _MARGIN):
@@ -488,3 +653,17 @@ def beam_readings(
                 f"two crossings can come {max(gaps.min(), 0.0):.3g} apart (scan step {step:.3g})"
             )
     return BeamReadings(float(offset), probes, kinds, not reason, reason, speed_grad)
+
+
+def _arc_motion(part: Part, cross: Crossings, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per crossing on an arc: how far its circle's center moves over the ball, and the
+    largest ``|P| / r`` the line's offset P from the center reaches (0 on edges)."""
+    k = len(cross.edges)
+    h_center, tangent = np.full(k, h), np.zeros(k)
+    for i in np.flatnonzero(np.isfinite(cross.arc_offsets)):
+        arc = part.boundary[cross.features[i]]
+        far = float(np.hypot(*(np.asarray(arc.center) - part.centroid)))
+        # A point at distance rho moves by |t| + rho |theta|: h scaled for rho > R.
+        h_center[i] = h * max(1.0, far / part.radius)
+        tangent[i] = (abs(cross.arc_offsets[i]) + h_center[i]) / arc.radius
+    return h_center, tangent

@@ -44,7 +44,6 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.certificate.bound import certify_probes
 from planner.conveyor.beams import (
     EPS_FORMULA,
     beam_readings,
@@ -54,10 +53,12 @@ from planner.conveyor.beams import (
 )
 from planner.conveyor.cover import solve_with_conflicts
 from planner.conveyor.layout import LayoutCandidates, conflict_cliques, layout_candidates
+from planner.conveyor.model import certify_readings
 from planner.core.displacement import norm_values, parse_norm, vertices
 from planner.cover import METHODS, CoverProblem
 from planner.defaults import DEFAULT_NORM, DEFAULT_TIME_LIMIT, DEFAULT_TOLERANCE
 from planner.errors import PartError, PlanError
+from planner.planar.features import feature_from_dict
 from planner.planar.part import Part
 from planner.plans.base import Plan
 from planner.plans.checks import informative_eps, resolvable_eps, resolvable_sigma
@@ -435,10 +436,7 @@ def _assemble(
         notes.append("unknown belt speed: the finite-sigma certificate covers a known speed")
     else:
         gamma = layout_gamma(G, eps, norm)
-        cert = certify_probes(
-            part, [p.start for p in probes], [p.direction for p in probes],
-            [p.edge for p in probes], eps, sigma, norm,
-        )  # fmt: skip
+        cert = certify_readings(part, probes, eps, sigma, norm)
         if not math.isfinite(cert):
             notes.append(f"no finite-sigma certificate at sigma {sigma:g}")
     return ConveyorPlan(
@@ -470,7 +468,12 @@ def _from_dict(data: str | dict) -> ConveyorPlan:
         raise PlanError(f"plan: expected schema {SCHEMA!r}")
     try:
         pd, conv = data["part"], data["conveyor"]
-        part = Part(pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"))
+        # The boundary as stored: arcs stay arcs (without it every edge is a line).
+        boundary = pd.get("boundary")
+        part = Part(
+            pd["vertices"], name=pd.get("name", "part"), units=pd.get("units", "mm"),
+            boundary=None if boundary is None else [feature_from_dict(f) for f in boundary],
+        )  # fmt: skip
         sigma, eps = _number(data, "sigma"), _number(data, "eps")
         norm = parse_norm(data["norm"])
         deg = _number(conv, "direction_deg", positive=False)
@@ -528,10 +531,7 @@ def _from_dict(data: str | dict) -> ConveyorPlan:
         gamma, cert = _number(data, "gamma"), None  # the 4-D Gamma is stored, not re-derived
     else:
         gamma = layout_gamma(G, eps, norm)
-        cert = certify_probes(
-            part, [p.start for p in probes], [p.direction for p in probes],
-            [p.edge for p in probes], eps, sigma, norm,
-        )  # fmt: skip
+        cert = certify_readings(part, probes, eps, sigma, norm)
     arrays = [dict(a) for a in data.get("arrays", []) if isinstance(a, dict)]
     return ConveyorPlan(
         part, deg, sigma, eps, norm, timing, probes, kinds, beams, arrays, gamma,
