@@ -31,9 +31,9 @@ import numpy as np
 
 from planner.core.displacement import motion_bound, parse_norm
 from planner.errors import PlanError
+from planner.planar.arc_model import EXTEND
 from planner.planar.part import Part
 from planner.planar.probes import Probe, gradients
-from planner.planar.arc_model import EXTEND
 from planner.plans.checks import EPS_FLOOR
 
 __all__ = [

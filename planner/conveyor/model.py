@@ -174,9 +174,10 @@ def canonical_probes(part: Part, probes) -> list[Probe]:
 def certify_readings(part: Part, probes, eps: float, sigma: float, norm: str) -> float:
     """The per-probe ``gamma_certified`` of a layout's readings (``inf`` if it does not close).
 
-    Each reading's drift follows its feature's kind (:func:`planner.certificate.arc_drift.probe_drift`:
-    edges' lines, arcs' circles), its row is its exact gradient at the nominal pose
-    (the normal at its crossing: of the circle on an arc).
+    Each reading's drift follows its feature's kind
+    (:func:`planner.certificate.arc_drift.probe_drift`: edges' lines, arcs' circles);
+    its row is its exact gradient at the nominal pose (the normal at its crossing: of
+    the circle on an arc).
 
     Parameters
     ----------
