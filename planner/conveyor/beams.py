@@ -49,6 +49,7 @@ __all__ = [
     "exact_crossings",
     "Crossings",
     "corner_vertices",
+    "crossing_slopes",
     "beam_readings",
     "crossing_reach",
     "lateral_extent",
@@ -653,6 +654,32 @@ def beam_readings(
                 f"two crossings can come {max(gaps.min(), 0.0):.3g} apart (scan step {step:.3g})"
             )
     return BeamReadings(float(offset), probes, kinds, not reason, reason, speed_grad)
+
+
+def crossing_slopes(part: Part, cross: Crossings, belt: np.ndarray, sigma: float, norm: str):
+    """The least ``|n . b|`` each crossing can have over the sigma-ball (how square the
+    beam meets the boundary there): a boundary point within d of the beam line is
+    within ``d / slope`` of its crossing along it.
+
+    On an edge, its normal turned by the largest rotation ``sigma / R``; on an arc,
+    ``sqrt(1 - (|P| / r)^2)`` at the largest offset ``|P|`` of the line from the
+    circle's center (docs/theory/conveyor.md#theory-conveyor-arcs).
+
+    Examples
+    --------
+    >>> b, a = belt_axes(0.0)
+    >>> c = exact_crossings(Part.builtin("rectangle"), 10.0, b, a)
+    >>> crossing_slopes(Part.builtin("rectangle"), c, b, 0.3, "2").round(6).tolist()
+    [0.999919, 0.999919]
+    """
+    h = motion_bound(sigma, parse_norm(norm)) * (1.0 + _MARGIN) + 1e-12 * part.radius
+    c0 = np.clip(np.abs(cross.normals @ belt), 0.0, 1.0)
+    turn = min(float(sigma) / part.radius, math.pi / 2)
+    out = np.cos(np.minimum(np.arccos(c0) + turn, math.pi / 2))
+    _, tangent = _arc_motion(part, cross, h)
+    on_arc = np.isfinite(cross.arc_offsets)
+    out[on_arc] = np.sqrt(np.clip(1.0 - tangent[on_arc] ** 2, 0.0, None))
+    return out
 
 
 def _arc_motion(part: Part, cross: Crossings, h: float) -> tuple[np.ndarray, np.ndarray]:

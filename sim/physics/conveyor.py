@@ -65,10 +65,11 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
+import shapely
 
-from planner.certificate.bound import certify_probes
-from planner.conveyor.beams import belt_axes
+from planner.conveyor.beams import belt_axes, crossing_slopes, exact_crossings
 from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
+from planner.conveyor.model import certify_readings
 from planner.conveyor.plan import ConveyorPlan
 from planner.core.displacement import gamma, motion_bound, norm_values, witness
 from planner.core.pose import weighted
@@ -80,7 +81,9 @@ from sim.campaigns.rows import TrialBlock, trial_fields, uniform_poses
 from sim.campaigns.seeding import spawned_generators
 from sim.errors import SimError
 from sim.physics.beams import NoiseModel
-from sim.physics.scene import Scene, prism_mesh
+from sim.defaults import ARC_MESH_SAGITTA
+from sim.defaults import thickness as default_thickness
+from sim.physics.scene import BulletWorld, Scene, prism_mesh
 
 __all__ = [
     "ConveyorValidation",
@@ -200,6 +203,246 @@ def ray_slack(part, thickness: float) -> float:
     lengths = np.hypot(e[..., 0], e[..., 1])
     area2 = np.abs(e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0])
     return float(RAY_SLACK_FACTOR * (area2 / lengths.min(axis=1)).max())
+
+
+# -- the belt's mesh: arcs on their circles, small triangles along the outline --------
+#: Largest Bullet ray slack accepted, as a fraction of eps (issue 23): above it the run
+#: cannot check the bound and says so.
+MAX_SLACK_EPS = 0.1
+# Triangles per pybullet body (one body's index count is bounded).
+_TRIANGLES_PER_BODY = 30_000
+# Outline vertices at most (memory and build time of the belt's mesh).
+_MAX_OUTLINE_VERTICES = 200_000
+
+
+@dataclass(frozen=True, eq=False)
+class BeltMesh:
+    """The top face a conveyor trial scans, and how far off the part its readings can be.
+
+    The face is two overlapping layers: the part shrunk by ``band`` (a coarse
+    triangulation, whose triangles Bullet's tolerance cannot stretch past the outline:
+    their slack is below ``band``), and a band along the outline ``1.2 band`` wide, both
+    its sides sampled every ``band``: its triangles are small, so the slack they leave
+    past the outline is too.
+
+    Attributes
+    ----------
+    bodies : list of (numpy.ndarray, numpy.ndarray)
+        Vertices (relative to the centroid, at z = ``thickness``) and triangles of each
+        pybullet body.
+    thickness : float
+    sagitta : float
+        Largest sag of the arcs' chords (arcs are meshed on their circles).
+    band : float
+    triangle_slack : float
+        Largest distance off a band triangle that Bullet's test can still accept, over
+        the triangles within the ball's motion of a beam: ``RAY_SLACK_FACTOR max_i
+        |2 v_i - v_j - v_k|`` (the inflated triangle's corners).
+    slope : float
+        The least ``|n . b|`` of the plan's crossings over the ball.
+    note : str
+        What the mesh holds, in words (``summary.json``'s ``mesh_note``).
+    """
+
+    bodies: list
+    thickness: float
+    sagitta: float
+    band: float
+    triangle_slack: float
+    slope: float
+    note: str
+
+    @property
+    def reading_slack(self) -> float:
+        """How far a reading can move along its beam for the mesh: ``(triangle slack +
+        sagitta) / slope``."""
+        return (self.triangle_slack + self.sagitta) / self.slope
+
+
+def _outline_points(part, sagitta: float, band: float) -> np.ndarray:
+    """The outline with arcs on their circles, no edge longer than ``band``."""
+    v = part.fine_vertices(sagitta)
+    nxt = np.roll(v, -1, axis=0)
+    pieces = np.maximum(np.ceil(np.hypot(*(nxt - v).T) / band).astype(int), 1)
+    out = [v[i] + (nxt[i] - v[i]) * (np.arange(k)[:, None] / k) for i, k in enumerate(pieces)]
+    return np.vstack(out)
+
+
+def _triangles(polygon) -> np.ndarray:
+    """Constrained Delaunay triangles of a polygon, shape (t, 3, 2)."""
+    tris = shapely.constrained_delaunay_triangles(polygon)
+    return np.array([np.asarray(t.exterior.coords)[:3] for t in tris.geoms]).reshape(-1, 3, 2)
+
+
+def _ccw(loop: np.ndarray) -> np.ndarray:
+    x, y = loop.T
+    area = float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+    return loop if area > 0 else loop[::-1]
+
+
+def _band_triangles(outline: np.ndarray, rings: list) -> np.ndarray | None:
+    """Triangles of the band between the outline and its one inner ring, (t, 3, 2).
+
+    The two loops, both counter-clockwise and sampled every band width, are zipped into
+    a strip (each step advances the loop whose next diagonal is shorter). The strip is
+    a triangulation of the band when every triangle turns counter-clockwise and their
+    areas add up to the band's, which is checked: None when not (or with another
+    number of rings than one: a part narrower than the band somewhere).
+    """
+    if len(rings) != 1:
+        return None
+    outer, inner = _ccw(outline), _ccw(np.asarray(rings[0], float))
+    inner = np.roll(inner, -int(np.argmin(np.hypot(*(inner - outer[0]).T))), axis=0)
+    n, m = len(outer), len(inner)
+    out, i, j = [], 0, 0
+    while i < n or j < m:
+        a, b = outer[i % n], inner[j % m]
+        step_outer = j == m or (
+            i < n
+            and np.hypot(*(outer[(i + 1) % n] - b)) <= np.hypot(*(inner[(j + 1) % m] - a))
+        )
+        if step_outer:
+            out.append((a, outer[(i + 1) % n], b))
+            i += 1
+        else:
+            out.append((a, inner[(j + 1) % m], b))
+            j += 1
+    tri = np.array(out, float)
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    band = shapely.Polygon(outer, [inner]).area
+    if not ((area2 > 0).all() and abs(area2.sum() / 2.0 - band) <= 1e-9 * max(band, 1e-300) + 1e-12):
+        return None
+    return tri
+
+
+def _inflation(tri: np.ndarray) -> np.ndarray:
+    """How far past each triangle Bullet's test accepts a hit (module docstring)."""
+    corner = 2.0 * tri - tri.sum(axis=1, keepdims=True) + tri  # 2 v_i - v_j - v_k
+    return RAY_SLACK_FACTOR * np.hypot(corner[..., 0], corner[..., 1]).max(axis=1)
+
+
+def _near_line(tri: np.ndarray, point: np.ndarray, normal: np.ndarray, reach: float):
+    """Triangles within ``reach`` of the line through ``point`` with unit ``normal``."""
+    d = (tri - point) @ normal
+    return (np.abs(d).min(axis=1) <= reach) | (d.min(axis=1) * d.max(axis=1) <= 0)
+
+
+def belt_mesh(plan: ConveyorPlan, thickness: float | None = None) -> BeltMesh:
+    """Mesh the plan's part for the belt: arcs on their circles, small triangles along
+    the outline (:class:`BeltMesh`), and the slack Bullet's tolerance leaves there.
+
+    Arcs are meshed with chords sagging at most ``min(ARC_MESH_SAGITTA R, eps / 1000)``.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> m = belt_mesh(plan)
+    >>> bool(m.reading_slack < 0.01 * plan.eps), m.sagitta
+    (True, 0.0)
+    """
+    part = plan.part
+    R = part.radius
+    h = motion_bound(plan.sigma, plan.norm)
+    b, a = belt_axes(plan.direction_deg)
+    slopes = [
+        crossing_slopes(part, exact_crossings(part, bm["offset"], b, a), b, plan.sigma, plan.norm)
+        for bm in plan.beams
+    ]
+    slope = float(min(float(s.min()) for s in slopes if len(s)))
+    sagitta = min(ARC_MESH_SAGITTA * R, 1e-3 * plan.eps) if part.has_arcs else 0.0
+    reach_r = R + part.boundary_slack
+    # A core triangle's slack is at most RAY_SLACK_FACTOR 2 diam <= 4.2e-4 R: the core
+    # shrunk by more never reaches past the outline.
+    band = 1.25 * RAY_SLACK_FACTOR * 4.0 * reach_r
+    perimeter = float(np.hypot(*(np.roll(part.vertices, -1, axis=0) - part.vertices).T).sum())
+    spacing = max(band, perimeter / _MAX_OUTLINE_VERTICES)
+    outline = _outline_points(part, sagitta, spacing) - part.centroid
+    outer = shapely.Polygon(outline)
+    core = outer.buffer(-1.1 * band, quad_segs=2).simplify(0.05 * band)
+    inner = outer.buffer(-1.2 * band, quad_segs=2)
+    pieces = [g for g in getattr(inner, "geoms", [inner]) if not g.is_empty]
+    rings = [np.asarray(shapely.segmentize(g.exterior, spacing).coords)[:-1] for g in pieces]
+    band_tri = _band_triangles(outline, rings)
+    if band_tri is None:
+        raise SimError(
+            "belt mesh: the band along the outline did not triangulate on its own "
+            "vertices (a feature narrower than the band?): cannot check this part"
+        )
+    core_tri = np.zeros((0, 3, 2))
+    for g in getattr(core, "geoms", [core]):
+        if not g.is_empty:
+            core_tri = np.concatenate([core_tri, _triangles(g)])
+    if len(core_tri) and not float(_inflation(core_tri).max()) < band:
+        raise SimError("belt mesh: a core triangle's ray slack reaches past the outline")
+    # The band triangles the beams can hit: within the ball's motion of a beam's line.
+    reach = h * (1.0 + part.boundary_slack / R) + 2.0 * spacing
+    near = np.zeros(len(band_tri), bool)
+    for bm in plan.beams:
+        near |= _near_line(band_tri, bm["offset"] * a - part.centroid, a, reach)
+    infl = _inflation(band_tri)
+    slack = float(infl[near].max()) if near.any() else 0.0
+    thick = float(thickness) if thickness else default_thickness(R)
+    bodies = []
+    for tri in [core_tri] + [
+        band_tri[k : k + _TRIANGLES_PER_BODY] for k in range(0, len(band_tri), _TRIANGLES_PER_BODY)
+    ]:
+        if not len(tri):
+            continue
+        # Counter-clockwise seen from above: the face's normal points up, at the beams.
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+        tri = np.where(flip[:, None, None], tri[:, ::-1], tri)
+        verts = np.column_stack([tri.reshape(-1, 2), np.full(3 * len(tri), thick)])
+        bodies.append((verts, np.arange(3 * len(tri)).reshape(-1, 3)))
+    what = (
+        f"arcs on their circles (chords sagging <= {sagitta:.3g} {part.units}), "
+        if part.has_arcs
+        else ""
+    )
+    note = (
+        f"{what}top face: a core and a {1.2 * band:.3g} {part.units} band of small "
+        f"triangles along the outline ({len(outline)} outline vertices, "
+        f"{len(band_tri) + len(core_tri)} triangles)"
+    )
+    return BeltMesh(bodies, thick, sagitta, band, slack, slope, note)
+
+
+class BeltScene(BulletWorld):
+    """The headless pybullet world of one :class:`BeltMesh` (static bodies, no table).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> with BeltScene(plan.part, belt_mesh(plan)) as scene:
+    ...     frac, _ = scene.ray_test([[20.0, 12.5, 10.0], [41.0, 12.5, 10.0]],
+    ...                              [[20.0, 12.5, -1.0], [41.0, 12.5, -1.0]])
+    >>> np.isfinite(frac).tolist()
+    [True, False]
+    """
+
+    def __init__(self, part, mesh: BeltMesh) -> None:
+        super().__init__()
+        pybullet = self._pb
+        self.part = part
+        self.thickness = mesh.thickness
+        self.mesh_note = mesh.note
+        self.body_ids = []
+        for verts, faces in mesh.bodies:
+            shape = self.client.createCollisionShape(
+                pybullet.GEOM_MESH,
+                vertices=verts.tolist(),
+                indices=faces.ravel().tolist(),
+                flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
+            )
+            pos = [*part.centroid, 0.0]
+            self.body_ids.append(self.client.createMultiBody(0, shape, basePosition=pos))
+        self.part_id = self.body_ids[0]
 
 
 def _timing(plan: ConveyorPlan) -> tuple[float, float, float, float | None]:
@@ -385,17 +628,19 @@ class ConveyorWorld:
         self._json = conveyor_plan_to_json(plan)
         plan = self.plan = conveyor_plan_from_json(self._json)
         part = plan.part
-        with Scene(part, table=False) as scene:
-            fuzz = ray_slack(part, scene.thickness)
-        P = plan.probes
-        slope = min(abs(float(p.normal @ p.direction)) for p in P)
-        self.eps_used = plan.eps + fuzz / slope
-        self.ray_slack = self.eps_used - plan.eps
+        # Arcs on their circles, small triangles where the beams cross the outline; the
+        # slack Bullet's tolerance leaves there, from those triangles (issue 23).
+        self.mesh = belt_mesh(plan)
+        self.ray_slack = self.mesh.reading_slack
+        if not self.ray_slack < MAX_SLACK_EPS * plan.eps:
+            raise SimError(
+                f"cannot check this layout: Bullet's ray slack on its mesh is "
+                f"{self.ray_slack / plan.eps:.3g} eps, not below {MAX_SLACK_EPS:g} eps "
+                f"({self.mesh.note})"
+            )
+        self.eps_used = plan.eps + self.ray_slack
         self.model = CONVEYOR.reading_model(plan)
-        m = self.model
-        self.bound = certify_probes(
-            part, m.starts, m.dirs, m.edges, self.eps_used, plan.sigma, plan.norm
-        )
+        self.bound = certify_readings(part, plan.probes, self.eps_used, plan.sigma, plan.norm)
         self.gradients = plan.gradients
         self.gamma = float(gamma(self.gradients, self.eps_used, plan.norm))
         self.rays_per_trial = len(_scans(plan)) * len(plan.beams)
@@ -467,9 +712,10 @@ class ConveyorWorld:
         """The ``ratio`` and ``violation`` columns a block's own numbers imply.
 
         ``ratio`` is ``error / gamma``; a violation is an error above the bound (within
-        :data:`BOUND_RTOL`), a NaN error, or a trial that is not ``consistent`` (no pose
-        explains its readings, or its beams saw other crossings): the conveyor's
-        verdict, which a resumed campaign holds the rows on disk to.
+        :data:`BOUND_RTOL`) or a NaN error (its beams saw other crossings than the
+        plan's); an inconsistent trial (no pose explains its readings) is counted apart,
+        as planar validate counts it: the conveyor's verdict, which a resumed campaign
+        holds the rows on disk to.
 
         Examples
         --------
@@ -478,15 +724,18 @@ class ConveyorWorld:
         >>> cols.update(error=[0.5, 0.5, 2.0], gamma=[1.0] * 3, gamma_certified=[1.1] * 3)
         >>> cols.update(consistent=[True, False, True])
         >>> ratio, bad = ConveyorWorld.trial_flags(TrialBlock(cols))
-        >>> ratio.tolist(), bad.tolist()
-        ([0.5, 0.5, 2.0], [False, True, True])
+        >>> ratio.tolist(), bad.tolist()  # the inconsistent trial is counted apart
+        ([0.5, 0.5, 2.0], [False, False, True])
         """
         error, bound = block["error"], block["gamma_certified"]
         g = block["gamma"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.isfinite(g) & (g > 0), error / g, np.nan)
             over = np.isfinite(bound) & ~(error <= bound * (1.0 + BOUND_RTOL))
-        return ratio, over | ~block["consistent"]
+        # As planar validate: inconsistent trials are counted apart (the summary's
+        # ``inconsistent``), a violation is an error above the bound; a trial whose
+        # beams saw other crossings than the plan's has no error (NaN): a violation.
+        return ratio, over
 
     def summary_extras(self, acc, noise: NoiseModel) -> dict:
         """The conveyor's keys of ``summary.json``, beside ``probe-validate/1``'s."""
@@ -504,6 +753,7 @@ class ConveyorWorld:
             "ray_slack": self.ray_slack,
             "bias": noise.bias,
             "mismatched": acc.incomplete,
+            "mesh_note": self.mesh.note,
             "max_error": num(acc.max_error),
             "max_reading_error": acc.stats()["max_model_gap"],
         }
@@ -561,7 +811,7 @@ class ConveyorRunner:
         self.estimator = estimator
         self.fields = trial_fields(world.kind.pose)
         self.names = world.kind.pose.coordinates
-        self.scene = Scene(world.part, table=False)
+        self.scene = BeltScene(world.part, world.mesh)
         self._witness = None
 
     @property
@@ -704,11 +954,12 @@ def validate_conveyor(
     ...
     sim.errors.SimError: trials must be a positive integer, got 0
 
-    A 2 mm bias on every reading is caught:
+    A 2 mm bias on every reading is caught: no pose explains the readings (every trial
+    inconsistent); a violation is an error above the bound, counted apart:
 
     >>> bad = validate_conveyor(plan, trials=10, seed=2, bias=2.0)
-    >>> bad.violations > 0, bad.to_dict()["bias"]
-    (True, 2.0)
+    >>> bad.inconsistent, bad.to_dict()["bias"], bad.violations == int((bad.errors > bad.bound).sum())
+    (10, 2.0, True)
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise SimError(f"trials must be a positive integer, got {trials!r}")
