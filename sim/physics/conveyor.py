@@ -79,10 +79,10 @@ from planner.kinds import CONVEYOR
 from planner.raycast import sample_ball
 from sim.campaigns.rows import TrialBlock, trial_fields, uniform_poses
 from sim.campaigns.seeding import spawned_generators
-from sim.errors import SimError
-from sim.physics.beams import NoiseModel
 from sim.defaults import ARC_MESH_SAGITTA
 from sim.defaults import thickness as default_thickness
+from sim.errors import SimError
+from sim.physics.beams import NoiseModel
 from sim.physics.scene import BulletWorld, Scene, prism_mesh
 
 __all__ = [
@@ -280,40 +280,64 @@ def _ccw(loop: np.ndarray) -> np.ndarray:
     return loop if area > 0 else loop[::-1]
 
 
-def _band_triangles(outline: np.ndarray, rings: list) -> np.ndarray | None:
-    """Triangles of the band between the outline and its one inner ring, (t, 3, 2).
-
-    The two loops, both counter-clockwise and sampled every band width, are zipped into
-    a strip (each step advances the loop whose next diagonal is shorter). The strip is
-    a triangulation of the band when every triangle turns counter-clockwise and their
-    areas add up to the band's, which is checked: None when not (or with another
-    number of rings than one: a part narrower than the band somewhere).
-    """
-    if len(rings) != 1:
-        return None
-    outer, inner = _ccw(outline), _ccw(np.asarray(rings[0], float))
-    inner = np.roll(inner, -int(np.argmin(np.hypot(*(inner - outer[0]).T))), axis=0)
+def _zip(outer: np.ndarray, inner: np.ndarray, by_length: bool) -> np.ndarray:
+    """A strip of triangles between two loops, each step advancing one of them: the one
+    whose next vertex comes first by arc length (``by_length``) or whose next diagonal
+    is shorter."""
     n, m = len(outer), len(inner)
+
+    def fraction(loop):
+        d = np.hypot(*(np.roll(loop, -1, axis=0) - loop).T)
+        return np.concatenate([[0.0], np.cumsum(d)]) / d.sum()
+
+    fo, fi = fraction(outer), fraction(inner)
     out, i, j = [], 0, 0
     while i < n or j < m:
         a, b = outer[i % n], inner[j % m]
-        step_outer = j == m or (
-            i < n
-            and np.hypot(*(outer[(i + 1) % n] - b)) <= np.hypot(*(inner[(j + 1) % m] - a))
-        )
+        if j == m:
+            step_outer = True
+        elif i == n:
+            step_outer = False
+        elif by_length:
+            step_outer = fo[i + 1] <= fi[j + 1]
+        else:
+            step_outer = np.hypot(*(outer[(i + 1) % n] - b)) <= np.hypot(*(inner[(j + 1) % m] - a))
         if step_outer:
             out.append((a, outer[(i + 1) % n], b))
             i += 1
         else:
             out.append((a, inner[(j + 1) % m], b))
             j += 1
-    tri = np.array(out, float)
+    return np.array(out, float)
+
+
+def _tiles(tri: np.ndarray, area: float) -> bool:
+    """Whether triangles all turn counter-clockwise and add up to ``area`` (then they
+    tile the region of that area they lie in, with no overlap)."""
     e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
     area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    band = shapely.Polygon(outer, [inner]).area
-    if not ((area2 > 0).all() and abs(area2.sum() / 2.0 - band) <= 1e-9 * max(band, 1e-300) + 1e-12):
+    return bool((area2 > 0).all() and abs(area2.sum() / 2.0 - area) <= 1e-9 * area + 1e-300)
+
+
+def _band_triangles(outline: np.ndarray, rings: list) -> np.ndarray | None:
+    """Triangles of the band between the outline and its one inner ring, (t, 3, 2).
+
+    The two loops, both counter-clockwise and sampled every band width, are zipped into
+    a strip (:func:`_zip`). The strip is a triangulation of the band when every triangle
+    turns counter-clockwise and their areas add up to the band's, which is checked
+    (:func:`_tiles`); of the strips that pass, the one with the smallest triangles is
+    kept. None when no strip passes (or with another number of rings than
+    one: a part narrower than the band somewhere).
+    """
+    if len(rings) != 1:
         return None
-    return tri
+    outer, inner = _ccw(outline), _ccw(np.asarray(rings[0], float))
+    inner = np.roll(inner, -int(np.argmin(np.hypot(*(inner - outer[0]).T))), axis=0)
+    area = shapely.Polygon(outer, [inner]).area
+    # Of the strips that tile the band, the one of the smallest triangles.
+    strips = [_zip(outer, inner, by_length) for by_length in (True, False)]
+    strips = [t for t in strips if _tiles(t, area)]
+    return min(strips, key=lambda t: float(_inflation(t).max())) if strips else None
 
 
 def _inflation(tri: np.ndarray) -> np.ndarray:
