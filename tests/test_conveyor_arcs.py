@@ -1,4 +1,4 @@
-"""Conveyor layouts read arcs as arcs, and conveyor verdicts mean what the docs say (issue 23, 1 and 6).
+"""Conveyor layouts read arcs as arcs, and their verdicts mean what the docs say (issue 23).
 
 The oracle here is independent of the planner's model: each record's line is
 intersected directly with the moved boundary (segments, and circles clipped to their
@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from planner.conveyor.beams import beam_readings
-from planner.conveyor.model import BeamModel
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.pose import unweighted
 from planner.kinds import CONVEYOR
@@ -142,6 +141,8 @@ def _notched_plate() -> Part:
 def test_a_beam_across_a_concave_arc_reads_its_circle(offset):
     # A belt along -y: the lateral axis is +x... here a = (sin 90, -cos 90) turned: a
     # beam at lateral offset o runs along x = -o; it crosses the bottom and the notch.
+    from planner.conveyor.model import BeamModel
+
     part = _notched_plate()
     k = [f.kind for f in part.boundary].index("arc")
     assert not part.boundary[k].convex
@@ -161,3 +162,68 @@ def test_a_beam_across_a_concave_arc_reads_its_circle(offset):
         for i, p in enumerate(beam.probes):
             want = _oracle_reading(part, o, p.start, p.direction, p.feature, p.edge)
             assert abs(got[i] - want) <= 1e-9, (i, got[i] - want)
+
+
+# -- the simulation: arcs meshed on their circles, slack from the triangles hit ------
+def test_the_arc_plate_validates_with_no_violation_and_no_inconsistent_trial(plate_plan):
+    from sim.physics.conveyor import validate_conveyor
+
+    v = validate_conveyor(plate_plan, trials=3, seed=0)
+    assert v.certified and v.violations == 0 and v.inconsistent == 0 and v.mismatched == 0
+    # The scanned readings are within eps_used of the exact circle's.
+    assert v.max_reading_error <= v.eps_used
+    assert v.eps_used - plate_plan.eps < 0.1 * plate_plan.eps  # the ray slack: 80 eps before
+    assert float(np.nanmax(v.errors)) <= v.bound
+
+
+def test_the_belt_mesh_holds_the_arcs_and_its_slack_stays_below_a_tenth_of_eps(plate_plan):
+    from sim.physics.conveyor import belt_mesh
+
+    m = belt_mesh(plate_plan)
+    assert m.note.startswith("arcs on their circles")
+    assert m.sagitta <= 1e-3 * plate_plan.eps
+    assert 0 < m.reading_slack < 0.1 * plate_plan.eps
+    # Every vertex of the top face lies in the part (on its outline at most).
+    arc = next(f for f in plate_plan.part.boundary if f.kind == "arc")
+    pts = np.vstack([verts[:, :2] for verts, _ in m.bodies]) + plate_plan.part.centroid
+    on_circle = np.abs(np.hypot(*(pts - arc.center).T) - arc.radius) < 1e-9
+    assert on_circle.sum() > 1000  # the arc is sampled on its circle, densely
+
+
+def test_a_run_whose_ray_slack_is_too_large_says_it_cannot_check(plate_plan, monkeypatch):
+    import sim.physics.conveyor as conveyor
+    from sim.errors import SimError
+
+    monkeypatch.setattr(conveyor, "MAX_SLACK_EPS", 1e-9)
+    with pytest.raises(SimError, match="^cannot check this layout: Bullet's ray slack") as e:
+        conveyor.ConveyorWorld(plate_plan)
+    assert "\n" not in str(e.value)
+
+
+# -- verdicts: an inconsistent trial is not a violation --------------------------------
+LBRACKET = dict(direction_deg=20.0, sigma=0.3, speed=200.0, scan_rate=1000.0)
+
+
+def test_a_bias_makes_trials_inconsistent_not_violations_below_the_bound():
+    # The review: --bias 0.25 gave 300 "violations" and exit 1, largest error 0.091 mm
+    # against a bound of 0.235 mm.
+    from sim.physics.conveyor import validate_conveyor
+
+    plan = plan_conveyor(Part.builtin("l-bracket"), **LBRACKET)
+    v = validate_conveyor(plan, trials=20, seed=0, bias=0.25)
+    assert v.inconsistent > 0
+    assert v.violations == int((v.errors > v.bound * (1 + 1e-9)).sum())
+    assert float(np.nanmax(v.errors)) < v.bound and v.violations == 0
+
+
+def test_validate_with_a_bias_below_the_bound_exits_0(tmp_path, capsys):
+    from probe_cli import main
+
+    belt = ["--conveyor", "20", "--speed", "200", "--scan-rate", "1000", "--sigma", "0.3"]
+    argv = ["validate", "l-bracket", *belt, "--trials", "20", "--bias", "0.25"]
+    assert main([*argv, "--out", str(tmp_path / "v"), "--json", str(tmp_path / "s.json")]) == 0
+    import json
+
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["violations"] == 0 and summary["inconsistent"] == 20
+    assert summary["max_error"] < summary["bound"]

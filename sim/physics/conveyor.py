@@ -982,7 +982,8 @@ def validate_conveyor(
     inconsistent); a violation is an error above the bound, counted apart:
 
     >>> bad = validate_conveyor(plan, trials=10, seed=2, bias=2.0)
-    >>> bad.inconsistent, bad.to_dict()["bias"], bad.violations == int((bad.errors > bad.bound).sum())
+    >>> over = int((bad.errors > bad.bound).sum())
+    >>> bad.inconsistent, bad.to_dict()["bias"], bad.violations == over
     (10, 2.0, True)
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
