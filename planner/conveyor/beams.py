@@ -356,6 +356,13 @@ class Crossings:
         straight edge): how near tangent the line meets the circle.
     arc_gaps : list of (int, float)
         Arcs the line does not cross, and its distance from each.
+
+    Examples
+    --------
+    >>> b, a = belt_axes(0.0)
+    >>> c = exact_crossings(Part.builtin("rectangle"), 10.0, b, a)
+    >>> c.edges.tolist(), c.arc_offsets.tolist(), c.arc_gaps
+    ([1, 3], [nan, nan], [])
     """
 
     edges: np.ndarray

@@ -15,20 +15,23 @@ shows the new state, centred by ``- v / (2 f)`` (``+ 1 / (2 encoder)``). Entries
 readings ``p + b . start`` and exits ``-p - b . start`` (the records' conventions).
 
 The estimate is the planner's (:func:`planner.estimation.estimate.estimate_batch` on the exact
-reading model, which intersects each record's line with its edge's line: entries,
-exits and inner crossings alike), and every error is checked against the finite-sigma
-certificate of the readings (:func:`planner.certificate.bound.certify_probes`) at
-``eps + ray_slack``: Bullet's ray-triangle test (``btTriangleRaycastCallback``) accepts
-a hit when ``(v_i - p) x (v_j - p) . N >= -1e-4 |N|^2`` for each triangle edge, N the
-unnormalised normal, i.e. up to ``1e-4 (2 A / L)`` outside an edge of length L of a
-triangle of area A. :func:`ray_slack` is that with :data:`RAY_SLACK_FACTOR`, the
-largest over the top face's triangles (0.005 mm for the one-triangle triangle part);
-a reading crossing its edge at ``|n . l|`` moves along the beam by that over ``|n . l|``,
-so the slack is divided by the smallest ``|n . l|`` of the plan's readings.
-A trial whose beams do not report the plan's crossings, or whose readings no pose
-explains, counts as a violation too. A ``bias`` is added to every reading after the
-scans (a fault injected on purpose, as ``--bias`` in :class:`sim.physics.beams.NoiseModel`), so
-that one can see the verdict fail.
+reading model, :class:`planner.conveyor.model.BeamModel`: each record's line meets its
+edge's line, or its arc's circle), and every error is checked against the finite-sigma
+certificate of the readings (:func:`planner.conveyor.model.certify_readings`) at
+``eps + ray_slack``. The part is meshed by :func:`belt_mesh`: arcs on their circles,
+and a band of small triangles along the outline over a coarse core. Bullet's
+ray-triangle test (``btTriangleRaycastCallback``) accepts a hit when ``(v_i - p) x (v_j
+- p) . N >= -1e-4 |N|^2`` for each triangle edge, N the unnormalised normal: where
+every barycentric coordinate is at least ``-1e-4``, up to ``1e-4 max_i |2 v_i - v_j -
+v_k|`` off the triangle. The ray slack is that (with :data:`RAY_SLACK_FACTOR`) over the
+band triangles the beams can hit, plus the arcs' chord sagitta, over the least slope
+``|n . b|`` of the plan's crossings over the ball; it must stay below
+:data:`MAX_SLACK_EPS` eps, or the world refuses to check
+(docs/theory/conveyor.md#theory-conveyor-arcs). A trial whose beams do not report the
+plan's crossings counts as a violation; one whose readings no pose explains is
+counted apart, as inconsistent (planar validate's verdict). A ``bias`` is added to
+every reading after the scans (a fault injected on purpose, as ``--bias`` in
+:class:`sim.physics.beams.NoiseModel`), so that one can see the verdict change.
 
 The campaign runs it as its other worlds (:func:`sim.campaigns.campaign.run_campaign`): a
 :class:`ConveyorWorld` is the plan as the campaign sees it (its JSON, its bound, its
@@ -41,7 +44,7 @@ Gamma of the readings at ``eps_used``,
 ``gamma_certified`` the bound, ``model_gap`` the largest |reading - exact reading|,
 ``outside_noise`` a reading error above ``eps_used``, ``missing`` every reading of a
 trial whose beams saw other crossings than the plan's, and ``violation`` an error above
-the bound (within 1e-9 relative) or an inconsistent or mismatched trial
+the bound (within 1e-9 relative) or a mismatched trial
 (:meth:`ConveyorWorld.trial_flags`). With ``noise="adversarial"`` the readings are
 the thesis's adversary's (:func:`planner.estimation.adversary.adversary`): within
 ``eps_used`` of the exact readings, the worst a scan timing the bound allows could
@@ -93,6 +96,10 @@ __all__ = [
     "scan_readings",
     "ray_slack",
     "RAY_SLACK_FACTOR",
+    "MAX_SLACK_EPS",
+    "BeltMesh",
+    "BeltScene",
+    "belt_mesh",
     "WORLD",
     "NOISE_KINDS",
     "BOUND_RTOL",
@@ -118,8 +125,8 @@ class ConveyorValidation:
     Attributes
     ----------
     trials, violations : int
-        Trials run; trials whose error broke the bound, or that were inconsistent or
-        saw other crossings than the plan's.
+        Trials run; trials whose error broke the bound, or that saw other crossings
+        than the plan's (inconsistent trials are counted apart).
     bound : float
         The certified bound the errors are held to (``inf`` if it does not close).
     eps_used : float
@@ -242,6 +249,15 @@ class BeltMesh:
         The least ``|n . b|`` of the plan's crossings over the ball.
     note : str
         What the mesh holds, in words (``summary.json``'s ``mesh_note``).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> m = belt_mesh(plan)
+    >>> len(m.bodies), round(m.band, 6), m.note[:44]
+    (2, 0.012382, 'top face: a core and a 0.0149 mm band of sma')
     """
 
     bodies: list
@@ -619,7 +635,9 @@ class ConveyorWorld:
         certificate at ``eps_used`` (``inf`` if it does not close).
     eps, gamma, gamma_certified : float
         ``eps_used``; Gamma of the readings at it; ``bound``.
-    model : ReadingModel
+    model : BeamModel
+    mesh : BeltMesh
+        What the trials scan, and the slack it leaves.
     rays_per_trial : int
         Scans per pass times beams (what sizes the campaign's chunks).
 
