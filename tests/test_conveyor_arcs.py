@@ -227,3 +227,10 @@ def test_validate_with_a_bias_below_the_bound_exits_0(tmp_path, capsys):
     summary = json.loads((tmp_path / "s.json").read_text())
     assert summary["violations"] == 0 and summary["inconsistent"] == 20
     assert summary["max_error"] < summary["bound"]
+
+
+def test_the_review_checks_accept_an_arc_layout(plate_plan):
+    # planner.testing's conveyor oracle crosses arcs on their circles too.
+    from planner.testing import check_plan
+
+    check_plan(plate_plan.to_dict())

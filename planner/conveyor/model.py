@@ -38,7 +38,7 @@ from planner.planar.arc_model import PlanModel
 from planner.planar.part import Part
 from planner.planar.probes import Probe, gradients
 
-__all__ = ["BeamModel", "certify_readings", "canonical_probes"]
+__all__ = ["BeamModel", "certify_readings", "canonical_probes", "readings_drift"]
 
 
 def _far_roots(part: Part, edges, features) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +169,21 @@ def canonical_probes(part: Part, probes) -> list[Probe]:
                   -p.gradient, int(feats[i]))
         )  # fmt: skip
     return out
+
+
+def readings_drift(part: Part, probes, sigma: float, norm: str):
+    """How far each reading's weighted gradient moves over the sigma-ball: the shared
+    drift by feature kind (:func:`planner.certificate.arc_drift.probe_drift`: edges'
+    lines, arcs' circles) of the records as it reads them (:func:`canonical_probes`).
+
+    Examples
+    --------
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> layout = plan_conveyor(Part.builtin("rectangle"), 30.0, sigma=0.3, eps=0.05)
+    >>> np.round(readings_drift(layout.part, layout.probes, 0.3, "2").norm, 4).tolist()
+    [0.0215, 0.0755, 0.0306, 0.1146]
+    """
+    return probe_drift(part, canonical_probes(part, probes), sigma, norm)
 
 
 def certify_readings(part: Part, probes, eps: float, sigma: float, norm: str) -> float:

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.certificate.bound import gradient_drift
 from planner.conveyor.beams import belt_axes
+from planner.conveyor.model import BeamModel, readings_drift
 from planner.core.displacement import gamma as primal_gamma
 from planner.errors import PartError, PlanError
 from planner.planar.arc_model import PlanModel
@@ -39,6 +39,7 @@ from planner.spatial.reading_model import MeshReadingModel
 from planner.testing.oracles import (
     ball_extremes,
     beam_crossings,
+    boundary_crossings,
     displaced_vertices,
     dual_gamma,
     feature_hits,
@@ -93,7 +94,13 @@ def _spatial_target(v: PlanView, i: int) -> int:
 
 
 def _conveyor_target(v: PlanView, i: int) -> int:
-    return _int(v.probes[i], "edge")
+    # The edge on a line feature; n_edges + k on arc k (boundary_crossings' keys).
+    edge = _int(v.probes[i], "edge")
+    if v.part.has_arcs and 0 <= edge < v.part.n_edges:
+        k = _planar_target(v, i)
+        if 0 <= k < len(v.part.boundary) and v.part.boundary[k].kind == "arc":
+            return v.part.n_edges + k
+    return edge
 
 
 def _planar_name(v: PlanView, i: int) -> str:
@@ -105,7 +112,9 @@ def _spatial_name(v: PlanView, i: int) -> str:
 
 
 def _conveyor_name(v: PlanView, i: int) -> str:
-    return f"edge {_target(v, i)}, {v.probes[i].get('kind')}"
+    key = _target(v, i)
+    what = f"arc {key - v.part.n_edges}" if key >= v.part.n_edges else f"edge {key}"
+    return f"{what}, {v.probes[i].get('kind')}"
 
 
 def _planar_cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
@@ -135,7 +144,10 @@ def _conveyor_cast(v: PlanView, w: np.ndarray, S: np.ndarray, L: np.ndarray):
     k = len(S)
     t, hit, ok = np.full(k, np.inf), np.full(k, -1), np.zeros(k, bool)
     for i in range(k):
-        dist, edges, entry = beam_crossings(moved, S[i], L[i], belt)
+        if v.part.has_arcs:  # arcs on their circles, not on the polygon's chords
+            dist, edges, entry = boundary_crossings(v.part, v.unweighted(w), S[i], L[i], belt)
+        else:
+            dist, edges, entry = beam_crossings(moved, S[i], L[i], belt)
         j = v.beam_position(i)
         if j < len(edges):
             t[i], hit[i] = dist[j], edges[j]
@@ -158,7 +170,11 @@ def _spatial_model(v: PlanView, S: np.ndarray, L: np.ndarray):
 
 
 def _beam_model(v: PlanView, S: np.ndarray, L: np.ndarray):
-    return ReadingModel(v.part, S, L, np.array([_int(p, "edge") for p in v.probes]))
+    edges = np.array([_int(p, "edge") for p in v.probes])
+    if v.part.has_arcs:  # each record's edge line, or its arc's circle
+        feats = np.array([_int(p, "feature") for p in v.probes])
+        return BeamModel(v.part, S, L, edges, feats)
+    return ReadingModel(v.part, S, L, edges)
 
 
 def _across_plane(p: np.ndarray, beam: np.ndarray, R: float) -> list:
@@ -566,14 +582,8 @@ def check_stored_claims(plan) -> None:
 def _drift_of(v: PlanView, obj):
     if v.kind != "conveyor":
         return obj.certificate.drift
-    edges = np.array([p.edge for p in obj.probes])
-    S = np.array([p.start for p in obj.probes])
-    L = np.array([p.direction for p in obj.probes])
-    part = obj.part
-    return gradient_drift(
-        S, L, part.vertices[edges], part.normals[edges], part.centroid, part.radius,
-        obj.sigma, obj.norm,
-    )  # fmt: skip
+    # As its certificate bounds it (not stored): edges' lines, arcs' circles.
+    return readings_drift(obj.part, obj.probes, obj.sigma, obj.norm)
 
 
 def check_drift_bound(plan, samples: int = SAMPLES, seed: int = 0) -> None:

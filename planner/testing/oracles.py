@@ -40,6 +40,7 @@ __all__ = [
     "ball_extremes",
     "feature_hits",
     "beam_crossings",
+    "boundary_crossings",
     "first_hit_on_polygon",
     "gamma_oracle",
     "dual_gamma",
@@ -245,6 +246,76 @@ def beam_crossings(vertices, start, direction, belt):
     e = q - p
     normal = np.column_stack([e[:, 1], -e[:, 0]])  # outward for a CCW polygon
     return (pts[order] - s) @ d, crossed[order], (normal[order] @ b) > 0
+
+
+def boundary_crossings(part, displacement, start, direction, belt):
+    """Crossings of a beam's whole line with a planar part's exact boundary at a pose.
+
+    The conveyor oracle on parts with arcs: every feature is moved rigidly (rotation by
+    theta about the centroid, then translation); a line feature's edges are crossed as
+    segments, an arc where the line meets its circle at an angle on the arc. In the
+    order the beam meets them (largest ``belt . x`` first); an entry where the outward
+    normal has ``n . belt > 0``.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Each crossing's signed distance from ``start`` along ``direction``.
+    keys : numpy.ndarray of int
+        The edge crossed on a line feature; ``n_edges + k`` on arc k.
+    entry : numpy.ndarray of bool
+
+    Examples
+    --------
+    A half disc of radius 10, moved up by 0.5, crossed by the vertical line x = 6 on a
+    belt along +y: the arc (key 33 + 0: 33 edges) at y = 8.5, then the flat side (edge 32):
+
+    >>> from planner.planar.part import Part
+    >>> t = np.linspace(0, np.pi, 33)
+    >>> half_disc = Part(np.column_stack([np.cos(t), np.sin(t)]) * 10, curves=0.05)
+    >>> d, keys, entry = boundary_crossings(half_disc, [0.0, 0.5, 0.0], [6.0, 20.0],
+    ...                                     [0.0, -1.0], [0.0, 1.0])
+    >>> np.round(d, 9).tolist(), keys.tolist(), entry.tolist()
+    ([11.5, 19.5], [33, 32], [True, False])
+    """
+    o = np.asarray(displacement, float)
+    s, d, b = (np.asarray(q, float) for q in (start, direction, belt))
+    c = part.centroid
+    cos, sin = math.cos(o[2]), math.sin(o[2])
+    rot = np.array([[cos, -sin], [sin, cos]])
+    v = (part.vertices - c) @ rot.T + c + o[:2]
+    n = len(v)
+    is_arc = np.array([f.kind == "arc" for f in part.boundary], bool)
+    lateral = np.array([-d[1], d[0]])
+    side = (v - s) @ lateral
+    nxt = np.roll(side, -1)
+    crossed = np.flatnonzero((side * nxt < 0) & ~is_arc[part.edge_feature])
+    p, q = v[crossed], v[(crossed + 1) % n]
+    frac = side[crossed] / (side[crossed] - nxt[crossed])
+    pts = [*(p + frac[:, None] * (q - p))]
+    e = q - p
+    normals = [*np.column_stack([e[:, 1], -e[:, 0]])]
+    keys = [*crossed.tolist()]
+    for k in np.flatnonzero(is_arc):
+        f = part.boundary[k]
+        center = rot @ (np.asarray(f.center, float) - c) + c + o[:2]
+        w = s - center
+        half_b = float(w @ d)
+        disc = half_b * half_b - (float(w @ w) - f.radius**2)
+        if disc <= 0:
+            continue
+        for root in (-half_b - math.sqrt(disc), -half_b + math.sqrt(disc)):
+            x = s + root * d
+            rel = (math.atan2(*(x - center)[::-1]) - f.start_angle - o[2]) % (2 * math.pi)
+            if rel <= f.span:
+                out = (x - center) / f.radius
+                pts.append(x)
+                normals.append(out if f.convex else -out)
+                keys.append(n + int(k))
+    pts_a = np.array(pts, float).reshape(-1, 2)
+    order = np.argsort(-(pts_a @ b), kind="stable")
+    nrm = np.array(normals, float).reshape(-1, 2)[order]
+    return (pts_a[order] - s) @ d, np.array(keys, int)[order], (nrm @ b) > 0
 
 
 def first_hit_on_polygon(vertices: np.ndarray, start, direction, span: float) -> float:

@@ -134,7 +134,9 @@ def _part_of(kind: str, data: dict):
             source=pd.get("source", "plan"),
             slivers="keep",  # as the loader: a stored mesh keeps its slivers
         )
-    boundary = pd.get("boundary") if data.get("schema") == "probe-plan/2" else None
+    # A conveyor layout stores its boundary too: its beams cross arcs on their circles.
+    with_boundary = data.get("schema") in ("probe-plan/2", "probe-plan-conveyor/1")
+    boundary = pd.get("boundary") if with_boundary else None
     return Part(
         pd["vertices"],
         name=pd.get("name", "part"),
