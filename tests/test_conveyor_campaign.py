@@ -94,23 +94,26 @@ def test_the_campaign_and_the_in_memory_validation_are_one_trial_function(world,
     assert summary["max_bound_ratio"] == pytest.approx(v.max_ratio, rel=1e-12)
 
 
-def test_a_bias_breaks_the_verdict_in_rows_and_summary(world, tmp_path):
+def test_a_bias_makes_trials_inconsistent_and_violations_are_errors_above_the_bound(world, tmp_path):
+    # No pose explains a 2 mm bias: every trial inconsistent, counted apart; a violation
+    # is an error above the bound (issue 23: inconsistent trials were all "violations").
     summary = run_campaign(world, 10, tmp_path, seed=1, noise=world.noise(bias=2.0), progress=False)
     rows = read_block(tmp_path / "trials.csv")
-    assert summary["violations"] == 10 and rows["violation"].all() and rows["outside_noise"].all()
-    assert summary["violations_outside_noise_model"] == 10 and summary["bias"] == 2.0
+    assert summary["inconsistent"] == 10 and rows["outside_noise"].all() and summary["bias"] == 2.0
+    over = rows["error"] > rows["gamma_certified"] * (1 + 1e-9)
+    assert (rows["violation"] == over).all() and summary["violations"] == int(over.sum())
 
 
 def test_a_resumed_row_is_held_to_the_conveyors_verdict(world, tmp_path):
-    # An inconsistent trial is a violation on a conveyor (whatever its error): a row on
-    # disk that says inconsistent but not violated was edited, and is refused.
+    # A row on disk whose error is within the bound but says violated was edited, and
+    # is refused.
     run_campaign(world, 5, tmp_path, seed=0, progress=False)
     path = tmp_path / "trials.csv"
     lines = path.read_bytes().decode().split("\r\n")
     cells = lines[2].split(",")
-    col = CSV_FIELDS.index("consistent")
-    assert cells[col] == "True" and cells[CSV_FIELDS.index("violation")] == "False"
-    cells[col] = "False"
+    col = CSV_FIELDS.index("violation")
+    assert cells[col] == "False"
+    cells[col] = "True"
     lines[2] = ",".join(cells)
     path.write_bytes("\r\n".join(lines).encode())
     with pytest.raises(SimError, match="line 3 .trial 1.: violation flag disagrees"):
