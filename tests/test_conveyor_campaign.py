@@ -94,7 +94,7 @@ def test_the_campaign_and_the_in_memory_validation_are_one_trial_function(world,
     assert summary["max_bound_ratio"] == pytest.approx(v.max_ratio, rel=1e-12)
 
 
-def test_a_bias_makes_trials_inconsistent_and_violations_are_errors_above_the_bound(world, tmp_path):
+def test_a_bias_makes_trials_inconsistent_and_violations_are_errors_over_the_bound(world, tmp_path):
     # No pose explains a 2 mm bias: every trial inconsistent, counted apart; a violation
     # is an error above the bound (issue 23: inconsistent trials were all "violations").
     summary = run_campaign(world, 10, tmp_path, seed=1, noise=world.noise(bias=2.0), progress=False)
