@@ -94,12 +94,16 @@ def test_plain_validate_writes_out_and_says_which_bound_it_held(tmp_path, capsys
     assert "the plan's eps 0.1 mm" in held[0]
 
 
-def test_a_bias_is_injected_into_the_readings_and_breaks_the_verdict(tmp_path, capsys):
+def test_a_bias_is_injected_into_the_readings_and_shows_in_the_verdict(tmp_path, capsys):
+    # No pose explains readings 5 mm off: every trial inconsistent, counted apart as
+    # planar validate counts them; exit 1 only for an error above the bound (issue 23).
     argv = ["validate", "l-bracket", *BELT, "--trials", "20", "--bias", "5"]
-    assert main([*argv, "--out", str(tmp_path / "v"), "--json", str(tmp_path / "s.json")]) == 1
+    code = main([*argv, "--out", str(tmp_path / "v"), "--json", str(tmp_path / "s.json")])
     summary = json.loads((tmp_path / "s.json").read_text())
-    assert summary["bias"] == 5 and summary["violations"] == 20
-    assert summary["max_reading_error"] > 4.9
+    assert summary["bias"] == 5 and summary["inconsistent"] == 20
+    assert summary["outside_noise_model"] == 20 and summary["max_reading_error"] > 4.9
+    over = summary["max_error"] > summary["bound"] * (1 + 1e-9)
+    assert code == (1 if over else 0) and (summary["violations"] > 0) == over
 
 
 def test_a_bias_beyond_the_radius_is_refused(tmp_path, capsys):
