@@ -234,3 +234,17 @@ def test_the_review_checks_accept_an_arc_layout(plate_plan):
     from planner.testing import check_plan
 
     check_plan(plate_plan.to_dict())
+
+
+def test_a_layout_reading_a_concave_arc_validates():
+    # Beams in a zone over the notch: its readings are the circle's far roots, in the
+    # plan, the certificate and the simulation's mesh alike.
+    from sim.physics.conveyor import validate_conveyor
+
+    part = _notched_plate()
+    plan = plan_conveyor(part, 80.0, 0.05, speed=20.0, scan_rate=10000.0, zones=[(-26.0, -14.0)])
+    concave = [q for q in plan.probes if q.feature >= 0 and not part.boundary[q.feature].convex]
+    assert concave and plan.certified
+    v = validate_conveyor(plan, trials=3, seed=0)
+    assert v.violations == 0 and v.inconsistent == 0 and v.mismatched == 0
+    assert v.max_reading_error <= v.eps_used

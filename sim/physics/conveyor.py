@@ -296,10 +296,11 @@ def _ccw(loop: np.ndarray) -> np.ndarray:
     return loop if area > 0 else loop[::-1]
 
 
-def _zip(outer: np.ndarray, inner: np.ndarray, by_length: bool) -> np.ndarray:
+def _zip(outer: np.ndarray, inner: np.ndarray, how: str) -> np.ndarray:
     """A strip of triangles between two loops, each step advancing one of them: the one
-    whose next vertex comes first by arc length (``by_length``) or whose next diagonal
-    is shorter."""
+    whose next vertex comes first by arc length (``how="length"``), whose next diagonal
+    is shorter (``"diagonal"``), or the outer one once the inner has reached the vertex
+    nearest the next outer one (``"nearest"``)."""
     n, m = len(outer), len(inner)
 
     def fraction(loop):
@@ -307,6 +308,15 @@ def _zip(outer: np.ndarray, inner: np.ndarray, by_length: bool) -> np.ndarray:
         return np.concatenate([[0.0], np.cumsum(d)]) / d.sum()
 
     fo, fi = fraction(outer), fraction(inner)
+    if how == "nearest":
+        from scipy.spatial import cKDTree
+
+        near = cKDTree(inner).query(outer)[1].astype(float)
+        # Unwrapped and monotone: the inner index each outer vertex pairs with.
+        step = np.diff(near, prepend=near[0])
+        step = np.where(step < -m / 2, step + m, np.where(step > m / 2, step - m, step))
+        guide = np.maximum.accumulate(np.cumsum(step))
+        guide = np.append(np.minimum(guide, m), m)
     out, i, j = [], 0, 0
     while i < n or j < m:
         a, b = outer[i % n], inner[j % m]
@@ -314,8 +324,10 @@ def _zip(outer: np.ndarray, inner: np.ndarray, by_length: bool) -> np.ndarray:
             step_outer = True
         elif i == n:
             step_outer = False
-        elif by_length:
+        elif how == "length":
             step_outer = fo[i + 1] <= fi[j + 1]
+        elif how == "nearest":
+            step_outer = guide[i + 1] <= j
         else:
             step_outer = np.hypot(*(outer[(i + 1) % n] - b)) <= np.hypot(*(inner[(j + 1) % m] - a))
         if step_outer:
@@ -351,9 +363,19 @@ def _band_triangles(outline: np.ndarray, rings: list) -> np.ndarray | None:
     inner = np.roll(inner, -int(np.argmin(np.hypot(*(inner - outer[0]).T))), axis=0)
     area = shapely.Polygon(outer, [inner]).area
     # Of the strips that tile the band, the one of the smallest triangles.
-    strips = [_zip(outer, inner, by_length) for by_length in (True, False)]
+    strips = [_zip(outer, inner, how) for how in ("length", "diagonal", "nearest")]
     strips = [t for t in strips if _tiles(t, area)]
+    if not strips:
+        # No strip: the band's constrained Delaunay triangulation (slower, exact).
+        tri = _triangles(shapely.Polygon(outer, [inner]))
+        strips = [_ccw_triangles(tri)] if _tiles(_ccw_triangles(tri), area) else []
     return min(strips, key=lambda t: float(_inflation(t).max())) if strips else None
+
+
+def _ccw_triangles(tri: np.ndarray) -> np.ndarray:
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    return np.where(flip[:, None, None], tri[:, ::-1], tri)
 
 
 def _inflation(tri: np.ndarray) -> np.ndarray:
