@@ -197,6 +197,10 @@ class ConveyorValidation:
 def ray_slack(part, thickness: float) -> float:
     """How far outside the top face a vertical ray can still hit: ``1e-4 max (2 A / L)``.
 
+    Of the planar scene's prism (:func:`sim.physics.scene.prism_mesh`), over all its
+    top triangles: what conveyor validation used before its own mesh; the belt's slack is
+    :attr:`BeltMesh.reading_slack`, from the band triangles its beams can hit.
+
     Examples
     --------
     >>> from planner import Part
