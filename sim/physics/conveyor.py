@@ -15,20 +15,23 @@ shows the new state, centred by ``- v / (2 f)`` (``+ 1 / (2 encoder)``). Entries
 readings ``p + b . start`` and exits ``-p - b . start`` (the records' conventions).
 
 The estimate is the planner's (:func:`planner.estimation.estimate.estimate_batch` on the exact
-reading model, which intersects each record's line with its edge's line: entries,
-exits and inner crossings alike), and every error is checked against the finite-sigma
-certificate of the readings (:func:`planner.certificate.bound.certify_probes`) at
-``eps + ray_slack``: Bullet's ray-triangle test (``btTriangleRaycastCallback``) accepts
-a hit when ``(v_i - p) x (v_j - p) . N >= -1e-4 |N|^2`` for each triangle edge, N the
-unnormalised normal, i.e. up to ``1e-4 (2 A / L)`` outside an edge of length L of a
-triangle of area A. :func:`ray_slack` is that with :data:`RAY_SLACK_FACTOR`, the
-largest over the top face's triangles (0.005 mm for the one-triangle triangle part);
-a reading crossing its edge at ``|n . l|`` moves along the beam by that over ``|n . l|``,
-so the slack is divided by the smallest ``|n . l|`` of the plan's readings.
-A trial whose beams do not report the plan's crossings, or whose readings no pose
-explains, counts as a violation too. A ``bias`` is added to every reading after the
-scans (a fault injected on purpose, as ``--bias`` in :class:`sim.physics.beams.NoiseModel`), so
-that one can see the verdict fail.
+reading model, :class:`planner.conveyor.model.BeamModel`: each record's line meets its
+edge's line, or its arc's circle), and every error is checked against the finite-sigma
+certificate of the readings (:func:`planner.conveyor.model.certify_readings`) at
+``eps + ray_slack``. The part is meshed by :func:`belt_mesh`: arcs on their circles,
+and a band of small triangles along the outline over a coarse core. Bullet's
+ray-triangle test (``btTriangleRaycastCallback``) accepts a hit when ``(v_i - p) x (v_j
+- p) . N >= -1e-4 |N|^2`` for each triangle edge, N the unnormalised normal: where
+every barycentric coordinate is at least ``-1e-4``, up to ``1e-4 max_i |2 v_i - v_j -
+v_k|`` off the triangle. The ray slack is that (with :data:`RAY_SLACK_FACTOR`) over the
+band triangles the beams can hit, plus the arcs' chord sagitta, over the least slope
+``|n . b|`` of the plan's crossings over the ball; it must stay below
+:data:`MAX_SLACK_EPS` eps, or the world refuses to check
+(docs/theory/conveyor.md#theory-conveyor-arcs). A trial whose beams do not report the
+plan's crossings counts as a violation; one whose readings no pose explains is
+counted apart, as inconsistent (planar validate's verdict). A ``bias`` is added to
+every reading after the scans (a fault injected on purpose, as ``--bias`` in
+:class:`sim.physics.beams.NoiseModel`), so that one can see the verdict change.
 
 The campaign runs it as its other worlds (:func:`sim.campaigns.campaign.run_campaign`): a
 :class:`ConveyorWorld` is the plan as the campaign sees it (its JSON, its bound, its
@@ -41,7 +44,7 @@ Gamma of the readings at ``eps_used``,
 ``gamma_certified`` the bound, ``model_gap`` the largest |reading - exact reading|,
 ``outside_noise`` a reading error above ``eps_used``, ``missing`` every reading of a
 trial whose beams saw other crossings than the plan's, and ``violation`` an error above
-the bound (within 1e-9 relative) or an inconsistent or mismatched trial
+the bound (within 1e-9 relative) or a mismatched trial
 (:meth:`ConveyorWorld.trial_flags`). With ``noise="adversarial"`` the readings are
 the thesis's adversary's (:func:`planner.estimation.adversary.adversary`): within
 ``eps_used`` of the exact readings, the worst a scan timing the bound allows could
@@ -65,10 +68,11 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
+import shapely
 
-from planner.certificate.bound import certify_probes
-from planner.conveyor.beams import belt_axes
+from planner.conveyor.beams import belt_axes, crossing_slopes, exact_crossings
 from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
+from planner.conveyor.model import certify_readings
 from planner.conveyor.plan import ConveyorPlan
 from planner.core.displacement import gamma, motion_bound, norm_values, witness
 from planner.core.pose import weighted
@@ -78,9 +82,11 @@ from planner.kinds import CONVEYOR
 from planner.raycast import sample_ball
 from sim.campaigns.rows import TrialBlock, trial_fields, uniform_poses
 from sim.campaigns.seeding import spawned_generators
+from sim.defaults import ARC_MESH_SAGITTA
+from sim.defaults import thickness as default_thickness
 from sim.errors import SimError
 from sim.physics.beams import NoiseModel
-from sim.physics.scene import Scene, prism_mesh
+from sim.physics.scene import BulletWorld, Scene, prism_mesh
 
 __all__ = [
     "ConveyorValidation",
@@ -90,6 +96,10 @@ __all__ = [
     "scan_readings",
     "ray_slack",
     "RAY_SLACK_FACTOR",
+    "MAX_SLACK_EPS",
+    "BeltMesh",
+    "BeltScene",
+    "belt_mesh",
     "WORLD",
     "NOISE_KINDS",
     "BOUND_RTOL",
@@ -115,8 +125,8 @@ class ConveyorValidation:
     Attributes
     ----------
     trials, violations : int
-        Trials run; trials whose error broke the bound, or that were inconsistent or
-        saw other crossings than the plan's.
+        Trials run; trials whose error broke the bound, or that saw other crossings
+        than the plan's (inconsistent trials are counted apart).
     bound : float
         The certified bound the errors are held to (``inf`` if it does not close).
     eps_used : float
@@ -187,6 +197,10 @@ class ConveyorValidation:
 def ray_slack(part, thickness: float) -> float:
     """How far outside the top face a vertical ray can still hit: ``1e-4 max (2 A / L)``.
 
+    Of the planar scene's prism (:func:`sim.physics.scene.prism_mesh`), over all its
+    top triangles: what conveyor validation used before its own mesh; the belt's slack is
+    :attr:`BeltMesh.reading_slack`, from the band triangles its beams can hit.
+
     Examples
     --------
     >>> from planner import Part
@@ -200,6 +214,301 @@ def ray_slack(part, thickness: float) -> float:
     lengths = np.hypot(e[..., 0], e[..., 1])
     area2 = np.abs(e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0])
     return float(RAY_SLACK_FACTOR * (area2 / lengths.min(axis=1)).max())
+
+
+# -- the belt's mesh: arcs on their circles, small triangles along the outline --------
+#: Largest Bullet ray slack accepted, as a fraction of eps (issue 23): above it the run
+#: cannot check the bound and says so.
+MAX_SLACK_EPS = 0.1
+# Triangles per pybullet body (one body's index count is bounded).
+_TRIANGLES_PER_BODY = 30_000
+# Outline vertices at most (memory and build time of the belt's mesh).
+_MAX_OUTLINE_VERTICES = 200_000
+
+
+@dataclass(frozen=True, eq=False)
+class BeltMesh:
+    """The top face a conveyor trial scans, and how far off the part its readings can be.
+
+    The face is two overlapping layers: the part shrunk by ``band`` (a coarse
+    triangulation, whose triangles Bullet's tolerance cannot stretch past the outline:
+    their slack is below ``band``), and a band along the outline ``1.2 band`` wide, both
+    its sides sampled every ``band``: its triangles are small, so the slack they leave
+    past the outline is too.
+
+    Attributes
+    ----------
+    bodies : list of (numpy.ndarray, numpy.ndarray)
+        Vertices (relative to the centroid, at z = ``thickness``) and triangles of each
+        pybullet body.
+    thickness : float
+    sagitta : float
+        Largest sag of the arcs' chords (arcs are meshed on their circles).
+    band : float
+    triangle_slack : float
+        Largest distance off a band triangle that Bullet's test can still accept, over
+        the triangles within the ball's motion of a beam: ``RAY_SLACK_FACTOR max_i
+        |2 v_i - v_j - v_k|`` (the inflated triangle's corners).
+    slope : float
+        The least ``|n . b|`` of the plan's crossings over the ball.
+    note : str
+        What the mesh holds, in words (``summary.json``'s ``mesh_note``).
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> m = belt_mesh(plan)
+    >>> len(m.bodies), round(m.band, 6), m.note[:44]
+    (2, 0.012382, 'top face: a core and a 0.0149 mm band of sma')
+    """
+
+    bodies: list
+    thickness: float
+    sagitta: float
+    band: float
+    triangle_slack: float
+    slope: float
+    note: str
+
+    @property
+    def reading_slack(self) -> float:
+        """How far a reading can move along its beam for the mesh: ``(triangle slack +
+        sagitta) / slope``."""
+        return (self.triangle_slack + self.sagitta) / self.slope
+
+
+def _outline_points(part, sagitta: float, band: float) -> np.ndarray:
+    """The outline with arcs on their circles, no edge longer than ``band``."""
+    v = part.fine_vertices(sagitta)
+    nxt = np.roll(v, -1, axis=0)
+    pieces = np.maximum(np.ceil(np.hypot(*(nxt - v).T) / band).astype(int), 1)
+    out = [v[i] + (nxt[i] - v[i]) * (np.arange(k)[:, None] / k) for i, k in enumerate(pieces)]
+    return np.vstack(out)
+
+
+def _triangles(polygon) -> np.ndarray:
+    """Constrained Delaunay triangles of a polygon, shape (t, 3, 2)."""
+    tris = shapely.constrained_delaunay_triangles(polygon)
+    return np.array([np.asarray(t.exterior.coords)[:3] for t in tris.geoms]).reshape(-1, 3, 2)
+
+
+def _ccw(loop: np.ndarray) -> np.ndarray:
+    x, y = loop.T
+    area = float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+    return loop if area > 0 else loop[::-1]
+
+
+def _zip(outer: np.ndarray, inner: np.ndarray, how: str) -> np.ndarray:
+    """A strip of triangles between two loops, each step advancing one of them: the one
+    whose next vertex comes first by arc length (``how="length"``), whose next diagonal
+    is shorter (``"diagonal"``), or the outer one once the inner has reached the vertex
+    nearest the next outer one (``"nearest"``)."""
+    n, m = len(outer), len(inner)
+
+    def fraction(loop):
+        d = np.hypot(*(np.roll(loop, -1, axis=0) - loop).T)
+        return np.concatenate([[0.0], np.cumsum(d)]) / d.sum()
+
+    fo, fi = fraction(outer), fraction(inner)
+    if how == "nearest":
+        from scipy.spatial import cKDTree
+
+        near = cKDTree(inner).query(outer)[1].astype(float)
+        # Unwrapped and monotone: the inner index each outer vertex pairs with.
+        step = np.diff(near, prepend=near[0])
+        step = np.where(step < -m / 2, step + m, np.where(step > m / 2, step - m, step))
+        guide = np.maximum.accumulate(np.cumsum(step))
+        guide = np.append(np.minimum(guide, m), m)
+    out, i, j = [], 0, 0
+    while i < n or j < m:
+        a, b = outer[i % n], inner[j % m]
+        if j == m:
+            step_outer = True
+        elif i == n:
+            step_outer = False
+        elif how == "length":
+            step_outer = fo[i + 1] <= fi[j + 1]
+        elif how == "nearest":
+            step_outer = guide[i + 1] <= j
+        else:
+            step_outer = np.hypot(*(outer[(i + 1) % n] - b)) <= np.hypot(*(inner[(j + 1) % m] - a))
+        if step_outer:
+            out.append((a, outer[(i + 1) % n], b))
+            i += 1
+        else:
+            out.append((a, inner[(j + 1) % m], b))
+            j += 1
+    return np.array(out, float)
+
+
+def _tiles(tri: np.ndarray, area: float) -> bool:
+    """Whether triangles all turn counter-clockwise and add up to ``area`` (then they
+    tile the region of that area they lie in, with no overlap)."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return bool((area2 > 0).all() and abs(area2.sum() / 2.0 - area) <= 1e-9 * area + 1e-300)
+
+
+def _band_triangles(outline: np.ndarray, rings: list) -> np.ndarray | None:
+    """Triangles of the band between the outline and its one inner ring, (t, 3, 2).
+
+    The two loops, both counter-clockwise and sampled every band width, are zipped into
+    a strip (:func:`_zip`). The strip is a triangulation of the band when every triangle
+    turns counter-clockwise and their areas add up to the band's, which is checked
+    (:func:`_tiles`); of the strips that pass, the one with the smallest triangles is
+    kept. None when no strip passes (or with another number of rings than
+    one: a part narrower than the band somewhere).
+    """
+    if len(rings) != 1:
+        return None
+    outer, inner = _ccw(outline), _ccw(np.asarray(rings[0], float))
+    inner = np.roll(inner, -int(np.argmin(np.hypot(*(inner - outer[0]).T))), axis=0)
+    area = shapely.Polygon(outer, [inner]).area
+    # Of the strips that tile the band, the one of the smallest triangles.
+    strips = [_zip(outer, inner, how) for how in ("length", "diagonal", "nearest")]
+    strips = [t for t in strips if _tiles(t, area)]
+    if not strips:
+        # No strip: the band's constrained Delaunay triangulation (slower, exact).
+        tri = _triangles(shapely.Polygon(outer, [inner]))
+        strips = [_ccw_triangles(tri)] if _tiles(_ccw_triangles(tri), area) else []
+    return min(strips, key=lambda t: float(_inflation(t).max())) if strips else None
+
+
+def _ccw_triangles(tri: np.ndarray) -> np.ndarray:
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    return np.where(flip[:, None, None], tri[:, ::-1], tri)
+
+
+def _inflation(tri: np.ndarray) -> np.ndarray:
+    """How far past each triangle Bullet's test accepts a hit (module docstring)."""
+    corner = 2.0 * tri - tri.sum(axis=1, keepdims=True) + tri  # 2 v_i - v_j - v_k
+    return RAY_SLACK_FACTOR * np.hypot(corner[..., 0], corner[..., 1]).max(axis=1)
+
+
+def _near_line(tri: np.ndarray, point: np.ndarray, normal: np.ndarray, reach: float):
+    """Triangles within ``reach`` of the line through ``point`` with unit ``normal``."""
+    d = (tri - point) @ normal
+    return (np.abs(d).min(axis=1) <= reach) | (d.min(axis=1) * d.max(axis=1) <= 0)
+
+
+def belt_mesh(plan: ConveyorPlan, thickness: float | None = None) -> BeltMesh:
+    """Mesh the plan's part for the belt: arcs on their circles, small triangles along
+    the outline (:class:`BeltMesh`), and the slack Bullet's tolerance leaves there.
+
+    Arcs are meshed with chords sagging at most ``min(ARC_MESH_SAGITTA R, eps / 1000)``.
+
+    Examples
+    --------
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> m = belt_mesh(plan)
+    >>> bool(m.reading_slack < 0.01 * plan.eps), m.sagitta
+    (True, 0.0)
+    """
+    part = plan.part
+    R = part.radius
+    h = motion_bound(plan.sigma, plan.norm)
+    b, a = belt_axes(plan.direction_deg)
+    slopes = [
+        crossing_slopes(part, exact_crossings(part, bm["offset"], b, a), b, plan.sigma, plan.norm)
+        for bm in plan.beams
+    ]
+    slope = float(min(float(s.min()) for s in slopes if len(s)))
+    sagitta = min(ARC_MESH_SAGITTA * R, 1e-3 * plan.eps) if part.has_arcs else 0.0
+    reach_r = R + part.boundary_slack
+    # A core triangle's slack is at most RAY_SLACK_FACTOR 2 diam <= 4.2e-4 R: the core
+    # shrunk by more never reaches past the outline.
+    band = 1.25 * RAY_SLACK_FACTOR * 4.0 * reach_r
+    perimeter = float(np.hypot(*(np.roll(part.vertices, -1, axis=0) - part.vertices).T).sum())
+    spacing = max(band, perimeter / _MAX_OUTLINE_VERTICES)
+    outline = _outline_points(part, sagitta, spacing) - part.centroid
+    outer = shapely.Polygon(outline)
+    core = outer.buffer(-1.1 * band, quad_segs=2).simplify(0.05 * band)
+    inner = outer.buffer(-1.2 * band, quad_segs=2)
+    pieces = [g for g in getattr(inner, "geoms", [inner]) if not g.is_empty]
+    rings = [np.asarray(shapely.segmentize(g.exterior, spacing).coords)[:-1] for g in pieces]
+    band_tri = _band_triangles(outline, rings)
+    if band_tri is None:
+        raise SimError(
+            "belt mesh: the band along the outline did not triangulate on its own "
+            "vertices (a feature narrower than the band?): cannot check this part"
+        )
+    core_tri = np.zeros((0, 3, 2))
+    for g in getattr(core, "geoms", [core]):
+        if not g.is_empty:
+            core_tri = np.concatenate([core_tri, _triangles(g)])
+    if len(core_tri) and not float(_inflation(core_tri).max()) < band:
+        raise SimError("belt mesh: a core triangle's ray slack reaches past the outline")
+    # The band triangles the beams can hit: within the ball's motion of a beam's line.
+    reach = h * (1.0 + part.boundary_slack / R) + 2.0 * spacing
+    near = np.zeros(len(band_tri), bool)
+    for bm in plan.beams:
+        near |= _near_line(band_tri, bm["offset"] * a - part.centroid, a, reach)
+    infl = _inflation(band_tri)
+    slack = float(infl[near].max()) if near.any() else 0.0
+    thick = float(thickness) if thickness else default_thickness(R)
+    bodies = []
+    for tri in [core_tri] + [
+        band_tri[k : k + _TRIANGLES_PER_BODY] for k in range(0, len(band_tri), _TRIANGLES_PER_BODY)
+    ]:
+        if not len(tri):
+            continue
+        # Counter-clockwise seen from above: the face's normal points up, at the beams.
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+        tri = np.where(flip[:, None, None], tri[:, ::-1], tri)
+        verts = np.column_stack([tri.reshape(-1, 2), np.full(3 * len(tri), thick)])
+        bodies.append((verts, np.arange(3 * len(tri)).reshape(-1, 3)))
+    what = (
+        f"arcs on their circles (chords sagging <= {sagitta:.3g} {part.units}), "
+        if part.has_arcs
+        else ""
+    )
+    note = (
+        f"{what}top face: a core and a {1.2 * band:.3g} {part.units} band of small "
+        f"triangles along the outline ({len(outline)} outline vertices, "
+        f"{len(band_tri) + len(core_tri)} triangles)"
+    )
+    return BeltMesh(bodies, thick, sagitta, band, slack, slope, note)
+
+
+class BeltScene(BulletWorld):
+    """The headless pybullet world of one :class:`BeltMesh` (static bodies, no table).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from planner import Part
+    >>> from planner.conveyor.plan import plan_conveyor
+    >>> plan = plan_conveyor(Part.builtin("rectangle"), 20.0, 0.3, speed=200.0, scan_rate=1000.0)
+    >>> with BeltScene(plan.part, belt_mesh(plan)) as scene:
+    ...     frac, _ = scene.ray_test([[20.0, 12.5, 10.0], [41.0, 12.5, 10.0]],
+    ...                              [[20.0, 12.5, -1.0], [41.0, 12.5, -1.0]])
+    >>> np.isfinite(frac).tolist()
+    [True, False]
+    """
+
+    def __init__(self, part, mesh: BeltMesh) -> None:
+        super().__init__()
+        pybullet = self._pb
+        self.part = part
+        self.thickness = mesh.thickness
+        self.mesh_note = mesh.note
+        self.body_ids = []
+        for verts, faces in mesh.bodies:
+            shape = self.client.createCollisionShape(
+                pybullet.GEOM_MESH,
+                vertices=verts.tolist(),
+                indices=faces.ravel().tolist(),
+                flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH,
+            )
+            pos = [*part.centroid, 0.0]
+            self.body_ids.append(self.client.createMultiBody(0, shape, basePosition=pos))
+        self.part_id = self.body_ids[0]
 
 
 def _timing(plan: ConveyorPlan) -> tuple[float, float, float, float | None]:
@@ -352,7 +661,9 @@ class ConveyorWorld:
         certificate at ``eps_used`` (``inf`` if it does not close).
     eps, gamma, gamma_certified : float
         ``eps_used``; Gamma of the readings at it; ``bound``.
-    model : ReadingModel
+    model : BeamModel
+    mesh : BeltMesh
+        What the trials scan, and the slack it leaves.
     rays_per_trial : int
         Scans per pass times beams (what sizes the campaign's chunks).
 
@@ -385,17 +696,19 @@ class ConveyorWorld:
         self._json = conveyor_plan_to_json(plan)
         plan = self.plan = conveyor_plan_from_json(self._json)
         part = plan.part
-        with Scene(part, table=False) as scene:
-            fuzz = ray_slack(part, scene.thickness)
-        P = plan.probes
-        slope = min(abs(float(p.normal @ p.direction)) for p in P)
-        self.eps_used = plan.eps + fuzz / slope
-        self.ray_slack = self.eps_used - plan.eps
+        # Arcs on their circles, small triangles where the beams cross the outline; the
+        # slack Bullet's tolerance leaves there, from those triangles (issue 23).
+        self.mesh = belt_mesh(plan)
+        self.ray_slack = self.mesh.reading_slack
+        if not self.ray_slack < MAX_SLACK_EPS * plan.eps:
+            raise SimError(
+                f"cannot check this layout: Bullet's ray slack on its mesh is "
+                f"{self.ray_slack / plan.eps:.3g} eps, not below {MAX_SLACK_EPS:g} eps "
+                f"({self.mesh.note})"
+            )
+        self.eps_used = plan.eps + self.ray_slack
         self.model = CONVEYOR.reading_model(plan)
-        m = self.model
-        self.bound = certify_probes(
-            part, m.starts, m.dirs, m.edges, self.eps_used, plan.sigma, plan.norm
-        )
+        self.bound = certify_readings(part, plan.probes, self.eps_used, plan.sigma, plan.norm)
         self.gradients = plan.gradients
         self.gamma = float(gamma(self.gradients, self.eps_used, plan.norm))
         self.rays_per_trial = len(_scans(plan)) * len(plan.beams)
@@ -467,9 +780,10 @@ class ConveyorWorld:
         """The ``ratio`` and ``violation`` columns a block's own numbers imply.
 
         ``ratio`` is ``error / gamma``; a violation is an error above the bound (within
-        :data:`BOUND_RTOL`), a NaN error, or a trial that is not ``consistent`` (no pose
-        explains its readings, or its beams saw other crossings): the conveyor's
-        verdict, which a resumed campaign holds the rows on disk to.
+        :data:`BOUND_RTOL`) or a NaN error (its beams saw other crossings than the
+        plan's); an inconsistent trial (no pose explains its readings) is counted apart,
+        as planar validate counts it: the conveyor's verdict, which a resumed campaign
+        holds the rows on disk to.
 
         Examples
         --------
@@ -478,15 +792,18 @@ class ConveyorWorld:
         >>> cols.update(error=[0.5, 0.5, 2.0], gamma=[1.0] * 3, gamma_certified=[1.1] * 3)
         >>> cols.update(consistent=[True, False, True])
         >>> ratio, bad = ConveyorWorld.trial_flags(TrialBlock(cols))
-        >>> ratio.tolist(), bad.tolist()
-        ([0.5, 0.5, 2.0], [False, True, True])
+        >>> ratio.tolist(), bad.tolist()  # the inconsistent trial is counted apart
+        ([0.5, 0.5, 2.0], [False, False, True])
         """
         error, bound = block["error"], block["gamma_certified"]
         g = block["gamma"]
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.isfinite(g) & (g > 0), error / g, np.nan)
             over = np.isfinite(bound) & ~(error <= bound * (1.0 + BOUND_RTOL))
-        return ratio, over | ~block["consistent"]
+        # As planar validate: inconsistent trials are counted apart (the summary's
+        # ``inconsistent``), a violation is an error above the bound; a trial whose
+        # beams saw other crossings than the plan's has no error (NaN): a violation.
+        return ratio, over
 
     def summary_extras(self, acc, noise: NoiseModel) -> dict:
         """The conveyor's keys of ``summary.json``, beside ``probe-validate/1``'s."""
@@ -504,6 +821,7 @@ class ConveyorWorld:
             "ray_slack": self.ray_slack,
             "bias": noise.bias,
             "mismatched": acc.incomplete,
+            "mesh_note": self.mesh.note,
             "max_error": num(acc.max_error),
             "max_reading_error": acc.stats()["max_model_gap"],
         }
@@ -561,7 +879,7 @@ class ConveyorRunner:
         self.estimator = estimator
         self.fields = trial_fields(world.kind.pose)
         self.names = world.kind.pose.coordinates
-        self.scene = Scene(world.part, table=False)
+        self.scene = BeltScene(world.part, world.mesh)
         self._witness = None
 
     @property
@@ -704,11 +1022,13 @@ def validate_conveyor(
     ...
     sim.errors.SimError: trials must be a positive integer, got 0
 
-    A 2 mm bias on every reading is caught:
+    A 2 mm bias on every reading is caught: no pose explains the readings (every trial
+    inconsistent); a violation is an error above the bound, counted apart:
 
     >>> bad = validate_conveyor(plan, trials=10, seed=2, bias=2.0)
-    >>> bad.violations > 0, bad.to_dict()["bias"]
-    (True, 2.0)
+    >>> over = int((bad.errors > bad.bound).sum())
+    >>> bad.inconsistent, bad.to_dict()["bias"], bad.violations == over
+    (10, 2.0, True)
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise SimError(f"trials must be a positive integer, got {trials!r}")
