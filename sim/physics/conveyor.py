@@ -69,6 +69,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 
 from planner.conveyor.beams import belt_axes, crossing_slopes, exact_crossings
 from planner.conveyor.io import conveyor_plan_from_json, conveyor_plan_to_json
@@ -313,8 +314,6 @@ def _zip(outer: np.ndarray, inner: np.ndarray, how: str) -> np.ndarray:
 
     fo, fi = fraction(outer), fraction(inner)
     if how == "nearest":
-        from scipy.spatial import cKDTree
-
         near = cKDTree(inner).query(outer)[1].astype(float)
         # Unwrapped and monotone: the inner index each outer vertex pairs with.
         step = np.diff(near, prepend=near[0])
