@@ -93,6 +93,21 @@ class Drift:
         """The drift of the probes selected by ``mask``."""
         return Drift(self.components[mask], self.norm[mask])
 
+    def scaled(self, factor) -> Drift:
+        """The drift of rows scaled by ``factor`` (per probe, shape (k,)): the rows of
+        :func:`planner.core.displacement.per_probe_rows` drift by as much, scaled.
+
+        Examples
+        --------
+        >>> d = Drift(np.ones((2, 3)), np.ones(2))
+        >>> d.scaled(np.array([1.0, 0.5])).norm.tolist(), d.scaled(np.ones(2)) is d
+        ([1.0, 0.5], True)
+        """
+        f = np.asarray(factor, float).ravel()
+        if bool((f == 1.0).all()):
+            return self
+        return Drift(self.components * f[:, None], self.norm * f)
+
     def of_dofs(self, dofs) -> Drift:
         """The drift of the planned coordinates ``dofs`` only (the others taken as known).
 
@@ -462,8 +477,9 @@ def certified_for_subsets(strategy, used: np.ndarray) -> np.ndarray:
     True
     """
     used = np.asarray(used, bool).reshape(-1, strategy.count)
-    drift = strategy.certificate.drift
-    G = strategy.dof_gradients
+    # Rows scaled to the common eps (each probe's own bound, planner.plans.base).
+    drift = strategy.certificate.drift.scaled(strategy.eps / strategy.probe_eps)
+    G = strategy.bound_gradients
     out = np.empty(len(used))
     # One certificate per distinct subset of read probes, not per trial.
     masks, inverse = np.unique(used, axis=0, return_inverse=True)

@@ -444,8 +444,11 @@ def coupled_gamma_of(
     idx = np.arange(len(probes)) if mask is None else np.flatnonzero(np.asarray(mask, bool))
     if not np.isfinite(drift.norm[idx]).all():
         return math.inf
+    # Probes with their own reading bounds (fitted curves, planner.planar.fit_error):
+    # the cells take one bound for all, so the largest (a sound, looser bound).
+    eps = float(np.max(s.probe_eps[idx])) if hasattr(s, "probe_eps") else s.eps
     # Start from the per-probe rho (proven, and tighter than B's diameter).
-    rho = rho_bound(G[idx], drift.subset(idx), s.eps, sig, s.norm)
+    rho = rho_bound(G[idx], drift.subset(idx), eps, sig, s.norm)
     line = [i for i in idx if _feature(s.part, probes[i]).kind == "line"]
     other = [i for i in idx if _feature(s.part, probes[i]).kind == "arc"]
     if len(line) + len(other) < len(idx):
@@ -469,7 +472,7 @@ def coupled_gamma_of(
     )
     g, _ = coupled_gamma(
         lines,
-        s.eps,
+        eps,
         sig,
         s.norm,
         rho,

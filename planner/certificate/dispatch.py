@@ -37,6 +37,7 @@ import numpy as np
 from planner.certificate.arc_drift import probe_drift
 from planner.certificate.bound import Certificate, Drift, certified_gamma
 from planner.certificate.coupled import coupled_gamma_of
+from planner.core.displacement import per_probe_rows
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.errors import PlanError
 from planner.spatial.dofs import dof_spec
@@ -180,7 +181,9 @@ def _kind(strategy) -> _Kind:
 def _planar_bound(s, sigma: float, until: float | None):
     """The smaller of the per-probe bound and the coupled one, and which one it was."""
     drift = probe_drift(s.part, s.probes, sigma, s.norm).of_dofs(getattr(s, "dofs", (0, 1, 2)))
-    g = certified_gamma(s.dof_gradients, drift, s.eps, sigma, s.norm)
+    # Each probe's own reading bound: rows scaled to the common eps (per_probe_rows).
+    scale = s.eps / s.probe_eps
+    g = certified_gamma(s.bound_gradients, drift.scaled(scale), s.eps, sigma, s.norm)
     # The coupled bound costs a branch and bound: only where the first leaves room.
     if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
         c = coupled_gamma_of(s, sigma, drift, until=until, enough=s.gamma * (1.0 + COUPLED_ENOUGH))
@@ -275,7 +278,10 @@ def _spatial_bound(s, sigma: float, until: float | None):
         G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)
     else:
         G, drift = s.dof_gradients, drift.of_dofs(s.dofs)
-    return certified_gamma(G, drift, s.eps, sigma, s.norm), drift, ""
+    # Each probe's own reading bound: rows scaled to the common eps (per_probe_rows).
+    scale = s.eps / s.probe_eps
+    G = per_probe_rows(G, s.eps, s.probe_eps)
+    return certified_gamma(G, drift.scaled(scale), s.eps, sigma, s.norm), drift, ""
 
 
 def _spatial_certified(s, g: float, how: str) -> str:

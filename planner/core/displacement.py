@@ -46,6 +46,7 @@ __all__ = [
     "gamma_dual",
     "Witness",
     "witness",
+    "per_probe_rows",
 ]
 
 NORMS = ("1", "2", "inf")
@@ -116,6 +117,42 @@ def norm_values(w: np.ndarray, norm: str) -> np.ndarray:
     """
     ord_ = {"1": 1, "2": 2, "inf": np.inf}[parse_norm(norm)]
     return np.linalg.norm(np.asarray(w, float), ord=ord_, axis=-1)
+
+
+def per_probe_rows(G: np.ndarray, eps: float, probe_eps=None) -> np.ndarray:
+    """Gradients scaled so that one eps bounds every reading.
+
+    A probe read within its own bound ``eps_i`` bounds ``|g_i . w| <= 2 eps_i``, which is
+    ``|(eps / eps_i) g_i . w| <= 2 eps``: Gamma, the cover, the certificate and the
+    estimators take the scaled rows with the common ``eps`` and need no per-probe case
+    (a probe with an unbounded ``eps_i`` becomes a zero row: it bounds nothing).
+
+    Parameters
+    ----------
+    G : array_like, shape (k, d)
+    eps : float
+        The common bound.
+    probe_eps : array_like, shape (k,), optional
+        Each probe's bound (at least ``eps``); None or all equal to ``eps``: ``G`` itself.
+
+    Examples
+    --------
+    >>> G = np.eye(2)
+    >>> per_probe_rows(G, 0.025, [0.025, 0.05]).tolist()
+    [[1.0, 0.0], [0.0, 0.5]]
+    >>> per_probe_rows(G, 0.025, [0.025, 0.025]) is G
+    True
+    """
+    if probe_eps is None:
+        return G
+    e = np.asarray(probe_eps, float).ravel()
+    if len(e) != len(G) or bool((e == eps).all()):
+        return G if len(e) == len(G) else _raise_rows(len(G), len(e))
+    return np.asarray(G, float) * (float(eps) / e)[:, None]
+
+
+def _raise_rows(k: int, m: int):
+    raise ValueError(f"{k} gradient rows but {m} probe eps values")
 
 
 def motion_bound(sigma: float, norm: str) -> float:

@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import numbers
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -53,11 +54,19 @@ from scipy.spatial import cKDTree
 from planner.core.units import canonical_unit, convert, dxf_units
 from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import MissingUnitsError, PartError
-from planner.io.records import Drawing
+from planner.io.records import Drawing, Original
 from planner.messages import one_line
 from planner.planar.outline import MAX_COORDINATE, as_vertex_array, signed_area
 
-__all__ = ["read_dxf", "join_loops", "drawing_from_pieces", "JOIN_TOLERANCE", "DXF_KINDS"]
+__all__ = [
+    "read_dxf",
+    "join_loops",
+    "drawing_from_pieces",
+    "JOIN_TOLERANCE",
+    "DXF_KINDS",
+    "ORIGINAL_FLATTENING",
+    "OriginalPiece",
+]
 
 #: Ends closer than this fraction of the drawing's bounding-box diagonal are joined.
 JOIN_TOLERANCE = 1e-5
@@ -66,6 +75,10 @@ DXF_KINDS = ("LINE", "ARC", "CIRCLE", "LWPOLYLINE", "POLYLINE", "ELLIPSE", "SPLI
 #: Largest extent / chord tolerance of one entity: a full circle then flattens to about
 #: pi sqrt(1e10 / 2) ~ 2e5 chords, not to a hang.
 _MAX_DXF_SPAN = 1e10
+#: The drawing's own curves (SPLINE, ELLIPSE) are flattened this many times finer than
+#: the chord tolerance for :class:`~planner.io.records.Original`: 1e-5 mm at the
+#: defaults, 4e-4 of the default eps (the fitted arcs are measured against it).
+ORIGINAL_FLATTENING = 1e-3
 #: Deepest block nesting followed (a block that inserts itself would never end).
 _MAX_DEPTH = 16
 
@@ -109,7 +122,7 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
         declared = dxf_units(doc.header.get("$INSUNITS", 0), doc.header.get("$MEASUREMENT"))
         file_units = _units(declared, units)
         tol = _tolerance(chord_tolerance, file_units)
-        pieces = _ezdxf_pieces(doc, tol)
+        pieces, originals = _ezdxf_pieces(doc, tol)
         reader = "ezdxf (recover mode)"
     else:
         path2d, reason = _read_trimesh(path)
@@ -118,10 +131,11 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
         file_units = _units(canonical_unit(path2d.units or ""), units)
         tol = _tolerance(chord_tolerance, file_units)
         pieces = _trimesh_pieces(path2d, tol)
+        originals = None  # trimesh's curves come sampled: no finer original to keep
         reader = "trimesh (ezdxf refused the file)"
     if not pieces:
         raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
-    return drawing_from_pieces(pieces, path.stem, file_units, tol, reader)
+    return drawing_from_pieces(pieces, path.stem, file_units, tol, reader, originals)
 
 
 def _units(declared: str | None, requested: str | None) -> str:
@@ -216,13 +230,61 @@ def _points(entity, tol: float) -> np.ndarray:
     return np.array([(p[0], p[1]) for p in pts], dtype=float)
 
 
-def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
+@dataclass(frozen=True)
+class OriginalPiece:
+    """One piece's own geometry: its points (the sampled piece's, or finer) and what
+    each segment between them is (the ``kinds`` and ``circles`` of
+    :class:`~planner.io.records.Original`)."""
+
+    points: np.ndarray
+    kinds: np.ndarray
+    circles: np.ndarray
+
+    @classmethod
+    def straight(cls, pts: np.ndarray) -> OriginalPiece:
+        """A polyline of the drawing itself: every segment exact."""
+        return cls(pts, np.zeros(len(pts) - 1, int), np.full((len(pts) - 1, 3), np.nan))
+
+    def reversed(self) -> OriginalPiece:
+        return OriginalPiece(self.points[::-1], self.kinds[::-1], self.circles[::-1])
+
+
+def _circle_of(pts: np.ndarray) -> np.ndarray:
+    """Centre and radius of the circle through sampled points of a circle or arc."""
+    n = len(pts)
+    closed = n > 3 and np.allclose(pts[0], pts[-1], rtol=0, atol=1e-12 * np.ptp(pts).max())
+    p, q, r = (pts[0], pts[n // 3], pts[(2 * n) // 3]) if closed else (pts[0], pts[n // 2], pts[-1])
+    b, c = q - p, r - p
+    d = 2.0 * (b[0] * c[1] - b[1] * c[0])
+    if abs(d) <= 1e-300:
+        return np.full(3, np.nan)
+    bb, cc = b @ b, c @ c
+    u = np.array([(c[1] * bb - b[1] * cc) / d, (b[0] * cc - c[0] * bb) / d])
+    return np.array([*(p + u), math.hypot(*u)])
+
+
+def _original(entity, pts: np.ndarray, tol: float) -> OriginalPiece:
+    """The drawing's own geometry of a sampled primitive (curves flattened finer)."""
+    kind = entity.dxftype()
+    if kind == "LINE":
+        return OriginalPiece.straight(pts)
+    if kind in ("ARC", "CIRCLE"):  # the samples lie on the circle: keep it exactly
+        circle = _circle_of(pts)
+        k = len(pts) - 1
+        return OriginalPiece(pts, np.ones(k, int), np.tile(circle, (k, 1)))
+    fine = _points(entity, tol * ORIGINAL_FLATTENING)
+    fine[0], fine[-1] = pts[0], pts[-1]  # the same ends, so the loops join alike
+    k = len(fine) - 1
+    return OriginalPiece(fine, np.full(k, 2, int), np.full((k, 3), np.nan))
+
+
+def _ezdxf_pieces(doc, tol: float) -> tuple[list[np.ndarray], list[OriginalPiece]]:
     import ezdxf
 
-    pieces = []
+    pieces, originals = [], []
     for item in _entities(doc.modelspace()):
         parts = item[2] if isinstance(item, tuple) else [item]
-        chain = []
+        chain, chain_original = [], []
         for entity in parts:
             if isinstance(entity, tuple):
                 continue
@@ -237,13 +299,31 @@ def _ezdxf_pieces(doc, tol: float) -> list[np.ndarray]:
             except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
                 continue  # a degenerate entity (zero radius, bad spline) draws nothing
             if len(pts) >= 2 and np.isfinite(pts).all():
+                try:
+                    original = _original(entity, pts, tol)
+                except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
+                    original = OriginalPiece.straight(pts)  # pragma: no cover - flattened once
+                if not np.isfinite(original.points).all():
+                    original = OriginalPiece.straight(pts)  # pragma: no cover
                 chain.append(pts)
+                chain_original.append(original)
         if isinstance(item, tuple):
             if chain:  # consecutive pieces of one polyline share their ends
                 pieces.append(np.vstack([chain[0]] + [c[1:] for c in chain[1:]]))
+                originals.append(_joined(chain_original))
         else:
             pieces += chain
-    return pieces
+            originals += chain_original
+    return pieces, originals
+
+
+def _joined(chain: list[OriginalPiece]) -> OriginalPiece:
+    """Consecutive pieces of one polyline as one (they share their ends)."""
+    return OriginalPiece(
+        np.vstack([chain[0].points] + [c.points[1:] for c in chain[1:]]),
+        np.concatenate([c.kinds for c in chain]),
+        np.vstack([c.circles for c in chain]),
+    )
 
 
 def _control(entity) -> np.ndarray:
@@ -356,33 +436,47 @@ def join_loops(pieces: list[np.ndarray], tolerance: float) -> tuple[list[np.ndar
     >>> len(loops), len(loops[0]), dangling
     (1, 4, 0)
     """
+    loops, dangling, _ = _join(pieces, tolerance)
+    return loops, dangling
+
+
+def _join(pieces: list[np.ndarray], tolerance: float):
+    """:func:`join_loops`, and each loop's circuit: its pieces in order, as (index, forward)."""
     import networkx as nx  # a third of a second at import: only drawings need it
 
     cluster = _end_clusters(pieces, tolerance)
     graph = nx.MultiGraph()
     for i in range(len(pieces)):
         graph.add_edge(int(cluster[2 * i]), int(cluster[2 * i + 1]), key=i)
-    loops, dangling = [], 0
+    loops, dangling, circuits = [], 0, []
     for nodes in nx.connected_components(graph):
         sub = graph.subgraph(nodes)
         if any(d != 2 for _, d in sub.degree()):
             dangling += sub.number_of_edges()
             continue
-        chain = []
+        chain, circuit = [], []
         for u, _v, i in nx.eulerian_circuit(sub, keys=True):
             p = pieces[i]
             forward = cluster[2 * i] == u
             seg = p if forward else p[::-1]
             chain.append(seg[:-1])  # the next piece starts where this one ends
+            circuit.append((i, bool(forward)))
         loop = np.vstack(chain)
         if len(loop) >= 3:
             loops.append(loop)
+            circuits.append(circuit)
         else:
             dangling += sub.number_of_edges()
-    return loops, dangling
+    return loops, dangling, circuits
 
 
 def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, int]:
+    """The pieces without those drawn again, and how many were dropped (see :func:`_kept`)."""
+    kept = _kept(pieces, tolerance)
+    return [pieces[k] for k in kept], len(pieces) - len(kept)
+
+
+def _kept(pieces: list[np.ndarray], tolerance: float) -> list[int]:
     """The pieces without those drawn again (either direction, within ``tolerance``).
 
     CAD exports often hold an entity twice (AutoCAD has OVERKILL for it); the copy adds
@@ -390,11 +484,10 @@ def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, 
     would see a branch and refuse the outline. Two pieces are the same when their ends
     are in the same clusters (or both are closed) and each lies within ``tolerance`` of
     the other everywhere, not only at the vertices (a bowtie has a square's vertices).
-    The first of each group of copies is kept; returns the pieces and how many were
-    dropped.
+    The first of each group of copies is kept; returns the indices of the pieces kept.
     """
     if len(pieces) < 2:
-        return pieces, 0
+        return list(range(len(pieces)))
     # Copies have bounding boxes within the tolerance of each other: a cheap first cut.
     # Equal boxes are grouped before the KD-tree counts neighbours, so n copies of one
     # entity cost n tests, not n^2 (20,000 copied squares took 85 s that way).
@@ -405,7 +498,7 @@ def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, 
     near = tree.query_ball_point(unique, tolerance, p=np.inf, return_length=True)
     crowded = np.flatnonzero((counts[inverse] > 1) | (near[inverse] > 1))
     if not crowded.size:
-        return pieces, 0
+        return list(range(len(pieces)))
     order = np.argsort(inverse, kind="stable")
     members = np.split(order, np.cumsum(counts)[:-1])  # the pieces of each unique box
     ends = _end_clusters(pieces, tolerance).reshape(-1, 2)
@@ -438,7 +531,7 @@ def _drop_duplicates(pieces: list[np.ndarray], tolerance: float) -> tuple[list, 
                 continue
             if line.buffer(tolerance).covers(other) and other.buffer(tolerance).covers(line):
                 dropped.add(j)
-    return [p for k, p in enumerate(pieces) if k not in dropped], len(dropped)
+    return [k for k in range(len(pieces)) if k not in dropped]
 
 
 def _why_no_loop(pieces: list[np.ndarray], tolerance: float, units: str) -> str:
@@ -497,7 +590,12 @@ def _loop_area(loop: np.ndarray) -> float:
 
 
 def drawing_from_pieces(
-    pieces: list[np.ndarray], name: str, units: str, tol: float, reader: str
+    pieces: list[np.ndarray],
+    name: str,
+    units: str,
+    tol: float,
+    reader: str,
+    originals: list[OriginalPiece] | None = None,
 ) -> Drawing:
     """The outline from drawing pieces: loops joined, the largest the outline, holes noted.
 
@@ -515,6 +613,9 @@ def drawing_from_pieces(
         The chord tolerance the pieces were sampled with (in ``units``).
     reader : str
         Which reader produced the pieces, for the notes.
+    originals : list of OriginalPiece, optional
+        Each piece's own geometry (same ends): the outline's
+        :class:`~planner.io.records.Original` is joined from them, in the loop's order.
 
     Returns
     -------
@@ -542,9 +643,12 @@ def drawing_from_pieces(
     allpts = np.vstack(pieces)
     size = float(np.hypot(*np.ptp(allpts, axis=0))) or 1.0
     join = JOIN_TOLERANCE * size
-    pieces, copies = _drop_duplicates(pieces, join)
+    kept = _kept(pieces, join)
+    copies = len(pieces) - len(kept)
+    pieces = [pieces[k] for k in kept]
+    originals = None if originals is None else [originals[k] for k in kept]
     copied = f"{copies} duplicate entit{'y' if copies == 1 else 'ies'} dropped"
-    loops, dangling = join_loops(pieces, join)
+    loops, dangling, circuits = _join(pieces, join)
     if not loops:
         also = f" ({copied})" if copies else ""
         raise PartError(
@@ -555,6 +659,7 @@ def drawing_from_pieces(
     # crosses itself does bound area and is refused by name if it is the outline.
     areas = [_loop_area(lp) for lp in loops]
     flat = [a for a in areas if a <= join * size]
+    circuits = [c for c, a in zip(circuits, areas, strict=True) if a > join * size]
     loops = [lp for lp, a in zip(loops, areas, strict=True) if a > join * size]
     areas = [a for a in areas if a > join * size]
     if not loops:
@@ -584,4 +689,16 @@ def drawing_from_pieces(
     if dangling:
         notes.append(f"{dangling} piece(s) in no closed loop ignored")
     # Smooth chains (flattened arcs, splines, chords of a curve) become arc features.
-    return Drawing(loops[best], name, units, tuple(notes), curves=tol)
+    original = None if originals is None else _original_loop(originals, circuits[best], tol)
+    return Drawing(loops[best], name, units, tuple(notes), curves=tol, original=original)
+
+
+def _original_loop(originals: list[OriginalPiece], circuit: list, tol: float) -> Original:
+    """The outline loop of the drawing's own geometry: its pieces in the circuit's order."""
+    parts = [originals[i] if forward else originals[i].reversed() for i, forward in circuit]
+    return Original(
+        np.vstack([p.points[:-1] for p in parts]),
+        np.concatenate([p.kinds for p in parts]),
+        np.vstack([p.circles for p in parts]),
+        tol * ORIGINAL_FLATTENING,
+    )

@@ -19,7 +19,49 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Drawing", "MeshData"]
+__all__ = ["Drawing", "MeshData", "Original"]
+
+
+@dataclass(frozen=True)
+class Original:
+    """A drawing's own geometry along its outline loop, for measuring what a fit changed.
+
+    The loop runs through the same points, in the same order, as the drawing's pieces
+    (its first point is the outline's first vertex), but every curve that is not a
+    circle (SPLINE, ELLIPSE, Bezier) is flattened far below eps, so the fitted features
+    can be compared with the drawing rather than with their own chords.
+
+    Attributes
+    ----------
+    points : numpy.ndarray, shape (M, 2)
+        The closed loop, without the closing repeat.
+    kinds : numpy.ndarray of int, shape (M,)
+        Segment k (point k to k + 1): 0 a straight piece of the drawing (exact), 1 a
+        chord of the circle ``circles[k]`` (the drawing's arc runs on that circle), 2 a
+        chord of a curve, which it misses by at most ``tolerance``.
+    circles : numpy.ndarray, shape (M, 3)
+        Centre x, y and radius of each kind-1 segment's circle (NaN elsewhere).
+    tolerance : float
+        The flattening tolerance of the kind-2 segments.
+
+    Examples
+    --------
+    >>> o = Original(np.array([[0.0, 0], [1, 0], [0, 1]]), np.zeros(3, int),
+    ...              np.full((3, 3), np.nan), 1e-5)
+    >>> len(o.points), int(o.kinds.max())
+    (3, 0)
+    """
+
+    points: np.ndarray
+    kinds: np.ndarray
+    circles: np.ndarray
+    tolerance: float
+
+    def reversed(self) -> Original:
+        """The same loop traversed the other way (still starting at point 0)."""
+        order = np.r_[0, np.arange(len(self.points) - 1, 0, -1)]
+        seg = np.arange(len(self.points) - 1, -1, -1)  # segment k joins k and k + 1
+        return Original(self.points[order], self.kinds[seg], self.circles[seg], self.tolerance)
 
 
 @dataclass(frozen=True)
@@ -36,6 +78,9 @@ class Drawing:
         How the file was read and what was ignored.
     curves : float, optional
         Fit circular arcs within this distance (curves sampled to a chord tolerance).
+    original : Original, optional
+        The drawing's own geometry along the outline (curves flattened far below eps):
+        what the fitted features are measured against.
 
     Examples
     --------
@@ -51,6 +96,7 @@ class Drawing:
     units: str
     notes: tuple[str, ...] = ()
     curves: float | None = None
+    original: Original | None = None
 
 
 @dataclass(frozen=True)

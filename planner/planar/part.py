@@ -35,10 +35,11 @@ from planner.core.units import canonical_unit, convert
 from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import PartError
 from planner.io import registry
-from planner.io.records import Drawing
+from planner.io.records import Drawing, Original
 from planner.messages import show_path
 from planner.planar import shapes
 from planner.planar.features import Arc, Feature, Line, fit_features, line_features
+from planner.planar.fit_error import feature_deviations
 from planner.planar.outline import MAX_COORDINATE, clean_outline, signed_area
 
 # PartError is defined in planner.errors and DXF_CHORD_TOLERANCE in planner.defaults;
@@ -68,6 +69,11 @@ class Part:
     boundary : sequence of Line and Arc, optional
         The exact boundary features, in order (from a probe-plan/2 file); each polygon
         edge is assigned to the feature nearest its midpoint.
+    original : Original, optional
+        The drawing's own geometry along the outline (:class:`planner.io.records.Original`):
+        what the features were fitted to. Probes on a feature that deviates from it are
+        certified with that deviation added to eps (:mod:`planner.planar.fit_error`), and
+        a simulation meshes it (:meth:`fine_vertices`).
 
     Raises
     ------
@@ -99,8 +105,11 @@ class Part:
         notes: Sequence[str] = (),
         curves: float | None = None,
         boundary: Sequence[Feature] | None = None,
+        original: Original | None = None,
     ) -> None:
         v, cleaning = clean_outline(vertices)
+        if original is not None and signed_area(original.points) < 0:
+            original = original.reversed()  # counter-clockwise, as the outline
         all_notes = [*notes, *cleaning]
         v.setflags(write=False)
         if boundary is not None:
@@ -122,7 +131,22 @@ class Part:
         object.__setattr__(self, "notes", all_notes)
         object.__setattr__(self, "_boundary", tuple(feats))
         object.__setattr__(self, "_owner", owner)
+        object.__setattr__(self, "_original", original)
         object.__setattr__(self, "_cache", {})
+        if original is not None:
+            dev = feature_deviations(self)
+            if dev.any():
+                self.notes.append(
+                    f"{int((dev > 0).sum())} feature(s) deviate from the drawing by up to "
+                    f"{float(dev.max()):.3g} {units}: "
+                    f"{_DEVIATION_NOTE}"
+                )
+
+    @property
+    def original(self) -> Original | None:
+        """The drawing's own geometry the features were fitted to, or None (the polygon
+        and its features are the part)."""
+        return self._original  # type: ignore[attr-defined]
 
     # -- boundary features ------------------------------------------------------------
     @property
@@ -171,6 +195,9 @@ class Part:
         >>> len(fine) > 200, bool(np.allclose(np.hypot(*fine.T), 10))
         (True, True)
         """
+        if self.original is not None:
+            if feature_deviations(self).any():  # the features are not the drawing
+                return self._original_vertices(sagitta)
         if not self.has_arcs:
             return self.vertices
         out: list[np.ndarray] = []
@@ -201,6 +228,24 @@ class Part:
                 b = f.point(a0 + turn)
                 if np.hypot(*(b - v[(e + 1) % n])) > 1e-12 * self.radius:
                     out.append(b[None])
+        return np.vstack(out)
+
+    def _original_vertices(self, sagitta: float) -> np.ndarray:
+        """The drawing's own outline: its curves as flattened, its circles resampled."""
+        o = self.original
+        out: list[np.ndarray] = []
+        for k in range(len(o.points)):
+            out.append(o.points[k][None])
+            if o.kinds[k] != 1:
+                continue
+            (cx, cy, r), a, b = o.circles[k], o.points[k], o.points[(k + 1) % len(o.points)]
+            a0 = math.atan2(a[1] - cy, a[0] - cx)
+            turn = (math.atan2(b[1] - cy, b[0] - cx) - a0 + math.pi) % (2 * math.pi) - math.pi
+            step = 2.0 * math.acos(max(-1.0, 1.0 - sagitta / r))
+            m = math.ceil(abs(turn) / max(step, 1e-9))
+            if m > 1:
+                t = a0 + turn * np.arange(1, m) / m
+                out.append(np.column_stack([np.cos(t), np.sin(t)]) * r + [cx, cy])
         return np.vstack(out)
 
     @property
@@ -388,7 +433,21 @@ class Part:
         factor = convert(1.0, self.units, target)
         note = f"converted from {self.units} to {target} (x {factor:.10g})"
         feats = [_scaled(f, factor) for f in self.boundary]
-        return Part(self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats)
+        o = self.original
+        original = None
+        if o is not None:
+            circles = o.circles * factor  # centres and radii scale alike (NaN stays NaN)
+            original = Original(o.points * factor, o.kinds, circles, o.tolerance * factor)
+        # The deviation note is worded again, in the new unit.
+        notes = [n for n in self.notes if _DEVIATION_NOTE not in n]
+        return Part(
+            self.vertices * factor,
+            self.name,
+            target,
+            [*notes, note],
+            boundary=feats,
+            original=original,
+        )
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
@@ -459,6 +518,7 @@ class Part:
             units=drawing.units,
             notes=drawing.notes,
             curves=drawing.curves,
+            original=drawing.original,
         )
 
     @classmethod
@@ -511,6 +571,9 @@ class Part:
             return cls.from_file(path, units=units)
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
+
+
+_DEVIATION_NOTE = "probes on them are certified with it added to eps"
 
 
 def _scaled(f: Feature, factor: float) -> Feature:

@@ -31,6 +31,7 @@ from planner.core.displacement import motion_bound, parse_norm, rank
 from planner.core.pose import PLANAR_POSE
 from planner.errors import PlanError, UnobservableError
 from planner.planar.arc_probes import arc_candidates
+from planner.plans.schema import probe_eps_of
 from planner.planar.part import Part
 from planner.plans.candidates import CandidateSet
 
@@ -84,6 +85,7 @@ class Probe:
     normal: np.ndarray
     gradient: np.ndarray
     feature: int = -1
+    eps: float | None = None
 
     @property
     def nominal_reading(self) -> float:
@@ -100,6 +102,7 @@ class Probe:
             "contact": self.contact.tolist(),
             "normal": self.normal.tolist(),
             "gradient": self.gradient.tolist(),
+            **({} if self.eps is None else {"eps": float(self.eps)}),
         }
 
     @classmethod
@@ -132,6 +135,7 @@ class Probe:
             _vector(data, "normal", 2),
             _vector(data, "gradient", 3),
             feature,
+            probe_eps_of(data),
         )
 
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from planner.certificate.dispatch import certify
-from planner.core.displacement import gamma, motion_bound, parse_norm
+from planner.core.displacement import gamma, motion_bound, parse_norm, per_probe_rows
 from planner.core.units import Length
 from planner.defaults import (
     DEFAULT_EPS,
@@ -35,6 +35,7 @@ from planner.defaults import (
 from planner.errors import PlanError
 from planner.planar.arc_probes import ray_arc_hit
 from planner.planar.features import feature_from_dict
+from planner.planar.fit_error import probe_eps
 from planner.planar.part import Part
 from planner.planar.probes import Probe, candidates, gradients
 from planner.planar.validity import invalid_probes
@@ -132,6 +133,7 @@ class Strategy(PlanBase):
     dofs: tuple[int, ...] = (0, 1, 2)
 
     def __post_init__(self) -> None:
+        self._fill_probe_eps()
         if self.certificate is None:
             self.certificate = certify(self)
 
@@ -182,6 +184,12 @@ class Strategy(PlanBase):
         if len(part.vertices) != len(pd["vertices"]):
             raise PlanError("plan: the part's vertices are not in stored (cleaned, CCW) form")
         probes = [_checked_probe(part, i, p) for i, p in enumerate(probes)]
+        low = [i for i, p in enumerate(probes) if p.eps is not None and p.eps < fields["eps"]]
+        if low:
+            raise PlanError(
+                f"plan: probe {low[0]}'s eps {probes[low[0]].eps:g} is below the plan's eps "
+                f"{fields['eps']:g}: a probe is certified with at least the plan's bound"
+            )
         bad = invalid_probes(part, probes, fields["sigma"], fields["norm"])
         if bad:
             i, why = bad[0]
@@ -200,6 +208,42 @@ class Strategy(PlanBase):
             raise PlanError(
                 f"the plan was made for part {self.part.name!r} ({self.part.n_edges} edges), "
                 f"not for {part.name!r} ({part.n_edges} edges)"
+            )
+        self.check_probe_eps(part)
+
+    def check_probe_eps(self, part: Part) -> None:
+        """Raise PlanError where a probe's stored ``eps`` is below what ``part`` gives it.
+
+        A part read from a drawing with fitted curves adds the fit's deviation along each
+        probe's ray to eps (:func:`planner.planar.fit_error.probe_eps`); a plan file whose
+        probes carry less (an edited file, or one made without the drawing) would certify
+        a model, not the part.
+
+        Examples
+        --------
+        >>> s = plan(Part.resolve("rectangle"))
+        >>> s.check_probe_eps(Part.resolve("rectangle"))  # nothing fitted: eps is enough
+        """
+        P = self.probes
+        feats = [p.feature if p.feature >= 0 else int(part.edge_feature[p.edge]) for p in P]
+        need = probe_eps(
+            part,
+            feats,
+            [p.contact for p in P],
+            [p.direction for p in P],
+            [p.normal for p in P],
+            self.sigma,
+            self.norm,
+            self.eps,
+        )
+        have = self.probe_eps
+        short = np.flatnonzero(have < need * (1.0 - 1e-9))
+        if short.size:
+            i = int(short[0])
+            raise PlanError(
+                f"probe {i} carries eps {have[i]:.6g} {part.units}, but its feature "
+                f"{feats[i]} is fitted to the drawing's curve: it needs eps >= "
+                f"{need[i]:.6g} {part.units} (plan again with this part)"
             )
 
     # -- plot ------------------------------------------------------------------------
@@ -251,7 +295,8 @@ def _checked_probe(part: Part, i: int, p: Probe) -> Probe:
             f"(the beam meets that edge's line at {contact.round(6).tolist()})"
         )
     g = gradients(part, contact[None], p.direction[None], n[None])[0]
-    return Probe(p.start, p.direction, p.edge, contact, n.copy(), g, int(part.edge_feature[p.edge]))
+    feature = int(part.edge_feature[p.edge])
+    return Probe(p.start, p.direction, p.edge, contact, n.copy(), g, feature, p.eps)
 
 
 def _checked_arc_probe(part: Part, i: int, p: Probe, feature: int) -> Probe:
@@ -268,7 +313,7 @@ def _checked_arc_probe(part: Part, i: int, p: Probe, feature: int) -> Probe:
         raise PlanError(f"plan: probe {i} meets the circle of feature {feature} off the arc")
     n = rel / arc.radius
     g = gradients(part, contact[None], p.direction[None], n[None])[0]
-    return Probe(p.start, p.direction, p.edge, contact, n, g, feature)
+    return Probe(p.start, p.direction, p.edge, contact, n, g, feature, p.eps)
 
 
 #: Names of the pose coordinates, as ``--dofs`` and the plan JSON spell them.
@@ -408,7 +453,12 @@ def plan(
     eps = informative_eps(eps, sigma, part.units)
     dof_idx = parse_dofs(dofs)
     cands = candidates(part, sigma, norm, directions=directions, interior=interior, dofs=dof_idx)
-    G_all = cands.gradients[:, list(dof_idx)]
+    # Each candidate's reading bound: eps, plus a fitted curve's deviation along its ray
+    # (planner.planar.fit_error); the cover sees rows scaled to the common eps.
+    cand_eps = probe_eps(
+        part, cands.features, cands.contacts, cands.directions, cands.normals, sigma, norm, eps
+    )
+    G_all = per_probe_rows(cands.gradients[:, list(dof_idx)], eps, cand_eps)
     run = run_cover(
         G_all,
         eps,
@@ -430,7 +480,10 @@ def plan(
         method=result.method,
         seed=seed,
         n_candidates=len(cands),
-        probes=cands.probes(result.probes),
+        probes=[
+            replace(p, eps=float(cand_eps[i]))
+            for i, p in zip(result.probes, cands.probes(result.probes), strict=True)
+        ],
         gamma=gamma(G_all[result.probes], eps, norm),
         gamma_all=run.gamma_all,
         lower_bound=run.lower_count,
@@ -439,5 +492,12 @@ def plan(
         notes=[*part.notes, *result.notes],
         dofs=dof_idx,
     )
+    fitted = out.probe_eps > eps
+    if fitted.any():
+        out.notes.append(
+            f"{int(fitted.sum())} of {out.count} probes meet fitted curves: certified with "
+            f"eps up to {float(out.probe_eps.max()):.6g} {part.units} (the fit's deviation "
+            "from the drawing along the ray added)"
+        )
     out.notes.append(out.certificate.note)
     return out

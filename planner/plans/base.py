@@ -17,13 +17,13 @@ Examples
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
-from planner.core.displacement import Witness, witness
+from planner.core.displacement import Witness, per_probe_rows, witness
 from planner.core.pose import PLANAR_POSE, PoseSpace
 from planner.errors import PlanError
 from planner.plans.schema import json_float, read_plan_file
@@ -165,13 +165,34 @@ class PlanBase(Plan):
         """The gradients' columns of the planned DOFs, shape (count, len(dofs))."""
         return self.gradients[:, list(self.dofs)]
 
+    @property
+    def probe_eps(self) -> np.ndarray:
+        """Each probe's reading bound: the plan's eps, plus a fitted curve's deviation
+        along its ray where the part was fitted to a drawing
+        (:mod:`planner.planar.fit_error`), shape (count,)."""
+        return np.array([self.eps if p.eps is None else p.eps for p in self.probes], float)
+
+    @property
+    def bound_gradients(self) -> np.ndarray:
+        """:attr:`dof_gradients` scaled so the plan's eps bounds every probe's reading
+        (:func:`planner.core.displacement.per_probe_rows`): what Gamma, the certificate
+        and the witness use."""
+        return per_probe_rows(self.dof_gradients, self.eps, self.probe_eps)
+
+    def _fill_probe_eps(self) -> None:
+        """Give every probe without its own bound the plan's eps (stored in the JSON)."""
+        if any(getattr(p, "eps", 0.0) is None for p in self.probes):
+            self.probes = [
+                p if p.eps is not None else replace(p, eps=self.eps) for p in self.probes
+            ]
+
     def witness(self) -> Witness:
         """The adversarial vertex of S (planned coordinates) and readings explained by it
         and by the nominal pose."""
         # Rotation columns are counted within the planned coordinates, so a plan that
         # drops a coordinate still unweights the right ones.
         rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
-        return witness(self.dof_gradients, self.eps, self.part.radius, self.norm, rot)
+        return witness(self.bound_gradients, self.eps, self.part.radius, self.norm, rot)
 
     def _dict_head(self) -> dict:
         return {}

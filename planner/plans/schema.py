@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.core.displacement import gamma, parse_norm
+from planner.core.displacement import gamma, parse_norm, per_probe_rows
 from planner.errors import PartError, PlanError
 from planner.plans.checks import positive
 
@@ -18,6 +18,7 @@ __all__ = [
     "malformed_fields",
     "common_fields",
     "finish_gamma",
+    "probe_eps_of",
     "read_plan_file",
     "parse_plan_text",
     "json_float",
@@ -99,6 +100,29 @@ def common_fields(data: dict, parse_dofs: Callable) -> dict:
     }
 
 
+def probe_eps_of(data: dict) -> float | None:
+    """A probe record's own reading bound ``eps`` (None when the file has none: the
+    plan's eps then; files before per-probe bounds carry none).
+
+    Raises
+    ------
+    PlanError
+        Not a positive finite number.
+
+    Examples
+    --------
+    >>> probe_eps_of({"eps": 0.03}), probe_eps_of({})
+    (0.03, None)
+    """
+    if "eps" not in data:
+        return None
+    value = data["eps"]
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (ok and math.isfinite(value) and value > 0):
+        raise PlanError(f"a probe's eps must be a positive finite number, got {value!r:.40}")
+    return float(value)
+
+
 def finish_gamma(probes: list, fields: dict) -> float:
     """Gamma of re-derived probes over the planned coordinates of ``fields``.
 
@@ -121,7 +145,10 @@ def finish_gamma(probes: list, fields: dict) -> float:
     0.05
     """
     G = np.array([p.gradient for p in probes])[:, list(fields["dofs"])]
-    g = gamma(G, fields["eps"], fields["norm"])
+    # Each probe's own bound where the file gives one (planner.core.displacement.per_probe_rows).
+    own = [getattr(p, "eps", None) for p in probes]
+    e = [fields["eps"] if v is None else v for v in own]
+    g = gamma(per_probe_rows(G, fields["eps"], e), fields["eps"], fields["norm"])
     _check_claims(fields, len(probes), g)
     return g
 

@@ -168,6 +168,8 @@ class SpatialProbe:
     >>> p = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)[0]
     >>> p.facet, round(p.nominal_reading, 6), sorted(p.to_dict())
     (0, 2.828553, ['contact', 'direction', 'face', 'facet', 'gradient', 'normal', 'start'])
+    >>> sorted(plan_mesh(Mesh.builtin("block-pocket")).probes[0].to_dict())[1]  # the plan's eps
+    'eps'
     """
 
     start: np.ndarray
@@ -178,6 +180,7 @@ class SpatialProbe:
     normal: np.ndarray
     gradient: np.ndarray
     patch: int = -1
+    eps: float | None = None
 
     @property
     def nominal_reading(self) -> float:
@@ -197,6 +200,8 @@ class SpatialProbe:
         }
         if self.patch >= 0:
             out["patch"] = int(self.patch)
+        if self.eps is not None:
+            out["eps"] = float(self.eps)
         return out
 
 

@@ -62,6 +62,7 @@ from planner.spatial.dofs import (
 )
 from planner.spatial.mesh import Mesh
 from planner.spatial.pool import POOL_ABOVE, class_hull_pool
+from planner.plans.schema import probe_eps_of
 from planner.spatial.probes import (
     SpatialProbe,
     spatial_candidates,
@@ -115,6 +116,7 @@ class SpatialStrategy(PlanBase):
     dofs: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
 
     def __post_init__(self) -> None:
+        self._fill_probe_eps()
         if self.certificate is None:
             t0 = time.perf_counter()
             self.certificate = certify(self)
@@ -228,7 +230,8 @@ def _checked_probe(mesh: Mesh, i: int, data: dict) -> SpatialProbe:
             f"(the beam meets facet {facet}'s plane at {contact.round(6).tolist()})"
         )
     g = spatial_gradients(mesh.centroid, mesh.radius, contact[None], direction[None], n[None])[0]
-    return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g)
+    own = probe_eps_of(data)  # the file's own bound per probe (None: the plan's eps)
+    return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g, eps=own)
 
 
 def plan_mesh(
