@@ -31,9 +31,9 @@ from planner.core.displacement import motion_bound, parse_norm, rank
 from planner.core.pose import PLANAR_POSE
 from planner.errors import PlanError, UnobservableError
 from planner.planar.arc_probes import arc_candidates
-from planner.plans.schema import probe_eps_of
 from planner.planar.part import Part
 from planner.plans.candidates import CandidateSet
+from planner.plans.schema import probe_eps_of
 
 __all__ = ["Probe", "Candidates", "candidates", "gradients", "parse_directions", "AXIS_DIRECTIONS"]
 

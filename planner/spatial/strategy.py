@@ -55,14 +55,19 @@ from planner.plans.checks import (
     resolvable_sigma,
 )
 from planner.plans.run import run_cover
-from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
+from planner.plans.schema import (
+    common_fields,
+    finish_gamma,
+    malformed_fields,
+    parse_plan_text,
+    probe_eps_of,
+)
 from planner.spatial.dofs import (
     parse_spatial_dofs,
     unobservable_error,
 )
 from planner.spatial.mesh import Mesh
 from planner.spatial.pool import POOL_ABOVE, class_hull_pool
-from planner.plans.schema import probe_eps_of
 from planner.spatial.probes import (
     SpatialProbe,
     spatial_candidates,
