@@ -86,8 +86,16 @@ def _deviations(part) -> np.ndarray:
     v, n = part.vertices, part.n_edges
     where = np.asarray(shapely.line_locate_point(ring, shapely.points(v)), float)
     floor = EXACT_FIT * float(np.ptp(v, axis=0).max())
+    owner = part.edge_feature
     for k, f in enumerate(feats):
-        e0, e1 = f.edges
+        # The feature's run of edges from the owner array (features read from a plan
+        # file do not carry theirs): it starts where the previous edge is another's.
+        mine = owner == k
+        if not mine.any():
+            continue
+        first = np.flatnonzero(mine & ~np.roll(mine, 1))
+        e0 = int(first[0]) if first.size else 0
+        e1 = (e0 + int(mine.sum()) - 1) % n
         if len(feats) == 1:
             idx = np.arange(M)
         else:

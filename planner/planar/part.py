@@ -44,7 +44,14 @@ from planner.planar.outline import MAX_COORDINATE, clean_outline, signed_area
 
 # PartError is defined in planner.errors and DXF_CHORD_TOLERANCE in planner.defaults;
 # both stay importable from here.
-__all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
+__all__ = [
+    "Part",
+    "PartError",
+    "builtin_names",
+    "original_from_dict",
+    "DXF_CHORD_TOLERANCE",
+    "MAX_COORDINATE",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -396,8 +403,13 @@ class Part:
         return rot + self.centroid + np.array([x, y])
 
     def to_dict(self) -> dict:
-        """The ``part`` object of the ``probe-plan/1`` JSON schema."""
-        return {
+        """The ``part`` object of the ``probe-plan/1`` JSON schema.
+
+        A part whose features deviate from its drawing also stores the drawing's own
+        geometry (``original``: what a simulation meshes and what the probes' bounds
+        were measured on); other parts' objects are as before.
+        """
+        out = {
             "name": self.name,
             "units": self.units,
             "vertices": self.vertices.tolist(),
@@ -405,6 +417,16 @@ class Part:
             "centroid": self.centroid.tolist(),
             "radius": self.radius,
         }
+        o = self.original
+        if o is not None and feature_deviations(self).any():
+            out["original"] = {
+                "points": o.points.tolist(),
+                "kinds": o.kinds.tolist(),
+                # NaN is not JSON: a straight or curve segment's circle is null.
+                "circles": [None if k != 1 else c.tolist() for k, c in zip(o.kinds, o.circles)],
+                "tolerance": o.tolerance,
+            }
+        return out
 
     def converted(self, units: str) -> Part:
         """The same part with its coordinates expressed in ``units``.
@@ -574,6 +596,42 @@ class Part:
 
 
 _DEVIATION_NOTE = "probes on them are certified with it added to eps"
+
+
+def original_from_dict(data: object) -> Original:
+    """The drawing's geometry of a plan file's ``part.original`` (see :meth:`Part.to_dict`).
+
+    Raises
+    ------
+    PartError
+        Not the object :meth:`Part.to_dict` writes.
+
+    Examples
+    --------
+    >>> o = original_from_dict({"points": [[0, 0], [1, 0], [0, 1]], "kinds": [0, 0, 0],
+    ...                         "circles": [None, None, None], "tolerance": 1e-5})
+    >>> o.points.shape, o.tolerance
+    ((3, 2), 1e-05)
+    """
+    bad = PartError("part.original must hold points, kinds, circles and a tolerance")
+    if not isinstance(data, dict):
+        raise bad
+    try:
+        points = np.asarray(data["points"], float).reshape(-1, 2)
+        kinds = np.asarray(data["kinds"], int).ravel()
+        circles = np.array(
+            [[np.nan] * 3 if c is None else [float(x) for x in c] for c in data["circles"]]
+        ).reshape(-1, 3)
+        tolerance = float(data["tolerance"])
+    except (KeyError, TypeError, ValueError):
+        raise bad from None
+    n = len(points)
+    ok = n >= 3 and len(kinds) == n and len(circles) == n and np.isfinite(points).all()
+    ok = ok and bool(np.isin(kinds, (0, 1, 2)).all()) and math.isfinite(tolerance)
+    ok = ok and tolerance >= 0 and bool(np.isfinite(circles[kinds == 1]).all())
+    if not ok:
+        raise bad
+    return Original(points, kinds, circles, tolerance)
 
 
 def _scaled(f: Feature, factor: float) -> Feature:

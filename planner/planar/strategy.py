@@ -36,7 +36,7 @@ from planner.errors import PlanError
 from planner.planar.arc_probes import ray_arc_hit
 from planner.planar.features import feature_from_dict
 from planner.planar.fit_error import probe_eps
-from planner.planar.part import Part
+from planner.planar.part import Part, original_from_dict
 from planner.planar.probes import Probe, candidates, gradients
 from planner.planar.validity import invalid_probes
 from planner.plans.base import PlanBase
@@ -176,6 +176,7 @@ class Strategy(PlanBase):
                 name=pd.get("name", "part"),
                 units=pd.get("units", "mm"),
                 boundary=None if boundary is None else [feature_from_dict(f) for f in boundary],
+                original=None if "original" not in pd else original_from_dict(pd["original"]),
             )
             if not isinstance(data["probes"], list) or not data["probes"]:
                 raise PlanError("probes must be a non-empty list")
@@ -198,6 +199,11 @@ class Strategy(PlanBase):
                 f"plan: probe {i}{more} is not valid at the file's sigma "
                 f"{fields['sigma']:g} {part.units}: {why}; plan again at that sigma"
             )
+        if part.original is not None:  # the file keeps its drawing: check the bounds on it
+            # A probe's own eps, or the plan's, against what the drawing gives it.
+            low = cls.check_probe_eps
+            view = _ProbeBounds(probes, fields["eps"], fields["sigma"], fields["norm"])
+            low(view, part)
         return cls(part=part, probes=probes, gamma=finish_gamma(probes, fields), **fields)
 
     def check_matches(self, part: Part, rtol: float = 1e-9) -> None:
@@ -264,6 +270,20 @@ class Strategy(PlanBase):
         from planner.planar.plot import plot_strategy
 
         return plot_strategy(self, path, ax)
+
+
+@dataclass
+class _ProbeBounds:
+    """What :meth:`Strategy.check_probe_eps` reads, before the strategy is built."""
+
+    probes: list
+    eps: float
+    sigma: float
+    norm: str
+
+    @property
+    def probe_eps(self) -> np.ndarray:
+        return np.array([self.eps if p.eps is None else p.eps for p in self.probes], float)
 
 
 def _checked_probe(part: Part, i: int, p: Probe) -> Probe:

@@ -192,7 +192,12 @@ class PlanBase(Plan):
         # Rotation columns are counted within the planned coordinates, so a plan that
         # drops a coordinate still unweights the right ones.
         rot = [i for i, d in enumerate(self.dofs) if d in self.ROTATIONS]
-        return witness(self.bound_gradients, self.eps, self.part.radius, self.norm, rot)
+        w = witness(self.bound_gradients, self.eps, self.part.radius, self.norm, rot)
+        if self.bound_gradients is self.dof_gradients:
+            return w
+        # S with each probe's own bound: the vertex is S's; its reading offsets are the
+        # probes' own (unscaled) G w / 2, each within that probe's eps.
+        return replace(w, reading_offsets=self.dof_gradients @ w.weighted / 2.0)
 
     def _dict_head(self) -> dict:
         return {}

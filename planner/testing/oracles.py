@@ -44,6 +44,7 @@ __all__ = [
     "gamma_oracle",
     "dual_gamma",
     "worst_pair",
+    "OutlineReadings",
 ]
 
 
@@ -339,7 +340,85 @@ def dual_gamma(G: np.ndarray, eps: float, norm: str = "2") -> float:
 
 
 # -- the certificate --------------------------------------------------------------------
-def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12):
+class OutlineReadings:
+    """Exact readings of rays on a bare vertex outline moved to a pose: a drawing's own
+    geometry, independent of the features a part was fitted with.
+
+    The ray is moved into the outline's frame (the inverse displacement: exact) and cast
+    by Cramer's rule against the segments that can lie near it over the ball (those
+    within ``band`` of its nominal line), the first hit read.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (M, 2)
+        The outline (a drawing flattened far below eps), at the nominal pose.
+    centroid : array_like, shape (2,)
+        Rotations are about it (the part's centroid, as the plan's).
+    starts, directions : array_like, shape (k, 2)
+    band : float, optional
+        Keep only segments within this distance of each ray's nominal line (every one
+        when None): the ray in the outline's frame stays within it over the ball.
+
+    Examples
+    --------
+    >>> square = np.array([[0.0, 0], [2, 0], [2, 2], [0, 2]])
+    >>> m = OutlineReadings(square, [1.0, 1.0], [[1.0, 5.0]], [[0.0, -1.0]])
+    >>> m.readings(np.zeros(3)).tolist(), m.readings([0.0, 0.5, 0.0]).tolist()
+    ([3.0], [2.5])
+    """
+
+    def __init__(self, vertices, centroid, starts, directions, band=None) -> None:
+        v = np.asarray(vertices, float)
+        self.c = np.asarray(centroid, float)
+        self.S = np.asarray(starts, float).reshape(-1, 2)
+        self.L = np.asarray(directions, float).reshape(-1, 2)
+        a, b = v, np.roll(v, -1, axis=0)
+        self.segments = []
+        for s, ell in zip(self.S, self.L, strict=True):
+            nrm = np.array([-ell[1], ell[0]])
+            da, db = (a - s) @ nrm, (b - s) @ nrm
+            keep = slice(None)
+            if band is not None:
+                keep = (np.minimum(da, db) <= band) & (np.maximum(da, db) >= -band)
+            self.segments.append((a[keep], b[keep] - a[keep]))
+
+    def __len__(self) -> int:
+        return len(self.S)
+
+    def readings(self, o) -> np.ndarray:
+        """The first hit of each ray at the displacement ``o = (x, y, theta)``."""
+        x, y, th = (float(q) for q in np.asarray(o, float).ravel()[:3])
+        c, s = math.cos(th), math.sin(th)
+        out = np.full(len(self.S), np.inf)
+        for k, ((a, e), S, L) in enumerate(zip(self.segments, self.S, self.L, strict=True)):
+            q = S - self.c - (x, y)  # the ray in the outline's frame: rotate back by theta
+            Sp = np.array([c * q[0] + s * q[1], -s * q[0] + c * q[1]]) + self.c
+            Lp = np.array([c * L[0] + s * L[1], -s * L[0] + c * L[1]])
+            den = Lp[0] * e[:, 1] - Lp[1] * e[:, 0]
+            w = a - Sp
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+                u = (w[:, 0] * Lp[1] - w[:, 1] * Lp[0]) / den
+            ok = (den != 0) & (t >= 0) & (u >= 0) & (u <= 1)
+            if ok.any():
+                out[k] = float(t[ok].min())
+        return out
+
+
+def worst_pair(
+    model,
+    gradients,
+    sigma,
+    eps,
+    R,
+    norm,
+    rng,
+    signs=None,
+    starts=12,
+    truth=None,
+    tolerance=None,
+    initial=(),
+):
     """Largest ``||w_e - w_t||_m`` over poses in the ball explaining common readings.
 
     A brute-force search (SLSQP from many starts, toward the witness and at random) on a
@@ -358,6 +437,15 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         Readings at ``h(o_t) + signs eps`` (worst corners) instead of any within eps.
     starts : int
         Number of SLSQP starts.
+    truth : optional
+        The readings of the true pose ``o_t`` on other geometry (a drawing's own curves,
+        :class:`OutlineReadings`), the estimate ``o_e`` explaining them in ``model``.
+    tolerance : float or array_like, optional
+        The largest ``|model(o_e) - truth(o_t)|`` per probe (default ``2 eps``): with a
+        truth, eps for the true readings plus each probe's own bound for the estimate.
+    initial : sequence of array_like, optional
+        Pose pairs ``(o_t, o_e)`` (6 numbers each) to start from first, besides
+        ``starts`` starts of its own.
 
     Examples
     --------
@@ -386,12 +474,14 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[0])},
         {"type": "ineq", "fun": lambda z: in_ball(unpack(z)[1])},
     ]
+    true = model if truth is None else truth
+    allowed = 2 * eps if tolerance is None else np.asarray(tolerance, float)
     if signs is None:
         # Some readings explain both poses: |h(o_e) - h(o_t)| <= 2 eps.
         cons.append(
             {
                 "type": "ineq",
-                "fun": lambda z: 2 * eps - np.abs(model.readings(z[3:]) - model.readings(z[:3])),
+                "fun": lambda z: allowed - np.abs(model.readings(z[3:]) - true.readings(z[:3])),
             }
         )
     else:
@@ -406,10 +496,14 @@ def worst_pair(model, gradients, sigma, eps, R, norm, rng, signs=None, starts=12
         )
     w_star = np.linalg.lstsq(gradients, 2 * eps * np.sign(rng.normal(size=k)), rcond=None)[0]
     best = 0.0
-    for i in range(starts):
-        o_t = _sample_planar_ball(rng, 1, sigma, R, norm)[0] * 0.5
-        direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
-        z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
+    given = [np.asarray(z, float).ravel() for z in initial]
+    for i in range(starts + len(given)):
+        if i < len(given):
+            z0 = given[i]
+        else:
+            o_t = _sample_planar_ball(rng, 1, sigma, R, norm)[0] * 0.5
+            direction = w_star / scale if i % 2 == 0 else rng.normal(size=3) * eps / scale
+            z0 = np.concatenate([o_t, o_t + direction * rng.uniform(0.2, 1.0)])
 
         def objective(z):
             d = (z[3:] - z[:3]) * scale

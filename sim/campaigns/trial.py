@@ -45,10 +45,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planner.core.displacement import gamma, norm_values
+from planner.core.displacement import gamma, norm_values, per_probe_rows
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.estimation.adversary import adversary
 from planner.estimation.estimate import estimate_batch
+from planner.estimation.scaled import ScaledReadings
 from sim.campaigns.rows import (
     BOOL_FIELDS,
     CSV_FIELDS,
@@ -190,9 +191,9 @@ def nominal_gammas(strategy, sets: np.ndarray) -> np.ndarray:
     """
     s = strategy
     n = world_for(s).kind.pose.dim  # fewer readings than pose coordinates bound nothing
-    return np.array(
-        [gamma(s.gradients[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float
-    )
+    # Each probe's own bound where it has one (planner.core.displacement.per_probe_rows).
+    G = per_probe_rows(s.gradients, s.eps, getattr(s, "probe_eps", None))
+    return np.array([gamma(G[m], s.eps, s.norm) if m.sum() >= n else np.inf for m in sets], float)
 
 
 class TrialRunner:
@@ -319,8 +320,13 @@ class TrialRunner:
             gammas = np.full(len(truths), s.gamma)
             used = np.ones(noisy.shape, bool)
         else:
+            model, read = self.model, noisy
+            scale = s.eps / getattr(s, "probe_eps", s.eps)
+            if not np.all(scale == 1.0):  # probes with their own bounds (fitted curves)
+                model = ScaledReadings(self.model, scale)
+                read = model.scale_readings(noisy)
             est = estimate_batch(
-                self.model, noisy, s.eps, s.norm, self.estimator, sigma=s.sigma, gamma=False
+                model, read, s.eps, s.norm, self.estimator, sigma=s.sigma, gamma=False
             )
             est_poses, used, consistent = est.poses, est.used, est.consistent
             gammas = self.nominal_gammas(used)
