@@ -83,7 +83,12 @@ ORIGINAL_FLATTENING = 1e-3
 _MAX_DEPTH = 16
 
 
-def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None = None) -> Drawing:
+def read_dxf(
+    path: Path,
+    units: str | None = None,
+    chord_tolerance: float | None = None,
+    original: bool = True,
+) -> Drawing:
     """The outline of a DXF drawing (model space, block references expanded).
 
     Parameters
@@ -96,6 +101,10 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
     chord_tolerance : float, optional
         Largest distance between an arc (or bulge, circle, spline) and its chords, in
         the drawing's units; default :data:`~planner.defaults.DXF_CHORD_TOLERANCE` mm.
+    original : bool
+        Also keep the drawing's own geometry (:attr:`Drawing.original`, its curves
+        flattened :data:`ORIGINAL_FLATTENING` times finer); False for a reading that is
+        itself the fine one.
 
     Raises
     ------
@@ -122,7 +131,7 @@ def read_dxf(path: Path, units: str | None = None, chord_tolerance: float | None
         declared = dxf_units(doc.header.get("$INSUNITS", 0), doc.header.get("$MEASUREMENT"))
         file_units = _units(declared, units)
         tol = _tolerance(chord_tolerance, file_units)
-        pieces, originals = _ezdxf_pieces(doc, tol)
+        pieces, originals = _ezdxf_pieces(doc, tol, original)
         reader = "ezdxf (recover mode)"
     else:
         path2d, reason = _read_trimesh(path)
@@ -278,7 +287,7 @@ def _original(entity, pts: np.ndarray, tol: float) -> OriginalPiece:
     return OriginalPiece(fine, np.full(k, 2, int), np.full((k, 3), np.nan))
 
 
-def _ezdxf_pieces(doc, tol: float) -> tuple[list[np.ndarray], list[OriginalPiece]]:
+def _ezdxf_pieces(doc, tol: float, keep: bool = True):
     import ezdxf
 
     pieces, originals = [], []
@@ -300,7 +309,7 @@ def _ezdxf_pieces(doc, tol: float) -> tuple[list[np.ndarray], list[OriginalPiece
                 continue  # a degenerate entity (zero radius, bad spline) draws nothing
             if len(pts) >= 2 and np.isfinite(pts).all():
                 try:
-                    original = _original(entity, pts, tol)
+                    original = _original(entity, pts, tol) if keep else OriginalPiece.straight(pts)
                 except (TypeError, ValueError, ArithmeticError, AttributeError, ezdxf.DXFError):
                     original = OriginalPiece.straight(pts)  # pragma: no cover - flattened once
                 if not np.isfinite(original.points).all():
@@ -314,7 +323,7 @@ def _ezdxf_pieces(doc, tol: float) -> tuple[list[np.ndarray], list[OriginalPiece
         else:
             pieces += chain
             originals += chain_original
-    return pieces, originals
+    return pieces, (originals if keep else None)
 
 
 def _joined(chain: list[OriginalPiece]) -> OriginalPiece:

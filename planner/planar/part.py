@@ -423,7 +423,9 @@ class Part:
                 "points": o.points.tolist(),
                 "kinds": o.kinds.tolist(),
                 # NaN is not JSON: a straight or curve segment's circle is null.
-                "circles": [None if k != 1 else c.tolist() for k, c in zip(o.kinds, o.circles)],
+                "circles": [
+                    None if k != 1 else c.tolist() for k, c in zip(o.kinds, o.circles, strict=True)
+                ],
                 "tolerance": o.tolerance,
             }
         return out

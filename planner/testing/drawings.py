@@ -62,9 +62,15 @@ def drawing_outline(path: str | Path, units: str, tolerance: float = DRAWING_FLA
     """
     from planner.core.units import convert
 
-    drawing = registry.read(Path(path), "part", units=None, chord_tolerance=None)
+    path = Path(path)
+    drawing = registry.read(path, "part", units=None, chord_tolerance=None)
     tol = convert(tolerance, units, drawing.units)
-    fine = registry.read(Path(path), "part", units=None, chord_tolerance=tol)
+    if path.suffix.lower() == ".dxf":  # no finer original of the fine reading itself
+        from planner.io.dxf_reader import read_dxf
+
+        fine = read_dxf(path, drawing.units, tol, original=False)
+    else:
+        fine = registry.read(path, "part", units=None, chord_tolerance=tol)
     return np.asarray(fine.vertices, float) * convert(1.0, drawing.units, units)
 
 

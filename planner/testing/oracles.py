@@ -520,9 +520,22 @@ def worst_pair(
                 method="SLSQP",
                 options={"maxiter": 300, "ftol": 1e-15},
             )
-        z = res.x
-        feasible = all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
-        if feasible:
+
+        def feasible(z):
+            return all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
+
+        for z in (res.x, z0):
+            if not feasible(z):
+                # Pull the estimate toward the truth until the pair is feasible (it is at
+                # the truth itself when the readings allow it): still a valid pair.
+                lo, hi, top = 0.0, 1.0, z
+                for _ in range(40 if feasible(np.r_[z[:3], z[:3]]) else 0):
+                    mid = 0.5 * (lo + hi)
+                    trial = np.r_[z[:3], z[:3] + mid * (z[3:] - z[:3])]
+                    lo, hi = (mid, hi) if feasible(trial) else (lo, mid)
+                z = np.r_[top[:3], top[:3] + lo * (top[3:] - top[:3])]
+                if not feasible(z):
+                    continue
             d = (z[3:] - z[:3]) * scale
             best = max(best, float(norm_values(d[None], norm)[0]))
     return best
