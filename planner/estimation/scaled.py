@@ -35,6 +35,19 @@ class ScaledReadings:
         ``readings``, ``weighted_jacobian``, ``subset``, ``part``, ``starts``, ``dim``.
     scale : array_like, shape (k,)
         ``eps / eps_i`` per probe.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from planner import Part, plan
+    >>> from planner.planar.arc_model import reading_model_of
+    >>> s = plan(Part.builtin("rectangle"))
+    >>> m = ScaledReadings(reading_model_of(s), [1.0, 0.5, 1.0, 1.0])
+    >>> J, J0 = m.weighted_jacobian(np.zeros(3)), reading_model_of(s).weighted_jacobian(np.zeros(3))
+    >>> bool(np.allclose(J[1], 0.5 * J0[1]) and np.allclose(J[0], J0[0]))
+    True
+    >>> len(m.subset([True, True, False, False])), m.part.name
+    (2, 'rectangle')
     """
 
     def __init__(self, model, scale) -> None:

@@ -243,7 +243,14 @@ def _points(entity, tol: float) -> np.ndarray:
 class OriginalPiece:
     """One piece's own geometry: its points (the sampled piece's, or finer) and what
     each segment between them is (the ``kinds`` and ``circles`` of
-    :class:`~planner.io.records.Original`)."""
+    :class:`~planner.io.records.Original`).
+
+    Examples
+    --------
+    >>> p = OriginalPiece.straight(np.array([[0.0, 0], [1, 0], [1, 1]]))
+    >>> p.kinds.tolist(), p.reversed().points[0].tolist()
+    ([0, 0], [1.0, 1.0])
+    """
 
     points: np.ndarray
     kinds: np.ndarray

@@ -91,6 +91,20 @@ def drawing_pair_ratio(strategy, path, rng, starts: int = 8) -> dict:
     -------
     dict
         ``{"estimate": ratio, "drawing": ratio}`` (see the module).
+
+    Examples
+    --------
+    A part with no curves: the drawing is the part, and the bound holds as for any plan.
+
+    >>> import tempfile, pathlib, ezdxf
+    >>> from planner import Part, plan
+    >>> doc = ezdxf.new(units=4)
+    >>> _ = doc.modelspace().add_lwpolyline([(0, 0), (40, 0), (40, 25), (0, 25)], close=True)
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "plate.dxf"
+    >>> doc.saveas(f)
+    >>> r = drawing_pair_ratio(plan(Part.from_file(f)), f, np.random.default_rng(0), starts=1)
+    >>> bool(0.5 < r["estimate"] <= 1.0)
+    True
     """
     s = strategy
     loop = drawing_outline(path, s.part.units)
