@@ -52,7 +52,12 @@ def drawings(tmp_path_factory) -> dict[str, Path]:
     ms.add_line((20, 20), (0, 20))
     ms.add_line((0, 20), (0, 0))
     doc.saveas(d / "arc_plate.dxf")
-    return {p.stem: p for p in d.glob("*.dxf")}
+    (d / "bezier.svg").write_text(  # an SVG outline of two cubic Beziers (y down)
+        '<svg xmlns="http://www.w3.org/2000/svg" width="100mm" height="60mm" '
+        'viewBox="0 0 100 60"><path d="M 10 30 C 10 0, 90 0, 90 30 C 90 60, 10 60, 10 30 Z"/>'
+        "</svg>"
+    )
+    return {p.stem: p for p in d.iterdir()}
 
 
 def _readings(s, path: Path, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,7 +71,7 @@ def _readings(s, path: Path, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return real, model
 
 
-@pytest.mark.parametrize("name", ["ellipse", "slot"])
+@pytest.mark.parametrize("name", ["ellipse", "slot", "bezier"])
 def test_each_probe_bound_covers_the_drawing_over_the_ball(drawings, name):
     """On every pose tried (the ball's extremes and samples), a probe's reading of the
     drawing is within its own eps - eps of the fitted model's: the bound the certificate

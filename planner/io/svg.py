@@ -35,7 +35,7 @@ import numpy as np
 from planner.core.units import canonical_unit, convert
 from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import MissingUnitsError, PartError
-from planner.io.dxf_reader import drawing_from_pieces
+from planner.io.dxf_reader import ORIGINAL_FLATTENING, OriginalPiece, _joined, drawing_from_pieces
 from planner.io.records import Drawing
 
 __all__ = ["read_svg", "SVG_SUFFIX"]
@@ -128,6 +128,7 @@ def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None
         if vb is not None and w and getattr(vb, "width", None):
             scale = float(vb.width) / float(w)
     pieces: list[np.ndarray] = []
+    originals: list[OriginalPiece] = []  # each piece's curves sampled far finer
     for element in doc.elements():
         if not isinstance(element, Shape):
             continue
@@ -136,33 +137,60 @@ def read_svg(path: Path, units: str | None = None, chord_tolerance: float | None
         except Exception:  # noqa: BLE001 - a degenerate shape draws nothing
             continue
         current: list[np.ndarray] = []
+        current_o: list[OriginalPiece] = []
         for seg in segs:
             if isinstance(seg, Move):
                 if current:
                     pieces.append(np.vstack(current))
-                current = []
+                    originals.append(_joined(current_o))
+                current, current_o = [], []
                 continue
             pts = _sample(seg, tol / scale)
             if pts is None:
                 continue
             current.append(pts if not current else pts[1:])
+            current_o.append(_original_segment(seg, pts, tol * ORIGINAL_FLATTENING / scale))
             if isinstance(seg, Close):
                 pieces.append(np.vstack(current))
-                current = []
+                originals.append(_joined(current_o))
+                current, current_o = [], []
         if current:
             pieces.append(np.vstack(current))
-    pieces = [p * np.array([scale, -scale]) for p in pieces if len(p) >= 2]
-    pieces = [p for p in pieces if np.isfinite(p).all()]
+            originals.append(_joined(current_o))
+    flip = np.array([scale, -scale])
+    keep = [
+        k
+        for k, p in enumerate(pieces)
+        if len(p) >= 2 and np.isfinite(p).all() and np.isfinite(originals[k].points).all()
+    ]
+    pieces = [pieces[k] * flip for k in keep]
+    originals = [
+        OriginalPiece(originals[k].points * flip, originals[k].kinds, originals[k].circles)
+        for k in keep
+    ]
     if not pieces:
         raise PartError("no path, rect, circle, ellipse or polygon with an outline")
-    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, "svgelements")
+    drawing = drawing_from_pieces(pieces, path.stem, file_units, tol, "svgelements", originals)
     return Drawing(
         drawing.vertices,
         drawing.name,
         drawing.units,
         (*drawing.notes, "SVG's y-down frame mirrored to y-up"),
         drawing.curves,
+        drawing.original,
     )
+
+
+def _original_segment(seg, pts: np.ndarray, tol: float) -> OriginalPiece:
+    """A segment's own geometry: a line as it is, a curve sampled within ``tol``."""
+    if type(seg).__name__ in ("Line", "Close"):
+        return OriginalPiece.straight(pts)
+    fine = _sample(seg, tol)
+    if fine is None or len(fine) < 2:
+        return OriginalPiece.straight(pts)
+    fine[0], fine[-1] = pts[0], pts[-1]  # the same ends as the sampled piece
+    k = len(fine) - 1
+    return OriginalPiece(fine, np.full(k, 2, int), np.full((k, 3), np.nan))
 
 
 def _sample(seg, tol: float) -> np.ndarray | None:

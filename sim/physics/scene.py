@@ -30,6 +30,7 @@ import sys
 import numpy as np
 import shapely
 
+from planner.planar.fit_error import feature_deviations
 from planner.planar.part import Part
 from sim.defaults import ARC_MESH_SAGITTA
 from sim.defaults import thickness as default_thickness
@@ -135,6 +136,12 @@ def prism_note(part: Part, outline_vertices: int | None = None) -> str:
     >>> prism_note(half_disc)
     'arcs meshed with chords sagging <= 1.09e-05 mm (1089 outline vertices)'
     """
+    if part.original is not None and feature_deviations(part).any():
+        n = len(part.fine_vertices(ARC_MESH_SAGITTA * part.radius))
+        return (
+            f"the drawing's own outline meshed, not the fitted arcs (its curves as flattened "
+            f"to {part.original.tolerance:.3g} {part.units}; {n} outline vertices)"
+        )
     if not part.has_arcs:
         return f"the polygon's {part.n_edges} edges meshed as they are"
     if outline_vertices is None:
