@@ -139,8 +139,8 @@ def read_dxf(
             raise PartError(f"not a readable DXF file ({reason})")
         file_units = _units(canonical_unit(path2d.units or ""), units)
         tol = _tolerance(chord_tolerance, file_units)
-        pieces = _trimesh_pieces(path2d, tol)
-        originals = None  # trimesh's curves come sampled: no finer original to keep
+        pieces, originals = _trimesh_pieces(path2d, tol)
+        originals = originals if original else None
         reader = "trimesh (ezdxf refused the file)"
     if not pieces:
         raise PartError("no LINE, ARC, CIRCLE or polyline entities in model space")
@@ -359,14 +359,19 @@ def _control(entity) -> np.ndarray:
     return np.array([(p[0], p[1]) for p in pts], dtype=float)
 
 
-def _trimesh_pieces(path2d, tol: float) -> list[np.ndarray]:
+def _trimesh_pieces(path2d, tol: float):
+    """The pieces trimesh read, and their own geometry where trimesh keeps it (lines and
+    arcs; None when the drawing has curves trimesh samples itself, such as splines)."""
     vertices = np.asarray(path2d.vertices, dtype=float)[:, :2]
     _check(vertices, "the drawing", tol)
-    pieces = []
+    pieces, originals = [], []
     for entity in path2d.entities:
+        kind = type(entity).__name__
         try:
-            if type(entity).__name__ == "Arc":
-                pts = _arc_points(entity.center(path2d.vertices), entity.closed, tol)
+            if kind == "Arc":
+                info = entity.center(path2d.vertices)
+                pts = _arc_points(info, entity.closed, tol)
+                circle = np.array([*np.asarray(info.center, float)[:2], float(info.radius)])
             else:
                 pts = np.asarray(entity.discrete(path2d.vertices, scale=path2d.scale), float)
         except (ValueError, ArithmeticError, IndexError):
@@ -374,7 +379,16 @@ def _trimesh_pieces(path2d, tol: float) -> list[np.ndarray]:
         pts = pts[:, :2]
         if len(pts) >= 2 and np.isfinite(pts).all():
             pieces.append(pts)
-    return pieces
+            if originals is None:
+                continue
+            if kind == "Arc":
+                k = len(pts) - 1
+                originals.append(OriginalPiece(pts, np.ones(k, int), np.tile(circle, (k, 1))))
+            elif kind == "Line":
+                originals.append(OriginalPiece.straight(pts))
+            else:  # a curve trimesh sampled at its own resolution: no finer geometry
+                originals = None
+    return pieces, originals
 
 
 def _arc_points(info, closed: bool, tol: float) -> np.ndarray:
