@@ -86,6 +86,7 @@ def test_json_contract_and_round_trip(tmp_path):
         "contact",
         "normal",
         "gradient",
+        "eps",  # the reading bound it was certified with (issue 23)
     }
     assert all(f["kind"] == "line" for f in data["part"]["boundary"])
     path = tmp_path / "plan.json"
