@@ -422,6 +422,12 @@ def check_gamma_primal_dual(plan) -> None:
         G = v.vectors("gradient")[:, list(v.dofs)]
     except (KeyError, TypeError, ValueError, IndexError):
         raise AssertionError(f"{name}: a probe's gradient is not {v.dim} numbers") from None
+    # A probe bounds |g . w| <= 2 eps_i with its own eps (the plan's where it has none):
+    # the rows scaled to the common eps, |(eps / eps_i) g . w| <= 2 eps.
+    own = [p.get("eps", v.eps) if isinstance(p, dict) else v.eps for p in v.probes]
+    if not all(isinstance(e, int | float) and not isinstance(e, bool) and e > 0 for e in own):
+        raise AssertionError(f"{name}: a probe's eps is not a positive number")
+    G = G * (v.eps / np.asarray(own, float))[:, None]
     primal = primal_gamma(G, v.eps, v.norm)
     dual = dual_gamma(G, v.eps, v.norm)
     both = f"(primal {primal:.12g}, dual {dual:.12g})"
