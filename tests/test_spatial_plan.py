@@ -132,7 +132,9 @@ def test_plan_mesh_fields_and_json_round_trip(tmp_path):
         "contact",
         "normal",
         "gradient",
+        "eps",  # the reading bound it was certified with: the plan's (nothing fitted)
     }
+    assert all(p["eps"] == d["eps"] for p in d["probes"])
     for key in ("gamma", "gamma_all", "gamma_certified", "lower_bound", "candidates", "elapsed_s"):
         assert key in d
     path = tmp_path / "plan.json"
