@@ -33,9 +33,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import linprog
 
 from planner.core.displacement import motion_bound
+from planner.core.units import convert
 from planner.io import registry
+from planner.io.dxf_reader import read_dxf
 from planner.planar.arc_model import reading_model_of
 from planner.testing.oracles import OutlineReadings, worst_pair
 
@@ -60,14 +63,11 @@ def drawing_outline(path: str | Path, units: str, tolerance: float = DRAWING_FLA
     >>> len(v) > 100, bool(np.allclose(np.hypot(*v.T), 10))
     (True, True)
     """
-    from planner.core.units import convert
 
     path = Path(path)
     drawing = registry.read(path, "part", units=None, chord_tolerance=None)
     tol = convert(tolerance, units, drawing.units)
     if path.suffix.lower() == ".dxf":  # no finer original of the fine reading itself
-        from planner.io.dxf_reader import read_dxf
-
         fine = read_dxf(path, drawing.units, tol, original=False)
     else:
         fine = registry.read(path, "part", units=None, chord_tolerance=tol)
@@ -128,8 +128,6 @@ def drawing_pair_ratio(strategy, path, rng, starts: int = 8) -> dict:
 def _lp_starts(model, truth, tol, s, rng, directions: int = 8) -> list:
     """Pairs maximising ``u . (w_e - w_t)`` for the readings linearised at the nominal pose
     (an LP per direction u: the witness's and random ones), as starts for the search."""
-    from scipy.optimize import linprog
-
     R = s.part.radius
     scale = np.array([1.0, 1.0, R])
     o0 = np.zeros(3)
