@@ -41,6 +41,7 @@ from planner.certificate.arc_drift import probe_drift
 from planner.certificate.bound import Certificate, Drift, certified_gamma, with_slack
 from planner.certificate.coupled import coupled_gamma_of
 from planner.certificate.held import held_as, held_of, held_slack
+from planner.core.displacement import per_probe_rows
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE
 from planner.errors import PlanError
 from planner.spatial.dofs import dof_spec
@@ -148,6 +149,16 @@ def _planned(s, G_full: np.ndarray, full: Drift, sigma: float):
     return G, drift, held_slack(G_full, full, dofs, sigma, s.norm)
 
 
+def _own_bounds(s, G: np.ndarray, drift: Drift, slack):
+    """Rows and drift scaled so the plan's eps bounds every probe: each probe's own
+    reading bound (a fitted curve's deviation, :func:`planner.core.displacement.per_probe_rows`),
+    then a held coordinate's slack, in reading units, on top (:func:`with_slack`)."""
+    scale = s.eps / s.probe_eps
+    slack = None if slack is None else np.asarray(slack, float) * scale
+    G = per_probe_rows(np.asarray(G, float), s.eps, s.probe_eps)
+    return with_slack(G, drift.scaled(scale), s.eps, slack)
+
+
 def _held_words(s, held: str | None, sigma: float) -> str:
     """What the note says of the coordinates a plan holds ('' when it plans every one)."""
     if held is None:
@@ -170,7 +181,7 @@ def _free_bound(s, sigma: float) -> float:
     full = _KINDS[s.POSE.name].drift(s, sigma)
     G_full = s.gradients
     slack = held_slack(G_full, full, dofs, sigma, s.norm)
-    G, drift = with_slack(G_full[:, list(dofs)], full.of_dofs(dofs), s.eps, slack)
+    G, drift = _own_bounds(s, G_full[:, list(dofs)], full.of_dofs(dofs), slack)
     return certified_gamma(G, drift, s.eps, sigma, s.norm)
 
 
@@ -228,7 +239,7 @@ def _kind(strategy) -> _Kind:
 def _planar_bound(s, sigma: float, until: float | None):
     """The smaller of the per-probe bound and the coupled one, and which one it was."""
     G, drift, slack = _planned(s, s.gradients, _planar_drift(s, sigma), sigma)
-    g = certified_gamma(*with_slack(G, drift, s.eps, slack), s.eps, sigma, s.norm)
+    g = certified_gamma(*_own_bounds(s, G, drift, slack), s.eps, sigma, s.norm)
     # The coupled bound costs a branch and bound: only where the first leaves room (it
     # covers plans of every coordinate only, so it sees no held slack).
     if math.isfinite(COUPLED_ABOVE) and not g <= s.gamma * (1.0 + COUPLED_ABOVE):
@@ -326,10 +337,15 @@ def _spatial_bound(s, sigma: float, until: float | None):
             np.array([getattr(q, f) for q in s.probes]) for f in ("contact", "direction", "normal")
         )
         G = spatial_gradients(s.part.centroid, s.part.radius, contacts, dirs, normals)
-        return certified_gamma(G, drift, s.eps, sigma, s.norm), drift, "", None
+        return (
+            certified_gamma(*_own_bounds(s, G, drift, None), s.eps, sigma, s.norm),
+            drift,
+            "",
+            None,
+        )
     G, drift, slack = _planned(s, s.gradients, drift, sigma)
     return (
-        certified_gamma(*with_slack(G, drift, s.eps, slack), s.eps, sigma, s.norm),
+        certified_gamma(*_own_bounds(s, G, drift, slack), s.eps, sigma, s.norm),
         drift,
         "",
         slack,

@@ -35,15 +35,23 @@ from planner.core.units import canonical_unit, convert
 from planner.defaults import DXF_CHORD_TOLERANCE
 from planner.errors import PartError
 from planner.io import registry
-from planner.io.records import Drawing
+from planner.io.records import Drawing, Original
 from planner.messages import show_path
 from planner.planar import shapes
 from planner.planar.features import Arc, Feature, Line, fit_features, line_features
+from planner.planar.fit_error import feature_deviations
 from planner.planar.outline import MAX_COORDINATE, clean_outline, signed_area
 
 # PartError is defined in planner.errors and DXF_CHORD_TOLERANCE in planner.defaults;
 # both stay importable from here.
-__all__ = ["Part", "PartError", "builtin_names", "DXF_CHORD_TOLERANCE", "MAX_COORDINATE"]
+__all__ = [
+    "Part",
+    "PartError",
+    "builtin_names",
+    "original_from_dict",
+    "DXF_CHORD_TOLERANCE",
+    "MAX_COORDINATE",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +79,11 @@ class Part:
     holes : sequence of (k, 2) arrays, optional
         Loops inside the outline, as a drawing gave them (``holes`` attribute): drawn
         in plots only, since a probe from outside never meets them.
+    original : Original, optional
+        The drawing's own geometry along the outline (:class:`planner.io.records.Original`):
+        what the features were fitted to. Probes on a feature that deviates from it are
+        certified with that deviation added to eps (:mod:`planner.planar.fit_error`), and
+        a simulation meshes it (:meth:`fine_vertices`).
 
     Raises
     ------
@@ -103,8 +116,11 @@ class Part:
         curves: float | None = None,
         boundary: Sequence[Feature] | None = None,
         holes: Sequence | None = None,
+        original: Original | None = None,
     ) -> None:
         v, cleaning = clean_outline(vertices)
+        if original is not None and signed_area(original.points) < 0:
+            original = original.reversed()  # counter-clockwise, as the outline
         all_notes = [*notes, *cleaning]
         v.setflags(write=False)
         if boundary is not None:
@@ -126,6 +142,7 @@ class Part:
         object.__setattr__(self, "notes", all_notes)
         object.__setattr__(self, "_boundary", tuple(feats))
         object.__setattr__(self, "_owner", owner)
+        object.__setattr__(self, "_original", original)
         object.__setattr__(self, "_cache", {})
         kept = []
         for h in holes or ():
@@ -135,6 +152,20 @@ class Part:
         # Loops inside the outline, for pictures only: a probe from outside never meets
         # them, so nothing is planned on them (and a plan file does not keep them).
         object.__setattr__(self, "holes", tuple(kept))
+        if original is not None:
+            dev = feature_deviations(self)
+            if dev.any():
+                self.notes.append(
+                    f"{int((dev > 0).sum())} feature(s) deviate from the drawing by up to "
+                    f"{float(dev.max()):.3g} {units}: "
+                    f"{_DEVIATION_NOTE}"
+                )
+
+    @property
+    def original(self) -> Original | None:
+        """The drawing's own geometry the features were fitted to, or None (the polygon
+        and its features are the part)."""
+        return self._original  # type: ignore[attr-defined]
 
     # -- boundary features ------------------------------------------------------------
     @property
@@ -183,6 +214,9 @@ class Part:
         >>> len(fine) > 200, bool(np.allclose(np.hypot(*fine.T), 10))
         (True, True)
         """
+        if self.original is not None:
+            if feature_deviations(self).any():  # the features are not the drawing
+                return self._original_vertices(sagitta)
         if not self.has_arcs:
             return self.vertices
         out: list[np.ndarray] = []
@@ -213,6 +247,24 @@ class Part:
                 b = f.point(a0 + turn)
                 if np.hypot(*(b - v[(e + 1) % n])) > 1e-12 * self.radius:
                     out.append(b[None])
+        return np.vstack(out)
+
+    def _original_vertices(self, sagitta: float) -> np.ndarray:
+        """The drawing's own outline: its curves as flattened, its circles resampled."""
+        o = self.original
+        out: list[np.ndarray] = []
+        for k in range(len(o.points)):
+            out.append(o.points[k][None])
+            if o.kinds[k] != 1:
+                continue
+            (cx, cy, r), a, b = o.circles[k], o.points[k], o.points[(k + 1) % len(o.points)]
+            a0 = math.atan2(a[1] - cy, a[0] - cx)
+            turn = (math.atan2(b[1] - cy, b[0] - cx) - a0 + math.pi) % (2 * math.pi) - math.pi
+            step = 2.0 * math.acos(max(-1.0, 1.0 - sagitta / r))
+            m = math.ceil(abs(turn) / max(step, 1e-9))
+            if m > 1:
+                t = a0 + turn * np.arange(1, m) / m
+                out.append(np.column_stack([np.cos(t), np.sin(t)]) * r + [cx, cy])
         return np.vstack(out)
 
     @property
@@ -363,8 +415,13 @@ class Part:
         return rot + self.centroid + np.array([x, y])
 
     def to_dict(self) -> dict:
-        """The ``part`` object of the ``probe-plan/1`` JSON schema."""
-        return {
+        """The ``part`` object of the ``probe-plan/1`` JSON schema.
+
+        A part whose features deviate from its drawing also stores the drawing's own
+        geometry (``original``: what a simulation meshes and what the probes' bounds
+        were measured on); other parts' objects are as before.
+        """
+        out = {
             "name": self.name,
             "units": self.units,
             "vertices": self.vertices.tolist(),
@@ -372,6 +429,18 @@ class Part:
             "centroid": self.centroid.tolist(),
             "radius": self.radius,
         }
+        o = self.original
+        if o is not None and feature_deviations(self).any():
+            out["original"] = {
+                "points": o.points.tolist(),
+                "kinds": o.kinds.tolist(),
+                # NaN is not JSON: a straight or curve segment's circle is null.
+                "circles": [
+                    None if k != 1 else c.tolist() for k, c in zip(o.kinds, o.circles, strict=True)
+                ],
+                "tolerance": o.tolerance,
+            }
+        return out
 
     def converted(self, units: str) -> Part:
         """The same part with its coordinates expressed in ``units``.
@@ -400,11 +469,22 @@ class Part:
         factor = convert(1.0, self.units, target)
         note = f"converted from {self.units} to {target} (x {factor:.10g})"
         feats = [_scaled(f, factor) for f in self.boundary]
-        holes = [h * factor for h in self.holes]
+        o = self.original
+        original = None
+        if o is not None:
+            circles = o.circles * factor  # centres and radii scale alike (NaN stays NaN)
+            original = Original(o.points * factor, o.kinds, circles, o.tolerance * factor)
+        # The deviation note is worded again, in the new unit.
+        notes = [n for n in self.notes if _DEVIATION_NOTE not in n]
         return Part(
-            self.vertices * factor, self.name, target, [*self.notes, note], boundary=feats,
-            holes=holes,
-        )  # fmt: skip
+            self.vertices * factor,
+            self.name,
+            target,
+            [*notes, note],
+            boundary=feats,
+            original=original,
+            holes=[h * factor for h in self.holes],
+        )
 
     def __repr__(self) -> str:
         return f"Part({self.name!r}, {self.n_edges} edges, R={self.radius:.4g} {self.units})"
@@ -486,6 +566,7 @@ class Part:
             notes=drawing.notes,
             curves=drawing.curves,
             holes=drawing.holes,
+            original=drawing.original,
         )
 
     @classmethod
@@ -545,6 +626,45 @@ class Part:
             raise PartError(f"{which} applies to drawings (.dxf, .svg), not to built-in {spec!r}")
         part = cls.builtin(spec)
         return part if units is None else part.converted(units)
+
+
+_DEVIATION_NOTE = "probes on them are certified with it added to eps"
+
+
+def original_from_dict(data: object) -> Original:
+    """The drawing's geometry of a plan file's ``part.original`` (see :meth:`Part.to_dict`).
+
+    Raises
+    ------
+    PartError
+        Not the object :meth:`Part.to_dict` writes.
+
+    Examples
+    --------
+    >>> o = original_from_dict({"points": [[0, 0], [1, 0], [0, 1]], "kinds": [0, 0, 0],
+    ...                         "circles": [None, None, None], "tolerance": 1e-5})
+    >>> o.points.shape, o.tolerance
+    ((3, 2), 1e-05)
+    """
+    bad = PartError("part.original must hold points, kinds, circles and a tolerance")
+    if not isinstance(data, dict):
+        raise bad
+    try:
+        points = np.asarray(data["points"], float).reshape(-1, 2)
+        kinds = np.asarray(data["kinds"], int).ravel()
+        circles = np.array(
+            [[np.nan] * 3 if c is None else [float(x) for x in c] for c in data["circles"]]
+        ).reshape(-1, 3)
+        tolerance = float(data["tolerance"])
+    except (KeyError, TypeError, ValueError):
+        raise bad from None
+    n = len(points)
+    ok = n >= 3 and len(kinds) == n and len(circles) == n and np.isfinite(points).all()
+    ok = ok and bool(np.isin(kinds, (0, 1, 2)).all()) and math.isfinite(tolerance)
+    ok = ok and tolerance >= 0 and bool(np.isfinite(circles[kinds == 1]).all())
+    if not ok:
+        raise bad
+    return Original(points, kinds, circles, tolerance)
 
 
 def _scaled(f: Feature, factor: float) -> Feature:

@@ -56,7 +56,13 @@ from planner.plans.checks import (
     resolvable_sigma,
 )
 from planner.plans.run import run_cover
-from planner.plans.schema import common_fields, finish_gamma, malformed_fields, parse_plan_text
+from planner.plans.schema import (
+    common_fields,
+    finish_gamma,
+    malformed_fields,
+    parse_plan_text,
+    probe_eps_of,
+)
 from planner.progress import stage
 from planner.spatial.dofs import (
     parse_spatial_dofs,
@@ -117,6 +123,7 @@ class SpatialStrategy(PlanBase):
     dofs: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
 
     def __post_init__(self) -> None:
+        self._fill_probe_eps()
         if self.certificate is None:
             t0 = time.perf_counter()
             self.certificate = certify(self)
@@ -234,7 +241,8 @@ def _checked_probe(mesh: Mesh, i: int, data: dict) -> SpatialProbe:
             f"(the beam meets facet {facet}'s plane at {contact.round(6).tolist()})"
         )
     g = spatial_gradients(mesh.centroid, mesh.radius, contact[None], direction[None], n[None])[0]
-    return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g)
+    own = probe_eps_of(data)  # the file's own bound per probe (None: the plan's eps)
+    return SpatialProbe(start, direction, int(facet), int(face), contact, n.copy(), g, eps=own)
 
 
 def plan_mesh(
