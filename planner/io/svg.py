@@ -186,8 +186,9 @@ def read_svg(
         drawing.name,
         drawing.units,
         (*drawing.notes, "SVG's y-down frame mirrored to y-up"),
-        drawing.curves,
-        drawing.original,
+        curves=drawing.curves,
+        holes=drawing.holes,
+        original=drawing.original,
     )
 
 
