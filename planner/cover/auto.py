@@ -22,16 +22,19 @@ from planner.cover.swap import swap_down
 from planner.defaults import DEFAULT_METHOD, DEFAULT_TIME_LIMIT
 from planner.errors import PlanError
 
-__all__ = ["METHODS", "EXACT_LIMIT", "POOL_ABOVE", "AUTO_EXACT_SECONDS", "solve"]
+__all__ = ["METHODS", "EXACT_LIMIT", "POOL_ABOVE", "AUTO_EXACT_NODES", "solve"]
 
 METHODS = ("bg", "greedy", "exact", "auto")
 #: Elements up to which ``auto`` also runs the exact MILP.
-EXACT_LIMIT = 1000
+EXACT_LIMIT = 1500
 
 
-#: Seconds ``auto`` gives exact at most (``method="exact"`` gets the whole time limit):
-#: the default plan must stay interactive, and the LP bound is kept either way.
-AUTO_EXACT_SECONDS = 1.0
+#: Work ``auto`` gives exact: MILP branch-and-bound nodes over all its rounds, each round
+#: counting at least one (``method="exact"`` has no budget but the time limit). A count,
+#: not seconds, so that the same input gives the same plan on a loaded machine (with a
+#: 1 s budget the t-slot in the 1-norm took 7 probes under load, 6 quiet); the time
+#: limit stays as the user's safety net, and the plan's notes say when it cut in.
+AUTO_EXACT_NODES = 64
 #: Elements above which ``auto`` runs greedy and bg on a pool of strong candidates
 #: (measured on random outlines of 2000-3200 candidates: same counts, 4-5x faster than
 #: bg on every candidate; below it ``auto`` also runs exact up to :data:`EXACT_LIMIT`).
@@ -48,7 +51,8 @@ def solve(
     """Certified cover for ``target`` by ``method`` ("bg", "greedy", "exact" or "auto").
 
     ``auto`` runs greedy and bg; with at most :data:`EXACT_LIMIT` elements it also runs
-    exact within ``min(time_limit, AUTO_EXACT_SECONDS)``. Above :data:`POOL_ABOVE`
+    exact, warm-started from the better of them, for :data:`AUTO_EXACT_NODES` MILP
+    nodes (a deterministic budget; ``time_limit`` is a safety net). Above :data:`POOL_ABOVE`
     elements greedy and bg run on a pool: the few strongest elements along each of the
     hardest directions, plus the cutting-plane core that reaches Gamma_all
     (:mod:`planner.cover.large`); each cover is then improved by 2-for-1 swaps
@@ -136,8 +140,9 @@ def _auto(
     if problem.n_elements <= EXACT_LIMIT:
         incumbent = min(results, key=lambda r: (r.cost, r.gamma))
         incumbent.directions = gr.directions
-        budget = min(time_limit, AUTO_EXACT_SECONDS)
-        results.append(exact(problem, target, budget, incumbent=incumbent))
+        results.append(
+            exact(problem, target, time_limit, incumbent=incumbent, nodes=AUTO_EXACT_NODES)
+        )
     best = min(results, key=lambda r: (r.cost, r.gamma, METHODS.index(r.method)))
     bounds = [r.lower_bound for r in results if r.lower_bound is not None]
     return CoverResult(
@@ -151,6 +156,8 @@ def _auto(
         rounds=best.rounds,
         notes=[
             *best.notes,
+            # exact's word on its budget or the time limit, when its cover is not kept.
+            *(n for r in results[2:] if r is not best for n in r.notes),
             *(f"auto: {r.method} gave cost {r.cost:g} in {r.elapsed_s:.3g} s" for r in results),
         ],
         directions=results[-1].directions if len(results) > 2 else gr.directions,

@@ -30,6 +30,7 @@ def exact(
     target: float,
     time_limit: float = DEFAULT_TIME_LIMIT,
     incumbent: CoverResult | None = None,
+    nodes: int | None = None,
 ) -> CoverResult:
     """Minimum-count (or minimum-cost) cover by MILP with lazily generated rows.
 
@@ -38,11 +39,18 @@ def exact(
     problem : CoverProblem
     target : float
     time_limit : float
-        Seconds for the whole loop. On expiry the best certified cover is returned
-        (the incumbent, by default the better of bg and greedy) with the proven lower
-        bound, so exact never returns a worse cover than the heuristics.
+        Seconds for the whole loop: a safety net the user sets (wall clock is not
+        reproducible on a loaded machine; ``nodes`` is). On expiry the best certified
+        cover is returned (the incumbent, by default the better of bg and greedy) with
+        the proven lower bound, so exact never returns a worse cover than the
+        heuristics, and a note says the time limit cut the work short.
     incumbent : CoverResult, optional
         A certified cover to fall back on; its discovered directions seed the rows.
+    nodes : int, optional
+        Deterministic work budget: branch-and-bound nodes of all the MILPs together
+        (each MILP counts at least one). The same input gives the same result whatever
+        the machine's load, as long as ``time_limit`` does not cut in first. None: no
+        budget but the time limit.
 
     Returns
     -------
@@ -89,21 +97,35 @@ def exact(
     if incumbent.lower_bound is not None:
         lower = max(lower, incumbent.lower_bound)
     rounds = 0
+    spent = 0  # MILP nodes
+    stop = None  # why the loop ended short of a proof
     while lower < incumbent.cost - 1e-9:
-        rounds += 1
         remaining = time_limit - (time.perf_counter() - t0)
         if remaining <= 0:
+            stop = f"exact stopped at its {time_limit:g} s time limit"
             break
-        status, value, chosen = _solve_rows(problem, hits, incumbent.cost, remaining)
+        if nodes is not None and spent >= nodes:
+            stop = f"exact spent its budget of {nodes} MILP nodes"
+            break
+        rounds += 1
+        left = None if nodes is None else nodes - spent
+        status, value, chosen, used = _solve_rows(
+            problem, hits, incumbent.cost, remaining, lower=lower, node_limit=left
+        )
+        spent += max(1, used)
         if status == "infeasible":
             # No cover beats the incumbent even on these rows: the incumbent is optimal.
             lower = incumbent.cost
             break
+        if value is not None:
+            lower = max(lower, _ceil_bound(value, problem))
         if status != "optimal":
-            if value is not None:
-                lower = max(lower, _ceil_bound(value, problem))
+            stop = (
+                f"exact stopped at its {time_limit:g} s time limit"
+                if status == "time"
+                else f"exact spent its budget of {nodes} MILP nodes"
+            )
             break
-        lower = max(lower, _ceil_bound(value, problem))
         dirs, _ = problem.violations(chosen, target, most=16)
         if not len(dirs):
             return _result(
@@ -121,11 +143,10 @@ def exact(
         W = np.vstack([W, dirs])
         hits = np.hstack([hits, problem.strength(dirs) >= rho])
     optimal = bool(lower >= incumbent.cost - 1e-9)
-    note = (
-        f"exact proved optimal the cover {incumbent.method} found"
-        if optimal
-        else f"exact stopped at its {time_limit:g} s limit; returned the {incumbent.method} cover"
-    )
+    if optimal:
+        note = f"exact proved optimal the cover {incumbent.method} found"
+    else:
+        note = f"{stop}; returned the {incumbent.method} cover (lower bound {lower:g})"
     return CoverResult(
         incumbent.elements,
         incumbent.probes,
@@ -244,29 +265,46 @@ def _reduce(hits: np.ndarray, costs: np.ndarray, passes: int = 2) -> tuple[np.nd
 
 
 def _solve_rows(
-    problem: CoverProblem, hits: np.ndarray, incumbent_cost: float, time_limit: float
-) -> tuple[str, float | None, np.ndarray | None]:
+    problem: CoverProblem,
+    hits: np.ndarray,
+    incumbent_cost: float,
+    time_limit: float,
+    lower: float | None = None,
+    node_limit: int | None = None,
+) -> tuple[str, float | None, np.ndarray | None, int]:
     """Min-cost cover of the rows ``hits`` (elements x directions) strictly cheaper than
-    the incumbent. Returns (status, value or bound, chosen elements)."""
+    the incumbent, and at least ``lower`` (a proven bound on the true optimum, so a row
+    ``c.x >= lower`` keeps the MILP's optimum a valid bound and lets HiGHS stop at the
+    first cover of that cost). Returns (status, value or bound, chosen elements, nodes):
+    status "optimal", "infeasible", "time" or "nodes" (a limit cut the search)."""
     cols, keep_rows = _reduce(hits, problem.costs)
     A = csr_matrix(hits[np.ix_(cols, keep_rows)].T.astype(float))
     costs = problem.costs[cols]
     rows = [LinearConstraint(A, lb=np.ones(A.shape[0]), ub=np.inf)]
     if problem.unit_costs:
         rows.append(LinearConstraint(np.ones((1, len(cols))), lb=0, ub=incumbent_cost - 1))
+    if lower is not None and lower > 0:
+        rows.append(LinearConstraint(costs[None, :], lb=lower - 1e-9, ub=np.inf))
+    options = {"time_limit": time_limit, "disp": False}
+    if node_limit is not None:
+        options["node_limit"] = max(1, int(node_limit))
     res = milp(
         c=costs,
         constraints=rows,
         integrality=np.ones(len(cols)),
         bounds=Bounds(0, 1),
-        options={"time_limit": time_limit, "disp": False},
+        options=options,
     )
+    used = int(getattr(res, "mip_node_count", None) or 0)
     if res.status == 0 and res.x is not None:
-        return "optimal", float(res.fun), cols[res.x > 0.5]
+        return "optimal", float(res.fun), cols[res.x > 0.5], used
     if res.status == 2:
-        return "infeasible", None, None
+        return "infeasible", None, None, used
     bound = getattr(res, "mip_dual_bound", None)
-    return "stopped", (float(bound) if bound is not None and np.isfinite(bound) else None), None
+    value = float(bound) if bound is not None and np.isfinite(bound) else None
+    # scipy says which limit stopped HiGHS only in its message.
+    why = "time" if "time" in str(getattr(res, "message", "")).lower() else "nodes"
+    return why, value, None, used
 
 
 def _ceil_bound(value: float, problem: CoverProblem) -> float:

@@ -204,7 +204,7 @@ def _exact_k(
             if left <= 0:
                 finished = False
                 break
-            status, _, chosen = _solve_rows(problem, problem.strength(W) >= rho, k + 1, left)
+            status, _, chosen, _ = _solve_rows(problem, problem.strength(W) >= rho, k + 1, left)
             if status == "infeasible":
                 lo = mid
                 break
