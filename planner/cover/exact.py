@@ -159,6 +159,7 @@ def exact(
         rounds=rounds,
         notes=[note],
         directions=W,
+        timed_out=bool(stop and "time limit" in stop),
     )
 
 
@@ -228,7 +229,7 @@ def _reduce(hits: np.ndarray, costs: np.ndarray, passes: int = 2) -> tuple[np.nd
     set lies inside a no-more-expensive column's can be swapped for it. Both leave the
     optimum of the covering MILP unchanged. Returns (columns kept, rows kept).
     """
-    cols = np.arange(hits.shape[0])
+    cols = _distinct_columns(hits, costs)
     rows = np.arange(hits.shape[1])
     for _ in range(passes):
         H = hits[np.ix_(cols, rows)].astype(np.float32)
@@ -262,6 +263,23 @@ def _reduce(hits: np.ndarray, costs: np.ndarray, passes: int = 2) -> tuple[np.nd
             break
         cols = cols[~drop_c]
     return cols, rows
+
+
+def _distinct_columns(hits: np.ndarray, costs: np.ndarray) -> np.ndarray:
+    """One column per distinct hit set: the cheapest, then the lowest index (sorted).
+
+    The survivor the dominance test in :func:`_reduce` would keep, found by hashing
+    packed rows instead of an (n x n) product: the 6-D meshes' elements share hit sets
+    three to one (carrier: 1308 elements, 477 distinct sets over greedy's rows)."""
+    if hits.shape[0] < 2:
+        return np.arange(hits.shape[0])
+    packed = np.packbits(hits, axis=1)
+    # Sort by (pattern, cost, index): the first of each pattern is the survivor.
+    order = np.lexsort((np.arange(len(costs)), costs, *packed.T[::-1]))
+    p = packed[order]
+    first = np.ones(len(order), bool)
+    first[1:] = (p[1:] != p[:-1]).any(axis=1)
+    return np.sort(order[first])
 
 
 def _solve_rows(
