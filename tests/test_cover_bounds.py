@@ -17,8 +17,11 @@ from hypothesis import strategies as st
 from planner.cover import CoverProblem, exact, solve
 from planner.cover.bound import lp_bound
 from planner.cover.problem import _SLACK
+from planner.peers.compare import compare, markdown
 from planner.planar.part import Part
+from planner.planar.probes import candidates
 from planner.planar.strategy import plan
+from planner.plans.run import fixed_k
 
 
 def _brute_minimum(problem: CoverProblem, target: float, most: int) -> int | None:
@@ -122,3 +125,42 @@ def test_the_default_plan_is_the_same_on_a_slow_clock(monkeypatch):
     assert ticks[0] > 10  # the clock was read, and jumped
     assert [p.to_dict() for p in loaded.probes] == [p.to_dict() for p in quiet.probes]
     assert loaded.count == quiet.count == 6 and loaded.lower_bound == quiet.lower_bound
+
+
+def _slow_clock(monkeypatch, step: float) -> list[float]:
+    """time.perf_counter jumping ``step`` seconds at every reading; returns the jumps."""
+    real = time.perf_counter
+    ticks = [0.0]
+
+    def slow() -> float:
+        ticks[0] += step
+        return real() + ticks[0]
+
+    monkeypatch.setattr(time, "perf_counter", slow)
+    return ticks
+
+
+@pytest.mark.parametrize("method", ["bg", "auto"])
+def test_fixed_k_stops_at_its_time_limit_and_says_so(monkeypatch, method):
+    """compare's fixed-k rows overran their limit (planner-bg: 40 s at 10 s): bisection
+    steps had a 1 s minimum each and the swaps on Gamma no deadline."""
+    G = candidates(Part.builtin("t-slot"), 0.5).gradients
+    pr = CoverProblem(G, 0.025)
+    quiet = fixed_k(pr, 4, method, 0, 1e7)
+    assert not quiet.timed_out
+    ticks = _slow_clock(monkeypatch, 0.5)
+    r = fixed_k(CoverProblem(G, 0.025), 4, method, 0, 3.0)
+    monkeypatch.undo()
+    assert r.timed_out and any("time limit" in n for n in r.notes)
+    assert len(r.probes) <= 4 and np.isfinite(r.gamma) and r.gamma >= quiet.gamma * (1 - 1e-9)
+    assert ticks[0] > 3.0
+
+
+def test_compare_marks_the_rows_the_time_limit_cut(monkeypatch):
+    cands = candidates(Part.builtin("t-slot"), 0.5)
+    _slow_clock(monkeypatch, 0.5)
+    c = compare(cands, 0.025, ks=(4,), exact_limit=2.0, random_draws=3)
+    monkeypatch.undo()
+    assert 4 in c.timed_out.get("planner-bg", set())
+    assert "(time limit)" in markdown(c)
+    assert c.to_dict()["timed_out"]["planner-bg"] == [4]

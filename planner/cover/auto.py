@@ -34,7 +34,7 @@ EXACT_LIMIT = 1500
 #: not seconds, so that the same input gives the same plan on a loaded machine (with a
 #: 1 s budget the t-slot in the 1-norm took 7 probes under load, 6 quiet); the time
 #: limit stays as the user's safety net, and the plan's notes say when it cut in.
-AUTO_EXACT_NODES = 64
+AUTO_EXACT_NODES = 48
 #: Elements above which ``auto`` runs greedy and bg on a pool of strong candidates
 #: (measured on random outlines of 2000-3200 candidates: same counts, 4-5x faster than
 #: bg on every candidate; below it ``auto`` also runs exact up to :data:`EXACT_LIMIT`).
@@ -162,6 +162,7 @@ def _auto(
         ],
         directions=results[-1].directions if len(results) > 2 else gr.directions,
         pool=gr.pool,
+        timed_out=any(r.timed_out for r in results),
     )
 
 

@@ -105,6 +105,7 @@ def bronnimann_goodrich(
                     "greedy's cover instead",
                 ]
                 fallback.elapsed_s = time.perf_counter() - t0
+                fallback.timed_out = True
                 return fallback
             net = _weighted_sample(rng, weights, size)
             dirs = oracle.missed(net)

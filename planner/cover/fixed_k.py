@@ -49,8 +49,9 @@ def best_with_k(
         bg's seed.
     time_limit : float
         Seconds for the whole search (``auto``: bg's bisection, then greedy's, then
-        exact, one budget). A bisection step under way is finished, and exact gets at
-        least one second: expect to overrun by about a step.
+        exact, one budget). A bisection step under way is finished (bg's steps fall
+        back to greedy's cover at the limit), and the first cover of at most k is always
+        found; ``timed_out`` and a note say when the limit cut the search short.
     rtol : float
         Relative width at which the bisection on Gamma stops.
 
@@ -109,10 +110,13 @@ def best_with_k(
     results = [_bisect_k(problem, k, "bg", seed, 0.8 * time_limit, rtol)]
     left = time_limit - (time.perf_counter() - t0)
     results.append(_bisect_k(problem, k, "greedy", seed, max(0.0, left), rtol))
-    if direct and problem.n_elements <= EXACT_LIMIT:
+    left = time_limit - (time.perf_counter() - t0)
+    if direct and problem.n_elements <= EXACT_LIMIT and left > 0:
         start = min(results, key=lambda r: r.gamma)
-        left = max(1.0, time_limit - (time.perf_counter() - t0))
         results.append(_exact_k(problem, k, left, rtol, start))
+    elif direct and problem.n_elements <= EXACT_LIMIT:
+        results[-1].notes.append(f"fixed k={k}: no time left for exact at the {time_limit:g} s")
+        results[-1].timed_out = True
     best = min(results, key=lambda r: (r.gamma, METHODS.index(r.method)))
     # Only a finished exact search proves a fixed-k optimum; the heuristics' flags speak
     # of their last cover's count, never of Gamma at k (found by review: bg's result
@@ -123,6 +127,7 @@ def best_with_k(
         best.bracket = (proofs[0].bracket[0], best.gamma)
     best.elapsed_s = time.perf_counter() - t0
     best.notes = [*best.notes, *(f"auto: {r.method} reached {r.gamma:.6g}" for r in results)]
+    best.timed_out = any(r.timed_out for r in results)
     return best
 
 
@@ -138,9 +143,15 @@ def _bisect_k(
     t0 = time.perf_counter()
     g_all = problem.gamma_all
 
+    timed_out = False
+
     def run(target: float) -> CoverResult:
-        left = max(1.0, time_limit - (time.perf_counter() - t0))
-        return solve(problem, target, method, seed, left)
+        nonlocal timed_out
+        # No minimum: at the limit bg answers with greedy's cover (fast) and says so.
+        left = time_limit - (time.perf_counter() - t0)
+        res = solve(problem, target, method, seed, left)
+        timed_out = timed_out or res.timed_out
+        return res
 
     best: CoverResult | None = None
     hi = g_all * (1.0 + 1e-6)
@@ -161,7 +172,10 @@ def _bisect_k(
             if hi > g_all * 1e12:
                 raise PlanError(f"no cover with {k} probes reaches a finite Gamma")
         hi = min(hi, best.gamma)
-        while hi > lo * (1.0 + rtol) and time.perf_counter() - t0 < time_limit:
+        while hi > lo * (1.0 + rtol):
+            if time.perf_counter() - t0 >= time_limit:
+                timed_out = True
+                break
             mid = math.sqrt(lo * hi)
             res = run(mid)
             if res.count <= k:
@@ -178,6 +192,9 @@ def _bisect_k(
     # A heuristic that misses a target proves nothing: Gamma_all is the proven bound.
     best.bracket = (g_all, best.gamma)
     best.optimal = False
+    if timed_out:
+        best.timed_out = True
+        best.notes.append(f"fixed k={k}: the {time_limit:g} s time limit cut the bisection short")
     return best
 
 
@@ -217,6 +234,7 @@ def _exact_k(
                 break
             W = np.vstack([W, dirs])
     out = _result(problem, best, "exact", t0, hi * (1 + _SLACK), optimal=finished, directions=W)
+    out.timed_out = not finished
     out.bracket = (lo, out.gamma)
     note = "optimal to the bisection tolerance" if finished else "stopped at the time limit"
     out.notes = [f"exact fixed k={k}: Gamma bracket [{lo:.6g}, {out.gamma:.6g}], {note}"]

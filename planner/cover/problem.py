@@ -378,6 +378,9 @@ class CoverResult:
         For fixed-k searches: a proven lower bound on the best Gamma, and the Gamma found.
     pool : numpy.ndarray of int or None
         Elements a large problem was solved on (auto's pool), where one was used.
+    timed_out : bool
+        True when the wall-clock time limit (the user's safety net) cut the work short;
+        the notes say where.
 
     Examples
     --------
@@ -408,6 +411,7 @@ class CoverResult:
     bracket: tuple[float, float] | None = None
     #: Elements a large problem was solved on (auto's pool), where one was used.
     pool: np.ndarray | None = field(default=None, repr=False)
+    timed_out: bool = False
 
     @property
     def count(self) -> int:

@@ -87,6 +87,9 @@ class Comparison:
         Whether the exact cover proved ``counts["exact"]`` optimal.
     count_lower : float or None
         Its proven lower bound on the count to the target, where known.
+    timed_out : dict
+        ``timed_out[method]``: the ks whose run the time limit cut short (their Gamma
+        is the best found by then, said "(time limit)" in the report).
 
     Examples
     --------
@@ -115,6 +118,7 @@ class Comparison:
     selections: dict = field(default_factory=dict)
     count_optimal: bool = False
     count_lower: float | None = None
+    timed_out: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (schema ``probe-compare/1``)."""
@@ -133,6 +137,7 @@ class Comparison:
             "exact_lower": {str(k): v for k, v in self.exact_lower.items()},
             "count_optimal": self.count_optimal,
             "count_lower": self.count_lower,
+            "timed_out": {m: sorted(int(k) for k in v) for m, v in self.timed_out.items() if v},
             "selections": {
                 m: {str(k): [int(i) for i in v] for k, v in d.items()}
                 for m, d in self.selections.items()
@@ -254,6 +259,8 @@ def compare(
             # What plan --max-probes k --method M gives; bg alone without the extra starts.
             r = fixed_k(problem, k, method, seed, exact_limit, multistart=m == "planner")
             record(m, k, r.probes, time.perf_counter() - t0)
+            if r.timed_out:
+                out.timed_out.setdefault(m, set()).add(k)
         t0 = time.perf_counter()
         if math.comb(n, k) <= ENUMERATE_MAX:  # few subsets: try them all
             subsets = list(itertools.combinations(range(n), k))
@@ -264,6 +271,8 @@ def compare(
             continue
         r = best_with_k(problem, k, "exact", seed, time_limit=exact_limit)
         record("exact", k, r.probes, time.perf_counter() - t0)
+        if r.timed_out:
+            out.timed_out.setdefault("exact", set()).add(k)
         out.exact_finished[k] = r.optimal
         out.exact_lower[k] = r.bracket[0]
     # A claimed optimum that another method beats is no optimum: report it unfinished.
@@ -346,6 +355,8 @@ def markdown(c: Comparison) -> str:
         for k in c.ks:
             v = c.gamma[m].get(k)
             star = "" if m != "exact" or c.exact_finished.get(k) else " (unfinished)"
+            if k in c.timed_out.get(m, ()):
+                star = " (time limit)"
             cells.append("-" if v is None else f"{v:.4g}{star}")
         t = sum(c.seconds[m].values())
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {t:.3g} |")

@@ -38,6 +38,7 @@ True
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -252,7 +253,12 @@ def _before(key: tuple, best: tuple) -> bool:
 
 
 def swap_polish(
-    G: np.ndarray, chosen, eps: float, norm: str = DEFAULT_NORM, rounds: int = 20
+    G: np.ndarray,
+    chosen,
+    eps: float,
+    norm: str = DEFAULT_NORM,
+    rounds: int = 20,
+    deadline: float | None = None,
 ) -> np.ndarray:
     """Single swaps on Gamma itself (each chosen probe for its best replacement, by
     :func:`best_addition`) until none lowers it: a fixed-k local search.
@@ -268,6 +274,9 @@ def swap_polish(
     norm : {"1", "2", "inf"}
     rounds : int
         Most passes over the k positions.
+    deadline : float, optional
+        A ``time.perf_counter()`` reading after which no further swap is tried (the
+        probes polished so far are returned: every swap lowered Gamma).
 
     Returns
     -------
@@ -290,6 +299,8 @@ def swap_polish(
     for _ in range(rounds):
         improved = False
         for pos in range(len(chosen)):
+            if deadline is not None and time.perf_counter() > deadline:
+                return np.sort(np.array(chosen))
             free = np.ones(len(G), bool)
             free[chosen] = False
             if not free.any():

@@ -59,6 +59,8 @@ def fixed_k(
     (3, 0.1011)
     """
 
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit  # the whole search, swaps included, within the limit
     result = best_with_k(problem, k, method, seed, time_limit)
     # The swaps run even after a claimed optimum: they cost little, and a claim they
     # beat is wrong (seen with the MILP's bisection on 6-D meshes).
@@ -76,16 +78,21 @@ def fixed_k(
         starts["d-optimal"] = d_optimal(G, k)
     best_name, best, g = "cover", None, math.inf
     for name, start in starts.items():
-        polished = swap_polish(G, start, eps, norm)
+        polished = swap_polish(G, start, eps, norm, deadline=deadline)
         value = gamma(G[polished], eps, norm)
         if value < g * (1 - 1e-12):
             best_name, best, g = name, polished, value
+    cut = []
+    if time.perf_counter() > deadline:
+        result.timed_out = True
+        cut = [f"fixed k={k}: the {time_limit:g} s time limit cut the swaps on Gamma short"]
     if not g < result.gamma * (1 - 1e-9):
+        result.notes = [*result.notes, *cut]
         return result
     note = (
         f"swaps on Gamma from the {best_name} start lowered it from {result.gamma:.6g} to {g:.6g}"
     )
-    return replace(result, elements=best, probes=best, gamma=g, notes=[*result.notes, note])
+    return replace(result, elements=best, probes=best, gamma=g, notes=[*result.notes, note, *cut])
 
 
 @dataclass(frozen=True)
