@@ -16,6 +16,8 @@ ring gear (57,640 triangles): ``--only pins-45x45,pins-142x142,diff_ring``.
 candidates (what planner.cover does only above LARGE_ABOVE = 4000): a full 6-D hull of
 a few hundred curved-surface candidates can take a minute, the cutting planes a second.
 
+Each row shows the plan's proven lower bound on the count and the gap count - bound.
+
 The pybullet_data meshes are read from the installed package (slivers kept; microtaur
 meshes are in metres and are converted to mm). Writes ``runs/bench/spatial.json``.
 Usage: python scripts/bench_spatial.py [--method auto] [--quick] [--cut-hull] [--only A,B]
@@ -48,6 +50,7 @@ MESHES = [
     ("file", "differential/diff_carrier.stl", "mm"),
     ("file", "differential/diff_stand.stl", "mm"),
     ("file", "quadruped/microtaur/fr12_h101.stl", "m"),
+    ("file", "quadruped/microtaur/plate.stl", "m"),
     ("file", "quadruped/microtaur/channel_4inch.stl", "m"),
     ("file", "differential/diff_spider.stl", "mm"),
     ("file", "differential/diff_pinion.stl", "mm"),
@@ -129,6 +132,10 @@ def main() -> None:
         row.update(
             candidates=s.n_candidates,
             count=s.count,
+            # The proven lower bound on the count and the gap to it (issue 25: above the
+            # trivial 6 where the lazy MILP gets that far within auto's node budget).
+            lower_bound=s.lower_bound,
+            gap=None if s.lower_bound is None else s.count - s.lower_bound,
             gamma=s.gamma,
             gamma_all=s.gamma_all,
             certified=s.gamma_certified,
@@ -152,6 +159,8 @@ def main() -> None:
         "patch_probes",
         "pool",
         "count",
+        "lower_bound",
+        "gap",
         "gamma",
         "gamma_all",
         "certified",

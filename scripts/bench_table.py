@@ -289,9 +289,11 @@ def _spatial(folder: Path, lines: list[str]) -> None:
         f"sigma {_num(args.get('sigma'))}, eps {_num(args.get('eps'))}):"
     )
     lines.append("")
-    cols = ["mesh", "faces", "facets", "candidates", "pool", "count", "gamma", "certified"]
+    cols = ["mesh", "faces", "facets", "candidates", "pool", "count", "lower_bound", "gap"]
+    cols += ["gamma", "certified"]
     lines += _table(
-        ["mesh", "faces", "facets", "candidates", "pool", "probes", "Gamma", "certified"],
+        ["mesh", "faces", "facets", "candidates", "pool", "probes", "lower bound", "gap"]
+        + ["Gamma", "certified"],
         [[r.get(c) for c in cols] for r in rows],
     )
     lines.append("")
