@@ -26,7 +26,7 @@ __all__ = ["METHODS", "EXACT_LIMIT", "POOL_ABOVE", "AUTO_EXACT_NODES", "solve"]
 
 METHODS = ("bg", "greedy", "exact", "auto")
 #: Elements up to which ``auto`` also runs the exact MILP.
-EXACT_LIMIT = 1500
+EXACT_LIMIT = 1000
 
 
 #: Work ``auto`` gives exact: MILP branch-and-bound nodes over all its rounds, each round
