@@ -25,11 +25,13 @@ Methods
     Classic greedy set cover over the ranges discovered so far, refined lazily.
 ``exact`` (:mod:`planner.cover.exact`)
     Minimum count (or cost) by MILP (HiGHS), with one covering row per direction,
-    rows generated lazily from the hull of each solution. Stops at a time limit
-    with its best certified cover and the proven lower bound.
+    rows generated lazily from the hull of each solution, and the proven bound as a
+    row of its own. Stops at a budget of MILP nodes (deterministic) or at the time
+    limit (the user's safety net, said in the notes) with its best certified cover
+    and the proven lower bound.
 ``auto`` (:mod:`planner.cover.auto`)
-    The best of those within a time budget. Fixed-k searches are in
-    :mod:`planner.cover.fixed_k`.
+    The best of those, exact within a node budget, so the same input gives the same
+    plan on a loaded machine. Fixed-k searches are in :mod:`planner.cover.fixed_k`.
 
 In 5 or more dimensions a hull of a net costs milliseconds (hundreds of vertices in
 6-D), so a missed range is first sought without one: the known ranges, then a vertex
