@@ -118,7 +118,9 @@ def exact(
             lower = incumbent.cost
             break
         if value is not None:
-            lower = max(lower, _ceil_bound(value, problem))
+            # The MILP excludes covers costing the incumbent's or more (unit costs), so
+            # its bound proves at most that no cheaper cover exists: cap it there.
+            lower = max(lower, min(_ceil_bound(value, problem), incumbent.cost))
         if status != "optimal":
             stop = (
                 f"exact stopped at its {time_limit:g} s time limit"
