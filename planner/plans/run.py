@@ -73,6 +73,8 @@ def fixed_k(
         free[chosen] = False
         chosen.append(best_addition(G, chosen, np.flatnonzero(free), eps, norm)[0])
     starts = {"cover": chosen}
+    # The other starts are made even past the deadline (a design each, cheap beside the
+    # swaps): the result stays no worse than any of them by construction.
     if multistart and k <= len(G):
         starts.update({"max-min": max_min(G, k, eps, norm), "a-optimal": a_optimal(G, k)})
         starts["d-optimal"] = d_optimal(G, k)
