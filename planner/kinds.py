@@ -11,8 +11,8 @@ Examples
 >>> s = plan(Part.builtin("rectangle"), sigma=0.5, eps=0.025, method="exact")
 >>> kind_of(s).name, kind_of(s).pose.coordinates
 ('planar', ('x', 'y', 'theta'))
->>> [k.name for k in KINDS]
-['planar', 'spatial', 'conveyor']
+>>> [k.name for k in KINDS], [k.name for k in ALL_KINDS][-1]
+(['planar', 'spatial', 'conveyor'], 'global')
 >>> type(load_plan(s.to_json())).__name__
 'Strategy'
 >>> len(PLANAR.candidates(Part.builtin("rectangle"), 0.5)), len(CONVEYOR.candidates(
@@ -35,6 +35,9 @@ from planner.conveyor.plan import SCHEMA as CONVEYOR_SCHEMA
 from planner.conveyor.plan import ConveyorPlan, plan_conveyor
 from planner.core.pose import PLANAR_POSE, SPATIAL_POSE, PoseSpace
 from planner.errors import PlanError, PlanKindError
+from planner.identify.beams import beam_candidates
+from planner.identify.plan import SCHEMA as GLOBAL_SCHEMA
+from planner.identify.plan import GlobalPlan, plan_global
 from planner.planar.arc_model import reading_model_of
 from planner.planar.part import Part
 from planner.planar.probes import candidates
@@ -46,7 +49,18 @@ from planner.spatial.probes import spatial_candidates
 from planner.spatial.reading_model import MeshReadingModel
 from planner.spatial.strategy import SpatialStrategy, plan_mesh
 
-__all__ = ["Kind", "KINDS", "PLANAR", "SPATIAL", "CONVEYOR", "kind_of", "plan_kind", "load_plan"]
+__all__ = [
+    "Kind",
+    "KINDS",
+    "PLANAR",
+    "SPATIAL",
+    "CONVEYOR",
+    "GLOBAL",
+    "ALL_KINDS",
+    "kind_of",
+    "plan_kind",
+    "load_plan",
+]
 
 
 @dataclass(frozen=True)
@@ -148,8 +162,23 @@ CONVEYOR = Kind(
     "conveyor", PLANAR_POSE, Part, ConveyorPlan, (CONVEYOR_SCHEMA,), 2,
     ConveyorPlan.from_json, _layout_candidates, plan_conveyor, _beam_model,
 )  # fmt: skip
-#: Every kind, in the order a part or plan is matched against them.
+
+
+def _global_candidates(part, sigma=None, norm="2", *, window, **options):
+    # A global plan's candidates are world-fixed beams across the window.
+    return beam_candidates(part, window, **options)
+
+
+#: Planar parts under a prior (any rotation or +-DEG, a window of positions): beams fixed
+#: in the world that identify the pose (planner.identify).
+GLOBAL = Kind(
+    "global", PLANAR_POSE, Part, GlobalPlan, (GLOBAL_SCHEMA,), 2,
+    GlobalPlan.from_json, _global_candidates, plan_global, GlobalPlan.reading_model,
+)  # fmt: skip
+#: Every kind of part a command takes, in the order a part or plan is matched against them.
 KINDS: tuple[Kind, ...] = (PLANAR, SPATIAL, CONVEYOR)
+#: Every kind of plan: those, and plans with a prior (``probe-plan/3``).
+ALL_KINDS: tuple[Kind, ...] = (*KINDS, GLOBAL)
 
 
 def kind_of(obj) -> Kind:
@@ -164,7 +193,7 @@ def kind_of(obj) -> Kind:
     ...
     TypeError: not a part or plan of a known kind: float
     """
-    for kind in KINDS:
+    for kind in ALL_KINDS:
         if isinstance(obj, kind.plan_type):
             return kind
     for kind in KINDS:  # a planar part is planar, though conveyor layouts take one too
@@ -190,20 +219,20 @@ def plan_kind(data: dict) -> Kind:
     ...
     planner.errors.PlanError: plan: dim must be 2 (planar) or 3 (spatial), got 4
     """
-    for kind in KINDS:
+    for kind in ALL_KINDS:
         if kind.reads(data):
             return kind
     dim = data.get("dim", 2)
-    if data.get("schema") in {s for k in KINDS for s in k.schemas}:
+    if data.get("schema") in {s for k in ALL_KINDS for s in k.schemas}:
         known = " or ".join(
-            f"{k.file_dim} ({k.name})" for k in KINDS if data.get("schema") in k.schemas
+            f"{k.file_dim} ({k.name})" for k in ALL_KINDS if data.get("schema") in k.schemas
         )
         raise PlanError(f"plan: dim must be {known}, got {dim!r}")
-    known = ", ".join(sorted({s for k in KINDS for s in k.schemas}))
+    known = ", ".join(sorted({s for k in ALL_KINDS for s in k.schemas}))
     raise PlanError(f"plan: expected schema {known}, got {data.get('schema')!r:.60}")
 
 
-def load_plan(source: str | Path | dict, kinds: Sequence[Kind] = KINDS):
+def load_plan(source: str | Path | dict, kinds: Sequence[Kind] | None = None):
     """Read a plan of any kind: a file path, JSON text or a parsed dict.
 
     Parameters
@@ -211,8 +240,9 @@ def load_plan(source: str | Path | dict, kinds: Sequence[Kind] = KINDS):
     source : str, Path or dict
         A path to a plan file, the JSON text itself (anything starting with ``{``), or
         the parsed object.
-    kinds : sequence of Kind
-        The kinds the caller takes; a plan of another raises :class:`PlanKindError`.
+    kinds : sequence of Kind, optional
+        The kinds the caller takes (default :data:`ALL_KINDS`); a plan of another
+        raises :class:`PlanKindError`.
 
     Raises
     ------
@@ -231,6 +261,7 @@ def load_plan(source: str | Path | dict, kinds: Sequence[Kind] = KINDS):
     ...
     planner.errors.PlanKindError: plan: a planar plan (schema probe-plan/2), not spatial
     """
+    kinds = ALL_KINDS if kinds is None else kinds
     where = None
     if isinstance(source, Path) or (
         isinstance(source, str) and not source.lstrip().startswith("{")

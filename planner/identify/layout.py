@@ -43,6 +43,10 @@ MARGIN = 1.0
 # Poses sampled from the prior at the start, and around each witness.
 _SAMPLES = 3000
 _AROUND_WITNESS = 40
+# Rounds of sampled pairs before each proof.
+_SAMPLE_ROUNDS = 8
+# Rows (pairs) above which the hitting set stays greedy.
+_MILP_ROWS = 2500
 
 
 def hitting_set(
@@ -76,7 +80,8 @@ def hitting_set(
         if rest and hits[:, rest].any(axis=1).all():
             chosen = rest
     best = np.sort(np.array(chosen, int))
-    if len(best) > 2 and time_limit > 0:  # the MILP may do better within its time
+    # The MILP may do better within its time (its presolve is quadratic in the rows).
+    if len(best) > 2 and time_limit > 0 and len(hits) <= _MILP_ROWS:
         cols, rows = _reduce(hits.T, np.ones(hits.shape[1]))
         A = csr_matrix(hits[np.ix_(rows, cols)].astype(float))
         cons = [
@@ -242,6 +247,7 @@ def plan_layout(
     E = E[pose_distance(poses[E[:, 0]], poses[E[:, 1]], R, symmetry) > sigma_local]
     chosen = np.zeros(0, int)
     proof = None
+    sampled = 0
     for rnd in range(1, 200):
         with np.errstate(invalid="ignore"):
             hits = np.abs(H[E[:, 0]] - H[E[:, 1]]) > need
@@ -258,9 +264,11 @@ def plan_layout(
             return Layout(np.zeros(0, int), proof, poses[E[k]], math.nan, poses[E[k]],
                           rnd, time.perf_counter() - t0)  # fmt: skip
         new = unseparated_pairs(H[:, chosen], poses, need, sigma_local, R, symmetry)
-        if len(new):
+        sampled += 1
+        if len(new) and sampled < _SAMPLE_ROUNDS:
             E = np.unique(np.vstack([E, new]), axis=0)
             continue
+        sampled = 0
         left = time_limit - (time.perf_counter() - t0)
         proof = prove(part, starts[chosen], dirs[chosen], prior, symmetry, eps, sigma_local,
                       deviation=deviation, time_limit=max(left, 1.0))  # fmt: skip

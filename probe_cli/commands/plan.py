@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 
 import probe_cli.conveyor as conveyor
+import probe_cli.identify as identify
 import probe_cli.options as options
 import probe_cli.spatial as spatial
 from planner.kinds import CONVEYOR, KINDS, PLANAR, SPATIAL, Kind, kind_of
@@ -108,6 +109,7 @@ def build(kind: Kind) -> argparse.ArgumentParser:
         )
     if kind is not CONVEYOR:
         options.add_plan_file(p, "report this plan file (planar or spatial) instead of planning")
+    identify.add_prior_options(p)
     return p
 
 
@@ -255,6 +257,8 @@ def run(args: argparse.Namespace) -> int:
     >>> rc, data["schema"], len(data["probes"]), data["certified"]
     (0, 'probe-plan/2', 4, True)
     """
+    if identify.wants_prior(args):
+        return identify.run_global(args)
     if args.kind is CONVEYOR:
         return conveyor.run_plan(args)
     s = stored_plan(args)
