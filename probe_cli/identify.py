@@ -130,10 +130,11 @@ def run_global(args: argparse.Namespace) -> int:
         w = g.witness
         pair = (
             "" if w is None else
-            f": closest pair that cannot be told apart (x, y, theta deg) "
-            f"{_pose(w[0])} and {_pose(w[1])}"
+            f": closest pair {'that cannot be told apart' if g.witness_exact else 'unresolved'}"
+            f" (x, y, theta deg) {_pose(w[0])} and {_pose(w[1])}"
         )  # fmt: skip
-        print(f"probe: no layout found identifies the pose{pair}", file=sys.stderr)
+        how = "" if g.witness_exact else " (not proven within the time and resolution limits)"
+        print(f"probe: no layout found identifies the pose{how}{pair}", file=sys.stderr)
         return EXIT_UNCERTIFIED
     return 0
 

@@ -265,7 +265,8 @@ def plan_layout(
                           rnd, time.perf_counter() - t0)  # fmt: skip
         new = unseparated_pairs(H[:, chosen], poses, need, sigma_local, R, symmetry)
         sampled += 1
-        if len(new) and sampled < _SAMPLE_ROUNDS:
+        spent = time.perf_counter() - t0 > 0.5 * time_limit  # leave the proof its half
+        if len(new) and sampled < _SAMPLE_ROUNDS and not spent:
             E = np.unique(np.vstack([E, new]), axis=0)
             continue
         sampled = 0

@@ -110,7 +110,10 @@ class GlobalPlan(Plan):
         ``proof["separation_lower"]``).
     separation_witness : numpy.ndarray or None, shape (2, 3)
     witness : numpy.ndarray or None, shape (2, 3)
-        When the plan does not identify: the closest pair of poses it cannot tell apart.
+        When the plan does not identify: the closest pair of poses it cannot tell apart
+        (``witness_exact``: their exact readings agree within 2 eps), or the closest
+        pair the proof left unresolved.
+    witness_exact : bool
     proof : dict
     n_candidates : int
     elapsed_s : float
@@ -137,6 +140,7 @@ class GlobalPlan(Plan):
     separation: float
     separation_witness: np.ndarray | None
     witness: np.ndarray | None
+    witness_exact: bool
     proof: dict
     n_candidates: int
     elapsed_s: float
@@ -273,6 +277,7 @@ class GlobalPlan(Plan):
             "separation": json_float(self.separation),
             "separation_witness": pair(self.separation_witness),
             "witness": pair(self.witness),
+            "witness_exact": self.witness_exact,
             "gamma_certified": json_float(self.gamma_certified),
             "certified": self.certified,
             "proof": dict(self.proof),
@@ -320,6 +325,7 @@ class GlobalPlan(Plan):
             identifies=bool(data["identifies"]),
             separation=math.inf if sep is None else float(sep),
             separation_witness=pair("separation_witness"), witness=pair("witness"),
+            witness_exact=bool(data.get("witness_exact", False)),
             proof=dict(data.get("proof") or {}), n_candidates=int(data.get("candidates", 0)),
             elapsed_s=float(data.get("elapsed_s", 0.0)), method=str(data.get("method", "")),
             seed=int(data.get("seed") or 0), notes=[str(x) for x in data.get("notes", [])],
@@ -425,10 +431,12 @@ def plan_global(
     chosen = lay.chosen
     proof = lay.proof
     identifies = bool(proof is not None and proof.identifies and lay.unhittable is None)
-    witness = None
+    witness, exact = None, False
     if not identifies:
-        witness = lay.unhittable if lay.unhittable is not None else (
-            proof.witness if proof is not None else None)  # fmt: skip
+        if lay.unhittable is not None:
+            witness, exact = lay.unhittable, True  # sampled: its readings were exact
+        elif proof is not None:
+            witness, exact = proof.witness, proof.exact_witness
     notes = [f"prior: {prior.describe()}"]
     if n > 1:
         notes.append(
@@ -447,6 +455,6 @@ def plan_global(
         part=part, prior=prior, eps=float(eps), sigma_local=float(sigma_local), symmetry=n,
         symmetry_deviation=dev, probes=beams, identifies=identifies,
         separation=lay.separation, separation_witness=lay.separation_witness,
-        witness=witness, proof=proof.to_dict() if proof is not None else {},
+        witness=witness, witness_exact=exact, proof=proof.to_dict() if proof is not None else {},
         n_candidates=len(starts), elapsed_s=time.perf_counter() - t0, seed=seed, notes=notes,
     )  # fmt: skip
