@@ -35,8 +35,11 @@ def main() -> None:
         t = time.perf_counter()
         g = plan_global(part, prior, sigma_local=sl)
         dt = time.perf_counter() - t
-        grid = beams_needed(part, prior, g.eps, sl, lambda k, part=part: light_grid(part, a.window, k),
-                            most=a.most)  # fmt: skip
+
+        def grid_of(k, part=part):
+            return light_grid(part, a.window, k)
+
+        grid = beams_needed(part, prior, g.eps, sl, grid_of, most=a.most)
         rand = [
             beams_needed(part, prior, g.eps, sl,
                          lambda k, part=part: random_layout(part, a.window, k, rng), most=a.most)
