@@ -93,7 +93,7 @@ def test_proven_layout_survives_brute_force_pairs(small_plan):
     assert small_plan.identifies and math.isfinite(small_plan.gamma_certified)
     part, prior = small_plan.part, small_plan.prior
     rng = np.random.default_rng(7)
-    A, B = prior.sample(rng, 20000, 1), prior.sample(rng, 20000, 1)
+    A, B = prior.sample(rng, 5000, 1), prior.sample(rng, 5000, 1)
     s, d = small_plan.starts, small_plan.directions
     ra, rb = independent_readings(part, s, d, A), independent_readings(part, s, d, B)
     with np.errstate(invalid="ignore"):

@@ -11,3 +11,5 @@ other, modulo the symmetry (:mod:`.proof`). The plan and its ``probe-plan/3`` JS
 
 Derivation: docs/theory/identification.md#theory-identification
 """
+
+__all__: list[str] = []  # the names live in the submodules

@@ -148,6 +148,11 @@ class Layout:
         units of 2 eps, and ``separation_witness`` the pair attaining it.
     rounds : int
     elapsed_s : float
+
+    Examples
+    --------
+    >>> Layout(np.array([3, 7]), None, None, 2.5, None, 1, 0.1).chosen.tolist()
+    [3, 7]
     """
 
     chosen: np.ndarray

@@ -437,6 +437,8 @@ def plan_global(
             witness, exact = lay.unhittable, True  # sampled: its readings were exact
         elif proof is not None:
             witness, exact = proof.witness, proof.exact_witness
+        if witness is None:  # the proof stopped before any pair: the closest sampled one
+            witness, exact = lay.separation_witness, False
     notes = [f"prior: {prior.describe()}"]
     if n > 1:
         notes.append(

@@ -80,6 +80,12 @@ class Proof:
     elapsed_s : float
     note : str
         One line: what was proven, or why not.
+
+    Examples
+    --------
+    >>> p = Proof(True, None, False, math.nan, 2.0, 8, 3, 0, 0.1, "proven")
+    >>> p.identifies, p.to_dict()["separation_lower"]
+    (True, 2.0)
     """
 
     identifies: bool
