@@ -147,15 +147,22 @@ class GlobalPlan(Plan):
     method: str = "lazy-hitting-set"
     seed: int = 0
     notes: list[str] = field(default_factory=list)
+    gamma_tiles: float | None = None
     _index: object = field(default=None, repr=False)
 
     SCHEMA = SCHEMA
+    #: The pose metric: the weighted 2-norm (``probe locate`` folds poses in it).
+    norm = "2"
 
     # -- the bound ----------------------------------------------------------------------
     @property
     def gamma_certified(self) -> float:
         """The bound on every consistent estimate's error anywhere in the prior."""
-        return self.sigma_local if self.identifies else math.inf
+        if not self.identifies:
+            return math.inf
+        if self.gamma_tiles is not None and self.gamma_tiles < self.sigma_local:
+            return self.gamma_tiles
+        return self.sigma_local
 
     @property
     def certified(self) -> bool:
@@ -279,6 +286,7 @@ class GlobalPlan(Plan):
             "witness": pair(self.witness),
             "witness_exact": self.witness_exact,
             "gamma_certified": json_float(self.gamma_certified),
+            "gamma_tiles": None if self.gamma_tiles is None else json_float(self.gamma_tiles),
             "certified": self.certified,
             "proof": dict(self.proof),
             "elapsed_s": self.elapsed_s,
@@ -319,6 +327,9 @@ class GlobalPlan(Plan):
             return None if w is None else np.asarray(w, float).reshape(2, 3)
 
         sep = data.get("separation")
+        gt = data.get("gamma_tiles")
+        if gt is not None and not (isinstance(gt, (int, float)) and gt > 0):
+            raise PlanError("plan: gamma_tiles must be a positive number")
         return cls(
             part=part, prior=prior, eps=eps, sigma_local=sigma_local, symmetry=symmetry,
             symmetry_deviation=dev, probes=_beams(part, starts, dirs),
@@ -329,6 +340,7 @@ class GlobalPlan(Plan):
             proof=dict(data.get("proof") or {}), n_candidates=int(data.get("candidates", 0)),
             elapsed_s=float(data.get("elapsed_s", 0.0)), method=str(data.get("method", "")),
             seed=int(data.get("seed") or 0), notes=[str(x) for x in data.get("notes", [])],
+            gamma_tiles=None if gt is None else float(gt),
         )  # fmt: skip
 
     def plot(self, path: str | Path | None = None):
@@ -379,6 +391,7 @@ def plan_global(
     offsets: int = 13,
     time_limit: float = 60.0,
     progress=None,
+    d0: float | None = None,
 ) -> GlobalPlan:
     """Plan beams that identify the pose over the prior, and prove it.
 
@@ -398,6 +411,12 @@ def plan_global(
     time_limit : float
         Seconds for the search and its proofs.
     progress : callable, optional
+    d0 : float, optional
+        Tile the prior with pose balls holding every pair within ``d0``
+        (:func:`planner.identify.tiles.tile_bound`) and certify each: the bound becomes
+        the tiles' ``max_k min(Gamma_k, d0)`` instead of ``sigma_local``. Below
+        ``sigma_local``, the proof is re-run separating only pairs farther apart than
+        ``d0`` (the tiles settle the rest). Default: no tiles.
 
     Returns
     -------
@@ -447,16 +466,52 @@ def plan_global(
         )
     if proof is not None:
         notes.append(proof.note)
+    gamma_tiles = None
+    proof_dict = proof.to_dict() if proof is not None else {}
+    if identifies and d0 is not None:
+        # The proof at sigma_local stands either way; the tiles can only tighten it.
+        gamma_tiles = _tiled(part, prior, starts[chosen], dirs[chosen], n, eps, sigma_local,
+                             float(d0), dev, proof_dict, notes, time_limit)  # fmt: skip
     if identifies:
+        g = sigma_local if gamma_tiles is None else min(gamma_tiles, sigma_local)
         notes.append(
             f"certified: every estimate consistent with the readings is within "
-            f"{sigma_local:g} {part.units} of the true pose, anywhere in the prior"
+            f"{g:.4g} {part.units} of the true pose, anywhere in the prior"
         )
     beams = _beams(part, starts[chosen], dirs[chosen]) if len(chosen) else []
     return GlobalPlan(
         part=part, prior=prior, eps=float(eps), sigma_local=float(sigma_local), symmetry=n,
         symmetry_deviation=dev, probes=beams, identifies=identifies,
         separation=lay.separation, separation_witness=lay.separation_witness,
-        witness=witness, witness_exact=exact, proof=proof.to_dict() if proof is not None else {},
+        witness=witness, witness_exact=exact, proof=proof_dict,
         n_candidates=len(starts), elapsed_s=time.perf_counter() - t0, seed=seed, notes=notes,
+        gamma_tiles=gamma_tiles,
     )  # fmt: skip
+
+
+def _tiled(part, prior, starts, dirs, n, eps, sigma_local, d0, dev, proof_dict, notes, limit):
+    """The tiles' bound (None: not proven), recorded in the proof's summary and notes.
+
+    Derivation: docs/theory/identification.md#theory-identification-tiles
+    """
+    from planner.identify.proof import prove
+    from planner.identify.tiles import tile_bound
+
+    d0 = min(d0, sigma_local)
+    tb = tile_bound(part, starts, dirs, prior, n, eps, d0)
+    if tb is None:
+        notes.append(f"tiles: the prior needs more balls than allowed at d0 {d0:g}")
+        return None
+    proof_dict["tiles"] = tb.to_dict()
+    notes.append(
+        f"tiles: {tb.certified} of {tb.tiles} balls of radius {tb.rho:.3g} {part.units} "
+        f"certified below d0 {d0:g}; pairs within d0 are within {tb.gamma:.3g} ({tb.elapsed_s:.1f} s)"
+    )
+    if d0 < sigma_local:
+        again = prove(part, starts, dirs, prior, n, eps, sigma_local, deviation=dev, near=d0,
+                      time_limit=limit)  # fmt: skip
+        proof_dict["tiled_proof"] = again.to_dict()
+        notes.append(again.note)
+        if not again.identifies:
+            return None
+    return tb.gamma

@@ -233,6 +233,7 @@ def prove(
     sigma_local: float,
     *,
     deviation: float = 0.0,
+    near: float | None = None,
     max_levels: int = MAX_LEVELS,
     max_pairs: int = MAX_PAIRS,
     time_limit: float = 120.0,
@@ -254,6 +255,11 @@ def prove(
     deviation : float
         The symmetry's deviation (:func:`planner.identify.symmetry.symmetry_order`):
         every enclosure is widened by it.
+    near : float, optional
+        Pairs of poses within this distance are settled without separating them
+        (default ``sigma_local``). A smaller ``near`` is sound only when something else
+        bounds the pairs within it: the tiles of :mod:`planner.identify.tiles`, whose
+        ``d0`` it is. Boxes start at ``near / 4``.
     max_levels, max_pairs, time_limit
         The resolution limit.
 
@@ -270,13 +276,14 @@ def prove(
     (False, True, True)
     """
     t0 = time.perf_counter()
+    near = float(sigma_local if near is None else near)
     starts = np.asarray(starts, float).reshape(-1, 2)
     dirs = np.asarray(directions, float).reshape(-1, 2)
     R = float(part.radius)
     period = 2.0 * math.pi / symmetry
     enc = BeamEnclosure(part, starts, dirs, extra=deviation)
     model = BeamModel(part, starts, dirs)
-    C, h = _initial_boxes(prior, symmetry, R, FIRST_SIDE * sigma_local)
+    C, h = _initial_boxes(prior, symmetry, R, FIRST_SIDE * near)
     lo, hi = enc.enclose(C, h)
     n_boxes, n_pairs, level = len(C), 0, 0
     sep_lower = math.inf
@@ -286,19 +293,19 @@ def prove(
         P, overflow = _candidate_pairs(lo, hi, eps, max_pairs, rng)
         n_pairs += len(P)
         if len(P):
-            near = _sup_distance(C[P[:, 0]], C[P[:, 1]], h, R, period) <= sigma_local
+            close = _sup_distance(C[P[:, 0]], C[P[:, 1]], h, R, period) <= near
             gaps = _gaps(lo, hi, P)
             separated = gaps > 2.0 * eps
-            far_sep = separated & ~near
+            far_sep = separated & ~close
             if far_sep.any():
                 sep_lower = min(sep_lower, float(gaps[far_sep].min()) / (2.0 * eps))
-            P = P[~near & ~separated]
+            P = P[~close & ~separated]
         if len(P) == 0 and not overflow:
             elapsed = time.perf_counter() - t0
             lower = min(sep_lower, 1.0 + _QUERY_MARGIN)
             return Proof(
                 True, None, False, math.nan, lower, n_boxes, n_pairs, level, elapsed,
-                f"proven: every pair of poses farther apart than {sigma_local:g} "
+                f"proven: every pair of poses farther apart than {near:g} "
                 f"{part.units} differs by more than 2 eps on some beam "
                 f"({n_boxes} boxes, {level} levels, {elapsed:.1f} s)",
             )  # fmt: skip
@@ -310,7 +317,7 @@ def prove(
             diff = np.abs(exact[P[:, 0]] - exact[P[:, 1]])
         diff = np.where(np.isnan(diff), 0.0, diff).max(axis=1) / (2.0 * eps)  # inf - inf: 0
         dist = pose_distance(C[P[:, 0]], C[P[:, 1]], R, symmetry)
-        far = dist > sigma_local
+        far = dist > near
         if far.any():
             k = int(np.flatnonzero(far)[np.argmin(diff[far])])
             if diff[k] < best_gap:
