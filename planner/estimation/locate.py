@@ -299,11 +299,15 @@ def subset_bounds(plan, sets: np.ndarray, dim: int, sigma: float | None = None) 
     full = plan.gamma_certified if plan.certified else None
     drift = getattr(getattr(plan, "certificate", None), "drift", None)
     G = None
+    # A global plan's proof holds for every beam read, a miss included, and only then.
+    whole = bool(getattr(plan, "needs_every_beam", False))
     for j, mask in enumerate(sets):
-        if full is None or mask.sum() < dim:
+        if full is None or mask.sum() < dim and not (whole and mask.all()):
             continue
         if mask.all():
             out[j] = full
+        elif whole:
+            continue
         elif drift is not None:
             if G is None:  # the planned coordinates' gradients, as the certificate's
                 G = getattr(plan, "dof_gradients", None)
@@ -477,7 +481,9 @@ def locate(plan, readings, method: str = "consistent") -> Located:
     folding = _Folding(space, int(symmetry), radius, plan.norm)
 
     # Once per distinct set of probes read (the common case: one set, every probe).
-    sets, inverse = distinct_sets(np.isfinite(R))
+    # A beam that saw nothing (inf) was read when the plan's proof counts misses.
+    read = ~np.isnan(R) if getattr(plan, "needs_every_beam", False) else np.isfinite(R)
+    sets, inverse = distinct_sets(read)
     bound = subset_bounds(plan, sets, space.dim, sigma)[inverse] if B else np.zeros(0)
     names = np.full(B, None, object)
 

@@ -153,6 +153,9 @@ class GlobalPlan(Plan):
     SCHEMA = SCHEMA
     #: The pose metric: the weighted 2-norm (``probe locate`` folds poses in it).
     norm = "2"
+    #: The proof holds when every beam is read (a miss, ``inf``, is a reading); a lost
+    #: reading (``nan``) leaves no bound (:func:`planner.estimation.locate.subset_bounds`).
+    needs_every_beam = True
 
     # -- the bound ----------------------------------------------------------------------
     @property
@@ -450,6 +453,18 @@ def plan_global(
     chosen = lay.chosen
     proof = lay.proof
     identifies = bool(proof is not None and proof.identifies and lay.unhittable is None)
+    proof_dict = proof.to_dict() if proof is not None else {}
+    gamma_tiles, tiled = None, None
+    if d0 is not None and lay.unhittable is None and len(chosen):
+        # Tiles settle pairs within d0; the proof then separates only those farther apart.
+        # The proof at sigma_local, if it holds, stands either way.
+        gamma_tiles, tiled = _tiled(part, prior, starts[chosen], dirs[chosen], n, eps,
+                                    sigma_local, float(d0), dev, proof_dict, identifies,
+                                    time_limit)  # fmt: skip
+        if tiled is not None and tiled.identifies and gamma_tiles <= sigma_local:
+            identifies = True
+        elif not (gamma_tiles is not None and gamma_tiles <= sigma_local and identifies):
+            gamma_tiles = None
     witness, exact = None, False
     if not identifies:
         if lay.unhittable is not None:
@@ -466,12 +481,15 @@ def plan_global(
         )
     if proof is not None:
         notes.append(proof.note)
-    gamma_tiles = None
-    proof_dict = proof.to_dict() if proof is not None else {}
-    if identifies and d0 is not None:
-        # The proof at sigma_local stands either way; the tiles can only tighten it.
-        gamma_tiles = _tiled(part, prior, starts[chosen], dirs[chosen], n, eps, sigma_local,
-                             float(d0), dev, proof_dict, notes, time_limit)  # fmt: skip
+    if "gamma" in proof_dict.get("tiles", {}):
+        tb = proof_dict["tiles"]
+        notes.append(
+            f"tiles: {tb['certified']} of {tb['tiles']} balls of radius {tb['rho']:.3g} "
+            f"{part.units} certified below d0 {tb['d0']:g}; pairs within d0 are within "
+            f"{tb['gamma']:.3g} ({tb['elapsed_s']:.1f} s)"
+        )
+    if tiled is not None:
+        notes.append(f"with the tiles: {tiled.note}")
     if identifies:
         g = sigma_local if gamma_tiles is None else min(gamma_tiles, sigma_local)
         notes.append(
@@ -489,29 +507,25 @@ def plan_global(
     )  # fmt: skip
 
 
-def _tiled(part, prior, starts, dirs, n, eps, sigma_local, d0, dev, proof_dict, notes, limit):
-    """The tiles' bound (None: not proven), recorded in the proof's summary and notes.
+def _tiled(part, prior, starts, dirs, n, eps, sigma_local, d0, dev, proof_dict, proven, limit):
+    """The tiles' bound (None: too many balls) and the proof with them (None: not run,
+    the proof at sigma_local already covers ``d0 <= sigma_local``), both recorded in
+    the proof's summary.
 
     Derivation: docs/theory/identification.md#theory-identification-tiles
     """
     from planner.identify.proof import prove
     from planner.identify.tiles import tile_bound
 
-    d0 = min(d0, sigma_local)
     tb = tile_bound(part, starts, dirs, prior, n, eps, d0)
     if tb is None:
-        notes.append(f"tiles: the prior needs more balls than allowed at d0 {d0:g}")
-        return None
+        proof_dict["tiles"] = {"d0": d0, "note": "more balls than allowed"}
+        return None, None
     proof_dict["tiles"] = tb.to_dict()
-    notes.append(
-        f"tiles: {tb.certified} of {tb.tiles} balls of radius {tb.rho:.3g} {part.units} "
-        f"certified below d0 {d0:g}; pairs within d0 are within {tb.gamma:.3g} ({tb.elapsed_s:.1f} s)"
-    )
-    if d0 < sigma_local:
-        again = prove(part, starts, dirs, prior, n, eps, sigma_local, deviation=dev, near=d0,
-                      time_limit=limit)  # fmt: skip
-        proof_dict["tiled_proof"] = again.to_dict()
-        notes.append(again.note)
-        if not again.identifies:
-            return None
-    return tb.gamma
+    if proven and d0 >= sigma_local:
+        return tb.gamma, None
+    again = prove(part, starts, dirs, prior, n, eps, sigma_local, deviation=dev, near=d0,
+                  time_limit=limit)  # fmt: skip
+    proof_dict["tiled_proof"] = again.to_dict()
+    # Proven at sigma_local only, with d0 below it: pairs between them stay at sigma_local.
+    return (tb.gamma if again.identifies else None), again
