@@ -458,9 +458,10 @@ def plan_global(
     if d0 is not None and lay.unhittable is None and len(chosen):
         # Tiles settle pairs within d0; the proof then separates only those farther apart.
         # The proof at sigma_local, if it holds, stands either way.
-        gamma_tiles, tiled = _tiled(part, prior, starts[chosen], dirs[chosen], n, eps,
-                                    sigma_local, float(d0), dev, proof_dict, identifies,
-                                    time_limit)  # fmt: skip
+        gamma_tiles, tiled, added = _tiled(part, prior, starts, dirs, chosen, n, eps,
+                                           sigma_local, float(d0), dev, proof_dict,
+                                           identifies, time_limit)  # fmt: skip
+        chosen = np.concatenate([chosen, added]).astype(int)
         if tiled is not None and tiled.identifies and gamma_tiles <= sigma_local:
             identifies = True
         elif not (gamma_tiles is not None and gamma_tiles <= sigma_local and identifies):
@@ -507,25 +508,38 @@ def plan_global(
     )  # fmt: skip
 
 
-def _tiled(part, prior, starts, dirs, n, eps, sigma_local, d0, dev, proof_dict, proven, limit):
-    """The tiles' bound (None: too many balls) and the proof with them (None: not run,
-    the proof at sigma_local already covers ``d0 <= sigma_local``), both recorded in
-    the proof's summary.
+def _tiled(
+    part, prior, cand_s, cand_d, chosen, n, eps, sigma_local, d0, dev, proof_dict, proven, limit
+):
+    """The tiles' bound (None: too many balls, or not proven), the proof with them (None:
+    not run, the proof at sigma_local already covers ``d0 <= sigma_local``) and the
+    candidates added so that the balls certify, all recorded in the proof's summary.
 
     Derivation: docs/theory/identification.md#theory-identification-tiles
     """
     from planner.identify.proof import prove
-    from planner.identify.tiles import tile_bound
+    from planner.identify.tiles import MAX_TILES, TileBound, add_beams_for_tiles, tile_prior
 
-    tb = tile_bound(part, starts, dirs, prior, n, eps, d0)
-    if tb is None:
-        proof_dict["tiles"] = {"d0": d0, "note": "more balls than allowed"}
-        return None, None
-    proof_dict["tiles"] = tb.to_dict()
+    t0 = time.perf_counter()
+    none = np.zeros(0, int)
+    tiles = tile_prior(prior, n, float(part.radius), d0)
+    if len(tiles.centres) > MAX_TILES:
+        proof_dict["tiles"] = {"d0": d0, "tiles": len(tiles.centres), "note": "too many balls"}
+        return None, None, none
+    target = min(d0, sigma_local)
+    rest = np.setdiff1d(np.arange(len(cand_s)), chosen)
+    add, g = add_beams_for_tiles(part, cand_s[chosen], cand_d[chosen], cand_s[rest],
+                                 cand_d[rest], tiles, eps, target)  # fmt: skip
+    added = rest[add]
+    capped = np.minimum(g, d0)
+    tb = TileBound(float(capped.max()), d0, tiles.rho, len(g), int((g < d0).sum()),
+                   time.perf_counter() - t0)  # fmt: skip
+    proof_dict["tiles"] = {**tb.to_dict(), "added_beams": len(added)}
+    beams = np.concatenate([chosen, added]).astype(int)
     if proven and d0 >= sigma_local:
-        return tb.gamma, None
-    again = prove(part, starts, dirs, prior, n, eps, sigma_local, deviation=dev, near=d0,
-                  time_limit=limit)  # fmt: skip
+        return tb.gamma, None, added
+    again = prove(part, cand_s[beams], cand_d[beams], prior, n, eps, sigma_local,
+                  deviation=dev, near=d0, time_limit=limit)  # fmt: skip
     proof_dict["tiled_proof"] = again.to_dict()
     # Proven at sigma_local only, with d0 below it: pairs between them stay at sigma_local.
-    return (tb.gamma if again.identifies else None), again
+    return (tb.gamma if again.identifies else None), again, added

@@ -52,6 +52,8 @@ MAX_LEVELS = 6
 MAX_PAIRS = 2_000_000
 # Unrecorded pairs are more than this many 2 eps apart on some beam (query radius).
 _QUERY_MARGIN = 2.0
+# Boxes up to which candidate pairs are found by comparing every pair directly.
+_DIRECT = 6000
 
 
 @dataclass
@@ -150,26 +152,37 @@ def _candidate_pairs(
     """Index pairs (i < j) of boxes whose intervals might be within 2 eps on every beam,
     and possibly more (every pair that is not returned is more than
     ``2 eps (1 + _QUERY_MARGIN)`` apart on some beam). Beyond ``most`` candidates, a
-    random ``most`` of them and True (the proof cannot go on, but may find a witness)."""
-    flo, fhi = _finite(lo), _finite(hi)
-    mid, half = (flo + fhi) / 2.0, (fhi - flo) / 2.0
-    wmax = half.max(axis=1)
-    K = len(mid)
+    random ``most`` of them and True (the proof cannot go on, but may find a witness).
+
+    Only the beams whose intervals are finite in nearly every box are indexed (a pair
+    left out is separated on one of them, which is enough); the few boxes with an
+    unbounded interval there are compared with every box directly, on every beam."""
+    K = len(lo)
     if K < 2:
         return np.zeros((0, 2), int), False
-    cap = float(np.quantile(wmax, 0.9))
-    narrow = np.flatnonzero(wmax <= cap)
-    wide = np.flatnonzero(wmax > cap)
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    dims = np.flatnonzero(finite.mean(axis=0) >= 0.95)
+    if len(dims) == 0:
+        dims = np.arange(lo.shape[1])
+    flo, fhi = _finite(lo), _finite(hi)
+    mid, half = (flo + fhi) / 2.0, (fhi - flo) / 2.0
     reach = 2.0 * eps * (1.0 + _QUERY_MARGIN)
+    wmax = half[:, dims].max(axis=1)
+    bounded = finite[:, dims].all(axis=1)
+    cap = float(np.quantile(wmax[bounded], 0.9)) if bounded.any() else 0.0
+    narrow = np.flatnonzero(bounded & (wmax <= cap))
+    if K <= _DIRECT:  # few boxes: every pair on every beam, exactly (no tree radius)
+        narrow = np.zeros(0, int)
+    wide = np.setdiff1d(np.arange(K), narrow)
     out = []
     total, overflow = 0, False
     if len(narrow):
-        tree = cKDTree(mid[narrow])
-        # Every box against the narrow ones, each with its own radius.
-        for start in range(0, K, 20000):
-            idx = np.arange(start, min(K, start + 20000))
+        tree = cKDTree(mid[narrow][:, dims])
+        # The narrow ones against each other, each query with its own radius.
+        for start in range(0, len(narrow), 20000):
+            idx = narrow[start : start + 20000]
             found = tree.query_ball_point(
-                mid[idx], r=wmax[idx] + cap + reach, p=np.inf, return_sorted=False
+                mid[idx][:, dims], r=wmax[idx] + cap + reach, p=np.inf, return_sorted=False
             )
             lens = np.fromiter((len(f) for f in found), int, len(found))
             total += int(lens.sum())
@@ -181,13 +194,18 @@ def _candidate_pairs(
             a = np.repeat(idx, lens)
             b = narrow[np.concatenate([np.asarray(f, int) for f in found if len(f)])]
             out.append(np.column_stack([a, b]))
-    for i in wide if not overflow else []:  # the wide ones against each other, directly
-        others = wide[wide > i]
-        if len(others) == 0:
-            continue
-        d = np.abs(mid[others] - mid[i]) - half[others] - half[i]
-        keep = others[(d <= reach).all(axis=1)]
-        out.append(np.column_stack([np.full(len(keep), i), keep]))
+    # The wide ones (or all) against every box, directly on every beam.
+    for start in range(0, len(wide) if not overflow else 0, 64):
+        w = wide[start : start + 64]
+        with np.errstate(invalid="ignore"):
+            g = np.maximum(lo[None] - hi[w][:, None], lo[w][:, None] - hi[None])
+        close = ~(np.where(np.isnan(g), -np.inf, g) > reach).any(axis=2)
+        a, b = np.nonzero(close)
+        total += len(a)
+        if total > 4 * most:
+            overflow = True
+            break
+        out.append(np.column_stack([w[a], b]))
     if not out:
         return np.zeros((0, 2), int), overflow
     P = np.vstack(out)

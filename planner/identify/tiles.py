@@ -42,7 +42,15 @@ from planner.planar.probes import Probe, gradients
 from planner.planar.validity import invalid_probes
 from planner.raycast.polygon import PolygonCaster
 
-__all__ = ["Tiles", "tile_prior", "certify_tile", "certify_tiles"]
+__all__ = [
+    "Tiles",
+    "TileBound",
+    "tile_prior",
+    "tile_bound",
+    "certify_tile",
+    "certify_tiles",
+    "add_beams_for_tiles",
+]
 
 
 @dataclass(frozen=True)
@@ -115,6 +123,12 @@ def tile_prior(prior: PosePrior, symmetry: int, radius: float, d0: float, spacin
     return Tiles(C, d0 / 2.0 + r_cov, float(d0))
 
 
+@dataclass(frozen=True, eq=False)
+class _TileProbe(Probe):
+    #: Index of the world beam it comes from.
+    beam: int = -1
+
+
 def _tile_probes(part, caster, starts, dirs, centre) -> list[Probe]:
     """The beams as probes in the part's frame at pose ``centre`` (misses left out)."""
     S, L = _part_frame(part, starts, dirs, centre[None])
@@ -137,7 +151,7 @@ def _tile_probes(part, caster, starts, dirs, centre) -> list[Probe]:
             normal = (contact - np.asarray(feat.center, float)) / feat.radius
             e = int(np.argmin(np.linalg.norm(part.vertices - contact, axis=1)))
         g = gradients(part, contact[None], L[i][None], normal[None])[0]
-        out.append(Probe(S[i].copy(), L[i].copy(), e, contact, normal, g, f))
+        out.append(_TileProbe(S[i].copy(), L[i].copy(), e, contact, normal, g, f, int(i)))
     return out
 
 
@@ -289,3 +303,65 @@ def tile_bound(part, starts, dirs, prior: PosePrior, symmetry: int, eps: float, 
         float(capped.max()) if len(capped) else float(d0), float(d0), tiles.rho,
         len(g), int((g < d0).sum()), time.perf_counter() - t0,
     )  # fmt: skip
+
+
+def add_beams_for_tiles(
+    part,
+    starts,
+    dirs,
+    cand_starts,
+    cand_dirs,
+    tiles: Tiles,
+    eps: float,
+    target: float,
+    most: int = 12,
+    per_round: int = 2,
+):
+    """Greedily add candidate beams until every ball's bound is below ``target``.
+
+    Each round scores the candidates by how many still-failing balls they are valid
+    over (a beam valid there adds a constraint the certificate can use), adds the
+    ``per_round`` best, and certifies again. Adding beams never loosens a ball's bound.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The indices of the candidates added, and every ball's bound with them.
+
+    Examples
+    --------
+    >>> from planner.planar.part import Part
+    >>> rect = Part.builtin("rectangle")
+    >>> s, d = [[-30.0, 3.0]], [[1.0, 0.0]]
+    >>> cs = [[-30.0, 22.0], [5.0, -30.0], [35.0, -30.0]]
+    >>> cd = [[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]]
+    >>> t = tile_prior(PosePrior(1.0, 0.2), 2, rect.radius, 0.4)
+    >>> added, g = add_beams_for_tiles(rect, s, d, cs, cd, t, 0.025, 0.4)
+    >>> len(added) >= 2, bool((g < 0.4).all())
+    (True, True)
+    """
+    caster = PolygonCaster(part)
+    S = np.asarray(starts, float).reshape(-1, 2)
+    L = np.asarray(dirs, float).reshape(-1, 2)
+    CS = np.asarray(cand_starts, float).reshape(-1, 2)
+    CL = np.asarray(cand_dirs, float).reshape(-1, 2)
+    added: list[int] = []
+    g = certify_tiles(part, S, L, tiles, eps)
+    while (g >= target).any() and len(added) < most:
+        failing = np.flatnonzero(g >= target)
+        score = np.zeros(len(CS))
+        for k in failing:
+            probes = _tile_probes(part, caster, CS, CL, tiles.centres[k])
+            ok = {i for i, _ in invalid_probes(part, probes, tiles.rho)}  # the invalid
+            for j, p in enumerate(probes):
+                if j not in ok:
+                    score[p.beam] += 1
+        score[added] = 0
+        if not score.any():
+            break
+        best = np.argsort(-score, kind="stable")[:per_round]
+        best = [int(b) for b in best if score[b] > 0]
+        added += best
+        S, L = np.vstack([S, CS[best]]), np.vstack([L, CL[best]])
+        g = certify_tiles(part, S, L, tiles, eps)
+    return np.array(added, int), g
