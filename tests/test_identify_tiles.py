@@ -12,7 +12,7 @@ import pytest
 from planner import Part, plan
 from planner.estimation.locate import locate
 from planner.identify.beams import BeamModel
-from planner.identify.plan import GlobalPlan, plan_global
+from planner.identify.plan import GlobalPlan, _beams as _plan_beams, plan_global
 from planner.identify.prior import PosePrior, pose_distance
 from planner.identify.proof import prove
 from planner.identify.tiles import certify_tile, certify_tiles, tile_bound, tile_prior
@@ -115,15 +115,34 @@ def test_plan_with_tiles_records_them_and_round_trips(small_plan):
     assert back.gamma_certified == small_plan.gamma_certified
 
 
-def test_locate_on_a_global_plan(small_plan):
+def _rectangle_plan():
+    """A global plan of the rectangle's local probes over a small prior, proven with
+    tiles (the same proof as test_tiled_proof_agrees_with_box_only_proof)."""
+    part, S, L = _beams("rectangle", 1.0, back=50.0)
+    prior, sigma_local = PosePrior(1.0, 0.3), 0.6
+    tb = tile_bound(part, S, L, prior, 2, EPS, 0.4)
+    proof = prove(part, S, L, prior, 2, EPS, sigma_local, near=tb.d0)
+    return GlobalPlan(
+        part=part, prior=prior, eps=EPS, sigma_local=sigma_local, symmetry=2,
+        symmetry_deviation=0.0, probes=_plan_beams(part, S, L), identifies=proof.identifies,
+        separation=math.nan, separation_witness=None, witness=None, witness_exact=False,
+        proof=proof.to_dict(), n_candidates=len(S), elapsed_s=0.0, gamma_tiles=tb.gamma,
+    )  # fmt: skip
+
+
+def test_locate_on_a_global_plan():
+    gp = _rectangle_plan()
+    assert gp.identifies and gp.gamma_certified == gp.gamma_tiles < gp.sigma_local
+    gp = GlobalPlan.from_json(gp.to_json())
     rng = np.random.default_rng(5)
-    truth = small_plan.prior.sample(rng, 40, small_plan.symmetry)
-    readings = BeamModel(small_plan.part, small_plan.starts, small_plan.directions).readings(truth)
-    res = locate(small_plan, readings)
-    cols = res.columns()
-    est = np.column_stack([cols["x"], cols["y"], cols["theta"]])
-    assert np.asarray(cols["consistent"]).all() and np.asarray(cols["identified"]).all()
-    bound = np.asarray(cols["bound"], float)
-    assert np.allclose(bound, small_plan.gamma_certified)
-    d = pose_distance(est, truth, small_plan.part.radius, small_plan.symmetry)
-    assert (d <= bound).all()
+    truth = gp.prior.sample(rng, 200, gp.symmetry)
+    readings = BeamModel(gp.part, gp.starts, gp.directions).readings(truth)
+    readings += rng.uniform(-EPS, EPS, readings.shape)
+    res = locate(gp, readings)
+    assert res.consistent.all() and res.identified.all()
+    assert np.allclose(res.bound, gp.gamma_certified)
+    d = pose_distance(res.poses, truth, gp.part.radius, gp.symmetry)
+    assert (d <= res.bound).all()
+    # A lost reading leaves no bound (the proof needs every beam).
+    readings[0, 0] = np.nan
+    assert math.isinf(locate(gp, readings[:1]).bound[0])
