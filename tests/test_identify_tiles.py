@@ -12,7 +12,8 @@ import pytest
 from planner import Part, plan
 from planner.estimation.locate import locate
 from planner.identify.beams import BeamModel
-from planner.identify.plan import GlobalPlan, _beams as _plan_beams, plan_global
+from planner.identify.plan import GlobalPlan, plan_global
+from planner.identify.plan import _beams as _plan_beams
 from planner.identify.prior import PosePrior, pose_distance
 from planner.identify.proof import prove
 from planner.identify.tiles import certify_tile, certify_tiles, tile_bound, tile_prior
