@@ -58,6 +58,13 @@ def add_prior_options(p: argparse.ArgumentParser) -> None:
         metavar="LEN",
         help="global plan: poses this close count as one (default R / 4)",
     )
+    p.add_argument(
+        "--tiles",
+        type=options.positive_length,
+        metavar="LEN",
+        help="global plan: certify pose balls holding every pair within LEN; the proof "
+        "then separates only pairs farther apart (beams are added until the balls certify)",
+    )
 
 
 def wants_prior(args: argparse.Namespace) -> bool:
@@ -95,6 +102,8 @@ def run_global(args: argparse.Namespace) -> int:
     window = args.window.in_units(part.units)
     eps = args.eps.in_units(part.units)
     sigma_local = None if args.sigma_local is None else args.sigma_local.in_units(part.units)
+    tiles = getattr(args, "tiles", None)
+    d0 = None if tiles is None else tiles.in_units(part.units)
     if window > 10.0 * part.radius:
         raise CliError(
             f"--window {window:g} {part.units} is out of range (at most 10 R = "
@@ -105,7 +114,7 @@ def run_global(args: argparse.Namespace) -> int:
     g = plan_global(
         part, prior, eps=eps, sigma_local=sigma_local, max_beams=args.max_probes,
         seed=args.seed if args.seed is not None else 0,
-        time_limit=max(float(args.time_limit), 30.0),
+        time_limit=max(float(args.time_limit), 30.0), d0=d0,
     )  # fmt: skip
     gc = g.gamma_certified
     lines = [

@@ -529,7 +529,7 @@ def _tiled(
     target = min(d0, sigma_local)
     rest = np.setdiff1d(np.arange(len(cand_s)), chosen)
     add, g = add_beams_for_tiles(part, cand_s[chosen], cand_d[chosen], cand_s[rest],
-                                 cand_d[rest], tiles, eps, target)  # fmt: skip
+                                 cand_d[rest], tiles, eps, target, time_limit=limit)  # fmt: skip
     added = rest[add]
     capped = np.minimum(g, d0)
     tb = TileBound(float(capped.max()), d0, tiles.rho, len(g), int((g < d0).sum()),

@@ -316,12 +316,14 @@ def add_beams_for_tiles(
     target: float,
     most: int = 12,
     per_round: int = 2,
+    time_limit: float = math.inf,
 ):
     """Greedily add candidate beams until every ball's bound is below ``target``.
 
     Each round scores the candidates by how many still-failing balls they are valid
     over (a beam valid there adds a constraint the certificate can use), adds the
-    ``per_round`` best, and certifies again. Adding beams never loosens a ball's bound.
+    ``per_round`` best, and certifies again (until ``time_limit`` seconds have passed).
+    Adding beams never loosens a ball's bound.
 
     Returns
     -------
@@ -347,7 +349,10 @@ def add_beams_for_tiles(
     CL = np.asarray(cand_dirs, float).reshape(-1, 2)
     added: list[int] = []
     g = certify_tiles(part, S, L, tiles, eps)
-    while (g >= target).any() and len(added) < most:
+    import time
+
+    t0 = time.perf_counter()
+    while (g >= target).any() and len(added) < most and time.perf_counter() - t0 < time_limit:
         failing = np.flatnonzero(g >= target)
         score = np.zeros(len(CS))
         for k in failing:
