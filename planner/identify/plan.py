@@ -43,7 +43,9 @@ from planner.errors import PlanError
 from planner.identify.beams import BIG, BeamModel, beam_candidates
 from planner.identify.layout import plan_layout
 from planner.identify.prior import PosePrior, pose_distance
+from planner.identify.proof import prove
 from planner.identify.symmetry import symmetry_order
+from planner.identify.tiles import MAX_TILES, TileBound, add_beams_for_tiles, tile_prior
 from planner.planar.features import feature_from_dict
 from planner.planar.part import Part
 from planner.plans.base import Plan
@@ -517,9 +519,6 @@ def _tiled(
 
     Derivation: docs/theory/identification.md#theory-identification-tiles
     """
-    from planner.identify.proof import prove
-    from planner.identify.tiles import MAX_TILES, TileBound, add_beams_for_tiles, tile_prior
-
     t0 = time.perf_counter()
     none = np.zeros(0, int)
     tiles = tile_prior(prior, n, float(part.radius), d0)

@@ -30,6 +30,7 @@ Examples
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -291,8 +292,6 @@ def tile_bound(part, starts, dirs, prior: PosePrior, symmetry: int, eps: float, 
     >>> b.tiles == b.certified, bool(b.gamma < b.d0)
     (True, True)
     """
-    import time
-
     t0 = time.perf_counter()
     tiles = tile_prior(prior, symmetry, float(part.radius), float(d0))
     if len(tiles.centres) > MAX_TILES:
@@ -349,8 +348,6 @@ def add_beams_for_tiles(
     CL = np.asarray(cand_dirs, float).reshape(-1, 2)
     added: list[int] = []
     g = certify_tiles(part, S, L, tiles, eps)
-    import time
-
     t0 = time.perf_counter()
     while (g >= target).any() and len(added) < most and time.perf_counter() - t0 < time_limit:
         failing = np.flatnonzero(g >= target)
