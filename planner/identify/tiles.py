@@ -66,6 +66,12 @@ class Tiles:
         Ball radius (weighted 2-norm, part units).
     d0 : float
         Every two poses of the prior within ``d0`` lie together in some ball.
+
+    Examples
+    --------
+    >>> t = Tiles(np.zeros((1, 3)), 1.0, 1.5)
+    >>> len(t.centres), t.rho
+    (1, 1.0)
     """
 
     centres: np.ndarray
@@ -244,6 +250,11 @@ class TileBound:
     tiles, certified : int
         Balls, and balls whose own bound is below ``d0``.
     elapsed_s : float
+
+    Examples
+    --------
+    >>> TileBound(0.5, 2.0, 1.9, 10, 9, 0.1).gamma
+    0.5
     """
 
     gamma: float
