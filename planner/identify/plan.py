@@ -12,7 +12,10 @@ within 2 eps on every beam lie within ``sigma_local`` of each other (weighted 2-
 modulo the symmetry). An estimate consistent with the readings (each of its readings
 within eps of the measured one) therefore lies within ``sigma_local`` of the true pose,
 wherever in the prior it is: ``gamma_certified = sigma_local`` when the plan identifies,
-``inf`` otherwise.
+``inf`` otherwise. With tiles (``plan_global(..., d0=...)``, :mod:`planner.identify.tiles`)
+pairs within ``d0`` are bounded by the balls' certificates and the proof separates only
+pairs farther apart: ``gamma_certified`` is then the tiles' ``max_k min(Gamma_k, d0)``
+(``gamma_tiles``) when it is below ``sigma_local``.
 
 Derivation: docs/theory/identification.md#theory-identification-bound
 
