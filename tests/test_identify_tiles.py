@@ -147,3 +147,15 @@ def test_locate_on_a_global_plan():
     # A lost reading leaves no bound (the proof needs every beam).
     readings[0, 0] = np.nan
     assert math.isinf(locate(gp, readings[:1]).bound[0])
+
+
+@pytest.mark.slow
+def test_tiles_identify_where_the_box_proof_alone_does_not():
+    # l-bracket, +-10 deg, 1 mm, sigma_local 1 mm: the boxes alone stop at the resolution
+    # limit; with tiles at d0 2 mm (beams added until every ball certifies) it is proven.
+    p = plan_global(
+        Part.builtin("l-bracket"), PosePrior(10.0, 1.0), sigma_local=1.0, d0=2.0, time_limit=60
+    )
+    assert not p.proof["identifies"] and p.proof["tiled_proof"]["identifies"]
+    assert p.identifies and p.gamma_certified < p.sigma_local
+    assert p.proof["tiles"]["certified"] == p.proof["tiles"]["tiles"]
