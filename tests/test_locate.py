@@ -226,6 +226,7 @@ def fake_kind(monkeypatch):
     fake = kinds.Kind("fake-global", PLANAR_POSE, Part, FakeGlobalPlan, (), 2,
                       None, None, None, lambda p: p.model)  # fmt: skip
     monkeypatch.setattr(kinds, "KINDS", (*kinds.KINDS, fake))
+    monkeypatch.setattr(kinds, "ALL_KINDS", (*kinds.ALL_KINDS, fake))
     return fake
 
 
