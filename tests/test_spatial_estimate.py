@@ -582,3 +582,38 @@ def test_too_few_readings_and_gamma_in_six_dimensions(norm_plans):
     assert np.isinf(b.gamma[1]) and abs(b.gamma[0] - s.gamma) <= 1e-9 * s.gamma
     rows = b.rows()
     assert rows[1].pose.shape == (6,) and not rows[1].consistent
+
+
+def test_near_hits_equal_the_full_candidate_scan_from_a_few_triangles(carrier, monkeypatch):
+    """Inside the candidate ball the warm-started, distance-filtered search returns the
+    scan's hits over every candidate bit for bit (face and ray parameter, ties to the
+    first in key order), cutting each ray with a few triangles instead of blocks of 16."""
+    mesh, cands, pick = carrier
+    m = MeshReadingModel(mesh, cands.starts[pick], cands.directions[pick], sigma=SIGMA)
+    rng = np.random.default_rng(13)
+    # Across the whole candidate ball (REACH sigma), where warm starts miss too.
+    o = poses_of(mesh, np.vstack([sample_ball(rng, 300, SIGMA), sample_ball(rng, 100, 2 * SIGMA)]))
+    s, ld, _ = m._moved_rays(o)
+    s, ld = s.reshape(-1, 3), ld.reshape(-1, 3)
+    probe = np.tile(np.arange(len(m)), len(o))
+    tn = np.repeat(np.linalg.norm(o[:, :3], axis=1), len(m))
+    th = np.repeat(np.linalg.norm(o[:, 3:], axis=1), len(m))
+    inside = (tn <= m.reach_t) & (th <= m.reach_r)
+    assert inside.mean() > 0.9
+    s, ld, probe = s[inside], ld[inside], probe[inside]
+    delta = (np.minimum(th, 2.0) * (mesh.radius + tn) + tn)[inside]
+    t_ref = np.full(len(s), np.inf)
+    f_ref = np.full(len(s), -1, np.int64)
+    m._scan(s, ld, probe, delta, *m._cand, t_ref, f_ref)
+    tested = []
+    intersect = m._intersect
+    monkeypatch.setattr(m, "_intersect", lambda *a: tested.append(a[2].size) or intersect(*a))
+    t, f = m._near_hits(s, ld, probe, delta)
+    hit = np.isfinite(t_ref)
+    assert 0.9 < hit.mean() < 1.0  # some rays miss in the wider poses
+    assert np.array_equal(t, t_ref) and np.array_equal(f[hit], f_ref[hit])
+    assert (f[~hit] == -1).all()
+    # The scan cuts every ray with at least its first block of 16 candidates (56 a ray
+    # on average here); the warm start about 10 (where it misses, on the carrier's
+    # curved faces, every candidate near enough the ray).
+    assert sum(tested) <= 16 * len(s), sum(tested) / len(s)

@@ -174,6 +174,7 @@ class MeshReadingModel:
         # Drop padding columns no remaining probe needs.
         width = max(1, int((cand >= 0).sum(axis=1).max(initial=0)))
         out._cand = (cand[:, :width], keys[:, :width])
+        out._dist = self._dist[mask][:, :width]
         return out
 
     @property
@@ -223,18 +224,22 @@ class MeshReadingModel:
         order, key, gap = self._order()
         near = (gap <= delta + 1e-9 * R) & np.isfinite(key)
         probe, col = np.nonzero(near)
+        dist = np.full(near.shape, np.inf)
         if probe.size:
             far = _dot(self.part.centroid - self.starts, self.dirs) + R + T
             ends = self.starts + np.maximum(far, 0.0)[:, None] * self.dirs
             seg = np.stack([self.starts[probe], ends[probe]], axis=1)
-            dist = segment_triangle_distance(seg, self._tri[order[probe, col]])
-            near[probe, col] = dist <= delta * (1 + 1e-9) + 1e-9 * R
+            dist[probe, col] = segment_triangle_distance(seg, self._tri[order[probe, col]])
+            near[probe, col] = dist[probe, col] <= delta * (1 + 1e-9) + 1e-9 * R
         width = max(1, int(near.sum(axis=1).max(initial=0)))
         # A stable sort of "not near" keeps the near ones first, still in key order.
         pick = np.argsort(~near, axis=1, kind="stable")[:, :width]
         keep = np.take_along_axis(near, pick, 1)
         cand = np.where(keep, np.take_along_axis(order, pick, 1), -1)
         keys = np.where(keep, np.take_along_axis(key, pick, 1), np.inf)
+        # Each candidate's distance to the nominal ray's segment: a pose moving the ray's
+        # points by at most delta' can only hit the candidates within delta' (_near_hits).
+        self._dist = np.where(keep, np.take_along_axis(dist, pick, 1), np.inf)
         return cand, keys
 
     # -- intersection ------------------------------------------------------------------
@@ -291,6 +296,78 @@ class MeshReadingModel:
             active = active[t_out[active] > bound]
             lo, width = hi, 2 * width
 
+    def _warm_columns(self) -> np.ndarray:
+        """Per probe, the candidate column its ray hits at the nominal pose (-1: a miss)."""
+        if "warm" not in self._cache:
+            k = len(self)
+            t = np.full(k, np.inf)
+            f = np.full(k, -1, np.int64)
+            cand, keys = self._cand
+            self._scan(self.starts, self.dirs, np.arange(k), np.zeros(k), cand, keys, t, f)
+            hit = f >= 0
+            col = np.full(k, -1, np.int64)
+            col[hit] = np.argmax(cand[hit] == f[hit, None], axis=1)
+            self._cache["warm"] = col
+        return self._cache["warm"]
+
+    def _near_hits(self, s, ld, probe, delta) -> tuple[np.ndarray, np.ndarray]:
+        """First hits (ray parameters, faces) of rays (P, 3) at poses of the candidate ball,
+        each moving its ray's points by at most ``delta`` (P,).
+
+        The same hits as :meth:`_scan` over the whole candidate list (the first candidate
+        in key order at the least ray parameter), from a few triangles per ray: the ray is
+        first cut with the triangle it hits at the nominal pose (a warm start, an upper
+        bound t0 on its reading), and then only with the candidates that can beat or tie
+        that bound. A hit on candidate j has ``lambda >= key_j - delta``, and its nominal
+        ray point lies within delta of the hit point, so within delta of the triangle:
+        the candidates with ``key_j - delta <= t0`` (a prefix in key order) and a
+        distance to the nominal ray's segment of at most delta are all that can win.
+        Every ray parameter is computed by the same elementwise formula as in the scan.
+        """
+        cand, keys = self._cand
+        dist = self._dist
+        warm = self._warm_columns()
+        R = self.part.radius
+        n = len(s)
+        t0 = np.full(n, np.inf)
+        w = warm[probe]
+        has = np.flatnonzero(w >= 0)
+        if has.size:
+            t0[has] = self._intersect(s[has], ld[has], cand[probe[has], w[has], None])[:, 0]
+        reach = delta * (1 + 1e-9) + 1e-9 * R
+        # Per ray, the prefix of candidates that can come no later than t0 (keys ascend
+        # along each probe's row): one search per probe.
+        ends = np.zeros(n, np.int64)
+        by_probe = np.argsort(probe, kind="stable")
+        cuts = np.searchsorted(probe[by_probe], np.arange(len(self) + 1))
+        for p in np.flatnonzero(np.diff(cuts)):
+            r = by_probe[cuts[p] : cuts[p + 1]]
+            ends[r] = np.searchsorted(keys[p], t0[r] + delta[r], side="right")
+        warmed = np.isfinite(t0)
+        width = int(ends.max(initial=0))
+        if warmed.any():
+            width = max(width, int(w[warmed].max()) + 1)
+        t_out = np.full(n, np.inf)
+        f_out = np.full(n, -1, np.int64)
+        if width == 0:
+            return t_out, f_out
+        ok = (np.arange(width) < ends[:, None]) & (dist[probe, :width] <= reach[:, None])
+        # The warm start's own hit, whatever rounding did to its key.
+        ok[warmed, w[warmed]] = True
+        idx = np.flatnonzero(ok)  # ray-major, columns ascending within a ray
+        ray = idx // width
+        col = idx - ray * width
+        face = cand[probe[ray], col]
+        t = self._intersect(s[ray], ld[ray], face[:, None])[:, 0]
+        # Per ray, the least parameter, ties to the first column in key order.
+        first = np.r_[0, np.flatnonzero(ray[1:] != ray[:-1]) + 1]
+        least = np.minimum.reduceat(t, first) if t.size else t
+        at = np.flatnonzero((t == np.repeat(least, np.diff(np.r_[first, t.size]))) & np.isfinite(t))
+        at = at[np.r_[True, ray[at[1:]] != ray[at[:-1]]]] if at.size else at
+        t_out[ray[at]] = t[at]
+        f_out[ray[at]] = face[at]
+        return t_out, f_out
+
     def _first_hits(self, o: np.ndarray):
         """Readings (B, k) (NaN for a miss), hit faces (B, k) (-1), and Q (B, 3, 3)."""
         s, ld, Q = self._moved_rays(o)
@@ -308,9 +385,7 @@ class MeshReadingModel:
         own = np.repeat(np.minimum(th, 2.0) * (R + tn) + tn, k)
         rows = np.flatnonzero(inside)
         if rows.size:
-            t_r, f_r = t_out[rows], f_out[rows]
-            self._scan(s[rows], ld[rows], probe[rows], own[rows], *self._cand, t_r, f_r)
-            t_out[rows], f_out[rows] = t_r, f_r
+            t_out[rows], f_out[rows] = self._near_hits(s[rows], ld[rows], probe[rows], own[rows])
         rows = np.flatnonzero(~inside)
         if rows.size:
             # Outside the ball: every triangle, in the same order.
