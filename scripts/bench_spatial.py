@@ -18,7 +18,16 @@ a few hundred curved-surface candidates can take a minute, the cutting planes a 
 
 The pybullet_data meshes are read from the installed package (slivers kept; microtaur
 meshes are in metres and are converted to mm). Writes ``runs/bench/spatial.json``.
+Validation (issue 25): ``probe validate PART.stl --plan`` on 12-probe greedy plans of the
+microtaur plate (15,108 triangles) and the differential carrier (2,808), timed at two run
+lengths and differenced (start-up cancels), beside the bare 6-DOF pybullet cycle on the
+same mesh and beams (reset the pose + cast the plan's rays), measured in the same run, by
+wall time and by CPU time (the command's children's CPU; the cycle's own process CPU).
+Goal: validate at >= 0.3 of the bare cycle. ``--validate-only`` times that part alone,
+``--validate-trials 0`` skips it.
+
 Usage: python scripts/bench_spatial.py [--method auto] [--quick] [--cut-hull] [--only A,B]
+       [--validate-trials 2000] [--validate-only]
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -96,6 +106,98 @@ def load(kind: str, name: str, units: str | None) -> Mesh:
     return mesh.converted("mm") if units == "m" else mesh
 
 
+VALIDATE_PARTS = (
+    ("quadruped/microtaur/plate.stl", "m", 0.5e-3, 0.025e-3),
+    ("differential/diff_carrier.stl", "mm", 0.5, 0.025),
+)
+VALIDATE_PROBES = 12
+GOAL_VALIDATE = 0.3
+
+
+def _child_cpu() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _validate_seconds(path: Path, plan_path: Path, n: int, work: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds of one fresh ``probe validate PART --plan`` run of n trials."""
+    from bench_sim import _cli
+
+    out = work / f"{path.stem}-{n}"
+    argv = [*_cli(), "validate", str(path), "--plan", str(plan_path), "--trials", str(n)]
+    argv += ["--out", str(out)]
+    c0, t0 = _child_cpu(), time.perf_counter()
+    proc = subprocess.run(argv, capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - t0, _child_cpu() - c0
+    if proc.returncode not in (0, 1, 3):
+        raise SystemExit(f"bench_spatial: probe validate failed:\n{proc.stderr}")
+    return wall, cpu
+
+
+def _bare_cycle(s, cycles: int) -> tuple[float, float]:
+    """6-DOF pose resets + one ray batch of the plan's beams: cycles per wall and CPU second
+    (as bench_sim's spatial cycle, with the CPU time beside it)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from sim.physics.mesh_scene import MeshScene
+    from sim.physics.spatial_beams import SpatialBeams
+
+    beams = SpatialBeams.of(s)
+    froms = np.ascontiguousarray(beams.starts)
+    tos = np.ascontiguousarray(beams.starts + beams.dirs * beams.travel[:, None])
+    rng = np.random.default_rng(0)
+    pos = s.part.centroid + rng.uniform(-1e-3, 1e-3, (cycles, 3))
+    quats = Rotation.from_rotvec(rng.uniform(-1e-4, 1e-4, (cycles, 3))).as_quat()
+    with MeshScene(s.part) as scene:
+        client, body = scene.client, scene.part_id
+        c0, t0 = time.process_time(), time.perf_counter()
+        for p, q in zip(pos.tolist(), quats.tolist(), strict=True):
+            client.resetBasePositionAndOrientation(body, p, q)
+            client.rayTestBatch(froms, tos)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return cycles / wall, cycles / max(cpu, 1e-9)
+
+
+def validate_rows(trials: int) -> list[dict]:
+    """``probe validate`` trials/s beside the bare 6-DOF cycle, wall and CPU, per part."""
+    import tempfile
+
+    rows = []
+    work = Path(tempfile.mkdtemp(prefix="bench_spatial-"))
+    for name, units, sigma, eps in VALIDATE_PARTS:
+        path = Path(pybullet_data.getDataPath()) / name
+        mesh = Mesh.from_file(path, units=units, slivers="keep")
+        s = plan_mesh(mesh, sigma, eps, max_probes=VALIDATE_PROBES, method="greedy")
+        plan_path = work / f"{path.stem}-plan.json"
+        s.save(plan_path)
+
+        short = max(1, trials // 10)
+        (w0, c0), (w1, c1) = (_validate_seconds(path, plan_path, n, work) for n in (short, trials))
+        bare, bare_cpu = _bare_cycle(s, 20_000)
+        wall = (trials - short) / max(w1 - w0, 1e-9)
+        cpu = (trials - short) / max(c1 - c0, 1e-9)
+        rows.append(
+            {
+                "part": path.stem,
+                "triangles": mesh.n_faces,
+                "probes": s.count,
+                "trials": f"{short}/{trials}",
+                "validate_per_s": wall,
+                "bare_per_s": bare,
+                "ratio": wall / bare,
+                "validate_per_cpu_s": cpu,
+                "bare_per_cpu_s": bare_cpu,
+                "cpu_ratio": cpu / bare_cpu,
+                "goal": GOAL_VALIDATE,
+                "load": _load_average(),
+            }
+        )
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--method", default="auto", help="the cover (default: what probe plan runs)")
@@ -104,7 +206,17 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="skip the largest meshes")
     ap.add_argument("--cut-hull", action="store_true", help="6-D Gamma_all by cutting planes")
     ap.add_argument("--only", default="", help="comma-separated mesh names (default: all)")
+    ap.add_argument("--validate-trials", type=int, default=2000, help="0 skips validation")
+    ap.add_argument("--validate-only", action="store_true", help="time validation alone")
     args = ap.parse_args()
+    validation = validate_rows(args.validate_trials) if args.validate_trials else []
+    if validation:
+        print("probe validate beside the bare 6-DOF pybullet cycle (one worker, same run):")
+        print_table(validation, list(validation[0]))
+    if args.validate_only:
+        old = json.loads(OUT.read_text()) if OUT.exists() else {}
+        write_json(OUT, {**old, "validate": validation})
+        return
     if args.cut_hull:
         _cut_hull()
     only = {v.strip() for v in args.only.split(",") if v.strip()}
@@ -181,7 +293,8 @@ def main() -> None:
             f"(goal < {r['goal_s']} s), {r['cpu']:.1f} s CPU; {stages} s; load average "
             f"{r['load']}"
         )
-    write_json(OUT, {"rows": _merged(rows, only), "args": vars(args)})
+    payload = {"rows": _merged(rows, only), "args": vars(args)}
+    write_json(OUT, {**payload, "validate": validation} if validation else payload)
 
 
 OUT = Path("runs/bench/spatial.json")

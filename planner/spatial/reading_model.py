@@ -296,8 +296,9 @@ class MeshReadingModel:
             active = active[t_out[active] > bound]
             lo, width = hi, 2 * width
 
-    def _warm_columns(self) -> np.ndarray:
-        """Per probe, the candidate column its ray hits at the nominal pose (-1: a miss)."""
+    def _warm_columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per probe, the candidate column its ray hits at the nominal pose (-1: a miss)
+        and that reading (inf)."""
         if "warm" not in self._cache:
             k = len(self)
             t = np.full(k, np.inf)
@@ -307,7 +308,7 @@ class MeshReadingModel:
             hit = f >= 0
             col = np.full(k, -1, np.int64)
             col[hit] = np.argmax(cand[hit] == f[hit, None], axis=1)
-            self._cache["warm"] = col
+            self._cache["warm"] = col, t
         return self._cache["warm"]
 
     def _near_hits(self, s, ld, probe, delta) -> tuple[np.ndarray, np.ndarray]:
@@ -315,45 +316,60 @@ class MeshReadingModel:
         each moving its ray's points by at most ``delta`` (P,).
 
         The same hits as :meth:`_scan` over the whole candidate list (the first candidate
-        in key order at the least ray parameter), from a few triangles per ray: the ray is
-        first cut with the triangle it hits at the nominal pose (a warm start, an upper
-        bound t0 on its reading), and then only with the candidates that can beat or tie
-        that bound. A hit on candidate j has ``lambda >= key_j - delta``, and its nominal
-        ray point lies within delta of the hit point, so within delta of the triangle:
-        the candidates with ``key_j - delta <= t0`` (a prefix in key order) and a
-        distance to the nominal ray's segment of at most delta are all that can win.
+        in key order at the least ray parameter), from a few triangles per ray. A hit on
+        candidate j has ``lambda >= key_j - delta``, and its nominal ray point lies within
+        delta of the hit point, so within delta of the triangle: given an upper bound t0
+        on the ray's reading, the candidates with ``key_j - delta <= t0`` (a prefix in key
+        order) and a distance to the nominal ray's segment of at most delta are all that
+        can win. t0 is the ray's parameter on the triangle it hits at the nominal pose (a
+        warm start); where that misses (a neighbouring triangle of a curved face), the
+        nominal reading plus 4 delta is a guess, proven when the best hit found is no
+        farther, and otherwise the ray is cut with every candidate near enough.
         Every ray parameter is computed by the same elementwise formula as in the scan.
         """
-        cand, keys = self._cand
-        dist = self._dist
-        warm = self._warm_columns()
-        R = self.part.radius
+        cand = self._cand[0]
+        warm, h0 = self._warm_columns()
         n = len(s)
         t0 = np.full(n, np.inf)
         w = warm[probe]
         has = np.flatnonzero(w >= 0)
         if has.size:
             t0[has] = self._intersect(s[has], ld[has], cand[probe[has], w[has], None])[:, 0]
+        warmed = np.isfinite(t0)
+        limit = np.where(warmed, t0, h0[probe] + 4.0 * delta)
+        t_out, f_out = self._best_below(s, ld, probe, delta, limit, np.where(warmed, w, -1))
+        again = np.flatnonzero(~warmed & ~(t_out <= limit))
+        if again.size:
+            inf = np.full(again.size, np.inf)
+            none = np.full(again.size, -1)
+            t_out[again], f_out[again] = self._best_below(
+                s[again], ld[again], probe[again], delta[again], inf, none
+            )
+        return t_out, f_out
+
+    def _best_below(self, s, ld, probe, delta, limit, forced):
+        """Per ray, the first hit among the candidates within delta of it whose key is at
+        most ``limit + delta`` (and the column ``forced``, -1: none): (t, face)."""
+        cand, keys = self._cand
+        R = self.part.radius
+        n = len(s)
         reach = delta * (1 + 1e-9) + 1e-9 * R
-        # Per ray, the prefix of candidates that can come no later than t0 (keys ascend
-        # along each probe's row): one search per probe.
+        # Per ray, the prefix of candidates that can come no later than the limit (keys
+        # ascend along each probe's row): one search per probe.
         ends = np.zeros(n, np.int64)
         by_probe = np.argsort(probe, kind="stable")
         cuts = np.searchsorted(probe[by_probe], np.arange(len(self) + 1))
         for p in np.flatnonzero(np.diff(cuts)):
             r = by_probe[cuts[p] : cuts[p + 1]]
-            ends[r] = np.searchsorted(keys[p], t0[r] + delta[r], side="right")
-        warmed = np.isfinite(t0)
-        width = int(ends.max(initial=0))
-        if warmed.any():
-            width = max(width, int(w[warmed].max()) + 1)
+            ends[r] = np.searchsorted(keys[p], limit[r] + delta[r], side="right")
+        width = max(int(ends.max(initial=0)), int(forced.max(initial=-1)) + 1)
         t_out = np.full(n, np.inf)
         f_out = np.full(n, -1, np.int64)
         if width == 0:
             return t_out, f_out
-        ok = (np.arange(width) < ends[:, None]) & (dist[probe, :width] <= reach[:, None])
+        ok = (np.arange(width) < ends[:, None]) & (self._dist[probe, :width] <= reach[:, None])
         # The warm start's own hit, whatever rounding did to its key.
-        ok[warmed, w[warmed]] = True
+        ok[forced >= 0, forced[forced >= 0]] = True
         idx = np.flatnonzero(ok)  # ray-major, columns ascending within a ray
         ray = idx // width
         col = idx - ray * width
