@@ -20,31 +20,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+# One helper for the planner's locate and the campaigns' per-set bounds.
+from planner.estimation.locate import distinct_sets
+
 __all__ = ["distinct_sets", "PerSubset"]
-
-# Up to this many probes a set packs into one int64 key (1-D unique: no row sort).
-_PACK_MAX = 62
-
-
-def distinct_sets(used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of a (B, k) bool array and each row's index among them.
-
-    Examples
-    --------
-    >>> sets, inverse = distinct_sets(np.array([[1, 0], [1, 1], [1, 0]], bool))
-    >>> sets.astype(int).tolist(), inverse.tolist()
-    ([[1, 0], [1, 1]], [0, 1, 0])
-    """
-    used = np.asarray(used, bool)
-    B, k = used.shape
-    if B and used.all():  # the common case: every probe read
-        return used[:1].copy(), np.zeros(B, np.intp)
-    if k > _PACK_MAX:
-        sets, inverse = np.unique(used, axis=0, return_inverse=True)
-        return sets, inverse.reshape(-1)
-    keys = used.astype(np.int64) @ (np.int64(1) << np.arange(k, dtype=np.int64))
-    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    return used[first], inverse.reshape(-1)
 
 
 class PerSubset:
