@@ -342,7 +342,7 @@ def run_validate(args: argparse.Namespace) -> int:
     >>> written[4:]
     ['ratio_hist.png', 'summary.json', 'trials.csv']
     >>> print([line for line in lines if line.startswith("held")][0])  # doctest: +ELLIPSIS
-    held to bound 0.2... mm: the certificate at eps_used 0.11... mm = the plan's eps 0.1 mm + ...
+    held to bound 0.2... mm: the certificate at eps_used 0.1... mm = the plan's eps 0.1 mm + ...
 
     An option given beside ``--plan`` that the plan file sets is refused before
     anything runs:

@@ -280,7 +280,7 @@ def plan_notes(s) -> list[str]:
     >>> any(n.startswith("auto: ") for n in plan(Part.builtin("t-slot")).notes)
     True
     >>> plan_notes(plan(Part.builtin("t-slot")))
-    []
+    ['exact proved optimal the cover bg found']
     """
     shown = s.certified or kind_of(s) is PLANAR  # the planar table prints either note
     return [

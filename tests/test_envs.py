@@ -127,8 +127,9 @@ def _env_arguments():
             ),
             "max_candidates": st.integers(3, 80),
             "sigma": sigma,
-            # eps relative to sigma, up to readings noisier than the pose is uncertain
-            "eps_ratio": st.floats(1e-3, 10.0),
+            # eps relative to sigma, below it: the envs refuse readings that know less
+            # than the prior (as probe plan does)
+            "eps_ratio": st.floats(1e-3, 0.99),
             "probe_cost": st.floats(0.0, 2.0),
             "budget": st.integers(3, 14),
             "invalid_penalty": st.floats(-5.0, 0.0),

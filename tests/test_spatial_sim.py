@@ -23,6 +23,7 @@ from planner.testing import first_hits
 from probe_cli import main
 from sim.campaigns.campaign import run_campaign
 from sim.campaigns.executors import trial_rngs
+from sim.campaigns.integrity import simulate_kill
 from sim.campaigns.records import read_block
 from sim.campaigns.rows import trial_fields
 from sim.campaigns.trial import TrialRunner, uniform_poses
@@ -225,7 +226,7 @@ def test_campaign_columns_summary_and_resume(block, tmp_path):
     # Kill it mid-row: keep 25 rows and half of the 26th; the rerun ends the same.
     lines = (out / "trials.csv").read_bytes().split(b"\r\n")
     torn = b"\r\n".join(lines[:26]) + b"\r\n" + lines[26][:20]
-    (out / "trials.csv").write_bytes(torn)
+    simulate_kill(out, len(torn))  # the file cut there, campaign.json as a kill leaves it
     again = run_campaign(block, 40, out, seed=3, progress=False, chunk=16)
     assert again["violations"] == s["violations"] and again["max_ratio"] == s["max_ratio"]
     resumed = read_block(out / "trials.csv")

@@ -158,7 +158,7 @@ def _tile_probes(part, caster, starts, dirs, centre) -> list[Probe]:
             normal = (contact - np.asarray(feat.center, float)) / feat.radius
             e = int(np.argmin(np.linalg.norm(part.vertices - contact, axis=1)))
         g = gradients(part, contact[None], L[i][None], normal[None])[0]
-        out.append(_TileProbe(S[i].copy(), L[i].copy(), e, contact, normal, g, f, int(i)))
+        out.append(_TileProbe(S[i].copy(), L[i].copy(), e, contact, normal, g, f, beam=int(i)))
     return out
 
 

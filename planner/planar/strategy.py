@@ -245,7 +245,8 @@ class Strategy(PlanBase):
             self.eps,
         )
         have = self.probe_eps
-        short = np.flatnonzero(have < need * (1.0 - 1e-9))
+        # 1e-6: the same bound recomputed (from JSON, after a unit conversion) rounds.
+        short = np.flatnonzero(have < need * (1.0 - 1e-6))
         if short.size:
             i = int(short[0])
             raise PlanError(

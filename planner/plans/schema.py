@@ -272,8 +272,11 @@ def stored_notes(data: dict) -> list[str]:
     return out
 
 
-#: Notes a plan file cannot carry: the certificate's and the solver's per-method runs.
-_NOT_THE_FILES = ("certified", "not certified", "uncertified", "auto: ")
+#: Notes a plan file cannot carry: the certificate's and the solver's own (per-method
+#: runs, what exact proved or where a budget stopped it).
+_NOT_THE_FILES = (
+    "certified", "not certified", "uncertified", "auto: ", "exact ", "bg stopped",
+)  # fmt: skip
 
 
 def probe_eps_of(data: dict) -> float | None:

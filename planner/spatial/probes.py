@@ -168,7 +168,8 @@ class SpatialProbe:
     >>> p = spatial_candidates(Mesh.builtin("block-pocket"), sigma=0.5)[0]
     >>> p.facet, round(p.nominal_reading, 6), sorted(p.to_dict())
     (0, 2.828553, ['contact', 'direction', 'face', 'facet', 'gradient', 'normal', 'start'])
-    >>> sorted(plan_mesh(Mesh.builtin("block-pocket")).probes[0].to_dict())[1]  # the plan's eps
+    >>> from planner.spatial.strategy import plan_mesh
+    >>> sorted(plan_mesh(Mesh.builtin("block-pocket")).probes[0].to_dict())[2]  # the plan's eps
     'eps'
     """
 

@@ -614,7 +614,8 @@ def worst_pair(
         def feasible(z):
             return all(np.all(np.asarray(c["fun"](z)) >= -1e-12 * max(eps, 1)) for c in cons)
 
-        for z in (full(res.x), z0):
+        # The start with its held coordinates at nominal too (a start is a pair as well).
+        for z in (full(res.x), full(z0[free])):
             if not feasible(z):
                 # Pull the estimate toward the truth until the pair is feasible (it is at
                 # the truth itself when the readings allow it): still a valid pair.

@@ -430,7 +430,7 @@ def summarize(strategy, rows: list[dict], seed: int, noise, mode: str, rate: flo
     >>> again["schema"], again["trials"], again["violations"]
     ('probe-validate/1', 5, 0)
     >>> sorted(k for k in written if written[k] != again.get(k))
-    ['pose', 'trials_per_s']
+    ['pose', 'trials_per_s', 'unverified_rows']
     """
     acc = SummaryAccumulator(probes=strategy.count, coordinates=planned_count(strategy))
     if rows:
